@@ -1,0 +1,19 @@
+/* Errors as values: a function that can fail returns 0 on success or -1 and
+ * writes one message naming the problem into an ivr_err. Nothing below main()
+ * prints or exits, so the parallel driver can agree on failures collectively. */
+#ifndef IVR_ERROR_H
+#define IVR_ERROR_H
+
+#define IVR_ERR_LEN 1024
+
+typedef struct {
+    char msg[IVR_ERR_LEN];
+} ivr_err;
+
+/* Formats the message into err (if non-NULL) and returns -1. */
+int ivr_fail(ivr_err *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* Prefixes an existing message with context ("reading x.nrrd: ..."); returns -1. */
+int ivr_fail_prefix(ivr_err *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+#endif

@@ -1,0 +1,53 @@
+/* Transfer functions: control points from a text file (DESIGN.md), a named
+ * preset, or a ParaView colour-map JSON; sampled into the table the kernels
+ * read, with opacity corrected for the sampling step. Pure. */
+#ifndef IVR_TF_H
+#define IVR_TF_H
+
+#include "error.h"
+
+#define TF_MAX_POINTS 4096
+
+typedef struct {
+    double value;     /* data value */
+    double rgba[4];   /* colour and opacity at the opacity unit distance, in [0,1] */
+} tf_point;
+
+typedef struct {
+    int count;
+    tf_point points[TF_MAX_POINTS]; /* ascending value */
+} tf_function;
+
+/* The table uploaded to the device: `entries` RGBA entries covering data
+ * values [lo, hi] uniformly (entry e at lo + e*(hi-lo)/(entries-1)); the
+ * kernel interpolates linearly between entries and clamps outside. Alpha is
+ * already corrected for the step; colour is not premultiplied. */
+typedef struct {
+    int entries;
+    float lo, hi;
+    float *rgba; /* entries*4 floats, owned */
+} tf_table;
+
+/* Loads `spec`: a preset name (see tf_preset_names), a text file, or a
+ * ParaView JSON preset (by .json extension or a leading '[' / '{'). */
+int tf_load(const char *spec, tf_function *tf, ivr_err *err);
+int tf_parse_text(const char *text, const char *name, tf_function *tf, ivr_err *err);
+int tf_parse_paraview_json(const char *text, const char *name, tf_function *tf, ivr_err *err);
+/* Preset scaled to a data range: presets are defined on [0,1] and stretched
+ * over [lo, hi] (the type's range for integers, the data range for floats). */
+int tf_preset(const char *name, double lo, double hi, tf_function *tf, ivr_err *err);
+const char *const *tf_preset_names(void); /* NULL-terminated */
+
+/* Piecewise linear, constant outside the control points. */
+void tf_evaluate(const tf_function *tf, double value, double rgba[4]);
+
+/* alpha' = 1 - (1 - a)^(step/unit). */
+double tf_correct_opacity(double alpha, double step, double unit);
+
+/* Samples tf over [lo, hi] into `entries` entries with opacity corrected for
+ * step/unit. */
+int tf_table_build(const tf_function *tf, double lo, double hi, int entries, double step,
+                   double unit, tf_table *table, ivr_err *err);
+void tf_table_free(tf_table *table);
+
+#endif

@@ -1,0 +1,57 @@
+/* The volume as ivr knows it: what the NRRD header says (nrrd_header.c) and
+ * the one function that reads the voxels of an index box (volume_read.c).
+ * Pure: neither MPI nor OpenCL. */
+#ifndef IVR_VOLUME_H
+#define IVR_VOLUME_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "error.h"
+
+#define IVR_PATH_LEN 4096
+
+/* Voxel types in the file. In memory ivr keeps U8, U16 and F32; I16 voxels
+ * are converted to F32 on read (values unchanged). */
+typedef enum { IVR_U8 = 0, IVR_U16 = 1, IVR_I16 = 2, IVR_F32 = 3 } ivr_voxel_type;
+
+typedef struct {
+    int dims[3];        /* voxels along x, y, z (fastest first) */
+    double spacing[3];  /* world distance between voxel centres */
+    double origin[3];   /* world position of voxel (0,0,0)'s centre */
+    ivr_voxel_type type;
+    int big_endian;     /* byte order of the data in the file */
+    char data_path[IVR_PATH_LEN]; /* file that holds the raw voxels */
+    long long data_offset;        /* byte offset of voxel (0,0,0) in data_path */
+} ivr_volume_info;
+
+/* An index box of voxels, half-open: lo <= idx < hi on every axis. */
+typedef struct {
+    int lo[3];
+    int hi[3];
+} ivr_box3i;
+
+/* Reads and checks a NRRD header with Teem (data skipped). Refuses anything
+ * ivr cannot read with MPI-IO (non-raw encodings, oblique axes, not 3-D,
+ * unsupported types, data shorter than the header says), naming the dataset
+ * tool where it can fix the problem. */
+int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err);
+
+size_t voxel_type_size(ivr_voxel_type type);     /* bytes per voxel in the file */
+ivr_voxel_type voxel_memory_type(ivr_voxel_type type); /* I16 -> F32, others unchanged */
+const char *voxel_type_name(ivr_voxel_type type); /* "uint8", "uint16", "int16", "float" */
+
+/* Number of voxels in a box, 0 if empty. */
+size_t box_voxels(const ivr_box3i *box);
+
+/* Reads the voxels of box (which must lie inside the volume) into dst, x
+ * fastest, in voxel_memory_type(info->type), byte-swapped to host order.
+ * The parallel loader replaces this by an MPI-IO read of the same box. */
+int volume_read_box(const ivr_volume_info *info, const ivr_box3i *box, void *dst, ivr_err *err);
+
+/* Converts n file-order voxels (already in host byte order) of type `type`
+ * into memory type, in place where sizes agree or from src to dst. Shared by
+ * the serial and the MPI-IO reader. */
+void voxels_to_memory(ivr_voxel_type type, const void *src, void *dst, size_t n, int swap);
+
+#endif

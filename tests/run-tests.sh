@@ -1,0 +1,46 @@
+#!/bin/sh
+# Runs every test against one build variant (build/opt or build/asan):
+# the cmocka programs, then the end-to-end and MPI scripts. Each program has
+# a time limit so that a deadlock fails instead of hanging CI. Prints
+# "N passed, M failed" and exits non-zero if anything failed.
+set -u
+BUILD=${1:?usage: run-tests.sh BUILD_DIR}
+export IVR_BUILD="$BUILD"
+export IVR="$BUILD/ivr"
+export LSAN_OPTIONS="suppressions=$(pwd)/tests/lsan.supp:print_suppressions=0"
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+export OMPI_MCA_btl="self,vader" OMPI_MCA_rmaps_base_oversubscribe=1
+export POCL_CACHE_DIR="${POCL_CACHE_DIR:-$(pwd)/build/pocl-cache}"
+export IVR_TMP="$BUILD/test-tmp"
+rm -rf "$IVR_TMP" && mkdir -p "$IVR_TMP"
+passed=0
+failed=0
+failures=""
+run() { # name, time limit, command...
+    name=$1
+    limit=$2
+    shift 2
+    log="$IVR_TMP/$(echo "$name" | tr '/' '_').log"
+    if timeout "$limit" "$@" >"$log" 2>&1; then
+        passed=$((passed + 1))
+        echo "PASS $name"
+    else
+        failed=$((failed + 1))
+        failures="$failures $name"
+        echo "FAIL $name (log: $log)"
+        tail -n 30 "$log" | sed 's/^/    /'
+    fi
+}
+for t in "$BUILD"/tests/*/test_*; do
+    [ -x "$t" ] || continue
+    case "$t" in *.o | *.d) continue ;; esac
+    run "${t#"$BUILD"/}" 600 "$t"
+done
+for s in tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh; do
+    [ -f "$s" ] || continue
+    run "$s" 900 sh "$s"
+done
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ] || { echo "failed:$failures"; exit 1; }
