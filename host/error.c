@@ -16,13 +16,21 @@ int ivr_fail(ivr_err *err, const char *fmt, ...) {
 
 int ivr_fail_prefix(ivr_err *err, const char *fmt, ...) {
     if (err) {
-        char prefix[IVR_ERR_LEN], old[IVR_ERR_LEN];
+        char old[IVR_ERR_LEN];
+        memcpy(old, err->msg, sizeof old);
         va_list ap;
         va_start(ap, fmt);
-        vsnprintf(prefix, sizeof prefix, fmt, ap);
+        int n = vsnprintf(err->msg, sizeof err->msg, fmt, ap);
         va_end(ap);
-        memcpy(old, err->msg, sizeof old);
-        snprintf(err->msg, sizeof err->msg, "%s: %s", prefix, old);
+        size_t used = n < 0 ? 0 : (size_t)n < sizeof err->msg ? (size_t)n : sizeof err->msg - 1;
+        /* Append ": old" in whatever room is left. */
+        size_t room = sizeof err->msg - used;
+        if (room > 3) {
+            memcpy(err->msg + used, ": ", 2);
+            size_t keep = strnlen(old, room - 3);
+            memcpy(err->msg + used + 2, old, keep);
+            err->msg[used + 2 + keep] = 0;
+        }
     }
     return -1;
 }

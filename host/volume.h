@@ -16,11 +16,11 @@
 typedef enum { IVR_U8 = 0, IVR_U16 = 1, IVR_I16 = 2, IVR_F32 = 3 } ivr_voxel_type;
 
 typedef struct {
-    int dims[3];        /* voxels along x, y, z (fastest first) */
-    double spacing[3];  /* world distance between voxel centres */
-    double origin[3];   /* world position of voxel (0,0,0)'s centre */
+    int dims[3];       /* voxels along x, y, z (fastest first) */
+    double spacing[3]; /* world distance between voxel centres */
+    double origin[3];  /* world position of voxel (0,0,0)'s centre */
     ivr_voxel_type type;
-    int big_endian;     /* byte order of the data in the file */
+    int big_endian;               /* byte order of the data in the file */
     char data_path[IVR_PATH_LEN]; /* file that holds the raw voxels */
     long long data_offset;        /* byte offset of voxel (0,0,0) in data_path */
 } ivr_volume_info;
@@ -37,9 +37,9 @@ typedef struct {
  * tool where it can fix the problem. */
 int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err);
 
-size_t voxel_type_size(ivr_voxel_type type);     /* bytes per voxel in the file */
+size_t voxel_type_size(ivr_voxel_type type);           /* bytes per voxel in the file */
 ivr_voxel_type voxel_memory_type(ivr_voxel_type type); /* I16 -> F32, others unchanged */
-const char *voxel_type_name(ivr_voxel_type type); /* "uint8", "uint16", "int16", "float" */
+const char *voxel_type_name(ivr_voxel_type type);      /* "uint8", "uint16", "int16", "float" */
 
 /* Number of voxels in a box, 0 if empty. */
 size_t box_voxels(const ivr_box3i *box);
@@ -49,9 +49,14 @@ size_t box_voxels(const ivr_box3i *box);
  * The parallel loader replaces this by an MPI-IO read of the same box. */
 int volume_read_box(const ivr_volume_info *info, const ivr_box3i *box, void *dst, ivr_err *err);
 
-/* Converts n file-order voxels (already in host byte order) of type `type`
- * into memory type, in place where sizes agree or from src to dst. Shared by
- * the serial and the MPI-IO reader. */
+/* Converts n voxels of file type `type`, as read from the file, into memory
+ * type, byte-swapping them first if swap is non-zero (see volume_needs_swap).
+ * In place (src == dst) where sizes agree; int16 -> float needs a separate,
+ * non-overlapping dst. Shared by the serial and the MPI-IO reader. */
 void voxels_to_memory(ivr_voxel_type type, const void *src, void *dst, size_t n, int swap);
+
+/* Non-zero when the file's byte order differs from the host's for this type
+ * (never for 1-byte voxels): the swap argument of voxels_to_memory. */
+int volume_needs_swap(const ivr_volume_info *info);
 
 #endif

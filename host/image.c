@@ -1,0 +1,96 @@
+#include "image.h"
+
+#include <errno.h>
+#include <png.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+static inline uint8_t image_channel(float c, float a, double bg) {
+    double v = c + (1.0 - a) * bg;
+    v = v < 0 ? 0 : v > 1 ? 1 : v;
+    return (uint8_t)(v * 255.0 + 0.5);
+}
+
+void image_to_rgb8(const float *rgba, size_t pixels, const double bg[3], uint8_t *rgb) {
+    for (size_t i = 0; i < pixels; i++) {
+        const float *p = rgba + 4 * i;
+        for (int c = 0; c < 3; c++)
+            rgb[3 * i + c] = image_channel(p[c], p[3], bg[c]);
+    }
+}
+
+static int image_png_rows(FILE *f, const uint8_t *rgb, int width, int height) {
+    png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
+    png_infop info = png ? png_create_info_struct(png) : NULL;
+    if (!info) {
+        png_destroy_write_struct(&png, NULL);
+        return -1;
+    }
+    if (setjmp(png_jmpbuf(png))) {
+        png_destroy_write_struct(&png, &info);
+        return -1;
+    }
+    png_init_io(png, f);
+    png_set_IHDR(png, info, (png_uint_32)width, (png_uint_32)height, 8, PNG_COLOR_TYPE_RGB,
+                 PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+    png_set_compression_level(png, 3); /* fast: images are large and written per frame */
+    png_write_info(png, info);
+    for (int y = 0; y < height; y++)
+        png_write_row(png, (png_const_bytep)(rgb + (size_t)y * width * 3));
+    png_write_end(png, NULL);
+    png_destroy_write_struct(&png, &info);
+    return 0;
+}
+
+int image_write_png(const char *path, const uint8_t *rgb, int width, int height, ivr_err *err) {
+    char tmp[4096];
+    if (snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid()) >= (int)sizeof tmp)
+        return ivr_fail(err, "%s: path too long", path);
+    FILE *f = fopen(tmp, "wb");
+    if (!f)
+        return ivr_fail(err, "%s: cannot create the image (%s)", path, strerror(errno));
+    int bad = image_png_rows(f, rgb, width, height);
+    bad |= fclose(f) != 0;
+    if (bad || rename(tmp, path) != 0) {
+        remove(tmp);
+        return ivr_fail(err, "%s: cannot write the image", path);
+    }
+    return 0;
+}
+
+int image_read_png(const char *path, uint8_t **rgb, int *width, int *height, ivr_err *err) {
+    png_image img;
+    memset(&img, 0, sizeof img);
+    img.version = PNG_IMAGE_VERSION;
+    if (!png_image_begin_read_from_file(&img, path))
+        return ivr_fail(err, "%s: not a readable PNG (%s)", path, img.message);
+    img.format = PNG_FORMAT_RGB;
+    size_t bytes = PNG_IMAGE_SIZE(img);
+    *rgb = malloc(bytes);
+    if (!*rgb || !png_image_finish_read(&img, NULL, *rgb, 0, NULL)) {
+        free(*rgb);
+        *rgb = NULL;
+        png_image_free(&img);
+        return ivr_fail(err, "%s: cannot decode the PNG", path);
+    }
+    *width = (int)img.width;
+    *height = (int)img.height;
+    return 0;
+}
+
+int image_check_writable(const char *path, ivr_err *err) {
+    char dir[4096];
+    snprintf(dir, sizeof dir, "%s", path);
+    char *slash = strrchr(dir, '/');
+    if (!slash)
+        snprintf(dir, sizeof dir, ".");
+    else if (slash == dir)
+        dir[1] = 0;
+    else
+        *slash = 0;
+    if (access(dir, W_OK | X_OK) != 0)
+        return ivr_fail(err, "%s: the folder %s is not writable (%s)", path, dir, strerror(errno));
+    return 0;
+}

@@ -1,0 +1,330 @@
+#include "render.h"
+
+#include <float.h>
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+struct render_context {
+    ivr_device *dev;
+    cl_program program;
+    cl_kernel kernel;
+    render_brick brick; /* geometry only; data belongs to the caller */
+    cl_mem volume, table, occupancy, image, samples;
+    int occ_dims[3], blocks;
+    float *block_min, *block_max; /* value range of each block's voxels */
+    unsigned char *occ_host;
+    int table_entries;
+    float table_lo, table_scale;
+    size_t image_pixels; /* capacity of image/samples */
+    uint32_t *samples_host;
+    uint64_t device_bytes;
+};
+
+static double render_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static const char *render_voxel_cl_type(ivr_voxel_type type) {
+    return type == IVR_U8 ? "uchar" : type == IVR_U16 ? "ushort" : "float";
+}
+
+static float render_voxel(const render_brick *b, size_t index) {
+    switch (b->type) {
+    case IVR_U8:
+        return ((const uint8_t *)b->data)[index];
+    case IVR_U16:
+        return ((const uint16_t *)b->data)[index];
+    default:
+        return ((const float *)b->data)[index];
+    }
+}
+
+/* Min and max of the voxels each block's cells touch (its far face included,
+ * since trilinear interpolation reads it). */
+static void render_block_ranges(render_context *ctx) {
+    const render_brick *b = &ctx->brick;
+    const int *n = b->dims, *od = ctx->occ_dims;
+    for (int i = 0; i < ctx->blocks; i++) {
+        ctx->block_min[i] = FLT_MAX;
+        ctx->block_max[i] = -FLT_MAX;
+    }
+    for (int z = 0; z < n[2]; z++)
+        for (int y = 0; y < n[1]; y++)
+            for (int x = 0; x < n[0]; x++) {
+                float v = render_voxel(b, ((size_t)z * n[1] + y) * n[0] + x);
+                /* A voxel on a block face belongs to the blocks on both sides. */
+                int bx0 = x > 0 && x % RENDER_BLOCK == 0 ? x / RENDER_BLOCK - 1 : x / RENDER_BLOCK;
+                int by0 = y > 0 && y % RENDER_BLOCK == 0 ? y / RENDER_BLOCK - 1 : y / RENDER_BLOCK;
+                int bz0 = z > 0 && z % RENDER_BLOCK == 0 ? z / RENDER_BLOCK - 1 : z / RENDER_BLOCK;
+                for (int bz = bz0; bz <= z / RENDER_BLOCK && bz < od[2]; bz++)
+                    for (int by = by0; by <= y / RENDER_BLOCK && by < od[1]; by++)
+                        for (int bx = bx0; bx <= x / RENDER_BLOCK && bx < od[0]; bx++) {
+                            size_t i = ((size_t)bz * od[1] + by) * od[0] + bx;
+                            ctx->block_min[i] = fminf(ctx->block_min[i], v);
+                            ctx->block_max[i] = fmaxf(ctx->block_max[i], v);
+                        }
+            }
+}
+
+void render_classify(const float *block_min, const float *block_max, int blocks,
+                     const tf_table *table, unsigned char *occupancy) {
+    /* visible[e] counts the entries below e with non-zero opacity, so that a
+     * value range is tested in constant time. */
+    int n = table->entries;
+    int *visible = malloc(sizeof(int) * (size_t)(n + 1));
+    visible[0] = 0;
+    for (int e = 0; e < n; e++)
+        visible[e + 1] = visible[e] + (table->rgba[4 * e + 3] > 0.0f);
+    double scale = (n - 1) / (double)(table->hi - table->lo);
+    for (int i = 0; i < blocks; i++) {
+        /* One entry of margin either side covers the kernel's float rounding. */
+        double x0 = floor((block_min[i] - table->lo) * scale) - 1;
+        double x1 = ceil((block_max[i] - table->lo) * scale) + 1;
+        int e0 = (int)fmax(0, fmin(n - 1, x0)), e1 = (int)fmax(0, fmin(n - 1, x1));
+        occupancy[i] = visible[e1 + 1] - visible[e0] > 0;
+    }
+    free(visible);
+}
+
+static int render_build(render_context *ctx, ivr_err *err) {
+    char options[128];
+    snprintf(options, sizeof options, "-DVOXEL=%s", render_voxel_cl_type(ctx->brick.type));
+    const char *sources[] = {"common.cl", "raycast.cl"};
+    if (device_build(ctx->dev, sources, 2, options, &ctx->program, err))
+        return -1;
+    cl_int st;
+    ctx->kernel = clCreateKernel(ctx->program, "raycast", &st);
+    return device_check(st, "clCreateKernel(raycast)", err);
+}
+
+static cl_mem render_buffer(render_context *ctx, cl_mem_flags flags, size_t bytes, void *host,
+                            const char *what, ivr_err *err) {
+    cl_int st;
+    cl_mem m = clCreateBuffer(ctx->dev->context, flags, bytes ? bytes : 1, host, &st);
+    if (device_check(st, what, err))
+        return NULL;
+    ctx->device_bytes += bytes;
+    return m;
+}
+
+int render_create(ivr_device *dev, const render_brick *brick, render_context **out,
+                  render_times *times, ivr_err *err) {
+    render_context *ctx = calloc(1, sizeof *ctx);
+    if (!ctx)
+        return ivr_fail(err, "render: out of memory");
+    ctx->dev = dev;
+    ctx->brick = *brick;
+    double t = render_now();
+    if (render_build(ctx, err))
+        goto fail;
+    ctx->blocks = 1;
+    for (int a = 0; a < 3; a++) {
+        ctx->occ_dims[a] = brick->dims[a] > 1 ? (brick->dims[a] - 2) / RENDER_BLOCK + 1 : 1;
+        ctx->blocks *= ctx->occ_dims[a];
+    }
+    ctx->block_min = malloc(sizeof(float) * (size_t)ctx->blocks);
+    ctx->block_max = malloc(sizeof(float) * (size_t)ctx->blocks);
+    ctx->occ_host = malloc((size_t)ctx->blocks);
+    if (!ctx->block_min || !ctx->block_max || !ctx->occ_host) {
+        ivr_fail(err, "render: out of memory for the empty-space grid");
+        goto fail;
+    }
+    render_block_ranges(ctx);
+    size_t voxels = (size_t)brick->dims[0] * brick->dims[1] * brick->dims[2];
+    ctx->volume = render_buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                                voxels * voxel_type_size(brick->type), (void *)brick->data,
+                                "clCreateBuffer(volume)", err);
+    if (!ctx->volume)
+        goto fail;
+    ctx->occupancy = render_buffer(ctx, CL_MEM_READ_ONLY, (size_t)ctx->blocks, NULL,
+                                   "clCreateBuffer(occupancy)", err);
+    if (!ctx->occupancy)
+        goto fail;
+    if (times)
+        times->upload += render_now() - t;
+    *out = ctx;
+    return 0;
+fail:
+    render_destroy(ctx);
+    return -1;
+}
+
+void render_destroy(render_context *ctx) {
+    if (!ctx)
+        return;
+    cl_mem mems[] = {ctx->volume, ctx->table, ctx->occupancy, ctx->image, ctx->samples};
+    for (size_t i = 0; i < sizeof mems / sizeof mems[0]; i++)
+        if (mems[i])
+            clReleaseMemObject(mems[i]);
+    if (ctx->kernel)
+        clReleaseKernel(ctx->kernel);
+    if (ctx->program)
+        clReleaseProgram(ctx->program);
+    free(ctx->block_min);
+    free(ctx->block_max);
+    free(ctx->occ_host);
+    free(ctx->samples_host);
+    free(ctx);
+}
+
+int render_set_tf(render_context *ctx, const tf_table *table, render_times *times, ivr_err *err) {
+    double t = render_now();
+    if (table->entries < 2 || !(table->hi > table->lo))
+        return ivr_fail(err, "render: transfer-function table needs 2 entries and hi > lo");
+    if (ctx->table) {
+        clReleaseMemObject(ctx->table);
+        ctx->device_bytes -= (uint64_t)ctx->table_entries * 16;
+    }
+    ctx->table = render_buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                               sizeof(float) * 4 * (size_t)table->entries, table->rgba,
+                               "clCreateBuffer(transfer function)", err);
+    if (!ctx->table)
+        return -1;
+    ctx->table_entries = table->entries;
+    ctx->table_lo = table->lo;
+    ctx->table_scale = (float)((table->entries - 1) / (double)(table->hi - table->lo));
+    render_classify(ctx->block_min, ctx->block_max, ctx->blocks, table, ctx->occ_host);
+    if (device_check(clEnqueueWriteBuffer(ctx->dev->queue, ctx->occupancy, CL_TRUE, 0,
+                                          (size_t)ctx->blocks, ctx->occ_host, 0, NULL, NULL),
+                     "clEnqueueWriteBuffer(occupancy)", err))
+        return -1;
+    if (times)
+        times->upload += render_now() - t;
+    return 0;
+}
+
+static int render_reserve_image(render_context *ctx, size_t pixels, ivr_err *err) {
+    if (pixels <= ctx->image_pixels)
+        return 0;
+    if (ctx->image)
+        clReleaseMemObject(ctx->image);
+    if (ctx->samples)
+        clReleaseMemObject(ctx->samples);
+    ctx->device_bytes -= ctx->image_pixels * 20;
+    free(ctx->samples_host);
+    ctx->image_pixels = 0;
+    ctx->samples = NULL;
+    ctx->image = render_buffer(ctx, CL_MEM_WRITE_ONLY, pixels * 16, NULL,
+                               "clCreateBuffer(partial image)", err);
+    if (!ctx->image)
+        return -1;
+    ctx->samples = render_buffer(ctx, CL_MEM_WRITE_ONLY, pixels * 4, NULL,
+                                 "clCreateBuffer(sample counts)", err);
+    ctx->samples_host = malloc(pixels * 4);
+    if (!ctx->samples || !ctx->samples_host)
+        return ctx->samples ? ivr_fail(err, "render: out of memory") : -1;
+    ctx->image_pixels = pixels;
+    return 0;
+}
+
+static cl_float4 f4(const double v[3]) {
+    cl_float4 r = {{(float)v[0], (float)v[1], (float)v[2], 0.0f}};
+    return r;
+}
+
+/* Kernel arguments in the order of raycast.cl. */
+static int render_set_args(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
+                           const render_settings *s, ivr_err *err) {
+    const render_brick *b = &ctx->brick;
+    double inv[3];
+    for (int a = 0; a < 3; a++)
+        inv[a] = 1.0 / b->spacing[a];
+    cl_int4 dims = {{b->dims[0], b->dims[1], b->dims[2], 1}};
+    cl_int4 occ = {{ctx->occ_dims[0], ctx->occ_dims[1], ctx->occ_dims[2], 1}};
+    cl_int4 lattice = {{px->sx, px->sy, px->ox, px->oy}};
+    cl_int4 rect = {{px->u0, px->v0, px->u1, px->v1}};
+    cl_float4 origin = f4(b->origin), spacing = f4(b->spacing), inv_spacing = f4(inv);
+    cl_float4 lo = f4(b->box_lo), hi = f4(b->box_hi);
+    cl_float4 eye = f4(cam->eye), fwd = f4(cam->forward), right = f4(cam->right), up = f4(cam->up);
+    cl_float4 shading = {{(float)s->ambient, (float)s->diffuse, (float)s->specular,
+                          (float)s->specular_power}};
+    float half_w = (float)(cam->half_height * cam->width / cam->height);
+    float half_h = (float)cam->half_height, step = (float)s->step, ert = (float)s->ert;
+    int occ_block = s->skip_empty ? RENDER_BLOCK : 0;
+    int shade = s->shade, persp = cam->perspective;
+    const struct {
+        size_t size;
+        const void *value;
+    } args[] = {
+        {sizeof(cl_mem), &ctx->volume},  {sizeof dims, &dims},
+        {sizeof origin, &origin},        {sizeof spacing, &spacing},
+        {sizeof inv_spacing, &inv_spacing}, {sizeof lo, &lo},
+        {sizeof hi, &hi},                {sizeof(cl_mem), &ctx->table},
+        {sizeof(int), &ctx->table_entries}, {sizeof(float), &ctx->table_lo},
+        {sizeof(float), &ctx->table_scale}, {sizeof(cl_mem), &ctx->occupancy},
+        {sizeof occ, &occ},              {sizeof(int), &occ_block},
+        {sizeof eye, &eye},              {sizeof fwd, &fwd},
+        {sizeof right, &right},          {sizeof up, &up},
+        {sizeof(float), &half_w},        {sizeof(float), &half_h},
+        {sizeof(int), &cam->width},      {sizeof(int), &cam->height},
+        {sizeof(int), &persp},           {sizeof lattice, &lattice},
+        {sizeof rect, &rect},            {sizeof(int), &px->compact_w},
+        {sizeof(float), &step},          {sizeof(float), &ert},
+        {sizeof(int), &shade},           {sizeof shading, &shading},
+        {sizeof(cl_mem), &ctx->image},   {sizeof(cl_mem), &ctx->samples},
+    };
+    for (cl_uint i = 0; i < sizeof args / sizeof args[0]; i++) {
+        char what[64];
+        snprintf(what, sizeof what, "clSetKernelArg(raycast, %u)", i);
+        if (device_check(clSetKernelArg(ctx->kernel, i, args[i].size, args[i].value), what, err))
+            return -1;
+    }
+    return 0;
+}
+
+int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
+                 const render_settings *s, float *rgba, render_times *times, ivr_err *err) {
+    if (!ctx->table)
+        return ivr_fail(err, "render: no transfer function set");
+    size_t pixels = (size_t)px->compact_w * px->compact_h;
+    memset(rgba, 0, pixels * 16);
+    int w = px->u1 - px->u0, h = px->v1 - px->v0;
+    if (w <= 0 || h <= 0)
+        return 0;
+    if (render_reserve_image(ctx, pixels, err) || render_set_args(ctx, cam, px, s, err))
+        return -1;
+    /* An explicit 8x8 work-group beat PoCL's own choice (DESIGN.md). */
+    size_t local[2] = {8, 8};
+    size_t global[2] = {(size_t)(w + 7) / 8 * 8, (size_t)(h + 7) / 8 * 8};
+    double t = render_now();
+    if (device_check(clEnqueueNDRangeKernel(ctx->dev->queue, ctx->kernel, 2, NULL, global, local,
+                                            0, NULL, NULL),
+                     "clEnqueueNDRangeKernel(raycast)", err) ||
+        device_check(clFinish(ctx->dev->queue), "clFinish(raycast)", err))
+        return -1;
+    double t2 = render_now();
+    /* Read back only the rectangle that was cast. */
+    size_t origin[3] = {(size_t)px->u0 * 16, (size_t)px->v0, 0};
+    size_t region[3] = {(size_t)w * 16, (size_t)h, 1};
+    size_t row = (size_t)px->compact_w * 16;
+    cl_int st = clEnqueueReadBufferRect(ctx->dev->queue, ctx->image, CL_FALSE, origin, origin,
+                                        region, row, 0, row, 0, rgba, 0, NULL, NULL);
+    if (device_check(st, "clEnqueueReadBufferRect(partial image)", err))
+        return -1;
+    size_t sorigin[3] = {(size_t)px->u0 * 4, (size_t)px->v0, 0};
+    size_t sregion[3] = {(size_t)w * 4, (size_t)h, 1};
+    size_t srow = (size_t)px->compact_w * 4;
+    st = clEnqueueReadBufferRect(ctx->dev->queue, ctx->samples, CL_TRUE, sorigin, sorigin, sregion,
+                                 srow, 0, srow, 0, ctx->samples_host, 0, NULL, NULL);
+    if (device_check(st, "clEnqueueReadBufferRect(sample counts)", err))
+        return -1;
+    uint64_t taken = 0;
+    for (int v = px->v0; v < px->v1; v++)
+        for (int u = px->u0; u < px->u1; u++)
+            taken += ctx->samples_host[(size_t)v * px->compact_w + u];
+    if (times) {
+        times->render += t2 - t;
+        times->readback += render_now() - t2;
+        times->samples += taken;
+    }
+    return 0;
+}
+
+uint64_t render_device_bytes(const render_context *ctx) {
+    return ctx->device_bytes;
+}

@@ -1,0 +1,74 @@
+/* The render stage: uploads a brick once, classifies its empty space against
+ * the transfer function, and casts the rays of a pixel lattice into a
+ * compact partial image (premultiplied RGBA float). */
+#ifndef IVR_RENDER_H
+#define IVR_RENDER_H
+
+#include <stdint.h>
+
+#include "camera.h"
+#include "device.h"
+#include "tf.h"
+#include "volume.h"
+
+#define RENDER_BLOCK 8 /* cells per side of an empty-space-skipping block */
+
+/* A brick as the kernel sees it: a lattice of held points. */
+typedef struct {
+    int dims[3];          /* lattice points held */
+    double origin[3];     /* world position of held point (0,0,0) */
+    double spacing[3];    /* world distance between held points */
+    double box_lo[3];     /* world box in which this brick takes samples */
+    double box_hi[3];
+    ivr_voxel_type type;  /* memory type: IVR_U8, IVR_U16 or IVR_F32 */
+    const void *data;     /* dims[0]*dims[1]*dims[2] voxels, x fastest */
+} render_brick;
+
+/* Which pixels a call renders: compact pixel (u, v) is screen pixel
+ * (sx*u + ox, sy*v + oy); only u0 <= u < u1, v0 <= v < v1 are cast, the rest
+ * of the compact image is transparent. */
+typedef struct {
+    int sx, sy, ox, oy;
+    int compact_w, compact_h;
+    int u0, v0, u1, v1;
+} render_pixels;
+
+typedef struct {
+    double step;         /* world distance between samples */
+    double ert;          /* early termination threshold, 1 = off */
+    int shade;
+    double ambient, diffuse, specular, specular_power;
+    int skip_empty;      /* empty-space skipping (never changes the image) */
+} render_settings;
+
+typedef struct {
+    double upload;   /* seconds: brick, grids and table to the device */
+    double render;   /* seconds: the kernel */
+    double readback; /* seconds: the partial image back to the host */
+    uint64_t samples;
+} render_times;
+
+typedef struct render_context render_context;
+
+/* Builds the kernel for the brick's type and uploads the brick and its
+ * min/max grid (once). */
+int render_create(ivr_device *dev, const render_brick *brick, render_context **ctx,
+                  render_times *times, ivr_err *err);
+void render_destroy(render_context *ctx);
+
+/* Uploads the (opacity-corrected) table and re-classifies empty space. */
+int render_set_tf(render_context *ctx, const tf_table *table, render_times *times, ivr_err *err);
+
+/* Renders into rgba (compact_w*compact_h*4 floats, owned by the caller). */
+int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *pixels,
+                 const render_settings *settings, float *rgba, render_times *times, ivr_err *err);
+
+/* The blocks whose voxels' value range maps to zero opacity in the table:
+ * exposed for tests. occupancy gets one byte per block, 1 = must sample. */
+void render_classify(const float *block_min, const float *block_max, int blocks,
+                     const tf_table *table, unsigned char *occupancy);
+
+/* Bytes of device memory the context holds for the brick. */
+uint64_t render_device_bytes(const render_context *ctx);
+
+#endif

@@ -1,0 +1,162 @@
+#include "stats.h"
+
+#include <cjson/cJSON.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+#include <unistd.h>
+
+static const char *const STAGE_NAMES[STAGE_COUNT] = {
+    "load",    "upload", "render",    "readback", "composite",
+    "convert", "gather", "rearrange", "write",    "total"};
+
+const char *stats_stage_name(stats_stage stage) {
+    return STAGE_NAMES[stage];
+}
+
+double stats_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+double stats_cpu_seconds(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+static int stats_mpi(int rc, const char *what, ivr_err *err) {
+    return rc == MPI_SUCCESS ? 0 : ivr_fail(err, "MPI: %s failed", what);
+}
+
+int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_err *err) {
+    enum { N = STAGE_COUNT + 1 };
+    double v[N], lo[N], hi[N], sum[N];
+    memcpy(v, mine->seconds, sizeof mine->seconds);
+    v[STAGE_COUNT] = mine->cpu_seconds;
+    int ranks;
+    MPI_Comm_size(comm, &ranks);
+    if (stats_mpi(MPI_Allreduce(v, lo, N, MPI_DOUBLE, MPI_MIN, comm), "stats min", err) ||
+        stats_mpi(MPI_Allreduce(v, hi, N, MPI_DOUBLE, MPI_MAX, comm), "stats max", err) ||
+        stats_mpi(MPI_Allreduce(v, sum, N, MPI_DOUBLE, MPI_SUM, comm), "stats sum", err))
+        return -1;
+    for (int i = 0; i < STAGE_COUNT; i++)
+        s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
+    s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
+    uint64_t c[5] = {mine->samples, mine->bytes_composite, mine->bytes_gather, mine->voxels,
+                     mine->volume_bytes};
+    uint64_t csum[5], cmax[5], cmin[5];
+    if (stats_mpi(MPI_Allreduce(c, csum, 5, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
+        stats_mpi(MPI_Allreduce(c, cmax, 5, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
+        stats_mpi(MPI_Allreduce(c, cmin, 5, MPI_UINT64_T, MPI_MIN, comm), "stats min", err))
+        return -1;
+    s->samples = csum[0];
+    s->composite_total = csum[1], s->composite_max = cmax[1];
+    s->gather_total = csum[2], s->gather_max = cmax[2];
+    s->voxels_min = cmin[3], s->voxels_max = cmax[3];
+    s->volume_bytes_min = cmin[4], s->volume_bytes_max = cmax[4];
+    stats_spread r = s->stage[STAGE_RENDER];
+    s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
+    return 0;
+}
+
+static cJSON *stats_spread_json(stats_spread v) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, "min", v.min);
+    cJSON_AddNumberToObject(o, "mean", v.mean);
+    cJSON_AddNumberToObject(o, "max", v.max);
+    return o;
+}
+
+static cJSON *stats_pair(const char *a, double va, const char *b, double vb) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, a, va);
+    cJSON_AddNumberToObject(o, b, vb);
+    return o;
+}
+
+static cJSON *stats_json(const stats_summary *s) {
+    cJSON *root = cJSON_CreateObject();
+    cJSON_AddNumberToObject(root, "ranks", s->ranks);
+    cJSON_AddNumberToObject(root, "interleave", s->interleave);
+    cJSON_AddNumberToObject(root, "groups", s->groups);
+    cJSON_AddNumberToObject(root, "members", s->members);
+    cJSON_AddNumberToObject(root, "frames", s->frames);
+    int image[2] = {s->width, s->height};
+    cJSON_AddItemToObject(root, "image", cJSON_CreateIntArray(image, 2));
+    cJSON *vol = cJSON_AddObjectToObject(root, "volume");
+    cJSON_AddItemToObject(vol, "dims", cJSON_CreateIntArray(s->dims, 3));
+    cJSON_AddStringToObject(vol, "type", s->type ? s->type : "");
+    if (s->device)
+        cJSON_AddStringToObject(root, "device", s->device);
+    cJSON *stages = cJSON_AddObjectToObject(root, "stages");
+    for (int i = 0; i < STAGE_COUNT; i++)
+        cJSON_AddItemToObject(stages, STAGE_NAMES[i], stats_spread_json(s->stage[i]));
+    cJSON_AddItemToObject(root, "cpu_seconds", stats_spread_json(s->cpu_seconds));
+    cJSON *bytes = cJSON_AddObjectToObject(root, "bytes_sent");
+    cJSON_AddItemToObject(bytes, "composite",
+                          stats_pair("total", (double)s->composite_total, "max_rank",
+                                     (double)s->composite_max));
+    cJSON_AddItemToObject(
+        bytes, "gather",
+        stats_pair("total", (double)s->gather_total, "max_rank", (double)s->gather_max));
+    cJSON_AddItemToObject(root, "voxels_per_rank",
+                          stats_pair("min", (double)s->voxels_min, "max", (double)s->voxels_max));
+    cJSON_AddItemToObject(root, "volume_bytes_per_rank",
+                          stats_pair("min", (double)s->volume_bytes_min, "max",
+                                     (double)s->volume_bytes_max));
+    cJSON_AddNumberToObject(root, "samples", (double)s->samples);
+    cJSON_AddNumberToObject(root, "load_imbalance", s->load_imbalance);
+    double render = s->stage[STAGE_RENDER].max;
+    cJSON_AddNumberToObject(root, "samples_per_second", render > 0 ? s->samples / render : 0);
+    if (s->layout_json) {
+        cJSON *layout = cJSON_Parse(s->layout_json);
+        if (layout)
+            cJSON_AddItemToObject(root, "layout", layout);
+    }
+    return root;
+}
+
+int stats_write_json(const char *path, const stats_summary *s, ivr_err *err) {
+    cJSON *root = stats_json(s);
+    char *text = cJSON_Print(root);
+    cJSON_Delete(root);
+    if (!text)
+        return ivr_fail(err, "%s: out of memory formatting statistics", path);
+    char tmp[4096];
+    snprintf(tmp, sizeof tmp, "%s.tmp.%ld", path, (long)getpid());
+    FILE *f = fopen(tmp, "w");
+    int bad = !f || fputs(text, f) < 0 || fputc('\n', f) < 0;
+    if (f)
+        bad |= fclose(f) != 0;
+    free(text);
+    if (bad || rename(tmp, path) != 0) {
+        remove(tmp);
+        return ivr_fail(err, "%s: cannot write the statistics", path);
+    }
+    return 0;
+}
+
+void stats_print_table(FILE *out, const stats_summary *s) {
+    fprintf(out, "ivr: %d rank(s), interleave %d (%d groups x %d members), %d frame(s), %dx%d\n",
+            s->ranks, s->interleave, s->groups, s->members, s->frames, s->width, s->height);
+    fprintf(out, "  volume %dx%dx%d %s%s%s\n", s->dims[0], s->dims[1], s->dims[2],
+            s->type ? s->type : "", s->device ? ", device " : "", s->device ? s->device : "");
+    fprintf(out, "  %-10s %10s %10s %10s\n", "stage", "min s", "mean s", "max s");
+    for (int i = 0; i < STAGE_COUNT; i++)
+        fprintf(out, "  %-10s %10.4f %10.4f %10.4f\n", STAGE_NAMES[i], s->stage[i].min,
+                s->stage[i].mean, s->stage[i].max);
+    fprintf(out, "  %-10s %10.4f %10.4f %10.4f\n", "cpu", s->cpu_seconds.min, s->cpu_seconds.mean,
+            s->cpu_seconds.max);
+    double render = s->stage[STAGE_RENDER].max;
+    fprintf(out, "  samples %llu (%.1f M/s over the slowest rank's render time)\n",
+            (unsigned long long)s->samples, render > 0 ? s->samples / render / 1e6 : 0.0);
+    fprintf(out, "  bytes sent: composite %llu (max/rank %llu), gather %llu (max/rank %llu)\n",
+            (unsigned long long)s->composite_total, (unsigned long long)s->composite_max,
+            (unsigned long long)s->gather_total, (unsigned long long)s->gather_max);
+    fprintf(out, "  held per rank: voxels %llu..%llu, bytes %llu..%llu; load imbalance %.3f\n",
+            (unsigned long long)s->voxels_min, (unsigned long long)s->voxels_max,
+            (unsigned long long)s->volume_bytes_min, (unsigned long long)s->volume_bytes_max,
+            s->load_imbalance);
+}

@@ -1,0 +1,70 @@
+/* Statistics: each rank measures its own seconds per stage and counts; the
+ * reduction gives min / mean / max over ranks (DESIGN.md, Command line and
+ * statistics), written as one JSON object or printed as a table. */
+#ifndef IVR_STATS_H
+#define IVR_STATS_H
+
+#include <mpi.h>
+#include <stdint.h>
+#include <stdio.h>
+
+#include "error.h"
+
+typedef enum {
+    STAGE_LOAD,
+    STAGE_UPLOAD,
+    STAGE_RENDER,
+    STAGE_READBACK,
+    STAGE_COMPOSITE,
+    STAGE_CONVERT,
+    STAGE_GATHER,
+    STAGE_REARRANGE,
+    STAGE_WRITE,
+    STAGE_TOTAL,
+    STAGE_COUNT
+} stats_stage;
+
+typedef struct {
+    double seconds[STAGE_COUNT]; /* wall seconds, per-frame stages summed over frames */
+    double cpu_seconds;          /* process CPU time of the rank */
+    uint64_t samples;
+    uint64_t bytes_composite, bytes_gather;
+    uint64_t voxels, volume_bytes; /* held by this rank */
+} stats_rank;
+
+typedef struct {
+    double min, mean, max;
+} stats_spread;
+
+typedef struct {
+    int ranks, interleave, groups, members, frames;
+    int width, height;
+    int dims[3];
+    const char *type;
+    const char *device;
+    stats_spread stage[STAGE_COUNT];
+    stats_spread cpu_seconds;
+    uint64_t samples;
+    uint64_t composite_total, composite_max, gather_total, gather_max;
+    uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
+    double load_imbalance; /* (max - mean) / max of render seconds */
+    const char *layout_json; /* optional JSON text describing the layout, or NULL */
+} stats_summary;
+
+const char *stats_stage_name(stats_stage stage);
+
+/* Collective over comm: fills the spreads and totals of summary (the run
+ * description fields are the caller's) on every rank. */
+int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *summary, ivr_err *err);
+
+/* Writes the JSON object to path (temporary name, then renamed). */
+int stats_write_json(const char *path, const stats_summary *s, ivr_err *err);
+
+/* The same as a short table. */
+void stats_print_table(FILE *out, const stats_summary *s);
+
+/* Seconds of a monotonic clock, and the process's CPU seconds. */
+double stats_now(void);
+double stats_cpu_seconds(void);
+
+#endif
