@@ -28,11 +28,14 @@ typedef struct {
     float *rgba; /* entries*4 floats, owned */
 } tf_table;
 
-/* Loads `spec`: a preset name (see tf_preset_names), a text file, or a
- * ParaView JSON preset (by .json extension or a leading '[' / '{'). */
-int tf_load(const char *spec, tf_function *tf, ivr_err *err);
+/* Loads `spec`: a preset name (see tf_preset_names), a text file (values in
+ * data units), or a ParaView JSON preset (by .json extension or a leading
+ * '[' / '{'). Presets and JSON presets are stretched over the data range
+ * [lo, hi], as ParaView does when it applies a preset; text files are not. */
+int tf_load(const char *spec, double lo, double hi, tf_function *tf, ivr_err *err);
 int tf_parse_text(const char *text, const char *name, tf_function *tf, ivr_err *err);
-int tf_parse_paraview_json(const char *text, const char *name, tf_function *tf, ivr_err *err);
+int tf_parse_paraview_json(const char *text, const char *name, double lo, double hi,
+                           tf_function *tf, ivr_err *err);
 /* Preset scaled to a data range: presets are defined on [0,1] and stretched
  * over [lo, hi] (the type's range for integers, the data range for floats). */
 int tf_preset(const char *name, double lo, double hi, tf_function *tf, ivr_err *err);
