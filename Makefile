@@ -12,7 +12,7 @@ EXTRA_LIBS := -lteem -lm
 
 WARN := -Wall -Wextra -Werror
 BASE_CFLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -DCL_TARGET_OPENCL_VERSION=120 \
-               -Ihost -Ibuild/gen $(WARN) $(PKG_CFLAGS)
+               -Ihost -Ibuild/gen -Itests/kernel $(WARN) $(PKG_CFLAGS)
 OPT_CFLAGS := -O2 -g
 SAN_CFLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 
@@ -57,6 +57,11 @@ ivr: build/opt/ivr
 build/opt/tests/%: build/opt/tests/%.o build/opt/libivr.a
 	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
 build/asan/tests/%: build/asan/tests/%.o build/asan/libivr.a
+	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
+# Kernel tests compare the device with the C reference renderer.
+build/opt/tests/kernel/%: build/opt/tests/kernel/%.o build/opt/tests/kernel/reference.o build/opt/libivr.a
+	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
+build/asan/tests/kernel/%: build/asan/tests/kernel/%.o build/asan/tests/kernel/reference.o build/asan/libivr.a
 	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
 
 -include tools/*.mk tests/*.mk

@@ -1,0 +1,379 @@
+#include "layout.h"
+
+#include <math.h>
+#include <string.h>
+
+/* A k-d region in cells, [lo, hi) per axis. */
+typedef struct {
+    int lo[3], hi[3];
+} kd_region;
+
+static int is_power_of_two(int n) {
+    return n >= 1 && (n & (n - 1)) == 0;
+}
+
+static int log2_int(int n) {
+    int k = 0;
+    while ((1 << k) < n)
+        k++;
+    return k;
+}
+
+static int floor_div(int a, int b) { /* b > 0 */
+    return a >= 0 ? a / b : -((-a + b - 1) / b);
+}
+
+static int ceil_div(int a, int b) { /* b > 0 */
+    return -floor_div(-a, b);
+}
+
+static int min_int(int a, int b) {
+    return a < b ? a : b;
+}
+
+static int max_int(int a, int b) {
+    return a > b ? a : b;
+}
+
+/* Bit b of the local ID moves the member along axis b % 3 (x, y, z, x, ...);
+ * the first bit given to an axis is the least significant of its offset. */
+static void lattice_bits(int interleave, int local, int stride[3], int offset[3]) {
+    for (int a = 0; a < 3; a++) {
+        stride[a] = 1;
+        offset[a] = 0;
+    }
+    for (int b = 0; b < interleave; b++) {
+        int a = b % 3;
+        offset[a] += ((local >> b) & 1) * stride[a];
+        stride[a] *= 2;
+    }
+}
+
+/* The same for screen axes, alternating from first_axis. */
+static void pixel_bits(int interleave, int local, int first_axis, int stride[2], int offset[2]) {
+    stride[0] = stride[1] = 1;
+    offset[0] = offset[1] = 0;
+    for (int b = 0; b < interleave; b++) {
+        int a = (first_axis + b) % 2;
+        offset[a] += ((local >> b) & 1) * stride[a];
+        stride[a] *= 2;
+    }
+}
+
+static kd_region kd_root(const ivr_layout *lay) {
+    kd_region r;
+    for (int a = 0; a < 3; a++) {
+        r.lo[a] = 0;
+        r.hi[a] = lay->dims[a] - 1;
+    }
+    return r;
+}
+
+/* Longest axis in cells; ties go to the lowest axis index. */
+static int kd_axis(const kd_region *r) {
+    int best = 0;
+    for (int a = 1; a < 3; a++)
+        if (r->hi[a] - r->lo[a] > r->hi[best] - r->lo[best])
+            best = a;
+    return best;
+}
+
+static int kd_mid(const kd_region *r, int axis) {
+    return (r->lo[axis] + r->hi[axis]) / 2;
+}
+
+/* The half of r on side `upper` (0: [lo, mid), 1: [mid, hi)). */
+static kd_region kd_child(kd_region r, int upper) {
+    int a = kd_axis(&r), mid = kd_mid(&r, a);
+    if (upper)
+        r.lo[a] = mid;
+    else
+        r.hi[a] = mid;
+    return r;
+}
+
+/* The node `levels` splits below the root on group's path: the root split
+ * reads the highest of the group_bits bits. */
+static kd_region kd_descend(const ivr_layout *lay, int group, int levels) {
+    kd_region r = kd_root(lay);
+    for (int l = 0; l < levels; l++)
+        r = kd_child(r, (group >> (lay->group_bits - 1 - l)) & 1);
+    return r;
+}
+
+static int check_thickness(const ivr_layout *lay, const kd_region *r, int group, ivr_err *err) {
+    const int *s = lay->lattice_stride;
+    for (int a = 0; a < 3; a++)
+        if (r->hi[a] - r->lo[a] < s[a])
+            return ivr_fail(err,
+                            "ivr: bricks too thin for their ghosts: %d groups cut the %dx%dx%d "
+                            "volume into bricks as thin as %dx%dx%d cells (group %d), fewer than "
+                            "the member lattice stride %dx%dx%d of %d members per group; use "
+                            "fewer ranks, another interleaving factor or --volume-interleave off",
+                            lay->groups, lay->dims[0], lay->dims[1], lay->dims[2],
+                            r->hi[0] - r->lo[0], r->hi[1] - r->lo[1], r->hi[2] - r->lo[2], group,
+                            s[0], s[1], s[2], lay->members);
+    return 0;
+}
+
+/* Walks the whole tree once so that every rank refuses the same layouts. */
+static int kd_check(const ivr_layout *lay, kd_region r, int depth, int prefix, ivr_err *err) {
+    if (depth == lay->group_bits)
+        return check_thickness(lay, &r, prefix, err);
+    int a = kd_axis(&r);
+    if (r.hi[a] - r.lo[a] < 2)
+        return ivr_fail(err,
+                        "ivr: more ranks than the volume can be split into: %d groups need %d "
+                        "k-d splits, but the %dx%dx%d volume comes down to a brick of %dx%dx%d "
+                        "cells that cannot be halved; use fewer ranks or a higher interleaving "
+                        "factor",
+                        lay->groups, lay->group_bits, lay->dims[0], lay->dims[1], lay->dims[2],
+                        r.hi[0] - r.lo[0], r.hi[1] - r.lo[1], r.hi[2] - r.lo[2]);
+    if (kd_check(lay, kd_child(r, 0), depth + 1, 2 * prefix, err) < 0)
+        return -1;
+    return kd_check(lay, kd_child(r, 1), depth + 1, 2 * prefix + 1, err);
+}
+
+static int check_groups(const layout_request *req, ivr_err *err) {
+    if (!is_power_of_two(req->ranks))
+        return ivr_fail(err, "ivr: %d ranks is not a power of two", req->ranks);
+    int k = log2_int(req->ranks);
+    if (req->interleave < 0 || req->interleave > k)
+        return ivr_fail(err,
+                        "ivr: interleaving factor %d is not in [0, %d]: %d ranks allow at most "
+                        "%d = log2(%d)",
+                        req->interleave, k, req->ranks, k, req->ranks);
+    return 0;
+}
+
+static int check_volume(const ivr_volume_info *vol, ivr_err *err) {
+    static const char axis_name[3] = {'x', 'y', 'z'};
+    for (int a = 0; a < 3; a++) {
+        if (vol->dims[a] < 2)
+            return ivr_fail(err, "ivr: the %dx%dx%d volume has fewer than 2 voxels along %c",
+                            vol->dims[0], vol->dims[1], vol->dims[2], axis_name[a]);
+        if (!(vol->spacing[a] > 0))
+            return ivr_fail(err, "ivr: voxel spacing %g along %c is not positive", vol->spacing[a],
+                            axis_name[a]);
+    }
+    return 0;
+}
+
+/* Whatever the view, one screen axis takes ceil(i/2) bits: both sides must
+ * hold that many strides so that every member owns at least one pixel. */
+static int check_image(const layout_request *req, ivr_err *err) {
+    int need = 1 << ((req->interleave + 1) / 2);
+    if (req->width < need || req->height < need)
+        return ivr_fail(err,
+                        "ivr: a %dx%d image is too small to interleave over %d ranks per group: "
+                        "each side needs at least %d pixels",
+                        req->width, req->height, 1 << req->interleave, need);
+    return 0;
+}
+
+int layout_init(const layout_request *req, const ivr_volume_info *vol, ivr_layout *lay,
+                ivr_err *err) {
+    if (check_groups(req, err) < 0 || check_volume(vol, err) < 0 || check_image(req, err) < 0)
+        return -1;
+    memset(lay, 0, sizeof *lay);
+    lay->ranks = req->ranks;
+    lay->interleave = req->interleave;
+    lay->members = 1 << req->interleave;
+    lay->groups = req->ranks / lay->members;
+    lay->group_bits = log2_int(lay->groups);
+    lay->volume_interleave = req->volume_interleave != 0;
+    lay->width = req->width;
+    lay->height = req->height;
+    memcpy(lay->dims, vol->dims, sizeof lay->dims);
+    memcpy(lay->spacing, vol->spacing, sizeof lay->spacing);
+    memcpy(lay->origin, vol->origin, sizeof lay->origin);
+    int offset[3];
+    lattice_bits(lay->volume_interleave ? lay->interleave : 0, 0, lay->lattice_stride, offset);
+    return kd_check(lay, kd_root(lay), 0, 0, err);
+}
+
+int layout_group_of(const ivr_layout *lay, int rank) {
+    return rank / lay->members;
+}
+
+int layout_local_of(const ivr_layout *lay, int rank) {
+    return rank % lay->members;
+}
+
+void layout_brick(const ivr_layout *lay, int group, ivr_brick *brick) {
+    kd_region r = kd_descend(lay, group, lay->group_bits);
+    memset(brick, 0, sizeof *brick);
+    brick->group = group;
+    for (int a = 0; a < 3; a++) {
+        brick->cell_lo[a] = brick->voxels.lo[a] = r.lo[a];
+        brick->cell_hi[a] = r.hi[a];
+        brick->voxels.hi[a] = r.hi[a] + 1;
+        brick->world_lo[a] = lay->origin[a] + r.lo[a] * lay->spacing[a];
+        brick->world_hi[a] = lay->origin[a] + r.hi[a] * lay->spacing[a];
+    }
+}
+
+/* One axis of a member: the lattice points covering voxels c0..c1 (the
+ * nearest at or beyond each face) plus one per side for gradients, clamped
+ * to the lattice points that exist; the source reaches each held point's
+ * tent footprint. layout_init guarantees offset <= dims - 1. */
+static void member_axis(const ivr_layout *lay, const ivr_brick *brick, int a, ivr_member *m) {
+    int s = m->stride[a], o = m->offset[a], n = lay->dims[a];
+    int last = (n - 1 - o) / s;
+    int lo = max_int(floor_div(brick->cell_lo[a] - o, s) - 1, 0);
+    int hi = min_int(ceil_div(brick->cell_hi[a] - o, s) + 1, last);
+    m->lattice_lo[a] = lo;
+    m->held_dims[a] = hi - lo + 1;
+    m->first_voxel[a] = o + s * lo;
+    m->world_origin[a] = lay->origin[a] + m->first_voxel[a] * lay->spacing[a];
+    m->world_spacing[a] = s * lay->spacing[a];
+    m->source.lo[a] = max_int(m->first_voxel[a] - (s - 1), 0);
+    m->source.hi[a] = min_int(o + s * hi + (s - 1), n - 1) + 1;
+}
+
+void layout_member(const ivr_layout *lay, int group, int local, ivr_member *member) {
+    ivr_brick brick;
+    layout_brick(lay, group, &brick);
+    memset(member, 0, sizeof *member);
+    member->local = local;
+    lattice_bits(lay->volume_interleave ? lay->interleave : 0, local, member->stride,
+                 member->offset);
+    member->held_voxels = 1;
+    member->step_scale = 1;
+    for (int a = 0; a < 3; a++) {
+        member_axis(lay, &brick, a, member);
+        member->held_voxels *= (size_t)member->held_dims[a];
+        member->step_scale = max_int(member->step_scale, member->stride[a]);
+    }
+}
+
+/* Screen rectangle of a world box's corners; 0 if one is behind the eye. */
+static int project_box(const ivr_camera *cam, const double lo[3], const double hi[3],
+                       ivr_screen_rect *r) {
+    r->x0 = r->y0 = INFINITY;
+    r->x1 = r->y1 = -INFINITY;
+    for (int c = 0; c < 8; c++) {
+        double p[3], x, y;
+        for (int a = 0; a < 3; a++)
+            p[a] = (c >> a) & 1 ? hi[a] : lo[a];
+        if (!camera_project(cam, p, &x, &y))
+            return 0;
+        r->x0 = fmin(r->x0, x);
+        r->x1 = fmax(r->x1, x);
+        r->y0 = fmin(r->y0, y);
+        r->y1 = fmax(r->y1, y);
+    }
+    return 1;
+}
+
+void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen_rect *rect) {
+    double lo[3], hi[3], w = lay->width, h = lay->height;
+    for (int a = 0; a < 3; a++) {
+        lo[a] = lay->origin[a];
+        hi[a] = lay->origin[a] + (lay->dims[a] - 1) * lay->spacing[a];
+    }
+    if (!project_box(cam, lo, hi, rect)) {
+        *rect = (ivr_screen_rect){0, w, 0, h};
+        return;
+    }
+    rect->x0 = fmin(fmax(rect->x0, 0), w);
+    rect->x1 = fmin(fmax(rect->x1, 0), w);
+    rect->y0 = fmin(fmax(rect->y0, 0), h);
+    rect->y1 = fmin(fmax(rect->y1, 0), h);
+}
+
+static int pixel_first_axis(const ivr_layout *lay, const ivr_camera *cam) {
+    ivr_screen_rect r;
+    layout_volume_rect(lay, cam, &r);
+    return r.x1 - r.x0 >= r.y1 - r.y0 ? 0 : 1;
+}
+
+static void fill_pixels(const ivr_layout *lay, int first_axis, int local, ivr_pixels *p) {
+    memset(p, 0, sizeof *p);
+    p->local = local;
+    p->first_axis = first_axis;
+    pixel_bits(lay->interleave, local, first_axis, p->stride, p->offset);
+    p->compact[0] = ceil_div(lay->width - p->offset[0], p->stride[0]);
+    p->compact[1] = ceil_div(lay->height - p->offset[1], p->stride[1]);
+}
+
+void layout_pixels(const ivr_layout *lay, const ivr_camera *cam, int local, ivr_pixels *pixels) {
+    fill_pixels(lay, pixel_first_axis(lay, cam), local, pixels);
+}
+
+/* Compact pixels u whose centre stride*u + offset + 0.5 lies in [lo, hi],
+ * padded by one per side and clamped to [0, count); 0 if none. Computed in
+ * double so that far-off projections cannot overflow an int. */
+static int compact_span(double lo, double hi, int stride, int offset, int count, int *u0, int *u1) {
+    double a = ceil((lo - offset - 0.5) / stride) - 1;
+    double b = floor((hi - offset - 0.5) / stride) + 2;
+    a = fmax(a, 0);
+    b = fmin(b, count);
+    if (!(a < b))
+        return 0;
+    *u0 = (int)a;
+    *u1 = (int)b;
+    return 1;
+}
+
+void layout_brick_rect(const ivr_camera *cam, const ivr_pixels *pixels, const ivr_brick *brick,
+                       ivr_rect *rect) {
+    ivr_screen_rect s;
+    *rect = (ivr_rect){0, pixels->compact[0], 0, pixels->compact[1]};
+    if (!project_box(cam, brick->world_lo, brick->world_hi, &s))
+        return;
+    if (!compact_span(s.x0, s.x1, pixels->stride[0], pixels->offset[0], pixels->compact[0],
+                      &rect->u0, &rect->u1) ||
+        !compact_span(s.y0, s.y1, pixels->stride[1], pixels->offset[1], pixels->compact[1],
+                      &rect->v0, &rect->v1))
+        *rect = (ivr_rect){0, 0, 0, 0};
+}
+
+/* Rays travel from low to high along the axis when the view direction's
+ * component is positive (orthographic), or start below the plane
+ * (perspective): then the lower half is met first. */
+static int lower_in_front(const ivr_camera *cam, int axis, double plane) {
+    return cam->perspective ? cam->eye[axis] < plane : cam->forward[axis] > 0;
+}
+
+void layout_schedule(const ivr_layout *lay, const ivr_camera *cam, int rank, ivr_schedule *sched) {
+    memset(sched, 0, sizeof *sched);
+    int g = layout_group_of(lay, rank);
+    sched->group = g;
+    sched->local = layout_local_of(lay, rank);
+    sched->stages = lay->group_bits;
+    for (int s = 0; s < sched->stages; s++) {
+        /* The pair differs first in bit s: their common node sits s + 1
+         * levels above the bricks. */
+        kd_region node = kd_descend(lay, g, lay->group_bits - 1 - s);
+        int a = kd_axis(&node);
+        sched->partner_group[s] = g ^ (1 << s);
+        sched->partner_rank[s] = sched->partner_group[s] * lay->members + sched->local;
+        sched->axis[s] = a;
+        sched->plane[s] = lay->origin[a] + kd_mid(&node, a) * lay->spacing[a];
+        sched->front_low[s] = lower_in_front(cam, a, sched->plane[s]);
+        sched->self_front[s] = sched->front_low[s] == !((g >> s) & 1);
+    }
+}
+
+void layout_summary(const ivr_layout *lay, const ivr_camera *cam, ivr_layout_summary *summary) {
+    memset(summary, 0, sizeof *summary);
+    summary->ranks = lay->ranks;
+    summary->interleave = lay->interleave;
+    summary->groups = lay->groups;
+    summary->members = lay->members;
+    summary->volume_interleave = lay->volume_interleave;
+    memcpy(summary->lattice_stride, lay->lattice_stride, sizeof summary->lattice_stride);
+    summary->pixel_first_axis = pixel_first_axis(lay, cam);
+    summary->listed = min_int(lay->members, IVR_LAYOUT_SUMMARY_MEMBERS);
+    for (int m = 0; m < summary->listed; m++) {
+        int stride[3];
+        ivr_pixels p;
+        lattice_bits(lay->volume_interleave ? lay->interleave : 0, m, stride,
+                     summary->member[m].lattice_offset);
+        fill_pixels(lay, summary->pixel_first_axis, m, &p);
+        memcpy(summary->member[m].pixel_offset, p.offset, sizeof p.offset);
+        memcpy(summary->member[m].compact, p.compact, sizeof p.compact);
+        memcpy(summary->pixel_stride, p.stride, sizeof p.stride);
+    }
+}

@@ -1,0 +1,174 @@
+/* The layout stage (DESIGN.md: Ranks and groups, Object-space partition,
+ * Volume interleaving, Pixel interleaving, Compositing): who holds which
+ * part of the volume and of the image, and in which order the groups
+ * composite. Pure: no MPI, no OpenCL, no I/O; every rank computes the same
+ * answers from the same inputs, so ranks agree without talking.
+ *
+ * layout_init is the only function that can fail; it checks everything the
+ * queries rely on, so the queries below cannot fail.
+ *
+ * Deviation from DESIGN.md (Volume interleaving): the member lattice is
+ * GLOBAL. A member keeps the voxels whose index is offset + stride * j of the
+ * whole volume, not offset + stride * j counted from its brick's lower
+ * corner. Members with the same local ID in neighbouring groups then hold
+ * pieces of one consistent subsampled volume and brick seams stay invisible
+ * (with brick-relative lattices two neighbouring bricks could sample the
+ * volume on different lattices). */
+#ifndef IVR_LAYOUT_H
+#define IVR_LAYOUT_H
+
+#include <stddef.h>
+
+#include "camera.h"
+#include "error.h"
+#include "volume.h"
+
+/* Most bits of a rank number: at most 2^30 ranks, 30 compositing stages. */
+#define IVR_LAYOUT_MAX_BITS 30
+/* Local IDs listed one by one in a summary (the rest follow the same rule). */
+#define IVR_LAYOUT_SUMMARY_MEMBERS 64
+
+/* What the options ask for. */
+typedef struct {
+    int ranks;             /* N, a power of two >= 1 */
+    int interleave;        /* i in [0, log2 N] */
+    int volume_interleave; /* 1: member lattices (paper); 0: each member holds the whole brick */
+    int width, height;     /* image size in pixels */
+} layout_request;
+
+/* The checked layout, identical on every rank. Read-only for callers. */
+typedef struct {
+    int ranks, interleave;
+    int members;    /* M = 2^i ranks per group */
+    int groups;     /* G = N / M bricks */
+    int group_bits; /* log2 G: k-d levels = compositing stages */
+    int volume_interleave;
+    int width, height;
+    int dims[3];
+    double spacing[3], origin[3];
+    int lattice_stride[3]; /* s_a of every member; 1 1 1 with volume interleaving off */
+} ivr_layout;
+
+/* A group's k-d brick. It owns the cells [cell_lo, cell_hi) per axis, i.e.
+ * voxels cell_lo .. cell_hi inclusive, and takes the samples inside
+ * world_lo .. world_hi = origin + [cell_lo, cell_hi] * spacing. */
+typedef struct {
+    int group;
+    int cell_lo[3], cell_hi[3];
+    ivr_box3i voxels; /* [cell_lo, cell_hi + 1): the voxels its cells touch */
+    double world_lo[3], world_hi[3];
+} ivr_brick;
+
+/* What one member of a group holds: lattice points offset + stride * j of
+ * the volume (global lattice, see above), j = lattice_lo .. lattice_lo +
+ * held_dims - 1 per axis. Those cover the brick (one beyond a face that is
+ * off the lattice) plus one lattice point per side for central-difference
+ * gradients, clamped to lattice points inside the volume; near the volume's
+ * faces the renderer therefore clamps lattice coordinates. Each held point
+ * is the tent-filtered value (half-width stride[a] along each axis; stride 1
+ * is no filtering) of the source voxels around it. */
+typedef struct {
+    int local;
+    int stride[3], offset[3];
+    int lattice_lo[3];       /* lattice index j of held point (0,0,0) */
+    int held_dims[3];        /* lattice points held per axis */
+    int first_voxel[3];      /* volume index of held point (0,0,0): offset + stride * lattice_lo */
+    double world_origin[3];  /* world position of held point (0,0,0) */
+    double world_spacing[3]; /* stride * spacing */
+    ivr_box3i source;        /* voxels to read: each held point +-(stride - 1), clamped */
+    size_t held_voxels;      /* product of held_dims */
+    int step_scale;          /* max_a stride[a]: the member steps Delta * step_scale */
+} ivr_member;
+
+/* A member's pixel lattice: compact pixel (u, v) is screen pixel
+ * (stride[0] * u + offset[0], stride[1] * v + offset[1]). */
+typedef struct {
+    int local;
+    int first_axis; /* screen axis that took bit 0 of the local ID: 0 columns (x), 1 rows (y) */
+    int stride[2], offset[2];
+    int compact[2]; /* compact image width, height: ceil((W - o) / s) */
+} ivr_pixels;
+
+/* A continuous screen rectangle in pixel units (x right, y down). */
+typedef struct {
+    double x0, x1, y0, y1;
+} ivr_screen_rect;
+
+/* A half-open rectangle of compact pixels, u0 <= u < u1, v0 <= v < v1;
+ * all zero when empty. */
+typedef struct {
+    int u0, u1, v0, v1;
+} ivr_rect;
+
+/* Binary-swap order for one rank. Stage s pairs its group g with g ^ (1 << s)
+ * (k-d siblings deepest first); the pair's common k-d node splits axis[s] at
+ * the world plane plane[s]. front_low[s] = 1 when the groups whose bit s is 0
+ * (the lower half) are in front, the array composite_run takes; self_front[s]
+ * = 1 when this rank's own half is in front. */
+typedef struct {
+    int group, local;
+    int stages; /* log2 G */
+    int partner_group[IVR_LAYOUT_MAX_BITS];
+    int partner_rank[IVR_LAYOUT_MAX_BITS]; /* partner_group * M + local */
+    int axis[IVR_LAYOUT_MAX_BITS];
+    double plane[IVR_LAYOUT_MAX_BITS];
+    int front_low[IVR_LAYOUT_MAX_BITS];
+    int self_front[IVR_LAYOUT_MAX_BITS];
+} ivr_schedule;
+
+/* For the statistics: the whole pattern in one place. */
+typedef struct {
+    int ranks, interleave, groups, members, volume_interleave;
+    int lattice_stride[3]; /* the same for every member */
+    int pixel_first_axis;  /* 0: columns first, 1: rows first */
+    int pixel_stride[2];   /* the same for every member */
+    int listed;            /* min(members, IVR_LAYOUT_SUMMARY_MEMBERS) */
+    struct {
+        int lattice_offset[3];
+        int pixel_offset[2];
+        int compact[2];
+    } member[IVR_LAYOUT_SUMMARY_MEMBERS];
+} ivr_layout_summary;
+
+/* Checks the request against the volume and fills lay: N a power of two, i
+ * in [0, log2 N], a volume of at least 2 voxels per axis that splits into G
+ * bricks, each at least one member lattice stride thick, and an image at
+ * least as large as the pixel strides. */
+int layout_init(const layout_request *req, const ivr_volume_info *vol, ivr_layout *lay,
+                ivr_err *err);
+
+int layout_group_of(const ivr_layout *lay, int rank); /* rank / M */
+int layout_local_of(const ivr_layout *lay, int rank); /* rank % M */
+
+/* The k-d brick of group 0 <= group < G. */
+void layout_brick(const ivr_layout *lay, int group, ivr_brick *brick);
+
+/* What member `local` of `group` holds; with volume interleaving off,
+ * stride 1 and the brick plus one ghost layer (clamped) for every member. */
+void layout_member(const ivr_layout *lay, int group, int local, ivr_member *member);
+
+/* The projected bounding rectangle of the whole volume's 8 corners, clamped
+ * to the image; the whole image if a corner lies behind a perspective eye. */
+void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen_rect *rect);
+
+/* The pixel lattice of local ID `local` for this view: bits of the local ID
+ * go to screen axes alternately, starting with the longer side of the
+ * volume's rectangle (columns when wider or equal). cam must be built for
+ * lay->width x lay->height. The pattern is view-dependent: recompute it when
+ * the camera moves, and rearrange every frame with that frame's pattern. */
+void layout_pixels(const ivr_layout *lay, const ivr_camera *cam, int local, ivr_pixels *pixels);
+
+/* The compact pixels a brick's projection may cover: every compact pixel
+ * whose screen centre lies inside the projected rectangle of the brick's 8
+ * corners, padded by one compact pixel per side, clamped to the compact
+ * image; the whole compact image if a corner lies behind a perspective eye. */
+void layout_brick_rect(const ivr_camera *cam, const ivr_pixels *pixels, const ivr_brick *brick,
+                       ivr_rect *rect);
+
+/* The compositing order of `rank` for this view. */
+void layout_schedule(const ivr_layout *lay, const ivr_camera *cam, int rank, ivr_schedule *sched);
+
+/* The summary for the statistics (pixel pattern for this view). */
+void layout_summary(const ivr_layout *lay, const ivr_camera *cam, ivr_layout_summary *summary);
+
+#endif

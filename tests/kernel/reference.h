@@ -1,0 +1,24 @@
+/* A plain C ray caster with the arithmetic of kernels/raycast.cl, in single
+ * precision, one ray at a time: what the kernel tests compare the device
+ * against. No empty-space skipping: skipping must not change the image. */
+#ifndef IVR_TEST_REFERENCE_H
+#define IVR_TEST_REFERENCE_H
+
+#include <stdint.h>
+
+#include "camera.h"
+#include "render.h"
+#include "tf.h"
+
+float ref_trilinear(const render_brick *b, const float q[3]);
+void ref_gradient(const render_brick *b, const float q[3], float g[3]);
+
+/* Premultiplied RGBA of screen pixel (px, py); *samples gets the samples taken. */
+void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *cam,
+               const render_settings *s, int px, int py, float rgba[4], uint32_t *samples);
+
+/* A whole compact image, like render_frame. */
+void ref_render(const render_brick *b, const tf_table *table, const ivr_camera *cam,
+                const render_pixels *p, const render_settings *s, float *rgba, uint64_t *samples);
+
+#endif

@@ -1,0 +1,434 @@
+/* Kernel tests: the ray caster and its helpers run on the OpenCL device
+ * (PoCL here) and are compared with the C reference of the same arithmetic
+ * (tests/kernel/reference.c). Tolerances are stated per test. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "device.h"
+#include "reference.h"
+#include "render.h"
+
+static ivr_device dev;
+
+enum { NX = 41, NY = 33, NZ = 29 };
+
+/* A smooth field of two blobs in an empty margin: values 0..255. */
+static float field(int x, int y, int z) {
+    double a = pow(x - 14.0, 2) / 60 + pow(y - 15.0, 2) / 50 + pow(z - 13.0, 2) / 40;
+    double b = pow(x - 27.0, 2) / 30 + pow(y - 18.0, 2) / 45 + pow(z - 15.0, 2) / 35;
+    double v = 255 * (0.9 * exp(-a) + 0.7 * exp(-b)) - 20;
+    return (float)(v < 0 ? 0 : v > 255 ? 255 : v);
+}
+
+static void *make_voxels(ivr_voxel_type type, const int dims[3]) {
+    size_t n = (size_t)dims[0] * dims[1] * dims[2];
+    void *data = malloc(n * voxel_type_size(type));
+    for (int z = 0, i = 0; z < dims[2]; z++)
+        for (int y = 0; y < dims[1]; y++)
+            for (int x = 0; x < dims[0]; x++, i++) {
+                float v = field(x, y, z);
+                if (type == IVR_U8)
+                    ((uint8_t *)data)[i] = (uint8_t)v;
+                else if (type == IVR_U16)
+                    ((uint16_t *)data)[i] = (uint16_t)(v * 200);
+                else
+                    ((float *)data)[i] = v / 255.0f;
+            }
+    return data;
+}
+
+static render_brick whole_brick(ivr_voxel_type type, const void *data) {
+    render_brick b = {{NX, NY, NZ}, {0, 0, 0}, {1, 1.25, 0.75}, {0, 0, 0}, {0, 0, 0}, type, data};
+    for (int a = 0; a < 3; a++)
+        b.box_hi[a] = (b.dims[a] - 1) * b.spacing[a];
+    return b;
+}
+
+/* Transparent below a quarter of the range (so there is empty space to
+ * skip), then a warm ramp with opacity rising to 0.3. */
+static tf_table make_table(double lo, double hi, double step) {
+    tf_function tf = {4,
+                      {{lo + 0.0 * (hi - lo), {0, 0, 0, 0}},
+                       {lo + 0.25 * (hi - lo), {0.9, 0.5, 0.2, 0}},
+                       {lo + 0.4 * (hi - lo), {0.9, 0.5, 0.2, 0.05}},
+                       {hi, {1, 1, 1, 0.3}}}};
+    tf_table t;
+    ivr_err err;
+    assert_int_equal(tf_table_build(&tf, lo, hi, 256, step, 1.0, &t, &err), 0);
+    return t;
+}
+
+static ivr_camera make_camera(int perspective, int w, int h, const render_brick *b) {
+    camera_request r = {0};
+    r.zoom = 1.1;
+    r.fov_deg = 35;
+    r.perspective = perspective;
+    r.has_view = 1;
+    r.azimuth = 33;
+    r.elevation = 21;
+    ivr_camera cam;
+    ivr_err err;
+    double lo[3] = {0, 0, 0};
+    assert_int_equal(camera_setup(&r, lo, b->box_hi, w, h, &cam, &err), 0);
+    return cam;
+}
+
+static render_settings settings(int shade, double ert) {
+    render_settings s = {0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1};
+    return s;
+}
+
+static render_pixels full(int w, int h) {
+    render_pixels p = {1, 1, 0, 0, w, h, 0, 0, w, h};
+    return p;
+}
+
+/* Renders on the device; returns the sample count. */
+static uint64_t device_render(const render_brick *b, const tf_table *t, const ivr_camera *cam,
+                              const render_pixels *p, const render_settings *s, float *rgba) {
+    render_context *ctx;
+    render_times times = {0};
+    ivr_err err;
+    if (render_create(&dev, b, &ctx, &times, &err) || render_set_tf(ctx, t, &times, &err) ||
+        render_frame(ctx, cam, p, s, rgba, &times, &err))
+        fail_msg("render: %s", err.msg);
+    render_destroy(ctx);
+    return times.samples;
+}
+
+static double max_diff(const float *a, const float *b, size_t n) {
+    double m = 0;
+    for (size_t i = 0; i < n; i++)
+        m = fmax(m, fabs((double)a[i] - b[i]));
+    return m;
+}
+
+static int setup_device(void **state) {
+    (void)state;
+    ivr_err err;
+    if (device_open(getenv("IVR_TEST_DEVICE"), 0, &dev, &err)) {
+        fprintf(stderr, "%s\n", err.msg);
+        return -1;
+    }
+    return 0;
+}
+
+static int teardown_device(void **state) {
+    (void)state;
+    device_close(&dev);
+    return 0;
+}
+
+/* Runs probe_trilinear / probe_gradient at `n` points. */
+static void probe(const render_brick *b, const float *points, int n, float *values, float *grads) {
+    ivr_err err;
+    cl_program prog;
+    char opts[64];
+    snprintf(opts, sizeof opts, "-DVOXEL=%s",
+             b->type == IVR_U8 ? "uchar" : b->type == IVR_U16 ? "ushort" : "float");
+    const char *src[] = {"common.cl", "probe.cl"};
+    if (device_build(&dev, src, 2, opts, &prog, &err))
+        fail_msg("%s", err.msg);
+    cl_int st;
+    size_t voxels = (size_t)b->dims[0] * b->dims[1] * b->dims[2];
+    cl_mem vol = clCreateBuffer(dev.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                                voxels * voxel_type_size(b->type), (void *)b->data, &st);
+    cl_mem pts = clCreateBuffer(dev.context, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
+                                16 * (size_t)n, (void *)points, &st);
+    cl_mem out = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, 4 * (size_t)n, NULL, &st);
+    cl_mem gout = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, 16 * (size_t)n, NULL, &st);
+    cl_int4 dims = {{b->dims[0], b->dims[1], b->dims[2], 1}};
+    cl_float4 inv = {{(float)(1 / b->spacing[0]), (float)(1 / b->spacing[1]),
+                      (float)(1 / b->spacing[2]), 0}};
+    cl_kernel kt = clCreateKernel(prog, "probe_trilinear", &st);
+    cl_kernel kg = clCreateKernel(prog, "probe_gradient", &st);
+    clSetKernelArg(kt, 0, sizeof vol, &vol);
+    clSetKernelArg(kt, 1, sizeof dims, &dims);
+    clSetKernelArg(kt, 2, sizeof pts, &pts);
+    clSetKernelArg(kt, 3, sizeof out, &out);
+    clSetKernelArg(kg, 0, sizeof vol, &vol);
+    clSetKernelArg(kg, 1, sizeof dims, &dims);
+    clSetKernelArg(kg, 2, sizeof inv, &inv);
+    clSetKernelArg(kg, 3, sizeof pts, &pts);
+    clSetKernelArg(kg, 4, sizeof gout, &gout);
+    size_t global = (size_t)n;
+    assert_int_equal(clEnqueueNDRangeKernel(dev.queue, kt, 1, NULL, &global, NULL, 0, NULL, NULL), 0);
+    assert_int_equal(clEnqueueNDRangeKernel(dev.queue, kg, 1, NULL, &global, NULL, 0, NULL, NULL), 0);
+    clEnqueueReadBuffer(dev.queue, out, CL_TRUE, 0, 4 * (size_t)n, values, 0, NULL, NULL);
+    clEnqueueReadBuffer(dev.queue, gout, CL_TRUE, 0, 16 * (size_t)n, grads, 0, NULL, NULL);
+    clReleaseKernel(kt);
+    clReleaseKernel(kg);
+    cl_mem mems[] = {vol, pts, out, gout};
+    for (int i = 0; i < 4; i++)
+        clReleaseMemObject(mems[i]);
+    clReleaseProgram(prog);
+}
+
+/* Trilinear values and gradients at chosen points, inside, on faces and
+ * outside the brick (clamped), for every memory type: |device − C| ≤ 1e-5
+ * relative to the value range. Also exact at voxel centres and exact for a
+ * linear function at arbitrary points. */
+static void test_trilinear_and_gradient(void **state) {
+    (void)state;
+    ivr_voxel_type types[] = {IVR_U8, IVR_U16, IVR_F32};
+    enum { N = 64 };
+    float points[N * 4], values[N], grads[N * 4];
+    for (int i = 0; i < N; i++) {
+        points[4 * i + 0] = -1.5f + (NX + 2.0f) * (float)((i * 37) % N) / N;
+        points[4 * i + 1] = -1.5f + (NY + 2.0f) * (float)((i * 11) % N) / N;
+        points[4 * i + 2] = -1.5f + (NZ + 2.0f) * (float)((i * 23) % N) / N;
+        points[4 * i + 3] = 0;
+    }
+    points[0] = 3, points[1] = 4, points[2] = 5;     /* a voxel centre */
+    points[4] = NX - 1, points[5] = NY - 1, points[6] = NZ - 1; /* last voxel */
+    for (int t = 0; t < 3; t++) {
+        int dims[3] = {NX, NY, NZ};
+        void *data = make_voxels(types[t], dims);
+        render_brick b = whole_brick(types[t], data);
+        probe(&b, points, N, values, grads);
+        float range = types[t] == IVR_U8 ? 255 : types[t] == IVR_U16 ? 51000 : 1;
+        for (int i = 0; i < N; i++) {
+            float ref = ref_trilinear(&b, points + 4 * i), g[3];
+            ref_gradient(&b, points + 4 * i, g);
+            assert_true(fabsf(values[i] - ref) <= 1e-5f * range);
+            for (int a = 0; a < 3; a++)
+                assert_true(fabsf(grads[4 * i + a] - g[a]) <= 1e-5f * range);
+        }
+        float exact = types[t] == IVR_U8 ? (float)(uint8_t)field(3, 4, 5) : values[0];
+        assert_true(values[0] == exact);
+        free(data);
+    }
+    /* A linear function v = 2x + 3y + 5z is reproduced exactly (to rounding). */
+    int dims[3] = {NX, NY, NZ};
+    float *lin = malloc(sizeof(float) * NX * NY * NZ);
+    for (int z = 0, i = 0; z < NZ; z++)
+        for (int y = 0; y < NY; y++)
+            for (int x = 0; x < NX; x++, i++)
+                lin[i] = 2.0f * x + 3.0f * y + 5.0f * z;
+    render_brick b = whole_brick(IVR_F32, lin);
+    (void)dims;
+    float inside[4 * 4] = {1.25f, 2.5f, 3.75f, 0, 10.1f, 20.2f, 7.3f, 0, 0.5f, 0.5f, 0.5f, 0,
+                           39.9f, 31.1f, 27.6f, 0};
+    probe(&b, inside, 4, values, grads);
+    for (int i = 0; i < 4; i++) {
+        float *q = inside + 4 * i;
+        assert_true(fabsf(values[i] - (2 * q[0] + 3 * q[1] + 5 * q[2])) < 1e-3f);
+        /* interior points: world gradient = (2/sx, 3/sy, 5/sz) */
+        if (i < 2) {
+            assert_true(fabsf(grads[4 * i + 0] - 2.0f) < 1e-4f);
+            assert_true(fabsf(grads[4 * i + 1] - 3.0f / 1.25f) < 1e-4f);
+            assert_true(fabsf(grads[4 * i + 2] - 5.0f / 0.75f) < 1e-4f);
+        }
+    }
+    free(lin);
+}
+
+/* A ray through a constant volume takes n samples and composites to
+ * exactly 1 − (1 − α)^n, α the step-corrected opacity. */
+static void test_constant_volume(void **state) {
+    (void)state;
+    int dims[3] = {20, 20, 20};
+    uint8_t *data = malloc(8000);
+    memset(data, 100, 8000);
+    render_brick b = {{20, 20, 20}, {0, 0, 0}, {1, 1, 1}, {0, 0, 0}, {19, 19, 19}, IVR_U8, data};
+    (void)dims;
+    tf_function tf = {2, {{0, {1, 0.5, 0.25, 0.2}}, {255, {1, 0.5, 0.25, 0.2}}}};
+    tf_table t;
+    ivr_err err;
+    double step = 0.37;
+    assert_int_equal(tf_table_build(&tf, 0, 255, 256, step, 1.0, &t, &err), 0);
+    camera_request r = {0};
+    r.zoom = 1;
+    r.has_eye = r.has_center = 1;
+    double eye[3] = {9.5, 9.5, 100}, center[3] = {9.5, 9.5, 0};
+    memcpy(r.eye, eye, sizeof eye);
+    memcpy(r.center, center, sizeof center);
+    r.ortho_scale = 5;
+    ivr_camera cam;
+    double lo[3] = {0, 0, 0}, hi[3] = {19, 19, 19};
+    assert_int_equal(camera_setup(&r, lo, hi, 4, 4, &cam, &err), 0);
+    render_settings s = settings(0, 1.0);
+    s.step = step;
+    render_pixels p = full(4, 4);
+    float rgba[4 * 16];
+    uint64_t samples = device_render(&b, &t, &cam, &p, &s, rgba);
+    /* t from the eye plane z = 100: the box spans t in [81, 100). */
+    int n = 0;
+    for (int k = 0; k * (float)step < 100.0f; k++)
+        n += k * (float)step >= 81.0f;
+    assert_int_equal(samples, (uint64_t)n * 16);
+    double alpha = 1 - pow(1 - 0.2, step);
+    double expect = 1 - pow(1 - alpha, n);
+    for (int i = 0; i < 16; i++) {
+        assert_true(fabs(rgba[4 * i + 3] - expect) < 2e-6);
+        assert_true(fabs(rgba[4 * i + 0] - expect) < 2e-6);
+        assert_true(fabs(rgba[4 * i + 1] - 0.5 * expect) < 2e-6);
+    }
+    tf_table_free(&t);
+    free(data);
+}
+
+/* Whole images against the C reference, orthographic and perspective,
+ * shaded and not: max |device − C| ≤ 1e-4 per channel (≤ 1/255 in 8 bits). */
+static void test_matches_reference(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 48, H = 40 };
+    float *dev_img = malloc(16 * W * H), *ref_img = malloc(16 * W * H);
+    for (int persp = 0; persp < 2; persp++)
+        for (int shade = 0; shade < 2; shade++) {
+            ivr_camera cam = make_camera(persp, W, H, &b);
+            render_settings s = settings(shade, 0.99);
+            tf_table t = make_table(0, 255, s.step);
+            render_pixels p = full(W, H);
+            uint64_t dn = device_render(&b, &t, &cam, &p, &s, dev_img), rn;
+            s.skip_empty = 0;
+            ref_render(&b, &t, &cam, &p, &s, ref_img, &rn);
+            double d = max_diff(dev_img, ref_img, 4 * W * H);
+            if (d > 1e-4)
+                fail_msg("persp %d shade %d: max diff %g", persp, shade, d);
+            assert_true(dn <= rn); /* skipping only removes transparent samples */
+            double alpha = 0;
+            for (int i = 0; i < W * H; i++)
+                alpha = fmax(alpha, dev_img[4 * i + 3]);
+            assert_true(alpha > 0.5); /* the test volume is really visible */
+            tf_table_free(&t);
+        }
+    free(dev_img);
+    free(ref_img);
+    free(data);
+}
+
+/* Empty-space skipping leaves the image bit-identical and takes fewer samples. */
+static void test_skipping_is_exact(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 64, H = 64 };
+    float *a = malloc(16 * W * H), *c = malloc(16 * W * H);
+    for (int persp = 0; persp < 2; persp++) {
+        ivr_camera cam = make_camera(persp, W, H, &b);
+        render_settings s = settings(1, 0.99);
+        tf_table t = make_table(0, 255, s.step);
+        render_pixels p = full(W, H);
+        uint64_t with = device_render(&b, &t, &cam, &p, &s, a);
+        s.skip_empty = 0;
+        uint64_t without = device_render(&b, &t, &cam, &p, &s, c);
+        assert_memory_equal(a, c, 16 * W * H);
+        if (!(with < without * 0.8))
+            fail_msg("skipping took %llu of %llu samples", (unsigned long long)with,
+                     (unsigned long long)without);
+        tf_table_free(&t);
+    }
+    free(a);
+    free(c);
+    free(data);
+}
+
+/* Two bricks that share the voxel plane x = 17 take together exactly the
+ * samples of the whole, and front over back composites to the whole image. */
+static void test_adjacent_bricks(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick whole = whole_brick(IVR_U8, data);
+    enum { W = 40, H = 36, SPLIT = 17 };
+    /* brick A: voxels 0..SPLIT+1 (one ghost), box x in [0, SPLIT];
+     * brick B: voxels SPLIT-1..NX-1, box x in [SPLIT, NX-1]. */
+    int wa = SPLIT + 2, wb = NX - SPLIT + 1;
+    uint8_t *da = malloc((size_t)wa * NY * NZ), *db = malloc((size_t)wb * NY * NZ);
+    for (int z = 0; z < NZ; z++)
+        for (int y = 0; y < NY; y++) {
+            const uint8_t *row = (const uint8_t *)data + ((size_t)z * NY + y) * NX;
+            memcpy(da + ((size_t)z * NY + y) * wa, row, (size_t)wa);
+            memcpy(db + ((size_t)z * NY + y) * wb, row + SPLIT - 1, (size_t)wb);
+        }
+    render_brick a = whole, bb = whole;
+    a.dims[0] = wa, a.data = da, a.box_hi[0] = SPLIT * whole.spacing[0];
+    bb.dims[0] = wb, bb.data = db, bb.origin[0] = (SPLIT - 1) * whole.spacing[0];
+    bb.box_lo[0] = SPLIT * whole.spacing[0];
+    float *iw = malloc(16 * W * H), *ia = malloc(16 * W * H), *ib = malloc(16 * W * H);
+    for (int persp = 0; persp < 2; persp++)
+        for (int shade = 0; shade < 2; shade++) {
+            ivr_camera cam = make_camera(persp, W, H, &whole);
+            render_settings s = settings(shade, 1.0);
+            tf_table t = make_table(0, 255, s.step);
+            render_pixels p = full(W, H);
+            s.skip_empty = 0;
+            uint64_t nw = device_render(&whole, &t, &cam, &p, &s, iw);
+            uint64_t na = device_render(&a, &t, &cam, &p, &s, ia);
+            uint64_t nb = device_render(&bb, &t, &cam, &p, &s, ib);
+            assert_int_equal(na + nb, nw);
+            /* A is in front when the eye looks along +x across the plane. */
+            double plane = SPLIT * whole.spacing[0];
+            int a_front = persp ? cam.eye[0] < plane : cam.forward[0] > 0;
+            double d = 0;
+            for (int i = 0; i < W * H; i++) {
+                const float *f = a_front ? ia + 4 * i : ib + 4 * i;
+                const float *k = a_front ? ib + 4 * i : ia + 4 * i;
+                for (int c = 0; c < 4; c++)
+                    d = fmax(d, fabs(f[c] + (1 - f[3]) * k[c] - iw[4 * i + c]));
+            }
+            if (d > 1e-5)
+                fail_msg("persp %d shade %d: bricks differ from whole by %g", persp, shade, d);
+            tf_table_free(&t);
+        }
+    free(iw);
+    free(ia);
+    free(ib);
+    free(da);
+    free(db);
+    free(data);
+}
+
+/* A pixel lattice (stride 2x3, offset 1,2) renders exactly those pixels of
+ * the full image, and only the rectangle asked for. */
+static void test_pixel_lattice(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 30, H = 31 };
+    ivr_camera cam = make_camera(1, W, H, &b);
+    render_settings s = settings(1, 0.99);
+    tf_table t = make_table(0, 255, s.step);
+    float *fullimg = malloc(16 * W * H);
+    render_pixels p = full(W, H);
+    device_render(&b, &t, &cam, &p, &s, fullimg);
+    int cw = (W - 1 + 1) / 2, ch = (H - 2 + 2) / 3;
+    render_pixels lp = {2, 3, 1, 2, cw, ch, 2, 1, cw - 1, ch};
+    float *img = malloc(16 * (size_t)cw * ch);
+    device_render(&b, &t, &cam, &lp, &s, img);
+    for (int v = 0; v < ch; v++)
+        for (int u = 0; u < cw; u++) {
+            const float *got = img + 4 * ((size_t)v * cw + u);
+            int inside = u >= lp.u0 && u < lp.u1 && v >= lp.v0 && v < lp.v1;
+            const float *want = fullimg + 4 * ((size_t)(3 * v + 2) * W + 2 * u + 1);
+            for (int c = 0; c < 4; c++)
+                assert_true(got[c] == (inside ? want[c] : 0.0f));
+        }
+    tf_table_free(&t);
+    free(fullimg);
+    free(img);
+    free(data);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_trilinear_and_gradient), cmocka_unit_test(test_constant_volume),
+        cmocka_unit_test(test_matches_reference),      cmocka_unit_test(test_skipping_is_exact),
+        cmocka_unit_test(test_adjacent_bricks),        cmocka_unit_test(test_pixel_lattice),
+    };
+    return cmocka_run_group_tests(tests, setup_device, teardown_device);
+}
