@@ -22,8 +22,8 @@ GEN_SRC := build/gen/kernels_embedded.c
 
 # Tools and test groups register themselves in fragments (tools/*.mk, tests/*.mk).
 TOOLS :=
-TEST_PROGRAMS := $(basename $(notdir $(wildcard tests/unit/test_*.c tests/kernel/test_*.c)))
 
+.SECONDARY:
 .PHONY: all deps demo check check-normal check-asan bench install clean format datasets
 all: ivr $(TOOLS)
 
@@ -58,15 +58,19 @@ build/opt/tests/%: build/opt/tests/%.o build/opt/libivr.a
 	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
 build/asan/tests/%: build/asan/tests/%.o build/asan/libivr.a
 	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
-# Kernel tests compare the device with the C reference renderer.
-build/opt/tests/kernel/%: build/opt/tests/kernel/%.o build/opt/tests/kernel/reference.o build/opt/libivr.a
-	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
-build/asan/tests/kernel/%: build/asan/tests/kernel/%.o build/asan/tests/kernel/reference.o build/asan/libivr.a
-	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
+# Kernel and end-to-end tests compare with the C reference renderer.
+define REFERENCE_TESTS
+build/$(1)/tests/$(2)/%: build/$(1)/tests/$(2)/%.o build/$(1)/tests/kernel/reference.o build/$(1)/libivr.a
+	$$(CC) $(3) $$^ $$(LINK_LIBS) -o $$@
+endef
+$(eval $(call REFERENCE_TESTS,opt,kernel,$(OPT_CFLAGS)))
+$(eval $(call REFERENCE_TESTS,opt,e2e,$(OPT_CFLAGS)))
+$(eval $(call REFERENCE_TESTS,asan,kernel,$(SAN_CFLAGS)))
+$(eval $(call REFERENCE_TESTS,asan,e2e,$(SAN_CFLAGS)))
 
 -include tools/*.mk tests/*.mk
 
-TEST_BINS = $(patsubst tests/%.c,build/$(1)/tests/%,$(wildcard tests/unit/test_*.c tests/kernel/test_*.c))
+TEST_BINS = $(patsubst tests/%.c,build/$(1)/tests/%,$(wildcard tests/unit/test_*.c tests/kernel/test_*.c tests/e2e/test_*.c))
 check: check-normal check-asan
 check-normal: build/opt/ivr $(call TEST_BINS,opt) $(patsubst %,build/opt/%,$(TOOLS))
 	sh tests/run-tests.sh build/opt
@@ -76,7 +80,8 @@ check-asan: build/asan/ivr $(call TEST_BINS,asan) $(patsubst %,build/asan/%,$(TO
 deps:
 	sh tools/install-deps.sh
 
-demo: ivr
+demo: deps
+	$(MAKE) all
 	sh tools/demo.sh
 
 bench: ivr

@@ -1,48 +1,61 @@
-/* ivr: the driver. Parses the options, agrees on errors across ranks, and
- * runs the pipeline of DESIGN.md: load once, then per frame render,
- * composite, convert, gather, rearrange and write. */
+/* ivr: the driver. Parses the options, agrees on every error across ranks
+ * before anyone waits on a peer, and runs the pipeline of DESIGN.md: layout
+ * and load once, then per frame render, composite, convert, gather,
+ * rearrange and write. One rank is the same pipeline with one group. */
 #include <mpi.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <unistd.h>
 
 #include "camera.h"
+#include "composite.h"
 #include "device.h"
+#include "gather.h"
 #include "image.h"
+#include "layout.h"
+#include "load.h"
 #include "options.h"
 #include "render.h"
 #include "stats.h"
 #include "tf.h"
 #include "volume.h"
 
-#define IVR_VERSION "0.1.0"
+#define IVR_VERSION "0.2.0"
 
 typedef struct {
     ivr_options opt;
     ivr_volume_info info;
-    int rank, ranks;
+    int rank, ranks, rank_on_node;
+    ivr_layout lay;
+    int group, local;
+    ivr_brick brick;
+    ivr_member member;
     void *voxels;
-    render_brick brick;
+    render_brick rbrick;
     double world_lo[3], world_hi[3];
     double value_lo, value_hi; /* data range the presets stretch over */
+    double step;               /* this member's sample step (world units) */
     ivr_device dev;
     int dev_open;
     render_context *render;
     tf_table table;
-    stats_rank stats;
+    MPI_Comm peers; /* the ranks with this rank's local ID, ordered by group */
+    composite_ctx comp;
+    gather_ctx gath;
+    int pattern_axis; /* first axis of the pixel pattern the contexts were made for */
     float *rgba;
-    uint8_t *rgb;
+    stats_rank stats;
 } ivr_run;
 
 /* Every rank reports whether it failed; all fail together so nobody waits
- * on a peer that has given up. Rank 0 prints the first message. */
+ * on a peer that has given up. Rank 0 prints the first failure's message. */
 static int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
-    int any = 0, first = failed ? run->rank : run->ranks;
+    int any = 0, first = failed ? run->rank : run->ranks, who = 0;
     MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
     if (!any)
         return 0;
-    int who = 0;
     MPI_Allreduce(&first, &who, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
     char msg[IVR_ERR_LEN];
     if (run->rank == who)
@@ -73,52 +86,83 @@ static int ivr_check_output(ivr_run *run, ivr_err *err) {
     return image_check_writable(out, err);
 }
 
-static void ivr_value_range(ivr_run *run, size_t voxels) {
-    if (run->brick.type == IVR_U8) {
-        run->value_lo = 0, run->value_hi = 255;
-        return;
+/* Ranks on one node share its cores: each gets cores / ranks-on-node PoCL
+ * threads (unless the user set POCL_MAX_PTHREAD_COUNT), which must happen
+ * before the OpenCL platform is first queried. */
+static void ivr_share_node(ivr_run *run) {
+    MPI_Comm node;
+    int node_ranks = 1;
+    MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, run->rank, MPI_INFO_NULL, &node);
+    MPI_Comm_size(node, &node_ranks);
+    MPI_Comm_rank(node, &run->rank_on_node);
+    MPI_Comm_free(&node);
+    long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    long threads = cores / node_ranks > 0 ? cores / node_ranks : 1;
+    char text[32];
+    snprintf(text, sizeof text, "%ld", threads);
+    setenv("POCL_MAX_PTHREAD_COUNT", text, 0);
+}
+
+static int ivr_make_layout(ivr_run *run, ivr_err *err) {
+    layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave,
+                          run->opt.width, run->opt.height};
+    if (layout_init(&req, &run->info, &run->lay, err))
+        return -1;
+    run->group = layout_group_of(&run->lay, run->rank);
+    run->local = layout_local_of(&run->lay, run->rank);
+    layout_brick(&run->lay, run->group, &run->brick);
+    layout_member(&run->lay, run->group, run->local, &run->member);
+    for (int a = 0; a < 3; a++) {
+        run->world_lo[a] = run->info.origin[a];
+        run->world_hi[a] = run->info.origin[a] + (run->info.dims[a] - 1) * run->info.spacing[a];
     }
+    run->step = run->opt.step * min3(run->info.spacing) * run->member.step_scale;
+    return 0;
+}
+
+/* The data range over all ranks: the type's range for 8-bit data. */
+static void ivr_value_range(ivr_run *run) {
     double lo = 1e300, hi = -1e300;
-    for (size_t i = 0; i < voxels; i++) {
-        double v = run->brick.type == IVR_U16 ? ((uint16_t *)run->voxels)[i]
-                                              : ((float *)run->voxels)[i];
-        lo = v < lo ? v : lo;
-        hi = v > hi ? v : hi;
+    if (run->rbrick.type == IVR_U8) {
+        lo = 0, hi = 255;
+    } else {
+        for (size_t i = 0; i < run->member.held_voxels; i++) {
+            double v = run->rbrick.type == IVR_U16 ? ((uint16_t *)run->voxels)[i]
+                                                   : ((float *)run->voxels)[i];
+            lo = v < lo ? v : lo;
+            hi = v > hi ? v : hi;
+        }
     }
+    MPI_Allreduce(MPI_IN_PLACE, &lo, 1, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
+    MPI_Allreduce(MPI_IN_PLACE, &hi, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
     run->value_lo = lo;
     run->value_hi = hi > lo ? hi : lo + 1;
 }
 
-/* One rank holds the whole volume; every voxel is its own brick. */
 static int ivr_load(ivr_run *run, ivr_err *err) {
-    ivr_volume_info *info = &run->info;
-    ivr_box3i box = {{0, 0, 0}, {info->dims[0], info->dims[1], info->dims[2]}};
-    size_t voxels = box_voxels(&box);
-    ivr_voxel_type mem = voxel_memory_type(info->type);
-    run->voxels = malloc(voxels * voxel_type_size(mem));
-    if (!run->voxels)
-        return ivr_fail(err, "%s: out of memory for %zu voxels", run->opt.volume, voxels);
-    if (volume_read_box(info, &box, run->voxels, err))
+    load_stats ls = {0};
+    if (load_member(MPI_COMM_WORLD, &run->info, &run->lay, &run->member, run->opt.tent_filter,
+                    &run->voxels, &ls, err))
         return -1;
-    render_brick *b = &run->brick;
+    render_brick *b = &run->rbrick;
     for (int a = 0; a < 3; a++) {
-        b->dims[a] = info->dims[a];
-        b->origin[a] = info->origin[a];
-        b->spacing[a] = info->spacing[a];
-        run->world_lo[a] = b->box_lo[a] = info->origin[a];
-        run->world_hi[a] = b->box_hi[a] = info->origin[a] + (info->dims[a] - 1) * info->spacing[a];
+        b->dims[a] = run->member.held_dims[a];
+        b->origin[a] = run->member.world_origin[a];
+        b->spacing[a] = run->member.world_spacing[a];
+        b->box_lo[a] = run->brick.world_lo[a];
+        b->box_hi[a] = run->brick.world_hi[a];
     }
-    b->type = mem;
+    b->type = voxel_memory_type(run->info.type);
     b->data = run->voxels;
-    run->stats.voxels = voxels;
-    run->stats.volume_bytes = voxels * voxel_type_size(mem);
-    ivr_value_range(run, voxels);
+    run->stats.voxels = run->member.held_voxels;
+    run->stats.volume_bytes = run->member.held_voxels * voxel_type_size(b->type);
     return 0;
 }
 
 /* The table covers the transfer function's control points (it is constant
- * outside them, as the clamped lookup is); 256 entries for 8-bit data. */
-static int ivr_prepare_tf(ivr_run *run, double step, ivr_err *err) {
+ * outside them, as the clamped lookup is); 256 entries for 8-bit data. The
+ * opacity is corrected for this member's step. */
+static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
     tf_function *tf = malloc(sizeof *tf);
     if (!tf)
         return ivr_fail(err, "out of memory");
@@ -127,39 +171,35 @@ static int ivr_prepare_tf(ivr_run *run, double step, ivr_err *err) {
     if (rc == 0) {
         double lo = tf->points[0].value, hi = tf->points[tf->count - 1].value;
         int entries = 4096;
-        if (run->brick.type == IVR_U8)
+        if (run->rbrick.type == IVR_U8)
             lo = 0, hi = 255, entries = 256;
         if (!(hi > lo))
             hi = lo + 1;
         double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : min3(run->info.spacing);
-        rc = tf_table_build(tf, lo, hi, entries, step, unit, &run->table, err);
+        rc = tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err);
     }
     free(tf);
     return rc;
 }
 
-static int ivr_setup(ivr_run *run, ivr_err *err) {
-    double t0 = stats_now();
-    if (volume_read_header(run->opt.volume, &run->info, err) || ivr_check_output(run, err) ||
-        ivr_load(run, err))
+/* Header, layout and output checks: everything that can be refused before
+ * any rank reads data. */
+static int ivr_plan(ivr_run *run, ivr_err *err) {
+    if (volume_read_header(run->opt.volume, &run->info, err) || ivr_check_output(run, err))
         return -1;
-    run->stats.seconds[STAGE_LOAD] = stats_now() - t0;
-    double step = run->opt.step * min3(run->info.spacing);
-    if (ivr_prepare_tf(run, step, err))
-        return -1;
-    if (device_open(run->opt.device, 0, &run->dev, err))
+    return ivr_make_layout(run, err);
+}
+
+static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
+    ivr_value_range(run);
+    if (ivr_prepare_tf(run, err) || device_open(run->opt.device, run->rank_on_node, &run->dev, err))
         return -1;
     run->dev_open = 1;
     render_times times = {0};
-    if (render_create(&run->dev, &run->brick, &run->render, &times, err) ||
+    if (render_create(&run->dev, &run->rbrick, &run->render, &times, err) ||
         render_set_tf(run->render, &run->table, &times, err))
         return -1;
     run->stats.seconds[STAGE_UPLOAD] = times.upload;
-    size_t pixels = (size_t)run->opt.width * run->opt.height;
-    run->rgba = malloc(pixels * 16);
-    run->rgb = malloc(pixels * 3);
-    if (!run->rgba || !run->rgb)
-        return ivr_fail(err, "out of memory for a %dx%d image", run->opt.width, run->opt.height);
     return 0;
 }
 
@@ -169,86 +209,197 @@ static void ivr_frame_path(const char *output, int frame, int frames, char *path
         snprintf(path, size, "%s", output);
         return;
     }
-    const char *dot = strrchr(output, '.');
-    const char *slash = strrchr(output, '/');
-    int stem = dot && (!slash || dot > slash) ? (int)(dot - output) : (int)strlen(output);
-    snprintf(path, size, "%.*s_%04d%s", stem, output, frame, dot && stem < (int)strlen(output) ? dot : ".png");
+    const char *dot = strrchr(output, '.'), *slash = strrchr(output, '/');
+    int has_ext = dot && (!slash || dot > slash);
+    int stem = has_ext ? (int)(dot - output) : (int)strlen(output);
+    snprintf(path, size, "%.*s_%04d%s", stem, output, frame, has_ext ? dot : ".png");
+}
+
+/* The compositing and gathering contexts depend on the pixel pattern, which
+ * follows the view: they are rebuilt only when the pattern changes. */
+static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_err *err) {
+    layout_pixels(&run->lay, cam, run->local, px);
+    if (px->first_axis == run->pattern_axis)
+        return 0;
+    if (run->pattern_axis >= 0) {
+        composite_free(&run->comp);
+        gather_free(&run->gath);
+    }
+    run->pattern_axis = -1;
+    gather_lattice lat[IVR_LAYOUT_SUMMARY_MEMBERS * 16];
+    int m = run->lay.members;
+    if (m > (int)(sizeof lat / sizeof lat[0]))
+        return ivr_fail(err, "%d members per group is more than ivr supports", m);
+    for (int l = 0; l < m; l++) {
+        ivr_pixels p;
+        layout_pixels(&run->lay, cam, l, &p);
+        lat[l] = (gather_lattice){p.stride[0], p.stride[1], p.offset[0], p.offset[1]};
+    }
+    free(run->rgba);
+    run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
+    if (!run->rgba)
+        return ivr_fail(err, "out of memory for a partial image");
+    if (composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], err))
+        return -1;
+    if (gather_init(&run->gath, MPI_COMM_WORLD, run->opt.width, run->opt.height, lat, m, err)) {
+        composite_free(&run->comp);
+        return -1;
+    }
+    run->pattern_axis = px->first_axis;
+    return 0;
+}
+
+static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pixels *px,
+                              composite_rect *bounds, ivr_err *err) {
+    const ivr_options *o = &run->opt;
+    ivr_rect r;
+    layout_brick_rect(cam, px, &run->brick, &r);
+    render_pixels rp = {px->stride[0], px->stride[1], px->offset[0], px->offset[1],
+                        px->compact[0], px->compact[1], r.u0, r.v0, r.u1, r.v1};
+    render_settings s = {run->step, o->ert, o->shade, o->ambient, o->diffuse, o->specular,
+                         o->specular_power, o->skip_empty};
+    render_times times = {0};
+    if (render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
+        return -1;
+    run->stats.seconds[STAGE_RENDER] += times.render;
+    run->stats.seconds[STAGE_READBACK] += times.readback;
+    run->stats.samples += times.samples;
+    *bounds = (composite_rect){r.u0, r.v0, r.u1, r.v1};
+    return 0;
+}
+
+/* Composite, convert, gather, rearrange; rank 0 writes the image. Collective. */
+static int ivr_finish_frame(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
+                            const char *path, ivr_err *err) {
+    ivr_schedule sched;
+    layout_schedule(&run->lay, cam, run->rank, &sched);
+    composite_result cr;
+    if (composite_run(&run->comp, run->rgba, bounds, sched.front_low, run->opt.use_bbox, &cr, err))
+        return -1;
+    run->stats.seconds[STAGE_COMPOSITE] += cr.seconds;
+    run->stats.bytes_composite += (uint64_t)cr.bytes_sent;
+    float bg[3] = {(float)run->opt.bg[0], (float)run->opt.bg[1], (float)run->opt.bg[2]};
+    gather_stats gs = {0};
+    if (gather_run(&run->gath, run->rgba, run->local, cr.region, bg, &gs, err))
+        return -1;
+    run->stats.seconds[STAGE_CONVERT] += gs.convert_s;
+    run->stats.seconds[STAGE_GATHER] += gs.gather_s;
+    run->stats.seconds[STAGE_REARRANGE] += gs.rearrange_s;
+    run->stats.bytes_gather += (uint64_t)gs.bytes_sent;
+    if (run->rank != 0)
+        return 0;
+    double t = stats_now();
+    int rc = image_write_png(path, run->gath.screen, run->opt.width, run->opt.height, err);
+    run->stats.seconds[STAGE_WRITE] += stats_now() - t;
+    return rc;
 }
 
 static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     const ivr_options *o = &run->opt;
     ivr_camera cam;
-    if (camera_setup(&o->camera, run->world_lo, run->world_hi, o->width, o->height, &cam, err))
+    int failed = camera_setup(&o->camera, run->world_lo, run->world_hi, o->width, o->height, &cam,
+                              err) != 0;
+    if (ivr_agree(run, failed, err))
         return -1;
     double center[3];
     for (int a = 0; a < 3; a++)
         center[a] = 0.5 * (run->world_lo[a] + run->world_hi[a]);
-    render_settings settings = {o->step * min3(run->info.spacing), o->ert, o->shade, o->ambient,
-                                o->diffuse, o->specular, o->specular_power, o->skip_empty};
-    render_pixels pixels = {1, 1, 0, 0, o->width, o->height, 0, 0, o->width, o->height};
     for (int f = 0; f < o->frames; f++) {
         double t0 = stats_now();
         if (f > 0)
             camera_orbit(&cam, center, o->orbit / o->frames);
-        render_times times = {0};
-        if (render_frame(run->render, &cam, &pixels, &settings, run->rgba, &times, err))
+        ivr_pixels px;
+        composite_rect bounds = {0, 0, 0, 0};
+        failed = ivr_pattern(run, &cam, &px, err) || ivr_render_partial(run, &cam, &px, &bounds, err);
+        if (ivr_agree(run, failed, err))
             return -1;
-        run->stats.seconds[STAGE_RENDER] += times.render;
-        run->stats.seconds[STAGE_READBACK] += times.readback;
-        run->stats.samples += times.samples;
-        double t1 = stats_now();
-        image_to_rgb8(run->rgba, (size_t)o->width * o->height, o->bg, run->rgb);
-        double t2 = stats_now();
         char path[4096];
         ivr_frame_path(o->output, f, o->frames, path, sizeof path);
-        if (image_write_png(path, run->rgb, o->width, o->height, err))
+        if (ivr_agree(run, ivr_finish_frame(run, &cam, bounds, path, err) != 0, err))
             return -1;
-        double t3 = stats_now();
-        run->stats.seconds[STAGE_CONVERT] += t2 - t1;
-        run->stats.seconds[STAGE_WRITE] += t3 - t2;
-        if (o->frames > 1)
-            printf("frame %d/%d: %.3f s, %.2f frames/s\n", f + 1, o->frames, t3 - t0,
-                   1.0 / (t3 - t0));
+        double seconds = stats_now() - t0;
+        if (o->frames > 1 && run->rank == 0)
+            printf("frame %d/%d: %.3f s, %.2f frames/s\n", f + 1, o->frames, seconds,
+                   1.0 / seconds);
     }
     return 0;
+}
+
+/* The layout as JSON for the statistics: groups, members, lattices, pixels. */
+static char *ivr_layout_json(ivr_run *run) {
+    ivr_camera cam;
+    if (camera_setup(&run->opt.camera, run->world_lo, run->world_hi, run->opt.width,
+                     run->opt.height, &cam, NULL))
+        return NULL;
+    ivr_layout_summary sum;
+    layout_summary(&run->lay, &cam, &sum);
+    size_t cap = 256 + 160 * (size_t)sum.listed;
+    char *text = malloc(cap);
+    if (!text)
+        return NULL;
+    size_t n = (size_t)snprintf(text, cap,
+                                "{\"volume_interleave\": %d, \"lattice_stride\": [%d, %d, %d], "
+                                "\"pixel_first_axis\": \"%s\", \"pixel_stride\": [%d, %d], "
+                                "\"members\": [",
+                                sum.volume_interleave, sum.lattice_stride[0],
+                                sum.lattice_stride[1], sum.lattice_stride[2],
+                                sum.pixel_first_axis ? "rows" : "columns", sum.pixel_stride[0],
+                                sum.pixel_stride[1]);
+    for (int l = 0; l < sum.listed && n < cap; l++)
+        n += (size_t)snprintf(text + n, cap - n,
+                              "%s{\"lattice_offset\": [%d, %d, %d], \"pixel_offset\": [%d, %d], "
+                              "\"compact\": [%d, %d]}",
+                              l ? ", " : "", sum.member[l].lattice_offset[0],
+                              sum.member[l].lattice_offset[1], sum.member[l].lattice_offset[2],
+                              sum.member[l].pixel_offset[0], sum.member[l].pixel_offset[1],
+                              sum.member[l].compact[0], sum.member[l].compact[1]);
+    if (n < cap)
+        snprintf(text + n, cap - n, "]}");
+    return text;
 }
 
 static int ivr_report(ivr_run *run, ivr_err *err) {
     stats_summary s = {0};
     if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err))
         return -1;
+    if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats))
+        return 0;
     s.ranks = run->ranks, s.interleave = run->opt.interleave;
-    s.groups = run->ranks, s.members = 1, s.frames = run->opt.frames;
+    s.groups = run->lay.groups, s.members = run->lay.members, s.frames = run->opt.frames;
     s.width = run->opt.width, s.height = run->opt.height;
     memcpy(s.dims, run->info.dims, sizeof s.dims);
     s.type = voxel_type_name(run->info.type);
     s.device = run->dev.name;
-    if (run->rank != 0)
-        return 0;
+    char *layout = ivr_layout_json(run);
+    s.layout_json = layout;
     if (run->opt.verbose)
         stats_print_table(stdout, &s);
-    return run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    int rc = run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    free(layout);
+    return rc;
 }
 
 static void ivr_cleanup(ivr_run *run) {
+    if (run->pattern_axis >= 0) {
+        composite_free(&run->comp);
+        gather_free(&run->gath);
+    }
+    if (run->peers != MPI_COMM_NULL)
+        MPI_Comm_free(&run->peers);
     render_destroy(run->render);
     if (run->dev_open)
         device_close(&run->dev);
     tf_table_free(&run->table);
     free(run->voxels);
     free(run->rgba);
-    free(run->rgb);
 }
 
 /* Flags that print and stop; returns 1 when one was handled. */
 static int ivr_informational(ivr_run *run, ivr_err *err, int *failed) {
-    if (run->opt.help) {
-        if (run->rank == 0)
+    if (run->opt.help || run->opt.version) {
+        if (run->rank == 0 && run->opt.help)
             options_usage(stdout);
-        return 1;
-    }
-    if (run->opt.version) {
-        if (run->rank == 0)
+        else if (run->rank == 0)
             printf("ivr %s\n", IVR_VERSION);
         return 1;
     }
@@ -260,30 +411,39 @@ static int ivr_informational(ivr_run *run, ivr_err *err, int *failed) {
     return 0;
 }
 
+/* The stages in order; each is agreed on by all ranks before the next. */
+static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
+    double start = stats_now();
+    if (ivr_agree(run, ivr_plan(run, err) != 0, err))
+        return -1;
+    MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
+    double t = stats_now();
+    if (ivr_agree(run, ivr_load(run, err) != 0, err))
+        return -1;
+    run->stats.seconds[STAGE_LOAD] = stats_now() - t;
+    if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) || ivr_render_frames(run, err))
+        return -1;
+    run->stats.seconds[STAGE_TOTAL] = stats_now() - start;
+    run->stats.cpu_seconds = stats_cpu_seconds();
+    return ivr_agree(run, ivr_report(run, err) != 0, err);
+}
+
 int main(int argc, char **argv) {
+    load_before_mpi_init();
     MPI_Init(&argc, &argv);
     ivr_run *run = calloc(1, sizeof *run);
     ivr_err err = {{0}};
+    run->peers = MPI_COMM_NULL;
+    run->pattern_axis = -1;
     MPI_Comm_rank(MPI_COMM_WORLD, &run->rank);
     MPI_Comm_size(MPI_COMM_WORLD, &run->ranks);
+    ivr_share_node(run);
     int failed = options_parse(argc, argv, &run->opt, &err) != 0;
     int status = ivr_agree(run, failed, &err);
-    double start = stats_now();
-    if (status == 0 && !ivr_informational(run, &err, &failed)) {
-        if (run->ranks > 1)
-            failed = ivr_fail(&err, "parallel rendering is not built yet: run with -np 1") != 0;
+    if (status == 0 && ivr_informational(run, &err, &failed))
         status = ivr_agree(run, failed, &err);
-        if (status == 0)
-            status = ivr_agree(run, ivr_setup(run, &err) != 0, &err);
-        if (status == 0)
-            status = ivr_agree(run, ivr_render_frames(run, &err) != 0, &err);
-        run->stats.seconds[STAGE_TOTAL] = stats_now() - start;
-        run->stats.cpu_seconds = stats_cpu_seconds();
-        if (status == 0)
-            status = ivr_agree(run, ivr_report(run, &err) != 0, &err);
-    } else if (status == 0) {
-        status = ivr_agree(run, failed, &err);
-    }
+    else if (status == 0)
+        status = ivr_run_pipeline(run, &err);
     ivr_cleanup(run);
     free(run);
     MPI_Finalize();

@@ -1,0 +1,243 @@
+/* End to end: a small generated volume is written as NRRD, rendered by the
+ * ivr binary ($IVR) and compared with the C reference renderer's image of
+ * the same view: max channel difference ≤ 2/255, for orthographic and
+ * perspective, shaded and not. Also every bad input gets one message and a
+ * non-zero exit, and leaves no image. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cmocka.h>
+
+#include "camera.h"
+#include "image.h"
+#include "reference.h"
+#include "tf.h"
+
+enum { NX = 45, NY = 38, NZ = 31 };
+static char dir[512], volume[600];
+static uint8_t voxels[NX * NY * NZ];
+
+static const char *ivr_binary(void) {
+    const char *p = getenv("IVR");
+    return p ? p : "./ivr";
+}
+
+/* A shell with a hollow core and a denser blob: values 0..255. */
+static uint8_t field(int x, int y, int z) {
+    double dx = (x - 22.0) / 20, dy = (y - 18.5) / 16, dz = (z - 15.0) / 13;
+    double r = sqrt(dx * dx + dy * dy + dz * dz);
+    double v = 255 * exp(-pow((r - 0.7) / 0.15, 2)) +
+               200 * exp(-(pow(x - 28.0, 2) + pow(y - 15.0, 2) + pow(z - 14.0, 2)) / 30);
+    return (uint8_t)(v > 255 ? 255 : v);
+}
+
+static void write_file(const char *path, const char *text) {
+    FILE *f = fopen(path, "w");
+    assert_non_null(f);
+    fputs(text, f);
+    fclose(f);
+}
+
+static int setup(void **state) {
+    (void)state;
+    const char *tmp = getenv("IVR_TMP");
+    snprintf(dir, sizeof dir, "%s/e2e-XXXXXX", tmp ? tmp : "/tmp");
+    if (!mkdtemp(dir))
+        return -1;
+    snprintf(volume, sizeof volume, "%s/vol.nrrd", dir);
+    FILE *f = fopen(volume, "wb");
+    fprintf(f, "NRRD0004\ntype: uint8\ndimension: 3\nsizes: %d %d %d\n"
+               "spacings: 1 1.2 0.9\nencoding: raw\n\n",
+            NX, NY, NZ);
+    for (int z = 0, i = 0; z < NZ; z++)
+        for (int y = 0; y < NY; y++)
+            for (int x = 0; x < NX; x++, i++)
+                voxels[i] = field(x, y, z);
+    fwrite(voxels, 1, sizeof voxels, f);
+    fclose(f);
+    char tf[600];
+    snprintf(tf, sizeof tf, "%s/test.tf", dir);
+    write_file(tf, "0 0 0 0 0\n40 0.2 0.4 1 0\n120 1 0.6 0.2 0.08\n255 1 1 1 0.4\n");
+    return 0;
+}
+
+static int run_ivr(const char *args, char *out, size_t outsize) {
+    char cmd[4096];
+    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s %s > %s/out.txt 2>&1", ivr_binary(), volume,
+             args, dir);
+    int rc = system(cmd);
+    char path[700];
+    snprintf(path, sizeof path, "%s/out.txt", dir);
+    FILE *f = fopen(path, "r");
+    size_t n = f ? fread(out, 1, outsize - 1, f) : 0;
+    out[n] = 0;
+    if (f)
+        fclose(f);
+    return rc;
+}
+
+/* The reference image of the same view through tests/kernel/reference.c. */
+static uint8_t *reference_image(const camera_request *req, int w, int h, int shade) {
+    render_brick b = {{NX, NY, NZ}, {0, 0, 0}, {1, 1.2, 0.9}, {0, 0, 0}, {0}, IVR_U8, voxels};
+    for (int a = 0; a < 3; a++)
+        b.box_hi[a] = (b.dims[a] - 1) * b.spacing[a];
+    ivr_camera cam;
+    ivr_err err;
+    double lo[3] = {0, 0, 0};
+    assert_int_equal(camera_setup(req, lo, b.box_hi, w, h, &cam, &err), 0);
+    tf_function tf;
+    char tfpath[600];
+    snprintf(tfpath, sizeof tfpath, "%s/test.tf", dir);
+    assert_int_equal(tf_load(tfpath, 0, 255, &tf, &err), 0);
+    render_settings s = {0.5 * 0.9, 0.99, shade, 0.1, 0.7, 0.2, 10, 0};
+    tf_table t;
+    assert_int_equal(tf_table_build(&tf, 0, 255, 256, s.step, 0.9, &t, &err), 0);
+    render_pixels p = {1, 1, 0, 0, w, h, 0, 0, w, h};
+    float *rgba = malloc(16 * (size_t)w * h);
+    uint64_t samples;
+    ref_render(&b, &t, &cam, &p, &s, rgba, &samples);
+    uint8_t *rgb = malloc(3 * (size_t)w * h);
+    double bg[3] = {0.1, 0.2, 0.3};
+    image_to_rgb8(rgba, (size_t)w * h, bg, rgb);
+    free(rgba);
+    tf_table_free(&t);
+    return rgb;
+}
+
+static void compare_view(const char *flags, const camera_request *req, int shade) {
+    enum { W = 120, H = 96 };
+    char args[1024], out[8192], png[700];
+    snprintf(png, sizeof png, "%s/img.png", dir);
+    snprintf(args, sizeof args, "--size %dx%d --tf %s/test.tf --bg 0.1,0.2,0.3 %s %s -o %s", W,
+             H, dir, shade ? "--shade" : "--no-shade", flags, png);
+    assert_int_equal(run_ivr(args, out, sizeof out), 0);
+    uint8_t *got, *want = reference_image(req, W, H, shade);
+    int w, h;
+    ivr_err err;
+    assert_int_equal(image_read_png(png, &got, &w, &h, &err), 0);
+    assert_int_equal(w, W);
+    assert_int_equal(h, H);
+    int worst = 0, lit = 0;
+    for (int i = 0; i < 3 * W * H; i++) {
+        int d = abs((int)got[i] - want[i]);
+        worst = d > worst ? d : worst;
+        lit += got[i] > 100;
+    }
+    if (worst > 2)
+        fail_msg("'%s' shade %d: max channel difference %d/255", flags, shade, worst);
+    assert_true(lit > 100); /* the volume is really in the picture */
+    free(got);
+    free(want);
+    remove(png);
+}
+
+static void test_against_reference(void **state) {
+    (void)state;
+    for (int shade = 0; shade < 2; shade++) {
+        camera_request ortho = {0};
+        ortho.zoom = 1.3;
+        ortho.has_view = 1;
+        ortho.azimuth = 25;
+        ortho.elevation = 35;
+        compare_view("--view 25,35 --zoom 1.3", &ortho, shade);
+        camera_request persp = ortho;
+        persp.perspective = 1;
+        persp.fov_deg = 40;
+        compare_view("--view 25,35 --zoom 1.3 --fov 40", &persp, shade);
+    }
+}
+
+/* Bad inputs: a clear message naming the problem, exit status non-zero, no image. */
+static void expect_failure(const char *args, const char *words) {
+    char out[8192], png[700], full[2048];
+    snprintf(png, sizeof png, "%s/bad.png", dir);
+    snprintf(full, sizeof full, "%s -o %s", args, png);
+    int rc = run_ivr(full, out, sizeof out);
+    if (rc == 0 || !strstr(out, words))
+        fail_msg("'%s': exit %d, output '%s' (expected '%s')", args, rc, out, words);
+    struct stat st;
+    assert_int_not_equal(stat(png, &st), 0);
+}
+
+static void test_bad_input(void **state) {
+    (void)state;
+    char tf[700], args[1024];
+    expect_failure("--size 0x0", "--size");
+    expect_failure("--step -1", "--step");
+    expect_failure("--tf no-such-preset-or-file", "no-such-preset-or-file");
+    expect_failure("--device 99", "--device 99");
+    expect_failure("--device tpu", "--device tpu");
+    snprintf(tf, sizeof tf, "%s/bad.tf", dir);
+    write_file(tf, "0 0 0 0 0\n200 1 1 1 0.5\n100 1 1 1 0.5\n");
+    snprintf(args, sizeof args, "--tf %s", tf);
+    expect_failure(args, "bad.tf:3");
+    write_file(tf, "0 0 0 0 0\n200 1 1 1 1.5\n");
+    expect_failure(args, "bad.tf:2");
+    write_file(tf, "0 zero 0 0 0\n");
+    expect_failure(args, "bad.tf:1");
+}
+
+static void test_bad_volume(void **state) {
+    (void)state;
+    char path[700], cmd[2048], png[700];
+    snprintf(path, sizeof path, "%s/gz.nrrd", dir);
+    write_file(path, "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: gzip\n\n");
+    snprintf(png, sizeof png, "%s/bad.png", dir);
+    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s -o %s 2>&1 | grep -q ivr-convert", ivr_binary(),
+             path, png);
+    assert_int_equal(system(cmd), 0);
+    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s/missing.nrrd -o %s 2>&1 | grep -q missing.nrrd",
+             ivr_binary(), dir, png);
+    assert_int_equal(system(cmd), 0);
+    struct stat st;
+    assert_int_not_equal(stat(png, &st), 0);
+    /* The output must never overwrite the input. */
+    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s -o %s 2>&1 | grep -q overwrite", ivr_binary(),
+             volume, volume);
+    assert_int_equal(system(cmd), 0);
+}
+
+static void test_stats_and_frames(void **state) {
+    (void)state;
+    char args[1024], out[8192], path[700];
+    snprintf(args, sizeof args, "--size 64x48 --frames 3 --orbit 90 --stats %s/s.json -o %s/orbit.png",
+             dir, dir);
+    assert_int_equal(run_ivr(args, out, sizeof out), 0);
+    assert_non_null(strstr(out, "frame 3/3"));
+    for (int f = 0; f < 3; f++) {
+        struct stat st;
+        snprintf(path, sizeof path, "%s/orbit_%04d.png", dir, f);
+        assert_int_equal(stat(path, &st), 0);
+    }
+    snprintf(path, sizeof path, "%s/s.json", dir);
+    FILE *fp = fopen(path, "r");
+    assert_non_null(fp);
+    char text[16384];
+    size_t n = fread(text, 1, sizeof text - 1, fp);
+    text[n] = 0;
+    fclose(fp);
+    const char *keys[] = {"\"ranks\"", "\"stages\"", "\"render\"", "\"load\"", "\"samples\"",
+                          "\"bytes_sent\"", "\"voxels_per_rank\"", "\"load_imbalance\"",
+                          "\"image\"", "\"frames\": 3"};
+    for (size_t k = 0; k < sizeof keys / sizeof keys[0]; k++)
+        if (!strstr(text, keys[k]))
+            fail_msg("stats lack %s:\n%s", keys[k], text);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_against_reference),
+        cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_bad_volume),
+        cmocka_unit_test(test_stats_and_frames),
+    };
+    return cmocka_run_group_tests(tests, setup, NULL);
+}

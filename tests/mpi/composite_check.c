@@ -1,0 +1,508 @@
+/* MPI check of compositing and gathering (host/composite.c, host/gather.c).
+ * Run with mpirun -np 1, 2, 4 or 8. Every rank makes the same random partial
+ * images (one per group), so each can build the references itself:
+ *   - binary swap equals the serial front-to-back composite (within 1e-6) and,
+ *     bit for bit, a tree composite that pairs groups as the stages do;
+ *   - use_bbox on and off give bit-identical pixels, and with it off every rank
+ *     sends exactly the binary-swap count, sum over stages of 16 bytes of
+ *     header + 16 bytes per pixel of the half it gives away;
+ *   - the finished rectangles tile the compact image;
+ *   - gather + rearrange with 1x1, 2x1 and 2x2 pixel lattices rebuild the image
+ *     that converting the tree composite of the full-screen images gives;
+ *   - converting to RGB8 rounds chosen values exactly.
+ * Prints one line per check; exits non-zero if any failed. */
+#include "composite.h"
+#include "gather.h"
+
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#define MAX_STAGES 8
+
+static int rank_world, size_world;
+static int checks, failures;
+
+/* Collective: passes if ok on every rank; rank 0 prints the verdict. */
+static void check(int ok, const char *fmt, ...) {
+    int all = 0;
+    MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_LAND, MPI_COMM_WORLD);
+    checks++;
+    failures += !all;
+    if (rank_world == 0) {
+        va_list ap;
+        va_start(ap, fmt);
+        printf("%s ", all ? "ok  " : "FAIL");
+        vprintf(fmt, ap);
+        printf("\n");
+        va_end(ap);
+    }
+}
+
+/* splitmix64: the same stream on every rank for the same seed. */
+static uint64_t rng_next(uint64_t *s) {
+    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+}
+
+static float rng_unit(uint64_t *s) {
+    return (float)(rng_next(s) >> 40) * (1.0f / 16777216.0f);
+}
+
+static int rng_int(uint64_t *s, int n) {
+    return (int)(rng_next(s) % (uint64_t)n);
+}
+
+static float *alloc_image(int w, int h) {
+    float *img = calloc(4 * (size_t)w * h, sizeof *img);
+    if (!img) {
+        fprintf(stderr, "out of memory\n");
+        MPI_Abort(MPI_COMM_WORLD, 2);
+    }
+    return img;
+}
+
+/* A partial image: transparent except a random non-empty rectangle of random
+ * premultiplied pixels, a tenth of them transparent. Returns the rectangle. */
+static composite_rect make_partial(float *img, int w, int h, uint64_t seed) {
+    memset(img, 0, 4 * (size_t)w * h * sizeof *img);
+    composite_rect r;
+    r.x0 = rng_int(&seed, w);
+    r.x1 = r.x0 + 1 + rng_int(&seed, w - r.x0);
+    r.y0 = rng_int(&seed, h);
+    r.y1 = r.y0 + 1 + rng_int(&seed, h - r.y0);
+    for (int y = r.y0; y < r.y1; y++)
+        for (int x = r.x0; x < r.x1; x++) {
+            float *p = img + 4 * ((size_t)y * w + x);
+            if (rng_int(&seed, 10) == 0)
+                continue;
+            p[3] = 0.05f + 0.95f * rng_unit(&seed);
+            for (int c = 0; c < 3; c++)
+                p[c] = rng_unit(&seed) * p[3];
+        }
+    return r;
+}
+
+/* front[s][node]: whether the low half is in front at the k-d node deciding
+ * bit s of the groups whose bits above s read `node`. */
+static void make_front(int front[MAX_STAGES][1 << MAX_STAGES], int stages, uint64_t seed) {
+    for (int s = 0; s < stages; s++)
+        for (int node = 0; node < (1 << (stages - 1 - s)); node++)
+            front[s][node] = rng_int(&seed, 2);
+}
+
+/* What this group passes to composite_run: its own node's order per stage. */
+static void front_of_group(int front[MAX_STAGES][1 << MAX_STAGES], int stages, int group,
+                           int *front_low) {
+    for (int s = 0; s < stages; s++)
+        front_low[s] = front[s][group >> (s + 1)];
+}
+
+/* The groups in front-to-back order, by walking the k-d tree from its root. */
+static void order_groups(int front[MAX_STAGES][1 << MAX_STAGES], int s, int base, int *out,
+                         int *n) {
+    if (s < 0) {
+        out[(*n)++] = base;
+        return;
+    }
+    int low = base, high = base | (1 << s), first = front[s][base >> (s + 1)] ? low : high;
+    order_groups(front, s - 1, first, out, n);
+    order_groups(front, s - 1, first == low ? high : low, out, n);
+}
+
+/* Stage s of the tree composite: cur[g] = cur[g] over cur[g + 2^s] or the
+ * reverse, for g a multiple of 2^(s+1), pairing groups as the stages do, so
+ * the arithmetic is the binary swap's. */
+static void tree_stage(float **cur, int groups, int s, int front[MAX_STAGES][1 << MAX_STAGES],
+                       size_t pixels) {
+    for (int g = 0; g < groups; g += 2 << s) {
+        float *a = cur[g], *b = cur[g | (1 << s)];
+        int low_front = front[s][g >> (s + 1)];
+        for (size_t i = 0; i < pixels; i++) {
+            const float *f = low_front ? a + 4 * i : b + 4 * i;
+            const float *k = low_front ? b + 4 * i : a + 4 * i;
+            float o[4], t = 1.0f - f[3];
+            for (int c = 0; c < 4; c++)
+                o[c] = f[c] + t * k[c];
+            memcpy(a + 4 * i, o, sizeof o);
+        }
+    }
+}
+
+/* The whole tree composite; the result is in cur[0]. */
+static void tree_composite(float **cur, int groups, int stages,
+                           int front[MAX_STAGES][1 << MAX_STAGES], size_t pixels) {
+    for (int s = 0; s < stages; s++)
+        tree_stage(cur, groups, s, front, pixels);
+}
+
+static int rect_equal(composite_rect a, composite_rect b) {
+    return a.x0 == b.x0 && a.y0 == b.y0 && a.x1 == b.x1 && a.y1 == b.y1;
+}
+
+static int rect_inside(composite_rect in, composite_rect out) {
+    return composite_rect_empty(in) ||
+           (in.x0 >= out.x0 && in.y0 >= out.y0 && in.x1 <= out.x1 && in.y1 <= out.y1);
+}
+
+static composite_rect rect_meet(composite_rect a, composite_rect b) {
+    composite_rect r = {a.x0 > b.x0 ? a.x0 : b.x0, a.y0 > b.y0 ? a.y0 : b.y0,
+                        a.x1 < b.x1 ? a.x1 : b.x1, a.y1 < b.y1 ? a.y1 : b.y1};
+    return r;
+}
+
+static composite_rect rect_join(composite_rect a, composite_rect b) {
+    if (composite_rect_empty(a))
+        return b;
+    if (composite_rect_empty(b))
+        return a;
+    composite_rect r = {a.x0 < b.x0 ? a.x0 : b.x0, a.y0 < b.y0 ? a.y0 : b.y0,
+                        a.x1 > b.x1 ? a.x1 : b.x1, a.y1 > b.y1 ? a.y1 : b.y1};
+    return r;
+}
+
+static int pixel_empty(const float *p) {
+    return p[0] == 0.0f && p[1] == 0.0f && p[2] == 0.0f && p[3] == 0.0f;
+}
+
+/* What a span message for rectangle r of img costs, and the tight rectangle
+ * of its non-empty pixels (DESIGN of composite.h: 16 + 8 per row + 16 per
+ * pixel between each row's first and last non-empty pixel). */
+static long long span_bytes(const float *img, int w, composite_rect r, composite_rect *tight) {
+    composite_rect t = {0, 0, 0, 0};
+    long long pixels = 0;
+    for (int y = r.y0; y < r.y1; y++) {
+        int a = -1, b = -1;
+        for (int x = r.x0; x < r.x1; x++)
+            if (!pixel_empty(img + 4 * ((size_t)y * w + x))) {
+                a = a < 0 ? x : a;
+                b = x + 1;
+            }
+        if (a < 0)
+            continue;
+        pixels += b - a;
+        t = composite_rect_empty(t) ? (composite_rect){a, y, b, y + 1}
+                                    : rect_join(t, (composite_rect){a, y, b, y + 1});
+    }
+    *tight = t;
+    return composite_rect_empty(t) ? 16 : 16 + 8LL * (t.y1 - t.y0) + 16 * pixels;
+}
+
+/* The test's own model of the stages for all groups at once: DESIGN.md's
+ * split rule and, when bounds is non-NULL, Ma's rectangles (each group sends
+ * the non-empty pixels of its rectangle cut to the half it gives away, and
+ * keeps the union of what stays and the tight rectangle of what arrives).
+ * cur[] are the groups' images; with bounds they are merged stage by stage
+ * into the tree composite, whose level s is what group q holds at stage s.
+ * Gives every group's final region and bytes sent. */
+static void model_stages(int w, int h, int groups, int stages, const composite_rect *bounds,
+                         float **cur, int front[MAX_STAGES][1 << MAX_STAGES],
+                         composite_rect *region, long long *bytes) {
+    composite_rect filled[1 << MAX_STAGES], sent[1 << MAX_STAGES] = {{0, 0, 0, 0}},
+                                                      keep[1 << MAX_STAGES];
+    for (int q = 0; q < groups; q++) {
+        region[q] = (composite_rect){0, 0, w, h};
+        filled[q] = bounds ? bounds[q] : region[q];
+        bytes[q] = 0;
+    }
+    for (int s = 0; s < stages; s++) {
+        for (int q = 0; q < groups; q++) {
+            composite_rect r = region[q], low = r, high = r;
+            if ((s % 2 == 0) == (w >= h))
+                low.x1 = high.x0 = r.x0 + (r.x1 - r.x0) / 2;
+            else
+                low.y1 = high.y0 = r.y0 + (r.y1 - r.y0) / 2;
+            int upper = (q >> s) & 1;
+            keep[q] = upper ? high : low;
+            composite_rect give = upper ? low : high;
+            if (bounds)
+                bytes[q] +=
+                    span_bytes(cur[q & ~((1 << s) - 1)], w, rect_meet(filled[q], give), &sent[q]);
+            else
+                bytes[q] += 16 + 16 * composite_rect_area(give);
+        }
+        for (int q = 0; q < groups; q++) {
+            filled[q] = rect_join(rect_meet(filled[q], keep[q]), sent[q ^ (1 << s)]);
+            region[q] = keep[q];
+        }
+        if (bounds)
+            tree_stage(cur, groups, s, front, (size_t)w * h);
+    }
+}
+
+/* Max abs difference, and whether every pixel is bit-identical, inside r. */
+static double compare_region(const float *a, const float *b, int w, composite_rect r,
+                             int *identical) {
+    double worst = 0.0;
+    *identical = 1;
+    for (int y = r.y0; y < r.y1; y++)
+        for (int x = 4 * r.x0; x < 4 * r.x1; x++) {
+            size_t i = 4 * (size_t)y * w + x;
+            double d = fabs((double)a[i] - b[i]);
+            worst = d > worst ? d : worst;
+            *identical &= memcmp(&a[i], &b[i], sizeof a[i]) == 0;
+        }
+    return worst;
+}
+
+/* Every pixel of region outside bounds is transparent: the bounds hold. */
+static int bounds_hold(const float *img, int w, composite_rect region, composite_rect bounds) {
+    for (int y = region.y0; y < region.y1; y++)
+        for (int x = region.x0; x < region.x1; x++) {
+            if (x >= bounds.x0 && x < bounds.x1 && y >= bounds.y0 && y < bounds.y1)
+                continue;
+            const float *p = img + 4 * ((size_t)y * w + x);
+            if (p[0] != 0.0f || p[1] != 0.0f || p[2] != 0.0f || p[3] != 0.0f)
+                return 0;
+        }
+    return 1;
+}
+
+/* The finished rectangles of all ranks are disjoint and cover the image. */
+static int regions_tile(composite_rect mine, int w, int h) {
+    composite_rect *all = malloc(size_world * sizeof *all);
+    MPI_Allgather(&mine, 4, MPI_INT, all, 4, MPI_INT, MPI_COMM_WORLD);
+    long long area = 0;
+    int ok = 1;
+    for (int a = 0; a < size_world; a++) {
+        area += composite_rect_area(all[a]);
+        ok &= rect_inside(all[a], (composite_rect){0, 0, w, h});
+        for (int b = a + 1; b < size_world; b++)
+            ok &= composite_rect_empty(rect_meet(all[a], all[b]));
+    }
+    free(all);
+    return ok && area == (long long)w * h;
+}
+
+static int run_swap(composite_ctx *ctx, float *img, composite_rect bounds, const int *front_low,
+                    int use_bbox, composite_result *res) {
+    ivr_err err;
+    if (composite_run(ctx, img, bounds, front_low, use_bbox, res, &err) == 0)
+        return 1;
+    fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
+    return 0;
+}
+
+/* Binary swap over MPI_COMM_WORLD (one member per group) on w x h images. */
+static void check_swap(int w, int h, int trial) {
+    const int groups = size_world, g = rank_world;
+    int stages = 0;
+    while ((1 << stages) < groups)
+        stages++;
+    const size_t pixels = (size_t)w * h;
+    uint64_t seed = 1000003u * (uint64_t)trial + 17u * (uint64_t)w + (uint64_t)h;
+    float **imgs = malloc(groups * sizeof *imgs);
+    /* Odd trials hand over a scanned rectangle instead of the drawn one. */
+    composite_rect bounds[1 << MAX_STAGES];
+    for (int q = 0; q < groups; q++) {
+        imgs[q] = alloc_image(w, h);
+        bounds[q] = make_partial(imgs[q], w, h, seed + 7919u * (uint64_t)(q + 1));
+        if (trial % 2)
+            bounds[q] = composite_bounds(imgs[q], w, h);
+    }
+    const composite_rect own = bounds[g];
+    static int front[MAX_STAGES][1 << MAX_STAGES];
+    int front_low[MAX_STAGES], order[1 << MAX_STAGES], n = 0;
+    make_front(front, stages, seed ^ 0xABCDEFu);
+    front_of_group(front, stages, g, front_low);
+    order_groups(front, stages - 1, 0, order, &n);
+
+    float *with = alloc_image(w, h), *without = alloc_image(w, h), *serial = alloc_image(w, h);
+    memcpy(with, imgs[g], 4 * pixels * sizeof *with);
+    memcpy(without, imgs[g], 4 * pixels * sizeof *without);
+    composite_reference(serial, (const float *const *)imgs, order, n, pixels);
+
+    composite_ctx ctx;
+    composite_result rb = {0}, rn = {0};
+    ivr_err err;
+    int ok = composite_init(&ctx, MPI_COMM_WORLD, w, h, &err) == 0;
+    ok = ok && run_swap(&ctx, with, own, front_low, 1, &rb);
+    ok = ok && run_swap(&ctx, without, own, front_low, 0, &rn);
+    const composite_rect fixed = ctx.region;
+    composite_free(&ctx);
+    check(ok, "swap %dx%d trial %d: composite_run succeeds", w, h, trial);
+
+    composite_rect region[1 << MAX_STAGES], unused[1 << MAX_STAGES];
+    long long bytes_whole[1 << MAX_STAGES], bytes_bbox[1 << MAX_STAGES];
+    model_stages(w, h, groups, stages, NULL, imgs, front, region, bytes_whole);
+    model_stages(w, h, groups, stages, bounds, imgs, front, unused, bytes_bbox); /* imgs[0]: tree */
+    int identical = 0, exact_tree = 0;
+    double err_serial = compare_region(with, serial, w, rb.region, &identical);
+    compare_region(with, imgs[0], w, rb.region, &exact_tree);
+    compare_region(with, without, w, rb.region, &identical);
+    check(rect_equal(rb.region, region[g]) && rect_equal(rn.region, region[g]) &&
+              rect_equal(fixed, region[g]),
+          "swap %dx%d trial %d: finished region follows the split rule", w, h, trial);
+    check(regions_tile(rb.region, w, h), "swap %dx%d trial %d: finished regions tile the image", w,
+          h, trial);
+    double worst = 0.0;
+    MPI_Allreduce(&err_serial, &worst, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
+    check(worst <= 1e-6, "swap %dx%d trial %d: equals the serial composite (max diff %.2g)", w, h,
+          trial, worst);
+    check(exact_tree, "swap %dx%d trial %d: bit-identical to the tree composite", w, h, trial);
+    check(identical, "swap %dx%d trial %d: use_bbox on and off bit-identical", w, h, trial);
+    check(rn.bytes_sent == bytes_whole[g],
+          "swap %dx%d trial %d: use_bbox=0 sends sum_s (16 + 16*half_s) bytes (rank 0: %lld)", w, h,
+          trial, rn.bytes_sent);
+    check(rb.bytes_sent == bytes_bbox[g],
+          "swap %dx%d trial %d: use_bbox=1 sends 16 + 8/row + 16/pixel of row spans (rank 0: %lld)",
+          w, h, trial, rb.bytes_sent);
+    check(rect_inside(rb.bounds, rb.region) && bounds_hold(with, w, rb.region, rb.bounds),
+          "swap %dx%d trial %d: the final bounds hold every non-empty pixel", w, h, trial);
+    for (int q = 0; q < groups; q++)
+        free(imgs[q]);
+    free(imgs);
+    free(with);
+    free(without);
+    free(serial);
+}
+
+/* The pixel lattice of local ID `local` among `members`: 1x1, 2x1 or 2x2. */
+static gather_lattice lattice_of(int members, int local) {
+    if (members == 1)
+        return (gather_lattice){1, 1, 0, 0};
+    if (members == 2)
+        return (gather_lattice){2, 1, local, 0};
+    return (gather_lattice){2, 2, local & 1, local >> 1};
+}
+
+/* Subsamples a screen image on a lattice into a compact image. */
+static void compact_of(const float *screen, int W, int H, gather_lattice lat, float *out) {
+    int cw, ch;
+    gather_compact_size(lat, W, H, &cw, &ch);
+    for (int v = 0; v < ch; v++)
+        for (int u = 0; u < cw; u++)
+            memcpy(out + 4 * ((size_t)v * cw + u),
+                   screen + 4 * ((size_t)(lat.sy * v + lat.oy) * W + lat.sx * u + lat.ox),
+                   4 * sizeof *out);
+}
+
+/* The whole pipeline with `members` ranks per group: composite the compact
+ * images of each local ID, gather to world rank 0, rearrange; compare with
+ * converting the tree composite of the full-screen partial images. */
+static void check_pipeline(int W, int H, int members) {
+    const int local = rank_world % members, group = rank_world / members;
+    const int groups = size_world / members;
+    int stages = 0;
+    while ((1 << stages) < groups)
+        stages++;
+    const float bg[3] = {0.2f, 0.4f, 0.6f};
+    uint64_t seed = 424242u + 31u * (uint64_t)members + (uint64_t)W;
+    float **screens = malloc(groups * sizeof *screens);
+    for (int q = 0; q < groups; q++) {
+        screens[q] = alloc_image(W, H);
+        make_partial(screens[q], W, H, seed + 104729u * (uint64_t)(q + 1));
+    }
+    static int front[MAX_STAGES][1 << MAX_STAGES];
+    int front_low[MAX_STAGES];
+    make_front(front, stages, seed ^ 0x5151u);
+    front_of_group(front, stages, group, front_low);
+
+    gather_lattice lat[4];
+    for (int l = 0; l < members; l++)
+        lat[l] = lattice_of(members, l);
+    int cw, ch;
+    gather_compact_size(lat[local], W, H, &cw, &ch);
+    float *compact = alloc_image(cw, ch);
+    compact_of(screens[group], W, H, lat[local], compact);
+
+    MPI_Comm lcomm;
+    MPI_Comm_split(MPI_COMM_WORLD, local, group, &lcomm);
+    composite_ctx cctx;
+    gather_ctx gctx;
+    composite_result res = {0};
+    gather_stats st = {0};
+    ivr_err err = {{0}};
+    int ok = composite_init(&cctx, lcomm, cw, ch, &err) == 0 &&
+             composite_run(&cctx, compact, composite_bounds(compact, cw, ch), front_low, 1, &res,
+                           &err) == 0 &&
+             gather_init(&gctx, MPI_COMM_WORLD, W, H, lat, members, &err) == 0 &&
+             gather_run(&gctx, compact, local, res.region, bg, &st, &err) == 0;
+    if (!ok)
+        fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
+    check(ok, "pipeline %dx%d, %d groups x %d members: runs", W, H, groups, members);
+
+    int placed = 1;
+    if (ok && rank_world == 0) {
+        tree_composite(screens, groups, stages, front, (size_t)W * H);
+        unsigned char *direct = malloc(3 * (size_t)W * H);
+        gather_convert(screens[0], W, (composite_rect){0, 0, W, H}, bg, direct);
+        placed = memcmp(direct, gctx.screen, 3 * (size_t)W * H) == 0;
+        free(direct);
+    }
+    long long expect = 20 + (rank_world == 0 ? 0 : 3 * composite_rect_area(res.region));
+    check(placed, "pipeline %dx%d, %d groups x %d members (lattice %dx%d): screen equals direct", W,
+          H, groups, members, lat[0].sx, lat[0].sy);
+    check(!ok || st.bytes_sent == expect,
+          "pipeline %dx%d, %d groups x %d members: gather sends 20 + 3/pixel bytes", W, H, groups,
+          members);
+    if (ok) {
+        composite_free(&cctx);
+        gather_free(&gctx);
+    }
+    MPI_Comm_free(&lcomm);
+    for (int q = 0; q < groups; q++)
+        free(screens[q]);
+    free(screens);
+    free(compact);
+}
+
+/* Chosen values whose RGB8 conversion is known by hand. */
+static void check_convert(void) {
+    const float px[][4] = {
+        {0, 0, 0, 0},
+        {1, 1, 1, 1},
+        {0.5f, 0.25f, 0.75f, 1},
+        {0.25f, 0, 0.5f, 0.5f},
+        {1.5f, -0.5f, 0.003f, 1},
+        {0.001f, 0.998f, 0.999f, 1},
+    };
+    const float bg[3] = {0.5f, 1.0f, 0.25f};
+    const unsigned char want[][3] = {
+        {128, 255, 64},  /* background shows through: 127.5+.5, 255, 63.75+.5 */
+        {255, 255, 255}, /* opaque white */
+        {128, 64, 191},  /* 127.5+.5, 63.75+.5, 191.25+.5 */
+        {128, 128, 159}, /* .25+.5*.5, 0+.5*1, .5+.5*.25=.625 -> 159.375+.5 */
+        {255, 0, 1},     /* clamped, clamped, .765+.5 */
+        {0, 254, 255},   /* .255+.5, 254.49+.5, 254.745+.5 */
+    };
+    const int n = (int)(sizeof px / sizeof px[0]);
+    unsigned char got[sizeof want];
+    gather_convert(&px[0][0], n, (composite_rect){0, 0, n, 1}, bg, got);
+    int ok = memcmp(got, want, sizeof want) == 0;
+    if (!ok && rank_world == 0)
+        for (int i = 0; i < n; i++)
+            fprintf(stderr, "pixel %d: got %d %d %d\n", i, got[3 * i], got[3 * i + 1],
+                    got[3 * i + 2]);
+    check(ok, "convert: RGB8 rounding and clamping exact on %d chosen pixels", n);
+}
+
+int main(int argc, char **argv) {
+    MPI_Init(&argc, &argv);
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank_world);
+    MPI_Comm_size(MPI_COMM_WORLD, &size_world);
+    if (size_world & (size_world - 1) || size_world > (1 << MAX_STAGES)) {
+        if (rank_world == 0)
+            fprintf(stderr, "composite_check: needs a power-of-two number of ranks\n");
+        MPI_Finalize();
+        return 2;
+    }
+    const int sizes[][2] = {{128, 96}, {97, 61}, {61, 97}, {3, 2}};
+    for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++)
+        for (int trial = 0; trial < 4; trial++)
+            check_swap(sizes[i][0], sizes[i][1], trial);
+    for (int members = 1; members <= 4 && members <= size_world; members *= 2) {
+        check_pipeline(97, 61, members);
+        check_pipeline(64, 48, members);
+    }
+    check_convert();
+    if (rank_world == 0)
+        printf("composite_check on %d ranks: %d checks, %d failed\n", size_world, checks, failures);
+    MPI_Finalize();
+    return failures ? 1 : 0;
+}
