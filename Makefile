@@ -25,7 +25,7 @@ TOOLS :=
 
 .SECONDARY:
 .PHONY: all deps demo check check-normal check-asan bench install clean format datasets
-all: ivr $(TOOLS)
+all: ivr
 
 # ---- objects: build/<variant>/... for variant in opt, asan ----
 build/opt/%.o: %.c | build/gen/kernels_embedded.c
@@ -69,6 +69,7 @@ $(eval $(call REFERENCE_TESTS,asan,kernel,$(SAN_CFLAGS)))
 $(eval $(call REFERENCE_TESTS,asan,e2e,$(SAN_CFLAGS)))
 
 -include tools/*.mk tests/*.mk
+all: $(TOOLS)
 
 TEST_BINS = $(patsubst tests/%.c,build/$(1)/tests/%,$(wildcard tests/unit/test_*.c tests/kernel/test_*.c tests/e2e/test_*.c))
 check: check-normal check-asan

@@ -106,7 +106,7 @@ static int check_thickness(const ivr_layout *lay, const kd_region *r, int group,
     for (int a = 0; a < 3; a++)
         if (r->hi[a] - r->lo[a] < s[a])
             return ivr_fail(err,
-                            "ivr: bricks too thin for their ghosts: %d groups cut the %dx%dx%d "
+                            "bricks too thin for their ghosts: %d groups cut the %dx%dx%d "
                             "volume into bricks as thin as %dx%dx%d cells (group %d), fewer than "
                             "the member lattice stride %dx%dx%d of %d members per group; use "
                             "fewer ranks, another interleaving factor or --volume-interleave off",
@@ -123,7 +123,7 @@ static int kd_check(const ivr_layout *lay, kd_region r, int depth, int prefix, i
     int a = kd_axis(&r);
     if (r.hi[a] - r.lo[a] < 2)
         return ivr_fail(err,
-                        "ivr: more ranks than the volume can be split into: %d groups need %d "
+                        "more ranks than the volume can be split into: %d groups need %d "
                         "k-d splits, but the %dx%dx%d volume comes down to a brick of %dx%dx%d "
                         "cells that cannot be halved; use fewer ranks or a higher interleaving "
                         "factor",
@@ -136,11 +136,11 @@ static int kd_check(const ivr_layout *lay, kd_region r, int depth, int prefix, i
 
 static int check_groups(const layout_request *req, ivr_err *err) {
     if (!is_power_of_two(req->ranks))
-        return ivr_fail(err, "ivr: %d ranks is not a power of two", req->ranks);
+        return ivr_fail(err, "%d ranks is not a power of two", req->ranks);
     int k = log2_int(req->ranks);
     if (req->interleave < 0 || req->interleave > k)
         return ivr_fail(err,
-                        "ivr: interleaving factor %d is not in [0, %d]: %d ranks allow at most "
+                        "interleaving factor %d is not in [0, %d]: %d ranks allow at most "
                         "%d = log2(%d)",
                         req->interleave, k, req->ranks, k, req->ranks);
     return 0;
@@ -150,10 +150,10 @@ static int check_volume(const ivr_volume_info *vol, ivr_err *err) {
     static const char axis_name[3] = {'x', 'y', 'z'};
     for (int a = 0; a < 3; a++) {
         if (vol->dims[a] < 2)
-            return ivr_fail(err, "ivr: the %dx%dx%d volume has fewer than 2 voxels along %c",
+            return ivr_fail(err, "the %dx%dx%d volume has fewer than 2 voxels along %c",
                             vol->dims[0], vol->dims[1], vol->dims[2], axis_name[a]);
         if (!(vol->spacing[a] > 0))
-            return ivr_fail(err, "ivr: voxel spacing %g along %c is not positive", vol->spacing[a],
+            return ivr_fail(err, "voxel spacing %g along %c is not positive", vol->spacing[a],
                             axis_name[a]);
     }
     return 0;
@@ -165,7 +165,7 @@ static int check_image(const layout_request *req, ivr_err *err) {
     int need = 1 << ((req->interleave + 1) / 2);
     if (req->width < need || req->height < need)
         return ivr_fail(err,
-                        "ivr: a %dx%d image is too small to interleave over %d ranks per group: "
+                        "a %dx%d image is too small to interleave over %d ranks per group: "
                         "each side needs at least %d pixels",
                         req->width, req->height, 1 << req->interleave, need);
     return 0;

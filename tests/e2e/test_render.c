@@ -70,7 +70,7 @@ static int setup(void **state) {
 }
 
 static int run_ivr(const char *args, char *out, size_t outsize) {
-    char cmd[4096];
+    char cmd[8192];
     snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s %s > %s/out.txt 2>&1", ivr_binary(), volume,
              args, dir);
     int rc = system(cmd);
@@ -114,7 +114,7 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
 
 static void compare_view(const char *flags, const camera_request *req, int shade) {
     enum { W = 120, H = 96 };
-    char args[1024], out[8192], png[700];
+    char args[2048], out[8192], png[700];
     snprintf(png, sizeof png, "%s/img.png", dir);
     snprintf(args, sizeof args, "--size %dx%d --tf %s/test.tf --bg 0.1,0.2,0.3 %s %s -o %s", W,
              H, dir, shade ? "--shade" : "--no-shade", flags, png);
@@ -157,7 +157,7 @@ static void test_against_reference(void **state) {
 
 /* Bad inputs: a clear message naming the problem, exit status non-zero, no image. */
 static void expect_failure(const char *args, const char *words) {
-    char out[8192], png[700], full[2048];
+    char out[8192], png[700], full[4096];
     snprintf(png, sizeof png, "%s/bad.png", dir);
     snprintf(full, sizeof full, "%s -o %s", args, png);
     int rc = run_ivr(full, out, sizeof out);
@@ -169,7 +169,7 @@ static void expect_failure(const char *args, const char *words) {
 
 static void test_bad_input(void **state) {
     (void)state;
-    char tf[700], args[1024];
+    char tf[700], args[2048];
     expect_failure("--size 0x0", "--size");
     expect_failure("--step -1", "--step");
     expect_failure("--tf no-such-preset-or-file", "no-such-preset-or-file");
@@ -187,7 +187,7 @@ static void test_bad_input(void **state) {
 
 static void test_bad_volume(void **state) {
     (void)state;
-    char path[700], cmd[2048], png[700];
+    char path[700], cmd[4096], png[700];
     snprintf(path, sizeof path, "%s/gz.nrrd", dir);
     write_file(path, "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: gzip\n\n");
     snprintf(png, sizeof png, "%s/bad.png", dir);
@@ -207,7 +207,7 @@ static void test_bad_volume(void **state) {
 
 static void test_stats_and_frames(void **state) {
     (void)state;
-    char args[1024], out[8192], path[700];
+    char args[2048], out[8192], path[700];
     snprintf(args, sizeof args, "--size 64x48 --frames 3 --orbit 90 --stats %s/s.json -o %s/orbit.png",
              dir, dir);
     assert_int_equal(run_ivr(args, out, sizeof out), 0);

@@ -1,0 +1,317 @@
+/* Bad inputs and failed writes: one clear message, no data left in the
+ * volume, and no output file (or temporary) left behind. */
+#include "cv_test_util.h"
+
+#include <nifti2_io.h>
+#include <teem/nrrd.h>
+#include <zlib.h>
+
+#include "cv_read.h"
+#include "cv_write.h"
+
+static const int DIMS[3] = {5, 4, 3};
+
+/* Reading `path` fails with a message containing `want`. */
+static void expect_read_error(const char *path, const cv_raw_params *raw, const char *want) {
+    cv_volume vol;
+    ivr_err err = {{0}};
+    assert_int_equal(cv_read(path, raw, &vol, &err), -1);
+    print_message("    %s\n", err.msg);
+    assert_null(vol.data);
+    assert_non_null(strstr(err.msg, path));
+    if (!strstr(err.msg, want))
+        fail_msg("message \"%s\" lacks \"%s\"", err.msg, want);
+}
+
+/* Cuts the file at path down to `keep` bytes. */
+static void truncate_to(const char *path, long keep) {
+    assert_int_equal(truncate(path, keep), 0);
+}
+
+static long file_size(const char *path) {
+    struct stat st;
+    assert_int_equal(stat(path, &st), 0);
+    return (long)st.st_size;
+}
+
+static void test_missing_file(void **state) {
+    (void)state;
+    expect_read_error(cvt_path("nothere.nii.gz"), NULL, "No such file");
+    cv_raw_params raw = {{2, 2, 2}, CV_UINT8, 0, 0};
+    expect_read_error(cvt_path("nothere.raw"), &raw, "No such file");
+}
+
+static void test_unknown_format(void **state) {
+    (void)state;
+    cvt_write_text(cvt_path("what.dat"), "hello, I am not a volume\n");
+    expect_read_error(cvt_path("what.dat"), NULL, "unknown format");
+}
+
+/* ---- NRRD ---- */
+
+static void save_nrrd(const char *path, const NrrdEncoding *enc) {
+    size_t bytes;
+    void *buf = cvt_encode(DIMS, CV_INT16, cvt_host_big(), &bytes);
+    Nrrd *n = nrrdNew();
+    size_t sizes[3] = {DIMS[0], DIMS[1], DIMS[2]};
+    assert_int_equal(nrrdWrap_nva(n, buf, nrrdTypeShort, 3, sizes), 0);
+    NrrdIoState *nio = nrrdIoStateNew();
+    nio->encoding = enc;
+    assert_int_equal(nrrdSave(path, n, nio), 0);
+    nrrdIoStateNix(nio);
+    nrrdNix(n);
+    free(buf);
+}
+
+static void test_nrrd_truncated_raw(void **state) {
+    (void)state;
+    const char *path = cvt_path("short.nrrd");
+    save_nrrd(path, nrrdEncodingRaw);
+    truncate_to(path, file_size(path) - 30);
+    expect_read_error(path, NULL, "cannot read NRRD");
+}
+
+static void test_nrrd_gzip_ends_early(void **state) {
+    (void)state;
+    const char *path = cvt_path("short-gz.nrrd");
+    save_nrrd(path, nrrdEncodingGzip);
+    truncate_to(path, file_size(path) - 12);
+    expect_read_error(path, NULL, "cannot read NRRD");
+}
+
+static void test_nrrd_sizes_lie(void **state) {
+    (void)state;
+    const char *path = cvt_path("lie.nrrd");
+    size_t bytes;
+    void *buf = cvt_encode(DIMS, CV_UINT8, 0, &bytes);
+    cvt_write_text(path, "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 5 4 30\nencoding: raw\n\n");
+    cvt_append(path, buf, bytes);
+    free(buf);
+    expect_read_error(path, NULL, "cannot read NRRD");
+}
+
+static void test_nrrd_4d_refused(void **state) {
+    (void)state;
+    const char *path = cvt_path("4d.nrrd");
+    unsigned char data[16] = {0};
+    cvt_write_text(path, "NRRD0004\ntype: uint8\ndimension: 4\nsizes: 2 2 2 2\nencoding: raw\n\n");
+    cvt_append(path, data, sizeof data);
+    expect_read_error(path, NULL, "need a 3-D scalar volume");
+}
+
+/* ---- NIfTI ---- */
+
+static void write_nifti(const char *path, int datatype, int nt) {
+    int64_t d[8] = {nt > 1 ? 4 : 3, DIMS[0], DIMS[1], DIMS[2], nt, 1, 1, 1};
+    nifti_image *nim = nifti_make_new_nim(d, datatype, 1);
+    assert_non_null(nim);
+    nim->nifti_type = NIFTI_FTYPE_NIFTI1_1;
+    assert_int_equal(nifti_set_filenames(nim, path, 0, 1), 0);
+    nifti_image_write(nim);
+    nifti_image_free(nim);
+}
+
+static void test_nifti_truncated(void **state) {
+    (void)state;
+    const char *path = cvt_path("short.nii");
+    write_nifti(path, DT_INT16, 1);
+    truncate_to(path, file_size(path) - 40);
+    expect_read_error(path, NULL, "ends after");
+}
+
+static void test_nifti_gzip_ends_early(void **state) {
+    (void)state;
+    const char *path = cvt_path("short.nii.gz");
+    write_nifti(path, DT_FLOAT32, 1);
+    truncate_to(path, file_size(path) - 10);
+    expect_read_error(path, NULL, "cannot read the NIfTI voxels");
+}
+
+static void test_nifti_unsupported_type(void **state) {
+    (void)state;
+    write_nifti(cvt_path("complex.nii"), DT_COMPLEX64, 1);
+    expect_read_error(cvt_path("complex.nii"), NULL, "unsupported NIfTI data type");
+    write_nifti(cvt_path("rgb.nii"), DT_RGB24, 1);
+    expect_read_error(cvt_path("rgb.nii"), NULL, "unsupported NIfTI data type");
+}
+
+static void test_nifti_4d_refused(void **state) {
+    (void)state;
+    write_nifti(cvt_path("4d.nii"), DT_UINT8, 3);
+    expect_read_error(cvt_path("4d.nii"), NULL, "only 3-D");
+}
+
+/* ---- MetaImage ---- */
+
+static const char *META = "ObjectType = Image\nNDims = 3\nDimSize = 5 4 3\n";
+
+static void test_mha_raw_truncated(void **state) {
+    (void)state;
+    const char *path = cvt_path("short.mha");
+    char head[256];
+    snprintf(head, sizeof head, "%sElementType = MET_SHORT\nElementDataFile = LOCAL\n", META);
+    cvt_write_text(path, head);
+    unsigned char data[100] = {0}; /* 120 needed */
+    cvt_append(path, data, sizeof data);
+    expect_read_error(path, NULL, "data ends after 100 of 120 bytes");
+}
+
+static void test_mha_zlib_ends_early(void **state) {
+    (void)state;
+    const char *path = cvt_path("short-z.mha");
+    size_t bytes;
+    void *buf = cvt_encode(DIMS, CV_FLOAT, 0, &bytes);
+    uLongf zlen = compressBound(bytes);
+    unsigned char *z = malloc(zlen);
+    assert_int_equal(compress2(z, &zlen, buf, bytes, 9), Z_OK);
+    char head[256];
+    snprintf(head, sizeof head,
+             "%sCompressedData = True\nElementType = MET_FLOAT\nElementDataFile = LOCAL\n", META);
+    cvt_write_text(path, head);
+    cvt_append(path, z, zlen / 2);
+    free(z);
+    free(buf);
+    expect_read_error(path, NULL, "compressed data ends early");
+}
+
+static void test_mha_unsupported(void **state) {
+    (void)state;
+    char head[256];
+    snprintf(head, sizeof head, "%sElementType = MET_UCHAR_ARRAY\nElementDataFile = LOCAL\n", META);
+    cvt_write_text(cvt_path("arr.mha"), head);
+    expect_read_error(cvt_path("arr.mha"), NULL, "unsupported ElementType MET_UCHAR_ARRAY");
+    snprintf(head, sizeof head,
+             "%sElementNumberOfChannels = 3\nElementType = MET_UCHAR\nElementDataFile = LOCAL\n",
+             META);
+    cvt_write_text(cvt_path("rgb.mha"), head);
+    expect_read_error(cvt_path("rgb.mha"), NULL, "ElementNumberOfChannels is 3");
+    snprintf(head, sizeof head, "%sElementType = MET_UCHAR\nElementDataFile = gone.raw\n", META);
+    cvt_write_text(cvt_path("gone.mhd"), head);
+    expect_read_error(cvt_path("gone.mhd"), NULL, "cannot open data file");
+}
+
+/* ---- VTK ---- */
+
+static void write_vtk(const char *name, const char *mode, const char *points, const char *type,
+                      size_t data_bytes) {
+    char head[512];
+    snprintf(head, sizeof head,
+             "# vtk DataFile Version 3.0\nbad\n%s\nDATASET STRUCTURED_POINTS\n"
+             "DIMENSIONS 5 4 3\nSPACING 1 1 1\nORIGIN 0 0 0\nPOINT_DATA %s\n"
+             "SCALARS v %s 1\nLOOKUP_TABLE default\n",
+             mode, points, type);
+    cvt_write_text(cvt_path(name), head);
+    unsigned char *data = calloc(1, data_bytes + 1);
+    memset(data, '1', data_bytes);
+    cvt_append(cvt_path(name), data, data_bytes);
+    free(data);
+}
+
+static void test_vtk_sizes_lie(void **state) {
+    (void)state;
+    write_vtk("lie.vtk", "BINARY", "61", "unsigned_char", 60);
+    expect_read_error(cvt_path("lie.vtk"), NULL, "POINT_DATA 61 does not match");
+}
+
+static void test_vtk_truncated(void **state) {
+    (void)state;
+    write_vtk("short.vtk", "BINARY", "60", "short", 100);
+    expect_read_error(cvt_path("short.vtk"), NULL, "data ends after 100 of 120 bytes");
+    write_vtk("short-ascii.vtk", "ASCII", "60", "float", 0);
+    cvt_append(cvt_path("short-ascii.vtk"), "1 2 3\n", 6);
+    expect_read_error(cvt_path("short-ascii.vtk"), NULL, "ASCII data ends after 3 of 60");
+}
+
+static void test_vtk_unsupported(void **state) {
+    (void)state;
+    write_vtk("long.vtk", "BINARY", "60", "long", 480);
+    expect_read_error(cvt_path("long.vtk"), NULL, "unsupported VTK scalar type long");
+    cvt_write_text(cvt_path("grid.vtk"), "# vtk DataFile Version 3.0\nx\nASCII\n"
+                                         "DATASET RECTILINEAR_GRID\n");
+    expect_read_error(cvt_path("grid.vtk"), NULL, "only DATASET STRUCTURED_POINTS");
+}
+
+/* ---- raw ---- */
+
+static void test_raw_size_mismatch(void **state) {
+    (void)state;
+    unsigned char data[64] = {0};
+    cvt_write(cvt_path("odd.raw"), data, sizeof data, "wb");
+    cv_raw_params raw = {{4, 4, 4}, CV_UINT16, 0, 0};
+    expect_read_error(cvt_path("odd.raw"), &raw, "check --dims, --type and --skip");
+    cv_raw_params skip = {{4, 4, 4}, CV_UINT8, 0, 100};
+    expect_read_error(cvt_path("odd.raw"), &skip, "cannot skip 100 bytes");
+}
+
+/* ---- writing ---- */
+
+static void test_write_failures_leave_nothing(void **state) {
+    (void)state;
+    cv_volume vol;
+    int dims[3] = {2, 2, 2};
+    cvt_ramp(&vol, dims, 1, 2, 3, 0);
+    vol.type = CV_FLOAT;
+    ivr_err err = {{0}};
+    /* A folder that does not exist. */
+    assert_int_equal(cv_write_nrrd(cvt_path("no/such/dir/out.nrrd"), &vol, 0, &err), -1);
+    print_message("    %s\n", err.msg);
+    assert_non_null(strstr(err.msg, "temporary folder"));
+    /* Geometry ivr cannot render. */
+    vol.spacing[1] = -1;
+    assert_int_equal(cv_write_nrrd(cvt_path("negative.nrrd"), &vol, 1, &err), -1);
+    print_message("    %s\n", err.msg);
+    assert_non_null(strstr(err.msg, "must be positive"));
+    assert_false(cvt_exists(cvt_path("negative.nrrd")));
+    assert_false(cvt_exists(cvt_path("negative.raw")));
+    /* A type ivr does not read. */
+    vol.spacing[1] = 1;
+    vol.type = CV_DOUBLE;
+    assert_int_equal(cv_write_nrrd(cvt_path("double.nrrd"), &vol, 0, &err), -1);
+    assert_false(cvt_exists(cvt_path("double.nrrd")));
+    assert_int_equal(cvt_count_prefix(".negative"), 0);
+    assert_int_equal(cvt_count_prefix(".double"), 0);
+    cv_volume_free(&vol);
+}
+
+/* An output that cannot be renamed into place (a folder is in the way)
+ * leaves neither the detached data nor the temporary folder. */
+static void test_write_rename_failure_cleans_up(void **state) {
+    (void)state;
+    mkdir(cvt_path("blocked.nrrd"), 0755);
+    mkdir(cvt_path("blocked.nrrd/inside"), 0755);
+    cv_volume vol;
+    int dims[3] = {2, 2, 2};
+    cvt_ramp(&vol, dims, 1, 2, 3, 0);
+    vol.type = CV_FLOAT;
+    ivr_err err = {{0}};
+    assert_int_equal(cv_write_nrrd(cvt_path("blocked.nrrd"), &vol, 1, &err), -1);
+    print_message("    %s\n", err.msg);
+    assert_false(cvt_exists(cvt_path("blocked.raw")));
+    assert_int_equal(cvt_count_prefix(".blocked"), 0);
+    cv_volume_free(&vol);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_missing_file),
+        cmocka_unit_test(test_unknown_format),
+        cmocka_unit_test(test_nrrd_truncated_raw),
+        cmocka_unit_test(test_nrrd_gzip_ends_early),
+        cmocka_unit_test(test_nrrd_sizes_lie),
+        cmocka_unit_test(test_nrrd_4d_refused),
+        cmocka_unit_test(test_nifti_truncated),
+        cmocka_unit_test(test_nifti_gzip_ends_early),
+        cmocka_unit_test(test_nifti_unsupported_type),
+        cmocka_unit_test(test_nifti_4d_refused),
+        cmocka_unit_test(test_mha_raw_truncated),
+        cmocka_unit_test(test_mha_zlib_ends_early),
+        cmocka_unit_test(test_mha_unsupported),
+        cmocka_unit_test(test_vtk_sizes_lie),
+        cmocka_unit_test(test_vtk_truncated),
+        cmocka_unit_test(test_vtk_unsupported),
+        cmocka_unit_test(test_raw_size_mismatch),
+        cmocka_unit_test(test_write_failures_leave_nothing),
+        cmocka_unit_test(test_write_rename_failure_cleans_up),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}

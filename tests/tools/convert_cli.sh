@@ -1,0 +1,82 @@
+#!/bin/sh
+# ivr-convert end to end: help, generate, info, attached and detached output,
+# a conversion with operations, and failures that print one message, exit
+# non-zero and leave no output (nor temporary) behind, keeping an old output.
+set -u
+BIN=${IVR_BUILD:-build/opt}/ivr-convert
+DIR=${IVR_TMP:-/tmp}/convert-cli
+rm -rf "$DIR" && mkdir -p "$DIR"
+fails=0
+fail() {
+    echo "FAIL: $*"
+    fails=$((fails + 1))
+}
+# expect_fail NAME OUTPUT ARGS...: non-zero exit, one "ivr-convert: " line, no OUTPUT
+expect_fail() {
+    name=$1
+    out=$2
+    shift 2
+    if "$BIN" "$@" >"$DIR/stdout" 2>"$DIR/stderr"; then
+        fail "$name: exit 0"
+    fi
+    [ "$(wc -l <"$DIR/stderr")" -eq 1 ] || fail "$name: stderr is not one line: $(cat "$DIR/stderr")"
+    grep -q '^ivr-convert: ' "$DIR/stderr" || fail "$name: no 'ivr-convert:' message"
+    [ ! -e "$out" ] || fail "$name: left $out behind"
+    ls -a "$DIR" | grep -q "^\.$(basename "$out")\." && fail "$name: left a temporary folder"
+    echo "ok ($name): $(cat "$DIR/stderr")"
+}
+
+"$BIN" --help >"$DIR/help" || fail "--help exit status"
+grep -q '0.5 % and 99.5 %' "$DIR/help" || fail "--help does not state the default window"
+
+"$BIN" --generate skull:24x20x16 "$DIR/skull.nrrd" >/dev/null || fail "generate skull"
+for field in 'encoding: raw' 'space: 3D-right-handed' 'sizes: 24 20 16' 'space origin: (-1,-1,-1)' \
+    'type: unsigned char'; do
+    head -c 600 "$DIR/skull.nrrd" | grep -aq "^$field" || fail "header lacks '$field'"
+done
+
+"$BIN" "$DIR/skull.nrrd" --info >"$DIR/info" || fail "--info"
+grep -q '^dims: *24 20 16' "$DIR/info" || fail "--info dims"
+grep -q '^histogram' "$DIR/info" || fail "--info histogram"
+[ "$(grep -c '^  \[' "$DIR/info")" -eq 10 ] || fail "--info has not 10 bins"
+
+"$BIN" --generate hipip:12 "$DIR/h.nrrd" --detached --type float >/dev/null || fail "detached"
+[ -f "$DIR/h.raw" ] || fail "detached data h.raw missing"
+grep -aq '^data file: \(\./\)\{0,1\}h.raw$' "$DIR/h.nrrd" || fail "detached header does not name h.raw"
+[ "$(wc -c <"$DIR/h.raw")" -eq $((12 * 12 * 12 * 4)) ] || fail "h.raw size"
+
+"$BIN" "$DIR/skull.nrrd" "$DIR/crop.nrrd" --crop 2,2,2,22,12,10 --permute 2,0,1 --flip y \
+    --resample 16,10,10 --type uint16 >/dev/null || fail "convert with operations"
+"$BIN" "$DIR/crop.nrrd" --info >"$DIR/info2" || fail "--info of the converted file"
+grep -q '^dims: *16 10 10' "$DIR/info2" || fail "converted dims: $(grep dims "$DIR/info2")"
+grep -q '^type: *uint16' "$DIR/info2" || fail "converted type"
+
+head -c 64 /dev/zero >"$DIR/zeros.raw"
+"$BIN" "$DIR/zeros.raw" "$DIR/zeros.nrrd" --dims 4,4,4 --type uint8 >/dev/null || fail "raw input"
+[ -f "$DIR/zeros.nrrd" ] || fail "raw output missing"
+
+# Failures.
+expect_fail "missing input" "$DIR/m.nrrd" "$DIR/does-not-exist.nii.gz" "$DIR/m.nrrd"
+size=$(wc -c <"$DIR/skull.nrrd")
+head -c $((size - 100)) "$DIR/skull.nrrd" >"$DIR/short.nrrd"
+expect_fail "truncated NRRD" "$DIR/t.nrrd" "$DIR/short.nrrd" "$DIR/t.nrrd"
+printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 8 8 8\nencoding: gzip\n\n' >"$DIR/gz.nrrd"
+head -c 512 /dev/zero | gzip -c | head -c 20 >>"$DIR/gz.nrrd"
+expect_fail "gzip stream ends early" "$DIR/g.nrrd" "$DIR/gz.nrrd" "$DIR/g.nrrd"
+expect_fail "raw size lies" "$DIR/z.nrrd" "$DIR/zeros.raw" "$DIR/z.nrrd" --dims 4,4,5 --type uint8
+printf '# vtk DataFile Version 3.0\nbits\nASCII\nDATASET STRUCTURED_POINTS\nDIMENSIONS 2 2 2\nPOINT_DATA 8\nSCALARS v bit 1\nLOOKUP_TABLE default\n0 1 0 1 0 1 0 1\n' >"$DIR/bit.vtk"
+expect_fail "unsupported type" "$DIR/u.nrrd" "$DIR/bit.vtk" "$DIR/u.nrrd"
+expect_fail "bad option" "$DIR/b.nrrd" "$DIR/skull.nrrd" "$DIR/b.nrrd" --crop 1,2
+expect_fail "crop outside" "$DIR/c.nrrd" "$DIR/skull.nrrd" "$DIR/c.nrrd" --crop 0,0,0,99,4,4
+expect_fail "missing folder" "$DIR/no/such/o.nrrd" "$DIR/skull.nrrd" "$DIR/no/such/o.nrrd"
+
+# A failed conversion keeps an existing output intact.
+cp "$DIR/skull.nrrd" "$DIR/keep.nrrd"
+"$BIN" "$DIR/short.nrrd" "$DIR/keep.nrrd" 2>/dev/null && fail "truncated input accepted"
+cmp -s "$DIR/skull.nrrd" "$DIR/keep.nrrd" || fail "existing output was changed by a failure"
+
+if [ "$fails" -ne 0 ]; then
+    echo "$fails failure(s)"
+    exit 1
+fi
+echo "convert_cli: all checks passed"

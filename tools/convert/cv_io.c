@@ -1,0 +1,199 @@
+#include "cv_io.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <string.h>
+#include <sys/stat.h>
+#include <zlib.h>
+
+int cv_host_big_endian(void) {
+    const uint16_t probe = 1;
+    unsigned char first;
+    memcpy(&first, &probe, 1);
+    return first == 0;
+}
+
+/* One voxel at p (already in host order) as double. */
+static double cv_load_host(const unsigned char *p, cv_type type) {
+    switch (type) {
+    case CV_INT8: {
+        int8_t v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    case CV_UINT8:
+        return *p;
+    case CV_INT16: {
+        int16_t v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    case CV_UINT16: {
+        uint16_t v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    case CV_INT32: {
+        int32_t v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    case CV_UINT32: {
+        uint32_t v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    case CV_INT64: {
+        int64_t v;
+        memcpy(&v, p, sizeof v);
+        return (double)v;
+    }
+    case CV_UINT64: {
+        uint64_t v;
+        memcpy(&v, p, sizeof v);
+        return (double)v;
+    }
+    case CV_FLOAT: {
+        float v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    case CV_DOUBLE:
+    default: {
+        double v;
+        memcpy(&v, p, sizeof v);
+        return v;
+    }
+    }
+}
+
+void cv_decode(const void *src, cv_type type, int big_endian, size_t n, float *dst) {
+    const unsigned char *p = src;
+    size_t size = cv_type_size(type);
+    int swap = size > 1 && big_endian != cv_host_big_endian();
+    unsigned char tmp[8];
+    for (size_t i = 0; i < n; i++, p += size) {
+        const unsigned char *q = p;
+        if (swap) {
+            for (size_t b = 0; b < size; b++)
+                tmp[b] = p[size - 1 - b];
+            q = tmp;
+        }
+        dst[i] = (float)cv_load_host(q, type);
+    }
+}
+
+int cv_read_exact(FILE *f, void *dst, size_t bytes, ivr_err *err) {
+    size_t got = fread(dst, 1, bytes, f);
+    if (got == bytes)
+        return 0;
+    if (ferror(f))
+        return ivr_fail(err, "read error: %s", strerror(errno));
+    return ivr_fail(err, "data ends after %zu of %zu bytes (truncated file?)", got, bytes);
+}
+
+long long cv_file_size(const char *path) {
+    struct stat st;
+    if (stat(path, &st) != 0)
+        return -1;
+    return (long long)st.st_size;
+}
+
+/* Index of the largest |component| of v, or -1 for a zero or NaN vector. */
+static int cv_dominant_axis(const double v[3], double *length) {
+    double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
+    if (!(len2 > 0) || !isfinite(len2))
+        return -1;
+    int best = 0;
+    for (int w = 1; w < 3; w++)
+        if (fabs(v[w]) > fabs(v[best]))
+            best = w;
+    *length = sqrt(len2);
+    return best;
+}
+
+int cv_frame_axes(const double dir[3][3], int strict, int axis_world[3], double length[3],
+                  ivr_err *err) {
+    static const char xyz[] = "xyz";
+    int used[3] = {0, 0, 0};
+    for (int k = 0; k < 3; k++) {
+        int w = cv_dominant_axis(dir[k], &length[k]);
+        if (w < 0)
+            return ivr_fail(err, "axis %c has a zero or invalid direction", xyz[k]);
+        if (strict && fabs(fabs(dir[k][w]) - length[k]) > 1e-6 * length[k])
+            return ivr_fail(err,
+                            "axis %c runs obliquely (%g,%g,%g): ivr renders axis-aligned "
+                            "volumes only; resample it in another tool first",
+                            xyz[k], dir[k][0], dir[k][1], dir[k][2]);
+        if (used[w]++)
+            return ivr_fail(err, "two index axes run along world %c", xyz[w]);
+        axis_world[k] = w;
+    }
+    return 0;
+}
+
+void cv_frame_set_origin(cv_volume *vol, const double o[3]) {
+    for (int k = 0; k < 3; k++)
+        vol->origin[k] = isfinite(o[vol->axis_world[k]]) ? o[vol->axis_world[k]] : 0.0;
+}
+
+/* Feeds the next chunk of compressed input; returns bytes read (0 at EOF). */
+static size_t cv_inflate_refill(FILE *f, unsigned char *buf, size_t cap, long long *left) {
+    size_t want = cap;
+    if (*left >= 0 && (long long)want > *left)
+        want = (size_t)*left;
+    size_t got = want ? fread(buf, 1, want, f) : 0;
+    if (*left >= 0)
+        *left -= (long long)got;
+    return got;
+}
+
+int cv_inflate_exact(FILE *f, long long limit, void *dst, size_t bytes, ivr_err *err) {
+    enum { CHUNK = 1 << 16 };
+    unsigned char in[CHUNK];
+    z_stream zs;
+    memset(&zs, 0, sizeof zs);
+    if (inflateInit2(&zs, 15 + 32) != Z_OK) /* +32: zlib or gzip header */
+        return ivr_fail(err, "cannot start zlib");
+    unsigned char *out = dst;
+    size_t done = 0;
+    int zrc = Z_OK, rc = 0;
+    long long left = limit;
+    while (done < bytes && zrc != Z_STREAM_END) {
+        if (zs.avail_in == 0) {
+            zs.avail_in = (uInt)cv_inflate_refill(f, in, CHUNK, &left);
+            zs.next_in = in;
+            if (zs.avail_in == 0) {
+                rc = ivr_fail(err, "compressed data ends early: got %zu of %zu bytes", done, bytes);
+                break;
+            }
+        }
+        size_t room = bytes - done;
+        zs.next_out = out + done;
+        zs.avail_out = room > (1u << 30) ? (1u << 30) : (uInt)room;
+        uInt before = zs.avail_out;
+        zrc = inflate(&zs, Z_NO_FLUSH);
+        done += before - zs.avail_out;
+        if (zrc != Z_OK && zrc != Z_STREAM_END && zrc != Z_BUF_ERROR) {
+            rc = ivr_fail(err, "corrupt compressed data: %s", zs.msg ? zs.msg : "zlib error");
+            break;
+        }
+    }
+    if (rc == 0 && done < bytes)
+        rc = ivr_fail(err, "compressed data holds only %zu of %zu bytes", done, bytes);
+    inflateEnd(&zs);
+    return rc;
+}
+
+int cv_read_ascii_values(FILE *f, float *dst, size_t n, ivr_err *err) {
+    for (size_t i = 0; i < n; i++) {
+        double v;
+        int got = fscanf(f, "%lf", &v);
+        if (got != 1)
+            return ivr_fail(err, "ASCII data %s after %zu of %zu values",
+                            got == EOF ? "ends" : "has a bad number", i, n);
+        dst[i] = (float)v;
+    }
+    return 0;
+}

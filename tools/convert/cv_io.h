@@ -1,0 +1,47 @@
+/* Helpers the readers share: decoding typed bytes of either byte order into
+ * float voxels, exact reads that name what was missing, and turning an
+ * input's direction matrix into ivr-convert's axis-aligned geometry. */
+#ifndef CV_IO_H
+#define CV_IO_H
+
+#include <stdio.h>
+
+#include "cv_volume.h"
+
+int cv_host_big_endian(void);
+
+/* Decodes n voxels of `type`, stored with the given byte order at src, into
+ * dst (float). */
+void cv_decode(const void *src, cv_type type, int big_endian, size_t n, float *dst);
+
+/* Reads exactly `bytes` into dst; on a short read fails with "data ends
+ * after N of M bytes" (or the I/O error). */
+int cv_read_exact(FILE *f, void *dst, size_t bytes, ivr_err *err);
+
+/* Inflates a zlib or gzip stream read from f into exactly `bytes` bytes;
+ * `limit` caps the compressed bytes read (-1: to the end of the file). Fails
+ * when the stream ends early, is corrupt, or the file ends mid-stream. */
+int cv_inflate_exact(FILE *f, long long limit, void *dst, size_t bytes, ivr_err *err);
+
+/* Reads n whitespace-separated numbers as float voxels. */
+int cv_read_ascii_values(FILE *f, float *dst, size_t n, ivr_err *err);
+
+/* Formats Teem's pending biff message for NRRD ("what: most specific line"),
+ * clears it and returns -1. Defined in read_nrrd.c. */
+int cv_nrrd_biff_fail(ivr_err *err, const char *what);
+
+/* Bytes in the file at path, or -1 (errno set). */
+long long cv_file_size(const char *path);
+
+/* From dir[k] (the world vector of a step along index axis k) finds the world
+ * axis each index axis runs along and the step lengths. With `strict`, axes
+ * that are not aligned with a world axis are refused (NRRD, MetaImage);
+ * without, the dominant component decides (NIfTI qform tilts). Two index
+ * axes along one world axis are always refused. */
+int cv_frame_axes(const double dir[3][3], int strict, int axis_world[3], double length[3],
+                  ivr_err *err);
+
+/* Stores the world point `o` as vol->origin in index-axis order. */
+void cv_frame_set_origin(cv_volume *vol, const double o[3]);
+
+#endif

@@ -1,0 +1,37 @@
+/* ivr-convert's command line, parsed into plain values (no I/O), so the
+ * rules are testable: see cv_options_usage for what each flag means. */
+#ifndef CV_OPTIONS_H
+#define CV_OPTIONS_H
+
+#include <stdio.h>
+
+#include "cv_quant.h"
+#include "cv_read.h"
+
+typedef struct {
+    const char *input;  /* NULL with --generate */
+    const char *output; /* NULL only with --info */
+    int help, info, detached;
+    int generate; /* --generate NAME:SIZE given */
+    char generator[64];
+    int gen_dims[3];
+    int raw; /* --dims given: INPUT is headerless raw */
+    cv_raw_params raw_params;
+    int has_type;     /* --type given (raw: the file's type) */
+    int has_out_type; /* an output type was chosen (--type or --out-type) */
+    cv_type out_type;
+    cv_window window;
+    int has_crop, crop[6];
+    int has_resample, resample[3];
+    int has_permute, permute[3];
+    int flip[3]; /* 1: mirror that axis (a repeated --flip cancels) */
+    int has_spacing;
+    double spacing[3];
+    int has_origin;
+    double origin[3];
+} cv_options;
+
+int cv_options_parse(int argc, char **argv, cv_options *opt, ivr_err *err);
+void cv_options_usage(FILE *out);
+
+#endif

@@ -1,0 +1,96 @@
+/* ivr-convert: reads a volume (or generates one), applies the requested
+ * operations and writes the raw NRRD ivr renders. Every failure ends here
+ * as one message on stderr and a non-zero exit; nothing partial is left. */
+#include <stdio.h>
+#include <string.h>
+
+#include "cv_generate.h"
+#include "cv_info.h"
+#include "cv_ops.h"
+#include "cv_options.h"
+#include "cv_quant.h"
+#include "cv_read.h"
+#include "cv_write.h"
+
+static int convert_load(const cv_options *opt, cv_volume *vol, ivr_err *err) {
+    if (opt->generate)
+        return cv_generate(opt->generator, opt->gen_dims, vol, err);
+    if (cv_read(opt->input, opt->raw ? &opt->raw_params : NULL, vol, err) != 0)
+        return -1;
+    if (cv_frame_check(vol, opt->has_permute ? opt->permute : NULL, err) != 0)
+        return ivr_fail_prefix(err, "%s", opt->input);
+    return 0;
+}
+
+/* --spacing/--origin, crop, permute, flip, resample, in that order. */
+static int convert_operate(const cv_options *opt, cv_volume *vol, ivr_err *err) {
+    if (opt->has_spacing)
+        memcpy(vol->spacing, opt->spacing, sizeof vol->spacing);
+    if (opt->has_origin)
+        memcpy(vol->origin, opt->origin, sizeof vol->origin);
+    if (opt->has_crop && cv_crop(vol, opt->crop, err) != 0)
+        return -1;
+    if (opt->has_permute && cv_permute(vol, opt->permute, err) != 0)
+        return -1;
+    for (int a = 0; a < 3; a++)
+        if (opt->flip[a])
+            cv_flip(vol, a);
+    if (opt->has_resample && cv_resample(vol, opt->resample, err) != 0)
+        return -1;
+    return 0;
+}
+
+static cv_type convert_output_type(const cv_options *opt, const cv_volume *vol) {
+    if (opt->has_out_type)
+        return opt->out_type;
+    if (opt->window.mode != CV_WINDOW_DEFAULT)
+        return CV_UINT8;
+    return cv_type_natural_output(vol->type);
+}
+
+static int convert_run(const cv_options *opt, cv_volume *vol, ivr_err *err) {
+    if (convert_load(opt, vol, err) != 0 || convert_operate(opt, vol, err) != 0)
+        return -1;
+    double win[2];
+    if (cv_convert(vol, convert_output_type(opt, vol), &opt->window, win, err) != 0)
+        return -1;
+    const char *name = opt->input ? opt->input : opt->generator;
+    if (opt->info) {
+        cv_stats st;
+        cv_stats_compute(vol, &st);
+        cv_info_print(stdout, name, vol, &st);
+        if (win[0] < win[1])
+            printf("window:  %.9g %.9g (applied)\n", win[0], win[1]);
+        return 0;
+    }
+    if (cv_write_nrrd(opt->output, vol, opt->detached, err) != 0)
+        return -1;
+    printf("%s: %dx%dx%d %s", opt->output, vol->dims[0], vol->dims[1], vol->dims[2],
+           cv_type_name(vol->type));
+    if (win[0] < win[1])
+        printf(", window %.9g..%.9g", win[0], win[1]);
+    printf("\n");
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    cv_options opt;
+    ivr_err err = {{0}};
+    if (cv_options_parse(argc, argv, &opt, &err) != 0) {
+        fprintf(stderr, "ivr-convert: %s\n", err.msg);
+        return 2;
+    }
+    if (opt.help) {
+        cv_options_usage(stdout);
+        return 0;
+    }
+    cv_volume vol;
+    cv_volume_init(&vol);
+    int rc = convert_run(&opt, &vol, &err);
+    cv_volume_free(&vol);
+    if (rc != 0) {
+        fprintf(stderr, "ivr-convert: %s\n", err.msg);
+        return 1;
+    }
+    return 0;
+}

@@ -1,0 +1,157 @@
+/* NIfTI-1 and NIfTI-2 (.nii, .nii.gz, .hdr/.img) through nifticlib.
+ * Geometry, kept simple on purpose: spacing from pixdim; origin from the
+ * qform offset (or the sform translation when only the sform is set); the
+ * sform (else qform) matrix is used only to find which world axis each index
+ * axis runs along, so that a permuted volume is caught. Rotations and axis
+ * signs are not applied: voxels stay in file index order. */
+#include "cv_read.h"
+
+#include <limits.h>
+#include <math.h>
+#include <nifti2_io.h>
+
+#include "cv_io.h"
+
+static int nifti_voxel_type(int datatype, cv_type *type) {
+    switch (datatype) {
+    case DT_INT8:
+        *type = CV_INT8;
+        return 0;
+    case DT_UINT8:
+        *type = CV_UINT8;
+        return 0;
+    case DT_INT16:
+        *type = CV_INT16;
+        return 0;
+    case DT_UINT16:
+        *type = CV_UINT16;
+        return 0;
+    case DT_INT32:
+        *type = CV_INT32;
+        return 0;
+    case DT_UINT32:
+        *type = CV_UINT32;
+        return 0;
+    case DT_INT64:
+        *type = CV_INT64;
+        return 0;
+    case DT_UINT64:
+        *type = CV_UINT64;
+        return 0;
+    case DT_FLOAT32:
+        *type = CV_FLOAT;
+        return 0;
+    case DT_FLOAT64:
+        *type = CV_DOUBLE;
+        return 0;
+    default:
+        return -1;
+    }
+}
+
+/* Only 3-D scalar volumes: extra dimensions must all be 1. */
+static int nifti_check_shape(const nifti_image *nim, cv_type *type, ivr_err *err) {
+    if (nifti_voxel_type(nim->datatype, type) != 0)
+        return ivr_fail(err, "unsupported NIfTI data type %s (need a real scalar type)",
+                        nifti_datatype_string(nim->datatype));
+    /* Unused dimensions may read 0 or 1. */
+    long long extra = 1;
+    const int64_t more[4] = {nim->nt, nim->nu, nim->nv, nim->nw};
+    for (int i = 0; i < 4; i++)
+        extra *= more[i] > 1 ? more[i] : 1;
+    if (extra > 1)
+        return ivr_fail(err, "NIfTI image is %lld-D with %lld volumes: only 3-D is supported",
+                        (long long)nim->ndim, extra);
+    if (nim->nx < 1 || nim->ny < 1 || nim->nz < 1 || nim->nx > INT_MAX || nim->ny > INT_MAX ||
+        nim->nz > INT_MAX)
+        return ivr_fail(err, "bad NIfTI dimensions %lldx%lldx%lld", (long long)nim->nx,
+                        (long long)nim->ny, (long long)nim->nz);
+    return 0;
+}
+
+/* Uncompressed data can be checked against the file size before reading,
+ * which gives a precise message for a truncated file. */
+static int nifti_check_size(const nifti_image *nim, ivr_err *err) {
+    if (nifti_is_gzfile(nim->iname))
+        return 0;
+    long long have = cv_file_size(nim->iname);
+    long long need = (long long)nim->iname_offset + (long long)nim->nvox * nim->nbyper;
+    if (have >= 0 && have < need)
+        return ivr_fail(err, "NIfTI data ends after %lld of %lld bytes (truncated file?)",
+                        have > nim->iname_offset ? have - (long long)nim->iname_offset : 0,
+                        (long long)nim->nvox * nim->nbyper);
+    return 0;
+}
+
+static void nifti_geometry(const nifti_image *nim, cv_volume *vol, ivr_err *err) {
+    const double pix[3] = {nim->dx, nim->dy, nim->dz};
+    for (int k = 0; k < 3; k++)
+        vol->spacing[k] = isfinite(pix[k]) && pix[k] != 0 ? fabs(pix[k]) : 1.0;
+    const nifti_dmat44 *m = nim->sform_code > 0   ? &nim->sto_xyz
+                            : nim->qform_code > 0 ? &nim->qto_xyz
+                                                  : NULL;
+    if (m) {
+        double dir[3][3], len[3];
+        for (int k = 0; k < 3; k++)
+            for (int w = 0; w < 3; w++)
+                dir[k][w] = m->m[w][k];
+        /* A degenerate matrix just leaves the identity frame. */
+        if (cv_frame_axes(dir, 0, vol->axis_world, len, err) != 0)
+            for (int k = 0; k < 3; k++)
+                vol->axis_world[k] = k;
+    }
+    double o[3] = {0, 0, 0};
+    if (nim->qform_code > 0) {
+        o[0] = nim->qoffset_x;
+        o[1] = nim->qoffset_y;
+        o[2] = nim->qoffset_z;
+    } else if (nim->sform_code > 0) {
+        for (int w = 0; w < 3; w++)
+            o[w] = nim->sto_xyz.m[w][3];
+    }
+    cv_frame_set_origin(vol, o);
+}
+
+/* Copies the loaded voxels, applying scl_slope/scl_inter when they mean
+ * something (then the values are float). */
+static int nifti_copy_data(const nifti_image *nim, cv_type type, cv_volume *vol, ivr_err *err) {
+    const int dims[3] = {(int)nim->nx, (int)nim->ny, (int)nim->nz};
+    if (cv_volume_alloc(vol, dims, err) != 0)
+        return -1;
+    size_t n = cv_voxel_count(dims, 1);
+    cv_decode(nim->data, type, cv_host_big_endian(), n, vol->data);
+    vol->type = type;
+    double slope = nim->scl_slope, inter = nim->scl_inter;
+    if (isfinite(slope) && isfinite(inter) && slope != 0 && (slope != 1 || inter != 0)) {
+        for (size_t i = 0; i < n; i++)
+            vol->data[i] = (float)(vol->data[i] * slope + inter);
+        vol->type = CV_FLOAT;
+    }
+    return 0;
+}
+
+int cv_read_nifti(const char *path, cv_volume *vol, ivr_err *err) {
+    /* nifticlib prints its own diagnostics otherwise; ours name the problem. */
+    nifti_set_debug_level(0);
+    nifti_image *nim = nifti_image_read(path, 0);
+    if (!nim)
+        return ivr_fail(err, "not a readable NIfTI-1/NIfTI-2 header");
+    cv_type type = CV_UINT8;
+    int rc = -1;
+    if (nifti_check_shape(nim, &type, err) != 0 || nifti_check_size(nim, err) != 0)
+        goto done;
+    if (nifti_image_load(nim) != 0 || !nim->data) {
+        ivr_fail(err,
+                 "cannot read the NIfTI voxels (%lld x %d bytes): data truncated or "
+                 "compressed stream corrupt",
+                 (long long)nim->nvox, nim->nbyper);
+        goto done;
+    }
+    if (nifti_copy_data(nim, type, vol, err) != 0)
+        goto done;
+    nifti_geometry(nim, vol, err);
+    rc = 0;
+done:
+    nifti_image_free(nim);
+    return rc;
+}

@@ -1,0 +1,123 @@
+/* NRRD in any encoding Teem knows (raw, gzip, bzip2, ascii, hex, detached)
+ * through nrrdLoad. Geometry: `space directions` (axis-aligned or permuted,
+ * not oblique) and `space origin`; without a space, per-axis `spacings` and
+ * `axis mins`. */
+#include "cv_read.h"
+
+#include <limits.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <teem/nrrd.h>
+
+#include "cv_io.h"
+
+/* Teem's biff message is a stack of "[nrrd] function: text" lines; the last
+ * one is the most specific. */
+int cv_nrrd_biff_fail(ivr_err *err, const char *what) {
+    char *msg = biffGetDone(NRRD);
+    const char *text = "(no details)";
+    if (msg) {
+        size_t len = strlen(msg);
+        while (len > 0 && (msg[len - 1] == '\n' || msg[len - 1] == ' '))
+            msg[--len] = '\0';
+        char *line = strrchr(msg, '\n');
+        line = line ? line + 1 : msg;
+        char *colon = strstr(line, ": ");
+        if (strncmp(line, "[nrrd] ", 7) == 0 && colon)
+            line = colon + 2;
+        if (*line)
+            text = line;
+    }
+    ivr_fail(err, "%s: %s", what, text);
+    free(msg);
+    return -1;
+}
+
+static int nrrd_voxel_type(int type, cv_type *out) {
+    static const struct {
+        int nrrd;
+        cv_type cv;
+    } map[] = {
+        {nrrdTypeChar, CV_INT8},     {nrrdTypeUChar, CV_UINT8},   {nrrdTypeShort, CV_INT16},
+        {nrrdTypeUShort, CV_UINT16}, {nrrdTypeInt, CV_INT32},     {nrrdTypeUInt, CV_UINT32},
+        {nrrdTypeLLong, CV_INT64},   {nrrdTypeULLong, CV_UINT64}, {nrrdTypeFloat, CV_FLOAT},
+        {nrrdTypeDouble, CV_DOUBLE},
+    };
+    for (size_t i = 0; i < sizeof map / sizeof map[0]; i++) {
+        if (map[i].nrrd == type) {
+            *out = map[i].cv;
+            return 0;
+        }
+    }
+    return -1;
+}
+
+/* With a world space: directions give axis order and spacing. */
+static int nrrd_space_geometry(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
+    if (nin->spaceDim != 3)
+        return ivr_fail(err, "NRRD space has %u dimensions, need 3", nin->spaceDim);
+    double dir[3][3];
+    for (int k = 0; k < 3; k++)
+        for (int w = 0; w < 3; w++)
+            dir[k][w] = nin->axis[k].spaceDirection[w];
+    if (cv_frame_axes(dir, 1, vol->axis_world, vol->spacing, err) != 0)
+        return -1;
+    cv_frame_set_origin(vol, nin->spaceOrigin);
+    return 0;
+}
+
+/* Without one: spacings and axis mins (a cell-centred min is the cell's edge). */
+static void nrrd_plain_geometry(const Nrrd *nin, cv_volume *vol) {
+    for (int k = 0; k < 3; k++) {
+        const NrrdAxisInfo *ax = &nin->axis[k];
+        double s = ax->spacing;
+        vol->spacing[k] = isfinite(s) && s != 0 ? fabs(s) : 1.0;
+        vol->origin[k] = 0.0;
+        if (isfinite(ax->min))
+            vol->origin[k] = ax->min + (ax->center == nrrdCenterCell ? vol->spacing[k] / 2 : 0);
+    }
+}
+
+static int nrrd_copy(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
+    if (nin->dim != 3)
+        return ivr_fail(err, "NRRD has %u dimensions, need a 3-D scalar volume", nin->dim);
+    if (nrrd_voxel_type(nin->type, &vol->type) != 0)
+        return ivr_fail(err, "unsupported NRRD type %s", airEnumStr(nrrdType, nin->type));
+    int dims[3];
+    for (int k = 0; k < 3; k++) {
+        if (nin->axis[k].size > INT_MAX)
+            return ivr_fail(err, "NRRD axis %d is too long (%zu)", k, nin->axis[k].size);
+        dims[k] = (int)nin->axis[k].size;
+    }
+    if (cv_volume_alloc(vol, dims, err) != 0)
+        return -1;
+    size_t n = cv_voxel_count(dims, 1);
+    double (*lookup)(const void *, size_t) = nrrdDLookup[nin->type];
+    for (size_t i = 0; i < n; i++)
+        vol->data[i] = (float)lookup(nin->data, i);
+    if (nin->spaceDim > 0)
+        return nrrd_space_geometry(nin, vol, err);
+    nrrd_plain_geometry(nin, vol);
+    return 0;
+}
+
+int cv_read_nrrd(const char *path, cv_volume *vol, ivr_err *err) {
+    Nrrd *nin = nrrdNew();
+    NrrdIoState *nio = nrrdIoStateNew();
+    int rc;
+    if (!nin || !nio) {
+        rc = ivr_fail(err, "out of memory");
+    } else if (nrrdLoad(nin, path, nio) != 0) {
+        /* Name the encoding: "data read error" alone does not say gzip. */
+        char what[256] = "cannot read NRRD";
+        if (nio->encoding && nio->encoding != nrrdEncodingUnknown)
+            snprintf(what, sizeof what, "cannot read NRRD %s data", nio->encoding->name);
+        rc = cv_nrrd_biff_fail(err, what);
+    } else {
+        rc = nrrd_copy(nin, vol, err);
+    }
+    nrrdIoStateNix(nio);
+    nrrdNuke(nin);
+    return rc;
+}
