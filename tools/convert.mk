@@ -4,7 +4,6 @@
 # object so that other modules' work in progress cannot break this tool.
 
 TOOLS += ivr-convert
-all: ivr-convert
 
 CONVERT_SRC := $(filter-out tools/convert/main.c,$(wildcard tools/convert/*.c))
 CONVERT_TEST_SRC := $(wildcard tests/convert/test_*.c)

@@ -128,7 +128,7 @@ static void test_groups_errors(void **state) {
     ivr_layout lay;
     ivr_err err = {{0}};
     layout_request req = {6, 0, 1, 64, 64};
-    assert_error(layout_init(&req, &v, &lay, &err), &err, "ivr: 6 ranks is not a power of two");
+    assert_error(layout_init(&req, &v, &lay, &err), &err, "6 ranks is not a power of two");
     req.ranks = 0;
     assert_error(layout_init(&req, &v, &lay, &err), &err, "0 ranks is not a power of two");
     req = (layout_request){8, 4, 1, 64, 64};
