@@ -51,7 +51,7 @@ build/opt/ivr: build/opt/host/main.o build/opt/libivr.a
 build/asan/ivr: build/asan/host/main.o build/asan/libivr.a
 	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
 ivr: build/opt/ivr
-	cp $< $@
+	cp $< $@.tmp && mv $@.tmp $@
 
 # ---- tests: one cmocka program per tests/{unit,kernel}/test_*.c ----
 build/opt/tests/%: build/opt/tests/%.o build/opt/libivr.a

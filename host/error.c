@@ -10,6 +10,7 @@ int ivr_fail(ivr_err *err, const char *fmt, ...) {
         va_start(ap, fmt);
         vsnprintf(err->msg, sizeof err->msg, fmt, ap);
         va_end(ap);
+        err->echo = 0;
     }
     return -1;
 }

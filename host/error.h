@@ -8,6 +8,7 @@
 
 typedef struct {
     char msg[IVR_ERR_LEN];
+    int echo; /* 1: this rank failed only because a peer did (the peer's message matters) */
 } ivr_err;
 
 /* Formats the message into err (if non-NULL) and returns -1. */

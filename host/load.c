@@ -8,6 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "inject.h"
+
 typedef enum {
     LOAD_DIRECT, /* stride 1, same voxel size in file and memory: read into the result */
     LOAD_PICK,   /* no filter: keep every s-th source voxel */
@@ -287,7 +289,9 @@ static int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
     }
     if (all[0] >= 0 && !c->failed) {
         c->failed = 1;
-        return ivr_fail(err, "%s: not loaded: rank %d failed", c->info->data_path, all[0]);
+        ivr_fail(err, "%s: not loaded: rank %d failed", c->info->data_path, all[0]);
+        err->echo = 1;
+        return -1;
     }
     return all[0] >= 0 ? -1 : 0;
 }
@@ -541,7 +545,10 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
 
 static void load_prepare(load_ctx *c, const ivr_layout *lay, int tent_filter, size_t budget,
                          ivr_err *err) {
-    if (load_check_inputs(c, lay, err) != 0) {
+    int rank;
+    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+    if (load_check_inputs(c, lay, err) != 0 || inject_failure("load", rank, err) != 0) {
+        c->failed = 1;
         return;
     }
     load_choose_mode(c, tent_filter);

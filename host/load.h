@@ -70,9 +70,8 @@ int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *la
                 ivr_err *err);
 
 /* The same with an explicit bound on a slab's raw bytes (tests use a tiny
- * one to stream one plane per slab). Every rank must pass the same bound
- * only for its own memory's sake; the number of collective reads is agreed
- * inside. */
+ * one to stream one plane per slab). Ranks may pass different bounds: the
+ * number of collective reads is agreed inside. */
 int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
                      const ivr_member *member, int tent_filter, size_t slab_budget,
                      void **voxels_out, load_stats *stats, ivr_err *err);

@@ -14,6 +14,7 @@
 #include "device.h"
 #include "gather.h"
 #include "image.h"
+#include "inject.h"
 #include "layout.h"
 #include "load.h"
 #include "options.h"
@@ -50,13 +51,15 @@ typedef struct {
 } ivr_run;
 
 /* Every rank reports whether it failed; all fail together so nobody waits
- * on a peer that has given up. Rank 0 prints the first failure's message. */
+ * on a peer that has given up. Rank 0 prints one message: the lowest rank's
+ * that failed by itself, not one that only echoes a peer's failure. */
 static int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
-    int any = 0, first = failed ? run->rank : run->ranks, who = 0;
-    MPI_Allreduce(&failed, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
-    if (!any)
+    int n = run->ranks;
+    int key = !failed ? 2 * n : err->echo ? n + run->rank : run->rank, least = 0;
+    MPI_Allreduce(&key, &least, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    if (least == 2 * n)
         return 0;
-    MPI_Allreduce(&first, &who, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    int who = least % n;
     char msg[IVR_ERR_LEN];
     if (run->rank == who)
         memcpy(msg, err->msg, sizeof msg);
@@ -185,16 +188,45 @@ static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
 /* Header, layout and output checks: everything that can be refused before
  * any rank reads data. */
 static int ivr_plan(ivr_run *run, ivr_err *err) {
-    if (volume_read_header(run->opt.volume, &run->info, err) || ivr_check_output(run, err))
+    if (inject_failure("plan", run->rank, err) ||
+        volume_read_header(run->opt.volume, &run->info, err) || ivr_check_output(run, err))
         return -1;
     return ivr_make_layout(run, err);
 }
 
-static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
-    ivr_value_range(run);
-    if (ivr_prepare_tf(run, err) || device_open(run->opt.device, run->rank_on_node, &run->dev, err))
+/* Refuses, before anything is allocated, a share of the volume that the
+ * device or --mem-limit cannot hold, and says how many ranks would do. */
+static int ivr_check_memory(ivr_run *run, ivr_err *err) {
+    double bytes = (double)run->member.held_voxels *
+                   (double)voxel_type_size(voxel_memory_type(run->info.type));
+    double limit = (double)run->dev.max_alloc;
+    const char *what = "device's largest allocation";
+    if (run->opt.mem_limit > 0 && run->opt.mem_limit < limit)
+        limit = run->opt.mem_limit, what = "--mem-limit";
+    if (bytes <= limit)
+        return 0;
+    long long need = run->ranks;
+    while (need < (1LL << 30) && bytes * run->ranks / need > limit)
+        need *= 2;
+    return ivr_fail(err,
+                    "rank %d would hold %.0f bytes of volume, more than the %s (%.0f bytes): "
+                    "about %lld ranks would fit%s",
+                    run->rank, bytes, what, limit, need,
+                    run->opt.volume_interleave ? "" : " (or turn --volume-interleave on)");
+}
+
+static int ivr_open_device(ivr_run *run, ivr_err *err) {
+    if (inject_failure("device", run->rank, err) ||
+        device_open(run->opt.device, run->rank_on_node, &run->dev, err))
         return -1;
     run->dev_open = 1;
+    return ivr_check_memory(run, err);
+}
+
+static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
+    ivr_value_range(run);
+    if (ivr_prepare_tf(run, err))
+        return -1;
     render_times times = {0};
     if (render_create(&run->dev, &run->rbrick, &run->render, &times, err) ||
         render_set_tf(run->render, &run->table, &times, err))
@@ -239,7 +271,8 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
     run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
     if (!run->rgba)
         return ivr_fail(err, "out of memory for a partial image");
-    if (composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], err))
+    if (inject_failure("composite", run->rank, err) ||
+        composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], err))
         return -1;
     if (gather_init(&run->gath, MPI_COMM_WORLD, run->opt.width, run->opt.height, lat, m, err)) {
         composite_free(&run->comp);
@@ -259,7 +292,8 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     render_settings s = {run->step, o->ert, o->shade, o->ambient, o->diffuse, o->specular,
                          o->specular_power, o->skip_empty};
     render_times times = {0};
-    if (render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
+    if (inject_failure("render", run->rank, err) ||
+        render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
         return -1;
     run->stats.seconds[STAGE_RENDER] += times.render;
     run->stats.seconds[STAGE_READBACK] += times.readback;
@@ -268,9 +302,9 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     return 0;
 }
 
-/* Composite, convert, gather, rearrange; rank 0 writes the image. Collective. */
-static int ivr_finish_frame(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
-                            const char *path, ivr_err *err) {
+/* Binary swap over the ranks of this local ID. Collective. */
+static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
+                         composite_rect *region, ivr_err *err) {
     ivr_schedule sched;
     layout_schedule(&run->lay, cam, run->rank, &sched);
     composite_result cr;
@@ -278,9 +312,16 @@ static int ivr_finish_frame(ivr_run *run, const ivr_camera *cam, composite_rect 
         return -1;
     run->stats.seconds[STAGE_COMPOSITE] += cr.seconds;
     run->stats.bytes_composite += (uint64_t)cr.bytes_sent;
+    *region = cr.region;
+    return inject_failure("gather", run->rank, err);
+}
+
+/* Convert, gather, rearrange; rank 0 writes the image. Collective. */
+static int ivr_gather_and_write(ivr_run *run, composite_rect region, const char *path,
+                                ivr_err *err) {
     float bg[3] = {(float)run->opt.bg[0], (float)run->opt.bg[1], (float)run->opt.bg[2]};
     gather_stats gs = {0};
-    if (gather_run(&run->gath, run->rgba, run->local, cr.region, bg, &gs, err))
+    if (gather_run(&run->gath, run->rgba, run->local, region, bg, &gs, err))
         return -1;
     run->stats.seconds[STAGE_CONVERT] += gs.convert_s;
     run->stats.seconds[STAGE_GATHER] += gs.gather_s;
@@ -289,9 +330,10 @@ static int ivr_finish_frame(ivr_run *run, const ivr_camera *cam, composite_rect 
     if (run->rank != 0)
         return 0;
     double t = stats_now();
-    int rc = image_write_png(path, run->gath.screen, run->opt.width, run->opt.height, err);
+    int rc = inject_failure("write", run->rank, err) ||
+             image_write_png(path, run->gath.screen, run->opt.width, run->opt.height, err);
     run->stats.seconds[STAGE_WRITE] += stats_now() - t;
-    return rc;
+    return rc ? -1 : 0;
 }
 
 static int ivr_render_frames(ivr_run *run, ivr_err *err) {
@@ -315,7 +357,9 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
             return -1;
         char path[4096];
         ivr_frame_path(o->output, f, o->frames, path, sizeof path);
-        if (ivr_agree(run, ivr_finish_frame(run, &cam, bounds, path, err) != 0, err))
+        composite_rect region;
+        if (ivr_agree(run, ivr_composite(run, &cam, bounds, &region, err) != 0, err) ||
+            ivr_agree(run, ivr_gather_and_write(run, region, path, err) != 0, err))
             return -1;
         double seconds = stats_now() - t0;
         if (o->frames > 1 && run->rank == 0)
@@ -417,6 +461,8 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     if (ivr_agree(run, ivr_plan(run, err) != 0, err))
         return -1;
     MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
+    if (ivr_agree(run, ivr_open_device(run, err) != 0, err))
+        return -1;
     double t = stats_now();
     if (ivr_agree(run, ivr_load(run, err) != 0, err))
         return -1;
@@ -432,7 +478,7 @@ int main(int argc, char **argv) {
     load_before_mpi_init();
     MPI_Init(&argc, &argv);
     ivr_run *run = calloc(1, sizeof *run);
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     run->peers = MPI_COMM_NULL;
     run->pattern_axis = -1;
     MPI_Comm_rank(MPI_COMM_WORLD, &run->rank);

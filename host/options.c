@@ -64,6 +64,21 @@ static int parse_list(const char *flag, const char *text, double *out, int count
     return 0;
 }
 
+/* BYTES with an optional K, M, G or T suffix (powers of 1024). */
+static int parse_bytes(const char *flag, const char *text, double *out, ivr_err *err) {
+    char *end;
+    errno = 0;
+    double v = strtod(text, &end);
+    const char *units = "KMGT";
+    const char *u = *end ? strchr(units, *end) : NULL;
+    if (end == text || errno || !isfinite(v) || v <= 0 || (*end && (!u || end[1])))
+        return ivr_fail(err, "%s: '%s' is not a positive size (e.g. 512M, 4G)", flag, text);
+    for (const char *k = units; u && k <= u; k++)
+        v *= 1024;
+    *out = v;
+    return 0;
+}
+
 static int parse_size(const char *text, int *w, int *h, ivr_err *err) {
     char *end;
     long a = strtol(text, &end, 10);
@@ -159,6 +174,8 @@ static int parse_valued(const char *f, const char *v, ivr_options *o, ivr_err *e
         rc = parse_switch(f, v, "tent", "none", &o->tent_filter, err);
     else if (!strcmp(f, "--frames"))
         rc = parse_int(f, v, &o->frames, err) || check_range(f, o->frames, 1, 100000, 0, err);
+    else if (!strcmp(f, "--mem-limit"))
+        rc = parse_bytes(f, v, &o->mem_limit, err);
     else if (!strcmp(f, "--orbit"))
         rc = parse_double(f, v, &o->orbit, err);
     else
@@ -241,6 +258,7 @@ void options_usage(FILE *out) {
           "  --no-bbox                 send whole halves in binary swap\n"
           "  --frames F --orbit DEG    render F frames orbiting DEG degrees in all\n"
           "  --device cpu|gpu|INDEX    OpenCL device; --list-devices lists them\n"
+          "  --mem-limit BYTES         refuse a per-rank share above BYTES (K/M/G suffix)\n"
           "  --stats FILE.json         per-stage statistics; -v, --verbose prints them\n"
           "  --help, --version\n",
           out);

@@ -5,4 +5,4 @@ build/opt/ivr-compare: build/opt/tools/compare/ivr-compare.o build/opt/libivr.a
 build/asan/ivr-compare: build/asan/tools/compare/ivr-compare.o build/asan/libivr.a
 	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
 ivr-compare: build/opt/ivr-compare
-	cp $< $@
+	cp $< $@.tmp && mv $@.tmp $@

@@ -29,7 +29,7 @@ build/asan/ivr-convert: build/asan/tools/convert/main.o build/asan/tools/convert
                         build/asan/host/error.o
 	$(CC) $(SAN_CFLAGS) $^ $(CONVERT_LIBS) -o $@
 ivr-convert: build/opt/ivr-convert
-	cp $< $@
+	cp $< $@.tmp && mv $@.tmp $@
 
 # Static pattern rules: explicit, so they win over the root's tests/% rule.
 $(call CONVERT_TESTS,opt): build/opt/tests/convert/%: build/opt/tests/convert/%.o \

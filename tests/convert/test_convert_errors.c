@@ -14,7 +14,7 @@ static const int DIMS[3] = {5, 4, 3};
 /* Reading `path` fails with a message containing `want`. */
 static void expect_read_error(const char *path, const cv_raw_params *raw, const char *want) {
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, raw, &vol, &err), -1);
     print_message("    %s\n", err.msg);
     assert_null(vol.data);
@@ -251,7 +251,7 @@ static void test_write_failures_leave_nothing(void **state) {
     int dims[3] = {2, 2, 2};
     cvt_ramp(&vol, dims, 1, 2, 3, 0);
     vol.type = CV_FLOAT;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     /* A folder that does not exist. */
     assert_int_equal(cv_write_nrrd(cvt_path("no/such/dir/out.nrrd"), &vol, 0, &err), -1);
     print_message("    %s\n", err.msg);
@@ -283,7 +283,7 @@ static void test_write_rename_failure_cleans_up(void **state) {
     int dims[3] = {2, 2, 2};
     cvt_ramp(&vol, dims, 1, 2, 3, 0);
     vol.type = CV_FLOAT;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_write_nrrd(cvt_path("blocked.nrrd"), &vol, 1, &err), -1);
     print_message("    %s\n", err.msg);
     assert_false(cvt_exists(cvt_path("blocked.raw")));

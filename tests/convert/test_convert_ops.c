@@ -51,7 +51,7 @@ static void test_crop_refuses_bad_boxes(void **state) {
     (void)state;
     cv_volume vol;
     make_volume(&vol);
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const int outside[6] = {0, 0, 0, 6, 4, 3}, empty[6] = {2, 0, 0, 2, 4, 3};
     assert_int_equal(cv_crop(&vol, outside, &err), -1);
     assert_non_null(strstr(err.msg, "crop x range [0,6)"));
@@ -79,7 +79,7 @@ static void test_permute(void **state) {
     assert_float_equal(vol.origin[0], 30, 1e-12);
     assert_float_equal(vol.origin[1], 10, 1e-12);
     assert_float_equal(vol.origin[2], 20, 1e-12);
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const int bad[3] = {0, 0, 1};
     assert_int_equal(cv_permute(&vol, bad, &err), -1);
     assert_non_null(strstr(err.msg, "not a permutation"));
@@ -147,7 +147,7 @@ static void test_resample_same_size_is_identity(void **state) {
     make_volume(&vol);
     assert_int_equal(cv_resample(&vol, DIMS, NULL), 0);
     cvt_check_values(&vol, DIMS);
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const int zero[3] = {0, 4, 4};
     assert_int_equal(cv_resample(&vol, zero, &err), -1);
     cv_volume_free(&vol);
@@ -163,7 +163,7 @@ static void test_frame_check(void **state) {
     vol.axis_world[0] = 2;
     vol.axis_world[1] = 0;
     vol.axis_world[2] = 1;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_frame_check(&vol, NULL, &err), -1);
     assert_non_null(strstr(err.msg, "--permute 1,2,0"));
     assert_int_equal(cv_frame_check(&vol, any, &err), -1);

@@ -15,7 +15,7 @@ static int parse(cv_options *opt, ivr_err *err, const char *const *args) {
 
 static void expect_error(const char *const *args, const char *want) {
     cv_options opt;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(parse(&opt, &err, args), -1);
     if (!strstr(err.msg, want))
         fail_msg("message \"%s\" lacks \"%s\"", err.msg, want);
@@ -28,7 +28,7 @@ static void test_convert_with_operations(void **state) {
                           "x",          "--flip",         "z",          "--flip", "x",
                           "--resample", "64,64,32",       "--detached", NULL};
     cv_options opt;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(parse(&opt, &err, args), 0);
     assert_string_equal(opt.input, "in.nii.gz");
     assert_string_equal(opt.output, "out.nrrd");
@@ -51,7 +51,7 @@ static void test_raw_type_is_the_files(void **state) {
                           "int16",     "--endian",     "big",        "--skip",      "1024",
                           "--spacing", "0.5,0.5,1.25", "--out-type", "uint8",       NULL};
     cv_options opt;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(parse(&opt, &err, args), 0);
     assert_true(opt.raw);
     assert_int_equal(opt.raw_params.type, CV_INT16);
@@ -66,7 +66,7 @@ static void test_generate_and_info(void **state) {
     (void)state;
     const char *gen[] = {"--generate", "skull:64x32x16", "s.nrrd", "--type", "float", NULL};
     cv_options opt;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(parse(&opt, &err, gen), 0);
     assert_true(opt.generate);
     assert_string_equal(opt.generator, "skull");

@@ -35,7 +35,7 @@ static void test_percentiles(void **state) {
     assert_float_equal(lo, 0, 0);
     assert_float_equal(hi, 999, 0);
     float none[2] = {NAN, NAN};
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_percentiles(none, 2, 0.5, 99.5, &lo, &hi, &err), -1);
 }
 
@@ -136,7 +136,7 @@ static void test_convert_float_window_and_refusals(void **state) {
     cv_volume_free(&vol);
 
     volume_of(&vol, v, 3, CV_FLOAT);
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_convert(&vol, CV_INT16, &win, applied, &err), -1);
     assert_int_equal(cv_convert(&vol, CV_DOUBLE, &win, applied, &err), -1);
     assert_non_null(strstr(err.msg, "cannot write type double"));

@@ -73,7 +73,7 @@ static void test_nifti1(void **state) {
     const char *path = cvt_path("n1.nii");
     write_nifti(path, NIFTI_FTYPE_NIFTI1_1, DT_INT16, NULL);
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, NULL, &vol, &err), 0);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_INT16);
@@ -86,7 +86,7 @@ static void test_nifti2_gz(void **state) {
     const char *path = cvt_path("n2.nii.gz");
     write_nifti(path, NIFTI_FTYPE_NIFTI2_1, DT_FLOAT32, NULL);
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, NULL, &vol, &err), 0);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_FLOAT);
@@ -101,7 +101,7 @@ static void test_nifti_permuted_frame(void **state) {
     const char *path = cvt_path("perm.nii");
     write_nifti(path, NIFTI_FTYPE_NIFTI1_1, DT_INT16, &m);
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, NULL, &vol, &err), 0);
     /* index x runs along world z, index y along x, index z along y */
     assert_int_equal(vol.axis_world[0], 2);
@@ -139,7 +139,7 @@ static const double DIAG[3][3] = {{0.5, 0, 0}, {0, 1.5, 0}, {0, 0, 2}};
 
 static void read_nrrd_and_check(const char *path) {
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, NULL, &vol, &err), 0);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_INT16);
@@ -169,7 +169,7 @@ static void test_nrrd_oblique_refused(void **state) {
     const double oblique[3][3] = {{0.5, 0.1, 0}, {0, 1.5, 0}, {0, 0, 2}};
     save_nrrd(cvt_path("o.nrrd"), nrrdEncodingRaw, oblique);
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(cvt_path("o.nrrd"), NULL, &vol, &err), -1);
     assert_non_null(strstr(err.msg, "oblique"));
     assert_null(vol.data);
@@ -183,7 +183,7 @@ static const char *META_HEAD = "ObjectType = Image\nNDims = 3\nBinaryData = True
 
 static void check_meta(const char *path, cv_type type) {
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, NULL, &vol, &err), 0);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, type);
@@ -294,7 +294,7 @@ static void test_raw_skip_big_endian(void **state) {
     free(buf);
     cv_raw_params raw = {{5, 4, 3}, CV_UINT16, 1, 17};
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, &raw, &vol, &err), 0);
     cvt_check_values(&vol, DIMS);
     cv_volume_free(&vol);
@@ -309,7 +309,7 @@ static void test_raw_little_double(void **state) {
     free(buf);
     cv_raw_params raw = {{5, 4, 3}, CV_DOUBLE, 0, 0};
     cv_volume vol;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_read(path, &raw, &vol, &err), 0);
     cvt_check_values(&vol, DIMS);
     cv_volume_free(&vol);

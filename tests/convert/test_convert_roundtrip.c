@@ -54,7 +54,7 @@ static void test_roundtrip_each_generator(void **state) {
         generate_as(names[g], dims, CV_UINT8, &vol);
         char file[64];
         snprintf(file, sizeof file, "%s.nrrd", names[g]);
-        ivr_err err = {{0}};
+        ivr_err err = {0};
         assert_int_equal(cv_write_nrrd(cvt_path(file), &vol, 0, &err), 0);
         check_with_teem(cvt_path(file), &vol, nrrdTypeUChar);
         /* ivr-convert reads its own output back unchanged, too. */
@@ -84,7 +84,7 @@ static void test_roundtrip_types_detached(void **state) {
         char file[32], raw[32];
         snprintf(file, sizeof file, "typed%d.nrrd", t);
         snprintf(raw, sizeof raw, "typed%d.raw", t);
-        ivr_err err = {{0}};
+        ivr_err err = {0};
         assert_int_equal(cv_write_nrrd(cvt_path(file), &vol, 1, &err), 0);
         assert_true(cvt_exists(cvt_path(raw)));
         check_with_teem(cvt_path(file), &vol, nrrd_types[t]);
@@ -130,7 +130,7 @@ static void test_generators_deterministic(void **state) {
         cv_volume_free(&b);
     }
     cv_volume v;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(cv_generate("teapot", dims, &v, &err), -1);
     assert_non_null(strstr(err.msg, "unknown generator teapot"));
 }

@@ -62,7 +62,7 @@ static ivr_layout make_layout(const ivr_volume_info *v, int ranks, int interleav
                               int h) {
     layout_request req = {ranks, interleave, vi, w, h};
     ivr_layout lay;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     if (layout_init(&req, v, &lay, &err) != 0)
         fail_msg("layout_init(%d, %d): %s", ranks, interleave, err.msg);
     return lay;
@@ -88,7 +88,7 @@ static ivr_camera view_camera(const ivr_layout *lay, double az, double el, int p
     double lo[3], hi[3];
     volume_box(lay, lo, hi);
     ivr_camera cam;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     if (camera_setup(&req, lo, hi, lay->width, lay->height, &cam, &err) != 0)
         fail_msg("camera_setup: %s", err.msg);
     return cam;
@@ -126,7 +126,7 @@ static void test_groups_errors(void **state) {
     (void)state;
     ivr_volume_info v = volume(64, 64, 64);
     ivr_layout lay;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     layout_request req = {6, 0, 1, 64, 64};
     assert_error(layout_init(&req, &v, &lay, &err), &err, "6 ranks is not a power of two");
     req.ranks = 0;
@@ -220,7 +220,7 @@ static void test_split_errors(void **state) {
     (void)state;
     ivr_volume_info v = volume(2, 2, 2);
     ivr_layout lay;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     layout_request req = {64, 0, 1, 64, 64};
     assert_error(layout_init(&req, &v, &lay, &err), &err,
                  "more ranks than the volume can be split into");
@@ -250,7 +250,7 @@ static void test_thin_bricks(void **state) {
     (void)state;
     ivr_volume_info v = volume(5, 5, 5);
     ivr_layout lay;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     layout_request req = {64, 6, 1, 64, 64};
     assert_int_equal(layout_init(&req, &v, &lay, &err), 0);
     assert_int_equal(lay.lattice_stride[0], 4);
@@ -587,7 +587,7 @@ static void test_image_too_small(void **state) {
     (void)state;
     ivr_volume_info v = volume(64, 64, 64);
     ivr_layout lay;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     layout_request req = {8, 3, 1, 3, 100}; /* 4 x 2 or 2 x 4 pixel sets */
     assert_error(layout_init(&req, &v, &lay, &err), &err, "3x100 image is too small");
     req.width = 4;
@@ -665,7 +665,7 @@ static void test_footprint_behind_eye(void **state) {
     double lo[3], hi[3];
     volume_box(&lay, lo, hi);
     ivr_camera cam;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(camera_setup(&req, lo, hi, 40, 30, &cam, &err), 0);
     ivr_pixels p;
     layout_pixels(&lay, &cam, 0, &p);

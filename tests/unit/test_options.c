@@ -75,7 +75,7 @@ static void test_every_flag(void **state) {
 
 static void expect_error(const char *flag, const char *value, const char *words) {
     ivr_options o;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     int rc = value ? PARSE(&o, &err, "v.nrrd", flag, value) : PARSE(&o, &err, "v.nrrd", flag);
     assert_int_equal(rc, -1);
     if (!strstr(err.msg, words))

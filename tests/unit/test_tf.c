@@ -69,7 +69,7 @@ static const char *write_file(const char *name, const char *text) {
 
 static void test_text_good(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const char *text = "# header comment\n"
                        "\n"
                        "   \t\n"
@@ -89,7 +89,7 @@ static void test_text_good(void **state) {
 /* Equal values make a step, right-continuous. */
 static void test_text_step(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_ok(tf_parse_text("0 0 0 0 0\n1 0 0 0 0\n1 1 1 1 1\n2 1 1 1 1\n", "s.tf", &g_tf, &err),
               &err);
     assert_int_equal(g_tf.count, 4);
@@ -126,7 +126,7 @@ BAD_TEXT_CASES(DEFINE_CASE)
 
 static void test_text_bad(void **state) {
     const bad_case *c = *state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_error(tf_parse_text(c->text, "t.tf", &g_tf, &err), &err, c->want);
     assert_int_equal(g_tf.count, 0);
 }
@@ -142,7 +142,7 @@ static char *repeat_lines(int n) {
 
 static void test_text_point_limit(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     char *text = repeat_lines(TF_MAX_POINTS);
     assert_ok(tf_parse_text(text, "t.tf", &g_tf, &err), &err);
     assert_int_equal(g_tf.count, TF_MAX_POINTS);
@@ -157,7 +157,7 @@ static void test_text_point_limit(void **state) {
 
 static void test_evaluate(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_ok(tf_parse_text("10 0 0 1 0\n20 1 0 0 0.5\n40 1 1 0 1\n", "e.tf", &g_tf, &err), &err);
     double c[4];
     tf_evaluate(&g_tf, 15, c); /* halfway between the first two */
@@ -204,7 +204,7 @@ static void test_correct_opacity(void **state) {
 
 static void test_table_matches_evaluate(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     tf_table t;
     assert_ok(tf_preset("ct-bone", 0, 255, &g_tf, &err), &err);
     assert_ok(tf_table_build(&g_tf, -10, 300, 256, 0.5, 1.0, &t, &err), &err);
@@ -228,7 +228,7 @@ static void test_table_matches_evaluate(void **state) {
 /* Step equal to the unit leaves opacity as written; ends are exact. */
 static void test_table_unit_step(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     tf_table t;
     assert_ok(tf_parse_text("0 0 0 0 0\n1 1 1 1 0.5\n", "u.tf", &g_tf, &err), &err);
     assert_ok(tf_table_build(&g_tf, 0, 1, 3, 2.0, 2.0, &t, &err), &err);
@@ -241,7 +241,7 @@ static void test_table_unit_step(void **state) {
 
 static void test_table_bad_args(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     tf_table t = {0};
     assert_ok(tf_preset("grey", 0, 1, &g_tf, &err), &err);
     assert_error(tf_table_build(&g_tf, 0, 1, 1, 1, 1, &t, &err), &err, "1 entries");
@@ -262,7 +262,7 @@ static void test_table_bad_args(void **state) {
  * and the colour x-range [-1, 1] is stretched onto [lo, hi]. */
 static void test_json_object_without_points(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const char *json = "{\"Name\": \"blue-red\", \"ColorSpace\": \"RGB\",\n"
                        " \"RGBPoints\": [-1, 0, 0, 1,  0, 0, 1, 0,  1, 1, 0, 0]}";
     assert_ok(tf_parse_paraview_json(json, "o.json", 0, 100, &g_tf, &err), &err);
@@ -282,7 +282,7 @@ static void test_json_object_without_points(void **state) {
  * union of positions. Midpoint and sharpness are ignored (linear). */
 static void test_json_array_with_points(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const char *json = "[\n"
                        " {\"Name\": \"first\",\n"
                        "  \"RGBPoints\": [0, 0, 0, 0,  0.25, 1, 0, 0,  1, 1, 1, 1],\n"
@@ -300,7 +300,7 @@ static void test_json_array_with_points(void **state) {
 /* A colour step (repeated x) survives the merge with an opacity ramp. */
 static void test_json_step(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const char *json = "{\"RGBPoints\": [0, 0, 0, 0,  0.5, 0, 0, 0,  0.5, 1, 1, 1,  1, 1, 1, 1]}";
     assert_ok(tf_parse_paraview_json(json, "s.json", 0, 1, &g_tf, &err), &err);
     assert_int_equal(g_tf.count, 4);
@@ -345,14 +345,14 @@ BAD_JSON_CASES(DEFINE_JSON_CASE)
 
 static void test_json_bad(void **state) {
     const bad_case *c = *state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_error(tf_parse_paraview_json(c->text, "j.json", 0, 1, &g_tf, &err), &err, c->want);
     assert_int_equal(g_tf.count, 0);
 }
 
 static void test_json_bad_range(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     const char *json = "{\"RGBPoints\": [0, 0, 0, 0, 1, 1, 1, 1]}";
     assert_error(tf_parse_paraview_json(json, "r.json", 5, 5, &g_tf, &err), &err,
                  "r.json: data range [5, 5] is empty");
@@ -373,7 +373,7 @@ static int has_name(const char *name) {
  * [0,1], visible somewhere but with moderate per-unit opacity. */
 static void test_presets_valid(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_true(has_name("grey") && has_name("ct-bone") && has_name("mri-brain"));
     int n = 0;
     for (const char *const *name = tf_preset_names(); *name; name++, n++) {
@@ -400,7 +400,7 @@ static void test_presets_valid(void **state) {
 /* The medical presets are transparent at the bottom (air, background). */
 static void test_presets_transparent_background(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     double c[4];
     assert_ok(tf_preset("ct-bone", 0, 255, &g_tf, &err), &err);
     tf_evaluate(&g_tf, 10, c);
@@ -418,7 +418,7 @@ static void test_presets_transparent_background(void **state) {
 
 static void test_preset_errors(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_error(tf_preset("bone", 0, 1, &g_tf, &err), &err,
                  "unknown transfer function preset 'bone' (presets: grey, ct-bone, mri-brain");
     assert_error(tf_preset("grey", 1, 0, &g_tf, &err), &err, "grey: data range [1, 0] is empty");
@@ -429,14 +429,14 @@ static void test_preset_errors(void **state) {
 
 static void test_load_preset(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_ok(tf_load("mri-brain", 0, 4095, &g_tf, &err), &err);
     assert_near(g_tf.points[g_tf.count - 1].value, 4095, 0);
 }
 
 static void test_load_text_file(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     /* Text files are in data units: lo and hi do not move them. */
     const char *path = write_file("ramp.tf", "# ramp\n  5 0 0 0 0\n9 1 1 1 0.5\n");
     assert_ok(tf_load(path, 0, 1, &g_tf, &err), &err);
@@ -448,7 +448,7 @@ static void test_load_text_file(void **state) {
 
 static void test_load_json_file(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     /* By extension, and by content (a leading '[' after blank space). */
     const char *json = "\n  [{\"RGBPoints\": [0, 0, 0, 0, 1, 1, 1, 1]}]";
     const char *path = write_file("p.JSON", json);
@@ -464,7 +464,7 @@ static void test_load_json_file(void **state) {
 
 static void test_load_missing_and_bad_files(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     char path[600];
     snprintf(path, sizeof path, "%s/missing.tf", g_dir);
     assert_error(tf_load(path, 0, 1, &g_tf, &err), &err, "missing.tf': No such file");
@@ -491,7 +491,7 @@ static void test_load_missing_and_bad_files(void **state) {
 /* The examples shipped in datasets/tf/ load. */
 static void test_load_datasets(void **state) {
     (void)state;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_ok(tf_load("datasets/tf/example.tf", 0, 1, &g_tf, &err), &err);
     assert_int_equal(g_tf.count, 7);
     assert_near(g_tf.points[g_tf.count - 1].value, 255, 0);

@@ -120,7 +120,7 @@ static void expect_info(const ivr_volume_info *info, int nx, int ny, int nz, ivr
 }
 
 static void read_ok(const char *path, ivr_volume_info *info) {
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     int rc = volume_read_header(path, info, &err);
     if (rc != 0) {
         fail_msg("%s", err.msg);
@@ -141,7 +141,7 @@ static void without_path(char *out, const char *msg, const char *path) {
  * IVR_TEST_VERBOSE=1 prints the messages for review. */
 static void expect_refused(const char *path, const char *word) {
     ivr_volume_info info;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(volume_read_header(path, &info, &err), -1);
     if (getenv("IVR_TEST_VERBOSE")) {
         print_message("refused: %s\n", err.msg);
@@ -353,7 +353,7 @@ static void test_detached_in_cwd(void **state) {
     assert_non_null(getcwd(cwd, sizeof cwd));
     assert_int_equal(chdir(tmp_dir), 0);
     ivr_volume_info info;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     int rc = volume_read_header("cwd.nhdr", &info, &err);
     unsigned char got[8] = {0};
     ivr_box3i box = {{0, 0, 0}, {2, 2, 2}};
@@ -565,7 +565,7 @@ static void test_read_box_outside(void **state) {
     const ivr_box3i bad[] = {
         {{0, 0, 0}, {3, 2, 2}}, {{-1, 0, 0}, {1, 1, 1}}, {{1, 0, 0}, {0, 1, 1}}};
     for (size_t b = 0; b < sizeof bad / sizeof bad[0]; b++) {
-        ivr_err err = {{0}};
+        ivr_err err = {0};
         assert_int_equal(volume_read_box(&info, &bad[b], got, &err), -1);
         assert_non_null(strstr(err.msg, "outside"));
         assert_non_null(strstr(err.msg, path));
@@ -587,7 +587,7 @@ static void test_read_box_short_file(void **state) {
     assert_int_equal(truncate(path, info.data_offset + 4), 0);
     unsigned char got[8];
     ivr_box3i box = {{0, 0, 0}, {2, 2, 2}};
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     assert_int_equal(volume_read_box(&info, &box, got, &err), -1);
     assert_non_null(strstr(err.msg, "short read"));
 }

@@ -1,0 +1,43 @@
+#!/bin/sh
+# Collective errors: a failure injected on one rank of four at each stage
+# (IVR_INJECT_FAILURE, read only for tests) makes every rank exit non-zero
+# within a bounded time, prints the first error once, and leaves no image.
+# A peer that exits abruptly takes the job down too. --mem-limit refuses a
+# share before anything is allocated and says how many ranks would fit.
+set -eu
+B=${IVR_BUILD:-build/opt}
+T=${IVR_TMP:-/tmp}/errors
+rm -rf "$T" && mkdir -p "$T"
+MPI="mpirun --oversubscribe --mca btl self,vader"
+python3 tests/mpi/make_volume.py "$T/vol.nrrd" 40 36 30
+fail() { echo "FAIL: $*"; exit 1; }
+for stage in plan load device render composite gather write; do
+    rank=2
+    [ "$stage" = write ] && rank=0
+    if IVR_INJECT_FAILURE="$stage:$rank" timeout 60 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 \
+        --size 64x48 -o "$T/out.png" > "$T/$stage.log" 2>&1; then
+        fail "injected failure at $stage did not fail the run"
+    fi
+    status=$?
+    [ "$status" -ne 124 ] || fail "injected failure at $stage hung"
+    n=$(grep -c '^ivr:' "$T/$stage.log" || true)
+    [ "$n" -eq 1 ] || { cat "$T/$stage.log"; fail "$stage: $n messages instead of one"; }
+    grep -q "^ivr: injected failure at $stage on rank $rank" "$T/$stage.log" ||
+        { cat "$T/$stage.log"; fail "$stage: wrong message"; }
+    [ ! -e "$T/out.png" ] || fail "$stage: a failed run left an image"
+    echo "injected at $stage on rank $rank: one message, every rank exited non-zero"
+done
+for stage in load render gather; do
+    if IVR_INJECT_FAILURE="$stage:1:exit" timeout 60 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" \
+        --size 64x48 -o "$T/out.png" > "$T/exit.log" 2>&1; then
+        fail "a peer exiting at $stage did not fail the run"
+    fi
+    [ "$?" -ne 124 ] || fail "a peer exiting at $stage hung the others"
+    echo "peer exiting at $stage: the job ended non-zero"
+done
+if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --mem-limit 10K -o "$T/out.png" > "$T/mem.log" 2>&1; then
+    fail "--mem-limit 10K did not refuse"
+fi
+grep -q "ranks would fit" "$T/mem.log" || { cat "$T/mem.log"; fail "--mem-limit message"; }
+[ ! -e "$T/out.png" ] || fail "--mem-limit left an image"
+echo "errors: all checks passed"
