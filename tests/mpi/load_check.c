@@ -401,7 +401,7 @@ static int load_i0(const ivr_volume_info *info, size_t budget, ivr_member *m, vo
 static void check_missing(const test_volume *vol) {
     ivr_volume_info info = vol->info;
     ivr_member m;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     void *got = (void *)&info;
     join(info.data_path, "missing.raw");
     int rc = load_i0(&info, LOAD_SLAB_BYTES, &m, &got, &err);
@@ -416,7 +416,7 @@ static void check_missing(const test_volume *vol) {
 static void check_truncated(const test_volume *vol, size_t budget) {
     ivr_volume_info info = vol->info;
     ivr_member m;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     void *got = NULL;
     join(info.data_path, "trunc.raw");
     info.data_offset = 0;
@@ -440,7 +440,7 @@ static void check_truncated(const test_volume *vol, size_t budget) {
 static void check_out_of_memory(const test_volume *vol) {
     ivr_volume_info info = vol->info;
     ivr_member m;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     void *got = NULL;
     info.dims[0] = info.dims[1] = 1 << 20;
     info.dims[2] = 1 << 12;

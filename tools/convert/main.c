@@ -75,7 +75,7 @@ static int convert_run(const cv_options *opt, cv_volume *vol, ivr_err *err) {
 
 int main(int argc, char **argv) {
     cv_options opt;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     if (cv_options_parse(argc, argv, &opt, &err) != 0) {
         fprintf(stderr, "ivr-convert: %s\n", err.msg);
         return 2;
