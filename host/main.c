@@ -80,13 +80,25 @@ static int same_file(const char *a, const char *b) {
            sa.st_ino == sb.st_ino;
 }
 
+/* Outputs may not be inputs (the volume, its data file, the transfer
+ * function) nor each other, and their folders must be writable: checked
+ * before any work. */
 static int ivr_check_output(ivr_run *run, ivr_err *err) {
-    const char *out = run->opt.output;
-    if (same_file(out, run->opt.volume) || same_file(out, run->info.data_path))
-        return ivr_fail(err, "%s: the output would overwrite the input", out);
-    if (run->opt.stats && image_check_writable(run->opt.stats, err))
-        return -1;
-    return image_check_writable(out, err);
+    const char *inputs[] = {run->opt.volume, run->info.data_path, run->opt.tf};
+    const char *outputs[] = {run->opt.output, run->opt.stats};
+    for (int o = 0; o < 2; o++) {
+        if (!outputs[o])
+            continue;
+        for (int i = 0; i < 3; i++)
+            if (inputs[i] && (same_file(outputs[o], inputs[i]) || !strcmp(outputs[o], inputs[i])))
+                return ivr_fail(err, "%s: the output would overwrite the input %s", outputs[o],
+                                inputs[i]);
+        if (image_check_writable(outputs[o], err))
+            return -1;
+    }
+    if (run->opt.stats && !strcmp(run->opt.stats, run->opt.output))
+        return ivr_fail(err, "%s: --stats and -o name the same file", run->opt.stats);
+    return 0;
 }
 
 /* Ranks on one node share its cores: each gets cores / ranks-on-node PoCL
