@@ -13,7 +13,7 @@ export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_btl="self,vader" OMPI_MCA_rmaps_base_oversubscribe=1
 export POCL_CACHE_DIR="${POCL_CACHE_DIR:-$(pwd)/build/pocl-cache}"
-export IVR_TMP="$BUILD/test-tmp"
+export IVR_TMP="$(pwd)/$BUILD/test-tmp"
 rm -rf "$IVR_TMP" && mkdir -p "$IVR_TMP"
 passed=0
 failed=0

@@ -14,6 +14,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <cjson/cJSON.h>
 #include <cmocka.h>
 
 #include "camera.h"
@@ -220,16 +221,30 @@ static void test_stats_and_frames(void **state) {
     snprintf(path, sizeof path, "%s/s.json", dir);
     FILE *fp = fopen(path, "r");
     assert_non_null(fp);
-    char text[16384];
+    static char text[1 << 16];
     size_t n = fread(text, 1, sizeof text - 1, fp);
     text[n] = 0;
     fclose(fp);
-    const char *keys[] = {"\"ranks\"", "\"stages\"", "\"render\"", "\"load\"", "\"samples\"",
-                          "\"bytes_sent\"", "\"voxels_per_rank\"", "\"load_imbalance\"",
-                          "\"image\"", "\"frames\": 3"};
-    for (size_t k = 0; k < sizeof keys / sizeof keys[0]; k++)
-        if (!strstr(text, keys[k]))
-            fail_msg("stats lack %s:\n%s", keys[k], text);
+    cJSON *s = cJSON_Parse(text);
+    assert_non_null(s);
+    assert_int_equal(cJSON_GetObjectItem(s, "ranks")->valueint, 1);
+    assert_int_equal(cJSON_GetObjectItem(s, "frames")->valueint, 3);
+    assert_int_equal(cJSON_GetArrayItem(cJSON_GetObjectItem(s, "image"), 0)->valueint, 64);
+    const char *stages[] = {"load", "render", "composite", "convert", "gather", "rearrange",
+                            "total"};
+    cJSON *st = cJSON_GetObjectItem(s, "stages");
+    for (size_t k = 0; k < sizeof stages / sizeof stages[0]; k++) {
+        cJSON *one = cJSON_GetObjectItem(st, stages[k]);
+        if (!one || !cJSON_GetObjectItem(one, "max"))
+            fail_msg("stats lack stages.%s", stages[k]);
+    }
+    /* The one rank holds every voxel; 3 frames took samples. */
+    assert_int_equal(cJSON_GetObjectItem(cJSON_GetObjectItem(s, "voxels_per_rank"), "max")->valuedouble,
+                     NX * NY * NZ);
+    assert_true(cJSON_GetObjectItem(s, "samples")->valuedouble > 0);
+    assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(s, "bytes_sent"), "composite"));
+    assert_non_null(cJSON_GetObjectItem(s, "load_imbalance"));
+    cJSON_Delete(s);
 }
 
 int main(void) {
