@@ -2,10 +2,13 @@
  * slides 16-21). Each stage halves the region a rank is responsible for,
  * alternating the split axis, and swaps the half it gives away with its
  * partner for the half it keeps. Only the part of the given-away half inside
- * the rank's rectangle of non-empty pixels travels. Run-length coding of
- * empty pixels (IceT) is not done: a renderer's footprint is a rectangle, so
- * its bounds are tight, and on shared memory the extra pass that coding needs
- * costs about as much as the copy it would save. */
+ * the rank's rectangle of non-empty pixels travels, and of each of its rows
+ * only the span between the first and the last non-empty pixel: the union of
+ * two footprints has empty corners that a rectangle would send. Full
+ * run-length coding of the empty pixels inside a span (IceT) is not done: a
+ * footprint is convex, so spans hold few of them (1 to 7 % in
+ * tools/bench-composite.c), and a pass over every pixel would cost about what
+ * it saves. */
 #include "composite.h"
 
 #include <limits.h>
@@ -189,8 +192,8 @@ typedef struct {
 
 /* Reads a received message and checks that it describes pixels inside the
  * half this rank keeps, and exactly as many bytes as arrived. */
-static int composite_unpack(const unsigned char *buf, int bytes, int spans, composite_rect keep,
-                            composite_block *in, ivr_err *err) {
+static int composite_unpack(const unsigned char *buf, int bytes, int with_spans,
+                            composite_rect keep, composite_block *in, ivr_err *err) {
     int32_t header[4] = {0, 0, 0, 0};
     if (bytes < COMPOSITE_HEADER_BYTES)
         return ivr_fail(err, "composite: message of %d bytes has no header", bytes);
@@ -200,7 +203,7 @@ static int composite_unpack(const unsigned char *buf, int bytes, int spans, comp
     *in = (composite_block){r, NULL, NULL};
     if (!composite_rect_empty(r) && !composite_rect_inside(r, keep))
         pixels = -1;
-    else if (spans && pixels > 0) {
+    else if (with_spans && pixels > 0) {
         const long long rows = r.y1 - r.y0;
         expect += rows * COMPOSITE_SPAN_BYTES;
         in->spans = bytes >= expect ? (const int32_t *)(buf + COMPOSITE_HEADER_BYTES) : NULL;
@@ -312,20 +315,12 @@ int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const
 composite_rect composite_bounds(const float *image, int width, int height) {
     composite_rect r = {width, height, 0, 0};
     for (int y = 0; y < height; y++) {
-        const float *row = image + 4 * (size_t)y * width;
-        int first = -1, last = -1;
-        for (int x = 0; x < width; x++) {
-            const float *p = row + 4 * x;
-            if (p[0] != 0.0f || p[1] != 0.0f || p[2] != 0.0f || p[3] != 0.0f) {
-                if (first < 0)
-                    first = x;
-                last = x;
-            }
-        }
-        if (first < 0)
+        int32_t a, b;
+        composite_row_span(image, width, (composite_rect){0, y, width, y + 1}, y, &a, &b);
+        if (a == b)
             continue;
-        r.x0 = first < r.x0 ? first : r.x0;
-        r.x1 = last + 1 > r.x1 ? last + 1 : r.x1;
+        r.x0 = a < r.x0 ? a : r.x0;
+        r.x1 = b > r.x1 ? b : r.x1;
         r.y0 = y < r.y0 ? y : r.y0;
         r.y1 = y + 1;
     }

@@ -77,9 +77,9 @@ void composite_free(composite_ctx *ctx);
 int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *front_low,
                   int use_bbox, composite_result *res, ivr_err *err);
 
-/* The smallest rectangle holding every pixel of image with a non-zero
- * channel; empty if there is none. For callers that do not know their
- * footprint. */
+/* The smallest rectangle holding every non-empty pixel of image (one with a
+ * non-zero channel); empty if there is none. For callers that do not know
+ * their footprint. */
 composite_rect composite_bounds(const float *image, int width, int height);
 
 /* The serial reference: out = images[order[0]] over images[order[1]] over ...

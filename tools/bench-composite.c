@@ -5,7 +5,9 @@
  * the low half of each stage's pair is in front or behind at random. One
  * warm-up frame (whole halves, which also gives the binary-swap byte count)
  * precedes the timed frames. A frame's time is the slowest rank's; the CSV
- * row gives medians over frames in milliseconds and bytes sent per rank.
+ * row gives medians over frames in milliseconds (composite; convert + gather;
+ * rearrange on rank 0; the whole frame) and the bytes the busiest rank sent,
+ * mean over frames, with the whole-halves count for comparison.
  *
  *   mpirun -np N ivr-bench-composite [--fill F] [--frames K] [--size WxH]
  *                                    [--no-bbox] [--seed S] [--header] */
@@ -33,21 +35,24 @@ typedef struct {
 static int bench_parse(int argc, char **argv, bench_options *o, ivr_err *err) {
     *o = (bench_options){0.5, 30, 1024, 1024, 1, 0, 1};
     for (int i = 1; i < argc; i++) {
-        const char *a = argv[i], *v = i + 1 < argc ? argv[i + 1] : NULL;
+        const char *a = argv[i];
         if (!strcmp(a, "--no-bbox"))
             o->use_bbox = 0;
         else if (!strcmp(a, "--header"))
             o->header = 1;
-        else if (!strcmp(a, "--fill") && v && (o->fill = atof(v), 1))
-            i++;
-        else if (!strcmp(a, "--frames") && v && (o->frames = atoi(v), 1))
-            i++;
-        else if (!strcmp(a, "--seed") && v && (o->seed = strtoull(v, NULL, 10), 1))
-            i++;
-        else if (!strcmp(a, "--size") && v && sscanf(v, "%dx%d", &o->width, &o->height) == 2)
-            i++;
-        else
-            return ivr_fail(err, "bench-composite: bad argument '%s'", a);
+        else if (i + 1 == argc)
+            return ivr_fail(err, "bench-composite: '%s' needs a value or is unknown", a);
+        else if (!strcmp(a, "--fill"))
+            o->fill = atof(argv[++i]);
+        else if (!strcmp(a, "--frames"))
+            o->frames = atoi(argv[++i]);
+        else if (!strcmp(a, "--seed"))
+            o->seed = strtoull(argv[++i], NULL, 10);
+        else if (!strcmp(a, "--size")) {
+            if (sscanf(argv[++i], "%dx%d", &o->width, &o->height) != 2)
+                return ivr_fail(err, "bench-composite: --size takes WxH, not '%s'", argv[i]);
+        } else
+            return ivr_fail(err, "bench-composite: unknown argument '%s'", a);
     }
     if (o->fill <= 0.0 || o->fill > 1.0 || o->frames < 1 || o->width < 1 || o->height < 1)
         return ivr_fail(err, "bench-composite: need 0 < fill <= 1, frames >= 1, a positive size");
@@ -194,7 +199,7 @@ int main(int argc, char **argv) {
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     MPI_Comm_size(MPI_COMM_WORLD, &ranks);
     bench_options o;
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     int rc = bench_parse(argc, argv, &o, &err);
     if (rc == 0)
         rc = bench_main(&o, rank, ranks, &err);

@@ -3,13 +3,17 @@
  * images (one per group), so each can build the references itself:
  *   - binary swap equals the serial front-to-back composite (within 1e-6) and,
  *     bit for bit, a tree composite that pairs groups as the stages do;
- *   - use_bbox on and off give bit-identical pixels, and with it off every rank
+ *   - use_bbox on and off give bit-identical pixels; with it off every rank
  *     sends exactly the binary-swap count, sum over stages of 16 bytes of
- *     header + 16 bytes per pixel of the half it gives away;
- *   - the finished rectangles tile the compact image;
+ *     header + 16 bytes per pixel of the half it gives away, and with it on
+ *     exactly what this file's own model of Ma's rectangles and row spans
+ *     predicts; the final bounds hold every non-empty pixel;
+ *   - the finished rectangles tile the compact image (sizes even, odd, tall,
+ *     and smaller than the number of ranks);
  *   - gather + rearrange with 1x1, 2x1 and 2x2 pixel lattices rebuild the image
  *     that converting the tree composite of the full-screen images gives;
- *   - converting to RGB8 rounds chosen values exactly.
+ *     a bad tile fails every rank alike;
+ *   - converting to RGB8 rounds and clamps chosen values exactly.
  * Prints one line per check; exits non-zero if any failed. */
 #include "composite.h"
 #include "gather.h"
@@ -417,7 +421,7 @@ static void check_pipeline(int W, int H, int members) {
     gather_ctx gctx;
     composite_result res = {0};
     gather_stats st = {0};
-    ivr_err err = {{0}};
+    ivr_err err = {0};
     int ok = composite_init(&cctx, lcomm, cw, ch, &err) == 0 &&
              composite_run(&cctx, compact, composite_bounds(compact, cw, ch), front_low, 1, &res,
                            &err) == 0 &&
@@ -452,6 +456,42 @@ static void check_pipeline(int W, int H, int members) {
     free(compact);
 }
 
+/* A tile outside its compact image, or tiles that overlap past the screen,
+ * fail the frame on every rank with the same message (no rank hangs). */
+static void check_gather_errors(void) {
+    const int W = 16, H = 16;
+    const gather_lattice whole = {1, 1, 0, 0};
+    const float bg[3] = {0, 0, 0};
+    float *img = alloc_image(W, H);
+    gather_ctx ctx;
+    ivr_err err = {0};
+    int ok = gather_init(&ctx, MPI_COMM_WORLD, W, H, &whole, 1, &err) == 0;
+    check(ok, "gather: set-up on a %dx%d screen", W, H);
+    if (!ok) {
+        free(img);
+        return;
+    }
+    gather_stats st;
+    const int last = rank_world == size_world - 1;
+    composite_rect bad = last ? (composite_rect){0, 0, W + 1, 1} : (composite_rect){0, 0, 0, 0};
+    int rc = gather_run(&ctx, img, 0, bad, bg, &st, &err);
+    char msg[IVR_ERR_LEN], first[IVR_ERR_LEN];
+    snprintf(msg, sizeof msg, "%s", err.msg);
+    memcpy(first, msg, sizeof first);
+    MPI_Bcast(first, sizeof first, MPI_CHAR, 0, MPI_COMM_WORLD);
+    check(rc == -1 && strcmp(msg, first) == 0, "gather: a tile outside its image fails every rank");
+    if (size_world > 1) {
+        rc = gather_run(&ctx, img, 0, (composite_rect){0, 0, W, H}, bg, &st, &err);
+        check(rc == -1, "gather: overlapping tiles that overflow the screen fail every rank");
+    }
+    rc = gather_run(&ctx, img, 0,
+                    rank_world == 0 ? (composite_rect){0, 0, W, H} : (composite_rect){0, 0, 0, 0},
+                    bg, &st, &err);
+    check(rc == 0, "gather: a good frame after failed ones succeeds");
+    gather_free(&ctx);
+    free(img);
+}
+
 /* Chosen values whose RGB8 conversion is known by hand. */
 static void check_convert(void) {
     const float px[][4] = {
@@ -461,6 +501,7 @@ static void check_convert(void) {
         {0.25f, 0, 0.5f, 0.5f},
         {1.5f, -0.5f, 0.003f, 1},
         {0.001f, 0.998f, 0.999f, 1},
+        {NAN, 0.25f, 2.0f, 1},
     };
     const float bg[3] = {0.5f, 1.0f, 0.25f};
     const unsigned char want[][3] = {
@@ -470,6 +511,7 @@ static void check_convert(void) {
         {128, 128, 159}, /* .25+.5*.5, 0+.5*1, .5+.5*.25=.625 -> 159.375+.5 */
         {255, 0, 1},     /* clamped, clamped, .765+.5 */
         {0, 254, 255},   /* .255+.5, 254.49+.5, 254.745+.5 */
+        {0, 64, 255},    /* NaN to 0, 63.75+.5, clamped */
     };
     const int n = (int)(sizeof px / sizeof px[0]);
     unsigned char got[sizeof want];
@@ -479,7 +521,7 @@ static void check_convert(void) {
         for (int i = 0; i < n; i++)
             fprintf(stderr, "pixel %d: got %d %d %d\n", i, got[3 * i], got[3 * i + 1],
                     got[3 * i + 2]);
-    check(ok, "convert: RGB8 rounding and clamping exact on %d chosen pixels", n);
+    check(ok, "convert: RGB8 rounding and clamping (NaN to 0) exact on %d chosen pixels", n);
 }
 
 int main(int argc, char **argv) {
@@ -500,6 +542,7 @@ int main(int argc, char **argv) {
         check_pipeline(97, 61, members);
         check_pipeline(64, 48, members);
     }
+    check_gather_errors();
     check_convert();
     if (rank_world == 0)
         printf("composite_check on %d ranks: %d checks, %d failed\n", size_world, checks, failures);

@@ -1,0 +1,32 @@
+# Compositing and gathering (host/composite.c, host/gather.c).
+#
+# The MPI check (tests/mpi/composite_check.c, run by tests/mpi/composite.sh
+# with mpirun -np 1, 2, 4, 8): the root's build/<variant>/tests/% rule links
+# it against libivr.a; this fragment only makes `make check` build it.
+COMPOSITE_CHECK = build/$(1)/tests/mpi/composite_check
+check-normal: $(call COMPOSITE_CHECK,opt)
+check-asan: $(call COMPOSITE_CHECK,asan)
+
+# The compositing-only benchmark (tools/bench-composite.c): a benchmark, not
+# a tool, so it is neither copied to the top folder nor installed. `make
+# check` builds it so that it keeps compiling; `make bench-composite` runs it
+# on BENCH_COMPOSITE_RANKS ranks for each BENCH_COMPOSITE_FILL and prints CSV.
+BENCH_PROGRAMS += build/opt/ivr-bench-composite
+BENCH_COMPOSITE_RANKS ?= 2 4 8
+BENCH_COMPOSITE_FILL ?= 0.5 1.0
+BENCH_MPIRUN ?= OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
+                mpirun --oversubscribe --mca btl self,vader
+
+build/opt/ivr-bench-composite: build/opt/tools/bench-composite.o build/opt/libivr.a
+	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
+check-normal: build/opt/ivr-bench-composite
+
+.PHONY: bench-composite
+bench-composite: build/opt/ivr-bench-composite
+	@header=--header; \
+	for fill in $(BENCH_COMPOSITE_FILL); do \
+	    for n in $(BENCH_COMPOSITE_RANKS); do \
+	        $(BENCH_MPIRUN) -np $$n $< --fill $$fill $$header || exit 1; \
+	        header=; \
+	    done; \
+	done
