@@ -8,7 +8,10 @@ BUILD=${1:?usage: run-tests.sh BUILD_DIR}
 export IVR_BUILD="$BUILD"
 export IVR="$BUILD/ivr"
 export LSAN_OPTIONS="suppressions=$(pwd)/tests/lsan.supp:print_suppressions=0"
-export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0"
+# fast_unwind_on_malloc=0: leaks inside OpenMPI plugins that are unloaded
+# before the leak check would otherwise show as "unknown module" frames that
+# the suppressions cannot name.
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=0:fast_unwind_on_malloc=0"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 export OMPI_MCA_btl="self,vader" OMPI_MCA_rmaps_base_oversubscribe=1
