@@ -2,7 +2,9 @@
  * before anyone waits on a peer, and runs the pipeline of DESIGN.md: layout
  * and load once, then per frame render, composite, convert, gather,
  * rearrange and write. One rank is the same pipeline with one group. */
+#define _GNU_SOURCE /* sched_getaffinity: how many cores mpirun gave this rank */
 #include <mpi.h>
+#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -103,7 +105,10 @@ static int ivr_check_output(ivr_run *run, ivr_err *err) {
 
 /* Ranks on one node share its cores: each gets cores / ranks-on-node PoCL
  * threads (unless the user set POCL_MAX_PTHREAD_COUNT), which must happen
- * before the OpenCL platform is first queried. */
+ * before the OpenCL platform is first queried, and never more than the cores
+ * mpirun bound it to. Open MPI binds a lone rank to one core by default;
+ * ivr widens a lone rank's binding to the whole node, since its PoCL
+ * threads are meant to use every core. */
 static void ivr_share_node(ivr_run *run) {
     MPI_Comm node;
     int node_ranks = 1;
@@ -112,7 +117,19 @@ static void ivr_share_node(ivr_run *run) {
     MPI_Comm_rank(node, &run->rank_on_node);
     MPI_Comm_free(&node);
     long cores = sysconf(_SC_NPROCESSORS_ONLN);
+    cpu_set_t mask;
+    long bound = cores;
+    if (sched_getaffinity(0, sizeof mask, &mask) == 0)
+        bound = CPU_COUNT(&mask);
+    if (node_ranks == 1 && bound < cores && cores <= CPU_SETSIZE) {
+        CPU_ZERO(&mask);
+        for (long c = 0; c < cores; c++)
+            CPU_SET(c, &mask);
+        if (sched_setaffinity(0, sizeof mask, &mask) == 0)
+            bound = cores;
+    }
     long threads = cores / node_ranks > 0 ? cores / node_ranks : 1;
+    threads = threads < bound ? threads : bound > 0 ? bound : 1;
     char text[32];
     snprintf(text, sizeof text, "%ld", threads);
     setenv("POCL_MAX_PTHREAD_COUNT", text, 0);
