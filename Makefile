@@ -85,7 +85,7 @@ demo: deps
 	$(MAKE) all
 	sh tools/demo.sh
 
-bench: ivr
+bench: ivr ivr-convert
 	sh tools/bench-single.sh
 
 install: all

@@ -365,6 +365,19 @@ static int ivr_gather_and_write(ivr_run *run, composite_rect region, const char 
     return rc ? -1 : 0;
 }
 
+/* One line per frame on rank 0: wall seconds, frames per second, and the
+ * slowest rank's render seconds with the samples of all ranks. */
+static void ivr_progress(ivr_run *run, int frame, double seconds, double render, uint64_t samples) {
+    double slowest = 0;
+    uint64_t total = 0;
+    MPI_Reduce(&render, &slowest, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+    MPI_Reduce(&samples, &total, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+    if (run->rank == 0)
+        printf("frame %d/%d: %.3f s, %.2f frames/s (render %.3f s, %llu samples)\n", frame + 1,
+               run->opt.frames, seconds, 1.0 / seconds, slowest, (unsigned long long)total);
+    fflush(stdout);
+}
+
 static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     const ivr_options *o = &run->opt;
     ivr_camera cam;
@@ -376,7 +389,8 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     for (int a = 0; a < 3; a++)
         center[a] = 0.5 * (run->world_lo[a] + run->world_hi[a]);
     for (int f = 0; f < o->frames; f++) {
-        double t0 = stats_now();
+        double t0 = stats_now(), render0 = run->stats.seconds[STAGE_RENDER];
+        uint64_t samples0 = run->stats.samples;
         if (f > 0)
             camera_orbit(&cam, center, o->orbit / o->frames);
         ivr_pixels px;
@@ -390,10 +404,9 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
         if (ivr_agree(run, ivr_composite(run, &cam, bounds, &region, err) != 0, err) ||
             ivr_agree(run, ivr_gather_and_write(run, region, path, err) != 0, err))
             return -1;
-        double seconds = stats_now() - t0;
-        if (o->frames > 1 && run->rank == 0)
-            printf("frame %d/%d: %.3f s, %.2f frames/s\n", f + 1, o->frames, seconds,
-                   1.0 / seconds);
+        if (o->frames > 1)
+            ivr_progress(run, f, stats_now() - t0, run->stats.seconds[STAGE_RENDER] - render0,
+                         run->stats.samples - samples0);
     }
     return 0;
 }
