@@ -1,0 +1,58 @@
+# `make paper`: the paper's measurements (issue 5, docs/paper.md) in about
+# ten minutes on two cores: a reduced ivr-bench sweep (the paper's three
+# volumes at 1024x1024, shaded, N = 1, 2, 4, 8, every i, one warm-up and
+# PAPER_RUNS timed runs of PAPER_FRAMES frames a point), the ivr-plot charts
+# and tables, and the ivr-quality PSNR/SSIM table and montage (N = 8,
+# 512x512), all in PAPER_DIR.
+# `make paper-docs` copies the charts that docs/paper.md shows to docs/paper/.
+# The tools themselves: tools/ivr-bench (stdlib Python), tools/ivr-plot and
+# tools/ivr-quality (matplotlib; Debian's /usr/bin/python3 has it).
+
+PAPER_DIR ?= build/paper
+PAPER_DATASETS ?= hipip:64,shockwave:128,skull:256
+PAPER_SIZES ?= 1024
+PAPER_RUNS ?= 3
+PAPER_FRAMES ?= 3
+PAPER_QUALITY_DATASETS ?= hipip:64,shockwave:128,skull:256,mri-brain
+PAPER_QUALITY_SIZE ?= 512
+PAPER_PYTHON ?= /usr/bin/python3
+PAPER_DOCS := docs/paper
+
+.PHONY: paper paper-docs
+paper: ivr ivr-convert ivr-compare
+	@mkdir -p $(PAPER_DIR)
+	@start=$$(date +%s); \
+	{ echo "date: $$(date -u +%Y-%m-%dT%H:%M:%SZ)"; \
+	  echo "host: $$(hostname)"; echo "nproc: $$(nproc)"; \
+	  echo "cpu: $$(sed -n 's/^model name[[:space:]]*: //p' /proc/cpuinfo | head -n 1)"; \
+	  echo "memory: $$(awk '/^MemTotal/ {printf "%.1f GiB", $$2 / 1048576}' /proc/meminfo)"; \
+	  echo "load average at start: $$(cut -d' ' -f1-3 /proc/loadavg)"; \
+	  echo "ivr: $$(./ivr --version 2>/dev/null | head -n 1)"; \
+	  echo "git: $$(git rev-parse --short HEAD 2>/dev/null)$$(git diff --quiet 2>/dev/null || echo ' (modified tree)')"; \
+	} > $(PAPER_DIR)/machine.txt; \
+	$(PAPER_PYTHON) tools/ivr-bench --datasets $(PAPER_DATASETS) --sizes $(PAPER_SIZES) \
+	    --shade on --runs $(PAPER_RUNS) --warmup 1 --frames $(PAPER_FRAMES) --out $(PAPER_DIR)/bench.csv || exit 1; \
+	$(PAPER_PYTHON) tools/ivr-plot $(PAPER_DIR)/bench.csv --out-dir $(PAPER_DIR) || exit 1; \
+	$(PAPER_PYTHON) tools/ivr-quality --ranks 8 --datasets $(PAPER_QUALITY_DATASETS) \
+	    --size $(PAPER_QUALITY_SIZE) --out-dir $(PAPER_DIR)/quality \
+	    --montage $(PAPER_DIR)/montage.png || exit 1; \
+	end=$$(date +%s); \
+	echo "load average at end: $$(cut -d' ' -f1-3 /proc/loadavg)" >> $(PAPER_DIR)/machine.txt; \
+	echo "make paper: $$((end - start)) s" >> $(PAPER_DIR)/machine.txt; \
+	cat $(PAPER_DIR)/machine.txt; \
+	echo "make paper: $$((end - start)) s; CSV, charts, tables.md, quality/quality.md and montage.png are in $(PAPER_DIR)/"
+
+# The charts docs/paper.md embeds, from the last `make paper`.
+paper-docs:
+	@test -f $(PAPER_DIR)/bench.csv || { echo "paper-docs: run make paper first"; exit 1; }
+	@mkdir -p $(PAPER_DOCS)
+	cp $(PAPER_DIR)/speedup-skull-256-1024x1024-shaded.png $(PAPER_DOCS)/fig4-speedup.png
+	cp $(PAPER_DIR)/imbalance-1024x1024-shaded.png $(PAPER_DOCS)/fig5-imbalance.png
+	cp $(PAPER_DIR)/breakdown-hipip-64-1024x1024-shaded.png $(PAPER_DOCS)/fig7-breakdown.png
+	cp $(PAPER_DIR)/composite-skull-256-1024x1024-shaded.png $(PAPER_DOCS)/table3-composite.png
+	cp $(PAPER_DIR)/bytes-skull-256-1024x1024-shaded.png $(PAPER_DOCS)/bytes-bound.png
+	cp $(PAPER_DIR)/montage.png $(PAPER_DOCS)/fig8-montage.png
+	cp $(PAPER_DIR)/tables.md $(PAPER_DOCS)/tables.md
+	cp $(PAPER_DIR)/quality/quality.md $(PAPER_DOCS)/quality.md
+	cp $(PAPER_DIR)/machine.txt $(PAPER_DOCS)/machine.txt
+	cp $(PAPER_DIR)/bench.csv $(PAPER_DOCS)/bench.csv
