@@ -24,7 +24,7 @@ GEN_SRC := build/gen/kernels_embedded.c
 TOOLS :=
 
 .SECONDARY:
-.PHONY: all deps demo check check-normal check-asan bench install clean format datasets
+.PHONY: valgrind all deps demo check check-normal check-asan bench install clean format datasets
 all: ivr
 
 # ---- objects: build/<variant>/... for variant in opt, asan ----
@@ -99,3 +99,7 @@ clean:
 	rm -rf build ivr $(TOOLS)
 
 -include $(shell find build -name '*.d' 2>/dev/null)
+
+# The host code under valgrind's memcheck (slow; not part of check).
+valgrind: build/opt/ivr $(call TEST_BINS,opt)
+	sh tests/valgrind.sh
