@@ -11,6 +11,7 @@ struct render_context {
     ivr_device *dev;
     cl_program program;
     cl_kernel kernel;
+    int packet; /* kernel is raycast (4x4 tiles of rays per work item), else raycast_scalar */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
     int occ_dims[3], blocks;
@@ -22,6 +23,8 @@ struct render_context {
     uint32_t *samples_host;
     uint64_t device_bytes;
 };
+
+#define RENDER_TILE 4 /* RAYCAST_TILE_W and _H in raycast.cl */
 
 static double render_now(void) {
     struct timespec ts;
@@ -97,9 +100,21 @@ static int render_build(render_context *ctx, ivr_err *err) {
     const char *sources[] = {"common.cl", "raycast.cl"};
     if (device_build(ctx->dev, sources, 2, options, &ctx->program, err))
         return -1;
+    /* raycast marches a packet of 16 rays per work item in vector types, ~10x
+     * faster on CPU OpenCL, which does not vectorise a per-pixel loop;
+     * raycast_scalar, one ray per work item, gives the same image and suits
+     * GPUs. IVR_SCALAR_KERNEL=1 (or 0) forces the choice, for comparisons. */
+    const char *scalar = getenv("IVR_SCALAR_KERNEL");
+    if (scalar && *scalar)
+        ctx->packet = strcmp(scalar, "0") == 0;
+    else
+        ctx->packet = (ctx->dev->type & CL_DEVICE_TYPE_CPU) != 0;
+    const char *name = ctx->packet ? "raycast" : "raycast_scalar";
     cl_int st;
-    ctx->kernel = clCreateKernel(ctx->program, "raycast", &st);
-    return device_check(st, "clCreateKernel(raycast)", err);
+    ctx->kernel = clCreateKernel(ctx->program, name, &st);
+    char what[64];
+    snprintf(what, sizeof what, "clCreateKernel(%s)", name);
+    return device_check(st, what, err);
 }
 
 static cl_mem render_buffer(render_context *ctx, cl_mem_flags flags, size_t bytes, void *host,
@@ -288,9 +303,14 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
         return 0;
     if (render_reserve_image(ctx, pixels, err) || render_set_args(ctx, cam, px, s, err))
         return -1;
-    /* An explicit 8x8 work-group beat PoCL's own choice (DESIGN.md). */
-    size_t local[2] = {8, 8};
-    size_t global[2] = {(size_t)(w + 7) / 8 * 8, (size_t)(h + 7) / 8 * 8};
+    /* An explicit work-group beat PoCL's own choice (DESIGN.md): 8x8 pixels
+     * for the scalar kernel; 4x4 tiles (16x16 pixels) for the packet kernel,
+     * whose work item covers a RENDER_TILE x RENDER_TILE tile. */
+    size_t tile = ctx->packet ? RENDER_TILE : 1;
+    size_t gw = ((size_t)w + tile - 1) / tile, gh = ((size_t)h + tile - 1) / tile;
+    size_t local[2] = {ctx->packet ? 4 : 8, ctx->packet ? 4 : 8};
+    size_t global[2] = {(gw + local[0] - 1) / local[0] * local[0],
+                        (gh + local[1] - 1) / local[1] * local[1]};
     double t = render_now();
     if (device_check(clEnqueueNDRangeKernel(ctx->dev->queue, ctx->kernel, 2, NULL, global, local,
                                             0, NULL, NULL),
