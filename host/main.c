@@ -318,8 +318,9 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     layout_brick_rect(cam, px, &run->brick, &r);
     render_pixels rp = {px->stride[0], px->stride[1], px->offset[0], px->offset[1],
                         px->compact[0], px->compact[1], r.u0, r.v0, r.u1, r.v1};
-    render_settings s = {run->step, o->ert, o->shade, o->ambient, o->diffuse, o->specular,
-                         o->specular_power, o->skip_empty};
+    render_settings s = {run->step,   o->ert,         o->shade,      o->ambient,
+                         o->diffuse,  o->specular,    o->specular_power, o->skip_empty,
+                         o->renderer};
     render_times times = {0};
     if (inject_failure("render", run->rank, err) ||
         render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
@@ -456,6 +457,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     memcpy(s.dims, run->info.dims, sizeof s.dims);
     s.type = voxel_type_name(run->info.type);
     s.device = run->dev.name;
+    s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     char *layout = ivr_layout_json(run);
     s.layout_json = layout;
     if (run->opt.verbose)

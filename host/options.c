@@ -49,7 +49,8 @@ static int parse_int(const char *flag, const char *text, int *out, ivr_err *err)
 /* "X,Y,Z" (count numbers separated by commas). */
 static int parse_list(const char *flag, const char *text, double *out, int count, ivr_err *err) {
     char buf[256];
-    snprintf(buf, sizeof buf, "%s", text);
+    if (snprintf(buf, sizeof buf, "%s", text) >= (int)sizeof buf)
+        return ivr_fail(err, "%s: '%.32s...' is too long for %d numbers", flag, text, count);
     char *p = buf;
     for (int i = 0; i < count; i++) {
         char *comma = strchr(p, ',');
@@ -145,7 +146,8 @@ static int parse_valued(const char *f, const char *v, ivr_options *o, ivr_err *e
         rc = parse_double(f, v, &c->fov_deg, err) || check_range(f, c->fov_deg, 0, 179, 1, err),
         c->perspective = 1;
     else if (!strcmp(f, "--zoom"))
-        rc = parse_double(f, v, &c->zoom, err) || check_range(f, c->zoom, 0, 1e6, 1, err);
+        /* Bounded below too: ortho-scale / zoom must stay finite. */
+        rc = parse_double(f, v, &c->zoom, err) || check_range(f, c->zoom, 1e-6, 1e6, 0, err);
     else if (!strcmp(f, "--ambient"))
         rc = parse_double(f, v, &o->ambient, err) || check_range(f, o->ambient, 0, 10, 0, err);
     else if (!strcmp(f, "--diffuse"))
@@ -174,7 +176,11 @@ static int parse_valued(const char *f, const char *v, ivr_options *o, ivr_err *e
         rc = parse_switch(f, v, "tent", "none", &o->tent_filter, err);
     else if (!strcmp(f, "--frames"))
         rc = parse_int(f, v, &o->frames, err) || check_range(f, o->frames, 1, 100000, 0, err);
-    else if (!strcmp(f, "--mem-limit"))
+    else if (!strcmp(f, "--renderer")) {
+        int raycast = 0;
+        rc = parse_switch(f, v, "raycast", "slices", &raycast, err);
+        o->renderer = raycast ? 0 : 1; /* RENDER_RAYCAST, RENDER_SLICES of render.h */
+    } else if (!strcmp(f, "--mem-limit"))
         rc = parse_bytes(f, v, &o->mem_limit, err);
     else if (!strcmp(f, "--orbit"))
         rc = parse_double(f, v, &o->orbit, err);
@@ -245,6 +251,7 @@ void options_usage(FILE *out) {
           "  --ortho-scale H           orthographic, half view height in world units\n"
           "  --fov DEG                 perspective, vertical field of view\n"
           "  --zoom F                  magnify by F\n"
+          "  --renderer raycast|slices ray casting (default) or object-aligned slices\n"
           "  --shade | --no-shade      gradient Blinn-Phong shading (default on)\n"
           "  --ambient A --diffuse D --specular S --specular-power P\n"
           "  --step S                  sample step in smallest voxel spacings (0.5)\n"

@@ -23,6 +23,7 @@ typedef struct {
     double opacity_unit;     /* --opacity-unit, world units; <= 0: smallest spacing */
     double bg[3];            /* --bg R,G,B */
     int skip_empty;          /* --no-skip turns empty-space skipping off */
+    int renderer;            /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
     double mem_limit;        /* --mem-limit BYTES per rank; 0: only the device's limit */
     int verbose;
     int list_devices, help, version;

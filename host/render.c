@@ -10,7 +10,8 @@
 struct render_context {
     ivr_device *dev;
     cl_program program;
-    cl_kernel kernel;
+    cl_kernel kernel; /* the ray caster */
+    cl_kernel slices; /* the slice renderer */
     int packet; /* kernel is raycast (4x4 tiles of rays per work item), else raycast_scalar */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
@@ -97,8 +98,8 @@ void render_classify(const float *block_min, const float *block_max, int blocks,
 static int render_build(render_context *ctx, ivr_err *err) {
     char options[128];
     snprintf(options, sizeof options, "-DVOXEL=%s", render_voxel_cl_type(ctx->brick.type));
-    const char *sources[] = {"common.cl", "raycast.cl"};
-    if (device_build(ctx->dev, sources, 2, options, &ctx->program, err))
+    const char *sources[] = {"common.cl", "raycast.cl", "slices.cl"};
+    if (device_build(ctx->dev, sources, 3, options, &ctx->program, err))
         return -1;
     /* raycast marches a packet of 16 rays per work item in vector types, ~10x
      * faster on CPU OpenCL, which does not vectorise a per-pixel loop;
@@ -114,7 +115,10 @@ static int render_build(render_context *ctx, ivr_err *err) {
     ctx->kernel = clCreateKernel(ctx->program, name, &st);
     char what[64];
     snprintf(what, sizeof what, "clCreateKernel(%s)", name);
-    return device_check(st, what, err);
+    if (device_check(st, what, err))
+        return -1;
+    ctx->slices = clCreateKernel(ctx->program, "slices", &st);
+    return device_check(st, "clCreateKernel(slices)", err);
 }
 
 static cl_mem render_buffer(render_context *ctx, cl_mem_flags flags, size_t bytes, void *host,
@@ -178,6 +182,8 @@ void render_destroy(render_context *ctx) {
             clReleaseMemObject(mems[i]);
     if (ctx->kernel)
         clReleaseKernel(ctx->kernel);
+    if (ctx->slices)
+        clReleaseKernel(ctx->slices);
     if (ctx->program)
         clReleaseProgram(ctx->program);
     free(ctx->block_min);
@@ -242,6 +248,23 @@ static cl_float4 f4(const double v[3]) {
     return r;
 }
 
+typedef struct {
+    size_t size;
+    const void *value;
+} render_arg;
+
+static int render_apply_args(cl_kernel kernel, const char *name, const render_arg *args, int n,
+                             ivr_err *err) {
+    for (int i = 0; i < n; i++) {
+        char what[64];
+        snprintf(what, sizeof what, "clSetKernelArg(%s, %d)", name, i);
+        if (device_check(clSetKernelArg(kernel, (cl_uint)i, args[i].size, args[i].value), what,
+                         err))
+            return -1;
+    }
+    return 0;
+}
+
 /* Kernel arguments in the order of raycast.cl. */
 static int render_set_args(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
                            const render_settings *s, ivr_err *err) {
@@ -262,10 +285,7 @@ static int render_set_args(render_context *ctx, const ivr_camera *cam, const ren
     float half_h = (float)cam->half_height, step = (float)s->step, ert = (float)s->ert;
     int occ_block = s->skip_empty ? RENDER_BLOCK : 0;
     int shade = s->shade, persp = cam->perspective;
-    const struct {
-        size_t size;
-        const void *value;
-    } args[] = {
+    const render_arg args[] = {
         {sizeof(cl_mem), &ctx->volume},  {sizeof dims, &dims},
         {sizeof origin, &origin},        {sizeof spacing, &spacing},
         {sizeof inv_spacing, &inv_spacing}, {sizeof lo, &lo},
@@ -283,13 +303,69 @@ static int render_set_args(render_context *ctx, const ivr_camera *cam, const ren
         {sizeof(int), &shade},           {sizeof shading, &shading},
         {sizeof(cl_mem), &ctx->image},   {sizeof(cl_mem), &ctx->samples},
     };
-    for (cl_uint i = 0; i < sizeof args / sizeof args[0]; i++) {
-        char what[64];
-        snprintf(what, sizeof what, "clSetKernelArg(raycast, %u)", i);
-        if (device_check(clSetKernelArg(ctx->kernel, i, args[i].size, args[i].value), what, err))
-            return -1;
+    return render_apply_args(ctx->kernel, "raycast", args, (int)(sizeof args / sizeof args[0]), err);
+}
+
+/* The slice axis is the one most nearly parallel to the view; the brick
+ * draws its held planes whose coordinate lies in [box_lo, box_hi), and the
+ * plane on box_hi only when no held plane lies beyond it (the volume's
+ * face), so that neighbouring bricks draw every plane once. */
+static int render_slice_range(const render_brick *b, const ivr_camera *cam, int *k0, int *k1) {
+    int a = 0;
+    for (int i = 1; i < 3; i++)
+        if (fabs(cam->forward[i]) > fabs(cam->forward[a]))
+            a = i;
+    double tiny = 1e-6 * b->spacing[a];
+    *k0 = b->dims[a];
+    *k1 = 0;
+    for (int k = 0; k < b->dims[a]; k++) {
+        double c = b->origin[a] + k * b->spacing[a];
+        int last = k == b->dims[a] - 1;
+        if (c >= b->box_lo[a] - tiny && (c < b->box_hi[a] - tiny || (last && c <= b->box_hi[a] + tiny))) {
+            *k0 = k < *k0 ? k : *k0;
+            *k1 = k + 1;
+        }
     }
-    return 0;
+    return a;
+}
+
+/* Kernel arguments in the order of slices.cl. */
+static int render_set_slice_args(render_context *ctx, const ivr_camera *cam,
+                                 const render_pixels *px, const render_settings *s, ivr_err *err) {
+    const render_brick *b = &ctx->brick;
+    double inv[3];
+    for (int a = 0; a < 3; a++)
+        inv[a] = 1.0 / b->spacing[a];
+    int k0, k1, axis = render_slice_range(b, cam, &k0, &k1);
+    /* The table's opacity is for one step; a plane stands for spacing/|d| of ray. */
+    float slab_units = (float)(b->spacing[axis] / s->step);
+    cl_int4 dims = {{b->dims[0], b->dims[1], b->dims[2], 1}};
+    cl_int4 lattice = {{px->sx, px->sy, px->ox, px->oy}};
+    cl_int4 rect = {{px->u0, px->v0, px->u1, px->v1}};
+    cl_float4 origin = f4(b->origin), spacing = f4(b->spacing), inv_spacing = f4(inv);
+    cl_float4 lo = f4(b->box_lo), hi = f4(b->box_hi);
+    cl_float4 eye = f4(cam->eye), fwd = f4(cam->forward), right = f4(cam->right), up = f4(cam->up);
+    float half_w = (float)(cam->half_height * cam->width / cam->height);
+    float half_h = (float)cam->half_height;
+    int persp = cam->perspective;
+    const render_arg args[] = {
+        {sizeof(cl_mem), &ctx->volume},     {sizeof dims, &dims},
+        {sizeof origin, &origin},           {sizeof spacing, &spacing},
+        {sizeof inv_spacing, &inv_spacing}, {sizeof lo, &lo},
+        {sizeof hi, &hi},                   {sizeof(cl_mem), &ctx->table},
+        {sizeof(int), &ctx->table_entries}, {sizeof(float), &ctx->table_lo},
+        {sizeof(float), &ctx->table_scale}, {sizeof(int), &axis},
+        {sizeof(int), &k0},                 {sizeof(int), &k1},
+        {sizeof(float), &slab_units},       {sizeof eye, &eye},
+        {sizeof fwd, &fwd},                 {sizeof right, &right},
+        {sizeof up, &up},                   {sizeof(float), &half_w},
+        {sizeof(float), &half_h},           {sizeof(int), &cam->width},
+        {sizeof(int), &cam->height},        {sizeof(int), &persp},
+        {sizeof lattice, &lattice},         {sizeof rect, &rect},
+        {sizeof(int), &px->compact_w},      {sizeof(cl_mem), &ctx->image},
+        {sizeof(cl_mem), &ctx->samples},
+    };
+    return render_apply_args(ctx->slices, "slices", args, (int)(sizeof args / sizeof args[0]), err);
 }
 
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
@@ -301,20 +377,23 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
     int w = px->u1 - px->u0, h = px->v1 - px->v0;
     if (w <= 0 || h <= 0)
         return 0;
-    if (render_reserve_image(ctx, pixels, err) || render_set_args(ctx, cam, px, s, err))
+    int slices = s->renderer == RENDER_SLICES;
+    if (render_reserve_image(ctx, pixels, err) ||
+        (slices ? render_set_slice_args(ctx, cam, px, s, err) : render_set_args(ctx, cam, px, s, err)))
         return -1;
     /* An explicit work-group beat PoCL's own choice (DESIGN.md): 8x8 pixels
      * for the scalar kernel; 4x4 tiles (16x16 pixels) for the packet kernel,
      * whose work item covers a RENDER_TILE x RENDER_TILE tile. */
-    size_t tile = ctx->packet ? RENDER_TILE : 1;
+    int packet = ctx->packet && !slices;
+    size_t tile = packet ? RENDER_TILE : 1;
     size_t gw = ((size_t)w + tile - 1) / tile, gh = ((size_t)h + tile - 1) / tile;
-    size_t local[2] = {ctx->packet ? 4 : 8, ctx->packet ? 4 : 8};
+    size_t local[2] = {packet ? 4 : 8, packet ? 4 : 8};
     size_t global[2] = {(gw + local[0] - 1) / local[0] * local[0],
                         (gh + local[1] - 1) / local[1] * local[1]};
     double t = render_now();
-    if (device_check(clEnqueueNDRangeKernel(ctx->dev->queue, ctx->kernel, 2, NULL, global, local,
-                                            0, NULL, NULL),
-                     "clEnqueueNDRangeKernel(raycast)", err) ||
+    if (device_check(clEnqueueNDRangeKernel(ctx->dev->queue, slices ? ctx->slices : ctx->kernel, 2,
+                                            NULL, global, local, 0, NULL, NULL),
+                     "clEnqueueNDRangeKernel", err) ||
         device_check(clFinish(ctx->dev->queue), "clFinish(raycast)", err))
         return -1;
     double t2 = render_now();

@@ -33,12 +33,17 @@ typedef struct {
     int u0, v0, u1, v1;
 } render_pixels;
 
+/* The core renderers of the paper (§4.1): the ray caster, and object-aligned
+ * slices drawn back to front without lighting (kernels/slices.cl). */
+enum { RENDER_RAYCAST = 0, RENDER_SLICES = 1 };
+
 typedef struct {
     double step;         /* world distance between samples */
     double ert;          /* early termination threshold, 1 = off */
     int shade;
     double ambient, diffuse, specular, specular_power;
     int skip_empty;      /* empty-space skipping (never changes the image) */
+    int renderer;        /* RENDER_RAYCAST or RENDER_SLICES (which ignores shading, ert, skipping) */
 } render_settings;
 
 typedef struct {

@@ -90,6 +90,8 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddStringToObject(vol, "type", s->type ? s->type : "");
     if (s->device)
         cJSON_AddStringToObject(root, "device", s->device);
+    if (s->renderer)
+        cJSON_AddStringToObject(root, "renderer", s->renderer);
     cJSON *stages = cJSON_AddObjectToObject(root, "stages");
     for (int i = 0; i < STAGE_COUNT; i++)
         cJSON_AddItemToObject(stages, STAGE_NAMES[i], stats_spread_json(s->stage[i]));
@@ -141,8 +143,9 @@ int stats_write_json(const char *path, const stats_summary *s, ivr_err *err) {
 void stats_print_table(FILE *out, const stats_summary *s) {
     fprintf(out, "ivr: %d rank(s), interleave %d (%d groups x %d members), %d frame(s), %dx%d\n",
             s->ranks, s->interleave, s->groups, s->members, s->frames, s->width, s->height);
-    fprintf(out, "  volume %dx%dx%d %s%s%s\n", s->dims[0], s->dims[1], s->dims[2],
-            s->type ? s->type : "", s->device ? ", device " : "", s->device ? s->device : "");
+    fprintf(out, "  volume %dx%dx%d %s, renderer %s%s%s\n", s->dims[0], s->dims[1], s->dims[2],
+            s->type ? s->type : "", s->renderer ? s->renderer : "raycast",
+            s->device ? ", device " : "", s->device ? s->device : "");
     fprintf(out, "  %-10s %10s %10s %10s\n", "stage", "min s", "mean s", "max s");
     for (int i = 0; i < STAGE_COUNT; i++)
         fprintf(out, "  %-10s %10.4f %10.4f %10.4f\n", STAGE_NAMES[i], s->stage[i].min,

@@ -42,6 +42,7 @@ typedef struct {
     int dims[3];
     const char *type;
     const char *device;
+    const char *renderer; /* "raycast" or "slices" */
     stats_spread stage[STAGE_COUNT];
     stats_spread cpu_seconds;
     uint64_t samples;

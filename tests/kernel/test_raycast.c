@@ -82,7 +82,7 @@ static ivr_camera make_camera(int perspective, int w, int h, const render_brick 
 }
 
 static render_settings settings(int shade, double ert) {
-    render_settings s = {0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1};
+    render_settings s = {0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1, RENDER_RAYCAST};
     return s;
 }
 
