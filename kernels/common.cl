@@ -274,3 +274,26 @@ IVR_INLINE void shade16(float16 *r, float16 *g, float16 *b, float16 gx, float16 
     *g = flat ? *g * flat_k : *g * lit + spec;
     *b = flat ? *b * flat_k : *b * lit + spec;
 }
+
+/* The ray through screen pixel (px, py): from the eye (perspective) or the
+ * eye plane (orthographic); *dir is unit length. camera_ray in host/camera.c
+ * is the same in double precision. */
+inline float4 pixel_ray(float px, float py, int width, int height, float half_w, float half_h,
+                         int perspective, float4 eye, float4 forward, float4 right, float4 up,
+                         float4 *dir) {
+    float x = ((px + 0.5f) * 2.0f / (float)width - 1.0f) * half_w;
+    float y = (1.0f - (py + 0.5f) * 2.0f / (float)height) * half_h;
+    float4 ro, rd;
+    if (perspective) {
+        ro = eye;
+        rd = forward + x * right + y * up;
+        rd.w = 0.0f;
+        rd = normalize(rd);
+    } else {
+        ro = eye + x * right + y * up;
+        rd = forward;
+    }
+    ro.w = 0.0f;
+    *dir = rd;
+    return ro;
+}

@@ -76,20 +76,9 @@ inline int ray_setup(int u, int v, float4 eye, float4 forward, float4 right, flo
                      float half_w, float half_h, int width, int height, int perspective,
                      int4 lattice, float4 box_lo, float4 box_hi, float step, float4 *ro_out,
                      float4 *rd_out, float4 *inv_rd_out, float *t1_out, int *k_out) {
-    float px = (float)(lattice.x * u + lattice.z), py = (float)(lattice.y * v + lattice.w);
-    float x = ((px + 0.5f) * 2.0f / (float)width - 1.0f) * half_w;
-    float y = (1.0f - (py + 0.5f) * 2.0f / (float)height) * half_h;
-    float4 ro, rd;
-    if (perspective) {
-        ro = eye;
-        rd = forward + x * right + y * up;
-        rd.w = 0.0f;
-        rd = normalize(rd);
-    } else {
-        ro = eye + x * right + y * up;
-        rd = forward;
-    }
-    ro.w = 0.0f;
+    float4 rd;
+    float4 ro = pixel_ray((float)(lattice.x * u + lattice.z), (float)(lattice.y * v + lattice.w),
+                          width, height, half_w, half_h, perspective, eye, forward, right, up, &rd);
     float4 inv_rd = reciprocal(rd);
     float t0, t1;
     *ro_out = ro;

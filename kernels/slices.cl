@@ -12,26 +12,6 @@
  * seen through a ray at |d_axis| stands for a slab spacing / |d_axis| deep,
  * so alpha = 1 - (1 - a)^(spacing / unit / |d_axis|). */
 
-inline float4 slices_ray(float px, float py, int width, int height, float half_w, float half_h,
-                         int perspective, float4 eye, float4 forward, float4 right, float4 up,
-                         float4 *dir) {
-    float x = ((px + 0.5f) * 2.0f / (float)width - 1.0f) * half_w;
-    float y = (1.0f - (py + 0.5f) * 2.0f / (float)height) * half_h;
-    float4 ro, rd;
-    if (perspective) {
-        ro = eye;
-        rd = forward + x * right + y * up;
-        rd.w = 0.0f;
-        rd = normalize(rd);
-    } else {
-        ro = eye + x * right + y * up;
-        rd = forward;
-    }
-    ro.w = 0.0f;
-    *dir = rd;
-    return ro;
-}
-
 inline float component(float4 v, int a) {
     return a == 0 ? v.x : a == 1 ? v.y : v.z;
 }
@@ -48,7 +28,7 @@ __kernel void slices(__global const VOXEL *vol, int4 dims, float4 origin, float4
         return;
     size_t pixel = (size_t)v * compact_width + u;
     float4 rd;
-    float4 ro = slices_ray((float)(lattice.x * u + lattice.z), (float)(lattice.y * v + lattice.w),
+    float4 ro = pixel_ray((float)(lattice.x * u + lattice.z), (float)(lattice.y * v + lattice.w),
                            width, height, half_w, half_h, perspective, eye, forward, right, up,
                            &rd);
     float da = component(rd, axis);

@@ -26,7 +26,16 @@ run() { # name, time limit, command...
     limit=$2
     shift 2
     log="$IVR_TMP/$(echo "$name" | tr '/' '_').log"
-    if timeout "$limit" "$@" >"$log" 2>&1; then
+    ok=0
+    timeout "$limit" "$@" >"$log" 2>&1 && ok=1
+    # LeakSanitizer's own tracer occasionally crashes on a loaded machine
+    # ("LeakSanitizer has encountered a fatal error"): a tool failure, not a
+    # test's, so that one case is run once more.
+    if [ "$ok" -eq 0 ] && grep -q "LeakSanitizer has encountered a fatal error" "$log"; then
+        echo "RETRY $name (LeakSanitizer's tracer crashed)"
+        timeout "$limit" "$@" >"$log" 2>&1 && ok=1
+    fi
+    if [ "$ok" -eq 1 ]; then
         passed=$((passed + 1))
         echo "PASS $name"
     else
