@@ -141,6 +141,54 @@ static void test_nifti_4d_refused(void **state) {
     expect_read_error(cvt_path("4d.nii"), NULL, "only 3-D");
 }
 
+/* A NIfTI-2 file written field by field (nifticlib would not write these):
+ * dims[0..3], int16 voxels, two voxels of data. */
+static void write_nifti2(const char *path, int64_t dim0, int64_t n, int gz) {
+    nifti_2_header h;
+    memset(&h, 0, sizeof h);
+    h.sizeof_hdr = sizeof h;
+    memcpy(h.magic, "n+2\0\r\n\032\n", 8);
+    h.datatype = DT_INT16;
+    h.bitpix = 16;
+    h.dim[0] = dim0;
+    for (int i = 1; i <= 7; i++)
+        h.dim[i] = i <= 3 ? n : 1;
+    for (int i = 0; i <= 7; i++)
+        h.pixdim[i] = 1;
+    h.vox_offset = sizeof h + 4;
+    unsigned char tail[8] = {0};
+    if (gz) {
+        gzFile f = gzopen(path, "wb");
+        assert_non_null(f);
+        assert_int_equal(gzwrite(f, &h, sizeof h), (int)sizeof h);
+        assert_int_equal(gzwrite(f, tail, sizeof tail), (int)sizeof tail);
+        assert_int_equal(gzclose(f), Z_OK);
+    } else {
+        cvt_write(path, &h, sizeof h, "wb");
+        cvt_append(path, tail, sizeof tail);
+    }
+}
+
+/* Fuzz regression: nifticlib loops to a NIfTI-2 dim[0] over its 8-element
+ * dim[] before checking it, overwriting the stack. */
+static void test_nifti2_bad_dim0(void **state) {
+    (void)state;
+    write_nifti2(cvt_path("dim0.nii"), 0x300400040LL, 1, 0);
+    expect_read_error(cvt_path("dim0.nii"), NULL, "dim[0] is 12889096256");
+    write_nifti2(cvt_path("dim0.nii.gz"), 8, 1, 1);
+    expect_read_error(cvt_path("dim0.nii.gz"), NULL, "dim[0] is 8");
+    write_nifti2(cvt_path("dim0-neg.nii"), -5, 1, 0);
+    expect_read_error(cvt_path("dim0-neg.nii"), NULL, "dim[0] is -5");
+}
+
+/* Fuzz regression (UBSan): nifticlib's voxel count wraps for 2^21 cubed and the
+ * size check overflowed. */
+static void test_nifti2_sizes_overflow(void **state) {
+    (void)state;
+    write_nifti2(cvt_path("huge.nii"), 3, (int64_t)1 << 21, 0);
+    expect_read_error(cvt_path("huge.nii"), NULL, "too large");
+}
+
 /* ---- MetaImage ---- */
 
 static const char *META = "ObjectType = Image\nNDims = 3\nDimSize = 5 4 3\n";
@@ -154,6 +202,28 @@ static void test_mha_raw_truncated(void **state) {
     unsigned char data[100] = {0}; /* 120 needed */
     cvt_append(path, data, sizeof data);
     expect_read_error(path, NULL, "data ends after 100 of 120 bytes");
+}
+
+/* Fuzz regression: a header promising far more voxels than the file holds
+ * is refused before the voxels are allocated (raw, ASCII and zlib data). */
+static void test_mha_sizes_lie(void **state) {
+    (void)state;
+    static const struct {
+        const char *fields, *want;
+    } cases[] = {
+        {"", "data ends after 3 of 8000000000 bytes"},
+        {"BinaryData = False\n", "too few for 1000000000 values"},
+        {"CompressedData = True\n", "3 bytes cannot inflate to 8000000000"},
+    };
+    for (size_t i = 0; i < sizeof cases / sizeof cases[0]; i++) {
+        char head[512];
+        snprintf(head, sizeof head,
+                 "NDims = 3\nDimSize = 1000 1000 1000\n%sElementType = MET_DOUBLE\n"
+                 "ElementDataFile = LOCAL\n1 2",
+                 cases[i].fields);
+        cvt_write_text(cvt_path("lie.mha"), head);
+        expect_read_error(cvt_path("lie.mha"), NULL, cases[i].want);
+    }
 }
 
 static void test_mha_zlib_ends_early(void **state) {
@@ -211,6 +281,11 @@ static void test_vtk_sizes_lie(void **state) {
     (void)state;
     write_vtk("lie.vtk", "BINARY", "61", "unsigned_char", 60);
     expect_read_error(cvt_path("lie.vtk"), NULL, "POINT_DATA 61 does not match");
+    /* Fuzz regression (UBSan): the point count of 1e9^3 overflowed a long long. */
+    cvt_write_text(cvt_path("overflow.vtk"),
+                   "# vtk DataFile Version 3.0\nx\nBINARY\nDATASET STRUCTURED_POINTS\n"
+                   "DIMENSIONS 1000000000 1000000000 1000000000\nPOINT_DATA 1\nSCALARS v double\n");
+    expect_read_error(cvt_path("overflow.vtk"), NULL, "are too large");
 }
 
 static void test_vtk_truncated(void **state) {
@@ -218,8 +293,18 @@ static void test_vtk_truncated(void **state) {
     write_vtk("short.vtk", "BINARY", "60", "short", 100);
     expect_read_error(cvt_path("short.vtk"), NULL, "data ends after 100 of 120 bytes");
     write_vtk("short-ascii.vtk", "ASCII", "60", "float", 0);
+    /* Blanks pad the file past one byte per value: the values run out. */
     cvt_append(cvt_path("short-ascii.vtk"), "1 2 3\n", 6);
+    char blanks[64];
+    memset(blanks, ' ', sizeof blanks);
+    cvt_append(cvt_path("short-ascii.vtk"), blanks, sizeof blanks);
     expect_read_error(cvt_path("short-ascii.vtk"), NULL, "ASCII data ends after 3 of 60");
+    /* Fuzz regression: a short file whose header promises 1000^3 voxels is
+     * refused before gigabytes are allocated for them. */
+    cvt_write_text(cvt_path("huge.vtk"), "# vtk DataFile Version 3.0\nhuge\nASCII\n"
+                                         "DATASET STRUCTURED_POINTS\nDIMENSIONS 1000 1000 1000\n"
+                                         "POINT_DATA 1000000000\nSCALARS v float\n1 2 3\n");
+    expect_read_error(cvt_path("huge.vtk"), NULL, "too few for 1000000000 values");
 }
 
 static void test_vtk_unsupported(void **state) {
@@ -303,8 +388,11 @@ int main(void) {
         cmocka_unit_test(test_nifti_gzip_ends_early),
         cmocka_unit_test(test_nifti_unsupported_type),
         cmocka_unit_test(test_nifti_4d_refused),
+        cmocka_unit_test(test_nifti2_bad_dim0),
+        cmocka_unit_test(test_nifti2_sizes_overflow),
         cmocka_unit_test(test_mha_raw_truncated),
         cmocka_unit_test(test_mha_zlib_ends_early),
+        cmocka_unit_test(test_mha_sizes_lie),
         cmocka_unit_test(test_mha_unsupported),
         cmocka_unit_test(test_vtk_sizes_lie),
         cmocka_unit_test(test_vtk_truncated),

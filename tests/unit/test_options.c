@@ -4,6 +4,7 @@
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <string.h>
 
 #include <cmocka.h>
@@ -93,10 +94,16 @@ static void test_bad_flags(void **state) {
     expect_error("--ert", "1.5", "--ert");
     expect_error("--fov", "180", "--fov");
     expect_error("--zoom", "0", "--zoom");
+    /* Fuzz regression: --ortho-scale 1e30 --zoom 1e-300 gave an infinite view. */
+    expect_error("--zoom", "1e-300", "--zoom");
     expect_error("--eye", "1,2", "3 comma-separated");
     expect_error("--eye", "1,2,3,4", "3 comma-separated");
     expect_error("--bg", "2,0,0", "--bg");
     expect_error("--view", "30", "2 comma-separated");
+    /* A list longer than the parser's buffer is refused, not cut short. */
+    char long_bg[400];
+    snprintf(long_bg, sizeof long_bg, "0,0,0.%0300d1e300", 0);
+    expect_error("--bg", long_bg, "too long");
     expect_error("-i", "-1", "-i");
     expect_error("-i", "1.5", "integer");
     expect_error("--frames", "0", "--frames");

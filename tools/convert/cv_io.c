@@ -100,6 +100,34 @@ long long cv_file_size(const char *path) {
     return (long long)st.st_size;
 }
 
+long long cv_bytes_left(FILE *f) {
+    struct stat st;
+    if (fstat(fileno(f), &st) != 0 || !S_ISREG(st.st_mode))
+        return -1;
+    off_t pos = ftello(f);
+    if (pos < 0)
+        return -1;
+    return pos < st.st_size ? (long long)(st.st_size - pos) : 0;
+}
+
+int cv_check_data_left(FILE *f, cv_data_kind kind, size_t n, size_t bytes, long long limit,
+                       ivr_err *err) {
+    long long left = cv_bytes_left(f);
+    if (left < 0)
+        return 0;
+    if (limit >= 0 && limit < left)
+        left = limit;
+    unsigned long long have = (unsigned long long)left;
+    if (kind == CV_DATA_ASCII && have < n)
+        return ivr_fail(err, "ASCII data ends after %lld bytes, too few for %zu values", left, n);
+    if (kind == CV_DATA_DEFLATE && have < bytes / CV_DEFLATE_MAX_RATIO)
+        return ivr_fail(err, "compressed data ends early: %lld bytes cannot inflate to %zu", left,
+                        bytes);
+    if (kind == CV_DATA_RAW && have < bytes)
+        return ivr_fail(err, "data ends after %lld of %zu bytes (truncated file?)", left, bytes);
+    return 0;
+}
+
 /* Index of the largest |component| of v, or -1 for a zero or NaN vector. */
 static int cv_dominant_axis(const double v[3], double *length) {
     double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];

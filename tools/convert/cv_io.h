@@ -33,6 +33,23 @@ int cv_nrrd_biff_fail(ivr_err *err, const char *what);
 /* Bytes in the file at path, or -1 (errno set). */
 long long cv_file_size(const char *path);
 
+/* Bytes left after f's position when f is a regular file, else -1 (unknown).
+ * Readers compare it with what the header promises before allocating, so a
+ * small file cannot ask for gigabytes. */
+long long cv_bytes_left(FILE *f);
+
+/* Most bytes a deflate stream (zlib, gzip) can inflate to per input byte. */
+#define CV_DEFLATE_MAX_RATIO 1032
+
+typedef enum { CV_DATA_RAW, CV_DATA_ASCII, CV_DATA_DEFLATE } cv_data_kind;
+
+/* Refuses, before anything is allocated, voxels the rest of f cannot hold:
+ * `bytes` raw bytes, n ASCII numbers (a character each at least), or `bytes`
+ * inflated from the rest (at most `limit` bytes when limit >= 0). Passes
+ * when the size is unknown (not a regular file). */
+int cv_check_data_left(FILE *f, cv_data_kind kind, size_t n, size_t bytes, long long limit,
+                       ivr_err *err);
+
 /* From dir[k] (the world vector of a step along index axis k) finds the world
  * axis each index axis runs along and the step lengths. With `strict`, axes
  * that are not aligned with a world axis are refused (NRRD, MetaImage);

@@ -232,7 +232,10 @@ static int meta_read_voxels(FILE *f, const meta_header *h, cv_volume *vol, ivr_e
     size_t size = cv_type_size(h->type);
     if (cv_voxel_count(h->dims, size) == 0)
         return ivr_fail(err, "DimSize %dx%dx%d is too large", h->dims[0], h->dims[1], h->dims[2]);
-    if (cv_volume_alloc(vol, h->dims, err) != 0)
+    cv_data_kind kind = !h->binary ? CV_DATA_ASCII : h->compressed ? CV_DATA_DEFLATE : CV_DATA_RAW;
+    long long limit = h->compressed ? h->compressed_size : -1;
+    if (cv_check_data_left(f, kind, n, n * size, limit, err) != 0 ||
+        cv_volume_alloc(vol, h->dims, err) != 0)
         return -1;
     if (!h->binary)
         return cv_read_ascii_values(f, vol->data, n, err);

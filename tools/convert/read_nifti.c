@@ -9,6 +9,9 @@
 #include <limits.h>
 #include <math.h>
 #include <nifti2_io.h>
+#include <stdlib.h>
+#include <string.h>
+#include <zlib.h>
 
 #include "cv_io.h"
 
@@ -49,6 +52,38 @@ static int nifti_voxel_type(int datatype, cv_type *type) {
     }
 }
 
+/* nifticlib 3.0 trusts a NIfTI-2 header's 64-bit dim[0]: it loops up to it
+ * over the 8-element dim[] and pixdim[] of a header copy on the stack before
+ * it checks the range, so a large dim[0] overwrites the stack. NIfTI-1 is
+ * safe (its dim[0] decides the byte order and is checked first). So the
+ * header nifti_image_read will read is checked here first; gzread reads
+ * .nii.gz and plain files alike. */
+static int nifti_check_dim0(const char *path, ivr_err *err) {
+    char *hname = nifti_findhdrname(path);
+    if (!hname)
+        return 0; /* nifti_image_read fails on it with its own message */
+    gzFile gz = gzopen(hname, "rb");
+    free(hname);
+    if (!gz)
+        return 0;
+    nifti_2_header hdr;
+    int got = gzread(gz, &hdr, sizeof hdr);
+    gzclose(gz);
+    if (got < (int)sizeof hdr || nifti_header_version((const char *)&hdr, sizeof hdr) != 2)
+        return 0;
+    int64_t dim0 = hdr.dim[0];
+    if (NIFTI2_NEEDS_SWAP(hdr)) {
+        unsigned char b[8], r[8];
+        memcpy(b, &dim0, sizeof b);
+        for (int i = 0; i < 8; i++)
+            r[i] = b[7 - i];
+        memcpy(&dim0, r, sizeof r);
+    }
+    if (dim0 < 1 || dim0 > 7)
+        return ivr_fail(err, "bad NIfTI-2 header: dim[0] is %lld, must be 1 to 7", (long long)dim0);
+    return 0;
+}
+
 /* Only 3-D scalar volumes: extra dimensions must all be 1. */
 static int nifti_check_shape(const nifti_image *nim, cv_type *type, ivr_err *err) {
     if (nifti_voxel_type(nim->datatype, type) != 0)
@@ -57,14 +92,23 @@ static int nifti_check_shape(const nifti_image *nim, cv_type *type, ivr_err *err
     /* Unused dimensions may read 0 or 1. */
     long long extra = 1;
     const int64_t more[4] = {nim->nt, nim->nu, nim->nv, nim->nw};
-    for (int i = 0; i < 4; i++)
-        extra *= more[i] > 1 ? more[i] : 1;
+    for (int i = 0; i < 4; i++) /* saturating: the header's sizes are not trusted */
+        if (more[i] > 1)
+            extra = extra > LLONG_MAX / more[i] ? LLONG_MAX : extra * more[i];
     if (extra > 1)
         return ivr_fail(err, "NIfTI image is %lld-D with %lld volumes: only 3-D is supported",
                         (long long)nim->ndim, extra);
     if (nim->nx < 1 || nim->ny < 1 || nim->nz < 1 || nim->nx > INT_MAX || nim->ny > INT_MAX ||
         nim->nz > INT_MAX)
         return ivr_fail(err, "bad NIfTI dimensions %lldx%lldx%lld", (long long)nim->nx,
+                        (long long)nim->ny, (long long)nim->nz);
+    /* nifticlib multiplies the sizes without an overflow check: its nvox must
+     * be the true voxel count, and the bytes must fit in memory. */
+    const int dims[3] = {(int)nim->nx, (int)nim->ny, (int)nim->nz};
+    size_t n = cv_voxel_count(dims, cv_type_size(*type));
+    if (n == 0 || nim->nvox < 0 || (unsigned long long)nim->nvox != n ||
+        nim->nbyper != (int)cv_type_size(*type))
+        return ivr_fail(err, "NIfTI dimensions %lldx%lldx%lld are too large", (long long)nim->nx,
                         (long long)nim->ny, (long long)nim->nz);
     return 0;
 }
@@ -75,11 +119,16 @@ static int nifti_check_size(const nifti_image *nim, ivr_err *err) {
     if (nifti_is_gzfile(nim->iname))
         return 0;
     long long have = cv_file_size(nim->iname);
-    long long need = (long long)nim->iname_offset + (long long)nim->nvox * nim->nbyper;
-    if (have >= 0 && have < need)
-        return ivr_fail(err, "NIfTI data ends after %lld of %lld bytes (truncated file?)",
-                        have > nim->iname_offset ? have - (long long)nim->iname_offset : 0,
-                        (long long)nim->nvox * nim->nbyper);
+    if (nim->iname_offset < 0)
+        return ivr_fail(err, "bad NIfTI vox_offset %lld", (long long)nim->iname_offset);
+    /* nvox * nbyper fits in size_t (nifti_check_shape); the sum may not. */
+    unsigned long long bytes = (unsigned long long)nim->nvox * (unsigned long long)nim->nbyper;
+    unsigned long long offset = (unsigned long long)nim->iname_offset;
+    if (have >= 0 &&
+        (offset > (unsigned long long)have || (unsigned long long)have - offset < bytes))
+        return ivr_fail(err, "NIfTI data ends after %llu of %llu bytes (truncated file?)",
+                        offset < (unsigned long long)have ? (unsigned long long)have - offset : 0,
+                        bytes);
     return 0;
 }
 
@@ -133,6 +182,8 @@ static int nifti_copy_data(const nifti_image *nim, cv_type type, cv_volume *vol,
 int cv_read_nifti(const char *path, cv_volume *vol, ivr_err *err) {
     /* nifticlib prints its own diagnostics otherwise; ours name the problem. */
     nifti_set_debug_level(0);
+    if (nifti_check_dim0(path, err) != 0)
+        return -1;
     nifti_image *nim = nifti_image_read(path, 0);
     if (!nim)
         return ivr_fail(err, "not a readable NIfTI-1/NIfTI-2 header");

@@ -5,6 +5,7 @@
 #include "cv_read.h"
 
 #include <errno.h>
+#include <limits.h>
 #include <stdlib.h>
 #include <string.h>
 #include <strings.h>
@@ -150,9 +151,13 @@ static int vtk_attributes(FILE *f, vtk_header *h, ivr_err *err) {
 static int vtk_check(const vtk_header *h, ivr_err *err) {
     if (!h->has_dims)
         return ivr_fail(err, "VTK header has no DIMENSIONS");
-    long long n = (long long)h->dims[0] * h->dims[1] * h->dims[2];
-    if (h->points != n)
-        return ivr_fail(err, "POINT_DATA %lld does not match DIMENSIONS %dx%dx%d (%lld points)",
+    /* Each size is at most 1e9: the product can overflow a long long. */
+    size_t n = cv_voxel_count(h->dims, 1);
+    if (n == 0 || n > LLONG_MAX)
+        return ivr_fail(err, "DIMENSIONS %dx%dx%d are too large", h->dims[0], h->dims[1],
+                        h->dims[2]);
+    if (h->points != (long long)n)
+        return ivr_fail(err, "POINT_DATA %lld does not match DIMENSIONS %dx%dx%d (%zu points)",
                         h->points, h->dims[0], h->dims[1], h->dims[2], n);
     return 0;
 }
@@ -162,9 +167,10 @@ static int vtk_read_voxels(FILE *f, const vtk_header *h, cv_volume *vol, ivr_err
     if (cv_voxel_count(h->dims, size) == 0)
         return ivr_fail(err, "DIMENSIONS %dx%dx%d are too large", h->dims[0], h->dims[1],
                         h->dims[2]);
-    if (cv_volume_alloc(vol, h->dims, err) != 0)
-        return -1;
     size_t n = cv_voxel_count(h->dims, 1);
+    if (cv_check_data_left(f, h->binary ? CV_DATA_RAW : CV_DATA_ASCII, n, n * size, -1, err) != 0 ||
+        cv_volume_alloc(vol, h->dims, err) != 0)
+        return -1;
     if (!h->binary)
         return cv_read_ascii_values(f, vol->data, n, err);
     void *raw = malloc(n * size);
