@@ -7,20 +7,6 @@
 #include <string.h>
 #include <unistd.h>
 
-static inline uint8_t image_channel(float c, float a, double bg) {
-    double v = c + (1.0 - a) * bg;
-    v = v < 0 ? 0 : v > 1 ? 1 : v;
-    return (uint8_t)(v * 255.0 + 0.5);
-}
-
-void image_to_rgb8(const float *rgba, size_t pixels, const double bg[3], uint8_t *rgb) {
-    for (size_t i = 0; i < pixels; i++) {
-        const float *p = rgba + 4 * i;
-        for (int c = 0; c < 3; c++)
-            rgb[3 * i + c] = image_channel(p[c], p[3], bg[c]);
-    }
-}
-
 static int image_png_rows(FILE *f, const uint8_t *rgb, int width, int height) {
     png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, NULL, NULL, NULL);
     png_infop info = png ? png_create_info_struct(png) : NULL;

@@ -1,6 +1,6 @@
-/* Images: premultiplied RGBA float to RGB8 over a background, and PNG files
- * written through libpng to a temporary name and renamed, so that a failed
- * run never leaves a partial image. */
+/* PNG files written through libpng to a temporary name and renamed, so that
+ * a failed run never leaves a partial image (RGBA float becomes RGB8 in the
+ * gather stage, gather_convert). */
 #ifndef IVR_IMAGE_H
 #define IVR_IMAGE_H
 
@@ -8,9 +8,6 @@
 #include <stdint.h>
 
 #include "error.h"
-
-/* rgb = C + (1 - A) * bg, clamped to [0, 1], rounded to nearest. */
-void image_to_rgb8(const float *rgba, size_t pixels, const double bg[3], uint8_t *rgb);
 
 /* Writes a width x height RGB8 image (rows top first) to path atomically. */
 int image_write_png(const char *path, const uint8_t *rgb, int width, int height, ivr_err *err);

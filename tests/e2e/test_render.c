@@ -18,6 +18,7 @@
 #include <cmocka.h>
 
 #include "camera.h"
+#include "gather.h"
 #include "image.h"
 #include "reference.h"
 #include "tf.h"
@@ -106,8 +107,9 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
     uint64_t samples;
     ref_render(&b, &t, &cam, &p, &s, rgba, &samples);
     uint8_t *rgb = malloc(3 * (size_t)w * h);
-    double bg[3] = {0.1, 0.2, 0.3};
-    image_to_rgb8(rgba, (size_t)w * h, bg, rgb);
+    float bg[3] = {0.1f, 0.2f, 0.3f};
+    composite_rect all = {0, 0, w, h};
+    gather_convert(rgba, w, all, bg, rgb);
     free(rgba);
     tf_table_free(&t);
     return rgb;
