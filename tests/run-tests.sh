@@ -50,9 +50,14 @@ for t in "$BUILD"/tests/*/test_*; do
     case "$t" in *.o | *.d) continue ;; esac
     run "${t#"$BUILD"/}" 600 "$t"
 done
+# The scripts run many MPI processes. LeakSanitizer's stop-the-world tracer
+# crashes in them now and then on a loaded machine (signal 11 in the tracer,
+# not in ivr), so they keep ASan's and UBSan's error checks but not its leak
+# check; leaks are checked by the programs above and by `make valgrind`.
+SCRIPT_ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"
 for s in tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh; do
     [ -f "$s" ] || continue
-    run "$s" 900 sh "$s"
+    run "$s" 900 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
 done
 echo "$passed passed, $failed failed"
 [ "$failed" -eq 0 ] || { echo "failed:$failures"; exit 1; }

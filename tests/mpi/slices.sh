@@ -4,11 +4,6 @@
 # statistics name the renderer.
 set -eu
 B=${IVR_BUILD:-build/opt}
-# Under the ASan build, LeakSanitizer's tracer crashed here twice on a loaded
-# machine (signal 11 inside its stop-the-world, not in ivr); memory errors
-# stay checked, and leaks along the same code are checked by the kernel and
-# end-to-end tests and by `make valgrind`.
-export ASAN_OPTIONS="${ASAN_OPTIONS:-}:detect_leaks=0"
 T=${IVR_TMP:-/tmp}/slices
 rm -rf "$T" && mkdir -p "$T"
 MPI="mpirun --oversubscribe --mca btl self,vader"
