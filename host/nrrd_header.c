@@ -10,6 +10,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <sys/stat.h>
 
 #include <teem/nrrd.h>
@@ -108,6 +109,46 @@ static int header_folder(const char *path, char *dir, size_t len) {
     return snprintf(dir, len, "%.*s", n, path) >= (int)len ? -1 : 0;
 }
 
+/* Whether a header line (leading blanks allowed) is "data file: LIST...". */
+static int header_line_is_list(const char *s) {
+    static const char *const keys[] = {"data file:", "datafile:"};
+    while (*s == ' ' || *s == '\t') {
+        s++;
+    }
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+        size_t n = strlen(keys[i]);
+        if (strncasecmp(s, keys[i], n) == 0) {
+            s += n;
+            while (*s == ' ' || *s == '\t') {
+                s++;
+            }
+            return strncasecmp(s, "LIST", 4) == 0;
+        }
+    }
+    return 0;
+}
+
+/* Teem 1.12 reads past its line buffer when the last file name after
+ * "data file: LIST" has no newline (found by fuzzing), so the header lines,
+ * up to the blank line that ends them, are scanned for it first; ivr reads
+ * one data file and refuses a list anyway. Leaves the file rewound. */
+static int header_has_list(FILE *file) {
+    char line[256];
+    int at_start = 1, found = 0;
+    while (!found && fgets(line, sizeof line, file)) {
+        if (at_start && (strcmp(line, "\n") == 0 || strcmp(line, "\r\n") == 0)) {
+            break; /* end of the header: attached data follows */
+        }
+        if (at_start) {
+            found = header_line_is_list(line);
+        }
+        size_t len = strlen(line);
+        at_start = len > 0 && line[len - 1] == '\n';
+    }
+    rewind(file);
+    return found;
+}
+
 /* Opening ourselves and checking the magic gives a clear message for files
  * that are not NRRD at all; nrrdRead would try PNG, PNM, VTK and text too. */
 static int header_open(header_ctx *ctx, ivr_err *err) {
@@ -125,6 +166,12 @@ static int header_open(header_ctx *ctx, ivr_err *err) {
                         ctx->path);
     }
     rewind(ctx->file);
+    if (header_has_list(ctx->file)) {
+        return ivr_fail(err,
+                        "%s: multiple data files are not supported: ivr reads one raw file; "
+                        "join them with `ivr-convert %s OUTPUT.nrrd`",
+                        ctx->path, ctx->path);
+    }
     return 0;
 }
 

@@ -90,6 +90,26 @@ static void test_nrrd_sizes_lie(void **state) {
     expect_read_error(path, NULL, "cannot read NRRD");
 }
 
+/* Fuzz regression: Teem 1.12 read past its line buffer when the last name
+ * after "data file: LIST" had no newline. Such a header is refused; the same
+ * list with the newline still reads. */
+static void test_nrrd_list_unterminated(void **state) {
+    (void)state;
+    unsigned char slice[4] = {1, 2, 3, 4};
+    cvt_write(cvt_path("slice-number-one.raw"), slice, sizeof slice, "wb");
+    cvt_write(cvt_path("slice-number-two.raw"), slice, sizeof slice, "wb");
+    const char *head = "NRRD0004\ntype: uchar\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n"
+                       "data file: LIST\nslice-number-one.raw\nslice-number-two.raw";
+    cvt_write_text(cvt_path("list.nhdr"), head);
+    expect_read_error(cvt_path("list.nhdr"), NULL, "does not end with a newline");
+    cvt_append(cvt_path("list.nhdr"), "\n", 1);
+    cv_volume vol;
+    ivr_err err = {0};
+    assert_int_equal(cv_read(cvt_path("list.nhdr"), NULL, &vol, &err), 0);
+    assert_float_equal(vol.data[7], 4, 0);
+    cv_volume_free(&vol);
+}
+
 static void test_nrrd_4d_refused(void **state) {
     (void)state;
     const char *path = cvt_path("4d.nrrd");
@@ -384,6 +404,7 @@ int main(void) {
         cmocka_unit_test(test_nrrd_gzip_ends_early),
         cmocka_unit_test(test_nrrd_sizes_lie),
         cmocka_unit_test(test_nrrd_4d_refused),
+        cmocka_unit_test(test_nrrd_list_unterminated),
         cmocka_unit_test(test_nifti_truncated),
         cmocka_unit_test(test_nifti_gzip_ends_early),
         cmocka_unit_test(test_nifti_unsupported_type),

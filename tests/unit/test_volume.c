@@ -757,6 +757,12 @@ static void test_multiple_data_files(void **state) {
                "type: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n"
                "data file: LIST\nslice1.raw\nslice2.raw\n");
     expect_refused(path, "multiple data files");
+    /* Fuzz regression: Teem read past its line buffer when the last name of a
+     * list had no newline; the list is refused before Teem sees it. */
+    write_nhdr(path, "list-unterminated.nhdr",
+               "type: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: raw\n"
+               "data file: LIST\nslice1-with-a-long-name.raw");
+    expect_refused(path, "multiple data files");
 }
 
 static void test_bad_sizes(void **state) {

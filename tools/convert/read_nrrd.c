@@ -8,6 +8,7 @@
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <teem/nrrd.h>
 
 #include "cv_io.h"
@@ -102,7 +103,52 @@ static int nrrd_copy(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
     return 0;
 }
 
+/* Whether a header line (leading blanks allowed) is "data file: LIST...". */
+static int nrrd_line_is_list(const char *s) {
+    static const char *const keys[] = {"data file:", "datafile:"};
+    while (*s == ' ' || *s == '\t')
+        s++;
+    for (size_t i = 0; i < sizeof keys / sizeof keys[0]; i++) {
+        size_t n = strlen(keys[i]);
+        if (strncasecmp(s, keys[i], n) == 0) {
+            s += n;
+            while (*s == ' ' || *s == '\t')
+                s++;
+            return strncasecmp(s, "LIST", 4) == 0;
+        }
+    }
+    return 0;
+}
+
+/* Teem 1.12 reads past its line buffer when the last file name after
+ * "data file: LIST" has no newline (found by fuzzing). Such a header is
+ * refused before Teem reads it: scans the header lines up to the blank line
+ * that ends them and, for a list, checks that the file ends with '\n'. */
+static int nrrd_check_list(const char *path, ivr_err *err) {
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return 0; /* nrrdLoad says why */
+    char line[256];
+    int at_start = 1, list = 0;
+    while (!list && fgets(line, sizeof line, f)) {
+        if (at_start && (strcmp(line, "\n") == 0 || strcmp(line, "\r\n") == 0))
+            break; /* end of the header: attached data follows */
+        if (at_start)
+            list = nrrd_line_is_list(line);
+        size_t len = strlen(line);
+        at_start = len > 0 && line[len - 1] == '\n';
+    }
+    int last = list && fseek(f, -1, SEEK_END) == 0 ? fgetc(f) : '\n';
+    fclose(f);
+    if (last != '\n')
+        return ivr_fail(err, "NRRD \"data file: LIST\" header does not end with a newline "
+                             "after the last file name");
+    return 0;
+}
+
 int cv_read_nrrd(const char *path, cv_volume *vol, ivr_err *err) {
+    if (nrrd_check_list(path, err) != 0)
+        return -1;
     Nrrd *nin = nrrdNew();
     NrrdIoState *nio = nrrdIoStateNew();
     int rc;
