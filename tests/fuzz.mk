@@ -41,12 +41,14 @@ FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem -lz -lm
 $(foreach f,nifti nrrd meta vtk raw,$(eval FUZZ_SRC_convert_$(f) := host/error.c $(FUZZ_CONVERT_SRC)))
 $(foreach f,nifti nrrd meta vtk raw,$(eval FUZZ_LIBS_convert_$(f) := $(FUZZ_CONVERT_LIBS)))
 
-# Longest input per target: headers plus a few voxels; transfer functions up
-# to just past TF_MAX_POINTS (4096) points, colour and opacity merged; a long
-# command line.
+# Longest input per target: headers plus a few voxels; text transfer
+# functions up to just past TF_MAX_POINTS (4096) points; a long command line.
+# JSON presets stay shorter (each run of a big one is slow): the seeds past
+# the point limits (tests/fuzz/corpus/tf_json/bad-too-many-*) run whole in
+# fuzz-smoke, which sets no length limit.
 FUZZ_MAXLEN_nrrd_header := 4096
 FUZZ_MAXLEN_tf_text := 65536
-FUZZ_MAXLEN_tf_json := 131072
+FUZZ_MAXLEN_tf_json := 16384
 FUZZ_MAXLEN_options := 1024
 FUZZ_MAXLEN_convert_nifti := 4096
 FUZZ_MAXLEN_convert_nrrd := 4096
