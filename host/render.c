@@ -12,7 +12,7 @@ struct render_context {
     cl_program program;
     cl_kernel kernel; /* the ray caster */
     cl_kernel slices; /* the slice renderer */
-    int packet; /* kernel is raycast (4x4 tiles of rays per work item), else raycast_scalar */
+    int packet;       /* kernel is raycast (4x4 tiles of rays per work item), else raycast_scalar */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
     int occ_dims[3], blocks;
@@ -265,45 +265,86 @@ static int render_apply_args(cl_kernel kernel, const char *name, const render_ar
     return 0;
 }
 
-/* Kernel arguments in the order of raycast.cl. */
-static int render_set_args(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
-                           const render_settings *s, ivr_err *err) {
-    const render_brick *b = &ctx->brick;
+/* What both kernels take about the brick, the camera and the pixels, in
+ * the kernels' types. */
+typedef struct {
+    cl_int4 dims, lattice, rect;
+    cl_float4 origin, spacing, inv_spacing, lo, hi, eye, fwd, right, up;
+    float half_w, half_h;
+    int persp;
+} render_geometry;
+
+static render_geometry render_geometry_of(const render_brick *b, const ivr_camera *cam,
+                                          const render_pixels *px) {
     double inv[3];
     for (int a = 0; a < 3; a++)
         inv[a] = 1.0 / b->spacing[a];
-    cl_int4 dims = {{b->dims[0], b->dims[1], b->dims[2], 1}};
-    cl_int4 occ = {{ctx->occ_dims[0], ctx->occ_dims[1], ctx->occ_dims[2], 1}};
-    cl_int4 lattice = {{px->sx, px->sy, px->ox, px->oy}};
-    cl_int4 rect = {{px->u0, px->v0, px->u1, px->v1}};
-    cl_float4 origin = f4(b->origin), spacing = f4(b->spacing), inv_spacing = f4(inv);
-    cl_float4 lo = f4(b->box_lo), hi = f4(b->box_hi);
-    cl_float4 eye = f4(cam->eye), fwd = f4(cam->forward), right = f4(cam->right), up = f4(cam->up);
-    cl_float4 shading = {{(float)s->ambient, (float)s->diffuse, (float)s->specular,
-                          (float)s->specular_power}};
-    float half_w = (float)(cam->half_height * cam->width / cam->height);
-    float half_h = (float)cam->half_height, step = (float)s->step, ert = (float)s->ert;
-    int occ_block = s->skip_empty ? RENDER_BLOCK : 0;
-    int shade = s->shade, persp = cam->perspective;
-    const render_arg args[] = {
-        {sizeof(cl_mem), &ctx->volume},  {sizeof dims, &dims},
-        {sizeof origin, &origin},        {sizeof spacing, &spacing},
-        {sizeof inv_spacing, &inv_spacing}, {sizeof lo, &lo},
-        {sizeof hi, &hi},                {sizeof(cl_mem), &ctx->table},
-        {sizeof(int), &ctx->table_entries}, {sizeof(float), &ctx->table_lo},
-        {sizeof(float), &ctx->table_scale}, {sizeof(cl_mem), &ctx->occupancy},
-        {sizeof occ, &occ},              {sizeof(int), &occ_block},
-        {sizeof eye, &eye},              {sizeof fwd, &fwd},
-        {sizeof right, &right},          {sizeof up, &up},
-        {sizeof(float), &half_w},        {sizeof(float), &half_h},
-        {sizeof(int), &cam->width},      {sizeof(int), &cam->height},
-        {sizeof(int), &persp},           {sizeof lattice, &lattice},
-        {sizeof rect, &rect},            {sizeof(int), &px->compact_w},
-        {sizeof(float), &step},          {sizeof(float), &ert},
-        {sizeof(int), &shade},           {sizeof shading, &shading},
-        {sizeof(cl_mem), &ctx->image},   {sizeof(cl_mem), &ctx->samples},
+    render_geometry g = {
+        .dims = {{b->dims[0], b->dims[1], b->dims[2], 1}},
+        .lattice = {{px->sx, px->sy, px->ox, px->oy}},
+        .rect = {{px->u0, px->v0, px->u1, px->v1}},
+        .origin = f4(b->origin),
+        .spacing = f4(b->spacing),
+        .inv_spacing = f4(inv),
+        .lo = f4(b->box_lo),
+        .hi = f4(b->box_hi),
+        .eye = f4(cam->eye),
+        .fwd = f4(cam->forward),
+        .right = f4(cam->right),
+        .up = f4(cam->up),
+        .half_w = (float)(cam->half_height * cam->width / cam->height),
+        .half_h = (float)cam->half_height,
+        .persp = cam->perspective,
     };
-    return render_apply_args(ctx->kernel, "raycast", args, (int)(sizeof args / sizeof args[0]), err);
+    return g;
+}
+
+/* Kernel arguments in the order of raycast.cl. */
+static int render_set_args(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
+                           const render_settings *s, ivr_err *err) {
+    render_geometry g = render_geometry_of(&ctx->brick, cam, px);
+    cl_int4 occ = {{ctx->occ_dims[0], ctx->occ_dims[1], ctx->occ_dims[2], 1}};
+    cl_float4 shading = {
+        {(float)s->ambient, (float)s->diffuse, (float)s->specular, (float)s->specular_power}};
+    float step = (float)s->step, ert = (float)s->ert;
+    int occ_block = s->skip_empty ? RENDER_BLOCK : 0;
+    int shade = s->shade;
+    const render_arg args[] = {
+        {sizeof(cl_mem), &ctx->volume},
+        {sizeof g.dims, &g.dims},
+        {sizeof g.origin, &g.origin},
+        {sizeof g.spacing, &g.spacing},
+        {sizeof g.inv_spacing, &g.inv_spacing},
+        {sizeof g.lo, &g.lo},
+        {sizeof g.hi, &g.hi},
+        {sizeof(cl_mem), &ctx->table},
+        {sizeof(int), &ctx->table_entries},
+        {sizeof(float), &ctx->table_lo},
+        {sizeof(float), &ctx->table_scale},
+        {sizeof(cl_mem), &ctx->occupancy},
+        {sizeof occ, &occ},
+        {sizeof(int), &occ_block},
+        {sizeof g.eye, &g.eye},
+        {sizeof g.fwd, &g.fwd},
+        {sizeof g.right, &g.right},
+        {sizeof g.up, &g.up},
+        {sizeof(float), &g.half_w},
+        {sizeof(float), &g.half_h},
+        {sizeof(int), &cam->width},
+        {sizeof(int), &cam->height},
+        {sizeof(int), &g.persp},
+        {sizeof g.lattice, &g.lattice},
+        {sizeof g.rect, &g.rect},
+        {sizeof(int), &px->compact_w},
+        {sizeof(float), &step},
+        {sizeof(float), &ert},
+        {sizeof(int), &shade},
+        {sizeof shading, &shading},
+        {sizeof(cl_mem), &ctx->image},
+        {sizeof(cl_mem), &ctx->samples},
+    };
+    return render_apply_args(ctx->kernel, "raycast", args, (int)(sizeof args / sizeof args[0]),
+                             err);
 }
 
 /* The slice axis is the one most nearly parallel to the view; the brick
@@ -321,7 +362,8 @@ static int render_slice_range(const render_brick *b, const ivr_camera *cam, int 
     for (int k = 0; k < b->dims[a]; k++) {
         double c = b->origin[a] + k * b->spacing[a];
         int last = k == b->dims[a] - 1;
-        if (c >= b->box_lo[a] - tiny && (c < b->box_hi[a] - tiny || (last && c <= b->box_hi[a] + tiny))) {
+        if (c >= b->box_lo[a] - tiny &&
+            (c < b->box_hi[a] - tiny || (last && c <= b->box_hi[a] + tiny))) {
             *k0 = k < *k0 ? k : *k0;
             *k1 = k + 1;
         }
@@ -333,36 +375,39 @@ static int render_slice_range(const render_brick *b, const ivr_camera *cam, int 
 static int render_set_slice_args(render_context *ctx, const ivr_camera *cam,
                                  const render_pixels *px, const render_settings *s, ivr_err *err) {
     const render_brick *b = &ctx->brick;
-    double inv[3];
-    for (int a = 0; a < 3; a++)
-        inv[a] = 1.0 / b->spacing[a];
+    render_geometry g = render_geometry_of(b, cam, px);
     int k0, k1, axis = render_slice_range(b, cam, &k0, &k1);
     /* The table's opacity is for one step; a plane stands for spacing/|d| of ray. */
     float slab_units = (float)(b->spacing[axis] / s->step);
-    cl_int4 dims = {{b->dims[0], b->dims[1], b->dims[2], 1}};
-    cl_int4 lattice = {{px->sx, px->sy, px->ox, px->oy}};
-    cl_int4 rect = {{px->u0, px->v0, px->u1, px->v1}};
-    cl_float4 origin = f4(b->origin), spacing = f4(b->spacing), inv_spacing = f4(inv);
-    cl_float4 lo = f4(b->box_lo), hi = f4(b->box_hi);
-    cl_float4 eye = f4(cam->eye), fwd = f4(cam->forward), right = f4(cam->right), up = f4(cam->up);
-    float half_w = (float)(cam->half_height * cam->width / cam->height);
-    float half_h = (float)cam->half_height;
-    int persp = cam->perspective;
     const render_arg args[] = {
-        {sizeof(cl_mem), &ctx->volume},     {sizeof dims, &dims},
-        {sizeof origin, &origin},           {sizeof spacing, &spacing},
-        {sizeof inv_spacing, &inv_spacing}, {sizeof lo, &lo},
-        {sizeof hi, &hi},                   {sizeof(cl_mem), &ctx->table},
-        {sizeof(int), &ctx->table_entries}, {sizeof(float), &ctx->table_lo},
-        {sizeof(float), &ctx->table_scale}, {sizeof(int), &axis},
-        {sizeof(int), &k0},                 {sizeof(int), &k1},
-        {sizeof(float), &slab_units},       {sizeof eye, &eye},
-        {sizeof fwd, &fwd},                 {sizeof right, &right},
-        {sizeof up, &up},                   {sizeof(float), &half_w},
-        {sizeof(float), &half_h},           {sizeof(int), &cam->width},
-        {sizeof(int), &cam->height},        {sizeof(int), &persp},
-        {sizeof lattice, &lattice},         {sizeof rect, &rect},
-        {sizeof(int), &px->compact_w},      {sizeof(cl_mem), &ctx->image},
+        {sizeof(cl_mem), &ctx->volume},
+        {sizeof g.dims, &g.dims},
+        {sizeof g.origin, &g.origin},
+        {sizeof g.spacing, &g.spacing},
+        {sizeof g.inv_spacing, &g.inv_spacing},
+        {sizeof g.lo, &g.lo},
+        {sizeof g.hi, &g.hi},
+        {sizeof(cl_mem), &ctx->table},
+        {sizeof(int), &ctx->table_entries},
+        {sizeof(float), &ctx->table_lo},
+        {sizeof(float), &ctx->table_scale},
+        {sizeof(int), &axis},
+        {sizeof(int), &k0},
+        {sizeof(int), &k1},
+        {sizeof(float), &slab_units},
+        {sizeof g.eye, &g.eye},
+        {sizeof g.fwd, &g.fwd},
+        {sizeof g.right, &g.right},
+        {sizeof g.up, &g.up},
+        {sizeof(float), &g.half_w},
+        {sizeof(float), &g.half_h},
+        {sizeof(int), &cam->width},
+        {sizeof(int), &cam->height},
+        {sizeof(int), &g.persp},
+        {sizeof g.lattice, &g.lattice},
+        {sizeof g.rect, &g.rect},
+        {sizeof(int), &px->compact_w},
+        {sizeof(cl_mem), &ctx->image},
         {sizeof(cl_mem), &ctx->samples},
     };
     return render_apply_args(ctx->slices, "slices", args, (int)(sizeof args / sizeof args[0]), err);
@@ -379,7 +424,8 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
         return 0;
     int slices = s->renderer == RENDER_SLICES;
     if (render_reserve_image(ctx, pixels, err) ||
-        (slices ? render_set_slice_args(ctx, cam, px, s, err) : render_set_args(ctx, cam, px, s, err)))
+        (slices ? render_set_slice_args(ctx, cam, px, s, err)
+                : render_set_args(ctx, cam, px, s, err)))
         return -1;
     /* An explicit work-group beat PoCL's own choice (DESIGN.md): 8x8 pixels
      * for the scalar kernel; 4x4 tiles (16x16 pixels) for the packet kernel,
