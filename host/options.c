@@ -122,6 +122,8 @@ static int parse_valued(const char *f, const char *v, ivr_options *o, ivr_err *e
         o->output = v;
     else if (!strcmp(f, "--tf"))
         o->tf = v;
+    else if (!strcmp(f, "--range"))
+        rc = range_parse(v, &o->range, err);
     else if (!strcmp(f, "--device"))
         o->device = v;
     else if (!strcmp(f, "--stats"))
@@ -246,6 +248,8 @@ void options_usage(FILE *out) {
           "  --size WxH                image size (default 512x512)\n"
           "  --tf FILE|PRESET          transfer function: text file, ParaView .json or a\n"
           "                            preset (grey, ct-bone, mri-brain; default grey)\n"
+          "  --range auto|full|LO,HI   values the presets stretch over (auto: the\n"
+          "                            0.5..99.5 percentiles; 8-bit data 0..255)\n"
           "  --view AZ,EL              orbit the default camera (degrees)\n"
           "  --eye X,Y,Z --center X,Y,Z --up X,Y,Z   explicit camera\n"
           "  --ortho-scale H           orthographic, half view height in world units\n"

@@ -7,6 +7,7 @@
 
 #include "camera.h"
 #include "error.h"
+#include "range.h"
 
 typedef struct {
     const char *volume;      /* positional VOLUME.nrrd */
@@ -22,6 +23,7 @@ typedef struct {
     double step;             /* --step, in units of the smallest spacing */
     double opacity_unit;     /* --opacity-unit, world units; <= 0: smallest spacing */
     double bg[3];            /* --bg R,G,B */
+    range_request range;     /* --range auto|full|LO,HI (default auto) */
     int skip_empty;          /* --no-skip turns empty-space skipping off */
     int renderer;            /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
     double mem_limit;        /* --mem-limit BYTES per rank; 0: only the device's limit */
