@@ -32,6 +32,7 @@
 
 #include "error.h"
 #include "layout.h"
+#include "range.h"
 #include "volume.h"
 
 /* Default bound on the raw bytes of one slab. A slab buffer is also at most
@@ -75,5 +76,15 @@ int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *la
 int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
                      const ivr_member *member, int tent_filter, size_t slab_budget,
                      void **voxels_out, load_stats *stats, ivr_err *err);
+
+/* Collective over comm: the value range of the whole file for req
+ * (range.h). uint8 data and a FIXED request read nothing; otherwise every
+ * rank reads a disjoint, contiguous 1/N of the file's voxels with pread
+ * (float data with AUTO twice: min/max, then the histogram) and the ranks
+ * sum their histograms, so the result is bit-identical for every N and i.
+ * Returns 0 with the same *out on every rank, or -1 on every rank (err
+ * names the file on the ranks whose read failed, echo on the others). */
+int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *req,
+               range_result *out, ivr_err *err);
 
 #endif

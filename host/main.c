@@ -38,8 +38,8 @@ typedef struct {
     void *voxels;
     render_brick rbrick;
     double world_lo[3], world_hi[3];
-    double value_lo, value_hi; /* data range the presets stretch over */
-    double step;               /* this member's sample step (world units) */
+    range_result range; /* the source data's range the presets stretch over */
+    double step;        /* this member's sample step (world units) */
     ivr_device dev;
     int dev_open;
     render_context *render;
@@ -152,25 +152,6 @@ static int ivr_make_layout(ivr_run *run, ivr_err *err) {
     return 0;
 }
 
-/* The data range over all ranks: the type's range for 8-bit data. */
-static void ivr_value_range(ivr_run *run) {
-    double lo = 1e300, hi = -1e300;
-    if (run->rbrick.type == IVR_U8) {
-        lo = 0, hi = 255;
-    } else {
-        for (size_t i = 0; i < run->member.held_voxels; i++) {
-            double v = run->rbrick.type == IVR_U16 ? ((uint16_t *)run->voxels)[i]
-                                                   : ((float *)run->voxels)[i];
-            lo = v < lo ? v : lo;
-            hi = v > hi ? v : hi;
-        }
-    }
-    MPI_Allreduce(MPI_IN_PLACE, &lo, 1, MPI_DOUBLE, MPI_MIN, MPI_COMM_WORLD);
-    MPI_Allreduce(MPI_IN_PLACE, &hi, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-    run->value_lo = lo;
-    run->value_hi = hi > lo ? hi : lo + 1;
-}
-
 static int ivr_load(ivr_run *run, ivr_err *err) {
     load_stats ls = {0};
     if (load_member(MPI_COMM_WORLD, &run->info, &run->lay, &run->member, run->opt.tent_filter,
@@ -199,7 +180,7 @@ static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
     if (!tf)
         return ivr_fail(err, "out of memory");
     const char *spec = run->opt.tf ? run->opt.tf : "grey";
-    int rc = tf_load(spec, run->value_lo, run->value_hi, tf, err);
+    int rc = tf_load(spec, run->range.lo, run->range.hi, tf, err);
     if (rc == 0) {
         double lo = tf->points[0].value, hi = tf->points[tf->count - 1].value;
         int entries = 4096;
@@ -253,7 +234,6 @@ static int ivr_open_device(ivr_run *run, ivr_err *err) {
 }
 
 static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
-    ivr_value_range(run);
     if (ivr_prepare_tf(run, err))
         return -1;
     render_times times = {0};
@@ -316,11 +296,11 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     const ivr_options *o = &run->opt;
     ivr_rect r;
     layout_brick_rect(cam, px, &run->brick, &r);
-    render_pixels rp = {px->stride[0], px->stride[1], px->offset[0], px->offset[1],
-                        px->compact[0], px->compact[1], r.u0, r.v0, r.u1, r.v1};
-    render_settings s = {run->step,   o->ert,         o->shade,      o->ambient,
-                         o->diffuse,  o->specular,    o->specular_power, o->skip_empty,
-                         o->renderer};
+    render_pixels rp = {px->stride[0],  px->stride[1], px->offset[0], px->offset[1], px->compact[0],
+                        px->compact[1], r.u0,          r.v0,          r.u1,          r.v1};
+    render_settings s = {run->step,         o->ert,        o->shade,
+                         o->ambient,        o->diffuse,    o->specular,
+                         o->specular_power, o->skip_empty, o->renderer};
     render_times times = {0};
     if (inject_failure("render", run->rank, err) ||
         render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
@@ -382,8 +362,8 @@ static void ivr_progress(ivr_run *run, int frame, double seconds, double render,
 static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     const ivr_options *o = &run->opt;
     ivr_camera cam;
-    int failed = camera_setup(&o->camera, run->world_lo, run->world_hi, o->width, o->height, &cam,
-                              err) != 0;
+    int failed =
+        camera_setup(&o->camera, run->world_lo, run->world_hi, o->width, o->height, &cam, err) != 0;
     if (ivr_agree(run, failed, err))
         return -1;
     double center[3];
@@ -396,7 +376,8 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
             camera_orbit(&cam, center, o->orbit / o->frames);
         ivr_pixels px;
         composite_rect bounds = {0, 0, 0, 0};
-        failed = ivr_pattern(run, &cam, &px, err) || ivr_render_partial(run, &cam, &px, &bounds, err);
+        failed =
+            ivr_pattern(run, &cam, &px, err) || ivr_render_partial(run, &cam, &px, &bounds, err);
         if (ivr_agree(run, failed, err))
             return -1;
         char path[4096];
@@ -428,10 +409,9 @@ static char *ivr_layout_json(ivr_run *run) {
                                 "{\"volume_interleave\": %d, \"lattice_stride\": [%d, %d, %d], "
                                 "\"pixel_first_axis\": \"%s\", \"pixel_stride\": [%d, %d], "
                                 "\"members\": [",
-                                sum.volume_interleave, sum.lattice_stride[0],
-                                sum.lattice_stride[1], sum.lattice_stride[2],
-                                sum.pixel_first_axis ? "rows" : "columns", sum.pixel_stride[0],
-                                sum.pixel_stride[1]);
+                                sum.volume_interleave, sum.lattice_stride[0], sum.lattice_stride[1],
+                                sum.lattice_stride[2], sum.pixel_first_axis ? "rows" : "columns",
+                                sum.pixel_stride[0], sum.pixel_stride[1]);
     for (int l = 0; l < sum.listed && n < cap; l++)
         n += (size_t)snprintf(text + n, cap - n,
                               "%s{\"lattice_offset\": [%d, %d, %d], \"pixel_offset\": [%d, %d], "
@@ -456,6 +436,10 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.width = run->opt.width, s.height = run->opt.height;
     memcpy(s.dims, run->info.dims, sizeof s.dims);
     s.type = voxel_type_name(run->info.type);
+    static const char *const range_modes[] = {"auto", "full", "fixed"};
+    s.range_mode = range_modes[run->opt.range.mode];
+    s.range_lo = run->range.lo, s.range_hi = run->range.hi;
+    s.data_min = run->range.min, s.data_max = run->range.max, s.non_finite = run->range.non_finite;
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     char *layout = ivr_layout_json(run);
@@ -507,10 +491,14 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
     if (ivr_agree(run, ivr_open_device(run, err) != 0, err))
         return -1;
+    if (ivr_agree(run,
+                  load_range(MPI_COMM_WORLD, &run->info, &run->opt.range, &run->range, err) != 0,
+                  err))
+        return -1;
     double t = stats_now();
     if (ivr_agree(run, ivr_load(run, err) != 0, err))
         return -1;
-    run->stats.seconds[STAGE_LOAD] = stats_now() - t;
+    run->stats.seconds[STAGE_LOAD] = stats_now() - t + run->range.seconds;
     if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) || ivr_render_frames(run, err))
         return -1;
     run->stats.seconds[STAGE_TOTAL] = stats_now() - start;

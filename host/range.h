@@ -45,10 +45,21 @@ typedef struct {
 /* "auto", "full" or "LO,HI" with LO < HI; fails naming --range. */
 int range_parse(const char *text, range_request *req, ivr_err *err);
 
-/* The percentile ranks of a histogram: the value below which p percent of
- * the counted values lie, interpolated linearly inside the bin that holds
- * it. bins[b] counts values in [lo + b * width, lo + (b + 1) * width).
- * Pure, for tests. */
-double range_percentile(const uint64_t *bins, int nbins, double lo, double width, double p);
+/* The p-th percentile (0..100) of the values a histogram counts, as
+ * ivr-convert's --window auto defines it on sorted values: position
+ * p / 100 * (n - 1) among them, interpolated linearly between the two order
+ * statistics around it. Every value counted in bins[b] is taken to be
+ * lo + width * (b + centre): centre 0 for histograms with one bin per value
+ * (exact), 0.5 for float data binned over its range. Returns lo when the
+ * bins are empty. Pure, for tests. */
+double range_percentile(const uint64_t *bins, int nbins, double lo, double width, double centre,
+                        double p);
+
+/* The range the presets stretch over, from the scan's finite min/max and
+ * its histogram of nbins bins from base (bins may be NULL for RANGE_FULL): AUTO takes the
+ * percentiles and falls back to min..max when they coincide (most values
+ * equal); hi is always above lo. */
+void range_choose(const range_request *req, const uint64_t *bins, int nbins, double base,
+                  double width, double centre, range_result *r);
 
 #endif

@@ -6,9 +6,9 @@
 #include <time.h>
 #include <unistd.h>
 
-static const char *const STAGE_NAMES[STAGE_COUNT] = {
-    "load",    "upload", "render",    "readback", "composite",
-    "convert", "gather", "rearrange", "write",    "total"};
+static const char *const STAGE_NAMES[STAGE_COUNT] = {"load",      "upload",  "render", "readback",
+                                                     "composite", "convert", "gather", "rearrange",
+                                                     "write",     "total"};
 
 const char *stats_stage_name(stats_stage stage) {
     return STAGE_NAMES[stage];
@@ -88,6 +88,15 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON *vol = cJSON_AddObjectToObject(root, "volume");
     cJSON_AddItemToObject(vol, "dims", cJSON_CreateIntArray(s->dims, 3));
     cJSON_AddStringToObject(vol, "type", s->type ? s->type : "");
+    if (s->range_mode) {
+        cJSON *range = cJSON_AddObjectToObject(vol, "value_range");
+        cJSON_AddStringToObject(range, "mode", s->range_mode);
+        cJSON_AddNumberToObject(range, "lo", s->range_lo);
+        cJSON_AddNumberToObject(range, "hi", s->range_hi);
+        cJSON_AddNumberToObject(range, "min", s->data_min);
+        cJSON_AddNumberToObject(range, "max", s->data_max);
+        cJSON_AddNumberToObject(range, "non_finite", (double)s->non_finite);
+    }
     if (s->device)
         cJSON_AddStringToObject(root, "device", s->device);
     if (s->renderer)
@@ -97,17 +106,17 @@ static cJSON *stats_json(const stats_summary *s) {
         cJSON_AddItemToObject(stages, STAGE_NAMES[i], stats_spread_json(s->stage[i]));
     cJSON_AddItemToObject(root, "cpu_seconds", stats_spread_json(s->cpu_seconds));
     cJSON *bytes = cJSON_AddObjectToObject(root, "bytes_sent");
-    cJSON_AddItemToObject(bytes, "composite",
-                          stats_pair("total", (double)s->composite_total, "max_rank",
-                                     (double)s->composite_max));
+    cJSON_AddItemToObject(
+        bytes, "composite",
+        stats_pair("total", (double)s->composite_total, "max_rank", (double)s->composite_max));
     cJSON_AddItemToObject(
         bytes, "gather",
         stats_pair("total", (double)s->gather_total, "max_rank", (double)s->gather_max));
     cJSON_AddItemToObject(root, "voxels_per_rank",
                           stats_pair("min", (double)s->voxels_min, "max", (double)s->voxels_max));
-    cJSON_AddItemToObject(root, "volume_bytes_per_rank",
-                          stats_pair("min", (double)s->volume_bytes_min, "max",
-                                     (double)s->volume_bytes_max));
+    cJSON_AddItemToObject(
+        root, "volume_bytes_per_rank",
+        stats_pair("min", (double)s->volume_bytes_min, "max", (double)s->volume_bytes_max));
     cJSON_AddNumberToObject(root, "samples", (double)s->samples);
     cJSON_AddNumberToObject(root, "load_imbalance", s->load_imbalance);
     double render = s->stage[STAGE_RENDER].max;
@@ -146,6 +155,9 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     fprintf(out, "  volume %dx%dx%d %s, renderer %s%s%s\n", s->dims[0], s->dims[1], s->dims[2],
             s->type ? s->type : "", s->renderer ? s->renderer : "raycast",
             s->device ? ", device " : "", s->device ? s->device : "");
+    if (s->range_mode)
+        fprintf(out, "  values %.6g..%.6g (--range %s; data %.6g..%.6g)\n", s->range_lo,
+                s->range_hi, s->range_mode, s->data_min, s->data_max);
     fprintf(out, "  %-10s %10s %10s %10s\n", "stage", "min s", "mean s", "max s");
     for (int i = 0; i < STAGE_COUNT; i++)
         fprintf(out, "  %-10s %10.4f %10.4f %10.4f\n", STAGE_NAMES[i], s->stage[i].min,

@@ -48,8 +48,13 @@ typedef struct {
     uint64_t samples;
     uint64_t composite_total, composite_max, gather_total, gather_max;
     uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
-    double load_imbalance; /* (max - mean) / max of render seconds */
+    double load_imbalance;   /* (max - mean) / max of render seconds */
     const char *layout_json; /* optional JSON text describing the layout, or NULL */
+    /* The value range (range.h): what the presets stretched over, how it was
+     * chosen ("auto", "full", "fixed"), and the data's finite min/max. */
+    const char *range_mode;
+    double range_lo, range_hi, data_min, data_max;
+    uint64_t non_finite;
 } stats_summary;
 
 const char *stats_stage_name(stats_stage stage);

@@ -1,14 +1,33 @@
 #!/usr/bin/env python3
 """Writes a deterministic test volume as raw NRRD: a hollow shell, a dense
 off-centre blob and fine ripples, so that every brick and every view has
-structure. usage: make_volume.py OUT.nrrd NX NY NZ [SX SY SZ]"""
+structure.
+
+usage: make_volume.py OUT.nrrd NX NY NZ [SX SY SZ] [--type uint8|uint16|float]
+                      [--outlier V]
+
+--type uint16 scales the values by 200 and float by 0.37 (plus a small
+offset), so 16-bit and float volumes keep the same picture with other
+numbers; --outlier V sets three isolated voxels to V (what real scans have
+and what the value range must not lose to filtering)."""
 import math
+import os
+import struct
 import sys
 
-out, nx, ny, nz = sys.argv[1], int(sys.argv[2]), int(sys.argv[3]), int(sys.argv[4])
-sp = [float(v) for v in sys.argv[5:8]] if len(sys.argv) >= 8 else [1.0, 1.0, 1.0]
-data = bytearray(nx * ny * nz)
-i = 0
+args = sys.argv[1:]
+kind, outlier = "uint8", None
+if "--type" in args:
+    k = args.index("--type")
+    kind = args[k + 1]
+    del args[k : k + 2]
+if "--outlier" in args:
+    k = args.index("--outlier")
+    outlier = float(args[k + 1])
+    del args[k : k + 2]
+out, nx, ny, nz = args[0], int(args[1]), int(args[2]), int(args[3])
+sp = [float(v) for v in args[4:7]] if len(args) >= 7 else [1.0, 1.0, 1.0]
+values = []
 for z in range(nz):
     dz = (z - (nz - 1) / 2) / (0.45 * nz)
     for y in range(ny):
@@ -19,11 +38,24 @@ for z in range(nz):
             v = 230 * math.exp(-((r - 0.75) / 0.12) ** 2)
             v += 250 * math.exp(-((dx - 0.3) ** 2 + (dy + 0.2) ** 2 + dz * dz) / 0.05)
             v += 40 * (1 + math.sin(x * 0.9) * math.sin(y * 0.7) * math.sin(z * 0.8)) * (r < 0.6)
-            data[i] = max(0, min(255, int(v)))
-            i += 1
+            values.append(max(0, min(255, int(v))))
+if kind == "uint16":
+    values = [v * 200 for v in values]
+elif kind == "float":
+    values = [v * 0.37 - 3.0 for v in values]
+if outlier is not None:
+    for x, y, z in ((nx // 3, ny // 2, nz // 2), (nx - 2, 1, nz // 4), (1, ny - 3, nz - 2)):
+        values[(z * ny + y) * nx + x] = outlier
+code = {"uint8": "B", "uint16": "<H", "float": "<f"}[kind]
+if kind == "uint8":
+    data = bytes(values)
+else:
+    data = b"".join(struct.pack(code, int(v) if kind == "uint16" else v) for v in values)
 with open(out + ".tmp", "wb") as f:
-    f.write(b"NRRD0004\ntype: uint8\ndimension: 3\n")
-    f.write(b"sizes: %d %d %d\nspacings: %g %g %g\nencoding: raw\n\n" % (nx, ny, nz, *sp))
+    f.write(b"NRRD0004\ntype: %s\ndimension: 3\n" % kind.encode())
+    f.write(b"sizes: %d %d %d\nspacings: %g %g %g\n" % (nx, ny, nz, *sp))
+    if kind != "uint8":
+        f.write(b"endian: little\n")
+    f.write(b"encoding: raw\n\n")
     f.write(data)
-import os
 os.replace(out + ".tmp", out)

@@ -1,0 +1,106 @@
+/* The value range's pure parts (host/range.c): --range parsing, percentiles
+ * of a histogram against the sorted-values definition ivr-convert uses, and
+ * the choice of the range for each mode. The collective scan is tested
+ * across N and i by tests/mpi/range.sh. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "range.h"
+
+static void test_parse(void **state) {
+    (void)state;
+    range_request r;
+    ivr_err err = {0};
+    assert_int_equal(range_parse("auto", &r, &err), 0);
+    assert_int_equal(r.mode, RANGE_AUTO);
+    assert_int_equal(range_parse("full", &r, &err), 0);
+    assert_int_equal(r.mode, RANGE_FULL);
+    assert_int_equal(range_parse("-1.5,2e3", &r, &err), 0);
+    assert_int_equal(r.mode, RANGE_FIXED);
+    assert_true(r.lo == -1.5 && r.hi == 2000);
+    const char *bad[] = {"", "1", "1,", ",1", "2,1", "3,3", "1,2,3", "a,b", "nan,1", "1,inf"};
+    for (size_t i = 0; i < sizeof bad / sizeof bad[0]; i++) {
+        assert_int_equal(range_parse(bad[i], &r, &err), -1);
+        assert_non_null(strstr(err.msg, "--range"));
+    }
+}
+
+static int cmp_double(const void *a, const void *b) {
+    double x = *(const double *)a, y = *(const double *)b;
+    return (x > y) - (x < y);
+}
+
+/* ivr-convert's definition on sorted values. */
+static double sorted_percentile(const double *v, size_t n, double p) {
+    double pos = p / 100 * (double)(n - 1);
+    size_t k = (size_t)floor(pos);
+    return k + 1 >= n ? v[k] : v[k] + (pos - (double)k) * (v[k + 1] - v[k]);
+}
+
+/* One bin per integer value: the histogram's percentile is exact. */
+static void test_percentile_exact_for_integers(void **state) {
+    (void)state;
+    enum { N = 1001, BINS = 300 };
+    double v[N];
+    uint64_t bins[BINS] = {0};
+    unsigned seed = 7;
+    for (int i = 0; i < N; i++) {
+        seed = seed * 1103515245u + 12345u;
+        int x = (int)((seed >> 16) % 200) + (i % 97 == 0 ? 99 : 0);
+        v[i] = 50 + x, bins[x]++;
+    }
+    qsort(v, N, sizeof v[0], cmp_double);
+    const double ps[] = {0, 0.5, 1, 25, 50, 73.3, 99.5, 100};
+    for (size_t i = 0; i < sizeof ps / sizeof ps[0]; i++)
+        assert_true(fabs(range_percentile(bins, BINS, 50, 1, 0, ps[i]) -
+                         sorted_percentile(v, N, ps[i])) < 1e-9);
+    uint64_t empty[4] = {0};
+    assert_true(range_percentile(empty, 4, 3, 1, 0, 50) == 3);
+}
+
+static void test_choose(void **state) {
+    (void)state;
+    /* 1000 values 0..9 and one outlier at 100: AUTO leaves the outlier out. */
+    uint64_t bins[101] = {0};
+    for (int i = 0; i < 1000; i++)
+        bins[i % 10]++;
+    bins[100] = 1;
+    range_result r = {.min = 0, .max = 100};
+    range_request req = {RANGE_AUTO, 0, 0};
+    range_choose(&req, bins, 101, 0, 1, 0, &r);
+    assert_true(r.lo == 0 && r.hi == 9);
+    req.mode = RANGE_FULL;
+    range_choose(&req, bins, 101, 0, 1, 0, &r);
+    assert_true(r.lo == 0 && r.hi == 100);
+    req = (range_request){RANGE_FIXED, -4, 4};
+    range_choose(&req, bins, 101, 0, 1, 0, &r);
+    assert_true(r.lo == -4 && r.hi == 4);
+    /* Almost every value equal: AUTO falls back to min..max. */
+    uint64_t flat[11] = {0};
+    flat[5] = 1000, flat[0] = 1, flat[10] = 1;
+    r = (range_result){.min = 0, .max = 10};
+    req.mode = RANGE_AUTO;
+    range_choose(&req, flat, 11, 0, 1, 0, &r);
+    assert_true(r.lo == 0 && r.hi == 10);
+    /* A constant volume still gives hi > lo. */
+    r = (range_result){.min = 7, .max = 7};
+    req.mode = RANGE_FULL;
+    range_choose(&req, NULL, 0, 0, 0, 0, &r);
+    assert_true(r.lo == 7 && r.hi == 8);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_parse),
+        cmocka_unit_test(test_percentile_exact_for_integers),
+        cmocka_unit_test(test_choose),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
