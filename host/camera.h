@@ -1,4 +1,4 @@
-/* The camera and its rays (DESIGN.md, World space). Pure. */
+/* The camera and its rays (docs/design.md: World space). Pure. */
 #ifndef IVR_CAMERA_H
 #define IVR_CAMERA_H
 

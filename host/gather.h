@@ -1,4 +1,4 @@
-/* Convert, gather, rearrange (DESIGN.md, Convert, gather, rearrange; paper
+/* Convert, gather, rearrange (docs/design.md: Convert, gather, rearrange; paper
  * §3.7). Every rank turns the finished rectangle that compositing left it
  * into RGB8 over the background, rank 0 of the communicator collects all
  * tiles and places every pixel at its screen position, undoing the pixel
@@ -11,7 +11,7 @@
 #include "composite.h"
 #include "error.h"
 
-/* A member's pixel lattice (DESIGN.md, Pixel interleaving): compact pixel
+/* A member's pixel lattice (docs/design.md: Pixel interleaving): compact pixel
  * (u, v) is screen pixel (sx * u + ox, sy * v + oy); 0 <= ox < sx, 0 <= oy < sy. */
 typedef struct {
     int sx, sy, ox, oy;

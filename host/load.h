@@ -1,4 +1,4 @@
-/* The load stage (DESIGN.md: Object-space partition, Volume interleaving):
+/* The load stage (docs/design.md: Object-space partition, Volume interleaving):
  * every rank reads only its own member's source voxels from the raw NRRD
  * data with MPI-IO (a subarray file view and collective reads), tent-filters
  * them along the interleaved axes and keeps the member's lattice points.
@@ -9,7 +9,7 @@
  * voxels plus one slab, never the whole source box. Every source plane is
  * read exactly once.
  *
- * Filter (DESIGN.md, tent of half-width s_a along each axis with s_a > 1;
+ * Filter (docs/design.md: Volume interleaving; tent of half-width s_a along each axis with s_a > 1;
  * stride 1 leaves an axis alone). The order is part of the contract, so a
  * reference can match the result bit for bit. All arithmetic is float, each
  * product a separate statement (no fused multiply-add):

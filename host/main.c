@@ -1,7 +1,8 @@
 /* ivr: the driver. Parses the options, agrees on every error across ranks
- * before anyone waits on a peer, and runs the pipeline of DESIGN.md: layout
- * and load once, then per frame render, composite, convert, gather,
- * rearrange and write. One rank is the same pipeline with one group. */
+ * before anyone waits on a peer, and runs the pipeline of docs/design.md
+ * (Pipeline): layout, value range and load once, then per frame render,
+ * composite, convert, gather, rearrange and write. One rank is the same
+ * pipeline with one group. */
 #define _GNU_SOURCE /* sched_getaffinity: how many cores mpirun gave this rank */
 #include <mpi.h>
 #include <sched.h>

@@ -427,7 +427,7 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
         (slices ? render_set_slice_args(ctx, cam, px, s, err)
                 : render_set_args(ctx, cam, px, s, err)))
         return -1;
-    /* An explicit work-group beat PoCL's own choice (DESIGN.md): 8x8 pixels
+    /* An explicit work-group beat PoCL's own choice (docs/design.md: Performance): 8x8 pixels
      * for the scalar kernel; 4x4 tiles (16x16 pixels) for the packet kernel,
      * whose work item covers a RENDER_TILE x RENDER_TILE tile. */
     int packet = ctx->packet && !slices;

@@ -1,6 +1,6 @@
 /* Statistics: each rank measures its own seconds per stage and counts; the
- * reduction gives min / mean / max over ranks (DESIGN.md, Command line and
- * statistics), written as one JSON object or printed as a table. */
+ * reduction gives min / mean / max over ranks (docs/design.md:
+ * Statistics), written as one JSON object or printed as a table. */
 #ifndef IVR_STATS_H
 #define IVR_STATS_H
 

@@ -1,4 +1,4 @@
-/* Transfer functions (DESIGN.md, "Transfer functions and shading"): parsing
+/* Transfer functions (docs/design.md: Transfer functions): parsing
  * the text format and ParaView JSON presets, built-in presets, piecewise
  * linear evaluation and the opacity-corrected table the kernels sample.
  *

@@ -1,4 +1,4 @@
-/* Transfer functions: control points from a text file (DESIGN.md), a named
+/* Transfer functions: control points from a text file (docs/design.md: Transfer functions), a named
  * preset, or a ParaView colour-map JSON; sampled into the table the kernels
  * read, with opacity corrected for the sampling step. Pure. */
 #ifndef IVR_TF_H

@@ -1,4 +1,4 @@
-/* Compositing-only benchmark (DESIGN.md, Performance): binary swap, convert
+/* Compositing-only benchmark (docs/design.md: Performance): binary swap, convert
  * and gather of synthetic partial images, as IceT's SimpleTiming does it.
  * Each frame every rank's non-empty pixels form a random rectangle covering
  * the fraction --fill of the image (a random view), premultiplied RGBA float;

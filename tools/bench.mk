@@ -1,4 +1,4 @@
-# `make paper`: the paper's measurements (issue 5, docs/paper.md) in about
+# `make paper`: the paper's measurements (docs/paper.md) in about
 # ten minutes on two cores: a reduced ivr-bench sweep (the paper's three
 # volumes at 1024x1024, shaded, N = 1, 2, 4, 8, every i, one warm-up and
 # PAPER_RUNS timed runs of PAPER_FRAMES frames a point), the ivr-plot charts
