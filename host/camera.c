@@ -55,6 +55,77 @@ static int camera_frame(ivr_camera *cam, const double up_hint[3], ivr_err *err) 
     return ivr_fail(err, "camera: cannot build a view frame");
 }
 
+/* Margin around the projected box of the default framing. */
+#define CAMERA_FRAME_MARGIN 1.02
+
+/* The base frame of --view: the direction the eye sits in at AZ,EL = 0,0
+ * (front) and the up vector (docs/design.md: World space). */
+static void camera_base(const camera_request *req, double front[3], double up[3]) {
+    double f[3] = {0, 0, 1}, u[3] = {0, 1, 0};
+    if (v_dot(req->base_front, req->base_front) > 0 && v_dot(req->base_up, req->base_up) > 0) {
+        memcpy(f, req->base_front, sizeof f);
+        memcpy(u, req->base_up, sizeof u);
+        v_normalize(f);
+        v_normalize(u);
+    }
+    memcpy(front, f, sizeof f);
+    memcpy(up, u, sizeof u);
+}
+
+/* --view AZ,EL: the eye direction cos el (cos az F + sin az R) + sin el U,
+ * R = U x F, and as up hint its derivative along the elevation, which stays
+ * perpendicular to the view and turns continuously through the poles (so
+ * EL 89 and 90 show the same side up). */
+static void camera_view_direction(const camera_request *req, double dir[3], double up[3]) {
+    double f[3], u[3], r[3];
+    camera_base(req, f, u);
+    v_cross(u, f, r);
+    double az = req->has_view ? req->azimuth * DEG : 0,
+           el = req->has_view ? req->elevation * DEG : 0;
+    for (int i = 0; i < 3; i++) {
+        double horizontal = cos(az) * f[i] + sin(az) * r[i];
+        dir[i] = cos(el) * horizontal + sin(el) * u[i];
+        up[i] = -sin(el) * horizontal + cos(el) * u[i];
+    }
+}
+
+/* The corners of the box relative to the centre, in the camera's frame:
+ * x right, y up, z along the view. */
+static void camera_corner(const double lo[3], const double hi[3], const double center[3], int c,
+                          const ivr_camera *cam, double xyz[3]) {
+    double p[3] = {c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]}, rel[3];
+    v_sub(p, center, rel);
+    xyz[0] = v_dot(rel, cam->right), xyz[1] = v_dot(rel, cam->up),
+    xyz[2] = v_dot(rel, cam->forward);
+}
+
+/* Orthographic: the half height that shows the projected box. */
+static double camera_frame_ortho(const double lo[3], const double hi[3], const double center[3],
+                                 const ivr_camera *cam) {
+    double aspect = (double)cam->width / cam->height, half = 0;
+    for (int c = 0; c < 8; c++) {
+        double q[3];
+        camera_corner(lo, hi, center, c, cam, q);
+        half = fmax(half, fmax(fabs(q[1]), fabs(q[0]) / aspect));
+    }
+    return half > 0 ? half * CAMERA_FRAME_MARGIN : 1;
+}
+
+/* Perspective: the eye distance from the centre at which every corner lies
+ * inside the field of view, and in front of the eye. */
+static double camera_frame_distance(const double lo[3], const double hi[3], const double center[3],
+                                    const ivr_camera *cam, double tan_half) {
+    double aspect = (double)cam->width / cam->height, t = tan_half / CAMERA_FRAME_MARGIN, d = 0;
+    double nearest = 0;
+    for (int c = 0; c < 8; c++) {
+        double q[3];
+        camera_corner(lo, hi, center, c, cam, q);
+        d = fmax(d, fmax(fabs(q[1]) / t, fabs(q[0]) / (t * aspect)) - q[2]);
+        nearest = fmax(nearest, -q[2]);
+    }
+    return fmax(d, nearest * CAMERA_FRAME_MARGIN + 1e-9);
+}
+
 int camera_setup(const camera_request *req, const double lo[3], const double hi[3], int width,
                  int height, ivr_camera *cam, ivr_err *err) {
     if (width <= 0 || height <= 0)
@@ -74,33 +145,40 @@ int camera_setup(const camera_request *req, const double lo[3], const double hi[
     double zoom = req->zoom > 0 ? req->zoom : 1.0;
     if (req->perspective && !(req->fov_deg > 0 && req->fov_deg < 180))
         return ivr_fail(err, "camera: --fov %g is not in (0, 180) degrees", req->fov_deg);
-
-    /* The framing distance puts the bounding sphere just inside the view. */
     double half_fov = req->perspective ? 0.5 * req->fov_deg * DEG : 0;
-    double distance = req->perspective ? radius / sin(half_fov) : 2.0 * radius;
-    double up[3] = {0, 1, 0};
+
+    double dir[3], up[3];
+    camera_view_direction(req, dir, up);
     if (req->has_up)
         memcpy(up, req->up, sizeof up);
     if (req->has_eye) {
         memcpy(cam->eye, req->eye, sizeof cam->eye);
+        v_sub(center, cam->eye, cam->forward);
+        if (v_normalize(cam->forward) < 1e-12)
+            return ivr_fail(err, "camera: --eye equals --center");
     } else {
-        double az = req->has_view ? req->azimuth * DEG : 0, el = req->has_view ? req->elevation * DEG : 0;
-        double dir[3] = {cos(el) * sin(az), sin(el), cos(el) * cos(az)};
+        for (int i = 0; i < 3; i++)
+            cam->forward[i] = -dir[i];
+    }
+    if (camera_frame(cam, up, err) < 0)
+        return -1;
+    if (!req->has_eye) {
+        /* Orthographic: the eye plane lies outside the bounding sphere. */
+        double distance = req->perspective
+                              ? camera_frame_distance(lo, hi, center, cam, tan(half_fov))
+                              : 2.0 * radius;
         for (int i = 0; i < 3; i++)
             cam->eye[i] = center[i] + distance * dir[i];
     }
-    v_sub(center, cam->eye, cam->forward);
-    if (v_normalize(cam->forward) < 1e-12)
-        return ivr_fail(err, "camera: --eye equals --center");
-    if (camera_frame(cam, up, err) < 0)
-        return -1;
 
     if (req->perspective) {
         cam->half_height = tan(half_fov) / zoom;
     } else {
         if (req->ortho_scale < 0)
             return ivr_fail(err, "camera: --ortho-scale %g is negative", req->ortho_scale);
-        cam->half_height = (req->ortho_scale > 0 ? req->ortho_scale : radius) / zoom;
+        double framed =
+            req->ortho_scale > 0 ? req->ortho_scale : camera_frame_ortho(lo, hi, center, cam);
+        cam->half_height = framed / zoom;
     }
     return 0;
 }

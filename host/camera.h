@@ -5,7 +5,7 @@
 #include "error.h"
 
 typedef struct {
-    int perspective;    /* 0: orthographic, 1: perspective */
+    int perspective; /* 0: orthographic, 1: perspective */
     double eye[3];
     double forward[3];  /* unit view direction */
     double right[3];    /* unit, image +x */
@@ -23,6 +23,9 @@ typedef struct {
     double fov_deg;            /* vertical field of view */
     double ortho_scale;        /* --ortho-scale; <= 0: frame the box */
     double zoom;               /* --zoom, 1 = framed */
+    /* The volume's own frame for --view (unit or zero vectors; zero: eye
+     * on +z, +y up): anatomical volumes look at the face with +z up. */
+    double base_front[3], base_up[3];
 } camera_request;
 
 /* Builds the camera for a world box [lo, hi] and an image size. */

@@ -7,8 +7,9 @@ flags of datasets/NAME.args: --tf FILE.tf, --view AZ,EL, --up X,Y,Z, --zoom F,
 --bg R,G,B), so that the two images show the same picture:
 
   camera   orthographic; centre = centre of the box of voxel centres
-           (origin .. origin + (n-1)*spacing); parallel scale = radius of that
-           box's bounding sphere / zoom; eye at 2*radius along
+           (origin .. origin + (n-1)*spacing); parallel scale = ivr's framing
+           (the largest half extent of the box's projected corners, height or
+           width / aspect, times 1.02) / zoom; eye at 2*radius along
            (cos el sin az, sin el, cos el cos az); view-up = --up (default +y),
            orthogonalised
   TF       ivr's text TF: "value r g b a" per line, '#' comments; opacity per
@@ -186,6 +187,24 @@ def read_tf(path):
 
 # ---- the render ----
 
+def framed_half_height(cam, lo, hi, center, aspect):
+    """ivr's default orthographic framing (host/camera.c): the projected box."""
+    fwd = [cam.GetFocalPoint()[i] - cam.GetPosition()[i] for i in range(3)]
+    n = math.sqrt(sum(v * v for v in fwd))
+    fwd = [v / n for v in fwd]
+    up = list(cam.GetViewUp())
+    right = [fwd[1] * up[2] - fwd[2] * up[1], fwd[2] * up[0] - fwd[0] * up[2],
+             fwd[0] * up[1] - fwd[1] * up[0]]
+    half = 0.0
+    for c in range(8):
+        p = [hi[i] if c >> i & 1 else lo[i] for i in range(3)]
+        rel = [p[i] - center[i] for i in range(3)]
+        x = sum(rel[i] * right[i] for i in range(3))
+        y = sum(rel[i] * up[i] for i in range(3))
+        half = max(half, abs(y), abs(x) / aspect)
+    return (half or 1.0) * 1.02
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("volume")
@@ -283,7 +302,7 @@ def main():
     cam.SetPosition(*(center[i] + 2.0 * radius * direction[i] for i in range(3)))
     cam.SetViewUp(*opts["up"])
     cam.OrthogonalizeViewUp()
-    cam.SetParallelScale(radius / opts["zoom"])
+    cam.SetParallelScale(framed_half_height(cam, lo, hi, center, width / height) / opts["zoom"])
     # The volume lies between radius and 3 radius from the eye.
     cam.SetClippingRange(0.5 * radius, 3.5 * radius)
 

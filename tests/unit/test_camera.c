@@ -24,8 +24,9 @@ static void setup(const camera_request *r, int w, int h, ivr_camera *cam) {
     assert_int_equal(camera_setup(r, LO, HI, w, h, cam, &err), 0);
 }
 
-/* The default camera looks down -z with +y up and frames the box's bounding
- * sphere: orthographic half height = radius. */
+/* The default camera looks down -z with +y up and frames the projected box
+ * with a 2 % margin: 200x100 pixels show the 96x80 face, so the height
+ * decides, half height = 40 * 1.02. */
 static void test_default_camera(void **state) {
     (void)state;
     camera_request r = default_request();
@@ -36,7 +37,7 @@ static void test_default_camera(void **state) {
     assert_true(fabs(cam.forward[2] + 1) < 1e-12);
     assert_true(fabs(cam.up[1] - 1) < 1e-12);
     assert_true(fabs(cam.right[0] - 1) < 1e-12);
-    assert_true(fabs(cam.half_height - radius) < 1e-9);
+    assert_true(fabs(cam.half_height - 40 * 1.02) < 1e-9);
     assert_true(fabs(cam.eye[2] - (32 + 2 * radius)) < 1e-9);
 }
 
@@ -83,25 +84,65 @@ static void test_project_inverts_ray(void **state) {
     }
 }
 
-/* Every corner of the box projects inside the default framed view. */
+/* Every corner of the box projects inside the default framed view, and
+ * the view is tight: some corner comes within the 2 % margin of an edge. */
 static void test_framing(void **state) {
     (void)state;
     for (int persp = 0; persp < 2; persp++)
-        for (int az = 0; az < 360; az += 45) {
+        for (int az = 0; az < 360; az += 45)
+            for (int el = -90; el <= 90; el += 30) {
+                camera_request r = default_request();
+                r.perspective = persp;
+                r.has_view = 1;
+                r.azimuth = az;
+                r.elevation = el;
+                ivr_camera cam;
+                setup(&r, 64, 48, &cam);
+                double edge = 1e30;
+                for (int c = 0; c < 8; c++) {
+                    double p[3] = {c & 1 ? HI[0] : LO[0], c & 2 ? HI[1] : LO[1],
+                                   c & 4 ? HI[2] : LO[2]};
+                    double x, y;
+                    assert_int_equal(camera_project(&cam, p, &x, &y), 1);
+                    assert_true(x >= 0 && x <= 64 && y >= 0 && y <= 48);
+                    edge = fmin(edge, fmin(fmin(x, 64 - x) / 64, fmin(y, 48 - y) / 48));
+                }
+                assert_true(edge < 0.011);
+            }
+}
+
+/* The view's up turns continuously through the poles: elevation 89 and 90
+ * (and -89, -90) show the same side at the top. */
+static void test_poles_keep_up(void **state) {
+    (void)state;
+    for (int az = 0; az < 360; az += 60)
+        for (int sign = -1; sign <= 1; sign += 2) {
             camera_request r = default_request();
-            r.perspective = persp;
             r.has_view = 1;
             r.azimuth = az;
-            r.elevation = 30;
-            ivr_camera cam;
-            setup(&r, 64, 64, &cam);
-            for (int c = 0; c < 8; c++) {
-                double p[3] = {c & 1 ? HI[0] : LO[0], c & 2 ? HI[1] : LO[1], c & 4 ? HI[2] : LO[2]};
-                double x, y;
-                assert_int_equal(camera_project(&cam, p, &x, &y), 1);
-                assert_true(x >= 0 && x <= 64 && y >= 0 && y <= 64);
-            }
+            r.elevation = 89 * sign;
+            ivr_camera a, b;
+            setup(&r, 32, 32, &a);
+            r.elevation = 90 * sign;
+            setup(&r, 32, 32, &b);
+            double dot = a.up[0] * b.up[0] + a.up[1] * b.up[1] + a.up[2] * b.up[2];
+            assert_true(dot > 0.999);
         }
+}
+
+/* An anatomical base frame (front +y, up +z, as for RAS data) puts the eye
+ * on +y with +z at the top; --view orbits about +z. */
+static void test_base_frame(void **state) {
+    (void)state;
+    camera_request r = default_request();
+    r.base_front[1] = 1, r.base_up[2] = 1;
+    ivr_camera cam;
+    setup(&r, 32, 32, &cam);
+    assert_true(fabs(cam.forward[1] + 1) < 1e-12 && fabs(cam.up[2] - 1) < 1e-12);
+    r.has_view = 1, r.azimuth = 90;
+    setup(&r, 32, 32, &cam);
+    /* R = U x F = z x y = -x: azimuth 90 puts the eye on -x. */
+    assert_true(fabs(cam.forward[0] - 1) < 1e-12 && fabs(cam.up[2] - 1) < 1e-12);
 }
 
 static void test_zoom_and_scale(void **state) {
@@ -176,7 +217,8 @@ int main(void) {
         cmocka_unit_test(test_default_camera),        cmocka_unit_test(test_rays),
         cmocka_unit_test(test_project_inverts_ray),   cmocka_unit_test(test_framing),
         cmocka_unit_test(test_zoom_and_scale),        cmocka_unit_test(test_explicit_camera_and_errors),
-        cmocka_unit_test(test_orbit),                 cmocka_unit_test(test_ray_box),
+        cmocka_unit_test(test_orbit),                 cmocka_unit_test(test_poles_keep_up),
+        cmocka_unit_test(test_base_frame),                 cmocka_unit_test(test_ray_box),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
