@@ -89,23 +89,31 @@ static void camera_view_direction(const camera_request *req, double dir[3], doub
     }
 }
 
-/* The corners of the box relative to the centre, in the camera's frame:
- * x right, y up, z along the view. */
+/* The framing holds for every frame of an orbit, not only the first. */
+static int camera_orbit_frames(const camera_request *req) {
+    return req->orbit_deg != 0 && req->orbit_frames > 1 ? req->orbit_frames : 1;
+}
+
+/* Corner c of the box relative to the centre, in the frame of orbit frame
+ * k: x right, y up, z along the view. */
 static void camera_corner(const double lo[3], const double hi[3], const double center[3], int c,
-                          const ivr_camera *cam, double xyz[3]) {
+                          const ivr_camera *cam, const camera_request *req, int k, double xyz[3]) {
     double p[3] = {c & 1 ? hi[0] : lo[0], c & 2 ? hi[1] : lo[1], c & 4 ? hi[2] : lo[2]}, rel[3];
     v_sub(p, center, rel);
-    xyz[0] = v_dot(rel, cam->right), xyz[1] = v_dot(rel, cam->up),
-    xyz[2] = v_dot(rel, cam->forward);
+    ivr_camera turned = *cam;
+    if (k > 0)
+        camera_orbit(&turned, center, req->orbit_deg / req->orbit_frames * k);
+    xyz[0] = v_dot(rel, turned.right), xyz[1] = v_dot(rel, turned.up);
+    xyz[2] = v_dot(rel, turned.forward);
 }
 
 /* Orthographic: the half height that shows the projected box. */
 static double camera_frame_ortho(const double lo[3], const double hi[3], const double center[3],
-                                 const ivr_camera *cam) {
+                                 const ivr_camera *cam, const camera_request *req, int k) {
     double aspect = (double)cam->width / cam->height, half = 0;
     for (int c = 0; c < 8; c++) {
         double q[3];
-        camera_corner(lo, hi, center, c, cam, q);
+        camera_corner(lo, hi, center, c, cam, req, k, q);
         half = fmax(half, fmax(fabs(q[1]), fabs(q[0]) / aspect));
     }
     return half > 0 ? half * CAMERA_FRAME_MARGIN : 1;
@@ -114,12 +122,13 @@ static double camera_frame_ortho(const double lo[3], const double hi[3], const d
 /* Perspective: the eye distance from the centre at which every corner lies
  * inside the field of view, and in front of the eye. */
 static double camera_frame_distance(const double lo[3], const double hi[3], const double center[3],
-                                    const ivr_camera *cam, double tan_half) {
+                                    const ivr_camera *cam, double tan_half,
+                                    const camera_request *req, int k) {
     double aspect = (double)cam->width / cam->height, t = tan_half / CAMERA_FRAME_MARGIN, d = 0;
     double nearest = 0;
     for (int c = 0; c < 8; c++) {
         double q[3];
-        camera_corner(lo, hi, center, c, cam, q);
+        camera_corner(lo, hi, center, c, cam, req, k, q);
         d = fmax(d, fmax(fabs(q[1]) / t, fabs(q[0]) / (t * aspect)) - q[2]);
         nearest = fmax(nearest, -q[2]);
     }
@@ -164,9 +173,11 @@ int camera_setup(const camera_request *req, const double lo[3], const double hi[
         return -1;
     if (!req->has_eye) {
         /* Orthographic: the eye plane lies outside the bounding sphere. */
-        double distance = req->perspective
-                              ? camera_frame_distance(lo, hi, center, cam, tan(half_fov))
-                              : 2.0 * radius;
+        double distance = 2.0 * radius;
+        for (int k = 0; req->perspective && k < camera_orbit_frames(req); k++) {
+            double d = camera_frame_distance(lo, hi, center, cam, tan(half_fov), req, k);
+            distance = k ? fmax(distance, d) : d;
+        }
         for (int i = 0; i < 3; i++)
             cam->eye[i] = center[i] + distance * dir[i];
     }
@@ -176,8 +187,11 @@ int camera_setup(const camera_request *req, const double lo[3], const double hi[
     } else {
         if (req->ortho_scale < 0)
             return ivr_fail(err, "camera: --ortho-scale %g is negative", req->ortho_scale);
-        double framed =
-            req->ortho_scale > 0 ? req->ortho_scale : camera_frame_ortho(lo, hi, center, cam);
+        double framed = req->ortho_scale;
+        for (int k = 0; !(req->ortho_scale > 0) && k < camera_orbit_frames(req); k++) {
+            double h = camera_frame_ortho(lo, hi, center, cam, req, k);
+            framed = k ? fmax(framed, h) : h;
+        }
         cam->half_height = framed / zoom;
     }
     return 0;

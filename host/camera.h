@@ -26,6 +26,9 @@ typedef struct {
     /* The volume's own frame for --view (unit or zero vectors; zero: eye
      * on +z, +y up): anatomical volumes look at the face with +z up. */
     double base_front[3], base_up[3];
+    /* --orbit DEG over --frames F: the framing covers every frame. */
+    double orbit_deg;
+    int orbit_frames;
 } camera_request;
 
 /* Builds the camera for a world box [lo, hi] and an image size. */

@@ -136,7 +136,15 @@ static void ivr_share_node(ivr_run *run) {
     setenv("POCL_MAX_PTHREAD_COUNT", text, 0);
 }
 
+/* What the camera needs beyond the flags: the orbit it must frame. */
+static void ivr_camera_request(ivr_run *run) {
+    camera_request *c = &run->opt.camera;
+    c->orbit_deg = run->opt.orbit;
+    c->orbit_frames = run->opt.frames;
+}
+
 static int ivr_make_layout(ivr_run *run, ivr_err *err) {
+    ivr_camera_request(run);
     layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave,
                           run->opt.width, run->opt.height};
     if (layout_init(&req, &run->info, &run->lay, err))

@@ -111,6 +111,30 @@ static void test_framing(void **state) {
             }
 }
 
+/* With --orbit over --frames, every frame of the orbit shows the whole box. */
+static void test_orbit_framing(void **state) {
+    (void)state;
+    for (int persp = 0; persp < 2; persp++) {
+        camera_request r = default_request();
+        r.perspective = persp;
+        r.has_view = 1, r.elevation = 20;
+        r.orbit_deg = 360, r.orbit_frames = 12;
+        ivr_camera cam;
+        setup(&r, 64, 48, &cam);
+        double center[3] = {48, 40, 32};
+        for (int f = 0; f < 12; f++) {
+            if (f > 0)
+                camera_orbit(&cam, center, 30);
+            for (int c = 0; c < 8; c++) {
+                double p[3] = {c & 1 ? HI[0] : LO[0], c & 2 ? HI[1] : LO[1], c & 4 ? HI[2] : LO[2]};
+                double x, y;
+                assert_int_equal(camera_project(&cam, p, &x, &y), 1);
+                assert_true(x >= 0 && x <= 64 && y >= 0 && y <= 48);
+            }
+        }
+    }
+}
+
 /* The view's up turns continuously through the poles: elevation 89 and 90
  * (and -89, -90) show the same side at the top. */
 static void test_poles_keep_up(void **state) {
@@ -214,11 +238,17 @@ static void test_ray_box(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_default_camera),        cmocka_unit_test(test_rays),
-        cmocka_unit_test(test_project_inverts_ray),   cmocka_unit_test(test_framing),
-        cmocka_unit_test(test_zoom_and_scale),        cmocka_unit_test(test_explicit_camera_and_errors),
-        cmocka_unit_test(test_orbit),                 cmocka_unit_test(test_poles_keep_up),
-        cmocka_unit_test(test_base_frame),                 cmocka_unit_test(test_ray_box),
+        cmocka_unit_test(test_default_camera),
+        cmocka_unit_test(test_rays),
+        cmocka_unit_test(test_project_inverts_ray),
+        cmocka_unit_test(test_framing),
+        cmocka_unit_test(test_zoom_and_scale),
+        cmocka_unit_test(test_explicit_camera_and_errors),
+        cmocka_unit_test(test_orbit),
+        cmocka_unit_test(test_poles_keep_up),
+        cmocka_unit_test(test_base_frame),
+        cmocka_unit_test(test_orbit_framing),
+        cmocka_unit_test(test_ray_box),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
