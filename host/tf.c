@@ -291,12 +291,17 @@ static const tf_point tf_hot[] = {
 };
 
 /* ParaView's default diverging "Cool to Warm" (Moreland): blue, grey, red,
- * for signed data; opacity is lowest at the neutral midpoint so both tails
- * stand out. */
+ * for signed data. The two tails are the opaque part and the neutral middle
+ * is clear; the outer 5 % at each end are clear too, because unsigned data
+ * keeps its background and noise at the bottom of the range (MRI, CT air)
+ * and would otherwise fill the box with blue fog. Signed data shows shells
+ * around its extremes, whose cores (beyond 95 % of the way out) stay clear. */
 static const tf_point tf_cool_warm[] = {
-    {0.00, {0.2298, 0.2987, 0.7537, 0.40}}, {0.25, {0.5529, 0.6902, 0.9961, 0.15}},
-    {0.50, {0.8654, 0.8654, 0.8654, 0.02}}, {0.75, {0.9569, 0.6039, 0.4824, 0.15}},
-    {1.00, {0.7057, 0.0156, 0.1502, 0.40}},
+    {0.00, {0.2298, 0.2987, 0.7537, 0.00}}, {0.05, {0.2298, 0.2987, 0.7537, 0.00}},
+    {0.12, {0.3300, 0.4200, 0.8500, 0.35}}, {0.30, {0.6200, 0.7400, 0.9900, 0.08}},
+    {0.50, {0.8654, 0.8654, 0.8654, 0.00}}, {0.70, {0.9500, 0.6500, 0.5400, 0.08}},
+    {0.88, {0.8000, 0.2000, 0.2200, 0.35}}, {0.95, {0.7057, 0.0156, 0.1502, 0.00}},
+    {1.00, {0.7057, 0.0156, 0.1502, 0.00}},
 };
 
 #define TF_PRESET(n, a)                                                                            \

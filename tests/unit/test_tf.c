@@ -414,6 +414,20 @@ static void test_presets_transparent_background(void **state) {
     tf_evaluate(&g_tf, 0.45, grey);
     tf_evaluate(&g_tf, 0.7, white);
     assert_true(white[0] > grey[0] && white[3] > grey[3]);
+    /* Every preset leaves the bottom of the range (a scan's background)
+     * clear, so none fills the box with fog; cool-warm's tails still show. */
+    for (const char *const *name = tf_preset_names(); *name; name++) {
+        assert_ok(tf_preset(*name, 0, 1, &g_tf, &err), &err);
+        tf_evaluate(&g_tf, 0, c);
+        assert_near(c[3], 0, 0);
+    }
+    assert_ok(tf_preset("cool-warm", -1, 1, &g_tf, &err), &err);
+    double cold[4], mid[4], warm[4];
+    tf_evaluate(&g_tf, -0.76, cold);
+    tf_evaluate(&g_tf, 0, mid);
+    tf_evaluate(&g_tf, 0.76, warm);
+    assert_true(cold[3] >= 0.3 && warm[3] >= 0.3 && mid[3] == 0);
+    assert_true(cold[2] > cold[0] && warm[0] > warm[2]);
 }
 
 static void test_preset_errors(void **state) {
