@@ -136,11 +136,14 @@ static void ivr_share_node(ivr_run *run) {
     setenv("POCL_MAX_PTHREAD_COUNT", text, 0);
 }
 
-/* What the camera needs beyond the flags: the orbit it must frame. */
+/* What the camera needs beyond the flags: the orbit it must frame and,
+ * for anatomical volumes, the face in front with superior up. */
 static void ivr_camera_request(ivr_run *run) {
     camera_request *c = &run->opt.camera;
     c->orbit_deg = run->opt.orbit;
     c->orbit_frames = run->opt.frames;
+    memcpy(c->base_front, run->info.anterior, sizeof c->base_front);
+    memcpy(c->base_up, run->info.superior, sizeof c->base_up);
 }
 
 static int ivr_make_layout(ivr_run *run, ivr_err *err) {

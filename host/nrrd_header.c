@@ -378,7 +378,19 @@ static int header_directions(const header_ctx *ctx, ivr_volume_info *info, ivr_e
     return 0;
 }
 
+/* Which way the anatomical axes run, for spaces that name them. */
+static void header_anatomy(const Nrrd *nrrd, ivr_volume_info *info) {
+    memset(info->anterior, 0, sizeof info->anterior);
+    memset(info->superior, 0, sizeof info->superior);
+    int space = nrrd->space;
+    if (space == nrrdSpaceRightAnteriorSuperior || space == nrrdSpaceLeftAnteriorSuperior)
+        info->anterior[1] = 1, info->superior[2] = 1;
+    else if (space == nrrdSpaceLeftPosteriorSuperior)
+        info->anterior[1] = -1, info->superior[2] = 1;
+}
+
 static int header_geometry(const header_ctx *ctx, ivr_volume_info *info, ivr_err *err) {
+    header_anatomy(ctx->nrrd, info);
     if (ctx->nrrd->spaceDim == 0) {
         return header_spacings(ctx, info, err);
     }

@@ -23,6 +23,10 @@ typedef struct {
     int big_endian;               /* byte order of the data in the file */
     char data_path[IVR_PATH_LEN]; /* file that holds the raw voxels */
     long long data_offset;        /* byte offset of voxel (0,0,0) in data_path */
+    /* World directions of the anatomical axes when the NRRD `space` names
+     * them (RAS, LAS, LPS), else zero: the default camera looks at the face
+     * with superior up (docs/design.md: World space). */
+    double anterior[3], superior[3];
 } ivr_volume_info;
 
 /* An index box of voxels, half-open: lo <= idx < hi on every axis. */

@@ -477,6 +477,15 @@ static void test_space_directions(void **state) {
     read_ok(path, &info);
     assert_true(info.spacing[0] == 0.5 && info.spacing[1] == 2.0 && info.spacing[2] == 3.0);
     assert_true(info.origin[0] == 1.0 && info.origin[1] == -2.0 && info.origin[2] == 3.5);
+    /* RAS names the anatomy: anterior +y, superior +z. */
+    assert_true(info.anterior[0] == 0 && info.anterior[1] == 1 && info.anterior[2] == 0);
+    assert_true(info.superior[0] == 0 && info.superior[1] == 0 && info.superior[2] == 1);
+    write_nrrd(path, "lps.nrrd",
+               "type: uint8\ndimension: 3\nsizes: 2 2 2\nspace: left-posterior-superior\n"
+               "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n",
+               data, sizeof data);
+    read_ok(path, &info);
+    assert_true(info.anterior[1] == -1 && info.superior[2] == 1);
 
     /* A rounding-sized off-axis component is still axis-aligned. */
     write_nrrd(path, "space_noorigin.nrrd",
@@ -486,6 +495,8 @@ static void test_space_directions(void **state) {
     read_ok(path, &info);
     assert_true(fabs(info.spacing[0] - 1.25) < 1e-12 && fabs(info.spacing[1] - 0.75) < 1e-12);
     assert_true(info.origin[0] == 0.0 && info.origin[1] == 0.0 && info.origin[2] == 0.0);
+    /* A space without anatomy leaves the default camera frame. */
+    assert_true(info.anterior[1] == 0 && info.superior[2] == 0);
 }
 
 /* Interior boxes, and boxes whose rows or planes are whole (read as one run). */
