@@ -165,6 +165,8 @@ static void load_axis_taps(load_ctx *c, int a, load_taps *t) {
     }
 }
 
+#define LOAD_ALIGN 4096
+
 /* malloc that counts what it takes towards the slab (streaming) bytes. */
 static void *load_alloc_slab(load_ctx *c, size_t bytes, int *ovf) {
     if (*ovf) {
@@ -177,7 +179,10 @@ static void *load_alloc_slab(load_ctx *c, size_t bytes, int *ovf) {
 static int load_alloc(load_ctx *c, ivr_err *err) {
     int ovf = 0, tent = c->mode == LOAD_TENT;
     size_t fl = sizeof(float), hx = (size_t)c->hdims[0];
-    c->out = malloc(c->held_bytes ? c->held_bytes : 1);
+    /* Page-aligned: a CPU device renders from these bytes in place
+     * (render.h: render_create). */
+    void *out = NULL;
+    c->out = posix_memalign(&out, LOAD_ALIGN, c->held_bytes ? c->held_bytes : 1) == 0 ? out : NULL;
     if (!c->out) {
         c->failed = 1;
         return ivr_fail(err, "%s: out of memory for %zu bytes of held voxels", c->info->data_path,

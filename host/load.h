@@ -61,8 +61,8 @@ void load_before_mpi_init(void);
 
 /* Collective over comm (every rank calls it, with its own member): loads the
  * member's held lattice points, x fastest, member->held_dims, in
- * voxel_memory_type(info->type), into a malloc'ed *voxels_out the caller
- * frees. stats may be NULL. On failure returns -1 with *voxels_out NULL and
+ * voxel_memory_type(info->type), into a page-aligned *voxels_out the caller
+ * frees with free(). stats may be NULL. On failure returns -1 with *voxels_out NULL and
  * err naming the file (cannot open, truncated, out of memory); every rank
  * returns, but not every rank need fail (a read past the end fails only the
  * ranks that read there): agree with an MPI_Allreduce afterwards. */

@@ -252,6 +252,10 @@ static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
     if (render_create(&run->dev, &run->rbrick, &run->render, &times, err) ||
         render_set_tf(run->render, &run->table, &times, err))
         return -1;
+    if (!render_uses_host_voxels(run->render)) { /* the device has its copy */
+        free(run->voxels);
+        run->voxels = NULL;
+    }
     run->stats.seconds[STAGE_UPLOAD] = times.upload;
     return 0;
 }

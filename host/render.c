@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <pthread.h>
 #include <time.h>
 
 struct render_context {
@@ -13,6 +14,7 @@ struct render_context {
     cl_kernel kernel; /* the ray caster */
     cl_kernel slices; /* the slice renderer */
     int packet;       /* kernel is raycast (4x4 tiles of rays per work item), else raycast_scalar */
+    int in_place;     /* the volume buffer uses the caller's voxels (CPU devices) */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
     int occ_dims[3], blocks;
@@ -37,42 +39,138 @@ static const char *render_voxel_cl_type(ivr_voxel_type type) {
     return type == IVR_U8 ? "uchar" : type == IVR_U16 ? "ushort" : "float";
 }
 
-static float render_voxel(const render_brick *b, size_t index) {
-    switch (b->type) {
-    case IVR_U8:
-        return ((const uint8_t *)b->data)[index];
-    case IVR_U16:
-        return ((const uint16_t *)b->data)[index];
-    default:
-        return ((const float *)b->data)[index];
+/* Voxels row (y, z) of the brick as float. */
+static void render_row(const render_brick *b, int y, int z, float *out) {
+    size_t first = ((size_t)z * b->dims[1] + y) * b->dims[0];
+    int n = b->dims[0];
+    if (b->type == IVR_U8) {
+        const uint8_t *v = (const uint8_t *)b->data + first;
+        for (int x = 0; x < n; x++)
+            out[x] = v[x];
+    } else if (b->type == IVR_U16) {
+        const uint16_t *v = (const uint16_t *)b->data + first;
+        for (int x = 0; x < n; x++)
+            out[x] = v[x];
+    } else {
+        memcpy(out, (const float *)b->data + first, sizeof(float) * (size_t)n);
     }
 }
 
-/* Min and max of the voxels each block's cells touch (its far face included,
- * since trilinear interpolation reads it). */
-static void render_block_ranges(render_context *ctx) {
-    const render_brick *b = &ctx->brick;
-    const int *n = b->dims, *od = ctx->occ_dims;
-    for (int i = 0; i < ctx->blocks; i++) {
-        ctx->block_min[i] = FLT_MAX;
-        ctx->block_max[i] = -FLT_MAX;
-    }
-    for (int z = 0; z < n[2]; z++)
-        for (int y = 0; y < n[1]; y++)
-            for (int x = 0; x < n[0]; x++) {
-                float v = render_voxel(b, ((size_t)z * n[1] + y) * n[0] + x);
-                /* A voxel on a block face belongs to the blocks on both sides. */
-                int bx0 = x > 0 && x % RENDER_BLOCK == 0 ? x / RENDER_BLOCK - 1 : x / RENDER_BLOCK;
-                int by0 = y > 0 && y % RENDER_BLOCK == 0 ? y / RENDER_BLOCK - 1 : y / RENDER_BLOCK;
-                int bz0 = z > 0 && z % RENDER_BLOCK == 0 ? z / RENDER_BLOCK - 1 : z / RENDER_BLOCK;
-                for (int bz = bz0; bz <= z / RENDER_BLOCK && bz < od[2]; bz++)
-                    for (int by = by0; by <= y / RENDER_BLOCK && by < od[1]; by++)
-                        for (int bx = bx0; bx <= x / RENDER_BLOCK && bx < od[0]; bx++) {
-                            size_t i = ((size_t)bz * od[1] + by) * od[0] + bx;
-                            ctx->block_min[i] = fminf(ctx->block_min[i], v);
-                            ctx->block_max[i] = fmaxf(ctx->block_max[i], v);
-                        }
+/* Plain comparisons compile to min/max instructions (fminf's NaN rules
+ * keep the compiler from using them) and, as fminf did, ignore a NaN voxel
+ * (always the second operand here). */
+static inline float render_min(float a, float b) {
+    return b < a ? b : a;
+}
+static inline float render_max(float a, float b) {
+    return b > a ? b : a;
+}
+
+/* The host threads this rank may use: its PoCL share (the driver sets
+ * POCL_MAX_PTHREAD_COUNT from the node's cores and ranks), else 1. */
+static int render_threads(void) {
+    const char *text = getenv("POCL_MAX_PTHREAD_COUNT");
+    int n = text ? atoi(text) : 1;
+    return n > 0 ? n : 1;
+}
+
+/* Block bk along an axis of n voxels covers voxels bk*B .. bk*B + B (its far
+ * face included, since trilinear interpolation reads it), clipped. */
+static int render_block_last(int bk, int n) {
+    int last = (bk + 1) * RENDER_BLOCK;
+    return last < n ? last : n - 1;
+}
+
+void render_block_grid(const int dims[3], int occ_dims[3]) {
+    for (int a = 0; a < 3; a++)
+        occ_dims[a] = dims[a] > 1 ? (dims[a] - 2) / RENDER_BLOCK + 1 : 1;
+}
+
+/* One thread's share of the block ranges: the block planes bz0 .. bz1 - 1. */
+typedef struct {
+    const render_brick *b;
+    int occ[3], bz0, bz1;
+    float *block_min, *block_max;
+    int failed;
+} render_ranges_job;
+
+/* Min and max of the voxels each block's cells touch, separably: per row the
+ * x-runs of each block, then per plane the rows of each block, then the
+ * planes of each block. A face plane shared by two block planes is folded
+ * into both. */
+static void *render_ranges_run(void *arg) {
+    render_ranges_job *j = arg;
+    const int *n = j->b->dims, *od = j->occ;
+    size_t plane_blocks = (size_t)od[0] * od[1];
+    float *row = malloc(sizeof(float) * (size_t)n[0]);
+    float *rmin = malloc(sizeof(float) * (size_t)n[1] * od[0]); /* per row and x-block */
+    float *rmax = malloc(sizeof(float) * (size_t)n[1] * od[0]);
+    float *pmin = malloc(sizeof(float) * plane_blocks); /* per (x, y)-block of one plane */
+    float *pmax = malloc(sizeof(float) * plane_blocks);
+    j->failed = !(row && rmin && rmax && pmin && pmax);
+    for (size_t i = (size_t)j->bz0 * plane_blocks; i < (size_t)j->bz1 * plane_blocks; i++)
+        j->block_min[i] = FLT_MAX, j->block_max[i] = -FLT_MAX;
+    int z_end = j->bz1 > j->bz0 ? render_block_last(j->bz1 - 1, n[2]) : -1;
+    for (int z = j->bz0 * RENDER_BLOCK; !j->failed && z <= z_end; z++) {
+        for (int y = 0; y < n[1]; y++) {
+            render_row(j->b, y, z, row);
+            for (int bx = 0; bx < od[0]; bx++) {
+                float lo = FLT_MAX, hi = -FLT_MAX;
+                for (int x = bx * RENDER_BLOCK; x <= render_block_last(bx, n[0]); x++)
+                    lo = render_min(lo, row[x]), hi = render_max(hi, row[x]);
+                rmin[(size_t)y * od[0] + bx] = lo, rmax[(size_t)y * od[0] + bx] = hi;
             }
+        }
+        for (int by = 0; by < od[1]; by++)
+            for (int bx = 0; bx < od[0]; bx++) {
+                float lo = FLT_MAX, hi = -FLT_MAX;
+                for (int y = by * RENDER_BLOCK; y <= render_block_last(by, n[1]); y++)
+                    lo = render_min(lo, rmin[(size_t)y * od[0] + bx]),
+                    hi = render_max(hi, rmax[(size_t)y * od[0] + bx]);
+                pmin[(size_t)by * od[0] + bx] = lo, pmax[(size_t)by * od[0] + bx] = hi;
+            }
+        /* Plane z belongs to block plane z / B, and to the one below on a face. */
+        int bz1 = z / RENDER_BLOCK < od[2] ? z / RENDER_BLOCK : od[2] - 1;
+        int bz0 = z > 0 && z % RENDER_BLOCK == 0 ? z / RENDER_BLOCK - 1 : bz1;
+        for (int bz = bz0 > j->bz0 ? bz0 : j->bz0; bz <= bz1 && bz < j->bz1; bz++) {
+            float *bmin = j->block_min + (size_t)bz * plane_blocks;
+            float *bmax = j->block_max + (size_t)bz * plane_blocks;
+            for (size_t i = 0; i < plane_blocks; i++)
+                bmin[i] = render_min(bmin[i], pmin[i]), bmax[i] = render_max(bmax[i], pmax[i]);
+        }
+    }
+    free(row), free(rmin), free(rmax), free(pmin), free(pmax);
+    return NULL;
+}
+
+int render_block_ranges(const render_brick *b, int threads, float *block_min, float *block_max) {
+    int occ[3];
+    render_block_grid(b->dims, occ);
+    threads = threads < 1 ? 1 : threads > occ[2] ? occ[2] : threads > 64 ? 64 : threads;
+    render_ranges_job jobs[64];
+    pthread_t ids[64];
+    int started[64] = {0};
+    for (int t = 0; t < threads; t++) {
+        jobs[t] = (render_ranges_job){b,
+                                      {occ[0], occ[1], occ[2]},
+                                      occ[2] * t / threads,
+                                      occ[2] * (t + 1) / threads,
+                                      block_min,
+                                      block_max,
+                                      0};
+        started[t] = t > 0 && pthread_create(&ids[t], NULL, render_ranges_run, &jobs[t]) == 0;
+    }
+    /* This thread takes job 0, and any job whose thread did not start. */
+    for (int t = 0; t < threads; t++)
+        if (!started[t])
+            render_ranges_run(&jobs[t]);
+    int failed = 0;
+    for (int t = 0; t < threads; t++) {
+        if (started[t])
+            pthread_join(ids[t], NULL);
+        failed |= jobs[t].failed;
+    }
+    return failed ? -1 : 0;
 }
 
 void render_classify(const float *block_min, const float *block_max, int blocks,
@@ -141,11 +239,8 @@ int render_create(ivr_device *dev, const render_brick *brick, render_context **o
     double t = render_now();
     if (render_build(ctx, err))
         goto fail;
-    ctx->blocks = 1;
-    for (int a = 0; a < 3; a++) {
-        ctx->occ_dims[a] = brick->dims[a] > 1 ? (brick->dims[a] - 2) / RENDER_BLOCK + 1 : 1;
-        ctx->blocks *= ctx->occ_dims[a];
-    }
+    render_block_grid(brick->dims, ctx->occ_dims);
+    ctx->blocks = ctx->occ_dims[0] * ctx->occ_dims[1] * ctx->occ_dims[2];
     ctx->block_min = malloc(sizeof(float) * (size_t)ctx->blocks);
     ctx->block_max = malloc(sizeof(float) * (size_t)ctx->blocks);
     ctx->occ_host = malloc((size_t)ctx->blocks);
@@ -153,11 +248,17 @@ int render_create(ivr_device *dev, const render_brick *brick, render_context **o
         ivr_fail(err, "render: out of memory for the empty-space grid");
         goto fail;
     }
-    render_block_ranges(ctx);
+    if (render_block_ranges(brick, render_threads(), ctx->block_min, ctx->block_max)) {
+        ivr_fail(err, "render: out of memory for the empty-space grid");
+        goto fail;
+    }
     size_t voxels = (size_t)brick->dims[0] * brick->dims[1] * brick->dims[2];
-    ctx->volume = render_buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                                voxels * voxel_type_size(brick->type), (void *)brick->data,
-                                "clCreateBuffer(volume)", err);
+    /* A CPU device reads the host's bytes in place: no second copy of the
+     * volume (memory per rank stays at S/N) and no upload time. */
+    ctx->in_place = (dev->type & CL_DEVICE_TYPE_CPU) != 0;
+    ctx->volume = render_buffer(
+        ctx, CL_MEM_READ_ONLY | (ctx->in_place ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR),
+        voxels * voxel_type_size(brick->type), (void *)brick->data, "clCreateBuffer(volume)", err);
     if (!ctx->volume)
         goto fail;
     ctx->occupancy = render_buffer(ctx, CL_MEM_READ_ONLY, (size_t)ctx->blocks, NULL,
@@ -171,6 +272,10 @@ int render_create(ivr_device *dev, const render_brick *brick, render_context **o
 fail:
     render_destroy(ctx);
     return -1;
+}
+
+int render_uses_host_voxels(const render_context *ctx) {
+    return ctx->in_place;
 }
 
 void render_destroy(render_context *ctx) {

@@ -15,13 +15,13 @@
 
 /* A brick as the kernel sees it: a lattice of held points. */
 typedef struct {
-    int dims[3];          /* lattice points held */
-    double origin[3];     /* world position of held point (0,0,0) */
-    double spacing[3];    /* world distance between held points */
-    double box_lo[3];     /* world box in which this brick takes samples */
+    int dims[3];       /* lattice points held */
+    double origin[3];  /* world position of held point (0,0,0) */
+    double spacing[3]; /* world distance between held points */
+    double box_lo[3];  /* world box in which this brick takes samples */
     double box_hi[3];
-    ivr_voxel_type type;  /* memory type: IVR_U8, IVR_U16 or IVR_F32 */
-    const void *data;     /* dims[0]*dims[1]*dims[2] voxels, x fastest */
+    ivr_voxel_type type; /* memory type: IVR_U8, IVR_U16 or IVR_F32 */
+    const void *data;    /* dims[0]*dims[1]*dims[2] voxels, x fastest */
 } render_brick;
 
 /* Which pixels a call renders: compact pixel (u, v) is screen pixel
@@ -38,12 +38,12 @@ typedef struct {
 enum { RENDER_RAYCAST = 0, RENDER_SLICES = 1 };
 
 typedef struct {
-    double step;         /* world distance between samples */
-    double ert;          /* early termination threshold, 1 = off */
+    double step; /* world distance between samples */
+    double ert;  /* early termination threshold, 1 = off */
     int shade;
     double ambient, diffuse, specular, specular_power;
-    int skip_empty;      /* empty-space skipping (never changes the image) */
-    int renderer;        /* RENDER_RAYCAST or RENDER_SLICES (which ignores shading, ert, skipping) */
+    int skip_empty; /* empty-space skipping (never changes the image) */
+    int renderer;   /* RENDER_RAYCAST or RENDER_SLICES (which ignores shading, ert, skipping) */
 } render_settings;
 
 typedef struct {
@@ -56,7 +56,10 @@ typedef struct {
 typedef struct render_context render_context;
 
 /* Builds the kernel for the brick's type and uploads the brick and its
- * min/max grid (once). */
+ * min/max grid (once). On a CPU device the volume buffer uses brick->data
+ * in place (CL_MEM_USE_HOST_PTR): it must stay allocated and unchanged until
+ * render_destroy. On other devices it is copied, and the caller may free
+ * brick->data once this returns (render_uses_host_voxels says which). */
 int render_create(ivr_device *dev, const render_brick *brick, render_context **ctx,
                   render_times *times, ivr_err *err);
 void render_destroy(render_context *ctx);
@@ -64,9 +67,22 @@ void render_destroy(render_context *ctx);
 /* Uploads the (opacity-corrected) table and re-classifies empty space. */
 int render_set_tf(render_context *ctx, const tf_table *table, render_times *times, ivr_err *err);
 
+int render_uses_host_voxels(const render_context *ctx);
+
 /* Renders into rgba (compact_w*compact_h*4 floats, owned by the caller). */
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *pixels,
                  const render_settings *settings, float *rgba, render_times *times, ivr_err *err);
+
+/* The empty-space grid of a brick of dims voxels: blocks of RENDER_BLOCK
+ * cells per side, the last one per axis possibly smaller. */
+void render_block_grid(const int dims[3], int occ_dims[3]);
+
+/* The min and max of the voxels each block's cells touch (its far faces
+ * included, since trilinear interpolation reads them), x-block fastest;
+ * NaN voxels are ignored and a block of only NaN keeps FLT_MAX / -FLT_MAX.
+ * Separable passes over threads host threads. Exposed for tests; -1 when
+ * out of memory. */
+int render_block_ranges(const render_brick *brick, int threads, float *block_min, float *block_max);
 
 /* The blocks whose voxels' value range maps to zero opacity in the table:
  * exposed for tests. occupancy gets one byte per block, 1 = must sample. */

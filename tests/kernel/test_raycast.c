@@ -1,6 +1,7 @@
 /* Kernel tests: the ray caster and its helpers run on the OpenCL device
  * (PoCL here) and are compared with the C reference of the same arithmetic
  * (tests/kernel/reference.c). Tolerances are stated per test. */
+#include <float.h>
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -133,7 +134,9 @@ static void probe(const render_brick *b, const float *points, int n, float *valu
     cl_program prog;
     char opts[64];
     snprintf(opts, sizeof opts, "-DVOXEL=%s",
-             b->type == IVR_U8 ? "uchar" : b->type == IVR_U16 ? "ushort" : "float");
+             b->type == IVR_U8    ? "uchar"
+             : b->type == IVR_U16 ? "ushort"
+                                  : "float");
     const char *src[] = {"common.cl", "probe.cl"};
     if (device_build(&dev, src, 2, opts, &prog, &err))
         fail_msg("%s", err.msg);
@@ -146,8 +149,8 @@ static void probe(const render_brick *b, const float *points, int n, float *valu
     cl_mem out = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, 4 * (size_t)n, NULL, &st);
     cl_mem gout = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, 16 * (size_t)n, NULL, &st);
     cl_int4 dims = {{b->dims[0], b->dims[1], b->dims[2], 1}};
-    cl_float4 inv = {{(float)(1 / b->spacing[0]), (float)(1 / b->spacing[1]),
-                      (float)(1 / b->spacing[2]), 0}};
+    cl_float4 inv = {
+        {(float)(1 / b->spacing[0]), (float)(1 / b->spacing[1]), (float)(1 / b->spacing[2]), 0}};
     cl_kernel kt = clCreateKernel(prog, "probe_trilinear", &st);
     cl_kernel kg = clCreateKernel(prog, "probe_gradient", &st);
     clSetKernelArg(kt, 0, sizeof vol, &vol);
@@ -160,8 +163,10 @@ static void probe(const render_brick *b, const float *points, int n, float *valu
     clSetKernelArg(kg, 3, sizeof pts, &pts);
     clSetKernelArg(kg, 4, sizeof gout, &gout);
     size_t global = (size_t)n;
-    assert_int_equal(clEnqueueNDRangeKernel(dev.queue, kt, 1, NULL, &global, NULL, 0, NULL, NULL), 0);
-    assert_int_equal(clEnqueueNDRangeKernel(dev.queue, kg, 1, NULL, &global, NULL, 0, NULL, NULL), 0);
+    assert_int_equal(clEnqueueNDRangeKernel(dev.queue, kt, 1, NULL, &global, NULL, 0, NULL, NULL),
+                     0);
+    assert_int_equal(clEnqueueNDRangeKernel(dev.queue, kg, 1, NULL, &global, NULL, 0, NULL, NULL),
+                     0);
     clEnqueueReadBuffer(dev.queue, out, CL_TRUE, 0, 4 * (size_t)n, values, 0, NULL, NULL);
     clEnqueueReadBuffer(dev.queue, gout, CL_TRUE, 0, 16 * (size_t)n, grads, 0, NULL, NULL);
     clReleaseKernel(kt);
@@ -187,7 +192,7 @@ static void test_trilinear_and_gradient(void **state) {
         points[4 * i + 2] = -1.5f + (NZ + 2.0f) * (float)((i * 23) % N) / N;
         points[4 * i + 3] = 0;
     }
-    points[0] = 3, points[1] = 4, points[2] = 5;     /* a voxel centre */
+    points[0] = 3, points[1] = 4, points[2] = 5;                /* a voxel centre */
     points[4] = NX - 1, points[5] = NY - 1, points[6] = NZ - 1; /* last voxel */
     for (int t = 0; t < 3; t++) {
         int dims[3] = {NX, NY, NZ};
@@ -215,8 +220,8 @@ static void test_trilinear_and_gradient(void **state) {
                 lin[i] = 2.0f * x + 3.0f * y + 5.0f * z;
     render_brick b = whole_brick(IVR_F32, lin);
     (void)dims;
-    float inside[4 * 4] = {1.25f, 2.5f, 3.75f, 0, 10.1f, 20.2f, 7.3f, 0, 0.5f, 0.5f, 0.5f, 0,
-                           39.9f, 31.1f, 27.6f, 0};
+    float inside[4 * 4] = {1.25f, 2.5f, 3.75f, 0, 10.1f, 20.2f, 7.3f,  0,
+                           0.5f,  0.5f, 0.5f,  0, 39.9f, 31.1f, 27.6f, 0};
     probe(&b, inside, 4, values, grads);
     for (int i = 0; i < 4; i++) {
         float *q = inside + 4 * i;
@@ -336,6 +341,64 @@ static void test_skipping_is_exact(void **state) {
     free(data);
 }
 
+/* The block ranges by definition: every voxel folded into each block whose
+ * cells it touches (the per-voxel loop the renderer once ran). */
+static void naive_block_ranges(const render_brick *b, const int od[3], float *lo, float *hi) {
+    const int *n = b->dims;
+    for (int i = 0; i < od[0] * od[1] * od[2]; i++)
+        lo[i] = FLT_MAX, hi[i] = -FLT_MAX;
+    for (int z = 0; z < n[2]; z++)
+        for (int y = 0; y < n[1]; y++)
+            for (int x = 0; x < n[0]; x++) {
+                size_t idx = ((size_t)z * n[1] + y) * n[0] + x;
+                float v = b->type == IVR_U8    ? ((const uint8_t *)b->data)[idx]
+                          : b->type == IVR_U16 ? ((const uint16_t *)b->data)[idx]
+                                               : ((const float *)b->data)[idx];
+                int p[3] = {x, y, z}, k0[3], k1[3];
+                for (int a = 0; a < 3; a++) {
+                    k1[a] = p[a] / RENDER_BLOCK < od[a] ? p[a] / RENDER_BLOCK : od[a] - 1;
+                    k0[a] = p[a] > 0 && p[a] % RENDER_BLOCK == 0 ? p[a] / RENDER_BLOCK - 1 : k1[a];
+                }
+                for (int bz = k0[2]; bz <= k1[2]; bz++)
+                    for (int by = k0[1]; by <= k1[1]; by++)
+                        for (int bx = k0[0]; bx <= k1[0]; bx++) {
+                            size_t i = ((size_t)bz * od[1] + by) * od[0] + bx;
+                            lo[i] = fminf(lo[i], v), hi[i] = fmaxf(hi[i], v);
+                        }
+            }
+}
+
+/* The separable, threaded block ranges equal the definition exactly, for
+ * every voxel type, odd sizes (partial last blocks), NaN voxels and any
+ * thread count, so empty-space skipping is unchanged by them. */
+static void test_block_ranges_exact(void **state) {
+    (void)state;
+    const int sizes[][3] = {{NX, NY, NZ}, {2, 9, 17}, {8, 8, 8}, {18, 2, 33}};
+    const ivr_voxel_type types[] = {IVR_U8, IVR_U16, IVR_F32};
+    for (size_t k = 0; k < sizeof sizes / sizeof sizes[0]; k++)
+        for (size_t t = 0; t < 3; t++) {
+            void *data = make_voxels(types[t], sizes[k]);
+            size_t n = (size_t)sizes[k][0] * sizes[k][1] * sizes[k][2];
+            if (types[t] == IVR_F32)
+                for (size_t i = 0; i < n; i += 7)
+                    ((float *)data)[i] = i % 2 ? NAN : -(float)i;
+            render_brick b = whole_brick(types[t], data);
+            memcpy(b.dims, sizes[k], sizeof b.dims);
+            int od[3];
+            render_block_grid(b.dims, od);
+            size_t blocks = (size_t)od[0] * od[1] * od[2];
+            float *lo = malloc(4 * blocks), *hi = malloc(4 * blocks);
+            float *want_lo = malloc(4 * blocks), *want_hi = malloc(4 * blocks);
+            naive_block_ranges(&b, od, want_lo, want_hi);
+            for (int threads = 1; threads <= 5; threads += 2) {
+                assert_int_equal(render_block_ranges(&b, threads, lo, hi), 0);
+                assert_memory_equal(lo, want_lo, 4 * blocks);
+                assert_memory_equal(hi, want_hi, 4 * blocks);
+            }
+            free(lo), free(hi), free(want_lo), free(want_hi), free(data);
+        }
+}
+
 /* Two bricks that share the voxel plane x = 17 take together exactly the
  * samples of the whole, and front over back composites to the whole image. */
 static void test_adjacent_bricks(void **state) {
@@ -429,6 +492,7 @@ int main(void) {
         cmocka_unit_test(test_trilinear_and_gradient), cmocka_unit_test(test_constant_volume),
         cmocka_unit_test(test_matches_reference),      cmocka_unit_test(test_skipping_is_exact),
         cmocka_unit_test(test_adjacent_bricks),        cmocka_unit_test(test_pixel_lattice),
+        cmocka_unit_test(test_block_ranges_exact),
     };
     return cmocka_run_group_tests(tests, setup_device, teardown_device);
 }
