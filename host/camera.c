@@ -37,9 +37,24 @@ static void v_rotate(double v[3], const double k[3], double radians) {
     memcpy(v, r, sizeof r);
 }
 
-/* Orthonormal frame from a view direction and an approximate up vector; an
- * up vector parallel to the view falls back to +z, then +y, so that the
- * poles of --view still give a camera. */
+/* An explicit --up must have a component across the view: the frame's up is
+ * that component, so one along the view leaves nothing to keep. */
+static int camera_check_up(const ivr_camera *cam, const double up[3], ivr_err *err) {
+    double across[3], length = sqrt(v_dot(up, up));
+    v_cross(cam->forward, up, across);
+    if (length > 0 && v_normalize(across) > 1e-9 * length)
+        return 0;
+    if (length == 0)
+        return ivr_fail(err, "--up %g,%g,%g is not a direction", up[0], up[1], up[2]);
+    return ivr_fail(err,
+                    "--up %g,%g,%g is along the view direction (%.3g,%.3g,%.3g): give an up "
+                    "vector across it",
+                    up[0], up[1], up[2], cam->forward[0], cam->forward[1], cam->forward[2]);
+}
+
+/* Orthonormal frame from a view direction and an approximate up vector; the
+ * default up parallel to the view falls back to +z, then +y, so that the
+ * poles of --view still give a camera (an explicit --up was checked). */
 static int camera_frame(ivr_camera *cam, const double up_hint[3], ivr_err *err) {
     double fallbacks[3][3] = {{up_hint[0], up_hint[1], up_hint[2]}, {0, 0, 1}, {0, 1, 0}};
     for (int f = 0; f < 3; f++) {
@@ -84,7 +99,8 @@ int camera_setup(const camera_request *req, const double lo[3], const double hi[
     if (req->has_eye) {
         memcpy(cam->eye, req->eye, sizeof cam->eye);
     } else {
-        double az = req->has_view ? req->azimuth * DEG : 0, el = req->has_view ? req->elevation * DEG : 0;
+        double az = req->has_view ? req->azimuth * DEG : 0,
+               el = req->has_view ? req->elevation * DEG : 0;
         double dir[3] = {cos(el) * sin(az), sin(el), cos(el) * cos(az)};
         for (int i = 0; i < 3; i++)
             cam->eye[i] = center[i] + distance * dir[i];
@@ -92,7 +108,7 @@ int camera_setup(const camera_request *req, const double lo[3], const double hi[
     v_sub(center, cam->eye, cam->forward);
     if (v_normalize(cam->forward) < 1e-12)
         return ivr_fail(err, "camera: --eye equals --center");
-    if (camera_frame(cam, up, err) < 0)
+    if ((req->has_up && camera_check_up(cam, up, err)) || camera_frame(cam, up, err) < 0)
         return -1;
 
     if (req->perspective) {

@@ -1,9 +1,24 @@
+/* The command line: one table of flags (option_table) drives both parsing and
+ * --help, so the two cannot disagree. Each entry names its parser and the
+ * field and bounds it fills; the checks after parsing refuse combinations
+ * that would otherwise be ignored silently. */
 #include "options.h"
 
 #include <errno.h>
+#include <fcntl.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include "tf.h"
+
+/* An --args file is a few lines of flags; anything larger is the wrong file. */
+#define OPTIONS_ARGS_MAX_BYTES 65536
+#define OPTIONS_HELP_COLUMN 28
 
 void options_defaults(ivr_options *opt) {
     memset(opt, 0, sizeof *opt);
@@ -25,6 +40,34 @@ void options_defaults(ivr_options *opt) {
     opt->use_bbox = 1;
     opt->frames = 1;
 }
+
+/* ---- memory the strings of the options may point into ---- */
+
+typedef struct options_block {
+    struct options_block *next;
+    char bytes[];
+} options_block;
+
+static void *options_keep(ivr_options *o, size_t size, ivr_err *err) {
+    options_block *b = malloc(sizeof *b + size);
+    if (!b) {
+        ivr_fail(err, "out of memory for the options");
+        return NULL;
+    }
+    b->next = o->owned;
+    o->owned = b;
+    return b->bytes;
+}
+
+void options_free(ivr_options *opt) {
+    for (options_block *b = opt->owned, *next; b; b = next) {
+        next = b->next;
+        free(b);
+    }
+    opt->owned = NULL;
+}
+
+/* ---- value parsers (the messages are part of the interface: tests) ---- */
 
 static int parse_double(const char *flag, const char *text, double *out, ivr_err *err) {
     char *end;
@@ -65,22 +108,112 @@ static int parse_list(const char *flag, const char *text, double *out, int count
     return 0;
 }
 
-/* BYTES with an optional K, M, G or T suffix (powers of 1024). */
-static int parse_bytes(const char *flag, const char *text, double *out, ivr_err *err) {
-    char *end;
-    errno = 0;
-    double v = strtod(text, &end);
-    const char *units = "KMGT";
-    const char *u = *end ? strchr(units, *end) : NULL;
-    if (end == text || errno || !isfinite(v) || v <= 0 || (*end && (!u || end[1])))
-        return ivr_fail(err, "%s: '%s' is not a positive size (e.g. 512M, 4G)", flag, text);
-    for (const char *k = units; u && k <= u; k++)
-        v *= 1024;
-    *out = v;
+static int check_range(const char *flag, double v, double lo, double hi, int lo_open,
+                       ivr_err *err) {
+    if (v < lo || v > hi || (lo_open && v == lo))
+        return ivr_fail(err, "%s: %g is outside %s%g, %g]", flag, v, lo_open ? "(" : "[", lo, hi);
     return 0;
 }
 
-static int parse_size(const char *text, int *w, int *h, ivr_err *err) {
+/* ---- the table ---- */
+
+typedef struct option_spec option_spec;
+
+/* What a parser may need besides the value: the options, the table entries
+ * seen so far (for the checks after parsing) and the --args file the value
+ * came from (NULL: argv). */
+typedef struct {
+    ivr_options *opt;
+    unsigned char *seen;
+    const char *args_file;
+} parse_ctx;
+
+/* Parses `value` of the flag spelt `flag` (as the user typed it). */
+typedef int (*option_parser)(const option_spec *s, const char *flag, const char *value,
+                             parse_ctx *ctx, ivr_err *err);
+
+struct option_spec {
+    options_flag flag;
+    option_parser parse;
+    size_t field;         /* offsetof(ivr_options, ...) of the value */
+    double lo, hi;        /* bounds of a number (lo < hi), or none (lo == hi) */
+    int lo_open;          /* lo itself is outside */
+    int count;            /* numbers of a list */
+    const char *words[2]; /* a switch's two words ... */
+    int values[2];        /* ... and the values they set; a plain flag sets values[0] */
+    size_t mark;          /* an int field set to mark_value once parsed; 0: none */
+    int mark_value;
+    int show_default; /* --help appends the default of the number (list) */
+    int input_path;   /* a file path that an --args file's folder resolves */
+    void (*help_tail)(FILE *out);
+};
+
+/* Offset 0 is the volume, a string, so 0 is free to mean "no mark". */
+_Static_assert(offsetof(ivr_options, volume) == 0, "mark 0 means none");
+
+#define FIELD(o, s, type) ((type *)((char *)(o) + (s)->field))
+
+static int mark_parsed(const option_spec *s, ivr_options *o) {
+    if (s->mark)
+        *(int *)((char *)o + s->mark) = s->mark_value;
+    return 0;
+}
+
+static int opt_plain(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                     ivr_err *err) {
+    (void)flag, (void)value, (void)err;
+    *FIELD(ctx->opt, s, int) = s->values[0];
+    return 0;
+}
+
+static int opt_string(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                      ivr_err *err) {
+    (void)flag, (void)err;
+    *FIELD(ctx->opt, s, const char *) = value;
+    return 0;
+}
+
+static int opt_double(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                      ivr_err *err) {
+    double *v = FIELD(ctx->opt, s, double);
+    if (parse_double(flag, value, v, err) ||
+        (s->lo < s->hi && check_range(flag, *v, s->lo, s->hi, s->lo_open, err)))
+        return -1;
+    return mark_parsed(s, ctx->opt);
+}
+
+static int opt_int(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                   ivr_err *err) {
+    int *v = FIELD(ctx->opt, s, int);
+    if (parse_int(flag, value, v, err) || check_range(flag, *v, s->lo, s->hi, s->lo_open, err))
+        return -1;
+    return 0;
+}
+
+static int opt_list(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                    ivr_err *err) {
+    double *v = FIELD(ctx->opt, s, double);
+    if (parse_list(flag, value, v, s->count, err))
+        return -1;
+    for (int i = 0; i < s->count && s->lo < s->hi; i++)
+        if (check_range(flag, v[i], s->lo, s->hi, s->lo_open, err))
+            return -1;
+    return mark_parsed(s, ctx->opt);
+}
+
+static int opt_switch(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                      ivr_err *err) {
+    for (int i = 0; i < 2; i++)
+        if (strcmp(value, s->words[i]) == 0) {
+            *FIELD(ctx->opt, s, int) = s->values[i];
+            return 0;
+        }
+    return ivr_fail(err, "%s: '%s' is neither %s nor %s", flag, value, s->words[0], s->words[1]);
+}
+
+static int opt_size(const option_spec *s, const char *flag, const char *text, parse_ctx *ctx,
+                    ivr_err *err) {
+    (void)s, (void)flag;
     char *end;
     long a = strtol(text, &end, 10);
     if (end == text || (*end != 'x' && *end != 'X'))
@@ -91,186 +224,568 @@ static int parse_size(const char *text, int *w, int *h, ivr_err *err) {
         return ivr_fail(err, "--size: '%s' is not WIDTHxHEIGHT", text);
     if (a < 1 || b < 1 || a > 32768 || b > 32768)
         return ivr_fail(err, "--size: %s is outside 1x1 .. 32768x32768", text);
-    *w = (int)a;
-    *h = (int)b;
+    ctx->opt->width = (int)a;
+    ctx->opt->height = (int)b;
     return 0;
 }
 
-static int parse_switch(const char *flag, const char *text, const char *on, const char *off,
-                        int *out, ivr_err *err) {
-    if (strcmp(text, on) == 0)
-        *out = 1;
-    else if (strcmp(text, off) == 0)
-        *out = 0;
-    else
-        return ivr_fail(err, "%s: '%s' is neither %s nor %s", flag, text, on, off);
+static int opt_view(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                    ivr_err *err) {
+    (void)s;
+    camera_request *c = &ctx->opt->camera;
+    double ae[2];
+    if (parse_list(flag, value, ae, 2, err))
+        return -1;
+    c->azimuth = ae[0], c->elevation = ae[1], c->has_view = 1;
     return 0;
 }
 
-static int check_range(const char *flag, double v, double lo, double hi, int lo_open,
-                       ivr_err *err) {
-    if (v < lo || v > hi || (lo_open && v == lo))
-        return ivr_fail(err, "%s: %g is outside %s%g, %g]", flag, v, lo_open ? "(" : "[", lo, hi);
+static int opt_range(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                     ivr_err *err) {
+    (void)s, (void)flag;
+    return range_parse(value, &ctx->opt->range, err);
+}
+
+/* BYTES with an optional K, M, G or T suffix (powers of 1024). */
+static int opt_bytes(const option_spec *s, const char *flag, const char *text, parse_ctx *ctx,
+                     ivr_err *err) {
+    char *end;
+    errno = 0;
+    double v = strtod(text, &end);
+    const char *units = "KMGT";
+    const char *u = *end ? strchr(units, *end) : NULL;
+    if (end == text || errno || !isfinite(v) || v <= 0 || (*end && (!u || end[1])))
+        return ivr_fail(err, "%s: '%s' is not a positive size (e.g. 512M, 4G)", flag, text);
+    for (const char *k = units; u && k <= u; k++)
+        v *= 1024;
+    *FIELD(ctx->opt, s, double) = v;
     return 0;
 }
 
-/* Flags that take a value; the value is argv[i + 1]. */
-static int parse_valued(const char *f, const char *v, ivr_options *o, ivr_err *err) {
-    camera_request *c = &o->camera;
-    int rc = 0;
-    if (!strcmp(f, "-o") || !strcmp(f, "--output"))
-        o->output = v;
-    else if (!strcmp(f, "--tf"))
-        o->tf = v;
-    else if (!strcmp(f, "--range"))
-        rc = range_parse(v, &o->range, err);
-    else if (!strcmp(f, "--device"))
-        o->device = v;
-    else if (!strcmp(f, "--stats"))
-        o->stats = v;
-    else if (!strcmp(f, "--size"))
-        rc = parse_size(v, &o->width, &o->height, err);
-    else if (!strcmp(f, "--eye"))
-        rc = parse_list(f, v, c->eye, 3, err), c->has_eye = 1;
-    else if (!strcmp(f, "--center"))
-        rc = parse_list(f, v, c->center, 3, err), c->has_center = 1;
-    else if (!strcmp(f, "--up"))
-        rc = parse_list(f, v, c->up, 3, err), c->has_up = 1;
-    else if (!strcmp(f, "--view")) {
-        double ae[2];
-        rc = parse_list(f, v, ae, 2, err);
-        c->azimuth = ae[0], c->elevation = ae[1], c->has_view = 1;
-    } else if (!strcmp(f, "--ortho-scale"))
-        rc = parse_double(f, v, &c->ortho_scale, err) ||
-             check_range(f, c->ortho_scale, 0, 1e30, 1, err),
-        c->perspective = 0;
-    else if (!strcmp(f, "--fov"))
-        rc = parse_double(f, v, &c->fov_deg, err) || check_range(f, c->fov_deg, 0, 179, 1, err),
-        c->perspective = 1;
-    else if (!strcmp(f, "--zoom"))
-        /* Bounded below too: ortho-scale / zoom must stay finite. */
-        rc = parse_double(f, v, &c->zoom, err) || check_range(f, c->zoom, 1e-6, 1e6, 0, err);
-    else if (!strcmp(f, "--ambient"))
-        rc = parse_double(f, v, &o->ambient, err) || check_range(f, o->ambient, 0, 10, 0, err);
-    else if (!strcmp(f, "--diffuse"))
-        rc = parse_double(f, v, &o->diffuse, err) || check_range(f, o->diffuse, 0, 10, 0, err);
-    else if (!strcmp(f, "--specular"))
-        rc = parse_double(f, v, &o->specular, err) || check_range(f, o->specular, 0, 10, 0, err);
-    else if (!strcmp(f, "--specular-power"))
-        rc = parse_double(f, v, &o->specular_power, err) ||
-             check_range(f, o->specular_power, 0, 1000, 0, err);
-    else if (!strcmp(f, "--ert"))
-        rc = parse_double(f, v, &o->ert, err) || check_range(f, o->ert, 0, 1, 1, err);
-    else if (!strcmp(f, "--step"))
-        rc = parse_double(f, v, &o->step, err) || check_range(f, o->step, 0, 1000, 1, err);
-    else if (!strcmp(f, "--opacity-unit"))
-        rc = parse_double(f, v, &o->opacity_unit, err) ||
-             check_range(f, o->opacity_unit, 0, 1e30, 1, err);
-    else if (!strcmp(f, "--bg")) {
-        rc = parse_list(f, v, o->bg, 3, err);
-        for (int i = 0; i < 3 && !rc; i++)
-            rc = check_range(f, o->bg[i], 0, 1, 0, err);
-    } else if (!strcmp(f, "-i") || !strcmp(f, "--interleave"))
-        rc = parse_int(f, v, &o->interleave, err) || check_range(f, o->interleave, 0, 30, 0, err);
-    else if (!strcmp(f, "--volume-interleave"))
-        rc = parse_switch(f, v, "on", "off", &o->volume_interleave, err);
-    else if (!strcmp(f, "--filter"))
-        rc = parse_switch(f, v, "tent", "none", &o->tent_filter, err);
-    else if (!strcmp(f, "--frames"))
-        rc = parse_int(f, v, &o->frames, err) || check_range(f, o->frames, 1, 100000, 0, err);
-    else if (!strcmp(f, "--renderer")) {
-        int raycast = 0;
-        rc = parse_switch(f, v, "raycast", "slices", &raycast, err);
-        o->renderer = raycast ? 0 : 1; /* RENDER_RAYCAST, RENDER_SLICES of render.h */
-    } else if (!strcmp(f, "--mem-limit"))
-        rc = parse_bytes(f, v, &o->mem_limit, err);
-    else if (!strcmp(f, "--orbit"))
-        rc = parse_double(f, v, &o->orbit, err);
-    else
-        return 1; /* not a valued flag */
-    return rc ? -1 : 0;
+static int opt_args(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                    ivr_err *err);
+
+static void help_presets(FILE *out) {
+    char list[256];
+    fprintf(out, "%*spresets: %s\n", OPTIONS_HELP_COLUMN, "", tf_preset_list(list, sizeof list));
 }
 
-static int parse_plain(const char *f, ivr_options *o) {
-    if (!strcmp(f, "--shade"))
-        o->shade = 1;
-    else if (!strcmp(f, "--no-shade"))
-        o->shade = 0;
-    else if (!strcmp(f, "--no-skip"))
-        o->skip_empty = 0;
-    else if (!strcmp(f, "--no-bbox"))
-        o->use_bbox = 0;
-    else if (!strcmp(f, "-v") || !strcmp(f, "--verbose"))
-        o->verbose = 1;
-    else if (!strcmp(f, "--list-devices"))
-        o->list_devices = 1;
-    else if (!strcmp(f, "-h") || !strcmp(f, "--help"))
-        o->help = 1;
-    else if (!strcmp(f, "--version"))
-        o->version = 1;
-    else
-        return 1;
+#define OFF(member) offsetof(ivr_options, member)
+#define PLAIN(member, value) .parse = opt_plain, .field = OFF(member), .values = {value}
+
+static const option_spec option_table[] = {
+    {{"--output", "-o", "FILE.png",
+      "image to write (default ivr.png; NAME without an\n"
+      "extension writes NAME.png; PNG only)"},
+     .parse = opt_string,
+     .field = OFF(output)},
+    {{"--size", NULL, "WxH", "image size, 1..32768 each side (default 512x512)"},
+     .parse = opt_size},
+    {{"--tf", NULL, "FILE|PRESET",
+      "transfer function: text file, ParaView .json or a\n"
+      "preset (default grey)"},
+     .parse = opt_string,
+     .field = OFF(tf),
+     .input_path = 1,
+     .help_tail = help_presets},
+    {{"--range", NULL, "auto|full|LO,HI",
+      "values the presets stretch over (auto: the\n"
+      "0.5..99.5 percentiles; 8-bit data 0..255)"},
+     .parse = opt_range},
+    {{"--view", NULL, "AZ,EL", "orbit the default camera (degrees); not with --eye"},
+     .parse = opt_view},
+    {{"--eye", NULL, "X,Y,Z", "explicit eye position (world units)"},
+     .parse = opt_list,
+     .field = OFF(camera.eye),
+     .count = 3,
+     .mark = OFF(camera.has_eye),
+     .mark_value = 1},
+    {{"--center", NULL, "X,Y,Z", "point looked at (default the volume centre)"},
+     .parse = opt_list,
+     .field = OFF(camera.center),
+     .count = 3,
+     .mark = OFF(camera.has_center),
+     .mark_value = 1},
+    {{"--up", NULL, "X,Y,Z", "up vector, not along the view (default +y)"},
+     .parse = opt_list,
+     .field = OFF(camera.up),
+     .count = 3,
+     .mark = OFF(camera.has_up),
+     .mark_value = 1},
+    {{"--ortho-scale", NULL, "H", "orthographic, half view height in world units"},
+     .parse = opt_double,
+     .field = OFF(camera.ortho_scale),
+     .lo = 0,
+     .hi = 1e30,
+     .lo_open = 1,
+     .mark = OFF(camera.perspective),
+     .mark_value = 0},
+    {{"--fov", NULL, "DEG", "perspective, vertical field of view in degrees"},
+     .parse = opt_double,
+     .field = OFF(camera.fov_deg),
+     .lo = 0,
+     .hi = 179,
+     .lo_open = 1,
+     .mark = OFF(camera.perspective),
+     .mark_value = 1},
+    /* Bounded below too: ortho-scale / zoom must stay finite. */
+    {{"--zoom", NULL, "F", "magnify by F"},
+     .parse = opt_double,
+     .field = OFF(camera.zoom),
+     .lo = 1e-6,
+     .hi = 1e6,
+     .show_default = 1},
+    {{"--renderer", NULL, "raycast|slices", "ray casting (default) or object-aligned slices"},
+     .parse = opt_switch,
+     .field = OFF(renderer),
+     .words = {"raycast", "slices"},
+     .values = {0, 1}}, /* RENDER_RAYCAST, RENDER_SLICES of render.h */
+    {{"--shade", NULL, NULL, "gradient Blinn-Phong shading (the default)"}, PLAIN(shade, 1)},
+    {{"--no-shade", NULL, NULL, "no shading"}, PLAIN(shade, 0)},
+    {{"--ambient", NULL, "A", "ambient coefficient"},
+     .parse = opt_double,
+     .field = OFF(ambient),
+     .lo = 0,
+     .hi = 10,
+     .show_default = 1},
+    {{"--diffuse", NULL, "D", "diffuse coefficient"},
+     .parse = opt_double,
+     .field = OFF(diffuse),
+     .lo = 0,
+     .hi = 10,
+     .show_default = 1},
+    {{"--specular", NULL, "S", "specular coefficient"},
+     .parse = opt_double,
+     .field = OFF(specular),
+     .lo = 0,
+     .hi = 10,
+     .show_default = 1},
+    {{"--specular-power", NULL, "P", "specular exponent"},
+     .parse = opt_double,
+     .field = OFF(specular_power),
+     .lo = 0,
+     .hi = 1000,
+     .show_default = 1},
+    {{"--step", NULL, "S", "sample step in smallest voxel spacings"},
+     .parse = opt_double,
+     .field = OFF(step),
+     .lo = 0,
+     .hi = 1000,
+     .lo_open = 1,
+     .show_default = 1},
+    {{"--opacity-unit", NULL, "U",
+      "distance at which TF opacity holds (world units;\n"
+      "default the smallest spacing)"},
+     .parse = opt_double,
+     .field = OFF(opacity_unit),
+     .lo = 0,
+     .hi = 1e30,
+     .lo_open = 1},
+    {{"--ert", NULL, "T", "early ray termination opacity, 1 = off"},
+     .parse = opt_double,
+     .field = OFF(ert),
+     .lo = 0,
+     .hi = 1,
+     .lo_open = 1,
+     .show_default = 1},
+    {{"--no-skip", NULL, NULL, "turn empty-space skipping off"}, PLAIN(skip_empty, 0)},
+    {{"--bg", NULL, "R,G,B", "background colour in [0,1]"},
+     .parse = opt_list,
+     .field = OFF(bg),
+     .count = 3,
+     .lo = 0,
+     .hi = 1,
+     .show_default = 1},
+    {{"--interleave", "-i", "I", "interleaving factor, 2^I ranks per group"},
+     .parse = opt_int,
+     .field = OFF(interleave),
+     .lo = 0,
+     .hi = 30,
+     .show_default = 1},
+    {{"--volume-interleave", NULL, "on|off", "interleave the volume inside groups (on)"},
+     .parse = opt_switch,
+     .field = OFF(volume_interleave),
+     .words = {"on", "off"},
+     .values = {1, 0}},
+    {{"--filter", NULL, "tent|none", "low-pass filter before subsampling (tent)"},
+     .parse = opt_switch,
+     .field = OFF(tent_filter),
+     .words = {"tent", "none"},
+     .values = {1, 0}},
+    {{"--no-bbox", NULL, NULL, "send whole halves in binary swap"}, PLAIN(use_bbox, 0)},
+    {{"--frames", NULL, "F", "render F frames, data loaded once"},
+     .parse = opt_int,
+     .field = OFF(frames),
+     .lo = 1,
+     .hi = 100000,
+     .show_default = 1},
+    {{"--orbit", NULL, "DEG",
+      "orbit DEG degrees in all over the frames (needs\n"
+      "--frames 2 or more)"},
+     .parse = opt_double,
+     .field = OFF(orbit)},
+    {{"--device", NULL, "cpu|gpu|INDEX", "OpenCL device (default the first)"},
+     .parse = opt_string,
+     .field = OFF(device)},
+    {{"--list-devices", NULL, NULL, "list the OpenCL devices"}, PLAIN(list_devices, 1)},
+    {{"--mem-limit", NULL, "BYTES", "refuse a per-rank share above BYTES (K/M/G/T)"},
+     .parse = opt_bytes,
+     .field = OFF(mem_limit)},
+    {{"--stats", NULL, "FILE.json", "write per-stage statistics"},
+     .parse = opt_string,
+     .field = OFF(stats)},
+    {{"--verbose", "-v", NULL, "print the statistics and the kernel build log"}, PLAIN(verbose, 1)},
+    {{"--args", NULL, "FILE",
+      "more flags from FILE, e.g. datasets/NAME.args\n"
+      "(split at white space, '#' lines skipped; relative\n"
+      "--tf paths are taken from FILE's folder)"},
+     .parse = opt_args},
+    {{"--help", "-h", NULL, "print this help"}, PLAIN(help, 1)},
+    {{"--version", NULL, NULL, "print the version"}, PLAIN(version, 1)},
+};
+#define OPTION_COUNT ((int)(sizeof option_table / sizeof option_table[0]))
+
+const options_flag *options_flag_at(int i) {
+    return i >= 0 && i < OPTION_COUNT ? &option_table[i].flag : NULL;
+}
+
+/* The entry named by its long name or alias (exactly), or NULL. */
+static const option_spec *option_find(const char *name, size_t len) {
+    for (int i = 0; i < OPTION_COUNT; i++) {
+        const options_flag *f = &option_table[i].flag;
+        if ((strlen(f->name) == len && !strncmp(f->name, name, len)) ||
+            (f->alias && strlen(f->alias) == len && !strncmp(f->alias, name, len)))
+            return &option_table[i];
+    }
+    return NULL;
+}
+
+static int option_index(const option_spec *s) {
+    return (int)(s - option_table);
+}
+
+static int option_seen(const parse_ctx *ctx, const char *name) {
+    const option_spec *s = option_find(name, strlen(name));
+    return s && ctx->seen[option_index(s)];
+}
+
+/* ---- the words of argv or an --args file ---- */
+
+/* A relative path in an --args file is meant relative to that file, so that
+ * `ivr VOLUME --args datasets/NAME.args` works from any folder. Preset names
+ * stay names (tf_load tries them first too). */
+static const char *resolve_input(const option_spec *s, const char *value, parse_ctx *ctx,
+                                 ivr_err *err) {
+    if (!ctx->args_file || !s->input_path || value[0] == '/')
+        return value;
+    for (const char *const *p = tf_preset_names(); *p; p++)
+        if (!strcmp(*p, value))
+            return value;
+    const char *slash = strrchr(ctx->args_file, '/');
+    if (!slash)
+        return value;
+    int dir = (int)(slash - ctx->args_file) + 1;
+    size_t size = (size_t)dir + strlen(value) + 1;
+    char *path = options_keep(ctx->opt, size, err);
+    if (path)
+        snprintf(path, size, "%.*s%s", dir, ctx->args_file, value);
+    return path;
+}
+
+/* One flag at words[*i]: `--name=value`, `--name value` or a plain flag. */
+static int parse_flag(int n, char **words, int *i, parse_ctx *ctx, ivr_err *err) {
+    const char *word = words[*i];
+    const char *equals = strncmp(word, "--", 2) == 0 ? strchr(word, '=') : NULL;
+    size_t len = equals ? (size_t)(equals - word) : strlen(word);
+    char flag[64];
+    const option_spec *s = len < sizeof flag ? option_find(word, len) : NULL;
+    if (!s)
+        return ivr_fail(err, "unknown option '%.*s' (see --help)", (int)len, word);
+    snprintf(flag, sizeof flag, "%.*s", (int)len, word);
+    const char *value = NULL;
+    if (!s->flag.metavar) {
+        if (equals)
+            return ivr_fail(err, "%s takes no value", flag);
+    } else if (equals && equals[1]) {
+        value = equals + 1;
+    } else if (equals || *i + 1 >= n) {
+        return ivr_fail(err, "%s needs a value", flag);
+    } else {
+        value = words[++*i];
+    }
+    if (value && !(value = resolve_input(s, value, ctx, err)))
+        return -1;
+    ctx->seen[option_index(s)] = 1;
+    return s->parse(s, flag, value, ctx, err);
+}
+
+static int parse_words(int n, char **words, parse_ctx *ctx, ivr_err *err) {
+    for (int i = 0; i < n; i++) {
+        const char *a = words[i];
+        if (a[0] == '-' && a[1]) {
+            if (parse_flag(n, words, &i, ctx, err))
+                return -1;
+        } else if (ctx->args_file) {
+            return ivr_fail(err, "'%s' is not a flag (give the volume on the command line)", a);
+        } else if (ctx->opt->volume) {
+            return ivr_fail(err, "unexpected argument '%s' (one volume only)", a);
+        } else {
+            ctx->opt->volume = a;
+        }
+    }
     return 0;
+}
+
+/* Reads a whole regular file (no FIFO or device that could block) into
+ * memory the options own. */
+static char *read_args_file(const char *path, ivr_options *o, ivr_err *err) {
+    int fd = open(path, O_RDONLY | O_NONBLOCK);
+    struct stat st;
+    if (fd < 0) {
+        ivr_fail(err, "cannot open '%s': %s", path, strerror(errno));
+        return NULL;
+    }
+    char *text = NULL;
+    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode))
+        ivr_fail(err, "'%s' is not a regular file", path);
+    else if (st.st_size > OPTIONS_ARGS_MAX_BYTES)
+        ivr_fail(err, "'%s' is larger than %d bytes: not a list of flags", path,
+                 OPTIONS_ARGS_MAX_BYTES);
+    else if ((text = options_keep(o, (size_t)st.st_size + 1, err))) {
+        ssize_t got = read(fd, text, (size_t)st.st_size);
+        if (got != (ssize_t)st.st_size) {
+            ivr_fail(err, "cannot read '%s': %s", path, got < 0 ? strerror(errno) : "short read");
+            text = NULL;
+        } else {
+            text[got] = '\0';
+        }
+    }
+    close(fd);
+    return text;
+}
+
+/* Splits text in place at white space, leaving out lines that start with
+ * '#'; returns the number of words (at most `cap` stored). */
+static int split_words(char *text, char **words, int cap) {
+    int n = 0;
+    for (char *p = text; *p;) {
+        while (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n')
+            p++;
+        if (*p == '#') {
+            while (*p && *p != '\n')
+                *p++ = '\0';
+            continue;
+        }
+        if (!*p)
+            break;
+        if (n < cap)
+            words[n] = p;
+        n++;
+        while (*p && !strchr(" \t\r\n", *p))
+            p++;
+        if (*p)
+            *p++ = '\0';
+    }
+    return n;
+}
+
+static int opt_args(const option_spec *s, const char *flag, const char *path, parse_ctx *ctx,
+                    ivr_err *err) {
+    (void)s;
+    if (ctx->args_file)
+        return ivr_fail(err, "%s inside an --args file is not supported", flag);
+    char *text = read_args_file(path, ctx->opt, err);
+    if (!text)
+        return -1;
+    int n = split_words(text, NULL, 0);
+    char **words = options_keep(ctx->opt, sizeof *words * (size_t)(n + 1), err);
+    if (!words)
+        return -1;
+    split_words(text, words, n);
+    parse_ctx inner = {ctx->opt, ctx->seen, path};
+    if (parse_words(n, words, &inner, err) == 0)
+        return 0;
+    char msg[IVR_ERR_LEN];
+    snprintf(msg, sizeof msg, "%s", err->msg);
+    return ivr_fail(err, "%s: %s", path, msg);
+}
+
+/* ---- checks after parsing ---- */
+
+/* The extension of path's file name: from the last '.' after the last '/'
+ * (as ivr_frame_path names frames), or NULL when there is none. */
+static const char *file_extension(const char *path) {
+    const char *dot = strrchr(path, '.'), *slash = strrchr(path, '/');
+    return dot && (!slash || dot > slash) ? dot : NULL;
+}
+
+static int has_suffix(const char *s, const char *suffix) {
+    size_t ls = strlen(s), lx = strlen(suffix);
+    return ls >= lx && strcasecmp(s + ls - lx, suffix) == 0;
+}
+
+/* ivr writes PNG only: another extension would put PNG bytes under a name
+ * that says otherwise, so it is refused; no extension gets ".png", which is
+ * what the frames of --frames were already named. */
+static int check_output(ivr_options *o, ivr_err *err) {
+    const char *name = o->output, *ext = file_extension(name);
+    const char *slash = strrchr(name, '/'), *base = slash ? slash + 1 : name;
+    if (!*base || !strcmp(base, ".") || !strcmp(base, ".."))
+        return ivr_fail(err, "-o '%s' names a folder, not an image file", name);
+    if (ext && strcasecmp(ext, ".png") != 0)
+        return ivr_fail(err, "-o %s: ivr writes PNG images only; name it %.*s.png", name,
+                        (int)(ext - name), name);
+    if (ext)
+        return 0;
+    size_t size = strlen(name) + sizeof ".png";
+    char *png = options_keep(o, size, err);
+    if (!png)
+        return -1;
+    snprintf(png, size, "%s.png", name);
+    o->output = png;
+    return 0;
+}
+
+/* Volume formats that ivr-convert reads, and those it does not. */
+static const char *const convertible[] = {".nii", ".nii.gz", ".hdr", ".img", ".img.gz",
+                                          ".mha", ".mhd",    ".vtk", NULL};
+static const char *const foreign[] = {".vti", ".vtr", ".mrc",  ".map", ".dx",
+                                      ".dcm", ".tif", ".tiff", NULL};
+
+/* The file name, in single quotes when the shell would split or expand it. */
+static const char *shell_word(const char *path, char *buf, size_t size) {
+    if (strspn(path, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._/+-,=") ==
+        strlen(path))
+        return path;
+    size_t n = 0;
+    buf[n++] = '\'';
+    for (const char *p = path; *p && n + 5 < size; p++) {
+        if (*p == '\'') {
+            memcpy(buf + n, "'\\''", 4);
+            n += 4;
+        } else {
+            buf[n++] = *p;
+        }
+    }
+    buf[n++] = '\'';
+    buf[n] = '\0';
+    return buf;
+}
+
+/* A volume ivr cannot read gets the conversion that makes it readable, as a
+ * command that works when pasted: IN -> IN-without-extension.nrrd. */
+static int check_volume(const char *volume, ivr_err *err) {
+    const char *ext = NULL;
+    for (int i = 0; convertible[i]; i++)
+        if (has_suffix(volume, convertible[i]) && (!ext || strlen(convertible[i]) > strlen(ext)))
+            ext = convertible[i];
+    int raw = has_suffix(volume, ".raw");
+    if (ext || raw) {
+        char in[1024], out[1024], nrrd[1024];
+        size_t cut = strlen(volume) - strlen(ext ? ext : ".raw");
+        snprintf(nrrd, sizeof nrrd, "%.*s.nrrd", (int)cut, volume);
+        const char *from = shell_word(volume, in, sizeof in),
+                   *to = shell_word(nrrd, out, sizeof out);
+        if (raw)
+            return ivr_fail(err,
+                            "%s: ivr reads NRRD only, and raw data has no header; convert with "
+                            "`ivr-convert %s %s --dims X,Y,Z --type T` giving its sizes and voxel "
+                            "type (see ivr-convert --help)",
+                            volume, from, to);
+        return ivr_fail(err, "%s: ivr reads NRRD only; convert it with `ivr-convert %s %s`", volume,
+                        from, to);
+    }
+    for (int i = 0; foreign[i]; i++)
+        if (has_suffix(volume, foreign[i]))
+            return ivr_fail(err,
+                            "%s: ivr reads NRRD only and ivr-convert does not read %s files; "
+                            "export the volume as NIfTI, MetaImage, legacy VTK or raw data and "
+                            "convert that with ivr-convert",
+                            volume, foreign[i]);
+    return 0;
+}
+
+/* Combinations in which one flag would be ignored without a word. camera.c
+ * honours --center and --up with --view (the orbit turns about --center and
+ * --up sets the roll), so only --eye excludes --view. */
+static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
+    const ivr_options *o = ctx->opt;
+    if (option_seen(ctx, "--eye") && option_seen(ctx, "--view"))
+        return ivr_fail(err, "--eye and --view both place the eye: drop --view to look from "
+                             "--eye, or drop --eye to orbit the default camera with --view");
+    if (option_seen(ctx, "--fov") && option_seen(ctx, "--ortho-scale"))
+        return ivr_fail(err, "--fov (perspective) and --ortho-scale (orthographic) exclude each "
+                             "other: drop one");
+    if (option_seen(ctx, "--orbit") && o->frames < 2)
+        return ivr_fail(err,
+                        "--orbit turns the camera over the frames: it needs --frames F with "
+                        "F of 2 or more (--frames is %d)",
+                        o->frames);
+    return 0;
+}
+
+static int check_options(parse_ctx *ctx, ivr_err *err) {
+    ivr_options *o = ctx->opt;
+    if (o->list_devices || o->help || o->version)
+        return 0;
+    if (!o->volume)
+        return ivr_fail(err, "no volume given (usage: ivr VOLUME.nrrd [options], see --help)");
+    return check_volume(o->volume, err) || check_output(o, err) || check_combinations(ctx, err) ? -1
+                                                                                                : 0;
 }
 
 int options_parse(int argc, char **argv, ivr_options *opt, ivr_err *err) {
     options_defaults(opt);
-    for (int i = 1; i < argc; i++) {
-        const char *a = argv[i];
-        if (a[0] != '-' || !a[1]) {
-            if (opt->volume)
-                return ivr_fail(err, "unexpected argument '%s' (one volume only)", a);
-            opt->volume = a;
-            continue;
-        }
-        if (parse_plain(a, opt) == 0)
-            continue;
-        if (i + 1 >= argc) {
-            if (parse_valued(a, "", &(ivr_options){0}, NULL) == 1)
-                return ivr_fail(err, "unknown option '%s' (see --help)", a);
-            return ivr_fail(err, "%s needs a value", a);
-        }
-        int rc = parse_valued(a, argv[i + 1], opt, err);
-        if (rc < 0)
-            return -1;
-        if (rc > 0)
-            return ivr_fail(err, "unknown option '%s' (see --help)", a);
-        i++;
+    unsigned char seen[OPTION_COUNT] = {0};
+    parse_ctx ctx = {opt, seen, NULL};
+    if (parse_words(argc - 1, argv + 1, &ctx, err) == 0 && check_options(&ctx, err) == 0)
+        return 0;
+    options_free(opt);
+    options_defaults(opt);
+    return -1;
+}
+
+/* ---- --help ---- */
+
+/* The default of a number or list, from options_defaults itself. */
+static void print_default(FILE *out, const option_spec *s) {
+    ivr_options d;
+    options_defaults(&d);
+    if (s->parse == opt_double)
+        fprintf(out, " (default %g)", *FIELD(&d, s, double));
+    else if (s->parse == opt_int)
+        fprintf(out, " (default %d)", *FIELD(&d, s, int));
+    else if (s->parse == opt_list)
+        for (int i = 0; i < s->count; i++)
+            fprintf(out, "%s%g%s", i ? "," : " (default ", FIELD(&d, s, double)[i],
+                    i == s->count - 1 ? ")" : "");
+}
+
+static void print_flag(FILE *out, const option_spec *s) {
+    const options_flag *f = &s->flag;
+    int used = fprintf(out, "  %s%s%s%s%s", f->alias ? f->alias : "", f->alias ? ", " : "", f->name,
+                       f->metavar ? " " : "", f->metavar ? f->metavar : "");
+    if (used >= OPTIONS_HELP_COLUMN)
+        fprintf(out, "\n%*s", OPTIONS_HELP_COLUMN, "");
+    else
+        fprintf(out, "%*s", OPTIONS_HELP_COLUMN - used, "");
+    for (const char *p = f->help; *p; p++) {
+        fputc(*p, out);
+        if (*p == '\n')
+            fprintf(out, "%*s", OPTIONS_HELP_COLUMN, "");
     }
-    if (!opt->volume && !opt->list_devices && !opt->help && !opt->version)
-        return ivr_fail(err, "no volume given (usage: ivr VOLUME.nrrd [options], see --help)");
-    return 0;
+    if (s->show_default)
+        print_default(out, s);
+    fputc('\n', out);
+    if (s->help_tail)
+        s->help_tail(out);
 }
 
 void options_usage(FILE *out) {
-    fputs("usage: mpirun -np N ivr VOLUME.nrrd [options]   (README.md explains each)\n"
-          "  -o, --output FILE.png     image to write (default ivr.png)\n"
-          "  --size WxH                image size (default 512x512)\n"
-          "  --tf FILE|PRESET          transfer function: text file, ParaView .json or a\n"
-          "                            preset (grey, ct-bone, mri-brain; default grey)\n"
-          "  --range auto|full|LO,HI   values the presets stretch over (auto: the\n"
-          "                            0.5..99.5 percentiles; 8-bit data 0..255)\n"
-          "  --view AZ,EL              orbit the default camera (degrees)\n"
-          "  --eye X,Y,Z --center X,Y,Z --up X,Y,Z   explicit camera\n"
-          "  --ortho-scale H           orthographic, half view height in world units\n"
-          "  --fov DEG                 perspective, vertical field of view\n"
-          "  --zoom F                  magnify by F\n"
-          "  --renderer raycast|slices ray casting (default) or object-aligned slices\n"
-          "  --shade | --no-shade      gradient Blinn-Phong shading (default on)\n"
-          "  --ambient A --diffuse D --specular S --specular-power P\n"
-          "  --step S                  sample step in smallest voxel spacings (0.5)\n"
-          "  --opacity-unit U          distance at which TF opacity holds (world units)\n"
-          "  --ert T                   early ray termination opacity (0.99; 1 = off)\n"
-          "  --no-skip                 turn empty-space skipping off\n"
-          "  --bg R,G,B                background colour in [0,1] (default 0,0,0)\n"
-          "  -i, --interleave I        interleaving factor, 2^I ranks per group (0)\n"
-          "  --volume-interleave on|off   interleave the volume inside groups (on)\n"
-          "  --filter tent|none        low-pass filter before subsampling (tent)\n"
-          "  --no-bbox                 send whole halves in binary swap\n"
-          "  --frames F --orbit DEG    render F frames orbiting DEG degrees in all\n"
-          "  --device cpu|gpu|INDEX    OpenCL device; --list-devices lists them\n"
-          "  --mem-limit BYTES         refuse a per-rank share above BYTES (K/M/G suffix)\n"
-          "  --stats FILE.json         per-stage statistics; -v, --verbose prints them\n"
-          "  --help, --version\n",
+    fputs("usage: mpirun -np N ivr VOLUME.nrrd [options]   (README.md explains each)\n", out);
+    for (int i = 0; i < OPTION_COUNT; i++)
+        print_flag(out, &option_table[i]);
+    fputs("Flags that take a value accept --flag=VALUE too. VOLUME is raw-encoded NRRD;\n"
+          "convert anything else with ivr-convert.\n",
           out);
 }

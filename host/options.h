@@ -1,5 +1,7 @@
-/* The command line (README.md documents every flag). Pure: parses argv into
- * a plain struct, or fails with one message naming the flag. */
+/* The command line (README.md documents every flag). One table in options.c
+ * both parses argv and prints --help. Parses argv into a plain struct, or
+ * fails with one message naming the flag; the only file it reads is an
+ * --args file. */
 #ifndef IVR_OPTIONS_H
 #define IVR_OPTIONS_H
 
@@ -10,40 +12,55 @@
 #include "range.h"
 
 typedef struct {
-    const char *volume;      /* positional VOLUME.nrrd */
-    const char *output;      /* -o, default ivr.png */
-    const char *tf;          /* --tf FILE|PRESET; NULL: the default preset */
-    const char *device;      /* --device cpu|gpu|INDEX */
-    const char *stats;       /* --stats FILE.json */
-    int width, height;       /* --size WxH */
+    const char *volume; /* positional VOLUME.nrrd */
+    const char *output; /* -o, default ivr.png */
+    const char *tf;     /* --tf FILE|PRESET; NULL: the default preset */
+    const char *device; /* --device cpu|gpu|INDEX */
+    const char *stats;  /* --stats FILE.json */
+    int width, height;  /* --size WxH */
     camera_request camera;
-    int shade;               /* --shade / --no-shade */
+    int shade; /* --shade / --no-shade */
     double ambient, diffuse, specular, specular_power;
-    double ert;              /* --ert */
-    double step;             /* --step, in units of the smallest spacing */
-    double opacity_unit;     /* --opacity-unit, world units; <= 0: smallest spacing */
-    double bg[3];            /* --bg R,G,B */
-    range_request range;     /* --range auto|full|LO,HI (default auto) */
-    int skip_empty;          /* --no-skip turns empty-space skipping off */
-    int renderer;            /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
-    double mem_limit;        /* --mem-limit BYTES per rank; 0: only the device's limit */
+    double ert;          /* --ert */
+    double step;         /* --step, in units of the smallest spacing */
+    double opacity_unit; /* --opacity-unit, world units; <= 0: smallest spacing */
+    double bg[3];        /* --bg R,G,B */
+    range_request range; /* --range auto|full|LO,HI (default auto) */
+    int skip_empty;      /* --no-skip turns empty-space skipping off */
+    int renderer;        /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
+    double mem_limit;    /* --mem-limit BYTES per rank; 0: only the device's limit */
     int verbose;
     int list_devices, help, version;
     /* parallel rendering */
-    int interleave;          /* -i/--interleave */
-    int volume_interleave;   /* --volume-interleave on|off */
-    int tent_filter;         /* --filter tent|none */
-    int use_bbox;            /* --no-bbox */
-    int frames;              /* --frames F */
-    double orbit;            /* --orbit DEG: total orbit over the frames */
+    int interleave;        /* -i/--interleave */
+    int volume_interleave; /* --volume-interleave on|off */
+    int tent_filter;       /* --filter tent|none */
+    int use_bbox;          /* --no-bbox */
+    int frames;            /* --frames F */
+    double orbit;          /* --orbit DEG: total orbit over the frames */
+    void *owned;           /* --args text, resolved paths, -o NAME.png: options_free */
 } ivr_options;
+
+/* What --help shows of one flag; options_flag_at lists them in table order. */
+typedef struct {
+    const char *name;    /* "--output" */
+    const char *alias;   /* "-o", or NULL */
+    const char *metavar; /* "FILE.png"; NULL for a flag that takes no value */
+    const char *help;
+} options_flag;
 
 void options_defaults(ivr_options *opt);
 
-/* Parses argv; on error fills err with a message naming the flag. */
+/* Parses argv; on error fills err with a message naming the flag and leaves
+ * the defaults (nothing to free). After success, options_free releases what
+ * the strings of opt may point into. */
 int options_parse(int argc, char **argv, ivr_options *opt, ivr_err *err);
+void options_free(ivr_options *opt);
 
-/* Prints the usage summary. */
+/* Prints the usage summary, one entry per flag of the table. */
 void options_usage(FILE *out);
+
+/* The i-th flag of the table, or NULL past the last. */
+const options_flag *options_flag_at(int i);
 
 #endif

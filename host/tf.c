@@ -299,21 +299,31 @@ static const tf_point tf_cool_warm[] = {
     {1.00, {0.7057, 0.0156, 0.1502, 0.40}},
 };
 
-#define TF_PRESET(n, a)                                                                            \
-    { n, (int)(sizeof(a) / sizeof(a[0])), a }
-static const tf_preset_def tf_presets[] = {
-    TF_PRESET("grey", tf_grey),           TF_PRESET("ct-bone", tf_ct_bone),
-    TF_PRESET("mri-brain", tf_mri_brain), TF_PRESET("hot", tf_hot),
-    TF_PRESET("cool-warm", tf_cool_warm),
-};
+/* The one list of presets: the table and the names of tf_preset_names both
+ * come from it, so --help and the error messages cannot miss one. */
+#define TF_PRESET_LIST(X)                                                                          \
+    X("grey", tf_grey)                                                                             \
+    X("ct-bone", tf_ct_bone)                                                                       \
+    X("mri-brain", tf_mri_brain)                                                                   \
+    X("hot", tf_hot)                                                                               \
+    X("cool-warm", tf_cool_warm)
+#define TF_PRESET_DEF(n, a) {n, (int)(sizeof(a) / sizeof(a[0])), a},
+#define TF_PRESET_NAME(n, a) n,
+static const tf_preset_def tf_presets[] = {TF_PRESET_LIST(TF_PRESET_DEF)};
 #define TF_NPRESETS ((int)(sizeof tf_presets / sizeof tf_presets[0]))
-
-static const char *const tf_names[] = {"grey", "ct-bone", "mri-brain", "hot", "cool-warm", NULL};
-_Static_assert(sizeof tf_names / sizeof tf_names[0] == TF_NPRESETS + 1,
-               "tf_names lists every preset");
+static const char *const tf_names[] = {TF_PRESET_LIST(TF_PRESET_NAME) NULL};
 
 const char *const *tf_preset_names(void) {
     return tf_names;
+}
+
+const char *tf_preset_list(char *buf, size_t size) {
+    size_t used = 0;
+    if (size)
+        buf[0] = '\0';
+    for (int i = 0; tf_names[i] && used < size; i++)
+        used += (size_t)snprintf(buf + used, size - used, "%s%s", i ? ", " : "", tf_names[i]);
+    return buf;
 }
 
 static const tf_preset_def *tf_find_preset(const char *name) {
@@ -329,13 +339,9 @@ int tf_preset(const char *name, double lo, double hi, tf_function *tf, ivr_err *
     const tf_preset_def *d = tf_find_preset(name);
     tf->count = 0;
     if (!d) {
-        char list[256] = "";
-        for (int i = 0; tf_names[i]; i++) {
-            size_t used = strlen(list);
-            snprintf(list + used, sizeof list - used, "%s%s", i ? ", " : "", tf_names[i]);
-        }
+        char list[256];
         return ivr_fail(err, "unknown transfer function preset '%s' (presets: %s)", tf_name(name),
-                        list);
+                        tf_preset_list(list, sizeof list));
     }
     if (tf_check_range(lo, hi, d->name, err) != 0) {
         return -1;
@@ -567,6 +573,13 @@ int tf_parse_paraview_json(const char *text, const char *name, double lo, double
 /* Reads a whole file into a NUL-terminated buffer (*out, malloc'd). */
 static int tf_read_file(const char *path, char **out, ivr_err *err) {
     FILE *f = fopen(path, "rb");
+    if (!f && errno == ENOENT && !strchr(path, '/')) {
+        /* A bare name may have been meant as a preset (tf_load tried those
+         * first); a path with a folder can only be a file. */
+        char list[256];
+        return ivr_fail(err, "no file or preset named '%s'; presets: %s", path,
+                        tf_preset_list(list, sizeof list));
+    }
     if (!f) {
         return ivr_fail(err, "cannot open transfer function '%s': %s", path, strerror(errno));
     }

@@ -4,13 +4,15 @@
 #ifndef IVR_TF_H
 #define IVR_TF_H
 
+#include <stddef.h>
+
 #include "error.h"
 
 #define TF_MAX_POINTS 4096
 
 typedef struct {
-    double value;     /* data value */
-    double rgba[4];   /* colour and opacity at the opacity unit distance, in [0,1] */
+    double value;   /* data value */
+    double rgba[4]; /* colour and opacity at the opacity unit distance, in [0,1] */
 } tf_point;
 
 typedef struct {
@@ -40,6 +42,9 @@ int tf_parse_paraview_json(const char *text, const char *name, double lo, double
  * over [lo, hi] (the type's range for integers, the data range for floats). */
 int tf_preset(const char *name, double lo, double hi, tf_function *tf, ivr_err *err);
 const char *const *tf_preset_names(void); /* NULL-terminated */
+/* The preset names as "grey, ct-bone, ..." in buf (cut short if it is too
+ * small); returns buf. For help texts and messages. */
+const char *tf_preset_list(char *buf, size_t size);
 
 /* Piecewise linear, constant outside the control points. */
 void tf_evaluate(const tf_function *tf, double value, double rgba[4]);

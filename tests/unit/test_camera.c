@@ -129,12 +129,24 @@ static void test_explicit_camera_and_errors(void **state) {
     ivr_camera cam;
     setup(&r, 10, 10, &cam);
     assert_true(fabs(cam.forward[2] - 1) < 1e-12 && fabs(cam.up[1] + 1) < 1e-12);
-    /* Up parallel to the view falls back to another axis. */
-    r.up[0] = 0, r.up[1] = 0, r.up[2] = 1;
-    setup(&r, 10, 10, &cam);
+    ivr_err err;
+    /* An explicit --up along the view (either way) or of length 0 is refused. */
+    for (int sign = -1; sign <= 1; sign += 2) {
+        r.up[0] = 0, r.up[1] = 0, r.up[2] = sign * 3;
+        assert_int_equal(camera_setup(&r, LO, HI, 10, 10, &cam, &err), -1);
+        assert_non_null(strstr(err.msg, "along the view direction"));
+        assert_non_null(strstr(err.msg, "--up"));
+    }
+    r.up[2] = 0;
+    assert_int_equal(camera_setup(&r, LO, HI, 10, 10, &cam, &err), -1);
+    assert_non_null(strstr(err.msg, "--up 0,0,0 is not a direction"));
+    /* The default up at a pole of --view still falls back to another axis. */
+    camera_request pole = default_request();
+    pole.has_view = 1, pole.elevation = 90;
+    setup(&pole, 10, 10, &cam);
     assert_true(fabs(cam.up[0] * cam.forward[0] + cam.up[1] * cam.forward[1] +
                      cam.up[2] * cam.forward[2]) < 1e-12);
-    ivr_err err;
+    r.up[1] = 1;
     r.eye[2] = 32;
     assert_int_equal(camera_setup(&r, LO, HI, 10, 10, &cam, &err), -1);
     assert_non_null(strstr(err.msg, "--eye equals --center"));
@@ -173,10 +185,14 @@ static void test_ray_box(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_default_camera),        cmocka_unit_test(test_rays),
-        cmocka_unit_test(test_project_inverts_ray),   cmocka_unit_test(test_framing),
-        cmocka_unit_test(test_zoom_and_scale),        cmocka_unit_test(test_explicit_camera_and_errors),
-        cmocka_unit_test(test_orbit),                 cmocka_unit_test(test_ray_box),
+        cmocka_unit_test(test_default_camera),
+        cmocka_unit_test(test_rays),
+        cmocka_unit_test(test_project_inverts_ray),
+        cmocka_unit_test(test_framing),
+        cmocka_unit_test(test_zoom_and_scale),
+        cmocka_unit_test(test_explicit_camera_and_errors),
+        cmocka_unit_test(test_orbit),
+        cmocka_unit_test(test_ray_box),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
