@@ -1,5 +1,6 @@
 #include "device.h"
 
+#include <dirent.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -126,7 +127,9 @@ int device_list(FILE *out, ivr_err *err) {
         clGetDeviceInfo(table.device[i], CL_DEVICE_TYPE, sizeof type, &type, NULL);
         clGetDeviceInfo(table.device[i], CL_DEVICE_GLOBAL_MEM_SIZE, sizeof mem, &mem, NULL);
         fprintf(out, "%d: %s [%s] %s, %.1f GiB\n", i, dname, pname,
-                type & CL_DEVICE_TYPE_GPU ? "gpu" : type & CL_DEVICE_TYPE_CPU ? "cpu" : "other",
+                type & CL_DEVICE_TYPE_GPU   ? "gpu"
+                : type & CL_DEVICE_TYPE_CPU ? "cpu"
+                                            : "other",
                 mem / 1073741824.0);
     }
     return 0;
@@ -239,6 +242,62 @@ static int device_report_build_failure(ivr_device *dev, cl_program program, cl_i
     return ivr_fail(err, "OpenCL: kernel build failed: %s\n%s", device_error_name(status), log);
 }
 
+static void device_print_build_log(const ivr_device *dev, cl_program program) {
+    char log[8192] = "";
+    clGetProgramBuildInfo(program, dev->device, CL_PROGRAM_BUILD_LOG, sizeof log - 1, log, NULL);
+    if (log[strspn(log, " \t\r\n")])
+        fprintf(stderr, "ivr: OpenCL build log:\n%s%s", log,
+                log[strlen(log) - 1] == '\n' ? "" : "\n");
+}
+
+/* PoCL keeps each program in TOP/XX/REST/ (XX: the first letters of its
+ * hash), with TOP from POCL_CACHE_DIR, else $XDG_CACHE_HOME/pocl/kcache,
+ * else $HOME/.cache/pocl/kcache. */
+static int device_pocl_cache_dir(char *dir, size_t size) {
+    const char *env = getenv("POCL_KERNEL_CACHE");
+    if (env && !strcmp(env, "0"))
+        return -1;
+    const char *top = getenv("POCL_CACHE_DIR"), *xdg = getenv("XDG_CACHE_HOME");
+    const char *home = getenv("HOME");
+    if (top && *top)
+        snprintf(dir, size, "%s", top);
+    else if (xdg && *xdg)
+        snprintf(dir, size, "%s/pocl/kcache", xdg);
+    else if (home && *home)
+        snprintf(dir, size, "%s/.cache/pocl/kcache", home);
+    else
+        return -1;
+    return 0;
+}
+
+static int device_count_entries(const char *dir, int depth) {
+    DIR *d = opendir(dir);
+    if (!d)
+        return 0;
+    int n = 0;
+    char sub[4096];
+    for (struct dirent *e; (e = readdir(d));) {
+        if (e->d_name[0] == '.')
+            continue;
+        if (depth == 0) {
+            n++;
+            continue;
+        }
+        if ((size_t)snprintf(sub, sizeof sub, "%s/%s", dir, e->d_name) < sizeof sub)
+            n += device_count_entries(sub, depth - 1);
+    }
+    closedir(d);
+    return n;
+}
+
+int device_kernel_cache(const ivr_device *dev, char *dir, size_t size) {
+    char platform[256] = "";
+    clGetPlatformInfo(dev->platform, CL_PLATFORM_NAME, sizeof platform, platform, NULL);
+    if (!strstr(platform, "Portable Computing Language") || device_pocl_cache_dir(dir, size))
+        return -1;
+    return device_count_entries(dir, 1);
+}
+
 int device_build(ivr_device *dev, const char *const *names, int count, const char *options,
                  cl_program *program, ivr_err *err) {
     const char *dir = getenv("IVR_KERNEL_DIR");
@@ -263,7 +322,13 @@ int device_build(ivr_device *dev, const char *const *names, int count, const cha
     *program = clCreateProgramWithSource(dev->context, (cl_uint)count, sources, NULL, &st);
     if (device_check(st, "clCreateProgramWithSource", err))
         goto done;
-    st = clBuildProgram(*program, 1, &dev->device, options, NULL, NULL);
+    /* PoCL's compiler prints a bare "N warnings generated." to stderr on
+     * every cold build; -w (a standard build option) keeps it quiet. */
+    char all[512];
+    snprintf(all, sizeof all, "%s%s", dev->build_log ? "" : "-w ", options ? options : "");
+    st = clBuildProgram(*program, 1, &dev->device, all, NULL, NULL);
+    if (st == CL_SUCCESS && dev->build_log && dev->build_report)
+        device_print_build_log(dev, *program);
     if (st != CL_SUCCESS) {
         device_report_build_failure(dev, *program, st, err);
         clReleaseProgram(*program);

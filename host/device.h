@@ -20,6 +20,8 @@ typedef struct {
     cl_device_type type;
     cl_ulong max_alloc;  /* CL_DEVICE_MAX_MEM_ALLOC_SIZE */
     cl_ulong global_mem; /* CL_DEVICE_GLOBAL_MEM_SIZE */
+    int build_log;       /* -v: build with warnings and print the log (else -w) */
+    int build_report;    /* print build notes (rank 0 only, so they come once) */
 } ivr_device;
 
 /* "cpu", "gpu" or a device index as printed by device_list (across all
@@ -34,9 +36,16 @@ int device_list(FILE *out, ivr_err *err);
 /* Builds a program from the embedded sources named (e.g. {"common.cl",
  * "raycast.cl"}), concatenated in order, with `options` (e.g. -D flags). If
  * IVR_KERNEL_DIR is set the sources are read from that folder instead, for
- * kernel development. A failed build puts the build log in the message. */
+ * kernel development. A failed build puts the build log in the message.
+ * Warnings are silenced (-w) unless dev->build_log is set; then the log is
+ * printed to stderr when dev->build_report is set too. */
 int device_build(ivr_device *dev, const char *const *names, int count, const char *options,
                  cl_program *program, ivr_err *err);
+
+/* PoCL's kernel cache: its folder in dir and the number of programs it
+ * holds, or -1 when the platform is not PoCL or its cache is off. Comparing
+ * the count before and after a build tells whether the build was cold. */
+int device_kernel_cache(const ivr_device *dev, char *dir, size_t size);
 
 /* The name of an OpenCL error code, e.g. "CL_OUT_OF_RESOURCES". */
 const char *device_error_name(cl_int code);

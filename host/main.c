@@ -249,6 +249,7 @@ static int ivr_open_device(ivr_run *run, ivr_err *err) {
         device_open(run->opt.device, run->rank_on_node, &run->dev, err))
         return -1;
     run->dev_open = 1;
+    run->dev.build_log = run->opt.verbose, run->dev.build_report = run->rank == 0;
     return ivr_check_memory(run, err);
 }
 
@@ -478,6 +479,7 @@ static void ivr_cleanup(ivr_run *run) {
     if (run->dev_open)
         device_close(&run->dev);
     tf_table_free(&run->table);
+    options_free(&run->opt);
     free(run->voxels);
     free(run->rgba);
 }

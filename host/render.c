@@ -99,8 +99,16 @@ static int render_build(render_context *ctx, ivr_err *err) {
     char options[128];
     snprintf(options, sizeof options, "-DVOXEL=%s", render_voxel_cl_type(ctx->brick.type));
     const char *sources[] = {"common.cl", "raycast.cl", "slices.cl"};
+    char cache[4096];
+    int cached = ctx->dev->build_report ? device_kernel_cache(ctx->dev, cache, sizeof cache) : -1;
     if (device_build(ctx->dev, sources, 3, options, &ctx->program, err))
         return -1;
+    /* A new cache entry means this build compiled from source, which PoCL
+     * finishes at the first render (seconds, once per voxel type and kernel
+     * version); say so, since that render is slow. */
+    if (cached >= 0 && device_kernel_cache(ctx->dev, cache, sizeof cache) > cached)
+        fprintf(stderr, "ivr: building the OpenCL kernels for %s (first run; cached in %s)\n",
+                voxel_type_name(ctx->brick.type), cache);
     /* raycast marches a packet of 16 rays per work item in vector types, ~10x
      * faster on CPU OpenCL, which does not vectorise a per-pixel loop;
      * raycast_scalar, one ray per work item, gives the same image and suits
