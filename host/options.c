@@ -565,24 +565,19 @@ static char *read_args_file(const char *path, ivr_options *o, ivr_err *err) {
 }
 
 /* Splits text in place at white space, leaving out lines that start with
- * '#'; returns the number of words (at most `cap` stored). */
-static int split_words(char *text, char **words, int cap) {
+ * '#'; words needs room for strlen(text) / 2 + 1 of them. */
+static int split_words(char *text, char **words) {
     int n = 0;
     for (char *p = text; *p;) {
-        while (*p == ' ' || *p == '\t' || *p == '\r' || *p == '\n')
-            p++;
+        p += strspn(p, " \t\r\n");
         if (*p == '#') {
-            while (*p && *p != '\n')
-                *p++ = '\0';
+            p += strcspn(p, "\n");
             continue;
         }
         if (!*p)
             break;
-        if (n < cap)
-            words[n] = p;
-        n++;
-        while (*p && !strchr(" \t\r\n", *p))
-            p++;
+        words[n++] = p;
+        p += strcspn(p, " \t\r\n");
         if (*p)
             *p++ = '\0';
     }
@@ -597,11 +592,10 @@ static int opt_args(const option_spec *s, const char *flag, const char *path, pa
     char *text = read_args_file(path, ctx->opt, err);
     if (!text)
         return -1;
-    int n = split_words(text, NULL, 0);
-    char **words = options_keep(ctx->opt, sizeof *words * (size_t)(n + 1), err);
+    char **words = options_keep(ctx->opt, sizeof *words * (strlen(text) / 2 + 1), err);
     if (!words)
         return -1;
-    split_words(text, words, n);
+    int n = split_words(text, words);
     parse_ctx inner = {ctx->opt, ctx->seen, path};
     if (parse_words(n, words, &inner, err) == 0)
         return 0;

@@ -44,8 +44,7 @@ for shade in --no-shade --shade "--renderer slices"; do
         "$samples"
 done
 if [ -f datasets/mri-brain.nrrd ]; then
-    # shellcheck disable=SC2046 # the preset is a list of flags
-    $MPI ./ivr datasets/mri-brain.nrrd $(grep -v '^#' datasets/mri-brain.args) --size 1024x1024 \
+        $MPI ./ivr datasets/mri-brain.nrrd --args datasets/mri-brain.args --size 1024x1024 \
         --frames 6 --orbit 0 -o "$OUT/mri.png" > "$OUT/log-mri.txt"
     f=$(frames "$OUT/log-mri.txt" | awk '{ print $2 * 1000 }' | median)
     r=$(frames "$OUT/log-mri.txt" | awk '{ print $3 * 1000 }' | median)

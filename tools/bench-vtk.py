@@ -202,7 +202,13 @@ def main():
     if a.args:
         with open(a.args) as f:
             for line in f:
-                tokens += line.split()
+                if not line.lstrip().startswith("#"):
+                    tokens += line.split()
+        # As ivr --args: a relative --tf path is taken from the file's folder.
+        for i in range(1, len(tokens)):
+            near = os.path.join(os.path.dirname(a.args), tokens[i])
+            if tokens[i - 1] == "--tf" and not os.path.isabs(tokens[i]) and os.path.exists(near):
+                tokens[i] = near
     tokens += a.extra
     opts = parse_ivr_args(tokens)
     width, height = (int(v) for v in a.size.lower().split("x"))

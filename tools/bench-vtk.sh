@@ -6,7 +6,7 @@
 #
 #   ivr  one rank, `mpirun -np 1 --bind-to none` so that its PoCL threads get
 #        every core (Open MPI binds a lone rank to one core by default),
-#        --frames 6 --orbit 0: the median of frames 2..6 of its progress lines
+#        --frames 6: the median of frames 2..6 of its progress lines
 #        (a frame includes compositing, conversion and the PNG write), and the
 #        render stage and CPU seconds of --stats divided by 6; a 1-frame run
 #        made first warms PoCL's kernel cache (a rebuilt kernel compiles on
@@ -77,9 +77,8 @@ echo "bench-vtk: $VOLUME at $SIZE, $(nproc) cores, load average $load_start"
 # ---- ivr ----
 # A one-frame run first warms PoCL's kernel cache and the file cache.
 ivr_run() { # FRAMES OUTPUT STATS LOG
-    # shellcheck disable=SC2046  # one flag per word, as the README runs it
-    mpirun -np 1 --bind-to none --mca btl self,vader ./ivr "$VOLUME" $(cat "$ARGS") \
-        --size "$SIZE" --frames "$1" --orbit 0 -o "$2" --stats "$3" > "$4" 2>&1 ||
+    mpirun -np 1 --bind-to none --mca btl self,vader ./ivr "$VOLUME" --args "$ARGS" \
+        --size "$SIZE" --frames "$1" -o "$2" --stats "$3" > "$4" 2>&1 ||
         { cat "$4" >&2; die "ivr failed"; }
 }
 echo "bench-vtk: ivr, 1 rank, 1 frame, then $FRAMES frames"

@@ -8,7 +8,6 @@ if [ "$(id -u)" -eq 0 ]; then
 fi
 VOLUME=datasets/mri-brain.nrrd
 [ -f "$VOLUME" ] || make datasets
-# shellcheck disable=SC2046 # the preset is a list of flags
-mpirun --oversubscribe -np 2 ./ivr "$VOLUME" $(grep -v '^#' datasets/mri-brain.args) \
+mpirun --oversubscribe -np 2 ./ivr "$VOLUME" --args datasets/mri-brain.args \
     --size 768x768 -o demo.png --verbose
 echo "demo: wrote demo.png"

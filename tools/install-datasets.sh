@@ -4,9 +4,9 @@
 #                           BSD-3-clause per its copyright file), uint8 with the
 #                           0.5-99.5 % percentile window
 #   skull-128, hipip-64, marschner-lobb-64, shockwave-128   generated
-# Render presets sit beside them: datasets/NAME.args (ivr options, one per
-# line) and datasets/tf/*.tf. Installs mricron-data if it is missing (sudo
-# when not root). The volumes are not committed (.gitignore).
+# Render presets sit beside them: datasets/NAME.args (flags for `ivr --args`,
+# paths relative to the file) and datasets/tf/*.tf. Installs mricron-data if
+# it is missing (sudo when not root). The volumes are not committed (.gitignore).
 set -eu
 cd "$(dirname "$0")/.."
 CONVERT=${IVR_CONVERT:-./ivr-convert}
@@ -32,4 +32,4 @@ mkdir -p "$OUT"
 "$CONVERT" --generate hipip:64 "$OUT/hipip-64.nrrd"
 "$CONVERT" --generate marschner-lobb:64 "$OUT/marschner-lobb-64.nrrd"
 "$CONVERT" --generate shockwave:128 "$OUT/shockwave-128.nrrd"
-echo "datasets: done (render one with: ivr $OUT/NAME.nrrd \$(cat $OUT/NAME.args))"
+echo "datasets: done (render one with: ivr $OUT/NAME.nrrd --args $OUT/NAME.args)"
