@@ -88,9 +88,20 @@ demo: deps
 bench: ivr ivr-convert
 	sh tools/bench-single.sh
 
+# Binaries; the manual (README.md with the figures it links) in
+# share/doc/ivr; the transfer-function examples and the dataset flags in
+# share/ivr, laid out as in datasets/ so that `ivr VOLUME --args
+# $(PREFIX)/share/ivr/NAME.args` finds tf/NAME.tf beside it.
+DOC_DIR = $(DESTDIR)$(PREFIX)/share/doc/ivr
+DATA_DIR = $(DESTDIR)$(PREFIX)/share/ivr
 install: all
-	install -d $(DESTDIR)$(PREFIX)/bin
+	install -d $(DESTDIR)$(PREFIX)/bin $(DOC_DIR)/docs/paper $(DATA_DIR)/tf
 	install -m 755 ivr $(TOOLS) $(DESTDIR)$(PREFIX)/bin
+	install -m 644 README.md $(DOC_DIR)
+	install -m 644 docs/paper.md docs/mri-brain.png $(DOC_DIR)/docs
+	install -m 644 $(wildcard docs/paper/*.png docs/paper/*.md) $(DOC_DIR)/docs/paper
+	install -m 644 $(wildcard datasets/tf/*) $(DATA_DIR)/tf
+	install -m 644 $(wildcard datasets/*.args) $(DATA_DIR)
 
 format:
 	clang-format -i host/*.c host/*.h tests/*/*.c $(wildcard tools/*/*.c tools/*/*.h)
