@@ -1,8 +1,11 @@
 /* libFuzzer target: host/options.c options_parse() on an argv made by
  * splitting the input at NUL and newline bytes (argv[0] is "ivr"); for an
- * accepted command line, the ranges README.md promises and a camera built
- * from it for a unit box, which must fail with a message or be finite. */
+ * accepted command line, the ranges README.md promises, a .png output, and a
+ * camera built from it for a unit box, which must fail with a message or be
+ * finite. A refused command line leaves nothing to free. */
 #include <math.h>
+#include <string.h>
+#include <strings.h>
 
 #include "fuzz_common.h"
 #include "options.h"
@@ -15,6 +18,9 @@ static void fuzz_check_options(const ivr_options *o) {
     FUZZ_CHECK(o->ert > 0 && o->ert <= 1);
     FUZZ_CHECK(o->frames >= 1 && o->interleave >= 0);
     FUZZ_CHECK(o->output != NULL);
+    size_t len = strlen(o->output);
+    FUZZ_CHECK(o->help || o->version || o->list_devices ||
+               (len >= 4 && strcasecmp(o->output + len - 4, ".png") == 0));
     FUZZ_CHECK(o->mem_limit >= 0); /* not NaN either; +inf means no limit */
     for (int i = 0; i < 3; i++) {
         FUZZ_CHECK(o->bg[i] >= 0 && o->bg[i] <= 1);
@@ -61,9 +67,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
     int rc = options_parse(argc, argv, &opt, &err);
     if (rc != 0) {
         fuzz_check_failure(rc, &err);
+        FUZZ_CHECK(opt.owned == NULL);
     } else {
         fuzz_check_options(&opt);
         fuzz_check_camera(&opt);
+        options_free(&opt);
     }
     free(text);
     return 0;
