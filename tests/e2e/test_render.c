@@ -56,8 +56,9 @@ static int setup(void **state) {
         return -1;
     snprintf(volume, sizeof volume, "%s/vol.nrrd", dir);
     FILE *f = fopen(volume, "wb");
-    fprintf(f, "NRRD0004\ntype: uint8\ndimension: 3\nsizes: %d %d %d\n"
-               "spacings: 1 1.2 0.9\nencoding: raw\n\n",
+    fprintf(f,
+            "NRRD0004\ntype: uint8\ndimension: 3\nsizes: %d %d %d\n"
+            "spacings: 1 1.2 0.9\nencoding: raw\n\n",
             NX, NY, NZ);
     for (int z = 0, i = 0; z < NZ; z++)
         for (int y = 0; y < NY; y++)
@@ -73,8 +74,8 @@ static int setup(void **state) {
 
 static int run_ivr(const char *args, char *out, size_t outsize) {
     char cmd[8192];
-    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s %s > %s/out.txt 2>&1", ivr_binary(), volume,
-             args, dir);
+    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s %s > %s/out.txt 2>&1", ivr_binary(), volume, args,
+             dir);
     int rc = system(cmd);
     char path[700];
     snprintf(path, sizeof path, "%s/out.txt", dir);
@@ -119,8 +120,8 @@ static void compare_view(const char *flags, const camera_request *req, int shade
     enum { W = 120, H = 96 };
     char args[2048], out[8192], png[700];
     snprintf(png, sizeof png, "%s/img.png", dir);
-    snprintf(args, sizeof args, "--size %dx%d --tf %s/test.tf --bg 0.1,0.2,0.3 %s %s -o %s", W,
-             H, dir, shade ? "--shade" : "--no-shade", flags, png);
+    snprintf(args, sizeof args, "--size %dx%d --tf %s/test.tf --bg 0.1,0.2,0.3 %s %s -o %s", W, H,
+             dir, shade ? "--shade" : "--no-shade", flags, png);
     assert_int_equal(run_ivr(args, out, sizeof out), 0);
     uint8_t *got, *want = reference_image(req, W, H, shade);
     int w, h;
@@ -202,17 +203,24 @@ static void test_bad_volume(void **state) {
     assert_int_equal(system(cmd), 0);
     struct stat st;
     assert_int_not_equal(stat(png, &st), 0);
-    /* The output must never overwrite the input. */
-    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s -o %s 2>&1 | grep -q overwrite", ivr_binary(),
-             volume, volume);
+    /* The output must never overwrite an input: the volume's name is refused
+     * as a PNG name already; a transfer function could have one. */
+    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s -o %s 2>&1 | grep -q 'PNG images only'",
+             ivr_binary(), volume, volume);
+    assert_int_equal(system(cmd), 0);
+    char tf[700];
+    snprintf(tf, sizeof tf, "%s/tf.png", dir);
+    write_file(tf, "0 0 0 0 0\n255 1 1 1 0.4\n");
+    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s --tf %s -o %s 2>&1 | grep -q overwrite",
+             ivr_binary(), volume, tf, tf);
     assert_int_equal(system(cmd), 0);
 }
 
 static void test_stats_and_frames(void **state) {
     (void)state;
     char args[2048], out[8192], path[700];
-    snprintf(args, sizeof args, "--size 64x48 --frames 3 --orbit 90 --stats %s/s.json -o %s/orbit.png",
-             dir, dir);
+    snprintf(args, sizeof args,
+             "--size 64x48 --frames 3 --orbit 90 --stats %s/s.json -o %s/orbit.png", dir, dir);
     assert_int_equal(run_ivr(args, out, sizeof out), 0);
     assert_non_null(strstr(out, "frame 3/3"));
     for (int f = 0; f < 3; f++) {
@@ -232,8 +240,8 @@ static void test_stats_and_frames(void **state) {
     assert_int_equal(cJSON_GetObjectItem(s, "ranks")->valueint, 1);
     assert_int_equal(cJSON_GetObjectItem(s, "frames")->valueint, 3);
     assert_int_equal(cJSON_GetArrayItem(cJSON_GetObjectItem(s, "image"), 0)->valueint, 64);
-    const char *stages[] = {"load", "render", "composite", "convert", "gather", "rearrange",
-                            "total"};
+    const char *stages[] = {"load",   "render",    "composite", "convert",
+                            "gather", "rearrange", "total"};
     cJSON *st = cJSON_GetObjectItem(s, "stages");
     for (size_t k = 0; k < sizeof stages / sizeof stages[0]; k++) {
         cJSON *one = cJSON_GetObjectItem(st, stages[k]);
@@ -241,8 +249,9 @@ static void test_stats_and_frames(void **state) {
             fail_msg("stats lack stages.%s", stages[k]);
     }
     /* The one rank holds every voxel; 3 frames took samples. */
-    assert_int_equal(cJSON_GetObjectItem(cJSON_GetObjectItem(s, "voxels_per_rank"), "max")->valuedouble,
-                     NX * NY * NZ);
+    assert_int_equal(
+        cJSON_GetObjectItem(cJSON_GetObjectItem(s, "voxels_per_rank"), "max")->valuedouble,
+        NX * NY * NZ);
     assert_true(cJSON_GetObjectItem(s, "samples")->valuedouble > 0);
     assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(s, "bytes_sent"), "composite"));
     assert_non_null(cJSON_GetObjectItem(s, "load_imbalance"));
