@@ -153,28 +153,6 @@ static void test_resample_same_size_is_identity(void **state) {
     cv_volume_free(&vol);
 }
 
-static void test_frame_check(void **state) {
-    (void)state;
-    cv_volume vol;
-    make_volume(&vol);
-    assert_int_equal(cv_frame_check(&vol, NULL, NULL), 0);
-    const int any[3] = {2, 1, 0};
-    assert_int_equal(cv_frame_check(&vol, any, NULL), 0); /* relabelling is free */
-    vol.axis_world[0] = 2;
-    vol.axis_world[1] = 0;
-    vol.axis_world[2] = 1;
-    ivr_err err = {0};
-    assert_int_equal(cv_frame_check(&vol, NULL, &err), -1);
-    assert_non_null(strstr(err.msg, "--permute 1,2,0"));
-    assert_int_equal(cv_frame_check(&vol, any, &err), -1);
-    const int fix[3] = {1, 2, 0};
-    assert_int_equal(cv_frame_check(&vol, fix, NULL), 0);
-    assert_int_equal(cv_permute(&vol, fix, NULL), 0);
-    for (int a = 0; a < 3; a++)
-        assert_int_equal(vol.axis_world[a], a);
-    cv_volume_free(&vol);
-}
-
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_crop),
@@ -183,7 +161,6 @@ int main(void) {
         cmocka_unit_test(test_flip),
         cmocka_unit_test(test_resample_ramp_exact),
         cmocka_unit_test(test_resample_same_size_is_identity),
-        cmocka_unit_test(test_frame_check),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

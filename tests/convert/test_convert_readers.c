@@ -94,22 +94,6 @@ static void test_nifti2_gz(void **state) {
     cv_volume_free(&vol);
 }
 
-/* An sform whose index axis 0 runs along world z: caught, with the fix. */
-static void test_nifti_permuted_frame(void **state) {
-    (void)state;
-    nifti_dmat44 m = {{{0, 0.75, 0, 0}, {0, 0, 2, 0}, {0.5, 0, 0, 0}, {0, 0, 0, 1}}};
-    const char *path = cvt_path("perm.nii");
-    write_nifti(path, NIFTI_FTYPE_NIFTI1_1, DT_INT16, &m);
-    cv_volume vol;
-    ivr_err err = {0};
-    assert_int_equal(cv_read(path, NULL, &vol, &err), 0);
-    /* index x runs along world z, index y along x, index z along y */
-    assert_int_equal(vol.axis_world[0], 2);
-    assert_int_equal(vol.axis_world[1], 0);
-    assert_int_equal(vol.axis_world[2], 1);
-    cv_volume_free(&vol);
-}
-
 /* ---- NRRD through Teem ---- */
 
 static void save_nrrd(const char *path, const NrrdEncoding *enc, const double dirs[3][3]) {
@@ -162,17 +146,6 @@ static void test_nrrd_ascii_detached(void **state) {
     save_nrrd(cvt_path("a.nhdr"), nrrdEncodingAscii, DIAG);
     assert_true(cvt_exists(cvt_path("a.ascii")));
     read_nrrd_and_check(cvt_path("a.nhdr"));
-}
-
-static void test_nrrd_oblique_refused(void **state) {
-    (void)state;
-    const double oblique[3][3] = {{0.5, 0.1, 0}, {0, 1.5, 0}, {0, 0, 2}};
-    save_nrrd(cvt_path("o.nrrd"), nrrdEncodingRaw, oblique);
-    cv_volume vol;
-    ivr_err err = {0};
-    assert_int_equal(cv_read(cvt_path("o.nrrd"), NULL, &vol, &err), -1);
-    assert_non_null(strstr(err.msg, "oblique"));
-    assert_null(vol.data);
 }
 
 /* ---- MetaImage ---- */
@@ -319,10 +292,8 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_nifti1),
         cmocka_unit_test(test_nifti2_gz),
-        cmocka_unit_test(test_nifti_permuted_frame),
         cmocka_unit_test(test_nrrd_gzip),
         cmocka_unit_test(test_nrrd_ascii_detached),
-        cmocka_unit_test(test_nrrd_oblique_refused),
         cmocka_unit_test(test_mha_raw),
         cmocka_unit_test(test_mha_zlib),
         cmocka_unit_test(test_mhd_separate_big_endian),

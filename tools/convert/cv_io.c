@@ -1,7 +1,6 @@
 #include "cv_io.h"
 
 #include <errno.h>
-#include <math.h>
 #include <stdint.h>
 #include <string.h>
 #include <sys/stat.h>
@@ -126,44 +125,6 @@ int cv_check_data_left(FILE *f, cv_data_kind kind, size_t n, size_t bytes, long 
     if (kind == CV_DATA_RAW && have < bytes)
         return ivr_fail(err, "data ends after %lld of %zu bytes (truncated file?)", left, bytes);
     return 0;
-}
-
-/* Index of the largest |component| of v, or -1 for a zero or NaN vector. */
-static int cv_dominant_axis(const double v[3], double *length) {
-    double len2 = v[0] * v[0] + v[1] * v[1] + v[2] * v[2];
-    if (!(len2 > 0) || !isfinite(len2))
-        return -1;
-    int best = 0;
-    for (int w = 1; w < 3; w++)
-        if (fabs(v[w]) > fabs(v[best]))
-            best = w;
-    *length = sqrt(len2);
-    return best;
-}
-
-int cv_frame_axes(const double dir[3][3], int strict, int axis_world[3], double length[3],
-                  ivr_err *err) {
-    static const char xyz[] = "xyz";
-    int used[3] = {0, 0, 0};
-    for (int k = 0; k < 3; k++) {
-        int w = cv_dominant_axis(dir[k], &length[k]);
-        if (w < 0)
-            return ivr_fail(err, "axis %c has a zero or invalid direction", xyz[k]);
-        if (strict && fabs(fabs(dir[k][w]) - length[k]) > 1e-6 * length[k])
-            return ivr_fail(err,
-                            "axis %c runs obliquely (%g,%g,%g): ivr renders axis-aligned "
-                            "volumes only; resample it in another tool first",
-                            xyz[k], dir[k][0], dir[k][1], dir[k][2]);
-        if (used[w]++)
-            return ivr_fail(err, "two index axes run along world %c", xyz[w]);
-        axis_world[k] = w;
-    }
-    return 0;
-}
-
-void cv_frame_set_origin(cv_volume *vol, const double o[3]) {
-    for (int k = 0; k < 3; k++)
-        vol->origin[k] = isfinite(o[vol->axis_world[k]]) ? o[vol->axis_world[k]] : 0.0;
 }
 
 /* Feeds the next chunk of compressed input; returns bytes read (0 at EOF). */

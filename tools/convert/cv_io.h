@@ -1,6 +1,6 @@
 /* Helpers the readers share: decoding typed bytes of either byte order into
- * float voxels, exact reads that name what was missing, and turning an
- * input's direction matrix into ivr-convert's axis-aligned geometry. */
+ * float voxels and exact reads that name what was missing. (Each reader
+ * states the file's geometry with cv_set_affine, cv_orient.h.) */
 #ifndef CV_IO_H
 #define CV_IO_H
 
@@ -49,16 +49,5 @@ typedef enum { CV_DATA_RAW, CV_DATA_ASCII, CV_DATA_DEFLATE } cv_data_kind;
  * when the size is unknown (not a regular file). */
 int cv_check_data_left(FILE *f, cv_data_kind kind, size_t n, size_t bytes, long long limit,
                        ivr_err *err);
-
-/* From dir[k] (the world vector of a step along index axis k) finds the world
- * axis each index axis runs along and the step lengths. With `strict`, axes
- * that are not aligned with a world axis are refused (NRRD, MetaImage);
- * without, the dominant component decides (NIfTI qform tilts). Two index
- * axes along one world axis are always refused. */
-int cv_frame_axes(const double dir[3][3], int strict, int axis_world[3], double length[3],
-                  ivr_err *err);
-
-/* Stores the world point `o` as vol->origin in index-axis order. */
-void cv_frame_set_origin(cv_volume *vol, const double o[3]);
 
 #endif

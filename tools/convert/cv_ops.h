@@ -1,7 +1,8 @@
-/* Operations on a cv_volume, applied by ivr-convert in this order: crop (in
- * input voxel indices), permute, flip, resample. Each keeps the world
+/* Operations on an axis-aligned cv_volume (after cv_orient), applied by
+ * ivr-convert in this order: crop, permute, flip, resample. Each keeps the
  * geometry consistent: voxel (x,y,z) stays centred at
- * origin + (x*sx, y*sy, z*sz). */
+ * origin + (x*sx, y*sy, z*sz). Permute and flip are the user's edits of the
+ * world (they move the volume in it); the directions stay the identity. */
 #ifndef CV_OPS_H
 #define CV_OPS_H
 
@@ -12,7 +13,7 @@
 int cv_crop(cv_volume *vol, const int box[6], ivr_err *err);
 
 /* New axis a is old axis perm[a] (numpy's transpose): dims, spacing, origin
- * and the frame axes move with it. perm must be a permutation of 0,1,2. */
+ * move with it. perm must be a permutation of 0,1,2. */
 int cv_permute(cv_volume *vol, const int perm[3], ivr_err *err);
 
 /* Mirrors the voxels along `axis` in place: the volume keeps its box, so
@@ -24,10 +25,5 @@ void cv_flip(cv_volume *vol, int axis);
  * s*(n-1)/(N-1) and a linear ramp is reproduced exactly. An axis resampled
  * to 1 voxel keeps only the first slice. */
 int cv_resample(cv_volume *vol, const int dims[3], ivr_err *err);
-
-/* An input whose index axes are permuted against its own world frame can't
- * be written axis-aligned; `perm` (NULL: none) is the user's --permute.
- * Fails, naming the --permute that would fix it, unless perm undoes it. */
-int cv_frame_check(const cv_volume *vol, const int *perm, ivr_err *err);
 
 #endif

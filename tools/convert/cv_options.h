@@ -5,6 +5,7 @@
 
 #include <stdio.h>
 
+#include "cv_orient.h"
 #include "cv_quant.h"
 #include "cv_read.h"
 
@@ -24,7 +25,8 @@ typedef struct {
     int has_crop, crop[6];
     int has_resample, resample[3];
     int has_permute, permute[3];
-    int flip[3]; /* 1: mirror that axis (a repeated --flip cancels) */
+    int flip[3];        /* 1: mirror that axis (a repeated --flip cancels) */
+    cv_oblique oblique; /* --oblique: what to do with an oblique input */
     int has_spacing;
     double spacing[3];
     int has_origin;

@@ -39,9 +39,29 @@ void cv_volume_init(cv_volume *vol) {
     memset(vol, 0, sizeof *vol);
     for (int a = 0; a < 3; a++) {
         vol->spacing[a] = 1.0;
-        vol->axis_world[a] = a;
+        vol->dir[a][a] = 1.0;
     }
+    vol->space = CV_SPACE_RIGHT_HANDED;
     vol->type = CV_FLOAT;
+}
+
+int cv_volume_aligned(const cv_volume *vol) {
+    for (int k = 0; k < 3; k++)
+        for (int w = 0; w < 3; w++)
+            if (vol->dir[k][w] != (k == w ? 1.0 : 0.0))
+                return 0;
+    return 1;
+}
+
+const char *cv_space_name(cv_space space) {
+    switch (space) {
+    case CV_SPACE_RAS:
+        return "right-anterior-superior";
+    case CV_SPACE_LPS:
+        return "left-posterior-superior";
+    default:
+        return "3D-right-handed";
+    }
 }
 
 size_t cv_voxel_count(const int dims[3], size_t elem) {

@@ -25,21 +25,35 @@ typedef enum {
     CV_TYPE_COUNT
 } cv_type;
 
+/* The world space a volume's coordinates are in, written as the output's
+ * NRRD `space:`. NIfTI is RAS by definition, MetaImage (ITK) is LPS; formats
+ * without one stay in a generic right-handed space. */
+typedef enum { CV_SPACE_RIGHT_HANDED, CV_SPACE_RAS, CV_SPACE_LPS } cv_space;
+
+/* Geometry is a full index->world affine: the centre of voxel idx lies at
+ * origin + sum_k idx[k] * spacing[k] * dir[k]. Readers fill it as the file
+ * says; cv_orient (cv_orient.h) then reorders the voxels so that dir is the
+ * identity, which is what the operations and the writer work on. */
 typedef struct {
     int dims[3];       /* voxels along x, y, z (x fastest) */
-    double spacing[3]; /* distance between voxel centres along each index axis */
-    double origin[3];  /* centre of voxel (0,0,0), in index-axis order */
-    /* World axis each index axis runs along in the input's own frame
-     * (NIfTI qform/sform, NRRD space directions, MetaImage matrix); identity
-     * for formats without one. A permuted frame must be undone by --permute. */
-    int axis_world[3];
+    double spacing[3]; /* distance between voxel centres along each index axis (> 0) */
+    double origin[3];  /* world position of the centre of voxel (0,0,0) */
+    double dir[3][3];  /* dir[k]: unit world direction of index axis k */
+    cv_space space;
     cv_type type;   /* type of the values: source type, then output type */
     int unit_range; /* values lie in [0,1] by construction (generators) */
     float *data;    /* dims[0]*dims[1]*dims[2] values, owned */
 } cv_volume;
 
-/* Initialises geometry to spacing 1, origin 0, identity frame, no data. */
+/* Initialises geometry to spacing 1, origin 0, identity directions in the
+ * generic right-handed space, no data. */
 void cv_volume_init(cv_volume *vol);
+
+/* Whether dir is exactly the identity (the volume is axis-aligned). */
+int cv_volume_aligned(const cv_volume *vol);
+
+/* The NRRD name of a space: "right-anterior-superior", ... */
+const char *cv_space_name(cv_space space);
 
 /* Allocates vol->data for dims (which must be >= 1), freeing any old data;
  * fails on sizes whose byte count overflows or memory that is not there. */

@@ -1,6 +1,7 @@
 /* Writes a cv_volume as the raw-encoded NRRD ivr reads with MPI-IO:
- * `space: 3D-right-handed`, diagonal `space directions` holding the
- * spacings, `space origin`. Attached by default; detached puts the voxels in
+ * `space:` the volume's world space (cv_space_name), diagonal `space
+ * directions` holding the spacings, `space origin`; the volume must be
+ * axis-aligned (cv_orient). Attached by default; detached puts the voxels in
  * STEM.raw beside the header (STEM: the output name less .nrrd/.nhdr), named
  * relatively in the header. Files are written in a temporary folder beside
  * the output and renamed into place at the end, so a failure leaves nothing. */

@@ -50,6 +50,7 @@ void cv_info_print(FILE *out, const char *name, const cv_volume *vol, const cv_s
     fprintf(out, "type:    %s\n", cv_type_name(vol->type));
     fprintf(out, "spacing: %.9g %.9g %.9g\n", vol->spacing[0], vol->spacing[1], vol->spacing[2]);
     fprintf(out, "origin:  %.9g %.9g %.9g\n", vol->origin[0], vol->origin[1], vol->origin[2]);
+    fprintf(out, "space:   %s\n", cv_space_name(vol->space));
     size_t n = cv_voxel_count(vol->dims, 1);
     if (st->finite < n)
         fprintf(out, "non-finite values: %zu\n", n - st->finite);

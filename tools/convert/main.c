@@ -8,6 +8,7 @@
 #include "cv_info.h"
 #include "cv_ops.h"
 #include "cv_options.h"
+#include "cv_orient.h"
 #include "cv_quant.h"
 #include "cv_read.h"
 #include "cv_write.h"
@@ -17,12 +18,13 @@ static int convert_load(const cv_options *opt, cv_volume *vol, ivr_err *err) {
         return cv_generate(opt->generator, opt->gen_dims, vol, err);
     if (cv_read(opt->input, opt->raw ? &opt->raw_params : NULL, vol, err) != 0)
         return -1;
-    if (cv_frame_check(vol, opt->has_permute ? opt->permute : NULL, err) != 0)
+    if (cv_orient(vol, opt->oblique, err) != 0)
         return ivr_fail_prefix(err, "%s", opt->input);
     return 0;
 }
 
-/* --spacing/--origin, crop, permute, flip, resample, in that order. */
+/* On the reoriented volume: --spacing/--origin, crop, permute, flip,
+ * resample, in that order. */
 static int convert_operate(const cv_options *opt, cv_volume *vol, ivr_err *err) {
     if (opt->has_spacing)
         memcpy(vol->spacing, opt->spacing, sizeof vol->spacing);

@@ -52,7 +52,6 @@ int cv_permute(cv_volume *vol, const int perm[3], ivr_err *err) {
         dims[a] = vol->dims[perm[a]];
         out.spacing[a] = vol->spacing[perm[a]];
         out.origin[a] = vol->origin[perm[a]];
-        out.axis_world[a] = vol->axis_world[perm[a]];
     }
     out.data = NULL;
     if (cv_volume_alloc(&out, dims, err) != 0)
@@ -137,20 +136,4 @@ int cv_resample(cv_volume *vol, const int dims[3], ivr_err *err) {
         *vol = out;
     }
     return 0;
-}
-
-int cv_frame_check(const cv_volume *vol, const int *perm, ivr_err *err) {
-    static const char xyz[] = "xyz";
-    const int *w = vol->axis_world;
-    if (w[0] == 0 && w[1] == 1 && w[2] == 2)
-        return 0;
-    if (perm && w[perm[0]] == 0 && w[perm[1]] == 1 && w[perm[2]] == 2)
-        return 0;
-    int fix[3];
-    for (int k = 0; k < 3; k++)
-        fix[w[k]] = k;
-    return ivr_fail(err,
-                    "index axes run along world %c,%c,%c; ivr needs them in x,y,z order: "
-                    "use --permute %d,%d,%d",
-                    xyz[w[0]], xyz[w[1]], xyz[w[2]], fix[0], fix[1], fix[2]);
 }

@@ -12,20 +12,37 @@ void cv_options_usage(FILE *out) {
             "       ivr-convert INPUT --info [options]\n"
             "\n"
             "Converts a volume to the raw-encoded NRRD that ivr reads (attached header,\n"
-            "space 3D-right-handed, diagonal space directions, space origin).\n"
+            "diagonal positive space directions, space origin, the input's world space).\n"
             "\n"
             "Inputs (recognised by content, then by name):\n"
-            "  NIfTI-1/NIfTI-2 .nii .nii.gz .hdr/.img  spacing from pixdim; origin from the\n"
-            "      qform offset (sform translation when only the sform is set); qform/sform\n"
-            "      only decide axis order: rotations and axis signs are not applied\n"
-            "  NRRD .nrrd .nhdr in any encoding (raw, gzip, bzip2, ascii, hex, detached)\n"
-            "  MetaImage .mha .mhd (raw, CompressedData = True, or ASCII)\n"
+            "  NIfTI-1/NIfTI-2 .nii .nii.gz .hdr/.img  the sform when sform_code > 0, else\n"
+            "      the qform (with qfac); RAS world. Neither: pixdim spacing, origin 0\n"
+            "  NRRD .nrrd .nhdr in any encoding (raw, gzip, bzip2, ascii, hex, detached);\n"
+            "      space directions and space origin in the header's space (LAS becomes\n"
+            "      RAS and 3D-left-handed right-handed by negating x or z), or spacings\n"
+            "      (negative ones flip) and axis mins\n"
+            "  MetaImage .mha .mhd (raw, CompressedData = True, or ASCII); ElementSpacing,\n"
+            "      TransformMatrix (row k: index axis k) and Offset; LPS world (ITK)\n"
             "  VTK legacy .vtk STRUCTURED_POINTS (BINARY or ASCII, one scalar)\n"
             "  raw: --dims X,Y,Z --type T [--endian little|big] [--skip BYTES]\n"
             "      [--spacing SX,SY,SZ] [--origin OX,OY,OZ]; T is any of int8 uint8 int16\n"
             "      uint16 int32 uint32 int64 uint64 float double\n"
-            "  An input whose index axes are permuted against its world frame must be\n"
-            "  put in x,y,z order with --permute (the error names the one to use).\n"
+            "\n"
+            "Orientation: the input's index-to-world mapping is applied first. Flipped\n"
+            "and permuted axes are reordered exactly: every voxel keeps its world\n"
+            "position, the output's axes run along +x, +y, +z of the world, and the\n"
+            "origin is the world position of the new voxel (0,0,0). The NRRD records the\n"
+            "world: space right-anterior-superior (NIfTI, RAS NRRD), left-posterior-\n"
+            "superior (MetaImage, LPS NRRD), else 3D-right-handed. An axis more than\n"
+            "1e-4 rad off every world axis is oblique and refused unless:\n"
+            "  --oblique resample  trilinear resampling onto an axis-aligned grid over the\n"
+            "                world bounding box of the voxel centres, spacing = the\n"
+            "                smallest input spacing on every axis, origin = the box's\n"
+            "                lowest corner; points outside the input get its minimum value\n"
+            "  --oblique nearest   snap each axis to its nearest world axis (flips and\n"
+            "                permutations still applied), keeping the volume's centre and\n"
+            "                voxels: the rotation is lost\n"
+            "  Axes within 1e-4 rad are snapped the same way without asking.\n"
             "\n"
             "Generators (no INPUT): --generate NAME:SIZE, SIZE = N or NXxNYxNZ, on the\n"
             "  world box [-1,1]^3, values 0..1 scaled to 0..255 (uint8) by default:\n"
@@ -47,10 +64,10 @@ void cv_options_usage(FILE *out) {
             "  --detached    write the voxels to OUTPUT-stem.raw beside the header (also\n"
             "                implied by an OUTPUT ending in .nhdr)\n"
             "\n"
-            "Operations, applied in this order:\n"
-            "  --spacing SX,SY,SZ / --origin OX,OY,OZ  override the input's geometry\n"
-            "  --crop X0,Y0,Z0,X1,Y1,Z1  keep the half-open voxel box (input indices); the\n"
-            "                origin moves to the first kept voxel\n"
+            "Operations, applied after the orientation, in this order:\n"
+            "  --spacing SX,SY,SZ / --origin OX,OY,OZ  override the reoriented geometry\n"
+            "  --crop X0,Y0,Z0,X1,Y1,Z1  keep the half-open voxel box (indices of the\n"
+            "                reoriented volume); the origin moves to the first kept voxel\n"
             "  --permute A,B,C  new axis i is old axis A/B/C (e.g. 2,0,1: new x = old z);\n"
             "                spacing and origin follow their axes\n"
             "  --flip x|y|z  mirror the voxels along an axis (repeatable); the box stays\n"
@@ -151,6 +168,16 @@ static int opt_flip(const char *s, int flip[3], ivr_err *err) {
     return 0;
 }
 
+static int opt_oblique(const char *s, cv_oblique *mode, ivr_err *err) {
+    if (strcmp(s, "nearest") == 0)
+        *mode = CV_OBLIQUE_NEAREST;
+    else if (strcmp(s, "resample") == 0)
+        *mode = CV_OBLIQUE_RESAMPLE;
+    else
+        return ivr_fail(err, "--oblique needs nearest or resample, got \"%s\"", s);
+    return 0;
+}
+
 static int opt_endian(const char *s, int *big, ivr_err *err) {
     if (strcmp(s, "little") != 0 && strcmp(s, "big") != 0)
         return ivr_fail(err, "--endian needs little or big, got \"%s\"", s);
@@ -195,6 +222,8 @@ static int opt_valued(const char *name, const char *v, cv_options *o, int *endia
         return (o->has_permute = 1, opt_ints(name, v, 3, o->permute, err));
     if (strcmp(name, "--flip") == 0)
         return opt_flip(v, o->flip, err);
+    if (strcmp(name, "--oblique") == 0)
+        return opt_oblique(v, &o->oblique, err);
     return 1;
 }
 

@@ -1,8 +1,8 @@
 /* MetaImage (.mha with the data inside, .mhd with ElementDataFile naming a
  * separate file): a "Key = Value" text header ending at ElementDataFile,
  * then raw, zlib-compressed (CompressedData = True) or ASCII voxels.
- * Geometry: ElementSpacing (else ElementSize), Offset/Origin/Position, and
- * TransformMatrix/Rotation/Orientation to catch permuted axes. */
+ * Geometry: ElementSpacing (else ElementSize), Offset/Origin/Position and
+ * TransformMatrix/Rotation/Orientation, in ITK's LPS world. */
 #include "cv_read.h"
 
 #include <errno.h>
@@ -12,6 +12,7 @@
 #include <strings.h>
 
 #include "cv_io.h"
+#include "cv_orient.h"
 
 #define META_LINE 4096
 
@@ -250,19 +251,26 @@ static int meta_read_voxels(FILE *f, const meta_header *h, cv_volume *vol, ivr_e
     return rc;
 }
 
+/* ITK's convention: the world is LPS and row k of TransformMatrix is the
+ * direction of index axis k. AnatomicalOrientation only restates the
+ * matrix in letters (ITK does not read it either), so it is not used. */
 static int meta_geometry(const meta_header *h, cv_volume *vol, ivr_err *err) {
     vol->type = h->type;
-    memcpy(vol->spacing, h->spacing, sizeof vol->spacing);
-    if (h->has_matrix) {
-        /* Row k of the matrix is the direction of index axis k (as ITK reads it). */
-        double dir[3][3], len[3];
-        for (int k = 0; k < 3; k++)
-            for (int w = 0; w < 3; w++)
-                dir[k][w] = h->matrix[3 * k + w];
-        if (cv_frame_axes(dir, 1, vol->axis_world, len, err) != 0)
-            return -1;
+    double step[3][3];
+    for (int k = 0; k < 3; k++) {
+        double row[3], len = 0;
+        for (int w = 0; w < 3; w++) {
+            row[w] = h->has_matrix ? h->matrix[3 * k + w] : k == w;
+            len += row[w] * row[w];
+        }
+        /* ElementSpacing is the step length whatever the row's norm. */
+        len = len > 0 ? sqrt(len) : 1.0;
+        for (int w = 0; w < 3; w++)
+            step[k][w] = h->spacing[k] * row[w] / len;
     }
-    cv_frame_set_origin(vol, h->offset);
+    if (cv_set_affine(vol, step, h->offset, err) != 0)
+        return ivr_fail_prefix(err, "MetaImage TransformMatrix");
+    vol->space = CV_SPACE_LPS;
     return 0;
 }
 

@@ -1,9 +1,5 @@
-/* NIfTI-1 and NIfTI-2 (.nii, .nii.gz, .hdr/.img) through nifticlib.
- * Geometry, kept simple on purpose: spacing from pixdim; origin from the
- * qform offset (or the sform translation when only the sform is set); the
- * sform (else qform) matrix is used only to find which world axis each index
- * axis runs along, so that a permuted volume is caught. Rotations and axis
- * signs are not applied: voxels stay in file index order. */
+/* NIfTI-1 and NIfTI-2 (.nii, .nii.gz, .hdr/.img) through nifticlib. The
+ * geometry is the file's whole sform or qform affine; cv_orient applies it. */
 #include "cv_read.h"
 
 #include <limits.h>
@@ -14,6 +10,7 @@
 #include <zlib.h>
 
 #include "cv_io.h"
+#include "cv_orient.h"
 
 static int nifti_voxel_type(int datatype, cv_type *type) {
     switch (datatype) {
@@ -132,33 +129,29 @@ static int nifti_check_size(const nifti_image *nim, ivr_err *err) {
     return 0;
 }
 
-static void nifti_geometry(const nifti_image *nim, cv_volume *vol, ivr_err *err) {
-    const double pix[3] = {nim->dx, nim->dy, nim->dz};
-    for (int k = 0; k < 3; k++)
-        vol->spacing[k] = isfinite(pix[k]) && pix[k] != 0 ? fabs(pix[k]) : 1.0;
+/* The sform when sform_code > 0, else the qform (nifticlib folds pixdim and
+ * qfac into qto_xyz), in NIfTI's RAS world. With neither (method 1) the
+ * file has no world: pixdim spacing, origin 0, the generic space. */
+static int nifti_geometry(const nifti_image *nim, cv_volume *vol, ivr_err *err) {
     const nifti_dmat44 *m = nim->sform_code > 0   ? &nim->sto_xyz
                             : nim->qform_code > 0 ? &nim->qto_xyz
                                                   : NULL;
-    if (m) {
-        double dir[3][3], len[3];
+    if (!m) {
+        const double pix[3] = {nim->dx, nim->dy, nim->dz};
         for (int k = 0; k < 3; k++)
-            for (int w = 0; w < 3; w++)
-                dir[k][w] = m->m[w][k];
-        /* A degenerate matrix just leaves the identity frame. */
-        if (cv_frame_axes(dir, 0, vol->axis_world, len, err) != 0)
-            for (int k = 0; k < 3; k++)
-                vol->axis_world[k] = k;
+            vol->spacing[k] = isfinite(pix[k]) && pix[k] != 0 ? fabs(pix[k]) : 1.0;
+        return 0;
     }
-    double o[3] = {0, 0, 0};
-    if (nim->qform_code > 0) {
-        o[0] = nim->qoffset_x;
-        o[1] = nim->qoffset_y;
-        o[2] = nim->qoffset_z;
-    } else if (nim->sform_code > 0) {
-        for (int w = 0; w < 3; w++)
-            o[w] = nim->sto_xyz.m[w][3];
+    double step[3][3], origin[3];
+    for (int w = 0; w < 3; w++) {
+        for (int k = 0; k < 3; k++)
+            step[k][w] = m->m[w][k];
+        origin[w] = m->m[w][3];
     }
-    cv_frame_set_origin(vol, o);
+    if (cv_set_affine(vol, step, origin, err) != 0)
+        return ivr_fail_prefix(err, "NIfTI %s", m == &nim->sto_xyz ? "sform" : "qform");
+    vol->space = CV_SPACE_RAS;
+    return 0;
 }
 
 /* Copies the loaded voxels, applying scl_slope/scl_inter when they mean
@@ -200,7 +193,8 @@ int cv_read_nifti(const char *path, cv_volume *vol, ivr_err *err) {
     }
     if (nifti_copy_data(nim, type, vol, err) != 0)
         goto done;
-    nifti_geometry(nim, vol, err);
+    if (nifti_geometry(nim, vol, err) != 0)
+        goto done;
     rc = 0;
 done:
     nifti_image_free(nim);

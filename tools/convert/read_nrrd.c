@@ -1,7 +1,6 @@
 /* NRRD in any encoding Teem knows (raw, gzip, bzip2, ascii, hex, detached)
- * through nrrdLoad. Geometry: `space directions` (axis-aligned or permuted,
- * not oblique) and `space origin`; without a space, per-axis `spacings` and
- * `axis mins`. */
+ * through nrrdLoad. Geometry: `space directions` and `space origin` in the
+ * header's space; without a space, per-axis `spacings` and `axis mins`. */
 #include "cv_read.h"
 
 #include <limits.h>
@@ -12,6 +11,7 @@
 #include <teem/nrrd.h>
 
 #include "cv_io.h"
+#include "cv_orient.h"
 
 /* Teem's biff message is a stack of "[nrrd] function: text" lines; the last
  * one is the most specific. */
@@ -54,30 +54,57 @@ static int nrrd_voxel_type(int type, cv_type *out) {
     return -1;
 }
 
-/* With a world space: directions give axis order and spacing. */
+/* The space the output is written in, and the world axes whose sign must
+ * change to get there: a left-handed space is made right-handed by
+ * negating one axis (x for LAS, which becomes RAS; z for 3D-left-handed). */
+static cv_space nrrd_space(int space, double sign[3]) {
+    sign[0] = sign[1] = sign[2] = 1;
+    switch (space) {
+    case nrrdSpaceRightAnteriorSuperior:
+        return CV_SPACE_RAS;
+    case nrrdSpaceLeftAnteriorSuperior:
+        sign[0] = -1;
+        return CV_SPACE_RAS;
+    case nrrdSpaceLeftPosteriorSuperior:
+        return CV_SPACE_LPS;
+    case nrrdSpace3DLeftHanded:
+        sign[2] = -1;
+        return CV_SPACE_RIGHT_HANDED;
+    default:
+        return CV_SPACE_RIGHT_HANDED;
+    }
+}
+
+/* With a world space: space directions and space origin are the affine. */
 static int nrrd_space_geometry(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
     if (nin->spaceDim != 3)
         return ivr_fail(err, "NRRD space has %u dimensions, need 3", nin->spaceDim);
-    double dir[3][3];
-    for (int k = 0; k < 3; k++)
-        for (int w = 0; w < 3; w++)
-            dir[k][w] = nin->axis[k].spaceDirection[w];
-    if (cv_frame_axes(dir, 1, vol->axis_world, vol->spacing, err) != 0)
-        return -1;
-    cv_frame_set_origin(vol, nin->spaceOrigin);
+    double sign[3], step[3][3], origin[3];
+    cv_space space = nrrd_space(nin->space, sign);
+    for (int w = 0; w < 3; w++) {
+        for (int k = 0; k < 3; k++)
+            step[k][w] = sign[w] * nin->axis[k].spaceDirection[w];
+        origin[w] = sign[w] * nin->spaceOrigin[w];
+    }
+    if (cv_set_affine(vol, step, origin, err) != 0)
+        return ivr_fail_prefix(err, "NRRD space directions");
+    vol->space = space;
     return 0;
 }
 
-/* Without one: spacings and axis mins (a cell-centred min is the cell's edge). */
-static void nrrd_plain_geometry(const Nrrd *nin, cv_volume *vol) {
+/* Without one: per-axis spacings (a negative one walks towards -axis) and
+ * axis mins (a cell-centred min is the cell's edge). */
+static int nrrd_plain_geometry(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
+    double step[3][3] = {{0}}, origin[3];
     for (int k = 0; k < 3; k++) {
         const NrrdAxisInfo *ax = &nin->axis[k];
-        double s = ax->spacing;
-        vol->spacing[k] = isfinite(s) && s != 0 ? fabs(s) : 1.0;
-        vol->origin[k] = 0.0;
+        double s = isfinite(ax->spacing) && ax->spacing != 0 ? ax->spacing : 1.0;
+        step[k][k] = s;
+        origin[k] = 0.0;
         if (isfinite(ax->min))
-            vol->origin[k] = ax->min + (ax->center == nrrdCenterCell ? vol->spacing[k] / 2 : 0);
+            origin[k] = ax->min + (ax->center == nrrdCenterCell ? s / 2 : 0);
     }
+    return cv_set_affine(vol, step, origin, err);
 }
 
 static int nrrd_copy(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
@@ -99,8 +126,7 @@ static int nrrd_copy(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
         vol->data[i] = (float)lookup(nin->data, i);
     if (nin->spaceDim > 0)
         return nrrd_space_geometry(nin, vol, err);
-    nrrd_plain_geometry(nin, vol);
-    return 0;
+    return nrrd_plain_geometry(nin, vol, err);
 }
 
 /* Whether a header line (leading blanks allowed) is "data file: LIST...". */

@@ -61,6 +61,8 @@ static int write_nrrd_type(cv_type type) {
 
 static int write_check(const cv_volume *vol, ivr_err *err) {
     static const char xyz[] = "xyz";
+    if (!cv_volume_aligned(vol))
+        return ivr_fail(err, "the volume is not axis-aligned (it was not reoriented)");
     if (write_nrrd_type(vol->type) == nrrdTypeUnknown)
         return ivr_fail(err, "cannot write type %s (uint8, uint16, int16 or float)",
                         cv_type_name(vol->type));
@@ -99,6 +101,17 @@ static void *write_pack(const cv_volume *vol, size_t n) {
     return buf;
 }
 
+static int write_space(cv_space space) {
+    switch (space) {
+    case CV_SPACE_RAS:
+        return nrrdSpaceRightAnteriorSuperior;
+    case CV_SPACE_LPS:
+        return nrrdSpaceLeftPosteriorSuperior;
+    default:
+        return nrrdSpace3DRightHanded;
+    }
+}
+
 /* Wraps buf (not copied) with the geometry ivr reads. */
 static int write_wrap(Nrrd *nrrd, void *buf, const cv_volume *vol, ivr_err *err) {
     size_t sizes[3] = {(size_t)vol->dims[0], (size_t)vol->dims[1], (size_t)vol->dims[2]};
@@ -107,7 +120,7 @@ static int write_wrap(Nrrd *nrrd, void *buf, const cv_volume *vol, ivr_err *err)
     for (int a = 0; a < 3; a++)
         dirs[a][a] = vol->spacing[a];
     if (nrrdWrap_nva(nrrd, buf, write_nrrd_type(vol->type), 3, sizes) != 0 ||
-        nrrdSpaceSet(nrrd, nrrdSpace3DRightHanded) != 0 ||
+        nrrdSpaceSet(nrrd, write_space(vol->space)) != 0 ||
         nrrdSpaceOriginSet(nrrd, vol->origin) != 0)
         return cv_nrrd_biff_fail(err, "cannot describe the NRRD");
     nrrdAxisInfoSet_nva(nrrd, nrrdAxisInfoSpaceDirection, dirs);
