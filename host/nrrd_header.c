@@ -69,6 +69,49 @@ size_t box_voxels(const ivr_box3i *box) {
     return n;
 }
 
+/* One shell word: as is when it is made of safe characters, else in single
+ * quotes (a quote inside becomes '\''). Truncates to len. */
+static void header_shell_word(const char *s, char *out, size_t len) {
+    static const char safe[] =
+        "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_./+,:=@%-";
+    size_t n = 0;
+    int quote = *s == '\0' || strspn(s, safe) != strlen(s);
+    for (const char *c = quote ? "'" : ""; *c && n + 1 < len; c++) {
+        out[n++] = *c;
+    }
+    for (; *s && n + 5 < len; s++) {
+        if (*s == '\'') {
+            memcpy(out + n, "'\\''", 4);
+            n += 4;
+        } else {
+            out[n++] = *s;
+        }
+    }
+    if (quote && n + 1 < len) {
+        out[n++] = '\'';
+    }
+    out[n] = '\0';
+}
+
+/* The ivr-convert command that turns `path` into a NRRD ivr reads, ready to
+ * run as printed: the input as given and STEM-ivr.nrrd beside it (STEM: the
+ * path less .nrrd or .nhdr), then `extra` options. ivr-convert reorients,
+ * re-encodes and converts types by itself, so no other option is needed. */
+static const char *header_fix_command(const char *path, const char *extra, char *out, size_t len) {
+    /* Each word gets under half a message: both fit with the options. */
+    char stem[IVR_PATH_LEN], output[IVR_PATH_LEN + 16], in_word[IVR_ERR_LEN / 2 - 32],
+        out_word[IVR_ERR_LEN / 2 - 32];
+    size_t n = strlen(path);
+    int cut =
+        n > 5 && (strcasecmp(path + n - 5, ".nrrd") == 0 || strcasecmp(path + n - 5, ".nhdr") == 0);
+    snprintf(stem, sizeof stem, "%.*s", (int)(cut ? n - 5 : n), path);
+    snprintf(output, sizeof output, "%s-ivr.nrrd", stem);
+    header_shell_word(path, in_word, sizeof in_word);
+    header_shell_word(output, out_word, sizeof out_word);
+    snprintf(out, len, "ivr-convert %s %s%s", in_word, out_word, extra);
+    return out;
+}
+
 /* Teem's biff text is a chain of "[nrrd] function: message" lines, outermost
  * first; the last line says what actually went wrong. */
 static int header_fail_teem(const header_ctx *ctx, ivr_err *err) {
@@ -167,10 +210,11 @@ static int header_open(header_ctx *ctx, ivr_err *err) {
     }
     rewind(ctx->file);
     if (header_has_list(ctx->file)) {
+        char fix[IVR_ERR_LEN];
         return ivr_fail(err,
                         "%s: multiple data files are not supported: ivr reads one raw file; "
-                        "join them with `ivr-convert %s OUTPUT.nrrd`",
-                        ctx->path, ctx->path);
+                        "join them with `%s`",
+                        ctx->path, header_fix_command(ctx->path, "", fix, sizeof fix));
     }
     return 0;
 }
@@ -231,11 +275,14 @@ static int header_check_type(const header_ctx *ctx, ivr_volume_info *info, ivr_e
     case nrrdTypeFloat:
         info->type = IVR_F32;
         return 0;
-    default:
+    default: {
+        char fix[IVR_ERR_LEN];
         return ivr_fail(err,
                         "%s: voxel type '%s' is not supported (ivr reads uint8, uint16, int16 "
-                        "and float); convert with `ivr-convert %s OUTPUT.nrrd`",
-                        ctx->path, airEnumStr(nrrdType, ctx->nrrd->type), ctx->path);
+                        "and float); convert with `%s`",
+                        ctx->path, airEnumStr(nrrdType, ctx->nrrd->type),
+                        header_fix_command(ctx->path, "", fix, sizeof fix));
+    }
     }
 }
 
@@ -250,10 +297,11 @@ static int header_check_encoding(const header_ctx *ctx, ivr_volume_info *info, i
             name[i++] = (char)tolower((unsigned char)*c);
         }
         name[i] = '\0';
+        char fix[IVR_ERR_LEN];
         return ivr_fail(err,
                         "%s: encoding '%s' is not supported (ivr reads raw data in place with "
-                        "MPI-IO); convert with `ivr-convert %s OUTPUT.nrrd`",
-                        ctx->path, name, ctx->path);
+                        "MPI-IO); convert with `%s`",
+                        ctx->path, name, header_fix_command(ctx->path, "", fix, sizeof fix));
     }
     if (nio->endian == airEndianBig) {
         info->big_endian = 1;
@@ -291,10 +339,9 @@ static int header_spacings(const header_ctx *ctx, ivr_volume_info *info, ivr_err
             s = 1.0;
         }
         if (s < 0) {
-            return ivr_fail(err,
-                            "%s: axis %d has negative spacing %g (flipped); convert with "
-                            "`ivr-convert --flip %s OUTPUT.nrrd`",
-                            ctx->path, a, s, ctx->path);
+            char fix[IVR_ERR_LEN];
+            return ivr_fail(err, "%s: axis %d has negative spacing %g (flipped); convert with `%s`",
+                            ctx->path, a, s, header_fix_command(ctx->path, "", fix, sizeof fix));
         }
         if (!(s > 0) || isinf(s)) {
             return ivr_fail(err, "%s: axis %d has invalid spacing %g", ctx->path, a, s);
@@ -305,7 +352,8 @@ static int header_spacings(const header_ctx *ctx, ivr_volume_info *info, ivr_err
     return 0;
 }
 
-/* The world axis an axis' direction runs along, or -1 if it is oblique. */
+/* The world axis an axis' direction runs along, -1 if it is oblique, -2 if
+ * it has no usable length. */
 static int header_direction_axis(const double v[3], double *len) {
     int k = 0;
     for (int c = 1; c < 3; c++) {
@@ -315,7 +363,7 @@ static int header_direction_axis(const double v[3], double *len) {
     }
     *len = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
     if (!(*len > 0) || isinf(*len)) {
-        return -1;
+        return -2;
     }
     for (int c = 0; c < 3; c++) {
         if (c != k && fabs(v[c]) > HEADER_AXIS_TOL * *len) {
@@ -336,18 +384,30 @@ static int header_directions(const header_ctx *ctx, ivr_volume_info *info, ivr_e
                         nrrd->spaceDim);
     }
     int world[3];
+    char fix[IVR_ERR_LEN];
+    if (nrrd->space == nrrdSpaceLeftAnteriorSuperior || nrrd->space == nrrdSpace3DLeftHanded) {
+        return ivr_fail(err,
+                        "%s: left-handed space '%s': ivr renders a right-handed world, where "
+                        "this volume would appear mirrored; convert with `%s`",
+                        p, airEnumStr(nrrdSpace, nrrd->space),
+                        header_fix_command(p, "", fix, sizeof fix));
+    }
     for (int a = 0; a < 3; a++) {
         const double *v = nrrd->axis[a].spaceDirection;
         if (isnan(v[0]) || isnan(v[1]) || isnan(v[2])) {
             return ivr_fail(err, "%s: axis %d has no space direction ('none')", p, a);
         }
         world[a] = header_direction_axis(v, &info->spacing[a]);
+        if (world[a] == -2) {
+            return ivr_fail(err, "%s: axis %d has a zero or infinite space direction (%g,%g,%g)", p,
+                            a, v[0], v[1], v[2]);
+        }
         if (world[a] < 0) {
             return ivr_fail(err,
                             "%s: oblique space direction (%g,%g,%g) on axis %d: ivr renders "
-                            "axis-aligned volumes only; resample with `ivr-convert %s "
-                            "OUTPUT.nrrd`",
-                            p, v[0], v[1], v[2], a, p);
+                            "axis-aligned volumes only; resample with `%s`",
+                            p, v[0], v[1], v[2], a,
+                            header_fix_command(p, " --oblique resample", fix, sizeof fix));
         }
         for (int b = 0; b < a; b++) {
             if (world[b] == world[a]) {
@@ -361,16 +421,15 @@ static int header_directions(const header_ctx *ctx, ivr_volume_info *info, ivr_e
     for (int a = 0; a < 3; a++) {
         if (world[a] != a) {
             return ivr_fail(err,
-                            "%s: permuted axes: axis %d runs along world axis %d (oblique to "
-                            "ivr's x, y, z order); convert with `ivr-convert --permute %s "
-                            "OUTPUT.nrrd`",
-                            p, a, world[a], p);
+                            "%s: permuted axes: axis %d runs along world axis %d (ivr needs "
+                            "axes in x, y, z order); convert with `%s`",
+                            p, a, world[a], header_fix_command(p, "", fix, sizeof fix));
         }
         if (nrrd->axis[a].spaceDirection[a] < 0) {
             return ivr_fail(err,
                             "%s: flipped axis %d: its space direction points along -%c; convert "
-                            "with `ivr-convert --flip %s OUTPUT.nrrd`",
-                            p, a, "xyz"[a], p);
+                            "with `%s`",
+                            p, a, "xyz"[a], header_fix_command(p, "", fix, sizeof fix));
         }
         double o = nrrd->spaceOrigin[a];
         info->origin[a] = isnan(o) ? 0.0 : o;
@@ -394,10 +453,11 @@ static int header_data_path(const header_ctx *ctx, ivr_volume_info *info, ivr_er
     const NrrdIoState *nio = ctx->nio;
     const char *p = ctx->path;
     if (nio->dataFNFormat || nio->dataFNArr->len > 1) {
+        char fix[IVR_ERR_LEN];
         return ivr_fail(err,
                         "%s: multiple data files are not supported: ivr reads one raw file; "
-                        "join them with `ivr-convert %s OUTPUT.nrrd`",
-                        p, p);
+                        "join them with `%s`",
+                        p, header_fix_command(p, "", fix, sizeof fix));
     }
     int n;
     if (nio->dataFNArr->len == 0) {

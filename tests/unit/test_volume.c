@@ -153,6 +153,21 @@ static void expect_refused(const char *path, const char *word) {
     }
 }
 
+/* Refused with the fix command `ivr-convert PATH STEM-ivr.nrrd EXTRA`
+ * (STEM: path less .nrrd or .nhdr), exactly as a shell runs it. */
+static void expect_fix_command(const char *path, const char *extra) {
+    char want[2 * IVR_PATH_LEN + 64];
+    size_t n = strlen(path);
+    snprintf(want, sizeof want, "`ivr-convert %s %.*s-ivr.nrrd%s`", path, (int)(n - 5), path,
+             extra);
+    ivr_volume_info info;
+    ivr_err err = {0};
+    assert_int_equal(volume_read_header(path, &info, &err), -1);
+    if (!strstr(err.msg, want)) {
+        fail_msg("message lacks %s: %s", want, err.msg);
+    }
+}
+
 /* ---- pure helpers ------------------------------------------------------- */
 
 static void test_type_helpers(void **state) {
@@ -661,20 +676,65 @@ static void test_flipped_or_permuted(void **state) {
                "type: uint8\ndimension: 3\nsizes: 2 2 2\nspace: left-posterior-superior\n"
                "space directions: (1,0,0) (0,-1,0) (0,0,1)\nencoding: raw\n",
                data, sizeof data);
-    expect_refused(path, "--flip");
+    expect_refused(path, "flipped");
+    expect_fix_command(path, "");
     write_nrrd(path, "permuted.nrrd",
                "type: uint8\ndimension: 3\nsizes: 2 2 2\nspace dimension: 3\n"
                "space directions: (0,1,0) (1,0,0) (0,0,1)\nencoding: raw\n",
                data, sizeof data);
-    expect_refused(path, "--permute");
+    expect_refused(path, "permuted");
+    expect_fix_command(path, "");
     write_nrrd(path, "negspacing.nrrd",
                "type: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 1 -1 1\nencoding: raw\n", data,
                sizeof data);
-    expect_refused(path, "--flip");
+    expect_refused(path, "negative spacing");
+    expect_fix_command(path, "");
     write_nrrd(path, "zerospacing.nrrd",
                "type: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 1 0 1\nencoding: raw\n", data,
                sizeof data);
     expect_refused(path, "spacing");
+    write_nrrd(path, "oblique2.nrrd",
+               "type: uint8\ndimension: 3\nsizes: 2 2 2\nspace dimension: 3\n"
+               "space directions: (0.7071,0.7071,0) (-0.7071,0.7071,0) (0,0,1)\nencoding: raw\n",
+               data, sizeof data);
+    expect_fix_command(path, " --oblique resample");
+}
+
+/* A left-handed space would render mirrored in ivr's right-handed world. */
+static void test_left_handed_space(void **state) {
+    (void)state;
+    unsigned char data[8] = {0};
+    char path[IVR_PATH_LEN];
+    write_nrrd(path, "las.nrrd",
+               "type: uint8\ndimension: 3\nsizes: 2 2 2\nspace: left-anterior-superior\n"
+               "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n",
+               data, sizeof data);
+    expect_refused(path, "left-handed");
+    expect_fix_command(path, "");
+    write_nrrd(path, "lh.nrrd",
+               "type: uint8\ndimension: 3\nsizes: 2 2 2\nspace: 3D-left-handed\n"
+               "space directions: (1,0,0) (0,1,0) (0,0,1)\nencoding: raw\n",
+               data, sizeof data);
+    expect_refused(path, "left-handed");
+}
+
+/* A path with a blank and a quote is quoted in the command, so that a
+ * shell runs it as printed. */
+static void test_fix_command_quotes_the_path(void **state) {
+    (void)state;
+    unsigned char data[8] = {0};
+    char path[IVR_PATH_LEN];
+    write_nrrd(path, "it's gz.nrrd", "type: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: gzip\n",
+               data, sizeof data);
+    char want[3 * IVR_PATH_LEN];
+    snprintf(want, sizeof want, "`ivr-convert '%s/it'\\''s gz.nrrd' '%s/it'\\''s gz-ivr.nrrd'`",
+             tmp_dir, tmp_dir);
+    ivr_volume_info info;
+    ivr_err err = {0};
+    assert_int_equal(volume_read_header(path, &info, &err), -1);
+    if (!strstr(err.msg, want)) {
+        fail_msg("message lacks %s: %s", want, err.msg);
+    }
 }
 
 static void test_unsupported_types(void **state) {
@@ -818,6 +878,8 @@ int main(void) {
         cmocka_unit_test(test_compressed_and_text_encodings),
         cmocka_unit_test(test_oblique_directions),
         cmocka_unit_test(test_flipped_or_permuted),
+        cmocka_unit_test(test_left_handed_space),
+        cmocka_unit_test(test_fix_command_quotes_the_path),
         cmocka_unit_test(test_unsupported_types),
         cmocka_unit_test(test_missing_endian),
         cmocka_unit_test(test_truncated),
