@@ -43,6 +43,21 @@ static void test_convert_with_operations(void **state) {
     assert_int_equal(opt.flip[2], 1);
     assert_true(opt.has_resample && opt.resample[2] == 32);
     assert_true(opt.detached);
+    assert_int_equal(opt.oblique, CV_OBLIQUE_REFUSE); /* the default */
+}
+
+static void test_oblique_modes(void **state) {
+    (void)state;
+    cv_options opt;
+    ivr_err err = {0};
+    const char *nearest[] = {"in.nii", "out.nrrd", "--oblique", "nearest", NULL};
+    assert_int_equal(parse(&opt, &err, nearest), 0);
+    assert_int_equal(opt.oblique, CV_OBLIQUE_NEAREST);
+    const char *resample[] = {"in.nii", "out.nrrd", "--oblique=resample", NULL};
+    assert_int_equal(parse(&opt, &err, resample), 0);
+    assert_int_equal(opt.oblique, CV_OBLIQUE_RESAMPLE);
+    expect_error((const char *[]){"a", "b", "--oblique", "yes", NULL}, "nearest or resample");
+    expect_error((const char *[]){"a", "b", "--oblique", NULL}, "--oblique needs a value");
 }
 
 static void test_raw_type_is_the_files(void **state) {
@@ -110,6 +125,7 @@ static void test_mistakes(void **state) {
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_convert_with_operations),
+        cmocka_unit_test(test_oblique_modes),
         cmocka_unit_test(test_raw_type_is_the_files),
         cmocka_unit_test(test_generate_and_info),
         cmocka_unit_test(test_mistakes),

@@ -51,6 +51,33 @@ grep -aq '^data file: \(\./\)\{0,1\}h.raw$' "$DIR/h.nrrd" || fail "detached head
 grep -q '^dims: *16 10 10' "$DIR/info2" || fail "converted dims: $(grep dims "$DIR/info2")"
 grep -q '^type: *uint16' "$DIR/info2" || fail "converted type"
 
+# Orientation: an LPS NRRD with a flipped y axis keeps its world positions
+# and space; an oblique one is refused, naming --oblique, until it is given.
+nrrd_with() { # NAME FIELDS: 4x3x2 uint8 voxels 0..23
+    printf 'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 4 3 2\n%b\n' "$2" >"$DIR/$1"
+    printf "$(printf '\\%03o' $(seq 0 23))" >>"$DIR/$1"
+}
+nrrd_with lps.nrrd 'space: left-posterior-superior\nspace directions: (2,0,0) (0,-1,0) (0,0,1)\nspace origin: (1,2,3)\nencoding: raw\n'
+"$BIN" "$DIR/lps.nrrd" "$DIR/lps-out.nrrd" >/dev/null || fail "flipped LPS NRRD"
+head -c 400 "$DIR/lps-out.nrrd" | grep -aq '^space: left-posterior-superior$' || fail "LPS space line"
+head -c 400 "$DIR/lps-out.nrrd" | grep -aq '^space directions: (2,0,0) (0,1,0) (0,0,1)$' ||
+    fail "flipped LPS directions"
+head -c 400 "$DIR/lps-out.nrrd" | grep -aq '^space origin: (1,0,3)$' || fail "flipped LPS origin"
+# Output row y = 0 is the file's row j = 2: voxels 8..11.
+[ "$(tail -c 24 "$DIR/lps-out.nrrd" | head -c 4 | od -An -tu1 | tr -s ' ')" = " 8 9 10 11" ] ||
+    fail "flipped LPS voxels: $(tail -c 24 "$DIR/lps-out.nrrd" | od -An -tu1)"
+nrrd_with tilt.nrrd 'space: right-anterior-superior\nspace directions: (0.8,0.6,0) (-0.6,0.8,0) (0,0,1)\nencoding: raw\n'
+expect_fail "oblique refused" "$DIR/tilt-out.nrrd" "$DIR/tilt.nrrd" "$DIR/tilt-out.nrrd"
+grep -q 'oblique.*--oblique resample.*--oblique nearest' "$DIR/stderr" || fail "oblique message names --oblique"
+expect_fail "bad --oblique" "$DIR/tilt-out.nrrd" "$DIR/tilt.nrrd" "$DIR/tilt-out.nrrd" --oblique rotate
+"$BIN" "$DIR/tilt.nrrd" "$DIR/tilt-n.nrrd" --oblique nearest >/dev/null || fail "--oblique nearest"
+head -c 400 "$DIR/tilt-n.nrrd" | grep -aq '^sizes: 4 3 2$' || fail "--oblique nearest sizes"
+"$BIN" "$DIR/tilt.nrrd" "$DIR/tilt-r.nrrd" --oblique resample >/dev/null || fail "--oblique resample"
+head -c 400 "$DIR/tilt-r.nrrd" | grep -aq '^space: right-anterior-superior$' || fail "resample space"
+# Voxel centres span x -1.2..2.4, y 0..3.4 (the rotated box), at spacing 1.
+head -c 400 "$DIR/tilt-r.nrrd" | grep -aq '^sizes: 5 5 2$' || fail "--oblique resample sizes"
+head -c 400 "$DIR/tilt-r.nrrd" | grep -aq '^space origin: (-1.2,0,0)$' || fail "resample origin"
+
 head -c 64 /dev/zero >"$DIR/zeros.raw"
 "$BIN" "$DIR/zeros.raw" "$DIR/zeros.nrrd" --dims 4,4,4 --type uint8 >/dev/null || fail "raw input"
 [ -f "$DIR/zeros.nrrd" ] || fail "raw output missing"
