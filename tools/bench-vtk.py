@@ -10,7 +10,9 @@ flags of datasets/NAME.args: --tf FILE.tf, --view AZ,EL, --up X,Y,Z, --zoom F,
            (origin .. origin + (n-1)*spacing); parallel scale = ivr's framing
            (the largest half extent of the box's projected corners, height or
            width / aspect, times 1.02) / zoom; eye at 2*radius along
-           (cos el sin az, sin el, cos el cos az); view-up = --up (default +y),
+           cos el (cos az F + sin az U x F) + sin el U, with front F = +z and
+           up U = +y, or F anterior and U superior for RAS/LAS/LPS volumes;
+           view-up = --up, else the derivative of that direction along el,
            orthogonalised
   TF       ivr's text TF: "value r g b a" per line, '#' comments; opacity per
            the smallest spacing (SetScalarOpacityUnitDistance)
@@ -75,8 +77,16 @@ def parse_vector(text):
     return [float(v) for v in text[1:-1].split(",")]
 
 
+# ivr's base frame of --view for anatomical spaces: (front, up) (host/nrrd_header.c).
+ANATOMICAL_FRAMES = {
+    "right-anterior-superior": ((0, 1, 0), (0, 0, 1)), "ras": ((0, 1, 0), (0, 0, 1)),
+    "left-anterior-superior": ((0, 1, 0), (0, 0, 1)), "las": ((0, 1, 0), (0, 0, 1)),
+    "left-posterior-superior": ((0, -1, 0), (0, 0, 1)), "lps": ((0, -1, 0), (0, 0, 1)),
+}
+
+
 def read_nrrd(path):
-    """Returns (array indexed [z, y, x], origin[3], spacing[3])."""
+    """Returns (array indexed [z, y, x], origin[3], spacing[3], (front, up))."""
     with open(path, "rb") as f:
         magic = f.readline()
         if not magic.startswith(b"NRRD000"):
@@ -136,14 +146,15 @@ def read_nrrd(path):
     data = np.fromfile(data_path, dtype=dtype, count=count, offset=offset)
     if data.size != count:
         fail(f"{path}: data is short ({data.size} of {count} values)")
-    return data.reshape(sizes[2], sizes[1], sizes[0]), origin, spacing
+    frame = ANATOMICAL_FRAMES.get(fields.get("space", "").lower(), ((0, 0, 1), (0, 1, 0)))
+    return data.reshape(sizes[2], sizes[1], sizes[0]), origin, spacing, frame
 
 
 # ---- ivr's flags and transfer function ----
 
 def parse_ivr_args(tokens):
     """The subset of ivr's flags that datasets/NAME.args use."""
-    opts = {"tf": None, "view": (0.0, 0.0), "up": (0.0, 1.0, 0.0), "zoom": 1.0,
+    opts = {"tf": None, "view": (0.0, 0.0), "up": None, "zoom": 1.0,
             "bg": (0.0, 0.0, 0.0)}
     i = 0
     while i < len(tokens):
@@ -234,7 +245,7 @@ def main():
     if a.runs < 1:
         fail("--runs must be at least 1")
 
-    vol, origin, spacing = read_nrrd(a.volume)
+    vol, origin, spacing, (front, base_up) = read_nrrd(a.volume)
     nz, ny, nx = vol.shape
     dims = (nx, ny, nz)
     lo = list(origin)
@@ -300,13 +311,19 @@ def main():
     win.SetSize(width, height)
     win.AddRenderer(renderer)
 
+    # ivr's --view (host/camera.c): eye along cos el (cos az F + sin az R) + sin el U
+    # with R = U x F; the view-up is the derivative along el unless --up is given.
     az, el = (math.radians(v) for v in opts["view"])
-    direction = (math.cos(el) * math.sin(az), math.sin(el), math.cos(el) * math.cos(az))
+    right = (base_up[1] * front[2] - base_up[2] * front[1], base_up[2] * front[0] - base_up[0] * front[2],
+             base_up[0] * front[1] - base_up[1] * front[0])
+    horizontal = [math.cos(az) * front[i] + math.sin(az) * right[i] for i in range(3)]
+    direction = [math.cos(el) * horizontal[i] + math.sin(el) * base_up[i] for i in range(3)]
+    view_up = opts["up"] or [-math.sin(el) * horizontal[i] + math.cos(el) * base_up[i] for i in range(3)]
     cam = renderer.GetActiveCamera()
     cam.ParallelProjectionOn()
     cam.SetFocalPoint(*center)
     cam.SetPosition(*(center[i] + 2.0 * radius * direction[i] for i in range(3)))
-    cam.SetViewUp(*opts["up"])
+    cam.SetViewUp(*view_up)
     cam.OrthogonalizeViewUp()
     cam.SetParallelScale(framed_half_height(cam, lo, hi, center, width / height) / opts["zoom"])
     # The volume lies between radius and 3 radius from the eye.
