@@ -17,8 +17,9 @@ typedef struct {
     int gen_dims[3];
     int raw; /* --dims given: INPUT is headerless raw */
     cv_raw_params raw_params;
-    int has_type;     /* --type given (raw: the file's type) */
-    int has_out_type; /* an output type was chosen (--type or --out-type) */
+    cv_read_choice choice; /* --volume, --array */
+    int has_type;          /* --type given (raw: the file's type) */
+    int has_out_type;      /* an output type was chosen (--type or --out-type) */
     cv_type out_type;
     cv_window window;
     int has_crop, crop[6];

@@ -13,6 +13,10 @@ typedef enum {
     CV_FORMAT_NRRD,
     CV_FORMAT_META,
     CV_FORMAT_VTK,
+    CV_FORMAT_MRC,
+    CV_FORMAT_DX,
+    CV_FORMAT_VTI,
+    CV_FORMAT_DICOM, /* recognised only to be refused with the way out */
     CV_FORMAT_RAW
 } cv_format;
 
@@ -24,14 +28,32 @@ typedef struct {
     long long skip; /* bytes before voxel (0,0,0) */
 } cv_raw_params;
 
-/* raw is NULL unless the input is headerless raw data. */
+/* Which part of a many-part input to read (the command line's choice). */
+typedef struct {
+    long long volume;  /* --volume K of a 4-D NIfTI; -1: none given */
+    const char *array; /* --array NAME of a .vti's point data; NULL: the default */
+} cv_read_choice;
+
+#define CV_READ_CHOICE_NONE ((cv_read_choice){-1, NULL})
+
+/* raw is NULL unless the input is headerless raw data; cv_read reads with
+ * CV_READ_CHOICE_NONE. A choice the input's format has no use for is refused. */
 int cv_read(const char *path, const cv_raw_params *raw, cv_volume *vol, ivr_err *err);
+int cv_read_chosen(const char *path, const cv_raw_params *raw, const cv_read_choice *choice,
+                   cv_volume *vol, ivr_err *err);
+/* Refuses a DICOM file or any folder with the dcm2niix command to run. */
 int cv_detect_format(const char *path, cv_format *format, ivr_err *err);
 
-int cv_read_nifti(const char *path, cv_volume *vol, ivr_err *err);
+/* volume: which volume of a 4-D file (-1: the file must be 3-D). */
+int cv_read_nifti(const char *path, long long volume, cv_volume *vol, ivr_err *err);
 int cv_read_nrrd(const char *path, cv_volume *vol, ivr_err *err);
 int cv_read_meta(const char *path, cv_volume *vol, ivr_err *err);
 int cv_read_vtk(const char *path, cv_volume *vol, ivr_err *err);
+int cv_read_mrc(const char *path, cv_volume *vol, ivr_err *err);
+int cv_read_dx(const char *path, cv_volume *vol, ivr_err *err);
+/* array: the point-data array to read (NULL: the active scalars, else the
+ * first one-component array). */
+int cv_read_vti(const char *path, const char *array, cv_volume *vol, ivr_err *err);
 int cv_read_raw(const char *path, const cv_raw_params *raw, cv_volume *vol, ivr_err *err);
 
 #endif

@@ -15,7 +15,7 @@
 static int convert_load(const cv_options *opt, cv_volume *vol, ivr_err *err) {
     if (opt->generate)
         return cv_generate(opt->generator, opt->gen_dims, vol, err);
-    if (cv_read(opt->input, opt->raw ? &opt->raw_params : NULL, vol, err) != 0)
+    if (cv_read_chosen(opt->input, opt->raw ? &opt->raw_params : NULL, &opt->choice, vol, err) != 0)
         return -1;
     if (cv_frame_check(vol, opt->has_permute ? opt->permute : NULL, err) != 0)
         return ivr_fail_prefix(err, "%s", opt->input);

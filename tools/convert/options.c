@@ -1,5 +1,6 @@
 #include "cv_options.h"
 
+#include <errno.h>
 #include <limits.h>
 #include <math.h>
 #include <stdlib.h>
@@ -21,6 +22,18 @@ void cv_options_usage(FILE *out) {
             "  NRRD .nrrd .nhdr in any encoding (raw, gzip, bzip2, ascii, hex, detached)\n"
             "  MetaImage .mha .mhd (raw, CompressedData = True, or ASCII)\n"
             "  VTK legacy .vtk STRUCTURED_POINTS (BINARY or ASCII, one scalar)\n"
+            "  VTK XML image data .vti (ascii, binary, appended raw or base64, zlib or not;\n"
+            "      identity Direction only): the active point scalars, else the first\n"
+            "      one-component point array, or --array NAME\n"
+            "  MRC/CCP4 .mrc .map .ccp4 (modes 0 int8, 1 int16, 2 float, 6 uint16, 12\n"
+            "      float16; either byte order): axes put in x,y,z order from MAPC/MAPR/MAPS,\n"
+            "      spacing cell/M, origin ORIGIN (else NXSTART.. x spacing)\n"
+            "  OpenDX .dx (APBS grids: gridpositions, origin, axis-aligned delta, ASCII\n"
+            "      values)\n"
+            "  4-D NIfTI (fMRI): --volume K reads volume K (0-based); without it a 4-D\n"
+            "      file is refused with its volume count\n"
+            "  DICOM (a folder, .dcm): not read; convert with dcm2niix (Debian package):\n"
+            "      dcm2niix -z y -f volume -o . DICOMDIR, then ivr-convert volume.nii.gz ...\n"
             "  raw: --dims X,Y,Z --type T [--endian little|big] [--skip BYTES]\n"
             "      [--spacing SX,SY,SZ] [--origin OX,OY,OZ]; T is any of int8 uint8 int16\n"
             "      uint16 int32 uint32 int64 uint64 float double\n"
@@ -158,6 +171,22 @@ static int opt_endian(const char *s, int *big, ivr_err *err) {
     return 0;
 }
 
+static int opt_volume(const char *s, long long *volume, ivr_err *err) {
+    char *end;
+    errno = 0;
+    *volume = strtoll(s, &end, 10);
+    if (end == s || *end || *volume < 0 || errno == ERANGE)
+        return ivr_fail(err, "--volume needs a volume number 0, 1, ..., got \"%s\"", s);
+    return 0;
+}
+
+static int opt_array(const char *s, const char **array, ivr_err *err) {
+    if (!*s)
+        return ivr_fail(err, "--array needs the name of a point-data array");
+    *array = s;
+    return 0;
+}
+
 static int opt_skip(const char *s, long long *skip, ivr_err *err) {
     char *end;
     *skip = strtoll(s, &end, 10);
@@ -195,6 +224,10 @@ static int opt_valued(const char *name, const char *v, cv_options *o, int *endia
         return (o->has_permute = 1, opt_ints(name, v, 3, o->permute, err));
     if (strcmp(name, "--flip") == 0)
         return opt_flip(v, o->flip, err);
+    if (strcmp(name, "--volume") == 0)
+        return opt_volume(v, &o->choice.volume, err);
+    if (strcmp(name, "--array") == 0)
+        return opt_array(v, &o->choice.array, err);
     return 1;
 }
 
@@ -229,6 +262,9 @@ static int opt_resolve(cv_options *o, const char *pos[], int npos, int raw_only,
                         cv_type_name(o->out_type));
     if (o->generate && o->raw)
         return ivr_fail(err, "--generate and --dims exclude each other");
+    if ((o->generate || o->raw) && (o->choice.volume >= 0 || o->choice.array))
+        return ivr_fail(err, "--volume and --array pick part of an input file; not for %s",
+                        o->generate ? "--generate" : "raw input");
     int want = o->generate ? 0 : 1;
     if (npos > want + 1)
         return ivr_fail(err, "too many arguments (\"%s\"); see --help", pos[want + 1]);
@@ -243,6 +279,7 @@ static int opt_resolve(cv_options *o, const char *pos[], int npos, int raw_only,
 
 int cv_options_parse(int argc, char **argv, cv_options *opt, ivr_err *err) {
     memset(opt, 0, sizeof *opt);
+    opt->choice = CV_READ_CHOICE_NONE;
     const char *pos[3];
     int npos = 0, raw_only = 0;
     for (int i = 1; i < argc; i++) {

@@ -6,9 +6,11 @@
  * signs are not applied: voxels stay in file index order. */
 #include "cv_read.h"
 
+#include <errno.h>
 #include <limits.h>
 #include <math.h>
 #include <nifti2_io.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 #include <zlib.h>
@@ -84,32 +86,55 @@ static int nifti_check_dim0(const char *path, ivr_err *err) {
     return 0;
 }
 
-/* Only 3-D scalar volumes: extra dimensions must all be 1. */
-static int nifti_check_shape(const nifti_image *nim, cv_type *type, ivr_err *err) {
+/* Volumes of a 4-D (or higher) file: the product of the sizes past z
+ * (unused ones may read 0 or 1), saturating since the header is not trusted. */
+static long long nifti_volume_count(const nifti_image *nim) {
+    long long count = 1;
+    const int64_t more[4] = {nim->nt, nim->nu, nim->nv, nim->nw};
+    for (int i = 0; i < 4; i++)
+        if (more[i] > 1)
+            count = count > LLONG_MAX / more[i] ? LLONG_MAX : count * more[i];
+    return count;
+}
+
+/* `volume` (-1: none asked for) must name one of the file's volumes; a 3-D
+ * file has the one volume 0. */
+static int nifti_check_volume(const nifti_image *nim, long long volumes, long long volume,
+                              ivr_err *err) {
+    if (volume < 0 && volumes > 1)
+        return ivr_fail(err,
+                        "NIfTI image is %lld-D with %lld volumes: pick one with --volume K "
+                        "(K = 0 to %lld)",
+                        (long long)nim->ndim, volumes, volumes - 1);
+    if (volume >= volumes)
+        return ivr_fail(err, "--volume %lld: the NIfTI image has %lld volume%s (K = 0 to %lld)",
+                        volume, volumes, volumes == 1 ? "" : "s", volumes - 1);
+    return 0;
+}
+
+/* Real scalar voxels and sane sizes; a 4-D file only with a valid --volume. */
+static int nifti_check_shape(const nifti_image *nim, long long volume, cv_type *type,
+                             ivr_err *err) {
     if (nifti_voxel_type(nim->datatype, type) != 0)
         return ivr_fail(err, "unsupported NIfTI data type %s (need a real scalar type)",
                         nifti_datatype_string(nim->datatype));
-    /* Unused dimensions may read 0 or 1. */
-    long long extra = 1;
-    const int64_t more[4] = {nim->nt, nim->nu, nim->nv, nim->nw};
-    for (int i = 0; i < 4; i++) /* saturating: the header's sizes are not trusted */
-        if (more[i] > 1)
-            extra = extra > LLONG_MAX / more[i] ? LLONG_MAX : extra * more[i];
-    if (extra > 1)
-        return ivr_fail(err, "NIfTI image is %lld-D with %lld volumes: only 3-D is supported",
-                        (long long)nim->ndim, extra);
+    long long volumes = nifti_volume_count(nim);
+    if (nifti_check_volume(nim, volumes, volume, err) != 0)
+        return -1;
     if (nim->nx < 1 || nim->ny < 1 || nim->nz < 1 || nim->nx > INT_MAX || nim->ny > INT_MAX ||
         nim->nz > INT_MAX)
         return ivr_fail(err, "bad NIfTI dimensions %lldx%lldx%lld", (long long)nim->nx,
                         (long long)nim->ny, (long long)nim->nz);
     /* nifticlib multiplies the sizes without an overflow check: its nvox must
-     * be the true voxel count, and the bytes must fit in memory. */
+     * be the true voxel count (every volume), and the bytes must fit in memory. */
     const int dims[3] = {(int)nim->nx, (int)nim->ny, (int)nim->nz};
-    size_t n = cv_voxel_count(dims, cv_type_size(*type));
-    if (n == 0 || nim->nvox < 0 || (unsigned long long)nim->nvox != n ||
-        nim->nbyper != (int)cv_type_size(*type))
-        return ivr_fail(err, "NIfTI dimensions %lldx%lldx%lld are too large", (long long)nim->nx,
-                        (long long)nim->ny, (long long)nim->nz);
+    size_t size = cv_type_size(*type);
+    size_t n = cv_voxel_count(dims, size);
+    int fits = n > 0 && (unsigned long long)volumes <= SIZE_MAX / size / n;
+    if (!fits || nim->nvox < 0 || (unsigned long long)nim->nvox != n * (size_t)volumes ||
+        nim->nbyper != (int)size)
+        return ivr_fail(err, "NIfTI dimensions %lldx%lldx%lld x %lld volumes are too large",
+                        (long long)nim->nx, (long long)nim->ny, (long long)nim->nz, volumes);
     return 0;
 }
 
@@ -119,6 +144,9 @@ static int nifti_check_size(const nifti_image *nim, ivr_err *err) {
     if (nifti_is_gzfile(nim->iname))
         return 0;
     long long have = cv_file_size(nim->iname);
+    /* nifticlib names the .img of a .hdr even when there is none. */
+    if (have < 0 && errno == ENOENT)
+        return ivr_fail(err, "the image file %s that holds the voxels is missing", nim->iname);
     if (nim->iname_offset < 0)
         return ivr_fail(err, "bad NIfTI vox_offset %lld", (long long)nim->iname_offset);
     /* nvox * nbyper fits in size_t (nifti_check_shape); the sum may not. */
@@ -161,14 +189,17 @@ static void nifti_geometry(const nifti_image *nim, cv_volume *vol, ivr_err *err)
     cv_frame_set_origin(vol, o);
 }
 
-/* Copies the loaded voxels, applying scl_slope/scl_inter when they mean
- * something (then the values are float). */
-static int nifti_copy_data(const nifti_image *nim, cv_type type, cv_volume *vol, ivr_err *err) {
+/* Copies volume `volume` (-1 counts as 0) of the loaded voxels, applying
+ * scl_slope/scl_inter when they mean something (then the values are float). */
+static int nifti_copy_data(const nifti_image *nim, long long volume, cv_type type, cv_volume *vol,
+                           ivr_err *err) {
     const int dims[3] = {(int)nim->nx, (int)nim->ny, (int)nim->nz};
     if (cv_volume_alloc(vol, dims, err) != 0)
         return -1;
     size_t n = cv_voxel_count(dims, 1);
-    cv_decode(nim->data, type, cv_host_big_endian(), n, vol->data);
+    /* nifti_check_shape has checked that every volume's bytes fit in size_t. */
+    size_t skip = (size_t)(volume > 0 ? volume : 0) * n * cv_type_size(type);
+    cv_decode((const unsigned char *)nim->data + skip, type, cv_host_big_endian(), n, vol->data);
     vol->type = type;
     double slope = nim->scl_slope, inter = nim->scl_inter;
     if (isfinite(slope) && isfinite(inter) && slope != 0 && (slope != 1 || inter != 0)) {
@@ -179,7 +210,7 @@ static int nifti_copy_data(const nifti_image *nim, cv_type type, cv_volume *vol,
     return 0;
 }
 
-int cv_read_nifti(const char *path, cv_volume *vol, ivr_err *err) {
+int cv_read_nifti(const char *path, long long volume, cv_volume *vol, ivr_err *err) {
     /* nifticlib prints its own diagnostics otherwise; ours name the problem. */
     nifti_set_debug_level(0);
     if (nifti_check_dim0(path, err) != 0)
@@ -189,7 +220,7 @@ int cv_read_nifti(const char *path, cv_volume *vol, ivr_err *err) {
         return ivr_fail(err, "not a readable NIfTI-1/NIfTI-2 header");
     cv_type type = CV_UINT8;
     int rc = -1;
-    if (nifti_check_shape(nim, &type, err) != 0 || nifti_check_size(nim, err) != 0)
+    if (nifti_check_shape(nim, volume, &type, err) != 0 || nifti_check_size(nim, err) != 0)
         goto done;
     if (nifti_image_load(nim) != 0 || !nim->data) {
         ivr_fail(err,
@@ -198,7 +229,7 @@ int cv_read_nifti(const char *path, cv_volume *vol, ivr_err *err) {
                  (long long)nim->nvox, nim->nbyper);
         goto done;
     }
-    if (nifti_copy_data(nim, type, vol, err) != 0)
+    if (nifti_copy_data(nim, volume, type, vol, err) != 0)
         goto done;
     nifti_geometry(nim, vol, err);
     rc = 0;

@@ -1,0 +1,312 @@
+/* MRC/CCP4 maps written byte by byte: each mode, both byte orders, axis
+ * orders other than columns = x, ORIGIN against NXSTART, the extended
+ * header; then the bad headers, each refused with one message. */
+#include "cv_test_util.h"
+
+#include "cv_read.h"
+
+static const int DIMS[3] = {5, 4, 3};
+
+typedef struct {
+    int n[3]; /* columns, rows, sections */
+    int mode;
+    int start[3];
+    int m[3];
+    float cell[3];
+    float angles[3];
+    int map[3];
+    int ispg;
+    int nsymbt;
+    float origin[3];
+    int big_endian;
+    int magic;    /* write "MAP " at word 53 (MRC2000 and later) */
+    int no_stamp; /* leave the machine stamp zero, as old files do */
+} mrc_spec;
+
+/* 5x4x3 voxels, x along columns: voxel size 0.5, 1.5, 2. */
+static mrc_spec mrc_default(int mode) {
+    return (mrc_spec){.n = {5, 4, 3},
+                      .mode = mode,
+                      .m = {5, 4, 3},
+                      .cell = {2.5f, 6, 6},
+                      .angles = {90, 90, 90},
+                      .map = {1, 2, 3},
+                      .origin = {-1, -2, -3},
+                      .magic = 1};
+}
+
+static void put_word(unsigned char *head, int word, const void *value, int big_endian) {
+    unsigned char b[4];
+    memcpy(b, value, 4);
+    for (int i = 0; i < 4; i++)
+        head[4 * word + i] = b[big_endian != cvt_host_big() ? 3 - i : i];
+}
+
+static void put_int(unsigned char *head, int word, int32_t v, int big) {
+    put_word(head, word, &v, big);
+}
+
+static void put_float(unsigned char *head, int word, float v, int big) {
+    put_word(head, word, &v, big);
+}
+
+static void mrc_header(const mrc_spec *s, unsigned char head[1024]) {
+    memset(head, 0, 1024);
+    int big = s->big_endian;
+    for (int k = 0; k < 3; k++) {
+        put_int(head, 0 + k, s->n[k], big);
+        put_int(head, 4 + k, s->start[k], big);
+        put_int(head, 7 + k, s->m[k], big);
+        put_float(head, 10 + k, s->cell[k], big);
+        put_float(head, 13 + k, s->angles[k], big);
+        put_int(head, 16 + k, s->map[k], big);
+        put_float(head, 49 + k, s->origin[k], big);
+    }
+    put_int(head, 3, s->mode, big);
+    put_int(head, 22, s->ispg, big);
+    put_int(head, 23, s->nsymbt, big);
+    if (s->magic)
+        memcpy(head + 208, "MAP ", 4);
+    const unsigned char stamp[2][4] = {{0x44, 0x44, 0, 0}, {0x11, 0x11, 0, 0}};
+    if (!s->no_stamp)
+        memcpy(head + 212, stamp[big], 4);
+}
+
+/* Half-precision bits of a small non-negative integer (exact below 2048). */
+static uint16_t half_of(int v) {
+    if (v == 0)
+        return 0;
+    int e = 0;
+    while ((1 << (e + 1)) <= v)
+        e++;
+    return (uint16_t)((e + 15) << 10 | ((v << 10 >> e) & 0x3ff));
+}
+
+/* The voxels in file order: file axis k runs along volume axis map[k]-1. */
+static void *mrc_voxels(const mrc_spec *s, size_t *bytes) {
+    size_t size = s->mode == 0 ? 1 : s->mode == 2 ? 4 : 2;
+    size_t n = (size_t)s->n[0] * s->n[1] * s->n[2];
+    unsigned char *buf = malloc(n * size), *p = buf;
+    assert_non_null(buf);
+    int i[3];
+    for (i[2] = 0; i[2] < s->n[2]; i[2]++)
+        for (i[1] = 0; i[1] < s->n[1]; i[1]++)
+            for (i[0] = 0; i[0] < s->n[0]; i[0]++, p += size) {
+                int xyz[3];
+                for (int k = 0; k < 3; k++)
+                    xyz[s->map[k] - 1] = i[k];
+                int v = cvt_value(xyz[0], xyz[1], xyz[2]);
+                int16_t i16 = (int16_t)v;
+                uint16_t u16 = s->mode == 12 ? half_of(v) : (uint16_t)v;
+                float f = (float)v;
+                const void *src = s->mode == 1   ? (const void *)&i16
+                                  : s->mode == 2 ? (const void *)&f
+                                                 : (const void *)&u16;
+                if (size == 1) {
+                    *p = (unsigned char)v;
+                    continue;
+                }
+                unsigned char b[4];
+                memcpy(b, src, size);
+                for (size_t j = 0; j < size; j++)
+                    p[j] = b[s->big_endian != cvt_host_big() ? size - 1 - j : j];
+            }
+    *bytes = n * size;
+    return buf;
+}
+
+static const char *write_mrc(const char *name, const mrc_spec *s) {
+    const char *path = cvt_path(name);
+    unsigned char head[1024];
+    mrc_header(s, head);
+    cvt_write(path, head, sizeof head, "wb");
+    for (int i = 0; i < s->nsymbt; i++)
+        cvt_append(path, "x", 1);
+    size_t bytes;
+    void *buf = mrc_voxels(s, &bytes);
+    cvt_append(path, buf, bytes);
+    free(buf);
+    return path;
+}
+
+static void check_geometry(const cv_volume *vol, const double origin[3]) {
+    const double spacing[3] = {0.5, 1.5, 2};
+    for (int k = 0; k < 3; k++) {
+        assert_int_equal(vol->axis_world[k], k);
+        assert_float_equal(vol->spacing[k], spacing[k], 1e-6);
+        assert_float_equal(vol->origin[k], origin[k], 1e-6);
+    }
+}
+
+static void read_ok(const char *path, cv_volume *vol) {
+    ivr_err err = {0};
+    if (cv_read(path, NULL, vol, &err) != 0)
+        fail_msg("%s", err.msg);
+}
+
+static void test_mrc_float_extended_header(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(2);
+    s.nsymbt = 160;
+    cv_volume vol;
+    read_ok(write_mrc("f.mrc", &s), &vol);
+    cvt_check_values(&vol, DIMS);
+    assert_int_equal(vol.type, CV_FLOAT);
+    check_geometry(&vol, (const double[3]){-1, -2, -3});
+    cv_volume_free(&vol);
+}
+
+/* Columns along z, rows along x, sections along y; big-endian int16; no
+ * ORIGIN, so the start indices (columns, rows, sections) give the origin. */
+static void test_mrc_big_endian_permuted_nstart(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(1);
+    s.big_endian = 1;
+    memcpy(s.map, (int[3]){3, 1, 2}, sizeof s.map);
+    memcpy(s.n, (int[3]){3, 5, 4}, sizeof s.n);
+    memcpy(s.start, (int[3]){2, -4, 1}, sizeof s.start);
+    memset(s.origin, 0, sizeof s.origin);
+    cv_volume vol;
+    read_ok(write_mrc("be.map", &s), &vol);
+    cvt_check_values(&vol, DIMS);
+    assert_int_equal(vol.type, CV_INT16);
+    check_geometry(&vol, (const double[3]){-4 * 0.5, 1 * 1.5, 2 * 2.0});
+    /* spot checks: volume (x,y,z) = file (column z, row x, section y) */
+    assert_float_equal(vol.data[4 + 5 * (3 + 4 * 2)], cvt_value(4, 3, 2), 0);
+    assert_float_equal(vol.data[1 + 5 * (0 + 4 * 2)], cvt_value(1, 0, 2), 0);
+    cv_volume_free(&vol);
+}
+
+/* Sections along x, columns along y, rows along z (2,3,1), uint16; named
+ * .dat: found by the "MAP " word. */
+static void test_mrc_uint16_by_magic(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(6);
+    memcpy(s.map, (int[3]){2, 3, 1}, sizeof s.map);
+    memcpy(s.n, (int[3]){4, 3, 5}, sizeof s.n);
+    cv_volume vol;
+    read_ok(write_mrc("u16.dat", &s), &vol);
+    cvt_check_values(&vol, DIMS);
+    assert_int_equal(vol.type, CV_UINT16);
+    check_geometry(&vol, (const double[3]){-1, -2, -3});
+    cv_volume_free(&vol);
+}
+
+static void test_mrc_int8_and_float16(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(0);
+    cv_volume vol;
+    read_ok(write_mrc("i8.ccp4", &s), &vol);
+    cvt_check_values(&vol, DIMS);
+    assert_int_equal(vol.type, CV_INT8);
+    cv_volume_free(&vol);
+    s = mrc_default(12);
+    s.big_endian = 1;
+    read_ok(write_mrc("f16.mrc", &s), &vol);
+    cvt_check_values(&vol, DIMS);
+    assert_int_equal(vol.type, CV_FLOAT);
+    cv_volume_free(&vol);
+}
+
+/* Without a machine stamp, the byte order that gives a sane mode and size. */
+static void test_mrc_no_stamp(void **state) {
+    (void)state;
+    for (int big = 0; big < 2; big++) {
+        mrc_spec s = mrc_default(2);
+        s.big_endian = big;
+        s.no_stamp = 1;
+        cv_volume vol;
+        read_ok(write_mrc("nostamp.mrc", &s), &vol);
+        cvt_check_values(&vol, DIMS);
+        check_geometry(&vol, (const double[3]){-1, -2, -3});
+        cv_volume_free(&vol);
+    }
+}
+
+/* Mode 0 bytes are signed, and a negative one reads negative. */
+static void test_mrc_int8_negative(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(0);
+    memcpy(s.n, (int[3]){2, 1, 1}, sizeof s.n);
+    const char *path = cvt_path("neg.mrc");
+    unsigned char head[1024];
+    mrc_header(&s, head);
+    cvt_write(path, head, sizeof head, "wb");
+    cvt_append(path, "\xff\x80", 2);
+    cv_volume vol;
+    read_ok(path, &vol);
+    assert_float_equal(vol.data[0], -1, 0);
+    assert_float_equal(vol.data[1], -128, 0);
+    cv_volume_free(&vol);
+}
+
+/* Fails with a message containing `want` (and the path), leaving no data. */
+static void expect_error(const char *path, const char *want) {
+    cv_volume vol;
+    ivr_err err = {0};
+    assert_int_equal(cv_read(path, NULL, &vol, &err), -1);
+    print_message("    %s\n", err.msg);
+    assert_null(vol.data);
+    assert_non_null(strstr(err.msg, path));
+    if (!strstr(err.msg, want))
+        fail_msg("message \"%s\" lacks \"%s\"", err.msg, want);
+}
+
+static void test_mrc_truncated(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(2);
+    const char *path = write_mrc("short.mrc", &s);
+    assert_int_equal(truncate(path, 1024 + 5 * 4 * 3 * 4 - 1), 0);
+    expect_error(path, "data ends after 239 of 240 bytes");
+    assert_int_equal(truncate(path, 1000), 0);
+    expect_error(path, "MRC header ends after 1000 of 1024 bytes");
+    s.nsymbt = 100000;
+    unsigned char head[1024];
+    mrc_header(&s, head);
+    cvt_write(path, head, sizeof head, "wb");
+    expect_error(path, "extended header (NSYMBT 100000 bytes) runs past the end");
+}
+
+static void test_mrc_bad_headers(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(2);
+    s.n[1] = 0;
+    expect_error(write_mrc("zero.mrc", &s), "bad MRC header: NX NY NZ = 5 0 3");
+    s = mrc_default(2);
+    memcpy(s.map, (int[3]){1, 3, 3}, sizeof s.map);
+    expect_error(write_mrc("map.mrc", &s), "MAPC/MAPR/MAPS = 1,3,3 is not an order");
+    s = mrc_default(2);
+    s.angles[1] = 110;
+    expect_error(write_mrc("skew.mrc", &s), "cell angles 90,110,90");
+    s = mrc_default(2);
+    s.ispg = 401;
+    s.m[2] = 1;
+    expect_error(write_mrc("stack.mrc", &s), "stack of 3 volumes");
+    s = mrc_default(2);
+    s.nsymbt = -4;
+    expect_error(write_mrc("neg.mrc", &s), "NSYMBT -4 is negative");
+}
+
+static void test_mrc_unsupported_modes(void **state) {
+    (void)state;
+    mrc_spec s = mrc_default(2);
+    s.mode = 4;
+    expect_error(write_mrc("complex.mrc", &s), "MRC mode 4 (complex values) is not supported");
+    s.mode = 7;
+    expect_error(write_mrc("seven.mrc", &s), "unsupported MRC mode 7");
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_mrc_float_extended_header),
+        cmocka_unit_test(test_mrc_big_endian_permuted_nstart),
+        cmocka_unit_test(test_mrc_uint16_by_magic),
+        cmocka_unit_test(test_mrc_int8_and_float16),
+        cmocka_unit_test(test_mrc_no_stamp),
+        cmocka_unit_test(test_mrc_int8_negative),
+        cmocka_unit_test(test_mrc_truncated),
+        cmocka_unit_test(test_mrc_bad_headers),
+        cmocka_unit_test(test_mrc_unsupported_modes),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
