@@ -223,10 +223,27 @@ static int dx_check(const dx_header *h, ivr_err *err) {
     if (n == 0)
         return ivr_fail(err, "DX grid %dx%dx%d is too large", h->counts[0], h->counts[1],
                         h->counts[2]);
-    n /= sizeof(float);
     if ((unsigned long long)h->items != n)
         return ivr_fail(err, "DX array has %lld items, the %dx%dx%d grid needs %zu", h->items,
                         h->counts[0], h->counts[1], h->counts[2], n);
+    return 0;
+}
+
+/* n ASCII numbers; a word where a number should be is named, since after
+ * too few values comes the file's "attribute" trailer. */
+static int dx_values(FILE *f, float *dst, size_t n, ivr_err *err) {
+    for (size_t i = 0; i < n; i++) {
+        double v;
+        int got = fscanf(f, "%lf", &v);
+        if (got == 1) {
+            dst[i] = (float)v;
+            continue;
+        }
+        char word[41] = "";
+        if (got == EOF || fscanf(f, "%40s", word) != 1)
+            return ivr_fail(err, "DX data ends after %zu of %zu values (truncated file?)", i, n);
+        return ivr_fail(err, "DX data holds %zu of %zu values, then \"%s\"", i, n, word);
+    }
     return 0;
 }
 
@@ -241,7 +258,7 @@ static int dx_read_values(FILE *f, const dx_header *h, const int world_of[3], cv
         return ivr_fail(err, "out of memory for %zu values", n);
     const int file_dims[3] = {h->counts[2], h->counts[1], h->counts[0]};
     const int axis_of[3] = {world_of[2], world_of[1], world_of[0]};
-    int rc = cv_read_ascii_values(f, values, n, err);
+    int rc = dx_values(f, values, n, err);
     if (rc == 0)
         rc = cv_reorder_into(values, file_dims, axis_of, vol, err);
     free(values);
