@@ -155,10 +155,85 @@ static void test_nifti_unsupported_type(void **state) {
     expect_read_error(cvt_path("rgb.nii"), NULL, "unsupported NIfTI data type");
 }
 
+/* Without --volume the message counts the volumes and names the option. */
 static void test_nifti_4d_refused(void **state) {
     (void)state;
     write_nifti(cvt_path("4d.nii"), DT_UINT8, 3);
-    expect_read_error(cvt_path("4d.nii"), NULL, "only 3-D");
+    expect_read_error(cvt_path("4d.nii"), NULL,
+                      "NIfTI image is 4-D with 3 volumes: pick one with --volume K (K = 0 to 2)");
+}
+
+/* Reading `path` with --volume K fails with a message containing `want`. */
+static void expect_volume_error(const char *path, long long volume, const char *want) {
+    cv_volume vol;
+    ivr_err err = {0};
+    cv_read_choice choice = {volume, NULL};
+    assert_int_equal(cv_read_chosen(path, NULL, &choice, &vol, &err), -1);
+    print_message("    %s\n", err.msg);
+    assert_null(vol.data);
+    if (!strstr(err.msg, want))
+        fail_msg("message \"%s\" lacks \"%s\"", err.msg, want);
+}
+
+static void test_nifti_volume_out_of_range(void **state) {
+    (void)state;
+    write_nifti(cvt_path("4d-range.nii"), DT_UINT8, 3);
+    expect_volume_error(cvt_path("4d-range.nii"), 3,
+                        "--volume 3: the NIfTI image has 3 volumes (K = 0 to 2)");
+    write_nifti(cvt_path("3d.nii"), DT_UINT8, 1);
+    expect_volume_error(cvt_path("3d.nii"), 1, "--volume 1: the NIfTI image has 1 volume (K = 0");
+    cv_raw_params raw = {{2, 2, 2}, CV_UINT8, 0, 0};
+    cvt_write(cvt_path("vol.raw"), "12345678", 8, "wb");
+    cv_volume vol;
+    ivr_err err = {0};
+    cv_read_choice choice = {0, NULL};
+    assert_int_equal(cv_read_chosen(cvt_path("vol.raw"), &raw, &choice, &vol, &err), -1);
+    assert_non_null(strstr(err.msg, "--volume picks a volume of a 4-D NIfTI file"));
+}
+
+/* A .hdr whose .img is not there: the message names the missing file. */
+static void test_nifti_pair_image_missing(void **state) {
+    (void)state;
+    int64_t d[8] = {3, DIMS[0], DIMS[1], DIMS[2], 1, 1, 1, 1};
+    nifti_image *nim = nifti_make_new_nim(d, DT_INT16, 1);
+    assert_non_null(nim);
+    assert_int_equal(nifti_set_filenames(nim, cvt_path("pair.hdr"), 0, 1), 0);
+    nim->nifti_type = NIFTI_FTYPE_NIFTI1_2;
+    nifti_image_write(nim);
+    nifti_image_free(nim);
+    assert_true(cvt_exists(cvt_path("pair.img")));
+    assert_int_equal(unlink(cvt_path("pair.img")), 0);
+    char want[4300];
+    snprintf(want, sizeof want, "the image file %s that holds the voxels is missing",
+             cvt_path("pair.img"));
+    expect_read_error(cvt_path("pair.hdr"), NULL, want);
+}
+
+/* ---- DICOM: refused with the dcm2niix command ---- */
+
+static void test_dicom_refused(void **state) {
+    (void)state;
+    char folder[4300], want[4600];
+    snprintf(folder, sizeof folder, "%s", cvt_path("series 1"));
+    assert_int_equal(mkdir(folder, 0755), 0);
+    snprintf(want, sizeof want,
+             "is a folder (a DICOM series?): ivr-convert does not read DICOM; "
+             "convert the series to NIfTI with \"dcm2niix -z y -f volume -o . "
+             "'%s'\"",
+             folder);
+    expect_read_error(folder, NULL, want);
+    expect_read_error(folder, NULL, "then run \"ivr-convert volume.nii.gz OUTPUT.nrrd\"");
+    /* a DICOM file, by its name or by "DICM" after the 128-byte preamble */
+    char path[4400];
+    snprintf(path, sizeof path, "%s/IM0001.dcm", folder);
+    cvt_write_text(path, "not really DICOM");
+    expect_read_error(path, NULL, "is a DICOM file: ivr-convert does not read DICOM");
+    expect_read_error(path, NULL, "dcm2niix -z y -f volume -o . '");
+    unsigned char dicm[200] = {0};
+    memcpy(dicm + 128, "DICM", 4);
+    cvt_write(cvt_path("IM0002"), dicm, sizeof dicm, "wb");
+    snprintf(want, sizeof want, "dcm2niix -z y -f volume -o . %s\"", cvt_dir());
+    expect_read_error(cvt_path("IM0002"), NULL, want);
 }
 
 /* A NIfTI-2 file written field by field (nifticlib would not write these):
@@ -409,6 +484,9 @@ int main(void) {
         cmocka_unit_test(test_nifti_gzip_ends_early),
         cmocka_unit_test(test_nifti_unsupported_type),
         cmocka_unit_test(test_nifti_4d_refused),
+        cmocka_unit_test(test_nifti_volume_out_of_range),
+        cmocka_unit_test(test_nifti_pair_image_missing),
+        cmocka_unit_test(test_dicom_refused),
         cmocka_unit_test(test_nifti2_bad_dim0),
         cmocka_unit_test(test_nifti2_sizes_overflow),
         cmocka_unit_test(test_mha_raw_truncated),

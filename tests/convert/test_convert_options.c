@@ -86,6 +86,28 @@ static void test_generate_and_info(void **state) {
     assert_true(opt.help);
 }
 
+static void test_volume_and_array(void **state) {
+    (void)state;
+    cv_options opt;
+    ivr_err err = {0};
+    assert_int_equal(parse(&opt, &err, (const char *[]){"in.nii", "o.nrrd", NULL}), 0);
+    assert_true(opt.choice.volume == -1 && opt.choice.array == NULL);
+    const char *args[] = {"bold.nii.gz", "o.nrrd", "--volume", "17", "--array=density", NULL};
+    assert_int_equal(parse(&opt, &err, args), 0);
+    assert_true(opt.choice.volume == 17);
+    assert_string_equal(opt.choice.array, "density");
+    expect_error((const char *[]){"a", "b", "--volume", "-1", NULL},
+                 "--volume needs a volume number");
+    expect_error((const char *[]){"a", "b", "--volume", "2x", NULL},
+                 "--volume needs a volume number");
+    expect_error((const char *[]){"a", "b", "--array", "", NULL}, "--array needs the name");
+    expect_error((const char *[]){"--generate", "skull:8", "o.nrrd", "--volume", "1", NULL},
+                 "not for --generate");
+    expect_error(
+        (const char *[]){"a", "b", "--dims", "2,2,2", "--type", "uint8", "--array", "x", NULL},
+        "not for raw input");
+}
+
 static void test_mistakes(void **state) {
     (void)state;
     expect_error((const char *[]){"in.nii", NULL}, "missing OUTPUT.nrrd");
@@ -112,6 +134,7 @@ int main(void) {
         cmocka_unit_test(test_convert_with_operations),
         cmocka_unit_test(test_raw_type_is_the_files),
         cmocka_unit_test(test_generate_and_info),
+        cmocka_unit_test(test_volume_and_array),
         cmocka_unit_test(test_mistakes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);

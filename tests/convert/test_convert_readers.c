@@ -110,6 +110,49 @@ static void test_nifti_permuted_frame(void **state) {
     cv_volume_free(&vol);
 }
 
+/* A 4-D int16 time series, volume t holding the test values plus 50 t: with
+ * --volume K exactly volume K comes back, geometry as for 3-D. */
+static void test_nifti_4d_volume(void **state) {
+    (void)state;
+    int64_t d[8] = {4, DIMS[0], DIMS[1], DIMS[2], 3, 1, 1, 1};
+    nifti_image *nim = nifti_make_new_nim(d, DT_INT16, 1);
+    assert_non_null(nim);
+    size_t bytes, n = (size_t)DIMS[0] * DIMS[1] * DIMS[2];
+    int16_t *buf = cvt_encode(DIMS, CV_INT16, cvt_host_big(), &bytes);
+    for (int t = 0; t < 3; t++)
+        for (size_t i = 0; i < n; i++)
+            ((int16_t *)nim->data)[t * n + i] = (int16_t)(buf[i] + 50 * t);
+    free(buf);
+    nim->dx = nim->pixdim[1] = 0.5;
+    nim->dy = nim->pixdim[2] = 0.75;
+    nim->dz = nim->pixdim[3] = 2.0;
+    nim->qform_code = 1;
+    nim->qfac = 1;
+    nim->qoffset_x = -10;
+    nim->qoffset_y = 20;
+    nim->qoffset_z = 3.5;
+    const char *path = cvt_path("fmri.nii.gz");
+    assert_int_equal(nifti_set_filenames(nim, path, 0, 1), 0);
+    nifti_image_write(nim);
+    nifti_image_free(nim);
+    for (int k = 0; k < 3; k++) {
+        cv_volume vol;
+        ivr_err err = {0};
+        cv_read_choice choice = {k, NULL};
+        if (cv_read_chosen(path, NULL, &choice, &vol, &err) != 0)
+            fail_msg("%s", err.msg);
+        for (int a = 0; a < 3; a++)
+            assert_int_equal(vol.dims[a], DIMS[a]);
+        assert_float_equal(vol.data[0], 50 * k, 0);
+        assert_float_equal(vol.data[4 + 5 * (3 + 4 * 2)], cvt_value(4, 3, 2) + 50 * k, 0);
+        assert_float_equal(vol.data[n - 1], cvt_value(4, 3, 2) + 50 * k, 0);
+        assert_float_equal(vol.data[1 + 5 * 2], cvt_value(1, 2, 0) + 50 * k, 0);
+        assert_int_equal(vol.type, CV_INT16);
+        check_nifti_geometry(&vol);
+        cv_volume_free(&vol);
+    }
+}
+
 /* ---- NRRD through Teem ---- */
 
 static void save_nrrd(const char *path, const NrrdEncoding *enc, const double dirs[3][3]) {
@@ -320,6 +363,7 @@ int main(void) {
         cmocka_unit_test(test_nifti1),
         cmocka_unit_test(test_nifti2_gz),
         cmocka_unit_test(test_nifti_permuted_frame),
+        cmocka_unit_test(test_nifti_4d_volume),
         cmocka_unit_test(test_nrrd_gzip),
         cmocka_unit_test(test_nrrd_ascii_detached),
         cmocka_unit_test(test_nrrd_oblique_refused),

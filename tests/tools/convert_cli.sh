@@ -55,6 +55,16 @@ head -c 64 /dev/zero >"$DIR/zeros.raw"
 "$BIN" "$DIR/zeros.raw" "$DIR/zeros.nrrd" --dims 4,4,4 --type uint8 >/dev/null || fail "raw input"
 [ -f "$DIR/zeros.nrrd" ] || fail "raw output missing"
 
+# An OpenDX grid (z fastest) read by content and converted.
+{
+    printf '# APBS\nobject 1 class gridpositions counts 2 1 3\norigin 1 2 3\n'
+    printf 'delta 0.5 0 0\ndelta 0 1 0\ndelta 0 0 2\n'
+    printf 'object 3 class array type double rank 0 items 6 data follows\n1 2 3\n4 5 6\n'
+} >"$DIR/grid.dx"
+"$BIN" "$DIR/grid.dx" --info >"$DIR/info3" || fail "--info of a .dx grid"
+grep -q '^dims: *2 1 3' "$DIR/info3" || fail "dx dims: $(grep dims "$DIR/info3")"
+grep -q '^spacing: *0.5 1 2' "$DIR/info3" || fail "dx spacing: $(grep spacing "$DIR/info3")"
+
 # Failures.
 expect_fail "missing input" "$DIR/m.nrrd" "$DIR/does-not-exist.nii.gz" "$DIR/m.nrrd"
 size=$(wc -c <"$DIR/skull.nrrd")
@@ -69,6 +79,10 @@ expect_fail "unsupported type" "$DIR/u.nrrd" "$DIR/bit.vtk" "$DIR/u.nrrd"
 expect_fail "bad option" "$DIR/b.nrrd" "$DIR/skull.nrrd" "$DIR/b.nrrd" --crop 1,2
 expect_fail "crop outside" "$DIR/c.nrrd" "$DIR/skull.nrrd" "$DIR/c.nrrd" --crop 0,0,0,99,4,4
 expect_fail "missing folder" "$DIR/no/such/o.nrrd" "$DIR/skull.nrrd" "$DIR/no/such/o.nrrd"
+mkdir -p "$DIR/dicom"
+expect_fail "DICOM folder" "$DIR/d.nrrd" "$DIR/dicom" "$DIR/d.nrrd"
+grep -q "dcm2niix -z y -f volume -o . $DIR/dicom" "$DIR/stderr" || fail "DICOM: no dcm2niix command"
+expect_fail "--volume of a 3-D NRRD" "$DIR/v.nrrd" "$DIR/skull.nrrd" "$DIR/v.nrrd" --volume 1
 
 # A failed conversion keeps an existing output intact.
 cp "$DIR/skull.nrrd" "$DIR/keep.nrrd"

@@ -133,8 +133,9 @@ static int nifti_check_shape(const nifti_image *nim, long long volume, cv_type *
     int fits = n > 0 && (unsigned long long)volumes <= SIZE_MAX / size / n;
     if (!fits || nim->nvox < 0 || (unsigned long long)nim->nvox != n * (size_t)volumes ||
         nim->nbyper != (int)size)
-        return ivr_fail(err, "NIfTI dimensions %lldx%lldx%lld x %lld volumes are too large",
-                        (long long)nim->nx, (long long)nim->ny, (long long)nim->nz, volumes);
+        return ivr_fail(err, "NIfTI dimensions %lldx%lldx%lld%s are too large", (long long)nim->nx,
+                        (long long)nim->ny, (long long)nim->nz,
+                        volumes > 1 ? " (with all the volumes)" : "");
     return 0;
 }
 

@@ -50,6 +50,7 @@ typedef struct {
 typedef struct {
     vti_span attrs;
     vti_span content; /* text before </DataArray> */
+    int closed;       /* </DataArray> was seen */
 } vti_array;
 
 typedef struct {
@@ -151,6 +152,15 @@ static int vti_next_tag(const char *buf, size_t len, size_t *pos, vti_tag *t, iv
     return 0;
 }
 
+/* Up to 40 characters from p (at most n) for a message, on one line. */
+static const char *vti_snippet(const char *p, size_t n, char out[48]) {
+    size_t k = n < 40 ? n : 40;
+    for (size_t i = 0; i < k; i++)
+        out[i] = (unsigned char)p[i] < ' ' ? ' ' : p[i];
+    out[k] = '\0';
+    return out;
+}
+
 /* Attribute `key` of a tag into out; 1 found, 0 absent, -1 malformed. */
 static int vti_attr(vti_span attrs, const char *key, char *out, size_t size, ivr_err *err) {
     size_t i = 0, n = attrs.n;
@@ -166,19 +176,23 @@ static int vti_attr(vti_span attrs, const char *key, char *out, size_t size, ivr
         size_t name_len = i - name;
         while (i < n && vti_is_space(a[i]))
             i++;
+        char near[48];
         if (i == n || a[i] != '=' || name_len == 0)
-            return ivr_fail(err, "VTK XML: malformed attributes \"%.60s\"", a);
+            return ivr_fail(err, "VTK XML: malformed attribute at \"%s\"",
+                            vti_snippet(a + name, n - name, near));
         i++;
         while (i < n && vti_is_space(a[i]))
             i++;
         if (i == n || (a[i] != '"' && a[i] != '\''))
-            return ivr_fail(err, "VTK XML: attribute value without quotes in \"%.60s\"", a);
+            return ivr_fail(err, "VTK XML: attribute value without quotes at \"%s\"",
+                            vti_snippet(a + name, n - name, near));
         char quote = a[i++];
         size_t value = i;
         while (i < n && a[i] != quote)
             i++;
         if (i == n)
-            return ivr_fail(err, "VTK XML: unterminated attribute value in \"%.60s\"", a);
+            return ivr_fail(err, "VTK XML: unterminated attribute value at \"%s\"",
+                            vti_snippet(a + name, n - name, near));
         size_t value_len = i++ - value;
         if (name_len == strlen(key) && memcmp(a + name, key, name_len) == 0) {
             if (value_len >= size)
@@ -252,6 +266,7 @@ static int vti_walk(vti_doc *d, ivr_err *err) {
             if (vti_in_array(stack, depth)) {
                 vti_array *a = &d->arrays[d->narrays - 1];
                 a->content.n = (size_t)(d->buf + t.start - a->content.p);
+                a->closed = 1;
             }
             depth--;
         } else {
@@ -573,8 +588,8 @@ static uint64_t vti_header_word(const unsigned char *p, const vti_grid *g) {
 }
 
 /* Uncompressed: the byte count, then the bytes. */
-static int vti_unpack_plain(const unsigned char *p, size_t n, const vti_grid *g, size_t want,
-                            unsigned char *out, ivr_err *err) {
+static int vti_check_plain(const unsigned char *p, size_t n, const vti_grid *g, size_t want,
+                           ivr_err *err) {
     size_t hb = (size_t)g->header_bytes;
     if (n < hb)
         return ivr_fail(err, "VTK array data ends inside its size header (truncated file?)");
@@ -585,7 +600,6 @@ static int vti_unpack_plain(const unsigned char *p, size_t n, const vti_grid *g,
     if (n - hb < want)
         return ivr_fail(err, "VTK array data ends after %zu of %zu bytes (truncated file?)", n - hb,
                         want);
-    memcpy(out, p + hb, want);
     return 0;
 }
 
@@ -632,13 +646,20 @@ static int vti_unpack_zlib(const unsigned char *p, size_t n, const vti_grid *g, 
  * allocated once the header promises no more than the bytes can hold. */
 static int vti_unpack(const unsigned char *p, size_t n, const vti_grid *g, size_t want,
                       unsigned char **out, ivr_err *err) {
-    if (g->zlib ? want / CV_DEFLATE_MAX_RATIO > n : want > n)
-        return ivr_fail(err, "VTK array data ends early: %zu bytes cannot hold %zu", n, want);
+    if (!g->zlib ? vti_check_plain(p, n, g, want, err) != 0 : want / CV_DEFLATE_MAX_RATIO > n)
+        return g->zlib ? ivr_fail(err,
+                                  "VTK compressed data ends early: %zu bytes cannot inflate "
+                                  "to %zu",
+                                  n, want)
+                       : -1;
     *out = malloc(want);
     if (!*out)
         return ivr_fail(err, "out of memory for %zu bytes of voxels", want);
-    int rc = g->zlib ? vti_unpack_zlib(p, n, g, want, *out, err)
-                     : vti_unpack_plain(p, n, g, want, *out, err);
+    if (!g->zlib) {
+        memcpy(*out, p + g->header_bytes, want);
+        return 0;
+    }
+    int rc = vti_unpack_zlib(p, n, g, want, *out, err);
     if (rc != 0) {
         free(*out);
         *out = NULL;
@@ -718,6 +739,9 @@ static int vti_read_array(const vti_doc *d, const vti_array *a, const vti_grid *
                    strcmp(format, "appended") != 0))
         return ivr_fail(err, "VTK DataArray format \"%s\": need ascii, binary or appended",
                         found ? format : "(none)");
+    if (strcmp(format, "appended") != 0 && !a->closed)
+        return ivr_fail(err,
+                        "VTK DataArray has no </DataArray> after its values (truncated file?)");
     size_t n = cv_voxel_count(g->dims, 1), size = cv_type_size(type);
     if (cv_voxel_count(g->dims, size) == 0 || cv_voxel_count(g->dims, sizeof(float)) == 0)
         return ivr_fail(err, "VTK extent %dx%dx%d is too large", g->dims[0], g->dims[1],
