@@ -10,6 +10,9 @@
 #                               for CI
 #   make fuzz-build             just build them
 #
+# FUZZ_TARGETS="convert_mrc convert_vti" on the command line limits any of
+# them to those targets.
+#
 # Seeds live in tests/fuzz/corpus/TARGET/, inputs that once crashed in
 # tests/fuzz/regressions/TARGET/. New inputs a run finds go to
 # build/fuzz/corpus/TARGET/, never into the source tree. Neither target is part
@@ -25,7 +28,7 @@ FUZZ_CFLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -O1 -g -fno-omit-frame-pointer
                -Ihost -Itools/convert -I/usr/include/nifti -I/usr/include/cjson -Itests/fuzz
 
 FUZZ_TARGETS := nrrd_header tf_text tf_json options convert_nifti convert_nrrd convert_meta \
-                convert_vtk convert_raw
+                convert_vtk convert_raw convert_mrc convert_dx convert_vti
 
 # Sources each target links (all instrumented) and the libraries they need.
 FUZZ_CONVERT_SRC := $(filter-out tools/convert/main.c,$(wildcard tools/convert/*.c))
@@ -38,8 +41,9 @@ FUZZ_LIBS_tf_json := $(FUZZ_LIBS_tf_text)
 FUZZ_SRC_options := host/error.c host/options.c host/camera.c host/range.c
 FUZZ_LIBS_options := -lm
 FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem -lz -lm
-$(foreach f,nifti nrrd meta vtk raw,$(eval FUZZ_SRC_convert_$(f) := host/error.c $(FUZZ_CONVERT_SRC)))
-$(foreach f,nifti nrrd meta vtk raw,$(eval FUZZ_LIBS_convert_$(f) := $(FUZZ_CONVERT_LIBS)))
+FUZZ_CONVERT_FORMATS := nifti nrrd meta vtk raw mrc dx vti
+$(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_SRC_convert_$(f) := host/error.c $(FUZZ_CONVERT_SRC)))
+$(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_LIBS_convert_$(f) := $(FUZZ_CONVERT_LIBS)))
 
 # Longest input per target: headers plus a few voxels; text transfer
 # functions up to just past TF_MAX_POINTS (4096) points; a long command line.
@@ -55,6 +59,9 @@ FUZZ_MAXLEN_convert_nrrd := 4096
 FUZZ_MAXLEN_convert_meta := 4096
 FUZZ_MAXLEN_convert_vtk := 4096
 FUZZ_MAXLEN_convert_raw := 8192
+FUZZ_MAXLEN_convert_mrc := 4096
+FUZZ_MAXLEN_convert_dx := 4096
+FUZZ_MAXLEN_convert_vti := 8192
 
 FUZZ_BINS := $(patsubst %,$(FUZZ_DIR)/fuzz_%,$(FUZZ_TARGETS))
 FUZZ_HEADERS := $(wildcard host/*.h tools/convert/*.h tests/fuzz/*.h)
