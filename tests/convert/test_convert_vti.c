@@ -232,14 +232,16 @@ static void test_vti_binary_zlib(void **state) {
 }
 
 /* Appended after a three-component array: picked as the active scalars,
- * as the first one-component array, and by --array. */
+ * as the first one-component array (no or vector active scalars), and by
+ * --array. */
 static void test_vti_appended_raw(void **state) {
     (void)state;
     vti_enc e = {.format = "appended", .encoding = "raw", .header64 = 1};
     check_vti(write_vti("ar.vti", &e, CV_DOUBLE, SCALARS, ""), NULL, CV_DOUBLE);
     check_vti(write_vti("ar-first.vti", &e, CV_UINT8, "", ""), NULL, CV_UINT8);
-    check_vti(write_vti("ar-named.vti", &e, CV_INT16, "Scalars=\"velocity\"", ""), "density",
-              CV_INT16);
+    const char *path = write_vti("ar-named.vti", &e, CV_INT16, "Scalars=\"velocity\"", "");
+    check_vti(path, "density", CV_INT16);
+    check_vti(path, NULL, CV_INT16); /* active scalars of 3 components: the first scalar one */
     e.big_endian = 1;
     e.header64 = 0;
     check_vti(write_vti("ar-be.vti", &e, CV_FLOAT, SCALARS, ""), NULL, CV_FLOAT);

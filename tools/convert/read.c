@@ -30,14 +30,6 @@ static int read_contains(const unsigned char *b, size_t n, const char *needle) {
 }
 
 static cv_format read_format_from_bytes(const unsigned char *b, size_t n) {
-    if (n >= READ_DICOM_MAGIC_AT + 4 && memcmp(b + READ_DICOM_MAGIC_AT, "DICM", 4) == 0)
-        return CV_FORMAT_DICOM;
-    if (n >= READ_MRC_MAGIC_AT + 4 && memcmp(b + READ_MRC_MAGIC_AT, "MAP ", 4) == 0)
-        return CV_FORMAT_MRC;
-    if (read_contains(b, n, "<VTKFile"))
-        return CV_FORMAT_VTI;
-    if (read_contains(b, n, "class gridpositions"))
-        return CV_FORMAT_DX;
     if (n >= 4 && memcmp(b, "NRRD", 4) == 0)
         return CV_FORMAT_NRRD;
     if (n >= 14 && memcmp(b, "# vtk DataFile", 14) == 0)
@@ -50,6 +42,16 @@ static cv_format read_format_from_bytes(const unsigned char *b, size_t n) {
     for (size_t i = 0; i < 3; i++)
         if (n >= strlen(meta_keys[i]) && memcmp(b, meta_keys[i], strlen(meta_keys[i])) == 0)
             return CV_FORMAT_META;
+    /* Magic away from the start or anywhere in the first bytes: checked
+     * after the formats that begin with theirs. */
+    if (n >= READ_DICOM_MAGIC_AT + 4 && memcmp(b + READ_DICOM_MAGIC_AT, "DICM", 4) == 0)
+        return CV_FORMAT_DICOM;
+    if (n >= READ_MRC_MAGIC_AT + 4 && memcmp(b + READ_MRC_MAGIC_AT, "MAP ", 4) == 0)
+        return CV_FORMAT_MRC;
+    if (read_contains(b, n, "<VTKFile"))
+        return CV_FORMAT_VTI;
+    if (read_contains(b, n, "class gridpositions"))
+        return CV_FORMAT_DX;
     return CV_FORMAT_UNKNOWN;
 }
 

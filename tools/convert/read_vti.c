@@ -318,7 +318,8 @@ static int vti_numbers(const char *key, const char *value, int n, double *out, i
     return 0;
 }
 
-/* An optional attribute with n numbers; `fallback` stays when absent. */
+/* An optional attribute with n numbers; out is left as it is when absent.
+ * Returns 1 found, 0 absent, -1 malformed. */
 static int vti_attr_numbers(vti_span attrs, const char *key, int n, double *out, ivr_err *err) {
     char value[VTI_VALUE];
     int found = vti_attr(attrs, key, value, sizeof value, err);
@@ -459,38 +460,61 @@ static void vti_array_names(const vti_doc *d, char *out, size_t size) {
     }
 }
 
-/* --array NAME, else the PointData's active Scalars, else the first
- * one-component array. */
-static int vti_choose(const vti_doc *d, const char *wanted, const vti_array **chosen,
-                      ivr_err *err) {
-    char names[512], active[VTI_VALUE];
-    int found = wanted ? 1 : vti_attr(d->point_data, "Scalars", active, sizeof active, err);
-    if (found < 0)
-        return -1;
-    int index = found ? vti_array_named(d, wanted ? wanted : active, err) : -1;
+/* Index of the first one-component array, or -1 (-2 on a malformed tag). */
+static int vti_first_scalar(const vti_doc *d, ivr_err *err) {
+    for (int i = 0; i < d->narrays; i++) {
+        long components;
+        if (vti_components(&d->arrays[i], &components, err) != 0)
+            return -2;
+        if (components == 1)
+            return i;
+    }
+    return -1;
+}
+
+/* --array NAME, which must exist and have one component. */
+static int vti_choose_named(const vti_doc *d, const char *wanted, const vti_array **chosen,
+                            ivr_err *err) {
+    int index = vti_array_named(d, wanted, err);
     if (index == -2)
         return -1;
-    if (index < 0 && wanted) {
+    if (index < 0) {
+        char names[512];
         vti_array_names(d, names, sizeof names);
         return ivr_fail(err, "--array %s: no such point-data array (there are: %s)", wanted,
                         d->narrays ? names : "none");
     }
-    for (int i = 0; index < 0 && i < d->narrays; i++) {
-        long components;
-        if (vti_components(&d->arrays[i], &components, err) != 0)
-            return -1;
-        if (components == 1)
-            index = i;
-    }
-    if (index < 0)
-        return ivr_fail(err, "VTK file has no one-component point-data array (cell data is not "
-                             "read)");
     long components;
     if (vti_components(&d->arrays[index], &components, err) != 0)
         return -1;
     if (components != 1)
         return ivr_fail(err, "point-data array %s has %ld components: need one", wanted,
                         components);
+    *chosen = &d->arrays[index];
+    return 0;
+}
+
+/* --array NAME, else the PointData's active Scalars when they have one
+ * component, else the first one-component array. */
+static int vti_choose(const vti_doc *d, const char *wanted, const vti_array **chosen,
+                      ivr_err *err) {
+    if (wanted)
+        return vti_choose_named(d, wanted, chosen, err);
+    char active[VTI_VALUE];
+    int found = vti_attr(d->point_data, "Scalars", active, sizeof active, err);
+    if (found < 0)
+        return -1;
+    int index = found ? vti_array_named(d, active, err) : -1;
+    long components = 0;
+    if (index == -2 || (index >= 0 && vti_components(&d->arrays[index], &components, err) != 0))
+        return -1;
+    if (index < 0 || components != 1)
+        index = vti_first_scalar(d, err);
+    if (index == -2)
+        return -1;
+    if (index < 0)
+        return ivr_fail(err, "VTK file has no one-component point-data array (cell data is not "
+                             "read)");
     *chosen = &d->arrays[index];
     return 0;
 }
