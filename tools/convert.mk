@@ -1,7 +1,8 @@
-# ivr-convert (tools/convert/): converts NIfTI, NRRD, MetaImage, VTK and raw
-# volumes to the raw NRRD ivr reads, and generates test volumes. Its sources
-# stay self-contained; from libivr it needs only host/error.c, linked as the
-# object so that other modules' work in progress cannot break this tool.
+# ivr-convert (tools/convert/): converts NIfTI, NRRD, MetaImage, VTK (legacy
+# and .vti), MRC/CCP4, OpenDX and raw volumes to the raw NRRD ivr reads, and
+# generates test volumes. Its sources stay self-contained; from libivr it needs
+# only host/error.c, linked as the object so that other modules' work in
+# progress cannot break this tool.
 
 TOOLS += ivr-convert
 
