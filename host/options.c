@@ -642,9 +642,9 @@ static int check_output(ivr_options *o, ivr_err *err) {
 
 /* Volume formats that ivr-convert reads, and those it does not. */
 static const char *const convertible[] = {".nii", ".nii.gz", ".hdr", ".img", ".img.gz",
-                                          ".mha", ".mhd",    ".vtk", NULL};
-static const char *const foreign[] = {".vti", ".vtr", ".mrc",  ".map", ".dx",
-                                      ".dcm", ".tif", ".tiff", NULL};
+                                          ".mha", ".mhd",    ".vtk", ".vti", ".mrc",
+                                          ".map", ".ccp4",   ".dx",  NULL};
+static const char *const foreign[] = {".vtr", ".tif", ".tiff", NULL};
 
 /* The file name, in single quotes when the shell would split or expand it. */
 static const char *shell_word(const char *path, char *buf, size_t size) {
@@ -689,11 +689,17 @@ static int check_volume(const char *volume, ivr_err *err) {
         return ivr_fail(err, "%s: ivr reads NRRD only; convert it with `ivr-convert %s %s`", volume,
                         from, to);
     }
+    if (has_suffix(volume, ".dcm"))
+        return ivr_fail(err,
+                        "%s: ivr reads NRRD only; convert the DICOM series to NIfTI with "
+                        "`dcm2niix -z y -f volume -o . FOLDER` (Debian package dcm2niix), then "
+                        "`ivr-convert volume.nii.gz volume.nrrd`",
+                        volume);
     for (int i = 0; foreign[i]; i++)
         if (has_suffix(volume, foreign[i]))
             return ivr_fail(err,
                             "%s: ivr reads NRRD only and ivr-convert does not read %s files; "
-                            "export the volume as NIfTI, MetaImage, legacy VTK or raw data and "
+                            "export the volume as NIfTI, MetaImage, VTK, MRC or raw data and "
                             "convert that with ivr-convert",
                             volume, foreign[i]);
     return 0;

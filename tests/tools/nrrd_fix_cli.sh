@@ -1,7 +1,8 @@
 #!/bin/sh
 # The fix commands ivr prints for NRRDs it refuses run as printed: for a
 # flipped, permuted, left-handed, oblique, negatively spaced, gzip and int8
-# NRRD (one of them under a folder and a name with blanks and a quote), ivr
+# NRRD (one of them under a folder and a name with blanks and a quote), and
+# for an OpenDX, a MetaImage and a legacy VTK file, ivr
 # refuses the file, the `ivr-convert ...` command from its message is run
 # verbatim by a shell in the same folder, and ivr renders the result.
 set -u
@@ -58,6 +59,42 @@ for f in flipped.nrrd permuted.nrrd las.nrrd oblique.nrrd negspacing.nhdr gzip.n
         echo "ok ($f): $cmd"
     else
         fail "$f: ivr cannot render $fixed: $(cat render.log)"
+    fi
+    rm -f fixed.png
+done
+
+# Other formats get the ivr-convert command that converts them, which runs
+# as printed too: an OpenDX grid, a MetaImage and a legacy VTK file.
+python3 - <<'PY' || fail "writing the foreign volumes"
+vals = [i % 200 for i in range(960)]
+with open("grid.dx", "w") as f:
+    f.write("object 1 class gridpositions counts 8 10 12\norigin 0 0 0\n")
+    f.write("delta 1 0 0\ndelta 0 1 0\ndelta 0 0 1\n")
+    f.write("object 2 class gridconnections counts 8 10 12\n")
+    f.write("object 3 class array type double rank 0 items 960 data follows\n")
+    f.write("\n".join(str(v) for v in vals) + "\n")
+with open("scan.mha", "wb") as f:
+    f.write(b"ObjectType = Image\nNDims = 3\nDimSize = 12 10 8\nElementType = MET_UCHAR\n")
+    f.write(b"ElementDataFile = LOCAL\n" + bytes(vals))
+with open("legacy.vtk", "wb") as f:
+    f.write(b"# vtk DataFile Version 3.0\nt\nBINARY\nDATASET STRUCTURED_POINTS\n")
+    f.write(b"DIMENSIONS 12 10 8\nSPACING 1 1 1\nORIGIN 0 0 0\nPOINT_DATA 960\n")
+    f.write(b"SCALARS v unsigned_char 1\nLOOKUP_TABLE default\n" + bytes(vals))
+PY
+for f in grid.dx scan.mha legacy.vtk; do
+    if render "$f" refused.png >out.log 2>&1; then
+        fail "$f: ivr accepted it"
+        continue
+    fi
+    cmd=$(sed -n 's/.*`\(ivr-convert [^`]*\)`.*/\1/p' out.log | head -n 1)
+    if [ -z "$cmd" ] || ! PATH="$BUILD:$PATH" sh -c "$cmd" >convert.log 2>&1; then
+        fail "$f: no working command ($cmd): $(cat out.log convert.log 2>/dev/null)"
+        continue
+    fi
+    if render "${f%.*}.nrrd" fixed.png >render.log 2>&1 && [ -s fixed.png ]; then
+        echo "ok ($f): $cmd"
+    else
+        fail "$f: ivr cannot render ${f%.*}.nrrd: $(cat render.log)"
     fi
     rm -f fixed.png
 done

@@ -418,10 +418,13 @@ static void test_foreign_volumes(void **state) {
     expect_volume_error("my scan.nii", "`ivr-convert 'my scan.nii' 'my scan.nrrd'`");
     expect_volume_error("it's.mha", "`ivr-convert 'it'\\''s.mha' 'it'\\''s.nrrd'`");
     expect_volume_error("v.raw", "`ivr-convert v.raw v.nrrd --dims X,Y,Z --type T`");
-    expect_volume_error("v.vti", "ivr-convert does not read .vti files");
-    expect_volume_error("m.mrc", "ivr-convert does not read .mrc files");
-    expect_volume_error("m.map", "does not read .map");
-    expect_volume_error("p.dx", "does not read .dx");
+    expect_volume_error("v.vti", "`ivr-convert v.vti v.nrrd`");
+    expect_volume_error("m.mrc", "`ivr-convert m.mrc m.nrrd`");
+    expect_volume_error("m.map", "`ivr-convert m.map m.nrrd`");
+    expect_volume_error("m.ccp4", "`ivr-convert m.ccp4 m.nrrd`");
+    expect_volume_error("p.dx", "`ivr-convert p.dx p.nrrd`");
+    expect_volume_error("s.dcm", "`dcm2niix -z y -f volume -o . FOLDER`");
+    expect_volume_error("t.tif", "ivr-convert does not read .tif files");
     ivr_options o;
     ivr_err err = {0};
     assert_int_equal(PARSE(&o, &err, "v.nhdr"), 0);
