@@ -50,6 +50,7 @@ typedef struct {
     gather_ctx gath;
     int pattern_axis; /* first axis of the pixel pattern the contexts were made for */
     float *rgba;
+    double start; /* when the pipeline began: time to first frame counts from here */
     stats_rank stats;
 } ivr_run;
 
@@ -370,6 +371,9 @@ static void ivr_progress(ivr_run *run, int frame, double seconds, double render,
     uint64_t total = 0;
     MPI_Reduce(&render, &slowest, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
     MPI_Reduce(&samples, &total, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+    if (run->rank == 0 && frame == 0)
+        printf("first frame %.3f s after start (load, upload and kernel build included)\n",
+               run->stats.first_frame);
     if (run->rank == 0)
         printf("frame %d/%d: %.3f s, %.2f frames/s (render %.3f s, %llu samples)\n", frame + 1,
                run->opt.frames, seconds, 1.0 / seconds, slowest, (unsigned long long)total);
@@ -403,6 +407,8 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
         if (ivr_agree(run, ivr_composite(run, &cam, bounds, &region, err) != 0, err) ||
             ivr_agree(run, ivr_gather_and_write(run, region, path, err) != 0, err))
             return -1;
+        if (f == 0)
+            run->stats.first_frame = stats_now() - run->start;
         if (o->frames > 1)
             ivr_progress(run, f, stats_now() - t0, run->stats.seconds[STAGE_RENDER] - render0,
                          run->stats.samples - samples0);
@@ -503,7 +509,7 @@ static int ivr_informational(ivr_run *run, ivr_err *err, int *failed) {
 
 /* The stages in order; each is agreed on by all ranks before the next. */
 static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
-    double start = stats_now();
+    run->start = stats_now();
     if (ivr_agree(run, ivr_plan(run, err) != 0, err))
         return -1;
     MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
@@ -519,7 +525,7 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     run->stats.seconds[STAGE_LOAD] = stats_now() - t + run->range.seconds;
     if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) || ivr_render_frames(run, err))
         return -1;
-    run->stats.seconds[STAGE_TOTAL] = stats_now() - start;
+    run->stats.seconds[STAGE_TOTAL] = stats_now() - run->start;
     run->stats.cpu_seconds = stats_cpu_seconds();
     return ivr_agree(run, ivr_report(run, err) != 0, err);
 }

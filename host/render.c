@@ -203,10 +203,14 @@ static int render_build(render_context *ctx, ivr_err *err) {
         return -1;
     /* A new cache entry means this build compiled from source, which PoCL
      * finishes at the first render (seconds, once per voxel type and kernel
-     * version); say so, since that render is slow. */
-    if (cached >= 0 && device_kernel_cache(ctx->dev, cache, sizeof cache) > cached)
-        fprintf(stderr, "ivr: building the OpenCL kernels for %s (first run; cached in %s)\n",
-                voxel_type_name(ctx->brick.type), cache);
+     * version); say so, since that render is slow. A note on standard
+     * output, not an error: another process filling the same cache at the
+     * same time can make it appear when the cache was warm. */
+    if (cached >= 0 && device_kernel_cache(ctx->dev, cache, sizeof cache) > cached) {
+        printf("note: building the OpenCL kernels for %s (kernel cache was cold; cached in %s)\n",
+               voxel_type_name(ctx->brick.type), cache);
+        fflush(stdout);
+    }
     /* raycast marches a packet of 16 rays per work item in vector types, ~10x
      * faster on CPU OpenCL, which does not vectorise a per-pixel loop;
      * raycast_scalar, one ray per work item, gives the same image and suits

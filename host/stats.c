@@ -56,6 +56,9 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     s->gather_total = csum[2], s->gather_max = cmax[2];
     s->voxels_min = cmin[3], s->voxels_max = cmax[3];
     s->volume_bytes_min = cmin[4], s->volume_bytes_max = cmax[4];
+    if (stats_mpi(MPI_Allreduce(&mine->first_frame, &s->first_frame, 1, MPI_DOUBLE, MPI_MAX, comm),
+                  "stats first frame", err))
+        return -1;
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -119,6 +122,7 @@ static cJSON *stats_json(const stats_summary *s) {
         stats_pair("min", (double)s->volume_bytes_min, "max", (double)s->volume_bytes_max));
     cJSON_AddNumberToObject(root, "samples", (double)s->samples);
     cJSON_AddNumberToObject(root, "load_imbalance", s->load_imbalance);
+    cJSON_AddNumberToObject(root, "first_frame_seconds", s->first_frame);
     double render = s->stage[STAGE_RENDER].max;
     cJSON_AddNumberToObject(root, "samples_per_second", render > 0 ? s->samples / render : 0);
     if (s->layout_json) {
@@ -167,6 +171,7 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     double render = s->stage[STAGE_RENDER].max;
     fprintf(out, "  samples %llu (%.1f M/s over the slowest rank's render time)\n",
             (unsigned long long)s->samples, render > 0 ? s->samples / render / 1e6 : 0.0);
+    fprintf(out, "  first frame %.3f s after start\n", s->first_frame);
     fprintf(out, "  bytes sent: composite %llu (max/rank %llu), gather %llu (max/rank %llu)\n",
             (unsigned long long)s->composite_total, (unsigned long long)s->composite_max,
             (unsigned long long)s->gather_total, (unsigned long long)s->gather_max);

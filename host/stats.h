@@ -30,6 +30,7 @@ typedef struct {
     uint64_t samples;
     uint64_t bytes_composite, bytes_gather;
     uint64_t voxels, volume_bytes; /* held by this rank */
+    double first_frame;            /* seconds from start until the first image was written */
 } stats_rank;
 
 typedef struct {
@@ -49,6 +50,7 @@ typedef struct {
     uint64_t composite_total, composite_max, gather_total, gather_max;
     uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
     double load_imbalance;   /* (max - mean) / max of render seconds */
+    double first_frame;      /* the slowest rank's seconds to the first image */
     const char *layout_json; /* optional JSON text describing the layout, or NULL */
     /* The value range (range.h): what the presets stretched over, how it was
      * chosen ("auto", "full", "fixed"), and the data's finite min/max. */

@@ -255,6 +255,12 @@ static void test_stats_and_frames(void **state) {
     assert_true(cJSON_GetObjectItem(s, "samples")->valuedouble > 0);
     assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(s, "bytes_sent"), "composite"));
     assert_non_null(cJSON_GetObjectItem(s, "load_imbalance"));
+    /* The first image comes after the load and before the run ends. */
+    double first = cJSON_GetObjectItem(s, "first_frame_seconds")->valuedouble;
+    double total = cJSON_GetObjectItem(cJSON_GetObjectItem(st, "total"), "max")->valuedouble;
+    double load = cJSON_GetObjectItem(cJSON_GetObjectItem(st, "load"), "max")->valuedouble;
+    assert_true(first > load && first <= total);
+    assert_non_null(strstr(out, "first frame "));
     cJSON_Delete(s);
 }
 
