@@ -16,5 +16,7 @@ int inject_failure(const char *stage, int rank, ivr_err *err) {
         return 0;
     if (strcmp(mode, "exit") == 0)
         _exit(3);
+    for (int s = 0; strcmp(mode, "hang") == 0 && s < 3600; s++)
+        sleep(1); /* a rank that stops answering without dying */
     return ivr_fail(err, "injected failure at %s on rank %d (IVR_INJECT_FAILURE)", stage, rank);
 }

@@ -2,7 +2,9 @@
  * IVR_INJECT_FAILURE="STAGE:RANK" makes rank RANK fail at STAGE (plan, load,
  * device, render, composite, gather, write) as if that stage had hit an
  * error; "STAGE:RANK:exit" makes it exit abruptly instead, like a peer that
- * dies. Unset, it costs one getenv per stage and does nothing. */
+ * dies; "STAGE:RANK:hang" makes it sleep for an hour first, like a peer that
+ * stops answering (what --stage-timeout is for). Unset, it costs one getenv
+ * per stage and does nothing. */
 #ifndef IVR_INJECT_H
 #define IVR_INJECT_H
 

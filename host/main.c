@@ -25,6 +25,7 @@
 #include "stats.h"
 #include "tf.h"
 #include "volume.h"
+#include "watchdog.h"
 
 #define IVR_VERSION "0.2.0"
 
@@ -165,6 +166,7 @@ static int ivr_make_layout(ivr_run *run, ivr_err *err) {
 }
 
 static int ivr_load(ivr_run *run, ivr_err *err) {
+    watchdog_stage("load");
     load_stats ls = {0};
     if (load_member(MPI_COMM_WORLD, &run->info, &run->lay, &run->member, run->opt.tent_filter,
                     &run->voxels, &ls, err))
@@ -210,6 +212,7 @@ static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
 /* Header, layout and output checks: everything that can be refused before
  * any rank reads data. */
 static int ivr_plan(ivr_run *run, ivr_err *err) {
+    watchdog_stage("plan");
     if (inject_failure("plan", run->rank, err) ||
         volume_read_header(run->opt.volume, &run->info, err) || ivr_check_output(run, err))
         return -1;
@@ -238,6 +241,7 @@ static int ivr_check_memory(ivr_run *run, ivr_err *err) {
 }
 
 static int ivr_open_device(ivr_run *run, ivr_err *err) {
+    watchdog_stage("device");
     if (inject_failure("device", run->rank, err) ||
         device_open(run->opt.device, run->rank_on_node, &run->dev, err))
         return -1;
@@ -246,6 +250,7 @@ static int ivr_open_device(ivr_run *run, ivr_err *err) {
 }
 
 static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
+    watchdog_stage("upload");
     if (ivr_prepare_tf(run, err))
         return -1;
     render_times times = {0};
@@ -327,6 +332,7 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
 /* Binary swap over the ranks of this local ID. Collective. */
 static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
                          composite_rect *region, ivr_err *err) {
+    watchdog_stage("composite");
     ivr_schedule sched;
     layout_schedule(&run->lay, cam, run->rank, &sched);
     composite_result cr;
@@ -341,6 +347,7 @@ static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bou
 /* Convert, gather, rearrange; rank 0 writes the image. Collective. */
 static int ivr_gather_and_write(ivr_run *run, composite_rect region, const char *path,
                                 ivr_err *err) {
+    watchdog_stage("gather");
     float bg[3] = {(float)run->opt.bg[0], (float)run->opt.bg[1], (float)run->opt.bg[2]};
     gather_stats gs = {0};
     if (gather_run(&run->gath, run->rgba, run->local, region, bg, &gs, err))
@@ -382,6 +389,7 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     for (int a = 0; a < 3; a++)
         center[a] = 0.5 * (run->world_lo[a] + run->world_hi[a]);
     for (int f = 0; f < o->frames; f++) {
+        watchdog_stage("render");
         double t0 = stats_now(), render0 = run->stats.seconds[STAGE_RENDER];
         uint64_t samples0 = run->stats.samples;
         if (f > 0)
@@ -438,6 +446,7 @@ static char *ivr_layout_json(ivr_run *run) {
 }
 
 static int ivr_report(ivr_run *run, ivr_err *err) {
+    watchdog_stage("report");
     stats_summary s = {0};
     if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err))
         return -1;
@@ -503,6 +512,7 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
     if (ivr_agree(run, ivr_open_device(run, err) != 0, err))
         return -1;
+    watchdog_stage("range");
     if (ivr_agree(run,
                   load_range(MPI_COMM_WORLD, &run->info, &run->opt.range, &run->range, err) != 0,
                   err))
@@ -529,13 +539,17 @@ int main(int argc, char **argv) {
     MPI_Comm_size(MPI_COMM_WORLD, &run->ranks);
     ivr_share_node(run);
     int failed = options_parse(argc, argv, &run->opt, &err) != 0;
+    watchdog_start(run->opt.stage_timeout, run->rank);
+    watchdog_stage("options");
     int status = ivr_agree(run, failed, &err);
     if (status == 0 && ivr_informational(run, &err, &failed))
         status = ivr_agree(run, failed, &err);
     else if (status == 0)
         status = ivr_run_pipeline(run, &err);
+    watchdog_stage("finalize");
     ivr_cleanup(run);
     free(run);
     MPI_Finalize();
+    watchdog_stop();
     return status == 0 ? 0 : 1;
 }

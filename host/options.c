@@ -24,6 +24,7 @@ void options_defaults(ivr_options *opt) {
     opt->tent_filter = 1;
     opt->use_bbox = 1;
     opt->frames = 1;
+    opt->stage_timeout = 300;
 }
 
 static int parse_double(const char *flag, const char *text, double *out, ivr_err *err) {
@@ -186,6 +187,9 @@ static int parse_valued(const char *f, const char *v, ivr_options *o, ivr_err *e
         rc = parse_bytes(f, v, &o->mem_limit, err);
     else if (!strcmp(f, "--orbit"))
         rc = parse_double(f, v, &o->orbit, err);
+    else if (!strcmp(f, "--stage-timeout"))
+        rc = parse_double(f, v, &o->stage_timeout, err) ||
+             check_range(f, o->stage_timeout, 0, 1e7, 0, err);
     else
         return 1; /* not a valued flag */
     return rc ? -1 : 0;
@@ -270,6 +274,7 @@ void options_usage(FILE *out) {
           "  --frames F --orbit DEG    render F frames orbiting DEG degrees in all\n"
           "  --device cpu|gpu|INDEX    OpenCL device; --list-devices lists them\n"
           "  --mem-limit BYTES         refuse a per-rank share above BYTES (K/M/G suffix)\n"
+          "  --stage-timeout SECONDS   abort when a stage stalls longer (300; 0 = off)\n"
           "  --stats FILE.json         per-stage statistics; -v, --verbose prints them\n"
           "  --help, --version\n",
           out);

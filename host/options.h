@@ -27,6 +27,7 @@ typedef struct {
     int skip_empty;          /* --no-skip turns empty-space skipping off */
     int renderer;            /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
     double mem_limit;        /* --mem-limit BYTES per rank; 0: only the device's limit */
+    double stage_timeout;    /* --stage-timeout SECONDS per stage; 0: no watchdog */
     int verbose;
     int list_devices, help, version;
     /* parallel rendering */

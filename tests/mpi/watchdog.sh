@@ -1,0 +1,47 @@
+#!/bin/sh
+# The stage watchdog (--stage-timeout): a rank that stops answering without
+# dying (IVR_INJECT_FAILURE=STAGE:RANK:hang, read only for tests) would keep
+# every peer waiting in MPI forever. With --stage-timeout 2 the job ends
+# non-zero long before the hung rank wakes (an hour), with one message that
+# names the driver's stage that stalled, and leaves no image (a rank hanging
+# while it writes the image stalls the "gather" stage, which includes the
+# write). A run that does not stall is untouched; the flag's values are
+# checked.
+set -eu
+B=${IVR_BUILD:-build/opt}
+T=${IVR_TMP:-/tmp}/watchdog
+rm -rf "$T" && mkdir -p "$T"
+MPI="mpirun --oversubscribe --mca btl self,vader"
+python3 tests/mpi/make_volume.py "$T/vol.nrrd" 40 36 30
+fail() { echo "FAIL: $*"; exit 1; }
+# A run that does not stall is untouched by a limit, over many stages; it
+# also compiles the kernels into PoCL's cache, so that no stage below waits
+# on the compiler.
+timeout 300 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 --size 64x48 --frames 3 --orbit 90 \
+    --stage-timeout 60 -o "$T/ok.png" > "$T/ok.log" 2>&1 || { cat "$T/ok.log"; fail "run with a limit"; }
+[ -e "$T/ok_0002.png" ] || fail "run with a limit wrote no last frame"
+for spec in render:2:render load:3:load device:1:device write:0:gather; do
+    inject=${spec%:*}
+    stage=${spec##*:}
+    if IVR_INJECT_FAILURE="$inject:hang" timeout 120 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 \
+        --size 64x48 --stage-timeout 5 -o "$T/out.png" > "$T/$stage.log" 2>&1; then
+        fail "a rank hanging at $inject did not fail the run"
+    else
+        status=$?
+    fi
+    [ "$status" -ne 124 ] || { cat "$T/$stage.log"; fail "a rank hanging at $inject hung the job"; }
+    n=$(grep -c '^ivr:' "$T/$stage.log" || true)
+    [ "$n" -eq 1 ] || { cat "$T/$stage.log"; fail "$stage: $n messages instead of one"; }
+    grep -q "^ivr: rank 0: stage '$stage' exceeded 5 s" "$T/$stage.log" ||
+        { cat "$T/$stage.log"; fail "$stage: wrong message"; }
+    [ ! -e "$T/out.png" ] || fail "$stage: a stalled run left an image"
+    echo "rank hanging at $inject: the watchdog ended the job in '$stage' (status $status), one message"
+done
+for bad in -1 abc 2e7; do
+    if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --stage-timeout "$bad" -o "$T/bad.png" \
+        > "$T/bad.log" 2>&1; then
+        fail "--stage-timeout $bad accepted"
+    fi
+    grep -q "^ivr: --stage-timeout: " "$T/bad.log" || { cat "$T/bad.log"; fail "--stage-timeout $bad message"; }
+done
+echo "watchdog: all checks passed"
