@@ -135,6 +135,8 @@ static void ivr_share_node(ivr_run *run) {
     char text[32];
     snprintf(text, sizeof text, "%ld", threads);
     setenv("POCL_MAX_PTHREAD_COUNT", text, 0);
+    run->stats.node_ranks = (uint64_t)node_ranks;
+    run->stats.pocl_threads = strtoull(getenv("POCL_MAX_PTHREAD_COUNT"), NULL, 10);
 }
 
 /* What the camera needs beyond the flags: the orbit it must frame and,

@@ -44,18 +44,21 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     for (int i = 0; i < STAGE_COUNT; i++)
         s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
     s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
-    uint64_t c[5] = {mine->samples, mine->bytes_composite, mine->bytes_gather, mine->voxels,
-                     mine->volume_bytes};
-    uint64_t csum[5], cmax[5], cmin[5];
-    if (stats_mpi(MPI_Allreduce(c, csum, 5, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
-        stats_mpi(MPI_Allreduce(c, cmax, 5, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
-        stats_mpi(MPI_Allreduce(c, cmin, 5, MPI_UINT64_T, MPI_MIN, comm), "stats min", err))
+    enum { C = 7 };
+    uint64_t c[C] = {mine->samples,      mine->bytes_composite, mine->bytes_gather, mine->voxels,
+                     mine->volume_bytes, mine->node_ranks,      mine->pocl_threads};
+    uint64_t csum[C], cmax[C], cmin[C];
+    if (stats_mpi(MPI_Allreduce(c, csum, C, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
+        stats_mpi(MPI_Allreduce(c, cmax, C, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
+        stats_mpi(MPI_Allreduce(c, cmin, C, MPI_UINT64_T, MPI_MIN, comm), "stats min", err))
         return -1;
     s->samples = csum[0];
     s->composite_total = csum[1], s->composite_max = cmax[1];
     s->gather_total = csum[2], s->gather_max = cmax[2];
     s->voxels_min = cmin[3], s->voxels_max = cmax[3];
     s->volume_bytes_min = cmin[4], s->volume_bytes_max = cmax[4];
+    s->node_ranks_min = cmin[5], s->node_ranks_max = cmax[5];
+    s->pocl_threads_min = cmin[6], s->pocl_threads_max = cmax[6];
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -117,6 +120,12 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddItemToObject(
         root, "volume_bytes_per_rank",
         stats_pair("min", (double)s->volume_bytes_min, "max", (double)s->volume_bytes_max));
+    cJSON_AddItemToObject(
+        root, "node_ranks",
+        stats_pair("min", (double)s->node_ranks_min, "max", (double)s->node_ranks_max));
+    cJSON_AddItemToObject(
+        root, "pocl_threads",
+        stats_pair("min", (double)s->pocl_threads_min, "max", (double)s->pocl_threads_max));
     cJSON_AddNumberToObject(root, "samples", (double)s->samples);
     cJSON_AddNumberToObject(root, "load_imbalance", s->load_imbalance);
     double render = s->stage[STAGE_RENDER].max;

@@ -30,6 +30,8 @@ typedef struct {
     uint64_t samples;
     uint64_t bytes_composite, bytes_gather;
     uint64_t voxels, volume_bytes; /* held by this rank */
+    uint64_t node_ranks;           /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
+    uint64_t pocl_threads;         /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
 } stats_rank;
 
 typedef struct {
@@ -48,6 +50,7 @@ typedef struct {
     uint64_t samples;
     uint64_t composite_total, composite_max, gather_total, gather_max;
     uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
+    uint64_t node_ranks_min, node_ranks_max, pocl_threads_min, pocl_threads_max;
     double load_imbalance;   /* (max - mean) / max of render seconds */
     const char *layout_json; /* optional JSON text describing the layout, or NULL */
     /* The value range (range.h): what the presets stretched over, how it was
