@@ -12,7 +12,7 @@
  * that cannot reach mpirun does not keep the others from aborting. If
  * MPI_Abort itself cannot finish (its daemon unreachable), the process
  * exits after ABORT_GRACE seconds anyway. */
-#define STAGGER 1.0
+#define STAGGER 3.0
 #define STAGGER_RANKS 4
 #define ABORT_GRACE 20
 

@@ -59,5 +59,21 @@ for s in tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh; do
     [ -f "$s" ] || continue
     run "$s" 900 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
 done
-echo "$passed passed, $failed failed"
+# The emulated-cluster tests (tests/cluster: fake nodes in network
+# namespaces) run where this machine can create namespaces (root, or
+# unprivileged user namespaces); elsewhere they are skipped, saying why.
+skipped=0
+cluster_skip=$(sh -c '. tests/cluster/cluster.sh && { cluster_probe || echo "$cluster_reason"; }')
+for s in tests/cluster/*.sh; do
+    [ "$s" != tests/cluster/cluster.sh ] || continue
+    if [ -n "$cluster_skip" ]; then
+        skipped=$((skipped + 1))
+        echo "SKIP $s (cluster tests skipped: cannot create network namespaces: $cluster_skip)"
+        continue
+    fi
+    run "$s" 300 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
+done
+summary="$passed passed, $failed failed"
+[ "$skipped" -eq 0 ] || summary="$summary, $skipped skipped"
+echo "$summary"
 [ "$failed" -eq 0 ] || { echo "failed:$failures"; exit 1; }

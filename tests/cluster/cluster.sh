@@ -17,6 +17,7 @@
 #                          mpirun with the ranks on HOSTS (node1:2,node2:2),
 #                          killed after LIMIT seconds (status 124)
 #   cluster_pid K          the PID that holds nodeK's namespaces
+#   cluster_procs K NAME   PIDs of the processes called NAME on nodeK
 #   cluster_link K up|down nodeK's cable (its veth end on the bridge)
 #   cluster_down           removes what cluster_up made (also run on exit)
 
@@ -115,16 +116,32 @@ cluster_pid() {
     cat "$CLUSTER_DIR/node$1.pid"
 }
 
+cluster_procs() {
+    ns=$(readlink "/proc/$(cluster_pid "$1")/ns/net")
+    for p in /proc/[0-9]*; do
+        [ "$(cat "$p/comm" 2> /dev/null)" = "$2" ] || continue
+        [ "$(readlink "$p/ns/net" 2> /dev/null)" = "$ns" ] && echo "${p#/proc/}"
+    done
+    return 0
+}
+
 cluster_link() {
     ip link set "ivrc$1" "$2"
 }
 
 # mpirun across the fake nodes. The btl list is overridable with
 # CLUSTER_BTL (to prove the TCP path: self,vader must fail between nodes).
+# mpirun notices a daemon that went silent (a node's cable pulled) by TCP
+# keepalive on its control connections: after CLUSTER_KEEPALIVE idle
+# seconds (default 10) and 3 probes 2 s apart; CLUSTER_KEEPALIVE=off keeps
+# Open MPI's default (300 s and 9 probes 20 s apart).
 cluster_mpirun() {
     limit=$1 hosts=$2
     shift 2
-    timeout "$limit" env -u OMPI_MCA_btl mpirun --mca plm_rsh_agent "$CLUSTER_DIR/agent" \
+    keepalive=""
+    [ "${CLUSTER_KEEPALIVE:-10}" = off ] || keepalive="--mca oob_tcp_keepalive_time \
+${CLUSTER_KEEPALIVE:-10} --mca oob_tcp_keepalive_intvl 2 --mca oob_tcp_keepalive_probes 3"
+    timeout "$limit" env -u OMPI_MCA_btl mpirun $keepalive --mca plm_rsh_agent "$CLUSTER_DIR/agent" \
         --mca plm_rsh_no_tree_spawn 1 --host "$hosts" \
         --mca btl "${CLUSTER_BTL:-self,vader,tcp}" \
         --mca btl_tcp_if_include "$CLUSTER_NET.0/24" --mca oob_tcp_if_include "$CLUSTER_NET.0/24" \
