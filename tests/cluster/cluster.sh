@@ -131,6 +131,8 @@ cluster_link() {
 
 # mpirun across the fake nodes. The btl list is overridable with
 # CLUSTER_BTL (to prove the TCP path: self,vader must fail between nodes).
+# Idle ranks yield the core (CLUSTER_YIELD=0 lets them spin): the fake nodes
+# share the machine's cores, and spinning ranks starve the veth traffic.
 # mpirun notices a daemon that went silent (a node's cable pulled) by TCP
 # keepalive on its control connections: after CLUSTER_KEEPALIVE idle
 # seconds (default 10) and 3 probes 2 s apart; CLUSTER_KEEPALIVE=off keeps
@@ -145,5 +147,5 @@ ${CLUSTER_KEEPALIVE:-10} --mca oob_tcp_keepalive_intvl 2 --mca oob_tcp_keepalive
         --mca plm_rsh_no_tree_spawn 1 --host "$hosts" \
         --mca btl "${CLUSTER_BTL:-self,vader,tcp}" \
         --mca btl_tcp_if_include "$CLUSTER_NET.0/24" --mca oob_tcp_if_include "$CLUSTER_NET.0/24" \
-        --mca mpi_yield_when_idle 1 --bind-to none "$@"
+        --mca mpi_yield_when_idle "${CLUSTER_YIELD:-1}" --bind-to none "$@"
 }

@@ -43,8 +43,9 @@ int main(int argc, char **argv) {
         }
         t = MPI_Wtime() - t;
         if (rank == 0)
-            printf("bandwidth rank 0 <-> rank %d: %.0f MB/s (%ld MB each way in %.2f s)\n", peer,
-                   2.0 * (double)(mb / 4 * 4) / t, mb / 4 * 4, t);
+            printf(
+                "bandwidth rank 0 <-> rank %d: %.0f MB/s, both ways (%ld MB each way in %.2f s)\n",
+                peer, 2.0 * (double)(mb / 4 * 4) / t, mb / 4 * 4, t);
         free(buf);
     }
     MPI_Finalize();
