@@ -9,9 +9,10 @@
 # the world's first process ends, however it ends, the kernel removes every
 # process, link and namespace the test made.
 #
-#   cluster_enter "$@"     re-runs the calling script inside a new world
-#                          (returns 2 with $cluster_reason when the machine
-#                          cannot create namespaces)
+#   cluster_enter "$@"     re-runs the calling script inside a new world and
+#                          exits with its status (returns 2 with
+#                          $cluster_reason when the machine cannot create
+#                          namespaces)
 #   cluster_up K           K nodes, node1..nodeK, the bridge and the agent
 #   cluster_mpirun LIMIT HOSTS mpirun-args...
 #                          mpirun with the ranks on HOSTS (node1:2,node2:2),
@@ -47,10 +48,18 @@ cluster_probe() {
     cluster_unshare="$probe"
 }
 
+# The caller waits for the world and exits with its status. unshare ignores
+# SIGINT and SIGTERM while it waits, so on either the caller kills it
+# (SIGKILL): --kill-child then kills the world's first process, and with it
+# every process, link and namespace of the cluster.
 cluster_enter() {
     [ -z "${IVRC_WORLD:-}" ] || return 0
     cluster_probe || return 2
-    IVRC_WORLD=1 exec $cluster_unshare sh "$0" "$@"
+    IVRC_WORLD=1 $cluster_unshare sh "$0" "$@" &
+    cluster_world=$!
+    trap 'kill -KILL "$cluster_world" 2> /dev/null; wait "$cluster_world"; exit 143' INT TERM
+    wait "$cluster_world" && exit 0
+    exit $?
 }
 
 cluster_down() {

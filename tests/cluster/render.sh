@@ -106,6 +106,9 @@ s['pocl_threads']['min'], s['pocl_threads']['max'])")
     [ "$got" = "$per $per $want $want" ] ||
         fail "$shape: node ranks / PoCL threads min max are '$got', want '$per $per $want $want'"
     echo "$shape: every rank counts $per ranks on its node and runs $want PoCL thread(s)"
+    # Every rank, on every node, read its share of the file through MPI-IO.
+    [ "$(json "$out.json" "int(s['voxels_per_rank']['min'] > 0)")" -eq 1 ] ||
+        fail "$shape: a rank read no voxels"
 done
 # On one machine the same ranks share one node: the split is per fake node.
 single 4 "$T/one4.png" --stats "$T/one4.json"
