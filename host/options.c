@@ -39,6 +39,7 @@ void options_defaults(ivr_options *opt) {
     opt->tent_filter = 1;
     opt->use_bbox = 1;
     opt->frames = 1;
+    opt->stage_timeout = 300;
 }
 
 /* ---- memory the strings of the options may point into ---- */
@@ -431,6 +432,14 @@ static const option_spec option_table[] = {
     {{"--mem-limit", NULL, "BYTES", "refuse a per-rank share above BYTES (K/M/G/T)"},
      .parse = opt_bytes,
      .field = OFF(mem_limit)},
+    {{"--stage-timeout", NULL, "SECONDS",
+      "abort when a stage runs longer (a peer or the\n"
+      "network stopped answering); 0 = never"},
+     .parse = opt_double,
+     .field = OFF(stage_timeout),
+     .lo = 0,
+     .hi = 1e7,
+     .show_default = 1},
     {{"--stats", NULL, "FILE.json", "write per-stage statistics"},
      .parse = opt_string,
      .field = OFF(stats)},

@@ -21,14 +21,15 @@ typedef struct {
     camera_request camera;
     int shade; /* --shade / --no-shade */
     double ambient, diffuse, specular, specular_power;
-    double ert;          /* --ert */
-    double step;         /* --step, in units of the smallest spacing */
-    double opacity_unit; /* --opacity-unit, world units; <= 0: smallest spacing */
-    double bg[3];        /* --bg R,G,B */
-    range_request range; /* --range auto|full|LO,HI (default auto) */
-    int skip_empty;      /* --no-skip turns empty-space skipping off */
-    int renderer;        /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
-    double mem_limit;    /* --mem-limit BYTES per rank; 0: only the device's limit */
+    double ert;           /* --ert */
+    double step;          /* --step, in units of the smallest spacing */
+    double opacity_unit;  /* --opacity-unit, world units; <= 0: smallest spacing */
+    double bg[3];         /* --bg R,G,B */
+    range_request range;  /* --range auto|full|LO,HI (default auto) */
+    int skip_empty;       /* --no-skip turns empty-space skipping off */
+    int renderer;         /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
+    double mem_limit;     /* --mem-limit BYTES per rank; 0: only the device's limit */
+    double stage_timeout; /* --stage-timeout SECONDS per stage; 0: no watchdog */
     int verbose;
     int list_devices, help, version;
     /* parallel rendering */

@@ -173,6 +173,7 @@ static const flag_example g_examples[] = {
     {"--device", "cpu", {NULL}},
     {"--list-devices", NULL, {NULL}},
     {"--mem-limit", "512M", {NULL}},
+    {"--stage-timeout", "60", {NULL}},
     {"--stats", "s.json", {NULL}},
     {"--verbose", NULL, {NULL}},
     {"--args", g_args_path, {NULL}},
