@@ -166,6 +166,7 @@ static void load_axis_taps(load_ctx *c, int a, load_taps *t) {
 }
 
 #define LOAD_ALIGN 4096
+#define LOAD_AGGREGATOR_BYTES "4194304"
 
 /* malloc that counts what it takes towards the slab (streaming) bytes. */
 static void *load_alloc_slab(load_ctx *c, size_t bytes, int *ovf) {
@@ -576,6 +577,9 @@ static void load_fill_stats(load_ctx *c, const ivr_member *member, load_stats *s
 void load_before_mpi_init(void) {
 #ifdef OPEN_MPI
     setenv("OMPI_MCA_fbtl_posix_read_datasieving", "0", 0);
+    /* OMPIO's two-phase aggregators buffer 32 MiB each by default, twice
+     * S/N for 512^3 on 8 ranks; 4 MiB keeps a rank's peak near S/N. */
+    setenv("OMPI_MCA_io_ompio_bytes_per_agg", LOAD_AGGREGATOR_BYTES, 0);
 #endif
 }
 

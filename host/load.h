@@ -56,7 +56,9 @@ typedef struct {
  * reads when some ranks' file views are contiguous and others' strided
  * (open-mpi/ompi#10546; seen here as the last voxel of a slab missing).
  * This turns read data sieving off through the environment unless the user
- * has set it. Does nothing with other MPI libraries. */
+ * has set it, and bounds OMPIO's collective buffer per aggregator to 4 MiB
+ * (io_ompio_bytes_per_agg, default 32 MiB: more than a rank's share of a
+ * large volume). Does nothing with other MPI libraries. */
 void load_before_mpi_init(void);
 
 /* Collective over comm (every rank calls it, with its own member): loads the

@@ -3,6 +3,7 @@
 #include <cjson/cJSON.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/resource.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -18,6 +19,11 @@ double stats_now(void) {
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return ts.tv_sec + 1e-9 * ts.tv_nsec;
+}
+
+uint64_t stats_peak_rss_bytes(void) {
+    struct rusage ru;
+    return getrusage(RUSAGE_SELF, &ru) == 0 ? (uint64_t)ru.ru_maxrss * 1024u : 0; /* KiB */
 }
 
 double stats_cpu_seconds(void) {
@@ -44,9 +50,10 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     for (int i = 0; i < STAGE_COUNT; i++)
         s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
     s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
-    enum { C = 7 };
-    uint64_t c[C] = {mine->samples,      mine->bytes_composite, mine->bytes_gather, mine->voxels,
-                     mine->volume_bytes, mine->node_ranks,      mine->pocl_threads};
+    enum { C = 8 };
+    uint64_t c[C] = {mine->samples,      mine->bytes_composite, mine->bytes_gather,
+                     mine->voxels,       mine->volume_bytes,    mine->node_ranks,
+                     mine->pocl_threads, stats_peak_rss_bytes()};
     uint64_t csum[C], cmax[C], cmin[C];
     if (stats_mpi(MPI_Allreduce(c, csum, C, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
         stats_mpi(MPI_Allreduce(c, cmax, C, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
@@ -62,6 +69,7 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
         return -1;
     s->node_ranks_min = cmin[5], s->node_ranks_max = cmax[5];
     s->pocl_threads_min = cmin[6], s->pocl_threads_max = cmax[6];
+    s->peak_rss_min = cmin[7], s->peak_rss_max = cmax[7];
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -123,6 +131,9 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddItemToObject(
         root, "volume_bytes_per_rank",
         stats_pair("min", (double)s->volume_bytes_min, "max", (double)s->volume_bytes_max));
+    cJSON_AddItemToObject(
+        root, "peak_rss_bytes_per_rank",
+        stats_pair("min", (double)s->peak_rss_min, "max", (double)s->peak_rss_max));
     cJSON_AddItemToObject(
         root, "node_ranks",
         stats_pair("min", (double)s->node_ranks_min, "max", (double)s->node_ranks_max));

@@ -52,9 +52,10 @@ typedef struct {
     uint64_t composite_total, composite_max, gather_total, gather_max;
     uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
     uint64_t node_ranks_min, node_ranks_max, pocl_threads_min, pocl_threads_max;
-    double load_imbalance;   /* (max - mean) / max of render seconds */
-    double first_frame;      /* the slowest rank's seconds to the first image */
-    const char *layout_json; /* optional JSON text describing the layout, or NULL */
+    uint64_t peak_rss_min, peak_rss_max; /* bytes of resident memory at its peak, per rank */
+    double load_imbalance;               /* (max - mean) / max of render seconds */
+    double first_frame;                  /* the slowest rank's seconds to the first image */
+    const char *layout_json;             /* optional JSON text describing the layout, or NULL */
     /* The value range (range.h): what the presets stretched over, how it was
      * chosen ("auto", "full", "fixed"), and the data's finite min/max. */
     const char *range_mode;
@@ -77,5 +78,7 @@ void stats_print_table(FILE *out, const stats_summary *s);
 /* Seconds of a monotonic clock, and the process's CPU seconds. */
 double stats_now(void);
 double stats_cpu_seconds(void);
+/* The process's peak resident memory so far (getrusage), bytes. */
+uint64_t stats_peak_rss_bytes(void);
 
 #endif
