@@ -4,17 +4,23 @@
 
 PREFIX ?= /usr/local
 CC := mpicc
-PKGS := libpng libcjson OpenCL zlib cmocka
+PKGS := libpng libcjson OpenCL zlib
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
+# cmocka is for the tests only: ivr itself does not link it.
+TEST_LIBS := $(shell pkg-config --libs cmocka 2>/dev/null)
 # Teem and nifticlib ship no .pc file on Debian.
 EXTRA_LIBS := -lteem -lm
 
 WARN := -Wall -Wextra -Werror
 BASE_CFLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -DCL_TARGET_OPENCL_VERSION=120 \
-               -Ihost -Ibuild/gen -Itests/kernel $(WARN) $(PKG_CFLAGS)
-OPT_CFLAGS := -O2 -g
-SAN_CFLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+               -Ihost -Ibuild/gen $(WARN) $(PKG_CFLAGS)
+# The build variants: build/<variant>/... with these compiler flags.
+VARIANTS := opt asan
+FLAGS_opt := -O2 -g
+FLAGS_asan := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
+OPT_CFLAGS := $(FLAGS_opt)
+SAN_CFLAGS := $(FLAGS_asan)
 
 HOST_SRC := $(filter-out host/main.c,$(wildcard host/*.c))
 KERNELS := $(sort $(wildcard kernels/*.cl))
@@ -27,46 +33,37 @@ TOOLS :=
 .PHONY: valgrind all deps demo check check-normal check-asan bench install clean format datasets
 all: ivr
 
-# ---- objects: build/<variant>/... for variant in opt, asan ----
-build/opt/%.o: %.c | build/gen/kernels_embedded.c
-	@mkdir -p $(dir $@)
-	$(CC) $(BASE_CFLAGS) $(OPT_CFLAGS) -MMD -MP -c $< -o $@
-build/asan/%.o: %.c | build/gen/kernels_embedded.c
-	@mkdir -p $(dir $@)
-	$(CC) $(BASE_CFLAGS) $(SAN_CFLAGS) -MMD -MP -c $< -o $@
-
 $(GEN_SRC): $(KERNELS) tools/embed-kernels.sh
 	@mkdir -p $(dir $@)
 	sh tools/embed-kernels.sh $(KERNELS) > $@.tmp && mv $@.tmp $@
 
-LIB_OBJ = $(patsubst %.c,build/$(1)/%.o,$(HOST_SRC) $(GEN_SRC))
-build/opt/libivr.a: $(call LIB_OBJ,opt)
-	ar rcs $@ $^
-build/asan/libivr.a: $(call LIB_OBJ,asan)
-	ar rcs $@ $^
-
 LINK_LIBS := $(PKG_LIBS) $(EXTRA_LIBS)
-build/opt/ivr: build/opt/host/main.o build/opt/libivr.a
-	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
-build/asan/ivr: build/asan/host/main.o build/asan/libivr.a
-	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
+LIB_OBJ = $(patsubst %.c,build/$(1)/%.o,$(HOST_SRC) $(GEN_SRC))
+
+# ---- one set of rules per variant ----
+# Objects, libivr.a, ivr, and the cmocka programs tests/{unit,kernel,e2e}/
+# test_*.c (kernel and end-to-end tests also link the C reference renderer).
+# Tests see tests/kernel (the reference's header); production code does not.
+define VARIANT_RULES
+build/$(1)/%.o: %.c | $(GEN_SRC)
+	@mkdir -p $$(dir $$@)
+	$$(CC) $$(BASE_CFLAGS) $$(FLAGS_$(1)) -MMD -MP -c $$< -o $$@
+build/$(1)/tests/%.o: BASE_CFLAGS += -Itests/kernel
+build/$(1)/libivr.a: $$(call LIB_OBJ,$(1))
+	ar rcs $$@ $$^
+build/$(1)/ivr: build/$(1)/host/main.o build/$(1)/libivr.a
+	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) -o $$@
+build/$(1)/tests/%: build/$(1)/tests/%.o build/$(1)/libivr.a
+	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) $$(TEST_LIBS) -o $$@
+build/$(1)/tests/kernel/%: build/$(1)/tests/kernel/%.o build/$(1)/tests/kernel/reference.o build/$(1)/libivr.a
+	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) $$(TEST_LIBS) -o $$@
+build/$(1)/tests/e2e/%: build/$(1)/tests/e2e/%.o build/$(1)/tests/kernel/reference.o build/$(1)/libivr.a
+	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) $$(TEST_LIBS) -o $$@
+endef
+$(foreach v,$(VARIANTS),$(eval $(call VARIANT_RULES,$(v))))
+
 ivr: build/opt/ivr
 	cp $< $@.tmp && mv $@.tmp $@
-
-# ---- tests: one cmocka program per tests/{unit,kernel}/test_*.c ----
-build/opt/tests/%: build/opt/tests/%.o build/opt/libivr.a
-	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
-build/asan/tests/%: build/asan/tests/%.o build/asan/libivr.a
-	$(CC) $(SAN_CFLAGS) $^ $(LINK_LIBS) -o $@
-# Kernel and end-to-end tests compare with the C reference renderer.
-define REFERENCE_TESTS
-build/$(1)/tests/$(2)/%: build/$(1)/tests/$(2)/%.o build/$(1)/tests/kernel/reference.o build/$(1)/libivr.a
-	$$(CC) $(3) $$^ $$(LINK_LIBS) -o $$@
-endef
-$(eval $(call REFERENCE_TESTS,opt,kernel,$(OPT_CFLAGS)))
-$(eval $(call REFERENCE_TESTS,opt,e2e,$(OPT_CFLAGS)))
-$(eval $(call REFERENCE_TESTS,asan,kernel,$(SAN_CFLAGS)))
-$(eval $(call REFERENCE_TESTS,asan,e2e,$(SAN_CFLAGS)))
 
 -include tools/*.mk tests/*.mk
 all: $(TOOLS)

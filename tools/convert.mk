@@ -12,33 +12,26 @@ CONVERT_TEST_SRC := $(wildcard tests/convert/test_*.c)
 CONVERT_CFLAGS := -Itools/convert -I/usr/include/nifti
 CONVERT_LIBS := -lnifti2 -lznz -lteem -lz -lm
 
-build/opt/tools/convert/%.o build/asan/tools/convert/%.o: BASE_CFLAGS += $(CONVERT_CFLAGS)
-build/opt/tests/convert/%.o build/asan/tests/convert/%.o: BASE_CFLAGS += $(CONVERT_CFLAGS)
-
 CONVERT_OBJ = $(patsubst %.c,build/$(1)/%.o,$(CONVERT_SRC))
 CONVERT_TESTS = $(patsubst tests/%.c,build/$(1)/tests/%,$(CONVERT_TEST_SRC))
 
-build/opt/tools/convert/libconvert.a: $(call CONVERT_OBJ,opt)
-	rm -f $@ && ar rcs $@ $^
-build/asan/tools/convert/libconvert.a: $(call CONVERT_OBJ,asan)
-	rm -f $@ && ar rcs $@ $^
+# Per variant (the root Makefile's VARIANTS); the tests' static pattern rule
+# is explicit so that it wins over the root's build/<variant>/tests/% rule.
+define CONVERT_RULES
+build/$(1)/tools/convert/%.o build/$(1)/tests/convert/%.o: BASE_CFLAGS += $$(CONVERT_CFLAGS)
+build/$(1)/tools/convert/libconvert.a: $$(call CONVERT_OBJ,$(1))
+	rm -f $$@ && ar rcs $$@ $$^
+build/$(1)/ivr-convert: build/$(1)/tools/convert/main.o build/$(1)/tools/convert/libconvert.a \
+                        build/$(1)/host/error.o
+	$$(CC) $$(FLAGS_$(1)) $$^ $$(CONVERT_LIBS) -o $$@
+$$(call CONVERT_TESTS,$(1)): build/$(1)/tests/convert/%: build/$(1)/tests/convert/%.o \
+                           build/$(1)/tools/convert/libconvert.a build/$(1)/host/error.o
+	$$(CC) $$(FLAGS_$(1)) $$^ $$(CONVERT_LIBS) $$(TEST_LIBS) -o $$@
+endef
+$(foreach v,$(VARIANTS),$(eval $(call CONVERT_RULES,$(v))))
 
-build/opt/ivr-convert: build/opt/tools/convert/main.o build/opt/tools/convert/libconvert.a \
-                       build/opt/host/error.o
-	$(CC) $(OPT_CFLAGS) $^ $(CONVERT_LIBS) -o $@
-build/asan/ivr-convert: build/asan/tools/convert/main.o build/asan/tools/convert/libconvert.a \
-                        build/asan/host/error.o
-	$(CC) $(SAN_CFLAGS) $^ $(CONVERT_LIBS) -o $@
 ivr-convert: build/opt/ivr-convert
 	cp $< $@.tmp && mv $@.tmp $@
-
-# Static pattern rules: explicit, so they win over the root's tests/% rule.
-$(call CONVERT_TESTS,opt): build/opt/tests/convert/%: build/opt/tests/convert/%.o \
-                           build/opt/tools/convert/libconvert.a build/opt/host/error.o
-	$(CC) $(OPT_CFLAGS) $^ $(CONVERT_LIBS) -lcmocka -o $@
-$(call CONVERT_TESTS,asan): build/asan/tests/convert/%: build/asan/tests/convert/%.o \
-                            build/asan/tools/convert/libconvert.a build/asan/host/error.o
-	$(CC) $(SAN_CFLAGS) $^ $(CONVERT_LIBS) -lcmocka -o $@
 
 check-normal: $(call CONVERT_TESTS,opt) build/opt/ivr-convert
 check-asan: $(call CONVERT_TESTS,asan) build/asan/ivr-convert
