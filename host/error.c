@@ -35,3 +35,25 @@ int ivr_fail_prefix(ivr_err *err, const char *fmt, ...) {
     }
     return -1;
 }
+
+const char *ivr_shell_word(const char *s, char *out, size_t len) {
+    static const char safe[] =
+        "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_./+,:=@%-";
+    size_t n = 0;
+    int quote = *s == '\0' || strspn(s, safe) != strlen(s);
+    if (quote && n + 1 < len)
+        out[n++] = '\'';
+    for (; *s && n + 5 < len; s++) {
+        if (*s == '\'') {
+            memcpy(out + n, "'\\''", 4);
+            n += 4;
+        } else {
+            out[n++] = *s;
+        }
+    }
+    if (quote && n + 1 < len)
+        out[n++] = '\'';
+    if (len > 0)
+        out[n < len ? n : len - 1] = '\0';
+    return out;
+}

@@ -4,6 +4,8 @@
 #ifndef IVR_ERROR_H
 #define IVR_ERROR_H
 
+#include <stddef.h>
+
 #define IVR_ERR_LEN 1024
 
 typedef struct {
@@ -16,5 +18,10 @@ int ivr_fail(ivr_err *err, const char *fmt, ...) __attribute__((format(printf, 2
 
 /* Prefixes an existing message with context ("reading x.nrrd: ..."); returns -1. */
 int ivr_fail_prefix(ivr_err *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
+
+/* s as one shell word for a command that messages print to be pasted: as
+ * is when it is made of safe characters, else in single quotes (a quote
+ * inside becomes '\''). Writes into out (truncated to len) and returns out. */
+const char *ivr_shell_word(const char *s, char *out, size_t len);
 
 #endif

@@ -69,30 +69,6 @@ size_t box_voxels(const ivr_box3i *box) {
     return n;
 }
 
-/* One shell word: as is when it is made of safe characters, else in single
- * quotes (a quote inside becomes '\''). Truncates to len. */
-static void header_shell_word(const char *s, char *out, size_t len) {
-    static const char safe[] =
-        "abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_./+,:=@%-";
-    size_t n = 0;
-    int quote = *s == '\0' || strspn(s, safe) != strlen(s);
-    for (const char *c = quote ? "'" : ""; *c && n + 1 < len; c++) {
-        out[n++] = *c;
-    }
-    for (; *s && n + 5 < len; s++) {
-        if (*s == '\'') {
-            memcpy(out + n, "'\\''", 4);
-            n += 4;
-        } else {
-            out[n++] = *s;
-        }
-    }
-    if (quote && n + 1 < len) {
-        out[n++] = '\'';
-    }
-    out[n] = '\0';
-}
-
 /* The ivr-convert command that turns `path` into a NRRD ivr reads, ready to
  * run as printed: the input as given and STEM-ivr.nrrd beside it (STEM: the
  * path less .nrrd or .nhdr), then `extra` options. ivr-convert reorients,
@@ -106,8 +82,8 @@ static const char *header_fix_command(const char *path, const char *extra, char 
         n > 5 && (strcasecmp(path + n - 5, ".nrrd") == 0 || strcasecmp(path + n - 5, ".nhdr") == 0);
     snprintf(stem, sizeof stem, "%.*s", (int)(cut ? n - 5 : n), path);
     snprintf(output, sizeof output, "%s-ivr.nrrd", stem);
-    header_shell_word(path, in_word, sizeof in_word);
-    header_shell_word(output, out_word, sizeof out_word);
+    ivr_shell_word(path, in_word, sizeof in_word);
+    ivr_shell_word(output, out_word, sizeof out_word);
     snprintf(out, len, "ivr-convert %s %s%s", in_word, out_word, extra);
     return out;
 }

@@ -4,6 +4,8 @@
  * that would otherwise be ignored silently. */
 #include "options.h"
 
+#include "textfile.h"
+
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -548,28 +550,26 @@ static int parse_words(int n, char **words, parse_ctx *ctx, ivr_err *err) {
 /* Reads a whole regular file (no FIFO or device that could block) into
  * memory the options own. */
 static char *read_args_file(const char *path, ivr_options *o, ivr_err *err) {
-    int fd = open(path, O_RDONLY | O_NONBLOCK);
-    struct stat st;
-    if (fd < 0) {
-        ivr_fail(err, "cannot open '%s': %s", path, strerror(errno));
-        return NULL;
-    }
-    char *text = NULL;
-    if (fstat(fd, &st) != 0 || !S_ISREG(st.st_mode))
+    char *read = NULL;
+    size_t length = 0;
+    int error_number;
+    textfile_status st = textfile_read(path, OPTIONS_ARGS_MAX_BYTES, &read, &length, &error_number);
+    if (st == TEXTFILE_OPEN)
+        ivr_fail(err, "cannot open '%s': %s", path, strerror(error_number));
+    else if (st == TEXTFILE_NOT_REGULAR)
         ivr_fail(err, "'%s' is not a regular file", path);
-    else if (st.st_size > OPTIONS_ARGS_MAX_BYTES)
+    else if (st == TEXTFILE_TOO_LARGE)
         ivr_fail(err, "'%s' is larger than %d bytes: not a list of flags", path,
                  OPTIONS_ARGS_MAX_BYTES);
-    else if ((text = options_keep(o, (size_t)st.st_size + 1, err))) {
-        ssize_t got = read(fd, text, (size_t)st.st_size);
-        if (got != (ssize_t)st.st_size) {
-            ivr_fail(err, "cannot read '%s': %s", path, got < 0 ? strerror(errno) : "short read");
-            text = NULL;
-        } else {
-            text[got] = '\0';
-        }
-    }
-    close(fd);
+    else if (st == TEXTFILE_BINARY)
+        ivr_fail(err, "'%s' holds binary data: not a list of flags", path);
+    else if (st != TEXTFILE_OK)
+        ivr_fail(err, "cannot read '%s': %s", path,
+                 st == TEXTFILE_READ && error_number ? strerror(error_number) : "out of memory");
+    char *text = st == TEXTFILE_OK ? options_keep(o, length + 1, err) : NULL;
+    if (text)
+        memcpy(text, read, length + 1);
+    free(read);
     return text;
 }
 
@@ -655,26 +655,6 @@ static const char *const convertible[] = {".nii", ".nii.gz", ".hdr", ".img", ".i
                                           ".map", ".ccp4",   ".dx",  NULL};
 static const char *const foreign[] = {".vtr", ".tif", ".tiff", NULL};
 
-/* The file name, in single quotes when the shell would split or expand it. */
-static const char *shell_word(const char *path, char *buf, size_t size) {
-    if (strspn(path, "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._/+-,=") ==
-        strlen(path))
-        return path;
-    size_t n = 0;
-    buf[n++] = '\'';
-    for (const char *p = path; *p && n + 5 < size; p++) {
-        if (*p == '\'') {
-            memcpy(buf + n, "'\\''", 4);
-            n += 4;
-        } else {
-            buf[n++] = *p;
-        }
-    }
-    buf[n++] = '\'';
-    buf[n] = '\0';
-    return buf;
-}
-
 /* A volume ivr cannot read gets the conversion that makes it readable, as a
  * command that works when pasted: IN -> IN-without-extension.nrrd. */
 static int check_volume(const char *volume, ivr_err *err) {
@@ -687,8 +667,8 @@ static int check_volume(const char *volume, ivr_err *err) {
         char in[1024], out[1024], nrrd[1024];
         size_t cut = strlen(volume) - strlen(ext ? ext : ".raw");
         snprintf(nrrd, sizeof nrrd, "%.*s.nrrd", (int)cut, volume);
-        const char *from = shell_word(volume, in, sizeof in),
-                   *to = shell_word(nrrd, out, sizeof out);
+        const char *from = ivr_shell_word(volume, in, sizeof in),
+                   *to = ivr_shell_word(nrrd, out, sizeof out);
         if (raw)
             return ivr_fail(err,
                             "%s: ivr reads NRRD only, and raw data has no header; convert with "

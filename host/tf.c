@@ -8,6 +8,8 @@
  * black to white at 0.5 without a ramp. */
 #include "tf.h"
 
+#include "textfile.h"
+
 #include <cjson/cJSON.h>
 
 #include <errno.h>
@@ -577,57 +579,32 @@ int tf_parse_paraview_json(const char *text, const char *name, double lo, double
 
 /* Reads a whole file into a NUL-terminated buffer (*out, malloc'd). */
 static int tf_read_file(const char *path, char **out, ivr_err *err) {
-    FILE *f = fopen(path, "rb");
-    if (!f && errno == ENOENT && !strchr(path, '/')) {
-        /* A bare name may have been meant as a preset (tf_load tried those
-         * first); a path with a folder can only be a file. */
-        char list[256];
-        return ivr_fail(err, "no file or preset named '%s'; presets: %s", path,
-                        tf_preset_list(list, sizeof list));
-    }
-    if (!f) {
-        return ivr_fail(err, "cannot open transfer function '%s': %s", path, strerror(errno));
-    }
-    size_t cap = 4096, n = 0;
-    char *buf = malloc(cap + 1);
-    while (buf) {
-        if (n == cap) {
-            if (cap > TF_MAX_FILE_BYTES) {
-                break; /* read one byte past the limit: too large */
-            }
-            size_t next = 2 * cap > TF_MAX_FILE_BYTES ? TF_MAX_FILE_BYTES + 1 : 2 * cap;
-            char *grown = realloc(buf, next + 1);
-            if (!grown) {
-                free(buf);
-                buf = NULL;
-                break;
-            }
-            buf = grown;
-            cap = next;
+    int error_number;
+    textfile_status st = textfile_read(path, TF_MAX_FILE_BYTES, out, NULL, &error_number);
+    switch (st) {
+    case TEXTFILE_OK:
+        return 0;
+    case TEXTFILE_OPEN:
+        if (error_number == ENOENT && !strchr(path, '/')) {
+            /* A bare name may have been meant as a preset (tf_load tried
+             * those first); a path with a folder can only be a file. */
+            char list[256];
+            return ivr_fail(err, "no file or preset named '%s'; presets: %s", path,
+                            tf_preset_list(list, sizeof list));
         }
-        size_t got = fread(buf + n, 1, cap - n, f);
-        n += got;
-        if (got == 0) {
-            break;
-        }
-    }
-    int bad = buf && ferror(f);
-    int saved = errno;
-    fclose(f);
-    if (!buf) {
+        return ivr_fail(err, "cannot open transfer function '%s': %s", path,
+                        strerror(error_number));
+    case TEXTFILE_NOT_REGULAR:
+        return ivr_fail(err, "cannot read transfer function '%s': not a regular file", path);
+    case TEXTFILE_READ:
+        return ivr_fail(err, "cannot read transfer function '%s': %s", path,
+                        error_number ? strerror(error_number) : "short read");
+    case TEXTFILE_NO_MEMORY:
         return ivr_fail(err, "reading '%s': out of memory", path);
-    }
-    if (bad || n > TF_MAX_FILE_BYTES || memchr(buf, '\0', n)) {
-        free(buf);
-        if (bad) {
-            return ivr_fail(err, "cannot read transfer function '%s': %s", path, strerror(saved));
-        }
+    default:
         return ivr_fail(err, "'%s' is not a transfer function (%s)", path,
-                        n > TF_MAX_FILE_BYTES ? "larger than 16 MiB" : "binary data");
+                        st == TEXTFILE_TOO_LARGE ? "larger than 16 MiB" : "binary data");
     }
-    buf[n] = '\0';
-    *out = buf;
-    return 0;
 }
 
 /* JSON by extension, or by a leading '[' or '{'. */

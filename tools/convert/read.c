@@ -73,26 +73,6 @@ static cv_format read_format_from_name(const char *path) {
     return CV_FORMAT_UNKNOWN;
 }
 
-/* path in single quotes when the shell would split or expand it. */
-static void read_shell_word(const char *path, char *out, size_t size) {
-    if (path[0] && !strpbrk(path, " \t\n'\"\\$`*?[]{}()<>|&;~#!")) {
-        snprintf(out, size, "%s", path);
-        return;
-    }
-    size_t o = 0;
-    out[o++] = '\'';
-    for (const char *p = path; *p && o + 6 < size; p++) {
-        if (*p == '\'') {
-            memcpy(out + o, "'\\''", 4); /* close, escaped quote, reopen */
-            o += 4;
-        } else {
-            out[o++] = *p;
-        }
-    }
-    out[o++] = '\'';
-    out[o] = '\0';
-}
-
 /* DICOM is left to dcm2niix (a series is many files, with a geometry of its
  * own); the message gives both commands to run. */
 static int read_refuse_dicom(const char *path, int is_folder, ivr_err *err) {
@@ -104,7 +84,7 @@ static int read_refuse_dicom(const char *path, int is_folder, ivr_err *err) {
         snprintf(folder, sizeof folder, ".");
     else
         snprintf(folder, sizeof folder, "%.*s", slash == path ? 1 : (int)(slash - path), path);
-    read_shell_word(folder, word, sizeof word);
+    ivr_shell_word(folder, word, sizeof word);
     return ivr_fail(err,
                     "%s: ivr-convert does not read DICOM; convert the series to NIfTI with "
                     "\"dcm2niix -z y -f volume -o . %s\" (Debian package dcm2niix), then run "
