@@ -57,3 +57,17 @@ const char *ivr_shell_word(const char *s, char *out, size_t len) {
         out[n < len ? n : len - 1] = '\0';
     return out;
 }
+
+const char *ivr_teem_message(char *chain, const char *fallback) {
+    if (!chain)
+        return fallback;
+    size_t len = strlen(chain);
+    while (len > 0 && (chain[len - 1] == '\n' || chain[len - 1] == ' '))
+        chain[--len] = '\0';
+    char *line = strrchr(chain, '\n');
+    line = line ? line + 1 : chain;
+    char *colon = strstr(line, ": ");
+    if (line[0] == '[' && colon)
+        line = colon + 2;
+    return *line ? line : fallback;
+}

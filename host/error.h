@@ -19,6 +19,12 @@ int ivr_fail(ivr_err *err, const char *fmt, ...) __attribute__((format(printf, 2
 /* Prefixes an existing message with context ("reading x.nrrd: ..."); returns -1. */
 int ivr_fail_prefix(ivr_err *err, const char *fmt, ...) __attribute__((format(printf, 2, 3)));
 
+/* The most specific message of a Teem biff chain ("[nrrd] function:
+ * message" lines, outermost first): the last line's message, trimmed in
+ * place; fallback when the chain is NULL or empty. Pure string work, so the
+ * callers that own the chain free it. */
+const char *ivr_teem_message(char *chain, const char *fallback);
+
 /* s as one shell word for a command that messages print to be pasted: as
  * is when it is made of safe characters, else in single quotes (a quote
  * inside becomes '\''). Writes into out (truncated to len) and returns out. */

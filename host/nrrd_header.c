@@ -92,19 +92,7 @@ static const char *header_fix_command(const char *path, const char *extra, char 
  * first; the last line says what actually went wrong. */
 static int header_fail_teem(const header_ctx *ctx, ivr_err *err) {
     char *chain = biffGetDone(NRRD);
-    const char *what = "unknown Teem error";
-    if (chain) {
-        size_t len = strlen(chain);
-        while (len > 0 && (chain[len - 1] == '\n' || chain[len - 1] == ' ')) {
-            chain[--len] = '\0';
-        }
-        char *line = strrchr(chain, '\n');
-        what = line ? line + 1 : chain;
-        const char *colon = strstr(what, ": ");
-        if (colon) {
-            what = colon + 2;
-        }
-    }
+    const char *what = ivr_teem_message(chain, "unknown Teem error");
     /* A negative byte skip that seeks before the start means too few bytes. */
     const char *hint = (ctx->nio->byteSkip < 0 && strstr(what, "fseek"))
                            ? " (data file shorter than the header says: truncated?)"

@@ -17,20 +17,7 @@
  * one is the most specific. */
 int cv_nrrd_biff_fail(ivr_err *err, const char *what) {
     char *msg = biffGetDone(NRRD);
-    const char *text = "(no details)";
-    if (msg) {
-        size_t len = strlen(msg);
-        while (len > 0 && (msg[len - 1] == '\n' || msg[len - 1] == ' '))
-            msg[--len] = '\0';
-        char *line = strrchr(msg, '\n');
-        line = line ? line + 1 : msg;
-        char *colon = strstr(line, ": ");
-        if (strncmp(line, "[nrrd] ", 7) == 0 && colon)
-            line = colon + 2;
-        if (*line)
-            text = line;
-    }
-    ivr_fail(err, "%s: %s", what, text);
+    ivr_fail(err, "%s: %s", what, ivr_teem_message(msg, "(no details)"));
     free(msg);
     return -1;
 }
