@@ -4,7 +4,7 @@
 
 PREFIX ?= /usr/local
 CC := mpicc
-PKGS := libpng libcjson OpenCL zlib
+PKGS := libpng libcjson OpenCL zlib libmicrohttpd libjpeg
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 # cmocka is for the tests only: ivr itself does not link it.
@@ -24,7 +24,10 @@ SAN_CFLAGS := $(FLAGS_asan)
 
 HOST_SRC := $(filter-out host/main.c,$(wildcard host/*.c))
 KERNELS := $(sort $(wildcard kernels/*.cl))
-GEN_SRC := build/gen/kernels_embedded.c
+# The page of --serve (web/), inlined into one HTML document and embedded
+# like the kernels.
+WEB := web/index.html web/style.css web/app.js
+GEN_SRC := build/gen/kernels_embedded.c build/gen/web_embedded.c
 
 # Tools and test groups register themselves in fragments (tools/*.mk, tests/*.mk).
 TOOLS :=
@@ -33,9 +36,12 @@ TOOLS :=
 .PHONY: valgrind all deps demo check check-normal check-asan bench install clean format datasets
 all: ivr
 
-$(GEN_SRC): $(KERNELS) tools/embed-kernels.sh
+build/gen/kernels_embedded.c: $(KERNELS) tools/embed-kernels.sh
 	@mkdir -p $(dir $@)
 	sh tools/embed-kernels.sh $(KERNELS) > $@.tmp && mv $@.tmp $@
+build/gen/web_embedded.c: $(WEB) tools/embed-web.sh
+	@mkdir -p $(dir $@)
+	sh tools/embed-web.sh $(WEB) > $@.tmp && mv $@.tmp $@
 
 LINK_LIBS := $(PKG_LIBS) $(EXTRA_LIBS)
 LIB_OBJ = $(patsubst %.c,build/$(1)/%.o,$(HOST_SRC) $(GEN_SRC))

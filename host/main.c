@@ -22,6 +22,7 @@
 #include "load.h"
 #include "options.h"
 #include "render.h"
+#include "serve.h"
 #include "stats.h"
 #include "tf.h"
 #include "volume.h"
@@ -53,6 +54,7 @@ typedef struct {
     float *rgba;
     double start; /* when the pipeline began: time to first frame counts from here */
     stats_rank stats;
+    serve_frame served; /* --serve: the frame the contexts and the table were set up for */
 } ivr_run;
 
 /* Every rank reports whether it failed; all fail together so nobody waits
@@ -192,22 +194,35 @@ static int ivr_load(ivr_run *run, ivr_err *err) {
 /* The table covers the transfer function's control points (it is constant
  * outside them, as the clamped lookup is); 256 entries for 8-bit data. The
  * opacity is corrected for this member's step. */
-static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
+static int ivr_build_table(ivr_run *run, const tf_function *tf, ivr_err *err) {
+    double lo = tf->points[0].value, hi = tf->points[tf->count - 1].value;
+    int entries = 4096;
+    if (run->rbrick.type == IVR_U8)
+        lo = 0, hi = 255, entries = 256;
+    if (!(hi > lo))
+        hi = lo + 1;
+    double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : min3(run->info.spacing);
+    tf_table_free(&run->table);
+    return tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err);
+}
+
+/* The command line's transfer function (a new tf_function, or NULL). */
+static tf_function *ivr_load_tf(ivr_run *run, ivr_err *err) {
     tf_function *tf = malloc(sizeof *tf);
-    if (!tf)
-        return ivr_fail(err, "out of memory");
-    const char *spec = run->opt.tf ? run->opt.tf : "grey";
-    int rc = tf_load(spec, run->range.lo, run->range.hi, tf, err);
-    if (rc == 0) {
-        double lo = tf->points[0].value, hi = tf->points[tf->count - 1].value;
-        int entries = 4096;
-        if (run->rbrick.type == IVR_U8)
-            lo = 0, hi = 255, entries = 256;
-        if (!(hi > lo))
-            hi = lo + 1;
-        double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : min3(run->info.spacing);
-        rc = tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err);
+    if (!tf) {
+        ivr_fail(err, "out of memory");
+        return NULL;
     }
+    const char *spec = run->opt.tf ? run->opt.tf : "grey";
+    if (tf_load(spec, run->range.lo, run->range.hi, tf, err) == 0)
+        return tf;
+    free(tf);
+    return NULL;
+}
+
+static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
+    tf_function *tf = ivr_load_tf(run, err);
+    int rc = tf ? ivr_build_table(run, tf, err) : -1;
     free(tf);
     return rc;
 }
@@ -364,7 +379,7 @@ static int ivr_gather_and_write(ivr_run *run, composite_rect region, const char 
     run->stats.seconds[STAGE_GATHER] += gs.gather_s;
     run->stats.seconds[STAGE_REARRANGE] += gs.rearrange_s;
     run->stats.bytes_gather += (uint64_t)gs.bytes_sent;
-    if (run->rank != 0)
+    if (run->rank != 0 || !path)
         return 0;
     double t = stats_now();
     int rc = inject_failure("write", run->rank, err) ||
@@ -389,6 +404,23 @@ static void ivr_progress(ivr_run *run, int frame, double seconds, double render,
     fflush(stdout);
 }
 
+/* One frame, the same for the batch and the serve loop: render, composite,
+ * gather; rank 0 writes it to path (NULL: leaves it in run->gath.screen).
+ * Collective; every failure is agreed. */
+static int ivr_frame(ivr_run *run, const ivr_camera *cam, const char *path, ivr_err *err) {
+    watchdog_stage("render");
+    ivr_pixels px;
+    composite_rect bounds = {0, 0, 0, 0};
+    int failed = ivr_pattern(run, cam, &px, err) || ivr_render_partial(run, cam, &px, &bounds, err);
+    if (ivr_agree(run, failed, err))
+        return -1;
+    composite_rect region;
+    if (ivr_agree(run, ivr_composite(run, cam, bounds, &region, err) != 0, err) ||
+        ivr_agree(run, ivr_gather_and_write(run, region, path, err) != 0, err))
+        return -1;
+    return 0;
+}
+
 static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     const ivr_options *o = &run->opt;
     ivr_camera cam;
@@ -400,22 +432,13 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     for (int a = 0; a < 3; a++)
         center[a] = 0.5 * (run->world_lo[a] + run->world_hi[a]);
     for (int f = 0; f < o->frames; f++) {
-        watchdog_stage("render");
         double t0 = stats_now(), render0 = run->stats.seconds[STAGE_RENDER];
         uint64_t samples0 = run->stats.samples;
         if (f > 0)
             camera_orbit(&cam, center, o->orbit / o->frames);
-        ivr_pixels px;
-        composite_rect bounds = {0, 0, 0, 0};
-        failed =
-            ivr_pattern(run, &cam, &px, err) || ivr_render_partial(run, &cam, &px, &bounds, err);
-        if (ivr_agree(run, failed, err))
-            return -1;
         char path[4096];
         ivr_frame_path(o->output, f, o->frames, path, sizeof path);
-        composite_rect region;
-        if (ivr_agree(run, ivr_composite(run, &cam, bounds, &region, err) != 0, err) ||
-            ivr_agree(run, ivr_gather_and_write(run, region, path, err) != 0, err))
+        if (ivr_frame(run, &cam, path, err))
             return -1;
         if (f == 0)
             run->stats.first_frame = stats_now() - run->start;
@@ -424,6 +447,142 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
                          run->stats.samples - samples0);
     }
     return 0;
+}
+
+/* ---- --serve (host/serve.h; docs/design.md: Serving) ---- */
+
+/* The command line as a served frame: where the page starts. */
+static int ivr_serve_initial(ivr_run *run, serve_frame *f, ivr_err *err) {
+    const ivr_options *o = &run->opt;
+    *f = (serve_frame){.width = o->width,
+                       .height = o->height,
+                       .shade = o->shade,
+                       .step = o->step,
+                       .azimuth = o->camera.azimuth,
+                       .elevation = o->camera.elevation,
+                       .zoom = o->camera.zoom};
+    tf_function *tf = ivr_load_tf(run, err);
+    if (!tf)
+        return -1;
+    int rc = 0;
+    if (tf->count > SERVE_MAX_POINTS)
+        rc = ivr_fail(err,
+                      "--serve: the transfer function has %d points, more than the %d a "
+                      "served frame carries",
+                      tf->count, SERVE_MAX_POINTS);
+    for (int p = 0; rc == 0 && p < tf->count; p++) {
+        f->tf[p][0] = tf->points[p].value;
+        memcpy(&f->tf[p][1], tf->points[p].rgba, sizeof tf->points[p].rgba);
+    }
+    f->points = tf->count;
+    free(tf);
+    return rc;
+}
+
+/* Sets the run up for frame f as the same flags would on the command line
+ * (--size, --view, --zoom, --shade, --step, the transfer function); the
+ * contexts follow a new size, the table a new step or transfer function. */
+static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
+    ivr_options *o = &run->opt;
+    serve_frame *was = &run->served;
+    int resized = f->width != was->width || f->height != was->height;
+    int retable = f->step != was->step || f->points != was->points ||
+                  memcmp(f->tf, was->tf, sizeof f->tf[0] * (size_t)f->points);
+    o->width = f->width, o->height = f->height, o->shade = f->shade, o->step = f->step;
+    o->camera.has_eye = 0, o->camera.has_view = 1;
+    o->camera.azimuth = f->azimuth, o->camera.elevation = f->elevation, o->camera.zoom = f->zoom;
+    if (resized && run->pattern_axis >= 0) {
+        composite_free(&run->comp);
+        gather_free(&run->gath);
+        run->pattern_axis = -1;
+    }
+    *was = *f;
+    if (ivr_make_layout(run, err))
+        return -1;
+    if (!retable)
+        return 0;
+    tf_function *tf = malloc(sizeof *tf);
+    if (!tf)
+        return ivr_fail(err, "out of memory");
+    serve_frame_tf(f, tf);
+    render_times times = {0};
+    int rc = ivr_build_table(run, tf, err) || render_set_tf(run->render, &run->table, &times, err);
+    free(tf);
+    return rc ? -1 : 0;
+}
+
+/* Rank 0 alone, before a frame is broadcast: what would fail on every rank. */
+static int ivr_serve_check(void *user, const serve_frame *f, ivr_err *err) {
+    ivr_run *run = user;
+    layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave, f->width,
+                          f->height};
+    ivr_layout lay;
+    camera_request c = run->opt.camera;
+    c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;
+    c.zoom = f->zoom;
+    ivr_camera cam;
+    return layout_init(&req, &run->info, &lay, err) ||
+                   camera_setup(&c, run->world_lo, run->world_hi, f->width, f->height, &cam, err)
+               ? -1
+               : 0;
+}
+
+static void ivr_stage_seconds(const ivr_run *run, double s[3]) {
+    const double *t = run->stats.seconds;
+    s[0] = t[STAGE_RENDER] + t[STAGE_READBACK], s[1] = t[STAGE_COMPOSITE];
+    s[2] = t[STAGE_CONVERT] + t[STAGE_GATHER] + t[STAGE_REARRANGE];
+}
+
+/* One served frame on every rank; rank 0 gets the image and the slowest
+ * rank's seconds per stage. */
+static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image, ivr_err *err) {
+    ivr_run *run = user;
+    double before[3], after[3], slowest[3];
+    ivr_stage_seconds(run, before);
+    uint64_t bytes[2] = {run->stats.bytes_composite, run->stats.bytes_gather}, total[2];
+    ivr_camera cam;
+    int failed =
+        ivr_serve_apply(run, f, err) || camera_setup(&run->opt.camera, run->world_lo, run->world_hi,
+                                                     f->width, f->height, &cam, err);
+    if (ivr_agree(run, failed, err) || ivr_frame(run, &cam, NULL, err))
+        return -1;
+    ivr_stage_seconds(run, after);
+    for (int i = 0; i < 3; i++)
+        after[i] -= before[i];
+    bytes[0] = run->stats.bytes_composite - bytes[0], bytes[1] = run->stats.bytes_gather - bytes[1];
+    MPI_Reduce(after, slowest, 3, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+    MPI_Reduce(bytes, total, 2, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+    if (run->rank != 0)
+        return 0;
+    *image = (serve_image){run->gath.screen,
+                           f->width,
+                           f->height,
+                           run->ranks,
+                           run->gath.headers,
+                           run->gath.lattice,
+                           {slowest[0], slowest[1], slowest[2], total[0], total[1]}};
+    return 0;
+}
+
+/* Loads once, then renders what the browser asks for until a quit. */
+static int ivr_serve(ivr_run *run, ivr_err *err) {
+    serve_info info = {&run->info,      run->range.lo,    run->range.hi,
+                       run->range.min,  run->range.max,   run->ranks,
+                       run->lay.groups, run->lay.members, {0},
+                       run->dev.name};
+    serve_address where = {run->opt.serve_bind, run->opt.serve_port};
+    serve_server *server = NULL;
+    int failed = ivr_serve_initial(run, &info.initial, err) ||
+                 serve_start(run->rank, &where, &info, &server, err);
+    run->served = info.initial; /* what ivr_prepare_device set up */
+    if (ivr_agree(run, failed, err)) {
+        serve_stop(server);
+        return -1;
+    }
+    serve_pipeline pipeline = {run, ivr_serve_frame, ivr_serve_check};
+    int rc = serve_loop(run->rank, server, &pipeline, err);
+    serve_stop(server);
+    return rc;
 }
 
 /* The layout as JSON for the statistics: groups, members, lattices, pixels. */
@@ -535,7 +694,8 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     if (ivr_agree(run, ivr_load(run, err) != 0, err))
         return -1;
     run->stats.seconds[STAGE_LOAD] = stats_now() - t + run->range.seconds;
-    if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) || ivr_render_frames(run, err))
+    if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) ||
+        (run->opt.serve ? ivr_serve(run, err) : ivr_render_frames(run, err)))
         return -1;
     run->stats.seconds[STAGE_TOTAL] = stats_now() - run->start;
     run->stats.cpu_seconds = stats_cpu_seconds();

@@ -6,6 +6,8 @@
 
 #include "textfile.h"
 
+#include <arpa/inet.h>
+#include <ctype.h>
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -21,6 +23,8 @@
 /* An --args file is a few lines of flags; anything larger is the wrong file. */
 #define OPTIONS_ARGS_MAX_BYTES 65536
 #define OPTIONS_HELP_COLUMN 28
+/* --serve without a PORT. */
+#define OPTIONS_SERVE_PORT 8642
 
 void options_defaults(ivr_options *opt) {
     memset(opt, 0, sizeof *opt);
@@ -42,6 +46,8 @@ void options_defaults(ivr_options *opt) {
     opt->use_bbox = 1;
     opt->frames = 1;
     opt->stage_timeout = 300;
+    opt->serve_port = OPTIONS_SERVE_PORT;
+    opt->serve_bind = "127.0.0.1";
 }
 
 /* ---- memory the strings of the options may point into ---- */
@@ -148,6 +154,10 @@ struct option_spec {
     int mark_value;
     int show_default; /* --help appends the default of the number (list) */
     int input_path;   /* a file path that an --args file's folder resolves */
+    /* The value may be left out (the parser then gets NULL); a next word is
+     * taken as the value only when it is a number, so `--serve VOLUME` does
+     * not take the volume for a port. */
+    int optional_value;
     void (*help_tail)(FILE *out);
 };
 
@@ -267,6 +277,30 @@ static int opt_bytes(const option_spec *s, const char *flag, const char *text, p
 
 static int opt_args(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
                     ivr_err *err);
+
+/* --serve [PORT]: PORT 0 lets the system pick a free port. */
+static int opt_serve(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                     ivr_err *err) {
+    (void)s;
+    ctx->opt->serve = 1;
+    if (!value)
+        return 0;
+    int port;
+    if (parse_int(flag, value, &port, err) || check_range(flag, port, 0, 65535, 0, err))
+        return -1;
+    ctx->opt->serve_port = port;
+    return 0;
+}
+
+static int opt_serve_bind(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                          ivr_err *err) {
+    (void)s;
+    struct in_addr addr;
+    if (inet_pton(AF_INET, value, &addr) != 1)
+        return ivr_fail(err, "%s: '%s' is not an IPv4 address (e.g. 127.0.0.1)", flag, value);
+    ctx->opt->serve_bind = value;
+    return 0;
+}
 
 static void help_presets(FILE *out) {
     char list[256];
@@ -427,6 +461,14 @@ static const option_spec option_table[] = {
       "--frames 2 or more)"},
      .parse = opt_double,
      .field = OFF(orbit)},
+    {{"--serve", NULL, "[PORT]",
+      "explore in the browser: serve a page on PORT\n"
+      "(default 8642; 0 picks a free one) instead of\n"
+      "writing images; prints the URL with its token"},
+     .parse = opt_serve,
+     .optional_value = 1},
+    {{"--serve-bind", NULL, "ADDR", "address --serve listens on (default 127.0.0.1)"},
+     .parse = opt_serve_bind},
     {{"--device", NULL, "cpu|gpu|INDEX", "OpenCL device (default the first)"},
      .parse = opt_string,
      .field = OFF(device)},
@@ -503,6 +545,15 @@ static const char *resolve_input(const option_spec *s, const char *value, parse_
     return path;
 }
 
+static int is_number_word(const char *word) {
+    if (!*word)
+        return 0;
+    for (const char *p = word; *p; p++)
+        if (!isdigit((unsigned char)*p))
+            return 0;
+    return 1;
+}
+
 /* One flag at words[*i]: `--name=value`, `--name value` or a plain flag. */
 static int parse_flag(int n, char **words, int *i, parse_ctx *ctx, ivr_err *err) {
     const char *word = words[*i];
@@ -519,6 +570,8 @@ static int parse_flag(int n, char **words, int *i, parse_ctx *ctx, ivr_err *err)
             return ivr_fail(err, "%s takes no value", flag);
     } else if (equals && equals[1]) {
         value = equals + 1;
+    } else if (s->optional_value && !equals && (*i + 1 >= n || !is_number_word(words[*i + 1]))) {
+        value = NULL;
     } else if (equals || *i + 1 >= n) {
         return ivr_fail(err, "%s needs a value", flag);
     } else {
@@ -705,6 +758,17 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
     if (option_seen(ctx, "--fov") && option_seen(ctx, "--ortho-scale"))
         return ivr_fail(err, "--fov (perspective) and --ortho-scale (orthographic) exclude each "
                              "other: drop one");
+    if (o->serve) {
+        static const char *const batch_only[] = {"--output", "--frames", "--orbit", "--stats"};
+        for (int i = 0; i < 4; i++)
+            if (option_seen(ctx, batch_only[i]))
+                return ivr_fail(err,
+                                "%s is for writing images; --serve renders for the browser "
+                                "instead: drop one of them",
+                                batch_only[i]);
+    } else if (option_seen(ctx, "--serve-bind")) {
+        return ivr_fail(err, "--serve-bind needs --serve");
+    }
     if (option_seen(ctx, "--orbit") && o->frames < 2)
         return ivr_fail(err,
                         "--orbit turns the camera over the frames: it needs --frames F with "

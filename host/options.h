@@ -39,6 +39,10 @@ typedef struct {
     int use_bbox;          /* --no-bbox */
     int frames;            /* --frames F */
     double orbit;          /* --orbit DEG: total orbit over the frames */
+    /* interactive exploration (host/serve.h) */
+    int serve;              /* --serve [PORT] given */
+    int serve_port;         /* its PORT, 0: the system picks a free one */
+    const char *serve_bind; /* --serve-bind ADDR, an IPv4 address (default 127.0.0.1) */
     void *owned;           /* --args text, resolved paths, -o NAME.png: options_free */
 } ivr_options;
 

@@ -1,13 +1,17 @@
 #!/bin/sh
 # Installs, from Debian's packages, whatever ivr needs that is missing.
 # Uses sudo when not root. Safe to run again: installed packages are skipped.
+# chromium, chromium-driver and python3-selenium are for the browser test
+# (tests/serve) only.
 set -eu
 PKGS="build-essential pkg-config make
 pocl-opencl-icd opencl-headers ocl-icd-opencl-dev clinfo
 openmpi-bin libopenmpi-dev
 libpng-dev zlib1g-dev libcmocka-dev libteem-dev libcjson-dev libnifti2-dev
+libmicrohttpd-dev libjpeg62-turbo-dev
 clang libclang-rt-14-dev clang-format
-python3 python3-matplotlib python3-numpy"
+python3 python3-matplotlib python3-numpy
+chromium chromium-driver python3-selenium"
 missing=""
 for p in $PKGS; do
     dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"

@@ -170,6 +170,8 @@ static const flag_example g_examples[] = {
     {"--no-bbox", NULL, {NULL}},
     {"--frames", "8", {NULL}},
     {"--orbit", "90", {"--frames", "4"}},
+    {"--serve", "9000", {NULL}},
+    {"--serve-bind", "0.0.0.0", {"--serve"}},
     {"--device", "cpu", {NULL}},
     {"--list-devices", NULL, {NULL}},
     {"--mem-limit", "512M", {NULL}},
@@ -249,8 +251,13 @@ static void test_table_every_flag(void **state) {
             snprintf(joined, sizeof joined, "%s=", f->name);
             assert_int_equal(parse_example(e, joined, NULL, &a, &err), -1);
             assert_non_null(strstr(err.msg, "needs a value"));
-            assert_int_equal(parse_example(e, f->name, NULL, &a, &err), -1);
-            assert_non_null(strstr(err.msg, "needs a value"));
+            /* A metavar in brackets may be left out (--serve [PORT]). */
+            assert_int_equal(parse_example(e, f->name, NULL, &a, &err),
+                             f->metavar[0] == '[' ? 0 : -1);
+            if (f->metavar[0] == '[')
+                options_free(&a);
+            else
+                assert_non_null(strstr(err.msg, "needs a value"));
         } else {
             char joined[128];
             snprintf(joined, sizeof joined, "%s=1", f->name);
@@ -362,6 +369,30 @@ static void test_refused_combinations(void **state) {
     /* Informational flags do not need a consistent render. */
     assert_int_equal(PARSE(&o, &err, "--help", "--orbit", "30"), 0);
     assert_true(o.help);
+}
+
+/* --serve takes an optional PORT: a number after it, not the volume; the
+ * batch-only flags and a stray --serve-bind are refused. */
+static void test_serve(void **state) {
+    (void)state;
+    ivr_options o;
+    ivr_err err = {0};
+    assert_int_equal(PARSE(&o, &err, "--serve", "v.nrrd"), 0);
+    assert_true(o.serve && o.serve_port == 8642 && !strcmp(o.volume, "v.nrrd"));
+    assert_string_equal(o.serve_bind, "127.0.0.1");
+    options_free(&o);
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--serve", "0", "--serve-bind", "0.0.0.0"), 0);
+    assert_true(o.serve && o.serve_port == 0);
+    assert_string_equal(o.serve_bind, "0.0.0.0");
+    options_free(&o);
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--serve", "--size", "64x64"), 0);
+    assert_true(o.serve && o.serve_port == 8642 && o.width == 64);
+    options_free(&o);
+    expect_error("--serve=70000", NULL, "--serve: 70000 is outside [0, 65535]");
+    expect_error("--serve-bind", "localhost", "--serve-bind: 'localhost' is not an IPv4 address");
+    REFUSED("--serve-bind needs --serve", "v.nrrd", "--serve-bind", "127.0.0.1");
+    REFUSED("--output is for writing images", "v.nrrd", "--serve", "-o", "x.png");
+    REFUSED("--frames is for writing images", "v.nrrd", "--serve", "--frames", "3");
 }
 
 /* An explicit --up along the view is an error naming --up (the camera used
@@ -515,7 +546,7 @@ int main(void) {
         cmocka_unit_test(test_equals_form),      cmocka_unit_test(test_refused_combinations),
         cmocka_unit_test(test_up_along_view),    cmocka_unit_test(test_output_names),
         cmocka_unit_test(test_foreign_volumes),  cmocka_unit_test(test_args_file),
-        cmocka_unit_test(test_unknown_tf_name),
+        cmocka_unit_test(test_unknown_tf_name),  cmocka_unit_test(test_serve),
     };
     return cmocka_run_group_tests(tests, setup_args_path, remove_args_path);
 }

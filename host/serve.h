@@ -1,0 +1,124 @@
+/* Interactive exploration in the browser, `ivr VOLUME --serve [PORT]`
+ * (docs/design.md: Serving). Rank 0 runs an HTTP server (libmicrohttpd, its
+ * own threads) that serves one page embedded in the binary and turns each
+ * POST /frame into a serve_frame; the main thread broadcasts it to every
+ * rank, which then run the same collective frame as a batch frame, so a
+ * served image equals the batch image of the same parameters bit for bit.
+ * The other ranks wait in the broadcast. serve.c knows nothing of the
+ * pipeline: the driver hands it callbacks. */
+#ifndef IVR_SERVE_H
+#define IVR_SERVE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "error.h"
+#include "gather.h"
+#include "tf.h"
+#include "volume.h"
+
+#define SERVE_MAX_POINTS 64  /* control points of a served transfer function */
+#define SERVE_MAX_SIDE 8192  /* image width and height */
+#define SERVE_MAX_BODY 65536 /* bytes of a request body */
+#define SERVE_TOKEN_CHARS 32 /* hex characters of the access token */
+#define SERVE_HISTOGRAM_BINS 128
+
+/* One frame's parameters, broadcast from rank 0 as plain bytes: fixed size,
+ * no pointers. A frame with quit set ends every rank's loop. */
+typedef struct {
+    int32_t quit;
+    int32_t width, height;
+    int32_t shade;  /* 1: gradient shading */
+    int32_t tint;   /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
+    int32_t points; /* control points used, 1 .. SERVE_MAX_POINTS */
+    double azimuth, elevation, zoom; /* the camera, as --view AZ,EL and --zoom F */
+    double step;                     /* as --step: smallest voxel spacings */
+    double tf[SERVE_MAX_POINTS][5];  /* value, r, g, b, a as a text transfer function */
+} serve_frame;
+
+/* What one frame cost: the slowest rank's seconds per stage (the gather
+ * includes convert and rearrange) and the bytes all ranks sent. */
+typedef struct {
+    double render_s, composite_s, gather_s;
+    uint64_t bytes_composite, bytes_gather;
+} serve_timing;
+
+/* A finished frame on rank 0: the W x H RGB8 image, rows top first, and
+ * where each rank's pixels lie, for the tint (see serve_tint). */
+typedef struct {
+    unsigned char *rgb;
+    int width, height;
+    int ranks;
+    const int *tiles;              /* 5 ints a rank: local ID, x0 y0 x1 y1 in its compact image */
+    const gather_lattice *lattice; /* per local ID */
+    serve_timing timing;
+} serve_image;
+
+typedef struct {
+    void *user;
+    /* Collective: every rank renders frame f; on rank 0 fills *image.
+     * A failure is agreed by all ranks and ends the loop. */
+    int (*frame)(void *user, const serve_frame *f, serve_image *image, ivr_err *err);
+    /* Rank 0, before a frame is broadcast: refuses parameters the layout
+     * cannot take (an image smaller than the pixel strides), so that a bad
+     * request fails alone instead of every rank. */
+    int (*check)(void *user, const serve_frame *f, ivr_err *err);
+} serve_pipeline;
+
+/* What GET /info tells the page. */
+typedef struct {
+    const ivr_volume_info *volume;
+    double range_lo, range_hi, data_min, data_max;
+    int ranks, groups, members;
+    serve_frame initial; /* the command line's frame */
+    const char *device;
+} serve_info;
+
+/* Where rank 0 listens. */
+typedef struct {
+    const char *bind; /* IPv4 address */
+    int port;         /* 0: a free one */
+} serve_address;
+
+typedef struct serve_server serve_server;
+
+/* Installs the SIGINT and SIGTERM handlers on every rank; on rank 0 also
+ * makes the token, the histogram and the /info answer, starts listening and
+ * prints the page's URL with its token (*server stays NULL elsewhere). Not
+ * collective: the caller agrees on the outcome. */
+int serve_start(int rank, const serve_address *where, const serve_info *info, serve_server **server,
+                ivr_err *err);
+
+/* Collective: frames until a quit (POST /quit, or SIGINT or SIGTERM on rank
+ * 0) or a failed frame (already agreed by pipeline->frame). Returns 0 after
+ * a quit, -1 after a failed frame, on every rank alike. */
+int serve_loop(int rank, serve_server *server, const serve_pipeline *pipeline, ivr_err *err);
+
+/* Answers the requests still waiting, stops listening, frees (NULL: no-op). */
+void serve_stop(serve_server *server);
+
+/* ---- pure parts, for the tests ---- */
+
+/* Parses a POST /frame body: JSON with the fields azimuth, elevation, zoom,
+ * width, height, shade, step, tint, either preset (a name) or points
+ * ([[value, r, g, b, a], ...], ascending values) and optionally format
+ * ("png" or "jpeg") and quality (1..100). Unknown fields, wrong types and
+ * values out of range are refused with a message. Starts from *base (the
+ * previous frame), so a body may give only some fields. */
+typedef enum { SERVE_PNG = 0, SERVE_JPEG = 1 } serve_format;
+typedef struct {
+    serve_frame frame;
+    serve_format format;
+    int quality;
+} serve_request;
+int serve_parse_request(const char *body, size_t length, double range_lo, double range_hi,
+                        serve_request *req, ivr_err *err);
+
+/* The transfer function of a frame's control points. */
+void serve_frame_tf(const serve_frame *f, tf_function *tf);
+
+/* Tints image->rgb in place: each pixel is mixed half and half with the
+ * colour of the rank whose tile delivered it (docs/design.md: Serving). */
+void serve_tint(serve_image *image);
+
+#endif

@@ -1,0 +1,196 @@
+/* The frame-parameter protocol of --serve (docs/design.md: Serving): the JSON
+ * body of POST /frame becomes a serve_frame, refusing anything unexpected,
+ * and the rank tint. Pure: no MPI, no HTTP. */
+#include <cjson/cJSON.h>
+#include <math.h>
+#include <string.h>
+
+#include "serve.h"
+
+/* A finite number field within [lo, hi] (lo_open: lo itself refused). */
+static int take_number(const cJSON *item, double lo, double hi, int lo_open, double *out,
+                       ivr_err *err) {
+    if (!cJSON_IsNumber(item) || !isfinite(item->valuedouble))
+        return ivr_fail(err, "\"%s\" must be a number", item->string);
+    double v = item->valuedouble;
+    if (v < lo || v > hi || (lo_open && v == lo))
+        return ivr_fail(err, "\"%s\": %g is outside %s%g, %g]", item->string, v,
+                        lo_open ? "(" : "[", lo, hi);
+    *out = v;
+    return 0;
+}
+
+static int take_int(const cJSON *item, int lo, int hi, int32_t *out, ivr_err *err) {
+    double v;
+    if (take_number(item, lo, hi, 0, &v, err))
+        return -1;
+    if (v != floor(v))
+        return ivr_fail(err, "\"%s\" must be an integer", item->string);
+    *out = (int32_t)v;
+    return 0;
+}
+
+static int take_bool(const cJSON *item, int32_t *out, ivr_err *err) {
+    if (!cJSON_IsBool(item))
+        return ivr_fail(err, "\"%s\" must be true or false", item->string);
+    *out = cJSON_IsTrue(item) ? 1 : 0;
+    return 0;
+}
+
+static void set_points(serve_frame *f, const tf_function *tf) {
+    f->points = tf->count;
+    for (int p = 0; p < tf->count; p++) {
+        f->tf[p][0] = tf->points[p].value;
+        for (int c = 0; c < 4; c++)
+            f->tf[p][1 + c] = tf->points[p].rgba[c];
+    }
+}
+
+/* A preset stretched over the value range, as --tf NAME does. */
+static int take_preset(const cJSON *item, double lo, double hi, serve_frame *f, ivr_err *err) {
+    if (!cJSON_IsString(item))
+        return ivr_fail(err, "\"preset\" must be a name");
+    int known = 0;
+    for (const char *const *p = tf_preset_names(); *p; p++)
+        known |= !strcmp(*p, item->valuestring);
+    if (!known)
+        return ivr_fail(err, "\"preset\": no preset named '%.64s'", item->valuestring);
+    static tf_function tf; /* large; the parser runs on one thread at a time (serve.c) */
+    if (tf_preset(item->valuestring, lo, hi, &tf, err))
+        return -1;
+    if (tf.count > SERVE_MAX_POINTS)
+        return ivr_fail(err, "preset '%s' has more than %d points", item->valuestring,
+                        SERVE_MAX_POINTS);
+    set_points(f, &tf);
+    return 0;
+}
+
+/* [[value, r, g, b, a], ...]: ascending values, colours and opacities in
+ * [0, 1], as a text transfer function (docs/design.md: Transfer functions). */
+static int take_points(const cJSON *item, serve_frame *f, ivr_err *err) {
+    int n = cJSON_IsArray(item) ? cJSON_GetArraySize(item) : -1;
+    if (n < 1 || n > SERVE_MAX_POINTS)
+        return ivr_fail(err, "\"points\" must be an array of 1 to %d points", SERVE_MAX_POINTS);
+    int p = 0;
+    for (const cJSON *point = item->child; point; point = point->next, p++) {
+        if (!cJSON_IsArray(point) || cJSON_GetArraySize(point) != 5)
+            return ivr_fail(err, "\"points\"[%d] must be [value, r, g, b, a]", p);
+        int c = 0;
+        for (const cJSON *x = point->child; x; x = x->next, c++) {
+            double lo = c ? 0 : -1e30, hi = c ? 1 : 1e30;
+            if (!cJSON_IsNumber(x) || !isfinite(x->valuedouble) || x->valuedouble < lo ||
+                x->valuedouble > hi)
+                return ivr_fail(err, "\"points\"[%d][%d] must be a number in [%g, %g]", p, c, lo,
+                                hi);
+            f->tf[p][c] = x->valuedouble;
+        }
+        if (p > 0 && !(f->tf[p][0] > f->tf[p - 1][0]))
+            return ivr_fail(err, "\"points\": values must ascend (point %d)", p);
+    }
+    f->points = n;
+    return 0;
+}
+
+static int take_format(const cJSON *item, serve_request *req, ivr_err *err) {
+    if (cJSON_IsString(item) && !strcmp(item->valuestring, "png"))
+        req->format = SERVE_PNG;
+    else if (cJSON_IsString(item) && !strcmp(item->valuestring, "jpeg"))
+        req->format = SERVE_JPEG;
+    else
+        return ivr_fail(err, "\"format\" must be \"png\" or \"jpeg\"");
+    return 0;
+}
+
+/* One field of the body; unknown names are refused (a typo would otherwise
+ * be ignored without a word). */
+static int take_field(const cJSON *item, double lo, double hi, serve_request *req, ivr_err *err) {
+    serve_frame *f = &req->frame;
+    const char *k = item->string;
+    if (!strcmp(k, "azimuth"))
+        return take_number(item, -1e6, 1e6, 0, &f->azimuth, err);
+    if (!strcmp(k, "elevation"))
+        return take_number(item, -1e6, 1e6, 0, &f->elevation, err);
+    if (!strcmp(k, "zoom"))
+        return take_number(item, 1e-6, 1e6, 0, &f->zoom, err);
+    if (!strcmp(k, "width"))
+        return take_int(item, 1, SERVE_MAX_SIDE, &f->width, err);
+    if (!strcmp(k, "height"))
+        return take_int(item, 1, SERVE_MAX_SIDE, &f->height, err);
+    if (!strcmp(k, "step")) /* the bounds of --step */
+        return take_number(item, 0, 1000, 1, &f->step, err);
+    if (!strcmp(k, "shade"))
+        return take_bool(item, &f->shade, err);
+    if (!strcmp(k, "tint"))
+        return take_bool(item, &f->tint, err);
+    if (!strcmp(k, "preset"))
+        return take_preset(item, lo, hi, f, err);
+    if (!strcmp(k, "points"))
+        return take_points(item, f, err);
+    if (!strcmp(k, "format"))
+        return take_format(item, req, err);
+    if (!strcmp(k, "quality")) {
+        int32_t q;
+        if (take_int(item, 1, 100, &q, err))
+            return -1;
+        req->quality = q;
+        return 0;
+    }
+    return ivr_fail(err, "unknown field \"%.64s\"", k);
+}
+
+int serve_parse_request(const char *body, size_t length, double range_lo, double range_hi,
+                        serve_request *req, ivr_err *err) {
+    if (length > SERVE_MAX_BODY)
+        return ivr_fail(err, "the body is larger than %d bytes", SERVE_MAX_BODY);
+    cJSON *root = cJSON_ParseWithLength(body, length);
+    if (!root)
+        return ivr_fail(err, "the body is not JSON");
+    int rc = 0;
+    if (!cJSON_IsObject(root))
+        rc = ivr_fail(err, "the body must be a JSON object");
+    int preset = 0, points = 0;
+    for (const cJSON *item = root->child; item && rc == 0; item = item->next) {
+        preset += !strcmp(item->string, "preset");
+        points += !strcmp(item->string, "points");
+        rc = take_field(item, range_lo, range_hi, req, err);
+    }
+    if (rc == 0 && (preset > 1 || points > 1 || (preset && points)))
+        rc = ivr_fail(err, "give one \"preset\" or one \"points\"");
+    cJSON_Delete(root);
+    return rc;
+}
+
+void serve_frame_tf(const serve_frame *f, tf_function *tf) {
+    tf->count = f->points;
+    for (int p = 0; p < f->points; p++) {
+        tf->points[p].value = f->tf[p][0];
+        for (int c = 0; c < 4; c++)
+            tf->points[p].rgba[c] = f->tf[p][1 + c];
+    }
+}
+
+/* Distinct colours for the first ranks; later ones repeat them. */
+static const unsigned char serve_palette[8][3] = {
+    {230, 25, 75},  {60, 180, 75},  {0, 130, 200},  {255, 225, 25},
+    {145, 30, 180}, {70, 240, 240}, {245, 130, 48}, {240, 50, 230},
+};
+
+/* Each rank's tile is a rectangle of its local ID's compact image (the
+ * part binary swap left it); its pixel (u, v) is screen pixel (sx u + ox,
+ * sy v + oy) (docs/design.md: Pixel interleaving). */
+void serve_tint(serve_image *image) {
+    for (int q = 0; q < image->ranks; q++) {
+        const int *t = image->tiles + 5 * q;
+        const gather_lattice lat = image->lattice[t[0]];
+        const unsigned char *c = serve_palette[q % 8];
+        for (int v = t[2]; v < t[4]; v++)
+            for (int u = t[1]; u < t[3]; u++) {
+                int x = lat.sx * u + lat.ox, y = lat.sy * v + lat.oy;
+                if (x >= image->width || y >= image->height)
+                    continue;
+                unsigned char *p = image->rgb + 3 * ((size_t)y * image->width + x);
+                for (int k = 0; k < 3; k++)
+                    p[k] = (unsigned char)((p[k] + c[k] + 1) / 2);
+            }
+    }
+}
