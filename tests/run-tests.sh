@@ -73,6 +73,26 @@ for s in tests/cluster/*.sh; do
     fi
     run "$s" 300 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
 done
+# The browser test (tests/serve) exits 77, saying why, where chromium,
+# chromium-driver or python3-selenium is missing: a skip, not a failure.
+for s in tests/serve/*.sh; do
+    [ -f "$s" ] || continue
+    log="$IVR_TMP/$(echo "$s" | tr '/' '_').log"
+    rc=0
+    timeout 180 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s" >"$log" 2>&1 || rc=$?
+    if [ "$rc" -eq 77 ]; then
+        skipped=$((skipped + 1))
+        echo "SKIP $s ($(grep -m1 '^SKIP:' "$log" | sed 's/^SKIP: //'))"
+    elif [ "$rc" -eq 0 ]; then
+        passed=$((passed + 1))
+        echo "PASS $s"
+    else
+        failed=$((failed + 1))
+        failures="$failures $s"
+        echo "FAIL $s (log: $log)"
+        tail -n 30 "$log" | sed 's/^/    /'
+    fi
+done
 summary="$passed passed, $failed failed"
 [ "$skipped" -eq 0 ] || summary="$summary, $skipped skipped"
 echo "$summary"

@@ -96,7 +96,11 @@ async function send() {
       window.ivr.last = record;
       showTiming(t, network, record.latency);
       $("message").textContent = "";
-    } else if (r.status !== 409) { // 409: a newer request took its place
+    } else if (r.status === 409) {
+      // Another browser's newer request took its place in the queue: ask
+      // again, unless this page already wants something newer.
+      if (!wanted) wanted = job;
+    } else {
       const text = await r.text();
       window.ivr.errors.push(r.status + " " + text);
       $("message").textContent = "ivr: " + text;
@@ -169,7 +173,7 @@ $("step").addEventListener("change", (e) => {
 });
 $("size").addEventListener("change", (e) => { state.size = Number(e.target.value); sizeCanvas(); want(); });
 $("preset").addEventListener("change", (e) => {
-  const p = info.presets[e.target.value];
+  const p = e.target.value ? info.presets[e.target.value] : info.initial.points;
   if (p) { state.points = p.map((q) => q.slice()); selected = -1; drawTf(); want(); }
 });
 

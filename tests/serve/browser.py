@@ -1,0 +1,423 @@
+#!/usr/bin/env python3
+"""Drives `mpirun -np 2 ivr VOLUME --serve 0` from headless chromium and from
+plain HTTP: the checks of tests/serve/browser.sh, or with --bench the timings
+of tools/bench-serve.sh. Every wait is bounded; the server is stopped on the
+way out whatever happens."""
+import argparse
+import hashlib
+import http.client
+import json
+import os
+import re
+import statistics
+import subprocess
+import sys
+import threading
+import time
+import urllib.error
+import urllib.request
+
+MPI = ["mpirun", "--oversubscribe", "--mca", "btl", "self,vader"]
+
+
+def fail(msg):
+    print("FAIL: " + msg)
+    sys.exit(1)
+
+
+class Server:
+    """One ivr --serve job on 127.0.0.1; rank 0 prints the URL with its token."""
+
+    def __init__(self, ivr, volume, ranks, flags, log):
+        self.log = open(log, "w")
+        cmd = MPI + ["-np", str(ranks), ivr, volume, "--serve", "0"] + flags
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.log, text=True)
+        deadline = time.time() + 100
+        self.url = None
+        while time.time() < deadline and self.url is None:
+            line = self.proc.stdout.readline()
+            if not line:
+                break
+            self.log.write(line)
+            m = re.search(r"(http://127\.0\.0\.1:(\d+)/\?token=([0-9a-f]{32}))", line)
+            if m:
+                self.url, self.port, self.token = m.group(1), int(m.group(2)), m.group(3)
+        if self.url is None:
+            self.kill()
+            fail("ivr --serve printed no URL (log: %s)" % log)
+        # Keep draining stdout so that rank 0 never blocks on a full pipe.
+        threading.Thread(target=self._drain, daemon=True).start()
+
+    def _drain(self):
+        for line in self.proc.stdout:
+            self.log.write(line)
+            self.log.flush()
+
+    def request(self, method, path, body=None, token=True, headers=None, timeout=90):
+        """(status, headers, bytes) of one request; the path goes out as is."""
+        conn = http.client.HTTPConnection("127.0.0.1", self.port, timeout=timeout)
+        h = dict(headers or {})
+        if token is True:
+            h["X-Ivr-Token"] = self.token
+        elif token:
+            h["X-Ivr-Token"] = token
+        if isinstance(body, (dict, list)):
+            body = json.dumps(body)
+        conn.request(method, path, body=body, headers=h)
+        r = conn.getresponse()
+        data = r.read()
+        conn.close()
+        return r.status, dict(r.getheaders()), data
+
+    def frame(self, params, timeout=90):
+        return self.request("POST", "/frame", params, timeout=timeout)
+
+    def quit(self, timeout=60):
+        status, _, _ = self.request("POST", "/quit")
+        if status != 200:
+            fail("POST /quit answered %d" % status)
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.kill()
+            fail("the ranks did not end within %d s of /quit" % timeout)
+
+    def kill(self):
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait()
+
+
+def browser():
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    opts = webdriver.ChromeOptions()
+    for a in ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
+              "--window-size=1400,1200", "--no-first-run", "--disable-extensions",
+              "--disable-background-networking", "--disable-component-update"]:
+        opts.add_argument(a)
+    opts.binary_location = "/usr/bin/chromium"
+    return webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
+
+
+def wait_for(what, test, timeout=60, step=0.05):
+    deadline = time.time() + timeout
+    while time.time() < deadline:
+        v = test()
+        if v:
+            return v
+        time.sleep(step)
+    fail("timed out waiting for " + what)
+
+
+def frames(d):
+    return d.execute_script("return window.ivr.frames")
+
+
+def last_frame(d):
+    return d.execute_script("return window.ivr.last")
+
+
+def wait_rest_frame(d, after):
+    """Waits for a full-size frame drawn after frame count `after`."""
+    wait_for("a frame at rest", lambda: frames(d) > after and not last_frame(d)["moving"]
+             and not d.execute_script("return inflight || wanted !== null"))
+    return frames(d)
+
+
+def canvas_digest(d):
+    url = d.execute_script("return document.getElementById('image').toDataURL('image/png')")
+    return hashlib.sha256(url.encode()).hexdigest()
+
+
+def drag(d, steps, dx, pause):
+    from selenium.webdriver.common.action_chains import ActionChains
+
+    canvas = d.find_element("id", "image")
+    chain = ActionChains(d, duration=10).move_to_element(canvas).click_and_hold()
+    for _ in range(steps):
+        chain = chain.move_by_offset(dx, 0).pause(pause)
+    chain.release().perform()
+
+
+# ---- the test ----
+
+
+def check_access(s):
+    for path, token in [("/", False), ("/info", False), ("/info", "0" * 32),
+                        ("/?token=" + "f" * 32, False)]:
+        status, _, _ = s.request("GET", path, token=token)
+        if status != 403:
+            fail("GET %s with token %r answered %d, not 403" % (path, token, status))
+    status, _, _ = s.request("POST", "/frame", {"width": 64}, token=False)
+    if status != 403:
+        fail("POST /frame without the token answered %d, not 403" % status)
+    status, _, _ = s.request("POST", "/quit", token=False)
+    if status != 403:
+        fail("POST /quit without the token answered %d, not 403" % status)
+    print("ok: no token, wrong token: 403")
+
+
+def check_bad_requests(s):
+    bad = [
+        ("POST", "/frame", "{not json", 400),
+        ("POST", "/frame", "[1, 2]", 400),
+        ("POST", "/frame", {"colour": 1}, 400),
+        ("POST", "/frame", {"width": 9000}, 400),
+        ("POST", "/frame", {"width": 8192, "height": 8193}, 400),
+        ("POST", "/frame", {"step": 0}, 400),
+        ("POST", "/frame", {"step": -1}, 400),
+        ("POST", "/frame", {"width": "64"}, 400),
+        ("POST", "/frame", {"preset": "../../etc/passwd"}, 400),
+        ("POST", "/frame", {"points": [[0, 0, 0, 0, 0], [0, 1, 1, 1, 1]]}, 400),
+        ("POST", "/frame", {"preset": "hot", "points": [[0, 0, 0, 0, 0]]}, 400),
+        ("POST", "/frame", json.dumps({"zoom": 1, "pad": "x" * 70000}), 413),
+        ("GET", "/../../etc/passwd", None, 404),
+        ("GET", "/frame/../info/..%2f..%2fetc/passwd", None, 404),
+        ("GET", "/web/index.html", None, 404),
+        ("GET", "/frame", None, 405),
+        ("DELETE", "/info", None, 405),
+    ]
+    for method, path, body, want in bad:
+        status, _, data = s.request(method, path, body)
+        if status != want:
+            fail("%s %s %.60r answered %d (%r), not %d" % (method, path, body, status, data[:80], want))
+        status, _, _ = s.request("GET", "/alive")
+        if status != 200:
+            fail("the server stopped answering after %s %s" % (method, path))
+    print("ok: %d bad requests refused with 4xx, the server kept answering" % len(bad))
+
+
+def check_two_clients(s):
+    statuses = []
+
+    def client(k):
+        # As the page does: a request that another client's newer one
+        # superseded in the queue (409) is sent again.
+        for i in range(3):
+            for attempt in range(10):
+                st, _, _ = s.frame({"azimuth": 10 * k + i, "width": 96, "height": 96})
+                if st != 409:
+                    break
+            statuses.append(st)
+
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(120)
+    if statuses != [200] * 6:
+        fail("two clients at once got %r" % statuses)
+    print("ok: two clients at once, frames serialized")
+
+
+def check_batch_equal(s, args):
+    params = {"azimuth": 30, "elevation": 20, "zoom": 1.3, "width": 200, "height": 160,
+              "preset": "hot", "step": 0.7, "shade": False}
+    status, headers, png = s.frame(params)
+    if status != 200 or headers.get("Content-Type") != "image/png":
+        fail("the fixed frame answered %d %s" % (status, headers.get("Content-Type")))
+    served = os.path.join(args.tmp, "served.png")
+    open(served, "wb").write(png)
+    batch = os.path.join(args.tmp, "batch.png")
+    cmd = MPI + ["-np", "2", args.ivr, args.volume, "--view", "30,20", "--zoom", "1.3",
+                 "--size", "200x160", "--tf", "hot", "--step", "0.7", "--no-shade", "-o", batch]
+    subprocess.run(cmd, check=True, timeout=120, stdout=subprocess.DEVNULL)
+    r = subprocess.run([args.compare, served, batch, "--max-diff", "0"], capture_output=True,
+                       text=True)
+    if r.returncode != 0:
+        fail("served and batch images differ: " + r.stdout + r.stderr)
+    # The comparison can fail: one degree of azimuth away is another image.
+    status, _, other = s.frame(dict(params, azimuth=31))
+    open(os.path.join(args.tmp, "other.png"), "wb").write(other)
+    r = subprocess.run([args.compare, os.path.join(args.tmp, "other.png"), batch, "--max-diff",
+                        "0"], capture_output=True, text=True)
+    if r.returncode == 0:
+        fail("a frame one degree away compared equal to the batch image")
+    print("ok: served frame == batch PNG pixel for pixel (ivr-compare --max-diff 0)")
+
+
+def check_page(s):
+    d = browser()
+    try:
+        d.set_script_timeout(30)
+        d.get(s.url)
+        n = wait_rest_frame(d, 0)
+        first = canvas_digest(d)
+        if first == canvas_digest_blank(d):
+            fail("the first frame is blank")
+        drag(d, 8, 12, 0.06)
+        n = wait_rest_frame(d, n)
+        moved = canvas_digest(d)
+        if moved == first:
+            fail("dragging did not change the image")
+        lat = d.execute_script("return window.ivr.latencies")
+        small = [r for r in lat if r["moving"]]
+        if not small or any(r["timing"]["width"] >= 128 for r in small):
+            fail("no reduced-size frames while dragging: %r" % [r["timing"]["width"] for r in lat])
+        print("ok: a drag changed the image (%d reduced-size frames while moving)" % len(small))
+        render = d.find_element("id", "t-render").text
+        size = d.find_element("id", "f-size").text
+        image_bytes = d.find_element("id", "b-image").text.replace(",", "")
+        if not re.fullmatch(r"\d+\.\d ms", render) or size != "128\u00d7128" or int(image_bytes) <= 0:
+            fail("the timing panel reads render=%r size=%r bytes=%r" % (render, size, image_bytes))
+        print("ok: timing panel: render %s, %s bytes, %s" % (render, image_bytes, size))
+        d.find_element("id", "tint").click()
+        n = wait_rest_frame(d, n)
+        tinted = canvas_digest(d)
+        d.find_element("id", "tint").click()
+        n = wait_rest_frame(d, n)
+        if tinted == moved or canvas_digest(d) != moved:
+            fail("the rank tint did not change the image, or did not go away")
+        print("ok: the rank tint changes the image and goes away")
+        return d
+    except BaseException:
+        d.quit()
+        raise
+
+
+def canvas_digest_blank(d):
+    return hashlib.sha256(d.execute_script(
+        "const c = document.createElement('canvas'); const i = document.getElementById('image');"
+        "c.width = i.width; c.height = i.height; return c.toDataURL('image/png')").encode()).hexdigest()
+
+
+def run_test(args):
+    s = Server(args.ivr, args.volume, 2, ["--size", "128x128", "--tf", "hot"],
+               os.path.join(args.tmp, "server.log"))
+    d = None
+    try:
+        check_access(s)
+        d = check_page(s)
+        check_bad_requests(s)
+        check_two_clients(s)
+        check_batch_equal(s, args)
+        rc = s.quit()
+        if rc != 0:
+            fail("after /quit the ranks ended with status %d" % rc)
+        wait_for("the page to say the server is gone",
+                 lambda: d.find_element("id", "gone").is_displayed(), timeout=10)
+        print("ok: /quit ended every rank with status 0; the page says the server is gone")
+    finally:
+        if d:
+            d.quit()
+        s.kill()
+    # Ctrl-C in a terminal sends SIGINT to rank 0 too: it ends every rank
+    # cleanly. (mpirun itself answers SIGINT by killing the job, status 1.)
+    s = Server(args.ivr, args.volume, 2, ["--size", "64x64"], os.path.join(args.tmp, "sigint.log"))
+    try:
+        if s.frame({"width": 64})[0] != 200:
+            fail("no frame before SIGINT")
+        os.kill(rank_zero_pid(s.proc.pid), 2)
+        rc = s.proc.wait(timeout=60)
+        if rc != 0:
+            fail("after SIGINT mpirun ended with status %d (log %s)" % (rc, s.log.name))
+        print("ok: SIGINT ended every rank with status 0")
+    finally:
+        s.kill()
+    print("PASS")
+
+
+def rank_zero_pid(mpirun):
+    """The child of this test's own mpirun that is rank 0."""
+    children = open("/proc/%d/task/%d/children" % (mpirun, mpirun)).read().split()
+    for pid in children:
+        env = open("/proc/%s/environ" % pid, "rb").read().split(b"\0")
+        if b"OMPI_COMM_WORLD_RANK=0" in env:
+            return int(pid)
+    fail("rank 0 is not a child of mpirun %d" % mpirun)
+
+
+# ---- the benchmark ----
+
+
+def percentile(xs, p):
+    xs = sorted(xs)
+    k = (len(xs) - 1) * p / 100
+    lo = int(k)
+    return xs[lo] + (xs[min(lo + 1, len(xs) - 1)] - xs[lo]) * (k - lo)
+
+
+def batch_frame_seconds(args, side):
+    out = os.path.join(args.tmp, "bench-batch.png")
+    cmd = MPI + ["-np", "2", args.ivr, args.volume, "--args", args.flags, "--size",
+                 "%dx%d" % (side, side), "--frames", "6", "--orbit", "10", "-o", out]
+    r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=True)
+    times = [float(m) for m in re.findall(r"frame \d+/\d+: ([0-9.]+) s", r.stdout)]
+    return statistics.median(times[1:])
+
+
+def run_bench(args):
+    side = args.size
+    batch = batch_frame_seconds(args, side)
+    s = Server(args.ivr, args.volume, 2, ["--args", args.flags, "--size", "%dx%d" % (side, side)],
+               os.path.join(args.tmp, "bench-server.log"))
+    d = browser()
+    try:
+        d.set_script_timeout(60)
+        d.get(s.url)
+        n = wait_rest_frame(d, 0, )
+        t0 = time.time()
+        drag(d, args.drag_steps, 4, 0.03)
+        drag_s = time.time() - t0
+        n = wait_rest_frame(d, n)
+        lat = d.execute_script("return window.ivr.latencies")
+        moving = [r for r in lat if r["moving"]]
+        rest = []
+        for i in range(args.rest_frames):
+            before = frames(d)
+            d.execute_script("moving = false; state.azimuth += 3; want();")
+            wait_rest_frame(d, before)
+            rest.append(last_frame(d))
+        cpu = "unknown"
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+        span = (moving[-1]["drawn"] - moving[0]["drawn"]) / 1000 if len(moving) > 1 else 0
+        ml = [r["latency"] for r in moving]
+        rl = [r["latency"] for r in rest]
+        print("cpu: %s, %d cores; 2 ranks; %s" % (cpu, os.cpu_count(), os.path.basename(args.volume)))
+        print("dragging: %d frames of %dx%d JPEG over %.2f s: %.1f frames/s; input to drawn median "
+              "%.1f ms, p95 %.1f ms" % (len(moving), moving[0]["timing"]["width"],
+                                        moving[0]["timing"]["height"], span,
+                                        (len(moving) - 1) / span if span else 0,
+                                        statistics.median(ml), percentile(ml, 95)))
+        rs = statistics.median([r["timing"]["render"] for r in rest])
+        print("at rest: %d frames of %dx%d PNG: input to drawn median %.1f ms, p95 %.1f ms "
+              "(render %.1f ms, encode %.1f ms, network %.1f ms)"
+              % (len(rest), side, side, statistics.median(rl), percentile(rl, 95), 1000 * rs,
+                 1000 * statistics.median([r["timing"]["encode"] for r in rest]),
+                 1000 * statistics.median([r["network"] for r in rest])))
+        print("batch frame %dx%d (median of --frames 6): %.1f ms; at rest / batch = %.2f"
+              % (side, side, 1000 * batch, statistics.median(rl) / (1000 * batch)))
+        print("(drag input lasted %.2f s)" % drag_s)
+    finally:
+        d.quit()
+        try:
+            s.quit()
+        finally:
+            s.kill()
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--ivr", required=True)
+    p.add_argument("--compare")
+    p.add_argument("--volume", required=True)
+    p.add_argument("--tmp", required=True)
+    p.add_argument("--bench", action="store_true")
+    p.add_argument("--flags", help="--args file for the benchmark")
+    p.add_argument("--size", type=int, default=1024)
+    p.add_argument("--drag-steps", type=int, default=60)
+    p.add_argument("--rest-frames", type=int, default=10)
+    args = p.parse_args()
+    if args.bench:
+        run_bench(args)
+    else:
+        run_test(args)
+
+
+if __name__ == "__main__":
+    main()
