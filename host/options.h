@@ -43,7 +43,7 @@ typedef struct {
     int serve;              /* --serve [PORT] given */
     int serve_port;         /* its PORT, 0: the system picks a free one */
     const char *serve_bind; /* --serve-bind ADDR, an IPv4 address (default 127.0.0.1) */
-    void *owned;           /* --args text, resolved paths, -o NAME.png: options_free */
+    void *owned;            /* --args text, resolved paths, -o NAME.png: options_free */
 } ivr_options;
 
 /* What --help shows of one flag; options_flag_at lists them in table order. */

@@ -207,9 +207,9 @@ static int parse_example(const flag_example *e, const char *w0, const char *w1, 
 /* The strings are compared by content, the rest of the struct bytewise
  * (options_defaults zeroes the padding). */
 static void assert_same_options(ivr_options *a, ivr_options *b) {
-    const char **sa[] = {&a->volume, &a->output, &a->tf, &a->device, &a->stats};
-    const char **sb[] = {&b->volume, &b->output, &b->tf, &b->device, &b->stats};
-    for (int i = 0; i < 5; i++) {
+    const char **sa[] = {&a->volume, &a->output, &a->tf, &a->device, &a->stats, &a->serve_bind};
+    const char **sb[] = {&b->volume, &b->output, &b->tf, &b->device, &b->stats, &b->serve_bind};
+    for (int i = 0; i < 6; i++) {
         assert_true((*sa[i] == NULL) == (*sb[i] == NULL));
         if (*sa[i])
             assert_string_equal(*sa[i], *sb[i]);
