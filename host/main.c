@@ -181,6 +181,7 @@ static int ivr_load(ivr_run *run, ivr_err *err) {
     b->data = run->voxels;
     run->stats.voxels = run->member.held_voxels;
     run->stats.volume_bytes = run->member.held_voxels * voxel_type_size(b->type);
+    run->stats.bytes_read = ls.bytes_read;
     return 0;
 }
 

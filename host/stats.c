@@ -44,18 +44,19 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     for (int i = 0; i < STAGE_COUNT; i++)
         s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
     s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
-    uint64_t c[5] = {mine->samples, mine->bytes_composite, mine->bytes_gather, mine->voxels,
-                     mine->volume_bytes};
-    uint64_t csum[5], cmax[5], cmin[5];
-    if (stats_mpi(MPI_Allreduce(c, csum, 5, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
-        stats_mpi(MPI_Allreduce(c, cmax, 5, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
-        stats_mpi(MPI_Allreduce(c, cmin, 5, MPI_UINT64_T, MPI_MIN, comm), "stats min", err))
+    uint64_t c[6] = {mine->samples, mine->bytes_composite, mine->bytes_gather, mine->voxels,
+                     mine->volume_bytes, mine->bytes_read};
+    uint64_t csum[6], cmax[6], cmin[6];
+    if (stats_mpi(MPI_Allreduce(c, csum, 6, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
+        stats_mpi(MPI_Allreduce(c, cmax, 6, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
+        stats_mpi(MPI_Allreduce(c, cmin, 6, MPI_UINT64_T, MPI_MIN, comm), "stats min", err))
         return -1;
     s->samples = csum[0];
     s->composite_total = csum[1], s->composite_max = cmax[1];
     s->gather_total = csum[2], s->gather_max = cmax[2];
     s->voxels_min = cmin[3], s->voxels_max = cmax[3];
     s->volume_bytes_min = cmin[4], s->volume_bytes_max = cmax[4];
+    s->bytes_read_min = cmin[5], s->bytes_read_max = cmax[5], s->bytes_read_total = csum[5];
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -117,6 +118,9 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddItemToObject(
         root, "volume_bytes_per_rank",
         stats_pair("min", (double)s->volume_bytes_min, "max", (double)s->volume_bytes_max));
+    cJSON *read = stats_pair("min", (double)s->bytes_read_min, "max", (double)s->bytes_read_max);
+    cJSON_AddNumberToObject(read, "total", (double)s->bytes_read_total);
+    cJSON_AddItemToObject(root, "bytes_read_per_rank", read);
     cJSON_AddNumberToObject(root, "samples", (double)s->samples);
     cJSON_AddNumberToObject(root, "load_imbalance", s->load_imbalance);
     double render = s->stage[STAGE_RENDER].max;
@@ -174,4 +178,7 @@ void stats_print_table(FILE *out, const stats_summary *s) {
             (unsigned long long)s->voxels_min, (unsigned long long)s->voxels_max,
             (unsigned long long)s->volume_bytes_min, (unsigned long long)s->volume_bytes_max,
             s->load_imbalance);
+    fprintf(out, "  volume bytes read per rank: %llu..%llu (total %llu)\n",
+            (unsigned long long)s->bytes_read_min, (unsigned long long)s->bytes_read_max,
+            (unsigned long long)s->bytes_read_total);
 }

@@ -30,6 +30,7 @@ typedef struct {
     uint64_t samples;
     uint64_t bytes_composite, bytes_gather;
     uint64_t voxels, volume_bytes; /* held by this rank */
+    uint64_t bytes_read;           /* read from the volume file by the load (load.h) */
 } stats_rank;
 
 typedef struct {
@@ -48,6 +49,7 @@ typedef struct {
     uint64_t samples;
     uint64_t composite_total, composite_max, gather_total, gather_max;
     uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
+    uint64_t bytes_read_min, bytes_read_max, bytes_read_total;
     double load_imbalance;   /* (max - mean) / max of render seconds */
     const char *layout_json; /* optional JSON text describing the layout, or NULL */
     /* The value range (range.h): what the presets stretched over, how it was
