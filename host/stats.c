@@ -44,8 +44,8 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     for (int i = 0; i < STAGE_COUNT; i++)
         s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
     s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
-    uint64_t c[6] = {mine->samples, mine->bytes_composite, mine->bytes_gather, mine->voxels,
-                     mine->volume_bytes, mine->bytes_read};
+    uint64_t c[6] = {mine->samples, mine->bytes_composite, mine->bytes_gather,
+                     mine->voxels,  mine->volume_bytes,    mine->bytes_read};
     uint64_t csum[6], cmax[6], cmin[6];
     if (stats_mpi(MPI_Allreduce(c, csum, 6, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
         stats_mpi(MPI_Allreduce(c, cmax, 6, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
