@@ -40,15 +40,19 @@
 #define LOAD_SLAB_BYTES ((size_t)16 << 20)
 
 typedef struct {
-    double read_seconds;   /* MPI_File_open, set_view, read_all, close */
-    double filter_seconds; /* conversion, filtering, subsampling */
-    size_t bytes_read;     /* bytes this rank read from the file */
-    size_t held_bytes;     /* the returned voxels */
-    size_t slab_bytes;     /* streaming buffers: raw slab and per-plane work space */
-    size_t peak_bytes;     /* held_bytes + slab_bytes: all the stage allocated at once */
-    size_t voxels_held;    /* = member->held_voxels on success */
-    int slabs;             /* collective reads that carried data for this rank */
-    int slab_planes;       /* source z-planes per slab */
+    double read_seconds;     /* MPI_File_open, set_view, read_all, close */
+    double filter_seconds;   /* conversion, filtering, subsampling */
+    size_t bytes_read;       /* bytes this rank read from the file */
+    size_t held_bytes;       /* the returned voxels */
+    size_t slab_bytes;       /* streaming buffers: raw slab and per-plane work space */
+    size_t peak_bytes;       /* held_bytes + slab_bytes: all the stage allocated at once */
+    size_t voxels_held;      /* = member->held_voxels on success */
+    int slabs;               /* collective reads that carried data for this rank */
+    int slab_planes;         /* source z-planes per slab (exchange: per member and round) */
+    int planes_read;         /* source z-planes this rank read */
+    int exchange;            /* 1: the group read its box once and exchanged (see above) */
+    double exchange_seconds; /* MPI_Alltoallv inside the group */
+    size_t bytes_sent;       /* exchange bytes this rank sent to the others */
 } load_stats;
 
 /* Call before MPI_Init (the driver and the tests do). Open MPI 4.1.0 to
@@ -76,6 +80,13 @@ int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *la
 int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
                      const ivr_member *member, int tent_filter, size_t slab_budget,
                      void **voxels_out, load_stats *stats, ivr_err *err);
+
+/* The same without the group exchange: every member reads and filters its
+ * own source box (the path for groups of one and --volume-interleave off).
+ * Tests and benchmarks compare the two; the results are bit-identical. */
+int load_member_own(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
+                    const ivr_member *member, int tent_filter, size_t slab_budget,
+                    void **voxels_out, load_stats *stats, ivr_err *err);
 
 /* Collective over comm: the value range of the whole file for req
  * (range.h). uint8 data and a FIXED request read nothing; otherwise every

@@ -1,22 +1,33 @@
 /* MPI check of the load stage (host/load.c). Run with mpirun -np 1, 2, 4 or
- * 8 and a scratch folder: load_check DIR. Rank 0 writes small volumes (an
- * attached uint8, a big-endian uint16, a little-endian int16, a detached
- * big-endian float with a byte skip); every rank reads the whole volume with
- * the serial reader and, for every interleaving factor, volume interleaving
- * on and off, tent filter on and off, and a default and a one-plane slab
- * bound, loads its member and checks:
- *   - the held points equal a serial reference computed here from the whole
- *     volume, per point, in the filter order load.h documents (exact; float
- *     within 1e-6 relative);
- *   - voxels held = member->held_voxels; bytes read = the source box once;
- *   - peak bytes <= held bytes + one slab bound, a filtering load never
- *     takes the whole source box as one slab, and a one-plane bound streams
- *     one plane per collective read;
+ * 8 and a scratch folder: load_check DIR [quick]. Rank 0 writes small
+ * volumes of odd sizes (an attached uint8, a big-endian uint16, a
+ * little-endian int16, a detached big-endian float with a byte skip, and an
+ * anisotropic uint8 whose bricks are long and thin); every rank reads the
+ * whole volume with the serial reader and, for every interleaving factor,
+ * volume interleaving on and off, tent filter on and off, and a default and
+ * a one-plane slab bound, loads its member and checks:
+ *   - the held bytes equal a serial reference computed here from the whole
+ *     volume, per point, in the filter order load.h documents, bit for bit
+ *     (memcmp, every type);
+ *   - with the group exchange (groups of more than one member, volume
+ *     interleaving on), the held bytes also equal those of the per-member
+ *     path (load_member_own) bit for bit;
+ *   - voxels held = member->held_voxels; bytes read: the own source box once
+ *     per member, or with the exchange the group's read box (the union of
+ *     its members' boxes) exactly once per group, each member its share;
+ *   - peak bytes <= held bytes + one slab bound (with the exchange: one
+ *     round's planes, sent and received), a filtering load never takes the
+ *     whole source box as one slab, and a one-plane bound streams one plane
+ *     per collective read;
  *   - with i = 0 or volume interleaving off the held voxels are the raw
  *     voxels of the brick plus its ghost layer, read by the serial reader;
  * then that a missing file fails on every rank naming the file, that a
- * truncated file fails exactly the ranks that read past its end, and that
- * an impossible allocation fails every rank, all without hanging. Calls
+ * truncated file fails exactly the ranks that read past its end (with the
+ * exchange: every rank of a group one of whose members does, those naming
+ * the truncation), and that an impossible allocation fails every rank, all
+ * without hanging. "quick" (the AddressSanitizer run) checks the uint8 and
+ * float volumes at every i with both filters but only the one-plane slab
+ * bound and volume interleaving on, then the failures. Calls
  * load_before_mpi_init() as the driver does (Open MPI 4.1.4's OMPIO loses
  * bytes otherwise, see load.h).
  * Prints one line per check; exits non-zero if any failed. */
@@ -30,13 +41,14 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define NX 37
-#define NY 29
-#define NZ 23
 #define BYTE_SKIP 123
+
+static const int SIZES[3] = {37, 29, 23};      /* the four typed volumes */
+static const int ANISO_SIZES[3] = {71, 7, 11}; /* long thin bricks */
 
 static int rank_world, size_world;
 static int checks, failures;
+static int quick;
 static const char *dir;
 
 /* Collective: passes if ok on every rank; rank 0 prints the verdict. */
@@ -68,6 +80,10 @@ static uint64_t rng_next(uint64_t *s) {
     return z ^ (z >> 31);
 }
 
+static size_t voxel_count(const int dims[3]) {
+    return (size_t)dims[0] * (size_t)dims[1] * (size_t)dims[2];
+}
+
 /* ---- the files (rank 0) ---- */
 
 static void put_bytes(unsigned char *p, uint32_t v, int size, int big) {
@@ -77,8 +93,9 @@ static void put_bytes(unsigned char *p, uint32_t v, int size, int big) {
 }
 
 /* Random raw voxels of type `type` in the given byte order. */
-static unsigned char *make_raw(ivr_voxel_type type, int big, uint64_t seed, size_t *bytes) {
-    size_t n = (size_t)NX * NY * NZ, size = voxel_type_size(type);
+static unsigned char *make_raw(ivr_voxel_type type, int big, uint64_t seed, const int dims[3],
+                               size_t *bytes) {
+    size_t n = voxel_count(dims), size = voxel_type_size(type);
     unsigned char *raw = malloc(n * size);
     if (!raw) {
         die("out of memory");
@@ -112,31 +129,36 @@ static void write_file(const char *name, const void *a, size_t na, const void *b
 }
 
 static void write_volumes(void) {
-    static const char *common = "dimension: 3\nsizes: 37 29 23\nencoding: raw\n";
     static const struct {
         const char *name, *fields;
         ivr_voxel_type type;
         int big;
-    } att[] = {{"u8.nrrd", "type: uint8\n", IVR_U8, 0},
-               {"be16.nrrd", "type: uint16\nendian: big\n", IVR_U16, 1},
-               {"i16.nrrd", "type: int16\nendian: little\n", IVR_I16, 0}};
+        const int *dims;
+    } att[] = {{"u8.nrrd", "type: uint8\n", IVR_U8, 0, SIZES},
+               {"be16.nrrd", "type: uint16\nendian: big\n", IVR_U16, 1, SIZES},
+               {"i16.nrrd", "type: int16\nendian: little\n", IVR_I16, 0, SIZES},
+               {"aniso.nrrd", "type: uint8\n", IVR_U8, 0, ANISO_SIZES}};
     char head[512];
     size_t bytes;
-    for (int v = 0; v < 3; v++) {
-        unsigned char *raw = make_raw(att[v].type, att[v].big, 100 + (uint64_t)v, &bytes);
-        int n = snprintf(head, sizeof head, "NRRD0004\n%s%s\n", att[v].fields, common);
+    for (int v = 0; v < 4; v++) {
+        const int *d = att[v].dims;
+        unsigned char *raw = make_raw(att[v].type, att[v].big, 100 + (uint64_t)v, d, &bytes);
+        int n = snprintf(head, sizeof head,
+                         "NRRD0004\n%sdimension: 3\nsizes: %d %d %d\nencoding: raw\n\n",
+                         att[v].fields, d[0], d[1], d[2]);
         write_file(att[v].name, head, (size_t)n, raw, bytes);
         if (v == 0) { /* a truncated copy of the uint8 data, headerless */
             write_file("trunc.raw", raw, bytes / 2, NULL, 0);
         }
         free(raw);
     }
-    unsigned char *raw = make_raw(IVR_F32, 1, 200, &bytes);
+    unsigned char *raw = make_raw(IVR_F32, 1, 200, SIZES, &bytes);
     unsigned char skip[BYTE_SKIP];
     memset(skip, 0xA5, sizeof skip);
     int n = snprintf(head, sizeof head,
-                     "NRRD0004\ntype: float\nendian: big\n%sbyte skip: %d\ndata file: f32.raw\n",
-                     common, BYTE_SKIP);
+                     "NRRD0004\ntype: float\nendian: big\ndimension: 3\nsizes: %d %d %d\n"
+                     "encoding: raw\nbyte skip: %d\ndata file: f32.raw\n",
+                     SIZES[0], SIZES[1], SIZES[2], BYTE_SKIP);
     write_file("f32.nhdr", head, (size_t)n, NULL, 0);
     write_file("f32.raw", skip, sizeof skip, raw, bytes);
     free(raw);
@@ -173,7 +195,8 @@ static void open_volume(test_volume *vol, const char *name) {
     if (volume_read_header(path, &vol->info, &err) != 0) {
         die(err.msg);
     }
-    ivr_box3i all = {{0, 0, 0}, {NX, NY, NZ}};
+    const int *d = vol->info.dims;
+    ivr_box3i all = {{0, 0, 0}, {d[0], d[1], d[2]}};
     size_t n = box_voxels(&all);
     ivr_voxel_type mtype = voxel_memory_type(vol->info.type);
     void *mem = malloc(n * voxel_type_size(mtype));
@@ -188,7 +211,8 @@ static void open_volume(test_volume *vol, const char *name) {
 }
 
 static float whole_at(const test_volume *vol, int x, int y, int z) {
-    return vol->whole[((size_t)z * NY + y) * NX + x];
+    const int *d = vol->info.dims;
+    return vol->whole[((size_t)z * d[1] + y) * d[0] + x];
 }
 
 /* The taps of lattice position p along an axis of n voxels with stride s. */
@@ -227,41 +251,48 @@ static float tent_point(const test_volume *vol, const int p[3], const int s[3]) 
     return zacc / ws[2];
 }
 
-/* The reference, stored as the memory type stores it, back as float. */
-static float reference_point(const test_volume *vol, const ivr_member *m, const int j[3],
-                             int tent) {
-    int p[3];
-    for (int a = 0; a < 3; a++) {
-        p[a] = m->first_voxel[a] + m->stride[a] * j[a];
-    }
-    float v = tent ? tent_point(vol, p, m->stride) : whole_at(vol, p[0], p[1], p[2]);
-    ivr_voxel_type mtype = voxel_memory_type(vol->info.type);
+/* The reference value stored in the memory type at dst. */
+static void store_reference(ivr_voxel_type mtype, float v, unsigned char *dst) {
     if (mtype == IVR_U8) {
-        return fminf(fmaxf(roundf(v), 0.0f), 255.0f);
+        *dst = (uint8_t)fminf(fmaxf(roundf(v), 0.0f), 255.0f);
+    } else if (mtype == IVR_U16) {
+        uint16_t u = (uint16_t)fminf(fmaxf(roundf(v), 0.0f), 65535.0f);
+        memcpy(dst, &u, sizeof u);
+    } else {
+        memcpy(dst, &v, sizeof v);
     }
-    if (mtype == IVR_U16) {
-        return fminf(fmaxf(roundf(v), 0.0f), 65535.0f);
-    }
-    return v;
 }
 
-/* Mismatching held points (float: beyond 1e-6 relative). */
-static size_t count_mismatches(const test_volume *vol, const ivr_member *m, const void *got,
-                               int tent, double *worst) {
+/* The member's held points, computed serially, as the loader stores them. */
+static unsigned char *make_reference(const test_volume *vol, const ivr_member *m, int tent) {
     ivr_voxel_type mtype = voxel_memory_type(vol->info.type);
-    size_t bad = 0, i = 0;
-    int j[3];
-    *worst = 0;
+    size_t size = voxel_type_size(mtype);
+    unsigned char *ref = malloc(m->held_voxels * size), *dst = ref;
+    if (!ref) {
+        die("out of memory");
+    }
+    int j[3], p[3];
     for (j[2] = 0; j[2] < m->held_dims[2]; j[2]++)
         for (j[1] = 0; j[1] < m->held_dims[1]; j[1]++)
-            for (j[0] = 0; j[0] < m->held_dims[0]; j[0]++, i++) {
-                float want = reference_point(vol, m, j, tent);
-                float have = voxel_as_float(mtype, got, i);
-                double diff = fabs((double)have - want);
-                double tol = mtype == IVR_F32 ? 1e-6 * fmax(1.0, fabs(want)) : 0.0;
-                *worst = fmax(*worst, diff);
-                bad += !(diff <= tol);
+            for (j[0] = 0; j[0] < m->held_dims[0]; j[0]++, dst += size) {
+                for (int a = 0; a < 3; a++) {
+                    p[a] = m->first_voxel[a] + m->stride[a] * j[a];
+                }
+                float v = tent ? tent_point(vol, p, m->stride) : whole_at(vol, p[0], p[1], p[2]);
+                store_reference(mtype, v, dst);
             }
+    return ref;
+}
+
+/* Held points whose bytes differ from the reference (bit for bit). */
+static size_t count_mismatches(const test_volume *vol, const ivr_member *m, const void *got,
+                               int tent) {
+    size_t size = voxel_type_size(voxel_memory_type(vol->info.type)), bad = 0;
+    unsigned char *ref = make_reference(vol, m, tent);
+    for (size_t i = 0; i < m->held_voxels; i++) {
+        bad += memcmp(ref + i * size, (const unsigned char *)got + i * size, size) != 0;
+    }
+    free(ref);
     return bad;
 }
 
@@ -271,7 +302,7 @@ static int some_stride(const ivr_member *m) {
     return m->stride[0] > 1 || m->stride[1] > 1 || m->stride[2] > 1;
 }
 
-/* What the loader must read: the tent footprints, or the lattice span. */
+/* What a member needs: the tent footprints, or the lattice span. */
 static ivr_box3i expected_source(const ivr_member *m, int tent) {
     ivr_box3i b = m->source;
     if (!(tent && some_stride(m))) {
@@ -283,15 +314,60 @@ static ivr_box3i expected_source(const ivr_member *m, int tent) {
     return b;
 }
 
+/* What a group's exchange reads: the union of its members' boxes. */
+static ivr_box3i group_box(const ivr_layout *lay, int group, int tent) {
+    ivr_box3i u = {{0, 0, 0}, {0, 0, 0}};
+    for (int l = 0; l < lay->members; l++) {
+        ivr_member m;
+        layout_member(lay, group, l, &m);
+        ivr_box3i b = expected_source(&m, tent);
+        for (int a = 0; a < 3; a++) {
+            u.lo[a] = l == 0 || b.lo[a] < u.lo[a] ? b.lo[a] : u.lo[a];
+            u.hi[a] = l == 0 || b.hi[a] > u.hi[a] ? b.hi[a] : u.hi[a];
+        }
+    }
+    return u;
+}
+
+static size_t plane_bytes(const test_volume *vol, const ivr_box3i *b) {
+    return (size_t)(b->hi[0] - b->lo[0]) * (size_t)(b->hi[1] - b->lo[1]) *
+           voxel_type_size(vol->info.type);
+}
+
 /* Held bytes plus the raw slab (at least one plane) plus four float planes of
  * the source box and the per-point tap tables. */
 static size_t peak_bound(const test_volume *vol, const ivr_member *m, int tent, size_t budget) {
     ivr_box3i src = expected_source(m, tent);
     size_t sx = (size_t)(src.hi[0] - src.lo[0]), sy = (size_t)(src.hi[1] - src.lo[1]);
-    size_t plane = sx * sy * voxel_type_size(vol->info.type);
+    size_t plane = plane_bytes(vol, &src);
     size_t held = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
     size_t taps = 64 * (size_t)(m->held_dims[0] + m->held_dims[1] + m->held_dims[2]);
     return held + (budget > plane ? budget : plane) + 4 * sizeof(float) * sx * sy + taps;
+}
+
+/* With the exchange: held bytes plus one round at P = 1 (a raw plane of
+ * the group's box, one float plane of every member's lattice sent and M of
+ * the own received) or the budget, plus the X pass of a plane on every x
+ * lattice, two accumulator planes, the tap tables and the group's plan. */
+static size_t exchange_peak_bound(const test_volume *vol, const ivr_layout *lay, int group,
+                                  const ivr_member *m, size_t budget) {
+    ivr_box3i u = group_box(lay, group, 1);
+    size_t sx = (size_t)(u.hi[0] - u.lo[0]), sy = (size_t)(u.hi[1] - u.lo[1]);
+    size_t held = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
+    size_t lattice = 0, members = (size_t)lay->members;
+    for (int l = 0; l < lay->members; l++) {
+        ivr_member o;
+        layout_member(lay, group, l, &o);
+        size_t n = (size_t)o.held_dims[0] * (size_t)o.held_dims[1] * sizeof(float);
+        lattice = n > lattice ? n : lattice;
+    }
+    size_t round = plane_bytes(vol, &u) + 2 * members * lattice;
+    size_t xpass = sizeof(float) * sy * (sx + (size_t)m->stride[0]) + 8 * sx;
+    size_t acc = 2 * sizeof(float) * (size_t)m->held_dims[0] * (size_t)m->held_dims[1];
+    size_t taps = 64 * (size_t)(m->held_dims[0] + m->held_dims[1] + m->held_dims[2]) *
+                  (size_t)(1 + m->stride[0] + m->stride[1]);
+    size_t plan = members * (sizeof(ivr_member) + 64);
+    return held + (budget > round ? budget : round) + xpass + acc + taps + plan;
 }
 
 /* With stride 1 the member is its brick and one ghost layer, clamped. */
@@ -323,6 +399,52 @@ typedef struct {
     size_t budget;
 } test_config;
 
+/* The planes member `local` reads of a group box nz planes deep, P a round:
+ * round r gives member p the planes (r M + p) P .. + P - 1. */
+static int share_planes(int nz, int members, int local, int per_round) {
+    int n = 0;
+    for (int z = 0; z < nz; z++) {
+        n += (z / per_round) % members == local;
+    }
+    return n;
+}
+
+/* The exchange's reads: each member its share of the group's box, the
+ * group together the box exactly once; and the held bytes equal the
+ * per-member path's. */
+static int check_exchange(const test_volume *vol, const ivr_layout *lay, int group,
+                          const ivr_member *m, const test_config *cfg, const load_stats *st,
+                          const void *got, size_t *group_read) {
+    ivr_box3i u = group_box(lay, group, cfg->tent);
+    size_t plane = plane_bytes(vol, &u), total = 0, mine = st->bytes_read;
+    MPI_Comm gcomm;
+    MPI_Comm_split(MPI_COMM_WORLD, group, m->local, &gcomm);
+    MPI_Allreduce(&mine, &total, 1, MPI_UNSIGNED_LONG, MPI_SUM, gcomm);
+    MPI_Comm_free(&gcomm);
+    *group_read = total;
+    int nz = u.hi[2] - u.lo[2];
+    int share = share_planes(nz, lay->members, m->local, st->slab_planes);
+    int reads_ok = st->exchange && total == box_voxels(&u) * voxel_type_size(vol->info.type) &&
+                   st->planes_read == share && mine == (size_t)share * plane &&
+                   (cfg->budget != 1 || (st->slab_planes == 1 && st->slabs == share));
+    void *own = NULL;
+    load_stats ost;
+    ivr_err err;
+    int rc = load_member_own(MPI_COMM_WORLD, &vol->info, lay, m, cfg->tent, cfg->budget, &own, &ost,
+                             &err);
+    size_t bytes = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
+    int same = rc == 0 && got && !ost.exchange && memcmp(own, got, bytes) == 0;
+    if (!reads_ok || !same) {
+        fprintf(stderr,
+                "rank %d: exchange %d, group read %zu of box %zu, own %zu, planes %d (share %d), "
+                "slabs %d x %d planes, same as per-member path %d\n",
+                rank_world, st->exchange, total, box_voxels(&u) * voxel_type_size(vol->info.type),
+                mine, st->planes_read, share, st->slabs, st->slab_planes, same);
+    }
+    free(own);
+    return reads_ok && same;
+}
+
 static void check_config(const test_volume *vol, const test_config *cfg) {
     layout_request req = {size_world, cfg->interleave, cfg->vi, 64, 64};
     ivr_layout lay;
@@ -340,8 +462,8 @@ static void check_config(const test_volume *vol, const test_config *cfg) {
     if (rc != 0) {
         fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
     }
-    double worst = 0;
-    size_t bad = rc == 0 ? count_mismatches(vol, &m, got, cfg->tent, &worst) : 1;
+    int exchange = cfg->vi && lay.members > 1;
+    size_t bad = rc == 0 ? count_mismatches(vol, &m, got, cfg->tent) : 1;
     ivr_box3i src = expected_source(&m, cfg->tent);
     int one_plane = cfg->budget == 1;
     int streamed = !one_plane || (st.slab_planes == 1 && st.slabs == src.hi[2] - src.lo[2]);
@@ -349,36 +471,45 @@ static void check_config(const test_volume *vol, const test_config *cfg) {
     int partial = !(cfg->tent && some_stride(&m)) || st.slab_planes < src.hi[2] - src.lo[2];
     int brick_ok = (cfg->interleave > 0 && cfg->vi) ||
                    (rc == 0 && matches_raw_brick(vol, &lay, group, &m, got));
-    int ok = rc == 0 && bad == 0 && st.voxels_held == m.held_voxels &&
-             st.bytes_read == box_voxels(&src) * voxel_type_size(vol->info.type) &&
-             st.peak_bytes <= peak_bound(vol, &m, cfg->tent, cfg->budget) && streamed && partial &&
-             brick_ok;
+    size_t bound = exchange ? exchange_peak_bound(vol, &lay, group, &m, cfg->budget)
+                            : peak_bound(vol, &m, cfg->tent, cfg->budget);
+    size_t group_read = 0;
+    int reads_ok =
+        exchange ? check_exchange(vol, &lay, group, &m, cfg, &st, got, &group_read)
+                 : st.bytes_read == box_voxels(&src) * voxel_type_size(vol->info.type) && streamed;
+    int ok = rc == 0 && bad == 0 && st.voxels_held == m.held_voxels && reads_ok &&
+             st.peak_bytes <= bound && partial && brick_ok;
     if (!ok && rc == 0) {
         fprintf(stderr,
-                "rank %d: %zu mismatches (worst %g), held %zu/%zu, read %zu, peak %zu "
-                "(bound %zu), slabs %d x %d planes, partial %d, brick %d\n",
-                rank_world, bad, worst, st.voxels_held, m.held_voxels, st.bytes_read, st.peak_bytes,
-                peak_bound(vol, &m, cfg->tent, cfg->budget), st.slabs, st.slab_planes, partial,
-                brick_ok);
+                "rank %d: %zu mismatches, held %zu/%zu, read %zu, peak %zu (bound %zu), "
+                "slabs %d x %d planes, partial %d, brick %d\n",
+                rank_world, bad, st.voxels_held, m.held_voxels, st.bytes_read, st.peak_bytes, bound,
+                st.slabs, st.slab_planes, partial, brick_ok);
     }
     check(ok,
-          "%-9s N=%d i=%d volume-interleave %-3s filter %-4s slab %-7s: reference, held, "
+          "%-10s N=%d i=%d volume-interleave %-3s filter %-4s slab %-7s: reference, held, "
           "read, peak%s",
           vol->name, size_world, cfg->interleave, cfg->vi ? "on" : "off",
           cfg->tent ? "tent" : "none", one_plane ? "1 plane" : "16 MiB",
-          cfg->interleave == 0 || !cfg->vi ? ", raw brick+ghost" : "");
+          exchange                           ? ", exchange = per-member, group box read once"
+          : cfg->interleave == 0 || !cfg->vi ? ", raw brick+ghost"
+                                             : "");
     free(got);
 }
 
-static void check_volume(const test_volume *vol) {
+static int log2_ranks(void) {
     int k = 0;
     while ((1 << k) < size_world) {
         k++;
     }
-    for (int i = 0; i <= k; i++)
-        for (int vi = 1; vi >= 0; vi--)
+    return k;
+}
+
+static void check_volume(const test_volume *vol) {
+    for (int i = 0; i <= log2_ranks(); i++)
+        for (int vi = 1; vi >= (quick ? 1 : 0); vi--)
             for (int tent = 1; tent >= 0; tent--)
-                for (int b = 0; b < 2; b++) {
+                for (int b = quick ? 1 : 0; b < 2; b++) {
                     test_config cfg = {i, vi, tent, b ? 1 : LOAD_SLAB_BYTES};
                     check_config(vol, &cfg);
                 }
@@ -386,25 +517,25 @@ static void check_volume(const test_volume *vol) {
 
 /* ---- failures ---- */
 
-static int load_i0(const ivr_volume_info *info, size_t budget, ivr_member *m, void **got,
-                   ivr_err *err) {
-    layout_request req = {size_world, 0, 1, 64, 64};
-    ivr_layout lay;
-    if (layout_init(&req, info, &lay, err) != 0) {
+static int load_at(const ivr_volume_info *info, int interleave, size_t budget, ivr_layout *lay,
+                   ivr_member *m, void **got, ivr_err *err) {
+    layout_request req = {size_world, interleave, 1, 64, 64};
+    if (layout_init(&req, info, lay, err) != 0) {
         die(err->msg);
     }
-    layout_member(&lay, layout_group_of(&lay, rank_world), 0, m);
+    layout_member(lay, layout_group_of(lay, rank_world), layout_local_of(lay, rank_world), m);
     load_stats st;
-    return load_member_slab(MPI_COMM_WORLD, info, &lay, m, 1, budget, got, &st, err);
+    return load_member_slab(MPI_COMM_WORLD, info, lay, m, 1, budget, got, &st, err);
 }
 
 static void check_missing(const test_volume *vol) {
     ivr_volume_info info = vol->info;
+    ivr_layout lay;
     ivr_member m;
     ivr_err err = {0};
     void *got = (void *)&info;
     join(info.data_path, "missing.raw");
-    int rc = load_i0(&info, LOAD_SLAB_BYTES, &m, &got, &err);
+    int rc = load_at(&info, 0, LOAD_SLAB_BYTES, &lay, &m, &got, &err);
     if (rank_world == 0) {
         printf("     missing file says: %s\n", err.msg);
     }
@@ -412,39 +543,52 @@ static void check_missing(const test_volume *vol) {
           "missing data file fails on every rank, naming the file");
 }
 
-/* Half of the uint8 data, no header: a rank fails iff it reads past the end. */
-static void check_truncated(const test_volume *vol, size_t budget) {
+/* Half of the uint8 data, no header: at i = 0 a rank fails iff it reads
+ * past the end; with the exchange (i > 0) every rank of a group whose box
+ * reaches past the end fails, naming the file, and at least one of them
+ * says the file is truncated. */
+static void check_truncated(const test_volume *vol, int interleave, size_t budget) {
     ivr_volume_info info = vol->info;
+    ivr_layout lay;
     ivr_member m;
     ivr_err err = {0};
     void *got = NULL;
     join(info.data_path, "trunc.raw");
     info.data_offset = 0;
-    int rc = load_i0(&info, budget, &m, &got, &err);
-    size_t size = (size_t)NX * NY * NZ / 2;
-    const int *hi = m.source.hi;
-    size_t last = ((size_t)(hi[2] - 1) * NY + (size_t)(hi[1] - 1)) * NX + (size_t)(hi[0] - 1);
+    int rc = load_at(&info, interleave, budget, &lay, &m, &got, &err);
+    const int *d = info.dims;
+    size_t size = voxel_count(d) / 2;
+    int group = layout_group_of(&lay, rank_world);
+    ivr_box3i box = interleave > 0 ? group_box(&lay, group, 1) : m.source;
+    const int *hi = box.hi;
+    size_t last = ((size_t)(hi[2] - 1) * d[1] + (size_t)(hi[1] - 1)) * d[0] + (size_t)(hi[0] - 1);
     int should_fail = last >= size;
-    int ok = should_fail ? rc == -1 && got == NULL && strstr(err.msg, "truncated") &&
-                               strstr(err.msg, "trunc.raw")
-                         : rc == 0 && count_mismatches(vol, &m, got, 1, &(double){0}) == 0;
-    if (should_fail && rank_world == size_world - 1) {
+    int says = rc == -1 && strstr(err.msg, "truncated") != NULL, group_says = says;
+    MPI_Comm gcomm;
+    MPI_Comm_split(MPI_COMM_WORLD, group, m.local, &gcomm);
+    MPI_Allreduce(&says, &group_says, 1, MPI_INT, MPI_LOR, gcomm);
+    MPI_Comm_free(&gcomm);
+    int ok = should_fail ? rc == -1 && got == NULL && strstr(err.msg, "trunc.raw") &&
+                               (interleave > 0 ? group_says : says)
+                         : rc == 0 && count_mismatches(vol, &m, got, 1) == 0;
+    if (should_fail && says && rank_world == size_world - 1) {
         printf("     truncated file says: %s\n", err.msg);
     }
-    check(ok, "truncated data file fails exactly the ranks reading past its end (slab %s)",
-          budget == 1 ? "1 plane" : "16 MiB");
+    check(ok, "truncated data file at i=%d fails exactly the %s reading past its end (slab %s)",
+          interleave, interleave > 0 ? "groups" : "ranks", budget == 1 ? "1 plane" : "16 MiB");
     free(got);
 }
 
 /* A header that promises 2^52 voxels: every rank runs out of memory. */
 static void check_out_of_memory(const test_volume *vol) {
     ivr_volume_info info = vol->info;
+    ivr_layout lay;
     ivr_member m;
     ivr_err err = {0};
     void *got = NULL;
     info.dims[0] = info.dims[1] = 1 << 20;
     info.dims[2] = 1 << 12;
-    int rc = load_i0(&info, LOAD_SLAB_BYTES, &m, &got, &err);
+    int rc = load_at(&info, 0, LOAD_SLAB_BYTES, &lay, &m, &got, &err);
     if (rank_world == 0) {
         printf("     huge volume says: %s\n", err.msg);
     }
@@ -457,29 +601,36 @@ int main(int argc, char **argv) {
     MPI_Init(&argc, &argv);
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_world);
     MPI_Comm_size(MPI_COMM_WORLD, &size_world);
-    if (argc != 2) {
-        die("usage: load_check SCRATCH_DIR");
+    if (argc < 2 || argc > 3 || (argc == 3 && strcmp(argv[2], "quick") != 0)) {
+        die("usage: load_check SCRATCH_DIR [quick]");
     }
     dir = argv[1];
+    quick = argc == 3;
     if (rank_world == 0) {
         write_volumes();
     }
     MPI_Barrier(MPI_COMM_WORLD);
-    static const char *names[] = {"u8.nrrd", "be16.nrrd", "i16.nrrd", "f32.nhdr"};
-    test_volume vols[4];
-    for (int v = 0; v < 4; v++) {
+    static const char *names[] = {"u8.nrrd", "be16.nrrd", "i16.nrrd", "f32.nhdr", "aniso.nrrd"};
+    enum { VOLUMES = 5 };
+    test_volume vols[VOLUMES];
+    for (int v = 0; v < VOLUMES; v++) {
         open_volume(&vols[v], names[v]);
     }
     check(vols[3].info.data_offset == BYTE_SKIP, "detached float data starts at byte %d",
           BYTE_SKIP);
-    for (int v = 0; v < 4; v++) {
-        check_volume(&vols[v]);
+    for (int v = 0; v < VOLUMES; v++) {
+        if (!quick || v == 0 || v == 3) {
+            check_volume(&vols[v]);
+        }
     }
     check_missing(&vols[0]);
-    check_truncated(&vols[0], LOAD_SLAB_BYTES);
-    check_truncated(&vols[0], 1);
+    check_truncated(&vols[0], 0, LOAD_SLAB_BYTES);
+    check_truncated(&vols[0], 0, 1);
+    for (int i = 1; i <= log2_ranks(); i++) {
+        check_truncated(&vols[0], i, 1);
+    }
     check_out_of_memory(&vols[0]);
-    for (int v = 0; v < 4; v++) {
+    for (int v = 0; v < VOLUMES; v++) {
         free(vols[v].whole);
     }
     if (rank_world == 0) {
