@@ -1,6 +1,7 @@
 /* The load stage: MPI-IO reads in z-slabs, tent filter and subsampling plane
- * by plane; with member lattices, one read of the group's box shared through
- * an exchange inside the group (see load.h for the contract and the design). */
+ * by plane; with member lattices, the group reads its box once, each member
+ * filters a z-range for every member and sends the held planes (see load.h
+ * for the contract and the design). */
 #include "load.h"
 
 #include <limits.h>
@@ -31,23 +32,41 @@ typedef struct {
     load_taps *taps; /* LOAD_TENT only */
 } load_line;
 
-/* The group exchange (load.h): this rank's group, what the group reads, the
- * distinct x and y lattices of its members and the per-round buffers. */
+/* The z pass of one member lattice: its held planes' z taps (relative to the
+ * read box) and accumulators for two held planes. */
+typedef struct {
+    load_taps *taps;
+    int held, stride, hx;
+    size_t plane; /* held points per held plane */
+    float *acc;
+} load_zpass;
+
+/* The group exchange (load.h): this rank's group, what each member reads
+ * and finishes, the distinct x and y lattices and the per-round buffers. */
 typedef struct {
     MPI_Comm comm; /* the group, ranked by local ID; MPI_COMM_NULL until split */
     int group, members, me;
-    ivr_member *mem;     /* every member of the group, from the layout */
-    int lattices[2];     /* distinct lattices along x, y: the strides */
-    load_line *line[2];  /* per axis, per offset */
+    ivr_member *mem;    /* every member of the group, from the layout */
+    int lattices[2];    /* distinct lattices along x, y: the strides */
+    load_line *line[2]; /* per axis, per offset */
+    int *by_xy;         /* members ordered by (x, y) lattice: by_xy_at[xy] .. [xy + 1] - 1 */
+    int *by_xy_at;
+    load_zpass *zp;      /* per member: the z pass of its lattice (tent) */
+    int *bound;          /* M + 1: member p finishes the held planes centred in read planes */
+                         /* bound[p] .. bound[p + 1] - 1 */
+    int *range;          /* 2 M: member p reads the read planes range[2p] .. range[2p + 1] - 1 */
+    int longest;         /* the most read planes of a member of the group */
     size_t *xplane_at;   /* per x offset: its floats' start in xplanes */
-    float *xplanes;      /* LOAD_TENT: the X pass of one plane on every x lattice */
-    size_t *plane_bytes; /* per member: one plane of its (x, y) lattice as sent */
-    size_t send_cap, recv_cap;
-    int per_round; /* P: source planes each member reads a round */
-    int rounds;    /* the group's rounds: ceil(planes / (M P)) */
-    int *counts;   /* 5 M ints: send counts, displacements, receive ones, pack cursors */
-    unsigned char *send, *recv;
-    const unsigned char **made; /* per (x, y) lattice: this plane's values, once made */
+    float *xplanes;      /* tent: the X pass of one plane on every x lattice */
+    float *yplane;       /* tent: the Y pass of one plane on one (x, y) lattice */
+    size_t *plane_bytes; /* per member: one held plane in the memory type */
+    size_t send_cap;
+    int per_round; /* P: planes a member reads per round */
+    int rounds;    /* the group's rounds: ceil(longest / P) */
+    int *counts;   /* 5 M ints: send counts and displacements (bytes), receive counts */
+                   /* and displacements (held planes), pack cursors */
+    unsigned char *send;
+    MPI_Datatype plane_type; /* one held plane of this rank: the unit received */
 } load_group;
 
 /* One rank's load: what it reads, what it keeps, its buffers and handles. */
@@ -60,13 +79,14 @@ typedef struct {
     size_t fsize, msize; /* bytes per voxel in the file, in memory */
     int swap;
     int stride[3];
-    ivr_box3i rbox;            /* voxels read: the member's source box, or its group's (exchange) */
-    int rdims[3], hdims[3];    /* read box and held lattice sizes */
-    size_t row_raw, plane_raw; /* raw bytes of one read row, one read plane */
-    size_t held_plane;         /* held voxels per held z-plane */
-    int slab_planes, rounds;   /* source planes per slab, slabs of this rank */
-    int planes_done;           /* held planes finished */
-    load_taps *taps[3];        /* LOAD_TENT: per held point per axis */
+    ivr_box3i rbox;                 /* voxels read: the member's source box, or its group's */
+    int rdims[3], hdims[3];         /* read box and held lattice sizes */
+    size_t row_raw, plane_raw;      /* raw bytes of one read row, one read plane */
+    size_t held_plane;              /* held voxels per held z-plane */
+    int slab_planes, rounds;        /* source planes per slab, slabs of this rank */
+    int planes_done;                /* held planes finished */
+    load_taps *taps[3];             /* LOAD_TENT: per held point per axis */
+    load_zpass zp;                  /* LOAD_TENT without the exchange: the own z pass */
     unsigned char *out, *raw, *row; /* result, raw slab, one read row in memory type */
     float *frow, *xplane, *yrow, *acc;
     size_t held_bytes, slab_bytes;
@@ -223,6 +243,15 @@ static void *load_alloc_slab(load_ctx *c, size_t bytes, int *ovf) {
     return malloc(bytes ? bytes : 1);
 }
 
+/* The same, zeroed. */
+static void *load_alloc_zero(load_ctx *c, size_t count, size_t size, int *ovf) {
+    void *p = load_alloc_slab(c, load_mul(count, size, ovf), ovf);
+    if (p) {
+        memset(p, 0, count * size);
+    }
+    return p;
+}
+
 static int load_fail_slab_memory(load_ctx *c, ivr_err *err) {
     c->failed = 1;
     return ivr_fail(err, "%s: out of memory for %zu bytes of slab buffers (%d planes of %zu bytes)",
@@ -242,21 +271,16 @@ static int load_alloc_out(load_ctx *c, ivr_err *err) {
     return 0;
 }
 
-/* The z pass's accumulators (two held planes) and the own taps; the x and y
- * taps only where this rank filters its own planes. */
+/* The per-plane work space, the taps and the z pass of a member filtering
+ * its own source box. */
 static int load_alloc_tent(load_ctx *c, int *ovf) {
     size_t fl = sizeof(float), hx = (size_t)c->hdims[0];
     size_t acc_planes = c->stride[2] > 1 ? 2 : 1;
-    int bad = 0;
-    if (!c->exchange) {
-        c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], fl, ovf), ovf);
-        c->xplane =
-            load_alloc_slab(c, load_mul(load_mul((size_t)c->rdims[1], hx, ovf), fl, ovf), ovf);
-        c->yrow = load_alloc_slab(c, hx * fl, ovf);
-        bad |= !c->frow || !c->xplane || !c->yrow;
-    }
-    c->acc = load_alloc_slab(c, load_mul(load_mul(c->held_plane, acc_planes, ovf), fl, ovf), ovf);
-    bad |= !c->acc || *ovf;
+    c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], fl, ovf), ovf);
+    c->xplane = load_alloc_slab(c, load_mul(load_mul((size_t)c->rdims[1], hx, ovf), fl, ovf), ovf);
+    c->yrow = load_alloc_slab(c, hx * fl, ovf);
+    c->acc = load_alloc_zero(c, load_mul(c->held_plane, acc_planes, ovf), fl, ovf);
+    int bad = !c->frow || !c->xplane || !c->yrow || !c->acc || *ovf;
     for (int a = 0; a < 3 && !bad; a++) {
         c->taps[a] = load_alloc_slab(c, (size_t)c->hdims[a] * sizeof(load_taps), ovf);
         bad |= !c->taps[a];
@@ -264,9 +288,7 @@ static int load_alloc_tent(load_ctx *c, int *ovf) {
             load_axis_taps(c->member, a, c->info->dims[a], c->rbox.lo[a], c->taps[a]);
         }
     }
-    if (!bad) {
-        memset(c->acc, 0, c->held_plane * acc_planes * fl);
-    }
+    c->zp = (load_zpass){c->taps[2], c->hdims[2], c->stride[2], c->hdims[0], c->held_plane, c->acc};
     return bad;
 }
 
@@ -275,7 +297,7 @@ static int load_alloc(load_ctx *c, ivr_err *err) {
     if (load_alloc_out(c, err) != 0) {
         return -1;
     }
-    int need_raw = c->mode != LOAD_DIRECT && !c->exchange;
+    int need_raw = c->mode != LOAD_DIRECT;
     size_t raw = need_raw ? load_mul((size_t)c->slab_planes, c->plane_raw, &ovf) : 0;
     c->raw = need_raw ? load_alloc_slab(c, raw, &ovf) : NULL;
     c->row =
@@ -287,38 +309,65 @@ static int load_alloc(load_ctx *c, ivr_err *err) {
     return bad ? load_fail_slab_memory(c, err) : 0;
 }
 
-/* ---- preparation of the group exchange (load.h): every member derives the
- * same plan from the layout alone ---- */
+/* ---- the group exchange's plan (load.h): every member derives the same
+ * plan from the layout alone ---- */
 
-static int load_group_needs(const load_ctx *c, const ivr_member *m, int z);
-
-/* Source plane z (absolute) is read by the member whose share holds it:
- * round r covers M P planes of the group's box, member p the p-th P. */
-static int load_group_share(const load_ctx *c, int round, int member, int *z0) {
-    const load_group *g = &c->g;
-    int first = (round * g->members + member) * g->per_round;
-    int left = c->rdims[2] - first;
-    *z0 = first;
-    return left <= 0 ? 0 : left < g->per_round ? left : g->per_round;
+/* Held plane k of member m: its centre, and the first and last read planes
+ * it needs (relative to the read box). */
+static int load_group_centre(const load_ctx *c, int m, int k) {
+    const ivr_member *mm = &c->g.mem[m];
+    return mm->first_voxel[2] + mm->stride[2] * k - c->rbox.lo[2];
 }
 
-/* Planes of member p's share in round r that member m needs. */
-static int load_group_count(const load_ctx *c, int round, int p, const ivr_member *m) {
-    int z0, n = load_group_share(c, round, p, &z0), k = 0;
-    for (int z = z0; z < z0 + n; z++) {
-        k += load_group_needs(c, m, c->rbox.lo[2] + z);
-    }
-    return k;
+static int load_group_first(const load_ctx *c, int m, int k) {
+    return c->mode == LOAD_TENT ? c->g.zp[m].taps[k].first : load_group_centre(c, m, k);
 }
 
-/* Tent: every plane of the member's source box feeds a held plane; no
- * filter: the lattice planes only. */
-static int load_group_needs(const load_ctx *c, const ivr_member *m, int z) {
-    if (c->mode == LOAD_TENT) {
-        return z >= m->source.lo[2] && z < m->source.hi[2];
+static int load_group_last(const load_ctx *c, int m, int k) {
+    const load_taps *t = c->mode == LOAD_TENT ? &c->g.zp[m].taps[k] : NULL;
+    return t ? t->first + t->count - 1 : load_group_centre(c, m, k);
+}
+
+/* The member that finishes the held planes centred in read plane z. */
+static int load_group_owner(const load_group *g, int z) {
+    int p = (int)((long long)z * g->members / g->bound[g->members]);
+    while (p + 1 < g->members && g->bound[p + 1] <= z) {
+        p++;
     }
-    int d = z - m->first_voxel[2];
-    return d >= 0 && d % m->stride[2] == 0 && d / m->stride[2] < m->held_dims[2];
+    while (p > 0 && g->bound[p] > z) {
+        p--;
+    }
+    return p;
+}
+
+/* Contiguous z-ranges of the read box, one per member, and the planes each
+ * member reads: the footprints of the held planes it finishes (with the
+ * tent, up to stride - 1 planes beyond its range on each side). */
+static void load_group_ranges(load_ctx *c) {
+    load_group *g = &c->g;
+    for (int p = 0; p <= g->members; p++) {
+        g->bound[p] = (int)((long long)p * c->rdims[2] / g->members);
+    }
+    for (int p = 0; p < g->members; p++) {
+        g->range[2 * p] = INT_MAX;
+        g->range[2 * p + 1] = INT_MIN;
+    }
+    for (int m = 0; m < g->members; m++) {
+        for (int k = 0; k < g->mem[m].held_dims[2]; k++) {
+            int *r = &g->range[2 * load_group_owner(g, load_group_centre(c, m, k))];
+            int lo = load_group_first(c, m, k), hi = load_group_last(c, m, k) + 1;
+            r[0] = lo < r[0] ? lo : r[0];
+            r[1] = hi > r[1] ? hi : r[1];
+        }
+    }
+    g->longest = 0;
+    for (int p = 0; p < g->members; p++) {
+        int *r = &g->range[2 * p];
+        if (r[0] >= r[1]) {
+            r[0] = r[1] = 0;
+        }
+        g->longest = r[1] - r[0] > g->longest ? r[1] - r[0] : g->longest;
+    }
 }
 
 /* The group's members from the layout, the rank's own among them as the
@@ -345,7 +394,7 @@ static int load_group_members(load_ctx *c, const ivr_layout *lay, int rank, ivr_
     if (memcmp(mine->first_voxel, m->first_voxel, sizeof m->first_voxel) ||
         memcmp(mine->held_dims, m->held_dims, sizeof m->held_dims) ||
         memcmp(mine->stride, m->stride, sizeof m->stride)) {
-        return load_fail_here(c, err, "internal error: the member is not rank's of the layout");
+        return load_fail_here(c, err, "internal error: the member is not the rank's of the layout");
     }
     return 0;
 }
@@ -356,12 +405,10 @@ static int load_group_lines(load_ctx *c, int *ovf) {
     load_group *g = &c->g;
     for (int a = 0; a < 2; a++) {
         g->lattices[a] = c->stride[a];
-        g->line[a] =
-            load_alloc_slab(c, load_mul((size_t)c->stride[a], sizeof(load_line), ovf), ovf);
+        g->line[a] = load_alloc_zero(c, (size_t)c->stride[a], sizeof(load_line), ovf);
         if (!g->line[a]) {
             return -1;
         }
-        memset(g->line[a], 0, (size_t)c->stride[a] * sizeof(load_line));
         for (int l = 0; l < g->members; l++) {
             const ivr_member *m = &g->mem[l];
             load_line *ln = &g->line[a][m->offset[a]];
@@ -382,73 +429,106 @@ static int load_group_lines(load_ctx *c, int *ovf) {
     return 0;
 }
 
-/* Bytes of one plane of member m's (x, y) lattice: float after the Y pass,
- * the memory type when subsampling. */
-static size_t load_group_plane_bytes(const load_ctx *c, const ivr_member *m, int *ovf) {
-    size_t v = c->mode == LOAD_TENT ? sizeof(float) : c->msize;
-    return load_mul(load_mul((size_t)m->held_dims[0], (size_t)m->held_dims[1], ovf), v, ovf);
-}
-
-/* Per plane a member reads each round: the bytes it sends (every member's
- * lattice at most) and receives (M planes of its own lattice). */
-static void load_group_plane_sizes(load_ctx *c, size_t *send, size_t *recv, int *ovf) {
+/* Members ordered by (x, y) lattice (a counting sort), so that one Y pass
+ * serves every member that shares it. */
+static int load_group_order(load_ctx *c, int *ovf) {
     load_group *g = &c->g;
-    *send = 0;
-    for (int l = 0; l < g->members; l++) {
-        g->plane_bytes[l] = load_group_plane_bytes(c, &g->mem[l], ovf);
-        *send = load_add(*send, g->plane_bytes[l], ovf);
+    size_t xy = (size_t)g->lattices[0] * (size_t)g->lattices[1];
+    g->by_xy = load_alloc_slab(c, (size_t)g->members * sizeof(int), ovf);
+    g->by_xy_at = load_alloc_zero(c, xy + 1, sizeof(int), ovf);
+    if (!g->by_xy || !g->by_xy_at) {
+        return -1;
     }
-    *recv = load_mul((size_t)g->members, g->plane_bytes[g->me], ovf);
+    for (int m = 0; m < g->members; m++) {
+        g->by_xy_at[g->mem[m].offset[0] + g->lattices[0] * g->mem[m].offset[1] + 1]++;
+    }
+    for (size_t i = 0; i < xy; i++) {
+        g->by_xy_at[i + 1] += g->by_xy_at[i];
+    }
+    int *fill = g->counts; /* scratch: the counts are not in use yet */
+    memcpy(fill, g->by_xy_at, xy * sizeof *fill);
+    for (int m = 0; m < g->members; m++) {
+        g->by_xy[fill[g->mem[m].offset[0] + g->lattices[0] * g->mem[m].offset[1]]++] = m;
+    }
+    return 0;
 }
 
-/* P planes per member and round within the slab cap (load_slab_cap), at
- * least one, no more than the share of the group's box; every count of the
- * exchange must fit an int. */
+/* Every member's z pass (tent): its z taps and two accumulator planes. */
+static int load_group_zpasses(load_ctx *c, int *ovf) {
+    load_group *g = &c->g;
+    g->zp = load_alloc_zero(c, (size_t)g->members, sizeof *g->zp, ovf);
+    for (int m = 0; g->zp && m < g->members; m++) {
+        const ivr_member *mm = &g->mem[m];
+        load_zpass *z = &g->zp[m];
+        z->held = mm->held_dims[2];
+        z->stride = mm->stride[2];
+        z->hx = mm->held_dims[0];
+        z->plane = (size_t)mm->held_dims[0] * (size_t)mm->held_dims[1];
+        if (c->mode != LOAD_TENT) {
+            continue;
+        }
+        z->taps = load_alloc_slab(c, (size_t)z->held * sizeof(load_taps), ovf);
+        z->acc = load_alloc_zero(c, z->plane * (z->stride > 1 ? 2 : 1), sizeof(float), ovf);
+        if (!z->taps || !z->acc) {
+            return -1;
+        }
+        load_axis_taps(mm, 2, c->info->dims[2], c->rbox.lo[2], z->taps);
+    }
+    return g->zp ? 0 : -1;
+}
+
+/* P planes per member and round: the raw planes and the held planes they
+ * finish (at most one per member lattice and plane) within the slab cap
+ * (load_slab_cap), at least one, no more than the longest range. Every
+ * count of the exchange must fit an int. */
 static int load_group_choose(load_ctx *c, size_t budget, int *ovf) {
     load_group *g = &c->g;
-    size_t send, recv;
-    load_group_plane_sizes(c, &send, &recv, ovf);
-    size_t per_plane = load_add(load_add(c->plane_raw, send, ovf), recv, ovf);
-    size_t share = ((size_t)c->rdims[2] + (size_t)g->members - 1) / (size_t)g->members;
+    size_t finished = 0;
+    for (int m = 0; m < g->members; m++) {
+        g->plane_bytes[m] = load_mul(g->zp[m].plane, c->msize, ovf);
+        finished = load_add(finished, g->plane_bytes[m], ovf);
+    }
+    size_t per_plane = load_add(c->plane_raw, finished, ovf);
     size_t planes = *ovf ? 1 : load_slab_cap(c, budget) / per_plane;
-    planes = planes < 1 ? 1 : planes > share ? share : planes;
-    g->send_cap = load_mul(planes, send, ovf);
-    g->recv_cap = load_mul(planes, recv, ovf);
+    size_t longest = g->longest > 0 ? (size_t)g->longest : 1;
+    planes = planes < 1 ? 1 : planes > longest ? longest : planes;
+    g->send_cap = load_mul(planes, finished, ovf);
     size_t rows = load_mul(planes, (size_t)c->rdims[1], ovf);
-    if (*ovf || g->send_cap > INT_MAX || g->recv_cap > INT_MAX || rows > INT_MAX) {
+    if (*ovf || g->send_cap > INT_MAX || rows > INT_MAX || g->plane_bytes[g->me] > INT_MAX) {
         return -1;
     }
     c->slab_planes = g->per_round = (int)planes;
     return 0;
 }
 
+/* The raw slab, one read row, the X and Y pass planes (tent) and the send
+ * buffer; the held planes are received into the result. */
 static int load_group_alloc(load_ctx *c, int *ovf) {
     load_group *g = &c->g;
-    size_t m = (size_t)g->members, xy = (size_t)g->lattices[0] * (size_t)g->lattices[1];
     c->raw = load_alloc_slab(c, load_mul((size_t)g->per_round, c->plane_raw, ovf), ovf);
     c->row = load_alloc_slab(c, load_mul((size_t)c->rdims[0], c->msize, ovf), ovf);
     c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
     g->send = load_alloc_slab(c, g->send_cap, ovf);
-    g->recv = load_alloc_slab(c, g->recv_cap, ovf);
-    g->counts = load_alloc_slab(c, load_mul(5 * m, sizeof(int), ovf), ovf);
-    g->made = load_alloc_slab(c, load_mul(xy, sizeof *g->made, ovf), ovf);
     g->xplane_at = load_alloc_slab(c, (size_t)g->lattices[0] * sizeof(size_t), ovf);
-    int bad = !c->raw || !c->row || !c->frow || !g->send || !g->recv || !g->counts || !g->made ||
-              !g->xplane_at;
+    int bad = !c->raw || !c->row || !c->frow || !g->send || !g->xplane_at;
     if (bad || c->mode != LOAD_TENT) {
         return bad;
     }
-    size_t floats = 0;
+    size_t floats = 0, yfloats = 0;
     for (int o = 0; o < g->lattices[0]; o++) {
         g->xplane_at[o] = floats;
         floats =
             load_add(floats, load_mul((size_t)c->rdims[1], (size_t)g->line[0][o].held, ovf), ovf);
     }
+    for (int m = 0; m < g->members; m++) {
+        yfloats = g->zp[m].plane > yfloats ? g->zp[m].plane : yfloats;
+    }
     g->xplanes = load_alloc_slab(c, load_mul(floats, sizeof(float), ovf), ovf);
-    return !g->xplanes;
+    g->yplane = load_alloc_slab(c, load_mul(yfloats, sizeof(float), ovf), ovf);
+    return !g->xplanes || !g->yplane;
 }
 
-/* The whole plan: members, read box, lines, sizes, buffers. */
+/* The whole plan: members, read box, lines, ranges, sizes, buffers. */
 static int load_group_prepare(load_ctx *c, const ivr_layout *lay, MPI_Comm comm, size_t budget,
                               ivr_err *err) {
     int rank, ranks, ovf = 0;
@@ -460,25 +540,29 @@ static int load_group_prepare(load_ctx *c, const ivr_layout *lay, MPI_Comm comm,
     if (load_group_members(c, lay, rank, err) != 0 || load_sizes(c, budget, err) != 0) {
         return -1;
     }
-    c->g.plane_bytes = load_alloc_slab(c, (size_t)c->g.members * sizeof(size_t), &ovf);
-    if (!c->g.plane_bytes || load_group_lines(c, &ovf) != 0) {
+    load_group *g = &c->g;
+    size_t m = (size_t)g->members;
+    g->plane_bytes = load_alloc_slab(c, m * sizeof(size_t), &ovf);
+    g->counts = load_alloc_slab(c, load_mul(5 * m, sizeof(int), &ovf), &ovf);
+    g->bound = load_alloc_slab(c, (m + 1) * sizeof(int), &ovf);
+    g->range = load_alloc_slab(c, load_mul(2 * m, sizeof(int), &ovf), &ovf);
+    if (!g->plane_bytes || !g->counts || !g->bound || !g->range || load_group_lines(c, &ovf) ||
+        load_group_order(c, &ovf) || load_group_zpasses(c, &ovf)) {
         return load_fail_slab_memory(c, err);
     }
+    load_group_ranges(c);
     if (load_group_choose(c, budget, &ovf) != 0) {
         return load_fail_here(c, err, "the group's exchange does not fit MPI's int counts");
     }
     if (load_alloc_out(c, err) != 0) {
         return -1;
     }
-    if (load_group_alloc(c, &ovf) != 0 || ovf ||
-        (c->mode == LOAD_TENT && load_alloc_tent(c, &ovf) != 0)) {
-        return load_fail_slab_memory(c, err);
-    }
-    return 0;
+    return load_group_alloc(c, &ovf) != 0 || ovf ? load_fail_slab_memory(c, err) : 0;
 }
 
 /* The file view: the read box inside the whole volume (C order, z
- * slowest), after the data offset; reads go by read rows. */
+ * slowest), after the data offset; reads go by read rows. With the
+ * exchange, one held plane of this rank is the unit it receives. */
 static int load_make_types(load_ctx *c, ivr_err *err) {
     const int *d = c->info->dims;
     int sizes[3] = {d[2], d[1], d[0]};
@@ -490,6 +574,11 @@ static int load_make_types(load_ctx *c, ivr_err *err) {
              MPI_Type_commit(&c->file_type) == MPI_SUCCESS &&
              MPI_Type_contiguous((int)c->row_raw, MPI_BYTE, &c->row_type) == MPI_SUCCESS &&
              MPI_Type_commit(&c->row_type) == MPI_SUCCESS;
+    if (ok && c->exchange) {
+        ok = MPI_Type_contiguous((int)c->g.plane_bytes[c->g.me], MPI_BYTE, &c->g.plane_type) ==
+                 MPI_SUCCESS &&
+             MPI_Type_commit(&c->g.plane_type) == MPI_SUCCESS;
+    }
     return ok ? 0 : load_fail_here(c, err, "cannot build the MPI-IO file view types");
 }
 
@@ -506,14 +595,23 @@ static void load_release_group(load_group *g) {
         }
         free(g->line[a]);
     }
+    for (int m = 0; g->zp && m < g->members; m++) {
+        free(g->zp[m].taps);
+        free(g->zp[m].acc);
+    }
+    load_free_type(&g->plane_type);
+    free(g->zp);
     free(g->mem);
+    free(g->by_xy);
+    free(g->by_xy_at);
+    free(g->bound);
+    free(g->range);
     free(g->plane_bytes);
     free(g->xplane_at);
     free(g->xplanes);
+    free(g->yplane);
     free(g->counts);
     free(g->send);
-    free(g->recv);
-    free((void *)g->made);
 }
 
 static void load_release(load_ctx *c) {
@@ -547,26 +645,26 @@ static void load_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
 }
 
 /* The collective reads every rank takes: its own slabs, or with the
- * exchange enough rounds for the deepest group's box at the agreed P. */
+ * exchange enough rounds for the longest range of any group at the agreed
+ * P (the smallest: ranks may pass different budgets). */
 static int load_agreed_rounds(load_ctx *c, const int all[7]) {
     if (!c->exchange) {
         return all[2];
     }
-    c->g.per_round = c->slab_planes = -all[4];
-    int block = c->g.members * c->g.per_round;
-    c->g.rounds = (c->rdims[2] + block - 1) / block;
-    return (all[3] + block - 1) / block;
+    int p = c->g.per_round = c->slab_planes = -all[4];
+    c->g.rounds = (c->g.longest + p - 1) / p;
+    return (all[3] + p - 1) / p;
 }
 
 /* One Allreduce: did any rank fail (and which), did every rank open the
  * file, the most slabs any rank reads (the rounds everyone takes), and for
- * the exchange the deepest group box and the smallest P (ranks may pass
- * different budgets); every rank must take the same path. */
+ * the exchange the longest range and the smallest P; every rank must take
+ * the same path. */
 static int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
     int rank = 0;
     MPI_Comm_rank(comm, &rank);
     int ex = c->exchange;
-    int mine[7] = {c->failed ? rank : -1,           !c->opened, c->rounds, ex ? c->rdims[2] : 0,
+    int mine[7] = {c->failed ? rank : -1,           !c->opened, c->rounds, ex ? c->g.longest : 0,
                    ex ? -c->g.per_round : -INT_MAX, ex,         !ex},
         all[7];
     MPI_Allreduce(mine, all, 7, MPI_INT, MPI_MAX, comm);
@@ -676,22 +774,21 @@ static void load_store(load_ctx *c, const float *v, size_t n, unsigned char *dst
 
 /* Accumulator of held plane k: slot k & 1, or the only slot with stride 1
  * along z (one held plane per source plane). */
-static float *load_slot(load_ctx *c, int k) {
-    return c->acc + (size_t)(c->stride[2] > 1 ? k & 1 : 0) * c->held_plane;
+static float *load_slot(const load_zpass *z, int k) {
+    return z->acc + (size_t)(z->stride > 1 ? k & 1 : 0) * z->plane;
 }
 
-/* Held plane k has seen all its source planes: divide, store, clear. */
-static void load_finish_plane(load_ctx *c, int k, float *slot) {
-    float wsum = c->taps[2][k].wsum;
-    for (size_t i = 0; i < c->held_plane; i++) {
+/* Held plane k has seen all its source planes: divide, store at dst, clear. */
+static void load_z_store(load_ctx *c, const load_zpass *z, int k, unsigned char *dst) {
+    float *slot = load_slot(z, k), wsum = z->taps[k].wsum;
+    for (size_t i = 0; i < z->plane; i++) {
         slot[i] /= wsum;
     }
-    load_store(c, slot, c->held_plane, c->out + (size_t)k * c->held_plane * c->msize);
-    memset(slot, 0, c->held_plane * sizeof *slot);
-    c->planes_done++;
+    load_store(c, slot, z->plane, dst);
+    memset(slot, 0, z->plane * sizeof *slot);
 }
 
-/* The z pass of one source plane q (relative to the own source box), whose
+/* The z pass of one source plane q (relative to the read box), whose
  * Y-filtered rows come in order j = 0 .. held y - 1. */
 typedef struct {
     int q, nk;
@@ -702,52 +799,53 @@ typedef struct {
  * two, floor((q - centre_0) / s) and the next. Ascending q keeps each held
  * point's z sum in ascending order. Two accumulator slots (k & 1) suffice:
  * k and k + 2 never share a source plane. */
-static load_zstep load_z_begin(load_ctx *c, int q) {
-    int s = c->stride[2], hz = c->hdims[2];
+static load_zstep load_z_begin(const load_zpass *z, int q) {
+    int s = z->stride;
     load_zstep st = {q, 0, {0, 0}, {0, 0}};
-    int k0 = load_floor_div(q - c->taps[2][0].centre, s);
+    int k0 = load_floor_div(q - z->taps[0].centre, s);
     for (int k = k0; k <= k0 + 1; k++) {
-        if (k >= 0 && k < hz && abs(q - c->taps[2][k].centre) < s) {
+        if (k >= 0 && k < z->held && abs(q - z->taps[k].centre) < s) {
             st.ks[st.nk] = k;
-            st.ws[st.nk++] = s - abs(q - c->taps[2][k].centre);
+            st.ws[st.nk++] = s - abs(q - z->taps[k].centre);
         }
     }
     return st;
 }
 
-static void load_z_row(load_ctx *c, const load_zstep *st, int j, const float *yrow) {
-    int hx = c->hdims[0];
+static void load_z_row(const load_zpass *z, const load_zstep *st, int j, const float *yrow) {
     for (int n = 0; n < st->nk; n++) {
         float w = (float)st->ws[n];
-        float *acc = load_slot(c, st->ks[n]) + (size_t)j * hx;
-        for (int i = 0; i < hx; i++) {
+        float *acc = load_slot(z, st->ks[n]) + (size_t)j * z->hx;
+        for (int i = 0; i < z->hx; i++) {
             float prod = w * yrow[i];
             acc[i] += prod;
         }
     }
 }
 
-static void load_z_end(load_ctx *c, const load_zstep *st) {
-    for (int n = 0; n < st->nk; n++) {
-        const load_taps *t = &c->taps[2][st->ks[n]];
-        if (st->q == t->first + t->count - 1) {
-            load_finish_plane(c, st->ks[n], load_slot(c, st->ks[n]));
-        }
-    }
+static int load_z_done(const load_zpass *z, const load_zstep *st, int n) {
+    const load_taps *t = &z->taps[st->ks[n]];
+    return st->q == t->first + t->count - 1;
 }
 
 /* All three passes on one source plane q of the own source box. */
 static void load_tent_plane(load_ctx *c, int q, const unsigned char *plane) {
     int hx = c->hdims[0], hy = c->hdims[1];
-    load_zstep st = load_z_begin(c, q);
+    load_zstep st = load_z_begin(&c->zp, q);
     load_tent_x(c, plane);
     for (int j = 0; j < hy; j++) {
         for (int i = 0; i < hx; i++) {
             c->yrow[i] = load_tent(c->xplane + i, (size_t)hx, &c->taps[1][j], c->stride[1]);
         }
-        load_z_row(c, &st, j, c->yrow);
+        load_z_row(&c->zp, &st, j, c->yrow);
     }
-    load_z_end(c, &st);
+    for (int n = 0; n < st.nk; n++) {
+        if (load_z_done(&c->zp, &st, n)) {
+            int k = st.ks[n];
+            load_z_store(c, &c->zp, k, c->out + (size_t)k * c->held_plane * c->msize);
+            c->planes_done++;
+        }
+    }
 }
 
 /* No filter: source plane q is held plane q / s when on the lattice. */
@@ -788,10 +886,10 @@ static void load_process_slab(load_ctx *c, int z0, int nz, unsigned char *buf) {
     }
 }
 
-/* ---- the group exchange's per-plane work ---- */
+/* ---- the group exchange's per-plane work: the same operations in the
+ * same order as above, for every member's lattice ---- */
 
-/* The X pass of one read plane on every x lattice of the group, each read
- * row converted once. */
+/* The X pass of one read plane on every x lattice, each row converted once. */
 static void load_group_x(load_ctx *c, const unsigned char *plane) {
     load_group *g = &c->g;
     for (int y = 0; y < c->rdims[1]; y++) {
@@ -806,11 +904,12 @@ static void load_group_x(load_ctx *c, const unsigned char *plane) {
     }
 }
 
-/* The Y pass on lattice (ox, oy), exactly as load_tent_plane does it. */
-static void load_group_y(load_ctx *c, int ox, int oy, float *dst) {
+/* The Y pass on lattice (ox, oy) into g->yplane, as load_tent_plane does it. */
+static void load_group_y(load_ctx *c, int ox, int oy) {
     const load_line *lx = &c->g.line[0][ox], *ly = &c->g.line[1][oy];
     const float *xp = c->g.xplanes + c->g.xplane_at[ox];
     size_t hx = (size_t)lx->held;
+    float *dst = c->g.yplane;
     for (int j = 0; j < ly->held; j++, dst += hx) {
         for (size_t i = 0; i < hx; i++) {
             dst[i] = load_tent(xp + i, hx, &ly->taps[j], c->stride[1]);
@@ -818,10 +917,52 @@ static void load_group_y(load_ctx *c, int ox, int oy, float *dst) {
     }
 }
 
-/* No filter: lattice (ox, oy)'s points of the plane in the memory type. */
-static void load_group_pick(load_ctx *c, const unsigned char *plane, int ox, int oy,
-                            unsigned char *dst) {
-    const load_line *lx = &c->g.line[0][ox], *ly = &c->g.line[1][oy];
+/* The z step of member m's lattice at read plane q, keeping only the held
+ * planes this rank finishes. */
+static load_zstep load_group_zstep(const load_ctx *c, int m, int q) {
+    load_zstep st = load_z_begin(&c->g.zp[m], q), mine = {q, 0, {0, 0}, {0, 0}};
+    for (int n = 0; n < st.nk; n++) {
+        if (load_group_owner(&c->g, load_group_centre(c, m, st.ks[n])) == c->g.me) {
+            mine.ks[mine.nk] = st.ks[n];
+            mine.ws[mine.nk++] = st.ws[n];
+        }
+    }
+    return mine;
+}
+
+/* Tent: read plane q into the z pass of every member lattice whose held
+ * planes this rank finishes, one Y pass per (x, y) lattice; finished held
+ * planes go to their member's part of the send buffer. */
+static void load_group_tent_plane(load_ctx *c, int q, const unsigned char *plane, int *cursor) {
+    load_group *g = &c->g;
+    load_group_x(c, plane);
+    for (int xy = 0; xy < g->lattices[0] * g->lattices[1]; xy++) {
+        int made = 0;
+        for (int i = g->by_xy_at[xy]; i < g->by_xy_at[xy + 1]; i++) {
+            int m = g->by_xy[i];
+            load_zpass *z = &g->zp[m];
+            load_zstep st = load_group_zstep(c, m, q);
+            if (st.nk > 0 && !made) {
+                load_group_y(c, xy % g->lattices[0], xy / g->lattices[0]);
+                made = 1;
+            }
+            for (int j = 0; st.nk > 0 && j < g->mem[m].held_dims[1]; j++) {
+                load_z_row(z, &st, j, g->yplane + (size_t)j * z->hx);
+            }
+            for (int n = 0; n < st.nk; n++) {
+                if (load_z_done(z, &st, n)) {
+                    load_z_store(c, z, st.ks[n], g->send + cursor[m]);
+                    cursor[m] += (int)g->plane_bytes[m];
+                }
+            }
+        }
+    }
+}
+
+/* No filter: member m's lattice points of the plane in the memory type. */
+static void load_group_pick(load_ctx *c, const unsigned char *plane, int m, unsigned char *dst) {
+    const ivr_member *mm = &c->g.mem[m];
+    const load_line *lx = &c->g.line[0][mm->offset[0]], *ly = &c->g.line[1][mm->offset[1]];
     size_t ms = c->msize;
     for (int j = 0; j < ly->held; j++) {
         const unsigned char *raw = plane + (size_t)(ly->first + j * c->stride[1]) * c->row_raw;
@@ -832,115 +973,98 @@ static void load_group_pick(load_ctx *c, const unsigned char *plane, int ox, int
     }
 }
 
-/* Member m's values of the plane at dst: made once per (x, y) lattice,
- * copied for the members that share it; zeros from a rank that failed, so
- * the exchange keeps its shape (the group then fails together). */
-static void load_group_make(load_ctx *c, const unsigned char *plane, int m, unsigned char *dst) {
+/* No filter: read plane q is a held plane of the members whose lattice it
+ * is on (one per z offset); this rank sends those it finishes. */
+static void load_group_pick_plane(load_ctx *c, int q, const unsigned char *plane, int *cursor) {
     load_group *g = &c->g;
-    int ox = g->mem[m].offset[0], oy = g->mem[m].offset[1];
-    const unsigned char **made = &g->made[ox + g->lattices[0] * oy];
-    size_t bytes = g->plane_bytes[m];
-    if (c->failed) {
-        memset(dst, 0, bytes);
-    } else if (*made) {
-        memcpy(dst, *made, bytes);
-    } else if (c->mode == LOAD_TENT) {
-        load_group_y(c, ox, oy, (float *)(void *)dst);
-    } else {
-        load_group_pick(c, plane, ox, oy, dst);
-    }
-    *made = dst;
-}
-
-/* The counts and displacements of round r (bytes): what this rank's share
- * gives each member, what each member's share gives this rank. */
-static void load_group_counts(load_ctx *c, int r) {
-    load_group *g = &c->g;
-    int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m;
-    int so = 0, ro = 0;
-    for (int p = 0; p < m; p++) {
-        sc[p] = load_group_count(c, r, g->me, &g->mem[p]) * (int)g->plane_bytes[p];
-        rc[p] = load_group_count(c, r, p, &g->mem[g->me]) * (int)g->plane_bytes[g->me];
-        sd[p] = so, rd[p] = ro;
-        so += sc[p], ro += rc[p];
-    }
-}
-
-/* Fills the send buffer from this rank's share of round r (in c->raw). */
-static void load_group_pack(load_ctx *c, int r) {
-    load_group *g = &c->g;
-    int z0, nz = load_group_share(c, r, g->me, &z0);
-    size_t xy = (size_t)g->lattices[0] * (size_t)g->lattices[1];
-    int *cursor = g->counts + 4 * g->members;
-    memcpy(cursor, g->counts + g->members, (size_t)g->members * sizeof *cursor);
-    for (int z = 0; z < nz; z++) {
-        const unsigned char *plane = c->raw + (size_t)z * c->plane_raw;
-        memset((void *)g->made, 0, xy * sizeof *g->made);
-        if (c->mode == LOAD_TENT && !c->failed) {
-            load_group_x(c, plane);
-        }
-        for (int m = 0; m < g->members; m++) {
-            if (load_group_needs(c, &g->mem[m], c->rbox.lo[2] + z0 + z)) {
-                load_group_make(c, plane, m, g->send + cursor[m]);
-                cursor[m] += (int)g->plane_bytes[m];
-            }
-        }
-    }
-}
-
-/* Plane z (absolute) of the own lattice has arrived: the z pass (tent) or
- * its place in the result (no filter). */
-static void load_group_take(load_ctx *c, int z, const unsigned char *vals) {
-    if (c->mode == LOAD_TENT) {
-        const float *y = (const float *)(const void *)vals;
-        load_zstep st = load_z_begin(c, z - c->rbox.lo[2]);
-        for (int j = 0; j < c->hdims[1]; j++) {
-            load_z_row(c, &st, j, y + (size_t)j * c->hdims[0]);
-        }
-        load_z_end(c, &st);
+    if (load_group_owner(g, q) != g->me) {
         return;
     }
-    int k = (z - c->member->first_voxel[2]) / c->stride[2];
-    memcpy(c->out + (size_t)k * c->held_plane * c->msize, vals, c->held_plane * c->msize);
-    c->planes_done++;
-}
-
-/* The received planes come by sender, the senders' shares in ascending z:
- * the z pass sees its planes in ascending order, as load_tent_plane does. */
-static void load_group_unpack(load_ctx *c, int r) {
-    load_group *g = &c->g;
-    const unsigned char *in = g->recv;
-    for (int p = 0; p < g->members; p++) {
-        int z0, nz = load_group_share(c, r, p, &z0);
-        for (int z = c->rbox.lo[2] + z0; z < c->rbox.lo[2] + z0 + nz; z++) {
-            if (load_group_needs(c, c->member, z)) {
-                load_group_take(c, z, in);
-                in += g->plane_bytes[g->me];
-            }
+    for (int m = 0; m < g->members; m++) {
+        int d = q - load_group_centre(c, m, 0), s = g->mem[m].stride[2];
+        if (d >= 0 && d % s == 0 && d / s < g->mem[m].held_dims[2]) {
+            load_group_pick(c, plane, m, g->send + cursor[m]);
+            cursor[m] += (int)g->plane_bytes[m];
         }
     }
 }
 
-/* One round's exchange inside the group (collective over the group). */
-static void load_group_exchange(load_ctx *c, int r) {
+/* Member p's read planes in round r: *z0 .. *z0 + return - 1. */
+static int load_group_share(const load_ctx *c, int p, int r, int *z0) {
+    const int *range = &c->g.range[2 * p];
+    *z0 = range[0] + r * c->g.per_round;
+    int left = range[1] - *z0;
+    return left <= 0 ? 0 : left < c->g.per_round ? left : c->g.per_round;
+}
+
+/* Member m's held planes that member p finishes in round r: a run of
+ * consecutive k, from *first. */
+static int load_group_finished(const load_ctx *c, int p, int r, int m, int *first) {
+    int z0, nz = load_group_share(c, p, r, &z0), n = 0;
+    *first = 0;
+    for (int k = 0; nz > 0 && k < c->g.mem[m].held_dims[2]; k++) {
+        int last = load_group_last(c, m, k);
+        if (last >= z0 && last < z0 + nz &&
+            load_group_owner(&c->g, load_group_centre(c, m, k)) == p) {
+            *first = n == 0 ? k : *first;
+            n++;
+        }
+    }
+    return n;
+}
+
+/* Round r's counts: bytes this rank sends each member, held planes (and
+ * where in the result) each member sends this rank. */
+static void load_group_counts(load_ctx *c, int r) {
     load_group *g = &c->g;
-    int m = g->members;
+    int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m, first;
+    int so = 0;
+    for (int p = 0; p < m; p++) {
+        sc[p] = load_group_finished(c, g->me, r, p, &first) * (int)g->plane_bytes[p];
+        rc[p] = load_group_finished(c, p, r, g->me, &first);
+        rd[p] = first;
+        sd[p] = so;
+        so += sc[p];
+    }
+}
+
+/* Round r's planes (in c->raw, nz of them from z0) through the filter into
+ * the send buffer; zeros from a rank that failed, so that the exchange
+ * keeps its shape (the group then fails together). */
+static void load_group_pack(load_ctx *c, int z0, int nz) {
+    load_group *g = &c->g;
+    int m = g->members, *cursor = g->counts + 4 * m;
+    if (c->failed) {
+        memset(g->send, 0, g->send_cap);
+        return;
+    }
+    memcpy(cursor, g->counts + m, (size_t)m * sizeof *cursor);
+    for (int z = 0; z < nz; z++) {
+        const unsigned char *plane = c->raw + (size_t)z * c->plane_raw;
+        if (c->mode == LOAD_TENT) {
+            load_group_tent_plane(c, z0 + z, plane, cursor);
+        } else {
+            load_group_pick_plane(c, z0 + z, plane, cursor);
+        }
+    }
+}
+
+/* One round's exchange inside the group: the finished held planes go
+ * straight into their members' results. */
+static void load_group_exchange(load_ctx *c, int r, int z0, int nz) {
+    load_group *g = &c->g;
+    int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m;
     double t0 = MPI_Wtime();
     load_group_counts(c, r);
-    load_group_pack(c, r);
+    load_group_pack(c, z0, nz);
     double t1 = MPI_Wtime();
     c->st.filter_seconds += t1 - t0;
-    int *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m;
-    MPI_Alltoallv(g->send, sc, sd, MPI_BYTE, g->recv, rc, rd, MPI_BYTE, g->comm);
-    double t2 = MPI_Wtime();
-    c->st.exchange_seconds += t2 - t1;
+    MPI_Alltoallv(g->send, sc, sd, MPI_BYTE, c->out, rc, rd, g->plane_type, g->comm);
+    c->st.exchange_seconds += MPI_Wtime() - t1;
     for (int p = 0; p < m; p++) {
         c->st.bytes_sent += p == g->me ? 0 : (size_t)sc[p];
+        c->planes_done += rc[p];
     }
-    if (!c->failed) {
-        load_group_unpack(c, r);
-    }
-    c->st.filter_seconds += MPI_Wtime() - t2;
 }
 
 /* ---- reads ---- */
@@ -995,10 +1119,10 @@ static int load_check_read(load_ctx *c, int rc, MPI_Status *status, size_t want,
 static int load_read_planes(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err *err) {
     nz = nz > 0 && !c->failed ? load_check_end(c, z0, nz, err) : 0;
     int rows = nz * c->rdims[1];
-    MPI_Offset at = (MPI_Offset)z0 * (MPI_Offset)c->plane_raw;
+    MPI_Offset at = nz > 0 ? (MPI_Offset)z0 * (MPI_Offset)c->plane_raw : 0;
     MPI_Status status;
     double t0 = MPI_Wtime();
-    int rc = MPI_File_read_at_all(c->file, nz > 0 ? at : 0, buf, rows, c->row_type, &status);
+    int rc = MPI_File_read_at_all(c->file, at, buf, rows, c->row_type, &status);
     c->st.read_seconds += MPI_Wtime() - t0;
     if (nz == 0 || load_check_read(c, rc, &status, (size_t)rows * c->row_raw, err) != 0) {
         return 0;
@@ -1025,13 +1149,13 @@ static void load_round(load_ctx *c, int r, ivr_err *err) {
     c->st.filter_seconds += MPI_Wtime() - t1;
 }
 
-/* Round r with the exchange: this rank's share of the group's block, then
- * the group's exchange while the group has rounds left. */
+/* Round r with the exchange: this rank's next planes, then the group's
+ * exchange while the group has rounds left. */
 static void load_group_round(load_ctx *c, int r, ivr_err *err) {
-    int z0, nz = r < c->g.rounds ? load_group_share(c, r, c->g.me, &z0) : 0;
-    load_read_planes(c, nz > 0 ? z0 : 0, nz, c->raw, err);
+    int z0 = 0, nz = r < c->g.rounds ? load_group_share(c, c->g.me, r, &z0) : 0;
+    load_read_planes(c, z0, nz, c->raw, err);
     if (r < c->g.rounds) {
-        load_group_exchange(c, r);
+        load_group_exchange(c, r, z0, nz);
     }
 }
 
@@ -1057,7 +1181,7 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
     c->fsize = voxel_type_size(info->type);
     c->msize = voxel_type_size(c->mtype);
     c->swap = volume_needs_swap(info);
-    c->elem_type = c->file_type = c->row_type = MPI_DATATYPE_NULL;
+    c->elem_type = c->file_type = c->row_type = c->g.plane_type = MPI_DATATYPE_NULL;
     c->file = MPI_FILE_NULL;
     c->g.comm = MPI_COMM_NULL;
 }

@@ -346,28 +346,30 @@ static size_t peak_bound(const test_volume *vol, const ivr_member *m, int tent, 
 }
 
 /* With the exchange: held bytes plus one round at P = 1 (a raw plane of
- * the group's box, one float plane of every member's lattice sent and M of
- * the own received) or the budget, plus the X pass of a plane on every x
- * lattice, two accumulator planes, the tap tables and the group's plan. */
+ * the group's box and a held plane of every member's lattice) or the
+ * budget, plus the X pass of a plane on every x lattice, a Y plane, two
+ * accumulator planes of every member lattice, the tap tables and the
+ * group's plan. */
 static size_t exchange_peak_bound(const test_volume *vol, const ivr_layout *lay, int group,
                                   const ivr_member *m, size_t budget) {
     ivr_box3i u = group_box(lay, group, 1);
     size_t sx = (size_t)(u.hi[0] - u.lo[0]), sy = (size_t)(u.hi[1] - u.lo[1]);
-    size_t held = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
-    size_t lattice = 0, members = (size_t)lay->members;
+    size_t msize = voxel_type_size(voxel_memory_type(vol->info.type));
+    size_t held = m->held_voxels * msize, planes = 0, largest = 0, dims = 0;
+    size_t members = (size_t)lay->members;
     for (int l = 0; l < lay->members; l++) {
         ivr_member o;
         layout_member(lay, group, l, &o);
-        size_t n = (size_t)o.held_dims[0] * (size_t)o.held_dims[1] * sizeof(float);
-        lattice = n > lattice ? n : lattice;
+        size_t n = (size_t)o.held_dims[0] * (size_t)o.held_dims[1];
+        planes += n;
+        largest = n > largest ? n : largest;
+        dims += (size_t)(o.held_dims[0] + o.held_dims[1] + o.held_dims[2]);
     }
-    size_t round = plane_bytes(vol, &u) + 2 * members * lattice;
-    size_t xpass = sizeof(float) * sy * (sx + (size_t)m->stride[0]) + 8 * sx;
-    size_t acc = 2 * sizeof(float) * (size_t)m->held_dims[0] * (size_t)m->held_dims[1];
-    size_t taps = 64 * (size_t)(m->held_dims[0] + m->held_dims[1] + m->held_dims[2]) *
-                  (size_t)(1 + m->stride[0] + m->stride[1]);
-    size_t plan = members * (sizeof(ivr_member) + 64);
-    return held + (budget > round ? budget : round) + xpass + acc + taps + plan;
+    size_t round = plane_bytes(vol, &u) + planes * msize;
+    size_t work =
+        sizeof(float) * (sy * (sx + (size_t)m->stride[0]) + largest + 2 * planes) + 8 * sx;
+    size_t taps = 64 * dims, plan = members * (sizeof(ivr_member) + 128);
+    return held + (budget > round ? budget : round) + work + taps + plan;
 }
 
 /* With stride 1 the member is its brick and one ghost layer, clamped. */
@@ -399,34 +401,62 @@ typedef struct {
     size_t budget;
 } test_config;
 
-/* The planes member `local` reads of a group box nz planes deep, P a round:
- * round r gives member p the planes (r M + p) P .. + P - 1. */
-static int share_planes(int nz, int members, int local, int per_round) {
-    int n = 0;
-    for (int z = 0; z < nz; z++) {
-        n += (z / per_round) % members == local;
+/* The read planes (absolute z, lo .. hi - 1) of member `local` with the
+ * exchange: the group box's planes are cut into M contiguous ranges
+ * (member p: p nz / M .. (p + 1) nz / M - 1, relative to the box); a member
+ * finishes the held planes of every member lattice centred in its range
+ * and reads their footprints (with the tent, at most stride - 1 planes
+ * beyond the range on each side). 0 planes: lo = hi. */
+static int exchange_planes(const ivr_layout *lay, int group, int local, int tent, int *lo,
+                           int *hi) {
+    ivr_box3i u = group_box(lay, group, tent);
+    long long nz = u.hi[2] - u.lo[2], M = lay->members;
+    int from = u.lo[2] + (int)(local * nz / M), to = u.lo[2] + (int)((local + 1) * nz / M);
+    *lo = INT32_MAX;
+    *hi = INT32_MIN;
+    for (int l = 0; l < lay->members; l++) {
+        ivr_member o;
+        layout_member(lay, group, l, &o);
+        int s = o.stride[2], d = lay->dims[2];
+        for (int k = 0; k < o.held_dims[2]; k++) {
+            int c = o.first_voxel[2] + s * k;
+            if (c < from || c >= to) {
+                continue;
+            }
+            int a = tent ? (c - (s - 1) > 0 ? c - (s - 1) : 0) : c;
+            int b = tent ? (c + s - 1 < d - 1 ? c + s - 1 : d - 1) : c;
+            *lo = a < *lo ? a : *lo;
+            *hi = b + 1 > *hi ? b + 1 : *hi;
+        }
     }
-    return n;
+    if (*lo >= *hi) {
+        *lo = *hi = 0;
+    }
+    return *hi - *lo;
 }
 
-/* The exchange's reads: each member its share of the group's box, the
- * group together the box exactly once; and the held bytes equal the
- * per-member path's. */
+/* The exchange's reads: each member its range of the group's box, the
+ * group together the box once, up to 2 (stride - 1) planes more per member
+ * boundary with the tent; and the held bytes equal the per-member path's. */
 static int check_exchange(const test_volume *vol, const ivr_layout *lay, int group,
                           const ivr_member *m, const test_config *cfg, const load_stats *st,
-                          const void *got, size_t *group_read) {
+                          const void *got) {
     ivr_box3i u = group_box(lay, group, cfg->tent);
     size_t plane = plane_bytes(vol, &u), total = 0, mine = st->bytes_read;
     MPI_Comm gcomm;
     MPI_Comm_split(MPI_COMM_WORLD, group, m->local, &gcomm);
     MPI_Allreduce(&mine, &total, 1, MPI_UNSIGNED_LONG, MPI_SUM, gcomm);
     MPI_Comm_free(&gcomm);
-    *group_read = total;
-    int nz = u.hi[2] - u.lo[2];
-    int share = share_planes(nz, lay->members, m->local, st->slab_planes);
-    int reads_ok = st->exchange && total == box_voxels(&u) * voxel_type_size(vol->info.type) &&
-                   st->planes_read == share && mine == (size_t)share * plane &&
-                   (cfg->budget != 1 || (st->slab_planes == 1 && st->slabs == share));
+    int lo, hi, planes = exchange_planes(lay, group, m->local, cfg->tent, &lo, &hi);
+    size_t expect = 0, box_planes = (size_t)(u.hi[2] - u.lo[2]);
+    for (int l = 0; l < lay->members; l++) {
+        expect += (size_t)exchange_planes(lay, group, l, cfg->tent, &lo, &hi);
+    }
+    size_t slack = cfg->tent ? 2 * (size_t)(m->stride[2] - 1) * (size_t)(lay->members - 1) : 0;
+    int reads_ok = st->exchange && total == expect * plane && expect >= box_planes &&
+                   expect <= box_planes + slack && st->planes_read == planes &&
+                   mine == (size_t)planes * plane &&
+                   (cfg->budget != 1 || (st->slab_planes == 1 && st->slabs == planes));
     void *own = NULL;
     load_stats ost;
     ivr_err err;
@@ -436,10 +466,11 @@ static int check_exchange(const test_volume *vol, const ivr_layout *lay, int gro
     int same = rc == 0 && got && !ost.exchange && memcmp(own, got, bytes) == 0;
     if (!reads_ok || !same) {
         fprintf(stderr,
-                "rank %d: exchange %d, group read %zu of box %zu, own %zu, planes %d (share %d), "
-                "slabs %d x %d planes, same as per-member path %d\n",
-                rank_world, st->exchange, total, box_voxels(&u) * voxel_type_size(vol->info.type),
-                mine, st->planes_read, share, st->slabs, st->slab_planes, same);
+                "rank %d: exchange %d, group read %zu (box %zu planes of %zu bytes, expected "
+                "%zu planes), own %zu, planes %d (expected %d), slabs %d x %d planes, same as "
+                "per-member path %d\n",
+                rank_world, st->exchange, total, box_planes, plane, expect, mine, st->planes_read,
+                planes, st->slabs, st->slab_planes, same);
     }
     free(own);
     return reads_ok && same;
@@ -473,9 +504,8 @@ static void check_config(const test_volume *vol, const test_config *cfg) {
                    (rc == 0 && matches_raw_brick(vol, &lay, group, &m, got));
     size_t bound = exchange ? exchange_peak_bound(vol, &lay, group, &m, cfg->budget)
                             : peak_bound(vol, &m, cfg->tent, cfg->budget);
-    size_t group_read = 0;
     int reads_ok =
-        exchange ? check_exchange(vol, &lay, group, &m, cfg, &st, got, &group_read)
+        exchange ? check_exchange(vol, &lay, group, &m, cfg, &st, got)
                  : st.bytes_read == box_voxels(&src) * voxel_type_size(vol->info.type) && streamed;
     int ok = rc == 0 && bad == 0 && st.voxels_held == m.held_voxels && reads_ok &&
              st.peak_bytes <= bound && partial && brick_ok;
