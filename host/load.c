@@ -6,6 +6,7 @@
 
 #include <limits.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -757,14 +758,29 @@ static void load_tent_x(load_ctx *c, const unsigned char *plane) {
     }
 }
 
+/* fminf(fmaxf(roundf(v), 0), hi) for an integer hi < 2^23, without the
+ * library calls (they dominated the load): NaN, negative and zero give 0,
+ * v >= hi gives hi, otherwise roundf's half-away-from-zero by the exact
+ * fraction v - trunc(v). */
+static float load_round_clamp(float v, float hi) {
+    if (!(v > 0.0f)) {
+        return 0.0f;
+    }
+    if (v >= hi) {
+        return hi;
+    }
+    float t = (float)(int)v;
+    return v - t >= 0.5f ? t + 1.0f : t;
+}
+
 static void load_store(load_ctx *c, const float *v, size_t n, unsigned char *dst) {
     if (c->mtype == IVR_U8) {
         for (size_t i = 0; i < n; i++) {
-            dst[i] = (uint8_t)fminf(fmaxf(roundf(v[i]), 0.0f), 255.0f);
+            dst[i] = (uint8_t)load_round_clamp(v[i], 255.0f);
         }
     } else if (c->mtype == IVR_U16) {
         for (size_t i = 0; i < n; i++) {
-            uint16_t u = (uint16_t)fminf(fmaxf(roundf(v[i]), 0.0f), 65535.0f);
+            uint16_t u = (uint16_t)load_round_clamp(v[i], 65535.0f);
             memcpy(dst + 2 * i, &u, sizeof u);
         }
     } else {
@@ -889,6 +905,45 @@ static void load_process_slab(load_ctx *c, int z0, int nz, unsigned char *buf) {
 /* ---- the group exchange's per-plane work: the same operations in the
  * same order as above, for every member's lattice ---- */
 
+/* One tent pass along a row at the held points whose taps are all inside
+ * the volume (count 2s - 1), tap by tap over the run of them so that the
+ * compiler can vectorise: each point still sums its taps in ascending order
+ * from 0, one product per statement, then divides, as load_tent does. */
+static void load_tent_run(const float *v, const load_taps *t, int n, int s, float *dst) {
+    for (int i = 0; i < n; i++) {
+        dst[i] = 0.0f;
+    }
+    const float *v0 = v + t[0].centre;
+    for (int d = -(s - 1); d <= s - 1; d++) {
+        float w = (float)(s - abs(d));
+        for (int i = 0; i < n; i++) {
+            float prod = w * v0[(ptrdiff_t)s * i + d];
+            dst[i] += prod;
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        dst[i] /= t[i].wsum;
+    }
+}
+
+/* The X pass of one row on line lx: load_tent at the faces, runs inside. */
+static void load_tent_line(const float *v, const load_line *lx, int s, float *dst) {
+    int i = 0;
+    while (i < lx->held) {
+        int j = i;
+        while (j < lx->held && lx->taps[j].count == 2 * s - 1) {
+            j++;
+        }
+        if (j > i) {
+            load_tent_run(v, &lx->taps[i], j - i, s, dst + i);
+            i = j;
+        } else {
+            dst[i] = load_tent(v, 1, &lx->taps[i], s);
+            i++;
+        }
+    }
+}
+
 /* The X pass of one read plane on every x lattice, each row converted once. */
 static void load_group_x(load_ctx *c, const unsigned char *plane) {
     load_group *g = &c->g;
@@ -896,23 +951,35 @@ static void load_group_x(load_ctx *c, const unsigned char *plane) {
         load_row_float(c, plane + (size_t)y * c->row_raw);
         for (int o = 0; o < g->lattices[0]; o++) {
             const load_line *lx = &g->line[0][o];
-            float *dst = g->xplanes + g->xplane_at[o] + (size_t)y * lx->held;
-            for (int i = 0; i < lx->held; i++) {
-                dst[i] = load_tent(c->frow, 1, &lx->taps[i], c->stride[0]);
-            }
+            load_tent_line(c->frow, lx, c->stride[0],
+                           g->xplanes + g->xplane_at[o] + (size_t)y * lx->held);
         }
     }
 }
 
-/* The Y pass on lattice (ox, oy) into g->yplane, as load_tent_plane does it. */
+/* The Y pass on lattice (ox, oy) into g->yplane, one held row at a time,
+ * tap by tap across the row: per point the order of load_tent. */
 static void load_group_y(load_ctx *c, int ox, int oy) {
     const load_line *lx = &c->g.line[0][ox], *ly = &c->g.line[1][oy];
     const float *xp = c->g.xplanes + c->g.xplane_at[ox];
     size_t hx = (size_t)lx->held;
     float *dst = c->g.yplane;
     for (int j = 0; j < ly->held; j++, dst += hx) {
+        const load_taps *t = &ly->taps[j];
         for (size_t i = 0; i < hx; i++) {
-            dst[i] = load_tent(xp + i, hx, &ly->taps[j], c->stride[1]);
+            dst[i] = 0.0f;
+        }
+        for (int k = 0; k < t->count; k++) {
+            int q = t->first + k;
+            float w = (float)(c->stride[1] - abs(q - t->centre));
+            const float *row = xp + (size_t)q * hx;
+            for (size_t i = 0; i < hx; i++) {
+                float prod = w * row[i];
+                dst[i] += prod;
+            }
+        }
+        for (size_t i = 0; i < hx; i++) {
+            dst[i] /= t->wsum;
         }
     }
 }
