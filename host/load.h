@@ -1,29 +1,53 @@
-/* The load stage (docs/design.md: Object-space partition, Volume interleaving):
- * every rank reads only its own member's source voxels from the raw NRRD
- * data with MPI-IO (a subarray file view and collective reads), tent-filters
- * them along the interleaved axes and keeps the member's lattice points.
+/* The load stage (docs/design.md: Object-space partition, Volume
+ * interleaving): the ranks read the raw NRRD data with MPI-IO (a subarray
+ * file view and collective reads), tent-filter it along the interleaved
+ * axes and each keeps its member's lattice points.
  *
- * Streaming: the source box is read in slabs of whole source z-planes, one
- * collective read per slab; each plane is filtered as it arrives and only
- * the held lattice points are kept, so a rank's peak memory is its held
- * voxels plus one slab, never the whole source box. Every source plane is
- * read exactly once.
+ * Who reads what. A member of a group of one, or any member with volume
+ * interleaving off, reads its own source box. With member lattices (groups
+ * of M > 1, volume interleaving on) the members' boxes overlap almost
+ * entirely, so instead the group reads its box once (the union of its
+ * members' boxes) and exchanges:
+ *   - the box's z-planes are cut into M contiguous ranges, member p taking
+ *     planes p nz / M .. (p + 1) nz / M - 1;
+ *   - member p finishes, for EVERY member's lattice, the held planes whose
+ *     centre lies in its range: it reads their footprints (its range plus
+ *     up to s_z - 1 planes on each side with the tent, so a group reads at
+ *     most 2 (s_z - 1) planes per member boundary twice) and runs all three
+ *     passes itself, one X pass per x lattice and one Y pass per (x, y)
+ *     lattice serving the members that share them;
+ *   - after each collective read (one slab of P planes of each member's
+ *     range), one MPI_Alltoallv inside the group sends the held planes
+ *     finished in that slab, in the memory type, straight into their
+ *     members' results (a run of consecutive held planes per sender).
+ * So each byte of the file is read about once per group, and what crosses
+ * between ranks is the held voxels themselves. Every held point is computed
+ * by the same float operations in the same order on whichever rank, so the
+ * result is bit-identical to the per-member path (load_member_own).
  *
- * Filter (docs/design.md: Volume interleaving; tent of half-width s_a along each axis with s_a > 1;
- * stride 1 leaves an axis alone). The order is part of the contract, so a
- * reference can match the result bit for bit. All arithmetic is float, each
- * product a separate statement (no fused multiply-add):
+ * Streaming: planes are read in slabs, one collective read per slab; each
+ * plane is filtered as it arrives and only held points are kept, so a
+ * rank's peak memory is its held voxels plus one slab (with the exchange:
+ * P raw planes, the held planes they finish, the X and Y planes of one
+ * source plane and two accumulator planes per member lattice), never the
+ * whole source box.
+ *
+ * Filter (docs/design.md: Volume interleaving; tent of half-width s_a along
+ * each axis with s_a > 1; stride 1 leaves an axis alone). The order is part
+ * of the contract, so a reference can match the result bit for bit. All
+ * arithmetic is float, each product a separate statement (no fused
+ * multiply-add):
  *   X(x', y, z)  = sum_dx w_x(dx) * v(x' + dx, y, z)  / W_x(x')
  *   Y(x', y', z) = sum_dy w_y(dy) * X(x', y' + dy, z) / W_y(y')
  *   V(x', y', z')= sum_dz w_z(dz) * Y(x', y', z' + dz) / W_z(z')
  * with w_a(d) = s_a - |d| for |d| < s_a, d summed in ascending order over the
- * voxels that exist (0 <= index < dims), W_a the sum of those weights (so the
- * faces renormalise), v the voxel converted to float. With stride 1 the pass
- * is the identity. uint8 and uint16 results are rounded with roundf and
- * clamped to the type's range; int16 and float volumes give float voxels.
- * With tent_filter = 0 the lattice points are subsampled unfiltered (the
- * source box is then the lattice span; planes between lattice planes are
- * read and skipped). */
+ * voxels that exist (0 <= index < dims), each sum starting from 0, W_a the
+ * sum of those weights (so the faces renormalise), v the voxel converted to
+ * float. With stride 1 the pass is the identity. uint8 and uint16 results
+ * are rounded half away from zero (roundf) and clamped to the type's range;
+ * int16 and float volumes give float voxels. With tent_filter = 0 the
+ * lattice points are subsampled unfiltered (the source box is then the
+ * lattice span; planes between lattice planes are read and skipped). */
 #ifndef IVR_LOAD_H
 #define IVR_LOAD_H
 
@@ -35,12 +59,13 @@
 #include "range.h"
 #include "volume.h"
 
-/* Default bound on the raw bytes of one slab. A slab buffer is also at most
- * a quarter of the held bytes, and never less than one source z-plane. */
+/* Default bound on the bytes of one slab (with the exchange: its raw planes
+ * and the held planes they finish). A slab buffer is also at most a quarter
+ * of the held bytes, and never less than one source z-plane. */
 #define LOAD_SLAB_BYTES ((size_t)16 << 20)
 
 typedef struct {
-    double read_seconds;     /* MPI_File_open, set_view, read_all, close */
+    double read_seconds;     /* MPI_File_open, set_view, read_at_all, close */
     double filter_seconds;   /* conversion, filtering, subsampling */
     size_t bytes_read;       /* bytes this rank read from the file */
     size_t held_bytes;       /* the returned voxels */
@@ -63,13 +88,16 @@ typedef struct {
  * has set it. Does nothing with other MPI libraries. */
 void load_before_mpi_init(void);
 
-/* Collective over comm (every rank calls it, with its own member): loads the
+/* Collective over comm (every rank calls it, with its own member; rank r of
+ * comm is rank r of the layout, whose group it exchanges with): loads the
  * member's held lattice points, x fastest, member->held_dims, in
  * voxel_memory_type(info->type), into a page-aligned *voxels_out the caller
- * frees with free(). stats may be NULL. On failure returns -1 with *voxels_out NULL and
- * err naming the file (cannot open, truncated, out of memory); every rank
- * returns, but not every rank need fail (a read past the end fails only the
- * ranks that read there): agree with an MPI_Allreduce afterwards. */
+ * frees with free(). stats may be NULL. On failure returns -1 with
+ * *voxels_out NULL and err naming the file (cannot open, truncated, out of
+ * memory); every rank returns, but not every rank need fail (a read past
+ * the end fails the ranks that read there and, with the exchange, the rest
+ * of their group, whose planes they would have filtered; those echo it):
+ * agree with an MPI_Allreduce afterwards. */
 int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
                 const ivr_member *member, int tent_filter, void **voxels_out, load_stats *stats,
                 ivr_err *err);
