@@ -5,6 +5,9 @@
 # and samples per second over frames 2..6 (frame 1 is the warm-up), shaded
 # and unshaded, and for the slice renderer; the kernel build cold (empty PoCL cache) and warm; and a
 # frame of the Colin27 MRI with its preset, when `make datasets` has made it.
+# Then the load: load, upload and time to first frame on one rank for the
+# skull at 256^3 and 512^3, and on 8 ranks (512^3) the load at i = 0..3,
+# the median of BENCH_LOAD_RUNS runs (default 3) with bytes read per rank.
 # A benchmark, never a test: figures depend on the machine and its load.
 set -eu
 OUT=${BENCH_OUT:-build/bench}
@@ -23,7 +26,16 @@ median() { sort -n | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] 
 # frames 2..6 of a progress log: "frame k/F: S s, ... (render R s, N samples)"
 frames() { sed -n 's/^frame \([0-9]*\)\/[0-9]*: \([0-9.]*\) s.*render \([0-9.]*\) s, \([0-9]*\) samples.*/\1 \2 \3 \4/p' "$1" | awk '$1 > 1'; }
 
-echo "ivr single-rank benchmark on $(nproc) cores: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
+# The widest vector ISA the kernels can use, from the CPU flags.
+isa() {
+    flags=" $(grep -m1 '^flags' /proc/cpuinfo | cut -d: -f2) "
+    case "$flags" in
+    *" avx512f "*) echo avx512f ;;
+    *" avx2 "*) echo avx2 ;;
+    *) echo "no avx2" ;;
+    esac
+}
+echo "ivr single-rank benchmark on $(nproc) cores: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), vector ISA $(isa); load average $(cut -d' ' -f1-3 /proc/loadavg)"
 cold=$(mktemp -d)
 POCL_CACHE_DIR="$cold" $MPI ./ivr "$VOL" --size 64x64 --stats "$OUT/cold.json" -o "$OUT/cold.png" > /dev/null
 POCL_CACHE_DIR="$cold" $MPI ./ivr "$VOL" --size 64x64 --stats "$OUT/warm.json" -o "$OUT/warm.png" > /dev/null
@@ -53,3 +65,35 @@ if [ -f datasets/mri-brain.nrrd ]; then
 else
     echo "Colin27 MRI: run 'make datasets' first"
 fi
+
+# KEY's SUB number in a --stats file: the first SUB after the line naming KEY.
+jget() { sed -n "/\"$2\"/,/}/s/.*\"$3\":[^0-9]*\([0-9.e+-]*\).*/\1/p" "$1" | head -n 1; }
+printf '%-28s %10s %10s %14s %16s\n' "skull, one rank, 64x64" "load s" "upload s" "first frame s" \
+    "bytes read"
+for n in 256 512; do
+    vol="$OUT/skull-$n.nrrd"
+    [ -f "$vol" ] || ./ivr-convert --generate "skull:$n" "$vol" > /dev/null
+    $MPI ./ivr "$vol" --size 64x64 --stats "$OUT/first-$n.json" -o "$OUT/first.png" > /dev/null
+    f="$OUT/first-$n.json"
+    printf '%-28s %10.3f %10.3f %14.3f %16s\n' "$n^3 uint8" "$(jget "$f" load max)" \
+        "$(jget "$f" upload max)" "$(jget "$f" total max)" "$(jget "$f" bytes_read_per_rank max)"
+done
+# The load stage at every i on 8 ranks: every member of a group reads its
+# share of the group's box once (host/load.h), so bytes read per rank stay
+# about S/8 whatever i is.
+MPI8="mpirun --oversubscribe --bind-to none --mca btl self,vader -np 8"
+RUNS=${BENCH_LOAD_RUNS:-3}
+printf '%-28s %10s %22s   %s\n' "skull 512^3, N=8, 64x64" "load s" "bytes read per rank" \
+    "(load s of each run)"
+for i in 0 1 2 3; do
+    runs=""
+    for r in $(seq "$RUNS"); do
+        f="$OUT/load8-$i-$r.json"
+        $MPI8 ./ivr "$OUT/skull-512.nrrd" -i "$i" --size 64x64 --stats "$f" -o "$OUT/load8.png" \
+            > /dev/null
+        runs="$runs $(jget "$f" load max)"
+    done
+    f="$OUT/load8-$i-1.json"
+    printf '%-28s %10.3f %22s   (%s )\n' "i=$i" "$(echo "$runs" | tr ' ' '\n' | sed '/^$/d' | median)" \
+        "$(jget "$f" bytes_read_per_rank min)..$(jget "$f" bytes_read_per_rank max)" "$runs"
+done
