@@ -14,11 +14,13 @@
  *     path (load_member_own) bit for bit;
  *   - voxels held = member->held_voxels; bytes read: the own source box once
  *     per member, or with the exchange the group's read box (the union of
- *     its members' boxes) exactly once per group, each member its share;
- *   - peak bytes <= held bytes + one slab bound (with the exchange: one
- *     round's planes, sent and received), a filtering load never takes the
- *     whole source box as one slab, and a one-plane bound streams one plane
- *     per collective read;
+ *     its members' boxes) once per group plus at most 2 (s_z - 1) planes per
+ *     member boundary, each member exactly the range the layout gives it;
+ *   - peak bytes <= held bytes + one slab bound (with the exchange: a raw
+ *     plane and the held planes it finishes, plus the per-plane work space
+ *     of every member lattice), a filtering load never takes the whole
+ *     source box as one slab, and a one-plane bound streams one plane per
+ *     collective read;
  *   - with i = 0 or volume interleaving off the held voxels are the raw
  *     voxels of the brick plus its ghost layer, read by the serial reader;
  * then that a missing file fails on every rank naming the file, that a
