@@ -1,9 +1,12 @@
-/* The load stage: MPI-IO reads of a member's source box in z-slabs, tent
- * filter and subsampling plane by plane (see load.h for the contract). */
+/* The load stage: MPI-IO reads in z-slabs, tent filter and subsampling plane
+ * by plane; with member lattices, the group reads its box once, each member
+ * filters a z-range for every member and sends the held planes (see load.h
+ * for the contract and the design). */
 #include "load.h"
 
 #include <limits.h>
 #include <math.h>
+#include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
@@ -17,31 +20,78 @@ typedef enum {
 } load_mode;
 
 /* The source voxels of one held point along one axis, as indices relative to
- * the source box: first .. first + count - 1, the point itself at centre. */
+ * the read box: first .. first + count - 1, the point itself at centre. */
 typedef struct {
     int first, count, centre;
     float wsum; /* sum of the weights stride - |d|: exact, small integers */
 } load_taps;
+
+/* One member lattice along x or y (members with the same offset share it):
+ * its held points, the first one relative to the read box, and their taps. */
+typedef struct {
+    int held, first;
+    load_taps *taps; /* LOAD_TENT only */
+} load_line;
+
+/* The z pass of one member lattice: its held planes' z taps (relative to the
+ * read box) and accumulators for two held planes. */
+typedef struct {
+    load_taps *taps;
+    int held, stride, hx;
+    size_t plane; /* held points per held plane */
+    float *acc;
+} load_zpass;
+
+/* The group exchange (load.h): this rank's group, what each member reads
+ * and finishes, the distinct x and y lattices and the per-round buffers. */
+typedef struct {
+    MPI_Comm comm; /* the group, ranked by local ID; MPI_COMM_NULL until split */
+    int group, members, me;
+    ivr_member *mem;    /* every member of the group, from the layout */
+    int lattices[2];    /* distinct lattices along x, y: the strides */
+    load_line *line[2]; /* per axis, per offset */
+    int *by_xy;         /* members ordered by (x, y) lattice: by_xy_at[xy] .. [xy + 1] - 1 */
+    int *by_xy_at;
+    load_zpass *zp;      /* per member: the z pass of its lattice (tent) */
+    int *bound;          /* M + 1: member p finishes the held planes centred in read planes */
+                         /* bound[p] .. bound[p + 1] - 1 */
+    int *range;          /* 2 M: member p reads the read planes range[2p] .. range[2p + 1] - 1 */
+    int longest;         /* the most read planes of a member of the group */
+    size_t *xplane_at;   /* per x offset: its floats' start in xplanes */
+    float *xplanes;      /* tent: the X pass of one plane on every x lattice */
+    float *yplane;       /* tent: the Y pass of one plane on one (x, y) lattice */
+    size_t *plane_bytes; /* per member: one held plane in the memory type */
+    size_t send_cap;
+    int per_round; /* P: planes a member reads per round */
+    int rounds;    /* the group's rounds: ceil(longest / P) */
+    int *counts;   /* 5 M ints: send counts and displacements (bytes), receive counts */
+                   /* and displacements (held planes), pack cursors */
+    unsigned char *send;
+    MPI_Datatype plane_type; /* one held plane of this rank: the unit received */
+} load_group;
 
 /* One rank's load: what it reads, what it keeps, its buffers and handles. */
 typedef struct {
     const ivr_volume_info *info;
     const ivr_member *member;
     load_mode mode;
+    int exchange; /* 1: the group reads its box once and exchanges (load.h) */
     ivr_voxel_type mtype;
     size_t fsize, msize; /* bytes per voxel in the file, in memory */
     int swap;
     int stride[3];
-    ivr_box3i src;                  /* source voxels read from the file */
-    int sdims[3], hdims[3];         /* source box and held lattice sizes */
-    size_t row_raw, plane_raw;      /* raw bytes of one source row, one source plane */
+    ivr_box3i rbox;                 /* voxels read: the member's source box, or its group's */
+    int rdims[3], hdims[3];         /* read box and held lattice sizes */
+    size_t row_raw, plane_raw;      /* raw bytes of one read row, one read plane */
     size_t held_plane;              /* held voxels per held z-plane */
     int slab_planes, rounds;        /* source planes per slab, slabs of this rank */
     int planes_done;                /* held planes finished */
     load_taps *taps[3];             /* LOAD_TENT: per held point per axis */
-    unsigned char *out, *raw, *row; /* result, raw slab, one source row in memory type */
+    load_zpass zp;                  /* LOAD_TENT without the exchange: the own z pass */
+    unsigned char *out, *raw, *row; /* result, raw slab, one read row in memory type */
     float *frow, *xplane, *yrow, *acc;
     size_t held_bytes, slab_bytes;
+    load_group g;
     MPI_Datatype elem_type, file_type, row_type;
     MPI_File file;
     MPI_Offset file_size;
@@ -54,6 +104,15 @@ typedef struct {
 static size_t load_mul(size_t a, size_t b, int *ovf) {
     size_t r;
     if (__builtin_mul_overflow(a, b, &r)) {
+        *ovf = 1;
+        return 0;
+    }
+    return r;
+}
+
+static size_t load_add(size_t a, size_t b, int *ovf) {
+    size_t r;
+    if (__builtin_add_overflow(a, b, &r)) {
         *ovf = 1;
         return 0;
     }
@@ -91,8 +150,20 @@ static int load_check_inputs(load_ctx *c, const ivr_layout *lay, ivr_err *err) {
     return 0;
 }
 
-/* Filtering needs each lattice point's tent footprint (the layout's source
- * box); otherwise the lattice points alone, first .. last. */
+/* The voxels a member needs: each lattice point's tent footprint (the
+ * layout's source box) when filtering, otherwise the lattice points alone,
+ * first .. last. */
+static ivr_box3i load_member_box(const ivr_member *m, load_mode mode) {
+    ivr_box3i b = m->source;
+    if (mode != LOAD_TENT) {
+        for (int a = 0; a < 3; a++) {
+            b.lo[a] = m->first_voxel[a];
+            b.hi[a] = m->first_voxel[a] + m->stride[a] * (m->held_dims[a] - 1) + 1;
+        }
+    }
+    return b;
+}
+
 static void load_choose_mode(load_ctx *c, int tent_filter) {
     const ivr_member *m = c->member;
     int strided = 0, same_size = c->fsize == c->msize;
@@ -102,16 +173,7 @@ static void load_choose_mode(load_ctx *c, int tent_filter) {
         strided |= m->stride[a] > 1;
     }
     c->mode = strided && tent_filter ? LOAD_TENT : !strided && same_size ? LOAD_DIRECT : LOAD_PICK;
-    for (int a = 0; a < 3; a++) {
-        if (c->mode == LOAD_TENT) {
-            c->src.lo[a] = m->source.lo[a];
-            c->src.hi[a] = m->source.hi[a];
-        } else {
-            c->src.lo[a] = m->first_voxel[a];
-            c->src.hi[a] = m->first_voxel[a] + m->stride[a] * (m->held_dims[a] - 1) + 1;
-        }
-        c->sdims[a] = c->src.hi[a] - c->src.lo[a];
-    }
+    c->rbox = load_member_box(m, c->mode);
 }
 
 /* Slabs of whole source planes: at most `budget` raw bytes and, when the
@@ -119,45 +181,51 @@ static void load_choose_mode(load_ctx *c, int tent_filter) {
  * it never dominates a rank's memory (nor is the whole source box); never
  * less than one plane. A direct read lands in the result, so only the
  * budget (the size of one read) applies. A read's row count fits an int. */
+static size_t load_slab_cap(const load_ctx *c, size_t budget) {
+    return c->mode != LOAD_DIRECT && c->held_bytes / 4 < budget ? c->held_bytes / 4 : budget;
+}
+
 static void load_choose_slab(load_ctx *c, size_t budget) {
-    size_t cap = budget;
-    if (c->mode != LOAD_DIRECT && c->held_bytes / 4 < cap) {
-        cap = c->held_bytes / 4;
-    }
-    size_t planes = cap / c->plane_raw;
-    size_t max_planes = (size_t)INT_MAX / (size_t)c->sdims[1];
+    size_t planes = load_slab_cap(c, budget) / c->plane_raw;
+    size_t max_planes = (size_t)INT_MAX / (size_t)c->rdims[1];
     if (planes > max_planes) {
         planes = max_planes;
     }
-    if (planes > (size_t)c->sdims[2]) {
-        planes = (size_t)c->sdims[2];
+    if (planes > (size_t)c->rdims[2]) {
+        planes = (size_t)c->rdims[2];
     }
     c->slab_planes = planes < 1 ? 1 : (int)planes;
-    c->rounds = (c->sdims[2] + c->slab_planes - 1) / c->slab_planes;
+    c->rounds = (c->rdims[2] + c->slab_planes - 1) / c->slab_planes;
 }
 
 static int load_sizes(load_ctx *c, size_t budget, ivr_err *err) {
     int ovf = 0;
-    c->row_raw = load_mul((size_t)c->sdims[0], c->fsize, &ovf);
-    c->plane_raw = load_mul(c->row_raw, (size_t)c->sdims[1], &ovf);
+    for (int a = 0; a < 3; a++) {
+        c->rdims[a] = c->rbox.hi[a] - c->rbox.lo[a];
+    }
+    c->row_raw = load_mul((size_t)c->rdims[0], c->fsize, &ovf);
+    c->plane_raw = load_mul(c->row_raw, (size_t)c->rdims[1], &ovf);
     c->held_plane = load_mul((size_t)c->hdims[0], (size_t)c->hdims[1], &ovf);
     c->held_bytes = load_mul(load_mul(c->held_plane, (size_t)c->hdims[2], &ovf), c->msize, &ovf);
     if (ovf || c->row_raw > (size_t)INT_MAX) {
         return load_fail_here(c, err, "the member's voxels do not fit in memory sizes");
     }
-    load_choose_slab(c, budget);
+    if (!c->exchange) {
+        load_choose_slab(c, budget);
+    }
     return 0;
 }
 
-static void load_axis_taps(load_ctx *c, int a, load_taps *t) {
-    int s = c->stride[a], n = c->info->dims[a];
-    for (int j = 0; j < c->hdims[a]; j++) {
-        int p = c->member->first_voxel[a] + s * j;
+/* The taps of member m's held points along axis a, relative to rel_lo. */
+static void load_axis_taps(const ivr_member *m, int a, int n, int rel_lo, load_taps *t) {
+    int s = m->stride[a];
+    for (int j = 0; j < m->held_dims[a]; j++) {
+        int p = m->first_voxel[a] + s * j;
         int lo = p - (s - 1) < 0 ? 0 : p - (s - 1);
         int hi = p + (s - 1) > n - 1 ? n - 1 : p + (s - 1);
-        t[j].first = lo - c->src.lo[a];
+        t[j].first = lo - rel_lo;
         t[j].count = hi - lo + 1;
-        t[j].centre = p - c->src.lo[a];
+        t[j].centre = p - rel_lo;
         t[j].wsum = 0.0f;
         for (int q = lo; q <= hi; q++) {
             t[j].wsum += (float)(s - abs(q - p));
@@ -177,11 +245,24 @@ static void *load_alloc_slab(load_ctx *c, size_t bytes, int *ovf) {
     return malloc(bytes ? bytes : 1);
 }
 
-static int load_alloc(load_ctx *c, ivr_err *err) {
-    int ovf = 0, tent = c->mode == LOAD_TENT;
-    size_t fl = sizeof(float), hx = (size_t)c->hdims[0];
-    /* Page-aligned: a CPU device renders from these bytes in place
-     * (render.h: render_create). */
+/* The same, zeroed. */
+static void *load_alloc_zero(load_ctx *c, size_t count, size_t size, int *ovf) {
+    void *p = load_alloc_slab(c, load_mul(count, size, ovf), ovf);
+    if (p) {
+        memset(p, 0, count * size);
+    }
+    return p;
+}
+
+static int load_fail_slab_memory(load_ctx *c, ivr_err *err) {
+    c->failed = 1;
+    return ivr_fail(err, "%s: out of memory for %zu bytes of slab buffers (%d planes of %zu bytes)",
+                    c->info->data_path, c->slab_bytes, c->slab_planes, c->plane_raw);
+}
+
+/* Page-aligned: a CPU device renders from these bytes in place (render.h:
+ * render_create). */
+static int load_alloc_out(load_ctx *c, ivr_err *err) {
     void *out = NULL;
     c->out = posix_memalign(&out, LOAD_ALIGN, c->held_bytes ? c->held_bytes : 1) == 0 ? out : NULL;
     if (!c->out) {
@@ -189,54 +270,317 @@ static int load_alloc(load_ctx *c, ivr_err *err) {
         return ivr_fail(err, "%s: out of memory for %zu bytes of held voxels", c->info->data_path,
                         c->held_bytes);
     }
-    int need_raw = c->mode != LOAD_DIRECT;
-    size_t raw = need_raw ? load_mul((size_t)c->slab_planes, c->plane_raw, &ovf) : 0;
+    return 0;
+}
+
+/* The per-plane work space, the taps and the z pass of a member filtering
+ * its own source box. */
+static int load_alloc_tent(load_ctx *c, int *ovf) {
+    size_t fl = sizeof(float), hx = (size_t)c->hdims[0];
     size_t acc_planes = c->stride[2] > 1 ? 2 : 1;
-    c->raw = need_raw ? load_alloc_slab(c, raw, &ovf) : NULL;
-    c->row =
-        need_raw ? load_alloc_slab(c, load_mul((size_t)c->sdims[0], c->msize, &ovf), &ovf) : NULL;
-    int bad = (need_raw && (!c->raw || !c->row)) || ovf;
-    if (tent) {
-        c->frow = load_alloc_slab(c, load_mul((size_t)c->sdims[0], fl, &ovf), &ovf);
-        c->xplane =
-            load_alloc_slab(c, load_mul(load_mul((size_t)c->sdims[1], hx, &ovf), fl, &ovf), &ovf);
-        c->yrow = load_alloc_slab(c, hx * fl, &ovf);
-        c->acc =
-            load_alloc_slab(c, load_mul(load_mul(c->held_plane, acc_planes, &ovf), fl, &ovf), &ovf);
-        bad |= !c->frow || !c->xplane || !c->yrow || !c->acc || ovf;
-        for (int a = 0; a < 3 && !bad; a++) {
-            c->taps[a] = load_alloc_slab(c, (size_t)c->hdims[a] * sizeof(load_taps), &ovf);
-            bad |= !c->taps[a];
-            if (c->taps[a]) {
-                load_axis_taps(c, a, c->taps[a]);
-            }
+    c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], fl, ovf), ovf);
+    c->xplane = load_alloc_slab(c, load_mul(load_mul((size_t)c->rdims[1], hx, ovf), fl, ovf), ovf);
+    c->yrow = load_alloc_slab(c, hx * fl, ovf);
+    c->acc = load_alloc_zero(c, load_mul(c->held_plane, acc_planes, ovf), fl, ovf);
+    int bad = !c->frow || !c->xplane || !c->yrow || !c->acc || *ovf;
+    for (int a = 0; a < 3 && !bad; a++) {
+        c->taps[a] = load_alloc_slab(c, (size_t)c->hdims[a] * sizeof(load_taps), ovf);
+        bad |= !c->taps[a];
+        if (c->taps[a]) {
+            load_axis_taps(c->member, a, c->info->dims[a], c->rbox.lo[a], c->taps[a]);
         }
     }
-    if (bad) {
-        c->failed = 1;
-        return ivr_fail(err,
-                        "%s: out of memory for %zu bytes of slab buffers (%d planes of %zu bytes)",
-                        c->info->data_path, c->slab_bytes, c->slab_planes, c->plane_raw);
+    c->zp = (load_zpass){c->taps[2], c->hdims[2], c->stride[2], c->hdims[0], c->held_plane, c->acc};
+    return bad;
+}
+
+static int load_alloc(load_ctx *c, ivr_err *err) {
+    int ovf = 0;
+    if (load_alloc_out(c, err) != 0) {
+        return -1;
     }
-    if (tent) {
-        memset(c->acc, 0, c->held_plane * acc_planes * fl);
+    int need_raw = c->mode != LOAD_DIRECT;
+    size_t raw = need_raw ? load_mul((size_t)c->slab_planes, c->plane_raw, &ovf) : 0;
+    c->raw = need_raw ? load_alloc_slab(c, raw, &ovf) : NULL;
+    c->row =
+        need_raw ? load_alloc_slab(c, load_mul((size_t)c->rdims[0], c->msize, &ovf), &ovf) : NULL;
+    int bad = (need_raw && (!c->raw || !c->row)) || ovf;
+    if (!bad && c->mode == LOAD_TENT) {
+        bad = load_alloc_tent(c, &ovf);
+    }
+    return bad ? load_fail_slab_memory(c, err) : 0;
+}
+
+/* ---- the group exchange's plan (load.h): every member derives the same
+ * plan from the layout alone ---- */
+
+/* Held plane k of member m: its centre, and the first and last read planes
+ * it needs (relative to the read box). */
+static int load_group_centre(const load_ctx *c, int m, int k) {
+    const ivr_member *mm = &c->g.mem[m];
+    return mm->first_voxel[2] + mm->stride[2] * k - c->rbox.lo[2];
+}
+
+static int load_group_first(const load_ctx *c, int m, int k) {
+    return c->mode == LOAD_TENT ? c->g.zp[m].taps[k].first : load_group_centre(c, m, k);
+}
+
+static int load_group_last(const load_ctx *c, int m, int k) {
+    const load_taps *t = c->mode == LOAD_TENT ? &c->g.zp[m].taps[k] : NULL;
+    return t ? t->first + t->count - 1 : load_group_centre(c, m, k);
+}
+
+/* The member that finishes the held planes centred in read plane z. */
+static int load_group_owner(const load_group *g, int z) {
+    int p = (int)((long long)z * g->members / g->bound[g->members]);
+    while (p + 1 < g->members && g->bound[p + 1] <= z) {
+        p++;
+    }
+    while (p > 0 && g->bound[p] > z) {
+        p--;
+    }
+    return p;
+}
+
+/* Contiguous z-ranges of the read box, one per member, and the planes each
+ * member reads: the footprints of the held planes it finishes (with the
+ * tent, up to stride - 1 planes beyond its range on each side). */
+static void load_group_ranges(load_ctx *c) {
+    load_group *g = &c->g;
+    for (int p = 0; p <= g->members; p++) {
+        g->bound[p] = (int)((long long)p * c->rdims[2] / g->members);
+    }
+    for (int p = 0; p < g->members; p++) {
+        g->range[2 * p] = INT_MAX;
+        g->range[2 * p + 1] = INT_MIN;
+    }
+    for (int m = 0; m < g->members; m++) {
+        for (int k = 0; k < g->mem[m].held_dims[2]; k++) {
+            int *r = &g->range[2 * load_group_owner(g, load_group_centre(c, m, k))];
+            int lo = load_group_first(c, m, k), hi = load_group_last(c, m, k) + 1;
+            r[0] = lo < r[0] ? lo : r[0];
+            r[1] = hi > r[1] ? hi : r[1];
+        }
+    }
+    g->longest = 0;
+    for (int p = 0; p < g->members; p++) {
+        int *r = &g->range[2 * p];
+        if (r[0] >= r[1]) {
+            r[0] = r[1] = 0;
+        }
+        g->longest = r[1] - r[0] > g->longest ? r[1] - r[0] : g->longest;
+    }
+}
+
+/* The group's members from the layout, the rank's own among them as the
+ * caller passed it, and the group's read box: the union of their boxes. */
+static int load_group_members(load_ctx *c, const ivr_layout *lay, int rank, ivr_err *err) {
+    load_group *g = &c->g;
+    g->members = lay->members;
+    g->group = layout_group_of(lay, rank);
+    g->me = layout_local_of(lay, rank);
+    int ovf = 0;
+    g->mem = load_alloc_slab(c, load_mul((size_t)g->members, sizeof *g->mem, &ovf), &ovf);
+    if (!g->mem) {
+        return load_fail_slab_memory(c, err);
+    }
+    for (int l = 0; l < g->members; l++) {
+        layout_member(lay, g->group, l, &g->mem[l]);
+        ivr_box3i b = load_member_box(&g->mem[l], c->mode);
+        for (int a = 0; a < 3; a++) {
+            c->rbox.lo[a] = l == 0 || b.lo[a] < c->rbox.lo[a] ? b.lo[a] : c->rbox.lo[a];
+            c->rbox.hi[a] = l == 0 || b.hi[a] > c->rbox.hi[a] ? b.hi[a] : c->rbox.hi[a];
+        }
+    }
+    const ivr_member *mine = &g->mem[g->me], *m = c->member;
+    if (memcmp(mine->first_voxel, m->first_voxel, sizeof m->first_voxel) ||
+        memcmp(mine->held_dims, m->held_dims, sizeof m->held_dims) ||
+        memcmp(mine->stride, m->stride, sizeof m->stride)) {
+        return load_fail_here(c, err, "internal error: the member is not the rank's of the layout");
     }
     return 0;
 }
 
-/* The file view: the source box inside the whole volume (C order, z
- * slowest), after the data offset; reads go by source rows. */
+/* Members with the same offset along x (or y) hold the same points along it:
+ * one line per offset, with its taps relative to the group's read box. */
+static int load_group_lines(load_ctx *c, int *ovf) {
+    load_group *g = &c->g;
+    for (int a = 0; a < 2; a++) {
+        g->lattices[a] = c->stride[a];
+        g->line[a] = load_alloc_zero(c, (size_t)c->stride[a], sizeof(load_line), ovf);
+        if (!g->line[a]) {
+            return -1;
+        }
+        for (int l = 0; l < g->members; l++) {
+            const ivr_member *m = &g->mem[l];
+            load_line *ln = &g->line[a][m->offset[a]];
+            if (ln->held > 0) {
+                continue;
+            }
+            ln->held = m->held_dims[a];
+            ln->first = m->first_voxel[a] - c->rbox.lo[a];
+            if (c->mode == LOAD_TENT) {
+                ln->taps = load_alloc_slab(c, (size_t)ln->held * sizeof(load_taps), ovf);
+                if (!ln->taps) {
+                    return -1;
+                }
+                load_axis_taps(m, a, c->info->dims[a], c->rbox.lo[a], ln->taps);
+            }
+        }
+    }
+    return 0;
+}
+
+/* Members ordered by (x, y) lattice (a counting sort), so that one Y pass
+ * serves every member that shares it. */
+static int load_group_order(load_ctx *c, int *ovf) {
+    load_group *g = &c->g;
+    size_t xy = (size_t)g->lattices[0] * (size_t)g->lattices[1];
+    g->by_xy = load_alloc_slab(c, (size_t)g->members * sizeof(int), ovf);
+    g->by_xy_at = load_alloc_zero(c, xy + 1, sizeof(int), ovf);
+    if (!g->by_xy || !g->by_xy_at) {
+        return -1;
+    }
+    for (int m = 0; m < g->members; m++) {
+        g->by_xy_at[g->mem[m].offset[0] + g->lattices[0] * g->mem[m].offset[1] + 1]++;
+    }
+    for (size_t i = 0; i < xy; i++) {
+        g->by_xy_at[i + 1] += g->by_xy_at[i];
+    }
+    int *fill = g->counts; /* scratch: the counts are not in use yet */
+    memcpy(fill, g->by_xy_at, xy * sizeof *fill);
+    for (int m = 0; m < g->members; m++) {
+        g->by_xy[fill[g->mem[m].offset[0] + g->lattices[0] * g->mem[m].offset[1]]++] = m;
+    }
+    return 0;
+}
+
+/* Every member's z pass (tent): its z taps and two accumulator planes. */
+static int load_group_zpasses(load_ctx *c, int *ovf) {
+    load_group *g = &c->g;
+    g->zp = load_alloc_zero(c, (size_t)g->members, sizeof *g->zp, ovf);
+    for (int m = 0; g->zp && m < g->members; m++) {
+        const ivr_member *mm = &g->mem[m];
+        load_zpass *z = &g->zp[m];
+        z->held = mm->held_dims[2];
+        z->stride = mm->stride[2];
+        z->hx = mm->held_dims[0];
+        z->plane = (size_t)mm->held_dims[0] * (size_t)mm->held_dims[1];
+        if (c->mode != LOAD_TENT) {
+            continue;
+        }
+        z->taps = load_alloc_slab(c, (size_t)z->held * sizeof(load_taps), ovf);
+        z->acc = load_alloc_zero(c, z->plane * (z->stride > 1 ? 2 : 1), sizeof(float), ovf);
+        if (!z->taps || !z->acc) {
+            return -1;
+        }
+        load_axis_taps(mm, 2, c->info->dims[2], c->rbox.lo[2], z->taps);
+    }
+    return g->zp ? 0 : -1;
+}
+
+/* P planes per member and round: the raw planes and the held planes they
+ * finish (at most one per member lattice and plane) within the slab cap
+ * (load_slab_cap), at least one, no more than the longest range. Every
+ * count of the exchange must fit an int. */
+static int load_group_choose(load_ctx *c, size_t budget, int *ovf) {
+    load_group *g = &c->g;
+    size_t finished = 0;
+    for (int m = 0; m < g->members; m++) {
+        g->plane_bytes[m] = load_mul(g->zp[m].plane, c->msize, ovf);
+        finished = load_add(finished, g->plane_bytes[m], ovf);
+    }
+    size_t per_plane = load_add(c->plane_raw, finished, ovf);
+    size_t planes = *ovf ? 1 : load_slab_cap(c, budget) / per_plane;
+    size_t longest = g->longest > 0 ? (size_t)g->longest : 1;
+    planes = planes < 1 ? 1 : planes > longest ? longest : planes;
+    g->send_cap = load_mul(planes, finished, ovf);
+    size_t rows = load_mul(planes, (size_t)c->rdims[1], ovf);
+    if (*ovf || g->send_cap > INT_MAX || rows > INT_MAX || g->plane_bytes[g->me] > INT_MAX) {
+        return -1;
+    }
+    c->slab_planes = g->per_round = (int)planes;
+    return 0;
+}
+
+/* The raw slab, one read row, the X and Y pass planes (tent) and the send
+ * buffer; the held planes are received into the result. */
+static int load_group_alloc(load_ctx *c, int *ovf) {
+    load_group *g = &c->g;
+    c->raw = load_alloc_slab(c, load_mul((size_t)g->per_round, c->plane_raw, ovf), ovf);
+    c->row = load_alloc_slab(c, load_mul((size_t)c->rdims[0], c->msize, ovf), ovf);
+    c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
+    g->send = load_alloc_slab(c, g->send_cap, ovf);
+    g->xplane_at = load_alloc_slab(c, (size_t)g->lattices[0] * sizeof(size_t), ovf);
+    int bad = !c->raw || !c->row || !c->frow || !g->send || !g->xplane_at;
+    if (bad || c->mode != LOAD_TENT) {
+        return bad;
+    }
+    size_t floats = 0, yfloats = 0;
+    for (int o = 0; o < g->lattices[0]; o++) {
+        g->xplane_at[o] = floats;
+        floats =
+            load_add(floats, load_mul((size_t)c->rdims[1], (size_t)g->line[0][o].held, ovf), ovf);
+    }
+    for (int m = 0; m < g->members; m++) {
+        yfloats = g->zp[m].plane > yfloats ? g->zp[m].plane : yfloats;
+    }
+    g->xplanes = load_alloc_slab(c, load_mul(floats, sizeof(float), ovf), ovf);
+    g->yplane = load_alloc_slab(c, load_mul(yfloats, sizeof(float), ovf), ovf);
+    return !g->xplanes || !g->yplane;
+}
+
+/* The whole plan: members, read box, lines, ranges, sizes, buffers. */
+static int load_group_prepare(load_ctx *c, const ivr_layout *lay, MPI_Comm comm, size_t budget,
+                              ivr_err *err) {
+    int rank, ranks, ovf = 0;
+    MPI_Comm_rank(comm, &rank);
+    MPI_Comm_size(comm, &ranks);
+    if (ranks != lay->ranks) {
+        return load_fail_here(c, err, "internal error: the communicator is not the layout's");
+    }
+    if (load_group_members(c, lay, rank, err) != 0 || load_sizes(c, budget, err) != 0) {
+        return -1;
+    }
+    load_group *g = &c->g;
+    size_t m = (size_t)g->members;
+    g->plane_bytes = load_alloc_slab(c, m * sizeof(size_t), &ovf);
+    g->counts = load_alloc_slab(c, load_mul(5 * m, sizeof(int), &ovf), &ovf);
+    g->bound = load_alloc_slab(c, (m + 1) * sizeof(int), &ovf);
+    g->range = load_alloc_slab(c, load_mul(2 * m, sizeof(int), &ovf), &ovf);
+    if (!g->plane_bytes || !g->counts || !g->bound || !g->range || load_group_lines(c, &ovf) ||
+        load_group_order(c, &ovf) || load_group_zpasses(c, &ovf)) {
+        return load_fail_slab_memory(c, err);
+    }
+    load_group_ranges(c);
+    if (load_group_choose(c, budget, &ovf) != 0) {
+        return load_fail_here(c, err, "the group's exchange does not fit MPI's int counts");
+    }
+    if (load_alloc_out(c, err) != 0) {
+        return -1;
+    }
+    return load_group_alloc(c, &ovf) != 0 || ovf ? load_fail_slab_memory(c, err) : 0;
+}
+
+/* The file view: the read box inside the whole volume (C order, z
+ * slowest), after the data offset; reads go by read rows. With the
+ * exchange, one held plane of this rank is the unit it receives. */
 static int load_make_types(load_ctx *c, ivr_err *err) {
     const int *d = c->info->dims;
     int sizes[3] = {d[2], d[1], d[0]};
-    int sub[3] = {c->sdims[2], c->sdims[1], c->sdims[0]};
-    int starts[3] = {c->src.lo[2], c->src.lo[1], c->src.lo[0]};
+    int sub[3] = {c->rdims[2], c->rdims[1], c->rdims[0]};
+    int starts[3] = {c->rbox.lo[2], c->rbox.lo[1], c->rbox.lo[0]};
     int ok = MPI_Type_contiguous((int)c->fsize, MPI_BYTE, &c->elem_type) == MPI_SUCCESS &&
              MPI_Type_create_subarray(3, sizes, sub, starts, MPI_ORDER_C, c->elem_type,
                                       &c->file_type) == MPI_SUCCESS &&
              MPI_Type_commit(&c->file_type) == MPI_SUCCESS &&
              MPI_Type_contiguous((int)c->row_raw, MPI_BYTE, &c->row_type) == MPI_SUCCESS &&
              MPI_Type_commit(&c->row_type) == MPI_SUCCESS;
+    if (ok && c->exchange) {
+        ok = MPI_Type_contiguous((int)c->g.plane_bytes[c->g.me], MPI_BYTE, &c->g.plane_type) ==
+                 MPI_SUCCESS &&
+             MPI_Type_commit(&c->g.plane_type) == MPI_SUCCESS;
+    }
     return ok ? 0 : load_fail_here(c, err, "cannot build the MPI-IO file view types");
 }
 
@@ -244,6 +588,32 @@ static void load_free_type(MPI_Datatype *t) {
     if (*t != MPI_DATATYPE_NULL) {
         MPI_Type_free(t);
     }
+}
+
+static void load_release_group(load_group *g) {
+    for (int a = 0; a < 2; a++) {
+        for (int o = 0; g->line[a] && o < g->lattices[a]; o++) {
+            free(g->line[a][o].taps);
+        }
+        free(g->line[a]);
+    }
+    for (int m = 0; g->zp && m < g->members; m++) {
+        free(g->zp[m].taps);
+        free(g->zp[m].acc);
+    }
+    load_free_type(&g->plane_type);
+    free(g->zp);
+    free(g->mem);
+    free(g->by_xy);
+    free(g->by_xy_at);
+    free(g->bound);
+    free(g->range);
+    free(g->plane_bytes);
+    free(g->xplane_at);
+    free(g->xplanes);
+    free(g->yplane);
+    free(g->counts);
+    free(g->send);
 }
 
 static void load_release(load_ctx *c) {
@@ -259,6 +629,7 @@ static void load_release(load_ctx *c) {
     for (int a = 0; a < 3; a++) {
         free(c->taps[a]);
     }
+    load_release_group(&c->g);
 }
 
 /* ---- collective steps: every rank calls each the same number of times ---- */
@@ -275,14 +646,35 @@ static void load_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
     }
 }
 
+/* The collective reads every rank takes: its own slabs, or with the
+ * exchange enough rounds for the longest range of any group at the agreed
+ * P (the smallest: ranks may pass different budgets). */
+static int load_agreed_rounds(load_ctx *c, const int all[7]) {
+    if (!c->exchange) {
+        return all[2];
+    }
+    int p = c->g.per_round = c->slab_planes = -all[4];
+    c->g.rounds = (c->g.longest + p - 1) / p;
+    return (all[3] + p - 1) / p;
+}
+
 /* One Allreduce: did any rank fail (and which), did every rank open the
- * file, and the most slabs any rank reads (the rounds everyone takes). */
+ * file, the most slabs any rank reads (the rounds everyone takes), and for
+ * the exchange the longest range and the smallest P; every rank must take
+ * the same path. */
 static int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
     int rank = 0;
     MPI_Comm_rank(comm, &rank);
-    int mine[3] = {c->failed ? rank : -1, !c->opened, c->rounds}, all[3];
-    MPI_Allreduce(mine, all, 3, MPI_INT, MPI_MAX, comm);
-    *rounds = all[2];
+    int ex = c->exchange;
+    int mine[7] = {c->failed ? rank : -1,           !c->opened, c->rounds, ex ? c->g.longest : 0,
+                   ex ? -c->g.per_round : -INT_MAX, ex,         !ex},
+        all[7];
+    MPI_Allreduce(mine, all, 7, MPI_INT, MPI_MAX, comm);
+    if (all[0] < 0 && all[5] && all[6]) {
+        load_fail_here(c, err, "internal error: ranks disagree on the group exchange");
+        all[0] = rank; /* the same verdict on every rank: all fail here */
+        err->echo = rank != 0;
+    }
     if (all[1] == 0) {
         /* Opened everywhere: the collective close is safe. Were the open
          * to fail on some ranks only (an MPI library normally fails it on
@@ -299,7 +691,11 @@ static int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
         err->echo = 1;
         return -1;
     }
-    return all[0] >= 0 ? -1 : 0;
+    if (all[0] >= 0) {
+        return -1;
+    }
+    *rounds = load_agreed_rounds(c, all);
+    return 0;
 }
 
 /* Both calls on every rank, whatever happens: set_view is collective and
@@ -317,9 +713,9 @@ static void load_set_view(load_ctx *c, ivr_err *err) {
 
 /* ---- per-plane work ---- */
 
-/* One raw source row as float in c->frow. */
+/* One raw read row as float in c->frow. */
 static void load_row_float(load_ctx *c, const unsigned char *raw) {
-    size_t n = (size_t)c->sdims[0];
+    size_t n = (size_t)c->rdims[0];
     if (c->mtype == IVR_F32) {
         voxels_to_memory(c->info->type, raw, c->frow, n, c->swap);
         return;
@@ -351,10 +747,10 @@ static float load_tent(const float *v, size_t step, const load_taps *t, int s) {
     return acc / t->wsum;
 }
 
-/* x pass over every source row of the plane into c->xplane (rows x held x). */
+/* x pass over every read row of the plane into c->xplane (rows x held x). */
 static void load_tent_x(load_ctx *c, const unsigned char *plane) {
     int hx = c->hdims[0];
-    for (int y = 0; y < c->sdims[1]; y++) {
+    for (int y = 0; y < c->rdims[1]; y++) {
         load_row_float(c, plane + (size_t)y * c->row_raw);
         float *dst = c->xplane + (size_t)y * hx;
         for (int i = 0; i < hx; i++) {
@@ -363,14 +759,29 @@ static void load_tent_x(load_ctx *c, const unsigned char *plane) {
     }
 }
 
+/* fminf(fmaxf(roundf(v), 0), hi) for an integer hi < 2^23, without the
+ * library calls (they dominated the load): NaN, negative and zero give 0,
+ * v >= hi gives hi, otherwise roundf's half-away-from-zero by the exact
+ * fraction v - trunc(v). */
+static float load_round_clamp(float v, float hi) {
+    if (!(v > 0.0f)) {
+        return 0.0f;
+    }
+    if (v >= hi) {
+        return hi;
+    }
+    float t = (float)(int)v;
+    return v - t >= 0.5f ? t + 1.0f : t;
+}
+
 static void load_store(load_ctx *c, const float *v, size_t n, unsigned char *dst) {
     if (c->mtype == IVR_U8) {
         for (size_t i = 0; i < n; i++) {
-            dst[i] = (uint8_t)fminf(fmaxf(roundf(v[i]), 0.0f), 255.0f);
+            dst[i] = (uint8_t)load_round_clamp(v[i], 255.0f);
         }
     } else if (c->mtype == IVR_U16) {
         for (size_t i = 0; i < n; i++) {
-            uint16_t u = (uint16_t)fminf(fmaxf(roundf(v[i]), 0.0f), 65535.0f);
+            uint16_t u = (uint16_t)load_round_clamp(v[i], 65535.0f);
             memcpy(dst + 2 * i, &u, sizeof u);
         }
     } else {
@@ -380,53 +791,76 @@ static void load_store(load_ctx *c, const float *v, size_t n, unsigned char *dst
 
 /* Accumulator of held plane k: slot k & 1, or the only slot with stride 1
  * along z (one held plane per source plane). */
-static float *load_slot(load_ctx *c, int k) {
-    return c->acc + (size_t)(c->stride[2] > 1 ? k & 1 : 0) * c->held_plane;
+static float *load_slot(const load_zpass *z, int k) {
+    return z->acc + (size_t)(z->stride > 1 ? k & 1 : 0) * z->plane;
 }
 
-/* Held plane k has seen all its source planes: divide, store, clear. */
-static void load_finish_plane(load_ctx *c, int k, float *slot) {
-    float wsum = c->taps[2][k].wsum;
-    for (size_t i = 0; i < c->held_plane; i++) {
+/* Held plane k has seen all its source planes: divide, store at dst, clear. */
+static void load_z_store(load_ctx *c, const load_zpass *z, int k, unsigned char *dst) {
+    float *slot = load_slot(z, k), wsum = z->taps[k].wsum;
+    for (size_t i = 0; i < z->plane; i++) {
         slot[i] /= wsum;
     }
-    load_store(c, slot, c->held_plane, c->out + (size_t)k * c->held_plane * c->msize);
-    memset(slot, 0, c->held_plane * sizeof *slot);
-    c->planes_done++;
+    load_store(c, slot, z->plane, dst);
+    memset(slot, 0, z->plane * sizeof *slot);
 }
 
-/* Source plane q (relative) feeds held planes k with |q - centre_k| <
- * stride: at most two, floor((q - centre_0) / s) and the next. Ascending q
- * keeps each held point's z sum in ascending order. Two accumulator slots
- * (k & 1) suffice: k and k + 2 never share a source plane. */
-static void load_tent_plane(load_ctx *c, int q, const unsigned char *plane) {
-    int s = c->stride[2], hx = c->hdims[0], hy = c->hdims[1], hz = c->hdims[2];
-    int ks[2], ws[2], nk = 0;
-    int k0 = load_floor_div(q - c->taps[2][0].centre, s);
+/* The z pass of one source plane q (relative to the read box), whose
+ * Y-filtered rows come in order j = 0 .. held y - 1. */
+typedef struct {
+    int q, nk;
+    int ks[2], ws[2];
+} load_zstep;
+
+/* Source plane q feeds held planes k with |q - centre_k| < stride: at most
+ * two, floor((q - centre_0) / s) and the next. Ascending q keeps each held
+ * point's z sum in ascending order. Two accumulator slots (k & 1) suffice:
+ * k and k + 2 never share a source plane. */
+static load_zstep load_z_begin(const load_zpass *z, int q) {
+    int s = z->stride;
+    load_zstep st = {q, 0, {0, 0}, {0, 0}};
+    int k0 = load_floor_div(q - z->taps[0].centre, s);
     for (int k = k0; k <= k0 + 1; k++) {
-        if (k >= 0 && k < hz && abs(q - c->taps[2][k].centre) < s) {
-            ks[nk] = k;
-            ws[nk++] = s - abs(q - c->taps[2][k].centre);
+        if (k >= 0 && k < z->held && abs(q - z->taps[k].centre) < s) {
+            st.ks[st.nk] = k;
+            st.ws[st.nk++] = s - abs(q - z->taps[k].centre);
         }
     }
+    return st;
+}
+
+static void load_z_row(const load_zpass *z, const load_zstep *st, int j, const float *yrow) {
+    for (int n = 0; n < st->nk; n++) {
+        float w = (float)st->ws[n];
+        float *acc = load_slot(z, st->ks[n]) + (size_t)j * z->hx;
+        for (int i = 0; i < z->hx; i++) {
+            float prod = w * yrow[i];
+            acc[i] += prod;
+        }
+    }
+}
+
+static int load_z_done(const load_zpass *z, const load_zstep *st, int n) {
+    const load_taps *t = &z->taps[st->ks[n]];
+    return st->q == t->first + t->count - 1;
+}
+
+/* All three passes on one source plane q of the own source box. */
+static void load_tent_plane(load_ctx *c, int q, const unsigned char *plane) {
+    int hx = c->hdims[0], hy = c->hdims[1];
+    load_zstep st = load_z_begin(&c->zp, q);
     load_tent_x(c, plane);
     for (int j = 0; j < hy; j++) {
         for (int i = 0; i < hx; i++) {
             c->yrow[i] = load_tent(c->xplane + i, (size_t)hx, &c->taps[1][j], c->stride[1]);
         }
-        for (int n = 0; n < nk; n++) {
-            float w = (float)ws[n];
-            float *acc = load_slot(c, ks[n]) + (size_t)j * hx;
-            for (int i = 0; i < hx; i++) {
-                float prod = w * c->yrow[i];
-                acc[i] += prod;
-            }
-        }
+        load_z_row(&c->zp, &st, j, c->yrow);
     }
-    for (int n = 0; n < nk; n++) {
-        const load_taps *t = &c->taps[2][ks[n]];
-        if (q == t->first + t->count - 1) {
-            load_finish_plane(c, ks[n], load_slot(c, ks[n]));
+    for (int n = 0; n < st.nk; n++) {
+        if (load_z_done(&c->zp, &st, n)) {
+            int k = st.ks[n];
+            load_z_store(c, &c->zp, k, c->out + (size_t)k * c->held_plane * c->msize);
+            c->planes_done++;
         }
     }
 }
@@ -444,7 +878,7 @@ static void load_pick_plane(load_ctx *c, int q, const unsigned char *plane) {
             voxels_to_memory(c->info->type, raw, dst, (size_t)hx, c->swap);
             continue;
         }
-        voxels_to_memory(c->info->type, raw, c->row, (size_t)c->sdims[0], c->swap);
+        voxels_to_memory(c->info->type, raw, c->row, (size_t)c->rdims[0], c->swap);
         for (int i = 0; i < hx; i++) {
             memcpy(dst + (size_t)i * c->msize, c->row + (size_t)i * sx * c->msize, c->msize);
         }
@@ -469,12 +903,246 @@ static void load_process_slab(load_ctx *c, int z0, int nz, unsigned char *buf) {
     }
 }
 
-/* Bytes from the start of the file to the end of source planes up to z
+/* ---- the group exchange's per-plane work: the same operations in the
+ * same order as above, for every member's lattice ---- */
+
+/* One tent pass along a row at the held points whose taps are all inside
+ * the volume (count 2s - 1), tap by tap over the run of them so that the
+ * compiler can vectorise: each point still sums its taps in ascending order
+ * from 0, one product per statement, then divides, as load_tent does. */
+static void load_tent_run(const float *v, const load_taps *t, int n, int s, float *dst) {
+    for (int i = 0; i < n; i++) {
+        dst[i] = 0.0f;
+    }
+    const float *v0 = v + t[0].centre;
+    for (int d = -(s - 1); d <= s - 1; d++) {
+        float w = (float)(s - abs(d));
+        for (int i = 0; i < n; i++) {
+            float prod = w * v0[(ptrdiff_t)s * i + d];
+            dst[i] += prod;
+        }
+    }
+    for (int i = 0; i < n; i++) {
+        dst[i] /= t[i].wsum;
+    }
+}
+
+/* The X pass of one row on line lx: load_tent at the faces, runs inside. */
+static void load_tent_line(const float *v, const load_line *lx, int s, float *dst) {
+    int i = 0;
+    while (i < lx->held) {
+        int j = i;
+        while (j < lx->held && lx->taps[j].count == 2 * s - 1) {
+            j++;
+        }
+        if (j > i) {
+            load_tent_run(v, &lx->taps[i], j - i, s, dst + i);
+            i = j;
+        } else {
+            dst[i] = load_tent(v, 1, &lx->taps[i], s);
+            i++;
+        }
+    }
+}
+
+/* The X pass of one read plane on every x lattice, each row converted once. */
+static void load_group_x(load_ctx *c, const unsigned char *plane) {
+    load_group *g = &c->g;
+    for (int y = 0; y < c->rdims[1]; y++) {
+        load_row_float(c, plane + (size_t)y * c->row_raw);
+        for (int o = 0; o < g->lattices[0]; o++) {
+            const load_line *lx = &g->line[0][o];
+            load_tent_line(c->frow, lx, c->stride[0],
+                           g->xplanes + g->xplane_at[o] + (size_t)y * lx->held);
+        }
+    }
+}
+
+/* The Y pass on lattice (ox, oy) into g->yplane, one held row at a time,
+ * tap by tap across the row: per point the order of load_tent. */
+static void load_group_y(load_ctx *c, int ox, int oy) {
+    const load_line *lx = &c->g.line[0][ox], *ly = &c->g.line[1][oy];
+    const float *xp = c->g.xplanes + c->g.xplane_at[ox];
+    size_t hx = (size_t)lx->held;
+    float *dst = c->g.yplane;
+    for (int j = 0; j < ly->held; j++, dst += hx) {
+        const load_taps *t = &ly->taps[j];
+        for (size_t i = 0; i < hx; i++) {
+            dst[i] = 0.0f;
+        }
+        for (int k = 0; k < t->count; k++) {
+            int q = t->first + k;
+            float w = (float)(c->stride[1] - abs(q - t->centre));
+            const float *row = xp + (size_t)q * hx;
+            for (size_t i = 0; i < hx; i++) {
+                float prod = w * row[i];
+                dst[i] += prod;
+            }
+        }
+        for (size_t i = 0; i < hx; i++) {
+            dst[i] /= t->wsum;
+        }
+    }
+}
+
+/* The z step of member m's lattice at read plane q, keeping only the held
+ * planes this rank finishes. */
+static load_zstep load_group_zstep(const load_ctx *c, int m, int q) {
+    load_zstep st = load_z_begin(&c->g.zp[m], q), mine = {q, 0, {0, 0}, {0, 0}};
+    for (int n = 0; n < st.nk; n++) {
+        if (load_group_owner(&c->g, load_group_centre(c, m, st.ks[n])) == c->g.me) {
+            mine.ks[mine.nk] = st.ks[n];
+            mine.ws[mine.nk++] = st.ws[n];
+        }
+    }
+    return mine;
+}
+
+/* Tent: read plane q into the z pass of every member lattice whose held
+ * planes this rank finishes, one Y pass per (x, y) lattice; finished held
+ * planes go to their member's part of the send buffer. */
+static void load_group_tent_plane(load_ctx *c, int q, const unsigned char *plane, int *cursor) {
+    load_group *g = &c->g;
+    load_group_x(c, plane);
+    for (int xy = 0; xy < g->lattices[0] * g->lattices[1]; xy++) {
+        int made = 0;
+        for (int i = g->by_xy_at[xy]; i < g->by_xy_at[xy + 1]; i++) {
+            int m = g->by_xy[i];
+            load_zpass *z = &g->zp[m];
+            load_zstep st = load_group_zstep(c, m, q);
+            if (st.nk > 0 && !made) {
+                load_group_y(c, xy % g->lattices[0], xy / g->lattices[0]);
+                made = 1;
+            }
+            for (int j = 0; st.nk > 0 && j < g->mem[m].held_dims[1]; j++) {
+                load_z_row(z, &st, j, g->yplane + (size_t)j * z->hx);
+            }
+            for (int n = 0; n < st.nk; n++) {
+                if (load_z_done(z, &st, n)) {
+                    load_z_store(c, z, st.ks[n], g->send + cursor[m]);
+                    cursor[m] += (int)g->plane_bytes[m];
+                }
+            }
+        }
+    }
+}
+
+/* No filter: member m's lattice points of the plane in the memory type. */
+static void load_group_pick(load_ctx *c, const unsigned char *plane, int m, unsigned char *dst) {
+    const ivr_member *mm = &c->g.mem[m];
+    const load_line *lx = &c->g.line[0][mm->offset[0]], *ly = &c->g.line[1][mm->offset[1]];
+    size_t ms = c->msize;
+    for (int j = 0; j < ly->held; j++) {
+        const unsigned char *raw = plane + (size_t)(ly->first + j * c->stride[1]) * c->row_raw;
+        voxels_to_memory(c->info->type, raw, c->row, (size_t)c->rdims[0], c->swap);
+        for (int i = 0; i < lx->held; i++, dst += ms) {
+            memcpy(dst, c->row + (size_t)(lx->first + i * c->stride[0]) * ms, ms);
+        }
+    }
+}
+
+/* No filter: read plane q is a held plane of the members whose lattice it
+ * is on (one per z offset); this rank sends those it finishes. */
+static void load_group_pick_plane(load_ctx *c, int q, const unsigned char *plane, int *cursor) {
+    load_group *g = &c->g;
+    if (load_group_owner(g, q) != g->me) {
+        return;
+    }
+    for (int m = 0; m < g->members; m++) {
+        int d = q - load_group_centre(c, m, 0), s = g->mem[m].stride[2];
+        if (d >= 0 && d % s == 0 && d / s < g->mem[m].held_dims[2]) {
+            load_group_pick(c, plane, m, g->send + cursor[m]);
+            cursor[m] += (int)g->plane_bytes[m];
+        }
+    }
+}
+
+/* Member p's read planes in round r: *z0 .. *z0 + return - 1. */
+static int load_group_share(const load_ctx *c, int p, int r, int *z0) {
+    const int *range = &c->g.range[2 * p];
+    *z0 = range[0] + r * c->g.per_round;
+    int left = range[1] - *z0;
+    return left <= 0 ? 0 : left < c->g.per_round ? left : c->g.per_round;
+}
+
+/* Member m's held planes that member p finishes in round r: a run of
+ * consecutive k, from *first. */
+static int load_group_finished(const load_ctx *c, int p, int r, int m, int *first) {
+    int z0, nz = load_group_share(c, p, r, &z0), n = 0;
+    *first = 0;
+    for (int k = 0; nz > 0 && k < c->g.mem[m].held_dims[2]; k++) {
+        int last = load_group_last(c, m, k);
+        if (last >= z0 && last < z0 + nz &&
+            load_group_owner(&c->g, load_group_centre(c, m, k)) == p) {
+            *first = n == 0 ? k : *first;
+            n++;
+        }
+    }
+    return n;
+}
+
+/* Round r's counts: bytes this rank sends each member, held planes (and
+ * where in the result) each member sends this rank. */
+static void load_group_counts(load_ctx *c, int r) {
+    load_group *g = &c->g;
+    int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m, first;
+    int so = 0;
+    for (int p = 0; p < m; p++) {
+        sc[p] = load_group_finished(c, g->me, r, p, &first) * (int)g->plane_bytes[p];
+        rc[p] = load_group_finished(c, p, r, g->me, &first);
+        rd[p] = first;
+        sd[p] = so;
+        so += sc[p];
+    }
+}
+
+/* Round r's planes (in c->raw, nz of them from z0) through the filter into
+ * the send buffer; zeros from a rank that failed, so that the exchange
+ * keeps its shape (the group then fails together). */
+static void load_group_pack(load_ctx *c, int z0, int nz) {
+    load_group *g = &c->g;
+    int m = g->members, *cursor = g->counts + 4 * m;
+    if (c->failed) {
+        memset(g->send, 0, g->send_cap);
+        return;
+    }
+    memcpy(cursor, g->counts + m, (size_t)m * sizeof *cursor);
+    for (int z = 0; z < nz; z++) {
+        const unsigned char *plane = c->raw + (size_t)z * c->plane_raw;
+        if (c->mode == LOAD_TENT) {
+            load_group_tent_plane(c, z0 + z, plane, cursor);
+        } else {
+            load_group_pick_plane(c, z0 + z, plane, cursor);
+        }
+    }
+}
+
+/* One round's exchange inside the group: the finished held planes go
+ * straight into their members' results. */
+static void load_group_exchange(load_ctx *c, int r, int z0, int nz) {
+    load_group *g = &c->g;
+    int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m;
+    double t0 = MPI_Wtime();
+    load_group_counts(c, r);
+    load_group_pack(c, z0, nz);
+    double t1 = MPI_Wtime();
+    c->st.filter_seconds += t1 - t0;
+    MPI_Alltoallv(g->send, sc, sd, MPI_BYTE, c->out, rc, rd, g->plane_type, g->comm);
+    c->st.exchange_seconds += MPI_Wtime() - t1;
+    for (int p = 0; p < m; p++) {
+        c->st.bytes_sent += p == g->me ? 0 : (size_t)sc[p];
+        c->planes_done += rc[p];
+    }
+}
+
+/* ---- reads ---- */
+
+/* Bytes from the start of the file to the end of read planes up to z
  * (relative): the last voxel they need is the box's corner in plane z. */
 static long long load_end_byte(const load_ctx *c, int z) {
     const int *d = c->info->dims;
     long long idx =
-        ((long long)(c->src.lo[2] + z) * d[1] + (c->src.hi[1] - 1)) * d[0] + (c->src.hi[0] - 1);
+        ((long long)(c->rbox.lo[2] + z) * d[1] + (c->rbox.hi[1] - 1)) * d[0] + (c->rbox.hi[0] - 1);
     return c->info->data_offset + (idx + 1) * (long long)c->fsize;
 }
 
@@ -490,7 +1158,8 @@ static int load_check_end(load_ctx *c, int z0, int nz, ivr_err *err) {
     ivr_fail(err,
              "%s: truncated: source planes z %d..%d need %lld bytes but the file has %lld "
              "(shorter than its header says)",
-             c->info->data_path, c->src.lo[2] + z0, c->src.lo[2] + z0 + nz - 1, need, c->file_size);
+             c->info->data_path, c->rbox.lo[2] + z0, c->rbox.lo[2] + z0 + nz - 1, need,
+             c->file_size);
     return 0;
 }
 
@@ -513,28 +1182,63 @@ static int load_check_read(load_ctx *c, int rc, MPI_Status *status, size_t want,
     return 0;
 }
 
+/* Read planes z0 .. z0 + nz - 1 (relative) into buf, collectively; nz may
+ * be 0. Returns 1 if they arrived. */
+static int load_read_planes(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err *err) {
+    nz = nz > 0 && !c->failed ? load_check_end(c, z0, nz, err) : 0;
+    int rows = nz * c->rdims[1];
+    MPI_Offset at = nz > 0 ? (MPI_Offset)z0 * (MPI_Offset)c->plane_raw : 0;
+    MPI_Status status;
+    double t0 = MPI_Wtime();
+    int rc = MPI_File_read_at_all(c->file, at, buf, rows, c->row_type, &status);
+    c->st.read_seconds += MPI_Wtime() - t0;
+    if (nz == 0 || load_check_read(c, rc, &status, (size_t)rows * c->row_raw, err) != 0) {
+        return 0;
+    }
+    c->st.slabs++;
+    c->st.planes_read += nz;
+    return 1;
+}
+
 /* Round r of the collective reads: this rank's slab r, or nothing once it
  * has read all its planes or failed. */
 static void load_round(load_ctx *c, int r, ivr_err *err) {
     int z0 = r * c->slab_planes;
-    int nz = c->failed || z0 >= c->sdims[2] ? 0 : c->sdims[2] - z0;
+    int nz = z0 >= c->rdims[2] ? 0 : c->rdims[2] - z0;
     nz = nz > c->slab_planes ? c->slab_planes : nz;
-    nz = nz > 0 ? load_check_end(c, z0, nz, err) : 0;
     unsigned char *buf = c->mode != LOAD_DIRECT ? c->raw
                          : nz > 0               ? c->out + (size_t)z0 * c->plane_raw
                                                 : c->out;
-    int rows = nz * c->sdims[1];
-    MPI_Status status;
-    double t0 = MPI_Wtime();
-    int rc = MPI_File_read_all(c->file, buf, rows, c->row_type, &status);
-    c->st.read_seconds += MPI_Wtime() - t0;
-    if (nz == 0 || load_check_read(c, rc, &status, (size_t)rows * c->row_raw, err) != 0) {
+    if (!load_read_planes(c, z0, nz, buf, err)) {
         return;
     }
-    c->st.slabs++;
     double t1 = MPI_Wtime();
     load_process_slab(c, z0, nz, buf);
     c->st.filter_seconds += MPI_Wtime() - t1;
+}
+
+/* Round r with the exchange: this rank's next planes, then the group's
+ * exchange while the group has rounds left. */
+static void load_group_round(load_ctx *c, int r, ivr_err *err) {
+    int z0 = 0, nz = r < c->g.rounds ? load_group_share(c, c->g.me, r, &z0) : 0;
+    load_read_planes(c, z0, nz, c->raw, err);
+    if (r < c->g.rounds) {
+        load_group_exchange(c, r, z0, nz);
+    }
+}
+
+/* After the last round: a member that failed spoilt its planes for the
+ * others, so the whole group fails (one Allreduce over the group). */
+static void load_group_verdict(load_ctx *c, MPI_Comm comm, ivr_err *err) {
+    int rank, mine, worst;
+    MPI_Comm_rank(comm, &rank);
+    mine = c->failed ? rank : -1;
+    MPI_Allreduce(&mine, &worst, 1, MPI_INT, MPI_MAX, c->g.comm);
+    if (worst >= 0 && !c->failed) {
+        c->failed = 1;
+        ivr_fail(err, "%s: not loaded: rank %d of the group failed", c->info->data_path, worst);
+        err->echo = 1;
+    }
 }
 
 static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_member *member) {
@@ -545,12 +1249,15 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
     c->fsize = voxel_type_size(info->type);
     c->msize = voxel_type_size(c->mtype);
     c->swap = volume_needs_swap(info);
-    c->elem_type = c->file_type = c->row_type = MPI_DATATYPE_NULL;
+    c->elem_type = c->file_type = c->row_type = c->g.plane_type = MPI_DATATYPE_NULL;
     c->file = MPI_FILE_NULL;
+    c->g.comm = MPI_COMM_NULL;
 }
 
-static void load_prepare(load_ctx *c, const ivr_layout *lay, int tent_filter, size_t budget,
-                         ivr_err *err) {
+/* Member lattices in groups of more than one: the group reads its box once
+ * (load.h); otherwise each member reads its own source box. */
+static void load_prepare(load_ctx *c, MPI_Comm comm, const ivr_layout *lay, int tent_filter,
+                         size_t budget, int allow_exchange, ivr_err *err) {
     int rank;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     if (load_check_inputs(c, lay, err) != 0 || inject_failure("load", rank, err) != 0) {
@@ -558,7 +1265,11 @@ static void load_prepare(load_ctx *c, const ivr_layout *lay, int tent_filter, si
         return;
     }
     load_choose_mode(c, tent_filter);
-    if (load_sizes(c, budget, err) == 0 && load_alloc(c, err) == 0) {
+    c->exchange =
+        allow_exchange && lay->volume_interleave && lay->members > 1 && c->mode != LOAD_DIRECT;
+    int ok = c->exchange ? load_group_prepare(c, lay, comm, budget, err) == 0
+                         : load_sizes(c, budget, err) == 0 && load_alloc(c, err) == 0;
+    if (ok) {
         load_make_types(c, err);
     }
 }
@@ -569,6 +1280,7 @@ static void load_fill_stats(load_ctx *c, const ivr_member *member, load_stats *s
     c->st.peak_bytes = c->held_bytes + c->slab_bytes;
     c->st.voxels_held = c->failed ? 0 : member->held_voxels;
     c->st.slab_planes = c->slab_planes;
+    c->st.exchange = c->exchange;
     if (stats) {
         *stats = c->st;
     }
@@ -583,30 +1295,46 @@ void load_before_mpi_init(void) {
 #endif
 }
 
-int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                     const ivr_member *member, int tent_filter, size_t slab_budget,
-                     void **voxels_out, load_stats *stats, ivr_err *err) {
+/* The rounds of reads (and exchanges), then the collective close. */
+static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
+    double t0 = MPI_Wtime();
+    load_set_view(c, err);
+    c->st.read_seconds += MPI_Wtime() - t0;
+    if (c->exchange) {
+        MPI_Comm_split(comm, c->g.group, c->g.me, &c->g.comm);
+    }
+    for (int r = 0; r < rounds; r++) {
+        if (c->exchange) {
+            load_group_round(c, r, err);
+        } else {
+            load_round(c, r, err);
+        }
+    }
+    t0 = MPI_Wtime();
+    MPI_File_close(&c->file);
+    c->st.read_seconds += MPI_Wtime() - t0;
+    if (c->exchange) {
+        load_group_verdict(c, comm, err);
+        MPI_Comm_free(&c->g.comm);
+    }
+    if (!c->failed && c->planes_done != c->hdims[2]) {
+        load_fail_here(c, err, "internal error: not every held plane was filled");
+    }
+}
+
+static int load_run(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
+                    const ivr_member *member, int tent_filter, size_t slab_budget,
+                    int allow_exchange, void **voxels_out, load_stats *stats, ivr_err *err) {
     load_ctx c;
     load_init_ctx(&c, info, member);
     *voxels_out = NULL;
-    load_prepare(&c, lay, tent_filter, slab_budget, err);
+    load_prepare(&c, comm, lay, tent_filter, slab_budget, allow_exchange, err);
     double t0 = MPI_Wtime();
     load_open(&c, comm, err);
     c.st.read_seconds += MPI_Wtime() - t0;
     int rounds = 0;
     if (load_agree(&c, comm, &rounds, err) == 0) {
-        t0 = MPI_Wtime();
-        load_set_view(&c, err);
-        c.st.read_seconds += MPI_Wtime() - t0;
-        for (int r = 0; r < rounds; r++) {
-            load_round(&c, r, err);
-        }
-        t0 = MPI_Wtime();
-        MPI_File_close(&c.file);
-        c.st.read_seconds += MPI_Wtime() - t0;
-        if (!c.failed && c.planes_done != c.hdims[2]) {
-            load_fail_here(&c, err, "internal error: not every held plane was filled");
-        }
+        load_stream(&c, comm, rounds, err);
     }
     load_release(&c);
     load_fill_stats(&c, member, stats);
@@ -616,6 +1344,18 @@ int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layou
     }
     *voxels_out = c.out;
     return 0;
+}
+
+int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
+                     const ivr_member *member, int tent_filter, size_t slab_budget,
+                     void **voxels_out, load_stats *stats, ivr_err *err) {
+    return load_run(comm, info, lay, member, tent_filter, slab_budget, 1, voxels_out, stats, err);
+}
+
+int load_member_own(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
+                    const ivr_member *member, int tent_filter, size_t slab_budget,
+                    void **voxels_out, load_stats *stats, ivr_err *err) {
+    return load_run(comm, info, lay, member, tent_filter, slab_budget, 0, voxels_out, stats, err);
 }
 
 int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,

@@ -50,10 +50,10 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     for (int i = 0; i < STAGE_COUNT; i++)
         s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
     s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
-    enum { C = 8 };
-    uint64_t c[C] = {mine->samples,      mine->bytes_composite, mine->bytes_gather,
-                     mine->voxels,       mine->volume_bytes,    mine->node_ranks,
-                     mine->pocl_threads, stats_peak_rss_bytes()};
+    enum { C = 9 };
+    uint64_t c[C] = {mine->samples,      mine->bytes_composite,  mine->bytes_gather,
+                     mine->voxels,       mine->volume_bytes,     mine->node_ranks,
+                     mine->pocl_threads, stats_peak_rss_bytes(), mine->bytes_read};
     uint64_t csum[C], cmax[C], cmin[C];
     if (stats_mpi(MPI_Allreduce(c, csum, C, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
         stats_mpi(MPI_Allreduce(c, cmax, C, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
@@ -70,6 +70,7 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     s->node_ranks_min = cmin[5], s->node_ranks_max = cmax[5];
     s->pocl_threads_min = cmin[6], s->pocl_threads_max = cmax[6];
     s->peak_rss_min = cmin[7], s->peak_rss_max = cmax[7];
+    s->bytes_read_min = cmin[8], s->bytes_read_max = cmax[8], s->bytes_read_total = csum[8];
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -140,6 +141,9 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddItemToObject(
         root, "pocl_threads",
         stats_pair("min", (double)s->pocl_threads_min, "max", (double)s->pocl_threads_max));
+    cJSON *read = stats_pair("min", (double)s->bytes_read_min, "max", (double)s->bytes_read_max);
+    cJSON_AddNumberToObject(read, "total", (double)s->bytes_read_total);
+    cJSON_AddItemToObject(root, "bytes_read_per_rank", read);
     cJSON_AddNumberToObject(root, "samples", (double)s->samples);
     cJSON_AddNumberToObject(root, "load_imbalance", s->load_imbalance);
     cJSON_AddNumberToObject(root, "first_frame_seconds", s->first_frame);
@@ -199,4 +203,7 @@ void stats_print_table(FILE *out, const stats_summary *s) {
             (unsigned long long)s->voxels_min, (unsigned long long)s->voxels_max,
             (unsigned long long)s->volume_bytes_min, (unsigned long long)s->volume_bytes_max,
             s->load_imbalance);
+    fprintf(out, "  volume bytes read per rank: %llu..%llu (total %llu)\n",
+            (unsigned long long)s->bytes_read_min, (unsigned long long)s->bytes_read_max,
+            (unsigned long long)s->bytes_read_total);
 }

@@ -33,6 +33,7 @@ typedef struct {
     double first_frame;            /* seconds from start until the first image was written */
     uint64_t node_ranks;           /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
     uint64_t pocl_threads;         /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
+    uint64_t bytes_read;           /* read from the volume file by the load (load.h) */
 } stats_rank;
 
 typedef struct {
@@ -56,6 +57,7 @@ typedef struct {
     double load_imbalance;               /* (max - mean) / max of render seconds */
     double first_frame;                  /* the slowest rank's seconds to the first image */
     const char *layout_json;             /* optional JSON text describing the layout, or NULL */
+    uint64_t bytes_read_min, bytes_read_max, bytes_read_total;
     /* The value range (range.h): what the presets stretched over, how it was
      * chosen ("auto", "full", "fixed"), and the data's finite min/max. */
     const char *range_mode;
