@@ -1,7 +1,9 @@
-/* Ma's binary swap with bounding rectangles (DESIGN.md, Compositing; seed 001
- * slides 16-21). Each stage halves the region a rank is responsible for,
- * alternating the split axis, and swaps the half it gives away with its
- * partner for the half it keeps. Only the part of the given-away half inside
+/* Radix-k compositing with bounding rectangles (docs/design.md: Compositing;
+ * Peterka et al. 2009), of which Ma's binary swap is the all-2 case. Each
+ * round cuts the region a rank is responsible for into k pieces, alternating
+ * the split axis, sends each of its k - 1 partners the piece that partner
+ * keeps and blends the k - 1 pieces it receives into its own, front to back.
+ * Only the part of a given-away piece inside
  * the rank's rectangle of non-empty pixels travels, and of each of its rows
  * only the span between the first and the last non-empty pixel: the union of
  * two footprints has empty corners that a rectangle would send. Full
@@ -17,6 +19,15 @@
 #include <string.h>
 
 #define COMPOSITE_TAG 7100
+
+/* What a received message holds: its rectangle, the spans of its rows (NULL:
+ * every row whole) and its pixels. */
+struct composite_block {
+    composite_rect rect;
+    const int32_t *spans;
+    const float *pixels;
+};
+typedef struct composite_block composite_block;
 
 static composite_rect composite_rect_intersect(composite_rect a, composite_rect b) {
     composite_rect r = {a.x0 > b.x0 ? a.x0 : b.x0, a.y0 > b.y0 ? a.y0 : b.y0,
@@ -39,50 +50,100 @@ static int composite_rect_inside(composite_rect inner, composite_rect outer) {
            inner.y1 <= outer.y1;
 }
 
-/* Stage 0 cuts the longer side of the image (columns when it is at least as
- * wide as tall), then the stages alternate, as in the paper's §3.7. */
-static int composite_split_x(const composite_ctx *ctx, int stage) {
-    return ((stage & 1) == 0) == (ctx->width >= ctx->height);
+/* Round 0 cuts the longer side of the image (columns when it is at least as
+ * wide as tall), then the rounds alternate, as in the paper's §3.7. */
+static int composite_split_x(const composite_ctx *ctx, int round) {
+    return ((round & 1) == 0) == (ctx->width >= ctx->height);
 }
 
-/* Stage s cuts region r in two at the middle of its axis; the low half (top
- * or left) has the floor of the length, so an odd length gives the high half
- * one more. The lower group of the pair keeps the low half. */
-static void composite_stage_halves(const composite_ctx *ctx, int stage, composite_rect r,
-                                   composite_rect *keep, composite_rect *give) {
-    composite_rect low = r, high = r;
-    if (composite_split_x(ctx, stage))
-        low.x1 = high.x0 = r.x0 + (r.x1 - r.x0) / 2;
-    else
-        low.y1 = high.y0 = r.y0 + (r.y1 - r.y0) / 2;
-    const int upper = (ctx->group >> stage) & 1;
-    *keep = upper ? high : low;
-    *give = upper ? low : high;
+/* Piece j of k of region r in round `round`: [lo + floor(j * n / k), lo +
+ * floor((j + 1) * n / k)) of its n columns or rows. For k = 2 the low half
+ * (top or left) has the floor of the length. */
+static composite_rect composite_piece(const composite_ctx *ctx, int round, composite_rect r, int k,
+                                      int j) {
+    if (composite_split_x(ctx, round)) {
+        const long long n = r.x1 - r.x0;
+        r.x1 = r.x0 + (int)((j + 1) * n / k);
+        r.x0 = r.x0 + (int)(j * n / k);
+    } else {
+        const long long n = r.y1 - r.y0;
+        r.y1 = r.y0 + (int)((j + 1) * n / k);
+        r.y0 = r.y0 + (int)(j * n / k);
+    }
+    return r;
 }
 
-/* The scratch buffers: the largest message is one of stage 0's halves whole,
- * with a span per row. */
+/* The largest piece of any round: the bound of one message's pixels. */
+static long long composite_largest_piece(const composite_ctx *ctx) {
+    composite_rect region = {0, 0, ctx->width, ctx->height};
+    long long most = 0;
+    for (int s = 0; s < ctx->rounds; s++) {
+        for (int j = 0; j < ctx->radix[s]; j++) {
+            long long area = composite_rect_area(composite_piece(ctx, s, region, ctx->radix[s], j));
+            most = area > most ? area : most;
+        }
+        region = composite_piece(ctx, s, region, ctx->radix[s], ctx->digit[s]);
+    }
+    return most;
+}
+
+/* The scratch buffers: a message slot per partner of the largest round, each
+ * holding the largest piece whole with a span per row. */
 static int composite_alloc(composite_ctx *ctx, ivr_err *err) {
-    composite_rect keep, give, full = {0, 0, ctx->width, ctx->height};
-    composite_stage_halves(ctx, 0, full, &keep, &give);
-    long long a = composite_rect_area(keep), b = composite_rect_area(give);
+    const long long piece = composite_largest_piece(ctx);
     long long bytes = COMPOSITE_HEADER_BYTES + (long long)ctx->height * COMPOSITE_SPAN_BYTES +
-                      (a > b ? a : b) * COMPOSITE_PIXEL_BYTES;
+                      piece * COMPOSITE_PIXEL_BYTES;
     if (bytes > INT_MAX)
         return ivr_fail(err, "composite: image %dx%d is too large for one message", ctx->width,
                         ctx->height);
+    int most = 2;
+    for (int s = 0; s < ctx->rounds; s++)
+        most = ctx->radix[s] > most ? ctx->radix[s] : most;
+    ctx->slots = most - 1;
     ctx->capacity = (size_t)bytes;
-    ctx->send = malloc(ctx->capacity);
-    ctx->recv = malloc(ctx->capacity);
+    ctx->send = malloc(ctx->capacity * ctx->slots);
+    ctx->recv = malloc(ctx->capacity * ctx->slots);
     ctx->spans = malloc((size_t)ctx->height * COMPOSITE_SPAN_BYTES);
-    if (!ctx->send || !ctx->recv || !ctx->spans) {
+    ctx->requests = malloc(2 * (size_t)ctx->slots * sizeof *ctx->requests);
+    ctx->statuses = malloc(2 * (size_t)ctx->slots * sizeof *ctx->statuses);
+    ctx->blocks = malloc((size_t)ctx->slots * sizeof *ctx->blocks);
+    if (most > 2)
+        ctx->self = malloc((size_t)piece * COMPOSITE_PIXEL_BYTES + 1);
+    if (!ctx->send || !ctx->recv || !ctx->spans || !ctx->requests || !ctx->statuses ||
+        !ctx->blocks || (most > 2 && !ctx->self)) {
         composite_free(ctx);
-        return ivr_fail(err, "composite: out of memory for %zu-byte buffers", (size_t)bytes);
+        return ivr_fail(err, "composite: out of memory for %d %lld-byte message buffers",
+                        2 * ctx->slots, bytes);
     }
     return 0;
 }
 
-int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, ivr_err *err) {
+/* Checks the radices against the number of groups and records the digits. */
+static int composite_set_rounds(composite_ctx *ctx, int size, const int *radix, int rounds,
+                                ivr_err *err) {
+    if (rounds < 0 || rounds > COMPOSITE_MAX_ROUNDS || (rounds > 0 && !radix))
+        return ivr_fail(err, "composite: %d rounds is not in [0, %d]", rounds,
+                        COMPOSITE_MAX_ROUNDS);
+    long long product = 1;
+    for (int s = 0; s < rounds; s++) {
+        if (radix[s] < 2)
+            return ivr_fail(err, "composite: round %d has radix %d", s, radix[s]);
+        ctx->radix[s] = radix[s];
+        ctx->place[s] = (int)product;
+        ctx->digit[s] = (int)(ctx->group / product % radix[s]);
+        product *= radix[s];
+        if (product > size)
+            break;
+    }
+    if (product != size)
+        return ivr_fail(err, "composite: the rounds' radices multiply to %lld, not the %d groups",
+                        product, size);
+    ctx->rounds = rounds;
+    return 0;
+}
+
+int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
+                   int rounds, ivr_err *err) {
     memset(ctx, 0, sizeof *ctx);
     if (width <= 0 || height <= 0)
         return ivr_fail(err, "composite: image size %dx%d is not positive", width, height);
@@ -90,26 +151,31 @@ int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, ivr
     if (MPI_Comm_size(comm, &size) != MPI_SUCCESS ||
         MPI_Comm_rank(comm, &ctx->group) != MPI_SUCCESS)
         return ivr_fail(err, "composite: cannot query the communicator");
-    if (size & (size - 1))
-        return ivr_fail(err, "composite: %d groups is not a power of two", size);
+    if (composite_set_rounds(ctx, size, radix, rounds, err))
+        return -1;
     ctx->comm = comm;
     ctx->width = width;
     ctx->height = height;
     ctx->region = (composite_rect){0, 0, width, height};
-    while ((1 << ctx->stages) < size) {
-        composite_rect give;
-        composite_stage_halves(ctx, ctx->stages, ctx->region, &ctx->region, &give);
-        ctx->stages++;
-    }
-    return ctx->stages > 0 ? composite_alloc(ctx, err) : 0;
+    for (int s = 0; s < ctx->rounds; s++)
+        ctx->region = composite_piece(ctx, s, ctx->region, ctx->radix[s], ctx->digit[s]);
+    return ctx->rounds > 0 ? composite_alloc(ctx, err) : 0;
 }
 
 void composite_free(composite_ctx *ctx) {
     free(ctx->send);
     free(ctx->recv);
     free(ctx->spans);
+    free(ctx->self);
+    free(ctx->requests);
+    free(ctx->statuses);
+    free(ctx->blocks);
+    ctx->statuses = NULL;
+    ctx->blocks = NULL;
     ctx->send = ctx->recv = NULL;
     ctx->spans = NULL;
+    ctx->self = NULL;
+    ctx->requests = NULL;
     ctx->capacity = 0;
 }
 
@@ -150,7 +216,8 @@ static void composite_row_span(const float *image, int width, composite_rect r, 
 /* Writes a span message (use_bbox = 1) for the pixels of r: the header holds
  * the tight rectangle t of the non-empty pixels, then one span per row of t,
  * then the spans' pixels row by row. Returns the message length in bytes. */
-static size_t composite_pack_spans(composite_ctx *ctx, const float *image, composite_rect r) {
+static size_t composite_pack_spans(composite_ctx *ctx, unsigned char *buf, const float *image,
+                                   composite_rect r) {
     int32_t *span = ctx->spans;
     composite_rect t = {r.x1, r.y1, r.x0, r.y0};
     for (int y = r.y0; y < r.y1; y++) {
@@ -164,11 +231,11 @@ static size_t composite_pack_spans(composite_ctx *ctx, const float *image, compo
         t.y1 = y + 1;
     }
     if (composite_rect_empty(t))
-        return composite_pack_block(ctx->send, image, ctx->width, (composite_rect){0, 0, 0, 0});
+        return composite_pack_block(buf, image, ctx->width, (composite_rect){0, 0, 0, 0});
     const int32_t header[4] = {t.x0, t.y0, t.x1, t.y1};
     const size_t rows = (size_t)(t.y1 - t.y0);
-    memcpy(ctx->send, header, sizeof header);
-    unsigned char *table = ctx->send + COMPOSITE_HEADER_BYTES;
+    memcpy(buf, header, sizeof header);
+    unsigned char *table = buf + COMPOSITE_HEADER_BYTES;
     unsigned char *dst = table + rows * COMPOSITE_SPAN_BYTES;
     for (int y = t.y0; y < t.y1; y++, table += COMPOSITE_SPAN_BYTES) {
         int32_t *ab = span + 2 * (y - r.y0);
@@ -179,19 +246,11 @@ static size_t composite_pack_spans(composite_ctx *ctx, const float *image, compo
         memcpy(dst, image + 4 * ((size_t)y * ctx->width + ab[0]), bytes);
         dst += bytes;
     }
-    return (size_t)(dst - ctx->send);
+    return (size_t)(dst - buf);
 }
 
-/* What a received message holds: its rectangle, the spans of its rows (NULL:
- * every row whole) and its pixels. */
-typedef struct {
-    composite_rect rect;
-    const int32_t *spans;
-    const float *pixels;
-} composite_block;
-
 /* Reads a received message and checks that it describes pixels inside the
- * half this rank keeps, and exactly as many bytes as arrived. */
+ * piece this rank keeps, and exactly as many bytes as arrived. */
 static int composite_unpack(const unsigned char *buf, int bytes, int with_spans,
                             composite_rect keep, composite_block *in, ivr_err *err) {
     int32_t header[4] = {0, 0, 0, 0};
@@ -263,46 +322,113 @@ static void composite_blend(float *image, int width, const composite_block *in,
     }
 }
 
-/* One stage's swap: sends the pixels of `out` to the partner and receives
- * the partner's block for the half this rank keeps. */
-static int composite_exchange(composite_ctx *ctx, const float *image, composite_rect out,
-                              int use_bbox, composite_rect keep, int stage, composite_block *in,
-                              long long *bytes_sent, ivr_err *err) {
-    const int partner = ctx->group ^ (1 << stage);
-    const size_t len = use_bbox ? composite_pack_spans(ctx, image, out)
-                                : composite_pack_block(ctx->send, image, ctx->width, out);
-    MPI_Status status;
-    int got = 0;
-    if (MPI_Sendrecv(ctx->send, (int)len, MPI_BYTE, partner, COMPOSITE_TAG + stage, ctx->recv,
-                     (int)ctx->capacity, MPI_BYTE, partner, COMPOSITE_TAG + stage, ctx->comm,
-                     &status) != MPI_SUCCESS ||
-        MPI_Get_count(&status, MPI_BYTE, &got) != MPI_SUCCESS)
-        return ivr_fail(err, "composite: stage %d exchange with group %d failed", stage, partner);
-    *bytes_sent += (long long)len;
-    return composite_unpack(ctx->recv, got, use_bbox, keep, in, err);
+/* The partner that holds piece j in round s. */
+static int composite_partner(const composite_ctx *ctx, int s, int j) {
+    return ctx->group + (j - ctx->digit[s]) * ctx->place[s];
 }
 
-int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *front_low,
+/* The message slot of the partner with digit j (j != own digit). */
+static int composite_slot(const composite_ctx *ctx, int s, int j) {
+    return j < ctx->digit[s] ? j : j - 1;
+}
+
+/* One round's exchange: sends every partner the pixels of `filled` in the
+ * piece it keeps, and receives each partner's block for the piece `keep`
+ * this rank keeps, in[slot]. */
+static int composite_exchange(composite_ctx *ctx, const float *image, int s, composite_rect region,
+                              composite_rect filled, int use_bbox, composite_rect keep,
+                              composite_block *in, long long *bytes_sent, ivr_err *err) {
+    const int k = ctx->radix[s];
+    MPI_Request *req = ctx->requests;
+    for (int j = 0; j < k; j++) {
+        if (j == ctx->digit[s])
+            continue;
+        const int slot = composite_slot(ctx, s, j), partner = composite_partner(ctx, s, j);
+        MPI_Irecv(ctx->recv + slot * ctx->capacity, (int)ctx->capacity, MPI_BYTE, partner,
+                  COMPOSITE_TAG + s, ctx->comm, &req[slot]);
+    }
+    for (int t = 1; t < k; t++) { /* the next digits first: partners' sends interleave */
+        const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
+        const composite_rect give = composite_piece(ctx, s, region, k, j);
+        const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
+        unsigned char *buf = ctx->send + slot * ctx->capacity;
+        const size_t len = use_bbox ? composite_pack_spans(ctx, buf, image, out)
+                                    : composite_pack_block(buf, image, ctx->width, out);
+        MPI_Isend(buf, (int)len, MPI_BYTE, composite_partner(ctx, s, j), COMPOSITE_TAG + s,
+                  ctx->comm, &req[k - 1 + slot]);
+        *bytes_sent += (long long)len;
+    }
+    MPI_Status *st = ctx->statuses;
+    if (MPI_Waitall(2 * (k - 1), req, st) != MPI_SUCCESS)
+        return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
+    for (int slot = 0; slot < k - 1; slot++) {
+        int got = 0;
+        if (MPI_Get_count(&st[slot], MPI_BYTE, &got) != MPI_SUCCESS)
+            return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
+        if (composite_unpack(ctx->recv + slot * ctx->capacity, got, use_bbox, keep, &in[slot], err))
+            return -1;
+    }
+    return 0;
+}
+/* Copies the pixels of r (packed rows) to dst and clears them in image. */
+static void composite_take(float *image, int width, composite_rect r, float *dst) {
+    if (composite_rect_empty(r))
+        return;
+    const size_t row = 4 * (size_t)(r.x1 - r.x0);
+    for (int y = r.y0; y < r.y1; y++, dst += row) {
+        float *src = image + 4 * ((size_t)y * width + r.x0);
+        memcpy(dst, src, row * sizeof *dst);
+        memset(src, 0, row * sizeof *src);
+    }
+}
+
+/* Where piece j comes in the front-to-back order that starts at `front`
+ * (the inverse of layout_view_slab). */
+static int composite_position(int front, int j) {
+    return j <= front ? front - j : j;
+}
+
+/* Blends the round's pieces into the kept one. Two pieces: one `over` in
+ * place. More: this rank's own pixels are set aside and every piece, its own
+ * included, is blended behind the accumulated front in view order, so each
+ * pixel is acc = 0, acc = acc + (1 - acc.a) * p front to back. */
+static void composite_blend_round(composite_ctx *ctx, float *image, int s, composite_rect mine,
+                                  const composite_block *in, int front) {
+    const int k = ctx->radix[s], digit = ctx->digit[s];
+    if (k == 2) {
+        composite_blend(image, ctx->width, &in[0],
+                        composite_position(front, 1 - digit) < composite_position(front, digit));
+        return;
+    }
+    composite_take(image, ctx->width, mine, ctx->self);
+    const composite_block own = {mine, NULL, ctx->self};
+    for (int pos = 0; pos < k; pos++) {
+        const int j = pos <= front ? front - pos : pos;
+        composite_blend(image, ctx->width, j == digit ? &own : &in[composite_slot(ctx, s, j)], 0);
+    }
+}
+
+int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *front,
                   int use_bbox, composite_result *res, ivr_err *err) {
     const double t0 = MPI_Wtime();
-    if (ctx->stages > 0 && !front_low)
-        return ivr_fail(err, "composite: no front/back order for %d stages", ctx->stages);
+    if (ctx->rounds > 0 && !front)
+        return ivr_fail(err, "composite: no front-to-back order for %d rounds", ctx->rounds);
     composite_rect region = {0, 0, ctx->width, ctx->height};
     composite_rect filled = use_bbox ? composite_rect_intersect(bounds, region) : region;
     long long bytes = 0;
-    for (int s = 0; s < ctx->stages; s++) {
-        const int upper = (ctx->group >> s) & 1;
-        composite_rect keep, give;
-        composite_stage_halves(ctx, s, region, &keep, &give);
-        const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
-        composite_block in = {{0, 0, 0, 0}, NULL, NULL};
-        if (composite_exchange(ctx, image, out, use_bbox, keep, s, &in, &bytes, err))
+    composite_block *in = ctx->blocks;
+    for (int s = 0; s < ctx->rounds; s++) {
+        const int k = ctx->radix[s];
+        if (front[s] < 0 || front[s] >= k)
+            return ivr_fail(err, "composite: round %d front %d is not in [0, %d)", s, front[s], k);
+        const composite_rect keep = composite_piece(ctx, s, region, k, ctx->digit[s]);
+        if (composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes, err))
             return -1;
-        /* The partner is in front when it is lower and the low half is in
-         * front, or upper and it is not. */
-        composite_blend(image, ctx->width, &in, upper == (front_low[s] != 0));
-        filled =
-            use_bbox ? composite_rect_union(composite_rect_intersect(filled, keep), in.rect) : keep;
+        composite_rect mine = composite_rect_intersect(filled, keep);
+        composite_blend_round(ctx, image, s, mine, in, front[s]);
+        for (int slot = 0; slot < k - 1; slot++)
+            mine = composite_rect_union(mine, in[slot].rect);
+        filled = use_bbox ? mine : keep;
         region = keep;
     }
     res->region = region;

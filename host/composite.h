@@ -1,7 +1,8 @@
-/* Compositing (DESIGN.md, Compositing): Ma's binary swap with bounding
- * rectangles, over the ranks that share a local ID. Plain data in, plain data
- * out: the renderer hands over a compact partial image and the front/back
- * order of each stage; the rank gets back the finished rectangle it owns. */
+/* Compositing (docs/design.md: Compositing): radix-k rounds (Peterka et al.
+ * 2009) with bounding rectangles, over the ranks that share a local ID; with
+ * every radix 2 it is Ma's binary swap. Plain data in, plain data out: the
+ * renderer hands over a compact partial image and the front-to-back order of
+ * each round; the rank gets back the finished rectangle it owns. */
 #ifndef IVR_COMPOSITE_H
 #define IVR_COMPOSITE_H
 
@@ -17,13 +18,19 @@ typedef struct {
     int x0, y0, x1, y1;
 } composite_rect;
 
-/* What one stage's message costs. It starts with a header of four int32, a
- * rectangle x0 y0 x1 y1 (all zero when nothing follows).
- * use_bbox = 0: the header is the half given away and its pixels follow
+/* Round s of radix k = radix[s] cuts the rank's current region into k
+ * pieces along one axis (piece j: [lo + floor(j * n / k), lo + floor((j + 1)
+ * * n / k)) of the region's n columns or rows; round 0 cuts the longer side
+ * of the image, then the axes alternate), keeps the piece of its own digit
+ * and sends each of the k - 1 partners the piece that partner keeps.
+ * What one message costs: it starts with a header of four int32, a rectangle
+ * x0 y0 x1 y1 (all zero when nothing follows).
+ * use_bbox = 0: the header is the piece given away and its pixels follow
  * whole, row by row, 4 floats each; a rank therefore sends exactly
- *   sum over stages s of (COMPOSITE_HEADER_BYTES + COMPOSITE_PIXEL_BYTES * |half given away at s|).
+ *   sum over rounds s, pieces p given away at s of (HEADER + PIXEL * |p|),
+ * which for binary swap is sum over s of (HEADER + PIXEL * |half given at s|).
  * use_bbox = 1: the header is the tight rectangle of the non-empty pixels in
- * (own rectangle) ∩ (half given away); then, per row of it, an int32 pair
+ * (own rectangle) ∩ (piece given away); then, per row of it, an int32 pair
  * [x0, x1) between the row's first and last non-empty pixel; then those
  * pixels, row by row: HEADER + SPAN * rows + PIXEL * pixels in spans.
  * A pixel is empty when all four channels are zero. */
@@ -31,20 +38,31 @@ typedef struct {
 #define COMPOSITE_SPAN_BYTES 8
 #define COMPOSITE_PIXEL_BYTES 16
 
+/* Most rounds: the prime factors of fewer than 2^31 groups. */
+#define COMPOSITE_MAX_ROUNDS 30
+
 /* Set-up state, reused frame after frame: the communicator (not owned), this
- * rank's group ID (its rank in comm), the number of stages, the compact image
- * size, the rectangle this rank finishes (fixed by the size and the group),
- * and the scratch buffers for one stage's outgoing and incoming message.
- * Read-only for callers. */
+ * rank's group ID (its rank in comm), the rounds and their radices, the
+ * compact image size, the rectangle this rank finishes (fixed by the size,
+ * the radices and the group), and the scratch buffers for one round's
+ * outgoing and incoming messages. Read-only for callers. */
 typedef struct {
     MPI_Comm comm;
     int group;
-    int stages; /* log2(groups) */
+    int rounds;                      /* with all radices 2, log2(groups) */
+    int radix[COMPOSITE_MAX_ROUNDS]; /* round 0 first */
+    int place[COMPOSITE_MAX_ROUNDS]; /* partner j of round s: group + (j - digit) * place */
+    int digit[COMPOSITE_MAX_ROUNDS]; /* this group's piece in round s */
     int width, height;
     composite_rect region; /* what composite_run leaves finished */
     unsigned char *send, *recv;
-    size_t capacity; /* bytes of each message buffer */
-    int32_t *spans;  /* a span per image row */
+    size_t capacity;       /* bytes of one message slot */
+    int slots;             /* message slots in send and recv: the largest radix - 1 */
+    int32_t *spans;        /* a span per image row */
+    float *self;           /* radix > 2: this rank's kept piece while the partners' blend in */
+    MPI_Request *requests; /* receives, then sends: 2 * slots */
+    MPI_Status *statuses;  /* the same */
+    struct composite_block *blocks; /* the received messages, one per slot */
 } composite_ctx;
 
 /* One frame's outcome on this rank. */
@@ -55,26 +73,32 @@ typedef struct {
     double seconds;        /* wall time of composite_run */
 } composite_result;
 
-/* Prepares compositing of width x height compact images over comm, whose size
- * must be a power of two (the groups) and whose rank is the group ID.
- * Allocates the scratch buffers once. */
-int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, ivr_err *err);
+/* Prepares compositing of width x height compact images over comm, whose rank
+ * is the group ID, in `rounds` rounds of radix[0], radix[1], ... (each >= 2,
+ * their product the size of comm; layout_rounds gives them). Group IDs are
+ * mixed-radix numbers, round 0's digit least significant. Allocates the
+ * scratch buffers once. */
+int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
+                   int rounds, ivr_err *err);
 void composite_free(composite_ctx *ctx);
 
-/* Binary swap, in place. image: the compact partial image, premultiplied RGBA
+/* The rounds, in place. image: the compact partial image, premultiplied RGBA
  * float, pixel (u, v) at image[4 * (v * width + u)]. bounds: a rectangle
  * outside which every pixel is (0, 0, 0, 0) (the renderer's footprint; see
  * composite_bounds to scan for it); ignored when use_bbox = 0.
- * front_low[s], s = 0 .. stages - 1: 1 if, at stage s, the groups whose bit s
- * is 0 are in front of those whose bit s is 1, for the k-d node that is the
- * common ancestor of this group and its stage-s partner (both partners pass
- * the same value); may be NULL with one group.
- * use_bbox = 1 sends only the non-empty part of each half (Ma's rectangles,
- * cut to row spans); 0 sends whole halves; the image is bit-identical either
+ * front[s], s = 0 .. rounds - 1: the digit of round s that is in front; the
+ * round's partners are blended front to back in the order front, front - 1,
+ * ..., 0, front + 1, ..., radix - 1 (layout_view_slab); all partners pass
+ * the same value. For radix 2, front 0 means the lower group is in front.
+ * May be NULL with one group. Each pixel is blended as acc = 0, then acc =
+ * acc + (1 - acc.a) * p for the partners' pixels p in that order (for radix
+ * 2 that is one `over`, computed in place).
+ * use_bbox = 1 sends only the non-empty part of each piece (Ma's rectangles,
+ * cut to row spans); 0 sends whole pieces; the image is bit-identical either
  * way. Every rank of comm passes the same use_bbox.
  * On return, image holds the finished pixels inside res->region; the rest of
  * image is scratch. Collective over ctx->comm. */
-int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *front_low,
+int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *front,
                   int use_bbox, composite_result *res, ivr_err *err);
 
 /* The smallest rectangle holding every non-empty pixel of image (one with a

@@ -1,23 +1,13 @@
 #include "layout.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 /* A k-d region in cells, [lo, hi) per axis. */
 typedef struct {
     int lo[3], hi[3];
 } kd_region;
-
-static int is_power_of_two(int n) {
-    return n >= 1 && (n & (n - 1)) == 0;
-}
-
-static int log2_int(int n) {
-    int k = 0;
-    while ((1 << k) < n)
-        k++;
-    return k;
-}
 
 static int floor_div(int a, int b) { /* b > 0 */
     return a >= 0 ? a / b : -((-a + b - 1) / b);
@@ -78,27 +68,39 @@ static int kd_axis(const kd_region *r) {
     return best;
 }
 
-static int kd_mid(const kd_region *r, int axis) {
-    return (r->lo[axis] + r->hi[axis]) / 2;
+/* Plane k (0 <= k <= f) of the cut of r into f slabs along axis: slab k is
+ * [plane k, plane k + 1). */
+static int kd_plane(const kd_region *r, int axis, int f, int k) {
+    return r->lo[axis] + (int)((long long)k * (r->hi[axis] - r->lo[axis]) / f);
 }
 
-/* The half of r on side `upper` (0: [lo, mid), 1: [mid, hi)). */
-static kd_region kd_child(kd_region r, int upper) {
-    int a = kd_axis(&r), mid = kd_mid(&r, a);
-    if (upper)
-        r.lo[a] = mid;
-    else
-        r.hi[a] = mid;
+/* Slab k of the cut of r into f slabs along its longest axis. */
+static kd_region kd_slab(kd_region r, int f, int k) {
+    int a = kd_axis(&r);
+    int lo = kd_plane(&r, a, f, k), hi = kd_plane(&r, a, f, k + 1);
+    r.lo[a] = lo;
+    r.hi[a] = hi;
     return r;
 }
 
-/* The node `levels` splits below the root on group's path: the root split
- * reads the highest of the group_bits bits. */
+/* The digit of level l in a group ID (mixed radix, the root most significant). */
+static int level_digit(const ivr_layout *lay, int group, int l) {
+    return group / lay->place[l] % lay->factor[l];
+}
+
+/* The node `levels` cuts below the root on group's path. */
 static kd_region kd_descend(const ivr_layout *lay, int group, int levels) {
     kd_region r = kd_root(lay);
     for (int l = 0; l < levels; l++)
-        r = kd_child(r, (group >> (lay->group_bits - 1 - l)) & 1);
+        r = kd_slab(r, lay->factor[l], level_digit(lay, group, l));
     return r;
+}
+
+/* "3x2x2": the factors as a product, for messages. */
+static void factors_text(const ivr_layout *lay, char *text, size_t size) {
+    size_t n = (size_t)snprintf(text, size, "%d", lay->levels ? lay->factor[0] : 1);
+    for (int l = 1; l < lay->levels && n < size; l++)
+        n += (size_t)snprintf(text + n, size - n, "x%d", lay->factor[l]);
 }
 
 static int check_thickness(const ivr_layout *lay, const kd_region *r, int group, ivr_err *err) {
@@ -116,33 +118,56 @@ static int check_thickness(const ivr_layout *lay, const kd_region *r, int group,
     return 0;
 }
 
-/* Walks the whole tree once so that every rank refuses the same layouts. */
+static int fail_cut(const ivr_layout *lay, const kd_region *r, int f, ivr_err *err) {
+    static const char axis_name[3] = {'x', 'y', 'z'};
+    char factors[256];
+    factors_text(lay, factors, sizeof factors);
+    return ivr_fail(err,
+                    "more ranks than the volume can be split into: %d groups (k-d cuts %s) "
+                    "bring the %dx%dx%d volume down to a brick of %dx%dx%d cells that cannot "
+                    "be cut into %d slabs along %c; use fewer ranks or a higher interleaving "
+                    "factor",
+                    lay->groups, factors, lay->dims[0], lay->dims[1], lay->dims[2],
+                    r->hi[0] - r->lo[0], r->hi[1] - r->lo[1], r->hi[2] - r->lo[2], f,
+                    axis_name[kd_axis(r)]);
+}
+
+/* Walks the whole tree once so that every rank refuses the same layouts;
+ * prefix is the group-ID digits read so far. */
 static int kd_check(const ivr_layout *lay, kd_region r, int depth, int prefix, ivr_err *err) {
-    if (depth == lay->group_bits)
+    if (depth == lay->levels)
         return check_thickness(lay, &r, prefix, err);
-    int a = kd_axis(&r);
-    if (r.hi[a] - r.lo[a] < 2)
-        return ivr_fail(err,
-                        "more ranks than the volume can be split into: %d groups need %d "
-                        "k-d splits, but the %dx%dx%d volume comes down to a brick of %dx%dx%d "
-                        "cells that cannot be halved; use fewer ranks or a higher interleaving "
-                        "factor",
-                        lay->groups, lay->group_bits, lay->dims[0], lay->dims[1], lay->dims[2],
-                        r.hi[0] - r.lo[0], r.hi[1] - r.lo[1], r.hi[2] - r.lo[2]);
-    if (kd_check(lay, kd_child(r, 0), depth + 1, 2 * prefix, err) < 0)
-        return -1;
-    return kd_check(lay, kd_child(r, 1), depth + 1, 2 * prefix + 1, err);
+    int a = kd_axis(&r), f = lay->factor[depth];
+    if (r.hi[a] - r.lo[a] < f)
+        return fail_cut(lay, &r, f, err);
+    for (int k = 0; k < f; k++)
+        if (kd_check(lay, kd_slab(r, f, k), depth + 1, prefix * f + k, err) < 0)
+            return -1;
+    return 0;
+}
+
+/* "0, 1" for 6 ranks: the interleaving factors whose 2^i divides ranks. */
+static void allowed_text(int ranks, char *text, size_t size) {
+    size_t n = 0;
+    text[0] = 0;
+    for (int i = 0; i <= IVR_LAYOUT_MAX_BITS && ranks % (1 << i) == 0 && n < size; i++)
+        n += (size_t)snprintf(text + n, size - n, "%s%d", i ? ", " : "", i);
 }
 
 static int check_groups(const layout_request *req, ivr_err *err) {
-    if (!is_power_of_two(req->ranks))
-        return ivr_fail(err, "%d ranks is not a power of two", req->ranks);
-    int k = log2_int(req->ranks);
-    if (req->interleave < 0 || req->interleave > k)
+    if (req->ranks < 1)
+        return ivr_fail(err, "%d ranks: ivr needs at least one", req->ranks);
+    char allowed[256];
+    allowed_text(req->ranks, allowed, sizeof allowed);
+    int i = req->interleave;
+    if (i < 0 || i > IVR_LAYOUT_MAX_BITS)
+        return ivr_fail(err, "interleaving factor %d is not in [0, %d]; %d ranks allow i = %s", i,
+                        IVR_LAYOUT_MAX_BITS, req->ranks, allowed);
+    if (req->ranks % (1 << i))
         return ivr_fail(err,
-                        "interleaving factor %d is not in [0, %d]: %d ranks allow at most "
-                        "%d = log2(%d)",
-                        req->interleave, k, req->ranks, k, req->ranks);
+                        "interleaving factor %d does not fit %d ranks: groups of 2^%d = %d "
+                        "ranks must divide %d; %d ranks allow i = %s",
+                        i, req->ranks, i, 1 << i, req->ranks, req->ranks, allowed);
     return 0;
 }
 
@@ -180,7 +205,12 @@ int layout_init(const layout_request *req, const ivr_volume_info *vol, ivr_layou
     lay->interleave = req->interleave;
     lay->members = 1 << req->interleave;
     lay->groups = req->ranks / lay->members;
-    lay->group_bits = log2_int(lay->groups);
+    lay->levels = layout_factorise(lay->groups, lay->factor);
+    int place = 1;
+    for (int l = lay->levels - 1; l >= 0; l--) {
+        lay->place[l] = place;
+        place *= lay->factor[l];
+    }
     lay->volume_interleave = req->volume_interleave != 0;
     lay->width = req->width;
     lay->height = req->height;
@@ -201,7 +231,7 @@ int layout_local_of(const ivr_layout *lay, int rank) {
 }
 
 void layout_brick(const ivr_layout *lay, int group, ivr_brick *brick) {
-    kd_region r = kd_descend(lay, group, lay->group_bits);
+    kd_region r = kd_descend(lay, group, lay->levels);
     memset(brick, 0, sizeof *brick);
     brick->group = group;
     for (int a = 0; a < 3; a++) {
@@ -329,11 +359,43 @@ void layout_brick_rect(const ivr_camera *cam, const ivr_pixels *pixels, const iv
         *rect = (ivr_rect){0, 0, 0, 0};
 }
 
-/* Rays travel from low to high along the axis when the view direction's
- * component is positive (orthographic), or start below the plane
- * (perspective): then the lower half is met first. */
-static int lower_in_front(const ivr_camera *cam, int axis, double plane) {
-    return cam->perspective ? cam->eye[axis] < plane : cam->forward[axis] > 0;
+int layout_factorise(int groups, int factor[IVR_LAYOUT_MAX_BITS]) {
+    int found[IVR_LAYOUT_MAX_BITS], n = 0;
+    for (int p = 2; groups > 1 && n < IVR_LAYOUT_MAX_BITS;) {
+        if ((long long)p * p > groups)
+            p = groups; /* what is left is prime */
+        if (groups % p == 0) {
+            found[n++] = p;
+            groups /= p;
+        } else
+            p++;
+    }
+    for (int l = 0; l < n; l++)
+        factor[l] = found[n - 1 - l];
+    return n;
+}
+
+int layout_radices(int groups, int radix[IVR_LAYOUT_MAX_BITS]) {
+    int factor[IVR_LAYOUT_MAX_BITS];
+    int levels = layout_factorise(groups, factor);
+    for (int s = 0; s < levels; s++)
+        radix[s] = factor[levels - 1 - s];
+    return levels;
+}
+
+/* The slab of node r (cut into f along axis a) that the view meets first.
+ * Orthographic rays travel from low to high along a when the view
+ * direction's component is positive; a perspective eye meets first the slab
+ * that holds its coordinate (the nearest end slab when outside the node). */
+static int front_slab(const ivr_layout *lay, const ivr_camera *cam, const kd_region *r, int a,
+                      int f) {
+    if (!cam->perspective)
+        return cam->forward[a] > 0 ? 0 : f - 1;
+    int k = 0;
+    for (int j = 1; j < f; j++)
+        if (cam->eye[a] >= lay->origin[a] + kd_plane(r, a, f, j) * lay->spacing[a])
+            k = j;
+    return k;
 }
 
 void layout_schedule(const ivr_layout *lay, const ivr_camera *cam, int rank, ivr_schedule *sched) {
@@ -341,19 +403,23 @@ void layout_schedule(const ivr_layout *lay, const ivr_camera *cam, int rank, ivr
     int g = layout_group_of(lay, rank);
     sched->group = g;
     sched->local = layout_local_of(lay, rank);
-    sched->stages = lay->group_bits;
+    sched->stages = lay->levels;
     for (int s = 0; s < sched->stages; s++) {
-        /* The pair differs first in bit s: their common node sits s + 1
-         * levels above the bricks. */
-        kd_region node = kd_descend(lay, g, lay->group_bits - 1 - s);
+        /* Round s blends the slabs of the node at level L - 1 - s. */
+        int l = lay->levels - 1 - s;
+        kd_region node = kd_descend(lay, g, l);
         int a = kd_axis(&node);
-        sched->partner_group[s] = g ^ (1 << s);
-        sched->partner_rank[s] = sched->partner_group[s] * lay->members + sched->local;
+        sched->factor[s] = lay->factor[l];
+        sched->digit[s] = level_digit(lay, g, l);
+        sched->place[s] = lay->place[l];
         sched->axis[s] = a;
-        sched->plane[s] = lay->origin[a] + kd_mid(&node, a) * lay->spacing[a];
-        sched->front_low[s] = lower_in_front(cam, a, sched->plane[s]);
-        sched->self_front[s] = sched->front_low[s] == !((g >> s) & 1);
+        sched->front[s] = front_slab(lay, cam, &node, a, lay->factor[l]);
     }
+}
+
+int layout_partner_rank(const ivr_layout *lay, const ivr_schedule *sched, int s, int j) {
+    int group = sched->group + (j - sched->digit[s]) * sched->place[s];
+    return group * lay->members + sched->local;
 }
 
 void layout_summary(const ivr_layout *lay, const ivr_camera *cam, ivr_layout_summary *summary) {

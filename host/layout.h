@@ -1,13 +1,44 @@
-/* The layout stage (DESIGN.md: Ranks and groups, Object-space partition,
- * Volume interleaving, Pixel interleaving, Compositing): who holds which
- * part of the volume and of the image, and in which order the groups
+/* The layout stage (docs/design.md: Ranks and groups, Object-space
+ * partition, Volume interleaving, Pixel interleaving, Compositing): who holds
+ * which part of the volume and of the image, and in which order the groups
  * composite. Pure: no MPI, no OpenCL, no I/O; every rank computes the same
  * answers from the same inputs, so ranks agree without talking.
  *
  * layout_init is the only function that can fail; it checks everything the
  * queries rely on, so the queries below cannot fail.
  *
- * Deviation from DESIGN.md (Volume interleaving): the member lattice is
+ * Any rank count. N ranks form G = N / M groups of M = 2^i members; M must
+ * divide N, G is any positive integer. G is factorised once into primes,
+ * largest first (12 = 3 * 2 * 2, 8 = 2 * 2 * 2, 7 = 7): factor[0] .. factor[L-1].
+ * That one factorisation drives both halves of the algorithm:
+ *
+ *   - the k-d tree: level l cuts each of its nodes into factor[l] slabs along
+ *     the node's longest axis (in cells; ties to the lowest axis). Every slab
+ *     of a level has the same number of groups under it, so slab k of f gets
+ *     the cells [lo + floor(k * n / f), lo + floor((k + 1) * n / f)) of the
+ *     node's n: voxels in proportion to its groups, up to one plane of
+ *     rounding. For f = 2 that is the old middle cell, (lo + hi) / 2. The
+ *     largest factors cut first, where the nodes are largest, so no brick
+ *     becomes a thin sliver while it could still be cut across.
+ *   - group IDs are mixed-radix numbers over the levels, the root's digit most
+ *     significant; digit 0 is the lowest slab. For powers of two this is the
+ *     old rule (the root split reads the highest bit of the group ID).
+ *   - compositing round s blends the factor[L-1-s] groups that differ only in
+ *     the digit of level L-1-s (deepest level first), radix-k style (Peterka
+ *     et al. 2009): each cuts its current image region into f pieces, keeps
+ *     the piece of its own digit and receives that piece from the f-1 others.
+ *     With all factors 2 this is Ma's binary swap, byte for byte.
+ *   - visibility: within a node the f slabs are met by every ray in the order
+ *     front, front - 1, ..., 0, front + 1, ..., f - 1, where `front` is the
+ *     slab the view meets first: slab 0 (orthographic view along +axis), slab
+ *     f - 1 (along -axis), or the slab holding the perspective eye's
+ *     coordinate (clamped to the node). Rays from the eye go one way along
+ *     the axis, so the slabs below the eye come in descending order and those
+ *     above in ascending order; the two sides share no ray. Applied at every
+ *     node this gives a front-to-back order of all bricks for every view,
+ *     however unequal the subtrees' shapes.
+ *
+ * Deviation from docs/design.md (Volume interleaving): the member lattice is
  * GLOBAL. A member keeps the voxels whose index is offset + stride * j of the
  * whole volume, not offset + stride * j counted from its brick's lower
  * corner. Members with the same local ID in neighbouring groups then hold
@@ -23,15 +54,16 @@
 #include "error.h"
 #include "volume.h"
 
-/* Most bits of a rank number: at most 2^30 ranks, 30 compositing stages. */
+/* Most k-d levels (prime factors of G) and interleaving bits: G < 2^31 has at
+ * most 30 prime factors. */
 #define IVR_LAYOUT_MAX_BITS 30
 /* Local IDs listed one by one in a summary (the rest follow the same rule). */
 #define IVR_LAYOUT_SUMMARY_MEMBERS 64
 
 /* What the options ask for. */
 typedef struct {
-    int ranks;             /* N, a power of two >= 1 */
-    int interleave;        /* i in [0, log2 N] */
+    int ranks;             /* N >= 1 */
+    int interleave;        /* i >= 0 with 2^i dividing N */
     int volume_interleave; /* 1: member lattices (paper); 0: each member holds the whole brick */
     int width, height;     /* image size in pixels */
 } layout_request;
@@ -39,9 +71,11 @@ typedef struct {
 /* The checked layout, identical on every rank. Read-only for callers. */
 typedef struct {
     int ranks, interleave;
-    int members;    /* M = 2^i ranks per group */
-    int groups;     /* G = N / M bricks */
-    int group_bits; /* log2 G: k-d levels = compositing stages */
+    int members;                     /* M = 2^i ranks per group */
+    int groups;                      /* G = N / M bricks */
+    int levels;                      /* L: prime factors of G = k-d levels = compositing rounds */
+    int factor[IVR_LAYOUT_MAX_BITS]; /* root level first, descending */
+    int place[IVR_LAYOUT_MAX_BITS];  /* group-ID weight of level l's digit */
     int volume_interleave;
     int width, height;
     int dims[3];
@@ -100,20 +134,21 @@ typedef struct {
     int u0, u1, v0, v1;
 } ivr_rect;
 
-/* Binary-swap order for one rank. Stage s pairs its group g with g ^ (1 << s)
- * (k-d siblings deepest first); the pair's common k-d node splits axis[s] at
- * the world plane plane[s]. front_low[s] = 1 when the groups whose bit s is 0
- * (the lower half) are in front, the array composite_run takes; self_front[s]
- * = 1 when this rank's own half is in front. */
+/* The compositing order of one rank, round by round, deepest level first.
+ * Round s blends the factor[s] groups group + (j - digit[s]) * place[s],
+ * j = 0 .. factor[s] - 1, which are the slabs of one k-d node cut along
+ * axis[s]; this group is slab digit[s]. front[s] is the slab the view meets
+ * first: the front-to-back order is front, front - 1, ..., 0, front + 1, ...,
+ * factor[s] - 1 (layout_view_slab). With factor 2, front 0 means the lower
+ * group is in front. */
 typedef struct {
     int group, local;
-    int stages; /* log2 G */
-    int partner_group[IVR_LAYOUT_MAX_BITS];
-    int partner_rank[IVR_LAYOUT_MAX_BITS]; /* partner_group * M + local */
+    int stages; /* L */
+    int factor[IVR_LAYOUT_MAX_BITS];
+    int digit[IVR_LAYOUT_MAX_BITS];
+    int place[IVR_LAYOUT_MAX_BITS];
     int axis[IVR_LAYOUT_MAX_BITS];
-    double plane[IVR_LAYOUT_MAX_BITS];
-    int front_low[IVR_LAYOUT_MAX_BITS];
-    int self_front[IVR_LAYOUT_MAX_BITS];
+    int front[IVR_LAYOUT_MAX_BITS];
 } ivr_schedule;
 
 /* For the statistics: the whole pattern in one place. */
@@ -130,10 +165,10 @@ typedef struct {
     } member[IVR_LAYOUT_SUMMARY_MEMBERS];
 } ivr_layout_summary;
 
-/* Checks the request against the volume and fills lay: N a power of two, i
- * in [0, log2 N], a volume of at least 2 voxels per axis that splits into G
- * bricks, each at least one member lattice stride thick, and an image at
- * least as large as the pixel strides. */
+/* Checks the request against the volume and fills lay: N >= 1, 2^i dividing
+ * N, a volume of at least 2 voxels per axis whose k-d nodes each have at
+ * least as many cells as slabs to cut, bricks at least one member lattice
+ * stride thick, and an image at least as large as the pixel strides. */
 int layout_init(const layout_request *req, const ivr_volume_info *vol, ivr_layout *lay,
                 ivr_err *err);
 
@@ -165,8 +200,25 @@ void layout_pixels(const ivr_layout *lay, const ivr_camera *cam, int local, ivr_
 void layout_brick_rect(const ivr_camera *cam, const ivr_pixels *pixels, const ivr_brick *brick,
                        ivr_rect *rect);
 
+/* G's prime factors, largest first, into factor[]; returns their count L
+ * (0 for G = 1). groups >= 1. */
+int layout_factorise(int groups, int factor[IVR_LAYOUT_MAX_BITS]);
+
+/* The compositing rounds' radices for G = groups, round 0 (the deepest k-d
+ * level) first: radix[s] = factor[L - 1 - s]; returns L. */
+int layout_radices(int groups, int radix[IVR_LAYOUT_MAX_BITS]);
+
 /* The compositing order of `rank` for this view. */
 void layout_schedule(const ivr_layout *lay, const ivr_camera *cam, int rank, ivr_schedule *sched);
+
+/* The slab at position pos (0 = frontmost) of the order that starts at slab
+ * `front`: front - pos while pos <= front, then pos. */
+static inline int layout_view_slab(int front, int pos) {
+    return pos <= front ? front - pos : pos;
+}
+
+/* The rank that is slab j of round s of sched (in the same local ID). */
+int layout_partner_rank(const ivr_layout *lay, const ivr_schedule *sched, int s, int j);
 
 /* The summary for the statistics (pixel pattern for this view). */
 void layout_summary(const ivr_layout *lay, const ivr_camera *cam, ivr_layout_summary *summary);

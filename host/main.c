@@ -300,8 +300,10 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
     run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
     if (!run->rgba)
         return ivr_fail(err, "out of memory for a partial image");
+    int radix[IVR_LAYOUT_MAX_BITS];
+    int rounds = layout_radices(run->lay.groups, radix);
     if (inject_failure("composite", run->rank, err) ||
-        composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], err))
+        composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], radix, rounds, err))
         return -1;
     if (gather_init(&run->gath, MPI_COMM_WORLD, run->opt.width, run->opt.height, lat, m, err)) {
         composite_free(&run->comp);
@@ -332,13 +334,14 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     return 0;
 }
 
-/* Binary swap over the ranks of this local ID. Collective. */
+/* Radix-k rounds (binary swap for powers of two) over the ranks of this
+ * local ID, in this view's k-d order. Collective. */
 static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
                          composite_rect *region, ivr_err *err) {
     ivr_schedule sched;
     layout_schedule(&run->lay, cam, run->rank, &sched);
     composite_result cr;
-    if (composite_run(&run->comp, run->rgba, bounds, sched.front_low, run->opt.use_bbox, &cr, err))
+    if (composite_run(&run->comp, run->rgba, bounds, sched.front, run->opt.use_bbox, &cr, err))
         return -1;
     run->stats.seconds[STAGE_COMPOSITE] += cr.seconds;
     run->stats.bytes_composite += (uint64_t)cr.bytes_sent;

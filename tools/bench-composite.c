@@ -1,9 +1,10 @@
-/* Compositing-only benchmark (DESIGN.md, Performance): binary swap, convert
+/* Compositing-only benchmark: radix-k rounds (binary swap for powers of two,
+ * the factorisation layout_factorise gives the k-d tree otherwise), convert
  * and gather of synthetic partial images, as IceT's SimpleTiming does it.
  * Each frame every rank's non-empty pixels form a random rectangle covering
  * the fraction --fill of the image (a random view), premultiplied RGBA float;
- * the low half of each stage's pair is in front or behind at random. One
- * warm-up frame (whole halves, which also gives the binary-swap byte count)
+ * the slab in front in each round is drawn at random. One warm-up frame
+ * (whole pieces, which also gives the byte count without rectangles)
  * precedes the timed frames. A frame's time is the slowest rank's; the CSV
  * row gives medians over frames in milliseconds (composite; convert + gather;
  * rearrange on rank 0; the whole frame) and the bytes the busiest rank sent,
@@ -13,6 +14,7 @@
  *                                    [--no-bbox] [--seed S] [--header] */
 #include "composite.h"
 #include "gather.h"
+#include "layout.h"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -102,9 +104,9 @@ static composite_rect bench_render(float *image, int w, int h, double fill, uint
 static int bench_frame_run(composite_ctx *cc, gather_ctx *gc, float *image, const bench_options *o,
                            int frame, int use_bbox, bench_frame *f, ivr_err *err) {
     uint64_t seed = o->seed * 1000003u + (uint64_t)frame;
-    int front_low[32];
-    for (int s = 0; s < cc->stages; s++)
-        front_low[s] = (int)(bench_rng(&seed) & 1);
+    int front[COMPOSITE_MAX_ROUNDS];
+    for (int s = 0; s < cc->rounds; s++)
+        front[s] = (int)(bench_rng(&seed) % (uint64_t)cc->radix[s]);
     composite_rect bounds = bench_render(image, o->width, o->height, o->fill,
                                          seed + 7919u * (cc->group + 1u), cc->group);
     const float bg[3] = {1.0f, 1.0f, 1.0f};
@@ -112,7 +114,7 @@ static int bench_frame_run(composite_ctx *cc, gather_ctx *gc, float *image, cons
     gather_stats st;
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
-    if (composite_run(cc, image, bounds, front_low, use_bbox, &res, err) ||
+    if (composite_run(cc, image, bounds, front, use_bbox, &res, err) ||
         gather_run(gc, image, 0, res.region, bg, &st, err))
         return -1;
     double mine[4] = {res.seconds, st.convert_s + st.gather_s, st.rearrange_s, MPI_Wtime() - t0};
@@ -170,7 +172,9 @@ static int bench_main(const bench_options *o, int rank, int ranks, ivr_err *err)
         ivr_fail(err, "bench-composite: out of memory");
         goto out_free;
     }
-    if (composite_init(&cc, MPI_COMM_WORLD, o->width, o->height, err))
+    int radix[IVR_LAYOUT_MAX_BITS];
+    const int rounds = layout_radices(ranks, radix);
+    if (composite_init(&cc, MPI_COMM_WORLD, o->width, o->height, radix, rounds, err))
         goto out_free;
     if (gather_init(&gc, MPI_COMM_WORLD, o->width, o->height, &whole, 1, err))
         goto out_composite;

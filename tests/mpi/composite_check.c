@@ -1,11 +1,14 @@
 /* MPI check of compositing and gathering (host/composite.c, host/gather.c).
- * Run with mpirun -np 1, 2, 4 or 8. Every rank makes the same random partial
- * images (one per group), so each can build the references itself:
- *   - binary swap equals the serial front-to-back composite (within 1e-6) and,
- *     bit for bit, a tree composite that pairs groups as the stages do;
+ * Run with mpirun -np N for any N up to 64. The groups are composited in the
+ * radix-k rounds of layout_radices (binary swap for powers of two). Every
+ * rank makes the same random partial images (one per group), so each can
+ * build the references itself:
+ *   - the rounds equal the serial front-to-back composite (within 1e-6) and,
+ *     bit for bit, a tree composite that blends groups as the rounds do;
  *   - use_bbox on and off give bit-identical pixels; with it off every rank
- *     sends exactly the binary-swap count, sum over stages of 16 bytes of
- *     header + 16 bytes per pixel of the half it gives away, and with it on
+ *     sends exactly sum over rounds and pieces given away of 16 bytes of
+ *     header + 16 bytes per pixel (for binary swap: of the half it gives
+ *     away at each stage), and with it on
  *     exactly what this file's own model of Ma's rectangles and row spans
  *     predicts; the final bounds hold every non-empty pixel;
  *   - the finished rectangles tile the compact image (sizes even, odd, tall,
@@ -17,6 +20,7 @@
  * Prints one line per check; exits non-zero if any failed. */
 #include "composite.h"
 #include "gather.h"
+#include "layout.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -25,7 +29,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#define MAX_STAGES 8
+#define MAX_GROUPS 64
+#define MAX_ROUNDS 6 /* 2^6 = 64 */
 
 static int rank_world, size_world;
 static int checks, failures;
@@ -92,57 +97,83 @@ static composite_rect make_partial(float *img, int w, int h, uint64_t seed) {
     return r;
 }
 
-/* front[s][node]: whether the low half is in front at the k-d node deciding
- * bit s of the groups whose bits above s read `node`. */
-static void make_front(int front[MAX_STAGES][1 << MAX_STAGES], int stages, uint64_t seed) {
-    for (int s = 0; s < stages; s++)
-        for (int node = 0; node < (1 << (stages - 1 - s)); node++)
-            front[s][node] = rng_int(&seed, 2);
+/* The rounds of `groups`: their radices, and place[s], the group-ID step
+ * between the partners of round s. */
+typedef struct {
+    int rounds;
+    int radix[MAX_ROUNDS], place[MAX_ROUNDS];
+} rounds_model;
+
+static rounds_model model_rounds(int groups) {
+    rounds_model m;
+    int radix[IVR_LAYOUT_MAX_BITS];
+    m.rounds = layout_radices(groups, radix);
+    for (int s = 0, place = 1; s < m.rounds; place *= radix[s++]) {
+        m.radix[s] = radix[s];
+        m.place[s] = place;
+    }
+    return m;
 }
 
-/* What this group passes to composite_run: its own node's order per stage. */
-static void front_of_group(int front[MAX_STAGES][1 << MAX_STAGES], int stages, int group,
-                           int *front_low) {
-    for (int s = 0; s < stages; s++)
-        front_low[s] = front[s][group >> (s + 1)];
+/* The k-d node of round s that group g belongs to. */
+static int node_of(const rounds_model *m, int s, int g) {
+    return g / (m->place[s] * m->radix[s]);
+}
+
+/* front[s][node]: the slab in front at the k-d node of round s. */
+static void make_front(int front[MAX_ROUNDS][MAX_GROUPS], const rounds_model *m, int groups,
+                       uint64_t seed) {
+    for (int s = 0; s < m->rounds; s++)
+        for (int node = 0; node < groups / (m->place[s] * m->radix[s]); node++)
+            front[s][node] = rng_int(&seed, m->radix[s]);
+}
+
+/* What this group passes to composite_run: its own node's front per round. */
+static void front_of_group(int front[MAX_ROUNDS][MAX_GROUPS], const rounds_model *m, int group,
+                           int *out) {
+    for (int s = 0; s < m->rounds; s++)
+        out[s] = front[s][node_of(m, s, group)];
 }
 
 /* The groups in front-to-back order, by walking the k-d tree from its root. */
-static void order_groups(int front[MAX_STAGES][1 << MAX_STAGES], int s, int base, int *out,
-                         int *n) {
+static void order_groups(int front[MAX_ROUNDS][MAX_GROUPS], const rounds_model *m, int s, int base,
+                         int *out, int *n) {
     if (s < 0) {
         out[(*n)++] = base;
         return;
     }
-    int low = base, high = base | (1 << s), first = front[s][base >> (s + 1)] ? low : high;
-    order_groups(front, s - 1, first, out, n);
-    order_groups(front, s - 1, first == low ? high : low, out, n);
+    for (int pos = 0; pos < m->radix[s]; pos++) {
+        int j = layout_view_slab(front[s][node_of(m, s, base)], pos);
+        order_groups(front, m, s - 1, base + j * m->place[s], out, n);
+    }
 }
 
-/* Stage s of the tree composite: cur[g] = cur[g] over cur[g + 2^s] or the
- * reverse, for g a multiple of 2^(s+1), pairing groups as the stages do, so
- * the arithmetic is the binary swap's. */
-static void tree_stage(float **cur, int groups, int s, int front[MAX_STAGES][1 << MAX_STAGES],
-                       size_t pixels) {
-    for (int g = 0; g < groups; g += 2 << s) {
-        float *a = cur[g], *b = cur[g | (1 << s)];
-        int low_front = front[s][g >> (s + 1)];
+/* Round s of the tree composite: for each node of the round, cur[base] =
+ * acc where acc = 0, then acc = acc + (1 - acc.a) * cur[slab] front to back,
+ * as composite_run blends, so the arithmetic is the rounds'. */
+static void tree_stage(float **cur, int groups, const rounds_model *m, int s,
+                       int front[MAX_ROUNDS][MAX_GROUPS], size_t pixels) {
+    const int k = m->radix[s], step = m->place[s] * k;
+    for (int base = 0; base < groups; base += step) {
+        const int f = front[s][base / step];
         for (size_t i = 0; i < pixels; i++) {
-            const float *f = low_front ? a + 4 * i : b + 4 * i;
-            const float *k = low_front ? b + 4 * i : a + 4 * i;
-            float o[4], t = 1.0f - f[3];
-            for (int c = 0; c < 4; c++)
-                o[c] = f[c] + t * k[c];
-            memcpy(a + 4 * i, o, sizeof o);
+            float acc[4] = {0, 0, 0, 0};
+            for (int pos = 0; pos < k; pos++) {
+                const float *p = cur[base + layout_view_slab(f, pos) * m->place[s]] + 4 * i;
+                const float t = 1.0f - acc[3];
+                for (int c = 0; c < 4; c++)
+                    acc[c] = acc[c] + t * p[c];
+            }
+            memcpy(cur[base] + 4 * i, acc, sizeof acc);
         }
     }
 }
 
 /* The whole tree composite; the result is in cur[0]. */
-static void tree_composite(float **cur, int groups, int stages,
-                           int front[MAX_STAGES][1 << MAX_STAGES], size_t pixels) {
-    for (int s = 0; s < stages; s++)
-        tree_stage(cur, groups, s, front, pixels);
+static void tree_composite(float **cur, int groups, const rounds_model *m,
+                           int front[MAX_ROUNDS][MAX_GROUPS], size_t pixels) {
+    for (int s = 0; s < m->rounds; s++)
+        tree_stage(cur, groups, m, s, front, pixels);
 }
 
 static int rect_equal(composite_rect a, composite_rect b) {
@@ -197,45 +228,66 @@ static long long span_bytes(const float *img, int w, composite_rect r, composite
     return composite_rect_empty(t) ? 16 : 16 + 8LL * (t.y1 - t.y0) + 16 * pixels;
 }
 
-/* The test's own model of the stages for all groups at once: DESIGN.md's
- * split rule and, when bounds is non-NULL, Ma's rectangles (each group sends
- * the non-empty pixels of its rectangle cut to the half it gives away, and
- * keeps the union of what stays and the tight rectangle of what arrives).
- * cur[] are the groups' images; with bounds they are merged stage by stage
- * into the tree composite, whose level s is what group q holds at stage s.
- * Gives every group's final region and bytes sent. */
-static void model_stages(int w, int h, int groups, int stages, const composite_rect *bounds,
-                         float **cur, int front[MAX_STAGES][1 << MAX_STAGES],
-                         composite_rect *region, long long *bytes) {
-    composite_rect filled[1 << MAX_STAGES], sent[1 << MAX_STAGES] = {{0, 0, 0, 0}},
-                                                      keep[1 << MAX_STAGES];
+/* Piece j of k of region r in round s: the round's axis (round 0 cuts the
+ * longer side of the image, then they alternate), j * n / k rounded down. */
+static composite_rect piece_of(composite_rect r, int w, int h, int s, int k, int j) {
+    if ((s % 2 == 0) == (w >= h)) {
+        const int n = r.x1 - r.x0, x0 = r.x0;
+        r.x0 = x0 + j * n / k;
+        r.x1 = x0 + (j + 1) * n / k;
+    } else {
+        const int n = r.y1 - r.y0, y0 = r.y0;
+        r.y0 = y0 + j * n / k;
+        r.y1 = y0 + (j + 1) * n / k;
+    }
+    return r;
+}
+
+/* The test's own model of the rounds for all groups at once: the split rule
+ * and, when bounds is non-NULL, Ma's rectangles (each group sends each
+ * partner the non-empty pixels of its rectangle cut to the piece the partner
+ * keeps, and keeps the union of what stays and the tight rectangles of what
+ * arrives). cur[] are the groups' images; with bounds they are merged round
+ * by round into the tree composite, whose level s is what group q holds at
+ * round s. Gives every group's final region and bytes sent. */
+static void model_stages(int w, int h, int groups, const rounds_model *m,
+                         const composite_rect *bounds, float **cur,
+                         int front[MAX_ROUNDS][MAX_GROUPS], composite_rect *region,
+                         long long *bytes) {
+    static composite_rect sent[MAX_GROUPS][MAX_GROUPS]; /* [from][piece] */
+    composite_rect filled[MAX_GROUPS], keep[MAX_GROUPS];
     for (int q = 0; q < groups; q++) {
         region[q] = (composite_rect){0, 0, w, h};
         filled[q] = bounds ? bounds[q] : region[q];
         bytes[q] = 0;
     }
-    for (int s = 0; s < stages; s++) {
+    for (int s = 0; s < m->rounds; s++) {
+        const int k = m->radix[s], place = m->place[s];
         for (int q = 0; q < groups; q++) {
-            composite_rect r = region[q], low = r, high = r;
-            if ((s % 2 == 0) == (w >= h))
-                low.x1 = high.x0 = r.x0 + (r.x1 - r.x0) / 2;
-            else
-                low.y1 = high.y0 = r.y0 + (r.y1 - r.y0) / 2;
-            int upper = (q >> s) & 1;
-            keep[q] = upper ? high : low;
-            composite_rect give = upper ? low : high;
-            if (bounds)
-                bytes[q] +=
-                    span_bytes(cur[q & ~((1 << s) - 1)], w, rect_meet(filled[q], give), &sent[q]);
-            else
-                bytes[q] += 16 + 16 * composite_rect_area(give);
+            const int digit = q / place % k;
+            keep[q] = piece_of(region[q], w, h, s, k, digit);
+            for (int j = 0; j < k; j++) {
+                composite_rect give = piece_of(region[q], w, h, s, k, j);
+                sent[q][j] = (composite_rect){0, 0, 0, 0};
+                if (j == digit)
+                    continue;
+                if (bounds)
+                    bytes[q] +=
+                        span_bytes(cur[q - q % place], w, rect_meet(filled[q], give), &sent[q][j]);
+                else
+                    bytes[q] += 16 + 16 * composite_rect_area(give);
+            }
         }
         for (int q = 0; q < groups; q++) {
-            filled[q] = rect_join(rect_meet(filled[q], keep[q]), sent[q ^ (1 << s)]);
+            const int digit = q / place % k;
+            filled[q] = rect_meet(filled[q], keep[q]);
+            for (int j = 0; j < k; j++)
+                if (j != digit)
+                    filled[q] = rect_join(filled[q], sent[q + (j - digit) * place][digit]);
             region[q] = keep[q];
         }
         if (bounds)
-            tree_stage(cur, groups, s, front, (size_t)w * h);
+            tree_stage(cur, groups, m, s, front, (size_t)w * h);
     }
 }
 
@@ -283,26 +335,24 @@ static int regions_tile(composite_rect mine, int w, int h) {
     return ok && area == (long long)w * h;
 }
 
-static int run_swap(composite_ctx *ctx, float *img, composite_rect bounds, const int *front_low,
+static int run_swap(composite_ctx *ctx, float *img, composite_rect bounds, const int *front,
                     int use_bbox, composite_result *res) {
     ivr_err err;
-    if (composite_run(ctx, img, bounds, front_low, use_bbox, res, &err) == 0)
+    if (composite_run(ctx, img, bounds, front, use_bbox, res, &err) == 0)
         return 1;
     fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
     return 0;
 }
 
-/* Binary swap over MPI_COMM_WORLD (one member per group) on w x h images. */
+/* The rounds over MPI_COMM_WORLD (one member per group) on w x h images. */
 static void check_swap(int w, int h, int trial) {
     const int groups = size_world, g = rank_world;
-    int stages = 0;
-    while ((1 << stages) < groups)
-        stages++;
+    const rounds_model m = model_rounds(groups);
     const size_t pixels = (size_t)w * h;
     uint64_t seed = 1000003u * (uint64_t)trial + 17u * (uint64_t)w + (uint64_t)h;
     float **imgs = malloc(groups * sizeof *imgs);
     /* Odd trials hand over a scanned rectangle instead of the drawn one. */
-    composite_rect bounds[1 << MAX_STAGES];
+    composite_rect bounds[MAX_GROUPS];
     for (int q = 0; q < groups; q++) {
         imgs[q] = alloc_image(w, h);
         bounds[q] = make_partial(imgs[q], w, h, seed + 7919u * (uint64_t)(q + 1));
@@ -310,11 +360,11 @@ static void check_swap(int w, int h, int trial) {
             bounds[q] = composite_bounds(imgs[q], w, h);
     }
     const composite_rect own = bounds[g];
-    static int front[MAX_STAGES][1 << MAX_STAGES];
-    int front_low[MAX_STAGES], order[1 << MAX_STAGES], n = 0;
-    make_front(front, stages, seed ^ 0xABCDEFu);
-    front_of_group(front, stages, g, front_low);
-    order_groups(front, stages - 1, 0, order, &n);
+    static int front[MAX_ROUNDS][MAX_GROUPS];
+    int own_front[MAX_ROUNDS], order[MAX_GROUPS], n = 0;
+    make_front(front, &m, groups, seed ^ 0xABCDEFu);
+    front_of_group(front, &m, g, own_front);
+    order_groups(front, &m, m.rounds - 1, 0, order, &n);
 
     float *with = alloc_image(w, h), *without = alloc_image(w, h), *serial = alloc_image(w, h);
     memcpy(with, imgs[g], 4 * pixels * sizeof *with);
@@ -324,17 +374,17 @@ static void check_swap(int w, int h, int trial) {
     composite_ctx ctx;
     composite_result rb = {0}, rn = {0};
     ivr_err err;
-    int ok = composite_init(&ctx, MPI_COMM_WORLD, w, h, &err) == 0;
-    ok = ok && run_swap(&ctx, with, own, front_low, 1, &rb);
-    ok = ok && run_swap(&ctx, without, own, front_low, 0, &rn);
+    int ok = composite_init(&ctx, MPI_COMM_WORLD, w, h, m.radix, m.rounds, &err) == 0;
+    ok = ok && run_swap(&ctx, with, own, own_front, 1, &rb);
+    ok = ok && run_swap(&ctx, without, own, own_front, 0, &rn);
     const composite_rect fixed = ctx.region;
     composite_free(&ctx);
     check(ok, "swap %dx%d trial %d: composite_run succeeds", w, h, trial);
 
-    composite_rect region[1 << MAX_STAGES], unused[1 << MAX_STAGES];
-    long long bytes_whole[1 << MAX_STAGES], bytes_bbox[1 << MAX_STAGES];
-    model_stages(w, h, groups, stages, NULL, imgs, front, region, bytes_whole);
-    model_stages(w, h, groups, stages, bounds, imgs, front, unused, bytes_bbox); /* imgs[0]: tree */
+    composite_rect region[MAX_GROUPS], unused[MAX_GROUPS];
+    long long bytes_whole[MAX_GROUPS], bytes_bbox[MAX_GROUPS];
+    model_stages(w, h, groups, &m, NULL, imgs, front, region, bytes_whole);
+    model_stages(w, h, groups, &m, bounds, imgs, front, unused, bytes_bbox); /* imgs[0]: tree */
     int identical = 0, exact_tree = 0;
     double err_serial = compare_region(with, serial, w, rb.region, &identical);
     compare_region(with, imgs[0], w, rb.region, &exact_tree);
@@ -351,7 +401,7 @@ static void check_swap(int w, int h, int trial) {
     check(exact_tree, "swap %dx%d trial %d: bit-identical to the tree composite", w, h, trial);
     check(identical, "swap %dx%d trial %d: use_bbox on and off bit-identical", w, h, trial);
     check(rn.bytes_sent == bytes_whole[g],
-          "swap %dx%d trial %d: use_bbox=0 sends sum_s (16 + 16*half_s) bytes (rank 0: %lld)", w, h,
+          "swap %dx%d trial %d: use_bbox=0 sends sum of (16 + 16*piece) given (rank 0: %lld)", w, h,
           trial, rn.bytes_sent);
     check(rb.bytes_sent == bytes_bbox[g],
           "swap %dx%d trial %d: use_bbox=1 sends 16 + 8/row + 16/pixel of row spans (rank 0: %lld)",
@@ -392,9 +442,7 @@ static void compact_of(const float *screen, int W, int H, gather_lattice lat, fl
 static void check_pipeline(int W, int H, int members) {
     const int local = rank_world % members, group = rank_world / members;
     const int groups = size_world / members;
-    int stages = 0;
-    while ((1 << stages) < groups)
-        stages++;
+    const rounds_model m = model_rounds(groups);
     const float bg[3] = {0.2f, 0.4f, 0.6f};
     uint64_t seed = 424242u + 31u * (uint64_t)members + (uint64_t)W;
     float **screens = malloc(groups * sizeof *screens);
@@ -402,10 +450,10 @@ static void check_pipeline(int W, int H, int members) {
         screens[q] = alloc_image(W, H);
         make_partial(screens[q], W, H, seed + 104729u * (uint64_t)(q + 1));
     }
-    static int front[MAX_STAGES][1 << MAX_STAGES];
-    int front_low[MAX_STAGES];
-    make_front(front, stages, seed ^ 0x5151u);
-    front_of_group(front, stages, group, front_low);
+    static int front[MAX_ROUNDS][MAX_GROUPS];
+    int own_front[MAX_ROUNDS];
+    make_front(front, &m, groups, seed ^ 0x5151u);
+    front_of_group(front, &m, group, own_front);
 
     gather_lattice lat[4];
     for (int l = 0; l < members; l++)
@@ -422,8 +470,8 @@ static void check_pipeline(int W, int H, int members) {
     composite_result res = {0};
     gather_stats st = {0};
     ivr_err err = {0};
-    int ok = composite_init(&cctx, lcomm, cw, ch, &err) == 0 &&
-             composite_run(&cctx, compact, composite_bounds(compact, cw, ch), front_low, 1, &res,
+    int ok = composite_init(&cctx, lcomm, cw, ch, m.radix, m.rounds, &err) == 0 &&
+             composite_run(&cctx, compact, composite_bounds(compact, cw, ch), own_front, 1, &res,
                            &err) == 0 &&
              gather_init(&gctx, MPI_COMM_WORLD, W, H, lat, members, &err) == 0 &&
              gather_run(&gctx, compact, local, res.region, bg, &st, &err) == 0;
@@ -433,7 +481,7 @@ static void check_pipeline(int W, int H, int members) {
 
     int placed = 1;
     if (ok && rank_world == 0) {
-        tree_composite(screens, groups, stages, front, (size_t)W * H);
+        tree_composite(screens, groups, &m, front, (size_t)W * H);
         unsigned char *direct = malloc(3 * (size_t)W * H);
         gather_convert(screens[0], W, (composite_rect){0, 0, W, H}, bg, direct);
         placed = memcmp(direct, gctx.screen, 3 * (size_t)W * H) == 0;
@@ -528,9 +576,9 @@ int main(int argc, char **argv) {
     MPI_Init(&argc, &argv);
     MPI_Comm_rank(MPI_COMM_WORLD, &rank_world);
     MPI_Comm_size(MPI_COMM_WORLD, &size_world);
-    if (size_world & (size_world - 1) || size_world > (1 << MAX_STAGES)) {
+    if (size_world > MAX_GROUPS) {
         if (rank_world == 0)
-            fprintf(stderr, "composite_check: needs a power-of-two number of ranks\n");
+            fprintf(stderr, "composite_check: needs at most %d ranks\n", MAX_GROUPS);
         MPI_Finalize();
         return 2;
     }
@@ -538,7 +586,7 @@ int main(int argc, char **argv) {
     for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++)
         for (int trial = 0; trial < 4; trial++)
             check_swap(sizes[i][0], sizes[i][1], trial);
-    for (int members = 1; members <= 4 && members <= size_world; members *= 2) {
+    for (int members = 1; members <= 4 && size_world % members == 0; members *= 2) {
         check_pipeline(97, 61, members);
         check_pipeline(64, 48, members);
     }

@@ -1,6 +1,5 @@
 #!/bin/sh
-# The parallel renderer's invariants (issue: parallel interleaved rendering):
-# object space is exact, the hybrid machinery is exact, memory per rank,
+# The parallel renderer's invariants: object space is exact, the hybrid machinery is exact, memory per rank,
 # compositing bytes, quality of volume interleaving, and bad rank counts.
 # Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
@@ -96,10 +95,13 @@ bad() { # N words args...
     grep -q "$words" "$T/bad.log" || { cat "$T/bad.log"; fail "message lacks '$words'"; }
     [ ! -e "$T/bad.png" ] || fail "a failed run left an image"
 }
-bad 6 "power of two" "$VOL"
+bad 6 "6 ranks allow i = 0, 1" "$VOL" -i 2
 bad 4 "interleav" "$VOL" -i 3
 python3 tests/mpi/make_volume.py "$T/tiny.nrrd" 2 2 2
 bad 2 "more ranks than the volume can be split into" "$T/tiny.nrrd"
+# More groups than planes: 4 cells along x cannot be cut into 5 slabs.
+python3 tests/mpi/make_volume.py "$T/few.nrrd" 5 4 4
+bad 5 "cannot be cut into 5 slabs" "$T/few.nrrd"
 python3 tests/mpi/make_volume.py "$T/thin.nrrd" 8 8 2
 bad 8 "too thin for their ghosts" "$T/thin.nrrd" -i 3
 echo "bad rank counts: one message, non-zero exit, no image"

@@ -1,7 +1,8 @@
-/* Unit tests for host/layout.c: groups, k-d bricks, member lattices (global
+/* Unit tests for host/layout.c: groups for any rank count, the factorisation
+ * of G, k-d bricks (exact cuts, proportions, tiling), member lattices (global
  * lattice, exact partition of each brick's voxels, memory per rank), pixel
- * interleaving, brick footprints and the binary-swap order against a
- * brute-force ray test. */
+ * interleaving, brick footprints and the compositing order against a
+ * brute-force ray test for views from every octant. */
 #include <stdarg.h>
 #include <stddef.h>
 #include <setjmp.h>
@@ -108,7 +109,9 @@ static void test_groups_n8(void **state) {
         ivr_layout lay = make_layout(&v, 8, i, 1, 64, 64);
         assert_int_equal(lay.members, 1 << i);
         assert_int_equal(lay.groups, 8 >> i);
-        assert_int_equal(lay.group_bits, 3 - i);
+        assert_int_equal(lay.levels, 3 - i);
+        for (int l = 0; l < lay.levels; l++)
+            assert_int_equal(lay.factor[l], 2);
         for (int r = 0; r < 8; r++) {
             assert_int_equal(layout_group_of(&lay, r), r / (1 << i));
             assert_int_equal(layout_local_of(&lay, r), r % (1 << i));
@@ -122,19 +125,98 @@ static void test_groups_n8(void **state) {
     assert_int_equal(lay.members, 1);
 }
 
+/* Any N: M = 2^i must divide it, G = N / M is anything. */
+static void test_groups_any_n(void **state) {
+    (void)state;
+    ivr_volume_info v = volume(64, 64, 64);
+    for (int n = 1; n <= 48; n++)
+        for (int i = 0; n % (1 << i) == 0; i++) {
+            ivr_layout lay = make_layout(&v, n, i, 1, 64, 64);
+            assert_int_equal(lay.members, 1 << i);
+            assert_int_equal(lay.groups, n >> i);
+            long long product = 1;
+            for (int l = 0; l < lay.levels; l++)
+                product *= lay.factor[l];
+            assert_int_equal(product, lay.groups);
+            for (int r = 0; r < n; r++) {
+                assert_int_equal(layout_group_of(&lay, r), r >> i);
+                assert_int_equal(layout_local_of(&lay, r), r % (1 << i));
+            }
+        }
+    ivr_layout lay = make_layout(&v, 12, 1, 1, 64, 64); /* 6 groups of 2: 3 x 2 */
+    assert_int_equal(lay.levels, 2);
+    assert_int_equal(lay.factor[0], 3);
+    assert_int_equal(lay.factor[1], 2);
+    assert_int_equal(lay.place[0], 2);
+    assert_int_equal(lay.place[1], 1);
+}
+
 static void test_groups_errors(void **state) {
     (void)state;
     ivr_volume_info v = volume(64, 64, 64);
     ivr_layout lay;
     ivr_err err = {0};
-    layout_request req = {6, 0, 1, 64, 64};
-    assert_error(layout_init(&req, &v, &lay, &err), &err, "6 ranks is not a power of two");
+    layout_request req = {6, 2, 1, 64, 64};
+    assert_error(layout_init(&req, &v, &lay, &err), &err,
+                 "interleaving factor 2 does not fit 6 ranks");
+    assert_non_null(strstr(err.msg, "6 ranks allow i = 0, 1"));
+    assert_null(strstr(err.msg, "0, 1, "));
+    req = (layout_request){24, 4, 1, 64, 64};
+    assert_error(layout_init(&req, &v, &lay, &err), &err, "24 ranks allow i = 0, 1, 2, 3");
+    req = (layout_request){7, 1, 1, 64, 64};
+    assert_error(layout_init(&req, &v, &lay, &err), &err, "7 ranks allow i = 0");
     req.ranks = 0;
-    assert_error(layout_init(&req, &v, &lay, &err), &err, "0 ranks is not a power of two");
+    req.interleave = 0;
+    assert_error(layout_init(&req, &v, &lay, &err), &err, "0 ranks: ivr needs at least one");
     req = (layout_request){8, 4, 1, 64, 64};
-    assert_error(layout_init(&req, &v, &lay, &err), &err, "interleaving factor 4 is not in [0, 3]");
+    assert_error(layout_init(&req, &v, &lay, &err), &err, "8 ranks allow i = 0, 1, 2, 3");
     req.interleave = -1;
     assert_error(layout_init(&req, &v, &lay, &err), &err, "interleaving factor -1");
+    req.interleave = 31;
+    assert_error(layout_init(&req, &v, &lay, &err), &err, "interleaving factor 31");
+}
+
+static void expect_factors(int groups, int count, const int *want) {
+    int f[IVR_LAYOUT_MAX_BITS], radix[IVR_LAYOUT_MAX_BITS];
+    int n = layout_factorise(groups, f);
+    if (n != count)
+        fail_msg("G=%d: %d factors, want %d", groups, n, count);
+    assert_int_equal(layout_radices(groups, radix), count);
+    for (int l = 0; l < n; l++) {
+        if (f[l] != want[l])
+            fail_msg("G=%d: factor %d is %d, want %d", groups, l, f[l], want[l]);
+        assert_int_equal(radix[n - 1 - l], want[l]);
+    }
+}
+
+/* Primes, largest first; the rounds take them deepest level first. */
+static void test_factorise(void **state) {
+    (void)state;
+    expect_factors(1, 0, NULL);
+    expect_factors(2, 1, (int[]){2});
+    expect_factors(3, 1, (int[]){3});
+    expect_factors(6, 2, (int[]){3, 2});
+    expect_factors(8, 3, (int[]){2, 2, 2});
+    expect_factors(12, 3, (int[]){3, 2, 2});
+    expect_factors(24, 4, (int[]){3, 2, 2, 2});
+    expect_factors(30, 3, (int[]){5, 3, 2});
+    expect_factors(49, 2, (int[]){7, 7});
+    expect_factors(96, 6, (int[]){3, 2, 2, 2, 2, 2});
+    expect_factors(97, 1, (int[]){97});
+    expect_factors(2147483647, 1, (int[]){2147483647});
+    int f[IVR_LAYOUT_MAX_BITS];
+    assert_int_equal(layout_factorise(1 << 30, f), 30);
+    for (int g = 2; g <= 1000; g++) {
+        int n = layout_factorise(g, f);
+        long long product = 1;
+        for (int l = 0; l < n; l++) {
+            product *= f[l];
+            assert_true(l == 0 || f[l] <= f[l - 1]);
+            for (int d = 2; d * d <= f[l]; d++)
+                assert_true(f[l] % d != 0);
+        }
+        assert_int_equal(product, g);
+    }
 }
 
 /* ---- k-d bricks ---- */
@@ -191,17 +273,80 @@ static void test_bricks_exact(void **state) {
     expect_cells(&lc, 1, 0, 4, 4, 8, 0, 8);
 }
 
-/* Every cell belongs to exactly one brick, for G = 1 .. 64. */
+/* 96x63x79 cells. G = 3 cuts x at 32 and 64; G = 5 at 19, 38, 57, 76 (one
+ * plane of rounding); G = 7 at 13, 27, 41, 54, 68, 82. G = 6 = 3 x 2 cuts x
+ * in three, then each 32x63x79 slab along z at 39; G = 12 = 3 x 2 x 2 then
+ * each 32x63x39(40) along y at 31. Group IDs read the root digit first. */
+static void test_bricks_proportional(void **state) {
+    (void)state;
+    ivr_volume_info v = odd_volume();
+    ivr_layout l3 = make_layout(&v, 3, 0, 1, 64, 64);
+    expect_cells(&l3, 0, 0, 32, 0, 63, 0, 79);
+    expect_cells(&l3, 1, 32, 64, 0, 63, 0, 79);
+    expect_cells(&l3, 2, 64, 96, 0, 63, 0, 79);
+    ivr_layout l5 = make_layout(&v, 5, 0, 1, 64, 64);
+    int x5[6] = {0, 19, 38, 57, 76, 96};
+    for (int g = 0; g < 5; g++)
+        expect_cells(&l5, g, x5[g], x5[g + 1], 0, 63, 0, 79);
+    ivr_layout l7 = make_layout(&v, 14, 1, 1, 64, 64); /* 7 groups of 2 */
+    int x7[8] = {0, 13, 27, 41, 54, 68, 82, 96};
+    for (int g = 0; g < 7; g++)
+        expect_cells(&l7, g, x7[g], x7[g + 1], 0, 63, 0, 79);
+    ivr_layout l6 = make_layout(&v, 6, 0, 1, 64, 64);
+    expect_cells(&l6, 0, 0, 32, 0, 63, 0, 39);
+    expect_cells(&l6, 1, 0, 32, 0, 63, 39, 79);
+    expect_cells(&l6, 4, 64, 96, 0, 63, 0, 39);
+    expect_cells(&l6, 5, 64, 96, 0, 63, 39, 79);
+    ivr_layout l12 = make_layout(&v, 12, 0, 1, 64, 64);
+    expect_cells(&l12, 0, 0, 32, 0, 31, 0, 39);
+    expect_cells(&l12, 1, 0, 32, 31, 63, 0, 39);
+    expect_cells(&l12, 2, 0, 32, 0, 31, 39, 79);
+    expect_cells(&l12, 7, 32, 64, 31, 63, 39, 79);
+    expect_cells(&l12, 11, 64, 96, 31, 63, 39, 79);
+}
+
+/* Each brick has cells in proportion to its one group: every cut of n cells
+ * into f slabs gives each floor(n / f) or ceil(n / f), so a brick's cell
+ * count is within one cell per axis of the share, and within 10 % of it for
+ * G <= 16 and G = 24 on 96x63x79 (a prime G = 17 cuts 96 cells into slabs of
+ * 5 and 6: 11 % below the share). */
+static void test_bricks_balanced(void **state) {
+    (void)state;
+    ivr_volume_info v = odd_volume();
+    const double cells = 96.0 * 63 * 79;
+    for (int groups = 1; groups <= 40; groups++) {
+        ivr_layout lay = make_layout(&v, groups, 0, 1, 64, 64);
+        const double share = cells / groups;
+        for (int g = 0; g < groups; g++) {
+            ivr_brick b;
+            layout_brick(&lay, g, &b);
+            double lo = 1, hi = 1, n[3];
+            for (int a = 0; a < 3; a++) {
+                n[a] = b.cell_hi[a] - b.cell_lo[a];
+                lo *= n[a] - 1;
+                hi *= n[a] + 1;
+            }
+            if (!(lo <= share && share <= hi))
+                fail_msg("G=%d group %d: %gx%gx%g cells, share %.1f", groups, g, n[0], n[1], n[2],
+                         share);
+            double ratio = n[0] * n[1] * n[2] / share;
+            if ((groups <= 16 || groups == 24) && (ratio < 0.9 || ratio > 1.1))
+                fail_msg("G=%d group %d holds %.3f of its share", groups, g, ratio);
+        }
+    }
+}
+
+/* Every cell belongs to exactly one brick, for G = 1 .. 30 and 64. */
 static void test_bricks_tile(void **state) {
     (void)state;
     ivr_volume_info v = odd_volume();
     int cx = 96, cy = 63, cz = 79;
     unsigned char *owner = malloc((size_t)cx * cy * cz);
     assert_non_null(owner);
-    for (int groups = 1; groups <= 64; groups *= 2) {
-        ivr_layout lay = make_layout(&v, groups, 0, 1, 64, 64);
+    for (int groups = 1; groups <= 31; groups++) {
+        ivr_layout lay = make_layout(&v, groups == 31 ? 64 : groups, 0, 1, 64, 64);
         memset(owner, 0, (size_t)cx * cy * cz);
-        for (int g = 0; g < groups; g++) {
+        for (int g = 0; g < lay.groups; g++) {
             ivr_brick b;
             layout_brick(&lay, g, &b);
             for (int z = b.cell_lo[2]; z < b.cell_hi[2]; z++)
@@ -211,7 +356,7 @@ static void test_bricks_tile(void **state) {
         }
         for (size_t c = 0; c < (size_t)cx * cy * cz; c++)
             if (owner[c] != 1)
-                fail_msg("G=%d: cell %zu owned %d times", groups, c, owner[c]);
+                fail_msg("G=%d: cell %zu owned %d times", lay.groups, c, owner[c]);
     }
     free(owner);
 }
@@ -238,6 +383,20 @@ static void test_split_errors(void **state) {
     assert_int_equal(layout_init(&req, &w, &lay, &err), 0);
     req.ranks = 4;
     assert_error(layout_init(&req, &w, &lay, &err), &err, "more ranks than");
+
+    assert_non_null(strstr(err.msg, "into 2 slabs along x"));
+    /* More groups than planes: 5x4x4 has 4 cells along x, 5 groups need 5. */
+    ivr_volume_info few = volume(5, 4, 4);
+    req = (layout_request){5, 0, 1, 64, 64};
+    assert_error(layout_init(&req, &few, &lay, &err), &err, "cannot be cut into 5 slabs along x");
+    assert_non_null(strstr(err.msg, "5 groups (k-d cuts 5)"));
+    req.ranks = 4;
+    assert_int_equal(layout_init(&req, &few, &lay, &err), 0);
+    /* 3x2x2: two cells along x take G = 2, not 3; 6 = 3 x 2 fails at the root. */
+    req = (layout_request){3, 0, 1, 64, 64};
+    assert_error(layout_init(&req, &w, &lay, &err), &err, "cannot be cut into 3 slabs");
+    req.ranks = 6;
+    assert_error(layout_init(&req, &w, &lay, &err), &err, "6 groups (k-d cuts 3x2)");
 
     ivr_volume_info flat = volume(97, 64, 1);
     req = (layout_request){1, 0, 1, 64, 64};
@@ -456,6 +615,22 @@ static void test_memory_invariant(void **state) {
                 fail_msg("i=%d rank %d holds %zu voxels, share %.0f", i, r, m.held_voxels, share);
         }
     }
+    /* Any N: 6 and 12 ranks on 256^3 within 10 % of S^3/N for every i (on
+     * 128^3 the ghost layers of a 3-way cut's 42-cell slabs alone cost 6 %). */
+    ivr_volume_info big = volume(256, 256, 256);
+    const int any_n[2] = {6, 12};
+    for (int t = 0; t < 2; t++)
+        for (int i = 0; any_n[t] % (1 << i) == 0; i++) {
+            ivr_layout lay = make_layout(&big, any_n[t], i, 1, 64, 64);
+            double part = 256.0 * 256 * 256 / any_n[t];
+            for (int r = 0; r < any_n[t]; r++) {
+                ivr_member m;
+                layout_member(&lay, layout_group_of(&lay, r), layout_local_of(&lay, r), &m);
+                if (m.held_voxels < 0.9 * part || m.held_voxels > 1.10 * part)
+                    fail_msg("N=%d i=%d rank %d holds %zu voxels, share %.0f", any_n[t], i, r,
+                             m.held_voxels, part);
+            }
+        }
     /* i = 3 is exact: 64 lattice points per axis. */
     ivr_layout l3 = make_layout(&v, 8, 3, 1, 64, 64);
     ivr_member m;
@@ -694,47 +869,92 @@ static void test_footprint_behind_eye(void **state) {
 
 /* ---- compositing schedule ---- */
 
+static void expect_round(const ivr_schedule *s, int k, int factor, int digit, int place, int axis) {
+    if (s->factor[k] != factor || s->digit[k] != digit || s->place[k] != place ||
+        s->axis[k] != axis)
+        fail_msg("group %d round %d: factor %d digit %d place %d axis %d, want %d %d %d %d",
+                 s->group, k, s->factor[k], s->digit[k], s->place[k], s->axis[k], factor, digit,
+                 place, axis);
+}
+
 static void test_schedule_exact(void **state) {
     (void)state;
     ivr_volume_info v = odd_volume();
     ivr_layout lay = make_layout(&v, 16, 1, 1, 64, 64); /* 8 groups of 2 */
     ivr_camera cam = view_camera(&lay, 30, 20, 0, 0, 1);
     ivr_schedule s;
-    layout_schedule(&lay, &cam, 11, &s); /* group 5, local 1 */
+    layout_schedule(&lay, &cam, 11, &s); /* group 5 = 101b, local 1 */
     assert_int_equal(s.group, 5);
     assert_int_equal(s.local, 1);
     assert_int_equal(s.stages, 3);
-    int partner[3] = {4, 7, 1}, axis[3] = {1, 2, 0};
-    double plane[3] = {2 + 31 * 1.0, 5 + 39 * 0.8, -3 + 48 * 0.5};
+    /* Binary swap: round k pairs group 5 with 5 ^ (1 << k) = 4, 7, 1; the
+     * deepest cut (y) first, then z, then the root's x. */
+    expect_round(&s, 0, 2, 1, 1, 1);
+    expect_round(&s, 1, 2, 0, 2, 2);
+    expect_round(&s, 2, 2, 1, 4, 0);
+    int partner[3] = {4, 7, 1};
     for (int k = 0; k < 3; k++) {
-        assert_int_equal(s.partner_group[k], partner[k]);
-        assert_int_equal(s.partner_rank[k], partner[k] * 2 + 1);
-        assert_int_equal(s.axis[k], axis[k]);
-        assert_near(s.plane[k], plane[k], 1e-12);
-        assert_int_equal(s.self_front[k], s.front_low[k] == !((5 >> k) & 1));
+        assert_int_equal(layout_partner_rank(&lay, &s, k, 1 - s.digit[k]), partner[k] * 2 + 1);
+        assert_int_equal(layout_partner_rank(&lay, &s, k, s.digit[k]), 11);
     }
     /* The eye sits at +x +y +z of the centre: rays go high to low on every
-     * axis, so the upper halves are in front. */
+     * axis, so the upper slabs are in front. */
     for (int k = 0; k < 3; k++)
-        assert_int_equal(s.front_low[k], 0);
+        assert_int_equal(s.front[k], 1);
     ivr_camera back = view_camera(&lay, 210, -20, 1, 40, 1);
     layout_schedule(&lay, &back, 11, &s);
     for (int k = 0; k < 3; k++)
-        assert_int_equal(s.front_low[k], 1);
-    /* One group: no stages. */
+        assert_int_equal(s.front[k], 0);
+    /* 12 groups = 3 x 2 x 2: group 7 has digits 1, 1, 1 (root first); its
+     * last round blends groups 3, 7, 11 along x. */
+    ivr_layout l12 = make_layout(&v, 12, 0, 1, 64, 64);
+    layout_schedule(&l12, &cam, 7, &s);
+    assert_int_equal(s.stages, 3);
+    expect_round(&s, 0, 2, 1, 1, 1);
+    expect_round(&s, 1, 2, 1, 2, 2);
+    expect_round(&s, 2, 3, 1, 4, 0);
+    for (int j = 0; j < 3; j++)
+        assert_int_equal(layout_partner_rank(&l12, &s, 2, j), 3 + 4 * j);
+    assert_int_equal(s.front[2], 2);
+    layout_schedule(&l12, &back, 7, &s);
+    assert_int_equal(s.front[2], 0);
+    /* A perspective eye inside the middle slab along x meets it first. */
+    camera_request req;
+    memset(&req, 0, sizeof req);
+    req.has_eye = req.has_center = 1;
+    req.perspective = 1;
+    req.fov_deg = 60;
+    double eye[3] = {-3 + 40 * 0.5, 30, 20}, center[3] = {40, 30, 20};
+    memcpy(req.eye, eye, sizeof eye);
+    memcpy(req.center, center, sizeof center);
+    double lo[3], hi[3];
+    volume_box(&l12, lo, hi);
+    ivr_camera inside;
+    ivr_err err = {0};
+    assert_int_equal(camera_setup(&req, lo, hi, 64, 64, &inside, &err), 0);
+    layout_schedule(&l12, &inside, 7, &s);
+    assert_int_equal(s.front[2], 1);
+    /* The order that starts at slab 1 of 3: 1, 0, 2. */
+    assert_int_equal(layout_view_slab(1, 0), 1);
+    assert_int_equal(layout_view_slab(1, 1), 0);
+    assert_int_equal(layout_view_slab(1, 2), 2);
+    /* One group: no rounds. */
     ivr_layout one = make_layout(&v, 4, 2, 1, 64, 64);
     layout_schedule(&one, &cam, 3, &s);
     assert_int_equal(s.stages, 0);
 }
 
-/* World box of the groups that share g's bits above s and have bit s = side. */
-static void half_box(const ivr_layout *lay, int g, int s, int side, double lo[3], double hi[3]) {
+/* World box of slab j of round k of group g: the groups that share g's
+ * digits above the round's level and have digit j at it. */
+static void slab_box(const ivr_layout *lay, const ivr_schedule *s, int k, int j, double lo[3],
+                     double hi[3]) {
     for (int a = 0; a < 3; a++) {
         lo[a] = INFINITY;
         hi[a] = -INFINITY;
     }
+    const int block = s->place[k] * s->factor[k];
     for (int h = 0; h < lay->groups; h++) {
-        if (h >> (s + 1) != g >> (s + 1) || ((h >> s) & 1) != side)
+        if (h / block != s->group / block || h / s->place[k] % s->factor[k] != j)
             continue;
         ivr_brick b;
         layout_brick(lay, h, &b);
@@ -745,62 +965,110 @@ static void half_box(const ivr_layout *lay, int g, int s, int side, double lo[3]
     }
 }
 
-/* Brute force: a ray through both halves meets the front half first. */
-static int check_order(const ivr_layout *lay, const ivr_camera *cam) {
+/* Brute force: a ray through two slabs of a round meets the one earlier in
+ * the view order first. Returns the number of ray/slab-pair tests made. */
+static int check_order(const ivr_layout *lay, const ivr_camera *cam, int rays) {
     int checked = 0;
     for (int g = 0; g < lay->groups; g++) {
         ivr_schedule sched;
         layout_schedule(lay, cam, g * lay->members, &sched);
-        for (int s = 0; s < sched.stages; s++) {
-            double flo[3], fhi[3], blo[3], bhi[3];
-            int front = sched.front_low[s] ? 0 : 1;
-            half_box(lay, g, s, front, flo, fhi);
-            half_box(lay, g, s, !front, blo, bhi);
-            for (int n = 0; n < 40; n++) {
-                double o[3], d[3], f0, f1, b0, b1;
-                camera_ray(cam, rnd() * lay->width, rnd() * lay->height, o, d);
-                if (!ray_box(o, d, flo, fhi, &f0, &f1) || !ray_box(o, d, blo, bhi, &b0, &b1))
-                    continue;
-                /* Only the part of the ray ahead of its origin counts. */
-                f0 = fmax(f0, 0);
-                b0 = fmax(b0, 0);
-                if (f1 - f0 < 1e-6 || b1 - b0 < 1e-6)
-                    continue;
-                if (!(f1 <= b0 + 1e-9))
-                    fail_msg("group %d stage %d (axis %d, front_low %d): front [%g, %g] after "
-                             "back [%g, %g]",
-                             g, s, sched.axis[s], sched.front_low[s], f0, f1, b0, b1);
-                checked++;
-            }
+        for (int k = 0; k < sched.stages; k++) {
+            if (sched.digit[k] != 0)
+                continue; /* one check per node */
+            const int f = sched.factor[k];
+            for (int p = 0; p < f; p++)
+                for (int q = p + 1; q < f; q++) {
+                    double flo[3], fhi[3], blo[3], bhi[3];
+                    slab_box(lay, &sched, k, layout_view_slab(sched.front[k], p), flo, fhi);
+                    slab_box(lay, &sched, k, layout_view_slab(sched.front[k], q), blo, bhi);
+                    for (int n = 0; n < rays; n++) {
+                        double o[3], d[3], f0, f1, b0, b1;
+                        camera_ray(cam, rnd() * lay->width, rnd() * lay->height, o, d);
+                        if (!ray_box(o, d, flo, fhi, &f0, &f1) ||
+                            !ray_box(o, d, blo, bhi, &b0, &b1))
+                            continue;
+                        /* Only the part of the ray ahead of its origin counts. */
+                        f0 = fmax(f0, 0);
+                        b0 = fmax(b0, 0);
+                        if (f1 - f0 < 1e-6 || b1 - b0 < 1e-6)
+                            continue;
+                        if (!(f1 <= b0 + 1e-9))
+                            fail_msg("G=%d group %d round %d (axis %d, front %d): slab at "
+                                     "position %d [%g, %g] after position %d [%g, %g]",
+                                     lay->groups, g, k, sched.axis[k], sched.front[k], p, f0, f1, q,
+                                     b0, b1);
+                        checked++;
+                    }
+                }
         }
     }
     return checked;
 }
 
+/* A perspective camera with its eye at a random point of the volume's box
+ * (front slabs in the middle of a cut). */
+static ivr_camera inside_camera(const ivr_layout *lay) {
+    camera_request req;
+    memset(&req, 0, sizeof req);
+    req.has_eye = req.has_center = 1;
+    req.perspective = 1;
+    req.fov_deg = 60 + 40 * rnd();
+    req.zoom = 1;
+    double lo[3], hi[3];
+    volume_box(lay, lo, hi);
+    for (int a = 0; a < 3; a++) {
+        req.eye[a] = lo[a] + rnd() * (hi[a] - lo[a]);
+        req.center[a] = lo[a] + rnd() * (hi[a] - lo[a]);
+    }
+    req.center[0] += 1e-3; /* never the eye */
+    ivr_camera cam;
+    ivr_err err = {0};
+    if (camera_setup(&req, lo, hi, lay->width, lay->height, &cam, &err) != 0)
+        fail_msg("camera_setup: %s", err.msg);
+    return cam;
+}
+
+/* Every octant, orthographic and perspective, plus eyes inside the volume,
+ * for G with unequal subtrees (3, 5, 6, 7, 12, 24) and powers of two. */
 static void test_front_back_bruteforce(void **state) {
     (void)state;
     ivr_volume_info v = odd_volume();
-    ivr_layout lay = make_layout(&v, 16, 1, 1, 48, 48); /* 8 groups */
-    for (int perspective = 0; perspective <= 1; perspective++) {
+    const int groups[] = {2, 3, 5, 6, 7, 8, 12, 24};
+    for (size_t gi = 0; gi < sizeof groups / sizeof groups[0]; gi++) {
+        ivr_layout lay = make_layout(&v, 2 * groups[gi], 1, 1, 48, 48);
         int checked = 0;
-        for (int c = 0; c < 40; c++) {
-            ivr_camera cam = random_camera(&lay, perspective);
-            checked += check_order(&lay, &cam);
+        for (int octant = 0; octant < 8; octant++)
+            for (int perspective = 0; perspective <= 1; perspective++) {
+                double az = 45 + 90 * (octant & 3), el = octant & 4 ? -35 : 35;
+                ivr_camera cam = view_camera(&lay, az, el, perspective, 40, 1);
+                checked += check_order(&lay, &cam, 40);
+            }
+        for (int c = 0; c < 6; c++) {
+            ivr_camera cam = c < 3 ? random_camera(&lay, c & 1) : inside_camera(&lay);
+            checked += check_order(&lay, &cam, 40);
         }
-        assert_true(checked > 1000);
+        if (checked < 100 * (groups[gi] - 1))
+            fail_msg("G=%d: only %d ray tests", groups[gi], checked);
     }
-    /* Ranks of a pair agree on the order; each sees the other's side. */
-    ivr_camera cam = random_camera(&lay, 1);
-    for (int r = 0; r < lay.ranks; r++) {
-        ivr_schedule a, b;
-        layout_schedule(&lay, &cam, r, &a);
-        for (int s = 0; s < a.stages; s++) {
-            layout_schedule(&lay, &cam, a.partner_rank[s], &b);
-            assert_int_equal(b.partner_rank[s], r);
-            assert_int_equal(a.front_low[s], b.front_low[s]);
-            assert_int_equal(a.axis[s], b.axis[s]);
-            assert_near(a.plane[s], b.plane[s], 0);
-            assert_int_equal(a.self_front[s], !b.self_front[s]);
+    /* Partners of a round agree on its factor, axis and front, and each is
+     * the slab its digit says. */
+    const int sizes[] = {16, 24, 14};
+    for (size_t si = 0; si < 3; si++) {
+        ivr_layout lay = make_layout(&v, sizes[si], 1, 1, 48, 48);
+        ivr_camera cam = inside_camera(&lay);
+        for (int r = 0; r < lay.ranks; r++) {
+            ivr_schedule a, b;
+            layout_schedule(&lay, &cam, r, &a);
+            for (int k = 0; k < a.stages; k++)
+                for (int j = 0; j < a.factor[k]; j++) {
+                    layout_schedule(&lay, &cam, layout_partner_rank(&lay, &a, k, j), &b);
+                    assert_int_equal(b.digit[k], j);
+                    assert_int_equal(b.local, a.local);
+                    assert_int_equal(b.factor[k], a.factor[k]);
+                    assert_int_equal(b.axis[k], a.axis[k]);
+                    assert_int_equal(b.front[k], a.front[k]);
+                    assert_int_equal(layout_partner_rank(&lay, &b, k, a.digit[k]), r);
+                }
         }
     }
 }
@@ -848,8 +1116,12 @@ static void test_summary(void **state) {
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_groups_n8),
+        cmocka_unit_test(test_groups_any_n),
         cmocka_unit_test(test_groups_errors),
+        cmocka_unit_test(test_factorise),
         cmocka_unit_test(test_bricks_exact),
+        cmocka_unit_test(test_bricks_proportional),
+        cmocka_unit_test(test_bricks_balanced),
         cmocka_unit_test(test_bricks_tile),
         cmocka_unit_test(test_split_errors),
         cmocka_unit_test(test_thin_bricks),
