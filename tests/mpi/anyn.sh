@@ -1,0 +1,134 @@
+#!/bin/sh
+# Any rank count (host/layout.c: k-d cuts of any radix; host/composite.c:
+# radix-k rounds). On an anisotropic, non-cubic 61x48x40 volume (spacing
+# 1, 1.2, 0.8), --ert 1:
+#   - i = 0 on N ranks gives the N = 1 image within 1/255, from all eight
+#     octants: four orbits of 4 frames (azimuth 45, 135, 225, 315), elevation
+#     +35 and -35, orthographic and perspective;
+#   - --volume-interleave off at N = 6, i = 1 and N = 12, i = 2 equals N = 1
+#     (orthographic from above, perspective from below: all eight octants);
+#   - voxels per rank within 10 % of S^3/N at N = 6 and 12 for every i
+#     (256^3: on 128^3 the ghost layers of 42-cell slabs alone cost 6 %);
+#   - --no-bbox sends exactly the radix-k count at N = 6 and 12.
+# The normal build runs N = 2..12, 16, 24. The ASan build runs a fixed
+# sample: N = 3, 6, 7, 12 (radices 3, 2x3, 7, 2x2x3) for the orthographic
+# orbit at +35 and the perspective one at -35 (the eight octants between
+# them), exact mode at N = 6, i = 1, and memory at N = 6, i = 1.
+# Refusals (N = 6 with -i 2, more groups than planes) are in parallel.sh.
+# Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
+set -eu
+B=${IVR_BUILD:-build/opt}
+T=${IVR_TMP:-/tmp}/anyn
+rm -rf "$T" && mkdir -p "$T"
+IVR="$B/ivr"
+CMP="$B/ivr-compare"
+MPI="mpirun --oversubscribe --mca btl self,vader"
+VOL="$T/vol.nrrd"
+python3 tests/mpi/make_volume.py "$VOL" 61 48 40 1 1.2 0.8
+printf '0 0 0 0 0\n50 0.3 0.5 1 0\n120 1 0.6 0.3 0.06\n255 1 1 0.9 0.5\n' > "$T/tf"
+fail() { echo "FAIL: $*"; exit 1; }
+case "$B" in
+*asan*)
+    RANKS="3 6 7 12"
+    ORBITS="ortho:35 persp:-35"
+    EXACT="6:1"
+    MEMORY="6:1"
+    ;;
+*)
+    RANKS="2 3 4 5 6 7 8 9 10 11 12 16 24"
+    ORBITS="ortho:35 ortho:-35 persp:35 persp:-35"
+    EXACT="6:1 12:2"
+    MEMORY="6:0 6:1 12:0 12:1 12:2"
+    ;;
+esac
+FRAMES="0000 0001 0002 0003"
+orbit() { # N OUT PROJ EL args...
+    n=$1 out=$2 proj=$3 el=$4
+    shift 4
+    p=""
+    [ "$proj" = persp ] && p="--fov 35"
+    timeout 300 $MPI -np "$n" "$IVR" "$VOL" --size 96x80 --ert 1 --tf "$T/tf" --view "45,$el" \
+        $p --frames 4 --orbit 360 -o "$out.png" "$@" > "$out.log" 2>&1 ||
+        { cat "$out.log"; fail "ivr -np $n $proj el=$el $*"; }
+}
+same() { # REF OUT what
+    for f in $FRAMES; do
+        $CMP "$1_$f.png" "$2_$f.png" --max-diff 1 > /dev/null ||
+            fail "$3, frame $f: $($CMP "$1_$f.png" "$2_$f.png")"
+    done
+}
+json() { # FILE EXPRESSION (python, the JSON object is s)
+    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print($2)" "$1"
+}
+
+for o in $ORBITS; do
+    proj=${o%:*} el=${o#*:}
+    tag="$proj$el"
+    orbit 1 "$T/ref_$tag" "$proj" "$el"
+    for n in $RANKS; do
+        orbit "$n" "$T/os_${tag}_$n" "$proj" "$el"
+        same "$T/ref_$tag" "$T/os_${tag}_$n" "N=$n i=0 $proj el=$el"
+    done
+    echo "i = 0 on N = $RANKS equals N = 1: $proj, elevation $el, 4 azimuths"
+    case "$o" in ortho:-* | persp:[0-9]*) continue ;; esac
+    for e in $EXACT; do
+        n=${e%:*} i=${e#*:}
+        orbit "$n" "$T/ex_${tag}_$n" "$proj" "$el" -i "$i" --volume-interleave off
+        same "$T/ref_$tag" "$T/ex_${tag}_$n" "N=$n i=$i --volume-interleave off $proj el=$el"
+        echo "exact mode N=$n i=$i equals N = 1: $proj, elevation $el"
+    done
+done
+
+# Memory: a 256^3 volume (its values do not matter here).
+python3 -c "
+import sys
+with open(sys.argv[1], 'wb') as f:
+    f.write(b'NRRD0004\ntype: uint8\ndimension: 3\nsizes: 256 256 256\nencoding: raw\n\n')
+    f.write(bytes(256 ** 3))" "$T/big.nrrd"
+for m in $MEMORY; do
+    n=${m%:*} i=${m#*:}
+    timeout 300 $MPI -np "$n" "$IVR" "$T/big.nrrd" --size 32x32 -i "$i" --stats "$T/mem.json" \
+        -o "$T/mem.png" > "$T/mem.log" 2>&1 || { cat "$T/mem.log"; fail "memory run N=$n i=$i"; }
+    lo=$(json "$T/mem.json" "s['voxels_per_rank']['min'] / (256**3 / $n)")
+    hi=$(json "$T/mem.json" "s['voxels_per_rank']['max'] / (256**3 / $n)")
+    echo "memory N=$n i=$i: voxels per rank = $lo .. $hi x S^3/N"
+    python3 -c "import sys; sys.exit(0 if 0.9 <= $lo and $hi <= 1.10 else 1)" ||
+        fail "memory N=$n i=$i: $lo .. $hi"
+    [ "$(json "$T/mem.json" "s['groups'] * s['members']")" -eq "$n" ] || fail "groups x members"
+done
+
+# Communication: with --no-bbox every rank sends whole pieces: round s cuts
+# the region into radix[s] pieces along alternating axes (the longer side of
+# the image first), j * n // k rounded down, and sends 16 + 16 per pixel for
+# each piece it gives away. Radices: G's prime factors, smallest first.
+[ "${B#*asan}" = "$B" ] || { echo "anyn: all checks passed (ASan sample)"; exit 0; }
+for c in 6:0 12:0 12:2; do
+    n=${c%:*} i=${c#*:}
+    timeout 300 $MPI -np "$n" "$IVR" "$VOL" --size 256x256 --view 30,25 -i "$i" --no-bbox \
+        --stats "$T/nb.json" -o "$T/nb.png" > "$T/nb.log" 2>&1 || { cat "$T/nb.log"; fail "no-bbox N=$n"; }
+    got=$(json "$T/nb.json" "s['bytes_sent']['composite']['total']")
+    want=$(python3 -c "
+n, i = $n, $i
+M = 1 << i; G = n // M; w = h = 256 >> (i // 2)  # i even: pixel strides 2^(i/2) both ways
+radix, g, p = [], G, 2
+while g > 1:
+    if g % p == 0: radix.append(p); g //= p
+    else: p += 1
+total = 0
+for grp in range(G):
+    x0, y0, x1, y1, place = 0, 0, w, h, 1
+    for s, k in enumerate(radix):
+        d = grp // place % k
+        cut_x = (s % 2 == 0) == (w >= h)
+        lo, hi = (x0, x1) if cut_x else (y0, y1)
+        other = (y1 - y0) if cut_x else (x1 - x0)
+        pieces = [(lo + j * (hi - lo) // k, lo + (j + 1) * (hi - lo) // k) for j in range(k)]
+        total += sum(16 + 16 * (b - a) * other for j, (a, b) in enumerate(pieces) if j != d)
+        if cut_x: x0, x1 = pieces[d]
+        else: y0, y1 = pieces[d]
+        place *= k
+print(total * M)")
+    echo "composite bytes N=$n i=$i --no-bbox: $got (radix-k count $want)"
+    [ "$got" -eq "$want" ] || fail "--no-bbox N=$n i=$i sent $got bytes, radix-k sends $want"
+done
+echo "anyn: all checks passed"
