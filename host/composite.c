@@ -3,10 +3,10 @@
  * round cuts the region a rank is responsible for into k pieces, alternating
  * the split axis, sends each of its k - 1 partners the piece that partner
  * keeps and blends the k - 1 pieces it receives into its own, front to back.
- * Only the part of a given-away piece inside
- * the rank's rectangle of non-empty pixels travels, and of each of its rows
- * only the span between the first and the last non-empty pixel: the union of
- * two footprints has empty corners that a rectangle would send. Full
+ * Only the part of a given-away piece inside the rank's rectangle of
+ * non-empty pixels travels, and of each of its rows only the span between
+ * the first and the last non-empty pixel: the union of two footprints has
+ * empty corners that a rectangle would send. Full
  * run-length coding of the empty pixels inside a span (IceT) is not done: a
  * footprint is convex, so spans hold few of them (1 to 7 % in
  * tools/bench-composite.c), and a pass over every pixel would cost about what
@@ -73,47 +73,58 @@ static composite_rect composite_piece(const composite_ctx *ctx, int round, compo
     return r;
 }
 
-/* The largest piece of any round: the bound of one message's pixels. */
-static long long composite_largest_piece(const composite_ctx *ctx) {
+/* Each round's message slot: the largest piece of the round's region whole,
+ * with a span per row. Also the largest piece this rank keeps in a round
+ * of radix > 2 (what it sets aside while blending). */
+static long long composite_size_slots(composite_ctx *ctx, long long *kept) {
     composite_rect region = {0, 0, ctx->width, ctx->height};
     long long most = 0;
+    *kept = 0;
     for (int s = 0; s < ctx->rounds; s++) {
+        long long piece = 0;
         for (int j = 0; j < ctx->radix[s]; j++) {
             long long area = composite_rect_area(composite_piece(ctx, s, region, ctx->radix[s], j));
-            most = area > most ? area : most;
+            piece = area > piece ? area : piece;
         }
+        ctx->slot_bytes[s] = COMPOSITE_HEADER_BYTES +
+                             (long long)ctx->height * COMPOSITE_SPAN_BYTES +
+                             piece * COMPOSITE_PIXEL_BYTES;
+        most = ctx->slot_bytes[s] > most ? ctx->slot_bytes[s] : most;
         region = composite_piece(ctx, s, region, ctx->radix[s], ctx->digit[s]);
+        if (ctx->radix[s] > 2 && composite_rect_area(region) > *kept)
+            *kept = composite_rect_area(region);
     }
     return most;
 }
 
-/* The scratch buffers: a message slot per partner of the largest round, each
- * holding the largest piece whole with a span per row. */
+/* The scratch buffers: radix - 1 message slots of the round's size for the
+ * largest round (regions shrink, so this stays about one image), and the
+ * requests of the round with the most partners. */
 static int composite_alloc(composite_ctx *ctx, ivr_err *err) {
-    const long long piece = composite_largest_piece(ctx);
-    long long bytes = COMPOSITE_HEADER_BYTES + (long long)ctx->height * COMPOSITE_SPAN_BYTES +
-                      piece * COMPOSITE_PIXEL_BYTES;
-    if (bytes > INT_MAX)
+    long long kept = 0;
+    if (composite_size_slots(ctx, &kept) > INT_MAX)
         return ivr_fail(err, "composite: image %dx%d is too large for one message", ctx->width,
                         ctx->height);
+    long long bytes = 0;
     int most = 2;
-    for (int s = 0; s < ctx->rounds; s++)
+    for (int s = 0; s < ctx->rounds; s++) {
+        const long long round = (ctx->radix[s] - 1) * ctx->slot_bytes[s];
+        bytes = round > bytes ? round : bytes;
         most = ctx->radix[s] > most ? ctx->radix[s] : most;
+    }
     ctx->slots = most - 1;
     ctx->capacity = (size_t)bytes;
-    ctx->send = malloc(ctx->capacity * ctx->slots);
-    ctx->recv = malloc(ctx->capacity * ctx->slots);
+    ctx->send = malloc(ctx->capacity);
+    ctx->recv = malloc(ctx->capacity);
     ctx->spans = malloc((size_t)ctx->height * COMPOSITE_SPAN_BYTES);
     ctx->requests = malloc(2 * (size_t)ctx->slots * sizeof *ctx->requests);
     ctx->statuses = malloc(2 * (size_t)ctx->slots * sizeof *ctx->statuses);
     ctx->blocks = malloc((size_t)ctx->slots * sizeof *ctx->blocks);
-    if (most > 2)
-        ctx->self = malloc((size_t)piece * COMPOSITE_PIXEL_BYTES + 1);
+    ctx->self = malloc((size_t)kept * COMPOSITE_PIXEL_BYTES + 1);
     if (!ctx->send || !ctx->recv || !ctx->spans || !ctx->requests || !ctx->statuses ||
-        !ctx->blocks || (most > 2 && !ctx->self)) {
+        !ctx->blocks || !ctx->self) {
         composite_free(ctx);
-        return ivr_fail(err, "composite: out of memory for %d %lld-byte message buffers",
-                        2 * ctx->slots, bytes);
+        return ivr_fail(err, "composite: out of memory for two %lld-byte message buffers", bytes);
     }
     return 0;
 }
@@ -344,14 +355,14 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
         if (j == ctx->digit[s])
             continue;
         const int slot = composite_slot(ctx, s, j), partner = composite_partner(ctx, s, j);
-        MPI_Irecv(ctx->recv + slot * ctx->capacity, (int)ctx->capacity, MPI_BYTE, partner,
+        MPI_Irecv(ctx->recv + slot * ctx->slot_bytes[s], (int)ctx->slot_bytes[s], MPI_BYTE, partner,
                   COMPOSITE_TAG + s, ctx->comm, &req[slot]);
     }
     for (int t = 1; t < k; t++) { /* the next digits first: partners' sends interleave */
         const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
         const composite_rect give = composite_piece(ctx, s, region, k, j);
         const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
-        unsigned char *buf = ctx->send + slot * ctx->capacity;
+        unsigned char *buf = ctx->send + slot * ctx->slot_bytes[s];
         const size_t len = use_bbox ? composite_pack_spans(ctx, buf, image, out)
                                     : composite_pack_block(buf, image, ctx->width, out);
         MPI_Isend(buf, (int)len, MPI_BYTE, composite_partner(ctx, s, j), COMPOSITE_TAG + s,
@@ -365,7 +376,8 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
         int got = 0;
         if (MPI_Get_count(&st[slot], MPI_BYTE, &got) != MPI_SUCCESS)
             return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
-        if (composite_unpack(ctx->recv + slot * ctx->capacity, got, use_bbox, keep, &in[slot], err))
+        if (composite_unpack(ctx->recv + slot * ctx->slot_bytes[s], got, use_bbox, keep, &in[slot],
+                             err))
             return -1;
     }
     return 0;

@@ -51,13 +51,17 @@ typedef struct {
     int group;
     int rounds;                      /* with all radices 2, log2(groups) */
     int radix[COMPOSITE_MAX_ROUNDS]; /* round 0 first */
-    int place[COMPOSITE_MAX_ROUNDS]; /* partner j of round s: group + (j - digit) * place */
-    int digit[COMPOSITE_MAX_ROUNDS]; /* this group's piece in round s */
+    /* Partner j of round s is group + (j - digit[s]) * place[s]; digit[s] is
+     * this group's piece in round s. */
+    int place[COMPOSITE_MAX_ROUNDS], digit[COMPOSITE_MAX_ROUNDS];
     int width, height;
     composite_rect region; /* what composite_run leaves finished */
+    /* Messages: round s uses radix[s] - 1 slots of slot_bytes[s] each in
+     * send and recv (capacity bytes each); slots = the largest radix - 1. */
     unsigned char *send, *recv;
-    size_t capacity;       /* bytes of one message slot */
-    int slots;             /* message slots in send and recv: the largest radix - 1 */
+    size_t capacity;
+    long long slot_bytes[COMPOSITE_MAX_ROUNDS];
+    int slots;
     int32_t *spans;        /* a span per image row */
     float *self;           /* radix > 2: this rank's kept piece while the partners' blend in */
     MPI_Request *requests; /* receives, then sends: 2 * slots */

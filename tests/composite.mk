@@ -1,7 +1,7 @@
 # Compositing and gathering (host/composite.c, host/gather.c).
 #
 # The MPI check (tests/mpi/composite_check.c, run by tests/mpi/composite.sh
-# with mpirun -np 1, 2, 4, 8): the root's build/<variant>/tests/% rule links
+# with mpirun -np 1 to 8 and 12): the root's build/<variant>/tests/% rule links
 # it against libivr.a; this fragment only makes `make check` build it.
 COMPOSITE_CHECK = build/$(1)/tests/mpi/composite_check
 check-normal: $(call COMPOSITE_CHECK,opt)
@@ -12,7 +12,8 @@ check-asan: $(call COMPOSITE_CHECK,asan)
 # check` builds it so that it keeps compiling; `make bench-composite` runs it
 # on BENCH_COMPOSITE_RANKS ranks for each BENCH_COMPOSITE_FILL and prints CSV.
 BENCH_PROGRAMS += build/opt/ivr-bench-composite
-BENCH_COMPOSITE_RANKS ?= 2 4 8
+# Any N: binary swap on 2, 4, 8; radix-k rounds (3, 5, 7, 2x3, 2x2x3) between.
+BENCH_COMPOSITE_RANKS ?= 2 3 4 5 6 7 8 12
 BENCH_COMPOSITE_FILL ?= 0.5 1.0
 BENCH_MPIRUN ?= OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
                 mpirun --oversubscribe --mca btl self,vader

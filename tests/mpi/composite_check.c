@@ -206,7 +206,7 @@ static int pixel_empty(const float *p) {
 }
 
 /* What a span message for rectangle r of img costs, and the tight rectangle
- * of its non-empty pixels (DESIGN of composite.h: 16 + 8 per row + 16 per
+ * of its non-empty pixels (composite.h: 16 + 8 per row + 16 per
  * pixel between each row's first and last non-empty pixel). */
 static long long span_bytes(const float *img, int w, composite_rect r, composite_rect *tight) {
     composite_rect t = {0, 0, 0, 0};
