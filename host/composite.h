@@ -67,6 +67,7 @@ typedef struct {
     MPI_Request *requests; /* receives, then sends: 2 * slots */
     MPI_Status *statuses;  /* the same */
     struct composite_block *blocks; /* the received messages, one per slot */
+    unsigned char *seen;            /* radix bytes: checks an order is a permutation */
 } composite_ctx;
 
 /* One frame's outcome on this rank. */
@@ -90,20 +91,40 @@ void composite_free(composite_ctx *ctx);
  * float, pixel (u, v) at image[4 * (v * width + u)]. bounds: a rectangle
  * outside which every pixel is (0, 0, 0, 0) (the renderer's footprint; see
  * composite_bounds to scan for it); ignored when use_bbox = 0.
- * front[s], s = 0 .. rounds - 1: the digit of round s that is in front; the
- * round's partners are blended front to back in the order front, front - 1,
- * ..., 0, front + 1, ..., radix - 1 (layout_view_slab); all partners pass
- * the same value. For radix 2, front 0 means the lower group is in front.
- * May be NULL with one group. Each pixel is blended as acc = 0, then acc =
- * acc + (1 - acc.a) * p for the partners' pixels p in that order (for radix
- * 2 that is one `over`, computed in place).
+ * order: for each round s in turn, its radix[s] digits front to back
+ * (radix[0] + radix[1] + ... ints; layout_composite_order gives them); all
+ * partners of a round pass the same. May be NULL with one group. Each pixel
+ * is blended as acc = 0, then acc = acc + (1 - acc.a) * p for the partners'
+ * pixels p in that order (for radix 2 that is one `over`, computed in place).
  * use_bbox = 1 sends only the non-empty part of each piece (Ma's rectangles,
  * cut to row spans); 0 sends whole pieces; the image is bit-identical either
  * way. Every rank of comm passes the same use_bbox.
  * On return, image holds the finished pixels inside res->region; the rest of
  * image is scratch. Collective over ctx->comm. */
-int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *front,
+int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *order,
                   int use_bbox, composite_result *res, ivr_err *err);
+
+/* The strategies (--composite): which rounds composite_run makes of G groups
+ * whose k-d tree has the levels' factors. radix-k: one round per k-d level,
+ * deepest first (radices: the factors, smallest first); bswap: the same, and
+ * refused unless every factor is 2; direct-send: one round of radix G, every
+ * group sends every other its piece of the image; auto: radix-k (binary swap
+ * for powers of two). */
+typedef enum {
+    COMPOSITE_AUTO,
+    COMPOSITE_BSWAP,
+    COMPOSITE_RADIX_K,
+    COMPOSITE_DIRECT_SEND,
+} composite_strategy;
+
+/* "auto", "bswap", "radix-k", "direct-send". */
+const char *composite_strategy_name(composite_strategy strategy);
+
+/* The rounds of `strategy` for `groups` groups whose k-d levels give the
+ * radices level_radix[0 .. levels - 1] (deepest first, layout_radices):
+ * fills radix[] and *rounds; fails for bswap on other than powers of two. */
+int composite_plan(composite_strategy strategy, int groups, const int *level_radix, int levels,
+                   int radix[COMPOSITE_MAX_ROUNDS], int *rounds, ivr_err *err);
 
 /* The smallest rectangle holding every non-empty pixel of image (one with a
  * non-zero channel); empty if there is none. For callers that do not know

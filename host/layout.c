@@ -422,6 +422,37 @@ int layout_partner_rank(const ivr_layout *lay, const ivr_schedule *sched, int s,
     return group * lay->members + sched->local;
 }
 
+/* Appends the groups under node r (at `level`, group-ID digits `prefix` so
+ * far) in front-to-back order. */
+static void kd_order(const ivr_layout *lay, const ivr_camera *cam, kd_region r, int level,
+                     int prefix, int *order, int *n) {
+    if (level == lay->levels) {
+        order[(*n)++] = prefix;
+        return;
+    }
+    int f = lay->factor[level], a = kd_axis(&r), front = front_slab(lay, cam, &r, a, f);
+    for (int pos = 0; pos < f; pos++) {
+        int k = layout_view_slab(front, pos);
+        kd_order(lay, cam, kd_slab(r, f, k), level + 1, prefix * f + k, order, n);
+    }
+}
+
+int layout_composite_order(const ivr_layout *lay, const ivr_camera *cam, int rank, int one_round,
+                           int *order) {
+    int n = 0;
+    if (one_round) {
+        if (lay->groups > 1)
+            kd_order(lay, cam, kd_root(lay), 0, 0, order, &n);
+        return n;
+    }
+    ivr_schedule sched;
+    layout_schedule(lay, cam, rank, &sched);
+    for (int s = 0; s < sched.stages; s++)
+        for (int pos = 0; pos < sched.factor[s]; pos++)
+            order[n++] = layout_view_slab(sched.front[s], pos);
+    return n;
+}
+
 void layout_summary(const ivr_layout *lay, const ivr_camera *cam, ivr_layout_summary *summary) {
     memset(summary, 0, sizeof *summary);
     summary->ranks = lay->ranks;

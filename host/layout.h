@@ -220,6 +220,16 @@ static inline int layout_view_slab(int front, int pos) {
 /* The rank that is slab j of round s of sched (in the same local ID). */
 int layout_partner_rank(const ivr_layout *lay, const ivr_schedule *sched, int s, int j);
 
+/* The front-to-back orders composite_run takes for `rank` in this view.
+ * one_round = 0 (radix-k rounds, binary swap): for each round s, its
+ * factor[s] slabs from layout_schedule's front. one_round = 1 (direct send,
+ * one round of all groups): every group in the k-d tree's front-to-back
+ * order (each node's slabs in their view order, depth first). order holds
+ * at least G ints (the factors of G add up to at most G); returns the count
+ * written. */
+int layout_composite_order(const ivr_layout *lay, const ivr_camera *cam, int rank, int one_round,
+                           int *order);
+
 /* The summary for the statistics (pixel pattern for this view). */
 void layout_summary(const ivr_layout *lay, const ivr_camera *cam, ivr_layout_summary *summary);
 

@@ -138,7 +138,10 @@ static void ivr_share_node(ivr_run *run) {
 static int ivr_make_layout(ivr_run *run, ivr_err *err) {
     layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave,
                           run->opt.width, run->opt.height};
-    if (layout_init(&req, &run->info, &run->lay, err))
+    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
+    if (layout_init(&req, &run->info, &run->lay, err) ||
+        composite_plan(run->opt.composite, run->lay.groups, level_radix,
+                       layout_radices(run->lay.groups, level_radix), radix, &rounds, err))
         return -1;
     run->group = layout_group_of(&run->lay, run->rank);
     run->local = layout_local_of(&run->lay, run->rank);
@@ -300,9 +303,11 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
     run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
     if (!run->rgba)
         return ivr_fail(err, "out of memory for a partial image");
-    int radix[IVR_LAYOUT_MAX_BITS];
-    int rounds = layout_radices(run->lay.groups, radix);
+    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
+    int levels = layout_radices(run->lay.groups, level_radix);
     if (inject_failure("composite", run->rank, err) ||
+        composite_plan(run->opt.composite, run->lay.groups, level_radix, levels, radix, &rounds,
+                       err) ||
         composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], radix, rounds, err))
         return -1;
     if (gather_init(&run->gath, MPI_COMM_WORLD, run->opt.width, run->opt.height, lat, m, err)) {
@@ -334,14 +339,20 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     return 0;
 }
 
-/* Radix-k rounds (binary swap for powers of two) over the ranks of this
- * local ID, in this view's k-d order. Collective. */
+/* The --composite strategy's rounds (radix-k, binary swap for powers of
+ * two, or direct send) over the ranks of this local ID, in this view's k-d
+ * order. Collective. */
 static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
                          composite_rect *region, ivr_err *err) {
-    ivr_schedule sched;
-    layout_schedule(&run->lay, cam, run->rank, &sched);
+    int *order = malloc(sizeof *order * (size_t)run->lay.groups);
+    if (!order)
+        return ivr_fail(err, "out of memory for the compositing order");
+    layout_composite_order(&run->lay, cam, run->rank, run->opt.composite == COMPOSITE_DIRECT_SEND,
+                           order);
     composite_result cr;
-    if (composite_run(&run->comp, run->rgba, bounds, sched.front, run->opt.use_bbox, &cr, err))
+    int rc = composite_run(&run->comp, run->rgba, bounds, order, run->opt.use_bbox, &cr, err);
+    free(order);
+    if (rc)
         return -1;
     run->stats.seconds[STAGE_COMPOSITE] += cr.seconds;
     run->stats.bytes_composite += (uint64_t)cr.bytes_sent;

@@ -176,6 +176,14 @@ static int parse_valued(const char *f, const char *v, ivr_options *o, ivr_err *e
         rc = parse_switch(f, v, "on", "off", &o->volume_interleave, err);
     else if (!strcmp(f, "--filter"))
         rc = parse_switch(f, v, "tent", "none", &o->tent_filter, err);
+    else if (!strcmp(f, "--composite")) {
+        static const char *const names[] = {"auto", "bswap", "radix-k", "direct-send"};
+        o->composite = -1;
+        for (int k = 0; k < 4; k++)
+            o->composite = strcmp(v, names[k]) ? o->composite : k;
+        if (o->composite < 0)
+            rc = ivr_fail(err, "%s: '%s' is not auto, bswap, radix-k or direct-send", f, v);
+    }
     else if (!strcmp(f, "--frames"))
         rc = parse_int(f, v, &o->frames, err) || check_range(f, o->frames, 1, 100000, 0, err);
     else if (!strcmp(f, "--renderer")) {
@@ -266,7 +274,8 @@ void options_usage(FILE *out) {
           "  -i, --interleave I        interleaving factor, 2^I ranks per group (0)\n"
           "  --volume-interleave on|off   interleave the volume inside groups (on)\n"
           "  --filter tent|none        low-pass filter before subsampling (tent)\n"
-          "  --no-bbox                 send whole halves in binary swap\n"
+          "  --no-bbox                 send whole pieces (halves in binary swap)\n"
+          "  --composite auto|bswap|radix-k|direct-send   compositing strategy (auto)\n"
           "  --frames F --orbit DEG    render F frames orbiting DEG degrees in all\n"
           "  --device cpu|gpu|INDEX    OpenCL device; --list-devices lists them\n"
           "  --mem-limit BYTES         refuse a per-rank share above BYTES (K/M/G suffix)\n"

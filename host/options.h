@@ -34,6 +34,7 @@ typedef struct {
     int volume_interleave;   /* --volume-interleave on|off */
     int tent_filter;         /* --filter tent|none */
     int use_bbox;            /* --no-bbox */
+    int composite;           /* --composite: composite_strategy of composite.h (0: auto) */
     int frames;              /* --frames F */
     double orbit;            /* --orbit DEG: total orbit over the frames */
 } ivr_options;

@@ -1,9 +1,10 @@
-/* Compositing-only benchmark: radix-k rounds (binary swap for powers of two,
- * the factorisation layout_factorise gives the k-d tree otherwise), convert
+/* Compositing-only benchmark: the --composite strategy's rounds (radix-k by
+ * default: binary swap for powers of two, the factorisation of the k-d tree
+ * otherwise; or one direct-send round), convert
  * and gather of synthetic partial images, as IceT's SimpleTiming does it.
  * Each frame every rank's non-empty pixels form a random rectangle covering
  * the fraction --fill of the image (a random view), premultiplied RGBA float;
- * the slab in front in each round is drawn at random. One warm-up frame
+ * each round's front-to-back order is a random permutation. One warm-up frame
  * (whole pieces, which also gives the byte count without rectangles)
  * precedes the timed frames. A frame's time is the slowest rank's; the CSV
  * row gives medians over frames in milliseconds (composite; convert + gather;
@@ -11,7 +12,8 @@
  * mean over frames, with the whole-halves count for comparison.
  *
  *   mpirun -np N ivr-bench-composite [--fill F] [--frames K] [--size WxH]
- *                                    [--no-bbox] [--seed S] [--header] */
+ *                                    [--no-bbox] [--seed S] [--header]
+ *                                    [--composite radix-k|direct-send] */
 #include "composite.h"
 #include "gather.h"
 #include "layout.h"
@@ -26,6 +28,7 @@ typedef struct {
     double fill;
     int frames, width, height, use_bbox, header;
     unsigned long long seed;
+    composite_strategy strategy;
 } bench_options;
 
 /* The per-frame figures, each the maximum over ranks. */
@@ -35,7 +38,7 @@ typedef struct {
 } bench_frame;
 
 static int bench_parse(int argc, char **argv, bench_options *o, ivr_err *err) {
-    *o = (bench_options){0.5, 30, 1024, 1024, 1, 0, 1};
+    *o = (bench_options){0.5, 30, 1024, 1024, 1, 0, 1, COMPOSITE_RADIX_K};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--no-bbox"))
@@ -50,7 +53,13 @@ static int bench_parse(int argc, char **argv, bench_options *o, ivr_err *err) {
             o->frames = atoi(argv[++i]);
         else if (!strcmp(a, "--seed"))
             o->seed = strtoull(argv[++i], NULL, 10);
-        else if (!strcmp(a, "--size")) {
+        else if (!strcmp(a, "--composite")) {
+            const char *v = argv[++i];
+            if (strcmp(v, "radix-k") && strcmp(v, "direct-send"))
+                return ivr_fail(err, "bench-composite: --composite radix-k|direct-send, not '%s'",
+                                v);
+            o->strategy = strcmp(v, "radix-k") ? COMPOSITE_DIRECT_SEND : COMPOSITE_RADIX_K;
+        } else if (!strcmp(a, "--size")) {
             if (sscanf(argv[++i], "%dx%d", &o->width, &o->height) != 2)
                 return ivr_fail(err, "bench-composite: --size takes WxH, not '%s'", argv[i]);
         } else
@@ -104,9 +113,18 @@ static composite_rect bench_render(float *image, int w, int h, double fill, uint
 static int bench_frame_run(composite_ctx *cc, gather_ctx *gc, float *image, const bench_options *o,
                            int frame, int use_bbox, bench_frame *f, ivr_err *err) {
     uint64_t seed = o->seed * 1000003u + (uint64_t)frame;
-    int front[COMPOSITE_MAX_ROUNDS];
+    int digits = 0;
     for (int s = 0; s < cc->rounds; s++)
-        front[s] = (int)(bench_rng(&seed) % (uint64_t)cc->radix[s]);
+        digits += cc->radix[s];
+    int *order = malloc(sizeof *order * (size_t)(digits + 1));
+    if (!order)
+        return ivr_fail(err, "bench-composite: out of memory");
+    for (int s = 0, n = 0; s < cc->rounds; n += cc->radix[s++])
+        for (int j = 0; j < cc->radix[s]; j++) { /* Fisher-Yates, the same on every rank */
+            int r = (int)(bench_rng(&seed) % (uint64_t)(j + 1));
+            order[n + j] = r == j ? j : order[n + r];
+            order[n + r] = j;
+        }
     composite_rect bounds = bench_render(image, o->width, o->height, o->fill,
                                          seed + 7919u * (cc->group + 1u), cc->group);
     const float bg[3] = {1.0f, 1.0f, 1.0f};
@@ -114,8 +132,10 @@ static int bench_frame_run(composite_ctx *cc, gather_ctx *gc, float *image, cons
     gather_stats st;
     MPI_Barrier(MPI_COMM_WORLD);
     const double t0 = MPI_Wtime();
-    if (composite_run(cc, image, bounds, front, use_bbox, &res, err) ||
-        gather_run(gc, image, 0, res.region, bg, &st, err))
+    int rc = composite_run(cc, image, bounds, order, use_bbox, &res, err) ||
+             gather_run(gc, image, 0, res.region, bg, &st, err);
+    free(order);
+    if (rc)
         return -1;
     double mine[4] = {res.seconds, st.convert_s + st.gather_s, st.rearrange_s, MPI_Wtime() - t0};
     double worst[4];
@@ -150,14 +170,16 @@ static void bench_report(const bench_options *o, int ranks, const bench_frame *f
     }
     if (o->header)
         printf("ranks,fill,width,height,frames,bbox,composite_ms,convert_gather_ms,rearrange_ms,"
-               "total_ms,composite_bytes_max_rank,gather_bytes_max_rank,swap_bytes_whole_halves\n");
-    printf("%d,%.2f,%d,%d,%d,%d,%.2f,%.2f,%.2f,%.2f,%lld,%lld,%lld\n", ranks, o->fill, o->width,
+               "total_ms,composite_bytes_max_rank,gather_bytes_max_rank,swap_bytes_whole_halves,"
+               "strategy\n");
+    printf("%d,%.2f,%d,%d,%d,%d,%.2f,%.2f,%.2f,%.2f,%lld,%lld,%lld,%s\n", ranks, o->fill, o->width,
            o->height, o->frames, o->use_bbox,
            bench_median(frames, o->frames, offsetof(bench_frame, composite), scratch),
            bench_median(frames, o->frames, offsetof(bench_frame, convert_gather), scratch),
            bench_median(frames, o->frames, offsetof(bench_frame, rearrange), scratch),
            bench_median(frames, o->frames, offsetof(bench_frame, total), scratch),
-           cbytes / o->frames, gbytes / o->frames, swap_bytes);
+           cbytes / o->frames, gbytes / o->frames, swap_bytes,
+           composite_strategy_name(o->strategy));
     free(scratch);
 }
 
@@ -172,9 +194,10 @@ static int bench_main(const bench_options *o, int rank, int ranks, ivr_err *err)
         ivr_fail(err, "bench-composite: out of memory");
         goto out_free;
     }
-    int radix[IVR_LAYOUT_MAX_BITS];
-    const int rounds = layout_radices(ranks, radix);
-    if (composite_init(&cc, MPI_COMM_WORLD, o->width, o->height, radix, rounds, err))
+    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
+    const int levels = layout_radices(ranks, level_radix);
+    if (composite_plan(o->strategy, ranks, level_radix, levels, radix, &rounds, err) ||
+        composite_init(&cc, MPI_COMM_WORLD, o->width, o->height, radix, rounds, err))
         goto out_free;
     if (gather_init(&gc, MPI_COMM_WORLD, o->width, o->height, &whole, 1, err))
         goto out_composite;

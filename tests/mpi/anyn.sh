@@ -9,7 +9,10 @@
 #     (orthographic from above, perspective from below: all eight octants);
 #   - voxels per rank within 10 % of S^3/N at N = 6 and 12 for every i
 #     (256^3: on 128^3 the ghost layers of 42-cell slabs alone cost 6 %);
-#   - --no-bbox sends exactly the radix-k count at N = 6 and 12.
+#   - --no-bbox sends exactly the radix-k count at N = 6 and 12;
+#   - --composite direct-send (one round of all groups in k-d order) equals
+#     N = 1 too and sends exactly its count; --composite bswap refuses 6
+#     groups with one message and no image.
 # The normal build runs N = 2..12, 16, 24. The ASan build runs a fixed
 # sample: N = 3, 6, 7, 12 (radices 3, 2x3, 7, 2x2x3) for the orthographic
 # orbit at +35 and the perspective one at -35 (the eight octants between
@@ -33,12 +36,14 @@ case "$B" in
     ORBITS="ortho:35 persp:-35"
     EXACT="6:1"
     MEMORY="6:1"
+    DIRECT="6"
     ;;
 *)
     RANKS="2 3 4 5 6 7 8 9 10 11 12 16 24"
     ORBITS="ortho:35 ortho:-35 persp:35 persp:-35"
     EXACT="6:1 12:2"
     MEMORY="6:0 6:1 12:0 12:1 12:2"
+    DIRECT="3 6 12"
     ;;
 esac
 FRAMES="0000 0001 0002 0003"
@@ -77,7 +82,21 @@ for o in $ORBITS; do
         same "$T/ref_$tag" "$T/ex_${tag}_$n" "N=$n i=$i --volume-interleave off $proj el=$el"
         echo "exact mode N=$n i=$i equals N = 1: $proj, elevation $el"
     done
+    for n in $DIRECT; do
+        orbit "$n" "$T/ds_${tag}_$n" "$proj" "$el" --composite direct-send
+        same "$T/ref_$tag" "$T/ds_${tag}_$n" "N=$n --composite direct-send $proj el=$el"
+        echo "direct send N=$n equals N = 1: $proj, elevation $el"
+    done
 done
+
+if timeout 60 $MPI -np 6 "$IVR" "$VOL" --composite bswap -o "$T/bad.png" > "$T/bad.log" 2>&1; then
+    fail "--composite bswap on 6 groups succeeded"
+fi
+[ "$(grep -c '^ivr:' "$T/bad.log")" -eq 1 ] || { cat "$T/bad.log"; fail "bswap: not one message"; }
+grep -q "bswap needs a power-of-two number of groups, not 6" "$T/bad.log" ||
+    { cat "$T/bad.log"; fail "bswap: message"; }
+[ ! -e "$T/bad.png" ] || fail "the refused bswap run left an image"
+echo "--composite bswap on 6 groups: refused with one message"
 
 # Memory: a 256^3 volume (its values do not matter here).
 python3 -c "
@@ -130,5 +149,15 @@ for grp in range(G):
 print(total * M)")
     echo "composite bytes N=$n i=$i --no-bbox: $got (radix-k count $want)"
     [ "$got" -eq "$want" ] || fail "--no-bbox N=$n i=$i sent $got bytes, radix-k sends $want"
+done
+# Direct send: each rank gives away all pieces but its own of one cut into G.
+for n in 6 12; do
+    timeout 300 $MPI -np "$n" "$IVR" "$VOL" --size 256x256 --view 30,25 --no-bbox \
+        --composite direct-send --stats "$T/ds.json" -o "$T/ds.png" > "$T/ds.log" 2>&1 ||
+        { cat "$T/ds.log"; fail "direct-send no-bbox N=$n"; }
+    got=$(json "$T/ds.json" "s['bytes_sent']['composite']['total']")
+    want=$((16 * n * (n - 1) + 16 * (n - 1) * 256 * 256))
+    echo "composite bytes N=$n --composite direct-send --no-bbox: $got (direct-send count $want)"
+    [ "$got" -eq "$want" ] || fail "direct send N=$n sent $got bytes, not $want"
 done
 echo "anyn: all checks passed"

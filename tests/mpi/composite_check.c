@@ -98,16 +98,19 @@ static composite_rect make_partial(float *img, int w, int h, uint64_t seed) {
 }
 
 /* The rounds of `groups`: their radices, and place[s], the group-ID step
- * between the partners of round s. */
+ * between the partners of round s. direct: one round of all groups. */
 typedef struct {
     int rounds;
     int radix[MAX_ROUNDS], place[MAX_ROUNDS];
 } rounds_model;
 
-static rounds_model model_rounds(int groups) {
+static rounds_model model_rounds(int groups, int direct) {
     rounds_model m;
-    int radix[IVR_LAYOUT_MAX_BITS];
-    m.rounds = layout_radices(groups, radix);
+    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS];
+    ivr_err err;
+    int levels = layout_radices(groups, level_radix);
+    composite_plan(direct ? COMPOSITE_DIRECT_SEND : COMPOSITE_RADIX_K, groups, level_radix, levels,
+                   radix, &m.rounds, &err);
     for (int s = 0, place = 1; s < m.rounds; place *= radix[s++]) {
         m.radix[s] = radix[s];
         m.place[s] = place;
@@ -120,46 +123,57 @@ static int node_of(const rounds_model *m, int s, int g) {
     return g / (m->place[s] * m->radix[s]);
 }
 
-/* front[s][node]: the slab in front at the k-d node of round s. */
-static void make_front(int front[MAX_ROUNDS][MAX_GROUPS], const rounds_model *m, int groups,
-                       uint64_t seed) {
+/* perm[s][node]: the front-to-back order of the node's slabs in round s. */
+typedef struct {
+    int perm[MAX_ROUNDS][MAX_GROUPS][MAX_GROUPS];
+} order_model;
+
+/* Random permutations (Fisher-Yates), the same on every rank. */
+static void make_orders(order_model *om, const rounds_model *m, int groups, uint64_t seed) {
     for (int s = 0; s < m->rounds; s++)
-        for (int node = 0; node < groups / (m->place[s] * m->radix[s]); node++)
-            front[s][node] = rng_int(&seed, m->radix[s]);
+        for (int node = 0; node < groups / (m->place[s] * m->radix[s]); node++) {
+            int *p = om->perm[s][node];
+            for (int j = 0; j < m->radix[s]; j++)
+                p[j] = j;
+            for (int j = m->radix[s] - 1; j > 0; j--) {
+                int r = rng_int(&seed, j + 1), t = p[j];
+                p[j] = p[r];
+                p[r] = t;
+            }
+        }
 }
 
-/* What this group passes to composite_run: its own node's front per round. */
-static void front_of_group(int front[MAX_ROUNDS][MAX_GROUPS], const rounds_model *m, int group,
-                           int *out) {
-    for (int s = 0; s < m->rounds; s++)
-        out[s] = front[s][node_of(m, s, group)];
+/* What this group passes to composite_run: its nodes' orders, round by round. */
+static void orders_of_group(const order_model *om, const rounds_model *m, int group, int *out) {
+    for (int s = 0, n = 0; s < m->rounds; n += m->radix[s++])
+        memcpy(out + n, om->perm[s][node_of(m, s, group)], m->radix[s] * sizeof *out);
 }
 
 /* The groups in front-to-back order, by walking the k-d tree from its root. */
-static void order_groups(int front[MAX_ROUNDS][MAX_GROUPS], const rounds_model *m, int s, int base,
-                         int *out, int *n) {
+static void order_groups(const order_model *om, const rounds_model *m, int s, int base, int *out,
+                         int *n) {
     if (s < 0) {
         out[(*n)++] = base;
         return;
     }
     for (int pos = 0; pos < m->radix[s]; pos++) {
-        int j = layout_view_slab(front[s][node_of(m, s, base)], pos);
-        order_groups(front, m, s - 1, base + j * m->place[s], out, n);
+        int j = om->perm[s][node_of(m, s, base)][pos];
+        order_groups(om, m, s - 1, base + j * m->place[s], out, n);
     }
 }
 
 /* Round s of the tree composite: for each node of the round, cur[base] =
  * acc where acc = 0, then acc = acc + (1 - acc.a) * cur[slab] front to back,
  * as composite_run blends, so the arithmetic is the rounds'. */
-static void tree_stage(float **cur, int groups, const rounds_model *m, int s,
-                       int front[MAX_ROUNDS][MAX_GROUPS], size_t pixels) {
+static void tree_stage(float **cur, int groups, const rounds_model *m, int s, const order_model *om,
+                       size_t pixels) {
     const int k = m->radix[s], step = m->place[s] * k;
     for (int base = 0; base < groups; base += step) {
-        const int f = front[s][base / step];
+        const int *perm = om->perm[s][base / step];
         for (size_t i = 0; i < pixels; i++) {
             float acc[4] = {0, 0, 0, 0};
             for (int pos = 0; pos < k; pos++) {
-                const float *p = cur[base + layout_view_slab(f, pos) * m->place[s]] + 4 * i;
+                const float *p = cur[base + perm[pos] * m->place[s]] + 4 * i;
                 const float t = 1.0f - acc[3];
                 for (int c = 0; c < 4; c++)
                     acc[c] = acc[c] + t * p[c];
@@ -170,10 +184,10 @@ static void tree_stage(float **cur, int groups, const rounds_model *m, int s,
 }
 
 /* The whole tree composite; the result is in cur[0]. */
-static void tree_composite(float **cur, int groups, const rounds_model *m,
-                           int front[MAX_ROUNDS][MAX_GROUPS], size_t pixels) {
+static void tree_composite(float **cur, int groups, const rounds_model *m, const order_model *om,
+                           size_t pixels) {
     for (int s = 0; s < m->rounds; s++)
-        tree_stage(cur, groups, m, s, front, pixels);
+        tree_stage(cur, groups, m, s, om, pixels);
 }
 
 static int rect_equal(composite_rect a, composite_rect b) {
@@ -251,9 +265,8 @@ static composite_rect piece_of(composite_rect r, int w, int h, int s, int k, int
  * by round into the tree composite, whose level s is what group q holds at
  * round s. Gives every group's final region and bytes sent. */
 static void model_stages(int w, int h, int groups, const rounds_model *m,
-                         const composite_rect *bounds, float **cur,
-                         int front[MAX_ROUNDS][MAX_GROUPS], composite_rect *region,
-                         long long *bytes) {
+                         const composite_rect *bounds, float **cur, const order_model *om,
+                         composite_rect *region, long long *bytes) {
     static composite_rect sent[MAX_GROUPS][MAX_GROUPS]; /* [from][piece] */
     composite_rect filled[MAX_GROUPS], keep[MAX_GROUPS];
     for (int q = 0; q < groups; q++) {
@@ -287,7 +300,7 @@ static void model_stages(int w, int h, int groups, const rounds_model *m,
             region[q] = keep[q];
         }
         if (bounds)
-            tree_stage(cur, groups, m, s, front, (size_t)w * h);
+            tree_stage(cur, groups, m, s, om, (size_t)w * h);
     }
 }
 
@@ -344,10 +357,12 @@ static int run_swap(composite_ctx *ctx, float *img, composite_rect bounds, const
     return 0;
 }
 
-/* The rounds over MPI_COMM_WORLD (one member per group) on w x h images. */
-static void check_swap(int w, int h, int trial) {
+/* The rounds over MPI_COMM_WORLD (one member per group) on w x h images:
+ * radix-k (binary swap for powers of two), or one direct-send round. */
+static void check_swap(int w, int h, int trial, int direct) {
     const int groups = size_world, g = rank_world;
-    const rounds_model m = model_rounds(groups);
+    const rounds_model m = model_rounds(groups, direct);
+    const char *plan = direct ? "direct-send" : "radix-k";
     const size_t pixels = (size_t)w * h;
     uint64_t seed = 1000003u * (uint64_t)trial + 17u * (uint64_t)w + (uint64_t)h;
     float **imgs = malloc(groups * sizeof *imgs);
@@ -360,11 +375,11 @@ static void check_swap(int w, int h, int trial) {
             bounds[q] = composite_bounds(imgs[q], w, h);
     }
     const composite_rect own = bounds[g];
-    static int front[MAX_ROUNDS][MAX_GROUPS];
-    int own_front[MAX_ROUNDS], order[MAX_GROUPS], n = 0;
-    make_front(front, &m, groups, seed ^ 0xABCDEFu);
-    front_of_group(front, &m, g, own_front);
-    order_groups(front, &m, m.rounds - 1, 0, order, &n);
+    static order_model om;
+    int own_order[MAX_GROUPS], order[MAX_GROUPS], n = 0;
+    make_orders(&om, &m, groups, seed ^ 0xABCDEFu);
+    orders_of_group(&om, &m, g, own_order);
+    order_groups(&om, &m, m.rounds - 1, 0, order, &n);
 
     float *with = alloc_image(w, h), *without = alloc_image(w, h), *serial = alloc_image(w, h);
     memcpy(with, imgs[g], 4 * pixels * sizeof *with);
@@ -375,39 +390,39 @@ static void check_swap(int w, int h, int trial) {
     composite_result rb = {0}, rn = {0};
     ivr_err err;
     int ok = composite_init(&ctx, MPI_COMM_WORLD, w, h, m.radix, m.rounds, &err) == 0;
-    ok = ok && run_swap(&ctx, with, own, own_front, 1, &rb);
-    ok = ok && run_swap(&ctx, without, own, own_front, 0, &rn);
+    ok = ok && run_swap(&ctx, with, own, own_order, 1, &rb);
+    ok = ok && run_swap(&ctx, without, own, own_order, 0, &rn);
     const composite_rect fixed = ctx.region;
     composite_free(&ctx);
-    check(ok, "swap %dx%d trial %d: composite_run succeeds", w, h, trial);
+    check(ok, "%s %dx%d trial %d: composite_run succeeds", plan, w, h, trial);
 
     composite_rect region[MAX_GROUPS], unused[MAX_GROUPS];
     long long bytes_whole[MAX_GROUPS], bytes_bbox[MAX_GROUPS];
-    model_stages(w, h, groups, &m, NULL, imgs, front, region, bytes_whole);
-    model_stages(w, h, groups, &m, bounds, imgs, front, unused, bytes_bbox); /* imgs[0]: tree */
+    model_stages(w, h, groups, &m, NULL, imgs, &om, region, bytes_whole);
+    model_stages(w, h, groups, &m, bounds, imgs, &om, unused, bytes_bbox); /* imgs[0]: tree */
     int identical = 0, exact_tree = 0;
     double err_serial = compare_region(with, serial, w, rb.region, &identical);
     compare_region(with, imgs[0], w, rb.region, &exact_tree);
     compare_region(with, without, w, rb.region, &identical);
     check(rect_equal(rb.region, region[g]) && rect_equal(rn.region, region[g]) &&
               rect_equal(fixed, region[g]),
-          "swap %dx%d trial %d: finished region follows the split rule", w, h, trial);
-    check(regions_tile(rb.region, w, h), "swap %dx%d trial %d: finished regions tile the image", w,
-          h, trial);
+          "%s %dx%d trial %d: finished region follows the split rule", plan, w, h, trial);
+    check(regions_tile(rb.region, w, h), "%s %dx%d trial %d: finished regions tile the image", plan,
+          w, h, trial);
     double worst = 0.0;
     MPI_Allreduce(&err_serial, &worst, 1, MPI_DOUBLE, MPI_MAX, MPI_COMM_WORLD);
-    check(worst <= 1e-6, "swap %dx%d trial %d: equals the serial composite (max diff %.2g)", w, h,
-          trial, worst);
-    check(exact_tree, "swap %dx%d trial %d: bit-identical to the tree composite", w, h, trial);
-    check(identical, "swap %dx%d trial %d: use_bbox on and off bit-identical", w, h, trial);
+    check(worst <= 1e-6, "%s %dx%d trial %d: equals the serial composite (max diff %.2g)", plan, w,
+          h, trial, worst);
+    check(exact_tree, "%s %dx%d trial %d: bit-identical to the tree composite", plan, w, h, trial);
+    check(identical, "%s %dx%d trial %d: use_bbox on and off bit-identical", plan, w, h, trial);
     check(rn.bytes_sent == bytes_whole[g],
-          "swap %dx%d trial %d: use_bbox=0 sends sum of (16 + 16*piece) given (rank 0: %lld)", w, h,
-          trial, rn.bytes_sent);
+          "%s %dx%d trial %d: use_bbox=0 sends sum of (16 + 16*piece) given (rank 0: %lld)", plan,
+          w, h, trial, rn.bytes_sent);
     check(rb.bytes_sent == bytes_bbox[g],
-          "swap %dx%d trial %d: use_bbox=1 sends 16 + 8/row + 16/pixel of row spans (rank 0: %lld)",
-          w, h, trial, rb.bytes_sent);
+          "%s %dx%d trial %d: use_bbox=1 sends 16 + 8/row + 16/pixel of row spans (rank 0: %lld)",
+          plan, w, h, trial, rb.bytes_sent);
     check(rect_inside(rb.bounds, rb.region) && bounds_hold(with, w, rb.region, rb.bounds),
-          "swap %dx%d trial %d: the final bounds hold every non-empty pixel", w, h, trial);
+          "%s %dx%d trial %d: the final bounds hold every non-empty pixel", plan, w, h, trial);
     for (int q = 0; q < groups; q++)
         free(imgs[q]);
     free(imgs);
@@ -442,7 +457,7 @@ static void compact_of(const float *screen, int W, int H, gather_lattice lat, fl
 static void check_pipeline(int W, int H, int members) {
     const int local = rank_world % members, group = rank_world / members;
     const int groups = size_world / members;
-    const rounds_model m = model_rounds(groups);
+    const rounds_model m = model_rounds(groups, 0);
     const float bg[3] = {0.2f, 0.4f, 0.6f};
     uint64_t seed = 424242u + 31u * (uint64_t)members + (uint64_t)W;
     float **screens = malloc(groups * sizeof *screens);
@@ -450,10 +465,10 @@ static void check_pipeline(int W, int H, int members) {
         screens[q] = alloc_image(W, H);
         make_partial(screens[q], W, H, seed + 104729u * (uint64_t)(q + 1));
     }
-    static int front[MAX_ROUNDS][MAX_GROUPS];
-    int own_front[MAX_ROUNDS];
-    make_front(front, &m, groups, seed ^ 0x5151u);
-    front_of_group(front, &m, group, own_front);
+    static order_model om;
+    int own_order[MAX_GROUPS];
+    make_orders(&om, &m, groups, seed ^ 0x5151u);
+    orders_of_group(&om, &m, group, own_order);
 
     gather_lattice lat[4];
     for (int l = 0; l < members; l++)
@@ -471,7 +486,7 @@ static void check_pipeline(int W, int H, int members) {
     gather_stats st = {0};
     ivr_err err = {0};
     int ok = composite_init(&cctx, lcomm, cw, ch, m.radix, m.rounds, &err) == 0 &&
-             composite_run(&cctx, compact, composite_bounds(compact, cw, ch), own_front, 1, &res,
+             composite_run(&cctx, compact, composite_bounds(compact, cw, ch), own_order, 1, &res,
                            &err) == 0 &&
              gather_init(&gctx, MPI_COMM_WORLD, W, H, lat, members, &err) == 0 &&
              gather_run(&gctx, compact, local, res.region, bg, &st, &err) == 0;
@@ -481,7 +496,7 @@ static void check_pipeline(int W, int H, int members) {
 
     int placed = 1;
     if (ok && rank_world == 0) {
-        tree_composite(screens, groups, &m, front, (size_t)W * H);
+        tree_composite(screens, groups, &m, &om, (size_t)W * H);
         unsigned char *direct = malloc(3 * (size_t)W * H);
         gather_convert(screens[0], W, (composite_rect){0, 0, W, H}, bg, direct);
         placed = memcmp(direct, gctx.screen, 3 * (size_t)W * H) == 0;
@@ -585,7 +600,10 @@ int main(int argc, char **argv) {
     const int sizes[][2] = {{128, 96}, {97, 61}, {61, 97}, {3, 2}};
     for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++)
         for (int trial = 0; trial < 4; trial++)
-            check_swap(sizes[i][0], sizes[i][1], trial);
+            check_swap(sizes[i][0], sizes[i][1], trial, 0);
+    if (size_world > 2) /* with 1 or 2 groups direct send is radix-k */
+        for (int trial = 0; trial < 2; trial++)
+            check_swap(97, 61, trial, 1);
     for (int members = 1; members <= 4 && size_world % members == 0; members *= 2) {
         check_pipeline(97, 61, members);
         check_pipeline(64, 48, members);

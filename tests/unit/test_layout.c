@@ -1073,6 +1073,71 @@ static void test_front_back_bruteforce(void **state) {
     }
 }
 
+/* Brute force over whole bricks: in `order`, a brick earlier than another
+ * is met first by every ray through both. */
+static int check_group_order(const ivr_layout *lay, const ivr_camera *cam, const int *order,
+                             int rays) {
+    int checked = 0;
+    for (int p = 0; p < lay->groups; p++)
+        for (int q = p + 1; q < lay->groups; q++) {
+            ivr_brick a, b;
+            layout_brick(lay, order[p], &a);
+            layout_brick(lay, order[q], &b);
+            for (int n = 0; n < rays; n++) {
+                double o[3], d[3], a0, a1, b0, b1;
+                camera_ray(cam, rnd() * lay->width, rnd() * lay->height, o, d);
+                if (!ray_box(o, d, a.world_lo, a.world_hi, &a0, &a1) ||
+                    !ray_box(o, d, b.world_lo, b.world_hi, &b0, &b1))
+                    continue;
+                a0 = fmax(a0, 0);
+                b0 = fmax(b0, 0);
+                if (a1 - a0 < 1e-6 || b1 - b0 < 1e-6)
+                    continue;
+                if (!(a1 <= b0 + 1e-9))
+                    fail_msg("G=%d: group %d (position %d) [%g, %g] after group %d (position %d) "
+                             "[%g, %g]",
+                             lay->groups, order[p], p, a0, a1, order[q], q, b0, b1);
+                checked++;
+            }
+        }
+    return checked;
+}
+
+/* The orders composite_run takes: per round the slabs from the schedule's
+ * front (radix-k), or every group in k-d front-to-back order (direct send). */
+static void test_composite_order(void **state) {
+    (void)state;
+    ivr_volume_info v = odd_volume();
+    const int groups[] = {1, 2, 6, 7, 12, 24};
+    for (size_t gi = 0; gi < sizeof groups / sizeof groups[0]; gi++) {
+        ivr_layout lay = make_layout(&v, groups[gi], 0, 1, 48, 48);
+        int order[24], seen[24], checked = 0;
+        for (int c = 0; c < 24; c++) {
+            ivr_camera cam =
+                c < 16 ? view_camera(&lay, 45 + 90 * (c & 3), c & 4 ? -35 : 35, c >= 8, 40, 1)
+                       : inside_camera(&lay);
+            int n = layout_composite_order(&lay, &cam, lay.groups - 1, 1, order);
+            assert_int_equal(n, lay.groups > 1 ? lay.groups : 0);
+            memset(seen, 0, sizeof seen);
+            for (int k = 0; k < n; k++)
+                assert_int_equal(seen[order[k]]++, 0);
+            checked += check_group_order(&lay, &cam, order, 20);
+            ivr_schedule sched;
+            layout_schedule(&lay, &cam, lay.groups - 1, &sched);
+            n = layout_composite_order(&lay, &cam, lay.groups - 1, 0, order);
+            for (int s = 0, k = 0; s < sched.stages; s++)
+                for (int pos = 0; pos < sched.factor[s]; pos++, k++)
+                    assert_int_equal(order[k], layout_view_slab(sched.front[s], pos));
+            int sum = 0;
+            for (int l = 0; l < lay.levels; l++)
+                sum += lay.factor[l];
+            assert_int_equal(n, sum);
+        }
+        if (lay.groups > 1 && checked < 50 * lay.groups)
+            fail_msg("G=%d: only %d ray tests", lay.groups, checked);
+    }
+}
+
 /* ---- summary ---- */
 
 static void test_summary(void **state) {
@@ -1138,6 +1203,7 @@ int main(void) {
         cmocka_unit_test(test_footprint_behind_eye),
         cmocka_unit_test(test_schedule_exact),
         cmocka_unit_test(test_front_back_bruteforce),
+        cmocka_unit_test(test_composite_order),
         cmocka_unit_test(test_summary),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
