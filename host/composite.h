@@ -1,7 +1,8 @@
-/* Compositing (DESIGN.md, Compositing): Ma's binary swap with bounding
- * rectangles, over the ranks that share a local ID. Plain data in, plain data
- * out: the renderer hands over a compact partial image and the front/back
- * order of each stage; the rank gets back the finished rectangle it owns. */
+/* Compositing (docs/design.md: Compositing): radix-k rounds (Peterka et al.
+ * 2009) with bounding rectangles, over the ranks that share a local ID; with
+ * every radix 2 it is Ma's binary swap. Plain data in, plain data out: the
+ * renderer hands over a compact partial image and the front-to-back order of
+ * each round; the rank gets back the finished rectangle it owns. */
 #ifndef IVR_COMPOSITE_H
 #define IVR_COMPOSITE_H
 
@@ -17,13 +18,19 @@ typedef struct {
     int x0, y0, x1, y1;
 } composite_rect;
 
-/* What one stage's message costs. It starts with a header of four int32, a
- * rectangle x0 y0 x1 y1 (all zero when nothing follows).
- * use_bbox = 0: the header is the half given away and its pixels follow
+/* Round s of radix k = radix[s] cuts the rank's current region into k
+ * pieces along one axis (piece j: [lo + floor(j * n / k), lo + floor((j + 1)
+ * * n / k)) of the region's n columns or rows; round 0 cuts the longer side
+ * of the image, then the axes alternate), keeps the piece of its own digit
+ * and sends each of the k - 1 partners the piece that partner keeps.
+ * What one message costs: it starts with a header of four int32, a rectangle
+ * x0 y0 x1 y1 (all zero when nothing follows).
+ * use_bbox = 0: the header is the piece given away and its pixels follow
  * whole, row by row, 4 floats each; a rank therefore sends exactly
- *   sum over stages s of (COMPOSITE_HEADER_BYTES + COMPOSITE_PIXEL_BYTES * |half given away at s|).
+ *   sum over rounds s, pieces p given away at s of (HEADER + PIXEL * |p|),
+ * which for binary swap is sum over s of (HEADER + PIXEL * |half given at s|).
  * use_bbox = 1: the header is the tight rectangle of the non-empty pixels in
- * (own rectangle) ∩ (half given away); then, per row of it, an int32 pair
+ * (own rectangle) ∩ (piece given away); then, per row of it, an int32 pair
  * [x0, x1) between the row's first and last non-empty pixel; then those
  * pixels, row by row: HEADER + SPAN * rows + PIXEL * pixels in spans.
  * A pixel is empty when all four channels are zero. */
@@ -31,20 +38,36 @@ typedef struct {
 #define COMPOSITE_SPAN_BYTES 8
 #define COMPOSITE_PIXEL_BYTES 16
 
+/* Most rounds: the prime factors of fewer than 2^31 groups. */
+#define COMPOSITE_MAX_ROUNDS 30
+
 /* Set-up state, reused frame after frame: the communicator (not owned), this
- * rank's group ID (its rank in comm), the number of stages, the compact image
- * size, the rectangle this rank finishes (fixed by the size and the group),
- * and the scratch buffers for one stage's outgoing and incoming message.
- * Read-only for callers. */
+ * rank's group ID (its rank in comm), the rounds and their radices, the
+ * compact image size, the rectangle this rank finishes (fixed by the size,
+ * the radices and the group), and the scratch buffers for one round's
+ * outgoing and incoming messages. Read-only for callers. */
 typedef struct {
     MPI_Comm comm;
     int group;
-    int stages; /* log2(groups) */
+    int rounds;                      /* with all radices 2, log2(groups) */
+    int radix[COMPOSITE_MAX_ROUNDS]; /* round 0 first */
+    /* Partner j of round s is group + (j - digit[s]) * place[s]; digit[s] is
+     * this group's piece in round s. */
+    int place[COMPOSITE_MAX_ROUNDS], digit[COMPOSITE_MAX_ROUNDS];
     int width, height;
     composite_rect region; /* what composite_run leaves finished */
+    /* Messages: round s uses radix[s] - 1 slots of slot_bytes[s] each in
+     * send and recv (capacity bytes each); slots = the largest radix - 1. */
     unsigned char *send, *recv;
-    size_t capacity; /* bytes of each message buffer */
-    int32_t *spans;  /* a span per image row */
+    size_t capacity;
+    long long slot_bytes[COMPOSITE_MAX_ROUNDS];
+    int slots;
+    int32_t *spans;        /* a span per image row */
+    float *self;           /* radix > 2: this rank's kept piece while the partners' blend in */
+    MPI_Request *requests; /* receives, then sends: 2 * slots */
+    MPI_Status *statuses;  /* the same */
+    struct composite_block *blocks; /* the received messages, one per slot */
+    unsigned char *seen;            /* radix bytes: checks an order is a permutation */
 } composite_ctx;
 
 /* One frame's outcome on this rank. */
@@ -55,27 +78,57 @@ typedef struct {
     double seconds;        /* wall time of composite_run */
 } composite_result;
 
-/* Prepares compositing of width x height compact images over comm, whose size
- * must be a power of two (the groups) and whose rank is the group ID.
- * Allocates the scratch buffers once. */
-int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, ivr_err *err);
+/* Prepares compositing of width x height compact images over comm, whose rank
+ * is the group ID, in `rounds` rounds of radix[0], radix[1], ... (each >= 2,
+ * their product the size of comm; layout_rounds gives them). Group IDs are
+ * mixed-radix numbers, round 0's digit least significant. Allocates the
+ * scratch buffers once. */
+int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
+                   int rounds, ivr_err *err);
 void composite_free(composite_ctx *ctx);
 
-/* Binary swap, in place. image: the compact partial image, premultiplied RGBA
+/* The rounds, in place. image: the compact partial image, premultiplied RGBA
  * float, pixel (u, v) at image[4 * (v * width + u)]. bounds: a rectangle
  * outside which every pixel is (0, 0, 0, 0) (the renderer's footprint; see
  * composite_bounds to scan for it); ignored when use_bbox = 0.
- * front_low[s], s = 0 .. stages - 1: 1 if, at stage s, the groups whose bit s
- * is 0 are in front of those whose bit s is 1, for the k-d node that is the
- * common ancestor of this group and its stage-s partner (both partners pass
- * the same value); may be NULL with one group.
- * use_bbox = 1 sends only the non-empty part of each half (Ma's rectangles,
- * cut to row spans); 0 sends whole halves; the image is bit-identical either
+ * order: for each round s in turn, its radix[s] digits front to back
+ * (radix[0] + radix[1] + ... ints; layout_composite_order gives them); all
+ * partners of a round pass the same. May be NULL with one group. Each pixel
+ * is blended as acc = 0, then acc = acc + (1 - acc.a) * p for the partners'
+ * pixels p in that order (for radix 2 that is one `over`, computed in place).
+ * use_bbox = 1 sends only the non-empty part of each piece (Ma's rectangles,
+ * cut to row spans); 0 sends whole pieces; the image is bit-identical either
  * way. Every rank of comm passes the same use_bbox.
  * On return, image holds the finished pixels inside res->region; the rest of
  * image is scratch. Collective over ctx->comm. */
-int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *front_low,
+int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *order,
                   int use_bbox, composite_result *res, ivr_err *err);
+
+/* The strategies (--composite): which rounds composite_run makes of G groups
+ * whose k-d tree has the levels' factors. radix-k: one round per k-d level,
+ * deepest first (radices: the factors, smallest first); bswap: the same, and
+ * refused unless every factor is 2; direct-send: one round of radix G, every
+ * group sends every other its piece of the image; auto: radix-k (binary swap
+ * for powers of two). */
+typedef enum {
+    COMPOSITE_AUTO,
+    COMPOSITE_BSWAP,
+    COMPOSITE_RADIX_K,
+    COMPOSITE_DIRECT_SEND,
+} composite_strategy;
+
+/* The strategy that runs for `groups` groups: auto is binary swap for a
+ * power of two and radix-k otherwise; the others are themselves. */
+composite_strategy composite_effective(composite_strategy strategy, int groups);
+
+/* "auto", "bswap", "radix-k", "direct-send". */
+const char *composite_strategy_name(composite_strategy strategy);
+
+/* The rounds of `strategy` for `groups` groups whose k-d levels give the
+ * radices level_radix[0 .. levels - 1] (deepest first, layout_radices):
+ * fills radix[] and *rounds; fails for bswap on other than powers of two. */
+int composite_plan(composite_strategy strategy, int groups, const int *level_radix, int levels,
+                   int radix[COMPOSITE_MAX_ROUNDS], int *rounds, ivr_err *err);
 
 /* The smallest rectangle holding every non-empty pixel of image (one with a
  * non-zero channel); empty if there is none. For callers that do not know

@@ -156,7 +156,10 @@ static int ivr_make_layout(ivr_run *run, ivr_err *err) {
     ivr_camera_request(run);
     layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave,
                           run->opt.width, run->opt.height};
-    if (layout_init(&req, &run->info, &run->lay, err))
+    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
+    if (layout_init(&req, &run->info, &run->lay, err) ||
+        composite_plan(run->opt.composite, run->lay.groups, level_radix,
+                       layout_radices(run->lay.groups, level_radix), radix, &rounds, err))
         return -1;
     run->group = layout_group_of(&run->lay, run->rank);
     run->local = layout_local_of(&run->lay, run->rank);
@@ -321,8 +324,12 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
     run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
     if (!run->rgba)
         return ivr_fail(err, "out of memory for a partial image");
+    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
+    int levels = layout_radices(run->lay.groups, level_radix);
     if (inject_failure("composite", run->rank, err) ||
-        composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], err))
+        composite_plan(run->opt.composite, run->lay.groups, level_radix, levels, radix, &rounds,
+                       err) ||
+        composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], radix, rounds, err))
         return -1;
     if (gather_init(&run->gath, MPI_COMM_WORLD, run->opt.width, run->opt.height, lat, m, err)) {
         composite_free(&run->comp);
@@ -353,14 +360,21 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     return 0;
 }
 
-/* Binary swap over the ranks of this local ID. Collective. */
+/* The --composite strategy's rounds (radix-k, binary swap for powers of
+ * two, or direct send) over the ranks of this local ID, in this view's k-d
+ * order. Collective. */
 static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
                          composite_rect *region, ivr_err *err) {
     watchdog_stage("composite");
-    ivr_schedule sched;
-    layout_schedule(&run->lay, cam, run->rank, &sched);
+    int *order = malloc(sizeof *order * (size_t)run->lay.groups);
+    if (!order)
+        return ivr_fail(err, "out of memory for the compositing order");
+    layout_composite_order(&run->lay, cam, run->rank, run->opt.composite == COMPOSITE_DIRECT_SEND,
+                           order);
     composite_result cr;
-    if (composite_run(&run->comp, run->rgba, bounds, sched.front_low, run->opt.use_bbox, &cr, err))
+    int rc = composite_run(&run->comp, run->rgba, bounds, order, run->opt.use_bbox, &cr, err);
+    free(order);
+    if (rc)
         return -1;
     run->stats.seconds[STAGE_COMPOSITE] += cr.seconds;
     run->stats.bytes_composite += (uint64_t)cr.bytes_sent;
@@ -636,6 +650,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.data_min = run->range.min, s.data_max = run->range.max, s.non_finite = run->range.non_finite;
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
+    s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
     char *layout = ivr_layout_json(run);
     s.layout_json = layout;
     if (run->opt.verbose)

@@ -224,6 +224,18 @@ static int opt_switch(const option_spec *s, const char *flag, const char *value,
     return ivr_fail(err, "%s: '%s' is neither %s nor %s", flag, value, s->words[0], s->words[1]);
 }
 
+/* --composite: the names in composite_strategy order (composite.h). */
+static int opt_composite(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                         ivr_err *err) {
+    static const char *const names[] = {"auto", "bswap", "radix-k", "direct-send"};
+    for (int k = 0; k < 4; k++)
+        if (strcmp(value, names[k]) == 0) {
+            *FIELD(ctx->opt, s, int) = k;
+            return 0;
+        }
+    return ivr_fail(err, "%s: '%s' is not auto, bswap, radix-k or direct-send", flag, value);
+}
+
 static int opt_size(const option_spec *s, const char *flag, const char *text, parse_ctx *ctx,
                     ivr_err *err) {
     (void)s, (void)flag;
@@ -449,7 +461,12 @@ static const option_spec option_table[] = {
      .field = OFF(tent_filter),
      .words = {"tent", "none"},
      .values = {1, 0}},
-    {{"--no-bbox", NULL, NULL, "send whole halves in binary swap"}, PLAIN(use_bbox, 0)},
+    {{"--composite", NULL, "auto|bswap|radix-k|direct-send",
+      "compositing strategy (auto; bswap needs a power-\n"
+      "of-two number of groups)"},
+     .parse = opt_composite,
+     .field = OFF(composite)},
+    {{"--no-bbox", NULL, NULL, "send whole pieces (halves in binary swap)"}, PLAIN(use_bbox, 0)},
     {{"--frames", NULL, "F", "render F frames, data loaded once"},
      .parse = opt_int,
      .field = OFF(frames),

@@ -116,6 +116,8 @@ static cJSON *stats_json(const stats_summary *s) {
         cJSON_AddStringToObject(root, "device", s->device);
     if (s->renderer)
         cJSON_AddStringToObject(root, "renderer", s->renderer);
+    if (s->composite)
+        cJSON_AddStringToObject(root, "composite", s->composite);
     cJSON *stages = cJSON_AddObjectToObject(root, "stages");
     for (int i = 0; i < STAGE_COUNT; i++)
         cJSON_AddItemToObject(stages, STAGE_NAMES[i], stats_spread_json(s->stage[i]));

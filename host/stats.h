@@ -46,7 +46,8 @@ typedef struct {
     int dims[3];
     const char *type;
     const char *device;
-    const char *renderer; /* "raycast" or "slices" */
+    const char *renderer;  /* "raycast" or "slices" */
+    const char *composite; /* the strategy that ran: "bswap", "radix-k", "direct-send" */
     stats_spread stage[STAGE_COUNT];
     stats_spread cpu_seconds;
     uint64_t samples;

@@ -255,6 +255,8 @@ static void test_stats_and_frames(void **state) {
     assert_true(cJSON_GetObjectItem(s, "samples")->valuedouble > 0);
     assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(s, "bytes_sent"), "composite"));
     assert_non_null(cJSON_GetObjectItem(s, "load_imbalance"));
+    /* One group: auto composites by binary swap (no rounds at all). */
+    assert_string_equal(cJSON_GetObjectItem(s, "composite")->valuestring, "bswap");
     /* The first image comes after the load and before the run ends. */
     double first = cJSON_GetObjectItem(s, "first_frame_seconds")->valuedouble;
     double total = cJSON_GetObjectItem(cJSON_GetObjectItem(st, "total"), "max")->valuedouble;

@@ -176,6 +176,7 @@ static const flag_example g_examples[] = {
     {"--list-devices", NULL, {NULL}},
     {"--mem-limit", "512M", {NULL}},
     {"--stage-timeout", "60", {NULL}},
+    {"--composite", "direct-send", {NULL}},
     {"--stats", "s.json", {NULL}},
     {"--verbose", NULL, {NULL}},
     {"--args", g_args_path, {NULL}},
