@@ -5,6 +5,7 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 static int image_png_rows(FILE *f, const uint8_t *rgb, int width, int height) {
@@ -79,4 +80,28 @@ int image_check_writable(const char *path, ivr_err *err) {
     if (access(dir, W_OK | X_OK) != 0)
         return ivr_fail(err, "%s: the folder %s is not writable (%s)", path, dir, strerror(errno));
     return 0;
+}
+
+static int image_same_file(const char *a, const char *b) {
+    struct stat sa, sb;
+    return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev &&
+           sa.st_ino == sb.st_ino;
+}
+
+int image_check_output(const char *output, const char *const *inputs, int n, ivr_err *err) {
+    for (int i = 0; i < n; i++)
+        if (inputs[i] && (image_same_file(output, inputs[i]) || !strcmp(output, inputs[i])))
+            return ivr_fail(err, "%s: the output would overwrite the input %s", output, inputs[i]);
+    return image_check_writable(output, err);
+}
+
+void image_frame_path(const char *output, int frame, int frames, char *path, size_t size) {
+    if (frames == 1) {
+        snprintf(path, size, "%s", output);
+        return;
+    }
+    const char *dot = strrchr(output, '.'), *slash = strrchr(output, '/');
+    int has_ext = dot && (!slash || dot > slash);
+    int stem = has_ext ? (int)(dot - output) : (int)strlen(output);
+    snprintf(path, size, "%.*s_%04d%s", stem, output, frame, has_ext ? dot : ".png");
 }

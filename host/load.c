@@ -1364,3 +1364,17 @@ int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *la
     return load_member_slab(comm, info, lay, member, tent_filter, LOAD_SLAB_BYTES, voxels_out,
                             stats, err);
 }
+
+int load_check_share(const ivr_member *member, ivr_voxel_type type, double limit, const char *what,
+                     int rank, int ranks, int volume_interleave, ivr_err *err) {
+    double bytes = (double)member->held_voxels * (double)voxel_type_size(voxel_memory_type(type));
+    if (bytes <= limit)
+        return 0;
+    /* Shares shrink about as 1/N: the first N whose share fits. */
+    double need = ceil(bytes * ranks / limit);
+    return ivr_fail(err,
+                    "rank %d would hold %.0f bytes of volume, more than the %s (%.0f bytes): "
+                    "about %.0f ranks would fit%s",
+                    rank, bytes, what, limit, need,
+                    volume_interleave ? "" : " (or turn --volume-interleave on)");
+}

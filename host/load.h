@@ -118,6 +118,12 @@ int load_member_own(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout
                     const ivr_member *member, int tent_filter, size_t slab_budget,
                     void **voxels_out, load_stats *stats, ivr_err *err);
 
+/* Refuses, before anything is allocated, a member share larger than limit
+ * bytes (`what` names the limit: the device's largest allocation or
+ * --mem-limit), saying about how many ranks would fit. */
+int load_check_share(const ivr_member *member, ivr_voxel_type type, double limit, const char *what,
+                     int rank, int ranks, int volume_interleave, ivr_err *err);
+
 /* Collective over comm: the value range of the whole file for req
  * (range.h). uint8 data and a FIXED request read nothing; otherwise every
  * rank reads a disjoint, contiguous 1/N of the file's voxels with pread

@@ -3,9 +3,7 @@
  * (Pipeline): layout, value range and load once, then per frame render,
  * composite, convert, gather, rearrange and write. One rank is the same
  * pipeline with one group. */
-#define _GNU_SOURCE /* sched_getaffinity: how many cores mpirun gave this rank */
 #include <mpi.h>
-#include <sched.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -20,6 +18,7 @@
 #include "inject.h"
 #include "layout.h"
 #include "load.h"
+#include "node.h"
 #include "options.h"
 #include "render.h"
 #include "serve.h"
@@ -81,65 +80,18 @@ static double min3(const double v[3]) {
     return m < v[2] ? m : v[2];
 }
 
-static int same_file(const char *a, const char *b) {
-    struct stat sa, sb;
-    return stat(a, &sa) == 0 && stat(b, &sb) == 0 && sa.st_dev == sb.st_dev &&
-           sa.st_ino == sb.st_ino;
-}
-
 /* Outputs may not be inputs (the volume, its data file, the transfer
  * function) nor each other, and their folders must be writable: checked
  * before any work. */
 static int ivr_check_output(ivr_run *run, ivr_err *err) {
     const char *inputs[] = {run->opt.volume, run->info.data_path, run->opt.tf};
     const char *outputs[] = {run->opt.output, run->opt.stats};
-    for (int o = 0; o < 2; o++) {
-        if (!outputs[o])
-            continue;
-        for (int i = 0; i < 3; i++)
-            if (inputs[i] && (same_file(outputs[o], inputs[i]) || !strcmp(outputs[o], inputs[i])))
-                return ivr_fail(err, "%s: the output would overwrite the input %s", outputs[o],
-                                inputs[i]);
-        if (image_check_writable(outputs[o], err))
-            return -1;
-    }
     if (run->opt.stats && !strcmp(run->opt.stats, run->opt.output))
         return ivr_fail(err, "%s: --stats and -o name the same file", run->opt.stats);
+    for (int o = 0; o < 2; o++)
+        if (outputs[o] && image_check_output(outputs[o], inputs, 3, err))
+            return -1;
     return 0;
-}
-
-/* Ranks on one node share its cores: each gets cores / ranks-on-node PoCL
- * threads (unless the user set POCL_MAX_PTHREAD_COUNT), which must happen
- * before the OpenCL platform is first queried, and never more than the cores
- * mpirun bound it to. Open MPI binds a lone rank to one core by default;
- * ivr widens a lone rank's binding to the whole node, since its PoCL
- * threads are meant to use every core. */
-static void ivr_share_node(ivr_run *run) {
-    MPI_Comm node;
-    int node_ranks = 1;
-    MPI_Comm_split_type(MPI_COMM_WORLD, MPI_COMM_TYPE_SHARED, run->rank, MPI_INFO_NULL, &node);
-    MPI_Comm_size(node, &node_ranks);
-    MPI_Comm_rank(node, &run->rank_on_node);
-    MPI_Comm_free(&node);
-    long cores = sysconf(_SC_NPROCESSORS_ONLN);
-    cpu_set_t mask;
-    long bound = cores;
-    if (sched_getaffinity(0, sizeof mask, &mask) == 0)
-        bound = CPU_COUNT(&mask);
-    if (node_ranks == 1 && bound < cores && cores <= CPU_SETSIZE) {
-        CPU_ZERO(&mask);
-        for (long c = 0; c < cores; c++)
-            CPU_SET(c, &mask);
-        if (sched_setaffinity(0, sizeof mask, &mask) == 0)
-            bound = cores;
-    }
-    long threads = cores / node_ranks > 0 ? cores / node_ranks : 1;
-    threads = threads < bound ? threads : bound > 0 ? bound : 1;
-    char text[32];
-    snprintf(text, sizeof text, "%ld", threads);
-    setenv("POCL_MAX_PTHREAD_COUNT", text, 0);
-    run->stats.node_ranks = (uint64_t)node_ranks;
-    run->stats.pocl_threads = strtoull(getenv("POCL_MAX_PTHREAD_COUNT"), NULL, 10);
 }
 
 /* What the camera needs beyond the flags: the orbit it must frame and,
@@ -241,27 +193,6 @@ static int ivr_plan(ivr_run *run, ivr_err *err) {
     return ivr_make_layout(run, err);
 }
 
-/* Refuses, before anything is allocated, a share of the volume that the
- * device or --mem-limit cannot hold, and says how many ranks would do. */
-static int ivr_check_memory(ivr_run *run, ivr_err *err) {
-    double bytes = (double)run->member.held_voxels *
-                   (double)voxel_type_size(voxel_memory_type(run->info.type));
-    double limit = (double)run->dev.max_alloc;
-    const char *what = "device's largest allocation";
-    if (run->opt.mem_limit > 0 && run->opt.mem_limit < limit)
-        limit = run->opt.mem_limit, what = "--mem-limit";
-    if (bytes <= limit)
-        return 0;
-    long long need = run->ranks;
-    while (need < (1LL << 30) && bytes * run->ranks / need > limit)
-        need *= 2;
-    return ivr_fail(err,
-                    "rank %d would hold %.0f bytes of volume, more than the %s (%.0f bytes): "
-                    "about %lld ranks would fit%s",
-                    run->rank, bytes, what, limit, need,
-                    run->opt.volume_interleave ? "" : " (or turn --volume-interleave on)");
-}
-
 static int ivr_open_device(ivr_run *run, ivr_err *err) {
     watchdog_stage("device");
     if (inject_failure("device", run->rank, err) ||
@@ -269,7 +200,12 @@ static int ivr_open_device(ivr_run *run, ivr_err *err) {
         return -1;
     run->dev_open = 1;
     run->dev.build_log = run->opt.verbose, run->dev.build_report = run->rank == 0;
-    return ivr_check_memory(run, err);
+    double limit = (double)run->dev.max_alloc;
+    const char *what = "device's largest allocation";
+    if (run->opt.mem_limit > 0 && run->opt.mem_limit < limit)
+        limit = run->opt.mem_limit, what = "--mem-limit";
+    return load_check_share(&run->member, run->info.type, limit, what, run->rank, run->ranks,
+                            run->opt.volume_interleave, err);
 }
 
 static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
@@ -286,18 +222,6 @@ static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
     }
     run->stats.seconds[STAGE_UPLOAD] = times.upload;
     return 0;
-}
-
-/* NAME.png, or NAME_0007.png for frame 7 of an orbit. */
-static void ivr_frame_path(const char *output, int frame, int frames, char *path, size_t size) {
-    if (frames == 1) {
-        snprintf(path, size, "%s", output);
-        return;
-    }
-    const char *dot = strrchr(output, '.'), *slash = strrchr(output, '/');
-    int has_ext = dot && (!slash || dot > slash);
-    int stem = has_ext ? (int)(dot - output) : (int)strlen(output);
-    snprintf(path, size, "%.*s_%04d%s", stem, output, frame, has_ext ? dot : ".png");
 }
 
 /* The compositing and gathering contexts depend on the pixel pattern, which
@@ -452,7 +376,7 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
         if (f > 0)
             camera_orbit(&cam, center, o->orbit / o->frames);
         char path[4096];
-        ivr_frame_path(o->output, f, o->frames, path, sizeof path);
+        image_frame_path(o->output, f, o->frames, path, sizeof path);
         if (ivr_frame(run, &cam, path, err))
             return -1;
         if (f == 0)
@@ -600,36 +524,14 @@ static int ivr_serve(ivr_run *run, ivr_err *err) {
     return rc;
 }
 
-/* The layout as JSON for the statistics: groups, members, lattices, pixels. */
-static char *ivr_layout_json(ivr_run *run) {
+/* The layout's pixel pattern for the first frame's view, for the statistics. */
+static int ivr_summarise_layout(ivr_run *run, ivr_layout_summary *sum) {
     ivr_camera cam;
     if (camera_setup(&run->opt.camera, run->world_lo, run->world_hi, run->opt.width,
                      run->opt.height, &cam, NULL))
-        return NULL;
-    ivr_layout_summary sum;
-    layout_summary(&run->lay, &cam, &sum);
-    size_t cap = 256 + 160 * (size_t)sum.listed;
-    char *text = malloc(cap);
-    if (!text)
-        return NULL;
-    size_t n = (size_t)snprintf(text, cap,
-                                "{\"volume_interleave\": %d, \"lattice_stride\": [%d, %d, %d], "
-                                "\"pixel_first_axis\": \"%s\", \"pixel_stride\": [%d, %d], "
-                                "\"members\": [",
-                                sum.volume_interleave, sum.lattice_stride[0], sum.lattice_stride[1],
-                                sum.lattice_stride[2], sum.pixel_first_axis ? "rows" : "columns",
-                                sum.pixel_stride[0], sum.pixel_stride[1]);
-    for (int l = 0; l < sum.listed && n < cap; l++)
-        n += (size_t)snprintf(text + n, cap - n,
-                              "%s{\"lattice_offset\": [%d, %d, %d], \"pixel_offset\": [%d, %d], "
-                              "\"compact\": [%d, %d]}",
-                              l ? ", " : "", sum.member[l].lattice_offset[0],
-                              sum.member[l].lattice_offset[1], sum.member[l].lattice_offset[2],
-                              sum.member[l].pixel_offset[0], sum.member[l].pixel_offset[1],
-                              sum.member[l].compact[0], sum.member[l].compact[1]);
-    if (n < cap)
-        snprintf(text + n, cap - n, "]}");
-    return text;
+        return -1;
+    layout_summary(&run->lay, &cam, sum);
+    return 0;
 }
 
 static int ivr_report(ivr_run *run, ivr_err *err) {
@@ -651,13 +553,11 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
-    char *layout = ivr_layout_json(run);
-    s.layout_json = layout;
+    ivr_layout_summary layout;
+    s.layout = ivr_summarise_layout(run, &layout) == 0 ? &layout : NULL;
     if (run->opt.verbose)
         stats_print_table(stdout, &s);
-    int rc = run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
-    free(layout);
-    return rc;
+    return run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
 }
 
 static void ivr_cleanup(ivr_run *run) {
@@ -727,7 +627,10 @@ int main(int argc, char **argv) {
     run->pattern_axis = -1;
     MPI_Comm_rank(MPI_COMM_WORLD, &run->rank);
     MPI_Comm_size(MPI_COMM_WORLD, &run->ranks);
-    ivr_share_node(run);
+    node_share share = node_share_cores(MPI_COMM_WORLD);
+    run->rank_on_node = share.rank_on_node;
+    run->stats.node_ranks = (uint64_t)share.node_ranks;
+    run->stats.pocl_threads = (uint64_t)share.threads;
     int failed = options_parse(argc, argv, &run->opt, &err) != 0;
     watchdog_start(run->opt.stage_timeout, run->rank);
     watchdog_stage("options");

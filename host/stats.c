@@ -91,6 +91,28 @@ static cJSON *stats_pair(const char *a, double va, const char *b, double vb) {
     return o;
 }
 
+/* The layout: lattice strides and pixel pattern, each listed member's
+ * offsets and compact image size (docs/design.md: Volume interleaving,
+ * Pixel interleaving). */
+static cJSON *stats_layout_json(const ivr_layout_summary *l) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, "volume_interleave", l->volume_interleave);
+    cJSON_AddItemToObject(o, "lattice_stride", cJSON_CreateIntArray(l->lattice_stride, 3));
+    cJSON_AddStringToObject(o, "pixel_first_axis", l->pixel_first_axis ? "rows" : "columns");
+    cJSON_AddItemToObject(o, "pixel_stride", cJSON_CreateIntArray(l->pixel_stride, 2));
+    cJSON *members = cJSON_AddArrayToObject(o, "members");
+    for (int m = 0; m < l->listed; m++) {
+        cJSON *one = cJSON_CreateObject();
+        cJSON_AddItemToObject(one, "lattice_offset",
+                              cJSON_CreateIntArray(l->member[m].lattice_offset, 3));
+        cJSON_AddItemToObject(one, "pixel_offset",
+                              cJSON_CreateIntArray(l->member[m].pixel_offset, 2));
+        cJSON_AddItemToObject(one, "compact", cJSON_CreateIntArray(l->member[m].compact, 2));
+        cJSON_AddItemToArray(members, one);
+    }
+    return o;
+}
+
 static cJSON *stats_json(const stats_summary *s) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddNumberToObject(root, "ranks", s->ranks);
@@ -151,11 +173,8 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddNumberToObject(root, "first_frame_seconds", s->first_frame);
     double render = s->stage[STAGE_RENDER].max;
     cJSON_AddNumberToObject(root, "samples_per_second", render > 0 ? s->samples / render : 0);
-    if (s->layout_json) {
-        cJSON *layout = cJSON_Parse(s->layout_json);
-        if (layout)
-            cJSON_AddItemToObject(root, "layout", layout);
-    }
+    if (s->layout)
+        cJSON_AddItemToObject(root, "layout", stats_layout_json(s->layout));
     return root;
 }
 

@@ -9,6 +9,7 @@
 #include <stdio.h>
 
 #include "error.h"
+#include "layout.h"
 
 typedef enum {
     STAGE_LOAD,
@@ -57,7 +58,7 @@ typedef struct {
     uint64_t peak_rss_min, peak_rss_max; /* bytes of resident memory at its peak, per rank */
     double load_imbalance;               /* (max - mean) / max of render seconds */
     double first_frame;                  /* the slowest rank's seconds to the first image */
-    const char *layout_json;             /* optional JSON text describing the layout, or NULL */
+    const ivr_layout_summary *layout;    /* the layout for the first view, or NULL */
     uint64_t bytes_read_min, bytes_read_max, bytes_read_total;
     /* The value range (range.h): what the presets stretched over, how it was
      * chosen ("auto", "full", "fixed"), and the data's finite min/max. */
