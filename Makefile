@@ -17,7 +17,7 @@ OPT_CFLAGS := -O2 -g
 SAN_CFLAGS := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 
 HOST_SRC := $(filter-out host/main.c,$(wildcard host/*.c))
-KERNELS := $(sort $(wildcard kernels/*.cl))
+KERNELS := $(sort $(wildcard kernels/*.cl kernels/*.h))
 GEN_SRC := build/gen/kernels_embedded.c
 
 # Tools and test groups register themselves in fragments (tools/*.mk, tests/*.mk).

@@ -183,6 +183,8 @@ int device_open(const char *choice, int rank_on_node, ivr_device *dev, ivr_err *
                     &dev->max_alloc, NULL);
     clGetDeviceInfo(dev->device, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof dev->global_mem,
                     &dev->global_mem, NULL);
+    clGetDeviceInfo(dev->device, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof dev->float_width,
+                    &dev->float_width, NULL);
     cl_int st;
     dev->context = clCreateContext(NULL, 1, &dev->device, NULL, NULL, &st);
     if (device_check(st, "clCreateContext", err))
@@ -301,13 +303,15 @@ int device_kernel_cache(const ivr_device *dev, char *dir, size_t size) {
 int device_build(ivr_device *dev, const char *const *names, int count, const char *options,
                  cl_program *program, ivr_err *err) {
     const char *dir = getenv("IVR_KERNEL_DIR");
-    const char *sources[8];
-    char *owned[8] = {0};
+    const char *sources[16];
+    char *owned[16] = {0};
     int rc = -1;
-    if (count > 8)
+    if (count > 16)
         return ivr_fail(err, "device_build: too many sources");
     for (int i = 0; i < count; i++) {
-        if (dir && *dir) {
+        if (names[i][0] == '#') {
+            sources[i] = names[i]; /* a preprocessor line, not a file */
+        } else if (dir && *dir) {
             owned[i] = device_read_source_file(dir, names[i], err);
             sources[i] = owned[i];
         } else {

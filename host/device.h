@@ -20,6 +20,7 @@ typedef struct {
     cl_device_type type;
     cl_ulong max_alloc;  /* CL_DEVICE_MAX_MEM_ALLOC_SIZE */
     cl_ulong global_mem; /* CL_DEVICE_GLOBAL_MEM_SIZE */
+    cl_uint float_width; /* CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT: floats per vector register */
     int build_log;       /* -v: build with warnings and print the log (else -w) */
     int build_report;    /* print build notes (rank 0 only, so they come once) */
 } ivr_device;
@@ -33,8 +34,9 @@ void device_close(ivr_device *dev);
 /* Prints every platform and device with its index (for --list-devices). */
 int device_list(FILE *out, ivr_err *err);
 
-/* Builds a program from the embedded sources named (e.g. {"common.cl",
- * "raycast.cl"}), concatenated in order, with `options` (e.g. -D flags). If
+/* Builds a program from the embedded sources named (e.g. {"params.h",
+ * "common.cl"}), concatenated in order, with `options` (e.g. -D flags); a
+ * name that starts with '#' is itself source (a preprocessor line). If
  * IVR_KERNEL_DIR is set the sources are read from that folder instead, for
  * kernel development. A failed build puts the build log in the message.
  * Warnings are silenced (-w) unless dev->build_log is set; then the log is

@@ -8,13 +8,16 @@
 #include <pthread.h>
 #include <time.h>
 
+#include "../kernels/params.h"
+
 struct render_context {
     ivr_device *dev;
     cl_program program;
-    cl_kernel kernel; /* the ray caster */
-    cl_kernel slices; /* the slice renderer */
-    int packet;       /* kernel is raycast (4x4 tiles of rays per work item), else raycast_scalar */
-    int in_place;     /* the volume buffer uses the caller's voxels (CPU devices) */
+    cl_kernel kernel;   /* the ray caster */
+    cl_kernel slices;   /* the slice renderer */
+    int packet;         /* kernel is raycast (a tile of rays per work item), else raycast_scalar */
+    int lanes, tile_w;  /* rays per packet and tile width in pixels (tile_w x lanes/tile_w) */
+    int in_place;       /* the volume buffer uses the caller's voxels (CPU devices) */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
     int occ_dims[3], blocks;
@@ -26,8 +29,6 @@ struct render_context {
     uint32_t *samples_host;
     uint64_t device_bytes;
 };
-
-#define RENDER_TILE 4 /* RAYCAST_TILE_W and _H in raycast.cl */
 
 static double render_now(void) {
     struct timespec ts;
@@ -193,13 +194,49 @@ void render_classify(const float *block_min, const float *block_max, int blocks,
     free(visible);
 }
 
+/* Rays per packet: two vector registers of floats (CL_DEVICE_NATIVE_VECTOR_
+ * WIDTH_FLOAT is 8 with AVX2, 16 with AVX-512), 4 to 16. Two independent
+ * halves hide the gathers' latency: on AVX2 (AMD EPYC, Zen 3) 16 lanes beat
+ * 8 by ~15% in spite of the spilled registers (docs/design.md: Performance).
+ * IVR_PACKET_LANES=4|8|16 overrides it, for comparisons. */
+static int render_packet_lanes(const ivr_device *dev) {
+    const char *env = getenv("IVR_PACKET_LANES");
+    int n = env && *env ? atoi(env) : 2 * (int)dev->float_width;
+    return n >= 16 ? 16 : n >= 8 ? 8 : 4;
+}
+
+/* Tile width in pixels: the squarest tile of `lanes` pixels, 4 wide from 8
+ * lanes on (4x2, 4x4), 2x2 for 4. IVR_PACKET_TILE_W overrides it when it
+ * divides the lanes. */
+static int render_tile_width(int lanes) {
+    const char *env = getenv("IVR_PACKET_TILE_W");
+    int w = env && *env ? atoi(env) : 0;
+    if (w > 0 && lanes % w == 0)
+        return w;
+    return lanes >= 8 ? 4 : 2;
+}
+
 static int render_build(render_context *ctx, ivr_err *err) {
-    char options[128];
-    snprintf(options, sizeof options, "-DVOXEL=%s", render_voxel_cl_type(ctx->brick.type));
-    const char *sources[] = {"common.cl", "raycast.cl", "slices.cl"};
+    ctx->lanes = render_packet_lanes(ctx->dev);
+    ctx->tile_w = render_tile_width(ctx->lanes);
+    char options[160];
+    const char *gather = getenv("IVR_HW_GATHER");
+    snprintf(options, sizeof options, "-DVOXEL=%s -DIVR_PACKET_LANES=%d -DRAYCAST_TILE_W=%d%s",
+             render_voxel_cl_type(ctx->brick.type), ctx->lanes, ctx->tile_w,
+             gather && !strcmp(gather, "0") ? " -DIVR_NO_HW_GATHER" : "");
+    /* lanes.cl twice: one-lane helpers for the scalar code, then the packet's. */
+    const char *sources[] = {"params.h",
+                             "#define LANES 1\n",
+                             "lanes.cl",
+                             "common.cl",
+                             "#undef LANES\n#define LANES IVR_PACKET_LANES\n",
+                             "lanes.cl",
+                             "raycast.cl",
+                             "slices.cl"};
     char cache[4096];
     int cached = ctx->dev->build_report ? device_kernel_cache(ctx->dev, cache, sizeof cache) : -1;
-    if (device_build(ctx->dev, sources, 3, options, &ctx->program, err))
+    if (device_build(ctx->dev, sources, (int)(sizeof sources / sizeof sources[0]), options,
+                     &ctx->program, err))
         return -1;
     /* A new cache entry means this build compiled from source, which PoCL
      * finishes at the first render (seconds, once per voxel type and kernel
@@ -207,7 +244,7 @@ static int render_build(render_context *ctx, ivr_err *err) {
     if (cached >= 0 && device_kernel_cache(ctx->dev, cache, sizeof cache) > cached)
         fprintf(stderr, "ivr: building the OpenCL kernels for %s (first run; cached in %s)\n",
                 voxel_type_name(ctx->brick.type), cache);
-    /* raycast marches a packet of 16 rays per work item in vector types, ~10x
+    /* raycast marches a packet of rays per work item in vector types, ~10x
      * faster on CPU OpenCL, which does not vectorise a per-pixel loop;
      * raycast_scalar, one ray per work item, gives the same image and suits
      * GPUs. IVR_SCALAR_KERNEL=1 (or 0) forces the choice, for comparisons. */
@@ -361,103 +398,37 @@ static cl_float4 f4(const double v[3]) {
     return r;
 }
 
-typedef struct {
-    size_t size;
-    const void *value;
-} render_arg;
-
-static int render_apply_args(cl_kernel kernel, const char *name, const render_arg *args, int n,
-                             ivr_err *err) {
-    for (int i = 0; i < n; i++) {
-        char what[64];
-        snprintf(what, sizeof what, "clSetKernelArg(%s, %d)", name, i);
-        if (device_check(clSetKernelArg(kernel, (cl_uint)i, args[i].size, args[i].value), what,
-                         err))
-            return -1;
-    }
-    return 0;
-}
-
-/* What both kernels take about the brick, the camera and the pixels, in
- * the kernels' types. */
-typedef struct {
-    cl_int4 dims, lattice, rect;
-    cl_float4 origin, spacing, inv_spacing, lo, hi, eye, fwd, right, up;
-    float half_w, half_h;
-    int persp;
-} render_geometry;
-
-static render_geometry render_geometry_of(const render_brick *b, const ivr_camera *cam,
-                                          const render_pixels *px) {
+static ivr_brick_params render_brick_params(const render_brick *b) {
     double inv[3];
     for (int a = 0; a < 3; a++)
         inv[a] = 1.0 / b->spacing[a];
-    render_geometry g = {
+    ivr_brick_params p = {
         .dims = {{b->dims[0], b->dims[1], b->dims[2], 1}},
-        .lattice = {{px->sx, px->sy, px->ox, px->oy}},
-        .rect = {{px->u0, px->v0, px->u1, px->v1}},
         .origin = f4(b->origin),
         .spacing = f4(b->spacing),
         .inv_spacing = f4(inv),
-        .lo = f4(b->box_lo),
-        .hi = f4(b->box_hi),
-        .eye = f4(cam->eye),
-        .fwd = f4(cam->forward),
-        .right = f4(cam->right),
-        .up = f4(cam->up),
-        .half_w = (float)(cam->half_height * cam->width / cam->height),
-        .half_h = (float)cam->half_height,
-        .persp = cam->perspective,
+        .box_lo = f4(b->box_lo),
+        .box_hi = f4(b->box_hi),
     };
-    return g;
+    return p;
 }
 
-/* Kernel arguments in the order of raycast.cl. */
-static int render_set_args(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
-                           const render_settings *s, ivr_err *err) {
-    render_geometry g = render_geometry_of(&ctx->brick, cam, px);
-    cl_int4 occ = {{ctx->occ_dims[0], ctx->occ_dims[1], ctx->occ_dims[2], 1}};
-    cl_float4 shading = {
-        {(float)s->ambient, (float)s->diffuse, (float)s->specular, (float)s->specular_power}};
-    float step = (float)s->step, ert = (float)s->ert;
-    int occ_block = s->skip_empty ? RENDER_BLOCK : 0;
-    int shade = s->shade;
-    const render_arg args[] = {
-        {sizeof(cl_mem), &ctx->volume},
-        {sizeof g.dims, &g.dims},
-        {sizeof g.origin, &g.origin},
-        {sizeof g.spacing, &g.spacing},
-        {sizeof g.inv_spacing, &g.inv_spacing},
-        {sizeof g.lo, &g.lo},
-        {sizeof g.hi, &g.hi},
-        {sizeof(cl_mem), &ctx->table},
-        {sizeof(int), &ctx->table_entries},
-        {sizeof(float), &ctx->table_lo},
-        {sizeof(float), &ctx->table_scale},
-        {sizeof(cl_mem), &ctx->occupancy},
-        {sizeof occ, &occ},
-        {sizeof(int), &occ_block},
-        {sizeof g.eye, &g.eye},
-        {sizeof g.fwd, &g.fwd},
-        {sizeof g.right, &g.right},
-        {sizeof g.up, &g.up},
-        {sizeof(float), &g.half_w},
-        {sizeof(float), &g.half_h},
-        {sizeof(int), &cam->width},
-        {sizeof(int), &cam->height},
-        {sizeof(int), &g.persp},
-        {sizeof g.lattice, &g.lattice},
-        {sizeof g.rect, &g.rect},
-        {sizeof(int), &px->compact_w},
-        {sizeof(float), &step},
-        {sizeof(float), &ert},
-        {sizeof(int), &shade},
-        {sizeof shading, &shading},
-        {sizeof(cl_mem), &ctx->image},
-        {sizeof(cl_mem), &ctx->samples},
+static ivr_view_params render_view_params(const ivr_camera *cam, const render_pixels *px) {
+    ivr_view_params v = {
+        .eye = f4(cam->eye),
+        .forward = f4(cam->forward),
+        .right = f4(cam->right),
+        .up = f4(cam->up),
+        .lattice = {{px->sx, px->sy, px->ox, px->oy}},
+        .rect = {{px->u0, px->v0, px->u1, px->v1}},
+        .half_w = (float)(cam->half_height * cam->width / cam->height),
+        .half_h = (float)cam->half_height,
+        .width = cam->width,
+        .height = cam->height,
+        .perspective = cam->perspective,
+        .compact_width = px->compact_w,
     };
-    return render_apply_args(ctx->kernel, "raycast", args, (int)(sizeof args / sizeof args[0]),
-                             err);
+    return v;
 }
 
 /* The slice axis is the one most nearly parallel to the view; the brick
@@ -484,46 +455,44 @@ static int render_slice_range(const render_brick *b, const ivr_camera *cam, int 
     return a;
 }
 
-/* Kernel arguments in the order of slices.cl. */
-static int render_set_slice_args(render_context *ctx, const ivr_camera *cam,
-                                 const render_pixels *px, const render_settings *s, ivr_err *err) {
-    const render_brick *b = &ctx->brick;
-    render_geometry g = render_geometry_of(b, cam, px);
-    int k0, k1, axis = render_slice_range(b, cam, &k0, &k1);
-    /* The table's opacity is for one step; a plane stands for spacing/|d| of ray. */
-    float slab_units = (float)(b->spacing[axis] / s->step);
-    const render_arg args[] = {
-        {sizeof(cl_mem), &ctx->volume},
-        {sizeof g.dims, &g.dims},
-        {sizeof g.origin, &g.origin},
-        {sizeof g.spacing, &g.spacing},
-        {sizeof g.inv_spacing, &g.inv_spacing},
-        {sizeof g.lo, &g.lo},
-        {sizeof g.hi, &g.hi},
-        {sizeof(cl_mem), &ctx->table},
-        {sizeof(int), &ctx->table_entries},
-        {sizeof(float), &ctx->table_lo},
-        {sizeof(float), &ctx->table_scale},
-        {sizeof(int), &axis},
-        {sizeof(int), &k0},
-        {sizeof(int), &k1},
-        {sizeof(float), &slab_units},
-        {sizeof g.eye, &g.eye},
-        {sizeof g.fwd, &g.fwd},
-        {sizeof g.right, &g.right},
-        {sizeof g.up, &g.up},
-        {sizeof(float), &g.half_w},
-        {sizeof(float), &g.half_h},
-        {sizeof(int), &cam->width},
-        {sizeof(int), &cam->height},
-        {sizeof(int), &g.persp},
-        {sizeof g.lattice, &g.lattice},
-        {sizeof g.rect, &g.rect},
-        {sizeof(int), &px->compact_w},
-        {sizeof(cl_mem), &ctx->image},
-        {sizeof(cl_mem), &ctx->samples},
+static ivr_march_params render_march_params(const render_context *ctx, const ivr_camera *cam,
+                                            const render_settings *s) {
+    ivr_march_params m = {
+        .occ_dims = {{ctx->occ_dims[0], ctx->occ_dims[1], ctx->occ_dims[2], 1}},
+        .shading = {{(float)s->ambient, (float)s->diffuse, (float)s->specular,
+                     (float)s->specular_power}},
+        .step = (float)s->step,
+        .ert = (float)s->ert,
+        .shade = s->shade,
+        .occ_block = s->skip_empty ? RENDER_BLOCK : 0,
     };
-    return render_apply_args(ctx->slices, "slices", args, (int)(sizeof args / sizeof args[0]), err);
+    if (s->renderer == RENDER_SLICES) {
+        m.axis = render_slice_range(&ctx->brick, cam, &m.k0, &m.k1);
+        /* The table's opacity is for one step; a plane stands for spacing/|d| of ray. */
+        m.slab_units = (float)(ctx->brick.spacing[m.axis] / s->step);
+    }
+    return m;
+}
+
+/* The kernels' arguments: (volume, table, [occupancy,] params, image, samples). */
+static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_camera *cam,
+                           const render_pixels *px, const render_settings *s, ivr_err *err) {
+    ivr_params p = {
+        .brick = render_brick_params(&ctx->brick),
+        .view = render_view_params(cam, px),
+        .tf = {ctx->table_entries, ctx->table_lo, ctx->table_scale, 0},
+        .march = render_march_params(ctx, cam, s),
+    };
+    int slices = s->renderer == RENDER_SLICES;
+    const cl_mem *mems[] = {&ctx->volume, &ctx->table, &ctx->occupancy};
+    cl_uint n = 0;
+    cl_int st = CL_SUCCESS;
+    for (int i = 0; i < (slices ? 2 : 3); i++)
+        st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), mems[i]);
+    st = st ? st : clSetKernelArg(kernel, n++, sizeof p, &p);
+    st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), &ctx->image);
+    st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), &ctx->samples);
+    return device_check(st, slices ? "clSetKernelArg(slices)" : "clSetKernelArg(raycast)", err);
 }
 
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
@@ -536,23 +505,23 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
     if (w <= 0 || h <= 0)
         return 0;
     int slices = s->renderer == RENDER_SLICES;
-    if (render_reserve_image(ctx, pixels, err) ||
-        (slices ? render_set_slice_args(ctx, cam, px, s, err)
-                : render_set_args(ctx, cam, px, s, err)))
+    cl_kernel kernel = slices ? ctx->slices : ctx->kernel;
+    if (render_reserve_image(ctx, pixels, err) || render_set_args(ctx, kernel, cam, px, s, err))
         return -1;
     /* An explicit work-group beat PoCL's own choice (docs/design.md: Performance): 8x8 pixels
-     * for the scalar kernel; 4x4 tiles (16x16 pixels) for the packet kernel,
-     * whose work item covers a RENDER_TILE x RENDER_TILE tile. */
+     * for the scalar kernel; 4x4 tiles for the packet kernel, whose work
+     * item covers a tile_w x lanes/tile_w tile. */
     int packet = ctx->packet && !slices;
-    size_t tile = packet ? RENDER_TILE : 1;
-    size_t gw = ((size_t)w + tile - 1) / tile, gh = ((size_t)h + tile - 1) / tile;
+    size_t tw = packet ? (size_t)ctx->tile_w : 1,
+           th = packet ? (size_t)(ctx->lanes / ctx->tile_w) : 1;
+    size_t gw = ((size_t)w + tw - 1) / tw, gh = ((size_t)h + th - 1) / th;
     size_t local[2] = {packet ? 4 : 8, packet ? 4 : 8};
     size_t global[2] = {(gw + local[0] - 1) / local[0] * local[0],
                         (gh + local[1] - 1) / local[1] * local[1]};
     double t = render_now();
-    if (device_check(clEnqueueNDRangeKernel(ctx->dev->queue, slices ? ctx->slices : ctx->kernel, 2,
-                                            NULL, global, local, 0, NULL, NULL),
-                     "clEnqueueNDRangeKernel", err) ||
+    if (device_check(
+            clEnqueueNDRangeKernel(ctx->dev->queue, kernel, 2, NULL, global, local, 0, NULL, NULL),
+            "clEnqueueNDRangeKernel", err) ||
         device_check(clFinish(ctx->dev->queue), "clFinish(raycast)", err))
         return -1;
     double t2 = render_now();

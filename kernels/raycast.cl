@@ -7,18 +7,27 @@
  * empty-space skipping over a coarse occupancy grid that stays on the
  * lattice, so skipping never changes the image (occ_block 0 turns it off).
  *
- * Two kernels with the same arguments and the same image:
- *  - raycast_scalar: one work item per pixel (global size = the rect);
- *  - raycast: one work item per tile of RAYCAST_TILE_W x RAYCAST_TILE_H
- *    pixels (global size = the rect in tiles), marching the 16 rays of the
- *    tile together as float16/int16 lanes with per-lane masks. CPU OpenCL
- *    does not vectorise a per-pixel loop; this is ~10x faster on PoCL. Every
- *    lane repeats the scalar arithmetic expression for expression, so the
- *    images and sample counts agree bit for bit (a non-integer specular
- *    power, which goes through exp2/log2, may differ in the last bit). */
+ * Two kernels with the same arguments (ivr_params, kernels/params.h) and
+ * the same image:
+ *  - raycast_scalar: one work item per pixel (global size = the rect), for
+ *    GPUs;
+ *  - raycast: one work item per tile of RAYCAST_TILE_W x RAYCAST_TILE_H =
+ *    LANES pixels (global size = the rect in tiles), marching the tile's
+ *    rays together as float_LANES_/int_LANES_ vectors with per-lane masks.
+ *    CPU OpenCL does not vectorise a per-pixel loop; this is ~10x faster on
+ *    PoCL. The host picks LANES (4, 8 or 16) and the tile width to fit the
+ *    device's vector registers (docs/design.md: Performance). Every lane
+ *    repeats the scalar arithmetic expression for expression (lanes.cl holds
+ *    it once for both), so the images and sample counts agree bit for bit (a
+ *    non-integer specular power, through exp2/log2, may differ in the last
+ *    bit). */
 
+#ifndef RAYCAST_TILE_W
 #define RAYCAST_TILE_W 4
-#define RAYCAST_TILE_H 4
+#endif
+#define RAYCAST_TILE_H (LANES / RAYCAST_TILE_W)
+#define VLOAD IVR_CAT(vload, LANES)
+#define VSTORE IVR_CAT(vstore, LANES)
 
 /* Slab test; the same arithmetic on both sides of a shared face gives the
  * same t, which is what makes the half-open intervals tile. */
@@ -28,13 +37,6 @@ inline int ray_box(float4 ro, float4 inv_rd, float4 lo, float4 hi, float *t0, fl
     *t0 = fmax(fmax(tmin.x, tmin.y), tmin.z);
     *t1 = fmin(fmin(tmax.x, tmax.y), tmax.z);
     return *t0 < *t1;
-}
-
-/* Exit distance of the ray from the world box [lo, hi]. */
-inline float box_exit(float4 ro, float4 inv_rd, float4 lo, float4 hi) {
-    float4 ta = (lo - ro) * inv_rd, tb = (hi - ro) * inv_rd;
-    float4 tmax = fmax(ta, tb);
-    return fmin(fmin(tmax.x, tmax.y), tmax.z);
 }
 
 /* Reciprocal direction; a zero component becomes a huge value of the right
@@ -59,194 +61,374 @@ inline int first_step(float t, float step) {
 }
 
 #define RAYCAST_ARGS                                                                               \
-    __global const VOXEL *vol, int4 dims, float4 origin, float4 spacing, float4 inv_spacing,       \
-        float4 box_lo, float4 box_hi, __global const float4 *table, int entries, float tf_lo,      \
-        float tf_scale, __global const uchar *occupancy, int4 occ_dims, int occ_block, float4 eye, \
-        float4 forward, float4 right, float4 up, float half_w, float half_h, int width,            \
-        int height, int perspective, int4 lattice, int4 rect, int compact_width, float step,       \
-        float ert, int shade_on, float4 shading, __global float4 *out, __global uint *samples_out
-#define RAYCAST_PASS                                                                               \
-    vol, dims, origin, spacing, inv_spacing, box_lo, box_hi, table, entries, tf_lo, tf_scale,      \
-        occupancy, occ_dims, occ_block, eye, forward, right, up, half_w, half_h, width, height,    \
-        perspective, lattice, rect, compact_width, step, ert, shade_on, shading, out, samples_out
+    __global const VOXEL *vol, __global const float4 *table, __global const uchar *occupancy,      \
+        const ivr_params *p, __global float4 *out, __global uint *samples_out
+#define RAYCAST_PASS vol, table, occupancy, p, out, samples_out
 
-/* The ray of compact pixel (u, v); returns 1 with its first lattice step k
- * and exit distance t1 if it meets the box. */
-inline int ray_setup(int u, int v, float4 eye, float4 forward, float4 right, float4 up,
-                     float half_w, float half_h, int width, int height, int perspective,
-                     int4 lattice, float4 box_lo, float4 box_hi, float step, float4 *ro_out,
-                     float4 *rd_out, float4 *inv_rd_out, float *t1_out, int *k_out) {
-    float4 rd;
-    float4 ro = pixel_ray((float)(lattice.x * u + lattice.z), (float)(lattice.y * v + lattice.w),
-                          width, height, half_w, half_h, perspective, eye, forward, right, up, &rd);
-    float4 inv_rd = reciprocal(rd);
-    float t0, t1;
-    *ro_out = ro;
-    *rd_out = rd;
-    *inv_rd_out = inv_rd;
-    if (!ray_box(ro, inv_rd, box_lo, box_hi, &t0, &t1))
-        return 0;
-    *t1_out = t1;
-    *k_out = first_step(fmax(t0, 0.0f), step);
-    return 1;
+/* A ray of compact pixel (u, v), its first lattice step k and exit t1. */
+typedef struct {
+    float4 ro, rd, inv_rd;
+    float t1;
+    int k, hit;
+} ray_start;
+
+inline ray_start ray_setup(int u, int v, const ivr_params *p) {
+    ray_start r;
+    float t0;
+    r.ro = lattice_ray(u, v, &p->view, &r.rd);
+    r.inv_rd = reciprocal(r.rd);
+    r.t1 = 0.0f;
+    r.k = 0;
+    r.hit = ray_box(r.ro, r.inv_rd, p->brick.box_lo, p->brick.box_hi, &t0, &r.t1);
+    if (r.hit)
+        r.k = first_step(fmax(t0, 0.0f), p->march.step);
+    else
+        r.t1 = 0.0f;
+    return r;
 }
 
 /* One pixel, one ray: the reference the packet kernel matches. */
 inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
-    size_t pixel = (size_t)v * compact_width + u;
-    float4 ro, rd, inv_rd;
-    float t1;
-    int k;
+    const ivr_brick_params *b = &p->brick;
+    const ivr_march_params *m = &p->march;
+    size_t pixel = (size_t)v * p->view.compact_width + u;
+    ray_start r = ray_setup(u, v, p);
     float4 acc = (float4)(0.0f);
     uint taken = 0;
-    if (ray_setup(u, v, eye, forward, right, up, half_w, half_h, width, height, perspective,
-                  lattice, box_lo, box_hi, step, &ro, &rd, &inv_rd, &t1, &k)) {
-        for (;;) {
-            float t = (float)k * step;
-            if (t >= t1)
-                break;
-            float4 q = (ro + t * rd - origin) * inv_spacing;
-            float4 f;
-            int4 c = cell_of(q, dims, &f);
-            int4 b = c / max(occ_block, 1);
-            if (occ_block > 0 && !occupancy[((size_t)b.z * occ_dims.y + b.y) * occ_dims.x + b.x]) {
-                /* Jump to the last lattice step before the block's exit; that
-                 * one is taken normally, which keeps rounding at the face safe. */
-                float4 blo = origin + convert_float4(b * occ_block) * spacing;
-                float4 bhi = origin + convert_float4(min((b + 1) * occ_block, dims - 1)) * spacing;
-                int kn = (int)floor(box_exit(ro, inv_rd, blo, bhi) / step);
-                k = max(k + 1, kn);
-                continue;
-            }
-            taken++;
-            float4 s = tf_lookup(table, entries, tf_lo, tf_scale, trilinear_cell(vol, dims, c, f));
-            if (s.w > 0.0f) {
-                float3 rgb = s.xyz;
-                if (shade_on)
-                    rgb = shade(rgb, gradient(vol, dims, q, inv_spacing), rd, shading);
-                float w = (1.0f - acc.w) * s.w;
-                acc.xyz += w * rgb;
-                acc.w += w;
-                if (acc.w >= ert)
-                    break;
-            }
-            k++;
+    for (int k = r.k; r.hit;) {
+        float t = (float)k * m->step;
+        if (t >= r.t1)
+            break;
+        float4 q = (r.ro + t * r.rd - b->origin) * b->inv_spacing;
+        float4 f;
+        int4 c = cell_of(q, b->dims, &f);
+        int4 bk = c / max(m->occ_block, 1);
+        if (m->occ_block > 0 &&
+            !occupancy[((size_t)bk.z * m->occ_dims.y + bk.y) * m->occ_dims.x + bk.x]) {
+            /* Jump to the last lattice step before the block's exit; that
+             * one is taken normally, which keeps rounding at the face safe. */
+            float4 blo = b->origin + convert_float4(bk * m->occ_block) * b->spacing;
+            float4 bhi =
+                b->origin + convert_float4(min((bk + 1) * m->occ_block, b->dims - 1)) * b->spacing;
+            float ex = box_exit1(r.ro.x, r.ro.y, r.ro.z, r.inv_rd.x, r.inv_rd.y, r.inv_rd.z, blo.x,
+                                 blo.y, blo.z, bhi.x, bhi.y, bhi.z);
+            k = max(k + 1, (int)floor(ex / m->step));
+            continue;
         }
+        taken++;
+        float4 s = tf_lookup(table, p->tf, trilinear_cell(vol, b->dims, c, f));
+        if (s.w > 0.0f) {
+            if (m->shade) {
+                float4 g = gradient(vol, b->dims, q, b->inv_spacing);
+                float sr = s.x, sg = s.y, sb = s.z;
+                shade1(&sr, &sg, &sb, g.x, g.y, g.z, r.rd.x, r.rd.y, r.rd.z, m->shading);
+                s.xyz = (float3)(sr, sg, sb);
+            }
+            float w = (1.0f - acc.w) * s.w;
+            acc.xyz += w * s.xyz;
+            acc.w += w;
+            if (acc.w >= m->ert)
+                break;
+        }
+        k++;
     }
     out[pixel] = acc;
     samples_out[pixel] = taken;
 }
 
-__kernel void raycast_scalar(RAYCAST_ARGS) {
-    int u = rect.x + (int)get_global_id(0), v = rect.y + (int)get_global_id(1);
-    if (u >= rect.z || v >= rect.w)
+__kernel void raycast_scalar(__global const VOXEL *vol, __global const float4 *table,
+                             __global const uchar *occupancy, ivr_params params,
+                             __global float4 *out, __global uint *samples_out) {
+    const ivr_params *p = &params;
+    int u = p->view.rect.x + (int)get_global_id(0), v = p->view.rect.y + (int)get_global_id(1);
+    if (u >= p->view.rect.z || v >= p->view.rect.w)
         return;
     raycast_pixel(u, v, RAYCAST_PASS);
 }
 
-/* box_exit per lane. */
-IVR_INLINE float16 box_exit16(float16 rox, float16 roy, float16 roz, float16 irx, float16 iry,
-                              float16 irz, float16 lox, float16 loy, float16 loz, float16 hix,
-                              float16 hiy, float16 hiz) {
-    float16 tx = fmax((lox - rox) * irx, (hix - rox) * irx);
-    float16 ty = fmax((loy - roy) * iry, (hiy - roy) * iry);
-    float16 tz = fmax((loz - roz) * irz, (hiz - roz) * irz);
-    return fmin(fmin(tx, ty), tz);
+/* ---- The packet kernel: LANES rays per work item ---- */
+
+/* Bit offset of item o (of `bits` bits) in a word read from memory. */
+#ifdef __ENDIAN_LITTLE__
+#define IVR_ITEM_SHIFT(o, bits, items) (AS_UV(o) * (bits))
+#else
+#define IVR_ITEM_SHIFT(o, bits, items) (AS_UV((items)-1 - (o)) * (bits))
+#endif
+
+/* Four consecutive voxels of a row, from voxel index idx on, per lane:
+ * one word for 8-bit data, two for 16-bit, four floats for float data. */
+typedef struct {
+    UV w0, w1;
+    FV f0, f1, f2, f3;
+} voxel_row;
+
+IVR_INLINE voxel_row row_load(__global const VOXEL *vol, IV idx) {
+    voxel_row r;
+    __global const uchar *bytes = (__global const uchar *)vol;
+    r.w0 = r.w1 = (UV)(0);
+    r.f0 = r.f1 = r.f2 = r.f3 = (FV)(0.0f);
+    if (sizeof(VOXEL) == 1) {
+        r.w0 = LANE_FN(gather_word)(bytes, idx);
+    } else if (sizeof(VOXEL) == 2) {
+        r.w0 = LANE_FN(gather_word)(bytes, idx * 2);
+        r.w1 = LANE_FN(gather_word)(bytes, idx * 2 + 4);
+    } else {
+        __global const float *f = (__global const float *)vol;
+        r.f0 = LANE_FN(gather_float)(f, idx);
+        r.f1 = LANE_FN(gather_float)(f, idx + 1);
+        r.f2 = LANE_FN(gather_float)(f, idx + 2);
+        r.f3 = LANE_FN(gather_float)(f, idx + 3);
+    }
+    return r;
+}
+
+/* Voxel o (0..3) of a row, as float. */
+IVR_INLINE FV row_pick(voxel_row r, IV o) {
+    if (sizeof(VOXEL) == 1)
+        return CONVERT_FV((r.w0 >> IVR_ITEM_SHIFT(o, 8u, 4)) & 0xffu);
+    if (sizeof(VOXEL) == 2) {
+        UV w = o >= 2 ? r.w1 : r.w0;
+        return CONVERT_FV((w >> IVR_ITEM_SHIFT(o & 1, 16u, 2)) & 0xffffu);
+    }
+    return o == 0 ? r.f0 : o == 1 ? r.f1 : o == 2 ? r.f2 : r.f3;
+}
+
+/* The x-lerp of one row of a cell (trilinear_cell's first step): voxels o0
+ * and o1 of the row, fraction f. */
+IVR_INLINE FV row_lerp(voxel_row r, IV o0, IV o1, FV f) {
+    FV c0 = row_pick(r, o0), c1 = row_pick(r, o1);
+    return c0 + f * (c1 - c0);
+}
+
+/* trilinear_cell's y and z steps from the x-lerps of rows (y0,z0), (y1,z0),
+ * (y0,z1), (y1,z1). */
+IVR_INLINE FV lerp_yz(FV c00, FV c10, FV c01, FV c11, FV fy, FV fz) {
+    FV c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
+    return c0 + fz * (c1 - c0);
+}
+
+/* Per lane: a if sel < 0, b if 0, c if 1, d otherwise. */
+IVR_INLINE FV select4(IV sel, FV a, FV b, FV c, FV d) {
+    return sel < 0 ? a : sel == 0 ? b : sel == 1 ? c : d;
 }
 
 /* Occupancy byte of block index bi per lane, read as words that stay inside
  * the grid (it has at least 4 bytes) so no padding is needed. */
-IVR_INLINE int16 occupancy16(__global const uchar *occupancy, int blocks, int16 bi) {
+IVR_INLINE IV occupancy_of(__global const uchar *occupancy, int blocks, IV bi) {
     if (blocks < 4) {
-#define IVR_W(n) (int)occupancy[bi.s##n]
-        return (int16)(IVR_LANES16(IVR_W));
+#define IVR_W(n) (int)occupancy[IVR_LANE(bi, n)]
+        return (IV)(IVR_LANES(IVR_W));
 #undef IVR_W
     }
-    int16 base = min(bi, blocks - 4);
-    uint16 w = gather_word16(occupancy, base);
-    return as_int16((w >> IVR_ITEM_SHIFT(bi - base, 8u, 4)) & 0xffu);
+    IV base = min(bi, blocks - 4);
+    UV w = LANE_FN(gather_word)(occupancy, base);
+    return AS_IV((w >> IVR_ITEM_SHIFT(bi - base, 8u, 4)) & 0xffu);
 }
 
-/* Voxel index of the 4-voxel row (y, z) starting at column wb. */
-IVR_INLINE int16 row_index16(int4 dims, int16 wb, int16 y, int16 z) {
-    return (z * dims.y + y) * dims.x + wb;
+/* A sample's cell: its corner, fractions, the four rows read from column wb
+ * on (wb..wb+3 covers the columns of this cell and of the cells one step
+ * either side in x), their x-lerps (l) and y-lerps (m). */
+typedef struct {
+    IV ix, iy, iz, wb, base, oy, oz, o0, o1;
+    FV qx, qy, qz, fx, fy, fz;
+    voxel_row r00, r10, r01, r11;
+    FV l00, l10, l01, l11, m0, m1;
+} packet_cell;
+
+/* Reads the cell of lattice point q and interpolates it as trilinear_cell
+ * does; returns the value. */
+IVR_INLINE FV packet_sample(__global const VOXEL *vol, int4 dims, FV qx, FV qy, FV qz, IV ix,
+                            IV iy, IV iz, FV fx, FV fy, FV fz, packet_cell *c) {
+    int slice = dims.x * dims.y;
+    c->qx = qx, c->qy = qy, c->qz = qz, c->fx = fx, c->fy = fy, c->fz = fz;
+    c->ix = ix, c->iy = iy, c->iz = iz;
+    c->wb = clamp(ix - 1, 0, dims.x - 4);
+    IV y1 = min(iy + 1, dims.y - 1), z1 = min(iz + 1, dims.z - 1);
+    c->base = (iz * dims.y + iy) * dims.x + c->wb;
+    c->oy = (y1 != iy) & dims.x, c->oz = (z1 != iz) & slice;
+    c->r00 = row_load(vol, c->base);
+    c->r10 = row_load(vol, c->base + c->oy);
+    c->r01 = row_load(vol, c->base + c->oz);
+    c->r11 = row_load(vol, c->base + c->oy + c->oz);
+    c->o0 = ix - c->wb, c->o1 = min(ix + 1, dims.x - 1) - c->wb;
+    c->l00 = row_lerp(c->r00, c->o0, c->o1, fx), c->l10 = row_lerp(c->r10, c->o0, c->o1, fx);
+    c->l01 = row_lerp(c->r01, c->o0, c->o1, fx), c->l11 = row_lerp(c->r11, c->o0, c->o1, fx);
+    c->m0 = c->l00 + fy * (c->l10 - c->l00), c->m1 = c->l01 + fy * (c->l11 - c->l01);
+    return c->m0 + fz * (c->m1 - c->m0);
 }
 
-/* The 16 rays of the tile at compact pixel (ub, vb). `shaded` (shade_on)
- * is a constant where inlined, so that the unshaded loop is compiled apart
- * and carries none of the gradient's register pressure (~10% faster). */
-IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
-    /* Set up each lane's ray exactly as the scalar kernel does. */
-    float a_rox[16], a_roy[16], a_roz[16], a_rdx[16], a_rdy[16], a_rdz[16];
-    float a_irx[16], a_iry[16], a_irz[16], a_t1[16];
-    int a_k[16], a_live[16];
-    for (int l = 0; l < 16; l++) {
-        int u = ub + l % RAYCAST_TILE_W, v = vb + l / RAYCAST_TILE_W;
-        float4 ro, rd, ir;
-        float t1 = 0.0f;
-        int k = 0;
-        int hit = ray_setup(u, v, eye, forward, right, up, half_w, half_h, width, height,
-                            perspective, lattice, box_lo, box_hi, step, &ro, &rd, &ir, &t1, &k);
-        a_live[l] = u < rect.z && v < rect.w && hit ? -1 : 0;
-        a_rox[l] = ro.x, a_roy[l] = ro.y, a_roz[l] = ro.z;
-        a_rdx[l] = rd.x, a_rdy[l] = rd.y, a_rdz[l] = rd.z;
-        a_irx[l] = ir.x, a_iry[l] = ir.y, a_irz[l] = ir.z;
-        a_t1[l] = t1, a_k[l] = k;
+/* gradient() of the lanes in vis at the cell c, in lattice units (times 2). */
+IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const packet_cell *c, IV vis,
+                                FV *gx, FV *gy, FV *gz) {
+    int slice = dims.x * dims.y;
+    /* gradient(): the six neighbours' cells, as cell_of finds
+     * them, lie within one row either side (a cell two ahead
+     * only when its fraction is 0, whose far voxel then has
+     * weight 0 and any finite value will do). Each is
+     * interpolated exactly as trilinear_cell does; the x-lerps of
+     * rows and y-lerps of planes it shares with this cell are
+     * reused, not recomputed. Rows iy-1, iy+2 and planes iz-1,
+     * iz+2 (clamped) complete the neighbourhood. */
+    IV om = (max(c->iy - 1, 0) - c->iy) * dims.x,
+          op = (min(c->iy + 2, dims.y - 1) - c->iy) * dims.x;
+    voxel_row rm0 = row_load(vol, c->base + om), rm1 = row_load(vol, c->base + om + c->oz);
+    voxel_row rp0 = row_load(vol, c->base + op), rp1 = row_load(vol, c->base + op + c->oz);
+    om = (max(c->iz - 1, 0) - c->iz) * slice, op = (min(c->iz + 2, dims.z - 1) - c->iz) * slice;
+    voxel_row pm0 = row_load(vol, c->base + om), pm1 = row_load(vol, c->base + om + c->oy);
+    voxel_row pp0 = row_load(vol, c->base + op), pp1 = row_load(vol, c->base + op + c->oy);
+    FV fpx, fpy, fpz;
+    IV ipx = LANE_FN(cell_of)(c->qx + 1.0f, dims.x, &fpx);
+    IV ipy = LANE_FN(cell_of)(c->qy + 1.0f, dims.y, &fpy);
+    IV ipz = LANE_FN(cell_of)(c->qz + 1.0f, dims.z, &fpz);
+    IV inner = (c->ix >= 1) & (c->ix <= dims.x - 3) & (c->iy >= 1) & (c->iy <= dims.y - 3) &
+                  (c->iz >= 1) & (c->iz <= dims.z - 3) & (ipx == c->ix + 1) & (ipy == c->iy + 1) &
+                  (ipz == c->iz + 1);
+    FV mm, mp;
+    if (!any(vis & ~inner)) {
+        /* Every lane one cell inside every face: cell_of(q - e)
+         * is i - 1 with the same fraction (q - 1 and both
+         * differences are exact), cell_of(q + e) is i + 1
+         * (checked: q + 1 may round up to an integer), the rows
+         * and planes are iy-1..iy+2 and iz-1..iz+2 in order, and
+         * wb = ix - 1, so voxels 0..3 of a row are columns
+         * ix-1..ix+2. The same arithmetic, fixed positions. */
+        const IV v0 = 0, v1 = 1, v2 = 2, v3 = 3;
+        *gx =
+            lerp_yz(row_lerp(c->r00, v2, v3, fpx), row_lerp(c->r10, v2, v3, fpx),
+                      row_lerp(c->r01, v2, v3, fpx), row_lerp(c->r11, v2, v3, fpx), c->fy,
+                      c->fz) -
+            lerp_yz(row_lerp(c->r00, v0, v1, c->fx), row_lerp(c->r10, v0, v1, c->fx),
+                      row_lerp(c->r01, v0, v1, c->fx), row_lerp(c->r11, v0, v1, c->fx), c->fy, c->fz);
+        FV lm0 = row_lerp(rm0, v1, v2, c->fx), lm1 = row_lerp(rm1, v1, v2, c->fx);
+        FV lp0 = row_lerp(rp0, v1, v2, c->fx), lp1 = row_lerp(rp1, v1, v2, c->fx);
+        *gy = lerp_yz(c->l10, lp0, c->l11, lp1, fpy, c->fz) -
+             lerp_yz(lm0, c->l00, lm1, c->l01, c->fy, c->fz);
+        FV a0 = row_lerp(pm0, v1, v2, c->fx), a1 = row_lerp(pm1, v1, v2, c->fx);
+        mm = a0 + c->fy * (a1 - a0);
+        a0 = row_lerp(pp0, v1, v2, c->fx), a1 = row_lerp(pp1, v1, v2, c->fx);
+        mp = a0 + c->fy * (a1 - a0);
+        *gz = (c->m1 + fpz * (mp - c->m1)) - (mm + c->fz * (c->m0 - mm));
+    } else {
+        FV fm;
+        IV ip, im, jp, jm;
+        /* x: the same rows, other columns. */
+        im = LANE_FN(cell_of)(c->qx - 1.0f, dims.x, &fm);
+        jp = min(min(ipx + 1, dims.x - 1) - c->wb, 3);
+        jm = clamp(min(im + 1, dims.x - 1) - c->wb, 0, 3);
+        ip = min(ipx - c->wb, 3);
+        im = clamp(im - c->wb, 0, 3);
+        *gx =
+            lerp_yz(row_lerp(c->r00, ip, jp, fpx), row_lerp(c->r10, ip, jp, fpx),
+                      row_lerp(c->r01, ip, jp, fpx), row_lerp(c->r11, ip, jp, fpx), c->fy,
+                      c->fz) -
+            lerp_yz(row_lerp(c->r00, im, jm, fm), row_lerp(c->r10, im, jm, fm),
+                      row_lerp(c->r01, im, jm, fm), row_lerp(c->r11, im, jm, fm), c->fy, c->fz);
+        /* y: the x-lerps of rows iy-1 .. iy+2. */
+        FV lm0 = row_lerp(rm0, c->o0, c->o1, c->fx), lm1 = row_lerp(rm1, c->o0, c->o1, c->fx);
+        FV lp0 = row_lerp(rp0, c->o0, c->o1, c->fx), lp1 = row_lerp(rp1, c->o0, c->o1, c->fx);
+        im = LANE_FN(cell_of)(c->qy - 1.0f, dims.y, &fm);
+        jp = min(ipy + 1, dims.y - 1) - c->iy, jm = min(im + 1, dims.y - 1) - c->iy;
+        ip = ipy - c->iy, im -= c->iy;
+        *gy = lerp_yz(select4(ip, lm0, c->l00, c->l10, lp0),
+                       select4(jp, lm0, c->l00, c->l10, lp0),
+                       select4(ip, lm1, c->l01, c->l11, lp1),
+                       select4(jp, lm1, c->l01, c->l11, lp1), fpy, c->fz) -
+             lerp_yz(select4(im, lm0, c->l00, c->l10, lp0),
+                       select4(jm, lm0, c->l00, c->l10, lp0),
+                       select4(im, lm1, c->l01, c->l11, lp1),
+                       select4(jm, lm1, c->l01, c->l11, lp1), fm, c->fz);
+        /* z: the y-lerps of planes iz-1 .. iz+2. */
+        FV a0 = row_lerp(pm0, c->o0, c->o1, c->fx), a1 = row_lerp(pm1, c->o0, c->o1, c->fx);
+        mm = a0 + c->fy * (a1 - a0);
+        a0 = row_lerp(pp0, c->o0, c->o1, c->fx), a1 = row_lerp(pp1, c->o0, c->o1, c->fx);
+        mp = a0 + c->fy * (a1 - a0);
+        im = LANE_FN(cell_of)(c->qz - 1.0f, dims.z, &fm);
+        jp = min(ipz + 1, dims.z - 1) - c->iz, jm = min(im + 1, dims.z - 1) - c->iz;
+        ip = ipz - c->iz, im -= c->iz;
+        FV c0 = select4(ip, mm, c->m0, c->m1, mp),
+                c1 = select4(jp, mm, c->m0, c->m1, mp);
+        *gz = c0 + fpz * (c1 - c0);
+        c0 = select4(im, mm, c->m0, c->m1, mp), c1 = select4(jm, mm, c->m0, c->m1, mp);
+        *gz = *gz - (c0 + fm * (c1 - c0));
     }
-    float16 rox = vload16(0, a_rox), roy = vload16(0, a_roy), roz = vload16(0, a_roz);
-    float16 rdx = vload16(0, a_rdx), rdy = vload16(0, a_rdy), rdz = vload16(0, a_rdz);
-    float16 irx = vload16(0, a_irx), iry = vload16(0, a_iry), irz = vload16(0, a_irz);
-    float16 t1 = vload16(0, a_t1);
-    int16 k = vload16(0, a_k), live = vload16(0, a_live);
+}
 
-    float16 acc_r = 0.0f, acc_g = 0.0f, acc_b = 0.0f, acc_a = 0.0f;
-    int16 taken = 0;
+/* The rays of the tile at compact pixel (ub, vb). `shaded` is a constant
+ * where inlined, so that the unshaded loop is compiled apart and carries
+ * none of the gradient's register pressure (~10% faster). */
+IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
+    const ivr_brick_params *b = &p->brick;
+    const ivr_march_params *m = &p->march;
+    int4 dims = b->dims;
+    /* Set up each lane's ray exactly as the scalar kernel does. */
+    float a_rox[LANES], a_roy[LANES], a_roz[LANES], a_rdx[LANES], a_rdy[LANES], a_rdz[LANES];
+    float a_irx[LANES], a_iry[LANES], a_irz[LANES], a_t1[LANES];
+    int a_k[LANES], a_live[LANES];
+    for (int l = 0; l < LANES; l++) {
+        int u = ub + l % RAYCAST_TILE_W, v = vb + l / RAYCAST_TILE_W;
+        ray_start r = ray_setup(u, v, p);
+        a_live[l] = u < p->view.rect.z && v < p->view.rect.w && r.hit ? -1 : 0;
+        a_rox[l] = r.ro.x, a_roy[l] = r.ro.y, a_roz[l] = r.ro.z;
+        a_rdx[l] = r.rd.x, a_rdy[l] = r.rd.y, a_rdz[l] = r.rd.z;
+        a_irx[l] = r.inv_rd.x, a_iry[l] = r.inv_rd.y, a_irz[l] = r.inv_rd.z;
+        a_t1[l] = r.t1, a_k[l] = r.k;
+    }
+    FV rox = VLOAD(0, a_rox), roy = VLOAD(0, a_roy), roz = VLOAD(0, a_roz);
+    FV rdx = VLOAD(0, a_rdx), rdy = VLOAD(0, a_rdy), rdz = VLOAD(0, a_rdz);
+    FV irx = VLOAD(0, a_irx), iry = VLOAD(0, a_iry), irz = VLOAD(0, a_irz);
+    FV t1 = VLOAD(0, a_t1);
+    IV k = VLOAD(0, a_k), live = VLOAD(0, a_live);
+
+    FV acc_r = 0.0f, acc_g = 0.0f, acc_b = 0.0f, acc_a = 0.0f;
+    IV taken = 0;
+    int occ_block = m->occ_block;
+    int4 occ_dims = m->occ_dims;
     int blocks = occ_dims.x * occ_dims.y * occ_dims.z;
     int occ_shift = 31 - clz(max(occ_block, 1));
     int occ_pow2 = occ_block > 0 && (1 << occ_shift) == occ_block;
-    int16 cur_block = -1, cur_occ = 0;
-    int slice = dims.x * dims.y;
+    IV cur_block = -1, cur_occ = 0;
 
     while (any(live)) {
-        float16 t = convert_float16(k) * step;
+        FV t = CONVERT_FV(k) * m->step;
         live &= ~(t >= t1);
         if (!any(live))
             break;
-        float16 qx = (rox + t * rdx - origin.x) * inv_spacing.x;
-        float16 qy = (roy + t * rdy - origin.y) * inv_spacing.y;
-        float16 qz = (roz + t * rdz - origin.z) * inv_spacing.z;
-        float16 fx, fy, fz;
-        int16 ix = cell_of16(qx, dims.x, &fx);
-        int16 iy = cell_of16(qy, dims.y, &fy);
-        int16 iz = cell_of16(qz, dims.z, &fz);
-        int16 smp = live;
+        FV qx = (rox + t * rdx - b->origin.x) * b->inv_spacing.x;
+        FV qy = (roy + t * rdy - b->origin.y) * b->inv_spacing.y;
+        FV qz = (roz + t * rdz - b->origin.z) * b->inv_spacing.z;
+        FV fx, fy, fz;
+        IV ix = LANE_FN(cell_of)(qx, dims.x, &fx);
+        IV iy = LANE_FN(cell_of)(qy, dims.y, &fy);
+        IV iz = LANE_FN(cell_of)(qz, dims.z, &fz);
+        IV smp = live;
         if (occ_block > 0) {
-            int16 bx, by, bz;
+            IV bx, by, bz;
             if (occ_pow2) {
                 bx = ix >> occ_shift, by = iy >> occ_shift, bz = iz >> occ_shift;
             } else {
                 bx = ix / occ_block, by = iy / occ_block, bz = iz / occ_block;
             }
             /* Read the grid only when a lane has entered another block. */
-            int16 bi = (bz * occ_dims.y + by) * occ_dims.x + bx;
-            int16 moved = live & (bi != cur_block);
+            IV bi = (bz * occ_dims.y + by) * occ_dims.x + bx;
+            IV moved = live & (bi != cur_block);
             if (any(moved)) {
-                cur_occ = moved ? occupancy16(occupancy, blocks, bi) : cur_occ;
+                cur_occ = moved ? occupancy_of(occupancy, blocks, bi) : cur_occ;
                 cur_block = moved ? bi : cur_block;
             }
-            int16 empty = live & (cur_occ == 0);
+            IV empty = live & (cur_occ == 0);
             if (any(empty)) {
-                float16 lox = origin.x + convert_float16(bx * occ_block) * spacing.x;
-                float16 loy = origin.y + convert_float16(by * occ_block) * spacing.y;
-                float16 loz = origin.z + convert_float16(bz * occ_block) * spacing.z;
-                float16 hix =
-                    origin.x + convert_float16(min((bx + 1) * occ_block, dims.x - 1)) * spacing.x;
-                float16 hiy =
-                    origin.y + convert_float16(min((by + 1) * occ_block, dims.y - 1)) * spacing.y;
-                float16 hiz =
-                    origin.z + convert_float16(min((bz + 1) * occ_block, dims.z - 1)) * spacing.z;
-                float16 ex = box_exit16(rox, roy, roz, irx, iry, irz, lox, loy, loz, hix, hiy, hiz);
-                int16 kn = convert_int16(floor(ex / step));
+                FV lox = b->origin.x + CONVERT_FV(bx * occ_block) * b->spacing.x;
+                FV loy = b->origin.y + CONVERT_FV(by * occ_block) * b->spacing.y;
+                FV loz = b->origin.z + CONVERT_FV(bz * occ_block) * b->spacing.z;
+                FV hix = b->origin.x +
+                         CONVERT_FV(min((bx + 1) * occ_block, dims.x - 1)) * b->spacing.x;
+                FV hiy = b->origin.y +
+                         CONVERT_FV(min((by + 1) * occ_block, dims.y - 1)) * b->spacing.y;
+                FV hiz = b->origin.z +
+                         CONVERT_FV(min((bz + 1) * occ_block, dims.z - 1)) * b->spacing.z;
+                FV ex = LANE_FN(box_exit)(rox, roy, roz, irx, iry, irz, lox, loy, loz, hix, hiy,
+                                          hiz);
+                IV kn = CONVERT_IV(floor(ex / m->step));
                 k = empty ? max(k + 1, kn) : k;
                 smp &= ~empty;
                 if (!any(smp))
@@ -255,151 +437,52 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
         }
         taken -= smp;
 
-        /* The cell's four rows, read from column wb on: wb..wb+3 covers the
-         * columns of this cell and of the cells one step either side in x. */
-        int16 wb = clamp(ix - 1, 0, dims.x - 4);
-        int16 y1 = min(iy + 1, dims.y - 1), z1 = min(iz + 1, dims.z - 1);
-        int16 base = row_index16(dims, wb, iy, iz);
-        int16 oy = (y1 != iy) & dims.x, oz = (z1 != iz) & slice;
-        voxel_row16 r00 = row_load16(vol, base);
-        voxel_row16 r10 = row_load16(vol, base + oy);
-        voxel_row16 r01 = row_load16(vol, base + oz);
-        voxel_row16 r11 = row_load16(vol, base + oy + oz);
-        int16 o0 = ix - wb, o1 = min(ix + 1, dims.x - 1) - wb;
-        /* trilinear_cell, keeping its x-lerps (l) and y-lerps (m): the
-         * gradient's cells share them. */
-        float16 l00 = row_lerp16(r00, o0, o1, fx), l10 = row_lerp16(r10, o0, o1, fx);
-        float16 l01 = row_lerp16(r01, o0, o1, fx), l11 = row_lerp16(r11, o0, o1, fx);
-        float16 m0 = l00 + fy * (l10 - l00), m1 = l01 + fy * (l11 - l01);
-        float16 value = m0 + fz * (m1 - m0);
-        float16 sr, sg, sb, sa;
-        tf_lookup16(table, entries, tf_lo, tf_scale, value, &sr, &sg, &sb, &sa);
-        int16 vis = smp & (sa > 0.0f);
+        packet_cell c;
+        FV value = packet_sample(vol, dims, qx, qy, qz, ix, iy, iz, fx, fy, fz, &c);
+        FV sr, sg, sb, sa;
+        LANE_FN(tf_lookup)(table, p->tf, value, &sr, &sg, &sb, &sa);
+        IV vis = smp & (sa > 0.0f);
         if (any(vis)) {
             if (shaded) {
-                /* gradient(): the six neighbours' cells, as cell_of finds
-                 * them, lie within one row either side (a cell two ahead
-                 * only when its fraction is 0, whose far voxel then has
-                 * weight 0 and any finite value will do). Each is
-                 * interpolated exactly as trilinear_cell does; the x-lerps of
-                 * rows and y-lerps of planes it shares with this cell are
-                 * reused, not recomputed. Rows iy-1, iy+2 and planes iz-1,
-                 * iz+2 (clamped) complete the neighbourhood. */
-                int16 om = (max(iy - 1, 0) - iy) * dims.x,
-                      op = (min(iy + 2, dims.y - 1) - iy) * dims.x;
-                voxel_row16 rm0 = row_load16(vol, base + om), rm1 = row_load16(vol, base + om + oz);
-                voxel_row16 rp0 = row_load16(vol, base + op), rp1 = row_load16(vol, base + op + oz);
-                om = (max(iz - 1, 0) - iz) * slice, op = (min(iz + 2, dims.z - 1) - iz) * slice;
-                voxel_row16 pm0 = row_load16(vol, base + om), pm1 = row_load16(vol, base + om + oy);
-                voxel_row16 pp0 = row_load16(vol, base + op), pp1 = row_load16(vol, base + op + oy);
-                float16 fpx, fpy, fpz;
-                int16 ipx = cell_of16(qx + 1.0f, dims.x, &fpx);
-                int16 ipy = cell_of16(qy + 1.0f, dims.y, &fpy);
-                int16 ipz = cell_of16(qz + 1.0f, dims.z, &fpz);
-                int16 inner = (ix >= 1) & (ix <= dims.x - 3) & (iy >= 1) & (iy <= dims.y - 3) &
-                              (iz >= 1) & (iz <= dims.z - 3) & (ipx == ix + 1) & (ipy == iy + 1) &
-                              (ipz == iz + 1);
-                float16 gx, gy, gz, mm, mp;
-                if (!any(vis & ~inner)) {
-                    /* Every lane one cell inside every face: cell_of(q - e)
-                     * is i - 1 with the same fraction (q - 1 and both
-                     * differences are exact), cell_of(q + e) is i + 1
-                     * (checked: q + 1 may round up to an integer), the rows
-                     * and planes are iy-1..iy+2 and iz-1..iz+2 in order, and
-                     * wb = ix - 1, so voxels 0..3 of a row are columns
-                     * ix-1..ix+2. The same arithmetic, fixed positions. */
-                    const int16 v0 = 0, v1 = 1, v2 = 2, v3 = 3;
-                    gx =
-                        lerp_yz16(row_lerp16(r00, v2, v3, fpx), row_lerp16(r10, v2, v3, fpx),
-                                  row_lerp16(r01, v2, v3, fpx), row_lerp16(r11, v2, v3, fpx), fy,
-                                  fz) -
-                        lerp_yz16(row_lerp16(r00, v0, v1, fx), row_lerp16(r10, v0, v1, fx),
-                                  row_lerp16(r01, v0, v1, fx), row_lerp16(r11, v0, v1, fx), fy, fz);
-                    float16 lm0 = row_lerp16(rm0, v1, v2, fx), lm1 = row_lerp16(rm1, v1, v2, fx);
-                    float16 lp0 = row_lerp16(rp0, v1, v2, fx), lp1 = row_lerp16(rp1, v1, v2, fx);
-                    gy = lerp_yz16(l10, lp0, l11, lp1, fpy, fz) -
-                         lerp_yz16(lm0, l00, lm1, l01, fy, fz);
-                    float16 a0 = row_lerp16(pm0, v1, v2, fx), a1 = row_lerp16(pm1, v1, v2, fx);
-                    mm = a0 + fy * (a1 - a0);
-                    a0 = row_lerp16(pp0, v1, v2, fx), a1 = row_lerp16(pp1, v1, v2, fx);
-                    mp = a0 + fy * (a1 - a0);
-                    gz = (m1 + fpz * (mp - m1)) - (mm + fz * (m0 - mm));
-                } else {
-                    float16 fm;
-                    int16 ip, im, jp, jm;
-                    /* x: the same rows, other columns. */
-                    im = cell_of16(qx - 1.0f, dims.x, &fm);
-                    jp = min(min(ipx + 1, dims.x - 1) - wb, 3);
-                    jm = clamp(min(im + 1, dims.x - 1) - wb, 0, 3);
-                    ip = min(ipx - wb, 3);
-                    im = clamp(im - wb, 0, 3);
-                    gx =
-                        lerp_yz16(row_lerp16(r00, ip, jp, fpx), row_lerp16(r10, ip, jp, fpx),
-                                  row_lerp16(r01, ip, jp, fpx), row_lerp16(r11, ip, jp, fpx), fy,
-                                  fz) -
-                        lerp_yz16(row_lerp16(r00, im, jm, fm), row_lerp16(r10, im, jm, fm),
-                                  row_lerp16(r01, im, jm, fm), row_lerp16(r11, im, jm, fm), fy, fz);
-                    /* y: the x-lerps of rows iy-1 .. iy+2. */
-                    float16 lm0 = row_lerp16(rm0, o0, o1, fx), lm1 = row_lerp16(rm1, o0, o1, fx);
-                    float16 lp0 = row_lerp16(rp0, o0, o1, fx), lp1 = row_lerp16(rp1, o0, o1, fx);
-                    im = cell_of16(qy - 1.0f, dims.y, &fm);
-                    jp = min(ipy + 1, dims.y - 1) - iy, jm = min(im + 1, dims.y - 1) - iy;
-                    ip = ipy - iy, im -= iy;
-                    gy = lerp_yz16(select4_16(ip, lm0, l00, l10, lp0),
-                                   select4_16(jp, lm0, l00, l10, lp0),
-                                   select4_16(ip, lm1, l01, l11, lp1),
-                                   select4_16(jp, lm1, l01, l11, lp1), fpy, fz) -
-                         lerp_yz16(select4_16(im, lm0, l00, l10, lp0),
-                                   select4_16(jm, lm0, l00, l10, lp0),
-                                   select4_16(im, lm1, l01, l11, lp1),
-                                   select4_16(jm, lm1, l01, l11, lp1), fm, fz);
-                    /* z: the y-lerps of planes iz-1 .. iz+2. */
-                    float16 a0 = row_lerp16(pm0, o0, o1, fx), a1 = row_lerp16(pm1, o0, o1, fx);
-                    mm = a0 + fy * (a1 - a0);
-                    a0 = row_lerp16(pp0, o0, o1, fx), a1 = row_lerp16(pp1, o0, o1, fx);
-                    mp = a0 + fy * (a1 - a0);
-                    im = cell_of16(qz - 1.0f, dims.z, &fm);
-                    jp = min(ipz + 1, dims.z - 1) - iz, jm = min(im + 1, dims.z - 1) - iz;
-                    ip = ipz - iz, im -= iz;
-                    float16 c0 = select4_16(ip, mm, m0, m1, mp),
-                            c1 = select4_16(jp, mm, m0, m1, mp);
-                    gz = c0 + fpz * (c1 - c0);
-                    c0 = select4_16(im, mm, m0, m1, mp), c1 = select4_16(jm, mm, m0, m1, mp);
-                    gz = gz - (c0 + fm * (c1 - c0));
-                }
-                gx = gx * 0.5f * inv_spacing.x;
-                gy = gy * 0.5f * inv_spacing.y;
-                gz = gz * 0.5f * inv_spacing.z;
-                shade16(&sr, &sg, &sb, gx, gy, gz, rdx, rdy, rdz, shading);
+                FV gx, gy, gz;
+                packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
+                gx = gx * 0.5f * b->inv_spacing.x;
+                gy = gy * 0.5f * b->inv_spacing.y;
+                gz = gz * 0.5f * b->inv_spacing.z;
+                LANE_FN(shade)(&sr, &sg, &sb, gx, gy, gz, rdx, rdy, rdz, m->shading);
             }
-            float16 w = (1.0f - acc_a) * sa;
+            FV w = (1.0f - acc_a) * sa;
             acc_r = vis ? acc_r + w * sr : acc_r;
             acc_g = vis ? acc_g + w * sg : acc_g;
             acc_b = vis ? acc_b + w * sb : acc_b;
             acc_a = vis ? acc_a + w : acc_a;
-            live &= ~(vis & (acc_a >= ert));
+            live &= ~(vis & (acc_a >= m->ert));
         }
         k = smp ? k + 1 : k;
     }
 
-    float a_r[16], a_g[16], a_b[16], a_a[16];
-    uint a_n[16];
-    vstore16(acc_r, 0, a_r);
-    vstore16(acc_g, 0, a_g);
-    vstore16(acc_b, 0, a_b);
-    vstore16(acc_a, 0, a_a);
-    vstore16(as_uint16(taken), 0, a_n);
-    for (int l = 0; l < 16; l++) {
+    float a_r[LANES], a_g[LANES], a_b[LANES], a_a[LANES];
+    uint a_n[LANES];
+    VSTORE(acc_r, 0, a_r);
+    VSTORE(acc_g, 0, a_g);
+    VSTORE(acc_b, 0, a_b);
+    VSTORE(acc_a, 0, a_a);
+    VSTORE(AS_UV(taken), 0, a_n);
+    for (int l = 0; l < LANES; l++) {
         int u = ub + l % RAYCAST_TILE_W, v = vb + l / RAYCAST_TILE_W;
-        if (u < rect.z && v < rect.w) {
-            size_t pixel = (size_t)v * compact_width + u;
+        if (u < p->view.rect.z && v < p->view.rect.w) {
+            size_t pixel = (size_t)v * p->view.compact_width + u;
             out[pixel] = (float4)(a_r[l], a_g[l], a_b[l], a_a[l]);
             samples_out[pixel] = a_n[l];
         }
     }
 }
 
-__kernel void raycast(RAYCAST_ARGS) {
+__kernel void raycast(__global const VOXEL *vol, __global const float4 *table,
+                      __global const uchar *occupancy, ivr_params params, __global float4 *out,
+                      __global uint *samples_out) {
+    const ivr_params *p = &params;
+    int4 rect = p->view.rect, dims = p->brick.dims;
     int ub = rect.x + RAYCAST_TILE_W * (int)get_global_id(0);
     int vb = rect.y + RAYCAST_TILE_H * (int)get_global_id(1);
     if (ub >= rect.z || vb >= rect.w)
@@ -408,14 +491,14 @@ __kernel void raycast(RAYCAST_ARGS) {
      * narrow or too large for that take the scalar path, pixel by pixel. */
     long words = (long)dims.x * dims.y * dims.z * (sizeof(VOXEL) == 2 ? 2 : 1);
     if (dims.x < 4 || words > 0x7fffff00L) {
-        for (int l = 0; l < 16; l++) {
+        for (int l = 0; l < LANES; l++) {
             int u = ub + l % RAYCAST_TILE_W, v = vb + l / RAYCAST_TILE_W;
             if (u < rect.z && v < rect.w)
                 raycast_pixel(u, v, RAYCAST_PASS);
         }
         return;
     }
-    if (shade_on)
+    if (p->march.shade)
         raycast_packet(ub, vb, 1, RAYCAST_PASS);
     else
         raycast_packet(ub, vb, 0, RAYCAST_PASS);

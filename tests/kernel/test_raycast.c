@@ -13,6 +13,7 @@
 
 #include <cmocka.h>
 
+#include "../../kernels/params.h"
 #include "device.h"
 #include "reference.h"
 #include "render.h"
@@ -128,6 +129,13 @@ static int teardown_device(void **state) {
     return 0;
 }
 
+/* The probe kernels (kernels/probe.cl) over the one-lane helpers, as
+ * render.c builds them. */
+static int build_probes(const char *opts, cl_program *prog, ivr_err *err) {
+    const char *src[] = {"params.h", "#define LANES 1\n", "lanes.cl", "common.cl", "probe.cl"};
+    return device_build(&dev, src, 5, opts, prog, err);
+}
+
 /* Runs probe_trilinear / probe_gradient at `n` points. */
 static void probe(const render_brick *b, const float *points, int n, float *values, float *grads) {
     ivr_err err;
@@ -137,8 +145,7 @@ static void probe(const render_brick *b, const float *points, int n, float *valu
              b->type == IVR_U8    ? "uchar"
              : b->type == IVR_U16 ? "ushort"
                                   : "float");
-    const char *src[] = {"common.cl", "probe.cl"};
-    if (device_build(&dev, src, 2, opts, &prog, &err))
+    if (build_probes(opts, &prog, &err))
         fail_msg("%s", err.msg);
     cl_int st;
     size_t voxels = (size_t)b->dims[0] * b->dims[1] * b->dims[2];
@@ -487,12 +494,127 @@ static void test_pixel_lattice(void **state) {
     free(data);
 }
 
+/* The scalar kernel (the GPU path) and the packet kernel at every width,
+ * with and without the AVX2 gather instructions, give the same image (to
+ * the last bit but for 1e-6, room for a contracted multiply-add) and the
+ * same sample count, on views that shade, skip empty space and terminate
+ * early, in every memory type. */
+static void test_widths_agree(void **state) {
+    (void)state;
+    const char *variants[][3] = {
+        /* IVR_SCALAR_KERNEL, IVR_PACKET_LANES, IVR_HW_GATHER */
+        {"1", "", ""},   {"0", "4", ""},  {"0", "8", ""},
+        {"0", "16", ""}, {"0", "8", "0"}, {"0", "16", "0"},
+    };
+    enum { V = sizeof variants / sizeof variants[0], W = 37, H = 29 };
+    const ivr_voxel_type types[] = {IVR_U8, IVR_U16, IVR_F32};
+    float *img[V];
+    for (int i = 0; i < V; i++)
+        img[i] = malloc(16 * W * H);
+    for (int t = 0; t < 3; t++)
+        for (int persp = 0; persp < 2; persp++) {
+            int dims[3] = {NX, NY, NZ};
+            void *data = make_voxels(types[t], dims);
+            render_brick b = whole_brick(types[t], data);
+            float hi = types[t] == IVR_U8 ? 255 : types[t] == IVR_U16 ? 51000 : 1;
+            ivr_camera cam = make_camera(persp, W, H, &b);
+            render_settings s = settings(1, 0.95);
+            tf_table tab = make_table(0, hi, s.step);
+            render_pixels p = full(W, H);
+            uint64_t n[V];
+            for (int i = 0; i < V; i++) {
+                setenv("IVR_SCALAR_KERNEL", variants[i][0], 1);
+                setenv("IVR_PACKET_LANES", variants[i][1], 1);
+                setenv("IVR_HW_GATHER", variants[i][2], 1);
+                n[i] = device_render(&b, &tab, &cam, &p, &s, img[i]);
+            }
+            for (int i = 1; i < V; i++) {
+                double d = max_diff(img[0], img[i], 4 * W * H);
+                if (d > 1e-6 || n[i] != n[0])
+                    fail_msg("type %d persp %d: scalar vs lanes %s gather %s: max diff %g, "
+                             "samples %llu vs %llu",
+                             t, persp, variants[i][1], variants[i][2], d, (unsigned long long)n[0],
+                             (unsigned long long)n[i]);
+            }
+            tf_table_free(&tab);
+            free(data);
+        }
+    unsetenv("IVR_SCALAR_KERNEL");
+    unsetenv("IVR_PACKET_LANES");
+    unsetenv("IVR_HW_GATHER");
+    for (int i = 0; i < V; i++)
+        free(img[i]);
+}
+
+/* Host C and OpenCL C lay the parameter block (kernels/params.h) out alike:
+ * the same sizes and offsets, and the device reads back what the host wrote. */
+static void test_params_layout(void **state) {
+    (void)state;
+    ivr_err err;
+    cl_program prog;
+    if (build_probes("-DVOXEL=uchar", &prog, &err))
+        fail_msg("%s", err.msg);
+    const cl_uint want[] = {
+        sizeof(ivr_params),
+        sizeof(ivr_brick_params),
+        sizeof(ivr_view_params),
+        sizeof(ivr_tf_params),
+        sizeof(ivr_march_params),
+        offsetof(ivr_params, view),
+        offsetof(ivr_params, tf),
+        offsetof(ivr_params, march),
+        offsetof(ivr_view_params, half_w),
+        offsetof(ivr_view_params, compact_width),
+        offsetof(ivr_march_params, step),
+        offsetof(ivr_march_params, slab_units),
+    };
+    enum { N = sizeof want / sizeof want[0], SEEN = 11 };
+    ivr_params p;
+    memset(&p, 0, sizeof p);
+    p.brick.dims.s[2] = 7;
+    p.brick.box_hi.s[2] = 2.5f;
+    p.view.up.s[1] = -0.75f;
+    p.view.rect.s[3] = 33;
+    p.view.half_h = 1.125f;
+    p.view.compact_width = 640;
+    p.tf.scale = 3.5f;
+    p.march.shading.s[3] = 10;
+    p.march.ert = 0.99f;
+    p.march.occ_block = 8;
+    p.march.slab_units = 0.625f;
+    const float expect[SEEN] = {7, 2.5f, -0.75f, 33, 1.125f, 640, 3.5f, 10, 0.99f, 8, 0.625f};
+    cl_int st;
+    cl_mem layout = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, sizeof want, NULL, &st);
+    cl_mem seen = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, sizeof expect, NULL, &st);
+    cl_kernel k = clCreateKernel(prog, "probe_params", &st);
+    assert_int_equal(st, CL_SUCCESS);
+    assert_int_equal(clSetKernelArg(k, 0, sizeof p, &p), CL_SUCCESS);
+    clSetKernelArg(k, 1, sizeof layout, &layout);
+    clSetKernelArg(k, 2, sizeof seen, &seen);
+    size_t one = 1;
+    assert_int_equal(clEnqueueNDRangeKernel(dev.queue, k, 1, NULL, &one, NULL, 0, NULL, NULL), 0);
+    cl_uint got[N];
+    float got_seen[SEEN];
+    clEnqueueReadBuffer(dev.queue, layout, CL_TRUE, 0, sizeof got, got, 0, NULL, NULL);
+    clEnqueueReadBuffer(dev.queue, seen, CL_TRUE, 0, sizeof got_seen, got_seen, 0, NULL, NULL);
+    for (int i = 0; i < N; i++)
+        if (got[i] != want[i])
+            fail_msg("parameter block item %d: device %u, host %u", i, got[i], want[i]);
+    for (int i = 0; i < SEEN; i++)
+        assert_true(got_seen[i] == expect[i]);
+    clReleaseKernel(k);
+    clReleaseMemObject(layout);
+    clReleaseMemObject(seen);
+    clReleaseProgram(prog);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_trilinear_and_gradient), cmocka_unit_test(test_constant_volume),
         cmocka_unit_test(test_matches_reference),      cmocka_unit_test(test_skipping_is_exact),
         cmocka_unit_test(test_adjacent_bricks),        cmocka_unit_test(test_pixel_lattice),
-        cmocka_unit_test(test_block_ranges_exact),
+        cmocka_unit_test(test_block_ranges_exact),     cmocka_unit_test(test_widths_agree),
+        cmocka_unit_test(test_params_layout),
     };
     return cmocka_run_group_tests(tests, setup_device, teardown_device);
 }

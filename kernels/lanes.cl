@@ -1,0 +1,217 @@
+/* Per-lane math of the renderers, written once for any packet width
+ * (docs/design.md: Performance). The host compiles this file twice: after
+ * "#define LANES 1" (plain float/int: the scalar kernels, the slice
+ * renderer and the probes) and after "#define LANES n", n = 4, 8 or 16 (the
+ * packet ray caster's float_n_ lanes). Each function's name ends in its
+ * width (cell_of1, cell_of8, ...). Masks come from comparisons only (1/0 in
+ * scalar code, -1/0 in vectors) and are used only with ?: and &, which
+ * read them the same way in both.
+ *
+ * Built with -DVOXEL=uchar|ushort|float (the brick's memory type). */
+
+#ifndef IVR_LANES_ONCE
+#define IVR_LANES_ONCE
+#ifndef VOXEL
+#define VOXEL uchar
+#endif
+/* The helpers must inline: PoCL passes vector arguments through memory. */
+#define IVR_INLINE inline __attribute__((always_inline))
+typedef uint __attribute__((aligned(1))) ivr_uint_a1;
+#endif
+
+#undef FV
+#undef IV
+#undef UV
+#undef ULV
+#undef LANE_FN
+#undef IVR_LANES
+#undef IVR_LANE
+#undef IVR_HW_GATHER
+#undef IVR_HALVES
+#undef IVR_HALF8
+
+#define IVR_CAT_(a, b) a##b
+#define IVR_CAT(a, b) IVR_CAT_(a, b)
+#define LANE_FN(name) IVR_CAT(name, LANES)
+
+#if LANES == 1
+#define FV float
+#define IV int
+#define UV uint
+#define ULV ulong
+#define IVR_LANE(v, n) (v)
+#define IVR_LANES(F) F(0)
+#else
+#define FV IVR_CAT(float, LANES)
+#define IV IVR_CAT(int, LANES)
+#define UV IVR_CAT(uint, LANES)
+#define ULV IVR_CAT(ulong, LANES)
+#define IVR_LANE(v, n) ((v).s##n)
+#if LANES == 4
+#define IVR_LANES(F) F(0), F(1), F(2), F(3)
+#elif LANES == 8
+#define IVR_LANES(F) F(0), F(1), F(2), F(3), F(4), F(5), F(6), F(7)
+#define IVR_HALF8(v, h) (v) /* the 8 lanes of a half: all of them */
+#elif LANES == 16
+#define IVR_LANES(F)                                                                               \
+    F(0), F(1), F(2), F(3), F(4), F(5), F(6), F(7), F(8), F(9), F(a), F(b), F(c), F(d), F(e), F(f)
+#define IVR_HALF8(v, h) ((v).h)
+#else
+#error "LANES must be 1, 4, 8 or 16"
+#endif
+#endif
+
+#define CONVERT_FV IVR_CAT(convert_, FV)
+#define CONVERT_IV IVR_CAT(convert_, IV)
+#define CONVERT_UV IVR_CAT(convert_, UV)
+#define AS_FV IVR_CAT(as_, FV)
+#define AS_IV IVR_CAT(as_, IV)
+#define AS_UV IVR_CAT(as_, UV)
+
+/* Gathers: the 32-bit word at byte offset off of each lane (any
+ * alignment), a float or a 64-bit word by index. With AVX2 they are the
+ * gather instructions (PoCL's LLVM takes a Zen core for a Haswell and
+ * builds these from scalar loads instead, ~3 instructions a lane);
+ * elsewhere plain loads, which the compiler turns into a gather where the
+ * target has a fast one (AVX-512). IVR_NO_HW_GATHER turns them off, for
+ * comparisons. */
+#if defined(__AVX2__) && LANES >= 8 && !defined(IVR_NO_HW_GATHER)
+#define IVR_HW_GATHER 1
+#if LANES == 8
+#define IVR_HALVES(F) F(lo)
+#else
+#define IVR_HALVES(F) F(lo), F(hi)
+#endif
+#endif
+
+IVR_INLINE UV LANE_FN(gather_word)(__global const uchar *p, IV off) {
+#ifdef IVR_HW_GATHER
+#define IVR_W(h)                                                                                   \
+    as_uint8(__builtin_ia32_gatherd_d256((int8)(0), (__global const int *)p,                     \
+                                         as_int8(IVR_HALF8(off, h)), (int8)(-1), 1))
+    return (UV)(IVR_HALVES(IVR_W));
+#undef IVR_W
+#else
+#define IVR_W(n) (*(__global const ivr_uint_a1 *)(p + IVR_LANE(off, n)))
+    return (UV)(IVR_LANES(IVR_W));
+#undef IVR_W
+#endif
+}
+
+IVR_INLINE FV LANE_FN(gather_float)(__global const float *p, IV i) {
+#ifdef IVR_HW_GATHER
+#define IVR_W(h)                                                                                   \
+    as_float8(__builtin_ia32_gatherd_ps256((float8)(0.0f), p, IVR_HALF8(i, h),                  \
+                                           as_float8((int8)(-1)), 4))
+    return (FV)(IVR_HALVES(IVR_W));
+#undef IVR_W
+#else
+#define IVR_W(n) p[IVR_LANE(i, n)]
+    return (FV)(IVR_LANES(IVR_W));
+#undef IVR_W
+#endif
+}
+
+IVR_INLINE ULV LANE_FN(gather_ulong)(__global const ulong *p, IV i) {
+#ifdef IVR_HW_GATHER
+#define IVR_Q(v)                                                                                   \
+    as_ulong4(__builtin_ia32_gatherd_q256((long4)(0), (__global const long *)p, v, (long4)(-1), 8))
+#define IVR_W(h) IVR_Q(IVR_HALF8(i, h).lo), IVR_Q(IVR_HALF8(i, h).hi)
+    return (ULV)(IVR_HALVES(IVR_W));
+#undef IVR_W
+#undef IVR_Q
+#else
+#define IVR_W(n) p[IVR_LANE(i, n)]
+    return (ULV)(IVR_LANES(IVR_W));
+#undef IVR_W
+#endif
+}
+
+/* Lower corner of the trilinear cell of lattice coordinate q along an axis
+ * of d points (clamped to the brick) and the fraction inside it. Clamping
+ * first keeps floor() of a tiny negative coordinate at box entry from
+ * reading out of bounds. */
+IVR_INLINE IV LANE_FN(cell_of)(FV q, int d, FV *frac) {
+    float hi = (float)max(d - 1, 0);
+    q = clamp(q, 0.0f, hi);
+    IV i = CONVERT_IV(floor(q));
+    i = min(i, max(d - 2, 0));
+    *frac = q - CONVERT_FV(i);
+    return i;
+}
+
+/* Table entry e holds the colour at value lo + e / scale; linear between
+ * entries, clamped outside. Each entry is read as two 64-bit halves (r,g),
+ * (b,a): half the gathered elements of reading four floats. */
+IVR_INLINE void LANE_FN(tf_lookup)(__global const float4 *table, ivr_tf_params tf, FV value,
+                                   FV *r, FV *g, FV *b, FV *a) {
+    __global const ulong *t = (__global const ulong *)table;
+    FV x = clamp((value - tf.lo) * tf.scale, 0.0f, (float)(tf.entries - 1));
+    IV e = min(CONVERT_IV(x), tf.entries - 2);
+    FV f = x - CONVERT_FV(e);
+    IV i = e * 2;
+    ULV rg0 = LANE_FN(gather_ulong)(t, i), ba0 = LANE_FN(gather_ulong)(t, i + 1);
+    ULV rg1 = LANE_FN(gather_ulong)(t, i + 2), ba1 = LANE_FN(gather_ulong)(t, i + 3);
+#ifdef __ENDIAN_LITTLE__
+#define IVR_FIRST(w) AS_FV(CONVERT_UV(w))
+#define IVR_SECOND(w) AS_FV(CONVERT_UV((w) >> 32))
+#else
+#define IVR_FIRST(w) AS_FV(CONVERT_UV((w) >> 32))
+#define IVR_SECOND(w) AS_FV(CONVERT_UV(w))
+#endif
+    FV r0 = IVR_FIRST(rg0), g0 = IVR_SECOND(rg0), b0 = IVR_FIRST(ba0), a0 = IVR_SECOND(ba0);
+    FV r1 = IVR_FIRST(rg1), g1 = IVR_SECOND(rg1), b1 = IVR_FIRST(ba1), a1 = IVR_SECOND(ba1);
+#undef IVR_FIRST
+#undef IVR_SECOND
+    *r = r0 + f * (r1 - r0);
+    *g = g0 + f * (g1 - g0);
+    *b = b0 + f * (b1 - b0);
+    *a = a0 + f * (a1 - a0);
+}
+
+/* x^p for the specular term (x >= 0, p >= 0): repeated squaring for a whole
+ * p (the usual case), else exp2(p*log2(x)). PoCL's pow() costs ~12 ns a
+ * call, more than a whole sample. */
+IVR_INLINE FV LANE_FN(spec_pow)(FV x, float p) {
+    if (p == floor(p) && p >= 0.0f && p <= 16777216.0f) {
+        FV r = 1.0f, b = x;
+        for (int n = (int)p; n; n >>= 1) {
+            if (n & 1)
+                r *= b;
+            b *= b;
+        }
+        return r;
+    }
+    return exp2(p * log2(x));
+}
+
+/* Two-sided Blinn-Phong with a headlight (light and viewer along -d, so the
+ * half vector is the light vector) on gradient g; shading = (ka, kd, ks,
+ * power). The length and the dot product are not contracted, so every width
+ * rounds them alike. */
+IVR_INLINE void LANE_FN(shade)(FV *r, FV *g, FV *b, FV gx, FV gy, FV gz, FV dx, FV dy, FV dz,
+                               float4 shading) {
+    FV len, ndl;
+    {
+#pragma OPENCL FP_CONTRACT OFF
+        len = sqrt(gx * gx + gy * gy + gz * gz);
+        ndl = fabs(gx * dx + gy * dy + gz * dz) / len;
+    }
+    FV spec = ndl > 0.0f ? shading.z * LANE_FN(spec_pow)(ndl, shading.w) : (FV)(0.0f);
+    FV lit = shading.x + shading.y * ndl;
+    float flat_k = shading.x + shading.y;
+    IV flat = len <= 1e-12f;
+    *r = flat ? *r * flat_k : *r * lit + spec;
+    *g = flat ? *g * flat_k : *g * lit + spec;
+    *b = flat ? *b * flat_k : *b * lit + spec;
+}
+
+/* Exit distance of the ray ro + t*d (inverse direction ir) from the box
+ * [lo, hi]. */
+IVR_INLINE FV LANE_FN(box_exit)(FV rox, FV roy, FV roz, FV irx, FV iry, FV irz, FV lox, FV loy,
+                                FV loz, FV hix, FV hiy, FV hiz) {
+    FV tx = fmax((lox - rox) * irx, (hix - rox) * irx);
+    FV ty = fmax((loy - roy) * iry, (hiy - roy) * iry);
+    FV tz = fmax((loz - roz) * irz, (hiz - roz) * irz);
+    return fmin(fmin(tx, ty), tz);
+}
