@@ -122,15 +122,18 @@ int device_list(FILE *out, ivr_err *err) {
         char pname[256] = "", dname[256] = "";
         cl_device_type type = 0;
         cl_ulong mem = 0;
+        cl_uint width = 0;
         clGetPlatformInfo(table.platform[i], CL_PLATFORM_NAME, sizeof pname, pname, NULL);
         clGetDeviceInfo(table.device[i], CL_DEVICE_NAME, sizeof dname, dname, NULL);
         clGetDeviceInfo(table.device[i], CL_DEVICE_TYPE, sizeof type, &type, NULL);
         clGetDeviceInfo(table.device[i], CL_DEVICE_GLOBAL_MEM_SIZE, sizeof mem, &mem, NULL);
-        fprintf(out, "%d: %s [%s] %s, %.1f GiB\n", i, dname, pname,
+        clGetDeviceInfo(table.device[i], CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof width, &width,
+                        NULL);
+        fprintf(out, "%d: %s [%s] %s, %.1f GiB, %u floats per vector\n", i, dname, pname,
                 type & CL_DEVICE_TYPE_GPU   ? "gpu"
                 : type & CL_DEVICE_TYPE_CPU ? "cpu"
                                             : "other",
-                mem / 1073741824.0);
+                mem / 1073741824.0, width);
     }
     return 0;
 }

@@ -343,17 +343,40 @@ void render_destroy(render_context *ctx) {
     free(ctx);
 }
 
+/* The table as the kernels read it (kernels/lanes.cl: tf_alpha): per entry
+ * e, the pairs (a, r, g, b of e and e+1), 8 floats; the last entry repeats
+ * itself. NULL when out of memory. */
+static float *render_tf_pairs(const tf_table *table) {
+    int n = table->entries;
+    float *pairs = malloc(sizeof(float) * 8 * (size_t)n);
+    static const int channel[4] = {3, 0, 1, 2}; /* a first */
+    for (int e = 0; pairs && e < n; e++) {
+        const float *here = table->rgba + 4 * (size_t)e;
+        const float *next = e + 1 < n ? here + 4 : here;
+        for (int c = 0; c < 4; c++) {
+            pairs[8 * (size_t)e + 2 * c] = here[channel[c]];
+            pairs[8 * (size_t)e + 2 * c + 1] = next[channel[c]];
+        }
+    }
+    return pairs;
+}
+
 int render_set_tf(render_context *ctx, const tf_table *table, render_times *times, ivr_err *err) {
     double t = render_now();
     if (table->entries < 2 || !(table->hi > table->lo))
         return ivr_fail(err, "render: transfer-function table needs 2 entries and hi > lo");
     if (ctx->table) {
         clReleaseMemObject(ctx->table);
-        ctx->device_bytes -= (uint64_t)ctx->table_entries * 16;
+        ctx->device_bytes -= (uint64_t)ctx->table_entries * 32;
+        ctx->table = NULL;
     }
+    float *pairs = render_tf_pairs(table);
+    if (!pairs)
+        return ivr_fail(err, "render: out of memory");
     ctx->table = render_buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                               sizeof(float) * 4 * (size_t)table->entries, table->rgba,
+                               sizeof(float) * 8 * (size_t)table->entries, pairs,
                                "clCreateBuffer(transfer function)", err);
+    free(pairs);
     if (!ctx->table)
         return -1;
     ctx->table_entries = table->entries;

@@ -45,10 +45,12 @@ inline float4 gradient(__global const VOXEL *vol, int4 dims, float4 q, float4 in
     return (float4)(gx, gy, gz, 0.0f) * 0.5f * inv_spacing;
 }
 
-/* tf_lookup1 as one float4. */
-inline float4 tf_lookup(__global const float4 *table, ivr_tf_params tf, float value) {
-    float r, g, b, a;
-    tf_lookup1(table, tf, value, &r, &g, &b, &a);
+/* The colour and opacity at value, as one float4 (lanes.cl's tf_alpha and
+ * tf_colour). */
+inline float4 tf_lookup(__global const float *table, ivr_tf_params tf, float value) {
+    int e;
+    float f, r, g, b, a = tf_alpha1(table, tf, value, &e, &f);
+    tf_colour1(table, e, f, &r, &g, &b);
     return (float4)(r, g, b, a);
 }
 

@@ -140,18 +140,11 @@ IVR_INLINE IV LANE_FN(cell_of)(FV q, int d, FV *frac) {
     return i;
 }
 
-/* Table entry e holds the colour at value lo + e / scale; linear between
- * entries, clamped outside. Each entry is read as two 64-bit halves (r,g),
- * (b,a): half the gathered elements of reading four floats. */
-IVR_INLINE void LANE_FN(tf_lookup)(__global const float4 *table, ivr_tf_params tf, FV value,
-                                   FV *r, FV *g, FV *b, FV *a) {
-    __global const ulong *t = (__global const ulong *)table;
-    FV x = clamp((value - tf.lo) * tf.scale, 0.0f, (float)(tf.entries - 1));
-    IV e = min(CONVERT_IV(x), tf.entries - 2);
-    FV f = x - CONVERT_FV(e);
-    IV i = e * 2;
-    ULV rg0 = LANE_FN(gather_ulong)(t, i), ba0 = LANE_FN(gather_ulong)(t, i + 1);
-    ULV rg1 = LANE_FN(gather_ulong)(t, i + 2), ba1 = LANE_FN(gather_ulong)(t, i + 3);
+/* The transfer function: entry e holds the colour at value lo + e / scale;
+ * linear between entries, clamped outside. render.c lays the table out in
+ * pairs, 8 floats per entry (a_e, a_e+1, r_e, r_e+1, g_e, g_e+1, b_e,
+ * b_e+1), so that a lane's opacity is one 64-bit read and its colour, read
+ * only where the opacity is not 0, three more. */
 #ifdef __ENDIAN_LITTLE__
 #define IVR_FIRST(w) AS_FV(CONVERT_UV(w))
 #define IVR_SECOND(w) AS_FV(CONVERT_UV((w) >> 32))
@@ -159,15 +152,30 @@ IVR_INLINE void LANE_FN(tf_lookup)(__global const float4 *table, ivr_tf_params t
 #define IVR_FIRST(w) AS_FV(CONVERT_UV((w) >> 32))
 #define IVR_SECOND(w) AS_FV(CONVERT_UV(w))
 #endif
-    FV r0 = IVR_FIRST(rg0), g0 = IVR_SECOND(rg0), b0 = IVR_FIRST(ba0), a0 = IVR_SECOND(ba0);
-    FV r1 = IVR_FIRST(rg1), g1 = IVR_SECOND(rg1), b1 = IVR_FIRST(ba1), a1 = IVR_SECOND(ba1);
+
+/* Pair p (0 opacity, 1..3 colour) of entries e, e+1, interpolated at f. */
+IVR_INLINE FV LANE_FN(tf_pair)(__global const float *table, IV e, int p, FV f) {
+    ULV w = LANE_FN(gather_ulong)((__global const ulong *)table, e * 4 + p);
+    FV v0 = IVR_FIRST(w), v1 = IVR_SECOND(w);
+    return v0 + f * (v1 - v0);
+}
+
+/* The opacity at value; the entry and fraction for tf_colour in *e, *f. */
+IVR_INLINE FV LANE_FN(tf_alpha)(__global const float *table, ivr_tf_params tf, FV value, IV *e,
+                                FV *f) {
+    FV x = clamp((value - tf.lo) * tf.scale, 0.0f, (float)(tf.entries - 1));
+    *e = min(CONVERT_IV(x), tf.entries - 2);
+    *f = x - CONVERT_FV(*e);
+    return LANE_FN(tf_pair)(table, *e, 0, *f);
+}
+
+IVR_INLINE void LANE_FN(tf_colour)(__global const float *table, IV e, FV f, FV *r, FV *g, FV *b) {
+    *r = LANE_FN(tf_pair)(table, e, 1, f);
+    *g = LANE_FN(tf_pair)(table, e, 2, f);
+    *b = LANE_FN(tf_pair)(table, e, 3, f);
+}
 #undef IVR_FIRST
 #undef IVR_SECOND
-    *r = r0 + f * (r1 - r0);
-    *g = g0 + f * (g1 - g0);
-    *b = b0 + f * (b1 - b0);
-    *a = a0 + f * (a1 - a0);
-}
 
 /* x^p for the specular term (x >= 0, p >= 0): repeated squaring for a whole
  * p (the usual case), else exp2(p*log2(x)). PoCL's pow() costs ~12 ns a

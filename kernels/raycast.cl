@@ -61,7 +61,7 @@ inline int first_step(float t, float step) {
 }
 
 #define RAYCAST_ARGS                                                                               \
-    __global const VOXEL *vol, __global const float4 *table, __global const uchar *occupancy,      \
+    __global const VOXEL *vol, __global const float *table, __global const uchar *occupancy,      \
         const ivr_params *p, __global float4 *out, __global uint *samples_out
 #define RAYCAST_PASS vol, table, occupancy, p, out, samples_out
 
@@ -136,7 +136,7 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
     samples_out[pixel] = taken;
 }
 
-__kernel void raycast_scalar(__global const VOXEL *vol, __global const float4 *table,
+__kernel void raycast_scalar(__global const VOXEL *vol, __global const float *table,
                              __global const uchar *occupancy, ivr_params params,
                              __global float4 *out, __global uint *samples_out) {
     const ivr_params *p = &params;
@@ -439,10 +439,12 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
 
         packet_cell c;
         FV value = packet_sample(vol, dims, qx, qy, qz, ix, iy, iz, fx, fy, fz, &c);
-        FV sr, sg, sb, sa;
-        LANE_FN(tf_lookup)(table, p->tf, value, &sr, &sg, &sb, &sa);
+        IV entry;
+        FV frac, sr, sg, sb;
+        FV sa = LANE_FN(tf_alpha)(table, p->tf, value, &entry, &frac);
         IV vis = smp & (sa > 0.0f);
         if (any(vis)) {
+            LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {
                 FV gx, gy, gz;
                 packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
@@ -478,7 +480,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
     }
 }
 
-__kernel void raycast(__global const VOXEL *vol, __global const float4 *table,
+__kernel void raycast(__global const VOXEL *vol, __global const float *table,
                       __global const uchar *occupancy, ivr_params params, __global float4 *out,
                       __global uint *samples_out) {
     const ivr_params *p = &params;

@@ -16,7 +16,7 @@ inline float component(float4 v, int a) {
     return a == 0 ? v.x : a == 1 ? v.y : v.z;
 }
 
-__kernel void slices(__global const VOXEL *vol, __global const float4 *table,
+__kernel void slices(__global const VOXEL *vol, __global const float *table,
                      ivr_params params, __global float4 *out, __global uint *samples_out) {
     const ivr_params *p = &params;
     const ivr_brick_params *b = &p->brick;

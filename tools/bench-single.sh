@@ -23,7 +23,8 @@ median() { sort -n | awk '{ v[NR] = $1 } END { print (NR % 2) ? v[(NR + 1) / 2] 
 # frames 2..6 of a progress log: "frame k/F: S s, ... (render R s, N samples)"
 frames() { sed -n 's/^frame \([0-9]*\)\/[0-9]*: \([0-9.]*\) s.*render \([0-9.]*\) s, \([0-9]*\) samples.*/\1 \2 \3 \4/p' "$1" | awk '$1 > 1'; }
 
-echo "ivr single-rank benchmark on $(nproc) cores: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //')"
+echo "ivr single-rank benchmark, load average $(cut -d' ' -f1-3 /proc/loadavg)"
+sh tools/cpu-isa.sh ./ivr
 cold=$(mktemp -d)
 POCL_CACHE_DIR="$cold" $MPI ./ivr "$VOL" --size 64x64 --stats "$OUT/cold.json" -o "$OUT/cold.png" > /dev/null
 POCL_CACHE_DIR="$cold" $MPI ./ivr "$VOL" --size 64x64 --stats "$OUT/warm.json" -o "$OUT/warm.png" > /dev/null

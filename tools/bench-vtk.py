@@ -155,10 +155,14 @@ def read_nrrd(path):
 def parse_ivr_args(tokens):
     """The subset of ivr's flags that datasets/NAME.args use."""
     opts = {"tf": None, "view": (0.0, 0.0), "up": None, "zoom": 1.0,
-            "bg": (0.0, 0.0, 0.0)}
+            "bg": (0.0, 0.0, 0.0), "shade": True}
     i = 0
     while i < len(tokens):
         flag = tokens[i]
+        if flag in ("--shade", "--no-shade"):
+            opts["shade"] = flag == "--shade"
+            i += 1
+            continue
         if i + 1 >= len(tokens):
             fail(f"ivr flag {flag} has no value")
         value = tokens[i + 1]
@@ -173,7 +177,7 @@ def parse_ivr_args(tokens):
         elif flag == "--bg":
             opts["bg"] = tuple(float(v) for v in value.split(","))
         else:
-            fail(f"ivr flag {flag} is not reproduced in VTK (only --tf FILE.tf, --view, --up, --zoom, --bg)")
+            fail(f"ivr flag {flag} is not reproduced in VTK (only --tf FILE.tf, --view, --up, --zoom, --bg, --shade, --no-shade)")
         i += 2
     return opts
 
@@ -226,6 +230,10 @@ def main():
                     help="mapper threads (0: vtkMultiThreader's default, the core count)")
     ap.add_argument("--out", default="build/bench-vtk", help="folder for vtk.png and vtk.json")
     ap.add_argument("extra", nargs="*", help="more ivr flags (after --)")
+    ap.add_argument("--shade", dest="shade", action="store_const", const="--shade",
+                    help="as ivr --shade (after the --args flags)")
+    ap.add_argument("--no-shade", dest="shade", action="store_const", const="--no-shade",
+                    help="as ivr --no-shade: VTK's ShadeOff")
     a = ap.parse_args()
 
     tokens = []
@@ -239,7 +247,7 @@ def main():
             near = os.path.join(os.path.dirname(a.args), tokens[i])
             if tokens[i - 1] == "--tf" and not os.path.isabs(tokens[i]) and os.path.exists(near):
                 tokens[i] = near
-    tokens += a.extra
+    tokens += a.extra + ([a.shade] if a.shade else [])
     opts = parse_ivr_args(tokens)
     width, height = (int(v) for v in a.size.lower().split("x"))
     if a.runs < 1:
@@ -279,7 +287,10 @@ def main():
     prop.SetScalarOpacity(opacity)
     prop.SetScalarOpacityUnitDistance(min_spacing)
     prop.SetInterpolationTypeToLinear()
-    prop.ShadeOn()
+    if opts["shade"]:
+        prop.ShadeOn()
+    else:
+        prop.ShadeOff()
     prop.SetAmbient(0.1)
     prop.SetDiffuse(0.7)
     prop.SetSpecular(0.2)

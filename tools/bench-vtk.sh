@@ -22,7 +22,8 @@
 #
 # Environment: BENCH_VTK_OUT (build/bench-vtk), BENCH_VTK_SIZE (1024x1024),
 # BENCH_VTK_RUNS (5), BENCH_VTK_FRAMES (6), BENCH_VTK_DATASET (mri-brain),
-# BENCH_VTK_PYTHON (/usr/bin/python3, Debian's, which has the vtk module).
+# BENCH_VTK_PYTHON (/usr/bin/python3, Debian's, which has the vtk module),
+# BENCH_VTK_SHADE (1; 0 renders both unshaded: ivr --no-shade, VTK ShadeOff).
 set -eu
 cd "$(dirname "$0")/.."
 
@@ -32,6 +33,8 @@ RUNS=${BENCH_VTK_RUNS:-5}
 FRAMES=${BENCH_VTK_FRAMES:-6}
 NAME=${BENCH_VTK_DATASET:-mri-brain}
 PY=${BENCH_VTK_PYTHON:-/usr/bin/python3}
+SHADE=--shade
+[ "${BENCH_VTK_SHADE:-1}" = 0 ] && SHADE=--no-shade
 VOLUME=datasets/$NAME.nrrd
 ARGS=datasets/$NAME.args
 
@@ -72,12 +75,14 @@ if [ "$(id -u)" -eq 0 ]; then
     export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 fi
 load_start=$(cut -d' ' -f1-3 /proc/loadavg)
-echo "bench-vtk: $VOLUME at $SIZE, $(nproc) cores, load average $load_start"
+echo "bench-vtk: $VOLUME at $SIZE $SHADE, $(nproc) cores, load average $load_start"
+machine=$(sh tools/cpu-isa.sh ./ivr)
+echo "bench-vtk: $machine"
 
 # ---- ivr ----
 # A one-frame run first warms PoCL's kernel cache and the file cache.
 ivr_run() { # FRAMES OUTPUT STATS LOG
-    mpirun -np 1 --bind-to none --mca btl self,vader ./ivr "$VOLUME" --args "$ARGS" \
+    mpirun -np 1 --bind-to none --mca btl self,vader ./ivr "$VOLUME" --args "$ARGS" $SHADE \
         --size "$SIZE" --frames "$1" -o "$2" --stats "$3" > "$4" 2>&1 ||
         { cat "$4" >&2; die "ivr failed"; }
 }
@@ -94,7 +99,7 @@ rm -f "$OUT"/ivr_[0-9][0-9][0-9][0-9].png
 # ---- VTK ----
 echo "bench-vtk: VTK, 1 warm-up + $RUNS renders"
 xvfb-run -a -s "-screen 0 1280x1024x24" "$PY" tools/bench-vtk.py "$VOLUME" --args "$ARGS" \
-    --size "$SIZE" --runs "$RUNS" --out "$OUT" > "$OUT/vtk.log" 2>&1 ||
+    --size "$SIZE" --runs "$RUNS" --out "$OUT" $SHADE > "$OUT/vtk.log" 2>&1 ||
     { cat "$OUT/vtk.log" >&2; die "VTK failed"; }
 grep -v 'ERR\|WARN' "$OUT/vtk.log" || true
 [ -f "$OUT/vtk.png" ] || die "VTK wrote no $OUT/vtk.png"
@@ -105,9 +110,9 @@ load_end=$(cut -d' ' -f1-3 /proc/loadavg)
     { cat "$OUT/compare.txt" >&2; die "ivr-compare failed"; }
 
 # ---- table ----
-"$PY" - "$OUT" "$SIZE" "$FRAMES" "$load_start" "$load_end" <<'EOF' | tee "$OUT/summary.txt"
+"$PY" - "$OUT" "$SIZE" "$FRAMES" "$load_start" "$load_end" "$SHADE" "$machine" <<'EOF' | tee "$OUT/summary.txt"
 import json, re, statistics, sys
-out, size, frames, load_start, load_end = sys.argv[1:]
+out, size, frames, load_start, load_end, shade, machine = sys.argv[1:]
 frames = int(frames)
 times = {}
 for line in open(f"{out}/ivr.log"):
@@ -135,8 +140,9 @@ rows = [
 ]
 w = [max(len(r[i]) for r in rows) for i in range(4)]
 print(f"bench-vtk: {stats['volume']['dims'][0]}x{stats['volume']['dims'][1]}x"
-      f"{stats['volume']['dims'][2]} {stats['volume']['type']} at {size}; "
+      f"{stats['volume']['dims'][2]} {stats['volume']['type']} at {size} {shade}; "
       f"load average {load_start} at start, {load_end} at end")
+print(machine)
 for r in rows:
     print(f"{r[0]:<{w[0]}}  {r[1]:>{w[1]}}  {r[2]:>{w[2]}}  {r[3]:>{w[3]}}")
 print(f"VTK: warm-up {vtk['warmup_seconds']:.3f} s, renders "
