@@ -497,7 +497,7 @@ static ivr_march_params render_march_params(const render_context *ctx, const ivr
     return m;
 }
 
-/* The kernels' arguments: (volume, table, [occupancy,] params, image, samples). */
+/* The kernels' arguments: (volume, table, occupancy, params, image, samples). */
 static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_camera *cam,
                            const render_pixels *px, const render_settings *s, ivr_err *err) {
     ivr_params p = {
@@ -506,16 +506,17 @@ static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_came
         .tf = {ctx->table_entries, ctx->table_lo, ctx->table_scale, 0},
         .march = render_march_params(ctx, cam, s),
     };
-    int slices = s->renderer == RENDER_SLICES;
     const cl_mem *mems[] = {&ctx->volume, &ctx->table, &ctx->occupancy};
     cl_uint n = 0;
     cl_int st = CL_SUCCESS;
-    for (int i = 0; i < (slices ? 2 : 3); i++)
+    for (int i = 0; i < 3; i++)
         st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), mems[i]);
     st = st ? st : clSetKernelArg(kernel, n++, sizeof p, &p);
     st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), &ctx->image);
     st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), &ctx->samples);
-    return device_check(st, slices ? "clSetKernelArg(slices)" : "clSetKernelArg(raycast)", err);
+    return device_check(
+        st, s->renderer == RENDER_SLICES ? "clSetKernelArg(slices)" : "clSetKernelArg(raycast)",
+        err);
 }
 
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,

@@ -34,7 +34,7 @@ typedef struct {
 } render_pixels;
 
 /* The core renderers of the paper (§4.1): the ray caster, and object-aligned
- * slices drawn back to front without lighting (kernels/slices.cl). */
+ * slices blended without lighting (kernels/slices.cl). */
 enum { RENDER_RAYCAST = 0, RENDER_SLICES = 1 };
 
 typedef struct {
@@ -43,7 +43,7 @@ typedef struct {
     int shade;
     double ambient, diffuse, specular, specular_power;
     int skip_empty; /* empty-space skipping (never changes the image) */
-    int renderer;   /* RENDER_RAYCAST or RENDER_SLICES (which ignores shading, ert, skipping) */
+    int renderer;   /* RENDER_RAYCAST or RENDER_SLICES (unlit: ignores shading) */
 } render_settings;
 
 typedef struct {

@@ -1,26 +1,34 @@
 /* The slice renderer (paper §4.1: the 2D-texture core renderer). The brick
  * is drawn as the stack of its lattice planes along the axis most nearly
- * parallel to the view, back to front, each plane bilinearly resampled where
- * the pixel's ray crosses it, blended with the over operator, unlit. One
- * work item per pixel of the same pixel lattice as the ray caster, so the
- * compositing, gather and rearrange stages do not change.
+ * parallel to the view, each plane bilinearly resampled where the pixel's
+ * ray crosses it and blended, unlit. One work item per pixel of the same
+ * pixel lattice as the ray caster, so the compositing, gather and rearrange
+ * stages do not change.
  *
  * A brick draws the planes k0 <= k < k1 of its held lattice (the host picks
  * them so that neighbouring bricks share none) and only where the crossing
  * lies inside its box on the other two axes, half-open as the host passes
  * it. The table holds the opacity at the opacity unit distance; a plane
  * seen through a ray at |d_axis| stands for a slab spacing / |d_axis| deep,
- * so alpha = 1 - (1 - a)^(spacing / unit / |d_axis|). */
+ * so alpha = 1 - (1 - a)^(spacing / unit / |d_axis|).
+ *
+ * The planes are blended front to back (the under operator: the same image
+ * as drawing them back to front with over, to rounding), which lets a pixel
+ * stop at the termination opacity ert as the ray caster does; crossings in
+ * blocks of the empty-space grid that the transfer function makes clear are
+ * not sampled (occ_block 0 turns that off), which never changes the image. */
 
 inline float component(float4 v, int a) {
     return a == 0 ? v.x : a == 1 ? v.y : v.z;
 }
 
 __kernel void slices(__global const VOXEL *vol, __global const float *table,
-                     ivr_params params, __global float4 *out, __global uint *samples_out) {
+                     __global const uchar *occupancy, ivr_params params, __global float4 *out,
+                     __global uint *samples_out) {
     const ivr_params *p = &params;
     const ivr_brick_params *b = &p->brick;
-    int axis = p->march.axis, k0 = p->march.k0, k1 = p->march.k1;
+    const ivr_march_params *m = &p->march;
+    int axis = m->axis, k0 = m->k0, k1 = m->k1, occ_block = max(m->occ_block, 1);
     int4 rect = p->view.rect;
     int u = rect.x + (int)get_global_id(0), v = rect.y + (int)get_global_id(1);
     if (u >= rect.z || v >= rect.w)
@@ -32,12 +40,12 @@ __kernel void slices(__global const VOXEL *vol, __global const float *table,
     float4 acc = (float4)(0.0f);
     uint taken = 0;
     if (fabs(da) > 1e-6f && k1 > k0) {
-        float exponent = p->march.slab_units / fabs(da);
+        float exponent = m->slab_units / fabs(da);
         float inv_da = 1.0f / da;
-        /* Back to front: the far end of the stack is the one the ray meets last. */
-        int first = da > 0.0f ? k1 - 1 : k0, last = da > 0.0f ? k0 - 1 : k1, dk = da > 0.0f ? -1 : 1;
+        /* Front to back: the near end of the stack is the one the ray meets first. */
+        int first = da > 0.0f ? k0 : k1 - 1, last = da > 0.0f ? k1 : k0 - 1, dk = da > 0.0f ? 1 : -1;
         float plane0 = component(b->origin, axis), gap = component(b->spacing, axis);
-        for (int k = first; k != last; k += dk) {
+        for (int k = first; k != last && acc.w < m->ert; k += dk) {
             float t = (plane0 + (float)k * gap - component(ro, axis)) * inv_da;
             if (t < 0.0f)
                 continue;
@@ -54,14 +62,23 @@ __kernel void slices(__global const VOXEL *vol, __global const float *table,
                 q.y = (float)k;
             else
                 q.z = (float)k;
-            float4 s = tf_lookup(table, p->tf, trilinear(vol, b->dims, q));
-            taken++;
-            if (s.w <= 0.0f)
+            float4 f;
+            int4 c = cell_of(q, b->dims, &f), bk = c / occ_block;
+            if (m->occ_block > 0 &&
+                !occupancy[((size_t)bk.z * m->occ_dims.y + bk.y) * m->occ_dims.x + bk.x])
                 continue;
+            taken++;
+            int e;
+            float ef, s_r, s_g, s_b;
+            float s_a = tf_alpha1(table, p->tf, trilinear_cell(vol, b->dims, c, f), &e, &ef);
+            if (s_a <= 0.0f)
+                continue;
+            tf_colour1(table, e, ef, &s_r, &s_g, &s_b);
             /* exp2/log2: PoCL's pow() costs more than the rest of a sample. */
-            float alpha = s.w >= 1.0f ? 1.0f : 1.0f - exp2(exponent * log2(1.0f - s.w));
-            acc.xyz = alpha * s.xyz + (1.0f - alpha) * acc.xyz;
-            acc.w = alpha + (1.0f - alpha) * acc.w;
+            float alpha = s_a >= 1.0f ? 1.0f : 1.0f - exp2(exponent * log2(1.0f - s_a));
+            float w = (1.0f - acc.w) * alpha;
+            acc.xyz += w * (float3)(s_r, s_g, s_b);
+            acc.w += w;
         }
     }
     out[pixel] = acc;

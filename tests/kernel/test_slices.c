@@ -33,7 +33,7 @@ static render_brick make_brick(uint8_t *data, int constant) {
             for (int x = 0; x < NX; x++, i++)
                 data[i] = constant ? (uint8_t)constant : field(x, y, z);
     render_brick b = {{NX, NY, NZ}, {0, 0, 0}, {1, 1, 1}, {0, 0, 0}, {NX - 1, NY - 1, NZ - 1},
-                      IVR_U8, data};
+                      IVR_U8,       data};
     return b;
 }
 
@@ -149,7 +149,8 @@ static void test_axis_switch_coverage(void **state) {
         if (ray[4 * i + 3] > 0.1) {
             seen++;
             sum += d;
-            holes += img[0][4 * i + 3] < 0.5 * ray[4 * i + 3] || img[1][4 * i + 3] < 0.5 * ray[4 * i + 3];
+            holes += img[0][4 * i + 3] < 0.5 * ray[4 * i + 3] ||
+                     img[1][4 * i + 3] < 0.5 * ray[4 * i + 3];
         }
     }
     /* One plane at 45°: the table's step-corrected opacity over spacing/(step cos 45°). */
@@ -163,10 +164,60 @@ static void test_axis_switch_coverage(void **state) {
     tf_table_free(&t);
 }
 
+/* Empty-space skipping leaves the slice image bit-identical with fewer
+ * samples, and early termination changes no pixel by more than the opacity
+ * left when it stops (1 - ert), perspective and orthographic. */
+static void test_skipping_and_termination(void **state) {
+    (void)state;
+    static uint8_t data[NX * NY * NZ];
+    render_brick b = make_brick(data, 0);
+    enum { W = 40, H = 36 };
+    float *plain = malloc(16 * W * H), *other = malloc(16 * W * H);
+    for (int persp = 0; persp < 2; persp++) {
+        camera_request r = {0};
+        r.zoom = 1.2;
+        r.fov_deg = 30;
+        r.perspective = persp;
+        r.has_view = 1;
+        r.azimuth = 25;
+        r.elevation = 15;
+        ivr_camera cam;
+        ivr_err err;
+        assert_int_equal(camera_setup(&r, b.box_lo, b.box_hi, W, H, &cam, &err), 0);
+        /* clear below 100, so that the margin's blocks are empty */
+        tf_function tf = {3, {{0, {0, 0, 0, 0}}, {100, {0.9, 0.4, 0.2, 0}}, {255, {1, 1, 1, 0.6}}}};
+        tf_table t;
+        assert_int_equal(tf_table_build(&tf, 0, 255, 256, 0.5, 1.0, &t, &err), 0);
+        render_settings s = settings(RENDER_SLICES, 0.5);
+        uint64_t all = draw(&b, &t, &cam, &s, plain);
+        s.skip_empty = 1;
+        uint64_t skipped = draw(&b, &t, &cam, &s, other);
+        assert_memory_equal(plain, other, 16 * W * H);
+        if (!(skipped < all))
+            fail_msg("skipping took %llu of %llu samples", (unsigned long long)skipped,
+                     (unsigned long long)all);
+        s.ert = 0.9;
+        uint64_t ended = draw(&b, &t, &cam, &s, other);
+        double d = 0, alpha = 0;
+        for (int i = 0; i < 4 * W * H; i++)
+            d = fmax(d, fabs(plain[i] - other[i]));
+        for (int i = 0; i < W * H; i++)
+            alpha = fmax(alpha, plain[4 * i + 3]);
+        assert_true(alpha > 0.9); /* some pixels do terminate */
+        assert_true(ended < skipped);
+        if (d > 0.1 + 1e-6)
+            fail_msg("early termination changed a pixel by %g", d);
+        tf_table_free(&t);
+    }
+    free(plain);
+    free(other);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_axis_view_matches_raycast),
         cmocka_unit_test(test_axis_switch_coverage),
+        cmocka_unit_test(test_skipping_and_termination),
     };
     return cmocka_run_group_tests(tests, setup, teardown);
 }
