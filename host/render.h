@@ -43,7 +43,7 @@ typedef struct {
     int shade;
     double ambient, diffuse, specular, specular_power;
     int skip_empty; /* empty-space skipping (never changes the image) */
-    int renderer;   /* RENDER_RAYCAST or RENDER_SLICES (unlit: ignores shading) */
+    int renderer;   /* RENDER_RAYCAST or RENDER_SLICES (ignores shading, ert) */
 } render_settings;
 
 typedef struct {

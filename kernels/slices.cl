@@ -13,13 +13,34 @@
  * so alpha = 1 - (1 - a)^(spacing / unit / |d_axis|).
  *
  * The planes are blended front to back (the under operator: the same image
- * as drawing them back to front with over, to rounding), which lets a pixel
- * stop at the termination opacity ert as the ray caster does; crossings in
- * blocks of the empty-space grid that the transfer function makes clear are
- * not sampled (occ_block 0 turns that off), which never changes the image. */
+ * as drawing them back to front with over, to rounding), so a pixel stops
+ * once it is opaque to 1/1024 (what lies behind changes no 8-bit value by
+ * more than one, so bricks composite as one; --ert is not used); crossings
+ * in blocks of the empty-space grid that the transfer function makes clear
+ * are not sampled (occ_block 0 turns that off), which never changes the
+ * image. */
+
+#define SLICES_OPAQUE (1.0f - 1.0f / 1024.0f)
 
 inline float component(float4 v, int a) {
     return a == 0 ? v.x : a == 1 ? v.y : v.z;
+}
+
+/* Narrows the planes k0 <= k < k1 to those the ray can cross inside the
+ * box (one plane of margin either side: the crossing test below stays
+ * exact), so that a pixel does not walk the planes its ray misses. */
+inline void clip_planes(float4 ro, float4 rd, const ivr_brick_params *b, int axis, float plane0,
+                        float gap, int *k0, int *k1) {
+    float t0, t1;
+    if (!ray_box(ro, reciprocal(rd), b->box_lo, b->box_hi, &t0, &t1)) {
+        *k1 = *k0;
+        return;
+    }
+    t0 = fmax(t0, 0.0f);
+    float c0 = (component(ro + t0 * rd, axis) - plane0) / gap;
+    float c1 = (component(ro + t1 * rd, axis) - plane0) / gap;
+    *k0 = max(*k0, (int)floor(fmin(c0, c1)) - 1);
+    *k1 = min(*k1, (int)ceil(fmax(c0, c1)) + 2);
 }
 
 __kernel void slices(__global const VOXEL *vol, __global const float *table,
@@ -39,13 +60,15 @@ __kernel void slices(__global const VOXEL *vol, __global const float *table,
     float da = component(rd, axis);
     float4 acc = (float4)(0.0f);
     uint taken = 0;
+    float plane0 = component(b->origin, axis), gap = component(b->spacing, axis);
+    if (fabs(da) > 1e-6f)
+        clip_planes(ro, rd, b, axis, plane0, gap, &k0, &k1);
     if (fabs(da) > 1e-6f && k1 > k0) {
         float exponent = m->slab_units / fabs(da);
         float inv_da = 1.0f / da;
         /* Front to back: the near end of the stack is the one the ray meets first. */
         int first = da > 0.0f ? k0 : k1 - 1, last = da > 0.0f ? k1 : k0 - 1, dk = da > 0.0f ? 1 : -1;
-        float plane0 = component(b->origin, axis), gap = component(b->spacing, axis);
-        for (int k = first; k != last && acc.w < m->ert; k += dk) {
+        for (int k = first; k != last && acc.w < SLICES_OPAQUE; k += dk) {
             float t = (plane0 + (float)k * gap - component(ro, axis)) * inv_da;
             if (t < 0.0f)
                 continue;

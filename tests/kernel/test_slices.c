@@ -165,8 +165,8 @@ static void test_axis_switch_coverage(void **state) {
 }
 
 /* Empty-space skipping leaves the slice image bit-identical with fewer
- * samples, and early termination changes no pixel by more than the opacity
- * left when it stops (1 - ert), perspective and orthographic. */
+ * samples; pixels stop once opaque (fewer samples again where the volume is
+ * dense) and --ert does not change the image, perspective and orthographic. */
 static void test_skipping_and_termination(void **state) {
     (void)state;
     static uint8_t data[NX * NY * NZ];
@@ -185,7 +185,7 @@ static void test_skipping_and_termination(void **state) {
         ivr_err err;
         assert_int_equal(camera_setup(&r, b.box_lo, b.box_hi, W, H, &cam, &err), 0);
         /* clear below 100, so that the margin's blocks are empty */
-        tf_function tf = {3, {{0, {0, 0, 0, 0}}, {100, {0.9, 0.4, 0.2, 0}}, {255, {1, 1, 1, 0.6}}}};
+        tf_function tf = {3, {{0, {0, 0, 0, 0}}, {100, {0.9, 0.4, 0.2, 0}}, {255, {1, 1, 1, 0.9}}}};
         tf_table t;
         assert_int_equal(tf_table_build(&tf, 0, 255, 256, 0.5, 1.0, &t, &err), 0);
         render_settings s = settings(RENDER_SLICES, 0.5);
@@ -196,17 +196,14 @@ static void test_skipping_and_termination(void **state) {
         if (!(skipped < all))
             fail_msg("skipping took %llu of %llu samples", (unsigned long long)skipped,
                      (unsigned long long)all);
-        s.ert = 0.9;
-        uint64_t ended = draw(&b, &t, &cam, &s, other);
-        double d = 0, alpha = 0;
-        for (int i = 0; i < 4 * W * H; i++)
-            d = fmax(d, fabs(plain[i] - other[i]));
+        s.ert = 0.5;
+        uint64_t with_ert = draw(&b, &t, &cam, &s, other);
+        assert_memory_equal(plain, other, 16 * W * H);
+        assert_int_equal(with_ert, skipped);
+        double alpha = 0;
         for (int i = 0; i < W * H; i++)
             alpha = fmax(alpha, plain[4 * i + 3]);
-        assert_true(alpha > 0.9); /* some pixels do terminate */
-        assert_true(ended < skipped);
-        if (d > 0.1 + 1e-6)
-            fail_msg("early termination changed a pixel by %g", d);
+        assert_true(alpha >= 1.0 - 1.0 / 1024); /* some pixels do stop */
         tf_table_free(&t);
     }
     free(plain);
