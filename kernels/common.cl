@@ -75,6 +75,13 @@ inline float4 pixel_ray(float px, float py, const ivr_view_params *view, float4 
     return ro;
 }
 
+/* The empty-space block of cell c: a shift for a power-of-two block (the
+ * usual 8), since a vector division costs more than a sample. */
+inline int4 block_of(int4 c, int occ_block) {
+    int b = max(occ_block, 1), shift = 31 - clz(b);
+    return (1 << shift) == b ? c >> shift : c / b;
+}
+
 /* The ray of compact pixel (u, v). */
 inline float4 lattice_ray(int u, int v, const ivr_view_params *view, float4 *dir) {
     int4 l = view->lattice;

@@ -73,9 +73,9 @@ typedef uint __attribute__((aligned(1))) ivr_uint_a1;
  * gather instructions (PoCL's LLVM takes a Zen core for a Haswell and
  * builds these from scalar loads instead, ~3 instructions a lane);
  * elsewhere plain loads, which the compiler turns into a gather where the
- * target has a fast one (AVX-512). IVR_NO_HW_GATHER turns them off, for
- * comparisons. */
-#if defined(__AVX2__) && LANES >= 8 && !defined(IVR_NO_HW_GATHER)
+ * target has a fast one (AVX-512: left to the compiler, as measured there).
+ * IVR_NO_HW_GATHER turns them off, for comparisons. */
+#if defined(__AVX2__) && !defined(__AVX512F__) && LANES >= 8 && !defined(IVR_NO_HW_GATHER)
 #define IVR_HW_GATHER 1
 #if LANES == 8
 #define IVR_HALVES(F) F(lo)
@@ -87,7 +87,7 @@ typedef uint __attribute__((aligned(1))) ivr_uint_a1;
 IVR_INLINE UV LANE_FN(gather_word)(__global const uchar *p, IV off) {
 #ifdef IVR_HW_GATHER
 #define IVR_W(h)                                                                                   \
-    as_uint8(__builtin_ia32_gatherd_d256((int8)(0), (__global const int *)p,                     \
+    as_uint8(__builtin_ia32_gatherd_d256((int8)(0), (__global const int *)p,                       \
                                          as_int8(IVR_HALF8(off, h)), (int8)(-1), 1))
     return (UV)(IVR_HALVES(IVR_W));
 #undef IVR_W
@@ -101,7 +101,7 @@ IVR_INLINE UV LANE_FN(gather_word)(__global const uchar *p, IV off) {
 IVR_INLINE FV LANE_FN(gather_float)(__global const float *p, IV i) {
 #ifdef IVR_HW_GATHER
 #define IVR_W(h)                                                                                   \
-    as_float8(__builtin_ia32_gatherd_ps256((float8)(0.0f), p, IVR_HALF8(i, h),                  \
+    as_float8(__builtin_ia32_gatherd_ps256((float8)(0.0f), p, IVR_HALF8(i, h),                     \
                                            as_float8((int8)(-1)), 4))
     return (FV)(IVR_HALVES(IVR_W));
 #undef IVR_W

@@ -61,7 +61,7 @@ inline int first_step(float t, float step) {
 }
 
 #define RAYCAST_ARGS                                                                               \
-    __global const VOXEL *vol, __global const float *table, __global const uchar *occupancy,      \
+    __global const VOXEL *vol, __global const float *table, __global const uchar *occupancy,       \
         const ivr_params *p, __global float4 *out, __global uint *samples_out
 #define RAYCAST_PASS vol, table, occupancy, p, out, samples_out
 
@@ -102,7 +102,7 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
         float4 q = (r.ro + t * r.rd - b->origin) * b->inv_spacing;
         float4 f;
         int4 c = cell_of(q, b->dims, &f);
-        int4 bk = c / max(m->occ_block, 1);
+        int4 bk = block_of(c, m->occ_block);
         if (m->occ_block > 0 &&
             !occupancy[((size_t)bk.z * m->occ_dims.y + bk.y) * m->occ_dims.x + bk.x]) {
             /* Jump to the last lattice step before the block's exit; that
@@ -237,8 +237,8 @@ typedef struct {
 
 /* Reads the cell of lattice point q and interpolates it as trilinear_cell
  * does; returns the value. */
-IVR_INLINE FV packet_sample(__global const VOXEL *vol, int4 dims, FV qx, FV qy, FV qz, IV ix,
-                            IV iy, IV iz, FV fx, FV fy, FV fz, packet_cell *c) {
+IVR_INLINE FV packet_sample(__global const VOXEL *vol, int4 dims, FV qx, FV qy, FV qz, IV ix, IV iy,
+                            IV iz, FV fx, FV fy, FV fz, packet_cell *c) {
     int slice = dims.x * dims.y;
     c->qx = qx, c->qy = qy, c->qz = qz, c->fx = fx, c->fy = fy, c->fz = fz;
     c->ix = ix, c->iy = iy, c->iz = iz;
@@ -270,7 +270,7 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
      * reused, not recomputed. Rows iy-1, iy+2 and planes iz-1,
      * iz+2 (clamped) complete the neighbourhood. */
     IV om = (max(c->iy - 1, 0) - c->iy) * dims.x,
-          op = (min(c->iy + 2, dims.y - 1) - c->iy) * dims.x;
+       op = (min(c->iy + 2, dims.y - 1) - c->iy) * dims.x;
     voxel_row rm0 = row_load(vol, c->base + om), rm1 = row_load(vol, c->base + om + c->oz);
     voxel_row rp0 = row_load(vol, c->base + op), rp1 = row_load(vol, c->base + op + c->oz);
     om = (max(c->iz - 1, 0) - c->iz) * slice, op = (min(c->iz + 2, dims.z - 1) - c->iz) * slice;
@@ -281,8 +281,8 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
     IV ipy = LANE_FN(cell_of)(c->qy + 1.0f, dims.y, &fpy);
     IV ipz = LANE_FN(cell_of)(c->qz + 1.0f, dims.z, &fpz);
     IV inner = (c->ix >= 1) & (c->ix <= dims.x - 3) & (c->iy >= 1) & (c->iy <= dims.y - 3) &
-                  (c->iz >= 1) & (c->iz <= dims.z - 3) & (ipx == c->ix + 1) & (ipy == c->iy + 1) &
-                  (ipz == c->iz + 1);
+               (c->iz >= 1) & (c->iz <= dims.z - 3) & (ipx == c->ix + 1) & (ipy == c->iy + 1) &
+               (ipz == c->iz + 1);
     FV mm, mp;
     if (!any(vis & ~inner)) {
         /* Every lane one cell inside every face: cell_of(q - e)
@@ -295,14 +295,13 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
         const IV v0 = 0, v1 = 1, v2 = 2, v3 = 3;
         *gx =
             lerp_yz(row_lerp(c->r00, v2, v3, fpx), row_lerp(c->r10, v2, v3, fpx),
-                      row_lerp(c->r01, v2, v3, fpx), row_lerp(c->r11, v2, v3, fpx), c->fy,
-                      c->fz) -
+                    row_lerp(c->r01, v2, v3, fpx), row_lerp(c->r11, v2, v3, fpx), c->fy, c->fz) -
             lerp_yz(row_lerp(c->r00, v0, v1, c->fx), row_lerp(c->r10, v0, v1, c->fx),
-                      row_lerp(c->r01, v0, v1, c->fx), row_lerp(c->r11, v0, v1, c->fx), c->fy, c->fz);
+                    row_lerp(c->r01, v0, v1, c->fx), row_lerp(c->r11, v0, v1, c->fx), c->fy, c->fz);
         FV lm0 = row_lerp(rm0, v1, v2, c->fx), lm1 = row_lerp(rm1, v1, v2, c->fx);
         FV lp0 = row_lerp(rp0, v1, v2, c->fx), lp1 = row_lerp(rp1, v1, v2, c->fx);
         *gy = lerp_yz(c->l10, lp0, c->l11, lp1, fpy, c->fz) -
-             lerp_yz(lm0, c->l00, lm1, c->l01, c->fy, c->fz);
+              lerp_yz(lm0, c->l00, lm1, c->l01, c->fy, c->fz);
         FV a0 = row_lerp(pm0, v1, v2, c->fx), a1 = row_lerp(pm1, v1, v2, c->fx);
         mm = a0 + c->fy * (a1 - a0);
         a0 = row_lerp(pp0, v1, v2, c->fx), a1 = row_lerp(pp1, v1, v2, c->fx);
@@ -317,11 +316,9 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
         jm = clamp(min(im + 1, dims.x - 1) - c->wb, 0, 3);
         ip = min(ipx - c->wb, 3);
         im = clamp(im - c->wb, 0, 3);
-        *gx =
-            lerp_yz(row_lerp(c->r00, ip, jp, fpx), row_lerp(c->r10, ip, jp, fpx),
-                      row_lerp(c->r01, ip, jp, fpx), row_lerp(c->r11, ip, jp, fpx), c->fy,
-                      c->fz) -
-            lerp_yz(row_lerp(c->r00, im, jm, fm), row_lerp(c->r10, im, jm, fm),
+        *gx = lerp_yz(row_lerp(c->r00, ip, jp, fpx), row_lerp(c->r10, ip, jp, fpx),
+                      row_lerp(c->r01, ip, jp, fpx), row_lerp(c->r11, ip, jp, fpx), c->fy, c->fz) -
+              lerp_yz(row_lerp(c->r00, im, jm, fm), row_lerp(c->r10, im, jm, fm),
                       row_lerp(c->r01, im, jm, fm), row_lerp(c->r11, im, jm, fm), c->fy, c->fz);
         /* y: the x-lerps of rows iy-1 .. iy+2. */
         FV lm0 = row_lerp(rm0, c->o0, c->o1, c->fx), lm1 = row_lerp(rm1, c->o0, c->o1, c->fx);
@@ -329,14 +326,12 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
         im = LANE_FN(cell_of)(c->qy - 1.0f, dims.y, &fm);
         jp = min(ipy + 1, dims.y - 1) - c->iy, jm = min(im + 1, dims.y - 1) - c->iy;
         ip = ipy - c->iy, im -= c->iy;
-        *gy = lerp_yz(select4(ip, lm0, c->l00, c->l10, lp0),
-                       select4(jp, lm0, c->l00, c->l10, lp0),
-                       select4(ip, lm1, c->l01, c->l11, lp1),
-                       select4(jp, lm1, c->l01, c->l11, lp1), fpy, c->fz) -
-             lerp_yz(select4(im, lm0, c->l00, c->l10, lp0),
-                       select4(jm, lm0, c->l00, c->l10, lp0),
-                       select4(im, lm1, c->l01, c->l11, lp1),
-                       select4(jm, lm1, c->l01, c->l11, lp1), fm, c->fz);
+        *gy = lerp_yz(select4(ip, lm0, c->l00, c->l10, lp0), select4(jp, lm0, c->l00, c->l10, lp0),
+                      select4(ip, lm1, c->l01, c->l11, lp1), select4(jp, lm1, c->l01, c->l11, lp1),
+                      fpy, c->fz) -
+              lerp_yz(select4(im, lm0, c->l00, c->l10, lp0), select4(jm, lm0, c->l00, c->l10, lp0),
+                      select4(im, lm1, c->l01, c->l11, lp1), select4(jm, lm1, c->l01, c->l11, lp1),
+                      fm, c->fz);
         /* z: the y-lerps of planes iz-1 .. iz+2. */
         FV a0 = row_lerp(pm0, c->o0, c->o1, c->fx), a1 = row_lerp(pm1, c->o0, c->o1, c->fx);
         mm = a0 + c->fy * (a1 - a0);
@@ -345,8 +340,7 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
         im = LANE_FN(cell_of)(c->qz - 1.0f, dims.z, &fm);
         jp = min(ipz + 1, dims.z - 1) - c->iz, jm = min(im + 1, dims.z - 1) - c->iz;
         ip = ipz - c->iz, im -= c->iz;
-        FV c0 = select4(ip, mm, c->m0, c->m1, mp),
-                c1 = select4(jp, mm, c->m0, c->m1, mp);
+        FV c0 = select4(ip, mm, c->m0, c->m1, mp), c1 = select4(jp, mm, c->m0, c->m1, mp);
         *gz = c0 + fpz * (c1 - c0);
         c0 = select4(im, mm, c->m0, c->m1, mp), c1 = select4(jm, mm, c->m0, c->m1, mp);
         *gz = *gz - (c0 + fm * (c1 - c0));
@@ -420,14 +414,14 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 FV lox = b->origin.x + CONVERT_FV(bx * occ_block) * b->spacing.x;
                 FV loy = b->origin.y + CONVERT_FV(by * occ_block) * b->spacing.y;
                 FV loz = b->origin.z + CONVERT_FV(bz * occ_block) * b->spacing.z;
-                FV hix = b->origin.x +
-                         CONVERT_FV(min((bx + 1) * occ_block, dims.x - 1)) * b->spacing.x;
-                FV hiy = b->origin.y +
-                         CONVERT_FV(min((by + 1) * occ_block, dims.y - 1)) * b->spacing.y;
-                FV hiz = b->origin.z +
-                         CONVERT_FV(min((bz + 1) * occ_block, dims.z - 1)) * b->spacing.z;
-                FV ex = LANE_FN(box_exit)(rox, roy, roz, irx, iry, irz, lox, loy, loz, hix, hiy,
-                                          hiz);
+                FV hix =
+                    b->origin.x + CONVERT_FV(min((bx + 1) * occ_block, dims.x - 1)) * b->spacing.x;
+                FV hiy =
+                    b->origin.y + CONVERT_FV(min((by + 1) * occ_block, dims.y - 1)) * b->spacing.y;
+                FV hiz =
+                    b->origin.z + CONVERT_FV(min((bz + 1) * occ_block, dims.z - 1)) * b->spacing.z;
+                FV ex =
+                    LANE_FN(box_exit)(rox, roy, roz, irx, iry, irz, lox, loy, loz, hix, hiy, hiz);
                 IV kn = CONVERT_IV(floor(ex / m->step));
                 k = empty ? max(k + 1, kn) : k;
                 smp &= ~empty;

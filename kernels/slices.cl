@@ -49,7 +49,7 @@ __kernel void slices(__global const VOXEL *vol, __global const float *table,
     const ivr_params *p = &params;
     const ivr_brick_params *b = &p->brick;
     const ivr_march_params *m = &p->march;
-    int axis = m->axis, k0 = m->k0, k1 = m->k1, occ_block = max(m->occ_block, 1);
+    int axis = m->axis, k0 = m->k0, k1 = m->k1;
     int4 rect = p->view.rect;
     int u = rect.x + (int)get_global_id(0), v = rect.y + (int)get_global_id(1);
     if (u >= rect.z || v >= rect.w)
@@ -67,15 +67,17 @@ __kernel void slices(__global const VOXEL *vol, __global const float *table,
         float exponent = m->slab_units / fabs(da);
         float inv_da = 1.0f / da;
         /* Front to back: the near end of the stack is the one the ray meets first. */
-        int first = da > 0.0f ? k0 : k1 - 1, last = da > 0.0f ? k1 : k0 - 1, dk = da > 0.0f ? 1 : -1;
+        int first = da > 0.0f ? k0 : k1 - 1, last = da > 0.0f ? k1 : k0 - 1,
+            dk = da > 0.0f ? 1 : -1;
         for (int k = first; k != last && acc.w < SLICES_OPAQUE; k += dk) {
             float t = (plane0 + (float)k * gap - component(ro, axis)) * inv_da;
             if (t < 0.0f)
                 continue;
             float4 q = ro + t * rd;
             int4 inside = isgreaterequal(q, b->box_lo) & isless(q, b->box_hi);
-            int others = axis == 0 ? inside.y & inside.z : axis == 1 ? inside.x & inside.z
-                                                                      : inside.x & inside.y;
+            int others = axis == 0   ? inside.y & inside.z
+                         : axis == 1 ? inside.x & inside.z
+                                     : inside.x & inside.y;
             if (!others)
                 continue;
             q = (q - b->origin) * b->inv_spacing;
@@ -86,7 +88,7 @@ __kernel void slices(__global const VOXEL *vol, __global const float *table,
             else
                 q.z = (float)k;
             float4 f;
-            int4 c = cell_of(q, b->dims, &f), bk = c / occ_block;
+            int4 c = cell_of(q, b->dims, &f), bk = block_of(c, m->occ_block);
             if (m->occ_block > 0 &&
                 !occupancy[((size_t)bk.z * m->occ_dims.y + bk.y) * m->occ_dims.x + bk.x])
                 continue;
