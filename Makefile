@@ -23,7 +23,7 @@ OPT_CFLAGS := $(FLAGS_opt)
 SAN_CFLAGS := $(FLAGS_asan)
 
 HOST_SRC := $(filter-out host/main.c,$(wildcard host/*.c))
-KERNELS := $(sort $(wildcard kernels/*.cl))
+KERNELS := $(sort $(wildcard kernels/*.cl kernels/*.h))
 # The page of --serve (web/), inlined into one HTML document and embedded
 # like the kernels.
 WEB := web/index.html web/style.css web/app.js

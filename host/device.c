@@ -122,15 +122,18 @@ int device_list(FILE *out, ivr_err *err) {
         char pname[256] = "", dname[256] = "";
         cl_device_type type = 0;
         cl_ulong mem = 0;
+        cl_uint width = 0;
         clGetPlatformInfo(table.platform[i], CL_PLATFORM_NAME, sizeof pname, pname, NULL);
         clGetDeviceInfo(table.device[i], CL_DEVICE_NAME, sizeof dname, dname, NULL);
         clGetDeviceInfo(table.device[i], CL_DEVICE_TYPE, sizeof type, &type, NULL);
         clGetDeviceInfo(table.device[i], CL_DEVICE_GLOBAL_MEM_SIZE, sizeof mem, &mem, NULL);
-        fprintf(out, "%d: %s [%s] %s, %.1f GiB\n", i, dname, pname,
+        clGetDeviceInfo(table.device[i], CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof width, &width,
+                        NULL);
+        fprintf(out, "%d: %s [%s] %s, %.1f GiB, %u floats per vector\n", i, dname, pname,
                 type & CL_DEVICE_TYPE_GPU   ? "gpu"
                 : type & CL_DEVICE_TYPE_CPU ? "cpu"
                                             : "other",
-                mem / 1073741824.0);
+                mem / 1073741824.0, width);
     }
     return 0;
 }
@@ -183,6 +186,8 @@ int device_open(const char *choice, int rank_on_node, ivr_device *dev, ivr_err *
                     &dev->max_alloc, NULL);
     clGetDeviceInfo(dev->device, CL_DEVICE_GLOBAL_MEM_SIZE, sizeof dev->global_mem,
                     &dev->global_mem, NULL);
+    clGetDeviceInfo(dev->device, CL_DEVICE_NATIVE_VECTOR_WIDTH_FLOAT, sizeof dev->float_width,
+                    &dev->float_width, NULL);
     cl_int st;
     dev->context = clCreateContext(NULL, 1, &dev->device, NULL, NULL, &st);
     if (device_check(st, "clCreateContext", err))
@@ -301,13 +306,15 @@ int device_kernel_cache(const ivr_device *dev, char *dir, size_t size) {
 int device_build(ivr_device *dev, const char *const *names, int count, const char *options,
                  cl_program *program, ivr_err *err) {
     const char *dir = getenv("IVR_KERNEL_DIR");
-    const char *sources[8];
-    char *owned[8] = {0};
+    const char *sources[16];
+    char *owned[16] = {0};
     int rc = -1;
-    if (count > 8)
+    if (count > 16)
         return ivr_fail(err, "device_build: too many sources");
     for (int i = 0; i < count; i++) {
-        if (dir && *dir) {
+        if (names[i][0] == '#') {
+            sources[i] = names[i]; /* a preprocessor line, not a file */
+        } else if (dir && *dir) {
             owned[i] = device_read_source_file(dir, names[i], err);
             sources[i] = owned[i];
         } else {
