@@ -38,8 +38,8 @@
  *     node this gives a front-to-back order of all bricks for every view,
  *     however unequal the subtrees' shapes.
  *
- * Deviation from docs/design.md (Volume interleaving): the member lattice is
- * GLOBAL. A member keeps the voxels whose index is offset + stride * j of the
+ * The member lattice is GLOBAL (docs/design.md: Volume interleaving; a
+ * deliberate change from the paper). A member keeps the voxels whose index is offset + stride * j of the
  * whole volume, not offset + stride * j counted from its brick's lower
  * corner. Members with the same local ID in neighbouring groups then hold
  * pieces of one consistent subsampled volume and brick seams stay invisible
