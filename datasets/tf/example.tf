@@ -1,4 +1,4 @@
-# Example ivr transfer function (DESIGN.md, "Transfer functions and shading").
+# Example ivr transfer function (docs/design.md: Transfer functions).
 #
 # One control point per line:   value  r  g  b  a
 #   value  a data value in the volume's own units (not stretched: this file

@@ -1,5 +1,5 @@
 #!/bin/sh
-# The benchmark tools (issue 5) and ivr-compare, end to end:
+# The benchmark tools (docs/paper.md) and ivr-compare, end to end:
 # - ivr-bench runs a tiny sweep (64^3, 128x128, N = 1, 2, 4, every i, one run,
 #   no warm-up) with $IVR_BUILD/ivr; the CSV has the documented columns, one
 #   row per point and run, and numbers that parse;
