@@ -20,16 +20,11 @@
 # Refusals (N = 6 with -i 2, more groups than planes) are in parallel.sh.
 # Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
-B=${IVR_BUILD:-build/opt}
-T=${IVR_TMP:-/tmp}/anyn
-rm -rf "$T" && mkdir -p "$T"
-IVR="$B/ivr"
-CMP="$B/ivr-compare"
-MPI="mpirun --oversubscribe --mca btl self,vader"
+NAME=anyn
+. tests/lib/mpi.sh
 VOL="$T/vol.nrrd"
 python3 tests/mpi/make_volume.py "$VOL" 61 48 40 1 1.2 0.8
 printf '0 0 0 0 0\n50 0.3 0.5 1 0\n120 1 0.6 0.3 0.06\n255 1 1 0.9 0.5\n' > "$T/tf"
-fail() { echo "FAIL: $*"; exit 1; }
 case "$B" in
 *asan*)
     RANKS="3 6 7 12"
@@ -61,9 +56,6 @@ same() { # REF OUT what
         $CMP "$1_$f.png" "$2_$f.png" --max-diff 1 > /dev/null ||
             fail "$3, frame $f: $($CMP "$1_$f.png" "$2_$f.png")"
     done
-}
-json() { # FILE EXPRESSION (python, the JSON object is s)
-    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print($2)" "$1"
 }
 
 for o in $ORBITS; do

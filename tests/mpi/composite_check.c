@@ -18,6 +18,7 @@
  *     a bad tile fails every rank alike;
  *   - converting to RGB8 rounds and clamps chosen values exactly.
  * Prints one line per check; exits non-zero if any failed. */
+#include "mpi_check.h"
 #include "composite.h"
 #include "gather.h"
 #include "layout.h"
@@ -31,33 +32,6 @@
 
 #define MAX_GROUPS 64
 #define MAX_ROUNDS 6 /* 2^6 = 64 */
-
-static int rank_world, size_world;
-static int checks, failures;
-
-/* Collective: passes if ok on every rank; rank 0 prints the verdict. */
-static void check(int ok, const char *fmt, ...) {
-    int all = 0;
-    MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_LAND, MPI_COMM_WORLD);
-    checks++;
-    failures += !all;
-    if (rank_world == 0) {
-        va_list ap;
-        va_start(ap, fmt);
-        printf("%s ", all ? "ok  " : "FAIL");
-        vprintf(fmt, ap);
-        printf("\n");
-        va_end(ap);
-    }
-}
-
-/* splitmix64: the same stream on every rank for the same seed. */
-static uint64_t rng_next(uint64_t *s) {
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
-}
 
 static float rng_unit(uint64_t *s) {
     return (float)(rng_next(s) >> 40) * (1.0f / 16777216.0f);
@@ -588,9 +562,7 @@ static void check_convert(void) {
 }
 
 int main(int argc, char **argv) {
-    MPI_Init(&argc, &argv);
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank_world);
-    MPI_Comm_size(MPI_COMM_WORLD, &size_world);
+    mpi_check_init(&argc, &argv);
     if (size_world > MAX_GROUPS) {
         if (rank_world == 0)
             fprintf(stderr, "composite_check: needs at most %d ranks\n", MAX_GROUPS);
@@ -610,8 +582,5 @@ int main(int argc, char **argv) {
     }
     check_gather_errors();
     check_convert();
-    if (rank_world == 0)
-        printf("composite_check on %d ranks: %d checks, %d failed\n", size_world, checks, failures);
-    MPI_Finalize();
-    return failures ? 1 : 0;
+    return mpi_check_finish("composite_check");
 }

@@ -5,12 +5,9 @@
 # A peer that exits abruptly takes the job down too. --mem-limit refuses a
 # share before anything is allocated and says how many ranks would fit.
 set -eu
-B=${IVR_BUILD:-build/opt}
-T=${IVR_TMP:-/tmp}/errors
-rm -rf "$T" && mkdir -p "$T"
-MPI="mpirun --oversubscribe --mca btl self,vader"
+NAME=errors
+. tests/lib/mpi.sh
 python3 tests/mpi/make_volume.py "$T/vol.nrrd" 40 36 30
-fail() { echo "FAIL: $*"; exit 1; }
 for stage in plan load device render composite gather write; do
     rank=2
     [ "$stage" = write ] && rank=0

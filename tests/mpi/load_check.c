@@ -33,6 +33,7 @@
  * load_before_mpi_init() as the driver does (Open MPI 4.1.4's OMPIO loses
  * bytes otherwise, see load.h).
  * Prints one line per check; exits non-zero if any failed. */
+#include "mpi_check.h"
 #include "layout.h"
 #include "load.h"
 
@@ -48,38 +49,12 @@
 static const int SIZES[3] = {37, 29, 23};      /* the four typed volumes */
 static const int ANISO_SIZES[3] = {71, 7, 11}; /* long thin bricks */
 
-static int rank_world, size_world;
-static int checks, failures;
 static int quick;
 static const char *dir;
-
-/* Collective: passes if ok on every rank; rank 0 prints the verdict. */
-static void check(int ok, const char *fmt, ...) {
-    int all = 0;
-    MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_LAND, MPI_COMM_WORLD);
-    checks++;
-    failures += !all;
-    if (rank_world == 0) {
-        va_list ap;
-        va_start(ap, fmt);
-        printf("%s ", all ? "ok  " : "FAIL");
-        vprintf(fmt, ap);
-        printf("\n");
-        va_end(ap);
-    }
-}
 
 static void die(const char *what) {
     fprintf(stderr, "rank %d: %s\n", rank_world, what);
     MPI_Abort(MPI_COMM_WORLD, 2);
-}
-
-/* splitmix64: the same stream on every rank for the same seed. */
-static uint64_t rng_next(uint64_t *s) {
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
 }
 
 static size_t voxel_count(const int dims[3]) {
@@ -630,9 +605,7 @@ static void check_out_of_memory(const test_volume *vol) {
 
 int main(int argc, char **argv) {
     load_before_mpi_init();
-    MPI_Init(&argc, &argv);
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank_world);
-    MPI_Comm_size(MPI_COMM_WORLD, &size_world);
+    mpi_check_init(&argc, &argv);
     if (argc < 2 || argc > 3 || (argc == 3 && strcmp(argv[2], "quick") != 0)) {
         die("usage: load_check SCRATCH_DIR [quick]");
     }
@@ -665,9 +638,5 @@ int main(int argc, char **argv) {
     for (int v = 0; v < VOLUMES; v++) {
         free(vols[v].whole);
     }
-    if (rank_world == 0) {
-        printf("%d checks, %d failed\n", checks, failures);
-    }
-    MPI_Finalize();
-    return failures ? 1 : 0;
+    return mpi_check_finish("load_check");
 }

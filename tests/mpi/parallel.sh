@@ -3,23 +3,15 @@
 # compositing bytes, quality of volume interleaving, and bad rank counts.
 # Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
-B=${IVR_BUILD:-build/opt}
-T=${IVR_TMP:-/tmp}/parallel
-rm -rf "$T" && mkdir -p "$T"
-IVR="$B/ivr"
-CMP="$B/ivr-compare"
-MPI="mpirun --oversubscribe --mca btl self,vader"
+NAME=parallel
+. tests/lib/mpi.sh
 VOL="$T/vol.nrrd"
 python3 tests/mpi/make_volume.py "$VOL" 97 64 80 1 1.1 0.9
-fail() { echo "FAIL: $*"; exit 1; }
 render() { # N OUT args...
     n=$1 out=$2
     shift 2
     timeout 300 $MPI -np "$n" "$IVR" "$VOL" --size 160x128 --ert 1 --tf "$T/tf" -o "$out" "$@" \
         > "$out.log" 2>&1 || { cat "$out.log"; fail "ivr -np $n $*"; }
-}
-json() { # FILE EXPRESSION (python, the JSON object is s)
-    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print($2)" "$1"
 }
 printf '0 0 0 0 0\n50 0.3 0.5 1 0\n120 1 0.6 0.3 0.06\n255 1 1 0.9 0.5\n' > "$T/tf"
 

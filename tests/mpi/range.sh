@@ -7,13 +7,8 @@
 # for 16-bit data, within one histogram bin for float), LO,HI the user's.
 # Needs $IVR_BUILD and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
-B=${IVR_BUILD:-build/opt}
-T=${IVR_TMP:-/tmp}/range
-rm -rf "$T" && mkdir -p "$T"
-IVR="$B/ivr"
-CMP="$B/ivr-compare"
-MPI="mpirun --oversubscribe --mca btl self,vader"
-fail() { echo "FAIL: $*"; exit 1; }
+NAME=range
+. tests/lib/mpi.sh
 render() { # VOL N I OUT args...
     vol=$1 n=$2 i=$3 out=$4
     shift 4

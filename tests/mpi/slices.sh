@@ -3,10 +3,8 @@
 # gives the N = 1 image (≤ 1/255), bricks drawing every plane once, and the
 # statistics name the renderer.
 set -eu
-B=${IVR_BUILD:-build/opt}
-T=${IVR_TMP:-/tmp}/slices
-rm -rf "$T" && mkdir -p "$T"
-MPI="mpirun --oversubscribe --mca btl self,vader"
+NAME=slices
+. tests/lib/mpi.sh
 python3 tests/mpi/make_volume.py "$T/vol.nrrd" 61 48 40 1 1.2 0.8
 printf '0 0 0 0 0\n50 0.3 0.5 1 0\n120 1 0.6 0.3 0.06\n255 1 1 0.9 0.5\n' > "$T/tf"
 for view in "--view 30,25" "--view 120,-40 --fov 35"; do

@@ -8,12 +8,9 @@
 # write). A run that does not stall is untouched; the flag's values are
 # checked.
 set -eu
-B=${IVR_BUILD:-build/opt}
-T=${IVR_TMP:-/tmp}/watchdog
-rm -rf "$T" && mkdir -p "$T"
-MPI="mpirun --oversubscribe --mca btl self,vader"
+NAME=watchdog
+. tests/lib/mpi.sh
 python3 tests/mpi/make_volume.py "$T/vol.nrrd" 40 36 30
-fail() { echo "FAIL: $*"; exit 1; }
 # A run that does not stall is untouched by a limit, over many stages; it
 # also compiles the kernels into PoCL's cache, so that no stage below waits
 # on the compiler.

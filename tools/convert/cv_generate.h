@@ -6,7 +6,7 @@
  *                   joined by bonds (normalised to a peak of 1)
  *   shockwave       a thin bright spherical shock front with a decaying,
  *                   rippled wake inside
- *   skull           a CT-like head phantom: air 0, soft tissue 0.3, brain
+ *   skull           a CT-like head phantom: air 0, soft tissue: 0.3, brain
  *                   ~0.33-0.43 with folds and ventricles, bone 1.0 (cranium,
  *                   face with sinuses, eye sockets, jaw, cervical spine) */
 #ifndef CV_GENERATE_H

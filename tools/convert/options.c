@@ -62,7 +62,7 @@ void cv_options_usage(FILE *out) {
             "  marschner-lobb  Marschner-Lobb signal (fM = 6, alpha = 0.25)\n"
             "  hipip           molecular electron density (Fe4S4 cluster, backbone)\n"
             "  shockwave       thin bright spherical shock front with a decaying wake\n"
-            "  skull           CT-like head phantom: air 0, soft tissue 0.3, bone 1.0\n"
+            "  skull           CT-like head phantom: air 0, soft tissue: 0.3, bone 1.0\n"
             "\n"
             "Output:\n"
             "  --type uint8|uint16|float  output type (for raw input, --type is the file's\n"

@@ -1,0 +1,14 @@
+# Shared by the MPI test scripts (sourced, after setting NAME): the build
+# under test, a fresh scratch folder named after the script, mpirun over
+# shared memory with oversubscription, and the helpers every script uses.
+# Needs $IVR_BUILD and $IVR_TMP as tests/run-tests.sh sets them.
+B=${IVR_BUILD:-build/opt}
+T=${IVR_TMP:-/tmp}/${NAME:?set NAME before sourcing tests/lib/mpi.sh}
+rm -rf "$T" && mkdir -p "$T"
+IVR="$B/ivr"
+CMP="$B/ivr-compare"
+MPI="mpirun --oversubscribe --mca btl self,vader"
+fail() { echo "FAIL: $*"; exit 1; }
+json() { # FILE EXPRESSION (python, the JSON object is s)
+    python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print($2)" "$1"
+}
