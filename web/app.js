@@ -24,12 +24,16 @@ function serverGone() {
   $("gone").hidden = false;
 }
 
+// While moving: a smaller image and, since its pixels are larger, samples
+// twice as far apart along each ray (opacity-corrected, so the picture
+// keeps its brightness); at rest the full image at the chosen step.
 function frameParams() {
   const full = state.size, scale = moving ? (full >= 1024 ? 4 : 2) : 1;
   const side = Math.max(16, Math.round(full / scale));
   return {
     azimuth: state.azimuth, elevation: state.elevation, zoom: state.zoom,
-    width: side, height: side, shade: state.shade, step: state.step, tint: state.tint,
+    width: side, height: side, shade: state.shade, step: moving ? 2 * state.step : state.step,
+    tint: state.tint,
     points: state.points, format: moving ? "jpeg" : "png", quality: 80,
   };
 }
