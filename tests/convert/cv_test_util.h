@@ -17,6 +17,7 @@
 #include <unistd.h>
 
 #include "cv_volume.h"
+#include "cv_read.h"
 
 /* A fresh folder under $IVR_TMP (or /tmp) for this test program. */
 static inline const char *cvt_dir(void) {
@@ -91,6 +92,25 @@ static inline void cvt_check_values(const cv_volume *vol, const int dims[3]) {
                 if (vol->data[i] != (float)cvt_value(x, y, z))
                     fail_msg("voxel (%d,%d,%d) = %g, want %d", x, y, z, vol->data[i],
                              cvt_value(x, y, z));
+}
+
+/* Reads path with ivr-convert's reader, or fails the test with its message. */
+static inline void cvt_read_ok(const char *path, cv_volume *vol) {
+    ivr_err err = {0};
+    if (cv_read(path, NULL, vol, &err) != 0)
+        fail_msg("%s", err.msg);
+}
+
+/* An axis-aligned volume (identity frame) with this spacing and origin,
+ * within tol. */
+static inline void cvt_check_aligned(const cv_volume *vol, const double spacing[3],
+                                     const double origin[3], double tol) {
+    for (int k = 0; k < 3; k++) {
+        for (int w = 0; w < 3; w++)
+            assert_float_equal(vol->dir[k][w], w == k, 0);
+        assert_float_equal(vol->spacing[k], spacing[k], tol);
+        assert_float_equal(vol->origin[k], origin[k], tol);
+    }
 }
 
 static inline int cvt_host_big(void) {

@@ -69,24 +69,13 @@ static const char *ARRAY = "object 3 class array type double rank 0 items %d dat
 
 static void check_geometry(const cv_volume *vol) {
     const double spacing[3] = {0.5, 1.5, 2}, origin[3] = {-1, -2, -3};
-    for (int k = 0; k < 3; k++) {
-        for (int w = 0; w < 3; w++) /* axis-aligned: the identity frame */
-            assert_float_equal(vol->dir[k][w], w == k, 0);
-        assert_float_equal(vol->spacing[k], spacing[k], 1e-9);
-        assert_float_equal(vol->origin[k], origin[k], 1e-9);
-    }
-}
-
-static void read_ok(const char *path, cv_volume *vol) {
-    ivr_err err = {0};
-    if (cv_read(path, NULL, vol, &err) != 0)
-        fail_msg("%s", err.msg);
+    cvt_check_aligned(vol, spacing, origin, 1e-9);
 }
 
 static void test_dx_apbs(void **state) {
     (void)state;
     cv_volume vol;
-    read_ok(write_dx("pot.dx", XYZ, DELTAS, ARRAY, -1), &vol);
+    cvt_read_ok(write_dx("pot.dx", XYZ, DELTAS, ARRAY, -1), &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_DOUBLE);
     check_geometry(&vol);
@@ -103,7 +92,7 @@ static void test_dx_permuted_deltas(void **state) {
     const char *deltas = "delta 0 1.5 0\ndelta 0 0 2\ndelta 0.5 0 0\n";
     const char *array = "object 3 class array type float rank 0 items %d data follows\n";
     cv_volume vol;
-    read_ok(write_dx("perm.txt", world_of, deltas, array, -1), &vol);
+    cvt_read_ok(write_dx("perm.txt", world_of, deltas, array, -1), &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_FLOAT);
     check_geometry(&vol);

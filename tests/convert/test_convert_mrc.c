@@ -131,18 +131,7 @@ static const char *write_mrc(const char *name, const mrc_spec *s) {
 
 static void check_geometry(const cv_volume *vol, const double origin[3]) {
     const double spacing[3] = {0.5, 1.5, 2};
-    for (int k = 0; k < 3; k++) {
-        for (int w = 0; w < 3; w++) /* axis-aligned: the identity frame */
-            assert_float_equal(vol->dir[k][w], w == k, 0);
-        assert_float_equal(vol->spacing[k], spacing[k], 1e-6);
-        assert_float_equal(vol->origin[k], origin[k], 1e-6);
-    }
-}
-
-static void read_ok(const char *path, cv_volume *vol) {
-    ivr_err err = {0};
-    if (cv_read(path, NULL, vol, &err) != 0)
-        fail_msg("%s", err.msg);
+    cvt_check_aligned(vol, spacing, origin, 1e-6);
 }
 
 static void test_mrc_float_extended_header(void **state) {
@@ -150,7 +139,7 @@ static void test_mrc_float_extended_header(void **state) {
     mrc_spec s = mrc_default(2);
     s.nsymbt = 160;
     cv_volume vol;
-    read_ok(write_mrc("f.mrc", &s), &vol);
+    cvt_read_ok(write_mrc("f.mrc", &s), &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_FLOAT);
     check_geometry(&vol, (const double[3]){-1, -2, -3});
@@ -168,7 +157,7 @@ static void test_mrc_big_endian_permuted_nstart(void **state) {
     memcpy(s.start, (int[3]){2, -4, 1}, sizeof s.start);
     memset(s.origin, 0, sizeof s.origin);
     cv_volume vol;
-    read_ok(write_mrc("be.map", &s), &vol);
+    cvt_read_ok(write_mrc("be.map", &s), &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_INT16);
     check_geometry(&vol, (const double[3]){-4 * 0.5, 1 * 1.5, 2 * 2.0});
@@ -186,7 +175,7 @@ static void test_mrc_uint16_by_magic(void **state) {
     memcpy(s.map, (int[3]){2, 3, 1}, sizeof s.map);
     memcpy(s.n, (int[3]){4, 3, 5}, sizeof s.n);
     cv_volume vol;
-    read_ok(write_mrc("u16.dat", &s), &vol);
+    cvt_read_ok(write_mrc("u16.dat", &s), &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_UINT16);
     check_geometry(&vol, (const double[3]){-1, -2, -3});
@@ -197,13 +186,13 @@ static void test_mrc_int8_and_float16(void **state) {
     (void)state;
     mrc_spec s = mrc_default(0);
     cv_volume vol;
-    read_ok(write_mrc("i8.ccp4", &s), &vol);
+    cvt_read_ok(write_mrc("i8.ccp4", &s), &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_INT8);
     cv_volume_free(&vol);
     s = mrc_default(12);
     s.big_endian = 1;
-    read_ok(write_mrc("f16.mrc", &s), &vol);
+    cvt_read_ok(write_mrc("f16.mrc", &s), &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_FLOAT);
     cv_volume_free(&vol);
@@ -217,7 +206,7 @@ static void test_mrc_no_stamp(void **state) {
         s.big_endian = big;
         s.no_stamp = 1;
         cv_volume vol;
-        read_ok(write_mrc("nostamp.mrc", &s), &vol);
+        cvt_read_ok(write_mrc("nostamp.mrc", &s), &vol);
         cvt_check_values(&vol, DIMS);
         check_geometry(&vol, (const double[3]){-1, -2, -3});
         cv_volume_free(&vol);
@@ -235,7 +224,7 @@ static void test_mrc_int8_negative(void **state) {
     cvt_write(path, head, sizeof head, "wb");
     cvt_append(path, "\xff\x80", 2);
     cv_volume vol;
-    read_ok(path, &vol);
+    cvt_read_ok(path, &vol);
     assert_float_equal(vol.data[0], -1, 0);
     assert_float_equal(vol.data[1], -128, 0);
     cv_volume_free(&vol);

@@ -196,12 +196,7 @@ static void check_vti(const char *path, const char *array, cv_type type) {
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, type);
     const double spacing[3] = {0.5, 1.5, 2}, origin[3] = {2, 2, 1};
-    for (int k = 0; k < 3; k++) {
-        for (int w = 0; w < 3; w++) /* axis-aligned: the identity frame */
-            assert_float_equal(vol.dir[k][w], w == k, 0);
-        assert_float_equal(vol.spacing[k], spacing[k], 1e-12);
-        assert_float_equal(vol.origin[k], origin[k], 1e-12);
-    }
+    cvt_check_aligned(&vol, spacing, origin, 1e-12);
     cv_volume_free(&vol);
 }
 
