@@ -19,6 +19,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "clock.h"
+
 #define COMPOSITE_TAG 7100
 
 /* Round 0 cuts the longer side of the image (columns when it is at least as
@@ -30,8 +32,7 @@ static int composite_split_x(const composite_ctx *ctx, int round) {
 /* Piece j of k of region r in round `round`: [lo + floor(j * n / k), lo +
  * floor((j + 1) * n / k)) of its n columns or rows. For k = 2 the low half
  * (top or left) has the floor of the length. */
-static composite_rect composite_piece(const composite_ctx *ctx, int round, composite_rect r, int k,
-                                      int j) {
+static ivr_rect composite_piece(const composite_ctx *ctx, int round, ivr_rect r, int k, int j) {
     if (composite_split_x(ctx, round)) {
         const long long n = r.x1 - r.x0;
         r.x1 = r.x0 + (int)((j + 1) * n / k);
@@ -48,13 +49,13 @@ static composite_rect composite_piece(const composite_ctx *ctx, int round, compo
  * with a span per row. Also the largest piece this rank keeps in a round
  * of radix > 2 (what it sets aside while blending). */
 static long long composite_size_slots(composite_ctx *ctx, long long *kept) {
-    composite_rect region = {0, 0, ctx->width, ctx->height};
+    ivr_rect region = {0, 0, ctx->width, ctx->height};
     long long most = 0;
     *kept = 0;
     for (int s = 0; s < ctx->rounds; s++) {
         long long piece = 0;
         for (int j = 0; j < ctx->radix[s]; j++) {
-            long long area = composite_rect_area(composite_piece(ctx, s, region, ctx->radix[s], j));
+            long long area = ivr_rect_area(composite_piece(ctx, s, region, ctx->radix[s], j));
             piece = area > piece ? area : piece;
         }
         ctx->slot_bytes[s] = COMPOSITE_HEADER_BYTES +
@@ -62,8 +63,8 @@ static long long composite_size_slots(composite_ctx *ctx, long long *kept) {
                              piece * COMPOSITE_PIXEL_BYTES;
         most = ctx->slot_bytes[s] > most ? ctx->slot_bytes[s] : most;
         region = composite_piece(ctx, s, region, ctx->radix[s], ctx->digit[s]);
-        if (ctx->radix[s] > 2 && composite_rect_area(region) > *kept)
-            *kept = composite_rect_area(region);
+        if (ctx->radix[s] > 2 && ivr_rect_area(region) > *kept)
+            *kept = ivr_rect_area(region);
     }
     return most;
 }
@@ -139,7 +140,7 @@ int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, con
     ctx->comm = comm;
     ctx->width = width;
     ctx->height = height;
-    ctx->region = (composite_rect){0, 0, width, height};
+    ctx->region = (ivr_rect){0, 0, width, height};
     for (int s = 0; s < ctx->rounds; s++)
         ctx->region = composite_piece(ctx, s, ctx->region, ctx->radix[s], ctx->digit[s]);
     return ctx->rounds > 0 ? composite_alloc(ctx, err) : 0;
@@ -177,9 +178,9 @@ static int composite_slot(const composite_ctx *ctx, int s, int j) {
 /* One round's exchange: sends every partner the pixels of `filled` in the
  * piece it keeps, and receives each partner's block for the piece `keep`
  * this rank keeps, in[slot]. */
-static int composite_exchange(composite_ctx *ctx, const float *image, int s, composite_rect region,
-                              composite_rect filled, int use_bbox, composite_rect keep,
-                              composite_block *in, long long *bytes_sent, ivr_err *err) {
+static int composite_exchange(composite_ctx *ctx, const float *image, int s, ivr_rect region,
+                              ivr_rect filled, int use_bbox, ivr_rect keep, composite_block *in,
+                              long long *bytes_sent, ivr_err *err) {
     const int k = ctx->radix[s];
     MPI_Request *req = ctx->requests;
     for (int j = 0; j < k; j++) {
@@ -191,8 +192,8 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
     }
     for (int t = 1; t < k; t++) { /* the next digits first: partners' sends interleave */
         const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
-        const composite_rect give = composite_piece(ctx, s, region, k, j);
-        const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
+        const ivr_rect give = composite_piece(ctx, s, region, k, j);
+        const ivr_rect out = use_bbox ? ivr_rect_intersect(filled, give) : give;
         unsigned char *buf = ctx->send + slot * ctx->slot_bytes[s];
         const size_t len = use_bbox ? composite_pack_spans(ctx->spans, ctx->width, buf, image, out)
                                     : composite_pack_block(buf, image, ctx->width, out);
@@ -218,7 +219,7 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
  * back. Two pieces: one `over` in place. More: this rank's own pixels are
  * set aside and every piece, its own included, is blended behind the
  * accumulated front, so each pixel is acc = 0, acc = acc + (1 - acc.a) * p. */
-static void composite_blend_round(composite_ctx *ctx, float *image, int s, composite_rect mine,
+static void composite_blend_round(composite_ctx *ctx, float *image, int s, ivr_rect mine,
                                   const composite_block *in, const int *order) {
     const int k = ctx->radix[s], digit = ctx->digit[s];
     if (k == 2) {
@@ -246,33 +247,33 @@ static int composite_check_order(composite_ctx *ctx, int s, const int *order, iv
     return 0;
 }
 
-int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *order,
-                  int use_bbox, composite_result *res, ivr_err *err) {
-    const double t0 = MPI_Wtime();
+int composite_run(composite_ctx *ctx, float *image, ivr_rect bounds, const int *order, int use_bbox,
+                  composite_result *res, ivr_err *err) {
+    const double t0 = ivr_now();
     if (ctx->rounds > 0 && !order)
         return ivr_fail(err, "composite: no front-to-back order for %d rounds", ctx->rounds);
-    composite_rect region = {0, 0, ctx->width, ctx->height};
-    composite_rect filled = use_bbox ? composite_rect_intersect(bounds, region) : region;
+    ivr_rect region = {0, 0, ctx->width, ctx->height};
+    ivr_rect filled = use_bbox ? ivr_rect_intersect(bounds, region) : region;
     long long bytes = 0;
     composite_block *in = ctx->blocks;
     for (int s = 0; s < ctx->rounds; order += ctx->radix[s++]) {
         const int k = ctx->radix[s];
         if (composite_check_order(ctx, s, order, err))
             return -1;
-        const composite_rect keep = composite_piece(ctx, s, region, k, ctx->digit[s]);
+        const ivr_rect keep = composite_piece(ctx, s, region, k, ctx->digit[s]);
         if (composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes, err))
             return -1;
-        composite_rect mine = composite_rect_intersect(filled, keep);
+        ivr_rect mine = ivr_rect_intersect(filled, keep);
         composite_blend_round(ctx, image, s, mine, in, order);
         for (int slot = 0; slot < k - 1; slot++)
-            mine = composite_rect_union(mine, in[slot].rect);
+            mine = ivr_rect_union(mine, in[slot].rect);
         filled = use_bbox ? mine : keep;
         region = keep;
     }
     res->region = region;
     res->bounds = filled;
     res->bytes_sent = bytes;
-    res->seconds = MPI_Wtime() - t0;
+    res->seconds = ivr_now() - t0;
     return 0;
 }
 

@@ -11,12 +11,7 @@
 #include <stdint.h>
 
 #include "error.h"
-
-/* A half-open pixel rectangle [x0, x1) x [y0, y1) of a compact image;
- * empty when x0 >= x1 or y0 >= y1. */
-typedef struct {
-    int x0, y0, x1, y1;
-} composite_rect;
+#include "geometry.h"
 
 /* Round s of radix k = radix[s] cuts the rank's current region into k
  * pieces along one axis (piece j: [lo + floor(j * n / k), lo + floor((j + 1)
@@ -55,7 +50,7 @@ typedef struct {
      * this group's piece in round s. */
     int place[COMPOSITE_MAX_ROUNDS], digit[COMPOSITE_MAX_ROUNDS];
     int width, height;
-    composite_rect region; /* what composite_run leaves finished */
+    ivr_rect region; /* what composite_run leaves finished */
     /* Messages: round s uses radix[s] - 1 slots of slot_bytes[s] each in
      * send and recv (capacity bytes each); slots = the largest radix - 1. */
     unsigned char *send, *recv;
@@ -72,10 +67,10 @@ typedef struct {
 
 /* One frame's outcome on this rank. */
 typedef struct {
-    composite_rect region; /* the finished part of the compact image this rank holds */
-    composite_rect bounds; /* inside region, holds every non-empty pixel of it */
-    long long bytes_sent;  /* headers + pixels this rank sent, this frame */
-    double seconds;        /* wall time of composite_run */
+    ivr_rect region;      /* the finished part of the compact image this rank holds */
+    ivr_rect bounds;      /* inside region, holds every non-empty pixel of it */
+    long long bytes_sent; /* headers + pixels this rank sent, this frame */
+    double seconds;       /* wall time of composite_run */
 } composite_result;
 
 /* Prepares compositing of width x height compact images over comm, whose rank
@@ -101,8 +96,8 @@ void composite_free(composite_ctx *ctx);
  * way. Every rank of comm passes the same use_bbox.
  * On return, image holds the finished pixels inside res->region; the rest of
  * image is scratch. Collective over ctx->comm. */
-int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *order,
-                  int use_bbox, composite_result *res, ivr_err *err);
+int composite_run(composite_ctx *ctx, float *image, ivr_rect bounds, const int *order, int use_bbox,
+                  composite_result *res, ivr_err *err);
 
 /* The strategies (--composite): which rounds composite_run makes of G groups
  * whose k-d tree has the levels' factors. radix-k: one round per k-d level,
@@ -133,20 +128,11 @@ int composite_plan(composite_strategy strategy, int groups, const int *level_rad
 /* The smallest rectangle holding every non-empty pixel of image (one with a
  * non-zero channel); empty if there is none. For callers that do not know
  * their footprint. */
-composite_rect composite_bounds(const float *image, int width, int height);
+ivr_rect composite_bounds(const float *image, int width, int height);
 
 /* The serial reference: out = images[order[0]] over images[order[1]] over ...
  * (front to back), each image `pixels` premultiplied RGBA float pixels. */
 void composite_reference(float *out, const float *const *images, const int *order, int count,
                          size_t pixels);
-
-/* Rectangle helpers, shared with gather and the tests. */
-static inline int composite_rect_empty(composite_rect r) {
-    return r.x0 >= r.x1 || r.y0 >= r.y1;
-}
-
-static inline long long composite_rect_area(composite_rect r) {
-    return composite_rect_empty(r) ? 0 : (long long)(r.x1 - r.x0) * (r.y1 - r.y0);
-}
 
 #endif

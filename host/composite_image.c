@@ -7,39 +7,18 @@
 #include <stdint.h>
 #include <string.h>
 
-composite_rect composite_rect_intersect(composite_rect a, composite_rect b) {
-    composite_rect r = {a.x0 > b.x0 ? a.x0 : b.x0, a.y0 > b.y0 ? a.y0 : b.y0,
-                        a.x1 < b.x1 ? a.x1 : b.x1, a.y1 < b.y1 ? a.y1 : b.y1};
-    return composite_rect_empty(r) ? (composite_rect){0, 0, 0, 0} : r;
-}
-
-/* The bounding rectangle of both; an empty operand adds nothing. */
-composite_rect composite_rect_union(composite_rect a, composite_rect b) {
-    if (composite_rect_empty(a))
-        return composite_rect_empty(b) ? (composite_rect){0, 0, 0, 0} : b;
-    if (composite_rect_empty(b))
-        return a;
-    return (composite_rect){a.x0 < b.x0 ? a.x0 : b.x0, a.y0 < b.y0 ? a.y0 : b.y0,
-                            a.x1 > b.x1 ? a.x1 : b.x1, a.y1 > b.y1 ? a.y1 : b.y1};
-}
-
-int composite_rect_inside(composite_rect inner, composite_rect outer) {
-    return inner.x0 >= outer.x0 && inner.y0 >= outer.y0 && inner.x1 <= outer.x1 &&
-           inner.y1 <= outer.y1;
-}
-
 /* Writes the header and the pixels of r, row by row (use_bbox = 0); returns
  * the message length in bytes. */
-size_t composite_pack_block(unsigned char *buf, const float *image, int width, composite_rect r) {
+size_t composite_pack_block(unsigned char *buf, const float *image, int width, ivr_rect r) {
     const int32_t header[4] = {r.x0, r.y0, r.x1, r.y1};
     memcpy(buf, header, sizeof header);
-    if (composite_rect_empty(r))
+    if (ivr_rect_empty(r))
         return COMPOSITE_HEADER_BYTES;
     float *dst = (float *)(buf + COMPOSITE_HEADER_BYTES);
     const size_t row = 4 * (size_t)(r.x1 - r.x0);
     for (int y = r.y0; y < r.y1; y++, dst += row)
         memcpy(dst, image + 4 * ((size_t)y * width + r.x0), row * sizeof *dst);
-    return COMPOSITE_HEADER_BYTES + (size_t)composite_rect_area(r) * COMPOSITE_PIXEL_BYTES;
+    return COMPOSITE_HEADER_BYTES + (size_t)ivr_rect_area(r) * COMPOSITE_PIXEL_BYTES;
 }
 
 static int composite_pixel_empty(const float *p) {
@@ -49,7 +28,7 @@ static int composite_pixel_empty(const float *p) {
 /* The span [*a, *b) of row y between the first and the last non-empty pixel
  * within [r.x0, r.x1); empty (a == b) if the row is. A dense row costs two
  * reads; only empty pixels at the ends are scanned. */
-static void composite_row_span(const float *image, int width, composite_rect r, int y, int32_t *a,
+static void composite_row_span(const float *image, int width, ivr_rect r, int y, int32_t *a,
                                int32_t *b) {
     const float *row = image + 4 * (size_t)y * width;
     int x0 = r.x0, x1 = r.x1;
@@ -65,8 +44,8 @@ static void composite_row_span(const float *image, int width, composite_rect r, 
  * the tight rectangle t of the non-empty pixels, then one span per row of t,
  * then the spans' pixels row by row. Returns the message length in bytes. */
 size_t composite_pack_spans(int32_t *span, int width, unsigned char *buf, const float *image,
-                            composite_rect r) {
-    composite_rect t = {r.x1, r.y1, r.x0, r.y0};
+                            ivr_rect r) {
+    ivr_rect t = {r.x1, r.y1, r.x0, r.y0};
     for (int y = r.y0; y < r.y1; y++) {
         int32_t *ab = span + 2 * (y - r.y0);
         composite_row_span(image, width, r, y, &ab[0], &ab[1]);
@@ -77,8 +56,8 @@ size_t composite_pack_spans(int32_t *span, int width, unsigned char *buf, const 
         t.y0 = y < t.y0 ? y : t.y0;
         t.y1 = y + 1;
     }
-    if (composite_rect_empty(t))
-        return composite_pack_block(buf, image, width, (composite_rect){0, 0, 0, 0});
+    if (ivr_rect_empty(t))
+        return composite_pack_block(buf, image, width, (ivr_rect){0, 0, 0, 0});
     const int32_t header[4] = {t.x0, t.y0, t.x1, t.y1};
     const size_t rows = (size_t)(t.y1 - t.y0);
     memcpy(buf, header, sizeof header);
@@ -98,16 +77,16 @@ size_t composite_pack_spans(int32_t *span, int width, unsigned char *buf, const 
 
 /* Reads a received message and checks that it describes pixels inside the
  * piece this rank keeps, and exactly as many bytes as arrived. */
-int composite_unpack(const unsigned char *buf, int bytes, int with_spans, composite_rect keep,
+int composite_unpack(const unsigned char *buf, int bytes, int with_spans, ivr_rect keep,
                      composite_block *in, ivr_err *err) {
     int32_t header[4] = {0, 0, 0, 0};
     if (bytes < COMPOSITE_HEADER_BYTES)
         return ivr_fail(err, "composite: message of %d bytes has no header", bytes);
     memcpy(header, buf, sizeof header);
-    composite_rect r = {header[0], header[1], header[2], header[3]};
-    long long expect = COMPOSITE_HEADER_BYTES, pixels = composite_rect_area(r);
+    ivr_rect r = {header[0], header[1], header[2], header[3]};
+    long long expect = COMPOSITE_HEADER_BYTES, pixels = ivr_rect_area(r);
     *in = (composite_block){r, NULL, NULL};
-    if (!composite_rect_empty(r) && !composite_rect_inside(r, keep))
+    if (!ivr_rect_empty(r) && !ivr_rect_inside(r, keep))
         pixels = -1;
     else if (with_spans && pixels > 0) {
         const long long rows = r.y1 - r.y0;
@@ -151,8 +130,8 @@ static void composite_row_dst_front(float *restrict dst, const float *restrict s
 
 /* Composites a received block into the image, span by span. */
 void composite_blend(float *image, int width, const composite_block *in, int incoming_front) {
-    const composite_rect r = in->rect;
-    if (composite_rect_empty(r))
+    const ivr_rect r = in->rect;
+    if (ivr_rect_empty(r))
         return;
     const float *src = in->pixels;
     for (int y = r.y0; y < r.y1; y++) {
@@ -169,8 +148,8 @@ void composite_blend(float *image, int width, const composite_block *in, int inc
 }
 
 /* Copies the pixels of r (packed rows) to dst and clears them in image. */
-void composite_take(float *image, int width, composite_rect r, float *dst) {
-    if (composite_rect_empty(r))
+void composite_take(float *image, int width, ivr_rect r, float *dst) {
+    if (ivr_rect_empty(r))
         return;
     const size_t row = 4 * (size_t)(r.x1 - r.x0);
     for (int y = r.y0; y < r.y1; y++, dst += row) {
@@ -180,11 +159,11 @@ void composite_take(float *image, int width, composite_rect r, float *dst) {
     }
 }
 
-composite_rect composite_bounds(const float *image, int width, int height) {
-    composite_rect r = {width, height, 0, 0};
+ivr_rect composite_bounds(const float *image, int width, int height) {
+    ivr_rect r = {width, height, 0, 0};
     for (int y = 0; y < height; y++) {
         int32_t a, b;
-        composite_row_span(image, width, (composite_rect){0, y, width, y + 1}, y, &a, &b);
+        composite_row_span(image, width, (ivr_rect){0, y, width, y + 1}, y, &a, &b);
         if (a == b)
             continue;
         r.x0 = a < r.x0 ? a : r.x0;
@@ -192,7 +171,7 @@ composite_rect composite_bounds(const float *image, int width, int height) {
         r.y0 = y < r.y0 ? y : r.y0;
         r.y1 = y + 1;
     }
-    return composite_rect_empty(r) ? (composite_rect){0, 0, 0, 0} : r;
+    return ivr_rect_empty(r) ? (ivr_rect){0, 0, 0, 0} : r;
 }
 
 void composite_reference(float *out, const float *const *images, const int *order, int count,

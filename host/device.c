@@ -5,9 +5,12 @@
 #include <string.h>
 
 #include "kernel_sources.h"
+#include "textfile.h"
 
 #define MAX_PLATFORMS 16
 #define MAX_DEVICES 64
+/* A kernel source over this is not one of ours. */
+#define DEVICE_MAX_SOURCE_BYTES (4 << 20)
 
 const char *device_error_name(cl_int code) {
     switch (code) {
@@ -211,25 +214,13 @@ void device_close(ivr_device *dev) {
 
 /* Reads kernels/NAME from IVR_KERNEL_DIR (development) into a new string. */
 static char *device_read_source_file(const char *dir, const char *name, ivr_err *err) {
-    char path[4096];
+    char path[4096], *text;
+    int error_number;
     snprintf(path, sizeof path, "%s/%s", dir, name);
-    FILE *f = fopen(path, "rb");
-    if (!f) {
-        ivr_fail(err, "IVR_KERNEL_DIR: cannot open %s", path);
-        return NULL;
-    }
-    fseek(f, 0, SEEK_END);
-    long size = ftell(f);
-    fseek(f, 0, SEEK_SET);
-    char *text = size >= 0 ? malloc((size_t)size + 1) : NULL;
-    if (!text || fread(text, 1, (size_t)size, f) != (size_t)size) {
-        free(text);
-        fclose(f);
-        ivr_fail(err, "IVR_KERNEL_DIR: cannot read %s", path);
-        return NULL;
-    }
-    text[size] = 0;
-    fclose(f);
+    textfile_status st = textfile_read(path, DEVICE_MAX_SOURCE_BYTES, &text, NULL, &error_number);
+    if (st != TEXTFILE_OK)
+        ivr_fail(err, "IVR_KERNEL_DIR: cannot read %s: %s", path,
+                 textfile_reason(st, error_number));
     return text;
 }
 

@@ -13,18 +13,16 @@
 
 #if defined(__SSE2__) && !defined(IVR_NO_SIMD)
 #include <emmintrin.h>
+
+#include "clock.h"
 #endif
 
 #define GATHER_HEADER_INTS (GATHER_HEADER_BYTES / 4)
 
-void gather_compact_size(gather_lattice lat, int width, int height, int *cw, int *ch) {
-    *cw = (width - lat.ox + lat.sx - 1) / lat.sx;
-    *ch = (height - lat.oy + lat.sy - 1) / lat.sy;
-}
-
-static int gather_lattice_valid(gather_lattice lat, int width, int height) {
-    return lat.sx >= 1 && lat.sy >= 1 && lat.ox >= 0 && lat.ox < lat.sx && lat.oy >= 0 &&
-           lat.oy < lat.sy && lat.ox < width && lat.oy < height;
+static int gather_lattice_valid(ivr_pixel_lattice lat, int width, int height) {
+    return lat.stride[0] >= 1 && lat.stride[1] >= 1 && lat.offset[0] >= 0 &&
+           lat.offset[0] < lat.stride[0] && lat.offset[1] >= 0 && lat.offset[1] < lat.stride[1] &&
+           lat.offset[0] < width && lat.offset[1] < height;
 }
 
 /* Whether a header names a known local ID and a rectangle inside its compact
@@ -32,16 +30,15 @@ static int gather_lattice_valid(gather_lattice lat, int width, int height) {
 static int gather_header_fits(const gather_ctx *ctx, const int *h) {
     if (h[0] < 0 || h[0] >= ctx->members)
         return 0;
-    composite_rect r = {h[1], h[2], h[3], h[4]};
-    if (composite_rect_empty(r))
+    ivr_rect r = {h[1], h[2], h[3], h[4]};
+    if (ivr_rect_empty(r))
         return 1;
-    int cw, ch;
-    gather_compact_size(ctx->lattice[h[0]], ctx->width, ctx->height, &cw, &ch);
-    return r.x0 >= 0 && r.y0 >= 0 && r.x1 <= cw && r.y1 <= ch;
+    const int *compact = ctx->lattice[h[0]].compact;
+    return r.x0 >= 0 && r.y0 >= 0 && r.x1 <= compact[0] && r.y1 <= compact[1];
 }
 
 int gather_init(gather_ctx *ctx, MPI_Comm comm, int width, int height,
-                const gather_lattice *lattice, int members, ivr_err *err) {
+                const ivr_pixel_lattice *lattice, int members, ivr_err *err) {
     memset(ctx, 0, sizeof *ctx);
     if (width <= 0 || height <= 0 || members < 1)
         return ivr_fail(err, "gather: screen %dx%d with %d members is invalid", width, height,
@@ -50,9 +47,11 @@ int gather_init(gather_ctx *ctx, MPI_Comm comm, int width, int height,
     for (int l = 0; l < members; l++) {
         if (!gather_lattice_valid(lattice[l], width, height))
             return ivr_fail(err, "gather: local ID %d has an invalid lattice {%d, %d, %d, %d}", l,
-                            lattice[l].sx, lattice[l].sy, lattice[l].ox, lattice[l].oy);
-        int cw, ch;
-        gather_compact_size(lattice[l], width, height, &cw, &ch);
+                            lattice[l].stride[0], lattice[l].stride[1], lattice[l].offset[0],
+                            lattice[l].offset[1]);
+        ivr_pixel_lattice fitted = lattice[l];
+        ivr_lattice_fit(&fitted, width, height);
+        long long cw = fitted.compact[0], ch = fitted.compact[1];
         largest = (long long)cw * ch > largest ? (long long)cw * ch : largest;
         sum += (long long)cw * ch;
     }
@@ -86,6 +85,8 @@ int gather_init(gather_ctx *ctx, MPI_Comm comm, int width, int height,
         return ivr_fail(err, "gather: out of memory for a %dx%d screen", width, height);
     }
     memcpy(ctx->lattice, lattice, members * sizeof *lattice);
+    for (int l = 0; l < members; l++)
+        ivr_lattice_fit(&ctx->lattice[l], width, height);
     return 0;
 }
 
@@ -137,9 +138,9 @@ static void gather_convert_row(const float *p, size_t n, const float bg[3], unsi
 }
 #endif
 
-void gather_convert(const float *image, int stride, composite_rect r, const float bg[3],
+void gather_convert(const float *image, int stride, ivr_rect r, const float bg[3],
                     unsigned char *out) {
-    if (composite_rect_empty(r))
+    if (ivr_rect_empty(r))
         return;
     const size_t n = (size_t)(r.x1 - r.x0);
     for (int y = r.y0; y < r.y1; y++, out += 3 * n)
@@ -148,19 +149,20 @@ void gather_convert(const float *image, int stride, composite_rect r, const floa
 
 /* Places each pixel of one tile at its screen position. */
 static void gather_place(gather_ctx *ctx, const int *h, const unsigned char *tile) {
-    const gather_lattice lat = ctx->lattice[h[0]];
-    const composite_rect r = {h[1], h[2], h[3], h[4]};
-    if (composite_rect_empty(r))
+    const ivr_pixel_lattice lat = ctx->lattice[h[0]];
+    const ivr_rect r = {h[1], h[2], h[3], h[4]};
+    if (ivr_rect_empty(r))
         return;
     const size_t n = (size_t)(r.x1 - r.x0);
     for (int v = r.y0; v < r.y1; v++, tile += 3 * n) {
-        unsigned char *row = ctx->screen + 3 * (size_t)(lat.sy * v + lat.oy) * ctx->width;
-        if (lat.sx == 1) {
-            memcpy(row + 3 * (size_t)(r.x0 + lat.ox), tile, 3 * n);
+        unsigned char *row =
+            ctx->screen + 3 * (size_t)(lat.stride[1] * v + lat.offset[1]) * ctx->width;
+        if (lat.stride[0] == 1) {
+            memcpy(row + 3 * (size_t)(r.x0 + lat.offset[0]), tile, 3 * n);
             continue;
         }
         for (size_t i = 0; i < n; i++) {
-            unsigned char *dst = row + 3 * ((size_t)lat.sx * (r.x0 + i) + lat.ox);
+            unsigned char *dst = row + 3 * ((size_t)lat.stride[0] * (r.x0 + i) + lat.offset[0]);
             dst[0] = tile[3 * i];
             dst[1] = tile[3 * i + 1];
             dst[2] = tile[3 * i + 2];
@@ -177,8 +179,8 @@ static int gather_layout(gather_ctx *ctx, ivr_err *err) {
         const int *h = ctx->headers + GATHER_HEADER_INTS * q;
         if (!gather_header_fits(ctx, h))
             return ivr_fail(err, "gather: rank %d has no valid tile", q);
-        composite_rect r = {h[1], h[2], h[3], h[4]};
-        ctx->counts[q] = (int)(composite_rect_area(r) * GATHER_PIXEL_BYTES);
+        ivr_rect r = {h[1], h[2], h[3], h[4]};
+        ctx->counts[q] = (int)(ivr_rect_area(r) * GATHER_PIXEL_BYTES);
         ctx->displs[q] = (int)total;
         total += ctx->counts[q];
     }
@@ -191,8 +193,8 @@ static int gather_layout(gather_ctx *ctx, ivr_err *err) {
 /* Writes this rank's header and converts its tile (rank 0: straight into its
  * place in tiles, displacement 0); a tile that does not fit is announced as
  * local ID -1 and not converted. */
-static void gather_convert_own(gather_ctx *ctx, const float *image, int local,
-                               composite_rect region, const float bg[3], int header[]) {
+static void gather_convert_own(gather_ctx *ctx, const float *image, int local, ivr_rect region,
+                               const float bg[3], int header[]) {
     const int mine[GATHER_HEADER_INTS] = {local, region.x0, region.y0, region.x1, region.y1};
     memcpy(header, mine, sizeof mine);
     if (!gather_header_fits(ctx, header)) {
@@ -200,18 +202,17 @@ static void gather_convert_own(gather_ctx *ctx, const float *image, int local,
         header[0] = -1;
         return;
     }
-    int cw, ch;
-    gather_compact_size(ctx->lattice[local], ctx->width, ctx->height, &cw, &ch);
-    gather_convert(image, cw, region, bg, ctx->rank == 0 ? ctx->tiles : ctx->tile);
+    gather_convert(image, ctx->lattice[local].compact[0], region, bg,
+                   ctx->rank == 0 ? ctx->tiles : ctx->tile);
 }
 
-int gather_run(gather_ctx *ctx, const float *image, int local, composite_rect region,
-               const float bg[3], gather_stats *stats, ivr_err *err) {
+int gather_run(gather_ctx *ctx, const float *image, int local, ivr_rect region, const float bg[3],
+               gather_stats *stats, ivr_err *err) {
     memset(stats, 0, sizeof *stats);
     int header[GATHER_HEADER_INTS];
-    const double t0 = MPI_Wtime();
+    const double t0 = ivr_now();
     gather_convert_own(ctx, image, local, region, bg, header);
-    const double t1 = MPI_Wtime();
+    const double t1 = ivr_now();
     stats->convert_s = t1 - t0;
 
     if (MPI_Allgather(header, GATHER_HEADER_INTS, MPI_INT, ctx->headers, GATHER_HEADER_INTS,
@@ -228,12 +229,12 @@ int gather_run(gather_ctx *ctx, const float *image, int local, composite_rect re
     if (rc != MPI_SUCCESS)
         return ivr_fail(err, "gather: collecting the tiles failed");
     stats->bytes_sent += ctx->rank == 0 ? 0 : own;
-    const double t2 = MPI_Wtime();
+    const double t2 = ivr_now();
     stats->gather_s = t2 - t1;
 
     if (ctx->rank == 0)
         for (int q = 0; q < ctx->size; q++)
             gather_place(ctx, ctx->headers + GATHER_HEADER_INTS * q, ctx->tiles + ctx->displs[q]);
-    stats->rearrange_s = MPI_Wtime() - t2;
+    stats->rearrange_s = ivr_now() - t2;
     return 0;
 }

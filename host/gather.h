@@ -10,12 +10,7 @@
 
 #include "composite.h"
 #include "error.h"
-
-/* A member's pixel lattice (docs/design.md: Pixel interleaving): compact pixel
- * (u, v) is screen pixel (sx * u + ox, sy * v + oy); 0 <= ox < sx, 0 <= oy < sy. */
-typedef struct {
-    int sx, sy, ox, oy;
-} gather_lattice;
+#include "geometry.h"
 
 /* What a tile costs on the wire each frame: a header of five int32 (local ID,
  * x0 y0 x1 y1 of its rectangle in the compact image), which an allgather
@@ -38,32 +33,28 @@ typedef struct {
     int rank, size;
     int width, height; /* the screen */
     int members;
-    gather_lattice *lattice; /* copy of the caller's, one per local ID */
-    int *headers;            /* every rank's GATHER_HEADER_BYTES / 4 ints, this frame */
-    int *counts, *displs;    /* bytes per rank and where they land in tiles */
-    unsigned char *tile;     /* ranks > 0: this rank's RGB8 tile */
-    unsigned char *tiles;    /* rank 0: every rank's tile, in rank order */
-    size_t capacity;         /* bytes of rank 0's tiles: all compact images */
-    unsigned char *screen;   /* rank 0: the finished W x H RGB8 image, row 0 at the top */
+    ivr_pixel_lattice *lattice; /* copy of the caller's, fitted to the screen, per local ID */
+    int *headers;               /* every rank's GATHER_HEADER_BYTES / 4 ints, this frame */
+    int *counts, *displs;       /* bytes per rank and where they land in tiles */
+    unsigned char *tile;        /* ranks > 0: this rank's RGB8 tile */
+    unsigned char *tiles;       /* rank 0: every rank's tile, in rank order */
+    size_t capacity;            /* bytes of rank 0's tiles: all compact images */
+    unsigned char *screen;      /* rank 0: the finished W x H RGB8 image, row 0 at the top */
 } gather_ctx;
-
-/* The size of the compact image of a lattice on a width x height screen:
- * ceil((width - ox) / sx) x ceil((height - oy) / sy). */
-void gather_compact_size(gather_lattice lat, int width, int height, int *cw, int *ch);
 
 /* Prepares gathering to rank 0 of comm onto a width x height screen, with
  * lattice[L] the pixel lattice of local ID L, L = 0 .. members - 1. The tiles
  * of the ranks that share a local ID must not overlap (binary swap's do not):
  * that bounds rank 0's buffer by the screen. Allocates once; not collective. */
 int gather_init(gather_ctx *ctx, MPI_Comm comm, int width, int height,
-                const gather_lattice *lattice, int members, ivr_err *err);
+                const ivr_pixel_lattice *lattice, int members, ivr_err *err);
 void gather_free(gather_ctx *ctx);
 
 /* rgb = C + (1 - A) * bg, clamped to [0, 1] (NaN to 0), rounded to nearest
  * ((int)(x * 255 + 0.5)), for the pixels of rectangle r of a premultiplied
  * RGBA float image with `stride` pixels per row; out gets the rectangle's rows
  * packed, 3 bytes a pixel. */
-void gather_convert(const float *image, int stride, composite_rect r, const float bg[3],
+void gather_convert(const float *image, int stride, ivr_rect r, const float bg[3],
                     unsigned char *out);
 
 /* One frame: converts rectangle `region` of this rank's compact image (local
@@ -73,7 +64,7 @@ void gather_convert(const float *image, int stride, composite_rect r, const floa
  * Collective over ctx->comm. If any rank's tile does not fit its compact
  * image, or the tiles overflow the screen, every rank fails the frame with
  * the same message. */
-int gather_run(gather_ctx *ctx, const float *image, int local, composite_rect region,
-               const float bg[3], gather_stats *stats, ivr_err *err);
+int gather_run(gather_ctx *ctx, const float *image, int local, ivr_rect region, const float bg[3],
+               gather_stats *stats, ivr_err *err);
 
 #endif

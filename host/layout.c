@@ -9,22 +9,6 @@ typedef struct {
     int lo[3], hi[3];
 } kd_region;
 
-static int floor_div(int a, int b) { /* b > 0 */
-    return a >= 0 ? a / b : -((-a + b - 1) / b);
-}
-
-static int ceil_div(int a, int b) { /* b > 0 */
-    return -floor_div(-a, b);
-}
-
-static int min_int(int a, int b) {
-    return a < b ? a : b;
-}
-
-static int max_int(int a, int b) {
-    return a > b ? a : b;
-}
-
 /* Bit b of the local ID moves the member along axis b % 3 (x, y, z, x, ...);
  * the first bit given to an axis is the least significant of its offset. */
 static void lattice_bits(int interleave, int local, int stride[3], int offset[3]) {
@@ -250,15 +234,15 @@ void layout_brick(const ivr_layout *lay, int group, ivr_brick *brick) {
 static void member_axis(const ivr_layout *lay, const ivr_brick *brick, int a, ivr_member *m) {
     int s = m->stride[a], o = m->offset[a], n = lay->dims[a];
     int last = (n - 1 - o) / s;
-    int lo = max_int(floor_div(brick->cell_lo[a] - o, s) - 1, 0);
-    int hi = min_int(ceil_div(brick->cell_hi[a] - o, s) + 1, last);
+    int lo = ivr_int_max(ivr_floor_div(brick->cell_lo[a] - o, s) - 1, 0);
+    int hi = ivr_int_min(ivr_ceil_div(brick->cell_hi[a] - o, s) + 1, last);
     m->lattice_lo[a] = lo;
     m->held_dims[a] = hi - lo + 1;
     m->first_voxel[a] = o + s * lo;
     m->world_origin[a] = lay->origin[a] + m->first_voxel[a] * lay->spacing[a];
     m->world_spacing[a] = s * lay->spacing[a];
-    m->source.lo[a] = max_int(m->first_voxel[a] - (s - 1), 0);
-    m->source.hi[a] = min_int(o + s * hi + (s - 1), n - 1) + 1;
+    m->source.lo[a] = ivr_int_max(m->first_voxel[a] - (s - 1), 0);
+    m->source.hi[a] = ivr_int_min(o + s * hi + (s - 1), n - 1) + 1;
 }
 
 void layout_member(const ivr_layout *lay, int group, int local, ivr_member *member) {
@@ -273,13 +257,13 @@ void layout_member(const ivr_layout *lay, int group, int local, ivr_member *memb
     for (int a = 0; a < 3; a++) {
         member_axis(lay, &brick, a, member);
         member->held_voxels *= (size_t)member->held_dims[a];
-        member->step_scale = max_int(member->step_scale, member->stride[a]);
+        member->step_scale = ivr_int_max(member->step_scale, member->stride[a]);
     }
 }
 
 /* Screen rectangle of a world box's corners; 0 if one is behind the eye. */
 static int project_box(const ivr_camera *cam, const double lo[3], const double hi[3],
-                       ivr_screen_rect *r) {
+                       ivr_screen_box *r) {
     r->x0 = r->y0 = INFINITY;
     r->x1 = r->y1 = -INFINITY;
     for (int c = 0; c < 8; c++) {
@@ -296,14 +280,18 @@ static int project_box(const ivr_camera *cam, const double lo[3], const double h
     return 1;
 }
 
-void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen_rect *rect) {
-    double lo[3], hi[3], w = lay->width, h = lay->height;
+void layout_world_box(const ivr_layout *lay, double lo[3], double hi[3]) {
     for (int a = 0; a < 3; a++) {
         lo[a] = lay->origin[a];
         hi[a] = lay->origin[a] + (lay->dims[a] - 1) * lay->spacing[a];
     }
+}
+
+void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen_box *rect) {
+    double lo[3], hi[3], w = lay->width, h = lay->height;
+    layout_world_box(lay, lo, hi);
     if (!project_box(cam, lo, hi, rect)) {
-        *rect = (ivr_screen_rect){0, w, 0, h};
+        *rect = (ivr_screen_box){0, 0, w, h};
         return;
     }
     rect->x0 = fmin(fmax(rect->x0, 0), w);
@@ -313,7 +301,7 @@ void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen
 }
 
 static int pixel_first_axis(const ivr_layout *lay, const ivr_camera *cam) {
-    ivr_screen_rect r;
+    ivr_screen_box r;
     layout_volume_rect(lay, cam, &r);
     return r.x1 - r.x0 >= r.y1 - r.y0 ? 0 : 1;
 }
@@ -322,9 +310,8 @@ static void fill_pixels(const ivr_layout *lay, int first_axis, int local, ivr_pi
     memset(p, 0, sizeof *p);
     p->local = local;
     p->first_axis = first_axis;
-    pixel_bits(lay->interleave, local, first_axis, p->stride, p->offset);
-    p->compact[0] = ceil_div(lay->width - p->offset[0], p->stride[0]);
-    p->compact[1] = ceil_div(lay->height - p->offset[1], p->stride[1]);
+    pixel_bits(lay->interleave, local, first_axis, p->lattice.stride, p->lattice.offset);
+    ivr_lattice_fit(&p->lattice, lay->width, lay->height);
 }
 
 void layout_pixels(const ivr_layout *lay, const ivr_camera *cam, int local, ivr_pixels *pixels) {
@@ -348,14 +335,15 @@ static int compact_span(double lo, double hi, int stride, int offset, int count,
 
 void layout_brick_rect(const ivr_camera *cam, const ivr_pixels *pixels, const ivr_brick *brick,
                        ivr_rect *rect) {
-    ivr_screen_rect s;
-    *rect = (ivr_rect){0, pixels->compact[0], 0, pixels->compact[1]};
+    const ivr_pixel_lattice *lat = &pixels->lattice;
+    ivr_screen_box s;
+    *rect = (ivr_rect){0, 0, lat->compact[0], lat->compact[1]};
     if (!project_box(cam, brick->world_lo, brick->world_hi, &s))
         return;
-    if (!compact_span(s.x0, s.x1, pixels->stride[0], pixels->offset[0], pixels->compact[0],
-                      &rect->u0, &rect->u1) ||
-        !compact_span(s.y0, s.y1, pixels->stride[1], pixels->offset[1], pixels->compact[1],
-                      &rect->v0, &rect->v1))
+    if (!compact_span(s.x0, s.x1, lat->stride[0], lat->offset[0], lat->compact[0], &rect->x0,
+                      &rect->x1) ||
+        !compact_span(s.y0, s.y1, lat->stride[1], lat->offset[1], lat->compact[1], &rect->y0,
+                      &rect->y1))
         *rect = (ivr_rect){0, 0, 0, 0};
 }
 
@@ -462,15 +450,15 @@ void layout_summary(const ivr_layout *lay, const ivr_camera *cam, ivr_layout_sum
     summary->volume_interleave = lay->volume_interleave;
     memcpy(summary->lattice_stride, lay->lattice_stride, sizeof summary->lattice_stride);
     summary->pixel_first_axis = pixel_first_axis(lay, cam);
-    summary->listed = min_int(lay->members, IVR_LAYOUT_SUMMARY_MEMBERS);
+    summary->listed = ivr_int_min(lay->members, IVR_LAYOUT_SUMMARY_MEMBERS);
     for (int m = 0; m < summary->listed; m++) {
         int stride[3];
         ivr_pixels p;
         lattice_bits(lay->volume_interleave ? lay->interleave : 0, m, stride,
                      summary->member[m].lattice_offset);
         fill_pixels(lay, summary->pixel_first_axis, m, &p);
-        memcpy(summary->member[m].pixel_offset, p.offset, sizeof p.offset);
-        memcpy(summary->member[m].compact, p.compact, sizeof p.compact);
-        memcpy(summary->pixel_stride, p.stride, sizeof p.stride);
+        memcpy(summary->member[m].pixel_offset, p.lattice.offset, sizeof p.lattice.offset);
+        memcpy(summary->member[m].compact, p.lattice.compact, sizeof p.lattice.compact);
+        memcpy(summary->pixel_stride, p.lattice.stride, sizeof p.lattice.stride);
     }
 }

@@ -39,11 +39,10 @@
  *     however unequal the subtrees' shapes.
  *
  * The member lattice is GLOBAL (docs/design.md: Volume interleaving; a
- * deliberate change from the paper). A member keeps the voxels whose index is offset + stride * j of the
- * whole volume, not offset + stride * j counted from its brick's lower
- * corner. Members with the same local ID in neighbouring groups then hold
- * pieces of one consistent subsampled volume and brick seams stay invisible
- * (with brick-relative lattices two neighbouring bricks could sample the
+ * deliberate change from the paper). A member keeps the voxels whose index is offset + stride * j
+ * of the whole volume, not offset + stride * j counted from its brick's lower corner. Members with
+ * the same local ID in neighbouring groups then hold pieces of one consistent subsampled volume and
+ * brick seams stay invisible (with brick-relative lattices two neighbouring bricks could sample the
  * volume on different lattices). */
 #ifndef IVR_LAYOUT_H
 #define IVR_LAYOUT_H
@@ -52,6 +51,7 @@
 
 #include "camera.h"
 #include "error.h"
+#include "geometry.h"
 #include "volume.h"
 
 /* Most k-d levels (prime factors of G) and interleaving bits: G < 2^31 has at
@@ -114,25 +114,14 @@ typedef struct {
     int step_scale;          /* max_a stride[a]: the member steps Delta * step_scale */
 } ivr_member;
 
-/* A member's pixel lattice: compact pixel (u, v) is screen pixel
- * (stride[0] * u + offset[0], stride[1] * v + offset[1]). */
+/* A member's pixel lattice for one view (docs/design.md: Pixel
+ * interleaving): which screen axis took bit 0 of the local ID (0 columns,
+ * 1 rows), and the lattice that follows. */
 typedef struct {
     int local;
-    int first_axis; /* screen axis that took bit 0 of the local ID: 0 columns (x), 1 rows (y) */
-    int stride[2], offset[2];
-    int compact[2]; /* compact image width, height: ceil((W - o) / s) */
+    int first_axis;
+    ivr_pixel_lattice lattice;
 } ivr_pixels;
-
-/* A continuous screen rectangle in pixel units (x right, y down). */
-typedef struct {
-    double x0, x1, y0, y1;
-} ivr_screen_rect;
-
-/* A half-open rectangle of compact pixels, u0 <= u < u1, v0 <= v < v1;
- * all zero when empty. */
-typedef struct {
-    int u0, u1, v0, v1;
-} ivr_rect;
 
 /* The compositing order of one rank, round by round, deepest level first.
  * Round s blends the factor[s] groups group + (j - digit[s]) * place[s],
@@ -182,9 +171,13 @@ void layout_brick(const ivr_layout *lay, int group, ivr_brick *brick);
  * stride 1 and the brick plus one ghost layer (clamped) for every member. */
 void layout_member(const ivr_layout *lay, int group, int local, ivr_member *member);
 
+/* The world box of the whole volume: the first to the last voxel centre
+ * (docs/design.md: World space). */
+void layout_world_box(const ivr_layout *lay, double lo[3], double hi[3]);
+
 /* The projected bounding rectangle of the whole volume's 8 corners, clamped
  * to the image; the whole image if a corner lies behind a perspective eye. */
-void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen_rect *rect);
+void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen_box *rect);
 
 /* The pixel lattice of local ID `local` for this view: bits of the local ID
  * go to screen axes alternately, starting with the longer side of the

@@ -11,6 +11,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "clock.h"
+#include "geometry.h"
 #include "inject.h"
 
 typedef enum {
@@ -117,10 +119,6 @@ static size_t load_add(size_t a, size_t b, int *ovf) {
         return 0;
     }
     return r;
-}
-
-static int load_floor_div(int a, int b) { /* b > 0 */
-    return a >= 0 ? a / b : -((-a + b - 1) / b);
 }
 
 static int load_fail_here(load_ctx *c, ivr_err *err, const char *what) {
@@ -819,7 +817,7 @@ typedef struct {
 static load_zstep load_z_begin(const load_zpass *z, int q) {
     int s = z->stride;
     load_zstep st = {q, 0, {0, 0}, {0, 0}};
-    int k0 = load_floor_div(q - z->taps[0].centre, s);
+    int k0 = ivr_floor_div(q - z->taps[0].centre, s);
     for (int k = k0; k <= k0 + 1; k++) {
         if (k >= 0 && k < z->held && abs(q - z->taps[k].centre) < s) {
             st.ks[st.nk] = k;
@@ -1122,13 +1120,13 @@ static void load_group_pack(load_ctx *c, int z0, int nz) {
 static void load_group_exchange(load_ctx *c, int r, int z0, int nz) {
     load_group *g = &c->g;
     int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m;
-    double t0 = MPI_Wtime();
+    double t0 = ivr_now();
     load_group_counts(c, r);
     load_group_pack(c, z0, nz);
-    double t1 = MPI_Wtime();
+    double t1 = ivr_now();
     c->st.filter_seconds += t1 - t0;
     MPI_Alltoallv(g->send, sc, sd, MPI_BYTE, c->out, rc, rd, g->plane_type, g->comm);
-    c->st.exchange_seconds += MPI_Wtime() - t1;
+    c->st.exchange_seconds += ivr_now() - t1;
     for (int p = 0; p < m; p++) {
         c->st.bytes_sent += p == g->me ? 0 : (size_t)sc[p];
         c->planes_done += rc[p];
@@ -1189,9 +1187,9 @@ static int load_read_planes(load_ctx *c, int z0, int nz, unsigned char *buf, ivr
     int rows = nz * c->rdims[1];
     MPI_Offset at = nz > 0 ? (MPI_Offset)z0 * (MPI_Offset)c->plane_raw : 0;
     MPI_Status status;
-    double t0 = MPI_Wtime();
+    double t0 = ivr_now();
     int rc = MPI_File_read_at_all(c->file, at, buf, rows, c->row_type, &status);
-    c->st.read_seconds += MPI_Wtime() - t0;
+    c->st.read_seconds += ivr_now() - t0;
     if (nz == 0 || load_check_read(c, rc, &status, (size_t)rows * c->row_raw, err) != 0) {
         return 0;
     }
@@ -1212,9 +1210,9 @@ static void load_round(load_ctx *c, int r, ivr_err *err) {
     if (!load_read_planes(c, z0, nz, buf, err)) {
         return;
     }
-    double t1 = MPI_Wtime();
+    double t1 = ivr_now();
     load_process_slab(c, z0, nz, buf);
-    c->st.filter_seconds += MPI_Wtime() - t1;
+    c->st.filter_seconds += ivr_now() - t1;
 }
 
 /* Round r with the exchange: this rank's next planes, then the group's
@@ -1297,9 +1295,9 @@ void load_before_mpi_init(void) {
 
 /* The rounds of reads (and exchanges), then the collective close. */
 static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
-    double t0 = MPI_Wtime();
+    double t0 = ivr_now();
     load_set_view(c, err);
-    c->st.read_seconds += MPI_Wtime() - t0;
+    c->st.read_seconds += ivr_now() - t0;
     if (c->exchange) {
         MPI_Comm_split(comm, c->g.group, c->g.me, &c->g.comm);
     }
@@ -1310,9 +1308,9 @@ static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
             load_round(c, r, err);
         }
     }
-    t0 = MPI_Wtime();
+    t0 = ivr_now();
     MPI_File_close(&c->file);
-    c->st.read_seconds += MPI_Wtime() - t0;
+    c->st.read_seconds += ivr_now() - t0;
     if (c->exchange) {
         load_group_verdict(c, comm, err);
         MPI_Comm_free(&c->g.comm);
@@ -1329,9 +1327,9 @@ static int load_run(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout
     load_init_ctx(&c, info, member);
     *voxels_out = NULL;
     load_prepare(&c, comm, lay, tent_filter, slab_budget, allow_exchange, err);
-    double t0 = MPI_Wtime();
+    double t0 = ivr_now();
     load_open(&c, comm, err);
-    c.st.read_seconds += MPI_Wtime() - t0;
+    c.st.read_seconds += ivr_now() - t0;
     int rounds = 0;
     if (load_agree(&c, comm, &rounds, err) == 0) {
         load_stream(&c, comm, rounds, err);

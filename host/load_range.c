@@ -10,6 +10,7 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "load.h"
 #include "stats.h"
 
@@ -201,7 +202,7 @@ static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, r
 
 int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *req,
                range_result *out, ivr_err *err) {
-    double t0 = stats_now();
+    double t0 = ivr_now();
     memset(out, 0, sizeof *out);
     if (req->mode == RANGE_FIXED || info->type == IVR_U8) {
         out->min = info->type == IVR_U8 ? 0 : req->lo;
@@ -220,6 +221,6 @@ int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *
         rc = range_integer(comm, &s, req, out, err);
     out->bytes_read = s.bytes_read;
     range_close(&s);
-    out->seconds = stats_now() - t0;
+    out->seconds = ivr_now() - t0;
     return rc;
 }

@@ -11,6 +11,7 @@
 #include <unistd.h>
 
 #include "camera.h"
+#include "clock.h"
 #include "composite.h"
 #include "device.h"
 #include "gather.h"
@@ -117,10 +118,7 @@ static int ivr_make_layout(ivr_run *run, ivr_err *err) {
     run->local = layout_local_of(&run->lay, run->rank);
     layout_brick(&run->lay, run->group, &run->brick);
     layout_member(&run->lay, run->group, run->local, &run->member);
-    for (int a = 0; a < 3; a++) {
-        run->world_lo[a] = run->info.origin[a];
-        run->world_hi[a] = run->info.origin[a] + (run->info.dims[a] - 1) * run->info.spacing[a];
-    }
+    layout_world_box(&run->lay, run->world_lo, run->world_hi);
     run->step = run->opt.step * min3(run->info.spacing) * run->member.step_scale;
     return 0;
 }
@@ -235,17 +233,17 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
         gather_free(&run->gath);
     }
     run->pattern_axis = -1;
-    gather_lattice lat[IVR_LAYOUT_SUMMARY_MEMBERS * 16];
+    ivr_pixel_lattice lat[IVR_LAYOUT_SUMMARY_MEMBERS * 16];
     int m = run->lay.members;
     if (m > (int)(sizeof lat / sizeof lat[0]))
         return ivr_fail(err, "%d members per group is more than ivr supports", m);
     for (int l = 0; l < m; l++) {
         ivr_pixels p;
         layout_pixels(&run->lay, cam, l, &p);
-        lat[l] = (gather_lattice){p.stride[0], p.stride[1], p.offset[0], p.offset[1]};
+        lat[l] = p.lattice;
     }
     free(run->rgba);
-    run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
+    run->rgba = malloc(sizeof(float) * 4 * (size_t)px->lattice.compact[0] * px->lattice.compact[1]);
     if (!run->rgba)
         return ivr_fail(err, "out of memory for a partial image");
     int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
@@ -253,7 +251,8 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
     if (inject_failure("composite", run->rank, err) ||
         composite_plan(run->opt.composite, run->lay.groups, level_radix, levels, radix, &rounds,
                        err) ||
-        composite_init(&run->comp, run->peers, px->compact[0], px->compact[1], radix, rounds, err))
+        composite_init(&run->comp, run->peers, px->lattice.compact[0], px->lattice.compact[1],
+                       radix, rounds, err))
         return -1;
     if (gather_init(&run->gath, MPI_COMM_WORLD, run->opt.width, run->opt.height, lat, m, err)) {
         composite_free(&run->comp);
@@ -264,12 +263,11 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
 }
 
 static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pixels *px,
-                              composite_rect *bounds, ivr_err *err) {
+                              ivr_rect *bounds, ivr_err *err) {
     const ivr_options *o = &run->opt;
     ivr_rect r;
     layout_brick_rect(cam, px, &run->brick, &r);
-    render_pixels rp = {px->stride[0],  px->stride[1], px->offset[0], px->offset[1], px->compact[0],
-                        px->compact[1], r.u0,          r.v0,          r.u1,          r.v1};
+    render_pixels rp = {px->lattice, r};
     render_settings s = {run->step,         o->ert,        o->shade,
                          o->ambient,        o->diffuse,    o->specular,
                          o->specular_power, o->skip_empty, o->renderer};
@@ -280,15 +278,15 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     run->stats.seconds[STAGE_RENDER] += times.render;
     run->stats.seconds[STAGE_READBACK] += times.readback;
     run->stats.samples += times.samples;
-    *bounds = (composite_rect){r.u0, r.v0, r.u1, r.v1};
+    *bounds = r;
     return 0;
 }
 
 /* The --composite strategy's rounds (radix-k, binary swap for powers of
  * two, or direct send) over the ranks of this local ID, in this view's k-d
  * order. Collective. */
-static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bounds,
-                         composite_rect *region, ivr_err *err) {
+static int ivr_composite(ivr_run *run, const ivr_camera *cam, ivr_rect bounds, ivr_rect *region,
+                         ivr_err *err) {
     watchdog_stage("composite");
     int *order = malloc(sizeof *order * (size_t)run->lay.groups);
     if (!order)
@@ -307,8 +305,7 @@ static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bou
 }
 
 /* Convert, gather, rearrange; rank 0 writes the image. Collective. */
-static int ivr_gather_and_write(ivr_run *run, composite_rect region, const char *path,
-                                ivr_err *err) {
+static int ivr_gather_and_write(ivr_run *run, ivr_rect region, const char *path, ivr_err *err) {
     watchdog_stage("gather");
     float bg[3] = {(float)run->opt.bg[0], (float)run->opt.bg[1], (float)run->opt.bg[2]};
     gather_stats gs = {0};
@@ -320,10 +317,10 @@ static int ivr_gather_and_write(ivr_run *run, composite_rect region, const char 
     run->stats.bytes_gather += (uint64_t)gs.bytes_sent;
     if (run->rank != 0 || !path)
         return 0;
-    double t = stats_now();
+    double t = ivr_now();
     int rc = inject_failure("write", run->rank, err) ||
              image_write_png(path, run->gath.screen, run->opt.width, run->opt.height, err);
-    run->stats.seconds[STAGE_WRITE] += stats_now() - t;
+    run->stats.seconds[STAGE_WRITE] += ivr_now() - t;
     return rc ? -1 : 0;
 }
 
@@ -349,11 +346,11 @@ static void ivr_progress(ivr_run *run, int frame, double seconds, double render,
 static int ivr_frame(ivr_run *run, const ivr_camera *cam, const char *path, ivr_err *err) {
     watchdog_stage("render");
     ivr_pixels px;
-    composite_rect bounds = {0, 0, 0, 0};
+    ivr_rect bounds = {0, 0, 0, 0};
     int failed = ivr_pattern(run, cam, &px, err) || ivr_render_partial(run, cam, &px, &bounds, err);
     if (ivr_agree(run, failed, err))
         return -1;
-    composite_rect region;
+    ivr_rect region;
     if (ivr_agree(run, ivr_composite(run, cam, bounds, &region, err) != 0, err) ||
         ivr_agree(run, ivr_gather_and_write(run, region, path, err) != 0, err))
         return -1;
@@ -371,7 +368,7 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     for (int a = 0; a < 3; a++)
         center[a] = 0.5 * (run->world_lo[a] + run->world_hi[a]);
     for (int f = 0; f < o->frames; f++) {
-        double t0 = stats_now(), render0 = run->stats.seconds[STAGE_RENDER];
+        double t0 = ivr_now(), render0 = run->stats.seconds[STAGE_RENDER];
         uint64_t samples0 = run->stats.samples;
         if (f > 0)
             camera_orbit(&cam, center, o->orbit / o->frames);
@@ -380,9 +377,9 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
         if (ivr_frame(run, &cam, path, err))
             return -1;
         if (f == 0)
-            run->stats.first_frame = stats_now() - run->start;
+            run->stats.first_frame = ivr_now() - run->start;
         if (o->frames > 1)
-            ivr_progress(run, f, stats_now() - t0, run->stats.seconds[STAGE_RENDER] - render0,
+            ivr_progress(run, f, ivr_now() - t0, run->stats.seconds[STAGE_RENDER] - render0,
                          run->stats.samples - samples0);
     }
     return 0;
@@ -595,7 +592,7 @@ static int ivr_informational(ivr_run *run, ivr_err *err, int *failed) {
 
 /* The stages in order; each is agreed on by all ranks before the next. */
 static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
-    run->start = stats_now();
+    run->start = ivr_now();
     if (ivr_agree(run, ivr_plan(run, err) != 0, err))
         return -1;
     MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
@@ -606,14 +603,14 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
                   load_range(MPI_COMM_WORLD, &run->info, &run->opt.range, &run->range, err) != 0,
                   err))
         return -1;
-    double t = stats_now();
+    double t = ivr_now();
     if (ivr_agree(run, ivr_load(run, err) != 0, err))
         return -1;
-    run->stats.seconds[STAGE_LOAD] = stats_now() - t + run->range.seconds;
+    run->stats.seconds[STAGE_LOAD] = ivr_now() - t + run->range.seconds;
     if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) ||
         (run->opt.serve ? ivr_serve(run, err) : ivr_render_frames(run, err)))
         return -1;
-    run->stats.seconds[STAGE_TOTAL] = stats_now() - run->start;
+    run->stats.seconds[STAGE_TOTAL] = ivr_now() - run->start;
     run->stats.cpu_seconds = stats_cpu_seconds();
     return ivr_agree(run, ivr_report(run, err) != 0, err);
 }

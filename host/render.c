@@ -9,6 +9,7 @@
 #include <time.h>
 
 #include "../kernels/params.h"
+#include "clock.h"
 
 struct render_context {
     ivr_device *dev;
@@ -29,12 +30,6 @@ struct render_context {
     uint32_t *samples_host;
     uint64_t device_bytes;
 };
-
-static double render_now(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
 
 static const char *render_voxel_cl_type(ivr_voxel_type type) {
     return type == IVR_U8 ? "uchar" : type == IVR_U16 ? "ushort" : "float";
@@ -285,7 +280,7 @@ int render_create(ivr_device *dev, const render_brick *brick, render_context **o
         return ivr_fail(err, "render: out of memory");
     ctx->dev = dev;
     ctx->brick = *brick;
-    double t = render_now();
+    double t = ivr_now();
     if (render_build(ctx, err))
         goto fail;
     render_block_grid(brick->dims, ctx->occ_dims);
@@ -315,7 +310,7 @@ int render_create(ivr_device *dev, const render_brick *brick, render_context **o
     if (!ctx->occupancy)
         goto fail;
     if (times)
-        times->upload += render_now() - t;
+        times->upload += ivr_now() - t;
     *out = ctx;
     return 0;
 fail:
@@ -366,7 +361,7 @@ static float *render_tf_pairs(const tf_table *table) {
 }
 
 int render_set_tf(render_context *ctx, const tf_table *table, render_times *times, ivr_err *err) {
-    double t = render_now();
+    double t = ivr_now();
     if (table->entries < 2 || !(table->hi > table->lo))
         return ivr_fail(err, "render: transfer-function table needs 2 entries and hi > lo");
     if (ctx->table) {
@@ -392,7 +387,7 @@ int render_set_tf(render_context *ctx, const tf_table *table, render_times *time
                      "clEnqueueWriteBuffer(occupancy)", err))
         return -1;
     if (times)
-        times->upload += render_now() - t;
+        times->upload += ivr_now() - t;
     return 0;
 }
 
@@ -446,14 +441,15 @@ static ivr_view_params render_view_params(const ivr_camera *cam, const render_pi
         .forward = f4(cam->forward),
         .right = f4(cam->right),
         .up = f4(cam->up),
-        .lattice = {{px->sx, px->sy, px->ox, px->oy}},
-        .rect = {{px->u0, px->v0, px->u1, px->v1}},
+        .lattice = {{px->lattice.stride[0], px->lattice.stride[1], px->lattice.offset[0],
+                     px->lattice.offset[1]}},
+        .rect = {{px->cast.x0, px->cast.y0, px->cast.x1, px->cast.y1}},
         .half_w = (float)(cam->half_height * cam->width / cam->height),
         .half_h = (float)cam->half_height,
         .width = cam->width,
         .height = cam->height,
         .perspective = cam->perspective,
-        .compact_width = px->compact_w,
+        .compact_width = px->lattice.compact[0],
     };
     return v;
 }
@@ -527,9 +523,9 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
                  const render_settings *s, float *rgba, render_times *times, ivr_err *err) {
     if (!ctx->table)
         return ivr_fail(err, "render: no transfer function set");
-    size_t pixels = (size_t)px->compact_w * px->compact_h;
+    size_t pixels = (size_t)px->lattice.compact[0] * px->lattice.compact[1];
     memset(rgba, 0, pixels * 16);
-    int w = px->u1 - px->u0, h = px->v1 - px->v0;
+    int w = px->cast.x1 - px->cast.x0, h = px->cast.y1 - px->cast.y0;
     if (w <= 0 || h <= 0)
         return 0;
     int slices = s->renderer == RENDER_SLICES;
@@ -546,35 +542,35 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
     size_t local[2] = {packet ? 4 : 8, packet ? 4 : 8};
     size_t global[2] = {(gw + local[0] - 1) / local[0] * local[0],
                         (gh + local[1] - 1) / local[1] * local[1]};
-    double t = render_now();
+    double t = ivr_now();
     if (device_check(
             clEnqueueNDRangeKernel(ctx->dev->queue, kernel, 2, NULL, global, local, 0, NULL, NULL),
             "clEnqueueNDRangeKernel", err) ||
         device_check(clFinish(ctx->dev->queue), "clFinish(raycast)", err))
         return -1;
-    double t2 = render_now();
+    double t2 = ivr_now();
     /* Read back only the rectangle that was cast. */
-    size_t origin[3] = {(size_t)px->u0 * 16, (size_t)px->v0, 0};
+    size_t origin[3] = {(size_t)px->cast.x0 * 16, (size_t)px->cast.y0, 0};
     size_t region[3] = {(size_t)w * 16, (size_t)h, 1};
-    size_t row = (size_t)px->compact_w * 16;
+    size_t row = (size_t)px->lattice.compact[0] * 16;
     cl_int st = clEnqueueReadBufferRect(ctx->dev->queue, ctx->image, CL_FALSE, origin, origin,
                                         region, row, 0, row, 0, rgba, 0, NULL, NULL);
     if (device_check(st, "clEnqueueReadBufferRect(partial image)", err))
         return -1;
-    size_t sorigin[3] = {(size_t)px->u0 * 4, (size_t)px->v0, 0};
+    size_t sorigin[3] = {(size_t)px->cast.x0 * 4, (size_t)px->cast.y0, 0};
     size_t sregion[3] = {(size_t)w * 4, (size_t)h, 1};
-    size_t srow = (size_t)px->compact_w * 4;
+    size_t srow = (size_t)px->lattice.compact[0] * 4;
     st = clEnqueueReadBufferRect(ctx->dev->queue, ctx->samples, CL_TRUE, sorigin, sorigin, sregion,
                                  srow, 0, srow, 0, ctx->samples_host, 0, NULL, NULL);
     if (device_check(st, "clEnqueueReadBufferRect(sample counts)", err))
         return -1;
     uint64_t taken = 0;
-    for (int v = px->v0; v < px->v1; v++)
-        for (int u = px->u0; u < px->u1; u++)
-            taken += ctx->samples_host[(size_t)v * px->compact_w + u];
+    for (int v = px->cast.y0; v < px->cast.y1; v++)
+        for (int u = px->cast.x0; u < px->cast.x1; u++)
+            taken += ctx->samples_host[(size_t)v * px->lattice.compact[0] + u];
     if (times) {
         times->render += t2 - t;
-        times->readback += render_now() - t2;
+        times->readback += ivr_now() - t2;
         times->samples += taken;
     }
     return 0;

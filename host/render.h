@@ -8,6 +8,7 @@
 
 #include "camera.h"
 #include "device.h"
+#include "geometry.h"
 #include "tf.h"
 #include "volume.h"
 
@@ -24,13 +25,11 @@ typedef struct {
     const void *data;    /* dims[0]*dims[1]*dims[2] voxels, x fastest */
 } render_brick;
 
-/* Which pixels a call renders: compact pixel (u, v) is screen pixel
- * (sx*u + ox, sy*v + oy); only u0 <= u < u1, v0 <= v < v1 are cast, the rest
- * of the compact image is transparent. */
+/* Which pixels a call renders: the compact image of `lattice`, of which
+ * only the pixels of `cast` are cast; the rest is transparent. */
 typedef struct {
-    int sx, sy, ox, oy;
-    int compact_w, compact_h;
-    int u0, v0, u1, v1;
+    ivr_pixel_lattice lattice;
+    ivr_rect cast;
 } render_pixels;
 
 /* The core renderers of the paper (§4.1): the ray caster, and object-aligned

@@ -24,6 +24,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include "clock.h"
 #include "stats.h"
 #include "watchdog.h"
 
@@ -614,12 +615,12 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
     watchdog_stage("serve: encode");
     if (job->req.frame.tint)
         serve_tint(img);
-    double t0 = stats_now();
+    double t0 = ivr_now();
     serve_buffer buf = {0};
     int jpeg = job->req.format == SERVE_JPEG;
     int rc = jpeg ? serve_encode_jpeg(img->rgb, img->width, img->height, job->req.quality, &buf)
                   : serve_encode_png(img->rgb, img->width, img->height, &buf);
-    double encode = stats_now() - t0;
+    double encode = ivr_now() - t0;
     if (rc) {
         free(buf.data);
         job->status = MHD_HTTP_INTERNAL_SERVER_ERROR;
@@ -633,7 +634,7 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
     snprintf(job->timing, sizeof job->timing,
              "render=%.6f;composite=%.6f;gather=%.6f;encode=%.6f;server=%.6f;bytes=%zu;"
              "composite_bytes=%llu;gather_bytes=%llu;width=%d;height=%d",
-             t->render_s, t->composite_s, t->gather_s, encode, stats_now() - t_start, buf.length,
+             t->render_s, t->composite_s, t->gather_s, encode, ivr_now() - t_start, buf.length,
              (unsigned long long)t->bytes_composite, (unsigned long long)t->bytes_gather,
              img->width, img->height);
 }
@@ -656,7 +657,7 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
         serve_job *job = serve_next_job(s);
         serve_frame f = {.quit = 1};
         if (job) {
-            double t_start = stats_now();
+            double t_start = ivr_now();
             if (p->check(p->user, &job->req.frame, err)) {
                 serve_refuse(s, job, MHD_HTTP_BAD_REQUEST, err->msg);
                 continue;

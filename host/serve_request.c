@@ -176,16 +176,16 @@ static const unsigned char serve_palette[8][3] = {
 };
 
 /* Each rank's tile is a rectangle of its local ID's compact image (the
- * part binary swap left it); its pixel (u, v) is screen pixel (sx u + ox,
- * sy v + oy) (docs/design.md: Pixel interleaving). */
+ * part binary swap left it); its pixel (u, v) is screen pixel (stride u +
+ * offset per axis; docs/design.md: Pixel interleaving). */
 void serve_tint(serve_image *image) {
     for (int q = 0; q < image->ranks; q++) {
         const int *t = image->tiles + 5 * q;
-        const gather_lattice lat = image->lattice[t[0]];
+        const ivr_pixel_lattice lat = image->lattice[t[0]];
         const unsigned char *c = serve_palette[q % 8];
         for (int v = t[2]; v < t[4]; v++)
             for (int u = t[1]; u < t[3]; u++) {
-                int x = lat.sx * u + lat.ox, y = lat.sy * v + lat.oy;
+                int x = lat.stride[0] * u + lat.offset[0], y = lat.stride[1] * v + lat.offset[1];
                 if (x >= image->width || y >= image->height)
                     continue;
                 unsigned char *p = image->rgb + 3 * ((size_t)y * image->width + x);

@@ -15,12 +15,6 @@ const char *stats_stage_name(stats_stage stage) {
     return STAGE_NAMES[stage];
 }
 
-double stats_now(void) {
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec + 1e-9 * ts.tv_nsec;
-}
-
 uint64_t stats_peak_rss_bytes(void) {
     struct rusage ru;
     return getrusage(RUSAGE_SELF, &ru) == 0 ? (uint64_t)ru.ru_maxrss * 1024u : 0; /* KiB */

@@ -79,8 +79,7 @@ int stats_write_json(const char *path, const stats_summary *s, ivr_err *err);
 /* The same as a short table. */
 void stats_print_table(FILE *out, const stats_summary *s);
 
-/* Seconds of a monotonic clock, and the process's CPU seconds. */
-double stats_now(void);
+/* The process's CPU seconds (wall seconds: clock.h). */
 double stats_cpu_seconds(void);
 /* The process's peak resident memory so far (getrusage), bytes. */
 uint64_t stats_peak_rss_bytes(void);

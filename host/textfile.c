@@ -58,3 +58,21 @@ textfile_status textfile_read(const char *path, size_t max_bytes, char **text, s
         *length = (size_t)st.st_size;
     return TEXTFILE_OK;
 }
+
+const char *textfile_reason(textfile_status status, int error_number) {
+    switch (status) {
+    case TEXTFILE_OK:
+        return "no error";
+    case TEXTFILE_OPEN:
+    case TEXTFILE_READ:
+        return error_number ? strerror(error_number) : "short read";
+    case TEXTFILE_NOT_REGULAR:
+        return "not a regular file";
+    case TEXTFILE_TOO_LARGE:
+        return "larger than the size limit";
+    case TEXTFILE_BINARY:
+        return "binary data";
+    default:
+        return "out of memory";
+    }
+}

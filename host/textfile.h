@@ -24,4 +24,8 @@ typedef enum {
 textfile_status textfile_read(const char *path, size_t max_bytes, char **text, size_t *length,
                               int *error_number);
 
+/* Why a read failed, in words for a message ("not a regular file", errno's
+ * text, ...). */
+const char *textfile_reason(textfile_status status, int error_number);
+
 #endif

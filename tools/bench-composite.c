@@ -83,7 +83,7 @@ static int bench_between(uint64_t *s, int lo, int hi) { /* uniform in [lo, hi] *
 
 /* Renders a "view": clears the image and fills a random rectangle of the
  * given area fraction with one premultiplied colour. Not timed. */
-static composite_rect bench_render(float *image, int w, int h, double fill, uint64_t seed,
+static ivr_rect bench_render(float *image, int w, int h, double fill, uint64_t seed,
                                    int rank) {
     memset(image, 0, 4 * (size_t)w * h * sizeof *image);
     const double area = fill * w * h;
@@ -91,7 +91,7 @@ static composite_rect bench_render(float *image, int w, int h, double fill, uint
     int rw = bench_between(&seed, min_w < 1 ? 1 : min_w, w);
     int rh = (int)(area / rw + 0.5);
     rh = rh < 1 ? 1 : rh > h ? h : rh;
-    composite_rect r;
+    ivr_rect r;
     r.x0 = bench_between(&seed, 0, w - rw);
     r.y0 = bench_between(&seed, 0, h - rh);
     r.x1 = r.x0 + rw;
@@ -125,7 +125,7 @@ static int bench_frame_run(composite_ctx *cc, gather_ctx *gc, float *image, cons
             order[n + j] = r == j ? j : order[n + r];
             order[n + r] = j;
         }
-    composite_rect bounds = bench_render(image, o->width, o->height, o->fill,
+    ivr_rect bounds = bench_render(image, o->width, o->height, o->fill,
                                          seed + 7919u * (cc->group + 1u), cc->group);
     const float bg[3] = {1.0f, 1.0f, 1.0f};
     composite_result res;
@@ -184,7 +184,7 @@ static void bench_report(const bench_options *o, int ranks, const bench_frame *f
 }
 
 static int bench_main(const bench_options *o, int rank, int ranks, ivr_err *err) {
-    const gather_lattice whole = {1, 1, 0, 0};
+    const ivr_pixel_lattice whole = {.stride = {1, 1}, .offset = {0, 0}};
     composite_ctx cc;
     gather_ctx gc;
     float *image = malloc(4 * (size_t)o->width * o->height * sizeof *image);

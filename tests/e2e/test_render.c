@@ -103,13 +103,13 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
     render_settings s = {0.5 * 0.9, 0.99, shade, 0.1, 0.7, 0.2, 10, 0, RENDER_RAYCAST};
     tf_table t;
     assert_int_equal(tf_table_build(&tf, 0, 255, 256, s.step, 0.9, &t, &err), 0);
-    render_pixels p = {1, 1, 0, 0, w, h, 0, 0, w, h};
+    render_pixels p = {{{1, 1}, {0, 0}, {w, h}}, {0, 0, w, h}};
     float *rgba = malloc(16 * (size_t)w * h);
     uint64_t samples;
     ref_render(&b, &t, &cam, &p, &s, rgba, &samples);
     uint8_t *rgb = malloc(3 * (size_t)w * h);
     float bg[3] = {0.1f, 0.2f, 0.3f};
-    composite_rect all = {0, 0, w, h};
+    ivr_rect all = {0, 0, w, h};
     gather_convert(rgba, w, all, bg, rgb);
     free(rgba);
     tf_table_free(&t);

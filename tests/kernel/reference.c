@@ -143,13 +143,14 @@ void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *c
 
 void ref_render(const render_brick *b, const tf_table *table, const ivr_camera *cam,
                 const render_pixels *p, const render_settings *s, float *rgba, uint64_t *samples) {
-    memset(rgba, 0, sizeof(float) * 4 * (size_t)p->compact_w * p->compact_h);
+    memset(rgba, 0, sizeof(float) * 4 * (size_t)p->lattice.compact[0] * p->lattice.compact[1]);
     *samples = 0;
-    for (int v = p->v0; v < p->v1; v++)
-        for (int u = p->u0; u < p->u1; u++) {
+    for (int v = p->cast.y0; v < p->cast.y1; v++)
+        for (int u = p->cast.x0; u < p->cast.x1; u++) {
             uint32_t n;
-            ref_pixel(b, table, cam, s, p->sx * u + p->ox, p->sy * v + p->oy,
-                      rgba + 4 * ((size_t)v * p->compact_w + u), &n);
+            ref_pixel(b, table, cam, s, p->lattice.stride[0] * u + p->lattice.offset[0],
+                      p->lattice.stride[1] * v + p->lattice.offset[1],
+                      rgba + 4 * ((size_t)v * p->lattice.compact[0] + u), &n);
             *samples += n;
         }
 }

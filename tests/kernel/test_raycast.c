@@ -89,7 +89,7 @@ static render_settings settings(int shade, double ert) {
 }
 
 static render_pixels full(int w, int h) {
-    render_pixels p = {1, 1, 0, 0, w, h, 0, 0, w, h};
+    render_pixels p = {{{1, 1}, {0, 0}, {w, h}}, {0, 0, w, h}};
     return p;
 }
 
@@ -477,13 +477,13 @@ static void test_pixel_lattice(void **state) {
     render_pixels p = full(W, H);
     device_render(&b, &t, &cam, &p, &s, fullimg);
     int cw = (W - 1 + 1) / 2, ch = (H - 2 + 2) / 3;
-    render_pixels lp = {2, 3, 1, 2, cw, ch, 2, 1, cw - 1, ch};
+    render_pixels lp = {{{2, 3}, {1, 2}, {cw, ch}}, {2, 1, cw - 1, ch}};
     float *img = malloc(16 * (size_t)cw * ch);
     device_render(&b, &t, &cam, &lp, &s, img);
     for (int v = 0; v < ch; v++)
         for (int u = 0; u < cw; u++) {
             const float *got = img + 4 * ((size_t)v * cw + u);
-            int inside = u >= lp.u0 && u < lp.u1 && v >= lp.v0 && v < lp.v1;
+            int inside = u >= lp.cast.x0 && u < lp.cast.x1 && v >= lp.cast.y0 && v < lp.cast.y1;
             const float *want = fullimg + 4 * ((size_t)(3 * v + 2) * W + 2 * u + 1);
             for (int c = 0; c < 4; c++)
                 assert_true(got[c] == (inside ? want[c] : 0.0f));

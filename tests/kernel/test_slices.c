@@ -50,7 +50,8 @@ static uint64_t draw(const render_brick *b, const tf_table *t, const ivr_camera 
     render_context *ctx;
     render_times times = {0};
     ivr_err err;
-    render_pixels p = {1, 1, 0, 0, cam->width, cam->height, 0, 0, cam->width, cam->height};
+    render_pixels p = {{{1, 1}, {0, 0}, {cam->width, cam->height}},
+                       {0, 0, cam->width, cam->height}};
     if (render_create(&dev, b, &ctx, &times, &err) || render_set_tf(ctx, t, &times, &err) ||
         render_frame(ctx, cam, &p, s, rgba, &times, &err))
         fail_msg("render: %s", err.msg);

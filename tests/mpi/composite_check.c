@@ -52,9 +52,9 @@ static float *alloc_image(int w, int h) {
 
 /* A partial image: transparent except a random non-empty rectangle of random
  * premultiplied pixels, a tenth of them transparent. Returns the rectangle. */
-static composite_rect make_partial(float *img, int w, int h, uint64_t seed) {
+static ivr_rect make_partial(float *img, int w, int h, uint64_t seed) {
     memset(img, 0, 4 * (size_t)w * h * sizeof *img);
-    composite_rect r;
+    ivr_rect r;
     r.x0 = rng_int(&seed, w);
     r.x1 = r.x0 + 1 + rng_int(&seed, w - r.x0);
     r.y0 = rng_int(&seed, h);
@@ -164,28 +164,28 @@ static void tree_composite(float **cur, int groups, const rounds_model *m, const
         tree_stage(cur, groups, m, s, om, pixels);
 }
 
-static int rect_equal(composite_rect a, composite_rect b) {
+static int rect_equal(ivr_rect a, ivr_rect b) {
     return a.x0 == b.x0 && a.y0 == b.y0 && a.x1 == b.x1 && a.y1 == b.y1;
 }
 
-static int rect_inside(composite_rect in, composite_rect out) {
-    return composite_rect_empty(in) ||
+static int rect_inside(ivr_rect in, ivr_rect out) {
+    return ivr_rect_empty(in) ||
            (in.x0 >= out.x0 && in.y0 >= out.y0 && in.x1 <= out.x1 && in.y1 <= out.y1);
 }
 
-static composite_rect rect_meet(composite_rect a, composite_rect b) {
-    composite_rect r = {a.x0 > b.x0 ? a.x0 : b.x0, a.y0 > b.y0 ? a.y0 : b.y0,
-                        a.x1 < b.x1 ? a.x1 : b.x1, a.y1 < b.y1 ? a.y1 : b.y1};
+static ivr_rect rect_meet(ivr_rect a, ivr_rect b) {
+    ivr_rect r = {a.x0 > b.x0 ? a.x0 : b.x0, a.y0 > b.y0 ? a.y0 : b.y0, a.x1 < b.x1 ? a.x1 : b.x1,
+                  a.y1 < b.y1 ? a.y1 : b.y1};
     return r;
 }
 
-static composite_rect rect_join(composite_rect a, composite_rect b) {
-    if (composite_rect_empty(a))
+static ivr_rect rect_join(ivr_rect a, ivr_rect b) {
+    if (ivr_rect_empty(a))
         return b;
-    if (composite_rect_empty(b))
+    if (ivr_rect_empty(b))
         return a;
-    composite_rect r = {a.x0 < b.x0 ? a.x0 : b.x0, a.y0 < b.y0 ? a.y0 : b.y0,
-                        a.x1 > b.x1 ? a.x1 : b.x1, a.y1 > b.y1 ? a.y1 : b.y1};
+    ivr_rect r = {a.x0 < b.x0 ? a.x0 : b.x0, a.y0 < b.y0 ? a.y0 : b.y0, a.x1 > b.x1 ? a.x1 : b.x1,
+                  a.y1 > b.y1 ? a.y1 : b.y1};
     return r;
 }
 
@@ -196,8 +196,8 @@ static int pixel_empty(const float *p) {
 /* What a span message for rectangle r of img costs, and the tight rectangle
  * of its non-empty pixels (composite.h: 16 + 8 per row + 16 per
  * pixel between each row's first and last non-empty pixel). */
-static long long span_bytes(const float *img, int w, composite_rect r, composite_rect *tight) {
-    composite_rect t = {0, 0, 0, 0};
+static long long span_bytes(const float *img, int w, ivr_rect r, ivr_rect *tight) {
+    ivr_rect t = {0, 0, 0, 0};
     long long pixels = 0;
     for (int y = r.y0; y < r.y1; y++) {
         int a = -1, b = -1;
@@ -209,16 +209,16 @@ static long long span_bytes(const float *img, int w, composite_rect r, composite
         if (a < 0)
             continue;
         pixels += b - a;
-        t = composite_rect_empty(t) ? (composite_rect){a, y, b, y + 1}
-                                    : rect_join(t, (composite_rect){a, y, b, y + 1});
+        t = ivr_rect_empty(t) ? (ivr_rect){a, y, b, y + 1}
+                              : rect_join(t, (ivr_rect){a, y, b, y + 1});
     }
     *tight = t;
-    return composite_rect_empty(t) ? 16 : 16 + 8LL * (t.y1 - t.y0) + 16 * pixels;
+    return ivr_rect_empty(t) ? 16 : 16 + 8LL * (t.y1 - t.y0) + 16 * pixels;
 }
 
 /* Piece j of k of region r in round s: the round's axis (round 0 cuts the
  * longer side of the image, then they alternate), j * n / k rounded down. */
-static composite_rect piece_of(composite_rect r, int w, int h, int s, int k, int j) {
+static ivr_rect piece_of(ivr_rect r, int w, int h, int s, int k, int j) {
     if ((s % 2 == 0) == (w >= h)) {
         const int n = r.x1 - r.x0, x0 = r.x0;
         r.x0 = x0 + j * n / k;
@@ -238,13 +238,12 @@ static composite_rect piece_of(composite_rect r, int w, int h, int s, int k, int
  * arrives). cur[] are the groups' images; with bounds they are merged round
  * by round into the tree composite, whose level s is what group q holds at
  * round s. Gives every group's final region and bytes sent. */
-static void model_stages(int w, int h, int groups, const rounds_model *m,
-                         const composite_rect *bounds, float **cur, const order_model *om,
-                         composite_rect *region, long long *bytes) {
-    static composite_rect sent[MAX_GROUPS][MAX_GROUPS]; /* [from][piece] */
-    composite_rect filled[MAX_GROUPS], keep[MAX_GROUPS];
+static void model_stages(int w, int h, int groups, const rounds_model *m, const ivr_rect *bounds,
+                         float **cur, const order_model *om, ivr_rect *region, long long *bytes) {
+    static ivr_rect sent[MAX_GROUPS][MAX_GROUPS]; /* [from][piece] */
+    ivr_rect filled[MAX_GROUPS], keep[MAX_GROUPS];
     for (int q = 0; q < groups; q++) {
-        region[q] = (composite_rect){0, 0, w, h};
+        region[q] = (ivr_rect){0, 0, w, h};
         filled[q] = bounds ? bounds[q] : region[q];
         bytes[q] = 0;
     }
@@ -254,15 +253,15 @@ static void model_stages(int w, int h, int groups, const rounds_model *m,
             const int digit = q / place % k;
             keep[q] = piece_of(region[q], w, h, s, k, digit);
             for (int j = 0; j < k; j++) {
-                composite_rect give = piece_of(region[q], w, h, s, k, j);
-                sent[q][j] = (composite_rect){0, 0, 0, 0};
+                ivr_rect give = piece_of(region[q], w, h, s, k, j);
+                sent[q][j] = (ivr_rect){0, 0, 0, 0};
                 if (j == digit)
                     continue;
                 if (bounds)
                     bytes[q] +=
                         span_bytes(cur[q - q % place], w, rect_meet(filled[q], give), &sent[q][j]);
                 else
-                    bytes[q] += 16 + 16 * composite_rect_area(give);
+                    bytes[q] += 16 + 16 * ivr_rect_area(give);
             }
         }
         for (int q = 0; q < groups; q++) {
@@ -279,8 +278,7 @@ static void model_stages(int w, int h, int groups, const rounds_model *m,
 }
 
 /* Max abs difference, and whether every pixel is bit-identical, inside r. */
-static double compare_region(const float *a, const float *b, int w, composite_rect r,
-                             int *identical) {
+static double compare_region(const float *a, const float *b, int w, ivr_rect r, int *identical) {
     double worst = 0.0;
     *identical = 1;
     for (int y = r.y0; y < r.y1; y++)
@@ -294,7 +292,7 @@ static double compare_region(const float *a, const float *b, int w, composite_re
 }
 
 /* Every pixel of region outside bounds is transparent: the bounds hold. */
-static int bounds_hold(const float *img, int w, composite_rect region, composite_rect bounds) {
+static int bounds_hold(const float *img, int w, ivr_rect region, ivr_rect bounds) {
     for (int y = region.y0; y < region.y1; y++)
         for (int x = region.x0; x < region.x1; x++) {
             if (x >= bounds.x0 && x < bounds.x1 && y >= bounds.y0 && y < bounds.y1)
@@ -307,23 +305,23 @@ static int bounds_hold(const float *img, int w, composite_rect region, composite
 }
 
 /* The finished rectangles of all ranks are disjoint and cover the image. */
-static int regions_tile(composite_rect mine, int w, int h) {
-    composite_rect *all = malloc(size_world * sizeof *all);
+static int regions_tile(ivr_rect mine, int w, int h) {
+    ivr_rect *all = malloc(size_world * sizeof *all);
     MPI_Allgather(&mine, 4, MPI_INT, all, 4, MPI_INT, MPI_COMM_WORLD);
     long long area = 0;
     int ok = 1;
     for (int a = 0; a < size_world; a++) {
-        area += composite_rect_area(all[a]);
-        ok &= rect_inside(all[a], (composite_rect){0, 0, w, h});
+        area += ivr_rect_area(all[a]);
+        ok &= rect_inside(all[a], (ivr_rect){0, 0, w, h});
         for (int b = a + 1; b < size_world; b++)
-            ok &= composite_rect_empty(rect_meet(all[a], all[b]));
+            ok &= ivr_rect_empty(rect_meet(all[a], all[b]));
     }
     free(all);
     return ok && area == (long long)w * h;
 }
 
-static int run_swap(composite_ctx *ctx, float *img, composite_rect bounds, const int *front,
-                    int use_bbox, composite_result *res) {
+static int run_swap(composite_ctx *ctx, float *img, ivr_rect bounds, const int *front, int use_bbox,
+                    composite_result *res) {
     ivr_err err;
     if (composite_run(ctx, img, bounds, front, use_bbox, res, &err) == 0)
         return 1;
@@ -341,14 +339,14 @@ static void check_swap(int w, int h, int trial, int direct) {
     uint64_t seed = 1000003u * (uint64_t)trial + 17u * (uint64_t)w + (uint64_t)h;
     float **imgs = malloc(groups * sizeof *imgs);
     /* Odd trials hand over a scanned rectangle instead of the drawn one. */
-    composite_rect bounds[MAX_GROUPS];
+    ivr_rect bounds[MAX_GROUPS];
     for (int q = 0; q < groups; q++) {
         imgs[q] = alloc_image(w, h);
         bounds[q] = make_partial(imgs[q], w, h, seed + 7919u * (uint64_t)(q + 1));
         if (trial % 2)
             bounds[q] = composite_bounds(imgs[q], w, h);
     }
-    const composite_rect own = bounds[g];
+    const ivr_rect own = bounds[g];
     static order_model om;
     int own_order[MAX_GROUPS], order[MAX_GROUPS], n = 0;
     make_orders(&om, &m, groups, seed ^ 0xABCDEFu);
@@ -366,11 +364,11 @@ static void check_swap(int w, int h, int trial, int direct) {
     int ok = composite_init(&ctx, MPI_COMM_WORLD, w, h, m.radix, m.rounds, &err) == 0;
     ok = ok && run_swap(&ctx, with, own, own_order, 1, &rb);
     ok = ok && run_swap(&ctx, without, own, own_order, 0, &rn);
-    const composite_rect fixed = ctx.region;
+    const ivr_rect fixed = ctx.region;
     composite_free(&ctx);
     check(ok, "%s %dx%d trial %d: composite_run succeeds", plan, w, h, trial);
 
-    composite_rect region[MAX_GROUPS], unused[MAX_GROUPS];
+    ivr_rect region[MAX_GROUPS], unused[MAX_GROUPS];
     long long bytes_whole[MAX_GROUPS], bytes_bbox[MAX_GROUPS];
     model_stages(w, h, groups, &m, NULL, imgs, &om, region, bytes_whole);
     model_stages(w, h, groups, &m, bounds, imgs, &om, unused, bytes_bbox); /* imgs[0]: tree */
@@ -406,22 +404,23 @@ static void check_swap(int w, int h, int trial, int direct) {
 }
 
 /* The pixel lattice of local ID `local` among `members`: 1x1, 2x1 or 2x2. */
-static gather_lattice lattice_of(int members, int local) {
+static ivr_pixel_lattice lattice_of(int members, int local) {
     if (members == 1)
-        return (gather_lattice){1, 1, 0, 0};
+        return (ivr_pixel_lattice){.stride = {1, 1}, .offset = {0, 0}};
     if (members == 2)
-        return (gather_lattice){2, 1, local, 0};
-    return (gather_lattice){2, 2, local & 1, local >> 1};
+        return (ivr_pixel_lattice){.stride = {2, 1}, .offset = {local, 0}};
+    return (ivr_pixel_lattice){.stride = {2, 2}, .offset = {local & 1, local >> 1}};
 }
 
 /* Subsamples a screen image on a lattice into a compact image. */
-static void compact_of(const float *screen, int W, int H, gather_lattice lat, float *out) {
-    int cw, ch;
-    gather_compact_size(lat, W, H, &cw, &ch);
+static void compact_of(const float *screen, int W, int H, ivr_pixel_lattice lat, float *out) {
+    ivr_lattice_fit(&lat, W, H);
+    int cw = lat.compact[0], ch = lat.compact[1];
     for (int v = 0; v < ch; v++)
         for (int u = 0; u < cw; u++)
             memcpy(out + 4 * ((size_t)v * cw + u),
-                   screen + 4 * ((size_t)(lat.sy * v + lat.oy) * W + lat.sx * u + lat.ox),
+                   screen + 4 * ((size_t)(lat.stride[1] * v + lat.offset[1]) * W +
+                                 lat.stride[0] * u + lat.offset[0]),
                    4 * sizeof *out);
 }
 
@@ -444,11 +443,11 @@ static void check_pipeline(int W, int H, int members) {
     make_orders(&om, &m, groups, seed ^ 0x5151u);
     orders_of_group(&om, &m, group, own_order);
 
-    gather_lattice lat[4];
+    ivr_pixel_lattice lat[4];
     for (int l = 0; l < members; l++)
         lat[l] = lattice_of(members, l);
-    int cw, ch;
-    gather_compact_size(lat[local], W, H, &cw, &ch);
+    ivr_lattice_fit(&lat[local], W, H);
+    int cw = lat[local].compact[0], ch = lat[local].compact[1];
     float *compact = alloc_image(cw, ch);
     compact_of(screens[group], W, H, lat[local], compact);
 
@@ -472,13 +471,13 @@ static void check_pipeline(int W, int H, int members) {
     if (ok && rank_world == 0) {
         tree_composite(screens, groups, &m, &om, (size_t)W * H);
         unsigned char *direct = malloc(3 * (size_t)W * H);
-        gather_convert(screens[0], W, (composite_rect){0, 0, W, H}, bg, direct);
+        gather_convert(screens[0], W, (ivr_rect){0, 0, W, H}, bg, direct);
         placed = memcmp(direct, gctx.screen, 3 * (size_t)W * H) == 0;
         free(direct);
     }
-    long long expect = 20 + (rank_world == 0 ? 0 : 3 * composite_rect_area(res.region));
+    long long expect = 20 + (rank_world == 0 ? 0 : 3 * ivr_rect_area(res.region));
     check(placed, "pipeline %dx%d, %d groups x %d members (lattice %dx%d): screen equals direct", W,
-          H, groups, members, lat[0].sx, lat[0].sy);
+          H, groups, members, lat[0].stride[0], lat[0].stride[1]);
     check(!ok || st.bytes_sent == expect,
           "pipeline %dx%d, %d groups x %d members: gather sends 20 + 3/pixel bytes", W, H, groups,
           members);
@@ -497,7 +496,7 @@ static void check_pipeline(int W, int H, int members) {
  * fail the frame on every rank with the same message (no rank hangs). */
 static void check_gather_errors(void) {
     const int W = 16, H = 16;
-    const gather_lattice whole = {1, 1, 0, 0};
+    const ivr_pixel_lattice whole = {.stride = {1, 1}, .offset = {0, 0}};
     const float bg[3] = {0, 0, 0};
     float *img = alloc_image(W, H);
     gather_ctx ctx;
@@ -510,7 +509,7 @@ static void check_gather_errors(void) {
     }
     gather_stats st;
     const int last = rank_world == size_world - 1;
-    composite_rect bad = last ? (composite_rect){0, 0, W + 1, 1} : (composite_rect){0, 0, 0, 0};
+    ivr_rect bad = last ? (ivr_rect){0, 0, W + 1, 1} : (ivr_rect){0, 0, 0, 0};
     int rc = gather_run(&ctx, img, 0, bad, bg, &st, &err);
     char msg[IVR_ERR_LEN], first[IVR_ERR_LEN];
     snprintf(msg, sizeof msg, "%s", err.msg);
@@ -518,11 +517,10 @@ static void check_gather_errors(void) {
     MPI_Bcast(first, sizeof first, MPI_CHAR, 0, MPI_COMM_WORLD);
     check(rc == -1 && strcmp(msg, first) == 0, "gather: a tile outside its image fails every rank");
     if (size_world > 1) {
-        rc = gather_run(&ctx, img, 0, (composite_rect){0, 0, W, H}, bg, &st, &err);
+        rc = gather_run(&ctx, img, 0, (ivr_rect){0, 0, W, H}, bg, &st, &err);
         check(rc == -1, "gather: overlapping tiles that overflow the screen fail every rank");
     }
-    rc = gather_run(&ctx, img, 0,
-                    rank_world == 0 ? (composite_rect){0, 0, W, H} : (composite_rect){0, 0, 0, 0},
+    rc = gather_run(&ctx, img, 0, rank_world == 0 ? (ivr_rect){0, 0, W, H} : (ivr_rect){0, 0, 0, 0},
                     bg, &st, &err);
     check(rc == 0, "gather: a good frame after failed ones succeeds");
     gather_free(&ctx);
@@ -552,7 +550,7 @@ static void check_convert(void) {
     };
     const int n = (int)(sizeof px / sizeof px[0]);
     unsigned char got[sizeof want];
-    gather_convert(&px[0][0], n, (composite_rect){0, 0, n, 1}, bg, got);
+    gather_convert(&px[0][0], n, (ivr_rect){0, 0, n, 1}, bg, got);
     int ok = memcmp(got, want, sizeof want) == 0;
     if (!ok && rank_world == 0)
         for (int i = 0; i < n; i++)

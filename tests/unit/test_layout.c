@@ -677,13 +677,16 @@ static void check_pixel_partition(const ivr_layout *lay, const ivr_camera *cam) 
         ivr_pixels p;
         layout_pixels(lay, cam, k, &p);
         assert_int_equal(p.local, k);
-        assert_int_equal(p.compact[0], (w - p.offset[0] + p.stride[0] - 1) / p.stride[0]);
-        assert_int_equal(p.compact[1], (h - p.offset[1] + p.stride[1] - 1) / p.stride[1]);
-        assert_int_equal(p.stride[0] * p.stride[1], lay->members);
-        total += (long long)p.compact[0] * p.compact[1];
-        for (int v = 0; v < p.compact[1]; v++)
-            for (int u = 0; u < p.compact[0]; u++) {
-                int px = p.stride[0] * u + p.offset[0], py = p.stride[1] * v + p.offset[1];
+        assert_int_equal(p.lattice.compact[0],
+                         (w - p.lattice.offset[0] + p.lattice.stride[0] - 1) / p.lattice.stride[0]);
+        assert_int_equal(p.lattice.compact[1],
+                         (h - p.lattice.offset[1] + p.lattice.stride[1] - 1) / p.lattice.stride[1]);
+        assert_int_equal(p.lattice.stride[0] * p.lattice.stride[1], lay->members);
+        total += (long long)p.lattice.compact[0] * p.lattice.compact[1];
+        for (int v = 0; v < p.lattice.compact[1]; v++)
+            for (int u = 0; u < p.lattice.compact[0]; u++) {
+                int px = p.lattice.stride[0] * u + p.lattice.offset[0],
+                    py = p.lattice.stride[1] * v + p.lattice.offset[1];
                 assert_true(px < w && py < h);
                 owner[(size_t)py * w + px]++;
             }
@@ -716,28 +719,28 @@ static void test_pixel_first_axis(void **state) {
     for (int vi = 0; vi <= 1; vi++) {
         ivr_layout lw = make_layout(&wide, 4, 1, vi, 64, 64);
         ivr_camera cw = view_camera(&lw, 0, 0, 0, 0, 1);
-        ivr_screen_rect r;
+        ivr_screen_box r;
         layout_volume_rect(&lw, &cw, &r);
         assert_true(r.x1 - r.x0 > r.y1 - r.y0);
         ivr_pixels p;
         layout_pixels(&lw, &cw, 1, &p);
         assert_int_equal(p.first_axis, 0);
-        assert_int_equal(p.stride[0], 2);
-        assert_int_equal(p.stride[1], 1);
-        assert_int_equal(p.offset[0], 1);
-        assert_int_equal(p.compact[0], 32);
-        assert_int_equal(p.compact[1], 64);
+        assert_int_equal(p.lattice.stride[0], 2);
+        assert_int_equal(p.lattice.stride[1], 1);
+        assert_int_equal(p.lattice.offset[0], 1);
+        assert_int_equal(p.lattice.compact[0], 32);
+        assert_int_equal(p.lattice.compact[1], 64);
 
         ivr_layout lt = make_layout(&tall, 16, 3, vi, 64, 48);
         ivr_camera ct = view_camera(&lt, 0, 0, 1, 40, 1);
         layout_pixels(&lt, &ct, 5, &p); /* bits 1 0 1: rows, columns, rows */
         assert_int_equal(p.first_axis, 1);
-        assert_int_equal(p.stride[0], 2);
-        assert_int_equal(p.stride[1], 4);
-        assert_int_equal(p.offset[0], 0);
-        assert_int_equal(p.offset[1], 3);
-        assert_int_equal(p.compact[0], 32);
-        assert_int_equal(p.compact[1], 12);
+        assert_int_equal(p.lattice.stride[0], 2);
+        assert_int_equal(p.lattice.stride[1], 4);
+        assert_int_equal(p.lattice.offset[0], 0);
+        assert_int_equal(p.lattice.offset[1], 3);
+        assert_int_equal(p.lattice.compact[0], 32);
+        assert_int_equal(p.lattice.compact[1], 12);
     }
     /* A cube seen head-on in a square image: equal sides, columns first. */
     ivr_volume_info cube = volume(32, 32, 32);
@@ -746,12 +749,12 @@ static void test_pixel_first_axis(void **state) {
     ivr_pixels p;
     layout_pixels(&lc, &cc, 2, &p);
     assert_int_equal(p.first_axis, 0);
-    assert_int_equal(p.offset[0], 0);
-    assert_int_equal(p.offset[1], 1);
+    assert_int_equal(p.lattice.offset[0], 0);
+    assert_int_equal(p.lattice.offset[1], 1);
     /* Zoomed in so the volume overflows the image: clamped to it. */
     ivr_layout lz = make_layout(&wide, 4, 1, 1, 64, 32);
     ivr_camera cz = view_camera(&lz, 0, 0, 0, 0, 8);
-    ivr_screen_rect r;
+    ivr_screen_box r;
     layout_volume_rect(&lz, &cz, &r);
     assert_near(r.x0, 0, 0);
     assert_near(r.x1, 64, 0);
@@ -784,7 +787,8 @@ static void check_footprint(const ivr_layout *lay, const ivr_camera *cam, int lo
         ivr_rect r;
         layout_brick(lay, g, &b);
         layout_brick_rect(cam, &p, &b, &r);
-        assert_true(r.u0 >= 0 && r.u1 <= p.compact[0] && r.v0 >= 0 && r.v1 <= p.compact[1]);
+        assert_true(r.x0 >= 0 && r.x1 <= p.lattice.compact[0] && r.y0 >= 0 &&
+                    r.y1 <= p.lattice.compact[1]);
         for (int n = 0; n < 200; n++) {
             double q[3], x, y;
             for (int a = 0; a < 3; a++)
@@ -792,19 +796,22 @@ static void check_footprint(const ivr_layout *lay, const ivr_camera *cam, int lo
             if (!camera_project(cam, q, &x, &y) || x < 0 || y < 0 || x >= lay->width ||
                 y >= lay->height)
                 continue;
-            int u = nearest_compact(x, p.stride[0], p.offset[0], p.compact[0]);
-            int v = nearest_compact(y, p.stride[1], p.offset[1], p.compact[1]);
-            if (u < r.u0 || u >= r.u1 || v < r.v0 || v >= r.v1)
+            int u =
+                nearest_compact(x, p.lattice.stride[0], p.lattice.offset[0], p.lattice.compact[0]);
+            int v =
+                nearest_compact(y, p.lattice.stride[1], p.lattice.offset[1], p.lattice.compact[1]);
+            if (u < r.x0 || u >= r.x1 || v < r.y0 || v >= r.y1)
                 fail_msg("group %d: point at %g,%g (compact %d,%d) outside [%d,%d)x[%d,%d)", g, x,
-                         y, u, v, r.u0, r.u1, r.v0, r.v1);
+                         y, u, v, r.x0, r.x1, r.y0, r.y1);
         }
         /* Rays through compact pixels outside the footprint miss the brick. */
-        for (int v = 0; v < p.compact[1]; v++)
-            for (int u = 0; u < p.compact[0]; u++) {
-                if (u >= r.u0 && u < r.u1 && v >= r.v0 && v < r.v1)
+        for (int v = 0; v < p.lattice.compact[1]; v++)
+            for (int u = 0; u < p.lattice.compact[0]; u++) {
+                if (u >= r.x0 && u < r.x1 && v >= r.y0 && v < r.y1)
                     continue;
                 double o[3], d[3], t0, t1;
-                camera_ray(cam, p.stride[0] * u + p.offset[0], p.stride[1] * v + p.offset[1], o, d);
+                camera_ray(cam, p.lattice.stride[0] * u + p.lattice.offset[0],
+                           p.lattice.stride[1] * v + p.lattice.offset[1], o, d);
                 if (ray_box(o, d, b.world_lo, b.world_hi, &t0, &t1) && t1 > 0)
                     fail_msg("group %d: ray of compact pixel %d,%d hits the brick", g, u, v);
             }
@@ -844,7 +851,7 @@ static void test_footprint_behind_eye(void **state) {
     assert_int_equal(camera_setup(&req, lo, hi, 40, 30, &cam, &err), 0);
     ivr_pixels p;
     layout_pixels(&lay, &cam, 0, &p);
-    ivr_screen_rect s;
+    ivr_screen_box s;
     layout_volume_rect(&lay, &cam, &s);
     assert_near(s.x1 - s.x0, 40, 0);
     assert_near(s.y1 - s.y0, 30, 0);
@@ -852,19 +859,19 @@ static void test_footprint_behind_eye(void **state) {
     ivr_rect r;
     layout_brick(&lay, 0, &b);
     layout_brick_rect(&cam, &p, &b, &r);
-    assert_int_equal(r.u0, 0);
-    assert_int_equal(r.u1, 40);
-    assert_int_equal(r.v0, 0);
-    assert_int_equal(r.v1, 30);
+    assert_int_equal(r.x0, 0);
+    assert_int_equal(r.x1, 40);
+    assert_int_equal(r.y0, 0);
+    assert_int_equal(r.y1, 30);
     /* The brick in front, x >= 31, is wholly ahead of the eye. */
     layout_brick(&lay, 1, &b);
     layout_brick_rect(&cam, &p, &b, &r);
-    assert_true(r.u1 - r.u0 <= 40 && r.u1 > r.u0);
+    assert_true(r.x1 - r.x0 <= 40 && r.x1 > r.x0);
     /* A brick entirely behind an orthographic view is still projected. */
     ivr_camera ortho = view_camera(&lay, 90, 0, 0, 0, 1); /* looks down -x */
     layout_brick(&lay, 0, &b);
     layout_brick_rect(&ortho, &p, &b, &r);
-    assert_true(r.u1 > r.u0 && r.v1 > r.v0);
+    assert_true(r.x1 > r.x0 && r.y1 > r.y0);
 }
 
 /* ---- compositing schedule ---- */
@@ -1164,8 +1171,8 @@ static void test_summary(void **state) {
         layout_member(&lay, 0, m, &mem);
         layout_pixels(&lay, &cam, m, &p);
         assert_memory_equal(s.member[m].lattice_offset, mem.offset, sizeof mem.offset);
-        assert_memory_equal(s.member[m].pixel_offset, p.offset, sizeof p.offset);
-        assert_memory_equal(s.member[m].compact, p.compact, sizeof p.compact);
+        assert_memory_equal(s.member[m].pixel_offset, p.lattice.offset, sizeof p.lattice.offset);
+        assert_memory_equal(s.member[m].compact, p.lattice.compact, sizeof p.lattice.compact);
     }
     assert_int_equal(s.member[6].pixel_offset[0], 2); /* bits 0 1 1: x+0, y+1, x+2 */
     assert_int_equal(s.member[6].pixel_offset[1], 1);

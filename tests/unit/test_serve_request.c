@@ -82,7 +82,8 @@ static void test_tint(void **state) {
     (void)state;
     unsigned char rgb[4 * 2 * 3];
     memset(rgb, 0, sizeof rgb);
-    gather_lattice lat[2] = {{2, 1, 0, 0}, {2, 1, 1, 0}};
+    ivr_pixel_lattice lat[2] = {{.stride = {2, 1}, .offset = {0, 0}},
+                                {.stride = {2, 1}, .offset = {1, 0}}};
     int tiles[10] = {0, 0, 0, 2, 2, 1, 0, 0, 2, 2};
     serve_image img = {
         .rgb = rgb, .width = 4, .height = 2, .ranks = 2, .tiles = tiles, .lattice = lat};
