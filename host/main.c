@@ -22,6 +22,7 @@
 #include "options.h"
 #include "render.h"
 #include "serve.h"
+#include "series.h"
 #include "stats.h"
 #include "tf.h"
 #include "volume.h"
@@ -54,6 +55,8 @@ typedef struct {
     double start; /* when the pipeline began: time to first frame counts from here */
     stats_rank stats;
     serve_frame served; /* --serve: the frame the contexts and the table were set up for */
+    series *series;     /* a time series or a movie (host/series.h), else NULL */
+    double first_load;  /* seconds the first volume's load took */
 } ivr_run;
 
 /* Every rank reports whether it failed; all fail together so nobody waits
@@ -188,7 +191,10 @@ static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
 static int ivr_plan(ivr_run *run, ivr_err *err) {
     watchdog_stage("plan");
     if (inject_failure("plan", run->rank, err) ||
-        volume_read_header(run->opt.volume, &run->info, err) || ivr_check_output(run, err))
+        series_open(&run->opt, run->rank, &run->series, err) ||
+        volume_read_header(run->series ? series_path(run->series, 0) : run->opt.volume, &run->info,
+                           err) ||
+        ivr_check_output(run, err))
         return -1;
     return ivr_make_layout(run, err);
 }
@@ -388,6 +394,57 @@ static int ivr_render_frames(ivr_run *run, ivr_err *err) {
     return 0;
 }
 
+/* ---- time series (host/series.h; docs/design.md: Time series) ---- */
+
+static int ivr_series_agree(void *user, int failed, ivr_err *err) {
+    return ivr_agree(user, failed, err);
+}
+
+static int ivr_series_frame(void *user, const ivr_camera *cam, const uint8_t **rgb, ivr_err *err) {
+    ivr_run *run = user;
+    if (ivr_frame(run, cam, NULL, err))
+        return -1;
+    *rgb = run->gath.screen;
+    return 0;
+}
+
+/* The next step's voxels replace the brick's; the old ones are freed once
+ * the renderer no longer reads them. */
+static int ivr_series_volume(void *user, series_step *step, ivr_err *err) {
+    ivr_run *run = user;
+    watchdog_stage("upload");
+    void *old = run->voxels;
+    run->rbrick.data = step->voxels;
+    render_times times = {0};
+    if (render_set_volume(run->render, &run->rbrick, step->block_min, step->block_max, &run->table,
+                          &times, err)) {
+        run->rbrick.data = old;
+        return -1;
+    }
+    run->voxels = step->voxels, step->voxels = NULL;
+    free(old);
+    if (!render_uses_host_voxels(run->render)) { /* the device has its copy */
+        free(run->voxels);
+        run->voxels = NULL;
+    }
+    run->stats.seconds[STAGE_UPLOAD] += times.upload;
+    return 0;
+}
+
+static void ivr_series_setup(ivr_run *run, series_context *c, series_pipeline *p) {
+    *c = (series_context){&run->opt,   &run->info,     &run->lay,  &run->member,
+                          run->world_lo, run->world_hi, &run->stats, run->rank,
+                          run->ranks,  run->start,     run->first_load};
+    *p = (series_pipeline){run, ivr_series_agree, ivr_series_frame, ivr_series_volume};
+}
+
+static int ivr_series(ivr_run *run, ivr_err *err) {
+    series_context c;
+    series_pipeline p;
+    ivr_series_setup(run, &c, &p);
+    return series_render(run->series, &c, &p, err);
+}
+
 /* ---- --serve (host/serve.h; docs/design.md: Serving) ---- */
 
 /* The command line as a served frame: where the page starts. */
@@ -555,6 +612,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
     ivr_layout_summary layout;
     s.layout = ivr_summarise_layout(run, &layout) == 0 ? &layout : NULL;
+    s.series = series_stats(run->series);
     if (run->opt.verbose)
         stats_print_table(stdout, &s);
     return run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
@@ -567,6 +625,7 @@ static void ivr_cleanup(ivr_run *run) {
     }
     if (run->peers != MPI_COMM_NULL)
         MPI_Comm_free(&run->peers);
+    series_free(run->series);
     render_destroy(run->render);
     if (run->dev_open)
         device_close(&run->dev);
@@ -609,9 +668,12 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     double t = stats_now();
     if (ivr_agree(run, ivr_load(run, err) != 0, err))
         return -1;
-    run->stats.seconds[STAGE_LOAD] = stats_now() - t + run->range.seconds;
+    run->first_load = stats_now() - t;
+    run->stats.seconds[STAGE_LOAD] = run->first_load + run->range.seconds;
     if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) ||
-        (run->opt.serve ? ivr_serve(run, err) : ivr_render_frames(run, err)))
+        (run->opt.serve    ? ivr_serve(run, err)
+         : run->series ? ivr_series(run, err)
+                       : ivr_render_frames(run, err)))
         return -1;
     run->stats.seconds[STAGE_TOTAL] = stats_now() - run->start;
     run->stats.cpu_seconds = stats_cpu_seconds();
@@ -620,9 +682,11 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
 
 int main(int argc, char **argv) {
     load_before_mpi_init();
-    MPI_Init(&argc, &argv);
+    /* Parsed before MPI_Init: a series' reader thread needs MPI_THREAD_MULTIPLE. */
     ivr_run *run = calloc(1, sizeof *run);
     ivr_err err = {0};
+    int failed = options_parse(argc, argv, &run->opt, &err) != 0, provided;
+    MPI_Init_thread(&argc, &argv, series_thread_level(&run->opt), &provided);
     run->peers = MPI_COMM_NULL;
     run->pattern_axis = -1;
     MPI_Comm_rank(MPI_COMM_WORLD, &run->rank);
@@ -631,7 +695,6 @@ int main(int argc, char **argv) {
     run->rank_on_node = share.rank_on_node;
     run->stats.node_ranks = (uint64_t)share.node_ranks;
     run->stats.pocl_threads = (uint64_t)share.threads;
-    int failed = options_parse(argc, argv, &run->opt, &err) != 0;
     watchdog_start(run->opt.stage_timeout, run->rank);
     watchdog_stage("options");
     int status = ivr_agree(run, failed, &err);

@@ -45,6 +45,8 @@ void options_defaults(ivr_options *opt) {
     opt->tent_filter = 1;
     opt->use_bbox = 1;
     opt->frames = 1;
+    opt->prefetch = 1;
+    opt->fps = 25;
     opt->stage_timeout = 300;
     opt->serve_port = OPTIONS_SERVE_PORT;
     opt->serve_bind = "127.0.0.1";
@@ -200,7 +202,7 @@ static int opt_int(const option_spec *s, const char *flag, const char *value, pa
     int *v = FIELD(ctx->opt, s, int);
     if (parse_int(flag, value, v, err) || check_range(flag, *v, s->lo, s->hi, s->lo_open, err))
         return -1;
-    return 0;
+    return mark_parsed(s, ctx->opt);
 }
 
 static int opt_list(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
@@ -290,6 +292,15 @@ static int opt_bytes(const option_spec *s, const char *flag, const char *text, p
 static int opt_args(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
                     ivr_err *err);
 
+/* --steps FIRST:LAST[:STRIDE]; the pattern it expands is checked with the
+ * volume (host/series.c). */
+static int opt_steps(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                     ivr_err *err) {
+    (void)s;
+    ctx->opt->steps_text = value;
+    return step_range_parse(flag, value, &ctx->opt->steps, err);
+}
+
 /* --serve [PORT]: PORT 0 lets the system pick a free port. */
 static int opt_serve(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
                      ivr_err *err) {
@@ -325,7 +336,8 @@ static void help_presets(FILE *out) {
 static const option_spec option_table[] = {
     {{"--output", "-o", "FILE.png",
       "image to write (default ivr.png; NAME without an\n"
-      "extension writes NAME.png; PNG only)"},
+      "extension writes NAME.png; PNG, or a movie .mp4 or\n"
+      ".webm through ffmpeg)"},
      .parse = opt_string,
      .field = OFF(output)},
     {{"--size", NULL, "WxH", "image size, 1..32768 each side (default 512x512)"},
@@ -467,17 +479,40 @@ static const option_spec option_table[] = {
      .parse = opt_composite,
      .field = OFF(composite)},
     {{"--no-bbox", NULL, NULL, "send whole pieces (halves in binary swap)"}, PLAIN(use_bbox, 0)},
-    {{"--frames", NULL, "F", "render F frames, data loaded once"},
+    {{"--frames", NULL, "F",
+      "render F frames, data loaded once (a series: a\n"
+      "multiple of its steps, default one frame a step)"},
      .parse = opt_int,
      .field = OFF(frames),
      .lo = 1,
      .hi = 100000,
+     .mark = OFF(frames_set),
+     .mark_value = 1,
      .show_default = 1},
     {{"--orbit", NULL, "DEG",
       "orbit DEG degrees in all over the frames (needs\n"
       "--frames 2 or more)"},
      .parse = opt_double,
      .field = OFF(orbit)},
+    {{"--steps", NULL, "FIRST:LAST[:STRIDE]",
+      "a time series: VOLUME is a pattern such as\n"
+      "run_%04d.nrrd, rendered for these steps (a VOLUME\n"
+      "ending .txt lists volumes: these lines of it)"},
+     .parse = opt_steps},
+    {{"--prefetch", NULL, "on|off",
+      "load a series' next step while this one renders\n"
+      "(on; off: one step in memory at a time)"},
+     .parse = opt_switch,
+     .field = OFF(prefetch),
+     .words = {"on", "off"},
+     .values = {1, 0}},
+    {{"--fps", NULL, "F", "frames per second of an -o .mp4 or .webm movie"},
+     .parse = opt_double,
+     .field = OFF(fps),
+     .lo = 0,
+     .hi = 1000,
+     .lo_open = 1,
+     .show_default = 1},
     {{"--serve", NULL, "[PORT]",
       "explore in the browser: serve a page on PORT\n"
       "(default 8642; 0 picks a free one) instead of\n"
@@ -697,17 +732,29 @@ static int has_suffix(const char *s, const char *suffix) {
     return ls >= lx && strcasecmp(s + ls - lx, suffix) == 0;
 }
 
-/* ivr writes PNG only: another extension would put PNG bytes under a name
- * that says otherwise, so it is refused; no extension gets ".png", which is
- * what the frames of --frames were already named. */
+int options_is_movie(const char *output) {
+    return has_suffix(output, ".mp4") || has_suffix(output, ".webm");
+}
+
+int options_is_list(const char *volume) {
+    return has_suffix(volume, ".txt");
+}
+
+/* ivr writes PNG images, or movies through ffmpeg (.mp4, .webm): another
+ * extension would put PNG bytes under a name that says otherwise, so it is
+ * refused; no extension gets ".png", which is what the frames of --frames
+ * were already named. */
 static int check_output(ivr_options *o, ivr_err *err) {
     const char *name = o->output, *ext = file_extension(name);
     const char *slash = strrchr(name, '/'), *base = slash ? slash + 1 : name;
     if (!*base || !strcmp(base, ".") || !strcmp(base, ".."))
         return ivr_fail(err, "-o '%s' names a folder, not an image file", name);
-    if (ext && strcasecmp(ext, ".png") != 0)
-        return ivr_fail(err, "-o %s: ivr writes PNG images only; name it %.*s.png", name,
-                        (int)(ext - name), name);
+    if (ext && strcasecmp(ext, ".png") != 0 && !options_is_movie(name))
+        return ivr_fail(err,
+                        "-o %s: ivr writes PNG images only; name it %.*s.png (or a movie: "
+                        "%.*s.mp4, %.*s.webm)",
+                        name, (int)(ext - name), name, (int)(ext - name), name, (int)(ext - name),
+                        name);
     if (ext)
         return 0;
     size_t size = strlen(name) + sizeof ".png";
@@ -786,7 +833,14 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
     } else if (option_seen(ctx, "--serve-bind")) {
         return ivr_fail(err, "--serve-bind needs --serve");
     }
-    if (option_seen(ctx, "--orbit") && o->frames < 2)
+    int series = o->steps_text || options_is_list(o->volume);
+    if (option_seen(ctx, "--prefetch") && !series)
+        return ivr_fail(err, "--prefetch is for a time series: add --steps FIRST:LAST to a "
+                             "pattern such as run_%%04d.nrrd, or give a .txt list of volumes");
+    if (option_seen(ctx, "--fps") && !options_is_movie(o->output))
+        return ivr_fail(err, "--fps sets a movie's frame rate: it needs -o NAME.mp4 or "
+                             "NAME.webm");
+    if (option_seen(ctx, "--orbit") && o->frames < 2 && !series)
         return ivr_fail(err,
                         "--orbit turns the camera over the frames: it needs --frames F with "
                         "F of 2 or more (--frames is %d)",

@@ -10,6 +10,7 @@
 #include "camera.h"
 #include "error.h"
 #include "range.h"
+#include "step_path.h"
 
 typedef struct {
     const char *volume; /* positional VOLUME.nrrd */
@@ -39,7 +40,13 @@ typedef struct {
     int use_bbox;          /* --no-bbox */
     int composite;         /* --composite: composite_strategy of composite.h (0: auto) */
     int frames;            /* --frames F */
+    int frames_set;        /* 1: --frames was given (a series defaults to one frame a step) */
     double orbit;          /* --orbit DEG: total orbit over the frames */
+    /* time series (host/series.h; docs/design.md: Time series) */
+    const char *steps_text; /* --steps FIRST:LAST[:STRIDE] as given, or NULL */
+    step_range steps;       /* ... parsed */
+    int prefetch;           /* --prefetch on|off: load the next step while this one renders */
+    double fps;             /* --fps: frames per second of an -o movie (.mp4, .webm) */
     /* interactive exploration (host/serve.h) */
     int serve;              /* --serve [PORT] given */
     int serve_port;         /* its PORT, 0: the system picks a free one */
@@ -65,6 +72,11 @@ void options_free(ivr_options *opt);
 
 /* Prints the usage summary, one entry per flag of the table. */
 void options_usage(FILE *out);
+
+/* Non-zero for an output that is a movie (.mp4, .webm: frames piped to
+ * ffmpeg), and for a VOLUME that lists a series' volumes (.txt). */
+int options_is_movie(const char *output);
+int options_is_list(const char *volume);
 
 /* The i-th flag of the table, or NULL past the last. */
 const options_flag *options_flag_at(int i);

@@ -87,6 +87,12 @@ void render_block_grid(const int dims[3], int occ_dims[3]) {
         occ_dims[a] = dims[a] > 1 ? (dims[a] - 2) / RENDER_BLOCK + 1 : 1;
 }
 
+size_t render_block_count(const int dims[3]) {
+    int occ[3];
+    render_block_grid(dims, occ);
+    return (size_t)occ[0] * occ[1] * occ[2];
+}
+
 /* One thread's share of the block ranges: the block planes bz0 .. bz1 - 1. */
 typedef struct {
     const render_brick *b;
@@ -323,6 +329,45 @@ fail:
     return -1;
 }
 
+/* Classifies the blocks against table and uploads the occupancy. */
+static int render_occupancy(render_context *ctx, const tf_table *table, ivr_err *err) {
+    render_classify(ctx->block_min, ctx->block_max, ctx->blocks, table, ctx->occ_host);
+    return device_check(clEnqueueWriteBuffer(ctx->dev->queue, ctx->occupancy, CL_TRUE, 0,
+                                             (size_t)ctx->blocks, ctx->occ_host, 0, NULL, NULL),
+                        "clEnqueueWriteBuffer(occupancy)", err);
+}
+
+int render_set_volume(render_context *ctx, const render_brick *brick, const float *block_min,
+                      const float *block_max, const tf_table *table, render_times *times,
+                      ivr_err *err) {
+    const render_brick *was = &ctx->brick;
+    if (memcmp(brick->dims, was->dims, sizeof was->dims) || brick->type != was->type)
+        return ivr_fail(err, "render: a new volume must have the brick's dims and type");
+    double t = render_now();
+    if (block_min && block_max) {
+        memcpy(ctx->block_min, block_min, sizeof(float) * (size_t)ctx->blocks);
+        memcpy(ctx->block_max, block_max, sizeof(float) * (size_t)ctx->blocks);
+    } else if (render_block_ranges(brick, render_threads(), ctx->block_min, ctx->block_max)) {
+        return ivr_fail(err, "render: out of memory for the empty-space grid");
+    }
+    size_t bytes = (size_t)brick->dims[0] * brick->dims[1] * brick->dims[2] *
+                   voxel_type_size(brick->type);
+    cl_mem volume = render_buffer(
+        ctx, CL_MEM_READ_ONLY | (ctx->in_place ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR),
+        bytes, (void *)brick->data, "clCreateBuffer(volume)", err);
+    if (!volume)
+        return -1;
+    clReleaseMemObject(ctx->volume);
+    ctx->device_bytes -= bytes;
+    ctx->volume = volume;
+    ctx->brick.data = brick->data;
+    if (render_occupancy(ctx, table, err))
+        return -1;
+    if (times)
+        times->upload += render_now() - t;
+    return 0;
+}
+
 int render_uses_host_voxels(const render_context *ctx) {
     return ctx->in_place;
 }
@@ -386,10 +431,7 @@ int render_set_tf(render_context *ctx, const tf_table *table, render_times *time
     ctx->table_entries = table->entries;
     ctx->table_lo = table->lo;
     ctx->table_scale = (float)((table->entries - 1) / (double)(table->hi - table->lo));
-    render_classify(ctx->block_min, ctx->block_max, ctx->blocks, table, ctx->occ_host);
-    if (device_check(clEnqueueWriteBuffer(ctx->dev->queue, ctx->occupancy, CL_TRUE, 0,
-                                          (size_t)ctx->blocks, ctx->occ_host, 0, NULL, NULL),
-                     "clEnqueueWriteBuffer(occupancy)", err))
+    if (render_occupancy(ctx, table, err))
         return -1;
     if (times)
         times->upload += render_now() - t;

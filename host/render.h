@@ -69,6 +69,17 @@ int render_set_tf(render_context *ctx, const tf_table *table, render_times *time
 
 int render_uses_host_voxels(const render_context *ctx);
 
+/* Replaces the brick's voxels with another of the same dims and type (the
+ * next step of a time series, docs/design.md: Time series) without
+ * rebuilding the kernels: a new volume buffer on brick->data (in place on a
+ * CPU device, as render_create), its empty-space grid (block_min/max as
+ * render_block_ranges made them for this brick, or NULL to compute them
+ * here) classified against table. The old voxels are no longer read once
+ * this returns; on failure the context keeps them. */
+int render_set_volume(render_context *ctx, const render_brick *brick, const float *block_min,
+                      const float *block_max, const tf_table *table, render_times *times,
+                      ivr_err *err);
+
 /* Renders into rgba (compact_w*compact_h*4 floats, owned by the caller). */
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *pixels,
                  const render_settings *settings, float *rgba, render_times *times, ivr_err *err);
@@ -76,6 +87,9 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
 /* The empty-space grid of a brick of dims voxels: blocks of RENDER_BLOCK
  * cells per side, the last one per axis possibly smaller. */
 void render_block_grid(const int dims[3], int occ_dims[3]);
+
+/* Blocks of the empty-space grid of a brick of dims voxels. */
+size_t render_block_count(const int dims[3]);
 
 /* The min and max of the voxels each block's cells touch (its far faces
  * included, since trilinear interpolation reads them), x-block fastest;

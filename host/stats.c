@@ -11,6 +11,13 @@ static const char *const STAGE_NAMES[STAGE_COUNT] = {"load",      "upload",  "re
                                                      "composite", "convert", "gather", "rearrange",
                                                      "write",     "total"};
 
+static const char *const SERIES_NAMES[SERIES_METRICS] = {
+    "load", "load_hidden", "upload", "render", "composite", "gather", "write", "wall"};
+
+const char *stats_series_metric_name(int metric) {
+    return SERIES_NAMES[metric];
+}
+
 const char *stats_stage_name(stats_stage stage) {
     return STAGE_NAMES[stage];
 }
@@ -113,6 +120,32 @@ static cJSON *stats_layout_json(const ivr_layout_summary *l) {
     return o;
 }
 
+static cJSON *stats_series_metrics(const stats_spread *v) {
+    cJSON *o = cJSON_CreateObject();
+    for (int m = 0; m < SERIES_METRICS; m++)
+        cJSON_AddItemToObject(o, SERIES_NAMES[m], stats_spread_json(v[m]));
+    return o;
+}
+
+/* The series: totals, then one entry per step (docs/design.md: Time series). */
+static cJSON *stats_series_json(const stats_series *t) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddNumberToObject(o, "steps", t->steps);
+    cJSON_AddNumberToObject(o, "frames_per_step", t->frames_per_step);
+    cJSON_AddStringToObject(o, "prefetch", t->prefetch ? t->prefetch : "");
+    cJSON_AddNumberToObject(o, "steps_per_second", t->steps_per_second);
+    cJSON_AddNumberToObject(o, "load_hidden_percent", t->hidden_percent);
+    cJSON_AddItemToObject(o, "total", stats_series_metrics(t->total));
+    cJSON *steps = cJSON_AddArrayToObject(o, "per_step");
+    for (int k = 0; k < t->steps; k++) {
+        cJSON *one = stats_series_metrics(t->step + (size_t)k * SERIES_METRICS);
+        cJSON_AddNumberToObject(one, "step", (double)t->number[k]);
+        cJSON_AddStringToObject(one, "path", t->path[k]);
+        cJSON_AddItemToArray(steps, one);
+    }
+    return o;
+}
+
 static cJSON *stats_json(const stats_summary *s) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddNumberToObject(root, "ranks", s->ranks);
@@ -175,6 +208,8 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddNumberToObject(root, "samples_per_second", render > 0 ? s->samples / render : 0);
     if (s->layout)
         cJSON_AddItemToObject(root, "layout", stats_layout_json(s->layout));
+    if (s->series)
+        cJSON_AddItemToObject(root, "series", stats_series_json(s->series));
     return root;
 }
 
@@ -227,4 +262,13 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     fprintf(out, "  volume bytes read per rank: %llu..%llu (total %llu)\n",
             (unsigned long long)s->bytes_read_min, (unsigned long long)s->bytes_read_max,
             (unsigned long long)s->bytes_read_total);
+    const stats_series *t = s->series;
+    if (t) {
+        fprintf(out, "  series: %d steps, %d frame(s) each, prefetch %s: %.3f steps/s, %.1f %% of "
+                     "the load hidden\n",
+                t->steps, t->frames_per_step, t->prefetch, t->steps_per_second, t->hidden_percent);
+        for (int m = 0; m < SERIES_METRICS; m++)
+            fprintf(out, "  %-10s %10.4f %10.4f %10.4f (series, summed over steps)\n",
+                    SERIES_NAMES[m], t->total[m].min, t->total[m].mean, t->total[m].max);
+    }
 }

@@ -41,6 +41,38 @@ typedef struct {
     double min, mean, max;
 } stats_spread;
 
+/* A time series' seconds per step (host/series.h; docs/design.md: Time
+ * series): load (the step's header and share, wherever it ran), hidden (the
+ * part of it that ran while the main thread worked on the step before),
+ * upload (the new volume buffer and empty-space grid), render (with
+ * readback), composite, gather (convert, gather, rearrange), write, and
+ * wall (the main thread, from the end of the step before to this step's
+ * last frame written, waits included). */
+enum {
+    SERIES_LOAD,
+    SERIES_HIDDEN,
+    SERIES_UPLOAD,
+    SERIES_RENDER,
+    SERIES_COMPOSITE,
+    SERIES_GATHER,
+    SERIES_WRITE,
+    SERIES_WALL,
+    SERIES_METRICS
+};
+
+typedef struct {
+    int steps, frames_per_step;
+    const char *prefetch;          /* "thread", "off", or why it ran in the main thread */
+    const long *number;            /* each step's number (the pattern's, or the list line) */
+    const char *const *path;       /* each step's volume */
+    const stats_spread *step;      /* steps x SERIES_METRICS, over ranks */
+    stats_spread total[SERIES_METRICS]; /* each rank's sum over the steps, over ranks */
+    double steps_per_second;       /* steps over the slowest rank's summed wall seconds */
+    double hidden_percent;         /* hidden over load seconds of the steps after the first */
+} stats_series;
+
+const char *stats_series_metric_name(int metric);
+
 typedef struct {
     int ranks, interleave, groups, members, frames;
     int width, height;
@@ -65,6 +97,7 @@ typedef struct {
     const char *range_mode;
     double range_lo, range_hi, data_min, data_max;
     uint64_t non_finite;
+    const stats_series *series; /* a time series, or NULL */
 } stats_summary;
 
 const char *stats_stage_name(stats_stage stage);
