@@ -294,8 +294,8 @@ int series_check_header(const ivr_volume_info *first, const ivr_volume_info *ste
         snprintf(now, sizeof now, "%g,%g,%g", b[0], b[1], b[2]);
     }
     return ivr_fail(err,
-                    "%s: %s %s differ from the first step's %s (%s): every step of a series "
-                    "needs the first step's dims, voxel type, spacing and origin",
+                    "%s: %s %s, not the first step's %s (%s): every step of a series needs "
+                    "the first step's dims, voxel type, spacing and origin",
                     step->data_path, what, now, was, first_path);
 }
 

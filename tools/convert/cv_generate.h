@@ -8,7 +8,10 @@
  *                   rippled wake inside
  *   skull           a CT-like head phantom: air 0, soft tissue: 0.3, brain
  *                   ~0.33-0.43 with folds and ventricles, bone 1.0 (cranium,
- *                   face with sinuses, eye sockets, jaw, cervical spine) */
+ *                   face with sinuses, eye sockets, jaw, cervical spine)
+ *   shock-series    a time series of steps (docs/design.md: Time series):
+ *                   the shockwave's front expanding from radius 0.2 to 0.85
+ *                   while its peak falls from 1 to 0.5 */
 #ifndef CV_GENERATE_H
 #define CV_GENERATE_H
 
@@ -16,6 +19,14 @@
 
 /* Fills vol (initialised here) with generator `name` at dims. */
 int cv_generate(const char *name, const int dims[3], cv_volume *vol, ivr_err *err);
+
+/* Step `step` of `steps` of a generator (those that do not vary in time
+ * give the same volume at every step). */
+int cv_generate_step(const char *name, const int dims[3], int step, int steps, cv_volume *vol,
+                     ivr_err *err);
+
+/* Non-zero for a generator whose volume changes from step to step. */
+int cv_generator_varies(const char *name);
 
 /* NULL-terminated list of generator names. */
 const char *const *cv_generator_names(void);

@@ -9,7 +9,8 @@
 
 /* What a closed-form generator needs besides the position. */
 typedef struct {
-    double h; /* largest voxel spacing: edge width for anti-aliased shapes */
+    double h;    /* largest voxel spacing: edge width for anti-aliased shapes */
+    double time; /* shock-series: 0 at the first step, 1 at the last */
 } gen_ctx;
 
 typedef double (*gen_fn)(const double p[3], const gen_ctx *ctx);
@@ -56,12 +57,13 @@ static double gen_paint(double v, double value, double c) {
 
 /* ---- shockwave ---- */
 
-static double gen_shockwave(const double p[3], const gen_ctx *ctx) {
+/* A front of mean radius `radius` and peak `peak`. */
+static double gen_shock(const double p[3], double radius, double peak, const gen_ctx *ctx) {
     double r = sqrt(p[0] * p[0] + p[1] * p[1] + p[2] * p[2]);
     double theta = r > 0 ? acos(p[2] / r) : 0, phi = atan2(p[1], p[0]);
     /* A slightly corrugated front, as behind an uneven blast. */
     double front =
-        0.62 * (1.0 + 0.035 * cos(4 * phi) * sin(theta) * sin(theta) + 0.025 * cos(3 * theta));
+        radius * (1.0 + 0.035 * cos(4 * phi) * sin(theta) * sin(theta) + 0.025 * cos(3 * theta));
     double w = fmax(0.02, 1.2 * ctx->h);
     double shell = exp(-((r - front) / w) * ((r - front) / w));
     double wake = 0;
@@ -69,7 +71,17 @@ static double gen_shockwave(const double p[3], const gen_ctx *ctx) {
         double behind = front - r;
         wake = 0.45 * exp(-behind / 0.2) * (0.7 + 0.3 * cos(2 * M_PI * behind / 0.11));
     }
-    return gen_clamp01(shell + wake);
+    return gen_clamp01(peak * (shell + wake));
+}
+
+static double gen_shockwave(const double p[3], const gen_ctx *ctx) {
+    return gen_shock(p, 0.62, 1.0, ctx);
+}
+
+/* The front expands from radius 0.2 to 0.85 over the steps and weakens as
+ * it spreads (peak 1 to 0.5), so every step has its own value range. */
+static double gen_shock_series(const double p[3], const gen_ctx *ctx) {
+    return gen_shock(p, 0.2 + 0.65 * ctx->time, 1.0 - 0.5 * ctx->time, ctx);
 }
 
 /* ---- skull (x: left-right, y: back-front, z: down-up) ---- */
@@ -259,8 +271,8 @@ static void gen_hipip(cv_volume *vol) {
 
 /* ---- driver ---- */
 
-static void gen_fill(cv_volume *vol, gen_fn fn) {
-    gen_ctx ctx = {fmax(vol->spacing[0], fmax(vol->spacing[1], vol->spacing[2]))};
+static void gen_fill(cv_volume *vol, gen_fn fn, double time) {
+    gen_ctx ctx = {fmax(vol->spacing[0], fmax(vol->spacing[1], vol->spacing[2])), time};
     float *d = vol->data;
     for (int z = 0; z < vol->dims[2]; z++)
         for (int y = 0; y < vol->dims[1]; y++)
@@ -279,20 +291,32 @@ static void gen_normalise(cv_volume *vol) {
         vol->data[i] /= peak;
 }
 
-static const char *const gen_names[] = {"marschner-lobb", "hipip", "shockwave", "skull", NULL};
+static const char *const gen_names[] = {"marschner-lobb", "hipip",        "shockwave",
+                                        "skull",          "shock-series", NULL};
 
 const char *const *cv_generator_names(void) {
     return gen_names;
 }
 
 int cv_generate(const char *name, const int dims[3], cv_volume *vol, ivr_err *err) {
+    return cv_generate_step(name, dims, 0, 1, vol, err);
+}
+
+int cv_generator_varies(const char *name) {
+    return strcmp(name, "shock-series") == 0;
+}
+
+int cv_generate_step(const char *name, const int dims[3], int step, int steps, cv_volume *vol,
+                     ivr_err *err) {
     cv_volume_init(vol);
     int which = -1;
     for (int i = 0; gen_names[i]; i++)
         if (strcmp(name, gen_names[i]) == 0)
             which = i;
     if (which < 0)
-        return ivr_fail(err, "unknown generator %s (marschner-lobb, hipip, shockwave, skull)",
+        return ivr_fail(err,
+                        "unknown generator %s (marschner-lobb, hipip, shockwave, skull, "
+                        "shock-series)",
                         name);
     if (cv_volume_alloc(vol, dims, err) != 0)
         return -1;
@@ -302,9 +326,10 @@ int cv_generate(const char *name, const int dims[3], cv_volume *vol, ivr_err *er
     }
     vol->type = CV_UINT8;
     vol->unit_range = 1;
-    static const gen_fn closed_form[] = {gen_marschner_lobb, NULL, gen_shockwave, gen_skull};
+    static const gen_fn closed_form[] = {gen_marschner_lobb, NULL, gen_shockwave, gen_skull,
+                                         gen_shock_series};
     if (closed_form[which]) {
-        gen_fill(vol, closed_form[which]);
+        gen_fill(vol, closed_form[which], steps > 1 ? (double)step / (steps - 1) : 0.0);
     } else {
         memset(vol->data, 0, cv_voxel_count(dims, 1) * sizeof(float));
         gen_hipip(vol);

@@ -12,10 +12,12 @@
 #include "cv_quant.h"
 #include "cv_read.h"
 #include "cv_write.h"
+#include "step_path.h"
 
-static int convert_load(const cv_options *opt, cv_volume *vol, ivr_err *err) {
+static int convert_load(const cv_options *opt, int step, cv_volume *vol, ivr_err *err) {
     if (opt->generate)
-        return cv_generate(opt->generator, opt->gen_dims, vol, err);
+        return cv_generate_step(opt->generator, opt->gen_dims, step, opt->gen_steps ? opt->gen_steps : 1,
+                                vol, err);
     if (cv_read_chosen(opt->input, opt->raw ? &opt->raw_params : NULL, &opt->choice, vol, err) != 0)
         return -1;
     if (cv_orient(vol, opt->oblique, err) != 0)
@@ -50,8 +52,10 @@ static cv_type convert_output_type(const cv_options *opt, const cv_volume *vol) 
     return cv_type_natural_output(vol->type);
 }
 
-static int convert_run(const cv_options *opt, cv_volume *vol, ivr_err *err) {
-    if (convert_load(opt, vol, err) != 0 || convert_operate(opt, vol, err) != 0)
+/* One volume (step `step` of a generated series) to `output`. */
+static int convert_one(const cv_options *opt, int step, const char *output, cv_volume *vol,
+                       ivr_err *err) {
+    if (convert_load(opt, step, vol, err) != 0 || convert_operate(opt, vol, err) != 0)
         return -1;
     double win[2];
     if (cv_convert(vol, convert_output_type(opt, vol), &opt->window, win, err) != 0)
@@ -65,13 +69,29 @@ static int convert_run(const cv_options *opt, cv_volume *vol, ivr_err *err) {
             printf("window:  %.9g %.9g (applied)\n", win[0], win[1]);
         return 0;
     }
-    if (cv_write_nrrd(opt->output, vol, opt->detached, err) != 0)
+    if (cv_write_nrrd(output, vol, opt->detached, err) != 0)
         return -1;
-    printf("%s: %dx%dx%d %s", opt->output, vol->dims[0], vol->dims[1], vol->dims[2],
+    printf("%s: %dx%dx%d %s", output, vol->dims[0], vol->dims[1], vol->dims[2],
            cv_type_name(vol->type));
     if (win[0] < win[1])
         printf(", window %.9g..%.9g", win[0], win[1]);
     printf("\n");
+    return 0;
+}
+
+/* A single volume, or every step of a generated series (OUTPUT a pattern,
+ * step_path.h), each file written whole before the next. */
+static int convert_run(const cv_options *opt, cv_volume *vol, ivr_err *err) {
+    if (!opt->gen_steps)
+        return convert_one(opt, 0, opt->output, vol, err);
+    for (int t = 0; t < opt->gen_steps; t++) {
+        char path[4096];
+        if (step_pattern_format(opt->output, t, path, sizeof path) != 0)
+            return ivr_fail(err, "%s: step %d makes too long a path", opt->output, t);
+        cv_volume_free(vol);
+        if (convert_one(opt, t, path, vol, err) != 0)
+            return -1;
+    }
     return 0;
 }
 

@@ -1,5 +1,8 @@
 #include "cv_options.h"
 
+#include "cv_generate.h"
+#include "step_path.h"
+
 #include <errno.h>
 #include <limits.h>
 #include <math.h>
@@ -63,6 +66,11 @@ void cv_options_usage(FILE *out) {
             "  hipip           molecular electron density (Fe4S4 cluster, backbone)\n"
             "  shockwave       thin bright spherical shock front with a decaying wake\n"
             "  skull           CT-like head phantom: air 0, soft tissue: 0.3, bone 1.0\n"
+            "  shock-series    a time series: --generate shock-series:SIZE:STEPS\n"
+            "                  OUTPUT_%%04d.nrrd writes STEPS volumes, OUTPUT a pattern\n"
+            "                  (one %%d) numbered from 0, of a shock front expanding\n"
+            "                  from radius 0.2 to 0.85 while its peak falls from 1 to\n"
+            "                  0.5; render with ivr 'OUTPUT_%%04d.nrrd' --steps 0:STEPS-1\n"
             "\n"
             "Output:\n"
             "  --type uint8|uint16|float  output type (for raw input, --type is the file's\n"
@@ -145,13 +153,26 @@ static int opt_size(const char *s, int dims[3], ivr_err *err) {
     return 0;
 }
 
+/* NAME:SIZE, or NAME:SIZE:STEPS for a time series. */
 static int opt_generate(const char *s, cv_options *opt, ivr_err *err) {
     const char *colon = strchr(s, ':');
     if (!colon || colon == s || (size_t)(colon - s) >= sizeof opt->generator)
         return ivr_fail(err, "--generate needs NAME:SIZE, e.g. skull:128, got \"%s\"", s);
     snprintf(opt->generator, sizeof opt->generator, "%.*s", (int)(colon - s), s);
     opt->generate = 1;
-    return opt_size(colon + 1, opt->gen_dims, err);
+    const char *steps = strchr(colon + 1, ':');
+    char size[64];
+    snprintf(size, sizeof size, "%.*s", steps ? (int)(steps - colon - 1) : 63, colon + 1);
+    if (opt_size(size, opt->gen_dims, err) != 0)
+        return -1;
+    if (!steps)
+        return 0;
+    char *end;
+    long n = strtol(steps + 1, &end, 10);
+    if (end == steps + 1 || *end || n < 1 || n > 100000)
+        return ivr_fail(err, "--generate %s: STEPS must be 1..100000, got \"%s\"", s, steps + 1);
+    opt->gen_steps = (int)n;
+    return 0;
 }
 
 static int opt_type(const char *flag, const char *s, cv_type *type, ivr_err *err) {
@@ -270,6 +291,21 @@ static int opt_flag(const char *name, cv_options *o) {
     return 1;
 }
 
+/* --generate NAME:SIZE:STEPS writes STEPS files named by the OUTPUT pattern. */
+static int opt_resolve_series(const cv_options *o, ivr_err *err) {
+    if (!cv_generator_varies(o->generator))
+        return ivr_fail(err, "--generate %s: only shock-series varies from step to step; drop "
+                             ":STEPS for a single volume",
+                        o->generator);
+    if (o->info || !o->output)
+        return ivr_fail(err, "--generate %s with STEPS writes a series: give an OUTPUT pattern "
+                             "such as run_%%04d.nrrd instead of --info",
+                        o->generator);
+    if (step_pattern_check(o->output, err) != 0)
+        return ivr_fail_prefix(err, "--generate %s:...:%d", o->generator, o->gen_steps);
+    return 0;
+}
+
 /* What the flags mean together: --type's role, positional arguments. */
 static int opt_resolve(cv_options *o, const char *pos[], int npos, int raw_only, ivr_err *err) {
     if (o->raw && !o->has_type)
@@ -303,7 +339,7 @@ static int opt_resolve(cv_options *o, const char *pos[], int npos, int raw_only,
     o->output = npos > want ? pos[want] : NULL;
     if (!o->output && !o->info)
         return ivr_fail(err, "missing OUTPUT.nrrd (or --info); see --help");
-    return 0;
+    return o->gen_steps ? opt_resolve_series(o, err) : 0;
 }
 
 int cv_options_parse(int argc, char **argv, cv_options *opt, ivr_err *err) {
