@@ -432,9 +432,9 @@ static int ivr_series_volume(void *user, series_step *step, ivr_err *err) {
 }
 
 static void ivr_series_setup(ivr_run *run, series_context *c, series_pipeline *p) {
-    *c = (series_context){&run->opt,   &run->info,     &run->lay,  &run->member,
-                          run->world_lo, run->world_hi, &run->stats, run->rank,
-                          run->ranks,  run->start,     run->first_load};
+    *c = (series_context){&run->opt,     &run->info,    &run->lay,      &run->member,
+                          run->world_lo, run->world_hi, &run->stats,    run->rank,
+                          run->ranks,    run->start,    run->first_load};
     *p = (series_pipeline){run, ivr_series_agree, ivr_series_frame, ivr_series_volume};
 }
 
@@ -671,9 +671,9 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     run->first_load = stats_now() - t;
     run->stats.seconds[STAGE_LOAD] = run->first_load + run->range.seconds;
     if (ivr_agree(run, ivr_prepare_device(run, err) != 0, err) ||
-        (run->opt.serve    ? ivr_serve(run, err)
-         : run->series ? ivr_series(run, err)
-                       : ivr_render_frames(run, err)))
+        (run->opt.serve ? ivr_serve(run, err)
+         : run->series  ? ivr_series(run, err)
+                        : ivr_render_frames(run, err)))
         return -1;
     run->stats.seconds[STAGE_TOTAL] = stats_now() - run->start;
     run->stats.cpu_seconds = stats_cpu_seconds();

@@ -70,10 +70,26 @@ static void movie_args(const movie *m, double fps, char *size, size_t size_len, 
     snprintf(size, size_len, "%dx%d", m->width, m->height);
     snprintf(rate, rate_len, "%g", fps);
     int webm = movie_is_webm(m->path), n = 0;
-    const char *head[] = {movie_encoder(), "-hide_banner", "-loglevel", "error", "-y", "-f",
-                          "rawvideo", "-pixel_format", "rgb24", "-video_size", size, "-framerate",
-                          rate, "-i", "pipe:0", "-vf", "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-                          "-pix_fmt", "yuv420p", "-c:v"};
+    const char *head[] = {movie_encoder(),
+                          "-hide_banner",
+                          "-loglevel",
+                          "error",
+                          "-y",
+                          "-f",
+                          "rawvideo",
+                          "-pixel_format",
+                          "rgb24",
+                          "-video_size",
+                          size,
+                          "-framerate",
+                          rate,
+                          "-i",
+                          "pipe:0",
+                          "-vf",
+                          "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                          "-pix_fmt",
+                          "yuv420p",
+                          "-c:v"};
     for (size_t i = 0; i < sizeof head / sizeof head[0]; i++)
         argv[n++] = head[i];
     argv[n++] = webm ? "libvpx-vp9" : "libx264";
@@ -151,8 +167,7 @@ int movie_close(movie *m, int keep, ivr_err *err) {
                       WIFEXITED(status) ? "exit status" : "signal",
                       WIFEXITED(status) ? WEXITSTATUS(status) : WTERMSIG(status));
     else if (keep && rename(m->tmp, m->path) != 0)
-        rc = ivr_fail(err, "%s: cannot rename the movie into place (%s)", m->path,
-                      strerror(errno));
+        rc = ivr_fail(err, "%s: cannot rename the movie into place (%s)", m->path, strerror(errno));
     if (!keep || rc)
         remove(m->tmp);
     free(m);

@@ -480,15 +480,15 @@ static const option_spec option_table[] = {
      .field = OFF(composite)},
     {{"--no-bbox", NULL, NULL, "send whole pieces (halves in binary swap)"}, PLAIN(use_bbox, 0)},
     {{"--frames", NULL, "F",
-      "render F frames, data loaded once (a series: a\n"
-      "multiple of its steps, default one frame a step)"},
+      "render F frames, data loaded once (default 1; a\n"
+      "series: a multiple of its steps, default one a\n"
+      "step)"},
      .parse = opt_int,
      .field = OFF(frames),
      .lo = 1,
      .hi = 100000,
      .mark = OFF(frames_set),
-     .mark_value = 1,
-     .show_default = 1},
+     .mark_value = 1},
     {{"--orbit", NULL, "DEG",
       "orbit DEG degrees in all over the frames (needs\n"
       "--frames 2 or more)"},
@@ -506,7 +506,7 @@ static const option_spec option_table[] = {
      .field = OFF(prefetch),
      .words = {"on", "off"},
      .values = {1, 0}},
-    {{"--fps", NULL, "F", "frames per second of an -o .mp4 or .webm movie"},
+    {{"--fps", NULL, "F", "frames a second of an -o .mp4 or .webm movie"},
      .parse = opt_double,
      .field = OFF(fps),
      .lo = 0,

@@ -350,11 +350,11 @@ int render_set_volume(render_context *ctx, const render_brick *brick, const floa
     } else if (render_block_ranges(brick, render_threads(), ctx->block_min, ctx->block_max)) {
         return ivr_fail(err, "render: out of memory for the empty-space grid");
     }
-    size_t bytes = (size_t)brick->dims[0] * brick->dims[1] * brick->dims[2] *
-                   voxel_type_size(brick->type);
+    size_t bytes =
+        (size_t)brick->dims[0] * brick->dims[1] * brick->dims[2] * voxel_type_size(brick->type);
     cl_mem volume = render_buffer(
-        ctx, CL_MEM_READ_ONLY | (ctx->in_place ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR),
-        bytes, (void *)brick->data, "clCreateBuffer(volume)", err);
+        ctx, CL_MEM_READ_ONLY | (ctx->in_place ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR), bytes,
+        (void *)brick->data, "clCreateBuffer(volume)", err);
     if (!volume)
         return -1;
     clReleaseMemObject(ctx->volume);

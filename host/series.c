@@ -89,7 +89,8 @@ static int series_from_pattern(const ivr_options *opt, int *count, char ***paths
         char path[IVR_PATH_LEN];
         long n = step_range_at(&opt->steps, k);
         (*numbers)[k] = n;
-        if (step_pattern_format(opt->volume, n, path, sizeof path) || !((*paths)[k] = strdup(path))) {
+        if (step_pattern_format(opt->volume, n, path, sizeof path) ||
+            !((*paths)[k] = strdup(path))) {
             series_free_list(*count, *paths, *numbers);
             *paths = NULL, *numbers = NULL;
             return ivr_fail(err, "%s: step %ld makes too long a path", opt->volume, n);
@@ -99,26 +100,21 @@ static int series_from_pattern(const ivr_options *opt, int *count, char ***paths
 }
 
 /* Lines of a list: a volume each, white space around it dropped; blank
- * lines and lines starting with '#' skipped. Returns the volumes and, in
- * place, cuts the text into them. */
-static int series_split_lines(char *text, char **lines, long *line_numbers) {
+ * lines and lines starting with '#' skipped. Cuts the text into them in
+ * place; lines has room for one more than the text's newlines. */
+static int series_split_lines(char *text, char **lines) {
     int n = 0;
-    long line = 0;
     for (char *p = text; *p;) {
         char *end = p + strcspn(p, "\n");
         int last = *end == '\0';
         *end = '\0';
-        line++;
         while (*p == ' ' || *p == '\t')
             p++;
         char *q = p + strlen(p);
         while (q > p && (q[-1] == ' ' || q[-1] == '\t' || q[-1] == '\r'))
             *--q = '\0';
-        if (*p && *p != '#') {
-            if (lines)
-                lines[n] = p, line_numbers[n] = line;
-            n++;
-        }
+        if (*p && *p != '#')
+            lines[n++] = p;
         if (last)
             break;
         p = end + 1;
@@ -158,12 +154,12 @@ static int series_from_list(const ivr_options *opt, int *count, char ***paths, l
     char *text = NULL;
     if (series_read_list(opt->volume, &text, err))
         return -1;
-    int n = series_split_lines(text, NULL, NULL);
-    char **lines = calloc((size_t)n + 1, sizeof *lines);
-    long *line_numbers = calloc((size_t)n + 1, sizeof *line_numbers);
-    int rc = lines && line_numbers ? 0 : ivr_fail(err, "out of memory for the list of volumes");
-    if (rc == 0)
-        series_split_lines(text, lines, line_numbers);
+    size_t newlines = 0;
+    for (const char *p = text; (p = strchr(p, '\n')); p++)
+        newlines++;
+    char **lines = calloc(newlines + 1, sizeof *lines);
+    int rc = lines ? 0 : ivr_fail(err, "out of memory for the list of volumes");
+    int n = lines ? series_split_lines(text, lines) : 0;
     step_range r = {0, n - 1, 1};
     if (rc == 0 && n == 0)
         rc = ivr_fail(err, "%s: the list names no volume (one path a line)", opt->volume);
@@ -184,7 +180,6 @@ static int series_from_list(const ivr_options *opt, int *count, char ***paths, l
         *paths = NULL, *numbers = NULL;
     }
     free(lines);
-    free(line_numbers);
     free(text);
     return rc;
 }
@@ -339,8 +334,9 @@ static void series_fetch(series_job *j) {
         ivr_fail(err, "%s: not loaded: another rank could not use its header", path);
         err->echo = 1;
     }
-    bad = any || load_member(j->comm, &j->step.info, c->lay, c->member, c->opt->tent_filter,
-                             &j->step.voxels, &j->ls, err) ||
+    bad = any ||
+          load_member(j->comm, &j->step.info, c->lay, c->member, c->opt->tent_filter,
+                      &j->step.voxels, &j->ls, err) ||
           series_grid(j, err);
     if (bad) {
         series_step_free(&j->step);

@@ -29,9 +29,9 @@ typedef struct series series;
 
 /* One step's share as the reader left it. */
 typedef struct {
-    int index;                    /* position in the series, 0 .. steps - 1 */
-    ivr_volume_info info;         /* its header */
-    void *voxels;                 /* the member's lattice (load_member); whoever takes it frees it */
+    int index;            /* position in the series, 0 .. steps - 1 */
+    ivr_volume_info info; /* its header */
+    void *voxels;         /* the member's lattice (load_member); whoever takes it frees it */
     float *block_min, *block_max; /* its empty-space grid (render_block_ranges) */
 } series_step;
 
@@ -55,10 +55,10 @@ typedef struct {
     const ivr_layout *lay;
     const ivr_member *member;
     const double *world_lo, *world_hi;
-    stats_rank *stats;  /* the rank's statistics: the series adds its loads and writes */
+    stats_rank *stats; /* the rank's statistics: the series adds its loads and writes */
     int rank, ranks;
-    double start;       /* the pipeline's start (first_frame counts from it) */
-    double first_load;  /* seconds the driver's load of the first step took */
+    double start;      /* the pipeline's start (first_frame counts from it) */
+    double first_load; /* seconds the driver's load of the first step took */
 } series_context;
 
 /* The MPI thread level the command line needs: MPI_THREAD_MULTIPLE for a

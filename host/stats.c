@@ -264,8 +264,9 @@ void stats_print_table(FILE *out, const stats_summary *s) {
             (unsigned long long)s->bytes_read_total);
     const stats_series *t = s->series;
     if (t) {
-        fprintf(out, "  series: %d steps, %d frame(s) each, prefetch %s: %.3f steps/s, %.1f %% of "
-                     "the load hidden\n",
+        fprintf(out,
+                "  series: %d steps, %d frame(s) each, prefetch %s: %.3f steps/s, %.1f %% of "
+                "the load hidden\n",
                 t->steps, t->frames_per_step, t->prefetch, t->steps_per_second, t->hidden_percent);
         for (int m = 0; m < SERIES_METRICS; m++)
             fprintf(out, "  %-10s %10.4f %10.4f %10.4f (series, summed over steps)\n",

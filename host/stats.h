@@ -62,13 +62,13 @@ enum {
 
 typedef struct {
     int steps, frames_per_step;
-    const char *prefetch;          /* "thread", "off", or why it ran in the main thread */
-    const long *number;            /* each step's number (the pattern's, or the list line) */
-    const char *const *path;       /* each step's volume */
-    const stats_spread *step;      /* steps x SERIES_METRICS, over ranks */
+    const char *prefetch;               /* "thread", "off", or why it ran in the main thread */
+    const long *number;                 /* each step's number (the pattern's, or the list line) */
+    const char *const *path;            /* each step's volume */
+    const stats_spread *step;           /* steps x SERIES_METRICS, over ranks */
     stats_spread total[SERIES_METRICS]; /* each rank's sum over the steps, over ranks */
-    double steps_per_second;       /* steps over the slowest rank's summed wall seconds */
-    double hidden_percent;         /* hidden over load seconds of the steps after the first */
+    double steps_per_second;            /* steps over the slowest rank's summed wall seconds */
+    double hidden_percent;              /* hidden over load seconds of the steps after the first */
 } stats_series;
 
 const char *stats_series_metric_name(int metric);

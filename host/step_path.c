@@ -24,8 +24,7 @@ int step_range_parse(const char *flag, const char *text, step_range *r, ivr_err 
     const char *c1 = strchr(text, ':'), *c2 = c1 ? strchr(c1 + 1, ':') : NULL;
     const char *end = text + strlen(text);
     r->stride = 1;
-    if (!c1 || step_number(text, c1, &r->first) ||
-        step_number(c1 + 1, c2 ? c2 : end, &r->last) ||
+    if (!c1 || step_number(text, c1, &r->first) || step_number(c1 + 1, c2 ? c2 : end, &r->last) ||
         (c2 && step_number(c2 + 1, end, &r->stride)))
         return ivr_fail(err, "%s: '%s' is not FIRST:LAST or FIRST:LAST:STRIDE (e.g. 0:99, 0:99:5)",
                         flag, text);

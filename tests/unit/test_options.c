@@ -170,6 +170,9 @@ static const flag_example g_examples[] = {
     {"--no-bbox", NULL, {NULL}},
     {"--frames", "8", {NULL}},
     {"--orbit", "90", {"--frames", "4"}},
+    {"--steps", "0:3", {NULL}},
+    {"--prefetch", "off", {"--steps", "0:3"}},
+    {"--fps", "30", {"-o", "m.mp4"}},
     {"--serve", "9000", {NULL}},
     {"--serve-bind", "0.0.0.0", {"--serve"}},
     {"--device", "cpu", {NULL}},
@@ -208,9 +211,11 @@ static int parse_example(const flag_example *e, const char *w0, const char *w1, 
 /* The strings are compared by content, the rest of the struct bytewise
  * (options_defaults zeroes the padding). */
 static void assert_same_options(ivr_options *a, ivr_options *b) {
-    const char **sa[] = {&a->volume, &a->output, &a->tf, &a->device, &a->stats, &a->serve_bind};
-    const char **sb[] = {&b->volume, &b->output, &b->tf, &b->device, &b->stats, &b->serve_bind};
-    for (int i = 0; i < 6; i++) {
+    const char **sa[] = {&a->volume, &a->output,     &a->tf,        &a->device,
+                         &a->stats,  &a->serve_bind, &a->steps_text};
+    const char **sb[] = {&b->volume, &b->output,     &b->tf,        &b->device,
+                         &b->stats,  &b->serve_bind, &b->steps_text};
+    for (int i = 0; i < 7; i++) {
         assert_true((*sa[i] == NULL) == (*sb[i] == NULL));
         if (*sa[i])
             assert_string_equal(*sa[i], *sb[i]);
@@ -358,6 +363,13 @@ static void test_refused_combinations(void **state) {
     (void)state;
     REFUSED("--orbit turns the camera over the frames", "v.nrrd", "--orbit", "30");
     REFUSED("(--frames is 1)", "v.nrrd", "--frames", "1", "--orbit", "30");
+    REFUSED("--prefetch is for a time series", "v.nrrd", "--prefetch", "on");
+    REFUSED("--fps sets a movie's frame rate", "v.nrrd", "--fps", "10");
+    REFUSED("--fps sets a movie's frame rate", "v.nrrd", "-o", "x.png", "--fps", "10");
+    REFUSED("--steps: '3' is not FIRST:LAST", "run_%d.nrrd", "--steps", "3");
+    REFUSED("--steps 4:2: LAST is below FIRST", "run_%d.nrrd", "--steps", "4:2");
+    REFUSED("STRIDE must be 1 or more", "run_%d.nrrd", "--steps", "0:4:0");
+    REFUSED("more than the 1000000 a series may have", "run_%d.nrrd", "--steps", "0:2000000");
     REFUSED("drop --view to look from --eye", "v.nrrd", "--eye", "1,2,3", "--view", "10,20");
     REFUSED("drop one", "v.nrrd", "--fov", "30", "--ortho-scale", "2");
     ivr_options o;
@@ -418,11 +430,21 @@ static void test_output_names(void **state) {
     ivr_options o;
     ivr_err err = {0};
     expect_error("-o", "x.jpg", "-o x.jpg: ivr writes PNG images only; name it x.png");
+    expect_error("-o", "x.jpg", "(or a movie: x.mp4, x.webm)");
     expect_error("-o", "a.b/x.Jpeg", "name it a.b/x.png");
     expect_error("-o", "out/", "names a folder");
     expect_error("-o", "..", "names a folder");
     assert_int_equal(PARSE(&o, &err, "v.nrrd", "-o", "X.PNG"), 0);
     assert_string_equal(o.output, "X.PNG");
+    /* Movies go to ffmpeg (host/movie.h); their frame rate is --fps. */
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "-o", "m.MP4", "--fps", "12"), 0);
+    assert_true(options_is_movie(o.output) && o.fps == 12);
+    assert_int_equal(PARSE(&o, &err, "run_%03d.nrrd", "--steps", "2:8:3", "-o", "m.webm"), 0);
+    assert_true(options_is_movie(o.output) && o.steps.first == 2 && o.steps.last == 8 &&
+                o.steps.stride == 3 && o.prefetch == 1 && o.fps == 25);
+    /* A .txt volume is a list: --prefetch and --orbit without --frames are a series'. */
+    assert_int_equal(PARSE(&o, &err, "steps.txt", "--prefetch", "off", "--orbit", "90"), 0);
+    assert_true(o.prefetch == 0 && !o.frames_set);
     /* No extension: NAME.png, as the frames of --frames are named. */
     assert_int_equal(PARSE(&o, &err, "v.nrrd", "-o", "v1.2/out"), 0);
     assert_string_equal(o.output, "v1.2/out.png");

@@ -17,7 +17,7 @@ typedef struct {
     char generator[64];
     int gen_dims[3];
     int gen_steps; /* NAME:SIZE:STEPS: a series of STEPS volumes, OUTPUT a pattern; else 0 */
-    int raw; /* --dims given: INPUT is headerless raw */
+    int raw;       /* --dims given: INPUT is headerless raw */
     cv_raw_params raw_params;
     cv_read_choice choice; /* --volume, --array */
     int has_type;          /* --type given (raw: the file's type) */

@@ -16,8 +16,8 @@
 
 static int convert_load(const cv_options *opt, int step, cv_volume *vol, ivr_err *err) {
     if (opt->generate)
-        return cv_generate_step(opt->generator, opt->gen_dims, step, opt->gen_steps ? opt->gen_steps : 1,
-                                vol, err);
+        return cv_generate_step(opt->generator, opt->gen_dims, step,
+                                opt->gen_steps ? opt->gen_steps : 1, vol, err);
     if (cv_read_chosen(opt->input, opt->raw ? &opt->raw_params : NULL, &opt->choice, vol, err) != 0)
         return -1;
     if (cv_orient(vol, opt->oblique, err) != 0)

@@ -294,12 +294,14 @@ static int opt_flag(const char *name, cv_options *o) {
 /* --generate NAME:SIZE:STEPS writes STEPS files named by the OUTPUT pattern. */
 static int opt_resolve_series(const cv_options *o, ivr_err *err) {
     if (!cv_generator_varies(o->generator))
-        return ivr_fail(err, "--generate %s: only shock-series varies from step to step; drop "
-                             ":STEPS for a single volume",
+        return ivr_fail(err,
+                        "--generate %s: only shock-series varies from step to step; drop "
+                        ":STEPS for a single volume",
                         o->generator);
     if (o->info || !o->output)
-        return ivr_fail(err, "--generate %s with STEPS writes a series: give an OUTPUT pattern "
-                             "such as run_%%04d.nrrd instead of --info",
+        return ivr_fail(err,
+                        "--generate %s with STEPS writes a series: give an OUTPUT pattern "
+                        "such as run_%%04d.nrrd instead of --info",
                         o->generator);
     if (step_pattern_check(o->output, err) != 0)
         return ivr_fail_prefix(err, "--generate %s:...:%d", o->generator, o->gen_steps);
