@@ -506,7 +506,7 @@ static const option_spec option_table[] = {
      .field = OFF(prefetch),
      .words = {"on", "off"},
      .values = {1, 0}},
-    {{"--fps", NULL, "F", "frames a second of an -o .mp4 or .webm movie"},
+    {{"--fps", NULL, "F", "frame rate of an -o .mp4 or .webm movie"},
      .parse = opt_double,
      .field = OFF(fps),
      .lo = 0,

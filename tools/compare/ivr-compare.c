@@ -31,15 +31,14 @@ int main(int argc, char **argv) {
     uint8_t *a = NULL, *b = NULL;
     int wa, ha, wb, hb;
     ivr_err err;
-    if (image_read_png(argv[1], &a, &wa, &ha, &err) ||
-        image_read_png(argv[2], &b, &wb, &hb, &err)) {
+    if (image_read_png(argv[1], &a, &wa, &ha, &err) || image_read_png(argv[2], &b, &wb, &hb, &err)) {
         fprintf(stderr, "ivr-compare: %s\n", err.msg);
         free(a);
         return 2;
     }
     if (wa != wb || ha != hb) {
-        fprintf(stderr, "ivr-compare: %s is %dx%d but %s is %dx%d: sizes differ\n", argv[1], wa, ha,
-                argv[2], wb, hb);
+        fprintf(stderr, "ivr-compare: %s is %dx%d but %s is %dx%d: sizes differ\n", argv[1], wa,
+                ha, argv[2], wb, hb);
         free(a);
         free(b);
         return 2;
