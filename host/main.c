@@ -57,6 +57,7 @@ typedef struct {
     serve_frame served; /* --serve: the frame the contexts and the table were set up for */
     series *series;     /* a time series or a movie (host/series.h), else NULL */
     double first_load;  /* seconds the first volume's load took */
+    int shown_step;     /* --serve: the series' step the renderer holds */
 } ivr_run;
 
 /* Every rank reports whether it failed; all fail together so nobody waits
@@ -517,10 +518,28 @@ static int ivr_serve_check(void *user, const serve_frame *f, ivr_err *err) {
     c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;
     c.zoom = f->zoom;
     ivr_camera cam;
+    int steps = run->series ? series_steps(run->series) : 1;
+    if (f->time >= steps)
+        return ivr_fail(err, "\"time\" %d: there %s %d step%s (0 to %d)", f->time,
+                        steps == 1 ? "is" : "are", steps, steps == 1 ? "" : "s", steps - 1);
     return layout_init(&req, &run->info, &lay, err) ||
                    camera_setup(&c, run->world_lo, run->world_hi, f->width, f->height, &cam, err)
                ? -1
                : 0;
+}
+
+/* The series' step a frame asks for (the page's time slider), loaded on
+ * every rank when it is not the one shown. Collective, agreed. */
+static int ivr_serve_time(ivr_run *run, const serve_frame *f, ivr_err *err) {
+    if (!run->series || f->time == run->shown_step)
+        return 0;
+    series_context c;
+    series_pipeline p;
+    ivr_series_setup(run, &c, &p);
+    if (series_show_step(run->series, &c, &p, f->time, err))
+        return -1;
+    run->shown_step = f->time;
+    return 0;
 }
 
 static void ivr_stage_seconds(const ivr_run *run, double s[3]) {
@@ -540,7 +559,8 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     int failed =
         ivr_serve_apply(run, f, err) || camera_setup(&run->opt.camera, run->world_lo, run->world_hi,
                                                      f->width, f->height, &cam, err);
-    if (ivr_agree(run, failed, err) || ivr_frame(run, &cam, NULL, err))
+    if (ivr_agree(run, failed, err) || ivr_serve_time(run, f, err) ||
+        ivr_frame(run, &cam, NULL, err))
         return -1;
     ivr_stage_seconds(run, after);
     for (int i = 0; i < 3; i++)
@@ -565,7 +585,8 @@ static int ivr_serve(ivr_run *run, ivr_err *err) {
     serve_info info = {&run->info,      run->range.lo,    run->range.hi,
                        run->range.min,  run->range.max,   run->ranks,
                        run->lay.groups, run->lay.members, {0},
-                       run->dev.name};
+                       run->dev.name,   run->series ? series_steps(run->series) : 1,
+                       run->series ? series_numbers(run->series) : NULL};
     serve_address where = {run->opt.serve_bind, run->opt.serve_port};
     serve_server *server = NULL;
     int failed = ivr_serve_initial(run, &info.initial, err) ||

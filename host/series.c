@@ -250,6 +250,10 @@ int series_steps(const series *s) {
     return s->count;
 }
 
+const long *series_numbers(const series *s) {
+    return s->number;
+}
+
 const char *series_path(const series *s, int index) {
     return s->path[index];
 }

@@ -73,6 +73,7 @@ int series_thread_level(const ivr_options *opt);
 int series_open(ivr_options *opt, int rank, series **out, ivr_err *err);
 
 int series_steps(const series *s);
+const long *series_numbers(const series *s); /* each step's number */
 const char *series_path(const series *s, int index);
 
 /* Collective: the frames of every step, the next step loaded while this

@@ -227,6 +227,7 @@ static cJSON *serve_frame_json(const serve_frame *f) {
     cJSON_AddNumberToObject(o, "step", f->step);
     cJSON_AddBoolToObject(o, "shade", f->shade);
     cJSON_AddBoolToObject(o, "tint", f->tint);
+    cJSON_AddNumberToObject(o, "time", f->time);
     cJSON_AddItemToObject(o, "points", serve_points_json(f));
     return o;
 }
@@ -266,6 +267,10 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddStringToObject(o, "device", info->device ? info->device : "");
     cJSON_AddNumberToObject(o, "max_side", SERVE_MAX_SIDE);
     cJSON_AddNumberToObject(o, "max_points", SERVE_MAX_POINTS);
+    cJSON_AddNumberToObject(o, "steps", info->steps > 0 ? info->steps : 1);
+    cJSON *numbers = cJSON_AddArrayToObject(o, "step_numbers");
+    for (int k = 0; info->step_numbers && k < info->steps; k++)
+        cJSON_AddItemToArray(numbers, cJSON_CreateNumber((double)info->step_numbers[k]));
     char *text = cJSON_PrintUnformatted(o);
     cJSON_Delete(o);
     return text;

@@ -31,6 +31,7 @@ typedef struct {
     int32_t shade;  /* 1: gradient shading */
     int32_t tint;   /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
     int32_t points; /* control points used, 1 .. SERVE_MAX_POINTS */
+    int32_t time;   /* the time series' step shown, 0 .. steps - 1 (0: a single volume) */
     double azimuth, elevation, zoom; /* the camera, as --view AZ,EL and --zoom F */
     double step;                     /* as --step: smallest voxel spacings */
     double tf[SERVE_MAX_POINTS][5];  /* value, r, g, b, a as a text transfer function */
@@ -72,6 +73,8 @@ typedef struct {
     int ranks, groups, members;
     serve_frame initial; /* the command line's frame */
     const char *device;
+    int steps;                 /* a time series' steps (the page's time slider), else 1 */
+    const long *step_numbers;  /* each step's number, or NULL for a single volume */
 } serve_info;
 
 /* Where rank 0 listens. */
@@ -100,7 +103,8 @@ void serve_stop(serve_server *server);
 /* ---- pure parts, for the tests ---- */
 
 /* Parses a POST /frame body: JSON with the fields azimuth, elevation, zoom,
- * width, height, shade, step, tint, either preset (a name) or points
+ * width, height, shade, step, tint, time (a series' step, 0-based; the
+ * driver refuses one past the last), either preset (a name) or points
  * ([[value, r, g, b, a], ...], ascending values) and optionally format
  * ("png" or "jpeg") and quality (1..100). Unknown fields, wrong types and
  * values out of range are refused with a message. Starts from *base (the

@@ -122,6 +122,8 @@ static int take_field(const cJSON *item, double lo, double hi, serve_request *re
         return take_bool(item, &f->shade, err);
     if (!strcmp(k, "tint"))
         return take_bool(item, &f->tint, err);
+    if (!strcmp(k, "time")) /* the step count is the driver's check */
+        return take_int(item, 0, 1000000, &f->time, err);
     if (!strcmp(k, "preset"))
         return take_preset(item, lo, hi, f, err);
     if (!strcmp(k, "points"))

@@ -56,3 +56,10 @@ paper-docs:
 	cp $(PAPER_DIR)/quality/quality.md $(PAPER_DOCS)/quality.md
 	cp $(PAPER_DIR)/machine.txt $(PAPER_DOCS)/machine.txt
 	cp $(PAPER_DIR)/bench.csv $(PAPER_DOCS)/bench.csv
+
+# `make bench-series`: steps per second of a time series with the next step
+# loaded while this one is drawn, against the separate load and frame times
+# (tools/bench-series.sh explains the figures).
+.PHONY: bench-series
+bench-series: ivr ivr-convert
+	sh tools/bench-series.sh

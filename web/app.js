@@ -33,7 +33,7 @@ function frameParams() {
   return {
     azimuth: state.azimuth, elevation: state.elevation, zoom: state.zoom,
     width: side, height: side, shade: state.shade, step: moving ? 2 * state.step : state.step,
-    tint: state.tint,
+    tint: state.tint, time: state.time,
     points: state.points, format: moving ? "jpeg" : "png", quality: 80,
   };
 }
@@ -175,6 +175,13 @@ $("step").addEventListener("change", (e) => {
   const v = Number(e.target.value);
   if (v > 0) { state.step = v; want(); }
 });
+// A series' steps (ivr --steps): each step is loaded on every rank when the
+// slider stops on it; only the latest position is asked for.
+function showTime() {
+  const n = info.step_numbers.length ? info.step_numbers[state.time] : state.time;
+  $("time-label").textContent = `${n} (${state.time + 1}/${info.steps})`;
+}
+$("time").addEventListener("input", (e) => { state.time = Number(e.target.value); showTime(); want(); });
 $("size").addEventListener("change", (e) => { state.size = Number(e.target.value); sizeCanvas(); want(); });
 $("preset").addEventListener("change", (e) => {
   const p = e.target.value ? info.presets[e.target.value] : info.initial.points;
@@ -307,7 +314,14 @@ async function start() {
   state = {
     azimuth: i.azimuth, elevation: i.elevation, zoom: i.zoom, size: Math.max(i.width, i.height),
     shade: i.shade, step: i.step, tint: false, points: i.points.map((p) => p.slice()),
+    time: i.time || 0,
   };
+  if (info.steps > 1) {
+    $("time-box").hidden = false;
+    $("time").max = String(info.steps - 1);
+    $("time").value = String(state.time);
+    showTime();
+  }
   $("volume").textContent = `${info.dims.join("\u00d7")} ${info.type}`;
   $("layout").textContent = `${info.ranks} ranks: ${info.groups} groups of ${info.members}; ${info.device}`;
   $("shade").checked = state.shade;

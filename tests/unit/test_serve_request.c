@@ -44,6 +44,10 @@ static void test_fields(void **state) {
     }
     assert_int_equal(parse("{\"points\": [[0, 0, 0, 0, 0], [10, 1, 0.5, 0, 0.25]]}", &r, &err), 0);
     assert_true(r.frame.points == 2 && r.frame.tf[1][0] == 10 && r.frame.tf[1][4] == 0.25);
+    /* A series' step for the time slider (the driver checks the count). */
+    assert_int_equal(r.frame.time, 0);
+    assert_int_equal(parse("{\"time\": 3}", &r, &err), 0);
+    assert_true(r.frame.time == 3 && r.frame.points == 2);
 }
 
 static void refused(const char *body, const char *words) {
@@ -70,6 +74,8 @@ static void test_refused(void **state) {
     refused("{\"points\": [[1, 0, 0, 2, 0]]}", "in [0, 1]");
     refused("{\"preset\": \"hot\", \"points\": [[1, 0, 0, 0, 0]]}", "one \"preset\" or");
     refused("{\"format\": \"gif\"}", "\"png\" or \"jpeg\"");
+    refused("{\"time\": -1}", "\"time\": -1 is outside");
+    refused("{\"time\": 1.5}", "integer");
     char big[SERVE_MAX_BODY + 2];
     memset(big, ' ', sizeof big - 1);
     big[sizeof big - 1] = 0;
