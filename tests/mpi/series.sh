@@ -204,6 +204,44 @@ else
     echo "SKIP (part): ffmpeg is not installed, so no real .mp4 was encoded (the stand-in checked the stream)"
 fi
 
+# ---- --serve: the time slider's step is loaded on every rank ----
+timeout 120 $MPI -np 2 "$IVR" "$T/u8_%02d.nrrd" --steps 0:$((STEPS - 1)) -i 1 $COMMON \
+    --serve 0 > "$T/serve.log" 2>&1 &
+served=$!
+python3 - "$T/serve.log" "$T/served" <<'PY' || { kill "$served" 2> /dev/null; cat "$T/serve.log"; fail "--serve with a series"; }
+import json, re, sys, time, urllib.error, urllib.request
+log, out = sys.argv[1], sys.argv[2]
+for _ in range(600):
+    m = re.search(r"http://127\.0\.0\.1:(\d+)/\?token=(\w+)", open(log).read())
+    if m:
+        break
+    time.sleep(0.1)
+port, token = m.group(1), m.group(2)
+def ask(path, body=None):
+    req = urllib.request.Request("http://127.0.0.1:%s%s" % (port, path), data=body,
+                                 headers={"X-Ivr-Token": token})
+    try:
+        with urllib.request.urlopen(req, timeout=60) as r:
+            return r.status, r.read()
+    except urllib.error.HTTPError as e:
+        return e.code, e.read()
+status, info = ask("/info")
+info = json.loads(info)
+assert status == 200 and info["steps"] == 5 and info["step_numbers"] == [0, 1, 2, 3, 4], info
+for t in (3, 0):
+    status, png = ask("/frame", json.dumps({"time": t}).encode())
+    assert status == 200, (status, png)
+    open("%s_%d.png" % (out, t), "wb").write(png)
+status, msg = ask("/frame", b'{"time": 5}')
+assert status == 400 and b"5 steps (0 to 4)" in msg, (status, msg)
+ask("/quit", b"")
+print("served steps 3 and 0; time 5 refused")
+PY
+wait "$served" || fail "--serve with a series did not end with status 0"
+same "$T/off_0003.png" "$T/served_3.png" "--serve time 3"
+same "$T/off_0000.png" "$T/served_0.png" "--serve time 0 (back to the first step)"
+echo "--serve: the slider's steps are the batch frames of those steps"
+
 # ---- refused command lines ----
 refused 1 "$T/r.log" "LAST is below FIRST" "$T/u8_%02d.nrrd" --steps 4:2
 refused 1 "$T/r.log" "needs exactly one step number" "$T/u8.nrrd" --steps 0:2
