@@ -73,8 +73,8 @@ typedef struct {
     int ranks, groups, members;
     serve_frame initial; /* the command line's frame */
     const char *device;
-    int steps;                 /* a time series' steps (the page's time slider), else 1 */
-    const long *step_numbers;  /* each step's number, or NULL for a single volume */
+    int steps;                /* a time series' steps (the page's time slider), else 1 */
+    const long *step_numbers; /* each step's number, or NULL for a single volume */
 } serve_info;
 
 /* Where rank 0 listens. */
