@@ -585,7 +585,7 @@ static int ivr_serve(ivr_run *run, ivr_err *err) {
     serve_info info = {&run->info,      run->range.lo,    run->range.hi,
                        run->range.min,  run->range.max,   run->ranks,
                        run->lay.groups, run->lay.members, {0},
-                       run->dev.name};
+                       run->dev.name,   1,                NULL};
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
     serve_address where = {run->opt.serve_bind, run->opt.serve_port};
