@@ -582,10 +582,16 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
 
 /* Loads once, then renders what the browser asks for until a quit. */
 static int ivr_serve(ivr_run *run, ivr_err *err) {
-    serve_info info = {&run->info,      run->range.lo,    run->range.hi,
-                       run->range.min,  run->range.max,   run->ranks,
-                       run->lay.groups, run->lay.members, {0},
-                       run->dev.name,   1,                NULL};
+    serve_info info = {.volume = &run->info,
+                       .range_lo = run->range.lo,
+                       .range_hi = run->range.hi,
+                       .data_min = run->range.min,
+                       .data_max = run->range.max,
+                       .ranks = run->ranks,
+                       .groups = run->lay.groups,
+                       .members = run->lay.members,
+                       .device = run->dev.name,
+                       .steps = 1};
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
     serve_address where = {run->opt.serve_bind, run->opt.serve_port};
