@@ -12,9 +12,14 @@
 # slowest rank): L = load, F = wall - load of the off run (upload, render,
 # composite, gather, write), W = wall of the on run; the load hidden is
 # (L + F - W) / L, and the statistics' own load_hidden_percent (the part of
-# the load the main thread did not wait for) beside it. Medians over steps
-# and runs. A benchmark, never a test: figures depend on the machine and
-# its load (on a CPU device the reader and the renderer share the cores).
+# the load the main thread did not wait for) beside it. Medians over the
+# steps of a run, then over the pairs of runs (each pair's figure printed
+# too). A benchmark, never a test: figures depend on the machine and its
+# load. On a CPU device the reader and the renderer share the cores: with
+# every core rendering, a load that is computation (page-cache copies,
+# filtering) cannot be hidden, only one that waits (on a file system, on
+# peers); POCL_MAX_PTHREAD_COUNT=1 BENCH_SERIES_RANKS=1 leaves a core free
+# for the reader, to show the overlap itself.
 set -eu
 OUT=${BENCH_OUT:-build/bench-series}
 STEPS=${BENCH_SERIES_STEPS:-6}
@@ -49,18 +54,20 @@ for n in $RANKS; do
     python3 - "$OUT" "$n" "$RUNS" <<'PY'
 import json, statistics, sys
 out, n, runs = sys.argv[1], sys.argv[2], int(sys.argv[3])
+med = statistics.median
 def series(mode, r):
     return json.load(open("%s/n%s-%s-%d.json" % (out, n, mode, r)))["series"]
-loads, frames, walls, stats = [], [], [], []
+rows = []  # per pair of runs (off, then on): medians over the steps after the first
 for r in range(1, runs + 1):
     off, on = series("off", r)["per_step"][1:], series("on", r)["per_step"][1:]
-    loads += [p["load"]["max"] for p in off]
-    frames += [p["wall"]["max"] - p["load"]["max"] for p in off]
-    walls += [p["wall"]["max"] for p in on]
-    stats.append(series("on", r)["load_hidden_percent"])
-L, F, W = statistics.median(loads), statistics.median(frames), statistics.median(walls)
-print("%-6s %8.3f %8.3f %8.3f %8.3f | %10.3f %10.3f | %7.0f%% %7.0f%%" % (
-    n, L, F, L + F, W, 1 / (L + F), 1 / W, 100 * (L + F - W) / L, statistics.median(stats)))
+    L = med([p["load"]["max"] for p in off])
+    F = med([p["wall"]["max"] - p["load"]["max"] for p in off])
+    W = med([p["wall"]["max"] for p in on])
+    rows.append((L, F, W, 100 * (L + F - W) / L, series("on", r)["load_hidden_percent"]))
+L, F, W, H, S = (med([row[k] for row in rows]) for k in range(5))
+hs = [row[3] for row in rows]
+print("%-6s %8.3f %8.3f %8.3f %8.3f | %10.3f %10.3f | %7.0f%% %7.0f%%   (hidden per pair: %s)" % (
+    n, L, F, L + F, W, 1 / (L + F), 1 / W, H, S, " ".join("%.0f%%" % h for h in hs)))
 PY
 done
 echo "(load s, frame s: one step loaded, then drawn, in the main thread (--prefetch off); sum s:"
