@@ -35,6 +35,20 @@ for field in 'encoding: raw' 'space: 3D-right-handed' 'sizes: 24 20 16' 'space o
     head -c 600 "$DIR/skull.nrrd" | grep -aq "^$field" || fail "header lacks '$field'"
 done
 
+# A time series: one file a step from the pattern, each step its own volume,
+# its peak falling (float keeps the generator's values).
+"$BIN" --generate shock-series:16:3 "$DIR/shock_%02d.nrrd" --type float >/dev/null || fail "shock-series"
+for k in 00 01 02; do [ -f "$DIR/shock_$k.nrrd" ] || fail "shock-series: no shock_$k.nrrd"; done
+[ ! -e "$DIR/shock_03.nrrd" ] || fail "shock-series: a fourth step"
+cmp -s "$DIR/shock_00.nrrd" "$DIR/shock_02.nrrd" && fail "shock-series: the first and last steps are equal"
+for k in 00 02; do "$BIN" "$DIR/shock_$k.nrrd" --info >"$DIR/info_$k" || fail "--info shock_$k"; done
+first=$(sed -n 's/^max: *//p' "$DIR/info_00") last=$(sed -n 's/^max: *//p' "$DIR/info_02")
+awk -v a="$first" -v b="$last" 'BEGIN { exit !(a > 0.9 && b < 0.8 * a) }' ||
+    fail "shock-series: the peak does not fall (step 0 max $first, step 2 max $last)"
+expect_fail "shock-series without a pattern" "$DIR/shock.nrrd" --generate shock-series:16:3 "$DIR/shock.nrrd"
+expect_fail "steps of a generator that does not vary" "$DIR/sk_0.nrrd" --generate skull:16:3 "$DIR/sk_%d.nrrd"
+expect_fail "bad STEPS" "$DIR/b_0.nrrd" --generate shock-series:16:0 "$DIR/b_%d.nrrd"
+
 "$BIN" "$DIR/skull.nrrd" --info >"$DIR/info" || fail "--info"
 grep -q '^dims: *24 20 16' "$DIR/info" || fail "--info dims"
 grep -q '^histogram' "$DIR/info" || fail "--info histogram"
