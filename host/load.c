@@ -11,13 +11,31 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "filter.h"
 #include "inject.h"
 
 typedef enum {
     LOAD_DIRECT, /* stride 1, same voxel size in file and memory: read into the result */
     LOAD_PICK,   /* no filter: keep every s-th source voxel */
-    LOAD_TENT    /* tent filter, then keep the lattice points */
+    LOAD_TENT    /* a window filter (tent, opacity), then keep the lattice points */
 } load_mode;
+
+/* What a filter channel combines over a lattice point's window along each
+ * axis: the tent's weighted sum, the extremes, or the centre voxel. */
+typedef enum { LOAD_SUM, LOAD_MIN, LOAD_MAX, LOAD_CENTRE } load_op;
+
+/* One channel: its operation, over the voxel values or (sigma) their
+ * extinction (filter.h). The tent is one sum channel; the opacity filter
+ * needs the tent of the extinction, the extremes and the own value. */
+typedef struct {
+    load_op op;
+    int sigma;
+} load_channel;
+
+#define LOAD_MAX_CHANNELS 4
+static const load_channel load_tent_channels[1] = {{LOAD_SUM, 0}};
+static const load_channel load_opacity_channels[LOAD_MAX_CHANNELS] = {
+    {LOAD_SUM, 1}, {LOAD_MIN, 0}, {LOAD_MAX, 0}, {LOAD_CENTRE, 0}};
 
 /* The source voxels of one held point along one axis, as indices relative to
  * the read box: first .. first + count - 1, the point itself at centre. */
@@ -34,12 +52,14 @@ typedef struct {
 } load_line;
 
 /* The z pass of one member lattice: its held planes' z taps (relative to the
- * read box) and accumulators for two held planes. */
+ * read box) and accumulators for two held planes, each one plane per channel. */
 typedef struct {
     load_taps *taps;
     int held, stride, hx;
     size_t plane; /* held points per held plane */
     float *acc;
+    const load_channel *chan;
+    int channels;
 } load_zpass;
 
 /* The group exchange (load.h): this rank's group, what each member reads
@@ -57,9 +77,10 @@ typedef struct {
                          /* bound[p] .. bound[p + 1] - 1 */
     int *range;          /* 2 M: member p reads the read planes range[2p] .. range[2p + 1] - 1 */
     int longest;         /* the most read planes of a member of the group */
-    size_t *xplane_at;   /* per x offset: its floats' start in xplanes */
-    float *xplanes;      /* tent: the X pass of one plane on every x lattice */
-    float *yplane;       /* tent: the Y pass of one plane on one (x, y) lattice */
+    size_t *xplane_at;   /* per x offset: its floats' start in xplanes (channel-major) */
+    float *xplanes;      /* filter: the X pass of one plane on every x lattice */
+    float *yplane;       /* filter: the Y pass of one plane on one (x, y) lattice */
+    size_t yfloats;      /* floats of one channel of yplane */
     size_t *plane_bytes; /* per member: one held plane in the memory type */
     size_t send_cap;
     int per_round; /* P: planes a member reads per round */
@@ -75,6 +96,9 @@ typedef struct {
     const ivr_volume_info *info;
     const ivr_member *member;
     load_mode mode;
+    const filter_spec *filter;
+    const load_channel *chan; /* LOAD_TENT: the filter's channels */
+    int channels;
     int exchange; /* 1: the group reads its box once and exchanges (load.h) */
     ivr_voxel_type mtype;
     size_t fsize, msize; /* bytes per voxel in the file, in memory */
@@ -89,7 +113,7 @@ typedef struct {
     load_taps *taps[3];             /* LOAD_TENT: per held point per axis */
     load_zpass zp;                  /* LOAD_TENT without the exchange: the own z pass */
     unsigned char *out, *raw, *row; /* result, raw slab, one read row in memory type */
-    float *frow, *xplane, *yrow, *acc;
+    float *frow, *srow, *xplane, *yrow, *acc; /* srow: extinction of frow (opacity) */
     size_t held_bytes, slab_bytes;
     load_group g;
     MPI_Datatype elem_type, file_type, row_type;
@@ -164,7 +188,7 @@ static ivr_box3i load_member_box(const ivr_member *m, load_mode mode) {
     return b;
 }
 
-static void load_choose_mode(load_ctx *c, int tent_filter) {
+static void load_choose_mode(load_ctx *c, const filter_spec *filter) {
     const ivr_member *m = c->member;
     int strided = 0, same_size = c->fsize == c->msize;
     for (int a = 0; a < 3; a++) {
@@ -172,7 +196,11 @@ static void load_choose_mode(load_ctx *c, int tent_filter) {
         c->hdims[a] = m->held_dims[a];
         strided |= m->stride[a] > 1;
     }
-    c->mode = strided && tent_filter ? LOAD_TENT : !strided && same_size ? LOAD_DIRECT : LOAD_PICK;
+    int filtered = filter->kind == FILTER_TENT || filter->kind == FILTER_OPACITY;
+    c->mode = strided && filtered ? LOAD_TENT : !strided && same_size ? LOAD_DIRECT : LOAD_PICK;
+    c->filter = filter;
+    c->channels = filter->kind == FILTER_OPACITY ? LOAD_MAX_CHANNELS : 1;
+    c->chan = filter->kind == FILTER_OPACITY ? load_opacity_channels : load_tent_channels;
     c->rbox = load_member_box(m, c->mode);
 }
 
@@ -273,16 +301,41 @@ static int load_alloc_out(load_ctx *c, ivr_err *err) {
     return 0;
 }
 
+static void load_clear_slot(const load_zpass *z, float *slot);
+
+/* The extinction row of the opacity filter (nothing for the tent). */
+static int load_alloc_srow(load_ctx *c, int *ovf) {
+    if (c->filter->kind != FILTER_OPACITY) {
+        return 0;
+    }
+    c->srow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
+    return !c->srow;
+}
+
+/* Accumulator slots (one or two held planes, each a plane per channel),
+ * cleared to each channel's start. */
+static float *load_alloc_acc(load_ctx *c, load_zpass *z, int *ovf) {
+    size_t slots = z->stride > 1 ? 2 : 1;
+    size_t n = load_mul(load_mul(z->plane, slots, ovf), (size_t)z->channels, ovf);
+    z->acc = load_alloc_slab(c, load_mul(n, sizeof(float), ovf), ovf);
+    for (size_t k = 0; z->acc && k < slots; k++) {
+        load_clear_slot(z, z->acc + k * z->plane * (size_t)z->channels);
+    }
+    return z->acc;
+}
+
 /* The per-plane work space, the taps and the z pass of a member filtering
  * its own source box. */
 static int load_alloc_tent(load_ctx *c, int *ovf) {
-    size_t fl = sizeof(float), hx = (size_t)c->hdims[0];
-    size_t acc_planes = c->stride[2] > 1 ? 2 : 1;
+    size_t fl = sizeof(float), hx = (size_t)c->hdims[0], ch = (size_t)c->channels;
     c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], fl, ovf), ovf);
-    c->xplane = load_alloc_slab(c, load_mul(load_mul((size_t)c->rdims[1], hx, ovf), fl, ovf), ovf);
-    c->yrow = load_alloc_slab(c, hx * fl, ovf);
-    c->acc = load_alloc_zero(c, load_mul(c->held_plane, acc_planes, ovf), fl, ovf);
-    int bad = !c->frow || !c->xplane || !c->yrow || !c->acc || *ovf;
+    c->xplane = load_alloc_slab(
+        c, load_mul(load_mul(load_mul((size_t)c->rdims[1], hx, ovf), ch, ovf), fl, ovf), ovf);
+    c->yrow = load_alloc_slab(c, load_mul(hx * fl, ch, ovf), ovf);
+    c->zp = (load_zpass){c->taps[2],    c->hdims[2], c->stride[2], c->hdims[0],
+                         c->held_plane, NULL,        c->chan,      c->channels};
+    c->acc = load_alloc_acc(c, &c->zp, ovf);
+    int bad = !c->frow || !c->xplane || !c->yrow || !c->acc || load_alloc_srow(c, ovf) || *ovf;
     for (int a = 0; a < 3 && !bad; a++) {
         c->taps[a] = load_alloc_slab(c, (size_t)c->hdims[a] * sizeof(load_taps), ovf);
         bad |= !c->taps[a];
@@ -290,7 +343,7 @@ static int load_alloc_tent(load_ctx *c, int *ovf) {
             load_axis_taps(c->member, a, c->info->dims[a], c->rbox.lo[a], c->taps[a]);
         }
     }
-    c->zp = (load_zpass){c->taps[2], c->hdims[2], c->stride[2], c->hdims[0], c->held_plane, c->acc};
+    c->zp.taps = c->taps[2];
     return bad;
 }
 
@@ -466,12 +519,13 @@ static int load_group_zpasses(load_ctx *c, int *ovf) {
         z->stride = mm->stride[2];
         z->hx = mm->held_dims[0];
         z->plane = (size_t)mm->held_dims[0] * (size_t)mm->held_dims[1];
+        z->chan = c->chan;
+        z->channels = c->channels;
         if (c->mode != LOAD_TENT) {
             continue;
         }
         z->taps = load_alloc_slab(c, (size_t)z->held * sizeof(load_taps), ovf);
-        z->acc = load_alloc_zero(c, z->plane * (z->stride > 1 ? 2 : 1), sizeof(float), ovf);
-        if (!z->taps || !z->acc) {
+        if (!z->taps || !load_alloc_acc(c, z, ovf)) {
             return -1;
         }
         load_axis_taps(mm, 2, c->info->dims[2], c->rbox.lo[2], z->taps);
@@ -516,18 +570,19 @@ static int load_group_alloc(load_ctx *c, int *ovf) {
     if (bad || c->mode != LOAD_TENT) {
         return bad;
     }
-    size_t floats = 0, yfloats = 0;
+    size_t floats = 0, yfloats = 0, ch = (size_t)c->channels;
     for (int o = 0; o < g->lattices[0]; o++) {
         g->xplane_at[o] = floats;
-        floats =
-            load_add(floats, load_mul((size_t)c->rdims[1], (size_t)g->line[0][o].held, ovf), ovf);
+        size_t one = load_mul((size_t)c->rdims[1], (size_t)g->line[0][o].held, ovf);
+        floats = load_add(floats, load_mul(one, ch, ovf), ovf);
     }
     for (int m = 0; m < g->members; m++) {
         yfloats = g->zp[m].plane > yfloats ? g->zp[m].plane : yfloats;
     }
+    g->yfloats = yfloats;
     g->xplanes = load_alloc_slab(c, load_mul(floats, sizeof(float), ovf), ovf);
-    g->yplane = load_alloc_slab(c, load_mul(yfloats, sizeof(float), ovf), ovf);
-    return !g->xplanes || !g->yplane;
+    g->yplane = load_alloc_slab(c, load_mul(load_mul(yfloats, ch, ovf), sizeof(float), ovf), ovf);
+    return !g->xplanes || !g->yplane || load_alloc_srow(c, ovf);
 }
 
 /* The whole plan: members, read box, lines, ranges, sizes, buffers. */
@@ -623,6 +678,7 @@ static void load_release(load_ctx *c) {
     free(c->raw);
     free(c->row);
     free(c->frow);
+    free(c->srow);
     free(c->xplane);
     free(c->yrow);
     free(c->acc);
@@ -747,31 +803,61 @@ static float load_tent(const float *v, size_t step, const load_taps *t, int s) {
     return acc / t->wsum;
 }
 
-/* x pass over every read row of the plane into c->xplane (rows x held x). */
+/* The smaller (LOAD_MIN) or larger of acc and x; acc is kept on ties and
+ * when either is NaN, so every path that meets the taps in the same order
+ * gives the same float. */
+static float load_extreme(load_op op, float acc, float x) {
+    return op == LOAD_MIN ? (x < acc ? x : acc) : (x > acc ? x : acc);
+}
+
+/* One pass of channel operation op at one held point, taps ascending. */
+static float load_point(const float *v, size_t step, const load_taps *t, int s, load_op op) {
+    if (op == LOAD_SUM) {
+        return load_tent(v, step, t, s);
+    }
+    if (op == LOAD_CENTRE) {
+        return v[(size_t)t->centre * step];
+    }
+    float r = v[(size_t)t->first * step];
+    for (int k = 1; k < t->count; k++) {
+        r = load_extreme(op, r, v[(size_t)(t->first + k) * step]);
+    }
+    return r;
+}
+
+/* One raw read row as float in c->frow and, for the opacity filter, its
+ * extinction in c->srow. */
+static void load_row_input(load_ctx *c, const unsigned char *raw) {
+    load_row_float(c, raw);
+    for (int i = 0; c->srow && i < c->rdims[0]; i++) {
+        c->srow[i] = filter_sigma(c->filter, c->frow[i]);
+    }
+}
+
+/* A channel's input row: the values or their extinction. */
+static const float *load_input(const load_ctx *c, int k) {
+    return c->chan[k].sigma ? c->srow : c->frow;
+}
+
+/* x pass over every read row of the plane into c->xplane (per channel rows x
+ * held x). */
 static void load_tent_x(load_ctx *c, const unsigned char *plane) {
     int hx = c->hdims[0];
+    size_t block = (size_t)c->rdims[1] * (size_t)hx;
     for (int y = 0; y < c->rdims[1]; y++) {
-        load_row_float(c, plane + (size_t)y * c->row_raw);
-        float *dst = c->xplane + (size_t)y * hx;
-        for (int i = 0; i < hx; i++) {
-            dst[i] = load_tent(c->frow, 1, &c->taps[0][i], c->stride[0]);
+        load_row_input(c, plane + (size_t)y * c->row_raw);
+        for (int k = 0; k < c->channels; k++) {
+            const float *in = load_input(c, k);
+            float *dst = c->xplane + (size_t)k * block + (size_t)y * hx;
+            for (int i = 0; i < hx; i++) {
+                dst[i] = load_point(in, 1, &c->taps[0][i], c->stride[0], c->chan[k].op);
+            }
         }
     }
 }
 
-/* fminf(fmaxf(roundf(v), 0), hi) for an integer hi < 2^23, without the
- * library calls (they dominated the load): NaN, negative and zero give 0,
- * v >= hi gives hi, otherwise roundf's half-away-from-zero by the exact
- * fraction v - trunc(v). */
 static float load_round_clamp(float v, float hi) {
-    if (!(v > 0.0f)) {
-        return 0.0f;
-    }
-    if (v >= hi) {
-        return hi;
-    }
-    float t = (float)(int)v;
-    return v - t >= 0.5f ? t + 1.0f : t;
+    return filter_round_clamp(v, hi);
 }
 
 static void load_store(load_ctx *c, const float *v, size_t n, unsigned char *dst) {
@@ -790,19 +876,46 @@ static void load_store(load_ctx *c, const float *v, size_t n, unsigned char *dst
 }
 
 /* Accumulator of held plane k: slot k & 1, or the only slot with stride 1
- * along z (one held plane per source plane). */
+ * along z (one held plane per source plane); channel j at j * plane. */
 static float *load_slot(const load_zpass *z, int k) {
-    return z->acc + (size_t)(z->stride > 1 ? k & 1 : 0) * z->plane;
+    return z->acc + (size_t)(z->stride > 1 ? k & 1 : 0) * z->plane * (size_t)z->channels;
 }
 
-/* Held plane k has seen all its source planes: divide, store at dst, clear. */
+/* Every channel of a slot back to its start: 0 for sums and the centre,
+ * +inf for minima, -inf for maxima. */
+static void load_clear_slot(const load_zpass *z, float *slot) {
+    for (int k = 0; k < z->channels; k++) {
+        float *p = slot + (size_t)k * z->plane;
+        load_op op = z->chan[k].op;
+        float start = op == LOAD_MIN ? INFINITY : op == LOAD_MAX ? -INFINITY : 0.0f;
+        for (size_t i = 0; i < z->plane; i++) {
+            p[i] = start;
+        }
+    }
+}
+
+/* The opacity filter's value of every point of a finished slot, into its
+ * first channel: the tent of the extinction, the extremes, the own value. */
+static void load_choose_values(const load_ctx *c, const load_zpass *z, float *slot, float wsum) {
+    const float *lo = slot + z->plane, *hi = lo + z->plane, *own = hi + z->plane;
+    for (size_t i = 0; i < z->plane; i++) {
+        slot[i] = filter_choose(c->filter, slot[i] / wsum, lo[i], hi[i], own[i]);
+    }
+}
+
+/* Held plane k has seen all its source planes: divide (or choose), store at
+ * dst, clear. */
 static void load_z_store(load_ctx *c, const load_zpass *z, int k, unsigned char *dst) {
     float *slot = load_slot(z, k), wsum = z->taps[k].wsum;
-    for (size_t i = 0; i < z->plane; i++) {
-        slot[i] /= wsum;
+    if (z->channels > 1) {
+        load_choose_values(c, z, slot, wsum);
+    } else {
+        for (size_t i = 0; i < z->plane; i++) {
+            slot[i] /= wsum;
+        }
     }
     load_store(c, slot, z->plane, dst);
-    memset(slot, 0, z->plane * sizeof *slot);
+    load_clear_slot(z, slot);
 }
 
 /* The z pass of one source plane q (relative to the read box), whose
@@ -829,13 +942,34 @@ static load_zstep load_z_begin(const load_zpass *z, int q) {
     return st;
 }
 
-static void load_z_row(const load_zpass *z, const load_zstep *st, int j, const float *yrow) {
-    for (int n = 0; n < st->nk; n++) {
-        float w = (float)st->ws[n];
-        float *acc = load_slot(z, st->ks[n]) + (size_t)j * z->hx;
-        for (int i = 0; i < z->hx; i++) {
-            float prod = w * yrow[i];
+/* One channel's Y-filtered row into one held plane's accumulator; w = s
+ * (the weight at distance 0) marks the centre plane. */
+static void load_z_channel(load_op op, int w, int s, int hx, const float *yrow, float *acc) {
+    if (op == LOAD_SUM) {
+        float fw = (float)w;
+        for (int i = 0; i < hx; i++) {
+            float prod = fw * yrow[i];
             acc[i] += prod;
+        }
+    } else if (op == LOAD_CENTRE) {
+        if (w == s) {
+            memcpy(acc, yrow, (size_t)hx * sizeof *acc);
+        }
+    } else {
+        for (int i = 0; i < hx; i++) {
+            acc[i] = load_extreme(op, acc[i], yrow[i]);
+        }
+    }
+}
+
+/* Row j of every channel (channel k at yrow + k * ystride). */
+static void load_z_row(const load_zpass *z, const load_zstep *st, int j, const float *yrow,
+                       size_t ystride) {
+    for (int n = 0; n < st->nk; n++) {
+        float *slot = load_slot(z, st->ks[n]) + (size_t)j * z->hx;
+        for (int k = 0; k < z->channels; k++) {
+            load_z_channel(z->chan[k].op, st->ws[n], z->stride, z->hx, yrow + (size_t)k * ystride,
+                           slot + (size_t)k * z->plane);
         }
     }
 }
@@ -848,13 +982,19 @@ static int load_z_done(const load_zpass *z, const load_zstep *st, int n) {
 /* All three passes on one source plane q of the own source box. */
 static void load_tent_plane(load_ctx *c, int q, const unsigned char *plane) {
     int hx = c->hdims[0], hy = c->hdims[1];
+    size_t block = (size_t)c->rdims[1] * (size_t)hx;
     load_zstep st = load_z_begin(&c->zp, q);
     load_tent_x(c, plane);
     for (int j = 0; j < hy; j++) {
-        for (int i = 0; i < hx; i++) {
-            c->yrow[i] = load_tent(c->xplane + i, (size_t)hx, &c->taps[1][j], c->stride[1]);
+        for (int k = 0; k < c->channels; k++) {
+            const float *xp = c->xplane + (size_t)k * block;
+            float *yrow = c->yrow + (size_t)k * hx;
+            for (int i = 0; i < hx; i++) {
+                yrow[i] =
+                    load_point(xp + i, (size_t)hx, &c->taps[1][j], c->stride[1], c->chan[k].op);
+            }
         }
-        load_z_row(&c->zp, &st, j, c->yrow);
+        load_z_row(&c->zp, &st, j, c->yrow, (size_t)hx);
     }
     for (int n = 0; n < st.nk; n++) {
         if (load_z_done(&c->zp, &st, n)) {
@@ -945,26 +1085,77 @@ static void load_tent_line(const float *v, const load_line *lx, int s, float *ds
     }
 }
 
-/* The X pass of one read plane on every x lattice, each row converted once. */
+/* The X pass of channel op along a row on line lx. */
+static void load_pass_line(const float *v, const load_line *lx, int s, load_op op, float *dst) {
+    if (op == LOAD_SUM) {
+        load_tent_line(v, lx, s, dst);
+        return;
+    }
+    for (int i = 0; i < lx->held; i++) {
+        dst[i] = load_point(v, 1, &lx->taps[i], s, op);
+    }
+}
+
+/* The X pass of one read plane on every x lattice, each row converted once;
+ * lattice o's channel k at xplane_at[o] + k * rows * held. */
 static void load_group_x(load_ctx *c, const unsigned char *plane) {
     load_group *g = &c->g;
     for (int y = 0; y < c->rdims[1]; y++) {
-        load_row_float(c, plane + (size_t)y * c->row_raw);
+        load_row_input(c, plane + (size_t)y * c->row_raw);
         for (int o = 0; o < g->lattices[0]; o++) {
             const load_line *lx = &g->line[0][o];
-            load_tent_line(c->frow, lx, c->stride[0],
-                           g->xplanes + g->xplane_at[o] + (size_t)y * lx->held);
+            size_t block = (size_t)c->rdims[1] * (size_t)lx->held;
+            for (int k = 0; k < c->channels; k++) {
+                load_pass_line(load_input(c, k), lx, c->stride[0], c->chan[k].op,
+                               g->xplanes + g->xplane_at[o] + k * block + (size_t)y * lx->held);
+            }
         }
     }
 }
 
-/* The Y pass on lattice (ox, oy) into g->yplane, one held row at a time,
- * tap by tap across the row: per point the order of load_tent. */
+static void load_group_y_sum(const load_ctx *c, const float *xp, const load_line *ly, size_t hx,
+                             float *dst);
+
+/* The Y pass of one extreme or centre channel: tap by tap across the row,
+ * per point the order of load_point. */
+static void load_group_y_pick(const float *xp, const load_line *ly, size_t hx, load_op op,
+                              float *dst) {
+    for (int j = 0; j < ly->held; j++, dst += hx) {
+        const load_taps *t = &ly->taps[j];
+        if (op == LOAD_CENTRE) {
+            memcpy(dst, xp + (size_t)t->centre * hx, hx * sizeof *dst);
+            continue;
+        }
+        memcpy(dst, xp + (size_t)t->first * hx, hx * sizeof *dst);
+        for (int k = 1; k < t->count; k++) {
+            const float *row = xp + (size_t)(t->first + k) * hx;
+            for (size_t i = 0; i < hx; i++) {
+                dst[i] = load_extreme(op, dst[i], row[i]);
+            }
+        }
+    }
+}
+
+/* The Y pass on lattice (ox, oy) into g->yplane (channel k at k * yfloats),
+ * one held row at a time, tap by tap across the row: per point the order of
+ * load_tent (load_point). */
 static void load_group_y(load_ctx *c, int ox, int oy) {
     const load_line *lx = &c->g.line[0][ox], *ly = &c->g.line[1][oy];
-    const float *xp = c->g.xplanes + c->g.xplane_at[ox];
     size_t hx = (size_t)lx->held;
-    float *dst = c->g.yplane;
+    for (int k = 0; k < c->channels; k++) {
+        const float *xp = c->g.xplanes + c->g.xplane_at[ox] + (size_t)k * (size_t)c->rdims[1] * hx;
+        float *dst = c->g.yplane + (size_t)k * c->g.yfloats;
+        if (c->chan[k].op == LOAD_SUM) {
+            load_group_y_sum(c, xp, ly, hx, dst);
+        } else {
+            load_group_y_pick(xp, ly, hx, c->chan[k].op, dst);
+        }
+    }
+}
+
+/* The Y pass of a sum channel (the tent). */
+static void load_group_y_sum(const load_ctx *c, const float *xp, const load_line *ly, size_t hx,
+                             float *dst) {
     for (int j = 0; j < ly->held; j++, dst += hx) {
         const load_taps *t = &ly->taps[j];
         for (size_t i = 0; i < hx; i++) {
@@ -1015,7 +1206,7 @@ static void load_group_tent_plane(load_ctx *c, int q, const unsigned char *plane
                 made = 1;
             }
             for (int j = 0; st.nk > 0 && j < g->mem[m].held_dims[1]; j++) {
-                load_z_row(z, &st, j, g->yplane + (size_t)j * z->hx);
+                load_z_row(z, &st, j, g->yplane + (size_t)j * z->hx, g->yfloats);
             }
             for (int n = 0; n < st.nk; n++) {
                 if (load_z_done(z, &st, n)) {
@@ -1256,15 +1447,16 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
 
 /* Member lattices in groups of more than one: the group reads its box once
  * (load.h); otherwise each member reads its own source box. */
-static void load_prepare(load_ctx *c, MPI_Comm comm, const ivr_layout *lay, int tent_filter,
-                         size_t budget, int allow_exchange, ivr_err *err) {
+static void load_prepare(load_ctx *c, MPI_Comm comm, const ivr_layout *lay,
+                         const filter_spec *filter, size_t budget, int allow_exchange,
+                         ivr_err *err) {
     int rank;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     if (load_check_inputs(c, lay, err) != 0 || inject_failure("load", rank, err) != 0) {
         c->failed = 1;
         return;
     }
-    load_choose_mode(c, tent_filter);
+    load_choose_mode(c, filter);
     c->exchange =
         allow_exchange && lay->volume_interleave && lay->members > 1 && c->mode != LOAD_DIRECT;
     int ok = c->exchange ? load_group_prepare(c, lay, comm, budget, err) == 0
@@ -1323,12 +1515,12 @@ static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
 }
 
 static int load_run(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                    const ivr_member *member, int tent_filter, size_t slab_budget,
+                    const ivr_member *member, const filter_spec *filter, size_t slab_budget,
                     int allow_exchange, void **voxels_out, load_stats *stats, ivr_err *err) {
     load_ctx c;
     load_init_ctx(&c, info, member);
     *voxels_out = NULL;
-    load_prepare(&c, comm, lay, tent_filter, slab_budget, allow_exchange, err);
+    load_prepare(&c, comm, lay, filter, slab_budget, allow_exchange, err);
     double t0 = MPI_Wtime();
     load_open(&c, comm, err);
     c.st.read_seconds += MPI_Wtime() - t0;
@@ -1347,22 +1539,22 @@ static int load_run(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout
 }
 
 int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                     const ivr_member *member, int tent_filter, size_t slab_budget,
+                     const ivr_member *member, const filter_spec *filter, size_t slab_budget,
                      void **voxels_out, load_stats *stats, ivr_err *err) {
-    return load_run(comm, info, lay, member, tent_filter, slab_budget, 1, voxels_out, stats, err);
+    return load_run(comm, info, lay, member, filter, slab_budget, 1, voxels_out, stats, err);
 }
 
 int load_member_own(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                    const ivr_member *member, int tent_filter, size_t slab_budget,
+                    const ivr_member *member, const filter_spec *filter, size_t slab_budget,
                     void **voxels_out, load_stats *stats, ivr_err *err) {
-    return load_run(comm, info, lay, member, tent_filter, slab_budget, 0, voxels_out, stats, err);
+    return load_run(comm, info, lay, member, filter, slab_budget, 0, voxels_out, stats, err);
 }
 
 int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                const ivr_member *member, int tent_filter, void **voxels_out, load_stats *stats,
-                ivr_err *err) {
-    return load_member_slab(comm, info, lay, member, tent_filter, LOAD_SLAB_BYTES, voxels_out,
-                            stats, err);
+                const ivr_member *member, const filter_spec *filter, void **voxels_out,
+                load_stats *stats, ivr_err *err) {
+    return load_member_slab(comm, info, lay, member, filter, LOAD_SLAB_BYTES, voxels_out, stats,
+                            err);
 }
 
 int load_check_share(const ivr_member *member, ivr_voxel_type type, double limit, const char *what,

@@ -45,9 +45,17 @@
  * sum of those weights (so the faces renormalise), v the voxel converted to
  * float. With stride 1 the pass is the identity. uint8 and uint16 results
  * are rounded half away from zero (roundf) and clamped to the type's range;
- * int16 and float volumes give float voxels. With tent_filter = 0 the
+ * int16 and float volumes give float voxels. With FILTER_NONE the
  * lattice points are subsampled unfiltered (the source box is then the
- * lattice span; planes between lattice planes are read and skipped). */
+ * lattice span; planes between lattice planes are read and skipped).
+ *
+ * FILTER_OPACITY (filter.h) runs the same passes over the same taps on four
+ * channels at once: the tent above of the voxels' extinction
+ * (filter_sigma of the float voxel), and, in the same order of taps, the
+ * window's minimum and maximum (x < acc ? x : acc, acc kept on ties; along z
+ * from +inf / -inf) and its centre voxel; when a held point's last plane has
+ * arrived, filter_choose turns the four into its value, which is stored as
+ * the tent's is. The slab work space grows fourfold; the held voxels do not. */
 #ifndef IVR_LOAD_H
 #define IVR_LOAD_H
 
@@ -55,6 +63,7 @@
 #include <stddef.h>
 
 #include "error.h"
+#include "filter.h"
 #include "layout.h"
 #include "range.h"
 #include "volume.h"
@@ -101,21 +110,21 @@ void load_before_mpi_init(void);
  * of their group, whose planes they would have filtered; those echo it):
  * agree with an MPI_Allreduce afterwards. */
 int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                const ivr_member *member, int tent_filter, void **voxels_out, load_stats *stats,
-                ivr_err *err);
+                const ivr_member *member, const filter_spec *filter, void **voxels_out,
+                load_stats *stats, ivr_err *err);
 
 /* The same with an explicit bound on a slab's raw bytes (tests use a tiny
  * one to stream one plane per slab). Ranks may pass different bounds: the
  * number of collective reads is agreed inside. */
 int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                     const ivr_member *member, int tent_filter, size_t slab_budget,
+                     const ivr_member *member, const filter_spec *filter, size_t slab_budget,
                      void **voxels_out, load_stats *stats, ivr_err *err);
 
 /* The same without the group exchange: every member reads and filters its
  * own source box (the path for groups of one and --volume-interleave off).
  * Tests and benchmarks compare the two; the results are bit-identical. */
 int load_member_own(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
-                    const ivr_member *member, int tent_filter, size_t slab_budget,
+                    const ivr_member *member, const filter_spec *filter, size_t slab_budget,
                     void **voxels_out, load_stats *stats, ivr_err *err);
 
 /* Refuses, before anything is allocated, a member share larger than limit

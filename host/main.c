@@ -125,11 +125,41 @@ static int ivr_make_layout(ivr_run *run, ivr_err *err) {
     return 0;
 }
 
+static tf_function *ivr_load_tf(ivr_run *run, ivr_err *err);
+static void ivr_table_span(const ivr_run *run, const tf_function *tf, double *lo, double *hi,
+                           int *entries);
+
+/* The member-lattice filter; the opacity filter reads the transfer function
+ * over the render table's span (docs/design.md: Volume interleaving). */
+static int ivr_make_filter(ivr_run *run, filter_spec *f, ivr_err *err) {
+    if (run->opt.filter != FILTER_OPACITY) {
+        filter_plain(run->opt.filter, f);
+        return 0;
+    }
+    tf_function *tf = ivr_load_tf(run, err);
+    if (!tf)
+        return -1;
+    double lo, hi,
+        unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : min3(run->info.spacing);
+    int entries;
+    ivr_table_span(run, tf, &lo, &hi, &entries);
+    double length = run->member.step_scale * min3(run->info.spacing) / unit;
+    int rc = filter_opacity_build(tf, lo, hi, entries, length, voxel_memory_type(run->info.type), f,
+                                  err);
+    free(tf);
+    return rc;
+}
+
 static int ivr_load(ivr_run *run, ivr_err *err) {
     watchdog_stage("load");
     load_stats ls = {0};
-    if (load_member(MPI_COMM_WORLD, &run->info, &run->lay, &run->member, run->opt.tent_filter,
-                    &run->voxels, &ls, err))
+    filter_spec filter;
+    if (ivr_make_filter(run, &filter, err))
+        return -1;
+    int rc = load_member(MPI_COMM_WORLD, &run->info, &run->lay, &run->member, &filter, &run->voxels,
+                         &ls, err);
+    filter_free(&filter);
+    if (rc)
         return -1;
     render_brick *b = &run->rbrick;
     for (int a = 0; a < 3; a++) {
@@ -150,13 +180,20 @@ static int ivr_load(ivr_run *run, ivr_err *err) {
 /* The table covers the transfer function's control points (it is constant
  * outside them, as the clamped lookup is); 256 entries for 8-bit data. The
  * opacity is corrected for this member's step. */
+static void ivr_table_span(const ivr_run *run, const tf_function *tf, double *lo, double *hi,
+                           int *entries) {
+    *lo = tf->points[0].value, *hi = tf->points[tf->count - 1].value;
+    *entries = 4096;
+    if (voxel_memory_type(run->info.type) == IVR_U8)
+        *lo = 0, *hi = 255, *entries = 256;
+    if (!(*hi > *lo))
+        *hi = *lo + 1;
+}
+
 static int ivr_build_table(ivr_run *run, const tf_function *tf, ivr_err *err) {
-    double lo = tf->points[0].value, hi = tf->points[tf->count - 1].value;
-    int entries = 4096;
-    if (run->rbrick.type == IVR_U8)
-        lo = 0, hi = 255, entries = 256;
-    if (!(hi > lo))
-        hi = lo + 1;
+    double lo, hi;
+    int entries;
+    ivr_table_span(run, tf, &lo, &hi, &entries);
     double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : min3(run->info.spacing);
     tf_table_free(&run->table);
     return tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err);
@@ -552,6 +589,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.data_min = run->range.min, s.data_max = run->range.max, s.non_finite = run->range.non_finite;
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
+    s.filter = filter_name(run->opt.filter);
     s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
     ivr_layout_summary layout;
     s.layout = ivr_summarise_layout(run, &layout) == 0 ? &layout : NULL;

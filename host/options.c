@@ -18,6 +18,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "filter.h"
 #include "tf.h"
 
 /* An --args file is a few lines of flags; anything larger is the wrong file. */
@@ -42,7 +43,7 @@ void options_defaults(ivr_options *opt) {
     opt->step = 0.5;
     opt->skip_empty = 1;
     opt->volume_interleave = 1;
-    opt->tent_filter = 1;
+    opt->filter = FILTER_TENT;
     opt->use_bbox = 1;
     opt->frames = 1;
     opt->stage_timeout = 300;
@@ -222,6 +223,18 @@ static int opt_switch(const option_spec *s, const char *flag, const char *value,
             return 0;
         }
     return ivr_fail(err, "%s: '%s' is neither %s nor %s", flag, value, s->words[0], s->words[1]);
+}
+
+/* --filter: the names of filter.h. */
+static int opt_filter(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                      ivr_err *err) {
+    static const int kinds[] = {FILTER_OPACITY, FILTER_TENT, FILTER_NONE};
+    for (int k = 0; k < 3; k++)
+        if (strcmp(value, filter_name(kinds[k])) == 0) {
+            *FIELD(ctx->opt, s, int) = kinds[k];
+            return 0;
+        }
+    return ivr_fail(err, "%s: '%s' is not opacity, tent or none", flag, value);
 }
 
 /* --composite: the names in composite_strategy order (composite.h). */
@@ -456,11 +469,9 @@ static const option_spec option_table[] = {
      .field = OFF(volume_interleave),
      .words = {"on", "off"},
      .values = {1, 0}},
-    {{"--filter", NULL, "tent|none", "low-pass filter before subsampling (tent)"},
-     .parse = opt_switch,
-     .field = OFF(tent_filter),
-     .words = {"tent", "none"},
-     .values = {1, 0}},
+    {{"--filter", NULL, "opacity|tent|none", "member-lattice filter before subsampling (tent)"},
+     .parse = opt_filter,
+     .field = OFF(filter)},
     {{"--composite", NULL, "auto|bswap|radix-k|direct-send",
       "compositing strategy (auto; bswap needs a power-\n"
       "of-two number of groups)"},

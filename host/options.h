@@ -35,7 +35,7 @@ typedef struct {
     /* parallel rendering */
     int interleave;        /* -i/--interleave */
     int volume_interleave; /* --volume-interleave on|off */
-    int tent_filter;       /* --filter tent|none */
+    int filter;            /* --filter opacity|tent|none: filter_kind of filter.h */
     int use_bbox;          /* --no-bbox */
     int composite;         /* --composite: composite_strategy of composite.h (0: auto) */
     int frames;            /* --frames F */

@@ -120,6 +120,8 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddNumberToObject(root, "groups", s->groups);
     cJSON_AddNumberToObject(root, "members", s->members);
     cJSON_AddNumberToObject(root, "frames", s->frames);
+    if (s->filter)
+        cJSON_AddStringToObject(root, "filter", s->filter);
     int image[2] = {s->width, s->height};
     cJSON_AddItemToObject(root, "image", cJSON_CreateIntArray(image, 2));
     cJSON *vol = cJSON_AddObjectToObject(root, "volume");

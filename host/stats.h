@@ -49,6 +49,7 @@ typedef struct {
     const char *device;
     const char *renderer;  /* "raycast" or "slices" */
     const char *composite; /* the strategy that ran: "bswap", "radix-k", "direct-send" */
+    const char *filter;    /* the member-lattice filter: "opacity", "tent", "none" */
     stats_spread stage[STAGE_COUNT];
     stats_spread cpu_seconds;
     uint64_t samples;

@@ -204,6 +204,13 @@ static void taps(int p, int s, int n, int *lo, int *hi, float *wsum) {
 
 /* Tent value at voxel p: x, then y, then z, products as separate
  * statements, taps ascending, each pass divided by its weight sum. */
+/* The tent (1) or no filter (0) as the load takes it. */
+static const filter_spec *plain_filter(int tent) {
+    static filter_spec specs[2];
+    filter_plain(tent ? FILTER_TENT : FILTER_NONE, &specs[tent ? 1 : 0]);
+    return &specs[tent ? 1 : 0];
+}
+
 static float tent_point(const test_volume *vol, const int p[3], const int s[3]) {
     int lo[3], hi[3];
     float ws[3];
@@ -437,8 +444,8 @@ static int check_exchange(const test_volume *vol, const ivr_layout *lay, int gro
     void *own = NULL;
     load_stats ost;
     ivr_err err;
-    int rc = load_member_own(MPI_COMM_WORLD, &vol->info, lay, m, cfg->tent, cfg->budget, &own, &ost,
-                             &err);
+    int rc = load_member_own(MPI_COMM_WORLD, &vol->info, lay, m, plain_filter(cfg->tent),
+                             cfg->budget, &own, &ost, &err);
     size_t bytes = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
     int same = rc == 0 && got && !ost.exchange && memcmp(own, got, bytes) == 0;
     if (!reads_ok || !same) {
@@ -465,8 +472,8 @@ static void check_config(const test_volume *vol, const test_config *cfg) {
     layout_member(&lay, group, layout_local_of(&lay, rank_world), &m);
     void *got = NULL;
     load_stats st;
-    int rc = load_member_slab(MPI_COMM_WORLD, &vol->info, &lay, &m, cfg->tent, cfg->budget, &got,
-                              &st, &err);
+    int rc = load_member_slab(MPI_COMM_WORLD, &vol->info, &lay, &m, plain_filter(cfg->tent),
+                              cfg->budget, &got, &st, &err);
     if (rc != 0) {
         fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
     }
@@ -532,7 +539,7 @@ static int load_at(const ivr_volume_info *info, int interleave, size_t budget, i
     }
     layout_member(lay, layout_group_of(lay, rank_world), layout_local_of(lay, rank_world), m);
     load_stats st;
-    return load_member_slab(MPI_COMM_WORLD, info, lay, m, 1, budget, got, &st, err);
+    return load_member_slab(MPI_COMM_WORLD, info, lay, m, plain_filter(1), budget, got, &st, err);
 }
 
 static void check_missing(const test_volume *vol) {

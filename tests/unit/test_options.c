@@ -12,6 +12,7 @@
 
 #include <cmocka.h>
 
+#include "filter.h"
 #include "options.h"
 #include "tf.h"
 
@@ -68,7 +69,8 @@ static void test_every_flag(void **state) {
                 o.specular_power == 20);
     assert_true(o.ert == 1 && o.step == 0.25 && o.opacity_unit == 2);
     assert_true(o.bg[0] == 1 && o.bg[1] == 0.5 && o.bg[2] == 0);
-    assert_true(!o.skip_empty && o.interleave == 2 && !o.volume_interleave && !o.tent_filter);
+    assert_true(!o.skip_empty && o.interleave == 2 && !o.volume_interleave &&
+                o.filter == FILTER_NONE);
     assert_true(!o.use_bbox && o.frames == 8 && o.orbit == 90);
     assert_string_equal(o.device, "cpu");
     assert_string_equal(o.stats, "s.json");
@@ -112,7 +114,7 @@ static void test_bad_flags(void **state) {
     expect_error("-i", "1.5", "integer");
     expect_error("--frames", "0", "--frames");
     expect_error("--volume-interleave", "maybe", "neither on nor off");
-    expect_error("--filter", "box", "neither tent nor none");
+    expect_error("--filter", "box", "is not opacity, tent or none");
     expect_error("--bogus", NULL, "unknown option '--bogus'");
     expect_error("--step", NULL, "--step needs a value");
     expect_error("extra.nrrd", NULL, "one volume only");
