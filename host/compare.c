@@ -22,8 +22,8 @@ static double compare_ssim_channel(const uint8_t *a, const uint8_t *b, int w, in
                 }
             double ma = sa / n, mb = sb / n;
             double va = saa / n - ma * ma, vb = sbb / n - mb * mb, cov = sab / n - ma * mb;
-            total +=
-                ((2 * ma * mb + c1) * (2 * cov + c2)) / ((ma * ma + mb * mb + c1) * (va + vb + c2));
+            total += ((2 * ma * mb + c1) * (2 * cov + c2)) /
+                     ((ma * ma + mb * mb + c1) * (va + vb + c2));
             windows++;
         }
     return windows ? total / windows : 1.0;

@@ -3,7 +3,7 @@
 #define IVR_KERNEL_SOURCES_H
 
 typedef struct {
-    const char *name; /* file name under kernels/, e.g. "raycast.cl" */
+    const char *name;   /* file name under kernels/, e.g. "raycast.cl" */
     const char *source;
 } ivr_kernel_source;
 

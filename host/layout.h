@@ -39,10 +39,11 @@
  *     however unequal the subtrees' shapes.
  *
  * The member lattice is GLOBAL (docs/design.md: Volume interleaving; a
- * deliberate change from the paper). A member keeps the voxels whose index is offset + stride * j
- * of the whole volume, not offset + stride * j counted from its brick's lower corner. Members with
- * the same local ID in neighbouring groups then hold pieces of one consistent subsampled volume and
- * brick seams stay invisible (with brick-relative lattices two neighbouring bricks could sample the
+ * deliberate change from the paper). A member keeps the voxels whose index is offset + stride * j of the
+ * whole volume, not offset + stride * j counted from its brick's lower
+ * corner. Members with the same local ID in neighbouring groups then hold
+ * pieces of one consistent subsampled volume and brick seams stay invisible
+ * (with brick-relative lattices two neighbouring bricks could sample the
  * volume on different lattices). */
 #ifndef IVR_LAYOUT_H
 #define IVR_LAYOUT_H

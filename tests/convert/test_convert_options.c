@@ -146,9 +146,12 @@ static void test_mistakes(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_convert_with_operations), cmocka_unit_test(test_oblique_modes),
-        cmocka_unit_test(test_raw_type_is_the_files),   cmocka_unit_test(test_generate_and_info),
-        cmocka_unit_test(test_volume_and_array),        cmocka_unit_test(test_mistakes),
+        cmocka_unit_test(test_convert_with_operations),
+        cmocka_unit_test(test_oblique_modes),
+        cmocka_unit_test(test_raw_type_is_the_files),
+        cmocka_unit_test(test_generate_and_info),
+        cmocka_unit_test(test_volume_and_array),
+        cmocka_unit_test(test_mistakes),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
