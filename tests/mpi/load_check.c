@@ -4,8 +4,10 @@
  * little-endian int16, a detached big-endian float with a byte skip, and an
  * anisotropic uint8 whose bricks are long and thin); every rank reads the
  * whole volume with the serial reader and, for every interleaving factor,
- * volume interleaving on and off, tent filter on and off, and a default and
- * a one-plane slab bound, loads its member and checks:
+ * volume interleaving on and off, the filters tent and none with a default
+ * and a one-plane slab bound and the opacity filter (filter.h, over a
+ * transfer function that rises, peaks and falls) with the one-plane bound,
+ * loads its member and checks:
  *   - the held bytes equal a serial reference computed here from the whole
  *     volume, per point, in the filter order load.h documents, bit for bit
  *     (memcmp, every type);
@@ -28,7 +30,7 @@
  * exchange: every rank of a group one of whose members does, those naming
  * the truncation), and that an impossible allocation fails every rank, all
  * without hanging. "quick" (the AddressSanitizer run) checks the uint8 and
- * float volumes at every i with both filters but only the one-plane slab
+ * float volumes at every i with the three filters but only the one-plane slab
  * bound and volume interleaving on, then the failures. Calls
  * load_before_mpi_init() as the driver does (Open MPI 4.1.4's OMPIO loses
  * bytes otherwise, see load.h).
@@ -36,6 +38,7 @@
 #include "mpi_check.h"
 #include "layout.h"
 #include "load.h"
+#include "tf.h"
 
 #include <math.h>
 #include <stdarg.h>
@@ -202,8 +205,6 @@ static void taps(int p, int s, int n, int *lo, int *hi, float *wsum) {
     }
 }
 
-/* Tent value at voxel p: x, then y, then z, products as separate
- * statements, taps ascending, each pass divided by its weight sum. */
 /* The tent (1) or no filter (0) as the load takes it. */
 static const filter_spec *plain_filter(int tent) {
     static filter_spec specs[2];
@@ -211,7 +212,37 @@ static const filter_spec *plain_filter(int tent) {
     return &specs[tent ? 1 : 0];
 }
 
-static float tent_point(const test_volume *vol, const int p[3], const int s[3]) {
+/* The opacity filter for member m over a transfer function that rises,
+ * peaks and falls over the volume's values (so that windows straddling the
+ * peak have far-off candidates); the caller frees it. */
+static void opacity_filter(const test_volume *vol, const ivr_member *m, filter_spec *f) {
+    const int *d = vol->info.dims;
+    size_t n = (size_t)d[0] * d[1] * d[2];
+    float lo = vol->whole[0], hi = vol->whole[0];
+    for (size_t i = 1; i < n; i++) {
+        lo = vol->whole[i] < lo ? vol->whole[i] : lo;
+        hi = vol->whole[i] > hi ? vol->whole[i] : hi;
+    }
+    ivr_voxel_type mtype = voxel_memory_type(vol->info.type);
+    if (mtype == IVR_U8) {
+        lo = 0, hi = 255;
+    }
+    tf_function tf = {4,
+                      {{lo, {0, 0, 0, 0}},
+                       {lo + 0.4 * (hi - lo), {1, 1, 1, 0.05}},
+                       {lo + 0.6 * (hi - lo), {1, 0, 0, 0.9}},
+                       {hi, {0, 0, 1, 0.2}}}};
+    ivr_err err;
+    if (filter_opacity_build(&tf, lo, hi, mtype == IVR_U8 ? 256 : 4096, m->step_scale, mtype, f,
+                             &err) != 0) {
+        die(err.msg);
+    }
+}
+
+/* Tent value at voxel p of data (x fastest over the volume's dims): x,
+ * then y, then z, products as separate statements, taps ascending, each
+ * pass divided by its weight sum. */
+static float tent_point(const test_volume *vol, const float *data, const int p[3], const int s[3]) {
     int lo[3], hi[3];
     float ws[3];
     for (int a = 0; a < 3; a++) {
@@ -223,7 +254,9 @@ static float tent_point(const test_volume *vol, const int p[3], const int s[3]) 
         for (int y = lo[1]; y <= hi[1]; y++) {
             float xacc = 0.0f;
             for (int x = lo[0]; x <= hi[0]; x++) {
-                float prod = (float)(s[0] - abs(x - p[0])) * whole_at(vol, x, y, z);
+                const int *d = vol->info.dims;
+                float v = data[((size_t)z * d[1] + y) * d[0] + x];
+                float prod = (float)(s[0] - abs(x - p[0])) * v;
                 xacc += prod;
             }
             float prod = (float)(s[1] - abs(y - p[1])) * (xacc / ws[0]);
@@ -247,8 +280,46 @@ static void store_reference(ivr_voxel_type mtype, float v, unsigned char *dst) {
     }
 }
 
+/* The opacity filter at voxel p: the tent of the extinction (sigma, per
+ * voxel), the window's extremes, the voxel itself, chosen by filter.h. */
+static float opacity_point(const test_volume *vol, const float *sigma, const filter_spec *f,
+                           const int p[3], const int s[3]) {
+    int lo[3], hi[3];
+    float ws;
+    for (int a = 0; a < 3; a++) {
+        taps(p[a], s[a], vol->info.dims[a], &lo[a], &hi[a], &ws);
+    }
+    float vmin = INFINITY, vmax = -INFINITY;
+    for (int z = lo[2]; z <= hi[2]; z++)
+        for (int y = lo[1]; y <= hi[1]; y++)
+            for (int x = lo[0]; x <= hi[0]; x++) {
+                float v = whole_at(vol, x, y, z);
+                vmin = v < vmin ? v : vmin;
+                vmax = v > vmax ? v : vmax;
+            }
+    return filter_choose(f, tent_point(vol, sigma, p, s), vmin, vmax,
+                         whole_at(vol, p[0], p[1], p[2]));
+}
+
+/* Every voxel's extinction under f. */
+static float *sigma_volume(const test_volume *vol, const filter_spec *f) {
+    const int *d = vol->info.dims;
+    size_t n = (size_t)d[0] * d[1] * d[2];
+    float *sigma = malloc(n * sizeof *sigma);
+    if (!sigma) {
+        die("out of memory");
+    }
+    for (size_t i = 0; i < n; i++) {
+        sigma[i] = filter_sigma(f, vol->whole[i]);
+    }
+    return sigma;
+}
+
 /* The member's held points, computed serially, as the loader stores them. */
-static unsigned char *make_reference(const test_volume *vol, const ivr_member *m, int tent) {
+static unsigned char *make_reference(const test_volume *vol, const ivr_member *m,
+                                     const filter_spec *f) {
+    int tent = f->kind == FILTER_TENT;
+    float *sigma = f->kind == FILTER_OPACITY ? sigma_volume(vol, f) : NULL;
     ivr_voxel_type mtype = voxel_memory_type(vol->info.type);
     size_t size = voxel_type_size(mtype);
     unsigned char *ref = malloc(m->held_voxels * size), *dst = ref;
@@ -262,17 +333,21 @@ static unsigned char *make_reference(const test_volume *vol, const ivr_member *m
                 for (int a = 0; a < 3; a++) {
                     p[a] = m->first_voxel[a] + m->stride[a] * j[a];
                 }
-                float v = tent ? tent_point(vol, p, m->stride) : whole_at(vol, p[0], p[1], p[2]);
+                int strided = m->stride[0] > 1 || m->stride[1] > 1 || m->stride[2] > 1;
+                float v = sigma && strided ? opacity_point(vol, sigma, f, p, m->stride)
+                          : tent           ? tent_point(vol, vol->whole, p, m->stride)
+                                           : whole_at(vol, p[0], p[1], p[2]);
                 store_reference(mtype, v, dst);
             }
+    free(sigma);
     return ref;
 }
 
 /* Held points whose bytes differ from the reference (bit for bit). */
 static size_t count_mismatches(const test_volume *vol, const ivr_member *m, const void *got,
-                               int tent) {
+                               const filter_spec *f) {
     size_t size = voxel_type_size(voxel_memory_type(vol->info.type)), bad = 0;
-    unsigned char *ref = make_reference(vol, m, tent);
+    unsigned char *ref = make_reference(vol, m, f);
     for (size_t i = 0; i < m->held_voxels; i++) {
         bad += memcmp(ref + i * size, (const unsigned char *)got + i * size, size) != 0;
     }
@@ -320,13 +395,14 @@ static size_t plane_bytes(const test_volume *vol, const ivr_box3i *b) {
 
 /* Held bytes plus the raw slab (at least one plane) plus four float planes of
  * the source box and the per-point tap tables. */
-static size_t peak_bound(const test_volume *vol, const ivr_member *m, int tent, size_t budget) {
+static size_t peak_bound(const test_volume *vol, const ivr_member *m, int tent, size_t budget,
+                         size_t ch) {
     ivr_box3i src = expected_source(m, tent);
     size_t sx = (size_t)(src.hi[0] - src.lo[0]), sy = (size_t)(src.hi[1] - src.lo[1]);
     size_t plane = plane_bytes(vol, &src);
     size_t held = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
     size_t taps = 64 * (size_t)(m->held_dims[0] + m->held_dims[1] + m->held_dims[2]);
-    return held + (budget > plane ? budget : plane) + 4 * sizeof(float) * sx * sy + taps;
+    return held + (budget > plane ? budget : plane) + 4 * ch * sizeof(float) * sx * sy + taps;
 }
 
 /* With the exchange: held bytes plus one round at P = 1 (a raw plane of
@@ -335,7 +411,7 @@ static size_t peak_bound(const test_volume *vol, const ivr_member *m, int tent, 
  * accumulator planes of every member lattice, the tap tables and the
  * group's plan. */
 static size_t exchange_peak_bound(const test_volume *vol, const ivr_layout *lay, int group,
-                                  const ivr_member *m, size_t budget) {
+                                  const ivr_member *m, size_t budget, size_t ch) {
     ivr_box3i u = group_box(lay, group, 1);
     size_t sx = (size_t)(u.hi[0] - u.lo[0]), sy = (size_t)(u.hi[1] - u.lo[1]);
     size_t msize = voxel_type_size(voxel_memory_type(vol->info.type));
@@ -351,7 +427,7 @@ static size_t exchange_peak_bound(const test_volume *vol, const ivr_layout *lay,
     }
     size_t round = plane_bytes(vol, &u) + planes * msize;
     size_t work =
-        sizeof(float) * (sy * (sx + (size_t)m->stride[0]) + largest + 2 * planes) + 8 * sx;
+        ch * sizeof(float) * (sy * (sx + (size_t)m->stride[0]) + largest + 2 * planes) + 12 * sx;
     size_t taps = 64 * dims, plan = members * (sizeof(ivr_member) + 128);
     return held + (budget > round ? budget : round) + work + taps + plan;
 }
@@ -381,9 +457,19 @@ static int matches_raw_brick(const test_volume *vol, const ivr_layout *lay, int 
 }
 
 typedef struct {
-    int interleave, vi, tent;
+    int interleave, vi, filter; /* filter: FILTER_NONE, _TENT or _OPACITY */
     size_t budget;
 } test_config;
+
+/* Filters read the windows (tent footprints) around the lattice points. */
+static int filtered(const test_config *cfg) {
+    return cfg->filter != FILTER_NONE;
+}
+
+/* Float planes of work space per plane of a filter: one per channel. */
+static size_t channels(const test_config *cfg) {
+    return cfg->filter == FILTER_OPACITY ? 4 : 1;
+}
 
 /* The read planes (absolute z, lo .. hi - 1) of member `local` with the
  * exchange: the group box's planes are cut into M contiguous ranges
@@ -423,20 +509,20 @@ static int exchange_planes(const ivr_layout *lay, int group, int local, int tent
  * group together the box once, up to 2 (stride - 1) planes more per member
  * boundary with the tent; and the held bytes equal the per-member path's. */
 static int check_exchange(const test_volume *vol, const ivr_layout *lay, int group,
-                          const ivr_member *m, const test_config *cfg, const load_stats *st,
-                          const void *got) {
-    ivr_box3i u = group_box(lay, group, cfg->tent);
+                          const ivr_member *m, const test_config *cfg, const filter_spec *f,
+                          const load_stats *st, const void *got) {
+    ivr_box3i u = group_box(lay, group, filtered(cfg));
     size_t plane = plane_bytes(vol, &u), total = 0, mine = st->bytes_read;
     MPI_Comm gcomm;
     MPI_Comm_split(MPI_COMM_WORLD, group, m->local, &gcomm);
     MPI_Allreduce(&mine, &total, 1, MPI_UNSIGNED_LONG, MPI_SUM, gcomm);
     MPI_Comm_free(&gcomm);
-    int lo, hi, planes = exchange_planes(lay, group, m->local, cfg->tent, &lo, &hi);
+    int lo, hi, planes = exchange_planes(lay, group, m->local, filtered(cfg), &lo, &hi);
     size_t expect = 0, box_planes = (size_t)(u.hi[2] - u.lo[2]);
     for (int l = 0; l < lay->members; l++) {
-        expect += (size_t)exchange_planes(lay, group, l, cfg->tent, &lo, &hi);
+        expect += (size_t)exchange_planes(lay, group, l, filtered(cfg), &lo, &hi);
     }
-    size_t slack = cfg->tent ? 2 * (size_t)(m->stride[2] - 1) * (size_t)(lay->members - 1) : 0;
+    size_t slack = filtered(cfg) ? 2 * (size_t)(m->stride[2] - 1) * (size_t)(lay->members - 1) : 0;
     int reads_ok = st->exchange && total == expect * plane && expect >= box_planes &&
                    expect <= box_planes + slack && st->planes_read == planes &&
                    mine == (size_t)planes * plane &&
@@ -444,8 +530,7 @@ static int check_exchange(const test_volume *vol, const ivr_layout *lay, int gro
     void *own = NULL;
     load_stats ost;
     ivr_err err;
-    int rc = load_member_own(MPI_COMM_WORLD, &vol->info, lay, m, plain_filter(cfg->tent),
-                             cfg->budget, &own, &ost, &err);
+    int rc = load_member_own(MPI_COMM_WORLD, &vol->info, lay, m, f, cfg->budget, &own, &ost, &err);
     size_t bytes = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
     int same = rc == 0 && got && !ost.exchange && memcmp(own, got, bytes) == 0;
     if (!reads_ok || !same) {
@@ -461,6 +546,7 @@ static int check_exchange(const test_volume *vol, const ivr_layout *lay, int gro
 }
 
 static void check_config(const test_volume *vol, const test_config *cfg) {
+    filter_spec f;
     layout_request req = {size_world, cfg->interleave, cfg->vi, 64, 64};
     ivr_layout lay;
     ivr_member m;
@@ -472,24 +558,29 @@ static void check_config(const test_volume *vol, const test_config *cfg) {
     layout_member(&lay, group, layout_local_of(&lay, rank_world), &m);
     void *got = NULL;
     load_stats st;
-    int rc = load_member_slab(MPI_COMM_WORLD, &vol->info, &lay, &m, plain_filter(cfg->tent),
-                              cfg->budget, &got, &st, &err);
+    if (cfg->filter == FILTER_OPACITY) {
+        opacity_filter(vol, &m, &f);
+    } else {
+        filter_plain(cfg->filter, &f);
+    }
+    int rc =
+        load_member_slab(MPI_COMM_WORLD, &vol->info, &lay, &m, &f, cfg->budget, &got, &st, &err);
     if (rc != 0) {
         fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
     }
     int exchange = cfg->vi && lay.members > 1;
-    size_t bad = rc == 0 ? count_mismatches(vol, &m, got, cfg->tent) : 1;
-    ivr_box3i src = expected_source(&m, cfg->tent);
+    size_t bad = rc == 0 ? count_mismatches(vol, &m, got, &f) : 1;
+    ivr_box3i src = expected_source(&m, filtered(cfg));
     int one_plane = cfg->budget == 1;
     int streamed = !one_plane || (st.slab_planes == 1 && st.slabs == src.hi[2] - src.lo[2]);
     /* Filtering streams: the slab is never the whole source box. */
-    int partial = !(cfg->tent && some_stride(&m)) || st.slab_planes < src.hi[2] - src.lo[2];
+    int partial = !(filtered(cfg) && some_stride(&m)) || st.slab_planes < src.hi[2] - src.lo[2];
     int brick_ok = (cfg->interleave > 0 && cfg->vi) ||
                    (rc == 0 && matches_raw_brick(vol, &lay, group, &m, got));
-    size_t bound = exchange ? exchange_peak_bound(vol, &lay, group, &m, cfg->budget)
-                            : peak_bound(vol, &m, cfg->tent, cfg->budget);
+    size_t bound = exchange ? exchange_peak_bound(vol, &lay, group, &m, cfg->budget, channels(cfg))
+                            : peak_bound(vol, &m, filtered(cfg), cfg->budget, channels(cfg));
     int reads_ok =
-        exchange ? check_exchange(vol, &lay, group, &m, cfg, &st, got)
+        exchange ? check_exchange(vol, &lay, group, &m, cfg, &f, &st, got)
                  : st.bytes_read == box_voxels(&src) * voxel_type_size(vol->info.type) && streamed;
     int ok = rc == 0 && bad == 0 && st.voxels_held == m.held_voxels && reads_ok &&
              st.peak_bytes <= bound && partial && brick_ok;
@@ -503,12 +594,13 @@ static void check_config(const test_volume *vol, const test_config *cfg) {
     check(ok,
           "%-10s N=%d i=%d volume-interleave %-3s filter %-4s slab %-7s: reference, held, "
           "read, peak%s",
-          vol->name, size_world, cfg->interleave, cfg->vi ? "on" : "off",
-          cfg->tent ? "tent" : "none", one_plane ? "1 plane" : "16 MiB",
+          vol->name, size_world, cfg->interleave, cfg->vi ? "on" : "off", filter_name(cfg->filter),
+          one_plane ? "1 plane" : "16 MiB",
           exchange                           ? ", exchange = per-member, group box read once"
           : cfg->interleave == 0 || !cfg->vi ? ", raw brick+ghost"
                                              : "");
     free(got);
+    filter_free(&f);
 }
 
 static int log2_ranks(void) {
@@ -522,9 +614,9 @@ static int log2_ranks(void) {
 static void check_volume(const test_volume *vol) {
     for (int i = 0; i <= log2_ranks(); i++)
         for (int vi = 1; vi >= (quick ? 1 : 0); vi--)
-            for (int tent = 1; tent >= 0; tent--)
-                for (int b = quick ? 1 : 0; b < 2; b++) {
-                    test_config cfg = {i, vi, tent, b ? 1 : LOAD_SLAB_BYTES};
+            for (int filter = FILTER_OPACITY; filter >= FILTER_NONE; filter--)
+                for (int b = quick || filter == FILTER_OPACITY ? 1 : 0; b < 2; b++) {
+                    test_config cfg = {i, vi, filter, b ? 1 : LOAD_SLAB_BYTES};
                     check_config(vol, &cfg);
                 }
 }
@@ -584,7 +676,7 @@ static void check_truncated(const test_volume *vol, int interleave, size_t budge
     MPI_Comm_free(&gcomm);
     int ok = should_fail ? rc == -1 && got == NULL && strstr(err.msg, "trunc.raw") &&
                                (interleave > 0 ? group_says : says)
-                         : rc == 0 && count_mismatches(vol, &m, got, 1) == 0;
+                         : rc == 0 && count_mismatches(vol, &m, got, plain_filter(1)) == 0;
     if (should_fail && says && rank_world == size_world - 1) {
         printf("     truncated file says: %s\n", err.msg);
     }
