@@ -83,7 +83,10 @@ float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, 
     float best = filter_stored(f, own);
     float best_err = fabsf(filter_lookup(f, f->trans, best) - target);
     float span = hi - lo;
-    for (int j = 0; j <= FILTER_CANDIDATES && best_err > 0.0f; j++) {
+    if (best_err <= FILTER_KEEP) {
+        return best;
+    }
+    for (int j = 0; j <= FILTER_CANDIDATES; j++) {
         float step = span * (float)j;
         float c = filter_stored(f, lo + step / (float)FILTER_CANDIDATES);
         float e = fabsf(filter_lookup(f, f->trans, c) - target);

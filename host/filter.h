@@ -25,6 +25,9 @@
 typedef enum { FILTER_NONE = 0, FILTER_TENT = 1, FILTER_OPACITY = 2 } filter_kind;
 
 #define FILTER_CANDIDATES 16
+#ifndef FILTER_KEEP
+#define FILTER_KEEP 0.1f
+#endif
 
 const char *filter_name(int kind); /* "none", "tent", "opacity" */
 

@@ -43,7 +43,7 @@ void options_defaults(ivr_options *opt) {
     opt->step = 0.5;
     opt->skip_empty = 1;
     opt->volume_interleave = 1;
-    opt->filter = FILTER_TENT;
+    opt->filter = FILTER_OPACITY;
     opt->use_bbox = 1;
     opt->frames = 1;
     opt->stage_timeout = 300;
@@ -469,7 +469,7 @@ static const option_spec option_table[] = {
      .field = OFF(volume_interleave),
      .words = {"on", "off"},
      .values = {1, 0}},
-    {{"--filter", NULL, "opacity|tent|none", "member-lattice filter before subsampling (tent)"},
+    {{"--filter", NULL, "opacity|tent|none", "member-lattice filter before subsampling (opacity)"},
      .parse = opt_filter,
      .field = OFF(filter)},
     {{"--composite", NULL, "auto|bswap|radix-k|direct-send",

@@ -4,12 +4,15 @@ off-centre blob and fine ripples, so that every brick and every view has
 structure.
 
 usage: make_volume.py OUT.nrrd NX NY NZ [SX SY SZ] [--type uint8|uint16|float]
-                      [--outlier V]
+                      [--outlier V] [--scene plate]
 
 --type uint16 scales the values by 200 and float by 0.37 (plus a small
 offset), so 16-bit and float volumes keep the same picture with other
 numbers; --outlier V sets three isolated voxels to V (what real scans have
-and what the value range must not lose to filtering)."""
+and what the value range must not lose to filtering). --scene plate draws
+instead what member-lattice filters must keep: a one-voxel-thin opaque plate
+(255) at the odd plane x = NX/2 - 1, off the even lattice, a thin plate (200)
+at y = NY/3 and a soft ball (120 at its centre)."""
 import math
 import os
 import struct
@@ -21,6 +24,11 @@ if "--type" in args:
     k = args.index("--type")
     kind = args[k + 1]
     del args[k : k + 2]
+scene = "default"
+if "--scene" in args:
+    k = args.index("--scene")
+    scene = args[k + 1]
+    del args[k : k + 2]
 if "--outlier" in args:
     k = args.index("--outlier")
     outlier = float(args[k + 1])
@@ -28,7 +36,22 @@ if "--outlier" in args:
 out, nx, ny, nz = args[0], int(args[1]), int(args[2]), int(args[3])
 sp = [float(v) for v in args[4:7]] if len(args) >= 7 else [1.0, 1.0, 1.0]
 values = []
-for z in range(nz):
+
+
+def plate_value(x, y, z):
+    if x == nx // 2 - 1:
+        return 255
+    if y == ny // 3:
+        return 200
+    r = math.sqrt((x - 0.7 * nx) ** 2 + (y - 0.65 * ny) ** 2 + (z - 0.5 * nz) ** 2) / nx
+    return int(120 * math.exp(-((r / 0.15) ** 2)))
+
+
+for z in range(nz if scene == "plate" else 0):
+    for y in range(ny):
+        for x in range(nx):
+            values.append(plate_value(x, y, z))
+for z in range(nz if scene != "plate" else 0):
     dz = (z - (nz - 1) / 2) / (0.45 * nz)
     for y in range(ny):
         dy = (y - (ny - 1) / 2) / (0.45 * ny)
