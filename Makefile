@@ -33,7 +33,8 @@ GEN_SRC := build/gen/kernels_embedded.c build/gen/web_embedded.c
 TOOLS :=
 
 .SECONDARY:
-.PHONY: valgrind all deps demo check check-normal check-asan bench install clean format datasets
+.PHONY: valgrind all deps demo check check-normal check-asan bench install clean format datasets \
+        quality-datasets
 all: ivr
 
 build/gen/kernels_embedded.c: $(KERNELS) tools/embed-kernels.sh

@@ -40,3 +40,9 @@ check-asan: $(call CONVERT_TESTS,asan) build/asan/ivr-convert
 # generated volumes, with their render presets (datasets/*.args, datasets/tf/).
 datasets: ivr-convert
 	sh tools/install-datasets.sh
+
+# The volumes of other kinds that tools/ivr-quality compares the member-lattice
+# filters on (a head CT, an MRI template, a float simulation, a density map,
+# thin plates), each fetched by package name (tools/install-datasets.sh).
+quality-datasets: ivr-convert
+	sh tools/install-datasets.sh quality
