@@ -1,10 +1,11 @@
 /* The member-lattice filters (docs/design.md: Volume interleaving): what a
  * lattice point keeps of the source voxels in its window. `tent` and `none`
- * are the paper's; `opacity` keeps what the transfer function shows: each
- * lattice point takes, among its window's own value and values spread
- * between the window's minimum and maximum, the one whose transmittance over
- * the lattice spacing is closest to that of the tent-filtered extinction of
- * the window. Pure: neither MPI nor OpenCL.
+ * are the paper's; `opacity` keeps what the transfer function shows: a
+ * lattice point keeps its own value unless that value's transmittance over
+ * the lattice spacing is more than FILTER_KEEP from the transmittance of the
+ * window's tent-filtered extinction; then it takes, among its own value and
+ * values spread between the window's minimum and maximum, the one whose
+ * transmittance is closest. Pure: neither MPI nor OpenCL.
  *
  * The extinction of a value is sigma = -ln(1 - a) for the transfer
  * function's opacity a at the opacity unit distance, so that a tent of sigma
@@ -14,7 +15,10 @@
  * largest stride in voxels. Candidates are the window's own value first,
  * then lo + (hi - lo) j / FILTER_CANDIDATES for j = 0 .. FILTER_CANDIDATES
  * (lo, hi the window's minimum and maximum), rounded to the stored type; a
- * later candidate wins only if strictly closer, so ties keep the own value. */
+ * later candidate wins only if strictly closer, so ties keep the own value.
+ * FILTER_KEEP (0.1) was chosen on the measurements of docs/paper.md: 0 wins
+ * more on thin opaque structures (a head CT: +3.5 to +4.9 dB over `none`)
+ * but loses up to 5 dB on smooth semi-transparent volumes. */
 #ifndef IVR_FILTER_H
 #define IVR_FILTER_H
 
@@ -25,9 +29,7 @@
 typedef enum { FILTER_NONE = 0, FILTER_TENT = 1, FILTER_OPACITY = 2 } filter_kind;
 
 #define FILTER_CANDIDATES 16
-#ifndef FILTER_KEEP
 #define FILTER_KEEP 0.1f
-#endif
 
 const char *filter_name(int kind); /* "none", "tent", "opacity" */
 

@@ -1,4 +1,5 @@
-/* The load stage: MPI-IO reads in z-slabs, tent filter and subsampling plane
+/* The load stage: MPI-IO reads in z-slabs, member-lattice filter (tent or
+ * opacity, as channels over the tent's taps) and subsampling plane
  * by plane; with member lattices, the group reads its box once, each member
  * filters a z-range for every member and sends the held planes (see load.h
  * for the contract and the design). */

@@ -1,6 +1,6 @@
 /* The load stage (docs/design.md: Object-space partition, Volume
  * interleaving): the ranks read the raw NRRD data with MPI-IO (a subarray
- * file view and collective reads), tent-filter it along the interleaved
+ * file view and collective reads), filter it (filter.h) along the interleaved
  * axes and each keeps its member's lattice points.
  *
  * Who reads what. A member of a group of one, or any member with volume
