@@ -10,7 +10,10 @@
 #define FILTER_MAX_ALPHA 0.999999
 
 const char *filter_name(int kind) {
-    return kind == FILTER_TENT ? "tent" : kind == FILTER_OPACITY ? "opacity" : "none";
+    return kind == FILTER_TENT      ? "tent"
+           : kind == FILTER_OPACITY ? "opacity"
+           : kind == FILTER_LSQ     ? "lsq"
+                                    : "none";
 }
 
 void filter_plain(int kind, filter_spec *f) {

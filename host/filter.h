@@ -26,12 +26,12 @@
 #include "tf.h"
 #include "volume.h"
 
-typedef enum { FILTER_NONE = 0, FILTER_TENT = 1, FILTER_OPACITY = 2 } filter_kind;
+typedef enum { FILTER_NONE = 0, FILTER_TENT = 1, FILTER_OPACITY = 2, FILTER_LSQ = 3 } filter_kind;
 
 #define FILTER_CANDIDATES 16
 #define FILTER_KEEP 0.1f
 
-const char *filter_name(int kind); /* "none", "tent", "opacity" */
+const char *filter_name(int kind); /* "none", "tent", "opacity", "lsq" */
 
 /* What the opacity filter needs at load time: extinction and transmittance
  * tables over the render table's span (256 entries over 0..255 for 8-bit

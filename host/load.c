@@ -26,23 +26,35 @@ typedef enum {
 typedef enum { LOAD_SUM, LOAD_MIN, LOAD_MAX, LOAD_CENTRE } load_op;
 
 /* One channel: its operation, over the voxel values or (sigma) their
- * extinction (filter.h). The tent is one sum channel; the opacity filter
- * needs the tent of the extinction, the extremes and the own value. */
+ * extinction (filter.h), and for a sum its kernel: the filter's value
+ * kernel (LOAD_VALUE: the tent, or lsq's) or the tent (LOAD_TENT_KERNEL).
+ * The extremes run over the tent's footprint. The tent and lsq are one sum
+ * channel; the opacity filter needs the tent of the extinction, the extremes
+ * and the own value. */
+enum { LOAD_VALUE = 0, LOAD_TENT_KERNEL = 1 };
 typedef struct {
     load_op op;
-    int sigma;
+    int sigma, kernel;
 } load_channel;
 
 #define LOAD_MAX_CHANNELS 4
-static const load_channel load_tent_channels[1] = {{LOAD_SUM, 0}};
+static const load_channel load_sum_channels[1] = {{LOAD_SUM, 0, LOAD_VALUE}};
 static const load_channel load_opacity_channels[LOAD_MAX_CHANNELS] = {
-    {LOAD_SUM, 1}, {LOAD_MIN, 0}, {LOAD_MAX, 0}, {LOAD_CENTRE, 0}};
+    {LOAD_SUM, 1, LOAD_TENT_KERNEL}, {LOAD_MIN, 0, 0}, {LOAD_MAX, 0, 0}, {LOAD_CENTRE, 0, 0}};
+
+/* A sum kernel along one axis: the weight at distance d = 0 .. reach from
+ * the lattice point (none beyond); which: its weight sum in load_taps. */
+typedef struct {
+    const float *w;
+    int reach, which;
+} load_kernel;
 
 /* The source voxels of one held point along one axis, as indices relative to
  * the read box: first .. first + count - 1, the point itself at centre. */
 typedef struct {
     int first, count, centre;
-    float wsum; /* sum of the weights stride - |d|: exact, small integers */
+    float wsum[2]; /* per kernel, the sum of its weights over the taps (the tent's: */
+                   /* stride - |d|, exact small integers) */
 } load_taps;
 
 /* One member lattice along x or y (members with the same offset share it):
@@ -61,6 +73,8 @@ typedef struct {
     float *acc;
     const load_channel *chan;
     int channels;
+    int reach, slots;        /* the farthest tap; accumulator slots (1, 2 or 4) */
+    const load_kernel *kern; /* the z kernels, [LOAD_VALUE] and [LOAD_TENT_KERNEL] */
 } load_zpass;
 
 /* The group exchange (load.h): this rank's group, what each member reads
@@ -100,7 +114,10 @@ typedef struct {
     const filter_spec *filter;
     const load_channel *chan; /* LOAD_TENT: the filter's channels */
     int channels;
-    int exchange; /* 1: the group reads its box once and exchanges (load.h) */
+    int reach[3];           /* per axis the farthest tap of any kernel */
+    load_kernel kern[3][2]; /* per axis [LOAD_VALUE], [LOAD_TENT_KERNEL] */
+    float *kw;              /* the kernels' weights */
+    int exchange;           /* 1: the group reads its box once and exchanges (load.h) */
     ivr_voxel_type mtype;
     size_t fsize, msize; /* bytes per voxel in the file, in memory */
     int swap;
@@ -178,18 +195,69 @@ static int load_check_inputs(load_ctx *c, const ivr_layout *lay, ivr_err *err) {
 /* The voxels a member needs: each lattice point's tent footprint (the
  * layout's source box) when filtering, otherwise the lattice points alone,
  * first .. last. */
-static ivr_box3i load_member_box(const ivr_member *m, load_mode mode) {
+static ivr_box3i load_member_box(const ivr_member *m, load_mode mode, const int reach[3],
+                                 const int dims[3]) {
     ivr_box3i b = m->source;
-    if (mode != LOAD_TENT) {
-        for (int a = 0; a < 3; a++) {
-            b.lo[a] = m->first_voxel[a];
-            b.hi[a] = m->first_voxel[a] + m->stride[a] * (m->held_dims[a] - 1) + 1;
-        }
+    for (int a = 0; a < 3; a++) {
+        int r = mode == LOAD_TENT ? reach[a] : 0;
+        int last = m->first_voxel[a] + m->stride[a] * (m->held_dims[a] - 1);
+        b.lo[a] = m->first_voxel[a] - r < 0 ? 0 : m->first_voxel[a] - r;
+        b.hi[a] = (last + r > dims[a] - 1 ? dims[a] - 1 : last + r) + 1;
     }
     return b;
 }
 
-static void load_choose_mode(load_ctx *c, const filter_spec *filter) {
+/* lsq's kernel along an axis of stride s (filter.h): c0 tent(d) + c1
+ * (tent(d - s) + tent(d + s)), tent(d) = max(s - |d|, 0), for d = 0 ..
+ * 2 s - 1, c0 and c1 the centre and next taps of the inverse Gram matrix
+ * of linear interpolation at spacing s, normalised to sum 1. */
+static void load_lsq_weights(int s, float *w) {
+    double g0 = 0, g1 = 0;
+    for (int d = -(s - 1); d <= s - 1; d++) {
+        g0 += (1.0 - abs(d) / (double)s) * (1.0 - abs(d) / (double)s);
+    }
+    for (int d = 1; d < s; d++) {
+        g1 += (1.0 - d / (double)s) * (d / (double)s);
+    }
+    double r = (-g0 + sqrt(g0 * g0 - 4 * g1 * g1)) / (2 * g1);
+    double c0 = 1 / (1 + 2 * r), c1 = r / (1 + 2 * r);
+    for (int d = 0; d <= 2 * s - 1; d++) {
+        double t0 = s - d > 0 ? s - d : 0, t1 = s - abs(d - s) > 0 ? s - abs(d - s) : 0;
+        w[d] = (float)(c0 * t0 + c1 * t1);
+    }
+}
+
+/* The kernels of every axis: the tent (weights s - d, d < s) and the value
+ * kernel (the tent, or lsq's reaching 2 s - 1); stride 1 is the identity. */
+static int load_make_kernels(load_ctx *c) {
+    size_t floats = 0;
+    for (int a = 0; a < 3; a++) {
+        floats += 3 * (size_t)c->stride[a];
+    }
+    c->kw = malloc(floats * sizeof *c->kw);
+    if (!c->kw) {
+        return -1;
+    }
+    float *w = c->kw;
+    int lsq = c->filter->kind == FILTER_LSQ;
+    for (int a = 0; a < 3; a++) {
+        int s = c->stride[a];
+        for (int d = 0; d < s; d++) {
+            w[d] = (float)(s - d);
+        }
+        c->kern[a][LOAD_TENT_KERNEL] = (load_kernel){w, s - 1, LOAD_TENT_KERNEL};
+        c->kern[a][LOAD_VALUE] = (load_kernel){w, s - 1, LOAD_VALUE};
+        if (lsq && s > 1) {
+            load_lsq_weights(s, w + s);
+            c->kern[a][LOAD_VALUE] = (load_kernel){w + s, 2 * s - 1, LOAD_VALUE};
+        }
+        c->reach[a] = c->kern[a][LOAD_VALUE].reach;
+        w += 3 * (size_t)s;
+    }
+    return 0;
+}
+
+static int load_choose_mode(load_ctx *c, const filter_spec *filter) {
     const ivr_member *m = c->member;
     int strided = 0, same_size = c->fsize == c->msize;
     for (int a = 0; a < 3; a++) {
@@ -197,12 +265,16 @@ static void load_choose_mode(load_ctx *c, const filter_spec *filter) {
         c->hdims[a] = m->held_dims[a];
         strided |= m->stride[a] > 1;
     }
-    int filtered = filter->kind == FILTER_TENT || filter->kind == FILTER_OPACITY;
+    int filtered = filter->kind != FILTER_NONE;
     c->mode = strided && filtered ? LOAD_TENT : !strided && same_size ? LOAD_DIRECT : LOAD_PICK;
     c->filter = filter;
     c->channels = filter->kind == FILTER_OPACITY ? LOAD_MAX_CHANNELS : 1;
-    c->chan = filter->kind == FILTER_OPACITY ? load_opacity_channels : load_tent_channels;
-    c->rbox = load_member_box(m, c->mode);
+    c->chan = filter->kind == FILTER_OPACITY ? load_opacity_channels : load_sum_channels;
+    if (load_make_kernels(c) != 0) {
+        return -1;
+    }
+    c->rbox = load_member_box(m, c->mode, c->reach, c->info->dims);
+    return 0;
 }
 
 /* Slabs of whole source planes: at most `budget` raw bytes and, when the
@@ -245,19 +317,28 @@ static int load_sizes(load_ctx *c, size_t budget, ivr_err *err) {
     return 0;
 }
 
-/* The taps of member m's held points along axis a, relative to rel_lo. */
-static void load_axis_taps(const ivr_member *m, int a, int n, int rel_lo, load_taps *t) {
-    int s = m->stride[a];
+/* Kernel k's weight at distance d, 0 beyond its reach. */
+static float load_weight(const load_kernel *k, int d) {
+    return d <= k->reach ? k->w[d] : 0.0f;
+}
+
+/* The taps of member m's held points along axis a (every voxel within the
+ * axis's reach), relative to rel_lo, with each kernel's weight sum. */
+static void load_axis_taps(const load_ctx *c, const ivr_member *m, int a, int rel_lo,
+                           load_taps *t) {
+    int s = m->stride[a], r = c->reach[a], n = c->info->dims[a];
     for (int j = 0; j < m->held_dims[a]; j++) {
         int p = m->first_voxel[a] + s * j;
-        int lo = p - (s - 1) < 0 ? 0 : p - (s - 1);
-        int hi = p + (s - 1) > n - 1 ? n - 1 : p + (s - 1);
+        int lo = p - r < 0 ? 0 : p - r;
+        int hi = p + r > n - 1 ? n - 1 : p + r;
         t[j].first = lo - rel_lo;
         t[j].count = hi - lo + 1;
         t[j].centre = p - rel_lo;
-        t[j].wsum = 0.0f;
-        for (int q = lo; q <= hi; q++) {
-            t[j].wsum += (float)(s - abs(q - p));
+        for (int k = 0; k < 2; k++) {
+            t[j].wsum[k] = 0.0f;
+            for (int q = lo; q <= hi; q++) {
+                t[j].wsum[k] += load_weight(&c->kern[a][k], abs(q - p));
+            }
         }
     }
 }
@@ -316,7 +397,10 @@ static int load_alloc_srow(load_ctx *c, int *ovf) {
 /* Accumulator slots (one or two held planes, each a plane per channel),
  * cleared to each channel's start. */
 static float *load_alloc_acc(load_ctx *c, load_zpass *z, int *ovf) {
-    size_t slots = z->stride > 1 ? 2 : 1;
+    z->reach = c->reach[2];
+    z->kern = c->kern[2];
+    z->slots = z->stride == 1 ? 1 : z->reach < z->stride ? 2 : 4;
+    size_t slots = (size_t)z->slots;
     size_t n = load_mul(load_mul(z->plane, slots, ovf), (size_t)z->channels, ovf);
     z->acc = load_alloc_slab(c, load_mul(n, sizeof(float), ovf), ovf);
     for (size_t k = 0; z->acc && k < slots; k++) {
@@ -333,15 +417,16 @@ static int load_alloc_tent(load_ctx *c, int *ovf) {
     c->xplane = load_alloc_slab(
         c, load_mul(load_mul(load_mul((size_t)c->rdims[1], hx, ovf), ch, ovf), fl, ovf), ovf);
     c->yrow = load_alloc_slab(c, load_mul(hx * fl, ch, ovf), ovf);
-    c->zp = (load_zpass){c->taps[2],    c->hdims[2], c->stride[2], c->hdims[0],
-                         c->held_plane, NULL,        c->chan,      c->channels};
+    c->zp = (load_zpass){c->taps[2], c->hdims[2], c->stride[2], c->hdims[0], c->held_plane,
+                         NULL,       c->chan,     c->channels,  0,           0,
+                         NULL};
     c->acc = load_alloc_acc(c, &c->zp, ovf);
     int bad = !c->frow || !c->xplane || !c->yrow || !c->acc || load_alloc_srow(c, ovf) || *ovf;
     for (int a = 0; a < 3 && !bad; a++) {
         c->taps[a] = load_alloc_slab(c, (size_t)c->hdims[a] * sizeof(load_taps), ovf);
         bad |= !c->taps[a];
         if (c->taps[a]) {
-            load_axis_taps(c->member, a, c->info->dims[a], c->rbox.lo[a], c->taps[a]);
+            load_axis_taps(c, c->member, a, c->rbox.lo[a], c->taps[a]);
         }
     }
     c->zp.taps = c->taps[2];
@@ -440,7 +525,7 @@ static int load_group_members(load_ctx *c, const ivr_layout *lay, int rank, ivr_
     }
     for (int l = 0; l < g->members; l++) {
         layout_member(lay, g->group, l, &g->mem[l]);
-        ivr_box3i b = load_member_box(&g->mem[l], c->mode);
+        ivr_box3i b = load_member_box(&g->mem[l], c->mode, c->reach, c->info->dims);
         for (int a = 0; a < 3; a++) {
             c->rbox.lo[a] = l == 0 || b.lo[a] < c->rbox.lo[a] ? b.lo[a] : c->rbox.lo[a];
             c->rbox.hi[a] = l == 0 || b.hi[a] > c->rbox.hi[a] ? b.hi[a] : c->rbox.hi[a];
@@ -478,7 +563,7 @@ static int load_group_lines(load_ctx *c, int *ovf) {
                 if (!ln->taps) {
                     return -1;
                 }
-                load_axis_taps(m, a, c->info->dims[a], c->rbox.lo[a], ln->taps);
+                load_axis_taps(c, m, a, c->rbox.lo[a], ln->taps);
             }
         }
     }
@@ -529,7 +614,7 @@ static int load_group_zpasses(load_ctx *c, int *ovf) {
         if (!z->taps || !load_alloc_acc(c, z, ovf)) {
             return -1;
         }
-        load_axis_taps(mm, 2, c->info->dims[2], c->rbox.lo[2], z->taps);
+        load_axis_taps(c, mm, 2, c->rbox.lo[2], z->taps);
     }
     return g->zp ? 0 : -1;
 }
@@ -678,6 +763,7 @@ static void load_release(load_ctx *c) {
     load_free_type(&c->row_type);
     free(c->raw);
     free(c->row);
+    free(c->kw);
     free(c->frow);
     free(c->srow);
     free(c->xplane);
@@ -793,15 +879,17 @@ static void load_row_float(load_ctx *c, const unsigned char *raw) {
 
 /* One tent pass at one held point: v[q * step] over the taps, ascending.
  * The product is its own statement so no compiler fuses it into an FMA. */
-static float load_tent(const float *v, size_t step, const load_taps *t, int s) {
+static float load_tent(const float *v, size_t step, const load_taps *t, const load_kernel *k) {
     float acc = 0.0f;
-    for (int k = 0; k < t->count; k++) {
-        int q = t->first + k;
-        float w = (float)(s - abs(q - t->centre));
-        float prod = w * v[(size_t)q * step];
+    for (int n = 0; n < t->count; n++) {
+        int q = t->first + n, d = abs(q - t->centre);
+        if (d > k->reach) {
+            continue;
+        }
+        float prod = k->w[d] * v[(size_t)q * step];
         acc += prod;
     }
-    return acc / t->wsum;
+    return acc / t->wsum[k->which];
 }
 
 /* The smaller (LOAD_MIN) or larger of acc and x; acc is kept on ties and
@@ -811,17 +899,28 @@ static float load_extreme(load_op op, float acc, float x) {
     return op == LOAD_MIN ? (x < acc ? x : acc) : (x > acc ? x : acc);
 }
 
-/* One pass of channel operation op at one held point, taps ascending. */
-static float load_point(const float *v, size_t step, const load_taps *t, int s, load_op op) {
-    if (op == LOAD_SUM) {
-        return load_tent(v, step, t, s);
+/* The taps of the tent's footprint (|d| < s) among t's: lo .. hi. */
+static void load_footprint(const load_taps *t, int s, int *lo, int *hi) {
+    int last = t->first + t->count - 1;
+    *lo = t->centre - (s - 1) > t->first ? t->centre - (s - 1) : t->first;
+    *hi = t->centre + (s - 1) < last ? t->centre + (s - 1) : last;
+}
+
+/* One pass of channel ch at one held point, taps ascending (kern: the axis's
+ * kernels, s its stride). */
+static float load_point(const float *v, size_t step, const load_taps *t, const load_kernel *kern,
+                        int s, const load_channel *ch) {
+    if (ch->op == LOAD_SUM) {
+        return load_tent(v, step, t, &kern[ch->kernel]);
     }
-    if (op == LOAD_CENTRE) {
+    if (ch->op == LOAD_CENTRE) {
         return v[(size_t)t->centre * step];
     }
-    float r = v[(size_t)t->first * step];
-    for (int k = 1; k < t->count; k++) {
-        r = load_extreme(op, r, v[(size_t)(t->first + k) * step]);
+    int lo, hi;
+    load_footprint(t, s, &lo, &hi);
+    float r = v[(size_t)lo * step];
+    for (int q = lo + 1; q <= hi; q++) {
+        r = load_extreme(ch->op, r, v[(size_t)q * step]);
     }
     return r;
 }
@@ -851,7 +950,7 @@ static void load_tent_x(load_ctx *c, const unsigned char *plane) {
             const float *in = load_input(c, k);
             float *dst = c->xplane + (size_t)k * block + (size_t)y * hx;
             for (int i = 0; i < hx; i++) {
-                dst[i] = load_point(in, 1, &c->taps[0][i], c->stride[0], c->chan[k].op);
+                dst[i] = load_point(in, 1, &c->taps[0][i], c->kern[0], c->stride[0], &c->chan[k]);
             }
         }
     }
@@ -876,10 +975,11 @@ static void load_store(load_ctx *c, const float *v, size_t n, unsigned char *dst
     }
 }
 
-/* Accumulator of held plane k: slot k & 1, or the only slot with stride 1
- * along z (one held plane per source plane); channel j at j * plane. */
+/* Accumulator of held plane k: slot k mod slots (held planes that many
+ * apart never share a source plane), the only slot with stride 1 along z
+ * (one held plane per source plane); channel j at j * plane. */
 static float *load_slot(const load_zpass *z, int k) {
-    return z->acc + (size_t)(z->stride > 1 ? k & 1 : 0) * z->plane * (size_t)z->channels;
+    return z->acc + (size_t)(k & (z->slots - 1)) * z->plane * (size_t)z->channels;
 }
 
 /* Every channel of a slot back to its start: 0 for sums and the centre,
@@ -904,10 +1004,15 @@ static void load_choose_values(const load_ctx *c, const load_zpass *z, float *sl
     }
 }
 
+/* Weight sum of channel ch's kernel at held plane k. */
+static float load_z_wsum(const load_zpass *z, int k, const load_channel *ch) {
+    return z->taps[k].wsum[z->kern[ch->kernel].which];
+}
+
 /* Held plane k has seen all its source planes: divide (or choose), store at
  * dst, clear. */
 static void load_z_store(load_ctx *c, const load_zpass *z, int k, unsigned char *dst) {
-    float *slot = load_slot(z, k), wsum = z->taps[k].wsum;
+    float *slot = load_slot(z, k), wsum = load_z_wsum(z, k, &z->chan[0]);
     if (z->channels > 1) {
         load_choose_values(c, z, slot, wsum);
     } else {
@@ -923,42 +1028,48 @@ static void load_z_store(load_ctx *c, const load_zpass *z, int k, unsigned char 
  * Y-filtered rows come in order j = 0 .. held y - 1. */
 typedef struct {
     int q, nk;
-    int ks[2], ws[2];
+    int ks[4], ds[4]; /* held planes and their distances |q - centre| */
 } load_zstep;
 
-/* Source plane q feeds held planes k with |q - centre_k| < stride: at most
- * two, floor((q - centre_0) / s) and the next. Ascending q keeps each held
- * point's z sum in ascending order. Two accumulator slots (k & 1) suffice:
- * k and k + 2 never share a source plane. */
+/* Source plane q feeds held planes k with |q - centre_k| <= reach: with the
+ * tent (reach s - 1) at most two, floor((q - centre_0) / s) and the next;
+ * with lsq's kernel (2 s - 1) at most four, from the one before. Ascending q
+ * keeps each held point's z sum in ascending order. */
 static load_zstep load_z_begin(const load_zpass *z, int q) {
     int s = z->stride;
-    load_zstep st = {q, 0, {0, 0}, {0, 0}};
+    load_zstep st = {q, 0, {0, 0, 0, 0}, {0, 0, 0, 0}};
     int k0 = load_floor_div(q - z->taps[0].centre, s);
-    for (int k = k0; k <= k0 + 1; k++) {
-        if (k >= 0 && k < z->held && abs(q - z->taps[k].centre) < s) {
+    for (int k = k0 - 1; k <= k0 + 2; k++) {
+        if (k >= 0 && k < z->held && abs(q - z->taps[k].centre) <= z->reach) {
             st.ks[st.nk] = k;
-            st.ws[st.nk++] = s - abs(q - z->taps[k].centre);
+            st.ds[st.nk++] = abs(q - z->taps[k].centre);
         }
     }
     return st;
 }
 
-/* One channel's Y-filtered row into one held plane's accumulator; w = s
- * (the weight at distance 0) marks the centre plane. */
-static void load_z_channel(load_op op, int w, int s, int hx, const float *yrow, float *acc) {
-    if (op == LOAD_SUM) {
-        float fw = (float)w;
+/* One channel's Y-filtered row at z distance d into one held plane's
+ * accumulator. */
+static void load_z_channel(const load_zpass *z, const load_channel *ch, int d, const float *yrow,
+                           float *acc) {
+    int hx = z->hx;
+    if (ch->op == LOAD_SUM) {
+        const load_kernel *k = &z->kern[ch->kernel];
+        if (d > k->reach) {
+            return;
+        }
+        float fw = k->w[d];
         for (int i = 0; i < hx; i++) {
             float prod = fw * yrow[i];
             acc[i] += prod;
         }
-    } else if (op == LOAD_CENTRE) {
-        if (w == s) {
+    } else if (ch->op == LOAD_CENTRE) {
+        if (d == 0) {
             memcpy(acc, yrow, (size_t)hx * sizeof *acc);
         }
-    } else {
+    } else if (d < z->stride) {
         for (int i = 0; i < hx; i++) {
-            acc[i] = load_extreme(op, acc[i], yrow[i]);
+            acc[i] = load_extreme(ch->op, acc[i], yrow[i]);
         }
     }
 }
@@ -969,7 +1080,7 @@ static void load_z_row(const load_zpass *z, const load_zstep *st, int j, const f
     for (int n = 0; n < st->nk; n++) {
         float *slot = load_slot(z, st->ks[n]) + (size_t)j * z->hx;
         for (int k = 0; k < z->channels; k++) {
-            load_z_channel(z->chan[k].op, st->ws[n], z->stride, z->hx, yrow + (size_t)k * ystride,
+            load_z_channel(z, &z->chan[k], st->ds[n], yrow + (size_t)k * ystride,
                            slot + (size_t)k * z->plane);
         }
     }
@@ -991,8 +1102,8 @@ static void load_tent_plane(load_ctx *c, int q, const unsigned char *plane) {
             const float *xp = c->xplane + (size_t)k * block;
             float *yrow = c->yrow + (size_t)k * hx;
             for (int i = 0; i < hx; i++) {
-                yrow[i] =
-                    load_point(xp + i, (size_t)hx, &c->taps[1][j], c->stride[1], c->chan[k].op);
+                yrow[i] = load_point(xp + i, (size_t)hx, &c->taps[1][j], c->kern[1], c->stride[1],
+                                     &c->chan[k]);
             }
         }
         load_z_row(&c->zp, &st, j, c->yrow, (size_t)hx);
@@ -1047,53 +1158,60 @@ static void load_process_slab(load_ctx *c, int z0, int nz, unsigned char *buf) {
 /* ---- the group exchange's per-plane work: the same operations in the
  * same order as above, for every member's lattice ---- */
 
-/* One tent pass along a row at the held points whose taps are all inside
- * the volume (count 2s - 1), tap by tap over the run of them so that the
- * compiler can vectorise: each point still sums its taps in ascending order
- * from 0, one product per statement, then divides, as load_tent does. */
-static void load_tent_run(const float *v, const load_taps *t, int n, int s, float *dst) {
+/* One sum pass (kernel k) along a row at the held points whose taps are
+ * all inside the volume (count 2 reach + 1), tap by tap over the run of them
+ * so that the compiler can vectorise: each point still sums its taps in
+ * ascending order from 0, one product per statement, then divides, as
+ * load_tent does. */
+static void load_tent_run(const float *v, const load_taps *t, int n, int s, int reach,
+                          const load_kernel *k, float *dst) {
     for (int i = 0; i < n; i++) {
         dst[i] = 0.0f;
     }
     const float *v0 = v + t[0].centre;
-    for (int d = -(s - 1); d <= s - 1; d++) {
-        float w = (float)(s - abs(d));
+    for (int d = -reach; d <= reach; d++) {
+        if (abs(d) > k->reach) {
+            continue;
+        }
+        float w = k->w[abs(d)];
         for (int i = 0; i < n; i++) {
             float prod = w * v0[(ptrdiff_t)s * i + d];
             dst[i] += prod;
         }
     }
     for (int i = 0; i < n; i++) {
-        dst[i] /= t[i].wsum;
+        dst[i] /= t[i].wsum[k->which];
     }
 }
 
 /* The X pass of one row on line lx: load_tent at the faces, runs inside. */
-static void load_tent_line(const float *v, const load_line *lx, int s, float *dst) {
+static void load_tent_line(const float *v, const load_line *lx, int s, int reach,
+                           const load_kernel *k, float *dst) {
     int i = 0;
     while (i < lx->held) {
         int j = i;
-        while (j < lx->held && lx->taps[j].count == 2 * s - 1) {
+        while (j < lx->held && lx->taps[j].count == 2 * reach + 1) {
             j++;
         }
         if (j > i) {
-            load_tent_run(v, &lx->taps[i], j - i, s, dst + i);
+            load_tent_run(v, &lx->taps[i], j - i, s, reach, k, dst + i);
             i = j;
         } else {
-            dst[i] = load_tent(v, 1, &lx->taps[i], s);
+            dst[i] = load_tent(v, 1, &lx->taps[i], k);
             i++;
         }
     }
 }
 
-/* The X pass of channel op along a row on line lx. */
-static void load_pass_line(const float *v, const load_line *lx, int s, load_op op, float *dst) {
-    if (op == LOAD_SUM) {
-        load_tent_line(v, lx, s, dst);
+/* The X pass of channel ch along a row on line lx. */
+static void load_pass_line(const load_ctx *c, const float *v, const load_line *lx,
+                           const load_channel *ch, float *dst) {
+    if (ch->op == LOAD_SUM) {
+        load_tent_line(v, lx, c->stride[0], c->reach[0], &c->kern[0][ch->kernel], dst);
         return;
     }
     for (int i = 0; i < lx->held; i++) {
-        dst[i] = load_point(v, 1, &lx->taps[i], s, op);
+        dst[i] = load_point(v, 1, &lx->taps[i], c->kern[0], c->stride[0], ch);
     }
 }
 
@@ -1107,19 +1225,19 @@ static void load_group_x(load_ctx *c, const unsigned char *plane) {
             const load_line *lx = &g->line[0][o];
             size_t block = (size_t)c->rdims[1] * (size_t)lx->held;
             for (int k = 0; k < c->channels; k++) {
-                load_pass_line(load_input(c, k), lx, c->stride[0], c->chan[k].op,
+                load_pass_line(c, load_input(c, k), lx, &c->chan[k],
                                g->xplanes + g->xplane_at[o] + k * block + (size_t)y * lx->held);
             }
         }
     }
 }
 
-static void load_group_y_sum(const load_ctx *c, const float *xp, const load_line *ly, size_t hx,
+static void load_group_y_sum(const float *xp, const load_line *ly, size_t hx, const load_kernel *k,
                              float *dst);
 
 /* The Y pass of one extreme or centre channel: tap by tap across the row,
  * per point the order of load_point. */
-static void load_group_y_pick(const float *xp, const load_line *ly, size_t hx, load_op op,
+static void load_group_y_pick(const float *xp, const load_line *ly, size_t hx, int s, load_op op,
                               float *dst) {
     for (int j = 0; j < ly->held; j++, dst += hx) {
         const load_taps *t = &ly->taps[j];
@@ -1127,9 +1245,11 @@ static void load_group_y_pick(const float *xp, const load_line *ly, size_t hx, l
             memcpy(dst, xp + (size_t)t->centre * hx, hx * sizeof *dst);
             continue;
         }
-        memcpy(dst, xp + (size_t)t->first * hx, hx * sizeof *dst);
-        for (int k = 1; k < t->count; k++) {
-            const float *row = xp + (size_t)(t->first + k) * hx;
+        int lo, hi;
+        load_footprint(t, s, &lo, &hi);
+        memcpy(dst, xp + (size_t)lo * hx, hx * sizeof *dst);
+        for (int q = lo + 1; q <= hi; q++) {
+            const float *row = xp + (size_t)q * hx;
             for (size_t i = 0; i < hx; i++) {
                 dst[i] = load_extreme(op, dst[i], row[i]);
             }
@@ -1147,24 +1267,27 @@ static void load_group_y(load_ctx *c, int ox, int oy) {
         const float *xp = c->g.xplanes + c->g.xplane_at[ox] + (size_t)k * (size_t)c->rdims[1] * hx;
         float *dst = c->g.yplane + (size_t)k * c->g.yfloats;
         if (c->chan[k].op == LOAD_SUM) {
-            load_group_y_sum(c, xp, ly, hx, dst);
+            load_group_y_sum(xp, ly, hx, &c->kern[1][c->chan[k].kernel], dst);
         } else {
-            load_group_y_pick(xp, ly, hx, c->chan[k].op, dst);
+            load_group_y_pick(xp, ly, hx, c->stride[1], c->chan[k].op, dst);
         }
     }
 }
 
-/* The Y pass of a sum channel (the tent). */
-static void load_group_y_sum(const load_ctx *c, const float *xp, const load_line *ly, size_t hx,
+/* The Y pass of a sum channel (kernel k). */
+static void load_group_y_sum(const float *xp, const load_line *ly, size_t hx, const load_kernel *k,
                              float *dst) {
     for (int j = 0; j < ly->held; j++, dst += hx) {
         const load_taps *t = &ly->taps[j];
         for (size_t i = 0; i < hx; i++) {
             dst[i] = 0.0f;
         }
-        for (int k = 0; k < t->count; k++) {
-            int q = t->first + k;
-            float w = (float)(c->stride[1] - abs(q - t->centre));
+        for (int n = 0; n < t->count; n++) {
+            int q = t->first + n, d = abs(q - t->centre);
+            if (d > k->reach) {
+                continue;
+            }
+            float w = k->w[d];
             const float *row = xp + (size_t)q * hx;
             for (size_t i = 0; i < hx; i++) {
                 float prod = w * row[i];
@@ -1172,7 +1295,7 @@ static void load_group_y_sum(const load_ctx *c, const float *xp, const load_line
             }
         }
         for (size_t i = 0; i < hx; i++) {
-            dst[i] /= t->wsum;
+            dst[i] /= t->wsum[k->which];
         }
     }
 }
@@ -1180,11 +1303,11 @@ static void load_group_y_sum(const load_ctx *c, const float *xp, const load_line
 /* The z step of member m's lattice at read plane q, keeping only the held
  * planes this rank finishes. */
 static load_zstep load_group_zstep(const load_ctx *c, int m, int q) {
-    load_zstep st = load_z_begin(&c->g.zp[m], q), mine = {q, 0, {0, 0}, {0, 0}};
+    load_zstep st = load_z_begin(&c->g.zp[m], q), mine = {q, 0, {0, 0, 0, 0}, {0, 0, 0, 0}};
     for (int n = 0; n < st.nk; n++) {
         if (load_group_owner(&c->g, load_group_centre(c, m, st.ks[n])) == c->g.me) {
             mine.ks[mine.nk] = st.ks[n];
-            mine.ws[mine.nk++] = st.ws[n];
+            mine.ds[mine.nk++] = st.ds[n];
         }
     }
     return mine;
@@ -1457,7 +1580,10 @@ static void load_prepare(load_ctx *c, MPI_Comm comm, const ivr_layout *lay,
         c->failed = 1;
         return;
     }
-    load_choose_mode(c, filter);
+    if (load_choose_mode(c, filter) != 0) {
+        load_fail_here(c, err, "out of memory for the filter's kernels");
+        return;
+    }
     c->exchange =
         allow_exchange && lay->volume_interleave && lay->members > 1 && c->mode != LOAD_DIRECT;
     int ok = c->exchange ? load_group_prepare(c, lay, comm, budget, err) == 0

@@ -228,13 +228,13 @@ static int opt_switch(const option_spec *s, const char *flag, const char *value,
 /* --filter: the names of filter.h. */
 static int opt_filter(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
                       ivr_err *err) {
-    static const int kinds[] = {FILTER_OPACITY, FILTER_TENT, FILTER_NONE};
-    for (int k = 0; k < 3; k++)
+    static const int kinds[] = {FILTER_OPACITY, FILTER_LSQ, FILTER_TENT, FILTER_NONE};
+    for (int k = 0; k < 4; k++)
         if (strcmp(value, filter_name(kinds[k])) == 0) {
             *FIELD(ctx->opt, s, int) = kinds[k];
             return 0;
         }
-    return ivr_fail(err, "%s: '%s' is not opacity, tent or none", flag, value);
+    return ivr_fail(err, "%s: '%s' is not opacity, lsq, tent or none", flag, value);
 }
 
 /* --composite: the names in composite_strategy order (composite.h). */
@@ -469,7 +469,8 @@ static const option_spec option_table[] = {
      .field = OFF(volume_interleave),
      .words = {"on", "off"},
      .values = {1, 0}},
-    {{"--filter", NULL, "opacity|tent|none", "member-lattice filter before subsampling (opacity)"},
+    {{"--filter", NULL, "opacity|lsq|tent|none",
+      "member-lattice filter before subsampling (opacity)"},
      .parse = opt_filter,
      .field = OFF(filter)},
     {{"--composite", NULL, "auto|bswap|radix-k|direct-send",

@@ -114,7 +114,7 @@ static void test_bad_flags(void **state) {
     expect_error("-i", "1.5", "integer");
     expect_error("--frames", "0", "--frames");
     expect_error("--volume-interleave", "maybe", "neither on nor off");
-    expect_error("--filter", "box", "is not opacity, tent or none");
+    expect_error("--filter", "box", "is not opacity, lsq, tent or none");
     expect_error("--bogus", NULL, "unknown option '--bogus'");
     expect_error("--step", NULL, "--step needs a value");
     expect_error("extra.nrrd", NULL, "one volume only");
