@@ -41,6 +41,8 @@ typedef struct {
 static const load_channel load_sum_channels[1] = {{LOAD_SUM, 0, LOAD_VALUE}};
 static const load_channel load_opacity_channels[LOAD_MAX_CHANNELS] = {
     {LOAD_SUM, 1, LOAD_TENT_KERNEL}, {LOAD_MIN, 0, 0}, {LOAD_MAX, 0, 0}, {LOAD_CENTRE, 0, 0}};
+static const load_channel load_lsq_channels[3] = {
+    {LOAD_SUM, 0, LOAD_VALUE}, {LOAD_MIN, 0, 0}, {LOAD_MAX, 0, 0}};
 
 /* A sum kernel along one axis: the weight at distance d = 0 .. reach from
  * the lattice point (none beyond); which: its weight sum in load_taps. */
@@ -268,8 +270,11 @@ static int load_choose_mode(load_ctx *c, const filter_spec *filter) {
     int filtered = filter->kind != FILTER_NONE;
     c->mode = strided && filtered ? LOAD_TENT : !strided && same_size ? LOAD_DIRECT : LOAD_PICK;
     c->filter = filter;
-    c->channels = filter->kind == FILTER_OPACITY ? LOAD_MAX_CHANNELS : 1;
-    c->chan = filter->kind == FILTER_OPACITY ? load_opacity_channels : load_sum_channels;
+    int kind = filter->kind;
+    c->channels = kind == FILTER_OPACITY ? LOAD_MAX_CHANNELS : kind == FILTER_LSQ ? 3 : 1;
+    c->chan = kind == FILTER_OPACITY ? load_opacity_channels
+              : kind == FILTER_LSQ   ? load_lsq_channels
+                                     : load_sum_channels;
     if (load_make_kernels(c) != 0) {
         return -1;
     }
@@ -630,6 +635,9 @@ static int load_group_choose(load_ctx *c, size_t budget, int *ovf) {
         g->plane_bytes[m] = load_mul(g->zp[m].plane, c->msize, ovf);
         finished = load_add(finished, g->plane_bytes[m], ovf);
     }
+    /* Held planes near the far face clamp their last tap to the volume's last
+     * plane: with a reach of s or more, two of a lattice may finish there. */
+    finished = load_mul(finished, c->reach[2] >= c->stride[2] && c->stride[2] > 1 ? 2 : 1, ovf);
     size_t per_plane = load_add(c->plane_raw, finished, ovf);
     size_t planes = *ovf ? 1 : load_slab_cap(c, budget) / per_plane;
     size_t longest = g->longest > 0 ? (size_t)g->longest : 1;
@@ -1004,6 +1012,16 @@ static void load_choose_values(const load_ctx *c, const load_zpass *z, float *sl
     }
 }
 
+/* lsq's value of every point of a finished slot, into its first channel:
+ * the fit, clamped to the window's extremes (x < lo ? lo : x > hi ? hi : x,
+ * so NaN stays). */
+static void load_clamp_values(const load_zpass *z, float *slot) {
+    const float *lo = slot + z->plane, *hi = lo + z->plane;
+    for (size_t i = 0; i < z->plane; i++) {
+        slot[i] = slot[i] < lo[i] ? lo[i] : slot[i] > hi[i] ? hi[i] : slot[i];
+    }
+}
+
 /* Weight sum of channel ch's kernel at held plane k. */
 static float load_z_wsum(const load_zpass *z, int k, const load_channel *ch) {
     return z->taps[k].wsum[z->kern[ch->kernel].which];
@@ -1013,12 +1031,15 @@ static float load_z_wsum(const load_zpass *z, int k, const load_channel *ch) {
  * dst, clear. */
 static void load_z_store(load_ctx *c, const load_zpass *z, int k, unsigned char *dst) {
     float *slot = load_slot(z, k), wsum = load_z_wsum(z, k, &z->chan[0]);
-    if (z->channels > 1) {
+    if (c->filter->kind == FILTER_OPACITY) {
         load_choose_values(c, z, slot, wsum);
     } else {
         for (size_t i = 0; i < z->plane; i++) {
             slot[i] /= wsum;
         }
+    }
+    if (c->filter->kind == FILTER_LSQ) {
+        load_clamp_values(z, slot);
     }
     load_store(c, slot, z->plane, dst);
     load_clear_slot(z, slot);

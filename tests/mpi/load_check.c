@@ -196,12 +196,45 @@ static float whole_at(const test_volume *vol, int x, int y, int z) {
 }
 
 /* The taps of lattice position p along an axis of n voxels with stride s. */
-static void taps(int p, int s, int n, int *lo, int *hi, float *wsum) {
-    *lo = p - (s - 1) < 0 ? 0 : p - (s - 1);
-    *hi = p + (s - 1) > n - 1 ? n - 1 : p + (s - 1);
+/* How far a lattice point's taps reach along an axis of stride s: not at
+ * all (wide 0: no filter), the tent's s - 1 (1), lsq's 2 s - 1 (2). */
+static int reach_of(int wide, int s) {
+    return s == 1 || wide == 0 ? 0 : wide == 1 ? s - 1 : 2 * s - 1;
+}
+
+/* The weight at distance d of the tent (s - d, d < s) or, with lsq and
+ * s > 1, of lsq's kernel (load.c, filter.h): c0 tent(d) + c1 tent(d - s)
+ * for d < 2 s, c0 and c1 the inverse Gram matrix's taps normalised to sum
+ * 1; 0 beyond. */
+static float kernel_weight(int lsq, int s, int d) {
+    if (!lsq || s == 1) {
+        return d < s ? (float)(s - d) : 0.0f;
+    }
+    if (d > 2 * s - 1) {
+        return 0.0f;
+    }
+    double g0 = 0, g1 = 0;
+    for (int k = -(s - 1); k <= s - 1; k++) {
+        g0 += (1.0 - abs(k) / (double)s) * (1.0 - abs(k) / (double)s);
+    }
+    for (int k = 1; k < s; k++) {
+        g1 += (1.0 - k / (double)s) * (k / (double)s);
+    }
+    double r = (-g0 + sqrt(g0 * g0 - 4 * g1 * g1)) / (2 * g1);
+    double c0 = 1 / (1 + 2 * r), c1 = r / (1 + 2 * r);
+    double t0 = s - d > 0 ? s - d : 0, t1 = s - abs(d - s) > 0 ? s - abs(d - s) : 0;
+    return (float)(c0 * t0 + c1 * t1);
+}
+
+/* The taps of lattice position p along an axis of n voxels with stride s
+ * (the tent's, or lsq's twice as far) and their weight sum. */
+static void taps(int p, int s, int n, int lsq, int *lo, int *hi, float *wsum) {
+    int r = reach_of(lsq ? 2 : 1, s);
+    *lo = p - r < 0 ? 0 : p - r;
+    *hi = p + r > n - 1 ? n - 1 : p + r;
     *wsum = 0.0f;
     for (int q = *lo; q <= *hi; q++) {
-        *wsum += (float)(s - abs(q - p));
+        *wsum += kernel_weight(lsq, s, abs(q - p));
     }
 }
 
@@ -242,11 +275,12 @@ static void opacity_filter(const test_volume *vol, const ivr_member *m, filter_s
 /* Tent value at voxel p of data (x fastest over the volume's dims): x,
  * then y, then z, products as separate statements, taps ascending, each
  * pass divided by its weight sum. */
-static float tent_point(const test_volume *vol, const float *data, const int p[3], const int s[3]) {
+static float sum_point(const test_volume *vol, const float *data, const int p[3], const int s[3],
+                       int lsq) {
     int lo[3], hi[3];
     float ws[3];
     for (int a = 0; a < 3; a++) {
-        taps(p[a], s[a], vol->info.dims[a], &lo[a], &hi[a], &ws[a]);
+        taps(p[a], s[a], vol->info.dims[a], lsq, &lo[a], &hi[a], &ws[a]);
     }
     float zacc = 0.0f;
     for (int z = lo[2]; z <= hi[2]; z++) {
@@ -256,13 +290,13 @@ static float tent_point(const test_volume *vol, const float *data, const int p[3
             for (int x = lo[0]; x <= hi[0]; x++) {
                 const int *d = vol->info.dims;
                 float v = data[((size_t)z * d[1] + y) * d[0] + x];
-                float prod = (float)(s[0] - abs(x - p[0])) * v;
+                float prod = kernel_weight(lsq, s[0], abs(x - p[0])) * v;
                 xacc += prod;
             }
-            float prod = (float)(s[1] - abs(y - p[1])) * (xacc / ws[0]);
+            float prod = kernel_weight(lsq, s[1], abs(y - p[1])) * (xacc / ws[0]);
             yacc += prod;
         }
-        float prod = (float)(s[2] - abs(z - p[2])) * (yacc / ws[1]);
+        float prod = kernel_weight(lsq, s[2], abs(z - p[2])) * (yacc / ws[1]);
         zacc += prod;
     }
     return zacc / ws[2];
@@ -282,23 +316,37 @@ static void store_reference(ivr_voxel_type mtype, float v, unsigned char *dst) {
 
 /* The opacity filter at voxel p: the tent of the extinction (sigma, per
  * voxel), the window's extremes, the voxel itself, chosen by filter.h. */
-static float opacity_point(const test_volume *vol, const float *sigma, const filter_spec *f,
-                           const int p[3], const int s[3]) {
+/* The extremes of the voxels in the tent's footprint around p. */
+static void window_extremes(const test_volume *vol, const int p[3], const int s[3], float *vmin,
+                            float *vmax) {
     int lo[3], hi[3];
     float ws;
     for (int a = 0; a < 3; a++) {
-        taps(p[a], s[a], vol->info.dims[a], &lo[a], &hi[a], &ws);
+        taps(p[a], s[a], vol->info.dims[a], 0, &lo[a], &hi[a], &ws);
     }
-    float vmin = INFINITY, vmax = -INFINITY;
+    *vmin = INFINITY, *vmax = -INFINITY;
     for (int z = lo[2]; z <= hi[2]; z++)
         for (int y = lo[1]; y <= hi[1]; y++)
             for (int x = lo[0]; x <= hi[0]; x++) {
                 float v = whole_at(vol, x, y, z);
-                vmin = v < vmin ? v : vmin;
-                vmax = v > vmax ? v : vmax;
+                *vmin = v < *vmin ? v : *vmin;
+                *vmax = v > *vmax ? v : *vmax;
             }
-    return filter_choose(f, tent_point(vol, sigma, p, s), vmin, vmax,
+}
+
+static float opacity_point(const test_volume *vol, const float *sigma, const filter_spec *f,
+                           const int p[3], const int s[3]) {
+    float vmin, vmax;
+    window_extremes(vol, p, s, &vmin, &vmax);
+    return filter_choose(f, sum_point(vol, sigma, p, s, 0), vmin, vmax,
                          whole_at(vol, p[0], p[1], p[2]));
+}
+
+/* lsq at p: the fit clamped to the window's extremes. */
+static float lsq_point(const test_volume *vol, const int p[3], const int s[3]) {
+    float vmin, vmax, v = sum_point(vol, vol->whole, p, s, 1);
+    window_extremes(vol, p, s, &vmin, &vmax);
+    return v < vmin ? vmin : v > vmax ? vmax : v;
 }
 
 /* Every voxel's extinction under f. */
@@ -318,7 +366,7 @@ static float *sigma_volume(const test_volume *vol, const filter_spec *f) {
 /* The member's held points, computed serially, as the loader stores them. */
 static unsigned char *make_reference(const test_volume *vol, const ivr_member *m,
                                      const filter_spec *f) {
-    int tent = f->kind == FILTER_TENT;
+    int tent = f->kind == FILTER_TENT, lsq = f->kind == FILTER_LSQ;
     float *sigma = f->kind == FILTER_OPACITY ? sigma_volume(vol, f) : NULL;
     ivr_voxel_type mtype = voxel_memory_type(vol->info.type);
     size_t size = voxel_type_size(mtype);
@@ -335,7 +383,8 @@ static unsigned char *make_reference(const test_volume *vol, const ivr_member *m
                 }
                 int strided = m->stride[0] > 1 || m->stride[1] > 1 || m->stride[2] > 1;
                 float v = sigma && strided ? opacity_point(vol, sigma, f, p, m->stride)
-                          : tent           ? tent_point(vol, vol->whole, p, m->stride)
+                          : lsq && strided ? lsq_point(vol, p, m->stride)
+                          : tent           ? sum_point(vol, vol->whole, p, m->stride, 0)
                                            : whole_at(vol, p[0], p[1], p[2]);
                 store_reference(mtype, v, dst);
             }
@@ -362,24 +411,30 @@ static int some_stride(const ivr_member *m) {
 }
 
 /* What a member needs: the tent footprints, or the lattice span. */
-static ivr_box3i expected_source(const ivr_member *m, int tent) {
+
+/* What a member needs: every lattice point's taps (for the tent the
+ * layout's source box), or the lattice span, clamped to the volume. */
+static ivr_box3i expected_source(const ivr_member *m, int wide, const int dims[3]) {
     ivr_box3i b = m->source;
-    if (!(tent && some_stride(m))) {
-        for (int a = 0; a < 3; a++) {
-            b.lo[a] = m->first_voxel[a];
-            b.hi[a] = m->first_voxel[a] + m->stride[a] * (m->held_dims[a] - 1) + 1;
-        }
+    if (wide == 1 && some_stride(m)) {
+        return b;
+    }
+    for (int a = 0; a < 3; a++) {
+        int r = some_stride(m) ? reach_of(wide, m->stride[a]) : 0;
+        int last = m->first_voxel[a] + m->stride[a] * (m->held_dims[a] - 1);
+        b.lo[a] = m->first_voxel[a] - r > 0 ? m->first_voxel[a] - r : 0;
+        b.hi[a] = (last + r < dims[a] - 1 ? last + r : dims[a] - 1) + 1;
     }
     return b;
 }
 
 /* What a group's exchange reads: the union of its members' boxes. */
-static ivr_box3i group_box(const ivr_layout *lay, int group, int tent) {
+static ivr_box3i group_box(const ivr_layout *lay, int group, int wide) {
     ivr_box3i u = {{0, 0, 0}, {0, 0, 0}};
     for (int l = 0; l < lay->members; l++) {
         ivr_member m;
         layout_member(lay, group, l, &m);
-        ivr_box3i b = expected_source(&m, tent);
+        ivr_box3i b = expected_source(&m, wide, lay->dims);
         for (int a = 0; a < 3; a++) {
             u.lo[a] = l == 0 || b.lo[a] < u.lo[a] ? b.lo[a] : u.lo[a];
             u.hi[a] = l == 0 || b.hi[a] > u.hi[a] ? b.hi[a] : u.hi[a];
@@ -395,14 +450,14 @@ static size_t plane_bytes(const test_volume *vol, const ivr_box3i *b) {
 
 /* Held bytes plus the raw slab (at least one plane) plus four float planes of
  * the source box and the per-point tap tables. */
-static size_t peak_bound(const test_volume *vol, const ivr_member *m, int tent, size_t budget,
+static size_t peak_bound(const test_volume *vol, const ivr_member *m, int wide, size_t budget,
                          size_t ch) {
-    ivr_box3i src = expected_source(m, tent);
+    ivr_box3i src = expected_source(m, wide, vol->info.dims);
     size_t sx = (size_t)(src.hi[0] - src.lo[0]), sy = (size_t)(src.hi[1] - src.lo[1]);
     size_t plane = plane_bytes(vol, &src);
     size_t held = m->held_voxels * voxel_type_size(voxel_memory_type(vol->info.type));
     size_t taps = 64 * (size_t)(m->held_dims[0] + m->held_dims[1] + m->held_dims[2]);
-    return held + (budget > plane ? budget : plane) + 4 * ch * sizeof(float) * sx * sy + taps;
+    return held + (budget > plane ? budget : plane) + 6 * ch * sizeof(float) * sx * sy + taps;
 }
 
 /* With the exchange: held bytes plus one round at P = 1 (a raw plane of
@@ -411,8 +466,8 @@ static size_t peak_bound(const test_volume *vol, const ivr_member *m, int tent, 
  * accumulator planes of every member lattice, the tap tables and the
  * group's plan. */
 static size_t exchange_peak_bound(const test_volume *vol, const ivr_layout *lay, int group,
-                                  const ivr_member *m, size_t budget, size_t ch) {
-    ivr_box3i u = group_box(lay, group, 1);
+                                  const ivr_member *m, size_t budget, size_t ch, int wide) {
+    ivr_box3i u = group_box(lay, group, wide > 0 ? wide : 1);
     size_t sx = (size_t)(u.hi[0] - u.lo[0]), sy = (size_t)(u.hi[1] - u.lo[1]);
     size_t msize = voxel_type_size(voxel_memory_type(vol->info.type));
     size_t held = m->held_voxels * msize, planes = 0, largest = 0, dims = 0;
@@ -425,9 +480,9 @@ static size_t exchange_peak_bound(const test_volume *vol, const ivr_layout *lay,
         largest = n > largest ? n : largest;
         dims += (size_t)(o.held_dims[0] + o.held_dims[1] + o.held_dims[2]);
     }
-    size_t round = plane_bytes(vol, &u) + planes * msize;
+    size_t round = plane_bytes(vol, &u) + planes * msize * (wide == 2 ? 2 : 1);
     size_t work =
-        ch * sizeof(float) * (sy * (sx + (size_t)m->stride[0]) + largest + 2 * planes) + 12 * sx;
+        ch * sizeof(float) * (sy * (sx + (size_t)m->stride[0]) + largest + 4 * planes) + 12 * sx;
     size_t taps = 64 * dims, plan = members * (sizeof(ivr_member) + 128);
     return held + (budget > round ? budget : round) + work + taps + plan;
 }
@@ -461,14 +516,15 @@ typedef struct {
     size_t budget;
 } test_config;
 
-/* Filters read the windows (tent footprints) around the lattice points. */
+/* Filters read the windows around the lattice points: the tent's
+ * footprints (1), lsq's twice as wide (2), or nothing around them (0). */
 static int filtered(const test_config *cfg) {
-    return cfg->filter != FILTER_NONE;
+    return cfg->filter == FILTER_NONE ? 0 : cfg->filter == FILTER_LSQ ? 2 : 1;
 }
 
 /* Float planes of work space per plane of a filter: one per channel. */
 static size_t channels(const test_config *cfg) {
-    return cfg->filter == FILTER_OPACITY ? 4 : 1;
+    return cfg->filter == FILTER_OPACITY ? 4 : cfg->filter == FILTER_LSQ ? 3 : 1;
 }
 
 /* The read planes (absolute z, lo .. hi - 1) of member `local` with the
@@ -477,9 +533,9 @@ static size_t channels(const test_config *cfg) {
  * finishes the held planes of every member lattice centred in its range
  * and reads their footprints (with the tent, at most stride - 1 planes
  * beyond the range on each side). 0 planes: lo = hi. */
-static int exchange_planes(const ivr_layout *lay, int group, int local, int tent, int *lo,
+static int exchange_planes(const ivr_layout *lay, int group, int local, int wide, int *lo,
                            int *hi) {
-    ivr_box3i u = group_box(lay, group, tent);
+    ivr_box3i u = group_box(lay, group, wide);
     long long nz = u.hi[2] - u.lo[2], M = lay->members;
     int from = u.lo[2] + (int)(local * nz / M), to = u.lo[2] + (int)((local + 1) * nz / M);
     *lo = INT32_MAX;
@@ -493,8 +549,9 @@ static int exchange_planes(const ivr_layout *lay, int group, int local, int tent
             if (c < from || c >= to) {
                 continue;
             }
-            int a = tent ? (c - (s - 1) > 0 ? c - (s - 1) : 0) : c;
-            int b = tent ? (c + s - 1 < d - 1 ? c + s - 1 : d - 1) : c;
+            int r = reach_of(wide, s);
+            int a = c - r > 0 ? c - r : 0;
+            int b = c + r < d - 1 ? c + r : d - 1;
             *lo = a < *lo ? a : *lo;
             *hi = b + 1 > *hi ? b + 1 : *hi;
         }
@@ -522,7 +579,7 @@ static int check_exchange(const test_volume *vol, const ivr_layout *lay, int gro
     for (int l = 0; l < lay->members; l++) {
         expect += (size_t)exchange_planes(lay, group, l, filtered(cfg), &lo, &hi);
     }
-    size_t slack = filtered(cfg) ? 2 * (size_t)(m->stride[2] - 1) * (size_t)(lay->members - 1) : 0;
+    size_t slack = 2 * (size_t)reach_of(filtered(cfg), m->stride[2]) * (size_t)(lay->members - 1);
     int reads_ok = st->exchange && total == expect * plane && expect >= box_planes &&
                    expect <= box_planes + slack && st->planes_read == planes &&
                    mine == (size_t)planes * plane &&
@@ -570,14 +627,15 @@ static void check_config(const test_volume *vol, const test_config *cfg) {
     }
     int exchange = cfg->vi && lay.members > 1;
     size_t bad = rc == 0 ? count_mismatches(vol, &m, got, &f) : 1;
-    ivr_box3i src = expected_source(&m, filtered(cfg));
+    ivr_box3i src = expected_source(&m, filtered(cfg), vol->info.dims);
     int one_plane = cfg->budget == 1;
     int streamed = !one_plane || (st.slab_planes == 1 && st.slabs == src.hi[2] - src.lo[2]);
     /* Filtering streams: the slab is never the whole source box. */
     int partial = !(filtered(cfg) && some_stride(&m)) || st.slab_planes < src.hi[2] - src.lo[2];
     int brick_ok = (cfg->interleave > 0 && cfg->vi) ||
                    (rc == 0 && matches_raw_brick(vol, &lay, group, &m, got));
-    size_t bound = exchange ? exchange_peak_bound(vol, &lay, group, &m, cfg->budget, channels(cfg))
+    size_t bound = exchange ? exchange_peak_bound(vol, &lay, group, &m, cfg->budget, channels(cfg),
+                                                  filtered(cfg))
                             : peak_bound(vol, &m, filtered(cfg), cfg->budget, channels(cfg));
     int reads_ok =
         exchange ? check_exchange(vol, &lay, group, &m, cfg, &f, &st, got)
@@ -614,8 +672,8 @@ static int log2_ranks(void) {
 static void check_volume(const test_volume *vol) {
     for (int i = 0; i <= log2_ranks(); i++)
         for (int vi = 1; vi >= (quick ? 1 : 0); vi--)
-            for (int filter = FILTER_OPACITY; filter >= FILTER_NONE; filter--)
-                for (int b = quick || filter == FILTER_OPACITY ? 1 : 0; b < 2; b++) {
+            for (int filter = FILTER_LSQ; filter >= FILTER_NONE; filter--)
+                for (int b = quick || filter >= FILTER_OPACITY ? 1 : 0; b < 2; b++) {
                     test_config cfg = {i, vi, filter, b ? 1 : LOAD_SLAB_BYTES};
                     check_config(vol, &cfg);
                 }
