@@ -29,7 +29,7 @@
 typedef enum { FILTER_NONE = 0, FILTER_TENT = 1, FILTER_OPACITY = 2, FILTER_LSQ = 3 } filter_kind;
 
 #define FILTER_CANDIDATES 16
-#define FILTER_KEEP 0.1f
+#define FILTER_KEEP 0.5f
 
 const char *filter_name(int kind); /* "none", "tent", "opacity", "lsq" */
 

@@ -40,7 +40,7 @@ typedef struct {
 #define LOAD_MAX_CHANNELS 4
 static const load_channel load_sum_channels[1] = {{LOAD_SUM, 0, LOAD_VALUE}};
 static const load_channel load_opacity_channels[LOAD_MAX_CHANNELS] = {
-    {LOAD_SUM, 1, LOAD_TENT_KERNEL}, {LOAD_MIN, 0, 0}, {LOAD_MAX, 0, 0}, {LOAD_CENTRE, 0, 0}};
+    {LOAD_SUM, 1, LOAD_TENT_KERNEL}, {LOAD_MIN, 0, 0}, {LOAD_MAX, 0, 0}, {LOAD_SUM, 0, LOAD_VALUE}};
 static const load_channel load_lsq_channels[3] = {
     {LOAD_SUM, 0, LOAD_VALUE}, {LOAD_MIN, 0, 0}, {LOAD_MAX, 0, 0}};
 
@@ -241,7 +241,7 @@ static int load_make_kernels(load_ctx *c) {
         return -1;
     }
     float *w = c->kw;
-    int lsq = c->filter->kind == FILTER_LSQ;
+    int lsq = c->filter->kind == FILTER_LSQ || c->filter->kind == FILTER_OPACITY;
     for (int a = 0; a < 3; a++) {
         int s = c->stride[a];
         for (int d = 0; d < s; d++) {
@@ -1003,12 +1003,21 @@ static void load_clear_slot(const load_zpass *z, float *slot) {
     }
 }
 
+/* Weight sum of channel ch's kernel at held plane k. */
+static float load_z_wsum(const load_zpass *z, int k, const load_channel *ch) {
+    return z->taps[k].wsum[z->kern[ch->kernel].which];
+}
+
 /* The opacity filter's value of every point of a finished slot, into its
  * first channel: the tent of the extinction, the extremes, the own value. */
-static void load_choose_values(const load_ctx *c, const load_zpass *z, float *slot, float wsum) {
-    const float *lo = slot + z->plane, *hi = lo + z->plane, *own = hi + z->plane;
+static void load_choose_values(const load_ctx *c, const load_zpass *z, int k, float *slot) {
+    const float *lo = slot + z->plane, *hi = lo + z->plane;
+    float *fit = slot + 3 * z->plane, wsum = load_z_wsum(z, k, &z->chan[0]);
+    float fsum = load_z_wsum(z, k, &z->chan[3]);
     for (size_t i = 0; i < z->plane; i++) {
-        slot[i] = filter_choose(c->filter, slot[i] / wsum, lo[i], hi[i], own[i]);
+        float v = fit[i] / fsum;
+        v = v < lo[i] ? lo[i] : v > hi[i] ? hi[i] : v;
+        slot[i] = filter_choose(c->filter, slot[i] / wsum, lo[i], hi[i], v);
     }
 }
 
@@ -1022,17 +1031,12 @@ static void load_clamp_values(const load_zpass *z, float *slot) {
     }
 }
 
-/* Weight sum of channel ch's kernel at held plane k. */
-static float load_z_wsum(const load_zpass *z, int k, const load_channel *ch) {
-    return z->taps[k].wsum[z->kern[ch->kernel].which];
-}
-
 /* Held plane k has seen all its source planes: divide (or choose), store at
  * dst, clear. */
 static void load_z_store(load_ctx *c, const load_zpass *z, int k, unsigned char *dst) {
     float *slot = load_slot(z, k), wsum = load_z_wsum(z, k, &z->chan[0]);
     if (c->filter->kind == FILTER_OPACITY) {
-        load_choose_values(c, z, slot, wsum);
+        load_choose_values(c, z, k, slot);
     } else {
         for (size_t i = 0; i < z->plane; i++) {
             slot[i] /= wsum;

@@ -334,19 +334,21 @@ static void window_extremes(const test_volume *vol, const int p[3], const int s[
             }
 }
 
-static float opacity_point(const test_volume *vol, const float *sigma, const filter_spec *f,
-                           const int p[3], const int s[3]) {
-    float vmin, vmax;
-    window_extremes(vol, p, s, &vmin, &vmax);
-    return filter_choose(f, sum_point(vol, sigma, p, s, 0), vmin, vmax,
-                         whole_at(vol, p[0], p[1], p[2]));
-}
-
 /* lsq at p: the fit clamped to the window's extremes. */
 static float lsq_point(const test_volume *vol, const int p[3], const int s[3]) {
     float vmin, vmax, v = sum_point(vol, vol->whole, p, s, 1);
     window_extremes(vol, p, s, &vmin, &vmax);
     return v < vmin ? vmin : v > vmax ? vmax : v;
+}
+
+/* The opacity filter at p: lsq's value unless its transmittance is off,
+ * chosen by filter.h from the tent of the extinction (sigma, per voxel) and
+ * the window's extremes. */
+static float opacity_point(const test_volume *vol, const float *sigma, const filter_spec *f,
+                           const int p[3], const int s[3]) {
+    float vmin, vmax;
+    window_extremes(vol, p, s, &vmin, &vmax);
+    return filter_choose(f, sum_point(vol, sigma, p, s, 0), vmin, vmax, lsq_point(vol, p, s));
 }
 
 /* Every voxel's extinction under f. */
@@ -519,7 +521,7 @@ typedef struct {
 /* Filters read the windows around the lattice points: the tent's
  * footprints (1), lsq's twice as wide (2), or nothing around them (0). */
 static int filtered(const test_config *cfg) {
-    return cfg->filter == FILTER_NONE ? 0 : cfg->filter == FILTER_LSQ ? 2 : 1;
+    return cfg->filter == FILTER_NONE ? 0 : cfg->filter == FILTER_TENT ? 1 : 2;
 }
 
 /* Float planes of work space per plane of a filter: one per channel. */
