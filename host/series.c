@@ -340,8 +340,8 @@ static void series_fetch(series_job *j) {
         err->echo = 1;
     }
     bad = any ||
-          load_member(j->comm, &j->step.info, c->lay, c->member, c->opt->tent_filter,
-                      &j->step.voxels, &j->ls, err) ||
+          load_member(j->comm, &j->step.info, c->lay, c->member, c->filter, &j->step.voxels, &j->ls,
+                      err) ||
           series_grid(j, err);
     if (bad) {
         series_step_free(&j->step);

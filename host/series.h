@@ -20,6 +20,7 @@
 
 #include "camera.h"
 #include "error.h"
+#include "filter.h"
 #include "layout.h"
 #include "options.h"
 #include "stats.h"
@@ -57,8 +58,9 @@ typedef struct {
     const double *world_lo, *world_hi;
     stats_rank *stats; /* the rank's statistics: the series adds its loads and writes */
     int rank, ranks;
-    double start;      /* the pipeline's start (first_frame counts from it) */
-    double first_load; /* seconds the driver's load of the first step took */
+    double start;              /* the pipeline's start (first_frame counts from it) */
+    double first_load;         /* seconds the driver's load of the first step took */
+    const filter_spec *filter; /* the first step's (a series keeps one range and one TF) */
 } series_context;
 
 /* The MPI thread level the command line needs: MPI_THREAD_MULTIPLE for a
