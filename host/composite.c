@@ -1,16 +1,13 @@
 /* Radix-k compositing with bounding rectangles (docs/design.md: Compositing;
- * Peterka et al. 2009), of which Ma's binary swap is the all-2 case. Each
- * round cuts the region a rank is responsible for into k pieces, alternating
- * the split axis, sends each of its k - 1 partners the piece that partner
- * keeps and blends the k - 1 pieces it receives into its own, front to back.
- * Only the part of a given-away piece inside the rank's rectangle of
- * non-empty pixels travels, and of each of its rows only the span between
- * the first and the last non-empty pixel: the union of two footprints has
- * empty corners that a rectangle would send. Full run-length coding of the
- * empty pixels inside a span (IceT) is not done: a footprint is convex, so
- * spans hold few of them (1 to 7 % in tools/bench-composite.c), and a pass
- * over every pixel would cost about what it saves. The messages and the
- * blending are composite_image.c's; this file holds the schedules. */
+ * Peterka et al. 2009), of which Ma's binary swap is the all-2 case and
+ * direct send the one-round case. Each round cuts the region a rank is
+ * responsible for into k pieces, alternating the split axis, sends each of
+ * its k - 1 partners the piece that partner keeps and blends the k - 1
+ * pieces it receives into its own, front to back. Only the non-empty pixels
+ * of a given-away piece inside the rank's rectangle of non-empty pixels
+ * travel, run-length encoded; they are blended into the rank's own image in
+ * place, row by row, all k inputs of a round in one pass. The messages and
+ * the blending are composite_image.c's; this file holds the schedules. */
 #include "composite.h"
 #include "composite_image.h"
 
@@ -44,36 +41,38 @@ static composite_rect composite_piece(const composite_ctx *ctx, int round, compo
     return r;
 }
 
-/* Each round's message slot: the largest piece of the round's region whole,
- * with a span per row. Also the largest piece this rank keeps in a round
- * of radix > 2 (what it sets aside while blending). */
-static long long composite_size_slots(composite_ctx *ctx, long long *kept) {
+/* Each round's message slot: the largest piece of the round's region whole
+ * (no message is longer). Also the most runs a piece can hold, and the
+ * bound: what this rank sends with every piece whole. */
+static long long composite_size_slots(composite_ctx *ctx) {
     composite_rect region = {0, 0, ctx->width, ctx->height};
     long long most = 0;
-    *kept = 0;
+    ctx->scan_runs = 0;
+    ctx->bytes_bound = 0;
     for (int s = 0; s < ctx->rounds; s++) {
         long long piece = 0;
         for (int j = 0; j < ctx->radix[s]; j++) {
-            long long area = composite_rect_area(composite_piece(ctx, s, region, ctx->radix[s], j));
+            const composite_rect p = composite_piece(ctx, s, region, ctx->radix[s], j);
+            const long long area = composite_rect_area(p);
+            const size_t runs = composite_scan_runs(p.x1 - p.x0, p.y1 - p.y0);
             piece = area > piece ? area : piece;
+            ctx->scan_runs = runs > ctx->scan_runs ? runs : ctx->scan_runs;
+            if (j != ctx->digit[s])
+                ctx->bytes_bound += COMPOSITE_HEADER_BYTES + area * COMPOSITE_PIXEL_BYTES;
         }
-        ctx->slot_bytes[s] = COMPOSITE_HEADER_BYTES +
-                             (long long)ctx->height * COMPOSITE_SPAN_BYTES +
-                             piece * COMPOSITE_PIXEL_BYTES;
+        ctx->slot_bytes[s] = COMPOSITE_HEADER_BYTES + piece * COMPOSITE_PIXEL_BYTES;
         most = ctx->slot_bytes[s] > most ? ctx->slot_bytes[s] : most;
         region = composite_piece(ctx, s, region, ctx->radix[s], ctx->digit[s]);
-        if (ctx->radix[s] > 2 && composite_rect_area(region) > *kept)
-            *kept = composite_rect_area(region);
     }
     return most;
 }
 
 /* The scratch buffers: radix - 1 message slots of the round's size for the
- * largest round (regions shrink, so this stays about one image), and the
- * requests of the round with the most partners. */
+ * largest round (regions shrink, so this stays about one image), the runs of
+ * one piece, a row for blending, and the requests of the round with the most
+ * partners. */
 static int composite_alloc(composite_ctx *ctx, ivr_err *err) {
-    long long kept = 0;
-    if (composite_size_slots(ctx, &kept) > INT_MAX)
+    if (composite_size_slots(ctx) > INT_MAX)
         return ivr_fail(err, "composite: image %dx%d is too large for one message", ctx->width,
                         ctx->height);
     long long bytes = 0;
@@ -87,14 +86,16 @@ static int composite_alloc(composite_ctx *ctx, ivr_err *err) {
     ctx->capacity = (size_t)bytes;
     ctx->send = malloc(ctx->capacity);
     ctx->recv = malloc(ctx->capacity);
-    ctx->spans = malloc((size_t)ctx->height * COMPOSITE_SPAN_BYTES);
+    ctx->scan = malloc(3 * ctx->scan_runs * sizeof *ctx->scan + 1);
+    ctx->acc_row = malloc(4 * (size_t)ctx->width * sizeof *ctx->acc_row);
     ctx->requests = malloc(2 * (size_t)ctx->slots * sizeof *ctx->requests);
     ctx->statuses = malloc(2 * (size_t)ctx->slots * sizeof *ctx->statuses);
     ctx->blocks = malloc((size_t)ctx->slots * sizeof *ctx->blocks);
-    ctx->self = malloc((size_t)kept * COMPOSITE_PIXEL_BYTES + 1);
+    ctx->inputs = malloc((size_t)ctx->slots * sizeof *ctx->inputs);
+    ctx->cursors = malloc((size_t)ctx->slots * sizeof *ctx->cursors);
     ctx->seen = malloc((size_t)most);
-    if (!ctx->send || !ctx->recv || !ctx->spans || !ctx->requests || !ctx->statuses ||
-        !ctx->blocks || !ctx->self || !ctx->seen) {
+    if (!ctx->send || !ctx->recv || !ctx->scan || !ctx->acc_row || !ctx->requests ||
+        !ctx->statuses || !ctx->blocks || !ctx->inputs || !ctx->cursors || !ctx->seen) {
         composite_free(ctx);
         return ivr_fail(err, "composite: out of memory for two %lld-byte message buffers", bytes);
     }
@@ -148,19 +149,23 @@ int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, con
 void composite_free(composite_ctx *ctx) {
     free(ctx->send);
     free(ctx->recv);
-    free(ctx->spans);
-    free(ctx->self);
+    free(ctx->scan);
+    free(ctx->acc_row);
     free(ctx->requests);
     free(ctx->statuses);
     free(ctx->blocks);
+    free(ctx->inputs);
+    free(ctx->cursors);
     free(ctx->seen);
-    ctx->seen = NULL;
+    ctx->send = ctx->recv = NULL;
+    ctx->scan = NULL;
+    ctx->acc_row = NULL;
+    ctx->requests = NULL;
     ctx->statuses = NULL;
     ctx->blocks = NULL;
-    ctx->send = ctx->recv = NULL;
-    ctx->spans = NULL;
-    ctx->self = NULL;
-    ctx->requests = NULL;
+    ctx->inputs = NULL;
+    ctx->cursors = NULL;
+    ctx->seen = NULL;
     ctx->capacity = 0;
 }
 
@@ -194,7 +199,8 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
         const composite_rect give = composite_piece(ctx, s, region, k, j);
         const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
         unsigned char *buf = ctx->send + slot * ctx->slot_bytes[s];
-        const size_t len = use_bbox ? composite_pack_spans(ctx->spans, ctx->width, buf, image, out)
+        composite_scan scan = {ctx->scan, ctx->scan_runs};
+        const size_t len = use_bbox ? composite_pack_runs(&scan, buf, image, ctx->width, out)
                                     : composite_pack_block(buf, image, ctx->width, out);
         MPI_Isend(buf, (int)len, MPI_BYTE, composite_partner(ctx, s, j), COMPOSITE_TAG + s,
                   ctx->comm, &req[k - 1 + slot]);
@@ -207,30 +213,27 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
         int got = 0;
         if (MPI_Get_count(&st[slot], MPI_BYTE, &got) != MPI_SUCCESS)
             return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
-        if (composite_unpack(ctx->recv + slot * ctx->slot_bytes[s], got, use_bbox, keep, &in[slot],
-                             err))
+        if (composite_unpack(ctx->recv + slot * ctx->slot_bytes[s], got, keep, &in[slot], err))
             return -1;
     }
     return 0;
 }
 
-/* Blends the round's pieces into the kept one, order[0 .. k - 1] front to
- * back. Two pieces: one `over` in place. More: this rank's own pixels are
- * set aside and every piece, its own included, is blended behind the
- * accumulated front, so each pixel is acc = 0, acc = acc + (1 - acc.a) * p. */
-static void composite_blend_round(composite_ctx *ctx, float *image, int s, composite_rect mine,
+/* Blends the round's received pieces into the kept one, order[0 .. k - 1]
+ * front to back; this rank's own pixels stay where they are, at the
+ * position of its digit. */
+static void composite_blend_round(composite_ctx *ctx, float *image, int s,
                                   const composite_block *in, const int *order) {
     const int k = ctx->radix[s], digit = ctx->digit[s];
-    if (k == 2) {
-        composite_blend(image, ctx->width, &in[0], order[0] != digit);
-        return;
-    }
-    composite_take(image, ctx->width, mine, ctx->self);
-    const composite_block own = {mine, NULL, ctx->self};
+    int own = 0, n = 0;
     for (int pos = 0; pos < k; pos++) {
         const int j = order[pos];
-        composite_blend(image, ctx->width, j == digit ? &own : &in[composite_slot(ctx, s, j)], 0);
+        if (j == digit)
+            own = pos;
+        else
+            ctx->inputs[n++] = &in[composite_slot(ctx, s, j)];
     }
+    composite_blend_inputs(image, ctx->width, ctx->inputs, n, own, ctx->cursors, ctx->acc_row);
 }
 
 /* An order must name each of the round's k digits once. */
@@ -263,7 +266,7 @@ int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const
         if (composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes, err))
             return -1;
         composite_rect mine = composite_rect_intersect(filled, keep);
-        composite_blend_round(ctx, image, s, mine, in, order);
+        composite_blend_round(ctx, image, s, in, order);
         for (int slot = 0; slot < k - 1; slot++)
             mine = composite_rect_union(mine, in[slot].rect);
         filled = use_bbox ? mine : keep;
@@ -272,6 +275,7 @@ int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const
     res->region = region;
     res->bounds = filled;
     res->bytes_sent = bytes;
+    res->bytes_bound = ctx->bytes_bound;
     res->seconds = MPI_Wtime() - t0;
     return 0;
 }

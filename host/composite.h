@@ -23,20 +23,30 @@ typedef struct {
  * * n / k)) of the region's n columns or rows; round 0 cuts the longer side
  * of the image, then the axes alternate), keeps the piece of its own digit
  * and sends each of the k - 1 partners the piece that partner keeps.
- * What one message costs: it starts with a header of four int32, a rectangle
- * x0 y0 x1 y1 (all zero when nothing follows).
- * use_bbox = 0: the header is the piece given away and its pixels follow
- * whole, row by row, 4 floats each; a rank therefore sends exactly
+ * A message starts with a header of four int32, a rectangle x0 y0 x1 y1
+ * (all zero when nothing follows); its length tells which of two forms the
+ * rest has:
+ *   whole: HEADER + PIXEL * |rectangle|: every pixel of the rectangle, row
+ *     by row, 4 floats each;
+ *   runs: HEADER + PIXEL * pixels + RUN * runs + COUNT: the pixels of the
+ *     runs one after another, then the runs, an int32 pair each (the
+ *     position of the run's first pixel in the rectangle's row-major order,
+ *     and its length; a run that reaches the end of a row goes on at the
+ *     start of the next), then the number of runs, int32.
+ * use_bbox = 0 sends each piece given away whole, so a rank sends exactly
  *   sum over rounds s, pieces p given away at s of (HEADER + PIXEL * |p|),
- * which for binary swap is sum over s of (HEADER + PIXEL * |half given at s|).
- * use_bbox = 1: the header is the tight rectangle of the non-empty pixels in
- * (own rectangle) ∩ (piece given away); then, per row of it, an int32 pair
- * [x0, x1) between the row's first and last non-empty pixel; then those
- * pixels, row by row: HEADER + SPAN * rows + PIXEL * pixels in spans.
- * A pixel is empty when all four channels are zero. */
+ * which for binary swap is Ma's sum over s of (HEADER + PIXEL * |half given
+ * at s|) and for radix-k and direct send the count of Peterka et al. 2009;
+ * composite_result.bytes_bound is that sum for the rank.
+ * use_bbox = 1 sends the non-empty pixels of (own rectangle) ∩ (piece given
+ * away) as runs, the rectangle being the tight one around them, or that
+ * rectangle whole where that is no longer (it is then full but for at most
+ * one pixel). No message is longer than the whole piece, so a rank sends at
+ * most bytes_bound. A pixel is empty when all four channels are zero. */
 #define COMPOSITE_HEADER_BYTES 16
-#define COMPOSITE_SPAN_BYTES 8
 #define COMPOSITE_PIXEL_BYTES 16
+#define COMPOSITE_RUN_BYTES 8
+#define COMPOSITE_COUNT_BYTES 4
 
 /* Most rounds: the prime factors of fewer than 2^31 groups. */
 #define COMPOSITE_MAX_ROUNDS 30
@@ -62,19 +72,24 @@ typedef struct {
     size_t capacity;
     long long slot_bytes[COMPOSITE_MAX_ROUNDS];
     int slots;
-    int32_t *spans;        /* a span per image row */
-    float *self;           /* radix > 2: this rank's kept piece while the partners' blend in */
-    MPI_Request *requests; /* receives, then sends: 2 * slots */
-    MPI_Status *statuses;  /* the same */
+    long long bytes_bound; /* what use_bbox = 0 sends: the bound on what this rank sends */
+    int32_t *scan;         /* the runs of the piece being packed: scan_runs triples */
+    size_t scan_runs;
+    float *acc_row;                 /* a row of the image: inputs in front of this rank's pixels */
+    MPI_Request *requests;          /* receives, then sends: 2 * slots */
+    MPI_Status *statuses;           /* the same */
     struct composite_block *blocks; /* the received messages, one per slot */
-    unsigned char *seen;            /* radix bytes: checks an order is a permutation */
+    const struct composite_block **inputs; /* the blocks of a round in blending order */
+    struct composite_cursor_s *cursors;    /* one per slot, for blending */
+    unsigned char *seen;                   /* radix bytes: checks an order is a permutation */
 } composite_ctx;
 
 /* One frame's outcome on this rank. */
 typedef struct {
     composite_rect region; /* the finished part of the compact image this rank holds */
     composite_rect bounds; /* inside region, holds every non-empty pixel of it */
-    long long bytes_sent;  /* headers + pixels this rank sent, this frame */
+    long long bytes_sent;  /* headers + pixels (+ run tables) this rank sent, this frame */
+    long long bytes_bound; /* the most it can send: whole pieces (Ma; Peterka et al. 2009) */
     double seconds;        /* wall time of composite_run */
 } composite_result;
 
@@ -96,8 +111,8 @@ void composite_free(composite_ctx *ctx);
  * partners of a round pass the same. May be NULL with one group. Each pixel
  * is blended as acc = 0, then acc = acc + (1 - acc.a) * p for the partners'
  * pixels p in that order (for radix 2 that is one `over`, computed in place).
- * use_bbox = 1 sends only the non-empty part of each piece (Ma's rectangles,
- * cut to row spans); 0 sends whole pieces; the image is bit-identical either
+ * use_bbox = 1 sends only the non-empty pixels of each piece, in runs inside
+ * Ma's rectangles; 0 sends whole pieces; the image is bit-identical either
  * way. Every rank of comm passes the same use_bbox.
  * On return, image holds the finished pixels inside res->region; the rest of
  * image is scratch. Collective over ctx->comm. */

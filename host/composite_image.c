@@ -1,11 +1,26 @@
 /* The image layer of compositing (docs/design.md: Compositing), apart from
- * the schedules of composite.c: bounding rectangles, the span messages of
- * composite.h (pack, unpack and their checks) and the blending of a
- * received block into an image. Pure: no MPI. */
+ * the schedules of composite.c: bounding rectangles, the messages of
+ * composite.h (pack, unpack and their checks) and the blending of received
+ * messages into an image. Pure: no MPI.
+ *
+ * Sparse pieces travel run-length encoded, as IceT's sparse images do: only
+ * active pixels, in runs over the piece's tight rectangle in row-major
+ * order, so a run may continue from the end of one row into the start of
+ * the next and a dense rectangle is one run. Unlike IceT, the partial image
+ * the rank blends into stays the dense image the renderer wrote: its own
+ * pixels never move, and only the received runs are blended into it, so an
+ * own pixel no partner covers costs nothing in a round. The table of runs
+ * follows the pixels, so that packing writes each active pixel once, in the
+ * same pass that finds the runs. */
 #include "composite_image.h"
 
 #include <stdint.h>
 #include <string.h>
+
+#if defined(__SSE2__) && !defined(IVR_NO_SIMD)
+#include <emmintrin.h>
+#define COMPOSITE_SSE 1
+#endif
 
 composite_rect composite_rect_intersect(composite_rect a, composite_rect b) {
     composite_rect r = {a.x0 > b.x0 ? a.x0 : b.x0, a.y0 > b.y0 ? a.y0 : b.y0,
@@ -13,7 +28,6 @@ composite_rect composite_rect_intersect(composite_rect a, composite_rect b) {
     return composite_rect_empty(r) ? (composite_rect){0, 0, 0, 0} : r;
 }
 
-/* The bounding rectangle of both; an empty operand adds nothing. */
 composite_rect composite_rect_union(composite_rect a, composite_rect b) {
     if (composite_rect_empty(a))
         return composite_rect_empty(b) ? (composite_rect){0, 0, 0, 0} : b;
@@ -28,13 +42,17 @@ int composite_rect_inside(composite_rect inner, composite_rect outer) {
            inner.y1 <= outer.y1;
 }
 
-/* Writes the header and the pixels of r, row by row (use_bbox = 0); returns
- * the message length in bytes. */
-size_t composite_pack_block(unsigned char *buf, const float *image, int width, composite_rect r) {
+static void composite_put_header(unsigned char *buf, composite_rect r) {
     const int32_t header[4] = {r.x0, r.y0, r.x1, r.y1};
     memcpy(buf, header, sizeof header);
+}
+
+/* Writes the header and the pixels of r, row by row; returns the message
+ * length in bytes. */
+size_t composite_pack_block(unsigned char *buf, const float *image, int width, composite_rect r) {
     if (composite_rect_empty(r))
-        return COMPOSITE_HEADER_BYTES;
+        r = (composite_rect){0, 0, 0, 0};
+    composite_put_header(buf, r);
     float *dst = (float *)(buf + COMPOSITE_HEADER_BYTES);
     const size_t row = 4 * (size_t)(r.x1 - r.x0);
     for (int y = r.y0; y < r.y1; y++, dst += row)
@@ -42,103 +60,189 @@ size_t composite_pack_block(unsigned char *buf, const float *image, int width, c
     return COMPOSITE_HEADER_BYTES + (size_t)composite_rect_area(r) * COMPOSITE_PIXEL_BYTES;
 }
 
-static int composite_pixel_empty(const float *p) {
-    return p[3] == 0.0f && p[0] == 0.0f && p[1] == 0.0f && p[2] == 0.0f;
+/* Whether a pixel has a non-zero channel; NaN counts as non-zero, -0 as
+ * zero, as the scalar comparisons would have it. */
+static inline int composite_active(const float *p) {
+#ifdef COMPOSITE_SSE
+    return _mm_movemask_ps(_mm_cmpneq_ps(_mm_loadu_ps(p), _mm_setzero_ps())) != 0;
+#else
+    return p[0] != 0.0f || p[1] != 0.0f || p[2] != 0.0f || p[3] != 0.0f;
+#endif
 }
 
-/* The span [*a, *b) of row y between the first and the last non-empty pixel
- * within [r.x0, r.x1); empty (a == b) if the row is. A dense row costs two
- * reads; only empty pixels at the ends are scanned. */
-static void composite_row_span(const float *image, int width, composite_rect r, int y, int32_t *a,
-                               int32_t *b) {
-    const float *row = image + 4 * (size_t)y * width;
-    int x0 = r.x0, x1 = r.x1;
-    while (x0 < x1 && composite_pixel_empty(row + 4 * x0))
-        x0++;
-    while (x1 > x0 && composite_pixel_empty(row + 4 * (x1 - 1)))
-        x1--;
-    *a = x0;
-    *b = x0 < x1 ? x1 : x0;
+/* One row of r: appends its runs to scan (row, x0, x1) and their pixels to
+ * *out; returns the number of runs. */
+static size_t composite_scan_row(const float *row, int y, int x0, int x1, int32_t *runs,
+                                 float **out) {
+    size_t n = 0;
+    int x = x0;
+    while (x < x1) {
+        while (x < x1 && !composite_active(row + 4 * (size_t)x))
+            x++;
+        if (x == x1)
+            break;
+        const int a = x;
+        while (x < x1 && composite_active(row + 4 * (size_t)x))
+            x++;
+        runs[3 * n] = y;
+        runs[3 * n + 1] = a;
+        runs[3 * n + 2] = x;
+        n++;
+        const size_t count = 4 * (size_t)(x - a);
+        memcpy(*out, row + 4 * (size_t)a, count * sizeof **out);
+        *out += count;
+    }
+    return n;
 }
 
-/* Writes a span message (use_bbox = 1) for the pixels of r: the header holds
- * the tight rectangle t of the non-empty pixels, then one span per row of t,
- * then the spans' pixels row by row. Returns the message length in bytes. */
-size_t composite_pack_spans(int32_t *span, int width, unsigned char *buf, const float *image,
-                            composite_rect r) {
+/* The scanned runs as runs over t's row-major order, a run that ends a row
+ * of t joined to one that starts the next; writes them to out (start,
+ * length pairs) when it is non-NULL. Returns their number. */
+static size_t composite_linear_runs(const int32_t *scan, size_t n, composite_rect t,
+                                    unsigned char *out) {
+    const long long w = t.x1 - t.x0;
+    long long end = -1;
+    size_t count = 0;
+    int32_t pair[2] = {0, 0};
+    for (size_t i = 0; i < n; i++) {
+        const long long start = (scan[3 * i] - t.y0) * w + (scan[3 * i + 1] - t.x0);
+        const int32_t len = scan[3 * i + 2] - scan[3 * i + 1];
+        if (start == end) {
+            pair[1] += len;
+        } else {
+            if (out && count > 0)
+                memcpy(out + 8 * (count - 1), pair, sizeof pair);
+            pair[0] = (int32_t)start;
+            pair[1] = len;
+            count++;
+        }
+        end = start + len;
+    }
+    if (out && count > 0)
+        memcpy(out + 8 * (count - 1), pair, sizeof pair);
+    return count;
+}
+
+size_t composite_pack_runs(composite_scan *scan, unsigned char *buf, const float *image, int width,
+                           composite_rect r) {
+    if (composite_rect_empty(r))
+        return composite_pack_block(buf, image, width, r);
+    float *out = (float *)(buf + COMPOSITE_HEADER_BYTES);
     composite_rect t = {r.x1, r.y1, r.x0, r.y0};
+    size_t n = 0;
     for (int y = r.y0; y < r.y1; y++) {
-        int32_t *ab = span + 2 * (y - r.y0);
-        composite_row_span(image, width, r, y, &ab[0], &ab[1]);
-        if (ab[0] == ab[1])
+        const size_t got = composite_scan_row(image + 4 * (size_t)y * width, y, r.x0, r.x1,
+                                              scan->runs + 3 * n, &out);
+        if (got == 0)
             continue;
-        t.x0 = ab[0] < t.x0 ? ab[0] : t.x0;
-        t.x1 = ab[1] > t.x1 ? ab[1] : t.x1;
+        const int32_t *first = scan->runs + 3 * n, *last = first + 3 * (got - 1);
+        t.x0 = first[1] < t.x0 ? first[1] : t.x0;
+        t.x1 = last[2] > t.x1 ? last[2] : t.x1;
         t.y0 = y < t.y0 ? y : t.y0;
         t.y1 = y + 1;
+        n += got;
     }
-    if (composite_rect_empty(t))
+    if (n == 0)
         return composite_pack_block(buf, image, width, (composite_rect){0, 0, 0, 0});
-    const int32_t header[4] = {t.x0, t.y0, t.x1, t.y1};
-    const size_t rows = (size_t)(t.y1 - t.y0);
-    memcpy(buf, header, sizeof header);
-    unsigned char *table = buf + COMPOSITE_HEADER_BYTES;
-    unsigned char *dst = table + rows * COMPOSITE_SPAN_BYTES;
-    for (int y = t.y0; y < t.y1; y++, table += COMPOSITE_SPAN_BYTES) {
-        int32_t *ab = span + 2 * (y - r.y0);
-        if (ab[0] == ab[1])
-            ab[0] = ab[1] = t.x0; /* an empty row inside t: keep it inside */
-        memcpy(table, ab, COMPOSITE_SPAN_BYTES);
-        const size_t bytes = (size_t)(ab[1] - ab[0]) * COMPOSITE_PIXEL_BYTES;
-        memcpy(dst, image + 4 * ((size_t)y * width + ab[0]), bytes);
-        dst += bytes;
+    const size_t active = (size_t)(out - (float *)(buf + COMPOSITE_HEADER_BYTES)) / 4;
+    const size_t inactive = (size_t)composite_rect_area(t) - active;
+    const size_t runs = composite_linear_runs(scan->runs, n, t, NULL);
+    /* The whole rectangle when it is no longer than the runs (at most one
+     * empty pixel in it); then the length alone tells the receiver. */
+    if (COMPOSITE_PIXEL_BYTES * inactive <= COMPOSITE_RUN_BYTES * runs + COMPOSITE_COUNT_BYTES) {
+        if (inactive > 0)
+            return composite_pack_block(buf, image, width, t);
+        composite_put_header(buf, t);
+        return COMPOSITE_HEADER_BYTES + COMPOSITE_PIXEL_BYTES * active;
     }
-    return (size_t)(dst - buf);
+    composite_put_header(buf, t);
+    unsigned char *table = (unsigned char *)out;
+    composite_linear_runs(scan->runs, n, t, table);
+    const int32_t count = (int32_t)runs;
+    memcpy(table + COMPOSITE_RUN_BYTES * runs, &count, sizeof count);
+    return (size_t)(table - buf) + COMPOSITE_RUN_BYTES * runs + COMPOSITE_COUNT_BYTES;
 }
 
-/* Reads a received message and checks that it describes pixels inside the
- * piece this rank keeps, and exactly as many bytes as arrived. */
-int composite_unpack(const unsigned char *buf, int bytes, int with_spans, composite_rect keep,
-                     composite_block *in, ivr_err *err) {
+/* Checks a run table: increasing, disjoint, non-empty runs inside `area`
+ * pixels; returns their pixels, or -1. */
+static long long composite_check_runs(const int32_t *runs, long long nruns, long long area) {
+    long long end = 0, pixels = 0;
+    for (long long i = 0; i < nruns; i++) {
+        const long long start = runs[2 * i], len = runs[2 * i + 1];
+        if (start < end || len < 1 || start + len > area)
+            return -1;
+        end = start + len;
+        pixels += len;
+    }
+    return pixels;
+}
+
+/* A run-length message: the table and count that end it must describe
+ * exactly the bytes between the header and the table. */
+static int composite_unpack_runs(const unsigned char *buf, long long bytes, long long area,
+                                 composite_block *in) {
+    int32_t count = 0;
+    if (bytes < COMPOSITE_HEADER_BYTES + COMPOSITE_COUNT_BYTES)
+        return -1;
+    memcpy(&count, buf + bytes - COMPOSITE_COUNT_BYTES, sizeof count);
+    const long long table = bytes - COMPOSITE_COUNT_BYTES - (long long)count * COMPOSITE_RUN_BYTES;
+    if (count < 1 || table < COMPOSITE_HEADER_BYTES ||
+        (table - COMPOSITE_HEADER_BYTES) % COMPOSITE_PIXEL_BYTES != 0)
+        return -1;
+    in->runs = (const int32_t *)(buf + table);
+    in->nruns = count;
+    const long long pixels = composite_check_runs(in->runs, count, area);
+    return pixels >= 0 && COMPOSITE_HEADER_BYTES + pixels * COMPOSITE_PIXEL_BYTES == table ? 0 : -1;
+}
+
+int composite_unpack(const unsigned char *buf, int bytes, composite_rect keep, composite_block *in,
+                     ivr_err *err) {
     int32_t header[4] = {0, 0, 0, 0};
     if (bytes < COMPOSITE_HEADER_BYTES)
         return ivr_fail(err, "composite: message of %d bytes has no header", bytes);
     memcpy(header, buf, sizeof header);
-    composite_rect r = {header[0], header[1], header[2], header[3]};
-    long long expect = COMPOSITE_HEADER_BYTES, pixels = composite_rect_area(r);
-    *in = (composite_block){r, NULL, NULL};
-    if (!composite_rect_empty(r) && !composite_rect_inside(r, keep))
-        pixels = -1;
-    else if (with_spans && pixels > 0) {
-        const long long rows = r.y1 - r.y0;
-        expect += rows * COMPOSITE_SPAN_BYTES;
-        in->spans = bytes >= expect ? (const int32_t *)(buf + COMPOSITE_HEADER_BYTES) : NULL;
-        pixels = in->spans ? 0 : -1;
-        for (long long i = 0; in->spans && i < rows && pixels >= 0; i++) {
-            const int32_t a = in->spans[2 * i], b = in->spans[2 * i + 1];
-            pixels = a >= r.x0 && a <= b && b <= r.x1 ? pixels + (b - a) : -1;
-        }
-    }
-    expect += pixels * COMPOSITE_PIXEL_BYTES;
-    if (pixels < 0 || bytes != expect)
+    const composite_rect r = {header[0], header[1], header[2], header[3]};
+    const long long area = composite_rect_area(r);
+    *in = (composite_block){r, NULL, 0, (const float *)(buf + COMPOSITE_HEADER_BYTES)};
+    int ok = composite_rect_empty(r) || composite_rect_inside(r, keep);
+    if (ok && bytes != COMPOSITE_HEADER_BYTES + area * COMPOSITE_PIXEL_BYTES)
+        ok = area > 0 && composite_unpack_runs(buf, bytes, area, in) == 0;
+    if (!ok)
         return ivr_fail(err, "composite: message [%d,%d)x[%d,%d) of %d bytes does not fit", r.x0,
                         r.x1, r.y0, r.y1, bytes);
-    in->pixels = (const float *)(buf + expect - pixels * COMPOSITE_PIXEL_BYTES);
+    if (composite_rect_empty(r))
+        in->rect = (composite_rect){0, 0, 0, 0};
     return 0;
 }
 
 /* The incoming pixels are in front: dst = src over dst. */
 static void composite_row_src_front(float *restrict dst, const float *restrict src, size_t n) {
+#ifdef COMPOSITE_SSE
+    const __m128 one = _mm_set1_ps(1.0f);
+    for (size_t i = 0; i < 4 * n; i += 4) {
+        const __m128 s = _mm_loadu_ps(src + i);
+        const __m128 t = _mm_sub_ps(one, _mm_shuffle_ps(s, s, _MM_SHUFFLE(3, 3, 3, 3)));
+        _mm_storeu_ps(dst + i, _mm_add_ps(s, _mm_mul_ps(t, _mm_loadu_ps(dst + i))));
+    }
+#else
     for (size_t i = 0; i < 4 * n; i += 4) {
         const float t = 1.0f - src[i + 3];
         for (int c = 0; c < 4; c++)
             dst[i + c] = src[i + c] + t * dst[i + c];
     }
+#endif
 }
 
-/* The pixels already here are in front: dst = dst over src. The pixel is read
- * whole before it is written, which lets the compiler keep it in one vector. */
+/* The pixels already here are in front: dst = dst over src. */
 static void composite_row_dst_front(float *restrict dst, const float *restrict src, size_t n) {
+#ifdef COMPOSITE_SSE
+    const __m128 one = _mm_set1_ps(1.0f);
+    for (size_t i = 0; i < 4 * n; i += 4) {
+        const __m128 d = _mm_loadu_ps(dst + i);
+        const __m128 t = _mm_sub_ps(one, _mm_shuffle_ps(d, d, _MM_SHUFFLE(3, 3, 3, 3)));
+        _mm_storeu_ps(dst + i, _mm_add_ps(d, _mm_mul_ps(t, _mm_loadu_ps(src + i))));
+    }
+#else
     for (size_t i = 0; i < 4 * n; i += 4) {
         float f[4];
         for (int c = 0; c < 4; c++)
@@ -147,44 +251,83 @@ static void composite_row_dst_front(float *restrict dst, const float *restrict s
         for (int c = 0; c < 4; c++)
             dst[i + c] = f[c] + t * src[i + c];
     }
+#endif
 }
 
-/* Composites a received block into the image, span by span. */
-void composite_blend(float *image, int width, const composite_block *in, int incoming_front) {
-    const composite_rect r = in->rect;
-    if (composite_rect_empty(r))
+/* What a block does to one row of dst (dst[0] is column x0 of the image):
+ * copy its pixels (op 0), blend them behind (1) or in front (2). The rows
+ * of a block must be visited in increasing order. */
+static void composite_cursor_row(composite_cursor *c, int y, float *dst, int x0, int op) {
+    const composite_rect r = c->b->rect;
+    const long long w = r.x1 - r.x0, lo = (y - r.y0) * w, hi = lo + w;
+    if (y < r.y0 || y >= r.y1)
         return;
-    const float *src = in->pixels;
-    for (int y = r.y0; y < r.y1; y++) {
-        const int32_t *ab = in->spans ? in->spans + 2 * (y - r.y0) : NULL;
-        const int x0 = ab ? ab[0] : r.x0, x1 = ab ? ab[1] : r.x1;
-        const size_t n = (size_t)(x1 - x0);
-        float *dst = image + 4 * ((size_t)y * width + x0);
-        if (incoming_front)
-            composite_row_src_front(dst, src, n);
+    const float *src = c->b->pixels + 4 * lo;
+    long long start = lo, n = w;
+    for (;;) {
+        if (c->b->runs) {
+            if (c->run >= c->b->nruns)
+                return;
+            const long long first = c->b->runs[2 * c->run], len = c->b->runs[2 * c->run + 1];
+            start = first + c->used;
+            if (start >= hi)
+                return;
+            n = (first + len < hi ? first + len : hi) - start;
+            src = c->pixels;
+        }
+        float *d = dst + 4 * (r.x0 - x0 + (start - lo));
+        if (op == 0)
+            memcpy(d, src, 4 * (size_t)n * sizeof *d);
+        else if (op == 1)
+            composite_row_dst_front(d, src, (size_t)n);
         else
-            composite_row_dst_front(dst, src, n);
-        src += 4 * n;
+            composite_row_src_front(d, src, (size_t)n);
+        if (!c->b->runs)
+            return;
+        c->pixels += 4 * n;
+        c->used += n;
+        if (c->used == c->b->runs[2 * c->run + 1]) {
+            c->run++;
+            c->used = 0;
+        }
     }
 }
 
-/* Copies the pixels of r (packed rows) to dst and clears them in image. */
-void composite_take(float *image, int width, composite_rect r, float *dst) {
-    if (composite_rect_empty(r))
-        return;
-    const size_t row = 4 * (size_t)(r.x1 - r.x0);
-    for (int y = r.y0; y < r.y1; y++, dst += row) {
-        float *src = image + 4 * ((size_t)y * width + r.x0);
-        memcpy(dst, src, row * sizeof *dst);
-        memset(src, 0, row * sizeof *src);
+void composite_blend_inputs(float *image, int width, const composite_block *const *in, int count,
+                            int own, composite_cursor *cur, float *acc_row) {
+    composite_rect all = {0, 0, 0, 0}, front = {0, 0, 0, 0};
+    for (int i = 0; i < count; i++) {
+        cur[i] = (composite_cursor){in[i], 0, 0, in[i]->pixels};
+        all = composite_rect_union(all, in[i]->rect);
+        if (i < own)
+            front = composite_rect_union(front, in[i]->rect);
+    }
+    for (int y = all.y0; y < all.y1; y++) {
+        float *row = image + 4 * (size_t)y * width;
+        if (own == 1) {
+            composite_cursor_row(&cur[0], y, row, 0, 2);
+        } else if (own > 1 && y >= front.y0 && y < front.y1) {
+            const size_t n = (size_t)(front.x1 - front.x0);
+            memset(acc_row, 0, 4 * n * sizeof *acc_row);
+            composite_cursor_row(&cur[0], y, acc_row, front.x0, 0);
+            for (int i = 1; i < own; i++)
+                composite_cursor_row(&cur[i], y, acc_row, front.x0, 1);
+            composite_row_src_front(row + 4 * (size_t)front.x0, acc_row, n);
+        }
+        for (int i = own; i < count; i++)
+            composite_cursor_row(&cur[i], y, row, 0, 1);
     }
 }
 
 composite_rect composite_bounds(const float *image, int width, int height) {
     composite_rect r = {width, height, 0, 0};
     for (int y = 0; y < height; y++) {
-        int32_t a, b;
-        composite_row_span(image, width, (composite_rect){0, y, width, y + 1}, y, &a, &b);
+        const float *row = image + 4 * (size_t)y * width;
+        int a = 0, b = width;
+        while (a < b && !composite_active(row + 4 * (size_t)a))
+            a++;
+        while (b > a && !composite_active(row + 4 * (size_t)(b - 1)))
+            b--;
         if (a == b)
             continue;
         r.x0 = a < r.x0 ? a : r.x0;

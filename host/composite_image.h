@@ -1,5 +1,7 @@
 /* The image layer of compositing, shared by the schedules in composite.c:
- * rectangles, span messages (the format composite.h documents) and blending.
+ * rectangles, the messages (the formats composite.h documents: a whole
+ * rectangle, or the runs of its active pixels) and blending received
+ * messages into the partial image without expanding their empty pixels.
  * Internal to the compositing stage; pure, no MPI. */
 #ifndef IVR_COMPOSITE_IMAGE_H
 #define IVR_COMPOSITE_IMAGE_H
@@ -9,14 +11,30 @@
 
 #include "composite.h"
 
-/* What a received message holds: its rectangle, the spans of its rows (NULL:
- * every row whole) and its pixels. */
+/* A received message as composite_unpack reads it: its rectangle and its
+ * pixels, either every pixel of rect row by row (runs == NULL) or the pixels
+ * of its nruns runs one after another. Run i is the runs[2i + 1] pixels from
+ * position runs[2i] of rect in row-major order; the runs increase and do not
+ * overlap, and may continue from one row into the next. */
 struct composite_block {
     composite_rect rect;
-    const int32_t *spans;
+    const int32_t *runs; /* start, length pairs; NULL for a whole rectangle */
+    int nruns;
     const float *pixels;
 };
 typedef struct composite_block composite_block;
+
+/* Scratch for composite_pack_runs: the runs of one piece, found while it is
+ * scanned, as (row, first column, end column) triples. */
+typedef struct {
+    int32_t *runs;
+    size_t capacity; /* triples */
+} composite_scan;
+
+/* The most runs a w x h piece can hold: ceil(w / 2) in each row. */
+static inline size_t composite_scan_runs(int w, int h) {
+    return w > 0 && h > 0 ? (size_t)h * (size_t)((w + 1) / 2) : 0;
+}
 
 /* a ∩ b, all zero when empty. */
 composite_rect composite_rect_intersect(composite_rect a, composite_rect b);
@@ -26,24 +44,44 @@ composite_rect composite_rect_union(composite_rect a, composite_rect b);
 
 int composite_rect_inside(composite_rect inner, composite_rect outer);
 
-/* A message of r's pixels whole (use_bbox = 0) into buf; returns its bytes. */
+/* A message of every pixel of r (use_bbox = 0) into buf; returns its bytes. */
 size_t composite_pack_block(unsigned char *buf, const float *image, int width, composite_rect r);
 
-/* A span message (use_bbox = 1) of the non-empty pixels of r into buf;
- * spans: scratch of one int32 pair per row of r. Returns its bytes. */
-size_t composite_pack_spans(int32_t *spans, int width, unsigned char *buf, const float *image,
-                            composite_rect r);
+/* A message of the non-empty pixels of r (use_bbox = 1) into buf, which
+ * holds at least COMPOSITE_HEADER_BYTES + COMPOSITE_PIXEL_BYTES * |r| bytes:
+ * the runs of those pixels, or the tight rectangle around them whole where
+ * that is no longer. Reads each pixel of r once (twice in the rare case of
+ * a rectangle with one empty pixel between two runs); scan holds at least
+ * composite_scan_runs of r's size. Returns the message's bytes. */
+size_t composite_pack_runs(composite_scan *scan, unsigned char *buf, const float *image, int width,
+                           composite_rect r);
 
-/* Reads a received message of `bytes` bytes; fails unless it describes
- * pixels inside keep and exactly as many bytes as arrived. */
-int composite_unpack(const unsigned char *buf, int bytes, int with_spans, composite_rect keep,
-                     composite_block *in, ivr_err *err);
+/* Reads a received message of `bytes` bytes (its length tells the format);
+ * fails unless it describes pixels inside keep and exactly as many bytes as
+ * arrived. */
+int composite_unpack(const unsigned char *buf, int bytes, composite_rect keep, composite_block *in,
+                     ivr_err *err);
 
-/* Blends block `in` into image (width pixels a row), span by span: in over
- * image when incoming_front, image over in otherwise. */
-void composite_blend(float *image, int width, const composite_block *in, int incoming_front);
+/* Walks a block row by row: the run it is in, the pixels of that run it
+ * has used, where the next pixel is. */
+typedef struct composite_cursor_s {
+    const composite_block *b;
+    int run;
+    long long used;
+    const float *pixels;
+} composite_cursor;
 
-/* Copies the pixels of r (packed rows) to dst and clears them in image. */
-void composite_take(float *image, int width, composite_rect r, float *dst);
+/* Blends one round's inputs into image (width pixels a row) front to back:
+ * in[0 .. count - 1] are the received blocks in their order, and the rank's
+ * own pixels, which are image itself, come between in[own - 1] and in[own].
+ * Each pixel becomes acc = 0, then acc = acc + (1 - acc.a) * p for the
+ * inputs' pixels p in order, an input's empty pixels skipped (they change
+ * nothing). Row by row, so that a row stays in cache while every input
+ * meets it; in place, except that with two or more inputs in front of the
+ * own pixels those are first accumulated in acc_row (scratch of width
+ * pixels). Only pixels of the blocks' rectangles are touched. cursors:
+ * scratch, count of them. */
+void composite_blend_inputs(float *image, int width, const composite_block *const *in, int count,
+                            int own, composite_cursor *cursors, float *acc_row);
 
 #endif

@@ -72,19 +72,20 @@ static composite_rect make_partial(float *img, int w, int h, uint64_t seed) {
 }
 
 /* The rounds of `groups`: their radices, and place[s], the group-ID step
- * between the partners of round s. direct: one round of all groups. */
+ * between the partners of round s. ok = 0 where the strategy refuses. */
 typedef struct {
-    int rounds;
+    int rounds, ok;
     int radix[MAX_ROUNDS], place[MAX_ROUNDS];
+    char refusal[IVR_ERR_LEN];
 } rounds_model;
 
-static rounds_model model_rounds(int groups, int direct) {
-    rounds_model m;
+static rounds_model model_rounds(int groups, composite_strategy strategy) {
+    rounds_model m = {0};
     int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS];
-    ivr_err err;
+    ivr_err err = {0};
     int levels = layout_radices(groups, level_radix);
-    composite_plan(direct ? COMPOSITE_DIRECT_SEND : COMPOSITE_RADIX_K, groups, level_radix, levels,
-                   radix, &m.rounds, &err);
+    m.ok = composite_plan(strategy, groups, level_radix, levels, radix, &m.rounds, &err) == 0;
+    snprintf(m.refusal, sizeof m.refusal, "%s", err.msg);
     for (int s = 0, place = 1; s < m.rounds; place *= radix[s++]) {
         m.radix[s] = radix[s];
         m.place[s] = place;
@@ -193,27 +194,32 @@ static int pixel_empty(const float *p) {
     return p[0] == 0.0f && p[1] == 0.0f && p[2] == 0.0f && p[3] == 0.0f;
 }
 
-/* What a span message for rectangle r of img costs, and the tight rectangle
- * of its non-empty pixels (composite.h: 16 + 8 per row + 16 per
- * pixel between each row's first and last non-empty pixel). */
-static long long span_bytes(const float *img, int w, composite_rect r, composite_rect *tight) {
+/* What the message of the non-empty pixels of rectangle r of img costs
+ * (composite.h), and the tight rectangle t around them: runs of active
+ * pixels in t's row-major order cost 16 + 16 per pixel + 8 per run + 4;
+ * t whole, 16 + 16 per pixel of t, is sent where that is no longer. */
+static long long run_bytes(const float *img, int w, composite_rect r, composite_rect *tight) {
     composite_rect t = {0, 0, 0, 0};
-    long long pixels = 0;
-    for (int y = r.y0; y < r.y1; y++) {
-        int a = -1, b = -1;
+    for (int y = r.y0; y < r.y1; y++)
         for (int x = r.x0; x < r.x1; x++)
-            if (!pixel_empty(img + 4 * ((size_t)y * w + x))) {
-                a = a < 0 ? x : a;
-                b = x + 1;
-            }
-        if (a < 0)
-            continue;
-        pixels += b - a;
-        t = composite_rect_empty(t) ? (composite_rect){a, y, b, y + 1}
-                                    : rect_join(t, (composite_rect){a, y, b, y + 1});
-    }
+            if (!pixel_empty(img + 4 * ((size_t)y * w + x)))
+                t = composite_rect_empty(t) ? (composite_rect){x, y, x + 1, y + 1}
+                                            : rect_join(t, (composite_rect){x, y, x + 1, y + 1});
     *tight = t;
-    return composite_rect_empty(t) ? 16 : 16 + 8LL * (t.y1 - t.y0) + 16 * pixels;
+    long long active = 0, runs = 0;
+    int before = 0; /* the previous pixel in t's row-major order was active */
+    for (int y = t.y0; y < t.y1; y++)
+        for (int x = t.x0; x < t.x1; x++) {
+            const int on = !pixel_empty(img + 4 * ((size_t)y * w + x));
+            active += on;
+            runs += on && !before;
+            before = on;
+        }
+    if (composite_rect_empty(t))
+        return 16;
+    const long long whole = 16 + 16 * composite_rect_area(t);
+    const long long coded = 16 + 16 * active + 8 * runs + 4;
+    return whole <= coded ? whole : coded;
 }
 
 /* Piece j of k of region r in round s: the round's axis (round 0 cuts the
@@ -234,8 +240,8 @@ static composite_rect piece_of(composite_rect r, int w, int h, int s, int k, int
 /* The test's own model of the rounds for all groups at once: the split rule
  * and, when bounds is non-NULL, Ma's rectangles (each group sends each
  * partner the non-empty pixels of its rectangle cut to the piece the partner
- * keeps, and keeps the union of what stays and the tight rectangles of what
- * arrives). cur[] are the groups' images; with bounds they are merged round
+ * keeps, in runs, and keeps the union of what stays and the tight rectangles
+ * of what arrives). cur[] are the groups' images; with bounds they are merged round
  * by round into the tree composite, whose level s is what group q holds at
  * round s. Gives every group's final region and bytes sent. */
 static void model_stages(int w, int h, int groups, const rounds_model *m,
@@ -260,7 +266,7 @@ static void model_stages(int w, int h, int groups, const rounds_model *m,
                     continue;
                 if (bounds)
                     bytes[q] +=
-                        span_bytes(cur[q - q % place], w, rect_meet(filled[q], give), &sent[q][j]);
+                        run_bytes(cur[q - q % place], w, rect_meet(filled[q], give), &sent[q][j]);
                 else
                     bytes[q] += 16 + 16 * composite_rect_area(give);
             }
@@ -331,12 +337,30 @@ static int run_swap(composite_ctx *ctx, float *img, composite_rect bounds, const
     return 0;
 }
 
-/* The rounds over MPI_COMM_WORLD (one member per group) on w x h images:
- * radix-k (binary swap for powers of two), or one direct-send round. */
-static void check_swap(int w, int h, int trial, int direct) {
+static int power_of_two(int n) {
+    return n > 0 && (n & (n - 1)) == 0;
+}
+
+/* Binary swap takes powers of two only: anything else is refused with one
+ * message naming the number of groups. */
+static int check_refusal(const rounds_model *m, composite_strategy strategy, int groups) {
+    if (strategy != COMPOSITE_BSWAP || power_of_two(groups))
+        return 0;
+    char want[64];
+    snprintf(want, sizeof want, "power-of-two number of groups, not %d", groups);
+    check(!m->ok && strstr(m->refusal, want) != NULL, "bswap on %d groups is refused (%s)", groups,
+          m->refusal);
+    return 1;
+}
+
+/* The rounds of `strategy` over MPI_COMM_WORLD (one member per group) on
+ * w x h images. */
+static void check_swap(int w, int h, int trial, composite_strategy strategy) {
     const int groups = size_world, g = rank_world;
-    const rounds_model m = model_rounds(groups, direct);
-    const char *plan = direct ? "direct-send" : "radix-k";
+    const rounds_model m = model_rounds(groups, strategy);
+    const char *plan = composite_strategy_name(strategy);
+    if (check_refusal(&m, strategy, groups))
+        return;
     const size_t pixels = (size_t)w * h;
     uint64_t seed = 1000003u * (uint64_t)trial + 17u * (uint64_t)w + (uint64_t)h;
     float **imgs = malloc(groups * sizeof *imgs);
@@ -389,12 +413,17 @@ static void check_swap(int w, int h, int trial, int direct) {
           h, trial, worst);
     check(exact_tree, "%s %dx%d trial %d: bit-identical to the tree composite", plan, w, h, trial);
     check(identical, "%s %dx%d trial %d: use_bbox on and off bit-identical", plan, w, h, trial);
-    check(rn.bytes_sent == bytes_whole[g],
-          "%s %dx%d trial %d: use_bbox=0 sends sum of (16 + 16*piece) given (rank 0: %lld)", plan,
-          w, h, trial, rn.bytes_sent);
+    check(rn.bytes_sent == bytes_whole[g] && rn.bytes_bound == bytes_whole[g],
+          "%s %dx%d trial %d: use_bbox=0 sends sum of (16 + 16*piece) given, its bound (rank 0: "
+          "%lld)",
+          plan, w, h, trial, rn.bytes_sent);
     check(rb.bytes_sent == bytes_bbox[g],
-          "%s %dx%d trial %d: use_bbox=1 sends 16 + 8/row + 16/pixel of row spans (rank 0: %lld)",
+          "%s %dx%d trial %d: use_bbox=1 sends 16 + 16/pixel + 8/run + 4, or the tight rectangle "
+          "whole if no longer (rank 0: %lld)",
           plan, w, h, trial, rb.bytes_sent);
+    check(rb.bytes_sent <= rb.bytes_bound && rb.bytes_bound == bytes_whole[g],
+          "%s %dx%d trial %d: use_bbox=1 sends within the bound (rank 0: %lld of %lld)", plan, w, h,
+          trial, rb.bytes_sent, rb.bytes_bound);
     check(rect_inside(rb.bounds, rb.region) && bounds_hold(with, w, rb.region, rb.bounds),
           "%s %dx%d trial %d: the final bounds hold every non-empty pixel", plan, w, h, trial);
     for (int q = 0; q < groups; q++)
@@ -428,10 +457,13 @@ static void compact_of(const float *screen, int W, int H, gather_lattice lat, fl
 /* The whole pipeline with `members` ranks per group: composite the compact
  * images of each local ID, gather to world rank 0, rearrange; compare with
  * converting the tree composite of the full-screen partial images. */
-static void check_pipeline(int W, int H, int members) {
+static void check_pipeline(int W, int H, int members, composite_strategy strategy) {
     const int local = rank_world % members, group = rank_world / members;
     const int groups = size_world / members;
-    const rounds_model m = model_rounds(groups, 0);
+    const rounds_model m = model_rounds(groups, strategy);
+    if (check_refusal(&m, strategy, groups))
+        return;
+    const char *plan = composite_strategy_name(strategy);
     const float bg[3] = {0.2f, 0.4f, 0.6f};
     uint64_t seed = 424242u + 31u * (uint64_t)members + (uint64_t)W;
     float **screens = malloc(groups * sizeof *screens);
@@ -466,7 +498,7 @@ static void check_pipeline(int W, int H, int members) {
              gather_run(&gctx, compact, local, res.region, bg, &st, &err) == 0;
     if (!ok)
         fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
-    check(ok, "pipeline %dx%d, %d groups x %d members: runs", W, H, groups, members);
+    check(ok, "pipeline %s %dx%d, %d groups x %d members: runs", plan, W, H, groups, members);
 
     int placed = 1;
     if (ok && rank_world == 0) {
@@ -477,11 +509,11 @@ static void check_pipeline(int W, int H, int members) {
         free(direct);
     }
     long long expect = 20 + (rank_world == 0 ? 0 : 3 * composite_rect_area(res.region));
-    check(placed, "pipeline %dx%d, %d groups x %d members (lattice %dx%d): screen equals direct", W,
-          H, groups, members, lat[0].sx, lat[0].sy);
+    check(placed, "pipeline %s %dx%d, %d groups x %d members (lattice %dx%d): screen equals direct",
+          plan, W, H, groups, members, lat[0].sx, lat[0].sy);
     check(!ok || st.bytes_sent == expect,
-          "pipeline %dx%d, %d groups x %d members: gather sends 20 + 3/pixel bytes", W, H, groups,
-          members);
+          "pipeline %s %dx%d, %d groups x %d members: gather sends 20 + 3/pixel bytes", plan, W, H,
+          groups, members);
     if (ok) {
         composite_free(&cctx);
         gather_free(&gctx);
@@ -570,15 +602,14 @@ int main(int argc, char **argv) {
         return 2;
     }
     const int sizes[][2] = {{128, 96}, {97, 61}, {61, 97}, {3, 2}};
-    for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++)
-        for (int trial = 0; trial < 4; trial++)
-            check_swap(sizes[i][0], sizes[i][1], trial, 0);
-    if (size_world > 2) /* with 1 or 2 groups direct send is radix-k */
-        for (int trial = 0; trial < 2; trial++)
-            check_swap(97, 61, trial, 1);
-    for (int members = 1; members <= 4 && size_world % members == 0; members *= 2) {
-        check_pipeline(97, 61, members);
-        check_pipeline(64, 48, members);
+    for (composite_strategy c = COMPOSITE_AUTO; c <= COMPOSITE_DIRECT_SEND; c++) {
+        for (size_t i = 0; i < sizeof sizes / sizeof sizes[0]; i++)
+            for (int trial = 0; trial < 4; trial++)
+                check_swap(sizes[i][0], sizes[i][1], trial, c);
+        for (int members = 1; members <= 4 && size_world % members == 0; members *= 2) {
+            check_pipeline(97, 61, members, c);
+            check_pipeline(64, 48, members, c);
+        }
     }
     check_gather_errors();
     check_convert();
