@@ -1,22 +1,35 @@
 /* Radix-k compositing with bounding rectangles (docs/design.md: Compositing;
  * Peterka et al. 2009), of which Ma's binary swap is the all-2 case and
  * direct send the one-round case. Each round cuts the region a rank is
- * responsible for into k pieces, alternating the split axis, sends each of
+ * responsible for into k pieces, alternating the split axis, hands each of
  * its k - 1 partners the piece that partner keeps and blends the k - 1
- * pieces it receives into its own, front to back. Only the non-empty pixels
- * of a given-away piece inside the rank's rectangle of non-empty pixels
- * travel, run-length encoded; they are blended into the rank's own image in
- * place, row by row, all k inputs of a round in one pass. The messages and
- * the blending are composite_image.c's; this file holds the schedules. */
+ * pieces it gets into its own, front to back, row by row, all k inputs of a
+ * round in one pass, in place in its own image.
+ *
+ * Two transports carry the pieces. Messages (any ranks): only the non-empty
+ * pixels of a piece inside the giver's rectangle of non-empty pixels travel,
+ * run-length encoded. In place (every rank on one node, each image in the
+ * memory composite_image gives): the giver sends only the rectangle, and the
+ * receiver blends the giver's pixels straight from the giver's image,
+ * skipping its empty pixels, then tells the giver what the run-length
+ * message would have cost; that count is what the giver reports as sent, so
+ * bytes are the same either way. No pixel is copied to or from a buffer:
+ * on one node copies were most of the time (perf: packing, the kernel's
+ * copy between processes, reading the copy back). The rectangles, messages
+ * and blending are composite_image.c's, the memory composite_shared.c's;
+ * this file holds the schedules. */
 #include "composite.h"
 #include "composite_image.h"
 
 #include <limits.h>
+#include <stdatomic.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define COMPOSITE_TAG 7100
+#define COMPOSITE_TAG 7100       /* + round: a message of pixels */
+#define COMPOSITE_TAG_READY 7200 /* + round: in place, the rectangle to read */
+#define COMPOSITE_TAG_DONE 7300  /* + round: in place, read; what it would have cost */
 
 /* Round 0 cuts the longer side of the image (columns when it is at least as
  * wide as tall), then the rounds alternate, as in the paper's §3.7. */
@@ -42,13 +55,15 @@ static composite_rect composite_piece(const composite_ctx *ctx, int round, compo
 }
 
 /* Each round's message slot: the largest piece of the round's region whole
- * (no message is longer). Also the most runs a piece can hold, and the
- * bound: what this rank sends with every piece whole. */
+ * (no message is longer). Also the most runs a piece can hold, the number of
+ * partners over all rounds, and the bound: what this rank sends with every
+ * piece whole. */
 static long long composite_size_slots(composite_ctx *ctx) {
     composite_rect region = {0, 0, ctx->width, ctx->height};
     long long most = 0;
     ctx->scan_runs = 0;
     ctx->bytes_bound = 0;
+    ctx->partners = 0;
     for (int s = 0; s < ctx->rounds; s++) {
         long long piece = 0;
         for (int j = 0; j < ctx->radix[s]; j++) {
@@ -62,41 +77,74 @@ static long long composite_size_slots(composite_ctx *ctx) {
         }
         ctx->slot_bytes[s] = COMPOSITE_HEADER_BYTES + piece * COMPOSITE_PIXEL_BYTES;
         most = ctx->slot_bytes[s] > most ? ctx->slot_bytes[s] : most;
+        ctx->partners += ctx->radix[s] - 1;
         region = composite_piece(ctx, s, region, ctx->radix[s], ctx->digit[s]);
     }
     return most;
 }
 
-/* The scratch buffers: radix - 1 message slots of the round's size for the
- * largest round (regions shrink, so this stays about one image), the runs of
- * one piece, a row for blending, and the requests of the round with the most
- * partners. */
+/* What every round needs, whichever the transport: a row for blending, the
+ * requests of the round with the most partners, the blocks and their
+ * cursors and tallies, the rectangles of the in-place transport and its
+ * acknowledgements over all rounds. */
 static int composite_alloc(composite_ctx *ctx, ivr_err *err) {
     if (composite_size_slots(ctx) > INT_MAX)
         return ivr_fail(err, "composite: image %dx%d is too large for one message", ctx->width,
                         ctx->height);
-    long long bytes = 0;
     int most = 2;
+    for (int s = 0; s < ctx->rounds; s++)
+        most = ctx->radix[s] > most ? ctx->radix[s] : most;
+    const size_t slots = (size_t)most - 1, rows = (size_t)ctx->height;
+    ctx->slots = most - 1;
+    ctx->acc_row = malloc(4 * (size_t)ctx->width * sizeof *ctx->acc_row);
+    ctx->requests = malloc(2 * slots * sizeof *ctx->requests);
+    ctx->statuses = malloc(2 * slots * sizeof *ctx->statuses);
+    ctx->blocks = malloc(slots * sizeof *ctx->blocks);
+    ctx->inputs = malloc(slots * sizeof *ctx->inputs);
+    ctx->cursors = malloc(slots * sizeof *ctx->cursors);
+    ctx->tallies = malloc(slots * sizeof *ctx->tallies);
+    ctx->tally_rows = malloc(2 * slots * rows * sizeof *ctx->tally_rows);
+    ctx->rects = malloc(8 * slots * sizeof *ctx->rects);
+    ctx->done_requests = malloc(2 * (size_t)ctx->partners * sizeof *ctx->done_requests);
+    ctx->done_bytes = malloc(2 * (size_t)ctx->partners * sizeof *ctx->done_bytes);
+    ctx->seen = malloc((size_t)most);
+    if (!ctx->acc_row || !ctx->requests || !ctx->statuses || !ctx->blocks || !ctx->inputs ||
+        !ctx->cursors || !ctx->tallies || !ctx->tally_rows || !ctx->rects || !ctx->done_requests ||
+        !ctx->done_bytes || !ctx->seen) {
+        composite_free(ctx);
+        return ivr_fail(err, "composite: out of memory for %d partners", most - 1);
+    }
+    for (size_t i = 0; i < slots; i++)
+        ctx->tallies[i] = (composite_tally){0,
+                                            0,
+                                            {0, 0, 0, 0},
+                                            ctx->tally_rows + 2 * i * rows,
+                                            ctx->tally_rows + (2 * i + 1) * rows};
+    return 0;
+}
+
+/* The message buffers, made at the first compositing by messages: radix - 1
+ * slots of the round's size for the largest round (regions shrink, so this
+ * stays about one image) to send and as many to receive, and the runs of
+ * one piece. */
+static int composite_alloc_messages(composite_ctx *ctx, ivr_err *err) {
+    if (ctx->send)
+        return 0;
+    long long bytes = 0;
     for (int s = 0; s < ctx->rounds; s++) {
         const long long round = (ctx->radix[s] - 1) * ctx->slot_bytes[s];
         bytes = round > bytes ? round : bytes;
-        most = ctx->radix[s] > most ? ctx->radix[s] : most;
     }
-    ctx->slots = most - 1;
     ctx->capacity = (size_t)bytes;
     ctx->send = malloc(ctx->capacity);
     ctx->recv = malloc(ctx->capacity);
     ctx->scan = malloc(3 * ctx->scan_runs * sizeof *ctx->scan + 1);
-    ctx->acc_row = malloc(4 * (size_t)ctx->width * sizeof *ctx->acc_row);
-    ctx->requests = malloc(2 * (size_t)ctx->slots * sizeof *ctx->requests);
-    ctx->statuses = malloc(2 * (size_t)ctx->slots * sizeof *ctx->statuses);
-    ctx->blocks = malloc((size_t)ctx->slots * sizeof *ctx->blocks);
-    ctx->inputs = malloc((size_t)ctx->slots * sizeof *ctx->inputs);
-    ctx->cursors = malloc((size_t)ctx->slots * sizeof *ctx->cursors);
-    ctx->seen = malloc((size_t)most);
-    if (!ctx->send || !ctx->recv || !ctx->scan || !ctx->acc_row || !ctx->requests ||
-        !ctx->statuses || !ctx->blocks || !ctx->inputs || !ctx->cursors || !ctx->seen) {
-        composite_free(ctx);
+    if (!ctx->send || !ctx->recv || !ctx->scan) {
+        free(ctx->send);
+        free(ctx->recv);
+        free(ctx->scan);
+        ctx->send = ctx->recv = NULL;
+        ctx->scan = NULL;
         return ivr_fail(err, "composite: out of memory for two %lld-byte message buffers", bytes);
     }
     return 0;
@@ -129,6 +177,7 @@ static int composite_set_rounds(composite_ctx *ctx, int size, const int *radix, 
 int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
                    int rounds, ivr_err *err) {
     memset(ctx, 0, sizeof *ctx);
+    ctx->shared.fd = -1;
     if (width <= 0 || height <= 0)
         return ivr_fail(err, "composite: image size %dx%d is not positive", width, height);
     int size = 0;
@@ -143,7 +192,15 @@ int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, con
     ctx->region = (composite_rect){0, 0, width, height};
     for (int s = 0; s < ctx->rounds; s++)
         ctx->region = composite_piece(ctx, s, ctx->region, ctx->radix[s], ctx->digit[s]);
-    return ctx->rounds > 0 ? composite_alloc(ctx, err) : 0;
+    if (ctx->rounds > 0 && composite_alloc(ctx, err))
+        return -1;
+    if (ctx->rounds > 0)
+        composite_shared_create(&ctx->shared, 4 * (size_t)width * height * sizeof(float));
+    return 0;
+}
+
+float *composite_image(composite_ctx *ctx) {
+    return ctx->shared.image;
 }
 
 void composite_free(composite_ctx *ctx) {
@@ -156,17 +213,16 @@ void composite_free(composite_ctx *ctx) {
     free(ctx->blocks);
     free(ctx->inputs);
     free(ctx->cursors);
+    free(ctx->tallies);
+    free(ctx->tally_rows);
+    free(ctx->rects);
+    free(ctx->done_requests);
+    free(ctx->done_bytes);
     free(ctx->seen);
-    ctx->send = ctx->recv = NULL;
-    ctx->scan = NULL;
-    ctx->acc_row = NULL;
-    ctx->requests = NULL;
-    ctx->statuses = NULL;
-    ctx->blocks = NULL;
-    ctx->inputs = NULL;
-    ctx->cursors = NULL;
-    ctx->seen = NULL;
-    ctx->capacity = 0;
+    composite_shared_free(&ctx->shared);
+    const composite_shared none = ctx->shared;
+    memset(ctx, 0, sizeof *ctx);
+    ctx->shared = none;
 }
 
 /* The partner that holds piece j in round s. */
@@ -179,21 +235,23 @@ static int composite_slot(const composite_ctx *ctx, int s, int j) {
     return j < ctx->digit[s] ? j : j - 1;
 }
 
-/* One round's exchange: sends every partner the pixels of `filled` in the
- * piece it keeps, and receives each partner's block for the piece `keep`
- * this rank keeps, in[slot]. */
+/* The digit of the partner in message slot `slot`. */
+static int composite_slot_digit(const composite_ctx *ctx, int s, int slot) {
+    return slot < ctx->digit[s] ? slot : slot + 1;
+}
+
+/* One round's exchange by messages: sends every partner the pixels of
+ * `filled` in the piece it keeps, and receives each partner's block for the
+ * piece `keep` this rank keeps, in[slot]. */
 static int composite_exchange(composite_ctx *ctx, const float *image, int s, composite_rect region,
                               composite_rect filled, int use_bbox, composite_rect keep,
                               composite_block *in, long long *bytes_sent, ivr_err *err) {
     const int k = ctx->radix[s];
     MPI_Request *req = ctx->requests;
-    for (int j = 0; j < k; j++) {
-        if (j == ctx->digit[s])
-            continue;
-        const int slot = composite_slot(ctx, s, j), partner = composite_partner(ctx, s, j);
-        MPI_Irecv(ctx->recv + slot * ctx->slot_bytes[s], (int)ctx->slot_bytes[s], MPI_BYTE, partner,
-                  COMPOSITE_TAG + s, ctx->comm, &req[slot]);
-    }
+    for (int slot = 0; slot < k - 1; slot++)
+        MPI_Irecv(ctx->recv + slot * ctx->slot_bytes[s], (int)ctx->slot_bytes[s], MPI_BYTE,
+                  composite_partner(ctx, s, composite_slot_digit(ctx, s, slot)), COMPOSITE_TAG + s,
+                  ctx->comm, &req[slot]);
     for (int t = 1; t < k; t++) { /* the next digits first: partners' sends interleave */
         const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
         const composite_rect give = composite_piece(ctx, s, region, k, j);
@@ -217,6 +275,75 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
             return -1;
     }
     return 0;
+}
+
+/* One round's exchange in place: tells every partner which rectangle of this
+ * rank's image holds its piece's pixels (the pixels of `filled` in it), and
+ * learns from each partner where its pixels of `keep` lie in its image,
+ * in[slot]: read in place, and counted when use_bbox. */
+static int composite_exchange_in_place(composite_ctx *ctx, int s, composite_rect region,
+                                       composite_rect filled, int use_bbox, composite_rect keep,
+                                       composite_block *in, ivr_err *err) {
+    const int k = ctx->radix[s];
+    MPI_Request *req = ctx->requests;
+    int32_t *got = ctx->rects, *gave = ctx->rects + 4 * ctx->slots;
+    for (int slot = 0; slot < k - 1; slot++)
+        MPI_Irecv(got + 4 * slot, 4, MPI_INT32_T,
+                  composite_partner(ctx, s, composite_slot_digit(ctx, s, slot)),
+                  COMPOSITE_TAG_READY + s, ctx->comm, &req[slot]);
+    atomic_thread_fence(memory_order_seq_cst); /* the pixels are there before the word is */
+    for (int t = 1; t < k; t++) {
+        const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
+        const composite_rect give = composite_piece(ctx, s, region, k, j);
+        const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
+        const int32_t r[4] = {out.x0, out.y0, out.x1, out.y1};
+        memcpy(gave + 4 * slot, r, sizeof r);
+        MPI_Isend(gave + 4 * slot, 4, MPI_INT32_T, composite_partner(ctx, s, j),
+                  COMPOSITE_TAG_READY + s, ctx->comm, &req[k - 1 + slot]);
+    }
+    if (MPI_Waitall(2 * (k - 1), req, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
+        return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
+    atomic_thread_fence(memory_order_seq_cst);
+    for (int slot = 0; slot < k - 1; slot++) {
+        const int32_t *g = got + 4 * slot;
+        composite_rect r = {g[0], g[1], g[2], g[3]};
+        if (!composite_rect_empty(r) && !composite_rect_inside(r, keep))
+            return ivr_fail(err,
+                            "composite: round %d partner's rectangle [%d,%d)x[%d,%d) is not "
+                            "in this rank's piece",
+                            s, r.x0, r.x1, r.y0, r.y1);
+        const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
+        in[slot] = (composite_block){composite_rect_empty(r) ? (composite_rect){0, 0, 0, 0} : r,
+                                     NULL,
+                                     0,
+                                     ctx->shared.peer[partner],
+                                     ctx->width,
+                                     use_bbox ? &ctx->tallies[slot] : NULL};
+    }
+    return 0;
+}
+
+/* In place, after blending round s: tells each partner what its pixels
+ * would have cost as a message, and posts the receipt of what this rank's
+ * cost; the tight rectangles replace the declared ones, as a message's
+ * header would. `done` counts the acknowledgements posted so far. */
+static void composite_acknowledge(composite_ctx *ctx, int s, composite_block *in, int use_bbox,
+                                  int *done) {
+    atomic_thread_fence(memory_order_seq_cst); /* read before the partner may write again */
+    for (int slot = 0; slot < ctx->radix[s] - 1; slot++) {
+        const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
+        composite_rect tight = in[slot].rect;
+        long long *cost = ctx->done_bytes + 2 * *done;
+        cost[0] = use_bbox ? composite_tally_bytes(in[slot].tally, in[slot].rect, &tight)
+                           : COMPOSITE_HEADER_BYTES +
+                                 COMPOSITE_PIXEL_BYTES * composite_rect_area(in[slot].rect);
+        in[slot].rect = tight;
+        MPI_Isend(&cost[0], 1, MPI_LONG_LONG, partner, COMPOSITE_TAG_DONE + s, ctx->comm,
+                  &ctx->done_requests[2 * *done]);
+        MPI_Irecv(&cost[1], 1, MPI_LONG_LONG, partner, COMPOSITE_TAG_DONE + s, ctx->comm,
+                  &ctx->done_requests[2 * *done + 1]);
+        ++*done;
+    }
 }
 
 /* Blends the round's received pieces into the kept one, order[0 .. k - 1]
@@ -249,33 +376,66 @@ static int composite_check_order(composite_ctx *ctx, int s, const int *order, iv
     return 0;
 }
 
+/* Waits until every partner has read this rank's pixels; what they counted
+ * is what this rank sent. */
+static int composite_collect_acknowledgements(composite_ctx *ctx, int done, long long *bytes,
+                                              ivr_err *err) {
+    if (MPI_Waitall(2 * done, ctx->done_requests, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
+        return ivr_fail(err, "composite: acknowledging the partners' reads failed");
+    atomic_thread_fence(memory_order_seq_cst);
+    for (int i = 0; i < done; i++)
+        *bytes += ctx->done_bytes[2 * i + 1];
+    return 0;
+}
+
+/* Whether this run reads the partners' images in place: all of them could
+ * map each other's images (decided together at the first run, so a rank
+ * without the memory turns every rank to messages) and this rank passes
+ * the image composite_image gave it (as every rank must then). */
+static int composite_in_place(composite_ctx *ctx, const float *image) {
+    if (ctx->rounds == 0 || !composite_shared_attach(&ctx->shared, ctx->comm))
+        return 0;
+    return image == ctx->shared.image;
+}
+
 int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *order,
                   int use_bbox, composite_result *res, ivr_err *err) {
     const double t0 = MPI_Wtime();
     if (ctx->rounds > 0 && !order)
         return ivr_fail(err, "composite: no front-to-back order for %d rounds", ctx->rounds);
+    const int in_place = composite_in_place(ctx, image);
+    if (ctx->rounds > 0 && !in_place && composite_alloc_messages(ctx, err))
+        return -1;
     composite_rect region = {0, 0, ctx->width, ctx->height};
     composite_rect filled = use_bbox ? composite_rect_intersect(bounds, region) : region;
     long long bytes = 0;
+    int done = 0;
     composite_block *in = ctx->blocks;
     for (int s = 0; s < ctx->rounds; order += ctx->radix[s++]) {
         const int k = ctx->radix[s];
         if (composite_check_order(ctx, s, order, err))
             return -1;
         const composite_rect keep = composite_piece(ctx, s, region, k, ctx->digit[s]);
-        if (composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes, err))
+        if (in_place ? composite_exchange_in_place(ctx, s, region, filled, use_bbox, keep, in, err)
+                     : composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes,
+                                          err))
             return -1;
         composite_rect mine = composite_rect_intersect(filled, keep);
         composite_blend_round(ctx, image, s, in, order);
+        if (in_place)
+            composite_acknowledge(ctx, s, in, use_bbox, &done);
         for (int slot = 0; slot < k - 1; slot++)
             mine = composite_rect_union(mine, in[slot].rect);
         filled = use_bbox ? mine : keep;
         region = keep;
     }
+    if (in_place && composite_collect_acknowledgements(ctx, done, &bytes, err))
+        return -1;
     res->region = region;
     res->bounds = filled;
     res->bytes_sent = bytes;
     res->bytes_bound = ctx->bytes_bound;
+    res->in_place = in_place;
     res->seconds = MPI_Wtime() - t0;
     return 0;
 }

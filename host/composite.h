@@ -10,6 +10,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "composite_shared.h"
 #include "error.h"
 
 /* A half-open pixel rectangle [x0, x1) x [y0, y1) of a compact image;
@@ -54,8 +55,9 @@ typedef struct {
 /* Set-up state, reused frame after frame: the communicator (not owned), this
  * rank's group ID (its rank in comm), the rounds and their radices, the
  * compact image size, the rectangle this rank finishes (fixed by the size,
- * the radices and the group), and the scratch buffers for one round's
- * outgoing and incoming messages. Read-only for callers. */
+ * the radices and the group), the image partners may read in place, and
+ * the scratch buffers for one round's outgoing and incoming pieces.
+ * Read-only for callers. */
 typedef struct {
     MPI_Comm comm;
     int group;
@@ -67,21 +69,29 @@ typedef struct {
     int width, height;
     composite_rect region; /* what composite_run leaves finished */
     /* Messages: round s uses radix[s] - 1 slots of slot_bytes[s] each in
-     * send and recv (capacity bytes each); slots = the largest radix - 1. */
+     * send and recv (capacity bytes each, made at the first run by
+     * messages); slots = the largest radix - 1. */
     unsigned char *send, *recv;
     size_t capacity;
     long long slot_bytes[COMPOSITE_MAX_ROUNDS];
     int slots;
+    int partners;          /* over all rounds: sum of radix[s] - 1 */
     long long bytes_bound; /* what use_bbox = 0 sends: the bound on what this rank sends */
     int32_t *scan;         /* the runs of the piece being packed: scan_runs triples */
     size_t scan_runs;
-    float *acc_row;                 /* a row of the image: inputs in front of this rank's pixels */
-    MPI_Request *requests;          /* receives, then sends: 2 * slots */
-    MPI_Status *statuses;           /* the same */
-    struct composite_block *blocks; /* the received messages, one per slot */
+    float *acc_row;        /* a row of the image: inputs in front of this rank's pixels */
+    MPI_Request *requests; /* receives, then sends: 2 * slots */
+    MPI_Status *statuses;  /* the same */
+    struct composite_block *blocks;        /* a round's pieces from the partners, one per slot */
     const struct composite_block **inputs; /* the blocks of a round in blending order */
     struct composite_cursor_s *cursors;    /* one per slot, for blending */
+    struct composite_tally *tallies;       /* one per slot: in place, what a piece costs */
+    int32_t *tally_rows;                   /* their rows: 2 * height per slot */
+    int32_t *rects;                        /* in place: rectangles got, then given, 4 per slot */
+    MPI_Request *done_requests;            /* in place: 2 per partner over all rounds */
+    long long *done_bytes;                 /* in place: reported, then received, per partner */
     unsigned char *seen;                   /* radix bytes: checks an order is a permutation */
+    composite_shared shared;               /* composite_image's memory, the partners' images */
 } composite_ctx;
 
 /* One frame's outcome on this rank. */
@@ -90,6 +100,7 @@ typedef struct {
     composite_rect bounds; /* inside region, holds every non-empty pixel of it */
     long long bytes_sent;  /* headers + pixels (+ run tables) this rank sent, this frame */
     long long bytes_bound; /* the most it can send: whole pieces (Ma; Peterka et al. 2009) */
+    int in_place;          /* 1: the partners read the pixels in place, 0: messages */
     double seconds;        /* wall time of composite_run */
 } composite_result;
 
@@ -100,7 +111,15 @@ typedef struct {
  * scratch buffers once. */
 int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
                    int rounds, ivr_err *err);
+/* Local (not collective): every rank may free at any time. */
 void composite_free(composite_ctx *ctx);
+
+/* Memory for this rank's width x height partial image (4 floats a pixel)
+ * that the partners on this node can read in place, or NULL (one group, or
+ * no such memory here). Rendering into it and passing it to composite_run
+ * saves copying pixels into and out of messages; it belongs to ctx and is
+ * gone after composite_free. */
+float *composite_image(composite_ctx *ctx);
 
 /* The rounds, in place. image: the compact partial image, premultiplied RGBA
  * float, pixel (u, v) at image[4 * (v * width + u)]. bounds: a rectangle
@@ -115,7 +134,13 @@ void composite_free(composite_ctx *ctx);
  * Ma's rectangles; 0 sends whole pieces; the image is bit-identical either
  * way. Every rank of comm passes the same use_bbox.
  * On return, image holds the finished pixels inside res->region; the rest of
- * image is scratch. Collective over ctx->comm. */
+ * image is scratch. Collective over ctx->comm. Either every rank passes the
+ * image composite_image gave it, or every rank passes memory of its own: in
+ * the first case the partners read each other's pixels in place if all of
+ * them run on one node (the first such run maps the images, collectively),
+ * and exchange messages otherwise; with own memory they exchange messages.
+ * The pixels, the bytes and everything in res but in_place are the same
+ * either way. */
 int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const int *order,
                   int use_bbox, composite_result *res, ivr_err *err);
 

@@ -203,7 +203,7 @@ int composite_unpack(const unsigned char *buf, int bytes, composite_rect keep, c
     memcpy(header, buf, sizeof header);
     const composite_rect r = {header[0], header[1], header[2], header[3]};
     const long long area = composite_rect_area(r);
-    *in = (composite_block){r, NULL, 0, (const float *)(buf + COMPOSITE_HEADER_BYTES)};
+    *in = (composite_block){r, NULL, 0, (const float *)(buf + COMPOSITE_HEADER_BYTES), 0, NULL};
     int ok = composite_rect_empty(r) || composite_rect_inside(r, keep);
     if (ok && bytes != COMPOSITE_HEADER_BYTES + area * COMPOSITE_PIXEL_BYTES)
         ok = area > 0 && composite_unpack_runs(buf, bytes, area, in) == 0;
@@ -254,39 +254,73 @@ static void composite_row_dst_front(float *restrict dst, const float *restrict s
 #endif
 }
 
-/* What a block does to one row of dst (dst[0] is column x0 of the image):
- * copy its pixels (op 0), blend them behind (1) or in front (2). The rows
- * of a block must be visited in increasing order. */
+/* One stretch of n pixels: copied into dst (op 0), blended behind what dst
+ * holds (1) or in front of it (2). */
+static void composite_apply(float *dst, const float *src, size_t n, int op) {
+    if (op == 0)
+        memcpy(dst, src, 4 * n * sizeof *dst);
+    else if (op == 1)
+        composite_row_dst_front(dst, src, n);
+    else
+        composite_row_src_front(dst, src, n);
+}
+
+/* Row y of a block whose pixels lie in place in another image: its runs,
+ * found as the row is read, and what they would cost as a message. */
+static void composite_inplace_row(const composite_block *b, int y, float *dst, int x0, int op) {
+    const float *src = b->pixels + 4 * (size_t)y * b->stride;
+    composite_tally *t = b->tally;
+    int x = b->rect.x0, first = -1, end = -1;
+    while (x < b->rect.x1) {
+        while (x < b->rect.x1 && !composite_active(src + 4 * (size_t)x))
+            x++;
+        if (x == b->rect.x1)
+            break;
+        const int a = x;
+        while (x < b->rect.x1 && composite_active(src + 4 * (size_t)x))
+            x++;
+        composite_apply(dst + 4 * (size_t)(a - x0), src + 4 * (size_t)a, (size_t)(x - a), op);
+        if (t) {
+            t->active += x - a;
+            t->row_runs++;
+        }
+        first = first < 0 ? a : first;
+        end = x;
+    }
+    if (!t)
+        return;
+    t->first[y - b->rect.y0] = first;
+    t->end[y - b->rect.y0] = end;
+    if (first >= 0)
+        t->tight = composite_rect_union(t->tight, (composite_rect){first, y, end, y + 1});
+}
+
+/* Row y of a received block: its pixels in row y, whole or run by run. The
+ * rows of a block must be visited in increasing order. */
 static void composite_cursor_row(composite_cursor *c, int y, float *dst, int x0, int op) {
-    const composite_rect r = c->b->rect;
-    const long long w = r.x1 - r.x0, lo = (y - r.y0) * w, hi = lo + w;
+    const composite_block *b = c->b;
+    const composite_rect r = b->rect;
     if (y < r.y0 || y >= r.y1)
         return;
-    const float *src = c->b->pixels + 4 * lo;
-    long long start = lo, n = w;
-    for (;;) {
-        if (c->b->runs) {
-            if (c->run >= c->b->nruns)
-                return;
-            const long long first = c->b->runs[2 * c->run], len = c->b->runs[2 * c->run + 1];
-            start = first + c->used;
-            if (start >= hi)
-                return;
-            n = (first + len < hi ? first + len : hi) - start;
-            src = c->pixels;
-        }
-        float *d = dst + 4 * (r.x0 - x0 + (start - lo));
-        if (op == 0)
-            memcpy(d, src, 4 * (size_t)n * sizeof *d);
-        else if (op == 1)
-            composite_row_dst_front(d, src, (size_t)n);
-        else
-            composite_row_src_front(d, src, (size_t)n);
-        if (!c->b->runs)
+    if (b->stride > 0) {
+        composite_inplace_row(b, y, dst, x0, op);
+        return;
+    }
+    const long long w = r.x1 - r.x0, lo = (y - r.y0) * w, hi = lo + w;
+    if (!b->runs) {
+        composite_apply(dst + 4 * (size_t)(r.x0 - x0), b->pixels + 4 * lo, (size_t)w, op);
+        return;
+    }
+    while (c->run < b->nruns) {
+        const long long first = b->runs[2 * c->run], len = b->runs[2 * c->run + 1];
+        const long long start = first + c->used;
+        if (start >= hi)
             return;
+        const long long n = (first + len < hi ? first + len : hi) - start;
+        composite_apply(dst + 4 * (size_t)(r.x0 - x0 + (start - lo)), c->pixels, (size_t)n, op);
         c->pixels += 4 * n;
         c->used += n;
-        if (c->used == c->b->runs[2 * c->run + 1]) {
+        if (c->used == len) {
             c->run++;
             c->used = 0;
         }
@@ -301,6 +335,9 @@ void composite_blend_inputs(float *image, int width, const composite_block *cons
         all = composite_rect_union(all, in[i]->rect);
         if (i < own)
             front = composite_rect_union(front, in[i]->rect);
+        if (in[i]->tally)
+            *in[i]->tally =
+                (composite_tally){0, 0, {0, 0, 0, 0}, in[i]->tally->first, in[i]->tally->end};
     }
     for (int y = all.y0; y < all.y1; y++) {
         float *row = image + 4 * (size_t)y * width;
@@ -317,6 +354,23 @@ void composite_blend_inputs(float *image, int width, const composite_block *cons
         for (int i = own; i < count; i++)
             composite_cursor_row(&cur[i], y, row, 0, 1);
     }
+}
+
+long long composite_tally_bytes(const composite_tally *t, composite_rect rect,
+                                composite_rect *tight) {
+    *tight = t->active > 0 ? t->tight : (composite_rect){0, 0, 0, 0};
+    if (t->active == 0)
+        return COMPOSITE_HEADER_BYTES;
+    long long runs = t->row_runs;
+    for (int y = tight->y0; y + 1 < tight->y1; y++) {
+        const int i = y - rect.y0;
+        runs -= t->first[i + 1] >= 0 && t->end[i] == tight->x1 && t->first[i + 1] == tight->x0;
+    }
+    const long long whole =
+        COMPOSITE_HEADER_BYTES + COMPOSITE_PIXEL_BYTES * composite_rect_area(*tight);
+    const long long coded = COMPOSITE_HEADER_BYTES + COMPOSITE_PIXEL_BYTES * t->active +
+                            COMPOSITE_RUN_BYTES * runs + COMPOSITE_COUNT_BYTES;
+    return whole <= coded ? whole : coded;
 }
 
 composite_rect composite_bounds(const float *image, int width, int height) {

@@ -11,16 +11,31 @@
 
 #include "composite.h"
 
-/* A received message as composite_unpack reads it: its rectangle and its
- * pixels, either every pixel of rect row by row (runs == NULL) or the pixels
- * of its nruns runs one after another. Run i is the runs[2i + 1] pixels from
- * position runs[2i] of rect in row-major order; the runs increase and do not
- * overlap, and may continue from one row into the next. */
+/* What the runs of a block read in place would cost as a message, counted
+ * while it is blended: active pixels, runs within rows, their tight
+ * rectangle, and per row of the block its first active column and the end
+ * of its last run (-1: none), which tell where runs join across rows. */
+typedef struct composite_tally {
+    long long active, row_runs;
+    composite_rect tight;
+    int32_t *first, *end; /* one per row of the block's rectangle */
+} composite_tally;
+
+/* A partner's pixels for one round. From a message (stride 0), as
+ * composite_unpack reads it: every pixel of rect row by row (runs == NULL)
+ * or the pixels of its nruns runs one after another; run i is the
+ * runs[2i + 1] pixels from position runs[2i] of rect in row-major order,
+ * increasing, disjoint, and a run may continue from one row into the next.
+ * In place (stride > 0): the pixels of rect in the partner's own image,
+ * `stride` pixels a row, pixel (0, 0) at `pixels`; their runs are found as
+ * they are read, empty pixels skipped, and counted in *tally if non-NULL. */
 struct composite_block {
     composite_rect rect;
     const int32_t *runs; /* start, length pairs; NULL for a whole rectangle */
     int nruns;
     const float *pixels;
+    int stride;
+    composite_tally *tally;
 };
 typedef struct composite_block composite_block;
 
@@ -83,5 +98,11 @@ typedef struct composite_cursor_s {
  * scratch, count of them. */
 void composite_blend_inputs(float *image, int width, const composite_block *const *in, int count,
                             int own, composite_cursor *cursors, float *acc_row);
+
+/* The bytes of the message that composite_pack_runs would make of the
+ * pixels a tally counted in a block with rectangle rect, and their tight
+ * rectangle. */
+long long composite_tally_bytes(const composite_tally *t, composite_rect rect,
+                                composite_rect *tight);
 
 #endif

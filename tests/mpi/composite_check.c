@@ -353,6 +353,31 @@ static int check_refusal(const rounds_model *m, composite_strategy strategy, int
     return 1;
 }
 
+/* The same rounds with the partners reading each other's images in place
+ * (composite_image, one node): the pixels, the bytes and the bounds are the
+ * messages' (by_runs: use_bbox 1, whole: 0). */
+static void check_in_place(composite_ctx *ctx, const float *partial, composite_rect own,
+                           const int *order, const float *by_runs, const composite_result *rb,
+                           const float *whole, const composite_result *rn, const char *plan, int w,
+                           int h, int trial) {
+    float *image = composite_image(ctx);
+    check(image != NULL, "%s %dx%d trial %d: composite_image gives memory", plan, w, h, trial);
+    for (int use_bbox = 1; image && use_bbox >= 0; use_bbox--) {
+        const float *want = use_bbox ? by_runs : whole;
+        const composite_result *was = use_bbox ? rb : rn;
+        composite_result r = {0};
+        memcpy(image, partial, 4 * (size_t)w * h * sizeof *image);
+        int ok = run_swap(ctx, image, own, order, use_bbox, &r), same = 0;
+        if (ok)
+            compare_region(image, want, w, r.region, &same);
+        check(ok && r.in_place == 1 && same && rect_equal(r.region, was->region) &&
+                  rect_equal(r.bounds, was->bounds) && r.bytes_sent == was->bytes_sent,
+              "%s %dx%d trial %d use_bbox=%d: in place equals messages, bit for bit and byte for "
+              "byte (rank 0: %lld)",
+              plan, w, h, trial, use_bbox, r.bytes_sent);
+    }
+}
+
 /* The rounds of `strategy` over MPI_COMM_WORLD (one member per group) on
  * w x h images. */
 static void check_swap(int w, int h, int trial, composite_strategy strategy) {
@@ -391,8 +416,10 @@ static void check_swap(int w, int h, int trial, composite_strategy strategy) {
     ok = ok && run_swap(&ctx, with, own, own_order, 1, &rb);
     ok = ok && run_swap(&ctx, without, own, own_order, 0, &rn);
     const composite_rect fixed = ctx.region;
-    composite_free(&ctx);
     check(ok, "%s %dx%d trial %d: composite_run succeeds", plan, w, h, trial);
+    if (ok && groups > 1)
+        check_in_place(&ctx, imgs[g], own, own_order, with, &rb, without, &rn, plan, w, h, trial);
+    composite_free(&ctx);
 
     composite_rect region[MAX_GROUPS], unused[MAX_GROUPS];
     long long bytes_whole[MAX_GROUPS], bytes_bbox[MAX_GROUPS];
@@ -491,11 +518,16 @@ static void check_pipeline(int W, int H, int members, composite_strategy strateg
     composite_result res = {0};
     gather_stats st = {0};
     ivr_err err = {0};
-    int ok = composite_init(&cctx, lcomm, cw, ch, m.radix, m.rounds, &err) == 0 &&
-             composite_run(&cctx, compact, composite_bounds(compact, cw, ch), own_order, 1, &res,
-                           &err) == 0 &&
-             gather_init(&gctx, MPI_COMM_WORLD, W, H, lat, members, &err) == 0 &&
-             gather_run(&gctx, compact, local, res.region, bg, &st, &err) == 0;
+    int ok = composite_init(&cctx, lcomm, cw, ch, m.radix, m.rounds, &err) == 0;
+    /* As ivr does: render into the memory the partners read in place. */
+    float *image = ok && composite_image(&cctx) ? composite_image(&cctx) : compact;
+    if (image != compact)
+        memcpy(image, compact, 4 * (size_t)cw * ch * sizeof *image);
+    ok = ok &&
+         composite_run(&cctx, image, composite_bounds(image, cw, ch), own_order, 1, &res, &err) ==
+             0 &&
+         gather_init(&gctx, MPI_COMM_WORLD, W, H, lat, members, &err) == 0 &&
+         gather_run(&gctx, image, local, res.region, bg, &st, &err) == 0;
     if (!ok)
         fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
     check(ok, "pipeline %s %dx%d, %d groups x %d members: runs", plan, W, H, groups, members);
