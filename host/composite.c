@@ -445,6 +445,13 @@ const char *composite_strategy_name(composite_strategy strategy) {
     return strategy >= COMPOSITE_AUTO && strategy <= COMPOSITE_DIRECT_SEND ? names[strategy] : "?";
 }
 
+const char *composite_bound_model(composite_strategy strategy, int groups) {
+    if (groups < 2)
+        return NULL;
+    return composite_effective(strategy, groups) == COMPOSITE_BSWAP ? "Ma et al. 1994"
+                                                                    : "Peterka et al. 2009";
+}
+
 composite_strategy composite_effective(composite_strategy strategy, int groups) {
     if (strategy != COMPOSITE_AUTO)
         return strategy;
@@ -454,6 +461,7 @@ composite_strategy composite_effective(composite_strategy strategy, int groups) 
 int composite_plan(composite_strategy strategy, int groups, const int *level_radix, int levels,
                    int radix[COMPOSITE_MAX_ROUNDS], int *rounds, ivr_err *err) {
     *rounds = 0;
+    strategy = composite_effective(strategy, groups);
     if (strategy == COMPOSITE_DIRECT_SEND) {
         radix[0] = groups;
         *rounds = groups > 1;

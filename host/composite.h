@@ -79,10 +79,10 @@ typedef struct {
     long long bytes_bound; /* what use_bbox = 0 sends: the bound on what this rank sends */
     int32_t *scan;         /* the runs of the piece being packed: scan_runs triples */
     size_t scan_runs;
-    float *acc_row;        /* a row of the image: inputs in front of this rank's pixels */
-    MPI_Request *requests; /* receives, then sends: 2 * slots */
-    MPI_Status *statuses;  /* the same */
-    struct composite_block *blocks;        /* a round's pieces from the partners, one per slot */
+    float *acc_row;                 /* a row of the image: inputs in front of this rank's pixels */
+    MPI_Request *requests;          /* receives, then sends: 2 * slots */
+    MPI_Status *statuses;           /* the same */
+    struct composite_block *blocks; /* a round's pieces from the partners, one per slot */
     const struct composite_block **inputs; /* the blocks of a round in blending order */
     struct composite_cursor_s *cursors;    /* one per slot, for blending */
     struct composite_tally *tallies;       /* one per slot: in place, what a piece costs */
@@ -160,6 +160,12 @@ typedef enum {
 /* The strategy that runs for `groups` groups: auto is binary swap for a
  * power of two and radix-k otherwise; the others are themselves. */
 composite_strategy composite_effective(composite_strategy strategy, int groups);
+
+/* Whose bound composite_result.bytes_bound is for the strategy that runs
+ * for `groups` groups: "Ma et al. 1994" (binary swap), "Peterka et al.
+ * 2009" (radix-k, and direct send, its one-round case; with radices 2 it is
+ * Ma's), or NULL for one group (nothing is sent). */
+const char *composite_bound_model(composite_strategy strategy, int groups);
 
 /* "auto", "bswap", "radix-k", "direct-send". */
 const char *composite_strategy_name(composite_strategy strategy);

@@ -50,8 +50,9 @@ typedef struct {
     composite_ctx comp;
     gather_ctx gath;
     int pattern_axis; /* first axis of the pixel pattern the contexts were made for */
-    float *rgba;
-    double start; /* when the pipeline began: time to first frame counts from here */
+    float *rgba;      /* the partial image: composite_image's memory, or rgba_own */
+    int rgba_own;     /* rgba was allocated here */
+    double start;     /* when the pipeline began: time to first frame counts from here */
     stats_rank stats;
     serve_frame served; /* --serve: the frame the contexts and the table were set up for */
 } ivr_run;
@@ -224,6 +225,19 @@ static int ivr_prepare_device(ivr_run *run, ivr_err *err) {
     return 0;
 }
 
+/* The partial image the renderer writes: composite_image's memory, which
+ * the partners on this node read in place (docs/design.md: Compositing),
+ * or else memory of this rank's own. */
+static int ivr_partial_image(ivr_run *run, const ivr_pixels *px, ivr_err *err) {
+    if (run->rgba_own)
+        free(run->rgba);
+    run->rgba = composite_image(&run->comp);
+    run->rgba_own = run->rgba == NULL;
+    if (run->rgba_own)
+        run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
+    return run->rgba ? 0 : ivr_fail(err, "out of memory for a partial image");
+}
+
 /* The compositing and gathering contexts depend on the pixel pattern, which
  * follows the view: they are rebuilt only when the pattern changes. */
 static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_err *err) {
@@ -244,10 +258,6 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
         layout_pixels(&run->lay, cam, l, &p);
         lat[l] = (gather_lattice){p.stride[0], p.stride[1], p.offset[0], p.offset[1]};
     }
-    free(run->rgba);
-    run->rgba = malloc(sizeof(float) * 4 * (size_t)px->compact[0] * px->compact[1]);
-    if (!run->rgba)
-        return ivr_fail(err, "out of memory for a partial image");
     int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
     int levels = layout_radices(run->lay.groups, level_radix);
     if (inject_failure("composite", run->rank, err) ||
@@ -260,7 +270,7 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
         return -1;
     }
     run->pattern_axis = px->first_axis;
-    return 0;
+    return ivr_partial_image(run, px, err);
 }
 
 static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pixels *px,
@@ -293,8 +303,9 @@ static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bou
     int *order = malloc(sizeof *order * (size_t)run->lay.groups);
     if (!order)
         return ivr_fail(err, "out of memory for the compositing order");
-    layout_composite_order(&run->lay, cam, run->rank, run->opt.composite == COMPOSITE_DIRECT_SEND,
-                           order);
+    layout_composite_order(
+        &run->lay, cam, run->rank,
+        composite_effective(run->opt.composite, run->lay.groups) == COMPOSITE_DIRECT_SEND, order);
     composite_result cr;
     int rc = composite_run(&run->comp, run->rgba, bounds, order, run->opt.use_bbox, &cr, err);
     free(order);
@@ -302,6 +313,9 @@ static int ivr_composite(ivr_run *run, const ivr_camera *cam, composite_rect bou
         return -1;
     run->stats.seconds[STAGE_COMPOSITE] += cr.seconds;
     run->stats.bytes_composite += (uint64_t)cr.bytes_sent;
+    run->stats.bytes_composite_bound += (uint64_t)cr.bytes_bound;
+    run->stats.composite_frames++;
+    run->stats.composite_in_place += (uint64_t)cr.in_place;
     *region = cr.region;
     return inject_failure("gather", run->rank, err);
 }
@@ -553,6 +567,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
+    s.composite_bound = composite_bound_model(run->opt.composite, run->lay.groups);
     ivr_layout_summary layout;
     s.layout = ivr_summarise_layout(run, &layout) == 0 ? &layout : NULL;
     if (run->opt.verbose)
@@ -573,7 +588,8 @@ static void ivr_cleanup(ivr_run *run) {
     tf_table_free(&run->table);
     options_free(&run->opt);
     free(run->voxels);
-    free(run->rgba);
+    if (run->rgba_own)
+        free(run->rgba);
 }
 
 /* Flags that print and stop; returns 1 when one was handled. */

@@ -50,10 +50,15 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     for (int i = 0; i < STAGE_COUNT; i++)
         s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
     s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
-    enum { C = 9 };
-    uint64_t c[C] = {mine->samples,      mine->bytes_composite,  mine->bytes_gather,
-                     mine->voxels,       mine->volume_bytes,     mine->node_ranks,
-                     mine->pocl_threads, stats_peak_rss_bytes(), mine->bytes_read};
+    enum { C = 11 };
+    const uint64_t all_in_place =
+        mine->composite_frames > 0 && mine->composite_in_place == mine->composite_frames;
+    uint64_t c[C] = {mine->samples,      mine->bytes_composite,
+                     mine->bytes_gather, mine->voxels,
+                     mine->volume_bytes, mine->node_ranks,
+                     mine->pocl_threads, stats_peak_rss_bytes(),
+                     mine->bytes_read,   mine->bytes_composite_bound,
+                     all_in_place};
     uint64_t csum[C], cmax[C], cmin[C];
     if (stats_mpi(MPI_Allreduce(c, csum, C, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
         stats_mpi(MPI_Allreduce(c, cmax, C, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
@@ -71,6 +76,8 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     s->pocl_threads_min = cmin[6], s->pocl_threads_max = cmax[6];
     s->peak_rss_min = cmin[7], s->peak_rss_max = cmax[7];
     s->bytes_read_min = cmin[8], s->bytes_read_max = cmax[8], s->bytes_read_total = csum[8];
+    s->composite_bound_total = csum[9], s->composite_bound_max = cmax[9];
+    s->composite_in_place = cmin[10] == 1;
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -145,9 +152,16 @@ static cJSON *stats_json(const stats_summary *s) {
         cJSON_AddItemToObject(stages, STAGE_NAMES[i], stats_spread_json(s->stage[i]));
     cJSON_AddItemToObject(root, "cpu_seconds", stats_spread_json(s->cpu_seconds));
     cJSON *bytes = cJSON_AddObjectToObject(root, "bytes_sent");
-    cJSON_AddItemToObject(
-        bytes, "composite",
-        stats_pair("total", (double)s->composite_total, "max_rank", (double)s->composite_max));
+    cJSON *composite = cJSON_AddObjectToObject(bytes, "composite");
+    cJSON_AddNumberToObject(composite, "total", (double)s->composite_total);
+    cJSON_AddNumberToObject(composite, "max_rank", (double)s->composite_max);
+    cJSON_AddItemToObject(composite, "bound",
+                          stats_pair("total", (double)s->composite_bound_total, "max_rank",
+                                     (double)s->composite_bound_max));
+    if (s->composite_bound)
+        cJSON_AddStringToObject(composite, "bound_model", s->composite_bound);
+    cJSON_AddStringToObject(composite, "transport",
+                            s->composite_in_place ? "in-place" : "messages");
     cJSON_AddItemToObject(
         bytes, "gather",
         stats_pair("total", (double)s->gather_total, "max_rank", (double)s->gather_max));
@@ -217,8 +231,13 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     fprintf(out, "  samples %llu (%.1f M/s over the slowest rank's render time)\n",
             (unsigned long long)s->samples, render > 0 ? s->samples / render / 1e6 : 0.0);
     fprintf(out, "  first frame %.3f s after start\n", s->first_frame);
-    fprintf(out, "  bytes sent: composite %llu (max/rank %llu), gather %llu (max/rank %llu)\n",
+    fprintf(out,
+            "  bytes sent: composite %llu (max/rank %llu, bound %llu: %s; %s), gather %llu "
+            "(max/rank %llu)\n",
             (unsigned long long)s->composite_total, (unsigned long long)s->composite_max,
+            (unsigned long long)s->composite_bound_max,
+            s->composite_bound ? s->composite_bound : "none",
+            s->composite_in_place ? "read in place" : "messages",
             (unsigned long long)s->gather_total, (unsigned long long)s->gather_max);
     fprintf(out, "  held per rank: voxels %llu..%llu, bytes %llu..%llu; load imbalance %.3f\n",
             (unsigned long long)s->voxels_min, (unsigned long long)s->voxels_max,

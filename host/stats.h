@@ -30,11 +30,13 @@ typedef struct {
     double cpu_seconds;          /* process CPU time of the rank */
     uint64_t samples;
     uint64_t bytes_composite, bytes_gather;
-    uint64_t voxels, volume_bytes; /* held by this rank */
-    double first_frame;            /* seconds from start until the first image was written */
-    uint64_t node_ranks;           /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
-    uint64_t pocl_threads;         /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
-    uint64_t bytes_read;           /* read from the volume file by the load (load.h) */
+    uint64_t bytes_composite_bound; /* what the strategy may send at most (composite.h), summed */
+    uint64_t composite_frames, composite_in_place; /* frames composited, of them read in place */
+    uint64_t voxels, volume_bytes;                 /* held by this rank */
+    double first_frame;    /* seconds from start until the first image was written */
+    uint64_t node_ranks;   /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
+    uint64_t pocl_threads; /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
+    uint64_t bytes_read;   /* read from the volume file by the load (load.h) */
 } stats_rank;
 
 typedef struct {
@@ -47,12 +49,15 @@ typedef struct {
     int dims[3];
     const char *type;
     const char *device;
-    const char *renderer;  /* "raycast" or "slices" */
-    const char *composite; /* the strategy that ran: "bswap", "radix-k", "direct-send" */
+    const char *renderer;        /* "raycast" or "slices" */
+    const char *composite;       /* the strategy that ran: "bswap", "radix-k", "direct-send" */
+    const char *composite_bound; /* whose bound: "Ma et al. 1994", "Peterka et al. 2009" */
     stats_spread stage[STAGE_COUNT];
     stats_spread cpu_seconds;
     uint64_t samples;
     uint64_t composite_total, composite_max, gather_total, gather_max;
+    uint64_t composite_bound_total, composite_bound_max; /* over ranks of their bounds */
+    int composite_in_place; /* 1: every rank read every frame's pieces in place */
     uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
     uint64_t node_ranks_min, node_ranks_max, pocl_threads_min, pocl_threads_max;
     uint64_t peak_rss_min, peak_rss_max; /* bytes of resident memory at its peak, per rank */

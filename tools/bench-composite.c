@@ -1,6 +1,5 @@
-/* Compositing-only benchmark (docs/design.md: Performance): the --composite strategy's rounds (radix-k by
- * default: binary swap for powers of two, the factorisation of the k-d tree
- * otherwise; or one direct-send round), convert
+/* Compositing-only benchmark (docs/design.md: Performance): the --composite
+ * strategy's rounds (auto by default; bswap, radix-k or direct-send), convert
  * and gather of synthetic partial images, as IceT's SimpleTiming does it.
  * Each frame every rank's non-empty pixels form a random rectangle covering
  * the fraction --fill of the image (a random view), premultiplied RGBA float;
@@ -8,12 +7,20 @@
  * (whole pieces, which also gives the byte count without rectangles)
  * precedes the timed frames. A frame's time is the slowest rank's; the CSV
  * row gives medians over frames in milliseconds (composite; convert + gather;
- * rearrange on rank 0; the whole frame) and the bytes the busiest rank sent,
- * mean over frames, with the whole-halves count for comparison.
+ * rearrange on rank 0; the whole frame), the median over frames of the CPU
+ * milliseconds all ranks spent in the whole frame together (the figure that
+ * load on a shared machine disturbs least), the bytes the busiest rank sent
+ * (mean over frames), the whole-pieces count (the strategy's bound, which
+ * --no-bbox sends) and the strategy that ran.
+ *
+ * The images are rendered into composite_image's memory, so that on one
+ * node the partners read them in place, as ivr does; --messages renders
+ * into memory of the rank's own, so that the pieces travel as messages, as
+ * between nodes.
  *
  *   mpirun -np N ivr-bench-composite [--fill F] [--frames K] [--size WxH]
- *                                    [--no-bbox] [--seed S] [--header]
- *                                    [--composite radix-k|direct-send] */
+ *                                    [--no-bbox] [--messages] [--seed S] [--header]
+ *                                    [--composite auto|bswap|radix-k|direct-send] */
 #include "composite.h"
 #include "gather.h"
 #include "layout.h"
@@ -23,28 +30,48 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 typedef struct {
     double fill;
-    int frames, width, height, use_bbox, header;
+    int frames, width, height, use_bbox, header, messages;
     unsigned long long seed;
     composite_strategy strategy;
 } bench_options;
 
 /* The per-frame figures, each the maximum over ranks. */
 typedef struct {
-    double composite, convert_gather, rearrange, total;
+    double composite, convert_gather, rearrange, total, cpu;
     long long composite_bytes, gather_bytes;
+    int in_place; /* on every rank */
 } bench_frame;
 
+static int bench_strategy(const char *name, composite_strategy *out) {
+    for (composite_strategy c = COMPOSITE_AUTO; c <= COMPOSITE_DIRECT_SEND; c++)
+        if (!strcmp(name, composite_strategy_name(c))) {
+            *out = c;
+            return 0;
+        }
+    return -1;
+}
+
+/* CPU seconds of this process so far: all its threads. */
+static double bench_cpu_now(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+    return (double)t.tv_sec + 1e-9 * (double)t.tv_nsec;
+}
+
 static int bench_parse(int argc, char **argv, bench_options *o, ivr_err *err) {
-    *o = (bench_options){0.5, 30, 1024, 1024, 1, 0, 1, COMPOSITE_RADIX_K};
+    *o = (bench_options){0.5, 30, 1024, 1024, 1, 0, 0, 1, COMPOSITE_AUTO};
     for (int i = 1; i < argc; i++) {
         const char *a = argv[i];
         if (!strcmp(a, "--no-bbox"))
             o->use_bbox = 0;
         else if (!strcmp(a, "--header"))
             o->header = 1;
+        else if (!strcmp(a, "--messages"))
+            o->messages = 1;
         else if (i + 1 == argc)
             return ivr_fail(err, "bench-composite: '%s' needs a value or is unknown", a);
         else if (!strcmp(a, "--fill"))
@@ -54,11 +81,11 @@ static int bench_parse(int argc, char **argv, bench_options *o, ivr_err *err) {
         else if (!strcmp(a, "--seed"))
             o->seed = strtoull(argv[++i], NULL, 10);
         else if (!strcmp(a, "--composite")) {
-            const char *v = argv[++i];
-            if (strcmp(v, "radix-k") && strcmp(v, "direct-send"))
-                return ivr_fail(err, "bench-composite: --composite radix-k|direct-send, not '%s'",
-                                v);
-            o->strategy = strcmp(v, "radix-k") ? COMPOSITE_DIRECT_SEND : COMPOSITE_RADIX_K;
+            if (bench_strategy(argv[++i], &o->strategy))
+                return ivr_fail(err,
+                                "bench-composite: --composite auto|bswap|radix-k|direct-send, "
+                                "not '%s'",
+                                argv[i]);
         } else if (!strcmp(a, "--size")) {
             if (sscanf(argv[++i], "%dx%d", &o->width, &o->height) != 2)
                 return ivr_fail(err, "bench-composite: --size takes WxH, not '%s'", argv[i]);
@@ -131,19 +158,23 @@ static int bench_frame_run(composite_ctx *cc, gather_ctx *gc, float *image, cons
     composite_result res;
     gather_stats st;
     MPI_Barrier(MPI_COMM_WORLD);
-    const double t0 = MPI_Wtime();
+    const double t0 = MPI_Wtime(), c0 = bench_cpu_now();
     int rc = composite_run(cc, image, bounds, order, use_bbox, &res, err) ||
              gather_run(gc, image, 0, res.region, bg, &st, err);
+    const double cpu = bench_cpu_now() - c0;
     free(order);
     if (rc)
         return -1;
     double mine[4] = {res.seconds, st.convert_s + st.gather_s, st.rearrange_s, MPI_Wtime() - t0};
-    double worst[4];
+    double worst[4], cpu_all = 0;
     long long bytes[2] = {res.bytes_sent, st.bytes_sent}, most[2];
+    int in_place = 0;
+    MPI_Reduce(&res.in_place, &in_place, 1, MPI_INT, MPI_MIN, 0, MPI_COMM_WORLD);
     MPI_Reduce(mine, worst, 4, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+    MPI_Reduce(&cpu, &cpu_all, 1, MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD);
     MPI_Reduce(bytes, most, 2, MPI_LONG_LONG, MPI_MAX, 0, MPI_COMM_WORLD);
-    *f = (bench_frame){1e3 * worst[0], 1e3 * worst[1], 1e3 * worst[2],
-                       1e3 * worst[3], most[0],        most[1]};
+    *f = (bench_frame){1e3 * worst[0], 1e3 * worst[1], 1e3 * worst[2], 1e3 * worst[3],
+                       1e3 * cpu_all,  most[0],        most[1],        in_place};
     return 0;
 }
 
@@ -161,7 +192,7 @@ static double bench_median(const bench_frame *frames, int n, size_t field, doubl
 }
 
 static void bench_report(const bench_options *o, int ranks, const bench_frame *frames,
-                         long long swap_bytes) {
+                         long long bound) {
     double *scratch = malloc(o->frames * sizeof *scratch);
     long long cbytes = 0, gbytes = 0;
     for (int i = 0; i < o->frames; i++) {
@@ -170,16 +201,18 @@ static void bench_report(const bench_options *o, int ranks, const bench_frame *f
     }
     if (o->header)
         printf("ranks,fill,width,height,frames,bbox,composite_ms,convert_gather_ms,rearrange_ms,"
-               "total_ms,composite_bytes_max_rank,gather_bytes_max_rank,swap_bytes_whole_halves,"
-               "strategy\n");
-    printf("%d,%.2f,%d,%d,%d,%d,%.2f,%.2f,%.2f,%.2f,%lld,%lld,%lld,%s\n", ranks, o->fill, o->width,
-           o->height, o->frames, o->use_bbox,
+               "total_ms,cpu_ms_all_ranks,composite_bytes_max_rank,gather_bytes_max_rank,"
+               "composite_bytes_bound,strategy,transport\n");
+    printf("%d,%.2f,%d,%d,%d,%d,%.2f,%.2f,%.2f,%.2f,%.2f,%lld,%lld,%lld,%s,%s\n", ranks, o->fill,
+           o->width, o->height, o->frames, o->use_bbox,
            bench_median(frames, o->frames, offsetof(bench_frame, composite), scratch),
            bench_median(frames, o->frames, offsetof(bench_frame, convert_gather), scratch),
            bench_median(frames, o->frames, offsetof(bench_frame, rearrange), scratch),
            bench_median(frames, o->frames, offsetof(bench_frame, total), scratch),
-           cbytes / o->frames, gbytes / o->frames, swap_bytes,
-           composite_strategy_name(o->strategy));
+           bench_median(frames, o->frames, offsetof(bench_frame, cpu), scratch), cbytes / o->frames,
+           gbytes / o->frames, bound,
+           composite_strategy_name(composite_effective(o->strategy, ranks)),
+           frames[0].in_place ? "in-place" : "messages");
     free(scratch);
 }
 
@@ -187,10 +220,10 @@ static int bench_main(const bench_options *o, int rank, int ranks, ivr_err *err)
     const gather_lattice whole = {1, 1, 0, 0};
     composite_ctx cc;
     gather_ctx gc;
-    float *image = malloc(4 * (size_t)o->width * o->height * sizeof *image);
+    float *own = malloc(4 * (size_t)o->width * o->height * sizeof *own), *image = own;
     bench_frame *frames = malloc(o->frames * sizeof *frames);
     int rc = -1;
-    if (!image || !frames) {
+    if (!own || !frames) {
         ivr_fail(err, "bench-composite: out of memory");
         goto out_free;
     }
@@ -199,6 +232,8 @@ static int bench_main(const bench_options *o, int rank, int ranks, ivr_err *err)
     if (composite_plan(o->strategy, ranks, level_radix, levels, radix, &rounds, err) ||
         composite_init(&cc, MPI_COMM_WORLD, o->width, o->height, radix, rounds, err))
         goto out_free;
+    if (!o->messages && composite_image(&cc)) /* as ivr renders: partners read it in place */
+        image = composite_image(&cc);
     if (gather_init(&gc, MPI_COMM_WORLD, o->width, o->height, &whole, 1, err))
         goto out_composite;
     bench_frame warm;
@@ -215,7 +250,7 @@ out_gather:
 out_composite:
     composite_free(&cc);
 out_free:
-    free(image);
+    free(own);
     free(frames);
     return rc;
 }

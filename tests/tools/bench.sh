@@ -1,8 +1,10 @@
 #!/bin/sh
 # The benchmark tools (docs/paper.md) and ivr-compare, end to end:
-# - ivr-bench runs a tiny sweep (64^3, 128x128, N = 1, 2, 4, every i, one run,
-#   no warm-up) with $IVR_BUILD/ivr; the CSV has the documented columns, one
-#   row per point and run, and numbers that parse;
+# - ivr-bench runs a tiny sweep (64^3, 128x128, N = 1, 2, 3, 6, every i whose
+#   2^i divides N, one run, no warm-up) with $IVR_BUILD/ivr; the CSV has the
+#   documented columns, one row per point and run, and numbers that parse;
+#   the busiest rank's compositing bytes are within its strategy's bound and
+#   the strategy and the bound's model are named;
 # - ivr-bench stops with a non-zero exit and a clear message when a run fails;
 # - ivr-plot draws valid, non-empty PNGs and tables.md from that CSV;
 # - ivr-quality (N = 2) prints a PSNR/SSIM table and draws a montage;
@@ -26,7 +28,7 @@ export OMPI_MCA_btl="${OMPI_MCA_btl:-self,vader}"
 # ---- ivr-bench: a tiny sweep --------------------------------------------
 CSV="$DIR/bench.csv"
 if ! $PY tools/ivr-bench --ivr "$BUILD/ivr" --convert "$BUILD/ivr-convert" --cache "$DIR/cache" \
-    --ranks 1,2,4 --datasets hipip:64 --sizes 128 --shade on --runs 1 --no-warmup \
+    --ranks 1,2,3,6 --datasets hipip:64 --sizes 128 --shade on --runs 1 --no-warmup \
     --out "$CSV" >"$DIR/bench.log" 2>&1; then
     fail "ivr-bench sweep failed"
     cat "$DIR/bench.log"
@@ -40,11 +42,13 @@ stages = ["load", "upload", "render", "readback", "composite", "convert", "gathe
           "rearrange", "write", "total"]
 numeric = (["voxels", "N", "i", "width", "height", "frames", "run", "cores",
             "frame_seconds", "wall_seconds", "cpu_min", "cpu_mean", "cpu_max",
-            "composite_bytes_total", "composite_bytes_max_rank", "gather_bytes_total",
+            "composite_bytes_total", "composite_bytes_max_rank", "composite_bytes_bound_max_rank",
+            "gather_bytes_total",
             "gather_bytes_max_rank", "voxels_per_rank_min", "voxels_per_rank_max", "samples",
             "load_imbalance", "compact_width", "compact_height"]
            + ["%s_%s" % (s, k) for s in stages for k in ("min", "mean", "max")])
-need = numeric + ["dataset", "dims", "shade", "host"]
+need = numeric + ["dataset", "dims", "shade", "host", "composite", "composite_bound",
+                  "composite_transport"]
 missing = [c for c in need if c not in rows[0]] if rows else need
 assert not missing, "missing columns: %s" % missing
 assert len(rows) == 6, "%d rows, want 6 points x 1 run" % len(rows)
@@ -56,11 +60,17 @@ for r in rows:
     assert r["shade"] == "on" and r["width"] == r["height"] == "128", r
     assert float(r["samples"]) > 0 and float(r["render_max"]) > 0
 points = sorted((int(r["N"]), int(r["i"])) for r in rows)
-assert points == [(1, 0), (2, 0), (2, 1), (4, 0), (4, 1), (4, 2)], points
-for r in rows:  # i = log2 N composites nothing; i = 0 with N > 1 does
+assert points == [(1, 0), (2, 0), (2, 1), (3, 0), (6, 0), (6, 1)], points
+for r in rows:  # one group composites nothing; several do, within the bound
     n, i = int(r["N"]), int(r["i"])
     sent = float(r["composite_bytes_total"])
     assert (sent == 0) == (n >> i == 1), (n, i, sent)
+    most, bound = float(r["composite_bytes_max_rank"]), float(r["composite_bytes_bound_max_rank"])
+    assert most <= bound, (n, i, most, bound)
+    if n >> i > 1:
+        assert 0 < most and r["composite"] in ("bswap", "radix-k", "direct-send"), r["composite"]
+        want = "Ma et al. 1994" if r["composite"] == "bswap" else "Peterka et al. 2009"
+        assert r["composite_bound"] == want, (r["composite"], r["composite_bound"])
 print("CSV: %d rows, %d columns" % (len(rows), len(rows[0])))
 EOF
 
@@ -89,7 +99,7 @@ if $PY tools/ivr-plot "$CSV" --out-dir "$DIR/plots" >"$DIR/plot.log" 2>&1; then
         is_png "$png" || fail "$png is not a valid non-empty PNG"
     done
     is_png "$DIR/plots/imbalance-128x128-shaded.png" || fail "imbalance PNG"
-    grep -q '^| 4 | ' "$DIR/plots/tables.md" || fail "tables.md has no N=4 row"
+    grep -q '^| 6 | ' "$DIR/plots/tables.md" || fail "tables.md has no N=6 row"
     grep -q 'Table 3' "$DIR/plot.log" || fail "ivr-plot did not print the tables"
 else
     fail "ivr-plot failed"
