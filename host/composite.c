@@ -1,10 +1,10 @@
 /* Radix-k compositing with bounding rectangles (docs/design.md: Compositing;
  * Peterka et al. 2009), of which Ma's binary swap is the all-2 case and
  * direct send the one-round case. Each round cuts the region a rank is
- * responsible for into k pieces, alternating the split axis, hands each of
- * its k - 1 partners the piece that partner keeps and blends the k - 1
- * pieces it gets into its own, front to back, row by row, all k inputs of a
- * round in one pass, in place in its own image.
+ * responsible for into k bands of rows, hands each of its k - 1 partners the
+ * piece that partner keeps and blends the k - 1 pieces it gets into its own,
+ * front to back, row by row, all k inputs of a round in one pass, in place
+ * in its own image.
  *
  * Two transports carry the pieces. Messages (any ranks): only the non-empty
  * pixels of a piece inside the giver's rectangle of non-empty pixels travel,
@@ -31,18 +31,19 @@
 #define COMPOSITE_TAG_READY 7200 /* + round: in place, the rectangle to read */
 #define COMPOSITE_TAG_DONE 7300  /* + round: in place, read; what it would have cost */
 
-/* Round 0 cuts the longer side of the image (columns when it is at least as
- * wide as tall), then the rounds alternate, as in the paper's §3.7. */
-static int composite_split_x(const composite_ctx *ctx, int round) {
-    return ((round & 1) == 0) == (ctx->width >= ctx->height);
+/* A region is cut into bands of whole rows, each contiguous in memory (the
+ * paper's §3.7 alternates the axis; rows read and write as long runs, which
+ * made the rounds about twice as fast here, and are what IceT cuts too);
+ * into strips of columns only when it has fewer rows than pieces. */
+static int composite_split_x(composite_rect r, int k) {
+    return r.y1 - r.y0 < k && r.x1 - r.x0 >= k;
 }
 
-/* Piece j of k of region r in round `round`: [lo + floor(j * n / k), lo +
- * floor((j + 1) * n / k)) of its n columns or rows. For k = 2 the low half
- * (top or left) has the floor of the length. */
-static composite_rect composite_piece(const composite_ctx *ctx, int round, composite_rect r, int k,
-                                      int j) {
-    if (composite_split_x(ctx, round)) {
+/* Piece j of k of region r: [lo + floor(j * n / k), lo + floor((j + 1) * n /
+ * k)) of its n rows (or columns). For k = 2 the low half (top) has the floor
+ * of the length. */
+static composite_rect composite_piece(composite_rect r, int k, int j) {
+    if (composite_split_x(r, k)) {
         const long long n = r.x1 - r.x0;
         r.x1 = r.x0 + (int)((j + 1) * n / k);
         r.x0 = r.x0 + (int)(j * n / k);
@@ -67,7 +68,7 @@ static long long composite_size_slots(composite_ctx *ctx) {
     for (int s = 0; s < ctx->rounds; s++) {
         long long piece = 0;
         for (int j = 0; j < ctx->radix[s]; j++) {
-            const composite_rect p = composite_piece(ctx, s, region, ctx->radix[s], j);
+            const composite_rect p = composite_piece(region, ctx->radix[s], j);
             const long long area = composite_rect_area(p);
             const size_t runs = composite_scan_runs(p.x1 - p.x0, p.y1 - p.y0);
             piece = area > piece ? area : piece;
@@ -78,7 +79,7 @@ static long long composite_size_slots(composite_ctx *ctx) {
         ctx->slot_bytes[s] = COMPOSITE_HEADER_BYTES + piece * COMPOSITE_PIXEL_BYTES;
         most = ctx->slot_bytes[s] > most ? ctx->slot_bytes[s] : most;
         ctx->partners += ctx->radix[s] - 1;
-        region = composite_piece(ctx, s, region, ctx->radix[s], ctx->digit[s]);
+        region = composite_piece(region, ctx->radix[s], ctx->digit[s]);
     }
     return most;
 }
@@ -191,7 +192,7 @@ int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, con
     ctx->height = height;
     ctx->region = (composite_rect){0, 0, width, height};
     for (int s = 0; s < ctx->rounds; s++)
-        ctx->region = composite_piece(ctx, s, ctx->region, ctx->radix[s], ctx->digit[s]);
+        ctx->region = composite_piece(ctx->region, ctx->radix[s], ctx->digit[s]);
     if (ctx->rounds > 0 && composite_alloc(ctx, err))
         return -1;
     if (ctx->rounds > 0)
@@ -254,7 +255,7 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
                   ctx->comm, &req[slot]);
     for (int t = 1; t < k; t++) { /* the next digits first: partners' sends interleave */
         const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
-        const composite_rect give = composite_piece(ctx, s, region, k, j);
+        const composite_rect give = composite_piece(region, k, j);
         const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
         unsigned char *buf = ctx->send + slot * ctx->slot_bytes[s];
         composite_scan scan = {ctx->scan, ctx->scan_runs};
@@ -294,7 +295,7 @@ static int composite_exchange_in_place(composite_ctx *ctx, int s, composite_rect
     atomic_thread_fence(memory_order_seq_cst); /* the pixels are there before the word is */
     for (int t = 1; t < k; t++) {
         const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
-        const composite_rect give = composite_piece(ctx, s, region, k, j);
+        const composite_rect give = composite_piece(region, k, j);
         const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
         const int32_t r[4] = {out.x0, out.y0, out.x1, out.y1};
         memcpy(gave + 4 * slot, r, sizeof r);
@@ -415,7 +416,7 @@ int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const
         const int k = ctx->radix[s];
         if (composite_check_order(ctx, s, order, err))
             return -1;
-        const composite_rect keep = composite_piece(ctx, s, region, k, ctx->digit[s]);
+        const composite_rect keep = composite_piece(region, k, ctx->digit[s]);
         if (in_place ? composite_exchange_in_place(ctx, s, region, filled, use_bbox, keep, in, err)
                      : composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes,
                                           err))

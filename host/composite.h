@@ -20,10 +20,10 @@ typedef struct {
 } composite_rect;
 
 /* Round s of radix k = radix[s] cuts the rank's current region into k
- * pieces along one axis (piece j: [lo + floor(j * n / k), lo + floor((j + 1)
- * * n / k)) of the region's n columns or rows; round 0 cuts the longer side
- * of the image, then the axes alternate), keeps the piece of its own digit
- * and sends each of the k - 1 partners the piece that partner keeps.
+ * bands of whole rows (piece j: rows [lo + floor(j * n / k), lo + floor((j +
+ * 1) * n / k)) of the region's n rows; columns instead where the region has
+ * fewer than k rows), keeps the piece of its own digit and sends each of
+ * the k - 1 partners the piece that partner keeps.
  * A message starts with a header of four int32, a rectangle x0 y0 x1 y1
  * (all zero when nothing follows); its length tells which of two forms the
  * rest has:

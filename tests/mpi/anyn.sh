@@ -9,7 +9,8 @@
 #     (orthographic from above, perspective from below: all eight octants);
 #   - voxels per rank within 10 % of S^3/N at N = 6 and 12 for every i
 #     (256^3: on 128^3 the ghost layers of 42-cell slabs alone cost 6 %);
-#   - --no-bbox sends exactly the radix-k count at N = 6 and 12;
+#   - bytes per rank within each strategy's bound at N = 6, 8 and 12;
+#   - --no-bbox sends exactly the radix-k count at N = 6 and 12, its bound;
 #   - --composite direct-send (one round of all groups in k-d order) equals
 #     N = 1 too and sends exactly its count; --composite bswap refuses 6
 #     groups with one message and no image.
@@ -32,6 +33,7 @@ case "$B" in
     EXACT="6:1"
     MEMORY="6:1"
     DIRECT="6"
+    BOUND="6:radix-k 6:direct-send"
     ;;
 *)
     RANKS="2 3 4 5 6 7 8 9 10 11 12 16 24"
@@ -39,6 +41,7 @@ case "$B" in
     EXACT="6:1 12:2"
     MEMORY="6:0 6:1 12:0 12:1 12:2"
     DIRECT="3 6 12"
+    BOUND="6:radix-k 6:direct-send 6:auto 8:bswap 8:direct-send 12:radix-k 12:direct-send"
     ;;
 esac
 FRAMES="0000 0001 0002 0003"
@@ -110,16 +113,30 @@ for m in $MEMORY; do
     [ "$(json "$T/mem.json" "s['composite']")" = radix-k ] || fail "stats name $(json "$T/mem.json" "s['composite']")"
 done
 
+# Bytes within the bound: with run-length pieces (the default) every rank
+# sends at most what its strategy sends with whole pieces (Ma et al. 1994 for
+# binary swap, Peterka et al. 2009 for radix-k and direct send).
+for c in $BOUND; do
+    n=${c%:*} strategy=${c#*:}
+    timeout 300 $MPI -np "$n" "$IVR" "$VOL" --size 256x256 --view 30,25 --composite "$strategy" \
+        --stats "$T/bd.json" -o "$T/bd.png" > "$T/bd.log" 2>&1 || { cat "$T/bd.log"; fail "bound N=$n $strategy"; }
+    json "$T/bd.json" "(lambda c: c['max_rank'] <= c['bound']['max_rank'] and c['total'] <= c['bound']['total'] and c['max_rank'] > 0)(s['bytes_sent']['composite'])" |
+        grep -q True || fail "N=$n $strategy sent more than its bound: $(json "$T/bd.json" "s['bytes_sent']['composite']")"
+    echo "composite bytes N=$n $strategy: max/rank $(json "$T/bd.json" "s['bytes_sent']['composite']['max_rank']") within $(json "$T/bd.json" "s['bytes_sent']['composite']['bound']['max_rank']") ($(json "$T/bd.json" "s['bytes_sent']['composite']['bound_model']"))"
+done
+
 # Communication: with --no-bbox every rank sends whole pieces: round s cuts
-# the region into radix[s] pieces along alternating axes (the longer side of
-# the image first), j * n // k rounded down, and sends 16 + 16 per pixel for
-# each piece it gives away. Radices: G's prime factors, smallest first.
+# the region into radix[s] bands of whole rows (strips of columns when it has
+# fewer rows than pieces), j * n // k rounded down, and sends 16 + 16 per
+# pixel for each piece it gives away. Radices: G's prime factors, smallest
+# first.
 [ "${B#*asan}" = "$B" ] || { echo "anyn: all checks passed (ASan sample)"; exit 0; }
 for c in 6:0 12:0 12:2; do
     n=${c%:*} i=${c#*:}
     timeout 300 $MPI -np "$n" "$IVR" "$VOL" --size 256x256 --view 30,25 -i "$i" --no-bbox \
         --stats "$T/nb.json" -o "$T/nb.png" > "$T/nb.log" 2>&1 || { cat "$T/nb.log"; fail "no-bbox N=$n"; }
     got=$(json "$T/nb.json" "s['bytes_sent']['composite']['total']")
+    bound=$(json "$T/nb.json" "s['bytes_sent']['composite']['bound']['total']")
     want=$(python3 -c "
 n, i = $n, $i
 M = 1 << i; G = n // M; w = h = 256 >> (i // 2)  # i even: pixel strides 2^(i/2) both ways
@@ -132,7 +149,7 @@ for grp in range(G):
     x0, y0, x1, y1, place = 0, 0, w, h, 1
     for s, k in enumerate(radix):
         d = grp // place % k
-        cut_x = (s % 2 == 0) == (w >= h)
+        cut_x = y1 - y0 < k and x1 - x0 >= k
         lo, hi = (x0, x1) if cut_x else (y0, y1)
         other = (y1 - y0) if cut_x else (x1 - x0)
         pieces = [(lo + j * (hi - lo) // k, lo + (j + 1) * (hi - lo) // k) for j in range(k)]
@@ -143,6 +160,7 @@ for grp in range(G):
 print(total * M)")
     echo "composite bytes N=$n i=$i --no-bbox: $got (radix-k count $want)"
     [ "$got" -eq "$want" ] || fail "--no-bbox N=$n i=$i sent $got bytes, radix-k sends $want"
+    [ "$bound" -eq "$want" ] || fail "--no-bbox N=$n i=$i: bound $bound, not the whole pieces $want"
 done
 # Direct send: each rank gives away all pieces but its own of one cut into G.
 for n in 6 12; do

@@ -222,10 +222,10 @@ static long long run_bytes(const float *img, int w, composite_rect r, composite_
     return whole <= coded ? whole : coded;
 }
 
-/* Piece j of k of region r in round s: the round's axis (round 0 cuts the
- * longer side of the image, then they alternate), j * n / k rounded down. */
-static composite_rect piece_of(composite_rect r, int w, int h, int s, int k, int j) {
-    if ((s % 2 == 0) == (w >= h)) {
+/* Piece j of k of region r: a band of whole rows, j * n / k rounded down,
+ * or a strip of columns when r has fewer than k rows (and k columns). */
+static composite_rect piece_of(composite_rect r, int k, int j) {
+    if (r.y1 - r.y0 < k && r.x1 - r.x0 >= k) {
         const int n = r.x1 - r.x0, x0 = r.x0;
         r.x0 = x0 + j * n / k;
         r.x1 = x0 + (j + 1) * n / k;
@@ -258,9 +258,9 @@ static void model_stages(int w, int h, int groups, const rounds_model *m,
         const int k = m->radix[s], place = m->place[s];
         for (int q = 0; q < groups; q++) {
             const int digit = q / place % k;
-            keep[q] = piece_of(region[q], w, h, s, k, digit);
+            keep[q] = piece_of(region[q], k, digit);
             for (int j = 0; j < k; j++) {
-                composite_rect give = piece_of(region[q], w, h, s, k, j);
+                composite_rect give = piece_of(region[q], k, j);
                 sent[q][j] = (composite_rect){0, 0, 0, 0};
                 if (j == digit)
                     continue;
