@@ -148,8 +148,8 @@ int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const
  * whose k-d tree has the levels' factors. radix-k: one round per k-d level,
  * deepest first (radices: the factors, smallest first); bswap: the same, and
  * refused unless every factor is 2; direct-send: one round of radix G, every
- * group sends every other its piece of the image; auto: radix-k (binary swap
- * for powers of two). */
+ * group sends every other its piece of the image; auto: what measured
+ * fastest on the development machine (composite_effective). */
 typedef enum {
     COMPOSITE_AUTO,
     COMPOSITE_BSWAP,
@@ -157,8 +157,9 @@ typedef enum {
     COMPOSITE_DIRECT_SEND,
 } composite_strategy;
 
-/* The strategy that runs for `groups` groups: auto is binary swap for a
- * power of two and radix-k otherwise; the others are themselves. */
+/* The strategy that runs for `groups` groups: auto is direct send up to 16
+ * groups, then binary swap for a power of two and radix-k otherwise (the
+ * table of make bench-composite, composite.c); the others are themselves. */
 composite_strategy composite_effective(composite_strategy strategy, int groups);
 
 /* Whose bound composite_result.bytes_bound is for the strategy that runs

@@ -109,8 +109,9 @@ for m in $MEMORY; do
     python3 -c "import sys; sys.exit(0 if 0.9 <= $lo and $hi <= 1.10 else 1)" ||
         fail "memory N=$n i=$i: $lo .. $hi"
     [ "$(json "$T/mem.json" "s['groups'] * s['members']")" -eq "$n" ] || fail "groups x members"
-    # The statistics name the strategy that ran: auto is radix-k for these G.
-    [ "$(json "$T/mem.json" "s['composite']")" = radix-k ] || fail "stats name $(json "$T/mem.json" "s['composite']")"
+    # The statistics name the strategy that ran: auto is direct send for these
+    # G (up to 16, host/composite.c).
+    [ "$(json "$T/mem.json" "s['composite']")" = direct-send ] || fail "stats name $(json "$T/mem.json" "s['composite']")"
 done
 
 # Bytes within the bound: with run-length pieces (the default) every rank

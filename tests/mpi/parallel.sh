@@ -44,15 +44,17 @@ for i in 0 1 2 3; do
 done
 
 # Communication: compositing bytes fall as i grows and are 0 at i = k; with
-# --no-bbox every rank sends exactly the binary-swap count.
+# --no-bbox every rank sends exactly the binary-swap count (--composite bswap:
+# auto is direct send for these G).
 prev=""
 for i in 0 1 2 3; do
-    render 8 "$T/c$i.png" --view 30,25 -i $i --size 256x256 --stats "$T/c$i.json"
+    render 8 "$T/c$i.png" --view 30,25 -i $i --size 256x256 --composite bswap --stats "$T/c$i.json"
     bytes=$(json "$T/c$i.json" "s['bytes_sent']['composite']['total']")
     echo "composite bytes N=8 i=$i: $bytes"
     [ -z "$prev" ] || [ "$bytes" -lt "$prev" ] || fail "composite bytes did not fall at i=$i"
     prev=$bytes
-    render 8 "$T/n$i.png" --view 30,25 -i $i --size 256x256 --no-bbox --stats "$T/n$i.json"
+    render 8 "$T/n$i.png" --view 30,25 -i $i --size 256x256 --composite bswap --no-bbox \
+        --stats "$T/n$i.json"
     nob=$(json "$T/n$i.json" "s['bytes_sent']['composite']['total']")
     # 256x256 and power-of-two strides: every half is exact. Per rank, stage s
     # sends a 16-byte header and half of the current region at 16 bytes a pixel.
