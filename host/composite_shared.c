@@ -17,71 +17,75 @@
 #include <time.h>
 #include <unistd.h>
 
-/* Space before the image: the token, and the image aligned to a cache line. */
+/* Space before the data: the token, and the data aligned to a cache line. */
 #define SHARED_HEAD 64
 
-static size_t shared_file_bytes(size_t image_bytes) {
-    return SHARED_HEAD + image_bytes;
-}
-
-void composite_shared_create(composite_shared *sh, size_t bytes) {
-    memset(sh, 0, sizeof *sh);
-    sh->fd = -1;
+void *composite_shared_file_create(size_t bytes, int *fd_out, uint64_t *token) {
+    *fd_out = -1;
 #ifdef __linux__
-    const size_t total = shared_file_bytes(bytes);
-    int fd = memfd_create("ivr-partial-image", MFD_CLOEXEC);
+    const size_t total = SHARED_HEAD + bytes;
+    int fd = memfd_create("ivr-shared", MFD_CLOEXEC);
     if (fd < 0)
-        return;
+        return NULL;
     void *base = MAP_FAILED;
     if (ftruncate(fd, (off_t)total) == 0)
         base = mmap(NULL, total, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
     if (base == MAP_FAILED) {
         close(fd);
-        return;
+        return NULL;
     }
     struct timespec now;
     clock_gettime(CLOCK_REALTIME, &now);
-    sh->token = ((uint64_t)getpid() << 32) ^ (uint64_t)now.tv_nsec ^ ((uint64_t)now.tv_sec << 20) ^
-                (uint64_t)(uintptr_t)base;
-    memcpy(base, &sh->token, sizeof sh->token);
-    sh->fd = fd;
-    sh->bytes = bytes;
-    sh->image = (float *)((unsigned char *)base + SHARED_HEAD);
+    *token = ((uint64_t)getpid() << 32) ^ (uint64_t)now.tv_nsec ^ ((uint64_t)now.tv_sec << 20) ^
+             (uint64_t)(uintptr_t)base;
+    memcpy(base, token, sizeof *token);
+    *fd_out = fd;
+    return (unsigned char *)base + SHARED_HEAD;
 #else
-    (void)bytes;
+    (void)bytes, (void)token;
+    return NULL;
 #endif
 }
 
-/* Maps rank q's file from what it announced (pid, fd, token, bytes). */
-static const float *shared_map_peer(const long long *peer, size_t bytes) {
+void *composite_shared_file_map(long long pid, long long fd, uint64_t token, size_t bytes,
+                                int writable) {
     char path[64];
-    snprintf(path, sizeof path, "/proc/%lld/fd/%lld", peer[0], peer[1]);
-    const int fd = open(path, O_RDONLY | O_CLOEXEC);
-    if (fd < 0)
+    snprintf(path, sizeof path, "/proc/%lld/fd/%lld", pid, fd);
+    const int f = open(path, (writable ? O_RDWR : O_RDONLY) | O_CLOEXEC);
+    if (f < 0)
         return NULL;
     struct stat st;
     void *p = MAP_FAILED;
-    const size_t total = shared_file_bytes(bytes);
-    if (fstat(fd, &st) == 0 && (size_t)st.st_size >= total)
-        p = mmap(NULL, total, PROT_READ, MAP_SHARED, fd, 0);
-    close(fd);
+    const size_t total = SHARED_HEAD + bytes;
+    if (fstat(f, &st) == 0 && (size_t)st.st_size >= total)
+        p = mmap(NULL, total, writable ? PROT_READ | PROT_WRITE : PROT_READ, MAP_SHARED, f, 0);
+    close(f);
     if (p == MAP_FAILED)
         return NULL;
-    uint64_t token = 0;
-    memcpy(&token, p, sizeof token);
-    if (token != (uint64_t)peer[2]) {
+    uint64_t found = 0;
+    memcpy(&found, p, sizeof found);
+    if (found != token) {
         munmap(p, total);
         return NULL;
     }
-    return (const float *)((const unsigned char *)p + SHARED_HEAD);
+    return (unsigned char *)p + SHARED_HEAD;
 }
 
-/* Unmaps the other ranks' images. */
+void composite_shared_file_unmap(const void *data, size_t bytes) {
+    if (data)
+        munmap((void *)((const unsigned char *)data - SHARED_HEAD), SHARED_HEAD + bytes);
+}
+
+void composite_shared_create(composite_shared *sh, size_t bytes) {
+    memset(sh, 0, sizeof *sh);
+    sh->image = composite_shared_file_create(bytes, &sh->fd, &sh->token);
+    sh->bytes = sh->image ? bytes : 0;
+}
+
 static void shared_unmap_peers(composite_shared *sh) {
     for (int q = 0; sh->peer && q < sh->size; q++)
-        if (sh->peer[q] && sh->peer[q] != sh->image)
-            munmap((void *)((const unsigned char *)sh->peer[q] - SHARED_HEAD),
-                   shared_file_bytes(sh->bytes));
+        if (sh->peer[q] != sh->image)
+            composite_shared_file_unmap(sh->peer[q], sh->bytes);
     free(sh->peer);
     sh->peer = NULL;
 }
@@ -109,17 +113,17 @@ int composite_shared_attach(composite_shared *sh, MPI_Comm comm) {
     long long *all = malloc(5 * (size_t)size * sizeof *all);
     sh->peer = calloc((size_t)size, sizeof *sh->peer);
     sh->size = size;
-    int ok = all && sh->peer;
-    if (MPI_Allgather(mine, 5, MPI_LONG_LONG, ok ? all : mine, 5, MPI_LONG_LONG, comm) !=
-        MPI_SUCCESS)
+    int ok = all && sh->peer, every = 0;
+    MPI_Allreduce(&ok, &every, 1, MPI_INT, MPI_MIN, comm); /* every rank has room */
+    if (!every || MPI_Allgather(mine, 5, MPI_LONG_LONG, all, 5, MPI_LONG_LONG, comm) != MPI_SUCCESS)
         ok = 0;
     for (int q = 0; ok && q < size; q++)
         ok = all[5 * q + 4] == 1 && all[5 * q + 3] == (long long)sh->bytes;
     for (int q = 0; ok && q < size; q++)
         if (q != rank)
-            ok = (sh->peer[q] = shared_map_peer(all + 5 * q, sh->bytes)) != NULL;
+            ok = (sh->peer[q] = composite_shared_file_map(
+                      all[5 * q], all[5 * q + 1], (uint64_t)all[5 * q + 2], sh->bytes, 0)) != NULL;
     free(all);
-    int every = 0;
     MPI_Allreduce(&ok, &every, 1, MPI_INT, MPI_MIN, comm);
     if (!every) {
         shared_unmap_peers(sh);
@@ -133,8 +137,7 @@ int composite_shared_attach(composite_shared *sh, MPI_Comm comm) {
 
 void composite_shared_free(composite_shared *sh) {
     shared_unmap_peers(sh);
-    if (sh->image)
-        munmap((unsigned char *)sh->image - SHARED_HEAD, shared_file_bytes(sh->bytes));
+    composite_shared_file_unmap(sh->image, sh->bytes);
     if (sh->fd >= 0)
         close(sh->fd);
     memset(sh, 0, sizeof *sh);

@@ -23,6 +23,15 @@ typedef struct {
     int attached; /* 1: peer is valid; -1: tried, not possible (messages only); 0: not tried */
 } composite_shared;
 
+/* The memory files themselves. Create: `bytes` of memory in a new file (after a head holding
+ * *token); NULL where impossible. Map: another process's file (its pid, its fd, the token it
+ * announced), read-only or writable; NULL if it cannot be opened or is not that file. Unmap: what
+ * either returned. */
+void *composite_shared_file_create(size_t bytes, int *fd, uint64_t *token);
+void *composite_shared_file_map(long long pid, long long fd, uint64_t token, size_t bytes,
+                                int writable);
+void composite_shared_file_unmap(const void *data, size_t bytes);
+
 /* Makes this rank's image in a memory file of `bytes` (local). Where that is
  * impossible, image stays NULL and the caller uses memory of its own. */
 void composite_shared_create(composite_shared *sh, size_t bytes);
