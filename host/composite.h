@@ -10,28 +10,39 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "composite_shared.h"
 #include "error.h"
 #include "geometry.h"
 
 /* Round s of radix k = radix[s] cuts the rank's current region into k
- * pieces along one axis (piece j: [lo + floor(j * n / k), lo + floor((j + 1)
- * * n / k)) of the region's n columns or rows; round 0 cuts the longer side
- * of the image, then the axes alternate), keeps the piece of its own digit
- * and sends each of the k - 1 partners the piece that partner keeps.
- * What one message costs: it starts with a header of four int32, a rectangle
- * x0 y0 x1 y1 (all zero when nothing follows).
- * use_bbox = 0: the header is the piece given away and its pixels follow
- * whole, row by row, 4 floats each; a rank therefore sends exactly
+ * bands of whole rows (piece j: rows [lo + floor(j * n / k), lo + floor((j +
+ * 1) * n / k)) of the region's n rows; columns instead where the region has
+ * fewer than k rows), keeps the piece of its own digit and sends each of
+ * the k - 1 partners the piece that partner keeps.
+ * A message starts with a header of four int32, a rectangle x0 y0 x1 y1
+ * (all zero when nothing follows); its length tells which of two forms the
+ * rest has:
+ *   whole: HEADER + PIXEL * |rectangle|: every pixel of the rectangle, row
+ *     by row, 4 floats each;
+ *   runs: HEADER + PIXEL * pixels + RUN * runs + COUNT: the pixels of the
+ *     runs one after another, then the runs, an int32 pair each (the
+ *     position of the run's first pixel in the rectangle's row-major order,
+ *     and its length; a run that reaches the end of a row goes on at the
+ *     start of the next), then the number of runs, int32.
+ * use_bbox = 0 sends each piece given away whole, so a rank sends exactly
  *   sum over rounds s, pieces p given away at s of (HEADER + PIXEL * |p|),
- * which for binary swap is sum over s of (HEADER + PIXEL * |half given at s|).
- * use_bbox = 1: the header is the tight rectangle of the non-empty pixels in
- * (own rectangle) ∩ (piece given away); then, per row of it, an int32 pair
- * [x0, x1) between the row's first and last non-empty pixel; then those
- * pixels, row by row: HEADER + SPAN * rows + PIXEL * pixels in spans.
- * A pixel is empty when all four channels are zero. */
+ * which for binary swap is Ma's sum over s of (HEADER + PIXEL * |half given
+ * at s|) and for radix-k and direct send the count of Peterka et al. 2009;
+ * composite_result.bytes_bound is that sum for the rank.
+ * use_bbox = 1 sends the non-empty pixels of (own rectangle) ∩ (piece given
+ * away) as runs, the rectangle being the tight one around them, or that
+ * rectangle whole where that is no longer (it is then full but for at most
+ * one pixel). No message is longer than the whole piece, so a rank sends at
+ * most bytes_bound. A pixel is empty when all four channels are zero. */
 #define COMPOSITE_HEADER_BYTES 16
-#define COMPOSITE_SPAN_BYTES 8
 #define COMPOSITE_PIXEL_BYTES 16
+#define COMPOSITE_RUN_BYTES 8
+#define COMPOSITE_COUNT_BYTES 4
 
 /* Most rounds: the prime factors of fewer than 2^31 groups. */
 #define COMPOSITE_MAX_ROUNDS 30
@@ -39,8 +50,9 @@
 /* Set-up state, reused frame after frame: the communicator (not owned), this
  * rank's group ID (its rank in comm), the rounds and their radices, the
  * compact image size, the rectangle this rank finishes (fixed by the size,
- * the radices and the group), and the scratch buffers for one round's
- * outgoing and incoming messages. Read-only for callers. */
+ * the radices and the group), the image partners may read in place, and
+ * the scratch buffers for one round's outgoing and incoming pieces.
+ * Read-only for callers. */
 typedef struct {
     MPI_Comm comm;
     int group;
@@ -52,25 +64,39 @@ typedef struct {
     int width, height;
     ivr_rect region; /* what composite_run leaves finished */
     /* Messages: round s uses radix[s] - 1 slots of slot_bytes[s] each in
-     * send and recv (capacity bytes each); slots = the largest radix - 1. */
+     * send and recv (capacity bytes each, made at the first run by
+     * messages); slots = the largest radix - 1. */
     unsigned char *send, *recv;
     size_t capacity;
     long long slot_bytes[COMPOSITE_MAX_ROUNDS];
     int slots;
-    int32_t *spans;        /* a span per image row */
-    float *self;           /* radix > 2: this rank's kept piece while the partners' blend in */
-    MPI_Request *requests; /* receives, then sends: 2 * slots */
-    MPI_Status *statuses;  /* the same */
-    struct composite_block *blocks; /* the received messages, one per slot */
-    unsigned char *seen;            /* radix bytes: checks an order is a permutation */
+    int partners;          /* over all rounds: sum of radix[s] - 1 */
+    long long bytes_bound; /* what use_bbox = 0 sends: the bound on what this rank sends */
+    int32_t *scan;         /* the runs of the piece being packed: scan_runs triples */
+    size_t scan_runs;
+    float *acc_row;                 /* a row of the image: inputs in front of this rank's pixels */
+    MPI_Request *requests;          /* receives, then sends: 2 * slots */
+    MPI_Status *statuses;           /* the same */
+    struct composite_block *blocks; /* a round's pieces from the partners, one per slot */
+    const struct composite_block **inputs; /* the blocks of a round in blending order */
+    struct composite_cursor_s *cursors;    /* one per slot, for blending */
+    struct composite_tally *tallies;       /* one per slot: in place, what a piece costs */
+    int32_t *tally_rows;                   /* their rows: 2 * height per slot */
+    int32_t *rects;                        /* in place: rectangles got, then given, 4 per slot */
+    MPI_Request *done_requests;            /* in place: 2 per partner over all rounds */
+    long long *done_bytes;                 /* in place: reported, then received, per partner */
+    unsigned char *seen;                   /* radix bytes: checks an order is a permutation */
+    composite_shared shared;               /* composite_image's memory, the partners' images */
 } composite_ctx;
 
 /* One frame's outcome on this rank. */
 typedef struct {
-    ivr_rect region;      /* the finished part of the compact image this rank holds */
-    ivr_rect bounds;      /* inside region, holds every non-empty pixel of it */
-    long long bytes_sent; /* headers + pixels this rank sent, this frame */
-    double seconds;       /* wall time of composite_run */
+    ivr_rect region;       /* the finished part of the compact image this rank holds */
+    ivr_rect bounds;       /* inside region, holds every non-empty pixel of it */
+    long long bytes_sent;  /* headers + pixels (+ run tables) this rank sent, this frame */
+    long long bytes_bound; /* the most it can send: whole pieces (Ma; Peterka et al. 2009) */
+    int in_place;          /* 1: the partners read the pixels in place, 0: messages */
+    double seconds;        /* wall time of composite_run */
 } composite_result;
 
 /* Prepares compositing of width x height compact images over comm, whose rank
@@ -80,7 +106,15 @@ typedef struct {
  * scratch buffers once. */
 int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
                    int rounds, ivr_err *err);
+/* Local (not collective): every rank may free at any time. */
 void composite_free(composite_ctx *ctx);
+
+/* Memory for this rank's width x height partial image (4 floats a pixel)
+ * that the partners on this node can read in place, or NULL (one group, or
+ * no such memory here). Rendering into it and passing it to composite_run
+ * saves copying pixels into and out of messages; it belongs to ctx and is
+ * gone after composite_free. */
+float *composite_image(composite_ctx *ctx);
 
 /* The rounds, in place. image: the compact partial image, premultiplied RGBA
  * float, pixel (u, v) at image[4 * (v * width + u)]. bounds: a rectangle
@@ -91,11 +125,17 @@ void composite_free(composite_ctx *ctx);
  * partners of a round pass the same. May be NULL with one group. Each pixel
  * is blended as acc = 0, then acc = acc + (1 - acc.a) * p for the partners'
  * pixels p in that order (for radix 2 that is one `over`, computed in place).
- * use_bbox = 1 sends only the non-empty part of each piece (Ma's rectangles,
- * cut to row spans); 0 sends whole pieces; the image is bit-identical either
+ * use_bbox = 1 sends only the non-empty pixels of each piece, in runs inside
+ * Ma's rectangles; 0 sends whole pieces; the image is bit-identical either
  * way. Every rank of comm passes the same use_bbox.
  * On return, image holds the finished pixels inside res->region; the rest of
- * image is scratch. Collective over ctx->comm. */
+ * image is scratch. Collective over ctx->comm. Either every rank passes the
+ * image composite_image gave it, or every rank passes memory of its own: in
+ * the first case the partners read each other's pixels in place if all of
+ * them run on one node (the first such run maps the images, collectively),
+ * and exchange messages otherwise; with own memory they exchange messages.
+ * The pixels, the bytes and everything in res but in_place are the same
+ * either way. */
 int composite_run(composite_ctx *ctx, float *image, ivr_rect bounds, const int *order, int use_bbox,
                   composite_result *res, ivr_err *err);
 
@@ -103,8 +143,8 @@ int composite_run(composite_ctx *ctx, float *image, ivr_rect bounds, const int *
  * whose k-d tree has the levels' factors. radix-k: one round per k-d level,
  * deepest first (radices: the factors, smallest first); bswap: the same, and
  * refused unless every factor is 2; direct-send: one round of radix G, every
- * group sends every other its piece of the image; auto: radix-k (binary swap
- * for powers of two). */
+ * group sends every other its piece of the image; auto: what measured
+ * fastest on the development machine (composite_effective). */
 typedef enum {
     COMPOSITE_AUTO,
     COMPOSITE_BSWAP,
@@ -112,9 +152,16 @@ typedef enum {
     COMPOSITE_DIRECT_SEND,
 } composite_strategy;
 
-/* The strategy that runs for `groups` groups: auto is binary swap for a
- * power of two and radix-k otherwise; the others are themselves. */
+/* The strategy that runs for `groups` groups: auto is direct send up to 16
+ * groups, then binary swap for a power of two and radix-k otherwise (the
+ * table of make bench-composite, composite.c); the others are themselves. */
 composite_strategy composite_effective(composite_strategy strategy, int groups);
+
+/* Whose bound composite_result.bytes_bound is for the strategy that runs
+ * for `groups` groups: "Ma et al. 1994" (binary swap), "Peterka et al.
+ * 2009" (radix-k, and direct send, its one-round case; with radices 2 it is
+ * Ma's), or NULL for one group (nothing is sent). */
+const char *composite_bound_model(composite_strategy strategy, int groups);
 
 /* "auto", "bswap", "radix-k", "direct-send". */
 const char *composite_strategy_name(composite_strategy strategy);

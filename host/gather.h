@@ -59,7 +59,7 @@ void gather_convert(const float *image, int stride, ivr_rect r, const float bg[3
 
 /* One frame: converts rectangle `region` of this rank's compact image (local
  * ID `local`, pixel (u, v) at image[4 * (v * cw + u)], cw from
- * gather_compact_size), gathers all tiles to rank 0 with MPI_Gatherv and,
+ * the lattice's compact width), gathers all tiles to rank 0 with MPI_Gatherv and,
  * there, places every pixel at its screen position in ctx->screen.
  * Collective over ctx->comm. If any rank's tile does not fit its compact
  * image, or the tiles overflow the screen, every rank fails the frame with
