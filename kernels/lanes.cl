@@ -127,14 +127,23 @@ IVR_INLINE ULV LANE_FN(gather_ulong)(__global const ulong *p, IV i) {
 #endif
 }
 
+/* q clamped to [lo, hi] by plain comparisons, a NaN to lo: what clamp()
+ * gives for these operands, as two min/max instructions; PoCL's clamp()
+ * adds a blend per bound for its NaN rules. */
+IVR_INLINE FV LANE_FN(clamp_to)(FV q, float lo, float hi) {
+    q = q > lo ? q : (FV)(lo);
+    return q < hi ? q : (FV)(hi);
+}
+
 /* Lower corner of the trilinear cell of lattice coordinate q along an axis
  * of d points (clamped to the brick) and the fraction inside it. Clamping
- * first keeps floor() of a tiny negative coordinate at box entry from
- * reading out of bounds. */
+ * first keeps a tiny negative coordinate at box entry from reading out of
+ * bounds, and makes truncation the floor (PoCL builds floor() from a
+ * truncation and a fix-up). */
 IVR_INLINE IV LANE_FN(cell_of)(FV q, int d, FV *frac) {
     float hi = (float)max(d - 1, 0);
-    q = clamp(q, 0.0f, hi);
-    IV i = CONVERT_IV(floor(q));
+    q = LANE_FN(clamp_to)(q, 0.0f, hi);
+    IV i = CONVERT_IV(q);
     i = min(i, max(d - 2, 0));
     *frac = q - CONVERT_FV(i);
     return i;
@@ -163,7 +172,7 @@ IVR_INLINE FV LANE_FN(tf_pair)(__global const float *table, IV e, int p, FV f) {
 /* The opacity at value; the entry and fraction for tf_colour in *e, *f. */
 IVR_INLINE FV LANE_FN(tf_alpha)(__global const float *table, ivr_tf_params tf, FV value, IV *e,
                                 FV *f) {
-    FV x = clamp((value - tf.lo) * tf.scale, 0.0f, (float)(tf.entries - 1));
+    FV x = LANE_FN(clamp_to)((value - tf.lo) * tf.scale, 0.0f, (float)(tf.entries - 1));
     *e = min(CONVERT_IV(x), tf.entries - 2);
     *f = x - CONVERT_FV(*e);
     return LANE_FN(tf_pair)(table, *e, 0, *f);
