@@ -135,6 +135,30 @@ IVR_INLINE FV LANE_FN(clamp_to)(FV q, float lo, float hi) {
     return q < hi ? q : (FV)(hi);
 }
 
+#if LANES > 1
+/* Whether any lane of mask m is set: the sign bits of the OR of its halves
+ * (one movemask with AVX). PoCL's any() tests the lanes one by one, with a
+ * branch each. */
+IVR_INLINE int LANE_FN(any_set)(IV m) {
+#if LANES == 16
+    int8 h = m.lo | m.hi;
+#elif LANES == 8
+    int8 h = m;
+#endif
+#if LANES >= 8 && defined(__AVX__)
+    return __builtin_ia32_movmskps256(as_float8(h)) != 0;
+#else
+#if LANES >= 8
+    int4 q = h.lo | h.hi;
+#else
+    int4 q = m;
+#endif
+    int2 d = q.lo | q.hi;
+    return (d.x | d.y) < 0;
+#endif
+}
+#endif
+
 /* Lower corner of the trilinear cell of lattice coordinate q along an axis
  * of d points (clamped to the brick) and the fraction inside it. Clamping
  * first keeps a tiny negative coordinate at box entry from reading out of

@@ -284,7 +284,7 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
                (c->iz >= 1) & (c->iz <= dims.z - 3) & (ipx == c->ix + 1) & (ipy == c->iy + 1) &
                (ipz == c->iz + 1);
     FV mm, mp;
-    if (!any(vis & ~inner)) {
+    if (!LANE_FN(any_set)(vis & ~inner)) {
         /* Every lane one cell inside every face: cell_of(q - e)
          * is i - 1 with the same fraction (q - 1 and both
          * differences are exact), cell_of(q + e) is i + 1
@@ -382,10 +382,10 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
     int occ_pow2 = occ_block > 0 && (1 << occ_shift) == occ_block;
     IV cur_block = -1, cur_occ = 0;
 
-    while (any(live)) {
+    while (LANE_FN(any_set)(live)) {
         FV t = CONVERT_FV(k) * m->step;
         live &= ~(t >= t1);
-        if (!any(live))
+        if (!LANE_FN(any_set)(live))
             break;
         FV qx = (rox + t * rdx - b->origin.x) * b->inv_spacing.x;
         FV qy = (roy + t * rdy - b->origin.y) * b->inv_spacing.y;
@@ -405,12 +405,12 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
             /* Read the grid only when a lane has entered another block. */
             IV bi = (bz * occ_dims.y + by) * occ_dims.x + bx;
             IV moved = live & (bi != cur_block);
-            if (any(moved)) {
+            if (LANE_FN(any_set)(moved)) {
                 cur_occ = moved ? occupancy_of(occupancy, blocks, bi) : cur_occ;
                 cur_block = moved ? bi : cur_block;
             }
             IV empty = live & (cur_occ == 0);
-            if (any(empty)) {
+            if (LANE_FN(any_set)(empty)) {
                 FV lox = b->origin.x + CONVERT_FV(bx * occ_block) * b->spacing.x;
                 FV loy = b->origin.y + CONVERT_FV(by * occ_block) * b->spacing.y;
                 FV loz = b->origin.z + CONVERT_FV(bz * occ_block) * b->spacing.z;
@@ -425,7 +425,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 IV kn = CONVERT_IV(floor(ex / m->step));
                 k = empty ? max(k + 1, kn) : k;
                 smp &= ~empty;
-                if (!any(smp))
+                if (!LANE_FN(any_set)(smp))
                     continue;
             }
         }
@@ -437,7 +437,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
         FV frac, sr, sg, sb;
         FV sa = LANE_FN(tf_alpha)(table, p->tf, value, &entry, &frac);
         IV vis = smp & (sa > 0.0f);
-        if (any(vis)) {
+        if (LANE_FN(any_set)(vis)) {
             LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {
                 FV gx, gy, gz;
