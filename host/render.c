@@ -264,8 +264,11 @@ static int render_build(render_context *ctx, ivr_err *err) {
     snprintf(what, sizeof what, "clCreateKernel(%s)", name);
     if (device_check(st, what, err))
         return -1;
-    ctx->slices = clCreateKernel(ctx->program, "slices", &st);
-    return device_check(st, "clCreateKernel(slices)", err);
+    /* The slice renderer has the same pair: slices (tiles) and slices_scalar. */
+    name = ctx->packet ? "slices" : "slices_scalar";
+    ctx->slices = clCreateKernel(ctx->program, name, &st);
+    snprintf(what, sizeof what, "clCreateKernel(%s)", name);
+    return device_check(st, what, err);
 }
 
 static cl_mem render_buffer(render_context *ctx, cl_mem_flags flags, size_t bytes, void *host,
@@ -537,9 +540,9 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
     if (render_reserve_image(ctx, pixels, err) || render_set_args(ctx, kernel, cam, px, s, err))
         return -1;
     /* An explicit work-group beat PoCL's own choice (docs/design.md: Performance): 8x8 pixels
-     * for the scalar kernel; 4x4 tiles for the packet kernel, whose work
+     * for the scalar kernels; 4x4 tiles for the packet kernels, whose work
      * item covers a tile_w x lanes/tile_w tile. */
-    int packet = ctx->packet && !slices;
+    int packet = ctx->packet;
     size_t tw = packet ? (size_t)ctx->tile_w : 1,
            th = packet ? (size_t)(ctx->lanes / ctx->tile_w) : 1;
     size_t gw = ((size_t)w + tw - 1) / tw, gh = ((size_t)h + th - 1) / th;

@@ -1,11 +1,13 @@
 /* Per-lane math of the renderers, written once for any packet width
  * (docs/design.md: Performance). The host compiles this file twice: after
- * "#define LANES 1" (plain float/int: the scalar kernels, the slice
- * renderer and the probes) and after "#define LANES n", n = 4, 8 or 16 (the
- * packet ray caster's float_n_ lanes). Each function's name ends in its
- * width (cell_of1, cell_of8, ...). Masks come from comparisons only (1/0 in
- * scalar code, -1/0 in vectors) and are used only with ?: and &, which
- * read them the same way in both.
+ * "#define LANES 1" (plain float/int: the scalar kernels and the probes)
+ * and after "#define LANES n", n = 4, 8 or 16 (the packet kernels'
+ * float_n_ lanes). Each function's name ends in its width (cell_of1,
+ * cell_of8, ...). Masks come from comparisons only (1/0 in scalar code, -1/0
+ * in vectors) and are used only with ?:, & and any_set, which read them
+ * the same way in both. Voxel indices are XV (per lane) and XS (one for
+ * all): long in scalar code (any brick), int in packets (the kernels keep
+ * packets to bricks of < 2^31 bytes).
  *
  * Built with -DVOXEL=uchar|ushort|float (the brick's memory type). */
 
@@ -17,6 +19,19 @@
 /* The helpers must inline: PoCL passes vector arguments through memory. */
 #define IVR_INLINE inline __attribute__((always_inline))
 typedef uint __attribute__((aligned(1))) ivr_uint_a1;
+
+/* Component a (0 x, 1 y, 2 z) of v. */
+inline float ivr_component(float4 v, int a) {
+    return a == 0 ? v.x : a == 1 ? v.y : v.z;
+}
+inline int ivr_icomponent(int4 v, int a) {
+    return a == 0 ? v.x : a == 1 ? v.y : v.z;
+}
+
+/* The slice renderer stops a pixel once it is opaque to 1/1024 (what lies
+ * behind changes no 8-bit value by more than one, so bricks composite as
+ * one). */
+#define SLICES_OPAQUE (1.0f - 1.0f / 1024.0f)
 #endif
 
 #undef FV
@@ -29,6 +44,9 @@ typedef uint __attribute__((aligned(1))) ivr_uint_a1;
 #undef IVR_HW_GATHER
 #undef IVR_HALVES
 #undef IVR_HALF8
+#undef XV
+#undef XS
+#undef CONVERT_XV
 
 #define IVR_CAT_(a, b) a##b
 #define IVR_CAT(a, b) IVR_CAT_(a, b)
@@ -41,12 +59,18 @@ typedef uint __attribute__((aligned(1))) ivr_uint_a1;
 #define ULV ulong
 #define IVR_LANE(v, n) (v)
 #define IVR_LANES(F) F(0)
+#define XV long
+#define XS long
+#define CONVERT_XV(x) ((long)(x))
 #else
 #define FV IVR_CAT(float, LANES)
 #define IV IVR_CAT(int, LANES)
 #define UV IVR_CAT(uint, LANES)
 #define ULV IVR_CAT(ulong, LANES)
 #define IVR_LANE(v, n) ((v).s##n)
+#define XV IV
+#define XS int
+#define CONVERT_XV(x) (x)
 #if LANES == 4
 #define IVR_LANES(F) F(0), F(1), F(2), F(3)
 #elif LANES == 8
@@ -84,7 +108,7 @@ typedef uint __attribute__((aligned(1))) ivr_uint_a1;
 #endif
 #endif
 
-IVR_INLINE UV LANE_FN(gather_word)(__global const uchar *p, IV off) {
+IVR_INLINE UV LANE_FN(gather_word)(__global const uchar *p, XV off) {
 #ifdef IVR_HW_GATHER
 #define IVR_W(h)                                                                                   \
     as_uint8(__builtin_ia32_gatherd_d256((int8)(0), (__global const int *)p,                       \
@@ -98,7 +122,7 @@ IVR_INLINE UV LANE_FN(gather_word)(__global const uchar *p, IV off) {
 #endif
 }
 
-IVR_INLINE FV LANE_FN(gather_float)(__global const float *p, IV i) {
+IVR_INLINE FV LANE_FN(gather_float)(__global const float *p, XV i) {
 #ifdef IVR_HW_GATHER
 #define IVR_W(h)                                                                                   \
     as_float8(__builtin_ia32_gatherd_ps256((float8)(0.0f), p, IVR_HALF8(i, h),                     \
@@ -135,11 +159,13 @@ IVR_INLINE FV LANE_FN(clamp_to)(FV q, float lo, float hi) {
     return q < hi ? q : (FV)(hi);
 }
 
-#if LANES > 1
 /* Whether any lane of mask m is set: the sign bits of the OR of its halves
  * (one movemask with AVX). PoCL's any() tests the lanes one by one, with a
  * branch each. */
 IVR_INLINE int LANE_FN(any_set)(IV m) {
+#if LANES == 1
+    return m != 0;
+#else
 #if LANES == 16
     int8 h = m.lo | m.hi;
 #elif LANES == 8
@@ -156,8 +182,8 @@ IVR_INLINE int LANE_FN(any_set)(IV m) {
     int2 d = q.lo | q.hi;
     return (d.x | d.y) < 0;
 #endif
-}
 #endif
+}
 
 /* Lower corner of the trilinear cell of lattice coordinate q along an axis
  * of d points (clamped to the brick) and the fraction inside it. Clamping
@@ -255,4 +281,190 @@ IVR_INLINE FV LANE_FN(box_exit)(FV rox, FV roy, FV roz, FV irx, FV iry, FV irz, 
     FV ty = fmax((loy - roy) * iry, (hiy - roy) * iry);
     FV tz = fmax((loz - roz) * irz, (hiz - roz) * irz);
     return fmin(fmin(tx, ty), tz);
+}
+
+/* ---- Voxels and the empty-space grid ---- */
+
+/* Bit offset of item o (of `bits` bits) in a word read from memory. */
+#undef IVR_ITEM_SHIFT
+#ifdef __ENDIAN_LITTLE__
+#define IVR_ITEM_SHIFT(o, bits, items) (AS_UV(o) * (bits))
+#else
+#define IVR_ITEM_SHIFT(o, bits, items) (AS_UV((items)-1 - (o)) * (bits))
+#endif
+
+/* Voxels idx and idx + d1 (d1 = 0 or 1, idx + d1 < n, the brick's voxel
+ * count) of each lane as floats, in one read where they share a 32-bit
+ * word: the word of 8-bit data from min(idx, n - 4) on, of 16-bit data from
+ * min(idx, n - 2) on, so that it stays inside the buffer; voxel by voxel in
+ * a brick of fewer than 4. */
+IVR_INLINE void LANE_FN(voxel_pair)(__global const VOXEL *vol, XS n, XV idx, IV d1, FV *a, FV *b) {
+    __global const uchar *bytes = (__global const uchar *)vol;
+    if (n < 4) {
+#define IVR_W(k) (float)vol[IVR_LANE(idx, k)]
+        *a = (FV)(IVR_LANES(IVR_W));
+#undef IVR_W
+#define IVR_W(k) (float)vol[IVR_LANE(idx, k) + IVR_LANE(d1, k)]
+        *b = (FV)(IVR_LANES(IVR_W));
+#undef IVR_W
+    } else if (sizeof(VOXEL) == 4) {
+        __global const float *f = (__global const float *)vol;
+        *a = LANE_FN(gather_float)(f, idx);
+        *b = LANE_FN(gather_float)(f, idx + CONVERT_XV(d1));
+    } else if (sizeof(VOXEL) == 2) {
+        XV base = min(idx, n - 2);
+        IV o = (IV)(idx - base);
+        UV w = LANE_FN(gather_word)(bytes, base * 2);
+        *a = CONVERT_FV((w >> IVR_ITEM_SHIFT(o, 16u, 2)) & 0xffffu);
+        *b = CONVERT_FV((w >> IVR_ITEM_SHIFT(o + d1, 16u, 2)) & 0xffffu);
+    } else {
+        XV base = min(idx, n - 4);
+        IV o = (IV)(idx - base);
+        UV w = LANE_FN(gather_word)(bytes, base);
+        *a = CONVERT_FV((w >> IVR_ITEM_SHIFT(o, 8u, 4)) & 0xffu);
+        *b = CONVERT_FV((w >> IVR_ITEM_SHIFT(o + d1, 8u, 4)) & 0xffu);
+    }
+}
+
+/* Occupancy byte of block index bi per lane, read as words that stay inside
+ * the grid (it has at least 4 bytes) so no padding is needed. */
+IVR_INLINE IV LANE_FN(occupancy_of)(__global const uchar *occupancy, int blocks, IV bi) {
+#if LANES == 1
+    return occupancy[bi];
+#else
+    if (blocks < 4) {
+#define IVR_W(n) (int)occupancy[IVR_LANE(bi, n)]
+        return (IV)(IVR_LANES(IVR_W));
+#undef IVR_W
+    }
+    IV base = min(bi, blocks - 4);
+    UV w = LANE_FN(gather_word)(occupancy, base);
+    return AS_IV((w >> IVR_ITEM_SHIFT(bi - base, 8u, 4)) & 0xffu);
+#endif
+}
+
+/* ---- The slice renderer (kernels/slices.cl) ---- */
+
+/* The value on lattice plane k of `axis` (0 x, 1 y, 2 z) at the cells
+ * (i1, f1), (i2, f2) of the plane's two axes, in the order x, y, z without
+ * `axis`: bilinear, x first, then y, then z, as trilinear_cell with the
+ * axis's fraction 0. Two reads of voxel pairs along x for a y or z plane,
+ * four single voxels for an x plane. */
+IVR_INLINE FV LANE_FN(plane_sample)(__global const VOXEL *vol, int4 dims, int axis, IV k, IV i1,
+                                    FV f1, IV i2, FV f2) {
+    XS n = (XS)dims.x * dims.y * dims.z;
+    XS row = dims.x, slice = (XS)dims.x * dims.y;
+    IV x, y, z, s1, s2; /* the corner and the steps to the far voxel (0 or 1) */
+    if (axis == 0) {
+        x = k, y = i1, z = i2;
+        s1 = min(i1 + 1, dims.y - 1) - i1, s2 = min(i2 + 1, dims.z - 1) - i2;
+    } else {
+        x = i1, y = axis == 1 ? k : i2, z = axis == 1 ? i2 : k;
+        s1 = min(i1 + 1, dims.x - 1) - i1;
+        s2 = axis == 1 ? min(i2 + 1, dims.z - 1) - i2 : min(i2 + 1, dims.y - 1) - i2;
+    }
+    XV idx = (CONVERT_XV(z) * dims.y + CONVERT_XV(y)) * row + CONVERT_XV(x);
+    FV c00, c10, c01, c11; /* corners (plane axis 1, plane axis 2) */
+    if (axis == 0) {
+        /* Steps along y and z are not adjacent in memory: four voxels. */
+        XV oy = CONVERT_XV(s1) * row, oz = CONVERT_XV(s2) * slice;
+        FV unused;
+        LANE_FN(voxel_pair)(vol, n, idx, (IV)(0), &c00, &unused);
+        LANE_FN(voxel_pair)(vol, n, idx + oy, (IV)(0), &c10, &unused);
+        LANE_FN(voxel_pair)(vol, n, idx + oz, (IV)(0), &c01, &unused);
+        LANE_FN(voxel_pair)(vol, n, idx + oy + oz, (IV)(0), &c11, &unused);
+    } else {
+        XV o2 = CONVERT_XV(s2) * (axis == 1 ? slice : row);
+        LANE_FN(voxel_pair)(vol, n, idx, s1, &c00, &c10);
+        LANE_FN(voxel_pair)(vol, n, idx + o2, s1, &c01, &c11);
+    }
+    FV c0 = c00 + f1 * (c10 - c00), c1 = c01 + f1 * (c11 - c01);
+    return c0 + f2 * (c1 - c0);
+}
+
+/* One ray per lane through the lattice planes of the brick (slices.cl has
+ * the setup): plane k from `k` on in steps of dk while k != last, crossing
+ * at t = (plane k - ro_axis) * inv_da; a crossing behind the eye, outside
+ * the box on the other two axes, or in an empty block is not sampled; the
+ * opacity of a sample is corrected for the slab it stands for,
+ * 1 - (1 - a)^exponent. Front to back until SLICES_OPAQUE. */
+IVR_INLINE void LANE_FN(slice_march)(__global const VOXEL *vol, __global const float *table,
+                                     __global const uchar *occupancy, const ivr_params *p, FV rox,
+                                     FV roy, FV roz, FV rdx, FV rdy, FV rdz, IV k, IV last, IV dk,
+                                     FV exponent, FV inv_da, IV live, FV *out_r, FV *out_g,
+                                     FV *out_b, FV *out_a, IV *out_taken) {
+    const ivr_brick_params *b = &p->brick;
+    const ivr_march_params *m = &p->march;
+    int axis = m->axis;
+    int4 dims = b->dims;
+    int a1 = axis == 0 ? 1 : 0, a2 = axis == 2 ? 1 : 2; /* the plane's axes */
+    float plane0 = ivr_component(b->origin, axis), gap = ivr_component(b->spacing, axis);
+    float o1 = ivr_component(b->origin, a1), o2 = ivr_component(b->origin, a2);
+    float is1 = ivr_component(b->inv_spacing, a1), is2 = ivr_component(b->inv_spacing, a2);
+    float lo1 = ivr_component(b->box_lo, a1), hi1 = ivr_component(b->box_hi, a1);
+    float lo2 = ivr_component(b->box_lo, a2), hi2 = ivr_component(b->box_hi, a2);
+    int d1 = ivr_icomponent(dims, a1), d2 = ivr_icomponent(dims, a2);
+    int da_last = max(ivr_icomponent(dims, axis) - 2, 0);
+    FV roa = axis == 0 ? rox : axis == 1 ? roy : roz;
+    FV ro1 = axis == 0 ? roy : rox, rd1 = axis == 0 ? rdy : rdx;
+    FV ro2 = axis == 2 ? roy : roz, rd2 = axis == 2 ? rdy : rdz;
+    int occ_block = m->occ_block;
+    int4 occ_dims = m->occ_dims;
+    int blocks = occ_dims.x * occ_dims.y * occ_dims.z;
+    int occ_shift = 31 - clz(max(occ_block, 1));
+    int occ_pow2 = occ_block > 0 && (1 << occ_shift) == occ_block;
+    FV acc_r = 0.0f, acc_g = 0.0f, acc_b = 0.0f, acc_a = 0.0f;
+    IV taken = 0, cur_block = -1, cur_occ = 0;
+    for (;;) {
+        live = live & (k != last) & (acc_a < SLICES_OPAQUE);
+        if (!LANE_FN(any_set)(live))
+            break;
+        FV t = (plane0 + CONVERT_FV(k) * gap - roa) * inv_da;
+        FV q1 = ro1 + t * rd1, q2 = ro2 + t * rd2;
+        IV cross = live & (t >= 0.0f) & (q1 >= lo1) & (q1 < hi1) & (q2 >= lo2) & (q2 < hi2);
+        FV f1, f2;
+        IV i1 = LANE_FN(cell_of)((q1 - o1) * is1, d1, &f1);
+        IV i2 = LANE_FN(cell_of)((q2 - o2) * is2, d2, &f2);
+        if (occ_block > 0 && LANE_FN(any_set)(cross)) {
+            /* The block of cell (min(k, d - 2), i1, i2) in axis order. */
+            IV ka = min(k, da_last);
+            IV cx = axis == 0 ? ka : i1,
+               cy = axis == 0   ? i1
+                    : axis == 1 ? ka
+                                : i2,
+               cz = axis == 2 ? ka : i2;
+            IV bx = occ_pow2 ? cx >> occ_shift : cx / occ_block;
+            IV by = occ_pow2 ? cy >> occ_shift : cy / occ_block;
+            IV bz = occ_pow2 ? cz >> occ_shift : cz / occ_block;
+            IV bi = (bz * occ_dims.y + by) * occ_dims.x + bx;
+            /* Read the grid only when a lane has entered another block. */
+            IV moved = cross & (bi != cur_block);
+            if (LANE_FN(any_set)(moved)) {
+                cur_occ = moved ? LANE_FN(occupancy_of)(occupancy, blocks, bi) : cur_occ;
+                cur_block = moved ? bi : cur_block;
+            }
+            cross = cross & (cur_occ != 0);
+        }
+        if (LANE_FN(any_set)(cross)) {
+            taken = cross ? taken + 1 : taken;
+            FV value = LANE_FN(plane_sample)(vol, dims, axis, k, i1, f1, i2, f2);
+            IV e;
+            FV ef, sr, sg, sb;
+            FV sa = LANE_FN(tf_alpha)(table, p->tf, value, &e, &ef);
+            IV vis = cross & (sa > 0.0f);
+            if (LANE_FN(any_set)(vis)) {
+                LANE_FN(tf_colour)(table, e, ef, &sr, &sg, &sb);
+                /* exp2/log2: PoCL's pow() costs more than the rest of a sample. */
+                FV alpha = sa >= 1.0f ? (FV)(1.0f) : 1.0f - exp2(exponent * log2(1.0f - sa));
+                FV w = (1.0f - acc_a) * alpha;
+                acc_r = vis ? acc_r + w * sr : acc_r;
+                acc_g = vis ? acc_g + w * sg : acc_g;
+                acc_b = vis ? acc_b + w * sb : acc_b;
+                acc_a = vis ? acc_a + w : acc_a;
+            }
+        }
+        k = live ? k + dk : k;
+    }
+    *out_r = acc_r, *out_g = acc_g, *out_b = acc_b, *out_a = acc_a;
+    *out_taken = taken;
 }

@@ -148,13 +148,6 @@ __kernel void raycast_scalar(__global const VOXEL *vol, __global const float *ta
 
 /* ---- The packet kernel: LANES rays per work item ---- */
 
-/* Bit offset of item o (of `bits` bits) in a word read from memory. */
-#ifdef __ENDIAN_LITTLE__
-#define IVR_ITEM_SHIFT(o, bits, items) (AS_UV(o) * (bits))
-#else
-#define IVR_ITEM_SHIFT(o, bits, items) (AS_UV((items)-1 - (o)) * (bits))
-#endif
-
 /* Four consecutive voxels of a row, from voxel index idx on, per lane:
  * one word for 8-bit data, two for 16-bit, four floats for float data. */
 typedef struct {
@@ -210,19 +203,6 @@ IVR_INLINE FV lerp_yz(FV c00, FV c10, FV c01, FV c11, FV fy, FV fz) {
 /* Per lane: a if sel < 0, b if 0, c if 1, d otherwise. */
 IVR_INLINE FV select4(IV sel, FV a, FV b, FV c, FV d) {
     return sel < 0 ? a : sel == 0 ? b : sel == 1 ? c : d;
-}
-
-/* Occupancy byte of block index bi per lane, read as words that stay inside
- * the grid (it has at least 4 bytes) so no padding is needed. */
-IVR_INLINE IV occupancy_of(__global const uchar *occupancy, int blocks, IV bi) {
-    if (blocks < 4) {
-#define IVR_W(n) (int)occupancy[IVR_LANE(bi, n)]
-        return (IV)(IVR_LANES(IVR_W));
-#undef IVR_W
-    }
-    IV base = min(bi, blocks - 4);
-    UV w = LANE_FN(gather_word)(occupancy, base);
-    return AS_IV((w >> IVR_ITEM_SHIFT(bi - base, 8u, 4)) & 0xffu);
 }
 
 /* A sample's cell: its corner, fractions, the four rows read from column wb
@@ -406,7 +386,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
             IV bi = (bz * occ_dims.y + by) * occ_dims.x + bx;
             IV moved = live & (bi != cur_block);
             if (LANE_FN(any_set)(moved)) {
-                cur_occ = moved ? occupancy_of(occupancy, blocks, bi) : cur_occ;
+                cur_occ = moved ? LANE_FN(occupancy_of)(occupancy, blocks, bi) : cur_occ;
                 cur_block = moved ? bi : cur_block;
             }
             IV empty = live & (cur_occ == 0);

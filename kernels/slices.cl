@@ -1,9 +1,8 @@
 /* The slice renderer (paper §4.1: the 2D-texture core renderer). The brick
  * is drawn as the stack of its lattice planes along the axis most nearly
  * parallel to the view, each plane bilinearly resampled where the pixel's
- * ray crosses it and blended, unlit. One work item per pixel of the same
- * pixel lattice as the ray caster, so the compositing, gather and rearrange
- * stages do not change.
+ * ray crosses it and blended, unlit. The same pixel lattice as the ray
+ * caster, so the compositing, gather and rearrange stages do not change.
  *
  * A brick draws the planes k0 <= k < k1 of its held lattice (the host picks
  * them so that neighbouring bricks share none) and only where the crossing
@@ -14,21 +13,20 @@
  *
  * The planes are blended front to back (the under operator: the same image
  * as drawing them back to front with over, to rounding), so a pixel stops
- * once it is opaque to 1/1024 (what lies behind changes no 8-bit value by
- * more than one, so bricks composite as one; --ert is not used); crossings
+ * once it is opaque to 1/1024 (SLICES_OPAQUE; --ert is not used); crossings
  * in blocks of the empty-space grid that the transfer function makes clear
  * are not sampled (occ_block 0 turns that off), which never changes the
- * image. */
-
-#define SLICES_OPAQUE (1.0f - 1.0f / 1024.0f)
-
-inline float component(float4 v, int a) {
-    return a == 0 ? v.x : a == 1 ? v.y : v.z;
-}
+ * image.
+ *
+ * Two kernels with the same arguments and the same image, as for the ray
+ * caster: slices_scalar, one pixel per work item (GPUs), and slices, a tile
+ * of LANES pixels per work item walking the planes together in vector types
+ * (CPUs); a tile stops when all its pixels are opaque. Both run
+ * lanes.cl's slice_march, at width 1 and LANES. */
 
 /* Narrows the planes k0 <= k < k1 to those the ray can cross inside the
- * box (one plane of margin either side: the crossing test below stays
- * exact), so that a pixel does not walk the planes its ray misses. */
+ * box (one plane of margin either side: the crossing test stays exact), so
+ * that a pixel does not walk the planes its ray misses. */
 inline void clip_planes(float4 ro, float4 rd, const ivr_brick_params *b, int axis, float plane0,
                         float gap, int *k0, int *k1) {
     float t0, t1;
@@ -37,75 +35,113 @@ inline void clip_planes(float4 ro, float4 rd, const ivr_brick_params *b, int axi
         return;
     }
     t0 = fmax(t0, 0.0f);
-    float c0 = (component(ro + t0 * rd, axis) - plane0) / gap;
-    float c1 = (component(ro + t1 * rd, axis) - plane0) / gap;
+    float c0 = (ivr_component(ro + t0 * rd, axis) - plane0) / gap;
+    float c1 = (ivr_component(ro + t1 * rd, axis) - plane0) / gap;
     *k0 = max(*k0, (int)floor(fmin(c0, c1)) - 1);
     *k1 = min(*k1, (int)ceil(fmax(c0, c1)) + 2);
 }
 
+/* A pixel's walk through the planes: its ray, the first plane, the end
+ * (last, exclusive) and the direction, the slab exponent and 1 / d_axis. */
+typedef struct {
+    float4 ro, rd;
+    int k, last, dk, live;
+    float exponent, inv_da;
+} slice_start;
+
+inline slice_start slice_setup(int u, int v, const ivr_params *p) {
+    const ivr_brick_params *b = &p->brick;
+    const ivr_march_params *m = &p->march;
+    int axis = m->axis, k0 = m->k0, k1 = m->k1;
+    slice_start s;
+    s.ro = lattice_ray(u, v, &p->view, &s.rd);
+    float da = ivr_component(s.rd, axis);
+    float plane0 = ivr_component(b->origin, axis), gap = ivr_component(b->spacing, axis);
+    if (fabs(da) > 1e-6f)
+        clip_planes(s.ro, s.rd, b, axis, plane0, gap, &k0, &k1);
+    s.live = fabs(da) > 1e-6f && k1 > k0 && u < p->view.rect.z && v < p->view.rect.w;
+    s.exponent = s.live ? m->slab_units / fabs(da) : 0.0f;
+    s.inv_da = s.live ? 1.0f / da : 0.0f;
+    /* Front to back: the near end of the stack is the one the ray meets first. */
+    s.k = da > 0.0f ? k0 : k1 - 1;
+    s.last = da > 0.0f ? k1 : k0 - 1;
+    s.dk = da > 0.0f ? 1 : -1;
+    return s;
+}
+
+/* One pixel, one ray: what the packet kernel matches lane by lane. */
+inline void slices_pixel(int u, int v, __global const VOXEL *vol, __global const float *table,
+                         __global const uchar *occupancy, const ivr_params *p, __global float4 *out,
+                         __global uint *samples_out) {
+    slice_start s = slice_setup(u, v, p);
+    float r, g, bl, a;
+    int taken;
+    slice_march1(vol, table, occupancy, p, s.ro.x, s.ro.y, s.ro.z, s.rd.x, s.rd.y, s.rd.z, s.k,
+                 s.last, s.dk, s.exponent, s.inv_da, s.live, &r, &g, &bl, &a, &taken);
+    size_t pixel = (size_t)v * p->view.compact_width + u;
+    out[pixel] = (float4)(r, g, bl, a);
+    samples_out[pixel] = (uint)taken;
+}
+
+__kernel void slices_scalar(__global const VOXEL *vol, __global const float *table,
+                            __global const uchar *occupancy, ivr_params params,
+                            __global float4 *out, __global uint *samples_out) {
+    const ivr_params *p = &params;
+    int u = p->view.rect.x + (int)get_global_id(0), v = p->view.rect.y + (int)get_global_id(1);
+    if (u >= p->view.rect.z || v >= p->view.rect.w)
+        return;
+    slices_pixel(u, v, vol, table, occupancy, p, out, samples_out);
+}
+
+/* The tile of compact pixels from (ub, vb), as the ray caster's tiles. */
 __kernel void slices(__global const VOXEL *vol, __global const float *table,
                      __global const uchar *occupancy, ivr_params params, __global float4 *out,
                      __global uint *samples_out) {
     const ivr_params *p = &params;
-    const ivr_brick_params *b = &p->brick;
-    const ivr_march_params *m = &p->march;
-    int axis = m->axis, k0 = m->k0, k1 = m->k1;
-    int4 rect = p->view.rect;
-    int u = rect.x + (int)get_global_id(0), v = rect.y + (int)get_global_id(1);
-    if (u >= rect.z || v >= rect.w)
+    int4 rect = p->view.rect, dims = p->brick.dims;
+    int ub = rect.x + RAYCAST_TILE_W * (int)get_global_id(0);
+    int vb = rect.y + RAYCAST_TILE_H * (int)get_global_id(1);
+    if (ub >= rect.z || vb >= rect.w)
         return;
-    size_t pixel = (size_t)v * p->view.compact_width + u;
-    float4 rd;
-    float4 ro = lattice_ray(u, v, &p->view, &rd);
-    float da = component(rd, axis);
-    float4 acc = (float4)(0.0f);
-    uint taken = 0;
-    float plane0 = component(b->origin, axis), gap = component(b->spacing, axis);
-    if (fabs(da) > 1e-6f)
-        clip_planes(ro, rd, b, axis, plane0, gap, &k0, &k1);
-    if (fabs(da) > 1e-6f && k1 > k0) {
-        float exponent = m->slab_units / fabs(da);
-        float inv_da = 1.0f / da;
-        /* Front to back: the near end of the stack is the one the ray meets first. */
-        int first = da > 0.0f ? k0 : k1 - 1, last = da > 0.0f ? k1 : k0 - 1,
-            dk = da > 0.0f ? 1 : -1;
-        for (int k = first; k != last && acc.w < SLICES_OPAQUE; k += dk) {
-            float t = (plane0 + (float)k * gap - component(ro, axis)) * inv_da;
-            if (t < 0.0f)
-                continue;
-            float4 q = ro + t * rd;
-            int4 inside = isgreaterequal(q, b->box_lo) & isless(q, b->box_hi);
-            int others = axis == 0   ? inside.y & inside.z
-                         : axis == 1 ? inside.x & inside.z
-                                     : inside.x & inside.y;
-            if (!others)
-                continue;
-            q = (q - b->origin) * b->inv_spacing;
-            if (axis == 0)
-                q.x = (float)k;
-            else if (axis == 1)
-                q.y = (float)k;
-            else
-                q.z = (float)k;
-            float4 f;
-            int4 c = cell_of(q, b->dims, &f), bk = block_of(c, m->occ_block);
-            if (m->occ_block > 0 &&
-                !occupancy[((size_t)bk.z * m->occ_dims.y + bk.y) * m->occ_dims.x + bk.x])
-                continue;
-            taken++;
-            int e;
-            float ef, s_r, s_g, s_b;
-            float s_a = tf_alpha1(table, p->tf, trilinear_cell(vol, b->dims, c, f), &e, &ef);
-            if (s_a <= 0.0f)
-                continue;
-            tf_colour1(table, e, ef, &s_r, &s_g, &s_b);
-            /* exp2/log2: PoCL's pow() costs more than the rest of a sample. */
-            float alpha = s_a >= 1.0f ? 1.0f : 1.0f - exp2(exponent * log2(1.0f - s_a));
-            float w = (1.0f - acc.w) * alpha;
-            acc.xyz += w * (float3)(s_r, s_g, s_b);
-            acc.w += w;
+    /* Packets index voxels with 32-bit ints: a larger brick goes pixel by pixel. */
+    long words = (long)dims.x * dims.y * dims.z * (long)sizeof(VOXEL);
+    if (words > 0x7fffff00L) {
+        for (int l = 0; l < LANES; l++) {
+            int u = ub + l % RAYCAST_TILE_W, v = vb + l / RAYCAST_TILE_W;
+            if (u < rect.z && v < rect.w)
+                slices_pixel(u, v, vol, table, occupancy, p, out, samples_out);
+        }
+        return;
+    }
+    float a_rox[LANES], a_roy[LANES], a_roz[LANES], a_rdx[LANES], a_rdy[LANES], a_rdz[LANES];
+    float a_exp[LANES], a_ida[LANES];
+    int a_k[LANES], a_last[LANES], a_dk[LANES], a_live[LANES];
+    for (int l = 0; l < LANES; l++) {
+        slice_start s = slice_setup(ub + l % RAYCAST_TILE_W, vb + l / RAYCAST_TILE_W, p);
+        a_rox[l] = s.ro.x, a_roy[l] = s.ro.y, a_roz[l] = s.ro.z;
+        a_rdx[l] = s.rd.x, a_rdy[l] = s.rd.y, a_rdz[l] = s.rd.z;
+        a_exp[l] = s.exponent, a_ida[l] = s.inv_da;
+        a_k[l] = s.k, a_last[l] = s.last, a_dk[l] = s.dk, a_live[l] = s.live ? -1 : 0;
+    }
+    FV r, g, bl, a;
+    IV taken;
+    LANE_FN(slice_march)
+    (vol, table, occupancy, p, VLOAD(0, a_rox), VLOAD(0, a_roy), VLOAD(0, a_roz), VLOAD(0, a_rdx),
+     VLOAD(0, a_rdy), VLOAD(0, a_rdz), VLOAD(0, a_k), VLOAD(0, a_last), VLOAD(0, a_dk),
+     VLOAD(0, a_exp), VLOAD(0, a_ida), VLOAD(0, a_live), &r, &g, &bl, &a, &taken);
+    float a_r[LANES], a_g[LANES], a_b[LANES], a_a[LANES];
+    int a_n[LANES];
+    VSTORE(r, 0, a_r);
+    VSTORE(g, 0, a_g);
+    VSTORE(bl, 0, a_b);
+    VSTORE(a, 0, a_a);
+    VSTORE(taken, 0, a_n);
+    for (int l = 0; l < LANES; l++) {
+        int u = ub + l % RAYCAST_TILE_W, v = vb + l / RAYCAST_TILE_W;
+        if (u < rect.z && v < rect.w) {
+            size_t pixel = (size_t)v * p->view.compact_width + u;
+            out[pixel] = (float4)(a_r[l], a_g[l], a_b[l], a_a[l]);
+            samples_out[pixel] = (uint)a_n[l];
         }
     }
-    out[pixel] = acc;
-    samples_out[pixel] = taken;
 }

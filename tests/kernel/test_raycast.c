@@ -494,11 +494,12 @@ static void test_pixel_lattice(void **state) {
     free(data);
 }
 
-/* The scalar kernel (the GPU path) and the packet kernel at every width,
+/* The scalar kernels (the GPU path) and the packet kernels at every width,
  * with and without the AVX2 gather instructions, give the same image (to
- * the last bit but for 1e-6, room for a contracted multiply-add) and the
- * same sample count, on views that shade, skip empty space and terminate
- * early, in every memory type. */
+ * the last bit but for 1e-6, room for a contracted multiply-add and the
+ * slice renderer's exp2/log2) and the same sample count, on views that
+ * shade, skip empty space and terminate early, in every memory type: the
+ * ray caster and the slice renderer. */
 static void test_widths_agree(void **state) {
     (void)state;
     const char *variants[][3] = {
@@ -512,13 +513,15 @@ static void test_widths_agree(void **state) {
     for (int i = 0; i < V; i++)
         img[i] = malloc(16 * W * H);
     for (int t = 0; t < 3; t++)
-        for (int persp = 0; persp < 2; persp++) {
+        for (int run = 0; run < 4; run++) {
+            int persp = run & 1, renderer = run < 2 ? RENDER_RAYCAST : RENDER_SLICES;
             int dims[3] = {NX, NY, NZ};
             void *data = make_voxels(types[t], dims);
             render_brick b = whole_brick(types[t], data);
             float hi = types[t] == IVR_U8 ? 255 : types[t] == IVR_U16 ? 51000 : 1;
             ivr_camera cam = make_camera(persp, W, H, &b);
             render_settings s = settings(1, 0.95);
+            s.renderer = renderer;
             tf_table tab = make_table(0, hi, s.step);
             render_pixels p = full(W, H);
             uint64_t n[V];
@@ -531,9 +534,10 @@ static void test_widths_agree(void **state) {
             for (int i = 1; i < V; i++) {
                 double d = max_diff(img[0], img[i], 4 * W * H);
                 if (d > 1e-6 || n[i] != n[0])
-                    fail_msg("type %d persp %d: scalar vs lanes %s gather %s: max diff %g, "
+                    fail_msg("%s type %d persp %d: scalar vs lanes %s gather %s: max diff %g, "
                              "samples %llu vs %llu",
-                             t, persp, variants[i][1], variants[i][2], d, (unsigned long long)n[0],
+                             renderer == RENDER_SLICES ? "slices" : "raycast", t, persp,
+                             variants[i][1], variants[i][2], d, (unsigned long long)n[0],
                              (unsigned long long)n[i]);
             }
             tf_table_free(&tab);
