@@ -2,6 +2,7 @@
 
 #include <errno.h>
 #include <png.h>
+#include <zlib.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -22,7 +23,13 @@ static int image_png_rows(FILE *f, const uint8_t *rgb, int width, int height) {
     png_init_io(png, f);
     png_set_IHDR(png, info, (png_uint_32)width, (png_uint_32)height, 8, PNG_COLOR_TYPE_RGB,
                  PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-    png_set_compression_level(png, 3); /* fast: images are large and written per frame */
+    /* Fast: images are large and written per frame. One filter (UP) instead
+     * of libpng's per-row choice of five and run-length matches at level 1
+     * write a rendered 1024^2 frame ~3x faster than level 3 did, within
+     * ~15% of its size (docs/design.md: Performance). */
+    png_set_compression_level(png, 1);
+    png_set_filter(png, PNG_FILTER_TYPE_BASE, PNG_FILTER_UP);
+    png_set_compression_strategy(png, Z_RLE);
     png_write_info(png, info);
     for (int y = 0; y < height; y++)
         png_write_row(png, (png_const_bytep)(rgb + (size_t)y * width * 3));
