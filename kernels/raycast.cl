@@ -207,9 +207,15 @@ IVR_INLINE FV select4(IV sel, FV a, FV b, FV c, FV d) {
 
 /* A sample's cell: its corner, fractions, the four rows read from column wb
  * on (wb..wb+3 covers the columns of this cell and of the cells one step
- * either side in x), their x-lerps (l) and y-lerps (m). */
+ * either side in x), their x-lerps (l) and y-lerps (m). oy and oz step to
+ * the cell's far row and plane, the same for every lane: cell_of keeps a
+ * cell's corner below the brick's last point on an axis of two points or
+ * more (so trilinear_cell's min(i + 1, d - 1) is i + 1), and on an axis
+ * of one point the far row is the near one. Likewise o1 = o0 + 1, as the
+ * packet kernel runs on bricks 4 or more points wide. */
 typedef struct {
-    IV ix, iy, iz, wb, base, oy, oz, o0, o1;
+    IV ix, iy, iz, wb, base, o0, o1;
+    int oy, oz;
     FV qx, qy, qz, fx, fy, fz;
     voxel_row r00, r10, r01, r11;
     FV l00, l10, l01, l11, m0, m1;
@@ -223,14 +229,13 @@ IVR_INLINE FV packet_sample(__global const VOXEL *vol, int4 dims, FV qx, FV qy, 
     c->qx = qx, c->qy = qy, c->qz = qz, c->fx = fx, c->fy = fy, c->fz = fz;
     c->ix = ix, c->iy = iy, c->iz = iz;
     c->wb = clamp(ix - 1, 0, dims.x - 4);
-    IV y1 = min(iy + 1, dims.y - 1), z1 = min(iz + 1, dims.z - 1);
     c->base = (iz * dims.y + iy) * dims.x + c->wb;
-    c->oy = (y1 != iy) & dims.x, c->oz = (z1 != iz) & slice;
+    c->oy = dims.y > 1 ? dims.x : 0, c->oz = dims.z > 1 ? slice : 0;
     c->r00 = row_load(vol, c->base);
     c->r10 = row_load(vol, c->base + c->oy);
     c->r01 = row_load(vol, c->base + c->oz);
     c->r11 = row_load(vol, c->base + c->oy + c->oz);
-    c->o0 = ix - c->wb, c->o1 = min(ix + 1, dims.x - 1) - c->wb;
+    c->o0 = ix - c->wb, c->o1 = c->o0 + 1;
     c->l00 = row_lerp(c->r00, c->o0, c->o1, fx), c->l10 = row_lerp(c->r10, c->o0, c->o1, fx);
     c->l01 = row_lerp(c->r01, c->o0, c->o1, fx), c->l11 = row_lerp(c->r11, c->o0, c->o1, fx);
     c->m0 = c->l00 + fy * (c->l10 - c->l00), c->m1 = c->l01 + fy * (c->l11 - c->l01);
@@ -427,14 +432,24 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 gz = gz * 0.5f * b->inv_spacing.z;
                 LANE_FN(shade)(&sr, &sg, &sb, gx, gy, gz, rdx, rdy, rdz, m->shading);
             }
-            FV w = (1.0f - acc_a) * sa;
-            acc_r = vis ? acc_r + w * sr : acc_r;
-            acc_g = vis ? acc_g + w * sg : acc_g;
-            acc_b = vis ? acc_b + w * sb : acc_b;
-            acc_a = vis ? acc_a + w : acc_a;
+            /* The weight masked to +0 outside vis adds exactly nothing: one AND
+             * instead of a select per channel (PoCL's LLVM narrows and widens
+             * the mask for each). Unshaded colours come from the table and
+             * are finite; shaded ones of lanes outside vis may not be (their
+             * gradient is not computed), so they are masked too. */
+            FV w = AS_FV(AS_IV((1.0f - acc_a) * sa) & vis);
+            if (shaded) {
+                sr = AS_FV(AS_IV(sr) & vis);
+                sg = AS_FV(AS_IV(sg) & vis);
+                sb = AS_FV(AS_IV(sb) & vis);
+            }
+            acc_r = acc_r + w * sr;
+            acc_g = acc_g + w * sg;
+            acc_b = acc_b + w * sb;
+            acc_a = acc_a + w;
             live &= ~(vis & (acc_a >= m->ert));
         }
-        k = smp ? k + 1 : k;
+        k -= smp;
     }
 
     float a_r[LANES], a_g[LANES], a_b[LANES], a_a[LANES];
