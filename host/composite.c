@@ -467,6 +467,8 @@ const char *composite_bound_model(composite_strategy strategy, int groups) {
 composite_strategy composite_effective(composite_strategy strategy, int groups) {
     if (strategy != COMPOSITE_AUTO)
         return strategy;
+    if (groups == 1)
+        return COMPOSITE_BSWAP; /* no rounds: the statistics name binary swap, as for any 2^k */
     if (groups <= COMPOSITE_AUTO_DIRECT_MAX)
         return COMPOSITE_DIRECT_SEND;
     return (groups & (groups - 1)) == 0 ? COMPOSITE_BSWAP : COMPOSITE_RADIX_K;
