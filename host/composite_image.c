@@ -11,7 +11,9 @@
  * pixels never move, and only the received runs are blended into it, so an
  * own pixel no partner covers costs nothing in a round. The table of runs
  * follows the pixels, so that packing writes each active pixel once, in the
- * same pass that finds the runs. */
+ * same pass that finds the runs. A block read in place from a partner's
+ * image (composite.c, one node) has its runs found as its rows are read,
+ * and tallied as the message it stands for. */
 #include "composite_image.h"
 
 #include <stdint.h>
