@@ -161,7 +161,9 @@ static cJSON *stats_json(const stats_summary *s) {
     if (s->composite_bound)
         cJSON_AddStringToObject(composite, "bound_model", s->composite_bound);
     cJSON_AddStringToObject(composite, "transport",
-                            s->composite_in_place ? "in-place" : "messages");
+                            s->composite_bound_max == 0 ? "none"
+                            : s->composite_in_place     ? "in-place"
+                                                        : "messages");
     cJSON_AddItemToObject(
         bytes, "gather",
         stats_pair("total", (double)s->gather_total, "max_rank", (double)s->gather_max));

@@ -9,6 +9,7 @@
 # node's 2 ranks (hostname, MPI_COMM_TYPE_SHARED) and takes PoCL threads
 # from that node's share (node_ranks and pocl_threads in --stats).
 #
+# Compositing across nodes goes by messages, on one machine in place.
 # Exits 77 with "skipped: ..." when this machine cannot create namespaces.
 # IVR_CLUSTER_SHAPES picks the cluster shapes (NODESxRANKS, default
 # "2x1 2x2 4x2": a lone rank per node takes all the node's cores; the ASan
@@ -92,7 +93,11 @@ for shape in $SHAPES; do
         fi
         "$CMP" "$ref" "$out" --max-diff 1 > "$out.cmp" 2>&1 ||
             { cat "$out.cmp"; fail "$shape i=$i volume-interleave $vi differs from one machine"; }
-        echo "$shape ($hosts) i=$i volume-interleave $vi: equals one machine within 1/255"
+        # A local ID's groups span nodes (unless there is one group): messages.
+        how=$(json "$out.json" "s['bytes_sent']['composite']['transport']")
+        [ "$((n >> i))" -eq 1 ] || [ "$how" = messages ] ||
+            fail "$shape i=$i: compositing across nodes went '$how', not by messages"
+        echo "$shape ($hosts) i=$i volume-interleave $vi: equals one machine within 1/255 ($how)"
     done
     # PoCL threads come from the fake node's share: cores / ranks on the node
     # (at least 1, at most the cores the rank may use; mpirun --bind-to none).
@@ -113,7 +118,9 @@ done
 # On one machine the same ranks share one node: the split is per fake node.
 single 4 "$T/one4.png" --stats "$T/one4.json"
 [ "$(json "$T/one4.json" "s['node_ranks']['min']")" -eq 4 ] || fail "one machine: node_ranks is not 4"
-echo "one machine, 4 ranks: every rank counts 4 ranks on its node"
+[ "$(json "$T/one4.json" "s['bytes_sent']['composite']['transport']")" = in-place ] ||
+    fail "one machine: compositing did not read the partners' images in place"
+echo "one machine, 4 ranks: every rank counts 4 ranks on its node; compositing in place"
 # Shared memory only cannot reach another node: the runs above used TCP.
 if CLUSTER_BTL=self,vader cluster_mpirun 120 node1:2,node2:2 -np 4 "$IVR" "$VOL" $ARGS \
     -o "$T/vader.png" > "$T/vader.log" 2>&1; then
