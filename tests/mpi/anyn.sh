@@ -126,7 +126,8 @@ for c in $BOUND; do
     echo "composite bytes N=$n $strategy: max/rank $(json "$T/bd.json" "s['bytes_sent']['composite']['max_rank']") within $(json "$T/bd.json" "s['bytes_sent']['composite']['bound']['max_rank']") ($(json "$T/bd.json" "s['bytes_sent']['composite']['bound_model']"))"
 done
 
-# Communication: with --no-bbox every rank sends whole pieces: round s cuts
+# Communication: with --no-bbox (and --composite radix-k: auto is direct send
+# for these G) every rank sends whole pieces: round s cuts
 # the region into radix[s] bands of whole rows (strips of columns when it has
 # fewer rows than pieces), j * n // k rounded down, and sends 16 + 16 per
 # pixel for each piece it gives away. Radices: G's prime factors, smallest
@@ -135,7 +136,8 @@ done
 for c in 6:0 12:0 12:2; do
     n=${c%:*} i=${c#*:}
     timeout 300 $MPI -np "$n" "$IVR" "$VOL" --size 256x256 --view 30,25 -i "$i" --no-bbox \
-        --stats "$T/nb.json" -o "$T/nb.png" > "$T/nb.log" 2>&1 || { cat "$T/nb.log"; fail "no-bbox N=$n"; }
+        --composite radix-k --stats "$T/nb.json" -o "$T/nb.png" > "$T/nb.log" 2>&1 ||
+        { cat "$T/nb.log"; fail "no-bbox N=$n"; }
     got=$(json "$T/nb.json" "s['bytes_sent']['composite']['total']")
     bound=$(json "$T/nb.json" "s['bytes_sent']['composite']['bound']['total']")
     want=$(python3 -c "
