@@ -1,24 +1,31 @@
 /* The member-lattice filters (docs/design.md: Volume interleaving): what a
- * lattice point keeps of the source voxels in its window. `tent` and `none`
- * are the paper's; `opacity` keeps what the transfer function shows: a
- * lattice point keeps its own value unless that value's transmittance over
- * the lattice spacing is more than FILTER_KEEP from the transmittance of the
- * window's tent-filtered extinction; then it takes, among its own value and
- * values spread between the window's minimum and maximum, the one whose
- * transmittance is closest. Pure: neither MPI nor OpenCL.
+ * lattice point keeps of the source voxels in its window (2 s - 1 voxels
+ * along each interleaved axis of stride s). `tent` and `none` are the
+ * paper's. `lsq` fits the member's lattice to the voxels: the least-squares
+ * fit of the renderer's linear interpolation between lattice points,
+ * approximated by a kernel of reach 2 s - 1 (the tent followed by the
+ * inverse Gram matrix's centre and next taps, load.c), clamped to the
+ * window's minimum and maximum. `opacity` (the default) keeps what the
+ * transfer function shows: it takes lsq's value unless that value's
+ * transmittance over the lattice spacing is more than FILTER_KEEP from the
+ * transmittance of the window's tent-filtered extinction; then it takes,
+ * among lsq's value and values spread between the window's minimum and
+ * maximum, the one whose transmittance is closest. Pure: neither MPI nor
+ * OpenCL.
  *
  * The extinction of a value is sigma = -ln(1 - a) for the transfer
  * function's opacity a at the opacity unit distance, so that a tent of sigma
  * keeps the optical depth along any ray through the window (the tent's
  * weights are a partition of unity and the renderer interpolates linearly);
  * the chosen value keeps that depth over L opacity units, the lattice's
- * largest stride in voxels. Candidates are the window's own value first,
- * then lo + (hi - lo) j / FILTER_CANDIDATES for j = 0 .. FILTER_CANDIDATES
- * (lo, hi the window's minimum and maximum), rounded to the stored type; a
- * later candidate wins only if strictly closer, so ties keep the own value.
- * FILTER_KEEP (0.1) was chosen on the measurements of docs/paper.md: 0 wins
- * more on thin opaque structures (a head CT: +3.5 to +4.9 dB over `none`)
- * but loses up to 5 dB on smooth semi-transparent volumes. */
+ * largest stride in voxels. Candidates are lsq's value first, then lo + (hi
+ * - lo) j / FILTER_CANDIDATES for j = 0 .. FILTER_CANDIDATES (lo, hi the
+ * window's minimum and maximum), rounded to the stored type; a later
+ * candidate wins only if strictly closer. FILTER_KEEP (0.5) was chosen on
+ * the measurements of docs/paper.md: the rescue then acts only where a thin
+ * opaque structure falls between lattice points (plates: +5 to +6.6 dB over
+ * lsq) and leaves lsq's images on the other volumes; 0.1, or the voxel's own
+ * value instead of lsq's, lost up to 5 dB on smooth semi-transparent data. */
 #ifndef IVR_FILTER_H
 #define IVR_FILTER_H
 
@@ -75,7 +82,8 @@ static inline float filter_round_clamp(float v, float hi) {
 float filter_sigma(const filter_spec *f, float v);
 
 /* The value a lattice point keeps: sigma_mean is the tent of the window's
- * extinction, lo and hi its extreme values, own the lattice point's voxel. */
+ * extinction, lo and hi its extreme values, own the value kept unless its
+ * transmittance is off (lsq's). */
 float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, float own);
 
 #endif

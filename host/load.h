@@ -49,13 +49,20 @@
  * lattice points are subsampled unfiltered (the source box is then the
  * lattice span; planes between lattice planes are read and skipped).
  *
- * FILTER_OPACITY (filter.h) runs the same passes over the same taps on four
- * channels at once: the tent above of the voxels' extinction
- * (filter_sigma of the float voxel), and, in the same order of taps, the
- * window's minimum and maximum (x < acc ? x : acc, acc kept on ties; along z
- * from +inf / -inf) and its centre voxel; when a held point's last plane has
- * arrived, filter_choose turns the four into its value, which is stored as
- * the tent's is. The slab work space grows fourfold; the held voxels do not. */
+ * FILTER_LSQ and FILTER_OPACITY (filter.h) run the same passes on several
+ * channels at once, each pass over the taps within the axis's reach (2 s_a
+ * - 1 for lsq's kernel: its weights w_a(d) replace s_a - |d| above, summed
+ * and divided the same way; a plane then feeds up to four held planes, and
+ * four accumulator slots k mod 4 hold them): lsq's weighted sum of the
+ * voxels and, over the tent's footprint in the same order of taps, the
+ * window's minimum and maximum (x < acc ? x : acc, acc kept on ties; along
+ * z from +inf / -inf); FILTER_OPACITY adds the tent of the voxels'
+ * extinction (filter_sigma of the float voxel). When a held point's last
+ * plane has arrived, lsq's value is its sum clamped to the extremes
+ * (x < lo ? lo : x > hi ? hi : x) and FILTER_OPACITY's is filter_choose of
+ * the extinction's tent, the extremes and lsq's value; both are stored as
+ * the tent's is. The slab work space grows up to fourfold; the held voxels
+ * do not. */
 #ifndef IVR_LOAD_H
 #define IVR_LOAD_H
 
