@@ -1,11 +1,11 @@
 #!/bin/sh
 # The load stage on 1, 2, 4 and 8 ranks (tests/mpi/load_check.c): MPI-IO
-# reads, the group exchange, tent filter and streaming against a serial
+# reads, the group exchange, the filters and streaming against a serial
 # reference and the per-member path, bit for bit, and failures that must
 # not hang. Each run has a time limit so a deadlock fails.
 # Needs IVR_BUILD (build/opt or build/asan) and IVR_TMP from run-tests.sh.
 # Under AddressSanitizer (build/asan) the 8-rank run checks the fixed
-# "quick" sample (uint8 and float, every i, both filters, volume
+# "quick" sample (uint8 and float, every i, every filter, volume
 # interleaving on, one-plane slabs, then the failures): the full matrix
 # there takes over a minute on two cores; 1, 2 and 4 ranks run in full.
 set -eu

@@ -206,13 +206,35 @@ static int reach_of(int wide, int s) {
  * s > 1, of lsq's kernel (load.c, filter.h): c0 tent(d) + c1 tent(d - s)
  * for d < 2 s, c0 and c1 the inverse Gram matrix's taps normalised to sum
  * 1; 0 beyond. */
+static float lsq_weight(int s, int d);
+static float lsq_weight_exact(int s, int d);
+
 static float kernel_weight(int lsq, int s, int d) {
     if (!lsq || s == 1) {
         return d < s ? (float)(s - d) : 0.0f;
     }
-    if (d > 2 * s - 1) {
-        return 0.0f;
+    return d > 2 * s - 1 ? 0.0f : lsq_weight(s, d);
+}
+
+/* lsq's weight, remembered per stride (the test's strides are small). */
+static float lsq_weight(int s, int d) {
+    enum { MAX_S = 64 };
+    static float table[MAX_S + 1][2 * MAX_S];
+    static int made[MAX_S + 1];
+    if (s > MAX_S) {
+        die("stride too large for the test's lsq table");
     }
+    if (made[s]) {
+        return table[s][d];
+    }
+    made[s] = 1;
+    for (int e = 0; e < 2 * s; e++) {
+        table[s][e] = lsq_weight_exact(s, e);
+    }
+    return table[s][d];
+}
+
+static float lsq_weight_exact(int s, int d) {
     double g0 = 0, g1 = 0;
     for (int k = -(s - 1); k <= s - 1; k++) {
         g0 += (1.0 - abs(k) / (double)s) * (1.0 - abs(k) / (double)s);
