@@ -15,10 +15,31 @@ PAPER_RUNS ?= 3
 PAPER_FRAMES ?= 3
 PAPER_QUALITY_DATASETS ?= hipip:64,shockwave:128,skull:256,mri-brain
 PAPER_QUALITY_SIZE ?= 512
+# Figure 8 reproduces the paper: its tent filter (the default is opacity).
+PAPER_QUALITY_FILTERS ?= tent
 PAPER_PYTHON ?= /usr/bin/python3
 PAPER_DOCS := docs/paper
 
-.PHONY: paper paper-docs
+.PHONY: paper paper-docs quality
+
+# `make quality`: the member-lattice filters compared (docs/paper.md: Member-
+# lattice filters beyond the paper): PSNR and SSIM of i = 1, 2, 3 against
+# i = 0 at N = 8, unshaded, 256x256, for every filter on the bundled, the
+# generated and the packaged volumes (make datasets quality-datasets), with
+# a montage of the first three; about 15 minutes on two cores.
+QUALITY_DIR ?= build/quality
+QUALITY_FILTERS ?= opacity,lsq,tent,none
+QUALITY_DATASETS ?= datasets/plate-64.nrrd,datasets/ct-head.nrrd,mri-brain,datasets/mni152.nrrd,\
+datasets/apbs-pot.nrrd,datasets/density-1jzv.nrrd,datasets/skull-128.nrrd,datasets/hipip-64.nrrd,\
+datasets/shockwave-128.nrrd,datasets/marschner-lobb-64.nrrd
+QUALITY_MONTAGE ?= datasets/plate-64.nrrd,datasets/ct-head.nrrd,mri-brain
+quality: ivr ivr-convert ivr-compare
+	$(PAPER_PYTHON) tools/ivr-quality --ranks 8 --datasets $(QUALITY_DATASETS) --size 256 \
+	    --shade off --filters $(QUALITY_FILTERS) --out-dir $(QUALITY_DIR) \
+	    --montage $(QUALITY_DIR)/all-montage.png
+	$(PAPER_PYTHON) tools/ivr-quality --ranks 8 --datasets $(QUALITY_MONTAGE) --size 256 \
+	    --shade off --filters opacity,tent,none --out-dir $(QUALITY_DIR)/montage \
+	    --montage $(QUALITY_DIR)/montage.png
 paper: ivr ivr-convert ivr-compare
 	@mkdir -p $(PAPER_DIR)
 	@start=$$(date +%s); \
@@ -34,7 +55,7 @@ paper: ivr ivr-convert ivr-compare
 	    --shade on --runs $(PAPER_RUNS) --warmup 1 --frames $(PAPER_FRAMES) --out $(PAPER_DIR)/bench.csv || exit 1; \
 	$(PAPER_PYTHON) tools/ivr-plot $(PAPER_DIR)/bench.csv --out-dir $(PAPER_DIR) || exit 1; \
 	$(PAPER_PYTHON) tools/ivr-quality --ranks 8 --datasets $(PAPER_QUALITY_DATASETS) \
-	    --size $(PAPER_QUALITY_SIZE) --out-dir $(PAPER_DIR)/quality \
+	    --size $(PAPER_QUALITY_SIZE) --filters $(PAPER_QUALITY_FILTERS) --out-dir $(PAPER_DIR)/quality \
 	    --montage $(PAPER_DIR)/montage.png || exit 1; \
 	end=$$(date +%s); \
 	echo "load average at end: $$(cut -d' ' -f1-3 /proc/loadavg)" >> $(PAPER_DIR)/machine.txt; \
