@@ -5,7 +5,7 @@
 #   row per point and run, and numbers that parse;
 # - ivr-bench stops with a non-zero exit and a clear message when a run fails;
 # - ivr-plot draws valid, non-empty PNGs and tables.md from that CSV;
-# - ivr-quality (N = 2) prints a PSNR/SSIM table and draws a montage;
+# - ivr-quality (N = 2) prints a PSNR/SSIM table per filter and draws a montage;
 # - ivr-compare: identical images give PSNR inf, all-100 against all-105 gives
 #   10 log10(255^2 / 25) = 34.15 dB, different sizes exit 2 naming both sizes.
 set -u
@@ -99,9 +99,11 @@ fi
 # ---- ivr-quality ----------------------------------------------------------
 if $PY tools/ivr-quality --ivr "$BUILD/ivr" --convert "$BUILD/ivr-convert" \
     --compare "$BUILD/ivr-compare" --cache "$DIR/cache" --ranks 2 --datasets hipip:64 \
-    --size 64 --out-dir "$DIR/quality" >"$DIR/quality.log" 2>&1; then
-    grep -q '^| hipip | 64x64x64 | 1 | [0-9.]* | [0-9.]* | [0-9]* |$' "$DIR/quality.log" ||
-        fail "no PSNR/SSIM row for i=1: $(cat "$DIR/quality.log")"
+    --size 64 --filters opacity,none --out-dir "$DIR/quality" >"$DIR/quality.log" 2>&1; then
+    for f in opacity none; do
+        grep -q "^| hipip | 64x64x64 | $f | 1 | [0-9.]* | [0-9.]* | [0-9]* |\$" "$DIR/quality.log" ||
+            fail "no PSNR/SSIM row for --filter $f at i=1: $(cat "$DIR/quality.log")"
+    done
     is_png "$DIR/quality/montage.png" || fail "montage is not a valid PNG"
 else
     fail "ivr-quality failed"
