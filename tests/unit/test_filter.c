@@ -1,0 +1,99 @@
+/* The member-lattice filters' pure parts (host/filter.c): names, the
+ * extinction table, and the opacity filter's choice: it keeps the fit's
+ * value where its transmittance is close to the window's, and where a thin
+ * opaque structure would be lost it takes the value between the window's
+ * extremes whose transmittance matches, rounded to the stored type. The
+ * streamed passes are tested against a serial reference by
+ * tests/mpi/load_check.c, the images by tests/mpi/filter.sh. */
+#include <math.h>
+#include <setjmp.h>
+#include <stdarg.h>
+#include <stddef.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include <cmocka.h>
+
+#include "filter.h"
+
+/* Clear up to 60, a ramp to opacity 0.9 at 255 (the plate test's shape). */
+static void plate_tf(tf_function *tf) {
+    memset(tf, 0, sizeof *tf);
+    tf->count = 3;
+    tf->points[0] = (tf_point){0, {0, 0, 0, 0}};
+    tf->points[1] = (tf_point){60, {0, 0, 0, 0}};
+    tf->points[2] = (tf_point){255, {1, 1, 1, 0.9}};
+}
+
+static void test_names(void **state) {
+    (void)state;
+    assert_string_equal(filter_name(FILTER_NONE), "none");
+    assert_string_equal(filter_name(FILTER_TENT), "tent");
+    assert_string_equal(filter_name(FILTER_OPACITY), "opacity");
+    assert_string_equal(filter_name(FILTER_LSQ), "lsq");
+}
+
+static void test_sigma(void **state) {
+    (void)state;
+    tf_function tf;
+    filter_spec f;
+    ivr_err err = {0};
+    plate_tf(&tf);
+    assert_int_equal(filter_opacity_build(&tf, 0, 255, 256, 2, IVR_U8, &f, &err), 0);
+    assert_true(filter_sigma(&f, 0) == 0.0f && filter_sigma(&f, 60) == 0.0f);
+    assert_true(fabsf(filter_sigma(&f, 255) - (float)-log1p(-0.9)) < 1e-6f);
+    assert_true(filter_sigma(&f, -5) == 0.0f);                   /* clamped below */
+    assert_true(filter_sigma(&f, 300) == filter_sigma(&f, 255)); /* and above */
+    assert_true(filter_sigma(&f, 200) > filter_sigma(&f, 150));  /* rising ramp */
+    filter_free(&f);
+    assert_int_equal(filter_opacity_build(&tf, 1, 1, 256, 2, IVR_U8, &f, &err), -1);
+}
+
+static void test_choose(void **state) {
+    (void)state;
+    tf_function tf;
+    filter_spec f;
+    ivr_err err = {0};
+    plate_tf(&tf);
+    assert_int_equal(filter_opacity_build(&tf, 0, 255, 256, 2, IVR_U8, &f, &err), 0);
+    /* A uniform window keeps its value. */
+    assert_true(filter_choose(&f, filter_sigma(&f, 200), 200, 200, 200) == 200.0f);
+    /* Close enough (within FILTER_KEEP in transmittance): the fit stays. */
+    assert_true(filter_choose(&f, filter_sigma(&f, 120), 0, 255, 118) == 118.0f);
+    /* A plate voxel (255) beside air, the point on air: the fit says air
+     * (0) but the window's extinction is a quarter of the plate's; the
+     * choice is an integer between the extremes with about that opacity. */
+    float quarter = 0.25f * filter_sigma(&f, 255);
+    float v = filter_choose(&f, quarter, 0, 255, 0);
+    assert_true(v > 60 && v < 255 && v == floorf(v));
+    float t = expf(-2 * filter_sigma(&f, v)), want = expf(-2 * quarter);
+    assert_true(fabsf(t - want) < 0.1f);
+    /* Extremes bound the choice: nothing above the window's maximum. */
+    assert_true(filter_choose(&f, filter_sigma(&f, 255), 0, 100, 0) <= 100.0f);
+    filter_free(&f);
+    /* Float voxels are not rounded. */
+    assert_int_equal(filter_opacity_build(&tf, 0, 255, 4096, 2, IVR_F32, &f, &err), 0);
+    float g = filter_choose(&f, quarter, 0, 255, 0);
+    assert_true(g > 60 && g < 255);
+    filter_free(&f);
+}
+
+static void test_round_clamp(void **state) {
+    (void)state;
+    assert_true(filter_round_clamp(2.5f, 255) == 3.0f);
+    assert_true(filter_round_clamp(2.49f, 255) == 2.0f);
+    assert_true(filter_round_clamp(-1.0f, 255) == 0.0f);
+    assert_true(filter_round_clamp(NAN, 255) == 0.0f);
+    assert_true(filter_round_clamp(300.0f, 255) == 255.0f);
+}
+
+int main(void) {
+    const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_names),
+        cmocka_unit_test(test_sigma),
+        cmocka_unit_test(test_choose),
+        cmocka_unit_test(test_round_clamp),
+    };
+    return cmocka_run_group_tests(tests, NULL, NULL);
+}
