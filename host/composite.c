@@ -22,14 +22,11 @@
 #include "composite_image.h"
 
 #include <limits.h>
-#include <stdatomic.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
-#define COMPOSITE_TAG 7100       /* + round: a message of pixels */
-#define COMPOSITE_TAG_READY 7200 /* + round: in place, the rectangle to read */
-#define COMPOSITE_TAG_DONE 7300  /* + round: in place, read; what it would have cost */
+#define COMPOSITE_TAG 7100 /* + round: a message of pixels */
 
 /* A region is cut into bands of whole rows, each contiguous in memory (the
  * paper's §3.7 alternates the axis; rows read and write as long runs, which
@@ -78,6 +75,7 @@ static long long composite_size_slots(composite_ctx *ctx) {
         }
         ctx->slot_bytes[s] = COMPOSITE_HEADER_BYTES + piece * COMPOSITE_PIXEL_BYTES;
         most = ctx->slot_bytes[s] > most ? ctx->slot_bytes[s] : most;
+        ctx->first_partner[s] = ctx->partners;
         ctx->partners += ctx->radix[s] - 1;
         region = composite_piece(region, ctx->radix[s], ctx->digit[s]);
     }
@@ -105,13 +103,9 @@ static int composite_alloc(composite_ctx *ctx, ivr_err *err) {
     ctx->cursors = malloc(slots * sizeof *ctx->cursors);
     ctx->tallies = malloc(slots * sizeof *ctx->tallies);
     ctx->tally_rows = malloc(2 * slots * rows * sizeof *ctx->tally_rows);
-    ctx->rects = malloc(8 * slots * sizeof *ctx->rects);
-    ctx->done_requests = malloc(2 * (size_t)ctx->partners * sizeof *ctx->done_requests);
-    ctx->done_bytes = malloc(2 * (size_t)ctx->partners * sizeof *ctx->done_bytes);
     ctx->seen = malloc((size_t)most);
     if (!ctx->acc_row || !ctx->requests || !ctx->statuses || !ctx->blocks || !ctx->inputs ||
-        !ctx->cursors || !ctx->tallies || !ctx->tally_rows || !ctx->rects || !ctx->done_requests ||
-        !ctx->done_bytes || !ctx->seen) {
+        !ctx->cursors || !ctx->tallies || !ctx->tally_rows || !ctx->seen) {
         composite_free(ctx);
         return ivr_fail(err, "composite: out of memory for %d partners", most - 1);
     }
@@ -175,6 +169,30 @@ static int composite_set_rounds(composite_ctx *ctx, int size, const int *radix, 
     return 0;
 }
 
+/* The in-place transport's words, after each rank's image in its memory
+ * file, written only by that rank and read by its partners: the round
+ * sequence its pixels are ready for and the one it has read its partners'
+ * pixels for (counted over all frames: frame f's round s is f * rounds + s
+ * + 1), then, per partner over all rounds, the rectangle of this rank's
+ * image that partner reads and what this rank counted for that partner's
+ * pixels. */
+typedef struct {
+    _Atomic uint32_t ready;
+    uint32_t pad0[15]; /* each counter in a cache line of its own */
+    _Atomic uint32_t read;
+    uint32_t pad1[15];
+} composite_control;
+
+static size_t composite_control_offset(const composite_ctx *ctx) {
+    const size_t image = 4 * (size_t)ctx->width * ctx->height * sizeof(float);
+    return (image + 63) / 64 * 64;
+}
+
+static size_t composite_control_bytes(const composite_ctx *ctx) {
+    return sizeof(composite_control) +
+           (size_t)ctx->partners * (4 * sizeof(int32_t) + sizeof(int64_t));
+}
+
 int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
                    int rounds, ivr_err *err) {
     memset(ctx, 0, sizeof *ctx);
@@ -196,7 +214,8 @@ int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, con
     if (ctx->rounds > 0 && composite_alloc(ctx, err))
         return -1;
     if (ctx->rounds > 0)
-        composite_shared_create(&ctx->shared, 4 * (size_t)width * height * sizeof(float));
+        composite_shared_create(&ctx->shared,
+                                composite_control_offset(ctx) + composite_control_bytes(ctx));
     return 0;
 }
 
@@ -216,9 +235,6 @@ void composite_free(composite_ctx *ctx) {
     free(ctx->cursors);
     free(ctx->tallies);
     free(ctx->tally_rows);
-    free(ctx->rects);
-    free(ctx->done_requests);
-    free(ctx->done_bytes);
     free(ctx->seen);
     composite_shared_free(&ctx->shared);
     const composite_shared none = ctx->shared;
@@ -278,42 +294,57 @@ static int composite_exchange(composite_ctx *ctx, const float *image, int s, com
     return 0;
 }
 
-/* One round's exchange in place: tells every partner which rectangle of this
- * rank's image holds its piece's pixels (the pixels of `filled` in it), and
- * learns from each partner where its pixels of `keep` lie in its image,
- * in[slot]: read in place, and counted when use_bbox. */
-static int composite_exchange_in_place(composite_ctx *ctx, int s, composite_rect region,
-                                       composite_rect filled, int use_bbox, composite_rect keep,
-                                       composite_block *in, ivr_err *err) {
+/* Rank q's control block (this rank's own, writable, when q is its group). */
+static composite_control *composite_control_of(const composite_ctx *ctx, int q) {
+    return (composite_control *)((unsigned char *)ctx->shared.peer[q] +
+                                 composite_control_offset(ctx));
+}
+
+static int32_t *composite_control_rect(composite_control *c, int index) {
+    return (int32_t *)(c + 1) + 4 * index;
+}
+
+static int64_t *composite_control_cost(const composite_ctx *ctx, composite_control *c, int index) {
+    return (int64_t *)(composite_control_rect(c, ctx->partners)) + index;
+}
+
+/* Where this rank is in the list of partner `slot`'s partners in round s:
+ * the index of its entries in that partner's control block. */
+static int composite_index_at_partner(const composite_ctx *ctx, int s, int slot) {
+    const int theirs = composite_slot_digit(ctx, s, slot), mine = ctx->digit[s];
+    return ctx->first_partner[s] + (mine < theirs ? mine : mine - 1);
+}
+
+/* One round in place: publishes, for every partner, which rectangle of this
+ * rank's image holds the pixels of `filled` in the piece that partner
+ * keeps, and that they are ready; waits until each partner's are, and
+ * makes in[slot] its pixels of `keep`, read in place and counted when
+ * use_bbox. */
+static int composite_exchange_in_place(composite_ctx *ctx, int s, uint32_t seq,
+                                       composite_rect region, composite_rect filled, int use_bbox,
+                                       composite_rect keep, composite_block *in, ivr_err *err) {
     const int k = ctx->radix[s];
-    MPI_Request *req = ctx->requests;
-    int32_t *got = ctx->rects, *gave = ctx->rects + 4 * ctx->slots;
-    for (int slot = 0; slot < k - 1; slot++)
-        MPI_Irecv(got + 4 * slot, 4, MPI_INT32_T,
-                  composite_partner(ctx, s, composite_slot_digit(ctx, s, slot)),
-                  COMPOSITE_TAG_READY + s, ctx->comm, &req[slot]);
-    atomic_thread_fence(memory_order_seq_cst); /* the pixels are there before the word is */
-    for (int t = 1; t < k; t++) {
-        const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
-        const composite_rect give = composite_piece(region, k, j);
+    composite_control *own = composite_control_of(ctx, ctx->group);
+    for (int slot = 0; slot < k - 1; slot++) {
+        const composite_rect give = composite_piece(region, k, composite_slot_digit(ctx, s, slot));
         const composite_rect out = use_bbox ? composite_rect_intersect(filled, give) : give;
         const int32_t r[4] = {out.x0, out.y0, out.x1, out.y1};
-        memcpy(gave + 4 * slot, r, sizeof r);
-        MPI_Isend(gave + 4 * slot, 4, MPI_INT32_T, composite_partner(ctx, s, j),
-                  COMPOSITE_TAG_READY + s, ctx->comm, &req[k - 1 + slot]);
+        memcpy(composite_control_rect(own, ctx->first_partner[s] + slot), r, sizeof r);
     }
-    if (MPI_Waitall(2 * (k - 1), req, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
-        return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
-    atomic_thread_fence(memory_order_seq_cst);
+    composite_shared_raise(&own->ready, seq);
     for (int slot = 0; slot < k - 1; slot++) {
-        const int32_t *g = got + 4 * slot;
-        composite_rect r = {g[0], g[1], g[2], g[3]};
+        const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
+        composite_control *theirs = composite_control_of(ctx, partner);
+        composite_shared_wait(&theirs->ready, seq);
+        int32_t g[4];
+        memcpy(g, composite_control_rect(theirs, composite_index_at_partner(ctx, s, slot)),
+               sizeof g);
+        const composite_rect r = {g[0], g[1], g[2], g[3]};
         if (!composite_rect_empty(r) && !composite_rect_inside(r, keep))
             return ivr_fail(err,
                             "composite: round %d partner's rectangle [%d,%d)x[%d,%d) is not "
                             "in this rank's piece",
                             s, r.x0, r.x1, r.y0, r.y1);
-        const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
         in[slot] = (composite_block){composite_rect_empty(r) ? (composite_rect){0, 0, 0, 0} : r,
                                      NULL,
                                      0,
@@ -324,27 +355,37 @@ static int composite_exchange_in_place(composite_ctx *ctx, int s, composite_rect
     return 0;
 }
 
-/* In place, after blending round s: tells each partner what its pixels
- * would have cost as a message, and posts the receipt of what this rank's
- * cost; the tight rectangles replace the declared ones, as a message's
- * header would. `done` counts the acknowledgements posted so far. */
-static void composite_acknowledge(composite_ctx *ctx, int s, composite_block *in, int use_bbox,
-                                  int *done) {
-    atomic_thread_fence(memory_order_seq_cst); /* read before the partner may write again */
+/* In place, after blending round s: records what each partner's pixels
+ * would have cost as a message, for that partner to read, and that they
+ * have been read; the tight rectangles replace the declared ones, as a
+ * message's header would. */
+static void composite_acknowledge(composite_ctx *ctx, int s, uint32_t seq, composite_block *in,
+                                  int use_bbox) {
+    composite_control *own = composite_control_of(ctx, ctx->group);
     for (int slot = 0; slot < ctx->radix[s] - 1; slot++) {
-        const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
         composite_rect tight = in[slot].rect;
-        long long *cost = ctx->done_bytes + 2 * *done;
-        cost[0] = use_bbox ? composite_tally_bytes(in[slot].tally, in[slot].rect, &tight)
-                           : COMPOSITE_HEADER_BYTES +
-                                 COMPOSITE_PIXEL_BYTES * composite_rect_area(in[slot].rect);
+        *composite_control_cost(ctx, own, ctx->first_partner[s] + slot) =
+            use_bbox ? composite_tally_bytes(in[slot].tally, in[slot].rect, &tight)
+                     : COMPOSITE_HEADER_BYTES +
+                           COMPOSITE_PIXEL_BYTES * composite_rect_area(in[slot].rect);
         in[slot].rect = tight;
-        MPI_Isend(&cost[0], 1, MPI_LONG_LONG, partner, COMPOSITE_TAG_DONE + s, ctx->comm,
-                  &ctx->done_requests[2 * *done]);
-        MPI_Irecv(&cost[1], 1, MPI_LONG_LONG, partner, COMPOSITE_TAG_DONE + s, ctx->comm,
-                  &ctx->done_requests[2 * *done + 1]);
-        ++*done;
     }
+    composite_shared_raise(&own->read, seq);
+}
+
+/* Waits until every partner of every round has read this rank's pixels
+ * (base + s + 1 is round s's sequence); what they counted is what this
+ * rank sent. */
+static long long composite_collect_costs(composite_ctx *ctx, uint32_t base) {
+    long long bytes = 0;
+    for (int s = 0; s < ctx->rounds; s++)
+        for (int slot = 0; slot < ctx->radix[s] - 1; slot++) {
+            const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
+            composite_control *theirs = composite_control_of(ctx, partner);
+            composite_shared_wait(&theirs->read, base + (uint32_t)s + 1);
+            bytes += *composite_control_cost(ctx, theirs, composite_index_at_partner(ctx, s, slot));
+        }
+    return bytes;
 }
 
 /* Blends the round's received pieces into the kept one, order[0 .. k - 1]
@@ -377,18 +418,6 @@ static int composite_check_order(composite_ctx *ctx, int s, const int *order, iv
     return 0;
 }
 
-/* Waits until every partner has read this rank's pixels; what they counted
- * is what this rank sent. */
-static int composite_collect_acknowledgements(composite_ctx *ctx, int done, long long *bytes,
-                                              ivr_err *err) {
-    if (MPI_Waitall(2 * done, ctx->done_requests, MPI_STATUSES_IGNORE) != MPI_SUCCESS)
-        return ivr_fail(err, "composite: acknowledging the partners' reads failed");
-    atomic_thread_fence(memory_order_seq_cst);
-    for (int i = 0; i < done; i++)
-        *bytes += ctx->done_bytes[2 * i + 1];
-    return 0;
-}
-
 /* Whether this run reads the partners' images in place: all of them could
  * map each other's images (decided together at the first run, so a rank
  * without the memory turns every rank to messages) and this rank passes
@@ -410,28 +439,32 @@ int composite_run(composite_ctx *ctx, float *image, composite_rect bounds, const
     composite_rect region = {0, 0, ctx->width, ctx->height};
     composite_rect filled = use_bbox ? composite_rect_intersect(bounds, region) : region;
     long long bytes = 0;
-    int done = 0;
+    const uint32_t base = ctx->sequence;
     composite_block *in = ctx->blocks;
     for (int s = 0; s < ctx->rounds; order += ctx->radix[s++]) {
         const int k = ctx->radix[s];
         if (composite_check_order(ctx, s, order, err))
             return -1;
         const composite_rect keep = composite_piece(region, k, ctx->digit[s]);
-        if (in_place ? composite_exchange_in_place(ctx, s, region, filled, use_bbox, keep, in, err)
-                     : composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes,
-                                          err))
+        const uint32_t seq = base + (uint32_t)s + 1;
+        if (in_place
+                ? composite_exchange_in_place(ctx, s, seq, region, filled, use_bbox, keep, in, err)
+                : composite_exchange(ctx, image, s, region, filled, use_bbox, keep, in, &bytes,
+                                     err))
             return -1;
         composite_rect mine = composite_rect_intersect(filled, keep);
         composite_blend_round(ctx, image, s, in, order);
         if (in_place)
-            composite_acknowledge(ctx, s, in, use_bbox, &done);
+            composite_acknowledge(ctx, s, seq, in, use_bbox);
         for (int slot = 0; slot < k - 1; slot++)
             mine = composite_rect_union(mine, in[slot].rect);
         filled = use_bbox ? mine : keep;
         region = keep;
     }
-    if (in_place && composite_collect_acknowledgements(ctx, done, &bytes, err))
-        return -1;
+    if (in_place) {
+        bytes = composite_collect_costs(ctx, base);
+        ctx->sequence = base + (uint32_t)ctx->rounds;
+    }
     res->region = region;
     res->bounds = filled;
     res->bytes_sent = bytes;

@@ -75,7 +75,9 @@ typedef struct {
     size_t capacity;
     long long slot_bytes[COMPOSITE_MAX_ROUNDS];
     int slots;
-    int partners;          /* over all rounds: sum of radix[s] - 1 */
+    int partners;                            /* over all rounds: sum of radix[s] - 1 */
+    int first_partner[COMPOSITE_MAX_ROUNDS]; /* partners in the rounds before s */
+    uint32_t sequence;     /* in place: rounds done over all frames (composite.c) */
     long long bytes_bound; /* what use_bbox = 0 sends: the bound on what this rank sends */
     int32_t *scan;         /* the runs of the piece being packed: scan_runs triples */
     size_t scan_runs;
@@ -87,9 +89,6 @@ typedef struct {
     struct composite_cursor_s *cursors;    /* one per slot, for blending */
     struct composite_tally *tallies;       /* one per slot: in place, what a piece costs */
     int32_t *tally_rows;                   /* their rows: 2 * height per slot */
-    int32_t *rects;                        /* in place: rectangles got, then given, 4 per slot */
-    MPI_Request *done_requests;            /* in place: 2 per partner over all rounds */
-    long long *done_bytes;                 /* in place: reported, then received, per partner */
     unsigned char *seen;                   /* radix bytes: checks an order is a permutation */
     composite_shared shared;               /* composite_image's memory, the partners' images */
 } composite_ctx;

@@ -9,6 +9,7 @@
 #include "composite_shared.h"
 
 #include <fcntl.h>
+#include <limits.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -16,6 +17,12 @@
 #include <sys/stat.h>
 #include <time.h>
 #include <unistd.h>
+#ifdef __linux__
+#include <linux/futex.h>
+#include <sys/syscall.h>
+#else
+#include <sched.h>
+#endif
 
 /* Space before the data: the token, and the data aligned to a cache line. */
 #define SHARED_HEAD 64
@@ -142,4 +149,36 @@ void composite_shared_free(composite_shared *sh) {
         close(sh->fd);
     memset(sh, 0, sizeof *sh);
     sh->fd = -1;
+}
+
+/* Whether a sequence number has reached `value` (differences below 2^31). */
+static int shared_reached(uint32_t now, uint32_t value) {
+    return (int32_t)(now - value) >= 0;
+}
+
+void composite_shared_wait(const _Atomic uint32_t *word, uint32_t value) {
+    for (int spin = 0; spin < 64; spin++)
+        if (shared_reached(atomic_load_explicit(word, memory_order_acquire), value))
+            return;
+    for (;;) {
+        const uint32_t now = atomic_load_explicit(word, memory_order_acquire);
+        if (shared_reached(now, value))
+            return;
+#ifdef __linux__
+        /* Sleeps unless the word changed meanwhile; the timeout only guards
+         * against a lost wake-up. Shared (not private): the raiser maps the
+         * same file elsewhere. */
+        const struct timespec limit = {0, 50 * 1000 * 1000};
+        syscall(SYS_futex, (const uint32_t *)word, FUTEX_WAIT, now, &limit, NULL, 0);
+#else
+        sched_yield(); /* no futex: yield, as MPI would */
+#endif
+    }
+}
+
+void composite_shared_raise(_Atomic uint32_t *word, uint32_t value) {
+    atomic_store_explicit(word, value, memory_order_release);
+#ifdef __linux__
+    syscall(SYS_futex, (uint32_t *)word, FUTEX_WAKE, INT_MAX, NULL, NULL, 0);
+#endif
 }

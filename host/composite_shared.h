@@ -10,6 +10,7 @@
 #define IVR_COMPOSITE_SHARED_H
 
 #include <mpi.h>
+#include <stdatomic.h>
 #include <stddef.h>
 #include <stdint.h>
 
@@ -44,5 +45,13 @@ int composite_shared_attach(composite_shared *sh, MPI_Comm comm);
 
 /* Unmaps and closes everything; local. */
 void composite_shared_free(composite_shared *sh);
+
+/* A counter in shared memory that one rank raises and others wait on,
+ * asleep in the kernel (futex) rather than spinning: with more ranks than
+ * cores, spinning waiters took the CPU from the ranks they waited for.
+ * Wait returns once *word >= value (a sequence that only grows, modulo
+ * 2^32); raise stores value with release order and wakes the waiters. */
+void composite_shared_wait(const _Atomic uint32_t *word, uint32_t value);
+void composite_shared_raise(_Atomic uint32_t *word, uint32_t value);
 
 #endif
