@@ -9,13 +9,14 @@
  * Two transports carry the pieces. Messages (any ranks): only the non-empty
  * pixels of a piece inside the giver's rectangle of non-empty pixels travel,
  * run-length encoded. In place (every rank on one node, each image in the
- * memory composite_image gives): the giver sends only the rectangle, and the
- * receiver blends the giver's pixels straight from the giver's image,
- * skipping its empty pixels, then tells the giver what the run-length
- * message would have cost; that count is what the giver reports as sent, so
- * bytes are the same either way. No pixel is copied to or from a buffer:
- * on one node copies were most of the time (perf: packing, the kernel's
- * copy between processes, reading the copy back). The rectangles, messages
+ * memory composite_image gives): the giver only publishes the rectangle in
+ * its memory file, and the receiver blends the giver's pixels straight from
+ * the giver's image, skipping its empty pixels, then publishes what the
+ * run-length message would have cost; that count is what the giver reports
+ * as sent, so bytes are the same either way. No pixel is copied to or from
+ * a buffer: on one node copies were most of the time (perf: packing, the
+ * kernel's copy between processes, reading the copy back). The ranks wait
+ * for each other asleep on counters in those files, not in MPI. The rectangles, messages
  * and blending are composite_image.c's, the memory composite_shared.c's;
  * this file holds the schedules. */
 #include "composite.h"
