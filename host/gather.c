@@ -3,13 +3,22 @@
  * rather than a gather so that every rank computes the same counts and the
  * same verdict on them: a bad tile fails the frame on all ranks alike, and no
  * rank posts a count that another does not match. (Fixing the tiles once at
- * set-up instead saved nothing measurable: a 20-byte allgather is cheap.) */
+ * set-up instead saved nothing measurable: a 24-byte allgather is cheap.)
+ * On rank 0's node the ranks write their converted pixels into rank 0's
+ * screen themselves, and their headers beside it, then wait for each
+ * other's headers asleep (futex): nothing is gathered or rearranged, and no
+ * rank spins. With 8 to 12 ranks on 2 cores the spinning MPI steps (the
+ * allgather, then the gather while rank 0 copied the tiles one by one) had
+ * taken 13-28 ms, more than the conversion many times over. */
 #include "gather.h"
+#include "composite_shared.h"
 
 #include <limits.h>
+#include <stdatomic.h>
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #if defined(__SSE2__) && !defined(IVR_NO_SIMD)
 #include <emmintrin.h>
@@ -38,6 +47,77 @@ static int gather_header_fits(const gather_ctx *ctx, const int *h) {
     int cw, ch;
     gather_compact_size(ctx->lattice[h[0]], ctx->width, ctx->height, &cw, &ch);
     return r.x0 >= 0 && r.y0 >= 0 && r.x1 <= cw && r.y1 <= ch;
+}
+
+/* One rank's header for one frame in rank 0's file: written by that rank,
+ * then its frame count raised, for every rank to wait on. */
+typedef struct {
+    int32_t header[GATHER_HEADER_INTS];
+    _Atomic uint32_t frame;
+    uint32_t pad[16 - GATHER_HEADER_INTS - 1]; /* a cache line each */
+} gather_slot;
+
+static size_t gather_screen_bytes(const gather_ctx *ctx) {
+    return (size_t)ctx->width * ctx->height * GATHER_PIXEL_BYTES;
+}
+
+/* Rank 0's file: two screens, then two frames' worth of header slots, one
+ * per rank (frames alternate between them as between the screens). */
+static size_t gather_slots_offset(const gather_ctx *ctx) {
+    return (2 * gather_screen_bytes(ctx) + 63) / 64 * 64;
+}
+
+static size_t gather_screens_bytes(const gather_ctx *ctx) {
+    return gather_slots_offset(ctx) + 2 * (size_t)ctx->size * sizeof(gather_slot);
+}
+
+static gather_slot *gather_slot_of(const gather_ctx *ctx, int frame, int rank) {
+    gather_slot *slots = (gather_slot *)(ctx->screens + gather_slots_offset(ctx));
+    return slots + (size_t)(frame & 1) * ctx->size + rank;
+}
+
+/* Rank 0's two screens: in a memory file the ranks of its node can map, or
+ * in plain memory where there is none. */
+static unsigned char *gather_make_screens(gather_ctx *ctx) {
+    unsigned char *s = composite_shared_file_create(gather_screens_bytes(ctx), &ctx->screens_fd,
+                                                    &ctx->screens_token);
+    return s ? s : calloc(1, gather_screens_bytes(ctx)); /* a new memory file is all zero */
+}
+
+/* At the first gather_run (collective): rank 0 announces its screens' file,
+ * and the other ranks map it writable where they can (on its node; the
+ * token tells them whether the file they opened is rank 0's). */
+static void gather_attach(gather_ctx *ctx) {
+    long long file[3] = {(long long)getpid(), ctx->screens_fd, (long long)ctx->screens_token};
+    MPI_Bcast(file, 3, MPI_LONG_LONG, 0, ctx->comm);
+    ctx->attached = 1;
+    if (ctx->rank != 0 && file[1] >= 0 && !ctx->send_tiles)
+        ctx->screens = composite_shared_file_map(file[0], file[1], (uint64_t)file[2],
+                                                 gather_screens_bytes(ctx), 1);
+    int mapped = ctx->screens != NULL && file[1] >= 0 && !ctx->send_tiles;
+    MPI_Allreduce(&mapped, &ctx->all_in_place, 1, MPI_INT, MPI_MIN, ctx->comm);
+}
+
+/* The headers of every rank, through rank 0's file when every rank writes
+ * there: each writes its own slot and raises its frame count, then waits,
+ * asleep, for everyone's; otherwise with an allgather. */
+static int gather_share_headers(gather_ctx *ctx, const int *header, int frame) {
+    if (!ctx->all_in_place) {
+        atomic_thread_fence(memory_order_seq_cst); /* the pixels are there before the header */
+        int rc = MPI_Allgather(header, GATHER_HEADER_INTS, MPI_INT, ctx->headers,
+                               GATHER_HEADER_INTS, MPI_INT, ctx->comm);
+        atomic_thread_fence(memory_order_seq_cst);
+        return rc == MPI_SUCCESS ? 0 : -1;
+    }
+    gather_slot *own = gather_slot_of(ctx, frame, ctx->rank);
+    memcpy(own->header, header, sizeof own->header);
+    composite_shared_raise(&own->frame, (uint32_t)frame + 1);
+    for (int q = 0; q < ctx->size; q++) {
+        gather_slot *slot = gather_slot_of(ctx, frame, q);
+        composite_shared_wait(&slot->frame, (uint32_t)frame + 1);
+        memcpy(ctx->headers + GATHER_HEADER_INTS * q, slot->header, sizeof slot->header);
+    }
+    return 0;
 }
 
 int gather_init(gather_ctx *ctx, MPI_Comm comm, int width, int height,
@@ -74,14 +154,17 @@ int gather_init(gather_ctx *ctx, MPI_Comm comm, int width, int height,
     ctx->capacity = (size_t)sum * GATHER_PIXEL_BYTES;
     unsigned char *buffer =
         malloc(ctx->rank == 0 ? ctx->capacity : (size_t)largest * GATHER_PIXEL_BYTES);
+    ctx->screens_fd = -1;
     if (ctx->rank == 0) {
         ctx->tiles = buffer;
-        ctx->screen = calloc((size_t)width * height, GATHER_PIXEL_BYTES);
+        ctx->screens = gather_make_screens(ctx);
+        ctx->screen = ctx->screens;
     } else {
         ctx->tile = buffer;
     }
-    if (!ctx->lattice || !ctx->headers || !ctx->counts || !ctx->displs || !buffer ||
-        (ctx->rank == 0 && !ctx->screen)) {
+    ctx->row = malloc(3 * (size_t)width);
+    if (!ctx->lattice || !ctx->headers || !ctx->counts || !ctx->displs || !buffer || !ctx->row ||
+        (ctx->rank == 0 && !ctx->screens)) {
         gather_free(ctx);
         return ivr_fail(err, "gather: out of memory for a %dx%d screen", width, height);
     }
@@ -96,7 +179,13 @@ void gather_free(gather_ctx *ctx) {
     free(ctx->displs);
     free(ctx->tile);
     free(ctx->tiles);
-    free(ctx->screen);
+    free(ctx->row);
+    if (ctx->rank == 0 && ctx->screens_fd < 0)
+        free(ctx->screens);
+    else
+        composite_shared_file_unmap(ctx->screens, gather_screens_bytes(ctx));
+    if (ctx->screens_fd >= 0)
+        close(ctx->screens_fd);
     memset(ctx, 0, sizeof *ctx);
 }
 
@@ -146,6 +235,12 @@ void gather_convert(const float *image, int stride, composite_rect r, const floa
         gather_convert_row(image + 4 * ((size_t)y * stride + r.x0), n, bg, out);
 }
 
+/* The RGB8 bytes of the tile a header announces. */
+static long long gather_tile_bytes(const int *h) {
+    const composite_rect r = {h[1], h[2], h[3], h[4]};
+    return composite_rect_area(r) * GATHER_PIXEL_BYTES;
+}
+
 /* Places each pixel of one tile at its screen position. */
 static void gather_place(gather_ctx *ctx, const int *h, const unsigned char *tile) {
     const gather_lattice lat = ctx->lattice[h[0]];
@@ -172,15 +267,16 @@ static void gather_place(gather_ctx *ctx, const int *h, const unsigned char *til
  * buffer. Fails, identically on every rank, if a tile is bad or they
  * overflow. */
 static int gather_layout(gather_ctx *ctx, ivr_err *err) {
-    long long total = 0;
+    long long total = 0, sent = 0;
     for (int q = 0; q < ctx->size; q++) {
         const int *h = ctx->headers + GATHER_HEADER_INTS * q;
         if (!gather_header_fits(ctx, h))
             return ivr_fail(err, "gather: rank %d has no valid tile", q);
-        composite_rect r = {h[1], h[2], h[3], h[4]};
-        ctx->counts[q] = (int)(composite_rect_area(r) * GATHER_PIXEL_BYTES);
-        ctx->displs[q] = (int)total;
-        total += ctx->counts[q];
+        const long long bytes = gather_tile_bytes(h);
+        ctx->counts[q] = h[5] ? 0 : (int)bytes; /* written in place: nothing to gather */
+        ctx->displs[q] = (int)sent;
+        sent += ctx->counts[q];
+        total += bytes;
     }
     /* Every rank checks rank 0's capacity, so all agree. */
     if (total > (long long)ctx->capacity)
@@ -188,12 +284,34 @@ static int gather_layout(gather_ctx *ctx, ivr_err *err) {
     return 0;
 }
 
-/* Writes this rank's header and converts its tile (rank 0: straight into its
- * place in tiles, displacement 0); a tile that does not fit is announced as
- * local ID -1 and not converted. */
+/* Converts this rank's tile straight into a screen at its screen positions;
+ * with columns spread by the lattice through one row of scratch, since the
+ * pixels between belong to other ranks. */
+static void gather_convert_place(gather_ctx *ctx, const float *image, int stride, int local,
+                                 composite_rect r, const float bg[3], unsigned char *screen) {
+    const gather_lattice lat = ctx->lattice[local];
+    const size_t n = (size_t)(r.x1 - r.x0);
+    for (int v = r.y0; v < r.y1; v++) {
+        const float *src = image + 4 * ((size_t)v * stride + r.x0);
+        unsigned char *row = screen + 3 * (size_t)(lat.sy * v + lat.oy) * ctx->width;
+        if (lat.sx == 1) {
+            gather_convert_row(src, n, bg, row + 3 * (size_t)(r.x0 + lat.ox));
+            continue;
+        }
+        gather_convert_row(src, n, bg, ctx->row);
+        for (size_t i = 0; i < n; i++)
+            memcpy(row + 3 * ((size_t)lat.sx * (r.x0 + i) + lat.ox), ctx->row + 3 * i, 3);
+    }
+}
+
+/* Writes this rank's header and converts its tile: into `screen` when there
+ * is one (rank 0's, or a mapping of it), else into the tile to send; a tile
+ * that does not fit is announced as local ID -1 and not converted. */
 static void gather_convert_own(gather_ctx *ctx, const float *image, int local,
-                               composite_rect region, const float bg[3], int header[]) {
-    const int mine[GATHER_HEADER_INTS] = {local, region.x0, region.y0, region.x1, region.y1};
+                               composite_rect region, const float bg[3], unsigned char *screen,
+                               int header[]) {
+    const int mine[GATHER_HEADER_INTS] = {local,     region.x0, region.y0,
+                                          region.x1, region.y1, screen != NULL};
     memcpy(header, mine, sizeof mine);
     if (!gather_header_fits(ctx, header)) {
         memset(header, 0, sizeof mine);
@@ -202,38 +320,60 @@ static void gather_convert_own(gather_ctx *ctx, const float *image, int local,
     }
     int cw, ch;
     gather_compact_size(ctx->lattice[local], ctx->width, ctx->height, &cw, &ch);
-    gather_convert(image, cw, region, bg, ctx->rank == 0 ? ctx->tiles : ctx->tile);
+    if (screen)
+        gather_convert_place(ctx, image, cw, local, region, bg, screen);
+    else
+        gather_convert(image, cw, region, bg, ctx->tile);
+}
+
+/* Whether any rank sends its pixels rather than writing them in place. */
+static int gather_any_sent(const gather_ctx *ctx) {
+    for (int q = 0; q < ctx->size; q++)
+        if (ctx->counts[q] > 0)
+            return 1;
+    return 0;
 }
 
 int gather_run(gather_ctx *ctx, const float *image, int local, composite_rect region,
                const float bg[3], gather_stats *stats, ivr_err *err) {
     memset(stats, 0, sizeof *stats);
+    if (!ctx->attached)
+        gather_attach(ctx);
+    const int frame = ctx->frame++;
+    unsigned char *screen =
+        ctx->screens ? ctx->screens + (size_t)(frame & 1) * gather_screen_bytes(ctx) : NULL;
     int header[GATHER_HEADER_INTS];
     const double t0 = MPI_Wtime();
-    gather_convert_own(ctx, image, local, region, bg, header);
+    gather_convert_own(ctx, image, local, region, bg, screen, header);
     const double t1 = MPI_Wtime();
     stats->convert_s = t1 - t0;
 
-    if (MPI_Allgather(header, GATHER_HEADER_INTS, MPI_INT, ctx->headers, GATHER_HEADER_INTS,
-                      MPI_INT, ctx->comm) != MPI_SUCCESS)
+    if (gather_share_headers(ctx, header, frame))
         return ivr_fail(err, "gather: sharing the tile headers failed");
     stats->bytes_sent = GATHER_HEADER_BYTES;
     if (gather_layout(ctx, err))
         return -1;
-    const int own = ctx->counts[ctx->rank];
-    int rc = ctx->rank == 0
-                 ? MPI_Gatherv(MPI_IN_PLACE, 0, MPI_BYTE, ctx->tiles, ctx->counts, ctx->displs,
-                               MPI_BYTE, 0, ctx->comm)
-                 : MPI_Gatherv(ctx->tile, own, MPI_BYTE, NULL, NULL, NULL, MPI_BYTE, 0, ctx->comm);
-    if (rc != MPI_SUCCESS)
-        return ivr_fail(err, "gather: collecting the tiles failed");
-    stats->bytes_sent += ctx->rank == 0 ? 0 : own;
+    stats->bytes_sent +=
+        ctx->rank == 0 ? 0 : gather_tile_bytes(ctx->headers + GATHER_HEADER_INTS * ctx->rank);
+    if (ctx->rank == 0)
+        ctx->screen = screen;
+    if (gather_any_sent(ctx)) {
+        const int own = ctx->counts[ctx->rank];
+        int rc = ctx->rank == 0 ? MPI_Gatherv(MPI_IN_PLACE, 0, MPI_BYTE, ctx->tiles, ctx->counts,
+                                              ctx->displs, MPI_BYTE, 0, ctx->comm)
+                                : MPI_Gatherv(ctx->tile, own, MPI_BYTE, NULL, NULL, NULL, MPI_BYTE,
+                                              0, ctx->comm);
+        if (rc != MPI_SUCCESS)
+            return ivr_fail(err, "gather: collecting the tiles failed");
+    }
     const double t2 = MPI_Wtime();
     stats->gather_s = t2 - t1;
 
     if (ctx->rank == 0)
         for (int q = 0; q < ctx->size; q++)
-            gather_place(ctx, ctx->headers + GATHER_HEADER_INTS * q, ctx->tiles + ctx->displs[q]);
+            if (ctx->counts[q] > 0)
+                gather_place(ctx, ctx->headers + GATHER_HEADER_INTS * q,
+                             ctx->tiles + ctx->displs[q]);
     stats->rearrange_s = MPI_Wtime() - t2;
     return 0;
 }

@@ -7,6 +7,7 @@
 #define IVR_GATHER_H
 
 #include <mpi.h>
+#include <stdint.h>
 
 #include "composite.h"
 #include "error.h"
@@ -17,10 +18,12 @@ typedef struct {
     int sx, sy, ox, oy;
 } gather_lattice;
 
-/* What a tile costs on the wire each frame: a header of five int32 (local ID,
- * x0 y0 x1 y1 of its rectangle in the compact image), which an allgather
- * shares with every rank, then 3 bytes per pixel to rank 0. */
-#define GATHER_HEADER_BYTES 20
+/* What a tile costs on the wire each frame: a header of six int32 (local ID,
+ * x0 y0 x1 y1 of its rectangle in the compact image, and 1 if the rank
+ * wrote its pixels into rank 0's screen itself), which an allgather shares
+ * with every rank, then 3 bytes per pixel to rank 0 (sent, or written in
+ * place on rank 0's node). */
+#define GATHER_HEADER_BYTES 24
 #define GATHER_PIXEL_BYTES 3
 
 /* One frame's seconds per step on this rank, and the bytes it sent: its
@@ -32,7 +35,18 @@ typedef struct {
 } gather_stats;
 
 /* Set-up state, reused frame after frame. Read-only for callers, except that
- * rank 0 reads the finished image from `screen`. */
+ * rank 0 reads the finished image from `screen`, valid until its next
+ * gather_run, and that a caller may set send_tiles before the first
+ * gather_run. Rank 0 keeps two screens, frames alternating between them, in
+ * a memory file that the ranks on its node map writable (composite_shared.h)
+ * at the first gather_run: those convert their tiles straight into it at
+ * the tiles' screen positions, so that neither a gather nor a rearrange is
+ * needed for them; the others send their tiles. When every rank could map
+ * it, the headers go through the file too (each rank writes its own and
+ * waits for the others', asleep), else with an allgather. Frame f + 2
+ * writes a screen and a header again only after every rank has shared its
+ * header of frame f + 1, which rank 0 does only after it has used frame
+ * f's screen and every rank after it has read frame f's headers. */
 typedef struct {
     MPI_Comm comm; /* not owned */
     int rank, size;
@@ -45,6 +59,14 @@ typedef struct {
     unsigned char *tiles;    /* rank 0: every rank's tile, in rank order */
     size_t capacity;         /* bytes of rank 0's tiles: all compact images */
     unsigned char *screen;   /* rank 0: the finished W x H RGB8 image, row 0 at the top */
+    unsigned char *screens;  /* rank 0: both screens; ranks > 0: rank 0's, mapped, or NULL */
+    int screens_fd;          /* rank 0: their memory file, -1 if plain memory */
+    uint64_t screens_token;
+    unsigned char *row; /* one converted row, for lattices that spread columns */
+    int attached;       /* the first gather_run has tried to map rank 0's screens */
+    int all_in_place;   /* every rank did: the headers go through rank 0's file too */
+    int send_tiles;     /* every rank sends its tile, as between nodes (for the tests) */
+    int frame;          /* frames gathered: which screen is next */
 } gather_ctx;
 
 /* The size of the compact image of a lattice on a width x height screen:

@@ -14,8 +14,9 @@
  *   - the finished rectangles tile the compact image (sizes even, odd, tall,
  *     and smaller than the number of ranks);
  *   - gather + rearrange with 1x1, 2x1 and 2x2 pixel lattices rebuild the image
- *     that converting the tree composite of the full-screen images gives;
- *     a bad tile fails every rank alike;
+ *     that converting the tree composite of the full-screen images gives,
+ *     tiles written in place into rank 0's screen and tiles sent, two frames
+ *     each; a bad tile fails every rank alike either way;
  *   - converting to RGB8 rounds and clamps chosen values exactly.
  * Prints one line per check; exits non-zero if any failed. */
 #include "mpi_check.h"
@@ -514,42 +515,53 @@ static void check_pipeline(int W, int H, int members, composite_strategy strateg
     MPI_Comm lcomm;
     MPI_Comm_split(MPI_COMM_WORLD, local, group, &lcomm);
     composite_ctx cctx;
-    gather_ctx gctx;
     composite_result res = {0};
-    gather_stats st = {0};
     ivr_err err = {0};
     int ok = composite_init(&cctx, lcomm, cw, ch, m.radix, m.rounds, &err) == 0;
     /* As ivr does: render into the memory the partners read in place. */
     float *image = ok && composite_image(&cctx) ? composite_image(&cctx) : compact;
     if (image != compact)
         memcpy(image, compact, 4 * (size_t)cw * ch * sizeof *image);
-    ok = ok &&
-         composite_run(&cctx, image, composite_bounds(image, cw, ch), own_order, 1, &res, &err) ==
-             0 &&
-         gather_init(&gctx, MPI_COMM_WORLD, W, H, lat, members, &err) == 0 &&
-         gather_run(&gctx, image, local, res.region, bg, &st, &err) == 0;
+    ok = ok && composite_run(&cctx, image, composite_bounds(image, cw, ch), own_order, 1, &res,
+                             &err) == 0;
     if (!ok)
         fprintf(stderr, "rank %d: %s\n", rank_world, err.msg);
-    check(ok, "pipeline %s %dx%d, %d groups x %d members: runs", plan, W, H, groups, members);
-
-    int placed = 1;
+    check(ok, "pipeline %s %dx%d, %d groups x %d members: composites", plan, W, H, groups, members);
+    unsigned char *direct = NULL;
     if (ok && rank_world == 0) {
         tree_composite(screens, groups, &m, &om, (size_t)W * H);
-        unsigned char *direct = malloc(3 * (size_t)W * H);
+        direct = malloc(3 * (size_t)W * H);
         gather_convert(screens[0], W, (composite_rect){0, 0, W, H}, bg, direct);
-        placed = memcmp(direct, gctx.screen, 3 * (size_t)W * H) == 0;
-        free(direct);
     }
-    long long expect = 20 + (rank_world == 0 ? 0 : 3 * composite_rect_area(res.region));
-    check(placed, "pipeline %s %dx%d, %d groups x %d members (lattice %dx%d): screen equals direct",
-          plan, W, H, groups, members, lat[0].sx, lat[0].sy);
-    check(!ok || st.bytes_sent == expect,
-          "pipeline %s %dx%d, %d groups x %d members: gather sends 20 + 3/pixel bytes", plan, W, H,
-          groups, members);
-    if (ok) {
-        composite_free(&cctx);
+    /* Tiles written in place into rank 0's screen, then sent as between
+     * nodes; two frames each, so that both of rank 0's screens are used. */
+    for (int send = 0; ok && send <= 1; send++) {
+        gather_ctx gctx;
+        int runs = gather_init(&gctx, MPI_COMM_WORLD, W, H, lat, members, &err) == 0, placed = 1;
+        gctx.send_tiles = send;
+        gather_stats st = {0};
+        const long long expect = 24 + (rank_world == 0 ? 0 : 3 * composite_rect_area(res.region));
+        for (int frame = 0; runs && frame < 2; frame++) {
+            runs = gather_run(&gctx, image, local, res.region, bg, &st, &err) == 0 &&
+                   st.bytes_sent == expect;
+            if (runs && rank_world == 0)
+                placed &= memcmp(direct, gctx.screen, 3 * (size_t)W * H) == 0;
+        }
+        if (!runs)
+            fprintf(stderr, "rank %d: %s (bytes %lld, want %lld)\n", rank_world, err.msg,
+                    st.bytes_sent, expect);
+        const char *how = send ? "tiles sent" : "tiles in place";
+        check(runs,
+              "pipeline %s %dx%d, %d groups x %d members, %s: gather sends 24 + 3/pixel bytes",
+              plan, W, H, groups, members, how);
+        check(placed,
+              "pipeline %s %dx%d, %d groups x %d members (lattice %dx%d), %s: screen equals direct",
+              plan, W, H, groups, members, lat[0].sx, lat[0].sy, how);
         gather_free(&gctx);
     }
+    free(direct);
+    if (ok)
+        composite_free(&cctx);
     MPI_Comm_free(&lcomm);
     for (int q = 0; q < groups; q++)
         free(screens[q]);
@@ -559,7 +571,7 @@ static void check_pipeline(int W, int H, int members, composite_strategy strateg
 
 /* A tile outside its compact image, or tiles that overlap past the screen,
  * fail the frame on every rank with the same message (no rank hangs). */
-static void check_gather_errors(void) {
+static void check_gather_errors(int send) {
     const int W = 16, H = 16;
     const gather_lattice whole = {1, 1, 0, 0};
     const float bg[3] = {0, 0, 0};
@@ -567,7 +579,9 @@ static void check_gather_errors(void) {
     gather_ctx ctx;
     ivr_err err = {0};
     int ok = gather_init(&ctx, MPI_COMM_WORLD, W, H, &whole, 1, &err) == 0;
-    check(ok, "gather: set-up on a %dx%d screen", W, H);
+    ctx.send_tiles = send;
+    const char *how = send ? "tiles sent" : "tiles in place";
+    check(ok, "gather (%s): set-up on a %dx%d screen", how, W, H);
     if (!ok) {
         free(img);
         return;
@@ -580,15 +594,17 @@ static void check_gather_errors(void) {
     snprintf(msg, sizeof msg, "%s", err.msg);
     memcpy(first, msg, sizeof first);
     MPI_Bcast(first, sizeof first, MPI_CHAR, 0, MPI_COMM_WORLD);
-    check(rc == -1 && strcmp(msg, first) == 0, "gather: a tile outside its image fails every rank");
+    check(rc == -1 && strcmp(msg, first) == 0,
+          "gather (%s): a tile outside its image fails every rank", how);
     if (size_world > 1) {
         rc = gather_run(&ctx, img, 0, (composite_rect){0, 0, W, H}, bg, &st, &err);
-        check(rc == -1, "gather: overlapping tiles that overflow the screen fail every rank");
+        check(rc == -1, "gather (%s): overlapping tiles that overflow the screen fail every rank",
+              how);
     }
     rc = gather_run(&ctx, img, 0,
                     rank_world == 0 ? (composite_rect){0, 0, W, H} : (composite_rect){0, 0, 0, 0},
                     bg, &st, &err);
-    check(rc == 0, "gather: a good frame after failed ones succeeds");
+    check(rc == 0, "gather (%s): a good frame after failed ones succeeds", how);
     gather_free(&ctx);
     free(img);
 }
@@ -643,7 +659,8 @@ int main(int argc, char **argv) {
             check_pipeline(64, 48, members, c);
         }
     }
-    check_gather_errors();
+    check_gather_errors(0);
+    check_gather_errors(1);
     check_convert();
     return mpi_check_finish("composite_check");
 }
