@@ -24,8 +24,6 @@
 #include <emmintrin.h>
 #endif
 
-#define GATHER_HEADER_INTS (GATHER_HEADER_BYTES / 4)
-
 void gather_compact_size(gather_lattice lat, int width, int height, int *cw, int *ch) {
     *cw = (width - lat.ox + lat.sx - 1) / lat.sx;
     *ch = (height - lat.oy + lat.sy - 1) / lat.sy;

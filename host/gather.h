@@ -24,6 +24,7 @@ typedef struct {
  * with every rank, then 3 bytes per pixel to rank 0 (sent, or written in
  * place on rank 0's node). */
 #define GATHER_HEADER_BYTES 24
+#define GATHER_HEADER_INTS (GATHER_HEADER_BYTES / 4)
 #define GATHER_PIXEL_BYTES 3
 
 /* One frame's seconds per step on this rank, and the bytes it sent: its

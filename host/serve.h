@@ -49,7 +49,8 @@ typedef struct {
     unsigned char *rgb;
     int width, height;
     int ranks;
-    const int *tiles;              /* 5 ints a rank: local ID, x0 y0 x1 y1 in its compact image */
+    const int *tiles; /* GATHER_HEADER_INTS a rank (gather.h): local ID, x0 y0 x1 y1 in its
+                         compact image, ... */
     const gather_lattice *lattice; /* per local ID */
     serve_timing timing;
 } serve_image;

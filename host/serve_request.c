@@ -180,7 +180,7 @@ static const unsigned char serve_palette[8][3] = {
  * sy v + oy) (docs/design.md: Pixel interleaving). */
 void serve_tint(serve_image *image) {
     for (int q = 0; q < image->ranks; q++) {
-        const int *t = image->tiles + 5 * q;
+        const int *t = image->tiles + GATHER_HEADER_INTS * q;
         const gather_lattice lat = image->lattice[t[0]];
         const unsigned char *c = serve_palette[q % 8];
         for (int v = t[2]; v < t[4]; v++)

@@ -83,7 +83,7 @@ static void test_tint(void **state) {
     unsigned char rgb[4 * 2 * 3];
     memset(rgb, 0, sizeof rgb);
     gather_lattice lat[2] = {{2, 1, 0, 0}, {2, 1, 1, 0}};
-    int tiles[10] = {0, 0, 0, 2, 2, 1, 0, 0, 2, 2};
+    int tiles[2 * GATHER_HEADER_INTS] = {0, 0, 0, 2, 2, 1, 1, 0, 0, 2, 2, 1};
     serve_image img = {
         .rgb = rgb, .width = 4, .height = 2, .ranks = 2, .tiles = tiles, .lattice = lat};
     serve_tint(&img);
