@@ -82,6 +82,19 @@ static unsigned char *gather_make_screens(gather_ctx *ctx) {
     return s ? s : calloc(1, gather_screens_bytes(ctx)); /* a new memory file is all zero */
 }
 
+/* Whether this rank shares rank 0's node (MPI_COMM_TYPE_SHARED; collective):
+ * only there can rank 0's PID and file descriptor name its file. */
+static int gather_near_root(gather_ctx *ctx) {
+    MPI_Comm node;
+    int root_here = 0, is_root = ctx->rank == 0;
+    if (MPI_Comm_split_type(ctx->comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node) !=
+        MPI_SUCCESS)
+        return 0;
+    MPI_Allreduce(&is_root, &root_here, 1, MPI_INT, MPI_MAX, node);
+    MPI_Comm_free(&node);
+    return root_here;
+}
+
 /* At the first gather_run (collective): rank 0 announces its screens' file,
  * and the other ranks map it writable where they can (on its node; the
  * token tells them whether the file they opened is rank 0's). */
@@ -89,7 +102,8 @@ static void gather_attach(gather_ctx *ctx) {
     long long file[3] = {(long long)getpid(), ctx->screens_fd, (long long)ctx->screens_token};
     MPI_Bcast(file, 3, MPI_LONG_LONG, 0, ctx->comm);
     ctx->attached = 1;
-    if (ctx->rank != 0 && file[1] >= 0 && !ctx->send_tiles)
+    const int near = gather_near_root(ctx); /* collective: every rank asks */
+    if (ctx->rank != 0 && file[1] >= 0 && !ctx->send_tiles && near)
         ctx->screens = composite_shared_file_map(file[0], file[1], (uint64_t)file[2],
                                                  gather_screens_bytes(ctx), 1);
     int mapped = ctx->screens != NULL && file[1] >= 0 && !ctx->send_tiles;
