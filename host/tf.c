@@ -639,6 +639,15 @@ int tf_load(const char *spec, double lo, double hi, tf_function *tf, ivr_err *er
 
 /* ---- table ---- */
 
+void tf_table_span(const tf_function *tf, int eight_bit, double *lo, double *hi, int *entries) {
+    *lo = tf->points[0].value, *hi = tf->points[tf->count - 1].value;
+    *entries = 4096;
+    if (eight_bit)
+        *lo = 0, *hi = 255, *entries = 256;
+    if (!(*hi > *lo))
+        *hi = *lo + 1;
+}
+
 int tf_table_build(const tf_function *tf, double lo, double hi, int entries, double step,
                    double unit, tf_table *table, ivr_err *err) {
     table->entries = 0;

@@ -52,6 +52,11 @@ void tf_evaluate(const tf_function *tf, double value, double rgba[4]);
 /* alpha' = 1 - (1 - a)^(step/unit). */
 double tf_correct_opacity(double alpha, double step, double unit);
 
+/* The span and size of tf's render table: the control points' span (the
+ * lookup is constant outside it) in 4096 entries, or all of 0..255 in 256
+ * entries for 8-bit data, one per value. */
+void tf_table_span(const tf_function *tf, int eight_bit, double *lo, double *hi, int *entries);
+
 /* Samples tf over [lo, hi] into `entries` entries with opacity corrected for
  * step/unit. */
 int tf_table_build(const tf_function *tf, double lo, double hi, int entries, double step,

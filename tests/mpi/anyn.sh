@@ -11,13 +11,16 @@
 #     (256^3: on 128^3 the ghost layers of 42-cell slabs alone cost 6 %);
 #   - bytes per rank within each strategy's bound at N = 6, 8 and 12;
 #   - --no-bbox sends exactly the radix-k count at N = 6 and 12, its bound;
-#   - --composite direct-send (one round of all groups in k-d order) equals
-#     N = 1 too and sends exactly its count; --composite bswap refuses 6
-#     groups with one message and no image.
+#   - every strategy named (direct send: one round of all groups in k-d
+#     order; radix-k: the prime factors of G; binary swap on powers of two)
+#     equals N = 1 too, and --composite bswap refuses 6 groups with one
+#     message and no image;
+#   - --volume-interleave off at N = 24, i = 3 equals N = 1 (normal build).
 # The normal build runs N = 2..12, 16, 24. The ASan build runs a fixed
 # sample: N = 3, 6, 7, 12 (radices 3, 2x3, 7, 2x2x3) for the orthographic
 # orbit at +35 and the perspective one at -35 (the eight octants between
-# them), exact mode at N = 6, i = 1, and memory at N = 6, i = 1.
+# them), exact mode at N = 6, i = 1, direct send and radix-k at N = 6, and
+# memory at N = 6, i = 1.
 # Refusals (N = 6 with -i 2, more groups than planes) are in parallel.sh.
 # Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
@@ -32,15 +35,15 @@ case "$B" in
     ORBITS="ortho:35 persp:-35"
     EXACT="6:1"
     MEMORY="6:1"
-    DIRECT="6"
+    STRATEGIES="6:direct-send 6:radix-k"
     BOUND="6:radix-k 6:direct-send"
     ;;
 *)
     RANKS="2 3 4 5 6 7 8 9 10 11 12 16 24"
     ORBITS="ortho:35 ortho:-35 persp:35 persp:-35"
-    EXACT="6:1 12:2"
+    EXACT="6:1 12:2 24:3"
     MEMORY="6:0 6:1 12:0 12:1 12:2"
-    DIRECT="3 6 12"
+    STRATEGIES="3:direct-send 6:direct-send 12:direct-send 5:radix-k 6:radix-k 12:radix-k 24:radix-k 2:bswap 8:bswap 16:bswap"
     BOUND="6:radix-k 6:direct-send 6:auto 8:bswap 8:direct-send 12:radix-k 12:direct-send"
     ;;
 esac
@@ -77,10 +80,11 @@ for o in $ORBITS; do
         same "$T/ref_$tag" "$T/ex_${tag}_$n" "N=$n i=$i --volume-interleave off $proj el=$el"
         echo "exact mode N=$n i=$i equals N = 1: $proj, elevation $el"
     done
-    for n in $DIRECT; do
-        orbit "$n" "$T/ds_${tag}_$n" "$proj" "$el" --composite direct-send
-        same "$T/ref_$tag" "$T/ds_${tag}_$n" "N=$n --composite direct-send $proj el=$el"
-        echo "direct send N=$n equals N = 1: $proj, elevation $el"
+    for c in $STRATEGIES; do
+        n=${c%:*} strategy=${c#*:}
+        orbit "$n" "$T/st_${tag}_$n" "$proj" "$el" --composite "$strategy"
+        same "$T/ref_$tag" "$T/st_${tag}_$n" "N=$n --composite $strategy $proj el=$el"
+        echo "--composite $strategy N=$n equals N = 1: $proj, elevation $el"
     done
 done
 

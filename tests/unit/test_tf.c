@@ -439,6 +439,25 @@ static void test_preset_errors(void **state) {
     assert_error(tf_preset("grey", 0, INFINITY, &g_tf, &err), &err, "not finite");
 }
 
+/* ---- tf_table_span ---- */
+
+/* 8-bit data gets one entry per value over 0..255 whatever the points; other
+ * data the points' span in 4096 entries, widened when it is one value. */
+static void test_table_span(void **state) {
+    (void)state;
+    tf_function tf = {.count = 2};
+    tf.points[0].value = 10, tf.points[1].value = 90;
+    double lo, hi;
+    int entries;
+    tf_table_span(&tf, 1, &lo, &hi, &entries);
+    assert_true(lo == 0 && hi == 255 && entries == 256);
+    tf_table_span(&tf, 0, &lo, &hi, &entries);
+    assert_true(lo == 10 && hi == 90 && entries == 4096);
+    tf.points[1].value = 10;
+    tf_table_span(&tf, 0, &lo, &hi, &entries);
+    assert_true(lo == 10 && hi == 11 && entries == 4096);
+}
+
 /* ---- tf_load ---- */
 
 static void test_load_preset(void **state) {
@@ -559,6 +578,7 @@ int main(void) {
         cmocka_unit_test(test_presets_valid),
         cmocka_unit_test(test_presets_transparent_background),
         cmocka_unit_test(test_preset_errors),
+        cmocka_unit_test(test_table_span),
         cmocka_unit_test(test_load_preset),
         cmocka_unit_test(test_load_text_file),
         cmocka_unit_test(test_load_json_file),

@@ -1,0 +1,163 @@
+/* The driver's side of --serve (host/run.h; host/serve.h; docs/design.md:
+ * Serving): serve.c speaks HTTP on rank 0 and broadcasts each frame's
+ * request; here a request becomes the options, layout, table and camera of
+ * one frame, rendered on every rank. */
+#include "run.h"
+
+#include <stdlib.h>
+#include <string.h>
+
+/* The command line as a served frame: where the page starts. */
+static int ivr_serve_initial(ivr_run *run, serve_frame *f, ivr_err *err) {
+    const ivr_options *o = &run->opt;
+    *f = (serve_frame){.width = o->width,
+                       .height = o->height,
+                       .shade = o->shade,
+                       .step = o->step,
+                       .azimuth = o->camera.azimuth,
+                       .elevation = o->camera.elevation,
+                       .zoom = o->camera.zoom};
+    tf_function *tf = ivr_load_tf(run, err);
+    if (!tf)
+        return -1;
+    int rc = 0;
+    if (tf->count > SERVE_MAX_POINTS)
+        rc = ivr_fail(err,
+                      "--serve: the transfer function has %d points, more than the %d a "
+                      "served frame carries",
+                      tf->count, SERVE_MAX_POINTS);
+    for (int p = 0; rc == 0 && p < tf->count; p++) {
+        f->tf[p][0] = tf->points[p].value;
+        memcpy(&f->tf[p][1], tf->points[p].rgba, sizeof tf->points[p].rgba);
+    }
+    f->points = tf->count;
+    free(tf);
+    return rc;
+}
+
+/* Sets the run up for frame f as the same flags would on the command line
+ * (--size, --view, --zoom, --shade, --step, the transfer function); the
+ * contexts follow a new size, the table a new step or transfer function. */
+static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
+    ivr_options *o = &run->opt;
+    serve_frame *was = &run->served;
+    int resized = f->width != was->width || f->height != was->height;
+    int retable = f->step != was->step || f->points != was->points ||
+                  memcmp(f->tf, was->tf, sizeof f->tf[0] * (size_t)f->points);
+    o->width = f->width, o->height = f->height, o->shade = f->shade, o->step = f->step;
+    o->camera.has_eye = 0, o->camera.has_view = 1;
+    o->camera.azimuth = f->azimuth, o->camera.elevation = f->elevation, o->camera.zoom = f->zoom;
+    if (resized)
+        ivr_release_contexts(run);
+    *was = *f;
+    if (ivr_make_layout(run, err))
+        return -1;
+    if (!retable)
+        return 0;
+    tf_function *tf = malloc(sizeof *tf);
+    if (!tf)
+        return ivr_fail(err, "out of memory");
+    serve_frame_tf(f, tf);
+    render_times times = {0};
+    int rc = ivr_build_table(run, tf, err) || render_set_tf(run->render, &run->table, &times, err);
+    free(tf);
+    return rc ? -1 : 0;
+}
+
+/* Rank 0 alone, before a frame is broadcast: what would fail on every rank. */
+static int ivr_serve_check(void *user, const serve_frame *f, ivr_err *err) {
+    ivr_run *run = user;
+    layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave, f->width,
+                          f->height};
+    ivr_layout lay;
+    camera_request c = run->opt.camera;
+    c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;
+    c.zoom = f->zoom;
+    ivr_camera cam;
+    int steps = run->series ? series_steps(run->series) : 1;
+    if (f->time >= steps)
+        return ivr_fail(err, "\"time\" %d: there %s %d step%s (0 to %d)", f->time,
+                        steps == 1 ? "is" : "are", steps, steps == 1 ? "" : "s", steps - 1);
+    return layout_init(&req, &run->info, &lay, err) ||
+                   camera_setup(&c, run->world_lo, run->world_hi, f->width, f->height, &cam, err)
+               ? -1
+               : 0;
+}
+
+/* The series' step a frame asks for (the page's time slider), loaded on
+ * every rank when it is not the one shown. Collective, agreed. */
+static int ivr_serve_time(ivr_run *run, const serve_frame *f, ivr_err *err) {
+    if (!run->series || f->time == run->shown_step)
+        return 0;
+    if (ivr_show_step(run, f->time, err))
+        return -1;
+    run->shown_step = f->time;
+    return 0;
+}
+
+static void ivr_stage_seconds(const ivr_run *run, double s[3]) {
+    const double *t = run->stats.seconds;
+    s[0] = t[STAGE_RENDER] + t[STAGE_READBACK], s[1] = t[STAGE_COMPOSITE];
+    s[2] = t[STAGE_CONVERT] + t[STAGE_GATHER] + t[STAGE_REARRANGE];
+}
+
+/* One served frame on every rank; rank 0 gets the image and the slowest
+ * rank's seconds per stage. */
+static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image, ivr_err *err) {
+    ivr_run *run = user;
+    double before[3], after[3], slowest[3];
+    ivr_stage_seconds(run, before);
+    uint64_t bytes[2] = {run->stats.bytes_composite, run->stats.bytes_gather}, total[2];
+    ivr_camera cam;
+    int failed =
+        ivr_serve_apply(run, f, err) || camera_setup(&run->opt.camera, run->world_lo, run->world_hi,
+                                                     f->width, f->height, &cam, err);
+    if (ivr_agree(run, failed, err) || ivr_serve_time(run, f, err) ||
+        ivr_frame(run, &cam, NULL, err))
+        return -1;
+    ivr_stage_seconds(run, after);
+    for (int i = 0; i < 3; i++)
+        after[i] -= before[i];
+    bytes[0] = run->stats.bytes_composite - bytes[0], bytes[1] = run->stats.bytes_gather - bytes[1];
+    MPI_Reduce(after, slowest, 3, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
+    MPI_Reduce(bytes, total, 2, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+    if (run->rank != 0)
+        return 0;
+    *image = (serve_image){run->gath.screen,
+                           f->width,
+                           f->height,
+                           run->ranks,
+                           run->gath.headers,
+                           run->gath.lattice,
+                           {slowest[0], slowest[1], slowest[2], total[0], total[1]}};
+    return 0;
+}
+
+/* Loads once, then renders what the browser asks for until a quit. */
+int ivr_serve(ivr_run *run, ivr_err *err) {
+    serve_info info = {.volume = &run->info,
+                       .range_lo = run->range.lo,
+                       .range_hi = run->range.hi,
+                       .data_min = run->range.min,
+                       .data_max = run->range.max,
+                       .ranks = run->ranks,
+                       .groups = run->lay.groups,
+                       .members = run->lay.members,
+                       .device = run->dev.name,
+                       .steps = 1};
+    if (run->series)
+        info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
+    serve_address where = {run->opt.serve_bind, run->opt.serve_port};
+    serve_server *server = NULL;
+    int failed = ivr_serve_initial(run, &info.initial, err) ||
+                 serve_start(run->rank, &where, &info, &server, err);
+    run->served = info.initial; /* what ivr_prepare_device set up */
+    if (ivr_agree(run, failed, err)) {
+        serve_stop(server);
+        return -1;
+    }
+    serve_pipeline pipeline = {run, ivr_serve_frame, ivr_serve_check};
+    int rc = serve_loop(run->rank, server, &pipeline, err);
+    serve_stop(server);
+    return rc;
+}
