@@ -10,6 +10,7 @@
 
 #include "../kernels/params.h"
 #include "clock.h"
+#include "gradient.h"
 
 struct render_context {
     ivr_device *dev;
@@ -21,6 +22,9 @@ struct render_context {
     int in_place;       /* the volume buffer uses the caller's voxels (CPU devices) */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
+    cl_mem gradients;   /* packed gradients (host/gradient.h), or a placeholder word */
+    int have_gradients; /* 1 once built; -1 where not used (type, size, IVR_GRADIENT_VOLUME=0) */
+    uint32_t *gradient_host;
     int occ_dims[3], blocks;
     float *block_min, *block_max; /* value range of each block's voxels */
     unsigned char *occ_host;
@@ -318,6 +322,11 @@ int render_create(ivr_device *dev, const render_brick *brick, render_context **o
                                    "clCreateBuffer(occupancy)", err);
     if (!ctx->occupancy)
         goto fail;
+    /* The packed gradients are built at the first shaded frame. */
+    ctx->gradients =
+        render_buffer(ctx, CL_MEM_READ_ONLY, 4, NULL, "clCreateBuffer(gradients)", err);
+    if (!ctx->gradients)
+        goto fail;
     if (times)
         times->upload += ivr_now() - t;
     *out = ctx;
@@ -373,7 +382,8 @@ int render_uses_host_voxels(const render_context *ctx) {
 void render_destroy(render_context *ctx) {
     if (!ctx)
         return;
-    cl_mem mems[] = {ctx->volume, ctx->table, ctx->occupancy, ctx->image, ctx->samples};
+    cl_mem mems[] = {ctx->volume, ctx->table,   ctx->occupancy,
+                     ctx->image,  ctx->samples, ctx->gradients};
     for (size_t i = 0; i < sizeof mems / sizeof mems[0]; i++)
         if (mems[i])
             clReleaseMemObject(mems[i]);
@@ -387,6 +397,7 @@ void render_destroy(render_context *ctx) {
     free(ctx->block_max);
     free(ctx->occ_host);
     free(ctx->samples_host);
+    free(ctx->gradient_host);
     free(ctx);
 }
 
@@ -533,6 +544,7 @@ static ivr_march_params render_march_params(const render_context *ctx, const ivr
         .ert = (float)s->ert,
         .shade = s->shade,
         .occ_block = s->skip_empty ? RENDER_BLOCK : 0,
+        .gradients = ctx->have_gradients > 0,
     };
     if (s->renderer == RENDER_SLICES) {
         m.axis = render_slice_range(&ctx->brick, cam, &m.k0, &m.k1);
@@ -542,7 +554,8 @@ static ivr_march_params render_march_params(const render_context *ctx, const ivr
     return m;
 }
 
-/* The kernels' arguments: (volume, table, occupancy, params, image, samples). */
+/* The kernels' arguments: (volume, table, occupancy, gradients, params, image,
+ * samples). */
 static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_camera *cam,
                            const render_pixels *px, const render_settings *s, ivr_err *err) {
     ivr_params p = {
@@ -551,10 +564,10 @@ static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_came
         .tf = {ctx->table_entries, ctx->table_lo, ctx->table_scale, 0},
         .march = render_march_params(ctx, cam, s),
     };
-    const cl_mem *mems[] = {&ctx->volume, &ctx->table, &ctx->occupancy};
+    const cl_mem *mems[] = {&ctx->volume, &ctx->table, &ctx->occupancy, &ctx->gradients};
     cl_uint n = 0;
     cl_int st = CL_SUCCESS;
-    for (int i = 0; i < 3; i++)
+    for (int i = 0; i < 4; i++)
         st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), mems[i]);
     st = st ? st : clSetKernelArg(kernel, n++, sizeof p, &p);
     st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), &ctx->image);
@@ -564,10 +577,64 @@ static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_came
         err);
 }
 
+/* Whether the packed gradient buffer serves this brick: 8-bit voxels, a
+ * buffer the device can allocate, brick and buffer within mem_limit (if
+ * set), and not turned off (IVR_GRADIENT_VOLUME=0 shades by differencing
+ * six samples instead, for comparisons). */
+static int render_wants_gradients(const render_context *ctx, size_t voxels, double mem_limit) {
+    const char *env = getenv("IVR_GRADIENT_VOLUME");
+    if ((env && !strcmp(env, "0")) || ctx->brick.type != IVR_U8)
+        return 0;
+    cl_ulong max_alloc = 0;
+    clGetDeviceInfo(ctx->dev->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc,
+                    NULL);
+    double bytes = 4.0 * (double)voxels;
+    return bytes <= (double)max_alloc && (mem_limit <= 0 || bytes + (double)voxels <= mem_limit);
+}
+
+/* Builds the packed gradients once, at the first shaded frame (4 bytes per
+ * voxel: unshaded use costs nothing). Where they cannot be had, the kernels
+ * difference samples as before, which gives the same image to rounding. */
+static void render_prepare_gradients(render_context *ctx, double mem_limit, render_times *times) {
+    if (ctx->have_gradients)
+        return;
+    ctx->have_gradients = -1;
+    const int *d = ctx->brick.dims;
+    size_t voxels = (size_t)d[0] * d[1] * d[2], bytes = voxels * sizeof(uint32_t);
+    if (!render_wants_gradients(ctx, voxels, mem_limit))
+        return;
+    double t = ivr_now();
+    uint32_t *g = malloc(bytes);
+    if (!g)
+        return;
+    gradient_pack_u8(ctx->brick.data, d, render_threads(), g);
+    cl_int st;
+    cl_mem buf = clCreateBuffer(ctx->dev->context,
+                                CL_MEM_READ_ONLY |
+                                    (ctx->in_place ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR),
+                                bytes, g, &st);
+    if (st != CL_SUCCESS) {
+        free(g);
+        return;
+    }
+    clReleaseMemObject(ctx->gradients);
+    ctx->device_bytes += bytes - 4;
+    ctx->gradients = buf;
+    if (ctx->in_place)
+        ctx->gradient_host = g; /* the buffer reads it in place */
+    else
+        free(g);
+    ctx->have_gradients = 1;
+    if (times)
+        times->upload += ivr_now() - t;
+}
+
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
                  const render_settings *s, float *rgba, render_times *times, ivr_err *err) {
     if (!ctx->table)
         return ivr_fail(err, "render: no transfer function set");
+    if (s->shade && s->renderer == RENDER_RAYCAST)
+        render_prepare_gradients(ctx, s->mem_limit, times);
     size_t pixels = (size_t)px->lattice.compact[0] * px->lattice.compact[1];
     memset(rgba, 0, pixels * 16);
     int w = px->cast.x1 - px->cast.x0, h = px->cast.y1 - px->cast.y0;

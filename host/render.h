@@ -41,8 +41,9 @@ typedef struct {
     double ert;  /* early termination threshold, 1 = off */
     int shade;
     double ambient, diffuse, specular, specular_power;
-    int skip_empty; /* empty-space skipping (never changes the image) */
-    int renderer;   /* RENDER_RAYCAST or RENDER_SLICES (ignores shading, ert) */
+    int skip_empty;   /* empty-space skipping (never changes the image) */
+    int renderer;     /* RENDER_RAYCAST or RENDER_SLICES (ignores shading, ert) */
+    double mem_limit; /* bytes the brick and its packed gradients may take; 0: the device's */
 } render_settings;
 
 typedef struct {

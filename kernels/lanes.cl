@@ -19,6 +19,7 @@
 /* The helpers must inline: PoCL passes vector arguments through memory. */
 #define IVR_INLINE inline __attribute__((always_inline))
 typedef uint __attribute__((aligned(1))) ivr_uint_a1;
+typedef ulong __attribute__((aligned(4))) ivr_ulong_a4;
 
 /* Component a (0 x, 1 y, 2 z) of v. */
 inline float ivr_component(float4 v, int a) {
@@ -342,6 +343,76 @@ IVR_INLINE IV LANE_FN(occupancy_of)(__global const uchar *occupancy, int blocks,
     return AS_IV((w >> IVR_ITEM_SHIFT(bi - base, 8u, 4)) & 0xffu);
 #endif
 }
+
+/* ---- The packed gradient buffer (host/gradient.h) ---- */
+
+/* Words idx and idx + 1 of each lane as one 64-bit value (words of the same
+ * row: a cell's corners along x); in scalar code two reads, the second at
+ * idx + d1 (0 on an axis of one point). */
+IVR_INLINE ULV LANE_FN(gather_pair)(__global const uint *g, XV idx, int d1) {
+#if LANES == 1
+    return (ulong)g[idx] | (ulong)g[idx + d1] << 32; /* first word low, as read below */
+#elif defined(IVR_HW_GATHER)
+    (void)d1;
+#define IVR_Q(v)                                                                                   \
+    as_ulong4(__builtin_ia32_gatherd_q256((long4)(0), (__global const long *)g, v, (long4)(-1), 4))
+#define IVR_W(h) IVR_Q(IVR_HALF8(idx, h).lo), IVR_Q(IVR_HALF8(idx, h).hi)
+    return (ULV)(IVR_HALVES(IVR_W));
+#undef IVR_W
+#undef IVR_Q
+#else
+    (void)d1;
+#define IVR_W(n) (*(__global const ivr_ulong_a4 *)(g + IVR_LANE(idx, n)))
+    return (ULV)(IVR_LANES(IVR_W));
+#undef IVR_W
+#endif
+}
+
+/* The two words of a pair: the first (lower address) and the second. */
+#if LANES == 1 || defined(__ENDIAN_LITTLE__)
+#define IVR_PAIR_FIRST(w) CONVERT_UV(w)
+#define IVR_PAIR_SECOND(w) CONVERT_UV((w) >> 32)
+#else
+#define IVR_PAIR_FIRST(w) CONVERT_UV((w) >> 32)
+#define IVR_PAIR_SECOND(w) CONVERT_UV(w)
+#endif
+
+/* Field a (0 x, 1 y, 2 z) of packed words, as float. */
+#define IVR_GFIELD(w, a) CONVERT_FV(AS_IV((w) << (uint)(23 - 9 * (a))) >> 23)
+
+/* Field a of the cell's corners (first and second words of its four rows)
+ * interpolated as trilinear_cell does. */
+IVR_INLINE FV LANE_FN(gradient_field)(UV a00, UV b00, UV a10, UV b10, UV a01, UV b01, UV a11,
+                                      UV b11, int a, FV fx, FV fy, FV fz) {
+    FV c000 = IVR_GFIELD(a00, a), c100 = IVR_GFIELD(b00, a);
+    FV c010 = IVR_GFIELD(a10, a), c110 = IVR_GFIELD(b10, a);
+    FV c001 = IVR_GFIELD(a01, a), c101 = IVR_GFIELD(b01, a);
+    FV c011 = IVR_GFIELD(a11, a), c111 = IVR_GFIELD(b11, a);
+    FV c00 = c000 + fx * (c100 - c000), c10 = c010 + fx * (c110 - c010);
+    FV c01 = c001 + fx * (c101 - c001), c11 = c011 + fx * (c111 - c011);
+    FV c0 = c00 + fy * (c10 - c00), c1 = c01 + fy * (c11 - c01);
+    return c0 + fz * (c1 - c0);
+}
+
+/* The gradient at the cell with corner index idx (rows oy, planes oz apart)
+ * and fractions f: the packed differences interpolated as trilinear_cell
+ * does, in lattice units (times 2, as packet_gradient). */
+IVR_INLINE void LANE_FN(gradient_packed)(__global const uint *grad, XV idx, XS oy, XS oz, int d1,
+                                         FV fx, FV fy, FV fz, FV *gx, FV *gy, FV *gz) {
+    ULV r00 = LANE_FN(gather_pair)(grad, idx, d1), r10 = LANE_FN(gather_pair)(grad, idx + oy, d1);
+    ULV r01 = LANE_FN(gather_pair)(grad, idx + oz, d1);
+    ULV r11 = LANE_FN(gather_pair)(grad, idx + oy + oz, d1);
+    UV a00 = IVR_PAIR_FIRST(r00), b00 = IVR_PAIR_SECOND(r00);
+    UV a10 = IVR_PAIR_FIRST(r10), b10 = IVR_PAIR_SECOND(r10);
+    UV a01 = IVR_PAIR_FIRST(r01), b01 = IVR_PAIR_SECOND(r01);
+    UV a11 = IVR_PAIR_FIRST(r11), b11 = IVR_PAIR_SECOND(r11);
+    *gx = LANE_FN(gradient_field)(a00, b00, a10, b10, a01, b01, a11, b11, 0, fx, fy, fz);
+    *gy = LANE_FN(gradient_field)(a00, b00, a10, b10, a01, b01, a11, b11, 1, fx, fy, fz);
+    *gz = LANE_FN(gradient_field)(a00, b00, a10, b10, a01, b01, a11, b11, 2, fx, fy, fz);
+}
+#undef IVR_GFIELD
+#undef IVR_PAIR_FIRST
+#undef IVR_PAIR_SECOND
 
 /* ---- The slice renderer (kernels/slices.cl) ---- */
 

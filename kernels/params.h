@@ -51,6 +51,8 @@ typedef struct {
     int shade, occ_block; /* occ_block cells per block side, 0 = no skipping */
     int axis, k0, k1;     /* slices: the axis and planes k0 <= k < k1 */
     float slab_units;     /* slices: plane spacing in opacity units */
+    int gradients;        /* 1: shade from the packed gradient buffer (host/gradient.h) */
+    int pad0, pad1, pad2;
 } ivr_march_params;
 
 typedef struct {

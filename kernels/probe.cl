@@ -32,6 +32,7 @@ __kernel void probe_params(ivr_params params, __global uint *layout, __global fl
     layout[n++] = __builtin_offsetof(ivr_view_params, compact_width);
     layout[n++] = __builtin_offsetof(ivr_march_params, step);
     layout[n++] = __builtin_offsetof(ivr_march_params, slab_units);
+    layout[n++] = __builtin_offsetof(ivr_march_params, gradients);
     seen[0] = (float)params.brick.dims.z;
     seen[1] = params.brick.box_hi.z;
     seen[2] = params.view.up.y;
@@ -43,4 +44,5 @@ __kernel void probe_params(ivr_params params, __global uint *layout, __global fl
     seen[8] = params.march.ert;
     seen[9] = (float)params.march.occ_block;
     seen[10] = params.march.slab_units;
+    seen[11] = (float)params.march.gradients;
 }

@@ -60,10 +60,14 @@ inline int first_step(float t, float step) {
     return k;
 }
 
+/* The kernels' buffers: the brick, the table, the empty-space grid, the
+ * packed gradients (host/gradient.h; read only where march.gradients is
+ * 1), the partial image and the per-pixel sample counts. */
 #define RAYCAST_ARGS                                                                               \
     __global const VOXEL *vol, __global const float *table, __global const uchar *occupancy,       \
-        const ivr_params *p, __global float4 *out, __global uint *samples_out
-#define RAYCAST_PASS vol, table, occupancy, p, out, samples_out
+        __global const uint *gradients, const ivr_params *p, __global float4 *out,                 \
+        __global uint *samples_out
+#define RAYCAST_PASS vol, table, occupancy, gradients, p, out, samples_out
 
 /* A ray of compact pixel (u, v), its first lattice step k and exit t1. */
 typedef struct {
@@ -119,7 +123,17 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
         float4 s = tf_lookup(table, p->tf, trilinear_cell(vol, b->dims, c, f));
         if (s.w > 0.0f) {
             if (m->shade) {
-                float4 g = gradient(vol, b->dims, q, b->inv_spacing);
+                float4 g;
+                if (m->gradients) {
+                    int4 d = b->dims;
+                    float gx, gy, gz;
+                    gradient_packed1(gradients, ((long)c.z * d.y + c.y) * d.x + c.x,
+                                     d.y > 1 ? d.x : 0, d.z > 1 ? (long)d.x * d.y : 0, d.x > 1, f.x,
+                                     f.y, f.z, &gx, &gy, &gz);
+                    g = (float4)(gx, gy, gz, 0.0f) * 0.5f * b->inv_spacing;
+                } else {
+                    g = gradient(vol, b->dims, q, b->inv_spacing);
+                }
                 float sr = s.x, sg = s.y, sb = s.z;
                 shade1(&sr, &sg, &sb, g.x, g.y, g.z, r.rd.x, r.rd.y, r.rd.z, m->shading);
                 s.xyz = (float3)(sr, sg, sb);
@@ -137,8 +151,8 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
 }
 
 __kernel void raycast_scalar(__global const VOXEL *vol, __global const float *table,
-                             __global const uchar *occupancy, ivr_params params,
-                             __global float4 *out, __global uint *samples_out) {
+                             __global const uchar *occupancy, __global const uint *gradients,
+                             ivr_params params, __global float4 *out, __global uint *samples_out) {
     const ivr_params *p = &params;
     int u = p->view.rect.x + (int)get_global_id(0), v = p->view.rect.y + (int)get_global_id(1);
     if (u >= p->view.rect.z || v >= p->view.rect.w)
@@ -426,7 +440,11 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
             LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {
                 FV gx, gy, gz;
-                packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
+                if (m->gradients)
+                    LANE_FN(gradient_packed)
+                    (gradients, c.base + c.o0, c.oy, c.oz, 1, c.fx, c.fy, c.fz, &gx, &gy, &gz);
+                else
+                    packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
                 gx = gx * 0.5f * b->inv_spacing.x;
                 gy = gy * 0.5f * b->inv_spacing.y;
                 gz = gz * 0.5f * b->inv_spacing.z;
@@ -470,8 +488,8 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
 }
 
 __kernel void raycast(__global const VOXEL *vol, __global const float *table,
-                      __global const uchar *occupancy, ivr_params params, __global float4 *out,
-                      __global uint *samples_out) {
+                      __global const uchar *occupancy, __global const uint *gradients,
+                      ivr_params params, __global float4 *out, __global uint *samples_out) {
     const ivr_params *p = &params;
     int4 rect = p->view.rect, dims = p->brick.dims;
     int ub = rect.x + RAYCAST_TILE_W * (int)get_global_id(0);

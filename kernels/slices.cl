@@ -84,8 +84,9 @@ inline void slices_pixel(int u, int v, __global const VOXEL *vol, __global const
 }
 
 __kernel void slices_scalar(__global const VOXEL *vol, __global const float *table,
-                            __global const uchar *occupancy, ivr_params params,
-                            __global float4 *out, __global uint *samples_out) {
+                            __global const uchar *occupancy, __global const uint *gradients,
+                            ivr_params params, __global float4 *out, __global uint *samples_out) {
+    (void)gradients; /* unlit */
     const ivr_params *p = &params;
     int u = p->view.rect.x + (int)get_global_id(0), v = p->view.rect.y + (int)get_global_id(1);
     if (u >= p->view.rect.z || v >= p->view.rect.w)
@@ -95,8 +96,9 @@ __kernel void slices_scalar(__global const VOXEL *vol, __global const float *tab
 
 /* The tile of compact pixels from (ub, vb), as the ray caster's tiles. */
 __kernel void slices(__global const VOXEL *vol, __global const float *table,
-                     __global const uchar *occupancy, ivr_params params, __global float4 *out,
-                     __global uint *samples_out) {
+                     __global const uchar *occupancy, __global const uint *gradients,
+                     ivr_params params, __global float4 *out, __global uint *samples_out) {
+    (void)gradients; /* unlit */
     const ivr_params *p = &params;
     int4 rect = p->view.rect, dims = p->brick.dims;
     int ub = rect.x + RAYCAST_TILE_W * (int)get_global_id(0);

@@ -100,7 +100,7 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
     char tfpath[600];
     snprintf(tfpath, sizeof tfpath, "%s/test.tf", dir);
     assert_int_equal(tf_load(tfpath, 0, 255, &tf, &err), 0);
-    render_settings s = {0.5 * 0.9, 0.99, shade, 0.1, 0.7, 0.2, 10, 0, RENDER_RAYCAST};
+    render_settings s = {0.5 * 0.9, 0.99, shade, 0.1, 0.7, 0.2, 10, 0, RENDER_RAYCAST, 0};
     tf_table t;
     assert_int_equal(tf_table_build(&tf, 0, 255, 256, s.step, 0.9, &t, &err), 0);
     render_pixels p = {{{1, 1}, {0, 0}, {w, h}}, {0, 0, w, h}};

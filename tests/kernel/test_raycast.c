@@ -15,6 +15,7 @@
 
 #include "../../kernels/params.h"
 #include "device.h"
+#include "gradient.h"
 #include "reference.h"
 #include "render.h"
 
@@ -84,7 +85,7 @@ static ivr_camera make_camera(int perspective, int w, int h, const render_brick 
 }
 
 static render_settings settings(int shade, double ert) {
-    render_settings s = {0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1, RENDER_RAYCAST};
+    render_settings s = {0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1, RENDER_RAYCAST, 0};
     return s;
 }
 
@@ -550,6 +551,66 @@ static void test_widths_agree(void **state) {
         free(img[i]);
 }
 
+/* The packed gradient buffer (host/gradient.h) holds the clamped central
+ * differences exactly, on any thread count, down to -255 and 255; shading
+ * from it gives the image of differencing six samples (IVR_GRADIENT_VOLUME=0)
+ * to float rounding, 1e-6 per channel, with the same samples, in the scalar
+ * and the packet kernel. */
+static void test_gradient_buffer(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    size_t n = (size_t)NX * NY * NZ;
+    uint8_t *vox = make_voxels(IVR_U8, dims);
+    for (size_t i = 0; i < n; i += 97)
+        vox[i] = i % 2 ? 255 : 0; /* extreme differences */
+    uint32_t *one = malloc(4 * n), *three = malloc(4 * n);
+    gradient_pack_u8(vox, dims, 1, one);
+    gradient_pack_u8(vox, dims, 3, three);
+    assert_memory_equal(one, three, 4 * n);
+    for (int z = 0; z < NZ; z++)
+        for (int y = 0; y < NY; y++)
+            for (int x = 0; x < NX; x++) {
+                int p[3] = {x, y, z};
+                size_t i = ((size_t)z * NY + y) * NX + x;
+                for (int a = 0; a < 3; a++) {
+                    int lo[3] = {x, y, z}, hi[3] = {x, y, z};
+                    lo[a] = p[a] > 0 ? p[a] - 1 : 0;
+                    hi[a] = p[a] + 1 < dims[a] ? p[a] + 1 : p[a];
+                    int want = vox[((size_t)hi[2] * NY + hi[1]) * NX + hi[0]] -
+                               vox[((size_t)lo[2] * NY + lo[1]) * NX + lo[0]];
+                    if (gradient_field(one[i], a) != want)
+                        fail_msg("gradient (%d,%d,%d) axis %d: %d, want %d", x, y, z, a,
+                                 gradient_field(one[i], a), want);
+                }
+            }
+    render_brick b = whole_brick(IVR_U8, vox);
+    enum { W = 41, H = 35 };
+    float *with = malloc(16 * W * H), *without = malloc(16 * W * H);
+    for (int persp = 0; persp < 2; persp++)
+        for (int scalar = 0; scalar < 2; scalar++) {
+            ivr_camera cam = make_camera(persp, W, H, &b);
+            render_settings s = settings(1, 0.95);
+            tf_table t = make_table(0, 255, s.step);
+            render_pixels p = full(W, H);
+            setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+            uint64_t n1 = device_render(&b, &t, &cam, &p, &s, with);
+            setenv("IVR_GRADIENT_VOLUME", "0", 1);
+            uint64_t n0 = device_render(&b, &t, &cam, &p, &s, without);
+            unsetenv("IVR_GRADIENT_VOLUME");
+            double d = max_diff(with, without, 4 * W * H);
+            if (d > 1e-6 || n1 != n0)
+                fail_msg("persp %d scalar %d: max diff %g, samples %llu vs %llu", persp, scalar, d,
+                         (unsigned long long)n1, (unsigned long long)n0);
+            tf_table_free(&t);
+        }
+    unsetenv("IVR_SCALAR_KERNEL");
+    free(with);
+    free(without);
+    free(one);
+    free(three);
+    free(vox);
+}
+
 /* Host C and OpenCL C lay the parameter block (kernels/params.h) out alike:
  * the same sizes and offsets, and the device reads back what the host wrote. */
 static void test_params_layout(void **state) {
@@ -571,8 +632,9 @@ static void test_params_layout(void **state) {
         offsetof(ivr_view_params, compact_width),
         offsetof(ivr_march_params, step),
         offsetof(ivr_march_params, slab_units),
+        offsetof(ivr_march_params, gradients),
     };
-    enum { N = sizeof want / sizeof want[0], SEEN = 11 };
+    enum { N = sizeof want / sizeof want[0], SEEN = 12 };
     ivr_params p;
     memset(&p, 0, sizeof p);
     p.brick.dims.s[2] = 7;
@@ -586,7 +648,8 @@ static void test_params_layout(void **state) {
     p.march.ert = 0.99f;
     p.march.occ_block = 8;
     p.march.slab_units = 0.625f;
-    const float expect[SEEN] = {7, 2.5f, -0.75f, 33, 1.125f, 640, 3.5f, 10, 0.99f, 8, 0.625f};
+    p.march.gradients = 1;
+    const float expect[SEEN] = {7, 2.5f, -0.75f, 33, 1.125f, 640, 3.5f, 10, 0.99f, 8, 0.625f, 1};
     cl_int st;
     cl_mem layout = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, sizeof want, NULL, &st);
     cl_mem seen = clCreateBuffer(dev.context, CL_MEM_WRITE_ONLY, sizeof expect, NULL, &st);
@@ -618,7 +681,7 @@ int main(void) {
         cmocka_unit_test(test_matches_reference),      cmocka_unit_test(test_skipping_is_exact),
         cmocka_unit_test(test_adjacent_bricks),        cmocka_unit_test(test_pixel_lattice),
         cmocka_unit_test(test_block_ranges_exact),     cmocka_unit_test(test_widths_agree),
-        cmocka_unit_test(test_params_layout),
+        cmocka_unit_test(test_gradient_buffer),        cmocka_unit_test(test_params_layout),
     };
     return cmocka_run_group_tests(tests, setup_device, teardown_device);
 }
