@@ -130,7 +130,7 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
                     gradient_packed1(gradients, ((long)c.z * d.y + c.y) * d.x + c.x,
                                      d.y > 1 ? d.x : 0, d.z > 1 ? (long)d.x * d.y : 0, d.x > 1, f.x,
                                      f.y, f.z, &gx, &gy, &gz);
-                    g = (float4)(gx, gy, gz, 0.0f) * 0.5f * b->inv_spacing;
+                    g = (float4)(gx, gy, gz, 0.0f) * (0.5f * b->inv_spacing);
                 } else {
                     g = gradient(vol, b->dims, q, b->inv_spacing);
                 }
@@ -442,12 +442,12 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 FV gx, gy, gz;
                 if (m->gradients)
                     LANE_FN(gradient_packed)
-                    (gradients, c.base + c.o0, c.oy, c.oz, 1, c.fx, c.fy, c.fz, &gx, &gy, &gz);
-                else
-                    packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
-                gx = gx * 0.5f * b->inv_spacing.x;
-                gy = gy * 0.5f * b->inv_spacing.y;
-                gz = gz * 0.5f * b->inv_spacing.z;
+                (gradients, c.base + c.o0, c.oy, c.oz, 1, c.fx, c.fy, c.fz, &gx, &gy, &gz);
+                else packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
+                /* (g * 0.5) * s as one product: halving is exact. */
+                gx = gx * (0.5f * b->inv_spacing.x);
+                gy = gy * (0.5f * b->inv_spacing.y);
+                gz = gz * (0.5f * b->inv_spacing.z);
                 LANE_FN(shade)(&sr, &sg, &sb, gx, gy, gz, rdx, rdy, rdz, m->shading);
             }
             /* The weight masked to +0 outside vis adds exactly nothing: one AND
