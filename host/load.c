@@ -15,6 +15,7 @@
 #include "clock.h"
 #include "filter.h"
 #include "geometry.h"
+#include "hugepage.h"
 #include "inject.h"
 
 typedef enum {
@@ -346,7 +347,6 @@ static void load_axis_taps(const load_ctx *c, const ivr_member *m, int a, int re
     }
 }
 
-#define LOAD_ALIGN 4096
 #define LOAD_AGGREGATOR_BYTES "4194304"
 
 /* malloc that counts what it takes towards the slab (streaming) bytes. */
@@ -374,10 +374,9 @@ static int load_fail_slab_memory(load_ctx *c, ivr_err *err) {
 }
 
 /* Page-aligned: a CPU device renders from these bytes in place (render.h:
- * render_create). */
+ * render_create), on huge pages when large (host/hugepage.h). */
 static int load_alloc_out(load_ctx *c, ivr_err *err) {
-    void *out = NULL;
-    c->out = posix_memalign(&out, LOAD_ALIGN, c->held_bytes ? c->held_bytes : 1) == 0 ? out : NULL;
+    c->out = hugepage_alloc(c->held_bytes);
     if (!c->out) {
         c->failed = 1;
         return ivr_fail(err, "%s: out of memory for %zu bytes of held voxels", c->info->data_path,

@@ -11,6 +11,7 @@
 #include "../kernels/params.h"
 #include "clock.h"
 #include "gradient.h"
+#include "hugepage.h"
 
 struct render_context {
     ivr_device *dev;
@@ -604,7 +605,7 @@ static void render_prepare_gradients(render_context *ctx, double mem_limit, rend
     if (!render_wants_gradients(ctx, voxels, mem_limit))
         return;
     double t = ivr_now();
-    uint32_t *g = malloc(bytes);
+    uint32_t *g = hugepage_alloc(bytes);
     if (!g)
         return;
     gradient_pack_u8(ctx->brick.data, d, render_threads(), g);
