@@ -327,6 +327,7 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     if (inject_failure("render", run->rank, err) ||
         render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
         return -1;
+    run->stats.seconds[STAGE_UPLOAD] += times.upload; /* the packed gradients, once */
     run->stats.seconds[STAGE_RENDER] += times.render;
     run->stats.seconds[STAGE_READBACK] += times.readback;
     run->stats.samples += times.samples;
