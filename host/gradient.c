@@ -58,3 +58,29 @@ void gradient_pack_u8(const uint8_t *vox, const int dims[3], int threads, uint32
         if (started[t])
             pthread_join(ids[t], NULL);
 }
+
+const char *gradient_mode_name(gradient_mode mode) {
+    return mode == GRADIENT_PACKED ? "packed" : "sampled";
+}
+
+const char *gradient_refusal_text(int refusal) {
+    static const char *const text[GRADIENT_REFUSAL_COUNT] = {
+        "used",
+        "the voxels are not 8-bit",
+        "above the device's allocation limit",
+        "brick and gradients above --mem-limit",
+        "out of memory for the gradient buffer",
+    };
+    return refusal >= 0 && refusal < GRADIENT_REFUSAL_COUNT ? text[refusal] : "unknown";
+}
+
+void gradient_use_add(gradient_use *sum, const gradient_use *frame) {
+    sum->frames_sampled += frame->frames_sampled;
+    sum->frames_packed += frame->frames_packed;
+    if (frame->refused > sum->refused)
+        sum->refused = frame->refused;
+}
+
+size_t gradient_bytes(const size_t dims[3]) {
+    return dims[0] * dims[1] * dims[2] * sizeof(uint32_t);
+}

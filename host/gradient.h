@@ -10,9 +10,43 @@
 #ifndef IVR_GRADIENT_H
 #define IVR_GRADIENT_H
 
+#include <stddef.h>
 #include <stdint.h>
 
 #define GRADIENT_FIELD_BITS 9
+
+/* How a shaded ray caster takes its gradients (--gradients): differencing
+ * six interpolated samples (no memory beyond the brick), or from the packed
+ * buffer (4 bytes per voxel, opt-in; docs/design.md: Shading). */
+typedef enum { GRADIENT_SAMPLED = 0, GRADIENT_PACKED = 1 } gradient_mode;
+
+/* Why packed gradients were asked for and a brick shaded by sampling
+ * instead; larger codes win when ranks are combined (gradient_use_add, the
+ * statistics' MPI_MAX). */
+typedef enum {
+    GRADIENT_USED = 0,
+    GRADIENT_NOT_8_BIT,     /* the brick's voxels are not 8-bit */
+    GRADIENT_DEVICE_LIMIT,  /* above the device's CL_DEVICE_MAX_MEM_ALLOC_SIZE */
+    GRADIENT_MEM_LIMIT,     /* brick plus buffer above --mem-limit */
+    GRADIENT_OUT_OF_MEMORY, /* the host or the device could not allocate it */
+    GRADIENT_REFUSAL_COUNT
+} gradient_refusal;
+
+/* What shaded a rank's frames: render_frame fills one frame's, the
+ * statistics sum them (host/stats.h). */
+typedef struct {
+    uint64_t frames_sampled, frames_packed;
+    int refused; /* gradient_refusal, the largest seen */
+} gradient_use;
+
+const char *gradient_mode_name(gradient_mode mode);
+/* A short phrase saying why (for --stats and --verbose). */
+const char *gradient_refusal_text(int refusal);
+void gradient_use_add(gradient_use *sum, const gradient_use *frame);
+
+/* Bytes of the packed gradients of a brick of dims lattice points (what
+ * --gradients packed adds per rank at the first shaded frame). */
+size_t gradient_bytes(const size_t dims[3]);
 
 /* Fills out (dims[0]*dims[1]*dims[2] words, x fastest) from vox on up to
  * threads host threads. */

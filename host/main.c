@@ -320,9 +320,9 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     ivr_rect r;
     layout_brick_rect(cam, px, &run->brick, &r);
     render_pixels rp = {px->lattice, r};
-    render_settings s = {run->step,         o->ert,        o->shade,
-                         o->ambient,        o->diffuse,    o->specular,
-                         o->specular_power, o->skip_empty, o->renderer, o->mem_limit};
+    render_settings s = {run->step,   o->ert,       o->shade,          o->ambient,
+                         o->diffuse,  o->specular,  o->specular_power, o->skip_empty,
+                         o->renderer, o->mem_limit, o->gradients};
     render_times times = {0};
     if (inject_failure("render", run->rank, err) ||
         render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
@@ -331,6 +331,7 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     run->stats.seconds[STAGE_RENDER] += times.render;
     run->stats.seconds[STAGE_READBACK] += times.readback;
     run->stats.samples += times.samples;
+    gradient_use_add(&run->stats.gradients, &times.gradients);
     *bounds = r;
     return 0;
 }
@@ -685,6 +686,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     s.filter = filter_name(run->opt.filter);
+    s.gradients_asked = gradient_mode_name(run->opt.gradients);
     s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
     s.composite_bound = composite_bound_model(run->opt.composite, run->lay.groups);
     ivr_layout_summary layout;

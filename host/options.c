@@ -19,6 +19,7 @@
 #include <unistd.h>
 
 #include "filter.h"
+#include "gradient.h"
 #include "tf.h"
 
 /* An --args file is a few lines of flags; anything larger is the wrong file. */
@@ -416,6 +417,13 @@ static const option_spec option_table[] = {
      .values = {0, 1}}, /* RENDER_RAYCAST, RENDER_SLICES of render.h */
     {{"--shade", NULL, NULL, "gradient Blinn-Phong shading (the default)"}, PLAIN(shade, 1)},
     {{"--no-shade", NULL, NULL, "no shading"}, PLAIN(shade, 0)},
+    {{"--gradients", NULL, "sampled|packed",
+      "shading gradients: differenced samples (default),\n"
+      "or a packed buffer of 4 bytes per 8-bit voxel"},
+     .parse = opt_switch,
+     .field = OFF(gradients),
+     .words = {"sampled", "packed"},
+     .values = {GRADIENT_SAMPLED, GRADIENT_PACKED}},
     {{"--ambient", NULL, "A", "ambient coefficient"},
      .parse = opt_double,
      .field = OFF(ambient),
@@ -845,6 +853,12 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
     } else if (option_seen(ctx, "--serve-bind")) {
         return ivr_fail(err, "--serve-bind needs --serve");
     }
+    /* Slices are never shaded (renderer 1: RENDER_SLICES of render.h);
+     * --serve may turn shading on later. */
+    int slices = o->renderer == 1;
+    if (o->gradients == GRADIENT_PACKED && (slices || (!o->shade && !o->serve)))
+        return ivr_fail(err, "--gradients packed is for shaded ray casting: drop it, or drop %s",
+                        slices ? "--renderer slices" : "--no-shade");
     int series = o->steps_text || options_is_list(o->volume);
     if (option_seen(ctx, "--prefetch") && !series)
         return ivr_fail(err, "--prefetch is for a time series: add --steps FIRST:LAST to a "

@@ -29,6 +29,7 @@ typedef struct {
     range_request range;  /* --range auto|full|LO,HI (default auto) */
     int skip_empty;       /* --no-skip turns empty-space skipping off */
     int renderer;         /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
+    int gradients;        /* --gradients sampled|packed (gradient_mode of gradient.h) */
     double mem_limit;     /* --mem-limit BYTES per rank; 0: only the device's limit */
     double stage_timeout; /* --stage-timeout SECONDS per stage; 0: no watchdog */
     int verbose;

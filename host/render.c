@@ -23,8 +23,11 @@ struct render_context {
     int in_place;       /* the volume buffer uses the caller's voxels (CPU devices) */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
-    cl_mem gradients;   /* packed gradients (host/gradient.h), or a placeholder word */
-    int have_gradients; /* 1 once built; -1 where not used (type, size, IVR_GRADIENT_VOLUME=0) */
+    cl_mem gradients;      /* packed gradients (host/gradient.h), or a placeholder word */
+    size_t gradient_bytes; /* of the packed gradients; 0 for the placeholder */
+    int have_gradients;    /* 0 not tried for this volume, 1 built, -1 refused */
+    int gradient_refused;  /* gradient_refusal: why not, once tried */
+    int use_gradients;     /* this frame reads them (kernels/params.h: gradients) */
     uint32_t *gradient_host;
     int occ_dims[3], blocks;
     float *block_min, *block_max; /* value range of each block's voxels */
@@ -345,6 +348,24 @@ static int render_occupancy(render_context *ctx, const tf_table *table, ivr_err 
                         "clEnqueueWriteBuffer(occupancy)", err);
 }
 
+/* Releases the packed gradients (a new volume needs its own), leaving the
+ * placeholder word the kernels' argument needs. */
+static void render_drop_gradients(render_context *ctx) {
+    ctx->have_gradients = 0;
+    if (!ctx->gradient_bytes)
+        return;
+    cl_int st;
+    cl_mem word = clCreateBuffer(ctx->dev->context, CL_MEM_READ_ONLY, 4, NULL, &st);
+    if (st != CL_SUCCESS)
+        return; /* keeps the old buffer as the placeholder, unread */
+    clReleaseMemObject(ctx->gradients);
+    ctx->gradients = word;
+    ctx->device_bytes -= ctx->gradient_bytes;
+    ctx->gradient_bytes = 0;
+    free(ctx->gradient_host);
+    ctx->gradient_host = NULL;
+}
+
 int render_set_volume(render_context *ctx, const render_brick *brick, const float *block_min,
                       const float *block_max, const tf_table *table, render_times *times,
                       ivr_err *err) {
@@ -369,6 +390,7 @@ int render_set_volume(render_context *ctx, const render_brick *brick, const floa
     ctx->device_bytes -= bytes;
     ctx->volume = volume;
     ctx->brick.data = brick->data;
+    render_drop_gradients(ctx); /* rebuilt from the new voxels when shaded */
     if (render_occupancy(ctx, table, err))
         return -1;
     if (times)
@@ -545,7 +567,7 @@ static ivr_march_params render_march_params(const render_context *ctx, const ivr
         .ert = (float)s->ert,
         .shade = s->shade,
         .occ_block = s->skip_empty ? RENDER_BLOCK : 0,
-        .gradients = ctx->have_gradients > 0,
+        .gradients = ctx->use_gradients,
     };
     if (s->renderer == RENDER_SLICES) {
         m.axis = render_slice_range(&ctx->brick, cam, &m.k0, &m.k1);
@@ -578,33 +600,38 @@ static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_came
         err);
 }
 
-/* Whether the packed gradient buffer serves this brick: 8-bit voxels, a
- * buffer the device can allocate, brick and buffer within mem_limit (if
- * set), and not turned off (IVR_GRADIENT_VOLUME=0 shades by differencing
- * six samples instead, for comparisons). */
-static int render_wants_gradients(const render_context *ctx, size_t voxels, double mem_limit) {
-    const char *env = getenv("IVR_GRADIENT_VOLUME");
-    if ((env && !strcmp(env, "0")) || ctx->brick.type != IVR_U8)
-        return 0;
+/* Why the packed gradients cannot serve this brick, or GRADIENT_USED: they
+ * need 8-bit voxels, a buffer the device can allocate, and brick plus
+ * buffer within mem_limit (if set). */
+static gradient_refusal render_gradient_refusal(const render_context *ctx, double mem_limit) {
+    if (ctx->brick.type != IVR_U8)
+        return GRADIENT_NOT_8_BIT;
+    const int *d = ctx->brick.dims;
+    size_t dims[3] = {(size_t)d[0], (size_t)d[1], (size_t)d[2]};
+    double bytes = (double)gradient_bytes(dims), voxels = (double)dims[0] * dims[1] * dims[2];
     cl_ulong max_alloc = 0;
     clGetDeviceInfo(ctx->dev->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc,
                     NULL);
-    double bytes = 4.0 * (double)voxels;
-    return bytes <= (double)max_alloc && (mem_limit <= 0 || bytes + (double)voxels <= mem_limit);
+    if (bytes > (double)max_alloc)
+        return GRADIENT_DEVICE_LIMIT;
+    return mem_limit > 0 && bytes + voxels > mem_limit ? GRADIENT_MEM_LIMIT : GRADIENT_USED;
 }
 
-/* Builds the packed gradients once, at the first shaded frame (4 bytes per
- * voxel: unshaded use costs nothing). Where they cannot be had, the kernels
- * difference samples as before, which gives the same image to rounding. */
+/* Builds the packed gradients once per volume, at its first shaded frame
+ * with --gradients packed (4 bytes per voxel: unshaded use costs nothing).
+ * Where they cannot be had, the frame is shaded by sampling (the same image
+ * to rounding) and ctx->gradient_refused says why. */
 static void render_prepare_gradients(render_context *ctx, double mem_limit, render_times *times) {
     if (ctx->have_gradients)
         return;
     ctx->have_gradients = -1;
-    const int *d = ctx->brick.dims;
-    size_t voxels = (size_t)d[0] * d[1] * d[2], bytes = voxels * sizeof(uint32_t);
-    if (!render_wants_gradients(ctx, voxels, mem_limit))
+    ctx->gradient_refused = render_gradient_refusal(ctx, mem_limit);
+    if (ctx->gradient_refused != GRADIENT_USED)
         return;
+    const int *d = ctx->brick.dims;
+    size_t dims[3] = {(size_t)d[0], (size_t)d[1], (size_t)d[2]}, bytes = gradient_bytes(dims);
     double t = ivr_now();
+    ctx->gradient_refused = GRADIENT_OUT_OF_MEMORY;
     uint32_t *g = hugepage_alloc(bytes);
     if (!g)
         return;
@@ -619,23 +646,41 @@ static void render_prepare_gradients(render_context *ctx, double mem_limit, rend
         return;
     }
     clReleaseMemObject(ctx->gradients);
-    ctx->device_bytes += bytes - 4;
     ctx->gradients = buf;
+    ctx->device_bytes += bytes;
+    ctx->gradient_bytes = bytes;
     if (ctx->in_place)
         ctx->gradient_host = g; /* the buffer reads it in place */
     else
         free(g);
     ctx->have_gradients = 1;
+    ctx->gradient_refused = GRADIENT_USED;
     if (times)
         times->upload += ivr_now() - t;
+}
+
+/* Which gradients shade this frame (none when unshaded or slices), built
+ * first where asked for; counted in times->gradients. */
+static void render_choose_gradients(render_context *ctx, const render_settings *s,
+                                    render_times *times) {
+    ctx->use_gradients = 0;
+    if (!s->shade || s->renderer != RENDER_RAYCAST)
+        return;
+    gradient_use frame = {1, 0, GRADIENT_USED};
+    if (s->gradients == GRADIENT_PACKED) {
+        render_prepare_gradients(ctx, s->mem_limit, times);
+        ctx->use_gradients = ctx->have_gradients > 0;
+        frame = (gradient_use){!ctx->use_gradients, ctx->use_gradients, ctx->gradient_refused};
+    }
+    if (times)
+        gradient_use_add(&times->gradients, &frame);
 }
 
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
                  const render_settings *s, float *rgba, render_times *times, ivr_err *err) {
     if (!ctx->table)
         return ivr_fail(err, "render: no transfer function set");
-    if (s->shade && s->renderer == RENDER_RAYCAST)
-        render_prepare_gradients(ctx, s->mem_limit, times);
+    render_choose_gradients(ctx, s, times);
     size_t pixels = (size_t)px->lattice.compact[0] * px->lattice.compact[1];
     memset(rgba, 0, pixels * 16);
     int w = px->cast.x1 - px->cast.x0, h = px->cast.y1 - px->cast.y0;

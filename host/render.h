@@ -9,6 +9,7 @@
 #include "camera.h"
 #include "device.h"
 #include "geometry.h"
+#include "gradient.h"
 #include "tf.h"
 #include "volume.h"
 
@@ -44,6 +45,7 @@ typedef struct {
     int skip_empty;   /* empty-space skipping (never changes the image) */
     int renderer;     /* RENDER_RAYCAST or RENDER_SLICES (ignores shading, ert) */
     double mem_limit; /* bytes the brick and its packed gradients may take; 0: the device's */
+    int gradients;    /* gradient_mode (host/gradient.h): how a shaded ray caster takes them */
 } render_settings;
 
 typedef struct {
@@ -51,6 +53,7 @@ typedef struct {
     double render;   /* seconds: the kernel */
     double readback; /* seconds: the partial image back to the host */
     uint64_t samples;
+    gradient_use gradients; /* what shaded the frames (none for unshaded ones or slices) */
 } render_times;
 
 typedef struct render_context render_context;

@@ -51,15 +51,23 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     for (int i = 0; i < STAGE_COUNT; i++)
         s->stage[i] = (stats_spread){lo[i], sum[i] / ranks, hi[i]};
     s->cpu_seconds = (stats_spread){lo[STAGE_COUNT], sum[STAGE_COUNT] / ranks, hi[STAGE_COUNT]};
-    enum { C = 11 };
+    enum { C = 14 };
     const uint64_t all_in_place =
         mine->composite_frames > 0 && mine->composite_in_place == mine->composite_frames;
-    uint64_t c[C] = {mine->samples,      mine->bytes_composite,
-                     mine->bytes_gather, mine->voxels,
-                     mine->volume_bytes, mine->node_ranks,
-                     mine->pocl_threads, stats_peak_rss_bytes(),
-                     mine->bytes_read,   mine->bytes_composite_bound,
-                     all_in_place};
+    uint64_t c[C] = {mine->samples,
+                     mine->bytes_composite,
+                     mine->bytes_gather,
+                     mine->voxels,
+                     mine->volume_bytes,
+                     mine->node_ranks,
+                     mine->pocl_threads,
+                     stats_peak_rss_bytes(),
+                     mine->bytes_read,
+                     mine->bytes_composite_bound,
+                     all_in_place,
+                     mine->gradients.frames_sampled,
+                     mine->gradients.frames_packed,
+                     (uint64_t)mine->gradients.refused};
     uint64_t csum[C], cmax[C], cmin[C];
     if (stats_mpi(MPI_Allreduce(c, csum, C, MPI_UINT64_T, MPI_SUM, comm), "stats sum", err) ||
         stats_mpi(MPI_Allreduce(c, cmax, C, MPI_UINT64_T, MPI_MAX, comm), "stats max", err) ||
@@ -79,9 +87,33 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     s->bytes_read_min = cmin[8], s->bytes_read_max = cmax[8], s->bytes_read_total = csum[8];
     s->composite_bound_total = csum[9], s->composite_bound_max = cmax[9];
     s->composite_in_place = cmin[10] == 1;
+    s->gradients = (gradient_use){csum[11], csum[12], (int)cmax[13]};
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
+}
+
+/* Which gradients shaded the frames: "packed", "sampled", "both" (some
+ * ranks or frames could not have the packed ones) or "none" (no shaded
+ * ray-cast frame). */
+static const char *stats_gradients_ran(const gradient_use *g) {
+    return g->frames_packed && g->frames_sampled ? "both"
+           : g->frames_packed                    ? "packed"
+           : g->frames_sampled                   ? "sampled"
+                                                 : "none";
+}
+
+/* {"asked", "ran", "frames_sampled", "frames_packed"} and, where packed
+ * gradients were asked for and not used, "refused": why. */
+static cJSON *stats_gradients_json(const stats_summary *s) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "asked", s->gradients_asked);
+    cJSON_AddStringToObject(o, "ran", stats_gradients_ran(&s->gradients));
+    cJSON_AddNumberToObject(o, "frames_sampled", (double)s->gradients.frames_sampled);
+    cJSON_AddNumberToObject(o, "frames_packed", (double)s->gradients.frames_packed);
+    if (s->gradients.refused != GRADIENT_USED)
+        cJSON_AddStringToObject(o, "refused", gradient_refusal_text(s->gradients.refused));
+    return o;
 }
 
 static cJSON *stats_spread_json(stats_spread v) {
@@ -176,6 +208,8 @@ static cJSON *stats_json(const stats_summary *s) {
         cJSON_AddStringToObject(root, "renderer", s->renderer);
     if (s->composite)
         cJSON_AddStringToObject(root, "composite", s->composite);
+    if (s->gradients_asked)
+        cJSON_AddItemToObject(root, "gradients", stats_gradients_json(s));
     cJSON *stages = cJSON_AddObjectToObject(root, "stages");
     for (int i = 0; i < STAGE_COUNT; i++)
         cJSON_AddItemToObject(stages, STAGE_NAMES[i], stats_spread_json(s->stage[i]));
@@ -251,6 +285,14 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     fprintf(out, "  volume %dx%dx%d %s, renderer %s%s%s\n", s->dims[0], s->dims[1], s->dims[2],
             s->type ? s->type : "", s->renderer ? s->renderer : "raycast",
             s->device ? ", device " : "", s->device ? s->device : "");
+    if (s->gradients_asked)
+        fprintf(out, "  gradients %s asked, %s ran (frames: %llu sampled, %llu packed)%s%s\n",
+                s->gradients_asked, stats_gradients_ran(&s->gradients),
+                (unsigned long long)s->gradients.frames_sampled,
+                (unsigned long long)s->gradients.frames_packed,
+                s->gradients.refused != GRADIENT_USED ? "; packed refused: " : "",
+                s->gradients.refused != GRADIENT_USED ? gradient_refusal_text(s->gradients.refused)
+                                                      : "");
     if (s->range_mode)
         fprintf(out, "  values %.6g..%.6g (--range %s; data %.6g..%.6g)\n", s->range_lo,
                 s->range_hi, s->range_mode, s->data_min, s->data_max);

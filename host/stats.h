@@ -9,6 +9,7 @@
 #include <stdio.h>
 
 #include "error.h"
+#include "gradient.h"
 #include "layout.h"
 
 typedef enum {
@@ -33,10 +34,11 @@ typedef struct {
     uint64_t bytes_composite_bound; /* what the strategy may send at most (composite.h), summed */
     uint64_t composite_frames, composite_in_place; /* frames composited, of them read in place */
     uint64_t voxels, volume_bytes;                 /* held by this rank */
-    double first_frame;    /* seconds from start until the first image was written */
-    uint64_t node_ranks;   /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
-    uint64_t pocl_threads; /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
-    uint64_t bytes_read;   /* read from the volume file by the load (load.h) */
+    double first_frame;     /* seconds from start until the first image was written */
+    uint64_t node_ranks;    /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
+    uint64_t pocl_threads;  /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
+    uint64_t bytes_read;    /* read from the volume file by the load (load.h) */
+    gradient_use gradients; /* what shaded the frames, summed (render.h: render_times) */
 } stats_rank;
 
 typedef struct {
@@ -85,6 +87,8 @@ typedef struct {
     const char *composite;       /* the strategy that ran: "bswap", "radix-k", "direct-send" */
     const char *filter;          /* the member-lattice filter: "opacity", "tent", "none" */
     const char *composite_bound; /* whose bound: "Ma et al. 1994", "Peterka et al. 2009" */
+    const char *gradients_asked; /* --gradients: "sampled" or "packed" */
+    gradient_use gradients;      /* frames summed over ranks, the largest refusal */
     stats_spread stage[STAGE_COUNT];
     stats_spread cpu_seconds;
     uint64_t samples;

@@ -100,7 +100,8 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
     char tfpath[600];
     snprintf(tfpath, sizeof tfpath, "%s/test.tf", dir);
     assert_int_equal(tf_load(tfpath, 0, 255, &tf, &err), 0);
-    render_settings s = {0.5 * 0.9, 0.99, shade, 0.1, 0.7, 0.2, 10, 0, RENDER_RAYCAST, 0};
+    render_settings s = {0.5 * 0.9,      0.99, shade,           0.1, 0.7, 0.2, 10, 0,
+                         RENDER_RAYCAST, 0,    GRADIENT_SAMPLED};
     tf_table t;
     assert_int_equal(tf_table_build(&tf, 0, 255, 256, s.step, 0.9, &t, &err), 0);
     render_pixels p = {{{1, 1}, {0, 0}, {w, h}}, {0, 0, w, h}};
@@ -157,6 +158,15 @@ static void test_against_reference(void **state) {
         persp.fov_deg = 40;
         compare_view("--view 25,35 --zoom 1.3 --fov 40", &persp, shade);
     }
+    /* Packed gradients: the same reference (the same gradient to rounding). */
+    camera_request persp = {0};
+    persp.zoom = 1.3;
+    persp.has_view = 1;
+    persp.azimuth = 25;
+    persp.elevation = 35;
+    persp.perspective = 1;
+    persp.fov_deg = 40;
+    compare_view("--view 25,35 --zoom 1.3 --fov 40 --gradients packed", &persp, 1);
 }
 
 /* Bad inputs: a clear message naming the problem, exit status non-zero, no image. */
@@ -263,15 +273,54 @@ static void test_stats_and_frames(void **state) {
     double load = cJSON_GetObjectItem(cJSON_GetObjectItem(st, "load"), "max")->valuedouble;
     assert_true(first > load && first <= total);
     assert_non_null(strstr(out, "first frame "));
+    /* Sampled gradients by default, on all 3 shaded frames. */
+    cJSON *g = cJSON_GetObjectItem(s, "gradients");
+    assert_string_equal(cJSON_GetObjectItem(g, "asked")->valuestring, "sampled");
+    assert_string_equal(cJSON_GetObjectItem(g, "ran")->valuestring, "sampled");
+    assert_int_equal(cJSON_GetObjectItem(g, "frames_sampled")->valueint, 3);
+    assert_null(cJSON_GetObjectItem(g, "refused"));
     cJSON_Delete(s);
+}
+
+/* Reads the "gradients" object of a run's --stats as "ASKED RAN REFUSED". */
+static void gradients_of_run(const char *flags, char *got, size_t size) {
+    char args[2048], out[8192], path[700];
+    snprintf(path, sizeof path, "%s/g.json", dir);
+    snprintf(args, sizeof args, "--size 32x32 %s --stats %s -o %s/g.png", flags, path, dir);
+    assert_int_equal(run_ivr(args, out, sizeof out), 0);
+    FILE *fp = fopen(path, "r");
+    assert_non_null(fp);
+    static char text[1 << 16];
+    size_t n = fread(text, 1, sizeof text - 1, fp);
+    text[n] = 0;
+    fclose(fp);
+    cJSON *s = cJSON_Parse(text);
+    assert_non_null(s);
+    cJSON *g = cJSON_GetObjectItem(s, "gradients"), *refused = cJSON_GetObjectItem(g, "refused");
+    snprintf(got, size, "%s %s %s", cJSON_GetObjectItem(g, "asked")->valuestring,
+             cJSON_GetObjectItem(g, "ran")->valuestring, refused ? refused->valuestring : "-");
+    cJSON_Delete(s);
+}
+
+/* --gradients packed: used where brick and buffer fit --mem-limit; below
+ * that the frame is shaded by sampling and the statistics say why. */
+static void test_stats_gradients(void **state) {
+    (void)state;
+    char got[256], flags[256];
+    gradients_of_run("--gradients packed", got, sizeof got);
+    assert_string_equal(got, "packed packed -");
+    snprintf(flags, sizeof flags, "--gradients packed --mem-limit %d", 2 * NX * NY * NZ);
+    gradients_of_run(flags, got, sizeof got);
+    assert_string_equal(got, "packed sampled brick and gradients above --mem-limit");
+    gradients_of_run("--no-shade", got, sizeof got);
+    assert_string_equal(got, "sampled none -");
 }
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_against_reference),
-        cmocka_unit_test(test_bad_input),
-        cmocka_unit_test(test_bad_volume),
-        cmocka_unit_test(test_stats_and_frames),
+        cmocka_unit_test(test_against_reference), cmocka_unit_test(test_bad_input),
+        cmocka_unit_test(test_bad_volume),        cmocka_unit_test(test_stats_and_frames),
+        cmocka_unit_test(test_stats_gradients),
     };
     return cmocka_run_group_tests(tests, setup, NULL);
 }

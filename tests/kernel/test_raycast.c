@@ -85,7 +85,8 @@ static ivr_camera make_camera(int perspective, int w, int h, const render_brick 
 }
 
 static render_settings settings(int shade, double ert) {
-    render_settings s = {0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1, RENDER_RAYCAST, 0};
+    render_settings s = {
+        0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1, RENDER_RAYCAST, 0, GRADIENT_SAMPLED};
     return s;
 }
 
@@ -94,9 +95,11 @@ static render_pixels full(int w, int h) {
     return p;
 }
 
-/* Renders on the device; returns the sample count. */
-static uint64_t device_render(const render_brick *b, const tf_table *t, const ivr_camera *cam,
-                              const render_pixels *p, const render_settings *s, float *rgba) {
+/* Renders on the device; returns the sample count, and in *use (if not
+ * NULL) which gradients shaded the frame. */
+static uint64_t device_render_use(const render_brick *b, const tf_table *t, const ivr_camera *cam,
+                                  const render_pixels *p, const render_settings *s, float *rgba,
+                                  gradient_use *use) {
     render_context *ctx;
     render_times times = {0};
     ivr_err err;
@@ -104,7 +107,14 @@ static uint64_t device_render(const render_brick *b, const tf_table *t, const iv
         render_frame(ctx, cam, p, s, rgba, &times, &err))
         fail_msg("render: %s", err.msg);
     render_destroy(ctx);
+    if (use)
+        *use = times.gradients;
     return times.samples;
+}
+
+static uint64_t device_render(const render_brick *b, const tf_table *t, const ivr_camera *cam,
+                              const render_pixels *p, const render_settings *s, float *rgba) {
+    return device_render_use(b, t, cam, p, s, rgba, NULL);
 }
 
 static double max_diff(const float *a, const float *b, size_t n) {
@@ -500,7 +510,8 @@ static void test_pixel_lattice(void **state) {
  * the last bit but for 1e-6, room for a contracted multiply-add and the
  * slice renderer's exp2/log2) and the same sample count, on views that
  * shade, skip empty space and terminate early, in every memory type: the
- * ray caster and the slice renderer. */
+ * ray caster with either gradient mode (--gradients; packed ones on 8-bit
+ * voxels only) and the slice renderer. */
 static void test_widths_agree(void **state) {
     (void)state;
     const char *variants[][3] = {
@@ -514,8 +525,11 @@ static void test_widths_agree(void **state) {
     for (int i = 0; i < V; i++)
         img[i] = malloc(16 * W * H);
     for (int t = 0; t < 3; t++)
-        for (int run = 0; run < 4; run++) {
-            int persp = run & 1, renderer = run < 2 ? RENDER_RAYCAST : RENDER_SLICES;
+        for (int run = 0; run < 6; run++) {
+            int persp = run & 1, renderer = run >= 2 && run < 4 ? RENDER_SLICES : RENDER_RAYCAST;
+            int packed = run >= 4;
+            if (packed && types[t] != IVR_U8)
+                continue;
             int dims[3] = {NX, NY, NZ};
             void *data = make_voxels(types[t], dims);
             render_brick b = whole_brick(types[t], data);
@@ -523,6 +537,7 @@ static void test_widths_agree(void **state) {
             ivr_camera cam = make_camera(persp, W, H, &b);
             render_settings s = settings(1, 0.95);
             s.renderer = renderer;
+            s.gradients = packed ? GRADIENT_PACKED : GRADIENT_SAMPLED;
             tf_table tab = make_table(0, hi, s.step);
             render_pixels p = full(W, H);
             uint64_t n[V];
@@ -530,16 +545,19 @@ static void test_widths_agree(void **state) {
                 setenv("IVR_SCALAR_KERNEL", variants[i][0], 1);
                 setenv("IVR_PACKET_LANES", variants[i][1], 1);
                 setenv("IVR_HW_GATHER", variants[i][2], 1);
-                n[i] = device_render(&b, &tab, &cam, &p, &s, img[i]);
+                gradient_use use;
+                n[i] = device_render_use(&b, &tab, &cam, &p, &s, img[i], &use);
+                if (renderer == RENDER_RAYCAST)
+                    assert_int_equal(use.frames_packed, packed);
             }
             for (int i = 1; i < V; i++) {
                 double d = max_diff(img[0], img[i], 4 * W * H);
                 if (d > 1e-6 || n[i] != n[0])
-                    fail_msg("%s type %d persp %d: scalar vs lanes %s gather %s: max diff %g, "
+                    fail_msg("%s%s type %d persp %d: scalar vs lanes %s gather %s: max diff %g, "
                              "samples %llu vs %llu",
-                             renderer == RENDER_SLICES ? "slices" : "raycast", t, persp,
-                             variants[i][1], variants[i][2], d, (unsigned long long)n[0],
-                             (unsigned long long)n[i]);
+                             renderer == RENDER_SLICES ? "slices" : "raycast",
+                             packed ? " packed" : "", t, persp, variants[i][1], variants[i][2], d,
+                             (unsigned long long)n[0], (unsigned long long)n[i]);
             }
             tf_table_free(&tab);
             free(data);
@@ -553,9 +571,9 @@ static void test_widths_agree(void **state) {
 
 /* The packed gradient buffer (host/gradient.h) holds the clamped central
  * differences exactly, on any thread count, down to -255 and 255; shading
- * from it gives the image of differencing six samples (IVR_GRADIENT_VOLUME=0)
- * to float rounding, 1e-6 per channel, with the same samples, in the scalar
- * and the packet kernel. */
+ * from it (--gradients packed) gives the image of differencing six samples
+ * (sampled, the default) to float rounding, 1e-6 per channel, with the same
+ * samples, in the scalar and the packet kernel. */
 static void test_gradient_buffer(void **state) {
     (void)state;
     int dims[3] = {NX, NY, NZ};
@@ -593,10 +611,13 @@ static void test_gradient_buffer(void **state) {
             tf_table t = make_table(0, 255, s.step);
             render_pixels p = full(W, H);
             setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
-            uint64_t n1 = device_render(&b, &t, &cam, &p, &s, with);
-            setenv("IVR_GRADIENT_VOLUME", "0", 1);
-            uint64_t n0 = device_render(&b, &t, &cam, &p, &s, without);
-            unsetenv("IVR_GRADIENT_VOLUME");
+            gradient_use u1, u0;
+            s.gradients = GRADIENT_PACKED;
+            uint64_t n1 = device_render_use(&b, &t, &cam, &p, &s, with, &u1);
+            s.gradients = GRADIENT_SAMPLED;
+            uint64_t n0 = device_render_use(&b, &t, &cam, &p, &s, without, &u0);
+            assert_true(u1.frames_packed == 1 && u1.frames_sampled == 0 && u1.refused == 0);
+            assert_true(u0.frames_packed == 0 && u0.frames_sampled == 1 && u0.refused == 0);
             double d = max_diff(with, without, 4 * W * H);
             if (d > 1e-6 || n1 != n0)
                 fail_msg("persp %d scalar %d: max diff %g, samples %llu vs %llu", persp, scalar, d,
@@ -609,6 +630,95 @@ static void test_gradient_buffer(void **state) {
     free(one);
     free(three);
     free(vox);
+}
+
+/* Where packed gradients are asked for and cannot be had (not 8-bit,
+ * --mem-limit below brick plus buffer), the frame is shaded by sampling,
+ * bit-identical to asking for sampled ones, and the refusal says why; at
+ * exactly brick + gradient_bytes they are used. Unshaded frames take no
+ * gradients. */
+static void test_gradient_refusals(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    size_t sdims[3] = {NX, NY, NZ}, voxels = (size_t)NX * NY * NZ;
+    assert_int_equal(gradient_bytes(sdims), 4 * voxels);
+    enum { W = 23, H = 19 };
+    float *packed = malloc(16 * W * H), *sampled = malloc(16 * W * H);
+    const struct {
+        ivr_voxel_type type;
+        double mem_limit;
+        int refused;
+    } cases[] = {
+        {IVR_U16, 0, GRADIENT_NOT_8_BIT},
+        {IVR_F32, 0, GRADIENT_NOT_8_BIT},
+        {IVR_U8, 5.0 * voxels - 1, GRADIENT_MEM_LIMIT},
+        {IVR_U8, 5.0 * voxels, GRADIENT_USED},
+    };
+    for (size_t k = 0; k < sizeof cases / sizeof cases[0]; k++) {
+        void *data = make_voxels(cases[k].type, dims);
+        render_brick b = whole_brick(cases[k].type, data);
+        float hi = cases[k].type == IVR_U8 ? 255 : cases[k].type == IVR_U16 ? 51000 : 1;
+        ivr_camera cam = make_camera(1, W, H, &b);
+        render_settings s = settings(1, 0.95);
+        s.mem_limit = cases[k].mem_limit;
+        tf_table t = make_table(0, hi, s.step);
+        render_pixels p = full(W, H);
+        gradient_use use;
+        s.gradients = GRADIENT_PACKED;
+        device_render_use(&b, &t, &cam, &p, &s, packed, &use);
+        assert_int_equal(use.refused, cases[k].refused);
+        int used = cases[k].refused == GRADIENT_USED;
+        assert_true(use.frames_packed == (uint64_t)used && use.frames_sampled == (uint64_t)!used);
+        if (!used) {
+            s.gradients = GRADIENT_SAMPLED;
+            device_render(&b, &t, &cam, &p, &s, sampled);
+            assert_memory_equal(packed, sampled, 16 * W * H);
+        }
+        s.shade = 0;
+        s.gradients = GRADIENT_PACKED;
+        device_render_use(&b, &t, &cam, &p, &s, sampled, &use);
+        assert_true(use.frames_packed == 0 && use.frames_sampled == 0 && use.refused == 0);
+        tf_table_free(&t);
+        free(data);
+    }
+    free(packed);
+    free(sampled);
+}
+
+/* A new volume in the same context (a time series' next step) gets its own
+ * packed gradients: its frame equals a fresh context's bit for bit. */
+static void test_gradients_follow_volume(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    size_t n = (size_t)NX * NY * NZ;
+    uint8_t *first = make_voxels(IVR_U8, dims), *next = malloc(n);
+    for (size_t i = 0; i < n; i++)
+        next[i] = first[(i * 7) % n] / 2 + first[i] / 2; /* other gradients */
+    render_brick b = whole_brick(IVR_U8, first), bn = whole_brick(IVR_U8, next);
+    enum { W = 27, H = 21 };
+    float *got = malloc(16 * W * H), *want = malloc(16 * W * H);
+    ivr_camera cam = make_camera(0, W, H, &b);
+    render_settings s = settings(1, 0.95);
+    s.gradients = GRADIENT_PACKED;
+    tf_table t = make_table(0, 255, s.step);
+    render_pixels p = full(W, H);
+    render_context *ctx;
+    render_times times = {0};
+    ivr_err err;
+    if (render_create(&dev, &b, &ctx, &times, &err) || render_set_tf(ctx, &t, &times, &err) ||
+        render_frame(ctx, &cam, &p, &s, got, &times, &err) ||
+        render_set_volume(ctx, &bn, NULL, NULL, &t, &times, &err) ||
+        render_frame(ctx, &cam, &p, &s, got, &times, &err))
+        fail_msg("render: %s", err.msg);
+    render_destroy(ctx);
+    assert_int_equal(times.gradients.frames_packed, 2);
+    device_render(&bn, &t, &cam, &p, &s, want);
+    assert_memory_equal(got, want, 16 * W * H);
+    tf_table_free(&t);
+    free(got);
+    free(want);
+    free(first);
+    free(next);
 }
 
 /* Host C and OpenCL C lay the parameter block (kernels/params.h) out alike:
@@ -677,11 +787,12 @@ static void test_params_layout(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_trilinear_and_gradient), cmocka_unit_test(test_constant_volume),
-        cmocka_unit_test(test_matches_reference),      cmocka_unit_test(test_skipping_is_exact),
-        cmocka_unit_test(test_adjacent_bricks),        cmocka_unit_test(test_pixel_lattice),
-        cmocka_unit_test(test_block_ranges_exact),     cmocka_unit_test(test_widths_agree),
-        cmocka_unit_test(test_gradient_buffer),        cmocka_unit_test(test_params_layout),
+        cmocka_unit_test(test_trilinear_and_gradient),  cmocka_unit_test(test_constant_volume),
+        cmocka_unit_test(test_matches_reference),       cmocka_unit_test(test_skipping_is_exact),
+        cmocka_unit_test(test_adjacent_bricks),         cmocka_unit_test(test_pixel_lattice),
+        cmocka_unit_test(test_block_ranges_exact),      cmocka_unit_test(test_widths_agree),
+        cmocka_unit_test(test_gradient_buffer),         cmocka_unit_test(test_gradient_refusals),
+        cmocka_unit_test(test_gradients_follow_volume), cmocka_unit_test(test_params_layout),
     };
     return cmocka_run_group_tests(tests, setup_device, teardown_device);
 }

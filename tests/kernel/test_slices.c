@@ -60,7 +60,7 @@ static uint64_t draw(const render_brick *b, const tf_table *t, const ivr_camera 
 }
 
 static render_settings settings(int renderer, double step) {
-    render_settings s = {step, 1.0, 0, 0.1, 0.7, 0.2, 10, 0, renderer, 0};
+    render_settings s = {step, 1.0, 0, 0.1, 0.7, 0.2, 10, 0, renderer, 0, GRADIENT_SAMPLED};
     return s;
 }
 

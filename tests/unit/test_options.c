@@ -13,6 +13,7 @@
 #include <cmocka.h>
 
 #include "filter.h"
+#include "gradient.h"
 #include "options.h"
 #include "tf.h"
 
@@ -157,6 +158,7 @@ static const flag_example g_examples[] = {
     {"--renderer", "slices", {NULL}},
     {"--shade", NULL, {"--no-shade"}},
     {"--no-shade", NULL, {NULL}},
+    {"--gradients", "packed", {NULL}},
     {"--ambient", "0.2", {NULL}},
     {"--diffuse", "0.5", {NULL}},
     {"--specular", "0.3", {NULL}},
@@ -386,6 +388,31 @@ static void test_refused_combinations(void **state) {
     assert_true(o.help);
 }
 
+/* --gradients: sampled by default, packed on request; a bad word names
+ * both; refused where it would be ignored (unshaded without --serve, which
+ * may turn shading on; the slice renderer, never shaded). */
+static void test_gradients(void **state) {
+    (void)state;
+    ivr_options o;
+    ivr_err err = {0};
+    assert_int_equal(PARSE(&o, &err, "v.nrrd"), 0);
+    assert_int_equal(o.gradients, GRADIENT_SAMPLED);
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--gradients", "packed"), 0);
+    assert_int_equal(o.gradients, GRADIENT_PACKED);
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--gradients=sampled", "--no-shade"), 0);
+    assert_int_equal(o.gradients, GRADIENT_SAMPLED);
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--serve", "--no-shade", "--gradients", "packed"),
+                     0);
+    assert_int_equal(o.gradients, GRADIENT_PACKED);
+    options_free(&o);
+    expect_error("--gradients", "central", "--gradients: 'central' is neither sampled nor packed");
+    expect_error("--gradients", NULL, "--gradients needs a value");
+    REFUSED("--gradients packed is for shaded ray casting: drop it, or drop --no-shade", "v.nrrd",
+            "--no-shade", "--gradients", "packed");
+    REFUSED("drop it, or drop --renderer slices", "v.nrrd", "--renderer", "slices", "--gradients",
+            "packed");
+}
+
 /* --serve takes an optional PORT: a number after it, not the volume; the
  * batch-only flags and a stray --serve-bind are refused. */
 static void test_serve(void **state) {
@@ -572,6 +599,7 @@ int main(void) {
         cmocka_unit_test(test_up_along_view),    cmocka_unit_test(test_output_names),
         cmocka_unit_test(test_foreign_volumes),  cmocka_unit_test(test_args_file),
         cmocka_unit_test(test_unknown_tf_name),  cmocka_unit_test(test_serve),
+        cmocka_unit_test(test_gradients),
     };
     return cmocka_run_group_tests(tests, setup_args_path, remove_args_path);
 }
