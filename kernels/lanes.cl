@@ -266,12 +266,13 @@ IVR_INLINE void LANE_FN(shade)(FV *r, FV *g, FV *b, FV gx, FV gy, FV gz, FV dx, 
         ndl = fabs(gx * dx + gy * dy + gz * dz) / len;
     }
     FV spec = ndl > 0.0f ? shading.z * LANE_FN(spec_pow)(ndl, shading.w) : (FV)(0.0f);
-    FV lit = shading.x + shading.y * ndl;
-    float flat_k = shading.x + shading.y;
     IV flat = len <= 1e-12f;
-    *r = flat ? *r * flat_k : *r * lit + spec;
-    *g = flat ? *g * flat_k : *g * lit + spec;
-    *b = flat ? *b * flat_k : *b * lit + spec;
+    /* A flat sample: r * (ka + kd) + 0, the same bits as r * (ka + kd). */
+    FV lit = flat ? (FV)(shading.x + shading.y) : shading.x + shading.y * ndl;
+    spec = AS_FV(AS_IV(spec) & ~flat);
+    *r = *r * lit + spec;
+    *g = *g * lit + spec;
+    *b = *b * lit + spec;
 }
 
 /* Exit distance of the ray ro + t*d (inverse direction ir) from the box

@@ -207,6 +207,12 @@ IVR_INLINE FV row_lerp(voxel_row r, IV o0, IV o1, FV f) {
     return c0 + f * (c1 - c0);
 }
 
+/* row_lerp with voxel o0's value c0 already picked. */
+IVR_INLINE FV pick_lerp(FV c0, voxel_row r, IV o1, FV f) {
+    FV c1 = row_pick(r, o1);
+    return c0 + f * (c1 - c0);
+}
+
 /* trilinear_cell's y and z steps from the x-lerps of rows (y0,z0), (y1,z0),
  * (y0,z1), (y1,z1). */
 IVR_INLINE FV lerp_yz(FV c00, FV c10, FV c01, FV c11, FV fy, FV fz) {
@@ -232,6 +238,7 @@ typedef struct {
     int oy, oz;
     FV qx, qy, qz, fx, fy, fz;
     voxel_row r00, r10, r01, r11;
+    FV p00, p10, p01, p11; /* voxel o1 of each row (voxel 2 in the gradient's inner case) */
     FV l00, l10, l01, l11, m0, m1;
 } packet_cell;
 
@@ -250,8 +257,16 @@ IVR_INLINE FV packet_sample(__global const VOXEL *vol, int4 dims, FV qx, FV qy, 
     c->r01 = row_load(vol, c->base + c->oz);
     c->r11 = row_load(vol, c->base + c->oy + c->oz);
     c->o0 = ix - c->wb, c->o1 = c->o0 + 1;
-    c->l00 = row_lerp(c->r00, c->o0, c->o1, fx), c->l10 = row_lerp(c->r10, c->o0, c->o1, fx);
-    c->l01 = row_lerp(c->r01, c->o0, c->o1, fx), c->l11 = row_lerp(c->r11, c->o0, c->o1, fx);
+    c->p00 = row_pick(c->r00, c->o1), c->p10 = row_pick(c->r10, c->o1);
+    c->p01 = row_pick(c->r01, c->o1), c->p11 = row_pick(c->r11, c->o1);
+    FV a = row_pick(c->r00, c->o0);
+    c->l00 = a + fx * (c->p00 - a);
+    a = row_pick(c->r10, c->o0);
+    c->l10 = a + fx * (c->p10 - a);
+    a = row_pick(c->r01, c->o0);
+    c->l01 = a + fx * (c->p01 - a);
+    a = row_pick(c->r11, c->o0);
+    c->l11 = a + fx * (c->p11 - a);
     c->m0 = c->l00 + fy * (c->l10 - c->l00), c->m1 = c->l01 + fy * (c->l11 - c->l01);
     return c->m0 + fz * (c->m1 - c->m0);
 }
@@ -293,8 +308,9 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
          * ix-1..ix+2. The same arithmetic, fixed positions. */
         const IV v0 = 0, v1 = 1, v2 = 2, v3 = 3;
         *gx =
-            lerp_yz(row_lerp(c->r00, v2, v3, fpx), row_lerp(c->r10, v2, v3, fpx),
-                    row_lerp(c->r01, v2, v3, fpx), row_lerp(c->r11, v2, v3, fpx), c->fy, c->fz) -
+            lerp_yz(pick_lerp(c->p00, c->r00, v3, fpx), pick_lerp(c->p10, c->r10, v3, fpx),
+                    pick_lerp(c->p01, c->r01, v3, fpx), pick_lerp(c->p11, c->r11, v3, fpx), c->fy,
+                    c->fz) -
             lerp_yz(row_lerp(c->r00, v0, v1, c->fx), row_lerp(c->r10, v0, v1, c->fx),
                     row_lerp(c->r01, v0, v1, c->fx), row_lerp(c->r11, v0, v1, c->fx), c->fy, c->fz);
         FV lm0 = row_lerp(rm0, v1, v2, c->fx), lm1 = row_lerp(rm1, v1, v2, c->fx);

@@ -23,7 +23,8 @@
 # Environment: BENCH_VTK_OUT (build/bench-vtk), BENCH_VTK_SIZE (1024x1024),
 # BENCH_VTK_RUNS (5), BENCH_VTK_FRAMES (6), BENCH_VTK_DATASET (mri-brain),
 # BENCH_VTK_PYTHON (/usr/bin/python3, Debian's, which has the vtk module),
-# BENCH_VTK_SHADE (1; 0 renders both unshaded: ivr --no-shade, VTK ShadeOff).
+# BENCH_VTK_SHADE (1; 0 renders both unshaded: ivr --no-shade, VTK ShadeOff),
+# BENCH_VTK_IVR_FLAGS (more ivr flags, e.g. "--gradients packed").
 set -eu
 cd "$(dirname "$0")/.."
 
@@ -83,7 +84,7 @@ echo "bench-vtk: $machine"
 # A one-frame run first warms PoCL's kernel cache and the file cache.
 ivr_run() { # FRAMES OUTPUT STATS LOG
     mpirun -np 1 --bind-to none --mca btl self,vader ./ivr "$VOLUME" --args "$ARGS" $SHADE \
-        --size "$SIZE" --frames "$1" -o "$2" --stats "$3" > "$4" 2>&1 ||
+        ${BENCH_VTK_IVR_FLAGS:-} --size "$SIZE" --frames "$1" -o "$2" --stats "$3" > "$4" 2>&1 ||
         { cat "$4" >&2; die "ivr failed"; }
 }
 echo "bench-vtk: ivr, 1 rank, 1 frame, then $FRAMES frames"
@@ -140,8 +141,8 @@ rows = [
 ]
 w = [max(len(r[i]) for r in rows) for i in range(4)]
 print(f"bench-vtk: {stats['volume']['dims'][0]}x{stats['volume']['dims'][1]}x"
-      f"{stats['volume']['dims'][2]} {stats['volume']['type']} at {size} {shade}; "
-      f"load average {load_start} at start, {load_end} at end")
+      f"{stats['volume']['dims'][2]} {stats['volume']['type']} at {size} {shade}, "
+      f"gradients {stats.get('gradients', {}).get('ran', '?')}; load average {load_start} at start, {load_end} at end")
 print(machine)
 for r in rows:
     print(f"{r[0]:<{w[0]}}  {r[1]:>{w[1]}}  {r[2]:>{w[2]}}  {r[3]:>{w[3]}}")
