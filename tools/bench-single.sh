@@ -3,7 +3,7 @@
 # 1024x1024, orthographic, step 0.5, early termination off and a faint
 # transfer function so that nearly every sample is taken: median ms per frame
 # and samples per second over frames 2..6 (frame 1 is the warm-up), shaded
-# and unshaded, and for the slice renderer; the kernel build cold (empty PoCL cache) and warm; and a
+# (sampled and packed gradients) and unshaded, and for the slice renderer; the kernel build cold (empty PoCL cache) and warm; and a
 # frame of the Colin27 MRI with its preset, when `make datasets` has made it.
 # Then the load: load, upload and time to first frame on one rank for the
 # skull at 256^3 and 512^3, and on 8 ranks (512^3) the load at i = 0..3,
@@ -36,8 +36,9 @@ stage() { sed -n "/\"$2\"/,/}/s/.*\"max\":[^0-9]*\([0-9.e-]*\).*/\1/p" "$1" | he
 printf 'kernel build + upload: cold %.3f s, warm %.3f s\n' "$(stage "$OUT/cold.json" upload)" \
     "$(stage "$OUT/warm.json" upload)"
 printf '%-28s %12s %12s %14s\n' "256^3 uint8, 1024x1024" "ms/frame" "render ms" "M samples/s"
-# The slice renderer (--renderer slices, unlit) on the same volume and view.
-for shade in --no-shade --shade "--renderer slices"; do
+# Shaded with either gradient mode (--gradients), and the slice renderer
+# (--renderer slices, unlit) on the same volume and view.
+for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"; do
     $MPI ./ivr "$VOL" --size 1024x1024 --tf "$OUT/faint.tf" --ert 1 --frames 6 --orbit 0 \
         $shade -o "$OUT/frame.png" > "$OUT/log$shade.txt"
     f=$(frames "$OUT/log$shade.txt" | awk '{ print $2 * 1000 }' | median)
