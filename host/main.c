@@ -44,6 +44,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     s.filter = filter_name(run->opt.filter);
+    s.gradients_asked = gradient_mode_name(run->opt.gradients);
     s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
     s.composite_bound = composite_bound_model(run->opt.composite, run->lay.groups);
     ivr_layout_summary layout;

@@ -10,6 +10,8 @@
 
 #include "../kernels/params.h"
 #include "clock.h"
+#include "gradient.h"
+#include "hugepage.h"
 
 struct render_context {
     ivr_device *dev;
@@ -21,6 +23,12 @@ struct render_context {
     int in_place;       /* the volume buffer uses the caller's voxels (CPU devices) */
     render_brick brick; /* geometry only; data belongs to the caller */
     cl_mem volume, table, occupancy, image, samples;
+    cl_mem gradients;      /* packed gradients (host/gradient.h), or a placeholder word */
+    size_t gradient_bytes; /* of the packed gradients; 0 for the placeholder */
+    int have_gradients;    /* 0 not tried for this volume, 1 built, -1 refused */
+    int gradient_refused;  /* gradient_refusal: why not, once tried */
+    int use_gradients;     /* this frame reads them (kernels/params.h: gradients) */
+    uint32_t *gradient_host;
     int occ_dims[3], blocks;
     float *block_min, *block_max; /* value range of each block's voxels */
     unsigned char *occ_host;
@@ -318,6 +326,11 @@ int render_create(ivr_device *dev, const render_brick *brick, render_context **o
                                    "clCreateBuffer(occupancy)", err);
     if (!ctx->occupancy)
         goto fail;
+    /* The packed gradients are built at the first shaded frame. */
+    ctx->gradients =
+        render_buffer(ctx, CL_MEM_READ_ONLY, 4, NULL, "clCreateBuffer(gradients)", err);
+    if (!ctx->gradients)
+        goto fail;
     if (times)
         times->upload += ivr_now() - t;
     *out = ctx;
@@ -333,6 +346,24 @@ static int render_occupancy(render_context *ctx, const tf_table *table, ivr_err 
     return device_check(clEnqueueWriteBuffer(ctx->dev->queue, ctx->occupancy, CL_TRUE, 0,
                                              (size_t)ctx->blocks, ctx->occ_host, 0, NULL, NULL),
                         "clEnqueueWriteBuffer(occupancy)", err);
+}
+
+/* Releases the packed gradients (a new volume needs its own), leaving the
+ * placeholder word the kernels' argument needs. */
+static void render_drop_gradients(render_context *ctx) {
+    ctx->have_gradients = 0;
+    if (!ctx->gradient_bytes)
+        return;
+    cl_int st;
+    cl_mem word = clCreateBuffer(ctx->dev->context, CL_MEM_READ_ONLY, 4, NULL, &st);
+    if (st != CL_SUCCESS)
+        return; /* keeps the old buffer as the placeholder, unread */
+    clReleaseMemObject(ctx->gradients);
+    ctx->gradients = word;
+    ctx->device_bytes -= ctx->gradient_bytes;
+    ctx->gradient_bytes = 0;
+    free(ctx->gradient_host);
+    ctx->gradient_host = NULL;
 }
 
 int render_set_volume(render_context *ctx, const render_brick *brick, const float *block_min,
@@ -359,6 +390,7 @@ int render_set_volume(render_context *ctx, const render_brick *brick, const floa
     ctx->device_bytes -= bytes;
     ctx->volume = volume;
     ctx->brick.data = brick->data;
+    render_drop_gradients(ctx); /* rebuilt from the new voxels when shaded */
     if (render_occupancy(ctx, table, err))
         return -1;
     if (times)
@@ -373,7 +405,8 @@ int render_uses_host_voxels(const render_context *ctx) {
 void render_destroy(render_context *ctx) {
     if (!ctx)
         return;
-    cl_mem mems[] = {ctx->volume, ctx->table, ctx->occupancy, ctx->image, ctx->samples};
+    cl_mem mems[] = {ctx->volume, ctx->table,   ctx->occupancy,
+                     ctx->image,  ctx->samples, ctx->gradients};
     for (size_t i = 0; i < sizeof mems / sizeof mems[0]; i++)
         if (mems[i])
             clReleaseMemObject(mems[i]);
@@ -387,6 +420,7 @@ void render_destroy(render_context *ctx) {
     free(ctx->block_max);
     free(ctx->occ_host);
     free(ctx->samples_host);
+    free(ctx->gradient_host);
     free(ctx);
 }
 
@@ -533,6 +567,7 @@ static ivr_march_params render_march_params(const render_context *ctx, const ivr
         .ert = (float)s->ert,
         .shade = s->shade,
         .occ_block = s->skip_empty ? RENDER_BLOCK : 0,
+        .gradients = ctx->use_gradients,
     };
     if (s->renderer == RENDER_SLICES) {
         m.axis = render_slice_range(&ctx->brick, cam, &m.k0, &m.k1);
@@ -542,7 +577,8 @@ static ivr_march_params render_march_params(const render_context *ctx, const ivr
     return m;
 }
 
-/* The kernels' arguments: (volume, table, occupancy, params, image, samples). */
+/* The kernels' arguments: (volume, table, occupancy, gradients, params, image,
+ * samples). */
 static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_camera *cam,
                            const render_pixels *px, const render_settings *s, ivr_err *err) {
     ivr_params p = {
@@ -551,10 +587,10 @@ static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_came
         .tf = {ctx->table_entries, ctx->table_lo, ctx->table_scale, 0},
         .march = render_march_params(ctx, cam, s),
     };
-    const cl_mem *mems[] = {&ctx->volume, &ctx->table, &ctx->occupancy};
+    const cl_mem *mems[] = {&ctx->volume, &ctx->table, &ctx->occupancy, &ctx->gradients};
     cl_uint n = 0;
     cl_int st = CL_SUCCESS;
-    for (int i = 0; i < 3; i++)
+    for (int i = 0; i < 4; i++)
         st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), mems[i]);
     st = st ? st : clSetKernelArg(kernel, n++, sizeof p, &p);
     st = st ? st : clSetKernelArg(kernel, n++, sizeof(cl_mem), &ctx->image);
@@ -564,10 +600,87 @@ static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_came
         err);
 }
 
+/* Why the packed gradients cannot serve this brick, or GRADIENT_USED: they
+ * need 8-bit voxels, a buffer the device can allocate, and brick plus
+ * buffer within mem_limit (if set). */
+static gradient_refusal render_gradient_refusal(const render_context *ctx, double mem_limit) {
+    if (ctx->brick.type != IVR_U8)
+        return GRADIENT_NOT_8_BIT;
+    const int *d = ctx->brick.dims;
+    size_t dims[3] = {(size_t)d[0], (size_t)d[1], (size_t)d[2]};
+    double bytes = (double)gradient_bytes(dims), voxels = (double)dims[0] * dims[1] * dims[2];
+    cl_ulong max_alloc = 0;
+    clGetDeviceInfo(ctx->dev->device, CL_DEVICE_MAX_MEM_ALLOC_SIZE, sizeof max_alloc, &max_alloc,
+                    NULL);
+    if (bytes > (double)max_alloc)
+        return GRADIENT_DEVICE_LIMIT;
+    return mem_limit > 0 && bytes + voxels > mem_limit ? GRADIENT_MEM_LIMIT : GRADIENT_USED;
+}
+
+/* Builds the packed gradients once per volume, at its first shaded frame
+ * with --gradients packed (4 bytes per voxel: unshaded use costs nothing).
+ * Where they cannot be had, the frame is shaded by sampling (the same image
+ * to rounding) and ctx->gradient_refused says why. */
+static void render_prepare_gradients(render_context *ctx, double mem_limit, render_times *times) {
+    if (ctx->have_gradients)
+        return;
+    ctx->have_gradients = -1;
+    ctx->gradient_refused = render_gradient_refusal(ctx, mem_limit);
+    if (ctx->gradient_refused != GRADIENT_USED)
+        return;
+    const int *d = ctx->brick.dims;
+    size_t dims[3] = {(size_t)d[0], (size_t)d[1], (size_t)d[2]}, bytes = gradient_bytes(dims);
+    double t = ivr_now();
+    ctx->gradient_refused = GRADIENT_OUT_OF_MEMORY;
+    uint32_t *g = hugepage_alloc(bytes);
+    if (!g)
+        return;
+    gradient_pack_u8(ctx->brick.data, d, render_threads(), g);
+    cl_int st;
+    cl_mem buf = clCreateBuffer(ctx->dev->context,
+                                CL_MEM_READ_ONLY |
+                                    (ctx->in_place ? CL_MEM_USE_HOST_PTR : CL_MEM_COPY_HOST_PTR),
+                                bytes, g, &st);
+    if (st != CL_SUCCESS) {
+        free(g);
+        return;
+    }
+    clReleaseMemObject(ctx->gradients);
+    ctx->gradients = buf;
+    ctx->device_bytes += bytes;
+    ctx->gradient_bytes = bytes;
+    if (ctx->in_place)
+        ctx->gradient_host = g; /* the buffer reads it in place */
+    else
+        free(g);
+    ctx->have_gradients = 1;
+    ctx->gradient_refused = GRADIENT_USED;
+    if (times)
+        times->upload += ivr_now() - t;
+}
+
+/* Which gradients shade this frame (none when unshaded or slices), built
+ * first where asked for; counted in times->gradients. */
+static void render_choose_gradients(render_context *ctx, const render_settings *s,
+                                    render_times *times) {
+    ctx->use_gradients = 0;
+    if (!s->shade || s->renderer != RENDER_RAYCAST)
+        return;
+    gradient_use frame = {1, 0, GRADIENT_USED};
+    if (s->gradients == GRADIENT_PACKED) {
+        render_prepare_gradients(ctx, s->mem_limit, times);
+        ctx->use_gradients = ctx->have_gradients > 0;
+        frame = (gradient_use){!ctx->use_gradients, ctx->use_gradients, ctx->gradient_refused};
+    }
+    if (times)
+        gradient_use_add(&times->gradients, &frame);
+}
+
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
                  const render_settings *s, float *rgba, render_times *times, ivr_err *err) {
     if (!ctx->table)
         return ivr_fail(err, "render: no transfer function set");
+    render_choose_gradients(ctx, s, times);
     size_t pixels = (size_t)px->lattice.compact[0] * px->lattice.compact[1];
     memset(rgba, 0, pixels * 16);
     int w = px->cast.x1 - px->cast.x0, h = px->cast.y1 - px->cast.y0;

@@ -63,16 +63,18 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     ivr_rect r;
     layout_brick_rect(cam, px, &run->brick, &r);
     render_pixels rp = {px->lattice, r};
-    render_settings s = {run->step,         o->ert,        o->shade,
-                         o->ambient,        o->diffuse,    o->specular,
-                         o->specular_power, o->skip_empty, o->renderer};
+    render_settings s = {run->step,   o->ert,       o->shade,          o->ambient,
+                         o->diffuse,  o->specular,  o->specular_power, o->skip_empty,
+                         o->renderer, o->mem_limit, o->gradients};
     render_times times = {0};
     if (inject_failure("render", run->rank, err) ||
         render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
         return -1;
+    run->stats.seconds[STAGE_UPLOAD] += times.upload; /* the packed gradients, once */
     run->stats.seconds[STAGE_RENDER] += times.render;
     run->stats.seconds[STAGE_READBACK] += times.readback;
     run->stats.samples += times.samples;
+    gradient_use_add(&run->stats.gradients, &times.gradients);
     *bounds = r;
     return 0;
 }

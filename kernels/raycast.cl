@@ -60,10 +60,14 @@ inline int first_step(float t, float step) {
     return k;
 }
 
+/* The kernels' buffers: the brick, the table, the empty-space grid, the
+ * packed gradients (host/gradient.h; read only where march.gradients is
+ * 1), the partial image and the per-pixel sample counts. */
 #define RAYCAST_ARGS                                                                               \
     __global const VOXEL *vol, __global const float *table, __global const uchar *occupancy,       \
-        const ivr_params *p, __global float4 *out, __global uint *samples_out
-#define RAYCAST_PASS vol, table, occupancy, p, out, samples_out
+        __global const uint *gradients, const ivr_params *p, __global float4 *out,                 \
+        __global uint *samples_out
+#define RAYCAST_PASS vol, table, occupancy, gradients, p, out, samples_out
 
 /* A ray of compact pixel (u, v), its first lattice step k and exit t1. */
 typedef struct {
@@ -119,7 +123,17 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
         float4 s = tf_lookup(table, p->tf, trilinear_cell(vol, b->dims, c, f));
         if (s.w > 0.0f) {
             if (m->shade) {
-                float4 g = gradient(vol, b->dims, q, b->inv_spacing);
+                float4 g;
+                if (m->gradients) {
+                    int4 d = b->dims;
+                    float gx, gy, gz;
+                    gradient_packed1(gradients, ((long)c.z * d.y + c.y) * d.x + c.x,
+                                     d.y > 1 ? d.x : 0, d.z > 1 ? (long)d.x * d.y : 0, d.x > 1, f.x,
+                                     f.y, f.z, &gx, &gy, &gz);
+                    g = (float4)(gx, gy, gz, 0.0f) * (0.5f * b->inv_spacing);
+                } else {
+                    g = gradient(vol, b->dims, q, b->inv_spacing);
+                }
                 float sr = s.x, sg = s.y, sb = s.z;
                 shade1(&sr, &sg, &sb, g.x, g.y, g.z, r.rd.x, r.rd.y, r.rd.z, m->shading);
                 s.xyz = (float3)(sr, sg, sb);
@@ -137,8 +151,8 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
 }
 
 __kernel void raycast_scalar(__global const VOXEL *vol, __global const float *table,
-                             __global const uchar *occupancy, ivr_params params,
-                             __global float4 *out, __global uint *samples_out) {
+                             __global const uchar *occupancy, __global const uint *gradients,
+                             ivr_params params, __global float4 *out, __global uint *samples_out) {
     const ivr_params *p = &params;
     int u = p->view.rect.x + (int)get_global_id(0), v = p->view.rect.y + (int)get_global_id(1);
     if (u >= p->view.rect.z || v >= p->view.rect.w)
@@ -193,6 +207,12 @@ IVR_INLINE FV row_lerp(voxel_row r, IV o0, IV o1, FV f) {
     return c0 + f * (c1 - c0);
 }
 
+/* row_lerp with voxel o0's value c0 already picked. */
+IVR_INLINE FV pick_lerp(FV c0, voxel_row r, IV o1, FV f) {
+    FV c1 = row_pick(r, o1);
+    return c0 + f * (c1 - c0);
+}
+
 /* trilinear_cell's y and z steps from the x-lerps of rows (y0,z0), (y1,z0),
  * (y0,z1), (y1,z1). */
 IVR_INLINE FV lerp_yz(FV c00, FV c10, FV c01, FV c11, FV fy, FV fz) {
@@ -218,6 +238,7 @@ typedef struct {
     int oy, oz;
     FV qx, qy, qz, fx, fy, fz;
     voxel_row r00, r10, r01, r11;
+    FV p00, p10, p01, p11; /* voxel o1 of each row (voxel 2 in the gradient's inner case) */
     FV l00, l10, l01, l11, m0, m1;
 } packet_cell;
 
@@ -236,8 +257,16 @@ IVR_INLINE FV packet_sample(__global const VOXEL *vol, int4 dims, FV qx, FV qy, 
     c->r01 = row_load(vol, c->base + c->oz);
     c->r11 = row_load(vol, c->base + c->oy + c->oz);
     c->o0 = ix - c->wb, c->o1 = c->o0 + 1;
-    c->l00 = row_lerp(c->r00, c->o0, c->o1, fx), c->l10 = row_lerp(c->r10, c->o0, c->o1, fx);
-    c->l01 = row_lerp(c->r01, c->o0, c->o1, fx), c->l11 = row_lerp(c->r11, c->o0, c->o1, fx);
+    c->p00 = row_pick(c->r00, c->o1), c->p10 = row_pick(c->r10, c->o1);
+    c->p01 = row_pick(c->r01, c->o1), c->p11 = row_pick(c->r11, c->o1);
+    FV a = row_pick(c->r00, c->o0);
+    c->l00 = a + fx * (c->p00 - a);
+    a = row_pick(c->r10, c->o0);
+    c->l10 = a + fx * (c->p10 - a);
+    a = row_pick(c->r01, c->o0);
+    c->l01 = a + fx * (c->p01 - a);
+    a = row_pick(c->r11, c->o0);
+    c->l11 = a + fx * (c->p11 - a);
     c->m0 = c->l00 + fy * (c->l10 - c->l00), c->m1 = c->l01 + fy * (c->l11 - c->l01);
     return c->m0 + fz * (c->m1 - c->m0);
 }
@@ -279,8 +308,9 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
          * ix-1..ix+2. The same arithmetic, fixed positions. */
         const IV v0 = 0, v1 = 1, v2 = 2, v3 = 3;
         *gx =
-            lerp_yz(row_lerp(c->r00, v2, v3, fpx), row_lerp(c->r10, v2, v3, fpx),
-                    row_lerp(c->r01, v2, v3, fpx), row_lerp(c->r11, v2, v3, fpx), c->fy, c->fz) -
+            lerp_yz(pick_lerp(c->p00, c->r00, v3, fpx), pick_lerp(c->p10, c->r10, v3, fpx),
+                    pick_lerp(c->p01, c->r01, v3, fpx), pick_lerp(c->p11, c->r11, v3, fpx), c->fy,
+                    c->fz) -
             lerp_yz(row_lerp(c->r00, v0, v1, c->fx), row_lerp(c->r10, v0, v1, c->fx),
                     row_lerp(c->r01, v0, v1, c->fx), row_lerp(c->r11, v0, v1, c->fx), c->fy, c->fz);
         FV lm0 = row_lerp(rm0, v1, v2, c->fx), lm1 = row_lerp(rm1, v1, v2, c->fx);
@@ -426,10 +456,14 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
             LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {
                 FV gx, gy, gz;
-                packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
-                gx = gx * 0.5f * b->inv_spacing.x;
-                gy = gy * 0.5f * b->inv_spacing.y;
-                gz = gz * 0.5f * b->inv_spacing.z;
+                if (m->gradients)
+                    LANE_FN(gradient_packed)
+                (gradients, c.base + c.o0, c.oy, c.oz, 1, c.fx, c.fy, c.fz, &gx, &gy, &gz);
+                else packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
+                /* (g * 0.5) * s as one product: halving is exact. */
+                gx = gx * (0.5f * b->inv_spacing.x);
+                gy = gy * (0.5f * b->inv_spacing.y);
+                gz = gz * (0.5f * b->inv_spacing.z);
                 LANE_FN(shade)(&sr, &sg, &sb, gx, gy, gz, rdx, rdy, rdz, m->shading);
             }
             /* The weight masked to +0 outside vis adds exactly nothing: one AND
@@ -470,8 +504,8 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
 }
 
 __kernel void raycast(__global const VOXEL *vol, __global const float *table,
-                      __global const uchar *occupancy, ivr_params params, __global float4 *out,
-                      __global uint *samples_out) {
+                      __global const uchar *occupancy, __global const uint *gradients,
+                      ivr_params params, __global float4 *out, __global uint *samples_out) {
     const ivr_params *p = &params;
     int4 rect = p->view.rect, dims = p->brick.dims;
     int ub = rect.x + RAYCAST_TILE_W * (int)get_global_id(0);
