@@ -137,6 +137,7 @@ typedef struct {
     unsigned char *out, *raw, *row; /* result, raw slab, one read row in memory type */
     float *frow, *srow, *xplane, *yrow, *acc; /* srow: extinction of frow (opacity) */
     size_t held_bytes, slab_bytes;
+    int sizing; /* 1: load_model: size every buffer, allocate only the plan's arrays */
     load_group g;
     MPI_Datatype elem_type, file_type, row_type;
     MPI_File file;
@@ -235,6 +236,7 @@ static int load_make_kernels(load_ctx *c) {
         floats += 3 * (size_t)c->stride[a];
     }
     c->kw = malloc(floats * sizeof *c->kw);
+    c->slab_bytes += floats * sizeof *c->kw;
     if (!c->kw) {
         return -1;
     }
@@ -280,13 +282,15 @@ static int load_choose_mode(load_ctx *c, const filter_spec *filter) {
     return 0;
 }
 
-/* Slabs of whole source planes: at most `budget` raw bytes and, when the
- * slab is a buffer of its own, at most a quarter of the held bytes, so that
- * it never dominates a rank's memory (nor is the whole source box); never
- * less than one plane. A direct read lands in the result, so only the
- * budget (the size of one read) applies. A read's row count fits an int. */
+/* Slabs of whole source planes: at most `budget` raw bytes and at most a
+ * quarter of the held bytes, so that a slab never dominates a rank's
+ * memory (nor is the whole source box); never less than one plane. A
+ * direct read lands in the result, but the MPI-IO library's own work space
+ * for one collective read grows with the rows it reads (load_model: the
+ * MPI-IO allowance), so the quarter bounds a direct read as well. A read's
+ * row count fits an int. */
 static size_t load_slab_cap(const load_ctx *c, size_t budget) {
-    return c->mode != LOAD_DIRECT && c->held_bytes / 4 < budget ? c->held_bytes / 4 : budget;
+    return c->held_bytes / 4 < budget ? c->held_bytes / 4 : budget;
 }
 
 static void load_choose_slab(load_ctx *c, size_t budget) {
@@ -347,7 +351,7 @@ static void load_axis_taps(const load_ctx *c, const ivr_member *m, int a, int re
 }
 
 #define LOAD_ALIGN 4096
-#define LOAD_AGGREGATOR_BYTES "4194304"
+#define LOAD_AGGREGATOR_BYTES "1048576"
 
 /* malloc that counts what it takes towards the slab (streaming) bytes. */
 static void *load_alloc_slab(load_ctx *c, size_t bytes, int *ovf) {
@@ -356,6 +360,21 @@ static void *load_alloc_slab(load_ctx *c, size_t bytes, int *ovf) {
     }
     c->slab_bytes += bytes;
     return malloc(bytes ? bytes : 1);
+}
+
+/* A streaming buffer (slab, filter work space, accumulators, send buffer):
+ * counted like the others; when only sizing (load_model), not allocated. */
+static void *load_alloc_buffer(load_ctx *c, size_t bytes, int *ovf) {
+    if (*ovf) {
+        return NULL;
+    }
+    c->slab_bytes += bytes;
+    return c->sizing ? NULL : malloc(bytes ? bytes : 1);
+}
+
+/* Whether a buffer that should exist is missing (never when sizing). */
+static int load_missing(const load_ctx *c, const void *p) {
+    return !c->sizing && !p;
 }
 
 /* The same, zeroed. */
@@ -376,6 +395,9 @@ static int load_fail_slab_memory(load_ctx *c, ivr_err *err) {
 /* Page-aligned: a CPU device renders from these bytes in place (render.h:
  * render_create). */
 static int load_alloc_out(load_ctx *c, ivr_err *err) {
+    if (c->sizing) {
+        return 0;
+    }
     void *out = NULL;
     c->out = posix_memalign(&out, LOAD_ALIGN, c->held_bytes ? c->held_bytes : 1) == 0 ? out : NULL;
     if (!c->out) {
@@ -393,38 +415,40 @@ static int load_alloc_srow(load_ctx *c, int *ovf) {
     if (c->filter->kind != FILTER_OPACITY) {
         return 0;
     }
-    c->srow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
-    return !c->srow;
+    c->srow = load_alloc_buffer(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
+    return load_missing(c, c->srow);
 }
 
 /* Accumulator slots (one or two held planes, each a plane per channel),
- * cleared to each channel's start. */
-static float *load_alloc_acc(load_ctx *c, load_zpass *z, int *ovf) {
+ * cleared to each channel's start. Returns 1 when they are missing. */
+static int load_alloc_acc(load_ctx *c, load_zpass *z, int *ovf) {
     z->reach = c->reach[2];
     z->kern = c->kern[2];
     z->slots = z->stride == 1 ? 1 : z->reach < z->stride ? 2 : 4;
     size_t slots = (size_t)z->slots;
     size_t n = load_mul(load_mul(z->plane, slots, ovf), (size_t)z->channels, ovf);
-    z->acc = load_alloc_slab(c, load_mul(n, sizeof(float), ovf), ovf);
+    z->acc = load_alloc_buffer(c, load_mul(n, sizeof(float), ovf), ovf);
     for (size_t k = 0; z->acc && k < slots; k++) {
         load_clear_slot(z, z->acc + k * z->plane * (size_t)z->channels);
     }
-    return z->acc;
+    return load_missing(c, z->acc);
 }
 
 /* The per-plane work space, the taps and the z pass of a member filtering
  * its own source box. */
 static int load_alloc_tent(load_ctx *c, int *ovf) {
     size_t fl = sizeof(float), hx = (size_t)c->hdims[0], ch = (size_t)c->channels;
-    c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], fl, ovf), ovf);
-    c->xplane = load_alloc_slab(
+    c->frow = load_alloc_buffer(c, load_mul((size_t)c->rdims[0], fl, ovf), ovf);
+    c->xplane = load_alloc_buffer(
         c, load_mul(load_mul(load_mul((size_t)c->rdims[1], hx, ovf), ch, ovf), fl, ovf), ovf);
-    c->yrow = load_alloc_slab(c, load_mul(hx * fl, ch, ovf), ovf);
+    c->yrow = load_alloc_buffer(c, load_mul(hx * fl, ch, ovf), ovf);
     c->zp = (load_zpass){c->taps[2], c->hdims[2], c->stride[2], c->hdims[0], c->held_plane,
                          NULL,       c->chan,     c->channels,  0,           0,
                          NULL};
-    c->acc = load_alloc_acc(c, &c->zp, ovf);
-    int bad = !c->frow || !c->xplane || !c->yrow || !c->acc || load_alloc_srow(c, ovf) || *ovf;
+    int bad = load_alloc_acc(c, &c->zp, ovf);
+    c->acc = c->zp.acc;
+    bad = bad || load_missing(c, c->frow) || load_missing(c, c->xplane) ||
+          load_missing(c, c->yrow) || load_alloc_srow(c, ovf) || *ovf;
     for (int a = 0; a < 3 && !bad; a++) {
         c->taps[a] = load_alloc_slab(c, (size_t)c->hdims[a] * sizeof(load_taps), ovf);
         bad |= !c->taps[a];
@@ -443,10 +467,10 @@ static int load_alloc(load_ctx *c, ivr_err *err) {
     }
     int need_raw = c->mode != LOAD_DIRECT;
     size_t raw = need_raw ? load_mul((size_t)c->slab_planes, c->plane_raw, &ovf) : 0;
-    c->raw = need_raw ? load_alloc_slab(c, raw, &ovf) : NULL;
+    c->raw = need_raw ? load_alloc_buffer(c, raw, &ovf) : NULL;
     c->row =
-        need_raw ? load_alloc_slab(c, load_mul((size_t)c->rdims[0], c->msize, &ovf), &ovf) : NULL;
-    int bad = (need_raw && (!c->raw || !c->row)) || ovf;
+        need_raw ? load_alloc_buffer(c, load_mul((size_t)c->rdims[0], c->msize, &ovf), &ovf) : NULL;
+    int bad = (need_raw && (load_missing(c, c->raw) || load_missing(c, c->row))) || ovf;
     if (!bad && c->mode == LOAD_TENT) {
         bad = load_alloc_tent(c, &ovf);
     }
@@ -614,7 +638,7 @@ static int load_group_zpasses(load_ctx *c, int *ovf) {
             continue;
         }
         z->taps = load_alloc_slab(c, (size_t)z->held * sizeof(load_taps), ovf);
-        if (!z->taps || !load_alloc_acc(c, z, ovf)) {
+        if (!z->taps || load_alloc_acc(c, z, ovf)) {
             return -1;
         }
         load_axis_taps(c, mm, 2, c->rbox.lo[2], z->taps);
@@ -653,12 +677,13 @@ static int load_group_choose(load_ctx *c, size_t budget, int *ovf) {
  * buffer; the held planes are received into the result. */
 static int load_group_alloc(load_ctx *c, int *ovf) {
     load_group *g = &c->g;
-    c->raw = load_alloc_slab(c, load_mul((size_t)g->per_round, c->plane_raw, ovf), ovf);
-    c->row = load_alloc_slab(c, load_mul((size_t)c->rdims[0], c->msize, ovf), ovf);
-    c->frow = load_alloc_slab(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
-    g->send = load_alloc_slab(c, g->send_cap, ovf);
+    c->raw = load_alloc_buffer(c, load_mul((size_t)g->per_round, c->plane_raw, ovf), ovf);
+    c->row = load_alloc_buffer(c, load_mul((size_t)c->rdims[0], c->msize, ovf), ovf);
+    c->frow = load_alloc_buffer(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
+    g->send = load_alloc_buffer(c, g->send_cap, ovf);
     g->xplane_at = load_alloc_slab(c, (size_t)g->lattices[0] * sizeof(size_t), ovf);
-    int bad = !c->raw || !c->row || !c->frow || !g->send || !g->xplane_at;
+    int bad = load_missing(c, c->raw) || load_missing(c, c->row) || load_missing(c, c->frow) ||
+              load_missing(c, g->send) || !g->xplane_at;
     if (bad || c->mode != LOAD_TENT) {
         return bad;
     }
@@ -672,20 +697,15 @@ static int load_group_alloc(load_ctx *c, int *ovf) {
         yfloats = g->zp[m].plane > yfloats ? g->zp[m].plane : yfloats;
     }
     g->yfloats = yfloats;
-    g->xplanes = load_alloc_slab(c, load_mul(floats, sizeof(float), ovf), ovf);
-    g->yplane = load_alloc_slab(c, load_mul(load_mul(yfloats, ch, ovf), sizeof(float), ovf), ovf);
-    return !g->xplanes || !g->yplane || load_alloc_srow(c, ovf);
+    g->xplanes = load_alloc_buffer(c, load_mul(floats, sizeof(float), ovf), ovf);
+    g->yplane = load_alloc_buffer(c, load_mul(load_mul(yfloats, ch, ovf), sizeof(float), ovf), ovf);
+    return load_missing(c, g->xplanes) || load_missing(c, g->yplane) || load_alloc_srow(c, ovf);
 }
 
 /* The whole plan: members, read box, lines, ranges, sizes, buffers. */
-static int load_group_prepare(load_ctx *c, const ivr_layout *lay, MPI_Comm comm, size_t budget,
+static int load_group_prepare(load_ctx *c, const ivr_layout *lay, int rank, size_t budget,
                               ivr_err *err) {
-    int rank, ranks, ovf = 0;
-    MPI_Comm_rank(comm, &rank);
-    MPI_Comm_size(comm, &ranks);
-    if (ranks != lay->ranks) {
-        return load_fail_here(c, err, "internal error: the communicator is not the layout's");
-    }
+    int ovf = 0;
     if (load_group_members(c, lay, rank, err) != 0 || load_sizes(c, budget, err) != 0) {
         return -1;
     }
@@ -709,18 +729,11 @@ static int load_group_prepare(load_ctx *c, const ivr_layout *lay, MPI_Comm comm,
     return load_group_alloc(c, &ovf) != 0 || ovf ? load_fail_slab_memory(c, err) : 0;
 }
 
-/* The file view: the read box inside the whole volume (C order, z
- * slowest), after the data offset; reads go by read rows. With the
- * exchange, one held plane of this rank is the unit it receives. */
+/* The element and row types; the file view's type is made per slab
+ * (load_view_slab). With the exchange, one held plane of this rank is the
+ * unit it receives. */
 static int load_make_types(load_ctx *c, ivr_err *err) {
-    const int *d = c->info->dims;
-    int sizes[3] = {d[2], d[1], d[0]};
-    int sub[3] = {c->rdims[2], c->rdims[1], c->rdims[0]};
-    int starts[3] = {c->rbox.lo[2], c->rbox.lo[1], c->rbox.lo[0]};
     int ok = MPI_Type_contiguous((int)c->fsize, MPI_BYTE, &c->elem_type) == MPI_SUCCESS &&
-             MPI_Type_create_subarray(3, sizes, sub, starts, MPI_ORDER_C, c->elem_type,
-                                      &c->file_type) == MPI_SUCCESS &&
-             MPI_Type_commit(&c->file_type) == MPI_SUCCESS &&
              MPI_Type_contiguous((int)c->row_raw, MPI_BYTE, &c->row_type) == MPI_SUCCESS &&
              MPI_Type_commit(&c->row_type) == MPI_SUCCESS;
     if (ok && c->exchange) {
@@ -847,15 +860,46 @@ static int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
     return 0;
 }
 
-/* Both calls on every rank, whatever happens: set_view is collective and
- * get_size may be inside some implementations. */
-static void load_set_view(load_ctx *c, ivr_err *err) {
-    int rc = MPI_File_set_view(c->file, (MPI_Offset)c->info->data_offset, MPI_BYTE, c->file_type,
-                               "native", MPI_INFO_NULL);
-    int rs = MPI_File_get_size(c->file, &c->file_size);
-    if (rc != MPI_SUCCESS && !c->failed) {
+static void load_free_type(MPI_Datatype *t);
+
+/* Collective: the file view of one slab, read planes z0 .. z0 + nz - 1
+ * (relative) of the read box inside the whole volume (C order, z slowest),
+ * after the data offset; reads go by read rows. One view per slab, not one
+ * for the whole box, because MPI-IO flattens a view into one entry per
+ * contiguous run (a row here) and keeps the list until the next view: per
+ * slab it stays proportional to the slab (docs/design.md: Memory). A rank
+ * with nothing to read in the round (nz = 0) still takes part, with a
+ * one-plane view it does not read. Every rank calls it, whatever happened
+ * before; a failure is recorded, not returned early. */
+static void load_view_slab(load_ctx *c, int z0, int nz, ivr_err *err) {
+    const int *d = c->info->dims;
+    if (nz < 1 || z0 < 0 || z0 + nz > c->rdims[2]) {
+        z0 = 0, nz = 1;
+    }
+    int sizes[3] = {d[2], d[1], d[0]};
+    int sub[3] = {nz, c->rdims[1], c->rdims[0]};
+    int starts[3] = {c->rbox.lo[2] + z0, c->rbox.lo[1], c->rbox.lo[0]};
+    MPI_Datatype view = MPI_DATATYPE_NULL;
+    int made = c->elem_type != MPI_DATATYPE_NULL && c->rdims[0] > 0 && c->rdims[1] > 0 &&
+               c->rdims[2] > 0 &&
+               MPI_Type_create_subarray(3, sizes, sub, starts, MPI_ORDER_C, c->elem_type, &view) ==
+                   MPI_SUCCESS &&
+               MPI_Type_commit(&view) == MPI_SUCCESS;
+    /* A rank that could not make its view still calls set_view (with a
+     * contiguous byte view) so that the collective completes. */
+    int rc = MPI_File_set_view(c->file, (MPI_Offset)c->info->data_offset, MPI_BYTE,
+                               made ? view : MPI_BYTE, "native", MPI_INFO_NULL);
+    load_free_type(&c->file_type);
+    c->file_type = made ? view : MPI_DATATYPE_NULL;
+    if ((!made || rc != MPI_SUCCESS) && !c->failed) {
         load_fail_here(c, err, "cannot set the MPI-IO file view");
-    } else if (rs != MPI_SUCCESS && !c->failed) {
+    }
+}
+
+/* On every rank, once: get_size may be collective in some implementations. */
+static void load_file_size(load_ctx *c, ivr_err *err) {
+    int rs = MPI_File_get_size(c->file, &c->file_size);
+    if (rs != MPI_SUCCESS && !c->failed) {
         load_fail_here(c, err, "cannot get the file's size");
     }
 }
@@ -1524,11 +1568,12 @@ static int load_check_read(load_ctx *c, int rc, MPI_Status *status, size_t want,
  * be 0. Returns 1 if they arrived. */
 static int load_read_planes(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err *err) {
     nz = nz > 0 && !c->failed ? load_check_end(c, z0, nz, err) : 0;
-    int rows = nz * c->rdims[1];
-    MPI_Offset at = nz > 0 ? (MPI_Offset)z0 * (MPI_Offset)c->plane_raw : 0;
-    MPI_Status status;
     double t0 = ivr_now();
-    int rc = MPI_File_read_at_all(c->file, at, buf, rows, c->row_type, &status);
+    load_view_slab(c, z0, nz, err);
+    nz = c->failed ? 0 : nz;
+    int rows = nz * c->rdims[1];
+    MPI_Status status;
+    int rc = MPI_File_read_at_all(c->file, 0, buf, rows, c->row_type, &status);
     c->st.read_seconds += ivr_now() - t0;
     if (nz == 0 || load_check_read(c, rc, &status, (size_t)rows * c->row_raw, err) != 0) {
         return 0;
@@ -1593,25 +1638,40 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
 }
 
 /* Member lattices in groups of more than one: the group reads its box once
- * (load.h); otherwise each member reads its own source box. */
-static void load_prepare(load_ctx *c, MPI_Comm comm, const ivr_layout *lay,
-                         const filter_spec *filter, size_t budget, int allow_exchange,
-                         ivr_err *err) {
-    int rank;
-    MPI_Comm_rank(MPI_COMM_WORLD, &rank);
-    if (load_check_inputs(c, lay, err) != 0 || inject_failure("load", rank, err) != 0) {
+ * (load.h); otherwise each member reads its own source box. The plan, the
+ * sizes and the buffers (none but the plan's arrays when c->sizing). */
+static int load_plan(load_ctx *c, const ivr_layout *lay, int rank, const filter_spec *filter,
+                     size_t budget, int allow_exchange, ivr_err *err) {
+    if (load_check_inputs(c, lay, err) != 0) {
         c->failed = 1;
-        return;
+        return -1;
     }
     if (load_choose_mode(c, filter) != 0) {
-        load_fail_here(c, err, "out of memory for the filter's kernels");
-        return;
+        return load_fail_here(c, err, "out of memory for the filter's kernels");
     }
     c->exchange =
         allow_exchange && lay->volume_interleave && lay->members > 1 && c->mode != LOAD_DIRECT;
-    int ok = c->exchange ? load_group_prepare(c, lay, comm, budget, err) == 0
+    int ok = c->exchange ? load_group_prepare(c, lay, rank, budget, err) == 0
                          : load_sizes(c, budget, err) == 0 && load_alloc(c, err) == 0;
-    if (ok) {
+    return ok ? 0 : -1;
+}
+
+static void load_prepare(load_ctx *c, MPI_Comm comm, const ivr_layout *lay,
+                         const filter_spec *filter, size_t budget, int allow_exchange,
+                         ivr_err *err) {
+    int world_rank, rank, ranks;
+    MPI_Comm_rank(MPI_COMM_WORLD, &world_rank);
+    MPI_Comm_rank(comm, &rank);
+    MPI_Comm_size(comm, &ranks);
+    if (ranks != lay->ranks) {
+        load_fail_here(c, err, "internal error: the communicator is not the layout's");
+        return;
+    }
+    if (inject_failure("load", world_rank, err) != 0) {
+        c->failed = 1;
+        return;
+    }
+    if (load_plan(c, lay, rank, filter, budget, allow_exchange, err) == 0) {
         load_make_types(c, err);
     }
 }
@@ -1632,7 +1692,8 @@ void load_before_mpi_init(void) {
 #ifdef OPEN_MPI
     setenv("OMPI_MCA_fbtl_posix_read_datasieving", "0", 0);
     /* OMPIO's two-phase aggregators buffer 32 MiB each by default, twice
-     * S/N for 512^3 on 8 ranks; 4 MiB keeps a rank's peak near S/N. */
+     * S/N for 512^3 on 8 ranks; 1 MiB keeps a rank's peak near S/N (4
+     * MiB cost 4 MB more on an aggregator and loaded no faster). */
     setenv("OMPI_MCA_io_ompio_bytes_per_agg", LOAD_AGGREGATOR_BYTES, 0);
 #endif
 }
@@ -1640,7 +1701,7 @@ void load_before_mpi_init(void) {
 /* The rounds of reads (and exchanges), then the collective close. */
 static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
     double t0 = ivr_now();
-    load_set_view(c, err);
+    load_file_size(c, err);
     c->st.read_seconds += ivr_now() - t0;
     if (c->exchange) {
         MPI_Comm_split(comm, c->g.group, c->g.me, &c->g.comm);
@@ -1705,6 +1766,46 @@ int load_member(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *la
                 load_stats *stats, ivr_err *err) {
     return load_member_slab(comm, info, lay, member, filter, LOAD_SLAB_BYTES, voxels_out, stats,
                             err);
+}
+
+/* The collective buffer of one MPI-IO aggregator: Open MPI's OMPIO
+ * io_ompio_bytes_per_agg as ivr or the user set it, else ROMIO's default
+ * cb_buffer_size (16 MiB). */
+static size_t load_aggregator_bytes(void) {
+#ifdef OPEN_MPI
+    const char *text = getenv("OMPI_MCA_io_ompio_bytes_per_agg");
+    char *end = NULL;
+    long long v = text ? strtoll(text, &end, 10) : 0;
+    if (text && end != text && *end == 0 && v > 0) {
+        return (size_t)v;
+    }
+    return (size_t)32 << 20; /* OMPIO's own default */
+#else
+    return (size_t)16 << 20;
+#endif
+}
+
+int load_model(const ivr_volume_info *info, const ivr_layout *lay, int rank, int filter_kind,
+               load_memory *out, ivr_err *err) {
+    ivr_member member;
+    layout_member(lay, layout_group_of(lay, rank), layout_local_of(lay, rank), &member);
+    filter_spec filter;
+    filter_plain(filter_kind, &filter); /* the kind alone sizes the buffers */
+    load_ctx c;
+    load_init_ctx(&c, info, &member);
+    c.sizing = 1;
+    int rc = load_plan(&c, lay, rank, &filter, LOAD_SLAB_BYTES, 1, err);
+    if (rc == 0) {
+        out->held = c.held_bytes;
+        out->staging = c.slab_bytes;
+        /* An aggregator's buffer holds at most what all ranks read at once. */
+        size_t agg = load_aggregator_bytes();
+        size_t all = (size_t)c.slab_planes * c.plane_raw * (size_t)lay->ranks;
+        out->read_rows = c.slab_planes * c.rdims[1];
+        out->mpi_io = 2 * (all < agg ? all : agg) + (size_t)out->read_rows * LOAD_MPIIO_ROW_BYTES;
+    }
+    load_release(&c);
+    return rc;
 }
 
 int load_check_share(const ivr_member *member, ivr_voxel_type type, double limit, const char *what,

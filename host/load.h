@@ -25,12 +25,14 @@
  * by the same float operations in the same order on whichever rank, so the
  * result is bit-identical to the per-member path (load_member_own).
  *
- * Streaming: planes are read in slabs, one collective read per slab; each
+ * Streaming: planes are read in slabs, one collective read per slab with a
+ * file view of that slab alone (MPI-IO keeps a view's list of rows); each
  * plane is filtered as it arrives and only held points are kept, so a
  * rank's peak memory is its held voxels plus one slab (with the exchange:
  * P raw planes, the held planes they finish, the X and Y planes of one
  * source plane and two accumulator planes per member lattice), never the
- * whole source box.
+ * whole source box. load_model gives those bytes before anything is
+ * allocated (the memory model, host/memory.h).
  *
  * Filter (docs/design.md: Volume interleaving; tent of half-width s_a along
  * each axis with s_a > 1; stride 1 leaves an axis alone). The order is part
@@ -76,9 +78,12 @@
 #include "volume.h"
 
 /* Default bound on the bytes of one slab (with the exchange: its raw planes
- * and the held planes they finish). A slab buffer is also at most a quarter
- * of the held bytes, and never less than one source z-plane. */
-#define LOAD_SLAB_BYTES ((size_t)16 << 20)
+ * and the held planes they finish). A slab is also at most a quarter of the
+ * held bytes (a direct read's too), and never less than one source
+ * z-plane. 8 MiB: with 16, a 1024^3 uint8 volume on 8 ranks at i = 3
+ * needed 207 MiB a rank (the memory model) for no faster load
+ * (docs/design.md: Memory). */
+#define LOAD_SLAB_BYTES ((size_t)8 << 20)
 
 typedef struct {
     double read_seconds;     /* MPI_File_open, set_view, read_at_all, close */
@@ -101,9 +106,10 @@ typedef struct {
  * reads when some ranks' file views are contiguous and others' strided
  * (open-mpi/ompi#10546; seen here as the last voxel of a slab missing).
  * This turns read data sieving off through the environment unless the user
- * has set it, and bounds OMPIO's collective buffer per aggregator to 4 MiB
- * (io_ompio_bytes_per_agg, default 32 MiB: more than a rank's share of a
- * large volume). Does nothing with other MPI libraries. */
+ * has set it, and bounds OMPIO's collective buffer per aggregator to 1 MiB
+ * (io_ompio_bytes_per_agg, default 32 MiB: twice a rank's share of 512^3
+ * on 8 ranks) unless the user has set it. Does nothing with other MPI
+ * libraries. */
 void load_before_mpi_init(void);
 
 /* Collective over comm (every rank calls it, with its own member; rank r of
@@ -133,6 +139,31 @@ int load_member_slab(MPI_Comm comm, const ivr_volume_info *info, const ivr_layou
 int load_member_own(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout *lay,
                     const ivr_member *member, const filter_spec *filter, size_t slab_budget,
                     void **voxels_out, load_stats *stats, ivr_err *err);
+
+/* What load_member allocates on rank `rank` of the layout with a filter of
+ * kind `filter_kind` (filter.h; memory model, host/memory.h), computed by
+ * the same plan with c->sizing on, which sizes every streaming buffer
+ * without allocating it: the held voxels and everything else it takes
+ * while it runs (load_stats.slab_bytes: the slab, the filter's kernels,
+ * work space and accumulators of every channel, the exchange's send
+ * buffer, the plan's arrays), exactly; and an allowance for the MPI-IO
+ * library during one collective read, which ivr does not allocate itself:
+ * two aggregator buffers (io_ompio_bytes_per_agg, or what all ranks read
+ * at once when that is less) and LOAD_MPIIO_ROW_BYTES per row the read
+ * takes (the library lists every contiguous run of the file view and, on
+ * an aggregator, those of the ranks it serves; measured with Open MPI 4.1,
+ * docs/design.md: Memory). */
+typedef struct {
+    size_t held;    /* the member's voxels */
+    size_t staging; /* the rest of what load_member allocates (load_stats.slab_bytes) */
+    size_t mpi_io;  /* the MPI-IO allowance */
+    int read_rows;  /* rows of this rank's largest collective read */
+} load_memory;
+
+#define LOAD_MPIIO_ROW_BYTES 512
+
+int load_model(const ivr_volume_info *info, const ivr_layout *lay, int rank, int filter_kind,
+               load_memory *out, ivr_err *err);
 
 /* Refuses, before anything is allocated, a member share larger than limit
  * bytes (`what` names the limit: the device's largest allocation or
