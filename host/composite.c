@@ -531,3 +531,59 @@ int composite_plan(composite_strategy strategy, int groups, const int *level_rad
     *rounds = levels;
     return 0;
 }
+
+/* The set-up buffers composite_alloc makes for the slots of the largest
+ * radix and `rows` rows. */
+static size_t composite_setup_bytes(const composite_ctx *ctx, size_t slots) {
+    const size_t rows = (size_t)ctx->height;
+    return 4 * (size_t)ctx->width * sizeof(float) + 2 * slots * sizeof(MPI_Request) +
+           2 * slots * sizeof(MPI_Status) + slots * sizeof(composite_block) +
+           slots * sizeof(const composite_block *) + slots * sizeof(composite_cursor) +
+           slots * sizeof(composite_tally) + 2 * slots * rows * sizeof(int32_t) + (slots + 1);
+}
+
+/* The in-place transport: the image's memory file (its control words
+ * after the image) and the partners' addresses once attached. */
+static size_t composite_file_bytes(const composite_ctx *ctx, int groups) {
+    return composite_shared_file_bytes(composite_control_offset(ctx) +
+                                       composite_control_bytes(ctx)) +
+           (size_t)groups * sizeof(const float *);
+}
+
+long long composite_buffer_bytes(int group, int groups, int width, int height, const int *radix,
+                                 int rounds) {
+    composite_ctx c;
+    memset(&c, 0, sizeof c);
+    c.group = group, c.width = width, c.height = height;
+    if (width <= 0 || height <= 0 || group < 0 || group >= groups ||
+        composite_set_rounds(&c, groups, radix, rounds, NULL))
+        return -1;
+    if (c.rounds == 0) /* nothing to composite: the caller's own image */
+        return (long long)(4 * (size_t)width * height * sizeof(float));
+    if (composite_size_slots(&c) > INT_MAX)
+        return -1;
+    int most = 2;
+    long long messages = 0;
+    for (int s = 0; s < c.rounds; s++) {
+        most = c.radix[s] > most ? c.radix[s] : most;
+        const long long round = (c.radix[s] - 1) * c.slot_bytes[s];
+        messages = round > messages ? round : messages;
+    }
+    /* Messages: send and receive, and the runs of one piece. In place the
+     * partners' pages this rank reads over all rounds are fewer than the
+     * two buffers (regions shrink at least by half a round). */
+    messages = 2 * messages + (long long)(3 * c.scan_runs * sizeof(int32_t) + 1);
+    return (long long)(composite_setup_bytes(&c, (size_t)most - 1) +
+                       composite_file_bytes(&c, groups)) +
+           messages;
+}
+
+size_t composite_held_bytes(const composite_ctx *ctx) {
+    if (ctx->rounds == 0)
+        return 0;
+    size_t bytes = composite_setup_bytes(ctx, (size_t)ctx->slots) + 2 * ctx->capacity +
+                   (ctx->scan ? 3 * ctx->scan_runs * sizeof(int32_t) + 1 : 0);
+    if (ctx->shared.image)
+        bytes += composite_shared_file_bytes(ctx->shared.bytes);
+    return bytes + (ctx->shared.peer ? (size_t)ctx->shared.size * sizeof(const float *) : 0);
+}

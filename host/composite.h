@@ -138,6 +138,21 @@ float *composite_image(composite_ctx *ctx);
 int composite_run(composite_ctx *ctx, float *image, ivr_rect bounds, const int *order, int use_bbox,
                   composite_result *res, ivr_err *err);
 
+/* What composite_init and composite_run allocate on the rank of group
+ * `group` of `groups` for width x height compact images and these rounds
+ * (memory model, host/memory.h), computed by the same sizing: the set-up
+ * buffers (blending row, requests and statuses, blocks, inputs, cursors,
+ * tallies and their rows, the order check), the partial image's memory file
+ * with the in-place transport's control words and the partners' addresses,
+ * the two message buffers and the runs of one piece; with no rounds, the
+ * partial image the caller then allocates itself. -1 for a request
+ * composite_init refuses. */
+long long composite_buffer_bytes(int group, int groups, int width, int height, const int *radix,
+                                 int rounds);
+
+/* What ctx holds now, the same parts (the caller's own image excluded). */
+size_t composite_held_bytes(const composite_ctx *ctx);
+
 /* The strategies (--composite): which rounds composite_run makes of G groups
  * whose k-d tree has the levels' factors. radix-k: one round per k-d level,
  * deepest first (radices: the factors, smallest first); bswap: the same, and

@@ -182,3 +182,7 @@ void composite_shared_raise(_Atomic uint32_t *word, uint32_t value) {
     syscall(SYS_futex, (uint32_t *)word, FUTEX_WAKE, INT_MAX, NULL, NULL, 0);
 #endif
 }
+
+size_t composite_shared_file_bytes(size_t bytes) {
+    return SHARED_HEAD + bytes;
+}

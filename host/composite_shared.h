@@ -32,6 +32,9 @@ void *composite_shared_file_create(size_t bytes, int *fd, uint64_t *token);
 void *composite_shared_file_map(long long pid, long long fd, uint64_t token, size_t bytes,
                                 int writable);
 void composite_shared_file_unmap(const void *data, size_t bytes);
+/* The bytes a memory file of `bytes` takes: its head and the data (memory
+ * model, host/memory.h). */
+size_t composite_shared_file_bytes(size_t bytes);
 
 /* Makes this rank's image in a memory file of `bytes` (local). Where that is
  * impossible, image stays NULL and the caller uses memory of its own. */

@@ -50,6 +50,10 @@ int filter_opacity_build(const tf_function *tf, double lo, double hi, int entrie
     return 0;
 }
 
+size_t filter_table_bytes(int kind, int entries) {
+    return kind == FILTER_OPACITY ? 2 * sizeof(float) * (size_t)entries : 0;
+}
+
 void filter_free(filter_spec *f) {
     free(f->sigma);
     free(f->trans);

@@ -54,6 +54,11 @@ typedef struct {
     float *trans;    /* entries: exp(-L sigma) */
 } filter_spec;
 
+/* The bytes filter_opacity_build allocates for `entries` (the extinction
+ * and transmittance tables), 0 for the other kinds (memory model,
+ * host/memory.h). */
+size_t filter_table_bytes(int kind, int entries);
+
 /* A spec for tent or none: nothing to build. */
 void filter_plain(int kind, filter_spec *f);
 

@@ -389,3 +389,52 @@ int gather_run(gather_ctx *ctx, const float *image, int local, ivr_rect region, 
     stats->rearrange_s = ivr_now() - t2;
     return 0;
 }
+
+/* Rank 0's file for a width x height screen and `ranks` header slots. */
+static size_t gather_file_bytes(int width, int height, int ranks) {
+    gather_ctx c = {.width = width, .height = height, .size = ranks};
+    return composite_shared_file_bytes(gather_screens_bytes(&c));
+}
+
+long long gather_buffer_bytes(int rank, int ranks, int width, int height,
+                              const ivr_pixel_lattice *lattice, int members) {
+    if (width <= 0 || height <= 0 || members < 1 || ranks < members || rank < 0 || rank >= ranks)
+        return -1;
+    long long largest = 0, sum = 0;
+    for (int l = 0; l < members; l++) {
+        if (!gather_lattice_valid(lattice[l], width, height))
+            return -1;
+        ivr_pixel_lattice fitted = lattice[l];
+        ivr_lattice_fit(&fitted, width, height);
+        const long long area = (long long)fitted.compact[0] * fitted.compact[1];
+        largest = area > largest ? area : largest;
+        sum += area;
+    }
+    size_t bytes = (size_t)members * sizeof(ivr_pixel_lattice) +
+                   (size_t)ranks * (GATHER_HEADER_BYTES + 2 * sizeof(int)) + 3 * (size_t)width;
+    if (rank == 0)
+        return (long long)(bytes + (size_t)sum * GATHER_PIXEL_BYTES +
+                           gather_file_bytes(width, height, ranks));
+    /* A rank on rank 0's node writes its tile into both screens in place:
+     * its share of them, the screen over the groups (ranks / members), is
+     * resident in it too. */
+    const size_t screens = 2 * (size_t)width * height * GATHER_PIXEL_BYTES;
+    return (long long)(bytes + (size_t)largest * GATHER_PIXEL_BYTES +
+                       screens * (size_t)members / (size_t)ranks);
+}
+
+size_t gather_held_bytes(const gather_ctx *ctx) {
+    if (!ctx->lattice)
+        return 0;
+    size_t bytes = (size_t)ctx->members * sizeof(ivr_pixel_lattice) +
+                   (size_t)ctx->size * (GATHER_HEADER_BYTES + 2 * sizeof(int)) +
+                   3 * (size_t)ctx->width;
+    if (ctx->rank == 0)
+        return bytes + ctx->capacity + gather_file_bytes(ctx->width, ctx->height, ctx->size);
+    long long largest = 0;
+    for (int l = 0; l < ctx->members; l++) {
+        const long long area = (long long)ctx->lattice[l].compact[0] * ctx->lattice[l].compact[1];
+        largest = area > largest ? area : largest;
+    }
+    return bytes + (size_t)largest * GATHER_PIXEL_BYTES;
+}

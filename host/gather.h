@@ -73,6 +73,20 @@ int gather_init(gather_ctx *ctx, MPI_Comm comm, int width, int height,
                 const ivr_pixel_lattice *lattice, int members, ivr_err *err);
 void gather_free(gather_ctx *ctx);
 
+/* What gather_init allocates on rank `rank` of `ranks` (memory model,
+ * host/memory.h), by the same sizes: the lattices, every rank's header,
+ * counts and displacements, one converted row; on rank 0 every compact
+ * image's tile and its memory file (two W x H RGB8 screens and two frames'
+ * header slots, one cache line a rank); elsewhere its largest tile, and an
+ * allowance for the pages of rank 0's screens it writes in place (its
+ * share: the screens over the groups). -1 for what gather_init refuses. */
+long long gather_buffer_bytes(int rank, int ranks, int width, int height,
+                              const ivr_pixel_lattice *lattice, int members);
+
+/* What ctx holds (its own allocations, not the pages of rank 0's screens
+ * written in place); 0 for a zeroed or freed context. */
+size_t gather_held_bytes(const gather_ctx *ctx);
+
 /* rgb = C + (1 - A) * bg, clamped to [0, 1] (NaN to 0), rounded to nearest
  * ((int)(x * 255 + 0.5)), for the pixels of rectangle r of a premultiplied
  * RGBA float image with `stride` pixels per row; out gets the rectangle's rows

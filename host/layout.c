@@ -318,6 +318,10 @@ void layout_pixels(const ivr_layout *lay, const ivr_camera *cam, int local, ivr_
     fill_pixels(lay, pixel_first_axis(lay, cam), local, pixels);
 }
 
+void layout_pixels_along(const ivr_layout *lay, int first_axis, int local, ivr_pixels *pixels) {
+    fill_pixels(lay, first_axis ? 1 : 0, local, pixels);
+}
+
 /* Compact pixels u whose centre stride*u + offset + 0.5 lies in [lo, hi],
  * padded by one per side and clamped to [0, count); 0 if none. Computed in
  * double so that far-off projections cannot overflow an int. */

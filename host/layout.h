@@ -186,6 +186,10 @@ void layout_volume_rect(const ivr_layout *lay, const ivr_camera *cam, ivr_screen
  * the camera moves, and rearrange every frame with that frame's pattern. */
 void layout_pixels(const ivr_layout *lay, const ivr_camera *cam, int local, ivr_pixels *pixels);
 
+/* The same for a given first axis (0 columns, 1 rows) whatever the view:
+ * the patterns an orbit may pass through (the memory model sizes both). */
+void layout_pixels_along(const ivr_layout *lay, int first_axis, int local, ivr_pixels *pixels);
+
 /* The compact pixels a brick's projection may cover: every compact pixel
  * whose screen centre lies inside the projected rectangle of the brick's 8
  * corners, padded by one compact pixel per side, clamped to the compact

@@ -181,4 +181,10 @@ int load_check_share(const ivr_member *member, ivr_voxel_type type, double limit
 int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *req,
                range_result *out, ivr_err *err);
 
+/* What load_range allocates on rank `rank` of `ranks` (memory model,
+ * host/memory.h): one chunk of at most 8 MiB of its share as read (and as
+ * float for int16) and the histogram (8 bytes a bin); 0 when it reads
+ * nothing. */
+size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, int rank, int ranks);
+
 #endif

@@ -91,8 +91,14 @@ static int range_chunk(range_scan *s, size_t idx, size_t n, range_acc *acc, ivr_
     return 0;
 }
 
+/* Voxels per chunk: RANGE_CHUNK_BYTES, or the rank's whole share when smaller. */
+static size_t range_chunk_voxels(size_t file_size, size_t count) {
+    size_t chunk = RANGE_CHUNK_BYTES / file_size;
+    return count < chunk ? (count > 0 ? count : 1) : chunk;
+}
+
 static int range_pass(range_scan *s, range_acc *acc, ivr_err *err) {
-    size_t chunk = RANGE_CHUNK_BYTES / s->file_size;
+    size_t chunk = range_chunk_voxels(s->file_size, s->count);
     for (size_t i = 0; i < s->count; i += chunk) {
         size_t n = s->count - i < chunk ? s->count - i : chunk;
         if (range_chunk(s, s->first + i, n, acc, err))
@@ -114,7 +120,7 @@ static int range_open(range_scan *s, int rank, int ranks, ivr_err *err) {
     s->count = range_share_start(total, rank + 1, ranks) - s->first;
     s->file_size = voxel_type_size(info->type);
     s->fd = -1;
-    size_t chunk = RANGE_CHUNK_BYTES / s->file_size;
+    size_t chunk = range_chunk_voxels(s->file_size, s->count);
     s->raw = malloc(chunk * s->file_size);
     s->values = info->type == IVR_I16 ? malloc(chunk * sizeof(float)) : NULL;
     if (!s->raw || (info->type == IVR_I16 && !s->values))
@@ -198,6 +204,19 @@ static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, r
     }
     free(bin.bins);
     return rc;
+}
+
+size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, int rank,
+                        int ranks) {
+    if (req->mode == RANGE_FIXED || info->type == IVR_U8)
+        return 0;
+    size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
+    size_t count =
+        range_share_start(total, rank + 1, ranks) - range_share_start(total, rank, ranks);
+    size_t fsize = voxel_type_size(info->type), chunk = range_chunk_voxels(fsize, count);
+    size_t values = info->type == IVR_I16 ? chunk * sizeof(float) : 0;
+    size_t bins = (info->type == IVR_F32 ? RANGE_FLOAT_BINS : RANGE_INT_BINS) * sizeof(uint64_t);
+    return chunk * fsize + values + bins;
 }
 
 int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *req,

@@ -19,6 +19,7 @@
 #include "inject.h"
 #include "layout.h"
 #include "load.h"
+#include "memory.h"
 #include "node.h"
 #include "options.h"
 #include "render.h"
@@ -174,6 +175,7 @@ static int ivr_load(ivr_run *run, ivr_err *err) {
     run->stats.voxels = run->member.held_voxels;
     run->stats.volume_bytes = run->member.held_voxels * voxel_type_size(b->type);
     run->stats.bytes_read = ls.bytes_read;
+    run->stats.load_staging = ls.slab_bytes;
     return 0;
 }
 
@@ -241,9 +243,7 @@ static int ivr_open_device(ivr_run *run, ivr_err *err) {
     run->dev_open = 1;
     run->dev.build_log = run->opt.verbose, run->dev.build_report = run->rank == 0;
     double limit = (double)run->dev.max_alloc;
-    const char *what = "device's largest allocation";
-    if (run->opt.mem_limit > 0 && run->opt.mem_limit < limit)
-        limit = run->opt.mem_limit, what = "--mem-limit";
+    const char *what = "device's largest allocation"; /* --mem-limit: memory_check */
     return load_check_share(&run->member, run->info.type, limit, what, run->rank, run->ranks,
                             run->opt.volume_interleave, err);
 }
@@ -668,6 +668,7 @@ static int ivr_summarise_layout(ivr_run *run, ivr_layout_summary *sum) {
 static int ivr_report(ivr_run *run, ivr_err *err) {
     watchdog_stage("report");
     stats_summary s = {0};
+    run->stats.frame_bytes = memory_frame_bytes(run->render, &run->comp, &run->gath);
     if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err))
         return -1;
     if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats))
@@ -675,6 +676,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.ranks = run->ranks, s.interleave = run->opt.interleave;
     s.groups = run->lay.groups, s.members = run->lay.members, s.frames = run->opt.frames;
     s.width = run->opt.width, s.height = run->opt.height;
+    s.mem_limit = run->opt.mem_limit;
     memcpy(s.dims, run->info.dims, sizeof s.dims);
     s.type = voxel_type_name(run->info.type);
     static const char *const range_modes[] = {"auto", "full", "fixed"};
@@ -736,7 +738,13 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     if (ivr_agree(run, ivr_plan(run, err) != 0, err))
         return -1;
     MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
-    if (ivr_agree(run, ivr_open_device(run, err) != 0, err))
+    memory_request mem = {&run->info,      &run->lay,          run->opt.filter,
+                          &run->opt.range, run->opt.composite, run->series != NULL};
+    if (ivr_agree(run, ivr_open_device(run, err) != 0, err) ||
+        ivr_agree(run,
+                  memory_check(MPI_COMM_WORLD, &mem, run->opt.mem_limit, &run->stats.memory, err) !=
+                      0,
+                  err))
         return -1;
     watchdog_stage("range");
     if (ivr_agree(run,
@@ -759,6 +767,7 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
 }
 
 int main(int argc, char **argv) {
+    memory_before_mpi_init();
     load_before_mpi_init();
     /* Parsed before MPI_Init: a series' reader thread needs MPI_THREAD_MULTIPLE. */
     ivr_run *run = calloc(1, sizeof *run);

@@ -537,7 +537,9 @@ static const option_spec option_table[] = {
      .parse = opt_string,
      .field = OFF(device)},
     {{"--list-devices", NULL, NULL, "list the OpenCL devices"}, PLAIN(list_devices, 1)},
-    {{"--mem-limit", NULL, "BYTES", "refuse a per-rank share above BYTES (K/M/G/T)"},
+    {{"--mem-limit", NULL, "BYTES",
+      "refuse a run whose memory per rank (the model)\n"
+      "would exceed BYTES (K/M/G/T)"},
      .parse = opt_bytes,
      .field = OFF(mem_limit)},
     {{"--stage-timeout", NULL, "SECONDS",

@@ -29,7 +29,7 @@ typedef struct {
     range_request range;  /* --range auto|full|LO,HI (default auto) */
     int skip_empty;       /* --no-skip turns empty-space skipping off */
     int renderer;         /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
-    double mem_limit;     /* --mem-limit BYTES per rank; 0: only the device's limit */
+    double mem_limit;     /* --mem-limit BYTES per rank (host/memory.h); 0: none */
     double stage_timeout; /* --stage-timeout SECONDS per stage; 0: no watchdog */
     int verbose;
     int list_devices, help, version;

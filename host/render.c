@@ -145,10 +145,15 @@ static void *render_ranges_run(void *arg) {
     return NULL;
 }
 
+/* The threads the block-range scan runs on: 1 .. 64, no more than block planes. */
+static int render_scan_threads(int threads, const int occ[3]) {
+    return threads < 1 ? 1 : threads > occ[2] ? occ[2] : threads > 64 ? 64 : threads;
+}
+
 int render_block_ranges(const render_brick *b, int threads, float *block_min, float *block_max) {
     int occ[3];
     render_block_grid(b->dims, occ);
-    threads = threads < 1 ? 1 : threads > occ[2] ? occ[2] : threads > 64 ? 64 : threads;
+    threads = render_scan_threads(threads, occ);
     render_ranges_job jobs[64];
     pthread_t ids[64];
     int started[64] = {0};
@@ -364,6 +369,30 @@ int render_set_volume(render_context *ctx, const render_brick *brick, const floa
     if (times)
         times->upload += ivr_now() - t;
     return 0;
+}
+
+size_t render_brick_bytes(const int dims[3]) {
+    int occ[3];
+    render_block_grid(dims, occ);
+    size_t blocks = (size_t)occ[0] * occ[1] * occ[2], fl = sizeof(float);
+    size_t per_thread = fl * ((size_t)dims[0] + 2 * (size_t)dims[1] * occ[0] +
+                              2 * (size_t)occ[0] * occ[1]); /* render_ranges_run */
+    size_t scan = per_thread * (size_t)render_scan_threads(render_threads(), occ);
+    size_t grid = blocks * (2 * fl + 1) + blocks; /* min, max, occupancy; its device copy */
+    return grid + scan;
+}
+
+size_t render_table_bytes(int entries) {
+    /* the device copy and its staging, 8 floats an entry each; render_classify's counts */
+    return (size_t)entries * 8 * sizeof(float) * 2 + ((size_t)entries + 1) * sizeof(int);
+}
+
+size_t render_frame_bytes(size_t pixels) {
+    return pixels * (16 + 4 + 4); /* device image, sample counts and their host copy */
+}
+
+size_t render_held_frame_bytes(const render_context *ctx) {
+    return ctx ? render_frame_bytes(ctx->image_pixels) : 0;
 }
 
 int render_uses_host_voxels(const render_context *ctx) {

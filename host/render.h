@@ -102,6 +102,26 @@ int render_block_ranges(const render_brick *brick, int threads, float *block_min
 void render_classify(const float *block_min, const float *block_max, int blocks,
                      const tf_table *table, unsigned char *occupancy);
 
+/* The host bytes render_create takes for a brick of dims voxels (memory
+ * model, host/memory.h), besides the voxels, which a CPU device renders in
+ * place: the empty-space grid (block min and max, the occupancy and its
+ * device copy: 10 bytes a block) and the block-range scan's work rows on
+ * the rank's threads. A GPU keeps the device copies in its own memory:
+ * there this and the next two are upper bounds. */
+size_t render_brick_bytes(const int dims[3]);
+
+/* What render_set_tf takes for a table of `entries`: its device copy and
+ * the staging copy (32 bytes an entry each) and the classification's
+ * counts (4 bytes an entry). */
+size_t render_table_bytes(int entries);
+
+/* The same per frame, for a compact image of `pixels`: the device image (16
+ * bytes a pixel) and the sample counts with their host copy (4 + 4). */
+size_t render_frame_bytes(size_t pixels);
+
+/* The same for the largest image the context has rendered so far. */
+size_t render_held_frame_bytes(const render_context *ctx);
+
 /* Bytes of device memory the context holds for the brick. */
 uint64_t render_device_bytes(const render_context *ctx);
 

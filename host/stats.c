@@ -1,6 +1,7 @@
 #include "stats.h"
 
 #include <cjson/cJSON.h>
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 #include <sys/resource.h>
@@ -27,6 +28,18 @@ uint64_t stats_peak_rss_bytes(void) {
     return getrusage(RUSAGE_SELF, &ru) == 0 ? (uint64_t)ru.ru_maxrss * 1024u : 0; /* KiB */
 }
 
+uint64_t stats_file_rss_bytes(void) {
+    FILE *f = fopen("/proc/self/status", "r");
+    char line[256];
+    unsigned long long kib = 0;
+    while (f && fgets(line, sizeof line, f))
+        if (sscanf(line, "RssFile: %llu kB", &kib) == 1)
+            break;
+    if (f)
+        fclose(f);
+    return (uint64_t)kib * 1024u;
+}
+
 double stats_cpu_seconds(void) {
     struct timespec ts;
     clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
@@ -35,6 +48,26 @@ double stats_cpu_seconds(void) {
 
 static int stats_mpi(int rc, const char *what, ivr_err *err) {
     return rc == MPI_SUCCESS ? 0 : ivr_fail(err, "MPI: %s failed", what);
+}
+
+/* The model's parts and peak, the measured staging and frame buffers: min
+ * and max over ranks. */
+static int stats_reduce_memory(MPI_Comm comm, const stats_rank *mine, stats_summary *s,
+                               ivr_err *err) {
+    enum { P = MEMORY_PARTS + 1, M = P + 3 };
+    uint64_t v[M], lo[M], hi[M];
+    memcpy(v, mine->memory.part, sizeof mine->memory.part);
+    v[MEMORY_PARTS] = mine->memory.peak;
+    v[P] = mine->load_staging, v[P + 1] = mine->frame_bytes, v[P + 2] = stats_file_rss_bytes();
+    if (stats_mpi(MPI_Allreduce(v, lo, M, MPI_UINT64_T, MPI_MIN, comm), "stats min", err) ||
+        stats_mpi(MPI_Allreduce(v, hi, M, MPI_UINT64_T, MPI_MAX, comm), "stats max", err))
+        return -1;
+    memcpy(s->memory_min, lo, sizeof s->memory_min);
+    memcpy(s->memory_max, hi, sizeof s->memory_max);
+    s->load_staging_min = lo[P], s->load_staging_max = hi[P];
+    s->frame_bytes_min = lo[P + 1], s->frame_bytes_max = hi[P + 1];
+    s->file_rss_min = lo[P + 2], s->file_rss_max = hi[P + 2];
+    return 0;
 }
 
 int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_err *err) {
@@ -79,6 +112,8 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     s->bytes_read_min = cmin[8], s->bytes_read_max = cmax[8], s->bytes_read_total = csum[8];
     s->composite_bound_total = csum[9], s->composite_bound_max = cmax[9];
     s->composite_in_place = cmin[10] == 1;
+    if (stats_reduce_memory(comm, mine, s, err))
+        return -1;
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -147,6 +182,29 @@ static cJSON *stats_series_json(const stats_series *t) {
     return o;
 }
 
+/* The memory model (memory.h) and what the load and the frames measured. */
+static void stats_memory_json(cJSON *root, const stats_summary *s) {
+    cJSON *model = cJSON_AddObjectToObject(root, "memory_model_bytes_per_rank");
+    cJSON_AddItemToObject(model, "peak",
+                          stats_pair("min", (double)s->memory_min[MEMORY_PARTS], "max",
+                                     (double)s->memory_max[MEMORY_PARTS]));
+    for (int p = 0; p < MEMORY_PARTS; p++)
+        cJSON_AddItemToObject(
+            model, memory_part_name((memory_part)p),
+            stats_pair("min", (double)s->memory_min[p], "max", (double)s->memory_max[p]));
+    if (s->mem_limit > 0 && isfinite(s->mem_limit))
+        cJSON_AddNumberToObject(root, "mem_limit_bytes", s->mem_limit);
+    cJSON_AddItemToObject(
+        root, "load_staging_bytes_per_rank",
+        stats_pair("min", (double)s->load_staging_min, "max", (double)s->load_staging_max));
+    cJSON_AddItemToObject(
+        root, "frame_buffer_bytes_per_rank",
+        stats_pair("min", (double)s->frame_bytes_min, "max", (double)s->frame_bytes_max));
+    cJSON_AddItemToObject(
+        root, "file_backed_rss_bytes_per_rank",
+        stats_pair("min", (double)s->file_rss_min, "max", (double)s->file_rss_max));
+}
+
 static cJSON *stats_json(const stats_summary *s) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddNumberToObject(root, "ranks", s->ranks);
@@ -204,6 +262,7 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddItemToObject(
         root, "peak_rss_bytes_per_rank",
         stats_pair("min", (double)s->peak_rss_min, "max", (double)s->peak_rss_max));
+    stats_memory_json(root, s);
     cJSON_AddItemToObject(
         root, "node_ranks",
         stats_pair("min", (double)s->node_ranks_min, "max", (double)s->node_ranks_max));
@@ -276,6 +335,9 @@ void stats_print_table(FILE *out, const stats_summary *s) {
             (unsigned long long)s->voxels_min, (unsigned long long)s->voxels_max,
             (unsigned long long)s->volume_bytes_min, (unsigned long long)s->volume_bytes_max,
             s->load_imbalance);
+    fprintf(out, "  memory per rank: model peak %.1f..%.1f MiB, measured peak RSS %.1f..%.1f MiB\n",
+            s->memory_min[MEMORY_PARTS] / 1048576.0, s->memory_max[MEMORY_PARTS] / 1048576.0,
+            s->peak_rss_min / 1048576.0, s->peak_rss_max / 1048576.0);
     fprintf(out, "  volume bytes read per rank: %llu..%llu (total %llu)\n",
             (unsigned long long)s->bytes_read_min, (unsigned long long)s->bytes_read_max,
             (unsigned long long)s->bytes_read_total);

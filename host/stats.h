@@ -10,6 +10,7 @@
 
 #include "error.h"
 #include "layout.h"
+#include "memory.h"
 
 typedef enum {
     STAGE_LOAD,
@@ -37,6 +38,9 @@ typedef struct {
     uint64_t node_ranks;   /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
     uint64_t pocl_threads; /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
     uint64_t bytes_read;   /* read from the volume file by the load (load.h) */
+    memory_model memory;   /* what the model says the rank allocates (memory.h) */
+    uint64_t load_staging; /* what the load allocated besides the voxels (measured) */
+    uint64_t frame_bytes;  /* the frame buffers the rank holds at the end (measured) */
 } stats_rank;
 
 typedef struct {
@@ -104,6 +108,13 @@ typedef struct {
     double range_lo, range_hi, data_min, data_max;
     uint64_t non_finite;
     const stats_series *series; /* a time series, or NULL */
+    /* The memory model per rank: each part's min and max, and the peak's
+     * (index MEMORY_PARTS); the measured load staging and frame buffers;
+     * --mem-limit (0: none). */
+    uint64_t memory_min[MEMORY_PARTS + 1], memory_max[MEMORY_PARTS + 1];
+    uint64_t load_staging_min, load_staging_max, frame_bytes_min, frame_bytes_max;
+    uint64_t file_rss_min, file_rss_max; /* resident file-backed pages at the end: code */
+    double mem_limit;
 } stats_summary;
 
 const char *stats_stage_name(stats_stage stage);
@@ -122,5 +133,9 @@ void stats_print_table(FILE *out, const stats_summary *s);
 double stats_cpu_seconds(void);
 /* The process's peak resident memory so far (getrusage), bytes. */
 uint64_t stats_peak_rss_bytes(void);
+/* Its resident file-backed pages now (RssFile in /proc/self/status: the
+ * libraries' code and read-only data, shared by the ranks of a node; 0
+ * where there is no such file), bytes. */
+uint64_t stats_file_rss_bytes(void);
 
 #endif

@@ -677,6 +677,14 @@ int tf_table_build(const tf_function *tf, double lo, double hi, int entries, dou
     return 0;
 }
 
+int tf_table_entries(ivr_voxel_type type) {
+    return type == IVR_U8 ? 256 : 4096;
+}
+
+size_t tf_table_bytes(int entries) {
+    return (size_t)entries * 4 * sizeof(float) + sizeof(tf_function);
+}
+
 void tf_table_free(tf_table *table) {
     if (table) {
         free(table->rgba);

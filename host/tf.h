@@ -7,6 +7,7 @@
 #include <stddef.h>
 
 #include "error.h"
+#include "volume.h"
 
 #define TF_MAX_POINTS 4096
 
@@ -57,5 +58,14 @@ double tf_correct_opacity(double alpha, double step, double unit);
 int tf_table_build(const tf_function *tf, double lo, double hi, int entries, double step,
                    double unit, tf_table *table, ivr_err *err);
 void tf_table_free(tf_table *table);
+
+/* The table's entries for voxels of memory type `type`: one per value of
+ * 8-bit data, 4096 otherwise. */
+int tf_table_entries(ivr_voxel_type type);
+
+/* The host bytes of building a table of `entries` (memory model,
+ * host/memory.h): the table (16 bytes an entry) and the parsed function it
+ * is sampled from. */
+size_t tf_table_bytes(int entries);
 
 #endif

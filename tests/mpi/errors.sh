@@ -3,7 +3,7 @@
 # (IVR_INJECT_FAILURE, read only for tests) makes every rank exit non-zero
 # within a bounded time, prints the first error once, and leaves no image.
 # A peer that exits abruptly takes the job down too. --mem-limit refuses a
-# share before anything is allocated and says how many ranks would fit.
+# rank whose memory model exceeds it before anything is allocated.
 set -eu
 NAME=errors
 . tests/lib/mpi.sh
@@ -35,6 +35,6 @@ done
 if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --mem-limit 10K -o "$T/out.png" > "$T/mem.log" 2>&1; then
     fail "--mem-limit 10K did not refuse"
 fi
-grep -q "ranks would fit" "$T/mem.log" || { cat "$T/mem.log"; fail "--mem-limit message"; }
+grep -q "more than the --mem-limit of 10240 bytes" "$T/mem.log" || { cat "$T/mem.log"; fail "--mem-limit message"; }
 [ ! -e "$T/out.png" ] || fail "--mem-limit left an image"
 echo "errors: all checks passed"
