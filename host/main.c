@@ -28,6 +28,7 @@ static int ivr_summarise_layout(ivr_run *run, ivr_layout_summary *sum) {
 static int ivr_report(ivr_run *run, ivr_err *err) {
     watchdog_stage("report");
     stats_summary s = {0};
+    run->stats.frame_bytes = memory_frame_bytes(run->render, &run->comp, &run->gath);
     if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err))
         return -1;
     if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats))
@@ -35,6 +36,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.ranks = run->ranks, s.interleave = run->opt.interleave;
     s.groups = run->lay.groups, s.members = run->lay.members, s.frames = run->opt.frames;
     s.width = run->opt.width, s.height = run->opt.height;
+    s.mem_limit = run->opt.mem_limit;
     memcpy(s.dims, run->info.dims, sizeof s.dims);
     s.type = voxel_type_name(run->info.type);
     static const char *const range_modes[] = {"auto", "full", "fixed"};
@@ -79,6 +81,7 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
         return -1;
     MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
     if (ivr_agree(run, ivr_open_device(run, err) != 0, err) ||
+        ivr_agree(run, ivr_check_memory(run, err) != 0, err) ||
         ivr_agree(run, ivr_scan_range(run, err) != 0, err) ||
         ivr_agree(run, ivr_load(run, err) != 0, err) ||
         ivr_agree(run, ivr_prepare_device(run, err) != 0, err) ||
@@ -92,6 +95,7 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
 }
 
 int main(int argc, char **argv) {
+    memory_before_mpi_init();
     load_before_mpi_init();
     /* Parsed before MPI_Init: a series' reader thread needs MPI_THREAD_MULTIPLE. */
     ivr_run *run = calloc(1, sizeof *run);

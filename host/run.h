@@ -17,6 +17,7 @@
 #include "gather.h"
 #include "layout.h"
 #include "load.h"
+#include "memory.h"
 #include "options.h"
 #include "range.h"
 #include "render.h"
@@ -81,6 +82,9 @@ int ivr_plan(ivr_run *run, ivr_err *err);
 int ivr_make_layout(ivr_run *run, ivr_err *err);
 /* Opens the OpenCL device and checks that this rank's share fits it. */
 int ivr_open_device(ivr_run *run, ivr_err *err);
+/* Every rank's memory model (host/memory.h) against --mem-limit, before
+ * the value-range scan and the load allocate. Collective. */
+int ivr_check_memory(ivr_run *run, ivr_err *err);
 /* The value range the presets stretch over (--range). Collective. */
 int ivr_scan_range(ivr_run *run, ivr_err *err);
 /* Reads, filters and exchanges this member's share of its group's brick.

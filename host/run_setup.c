@@ -120,6 +120,7 @@ int ivr_load(ivr_run *run, ivr_err *err) {
     run->stats.voxels = run->member.held_voxels;
     run->stats.volume_bytes = run->member.held_voxels * voxel_type_size(b->type);
     run->stats.bytes_read = ls.bytes_read;
+    run->stats.load_staging = ls.slab_bytes;
     run->first_load = ivr_now() - t;
     run->stats.seconds[STAGE_LOAD] = run->first_load + run->range.seconds;
     return 0;
@@ -162,11 +163,21 @@ int ivr_open_device(ivr_run *run, ivr_err *err) {
     run->dev_open = 1;
     run->dev.build_log = run->opt.verbose, run->dev.build_report = run->rank == 0;
     double limit = (double)run->dev.max_alloc;
-    const char *what = "device's largest allocation";
-    if (run->opt.mem_limit > 0 && run->opt.mem_limit < limit)
-        limit = run->opt.mem_limit, what = "--mem-limit";
+    const char *what = "device's largest allocation"; /* --mem-limit: ivr_check_memory */
     return load_check_share(&run->member, run->info.type, limit, what, run->rank, run->ranks,
                             run->opt.volume_interleave, err);
+}
+
+int ivr_check_memory(ivr_run *run, ivr_err *err) {
+    const ivr_options *o = &run->opt;
+    memory_request mem = {&run->info,
+                          &run->lay,
+                          o->filter,
+                          &o->range,
+                          o->composite,
+                          run->series != NULL,
+                          o->gradients == GRADIENT_PACKED && (o->shade || o->serve)};
+    return memory_check(MPI_COMM_WORLD, &mem, run->opt.mem_limit, &run->stats.memory, err);
 }
 
 int ivr_prepare_device(ivr_run *run, ivr_err *err) {
