@@ -117,6 +117,19 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
     return rgb;
 }
 
+/* The --stats file at path, parsed (the caller deletes it). */
+static cJSON *read_json(const char *path) {
+    FILE *fp = fopen(path, "r");
+    assert_non_null(fp);
+    static char text[1 << 16];
+    size_t n = fread(text, 1, sizeof text - 1, fp);
+    text[n] = 0;
+    fclose(fp);
+    cJSON *s = cJSON_Parse(text);
+    assert_non_null(s);
+    return s;
+}
+
 static void compare_view(const char *flags, const camera_request *req, int shade) {
     enum { W = 120, H = 96 };
     char args[2048], out[8192], png[700];
@@ -239,14 +252,7 @@ static void test_stats_and_frames(void **state) {
         assert_int_equal(stat(path, &st), 0);
     }
     snprintf(path, sizeof path, "%s/s.json", dir);
-    FILE *fp = fopen(path, "r");
-    assert_non_null(fp);
-    static char text[1 << 16];
-    size_t n = fread(text, 1, sizeof text - 1, fp);
-    text[n] = 0;
-    fclose(fp);
-    cJSON *s = cJSON_Parse(text);
-    assert_non_null(s);
+    cJSON *s = read_json(path);
     assert_int_equal(cJSON_GetObjectItem(s, "ranks")->valueint, 1);
     assert_int_equal(cJSON_GetObjectItem(s, "frames")->valueint, 3);
     assert_int_equal(cJSON_GetArrayItem(cJSON_GetObjectItem(s, "image"), 0)->valueint, 64);
@@ -288,14 +294,7 @@ static void gradients_of_run(const char *flags, char *got, size_t size) {
     snprintf(path, sizeof path, "%s/g.json", dir);
     snprintf(args, sizeof args, "--size 32x32 %s --stats %s -o %s/g.png", flags, path, dir);
     assert_int_equal(run_ivr(args, out, sizeof out), 0);
-    FILE *fp = fopen(path, "r");
-    assert_non_null(fp);
-    static char text[1 << 16];
-    size_t n = fread(text, 1, sizeof text - 1, fp);
-    text[n] = 0;
-    fclose(fp);
-    cJSON *s = cJSON_Parse(text);
-    assert_non_null(s);
+    cJSON *s = read_json(path);
     cJSON *g = cJSON_GetObjectItem(s, "gradients"), *refused = cJSON_GetObjectItem(g, "refused");
     snprintf(got, size, "%s %s %s", cJSON_GetObjectItem(g, "asked")->valuestring,
              cJSON_GetObjectItem(g, "ran")->valuestring, refused ? refused->valuestring : "-");
