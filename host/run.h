@@ -41,8 +41,9 @@ typedef struct {
     void *voxels;
     render_brick rbrick;
     double world_lo[3], world_hi[3];
-    range_result range; /* the source data's range the presets stretch over */
-    double step;        /* this member's sample step (world units) */
+    range_result range;    /* the source data's range the presets stretch over */
+    double step;           /* this member's sample step (world units) */
+    double gradient_limit; /* --gradients packed: brick + gradients within it (0: any) */
     ivr_device dev;
     int dev_open;
     render_context *render;

@@ -63,9 +63,10 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     ivr_rect r;
     layout_brick_rect(cam, px, &run->brick, &r);
     render_pixels rp = {px->lattice, r};
-    render_settings s = {run->step,   o->ert,       o->shade,          o->ambient,
-                         o->diffuse,  o->specular,  o->specular_power, o->skip_empty,
-                         o->renderer, o->mem_limit, o->gradients};
+    render_settings s = {run->step,           o->ert,        o->shade,
+                         o->ambient,          o->diffuse,    o->specular,
+                         o->specular_power,   o->skip_empty, o->renderer,
+                         run->gradient_limit, o->gradients};
     render_times times = {0};
     if (inject_failure("render", run->rank, err) ||
         render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))

@@ -168,16 +168,38 @@ int ivr_open_device(ivr_run *run, ivr_err *err) {
                             run->opt.volume_interleave, err);
 }
 
+/* The budget render.c gives the packed gradients (brick plus gradients
+ * within it): what --mem-limit leaves once everything else of this rank's
+ * frames and its runtime allowance are counted, so that they are built
+ * exactly where the model with them stays within the limit. */
+static double ivr_gradient_budget(const memory_model *without, double limit) {
+    const uint64_t *p = without->part;
+    double others = (double)(p[MEMORY_RUNTIME] + without->phase[MEMORY_FRAMES] - p[MEMORY_VOLUME]);
+    if (limit <= 0)
+        return 0;
+    return limit - others >= 1 ? limit - others : 1; /* 0 would mean no limit */
+}
+
 int ivr_check_memory(ivr_run *run, ivr_err *err) {
     const ivr_options *o = &run->opt;
-    memory_request mem = {&run->info,
-                          &run->lay,
-                          o->filter,
-                          &o->range,
-                          o->composite,
-                          run->series != NULL,
-                          o->gradients == GRADIENT_PACKED && (o->shade || o->serve)};
-    return memory_check(MPI_COMM_WORLD, &mem, run->opt.mem_limit, &run->stats.memory, err);
+    memory_request mem = {&run->info,   &run->lay,           o->filter, &o->range,
+                          o->composite, run->series != NULL, 0};
+    if (memory_check(MPI_COMM_WORLD, &mem, o->mem_limit, &run->stats.memory, err))
+        return -1;
+    run->gradient_limit = o->mem_limit;
+    if (o->gradients != GRADIENT_PACKED || !(o->shade || o->serve))
+        return 0;
+    /* Packed gradients that do not fit are not refused but left out (render.c
+     * shades by sampling and the statistics say why); the model counts them
+     * where they fit. */
+    memory_model with;
+    mem.gradients = 1;
+    if (memory_model_rank(&mem, run->rank, &with, err))
+        return -1;
+    run->gradient_limit = ivr_gradient_budget(&run->stats.memory, o->mem_limit);
+    if (o->mem_limit <= 0 || (double)with.peak <= o->mem_limit)
+        run->stats.memory = with;
+    return 0;
 }
 
 int ivr_prepare_device(ivr_run *run, ivr_err *err) {

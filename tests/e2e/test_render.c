@@ -288,8 +288,9 @@ static void test_stats_and_frames(void **state) {
     cJSON_Delete(s);
 }
 
-/* Reads the "gradients" object of a run's --stats as "ASKED RAN REFUSED". */
-static void gradients_of_run(const char *flags, char *got, size_t size) {
+/* Reads the "gradients" object of a run's --stats as "ASKED RAN REFUSED",
+ * and the memory model's peak (one rank). */
+static double gradients_of_run(const char *flags, char *got, size_t size) {
     char args[2048], out[8192], path[700];
     snprintf(path, sizeof path, "%s/g.json", dir);
     snprintf(args, sizeof args, "--size 32x32 %s --stats %s -o %s/g.png", flags, path, dir);
@@ -298,18 +299,28 @@ static void gradients_of_run(const char *flags, char *got, size_t size) {
     cJSON *g = cJSON_GetObjectItem(s, "gradients"), *refused = cJSON_GetObjectItem(g, "refused");
     snprintf(got, size, "%s %s %s", cJSON_GetObjectItem(g, "asked")->valuestring,
              cJSON_GetObjectItem(g, "ran")->valuestring, refused ? refused->valuestring : "-");
+    cJSON *model = cJSON_GetObjectItem(s, "memory_model_bytes_per_rank");
+    double peak = cJSON_GetObjectItem(cJSON_GetObjectItem(model, "peak"), "max")->valuedouble;
     cJSON_Delete(s);
+    return peak;
 }
 
-/* --gradients packed: used where brick and buffer fit --mem-limit; below
- * that the frame is shaded by sampling and the statistics say why. */
+/* --gradients packed: used where the memory model with them stays within
+ * --mem-limit (the model then counts them); one byte less and the frame is
+ * shaded by sampling, the statistics saying why, the model without them. */
 static void test_stats_gradients(void **state) {
     (void)state;
     char got[256], flags[256];
-    gradients_of_run("--gradients packed", got, sizeof got);
+    double sampled = gradients_of_run("", got, sizeof got);
+    assert_string_equal(got, "sampled sampled -");
+    double packed = gradients_of_run("--gradients packed", got, sizeof got);
     assert_string_equal(got, "packed packed -");
-    snprintf(flags, sizeof flags, "--gradients packed --mem-limit %d", 2 * NX * NY * NZ);
-    gradients_of_run(flags, got, sizeof got);
+    assert_true(packed == sampled + 4.0 * NX * NY * NZ); /* one rank holds every voxel */
+    snprintf(flags, sizeof flags, "--gradients packed --mem-limit %.0f", packed);
+    assert_true(gradients_of_run(flags, got, sizeof got) == packed);
+    assert_string_equal(got, "packed packed -");
+    snprintf(flags, sizeof flags, "--gradients packed --mem-limit %.0f", packed - 1);
+    assert_true(gradients_of_run(flags, got, sizeof got) == sampled);
     assert_string_equal(got, "packed sampled brick and gradients above --mem-limit");
     gradients_of_run("--no-shade", got, sizeof got);
     assert_string_equal(got, "sampled none -");
