@@ -166,6 +166,11 @@ static cJSON *stats_pair(const char *a, double va, const char *b, double vb) {
     return o;
 }
 
+/* parent[key] = {"min": lo, "max": hi}: a figure's spread over the ranks. */
+static void stats_add_spread(cJSON *parent, const char *key, double lo, double hi) {
+    cJSON_AddItemToObject(parent, key, stats_pair("min", lo, "max", hi));
+}
+
 /* The layout: lattice strides and pixel pattern, each listed member's
  * offsets and compact image size (docs/design.md: Volume interleaving,
  * Pixel interleaving). */
@@ -217,24 +222,15 @@ static cJSON *stats_series_json(const stats_series *t) {
 /* The memory model (memory.h) and what the load and the frames measured. */
 static void stats_memory_json(cJSON *root, const stats_summary *s) {
     cJSON *model = cJSON_AddObjectToObject(root, "memory_model_bytes_per_rank");
-    cJSON_AddItemToObject(model, "peak",
-                          stats_pair("min", (double)s->memory_min[MEMORY_PARTS], "max",
-                                     (double)s->memory_max[MEMORY_PARTS]));
+    stats_add_spread(model, "peak", s->memory_min[MEMORY_PARTS], s->memory_max[MEMORY_PARTS]);
     for (int p = 0; p < MEMORY_PARTS; p++)
-        cJSON_AddItemToObject(
-            model, memory_part_name((memory_part)p),
-            stats_pair("min", (double)s->memory_min[p], "max", (double)s->memory_max[p]));
+        stats_add_spread(model, memory_part_name((memory_part)p), s->memory_min[p],
+                         s->memory_max[p]);
     if (s->mem_limit > 0 && isfinite(s->mem_limit))
         cJSON_AddNumberToObject(root, "mem_limit_bytes", s->mem_limit);
-    cJSON_AddItemToObject(
-        root, "load_staging_bytes_per_rank",
-        stats_pair("min", (double)s->load_staging_min, "max", (double)s->load_staging_max));
-    cJSON_AddItemToObject(
-        root, "frame_buffer_bytes_per_rank",
-        stats_pair("min", (double)s->frame_bytes_min, "max", (double)s->frame_bytes_max));
-    cJSON_AddItemToObject(
-        root, "file_backed_rss_bytes_per_rank",
-        stats_pair("min", (double)s->file_rss_min, "max", (double)s->file_rss_max));
+    stats_add_spread(root, "load_staging_bytes_per_rank", s->load_staging_min, s->load_staging_max);
+    stats_add_spread(root, "frame_buffer_bytes_per_rank", s->frame_bytes_min, s->frame_bytes_max);
+    stats_add_spread(root, "file_backed_rss_bytes_per_rank", s->file_rss_min, s->file_rss_max);
 }
 
 static cJSON *stats_json(const stats_summary *s) {
@@ -288,21 +284,12 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddItemToObject(
         bytes, "gather",
         stats_pair("total", (double)s->gather_total, "max_rank", (double)s->gather_max));
-    cJSON_AddItemToObject(root, "voxels_per_rank",
-                          stats_pair("min", (double)s->voxels_min, "max", (double)s->voxels_max));
-    cJSON_AddItemToObject(
-        root, "volume_bytes_per_rank",
-        stats_pair("min", (double)s->volume_bytes_min, "max", (double)s->volume_bytes_max));
-    cJSON_AddItemToObject(
-        root, "peak_rss_bytes_per_rank",
-        stats_pair("min", (double)s->peak_rss_min, "max", (double)s->peak_rss_max));
+    stats_add_spread(root, "voxels_per_rank", s->voxels_min, s->voxels_max);
+    stats_add_spread(root, "volume_bytes_per_rank", s->volume_bytes_min, s->volume_bytes_max);
+    stats_add_spread(root, "peak_rss_bytes_per_rank", s->peak_rss_min, s->peak_rss_max);
     stats_memory_json(root, s);
-    cJSON_AddItemToObject(
-        root, "node_ranks",
-        stats_pair("min", (double)s->node_ranks_min, "max", (double)s->node_ranks_max));
-    cJSON_AddItemToObject(
-        root, "pocl_threads",
-        stats_pair("min", (double)s->pocl_threads_min, "max", (double)s->pocl_threads_max));
+    stats_add_spread(root, "node_ranks", s->node_ranks_min, s->node_ranks_max);
+    stats_add_spread(root, "pocl_threads", s->pocl_threads_min, s->pocl_threads_max);
     cJSON *read = stats_pair("min", (double)s->bytes_read_min, "max", (double)s->bytes_read_max);
     cJSON_AddNumberToObject(read, "total", (double)s->bytes_read_total);
     cJSON_AddItemToObject(root, "bytes_read_per_rank", read);
