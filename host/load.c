@@ -89,26 +89,29 @@ typedef struct {
     int group, members, me;
     ivr_member *mem;    /* every member of the group, from the layout */
     int lattices[2];    /* distinct lattices along x, y: the strides */
-    load_line *line[2]; /* per axis, per offset */
+    load_line *line[2]; /* per axis, per offset; y lines relative to this rank's band */
     int *by_xy;         /* members ordered by (x, y) lattice: by_xy_at[xy] .. [xy + 1] - 1 */
     int *by_xy_at;
-    load_zpass *zp;      /* per member: the z pass of its lattice (tent) */
-    int *bound;          /* M + 1: member p finishes the held planes centred in read planes */
-                         /* bound[p] .. bound[p + 1] - 1 */
-    int *range;          /* 2 M: member p reads the read planes range[2p] .. range[2p + 1] - 1 */
-    int longest;         /* the most read planes of a member of the group */
+    load_zpass *zp;      /* per member: the z pass of its lattice over this rank's band */
+    int *bound;          /* M + 1: member p finishes the held rows centred in rows */
+                         /* bound[p] .. bound[p + 1] - 1 of the group's box */
+    int *rows;           /* 2 M L: member p finishes held rows rows[2 (p L + oy)] .. */
+                         /* [+ 1] - 1 of y line oy (L = lattices[1]) */
+    int *range;          /* 2 M: member p reads the rows range[2p] .. range[2p + 1] - 1 */
+    int depth;           /* the group box's planes: every member reads them all */
     size_t *xplane_at;   /* per x offset: its floats' start in xplanes (channel-major) */
-    float *xplanes;      /* filter: the X pass of one plane on every x lattice */
-    float *yplane;       /* filter: the Y pass of one plane on one (x, y) lattice */
+    float *xplanes;      /* filter: the X pass of one plane of the band on every x lattice */
+    float *yplane;       /* filter: the Y pass of one plane of the band on one (x, y) lattice */
     size_t yfloats;      /* floats of one channel of yplane */
-    size_t *plane_bytes; /* per member: one held plane in the memory type */
+    size_t *plane_bytes; /* per member: its held rows of one held plane that this rank */
+                         /* finishes, in the memory type */
     size_t send_cap;
-    int per_round; /* P: planes a member reads per round */
-    int rounds;    /* the group's rounds: ceil(longest / P) */
-    int *counts;   /* 5 M ints: send counts and displacements (bytes), receive counts */
-                   /* and displacements (held planes), pack cursors */
-    unsigned char *send;
-    MPI_Datatype plane_type; /* one held plane of this rank: the unit received */
+    int per_round;              /* P: planes every member reads per round */
+    int rounds;                 /* the group's rounds: ceil(depth / P) */
+    int *counts;                /* 5 M ints: send counts and displacements, receive counts and */
+                                /* displacements (bytes), pack cursors */
+    unsigned char *send, *recv; /* recv: the round's held rows from every member, */
+    size_t recv_cap;            /* contiguous per sender, before they go to their place */
 } load_group;
 
 /* One rank's load: what it reads, what it keeps, its buffers and handles. */
@@ -132,7 +135,7 @@ typedef struct {
     size_t row_raw, plane_raw;      /* raw bytes of one read row, one read plane */
     size_t held_plane;              /* held voxels per held z-plane */
     int slab_planes, rounds;        /* source planes per slab, slabs of this rank */
-    int planes_done;                /* held planes finished */
+    size_t rows_done;               /* held rows finished (hdims[1] per held plane) */
     load_taps *taps[3];             /* LOAD_TENT: per held point per axis */
     load_zpass zp;                  /* LOAD_TENT without the exchange: the own z pass */
     unsigned char *out, *raw, *row; /* result, raw slab, one read row in memory type */
@@ -479,15 +482,11 @@ static int load_alloc(load_ctx *c, ivr_err *err) {
 /* ---- the group exchange's plan (load.h): every member derives the same
  * plan from the layout alone ---- */
 
-/* Held plane k of member m: its centre, and the first and last read planes
- * it needs (relative to the read box). */
+/* Held plane k of member m: its centre, and the last read plane it needs
+ * (relative to the read box). */
 static int load_group_centre(const load_ctx *c, int m, int k) {
     const ivr_member *mm = &c->g.mem[m];
     return mm->first_voxel[2] + mm->stride[2] * k - c->rbox.lo[2];
-}
-
-static int load_group_first(const load_ctx *c, int m, int k) {
-    return c->mode == LOAD_TENT ? c->g.zp[m].taps[k].first : load_group_centre(c, m, k);
 }
 
 static int load_group_last(const load_ctx *c, int m, int k) {
@@ -495,46 +494,94 @@ static int load_group_last(const load_ctx *c, int m, int k) {
     return t ? t->first + t->count - 1 : load_group_centre(c, m, k);
 }
 
-/* The member that finishes the held planes centred in read plane z. */
-static int load_group_owner(const load_group *g, int z) {
-    int p = (int)((long long)z * g->members / g->bound[g->members]);
-    while (p + 1 < g->members && g->bound[p + 1] <= z) {
-        p++;
-    }
-    while (p > 0 && g->bound[p] > z) {
-        p--;
-    }
-    return p;
+/* Held row j of y line ln: the first and last rows it needs (relative to
+ * the box the line is relative to). */
+static int load_row_first(const load_ctx *c, const load_line *ln, int j) {
+    return c->mode == LOAD_TENT ? ln->taps[j].first : ln->first + j * c->stride[1];
 }
 
-/* Contiguous z-ranges of the read box, one per member, and the planes each
- * member reads: the footprints of the held planes it finishes (with the
- * tent, up to stride - 1 planes beyond its range on each side). */
-static void load_group_ranges(load_ctx *c) {
+static int load_row_last(const load_ctx *c, const load_line *ln, int j) {
+    const load_taps *t = c->mode == LOAD_TENT ? &ln->taps[j] : NULL;
+    return t ? t->first + t->count - 1 : ln->first + j * c->stride[1];
+}
+
+/* The first held row of line ln centred at row y or beyond (0 .. held). */
+static int load_row_from(const load_line *ln, int y, int s) {
+    int j = ivr_ceil_div(y - ln->first, s);
+    return j < 0 ? 0 : j > ln->held ? ln->held : j;
+}
+
+/* Member p's held rows of y line oy: *j0 .. *j0 + return - 1. */
+static int load_group_rows(const load_group *g, int p, int oy, int *j0) {
+    const int *r = &g->rows[2 * (p * g->lattices[1] + oy)];
+    *j0 = r[0];
+    return r[1] - r[0];
+}
+
+/* The rows of the group's box from the first held row centre of any y line
+ * to the last, cut into M contiguous bands, one per member: member p
+ * finishes, on every y line, the held rows centred in band p, and reads
+ * their footprints (with a filter, up to its reach beyond the band on each
+ * side). */
+static void load_group_bands(load_ctx *c) {
     load_group *g = &c->g;
-    for (int p = 0; p <= g->members; p++) {
-        g->bound[p] = (int)((long long)p * c->rdims[2] / g->members);
-    }
-    for (int p = 0; p < g->members; p++) {
-        g->range[2 * p] = INT_MAX;
-        g->range[2 * p + 1] = INT_MIN;
-    }
-    for (int m = 0; m < g->members; m++) {
-        for (int k = 0; k < g->mem[m].held_dims[2]; k++) {
-            int *r = &g->range[2 * load_group_owner(g, load_group_centre(c, m, k))];
-            int lo = load_group_first(c, m, k), hi = load_group_last(c, m, k) + 1;
-            r[0] = lo < r[0] ? lo : r[0];
-            r[1] = hi > r[1] ? hi : r[1];
+    int s = c->stride[1], lo = INT_MAX, hi = INT_MIN, lines = g->lattices[1];
+    for (int o = 0; o < lines; o++) {
+        const load_line *ln = &g->line[1][o];
+        if (ln->held > 0) {
+            lo = ln->first < lo ? ln->first : lo;
+            hi = ln->first + (ln->held - 1) * s + 1 > hi ? ln->first + (ln->held - 1) * s + 1 : hi;
         }
     }
-    g->longest = 0;
+    for (int p = 0; p <= g->members; p++) {
+        g->bound[p] = lo + (int)((long long)p * (hi - lo) / g->members);
+    }
     for (int p = 0; p < g->members; p++) {
         int *r = &g->range[2 * p];
+        r[0] = INT_MAX;
+        r[1] = INT_MIN;
+        for (int o = 0; o < lines; o++) {
+            const load_line *ln = &g->line[1][o];
+            int *rw = &g->rows[2 * (p * lines + o)];
+            rw[0] = load_row_from(ln, g->bound[p], s);
+            rw[1] = load_row_from(ln, g->bound[p + 1], s);
+            if (rw[0] < rw[1]) {
+                int first = load_row_first(c, ln, rw[0]), last = load_row_last(c, ln, rw[1] - 1);
+                r[0] = first < r[0] ? first : r[0];
+                r[1] = last + 1 > r[1] ? last + 1 : r[1];
+            }
+        }
         if (r[0] >= r[1]) {
             r[0] = r[1] = 0;
         }
-        g->longest = r[1] - r[0] > g->longest ? r[1] - r[0] : g->longest;
     }
+    g->depth = c->rdims[2];
+}
+
+/* This rank reads its band alone: the read box narrows to its rows (one
+ * row it never reads when it finishes none), and its y lines' indices
+ * become relative to them. */
+static void load_group_narrow(load_ctx *c) {
+    load_group *g = &c->g;
+    const int *r = &g->range[2 * g->me];
+    int r0 = r[0], rows = r[1] > r[0] ? r[1] - r[0] : 1;
+    for (int o = 0; o < g->lattices[1]; o++) {
+        load_line *ln = &g->line[1][o];
+        ln->first -= r0;
+        for (int j = 0; ln->taps && j < ln->held; j++) {
+            ln->taps[j].first -= r0;
+            ln->taps[j].centre -= r0;
+        }
+    }
+    c->rbox.lo[1] += r0;
+    c->rbox.hi[1] = c->rbox.lo[1] + rows;
+    c->rdims[1] = rows;
+    c->plane_raw = c->row_raw * (size_t)rows;
+}
+
+/* Whether member p reads anything (it finishes some held row). */
+static int load_group_reads(const load_group *g, int p) {
+    return g->range[2 * p] < g->range[2 * p + 1];
 }
 
 /* The group's members from the layout, the rank's own among them as the
@@ -620,17 +667,19 @@ static int load_group_order(load_ctx *c, int *ovf) {
     return 0;
 }
 
-/* Every member's z pass (tent): its z taps and two accumulator planes. */
+/* Every member's z pass over this rank's band: its held rows there and,
+ * filtering, its z taps and accumulator slots. */
 static int load_group_zpasses(load_ctx *c, int *ovf) {
     load_group *g = &c->g;
     g->zp = load_alloc_zero(c, (size_t)g->members, sizeof *g->zp, ovf);
     for (int m = 0; g->zp && m < g->members; m++) {
         const ivr_member *mm = &g->mem[m];
         load_zpass *z = &g->zp[m];
+        int j0, rows = load_group_rows(g, g->me, mm->offset[1], &j0);
         z->held = mm->held_dims[2];
         z->stride = mm->stride[2];
         z->hx = mm->held_dims[0];
-        z->plane = (size_t)mm->held_dims[0] * (size_t)mm->held_dims[1];
+        z->plane = (size_t)mm->held_dims[0] * (size_t)rows;
         z->chan = c->chan;
         z->channels = c->channels;
         if (c->mode != LOAD_TENT) {
@@ -645,10 +694,10 @@ static int load_group_zpasses(load_ctx *c, int *ovf) {
     return g->zp ? 0 : -1;
 }
 
-/* P planes per member and round: the raw planes and the held planes they
- * finish (at most one per member lattice and plane) within the slab cap
- * (load_slab_cap), at least one, no more than the longest range. Every
- * count of the exchange must fit an int. */
+/* P planes per round: the raw planes of the band and the held rows they
+ * finish (at most one held plane per member lattice and plane) within the
+ * slab cap (load_slab_cap), at least one, no more than the box's depth.
+ * Every count of the exchange must fit an int. */
 static int load_group_choose(load_ctx *c, size_t budget, int *ovf) {
     load_group *g = &c->g;
     size_t finished = 0;
@@ -659,30 +708,36 @@ static int load_group_choose(load_ctx *c, size_t budget, int *ovf) {
     /* Held planes near the far face clamp their last tap to the volume's last
      * plane: with a reach of s or more, two of a lattice may finish there. */
     finished = load_mul(finished, c->reach[2] >= c->stride[2] && c->stride[2] > 1 ? 2 : 1, ovf);
-    size_t per_plane = load_add(c->plane_raw, finished, ovf);
+    /* What this rank receives per plane: at most as many of its own held
+     * planes, whole. */
+    size_t faces = c->reach[2] >= c->stride[2] && c->stride[2] > 1 ? 2 : 1;
+    size_t received = load_mul(load_mul(c->held_plane, c->msize, ovf), faces, ovf);
+    size_t per_plane = load_add(load_add(c->plane_raw, finished, ovf), received, ovf);
     size_t planes = *ovf ? 1 : load_slab_cap(c, budget) / per_plane;
-    size_t longest = g->longest > 0 ? (size_t)g->longest : 1;
-    planes = planes < 1 ? 1 : planes > longest ? longest : planes;
+    size_t depth = g->depth > 0 ? (size_t)g->depth : 1;
+    planes = planes < 1 ? 1 : planes > depth ? depth : planes;
     g->send_cap = load_mul(planes, finished, ovf);
+    g->recv_cap = load_mul(planes, received, ovf);
     size_t rows = load_mul(planes, (size_t)c->rdims[1], ovf);
-    if (*ovf || g->send_cap > INT_MAX || rows > INT_MAX || g->plane_bytes[g->me] > INT_MAX) {
+    if (*ovf || g->send_cap > INT_MAX || g->recv_cap > INT_MAX || rows > INT_MAX) {
         return -1;
     }
     c->slab_planes = g->per_round = (int)planes;
     return 0;
 }
 
-/* The raw slab, one read row, the X and Y pass planes (tent) and the send
- * buffer; the held planes are received into the result. */
+/* The raw slab, one read row, the X and Y pass planes (tent), the send
+ * and receive buffers. */
 static int load_group_alloc(load_ctx *c, int *ovf) {
     load_group *g = &c->g;
     c->raw = load_alloc_buffer(c, load_mul((size_t)g->per_round, c->plane_raw, ovf), ovf);
     c->row = load_alloc_buffer(c, load_mul((size_t)c->rdims[0], c->msize, ovf), ovf);
     c->frow = load_alloc_buffer(c, load_mul((size_t)c->rdims[0], sizeof(float), ovf), ovf);
     g->send = load_alloc_buffer(c, g->send_cap, ovf);
+    g->recv = load_alloc_buffer(c, g->recv_cap, ovf);
     g->xplane_at = load_alloc_slab(c, (size_t)g->lattices[0] * sizeof(size_t), ovf);
     int bad = load_missing(c, c->raw) || load_missing(c, c->row) || load_missing(c, c->frow) ||
-              load_missing(c, g->send) || !g->xplane_at;
+              load_missing(c, g->send) || load_missing(c, g->recv) || !g->xplane_at;
     if (bad || c->mode != LOAD_TENT) {
         return bad;
     }
@@ -701,7 +756,7 @@ static int load_group_alloc(load_ctx *c, int *ovf) {
     return load_missing(c, g->xplanes) || load_missing(c, g->yplane) || load_alloc_srow(c, ovf);
 }
 
-/* The whole plan: members, read box, lines, ranges, sizes, buffers. */
+/* The whole plan: members, read box, lines, bands, sizes, buffers. */
 static int load_group_prepare(load_ctx *c, const ivr_layout *lay, int rank, size_t budget,
                               ivr_err *err) {
     int ovf = 0;
@@ -709,16 +764,21 @@ static int load_group_prepare(load_ctx *c, const ivr_layout *lay, int rank, size
         return -1;
     }
     load_group *g = &c->g;
-    size_t m = (size_t)g->members;
+    size_t m = (size_t)g->members, lines = (size_t)c->stride[1];
     g->plane_bytes = load_alloc_slab(c, m * sizeof(size_t), &ovf);
     g->counts = load_alloc_slab(c, load_mul(5 * m, sizeof(int), &ovf), &ovf);
     g->bound = load_alloc_slab(c, (m + 1) * sizeof(int), &ovf);
+    g->rows = load_alloc_slab(c, load_mul(2 * m, lines * sizeof(int), &ovf), &ovf);
     g->range = load_alloc_slab(c, load_mul(2 * m, sizeof(int), &ovf), &ovf);
-    if (!g->plane_bytes || !g->counts || !g->bound || !g->range || load_group_lines(c, &ovf) ||
-        load_group_order(c, &ovf) || load_group_zpasses(c, &ovf)) {
+    if (!g->plane_bytes || !g->counts || !g->bound || !g->rows || !g->range ||
+        load_group_lines(c, &ovf) || load_group_order(c, &ovf)) {
         return load_fail_slab_memory(c, err);
     }
-    load_group_ranges(c);
+    load_group_bands(c);
+    load_group_narrow(c);
+    if (load_group_zpasses(c, &ovf)) {
+        return load_fail_slab_memory(c, err);
+    }
     if (load_group_choose(c, budget, &ovf) != 0) {
         return load_fail_here(c, err, "the group's exchange does not fit MPI's int counts");
     }
@@ -729,17 +789,11 @@ static int load_group_prepare(load_ctx *c, const ivr_layout *lay, int rank, size
 }
 
 /* The element and row types; the file view's type is made per slab
- * (load_view_slab). With the exchange, one held plane of this rank is the
- * unit it receives. */
+ * (load_view_slab). */
 static int load_make_types(load_ctx *c, ivr_err *err) {
     int ok = MPI_Type_contiguous((int)c->fsize, MPI_BYTE, &c->elem_type) == MPI_SUCCESS &&
              MPI_Type_contiguous((int)c->row_raw, MPI_BYTE, &c->row_type) == MPI_SUCCESS &&
              MPI_Type_commit(&c->row_type) == MPI_SUCCESS;
-    if (ok && c->exchange) {
-        ok = MPI_Type_contiguous((int)c->g.plane_bytes[c->g.me], MPI_BYTE, &c->g.plane_type) ==
-                 MPI_SUCCESS &&
-             MPI_Type_commit(&c->g.plane_type) == MPI_SUCCESS;
-    }
     return ok ? 0 : load_fail_here(c, err, "cannot build the MPI-IO file view types");
 }
 
@@ -760,12 +814,12 @@ static void load_release_group(load_group *g) {
         free(g->zp[m].taps);
         free(g->zp[m].acc);
     }
-    load_free_type(&g->plane_type);
     free(g->zp);
     free(g->mem);
     free(g->by_xy);
     free(g->by_xy_at);
     free(g->bound);
+    free(g->rows);
     free(g->range);
     free(g->plane_bytes);
     free(g->xplane_at);
@@ -773,6 +827,7 @@ static void load_release_group(load_group *g) {
     free(g->yplane);
     free(g->counts);
     free(g->send);
+    free(g->recv);
 }
 
 static void load_release(load_ctx *c) {
@@ -808,26 +863,26 @@ static void load_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
 }
 
 /* The collective reads every rank takes: its own slabs, or with the
- * exchange enough rounds for the longest range of any group at the agreed
+ * exchange enough rounds for the deepest box of any group at the agreed
  * P (the smallest: ranks may pass different budgets). */
 static int load_agreed_rounds(load_ctx *c, const int all[7]) {
     if (!c->exchange) {
         return all[2];
     }
     int p = c->g.per_round = c->slab_planes = -all[4];
-    c->g.rounds = (c->g.longest + p - 1) / p;
+    c->g.rounds = (c->g.depth + p - 1) / p;
     return (all[3] + p - 1) / p;
 }
 
 /* One Allreduce: did any rank fail (and which), did every rank open the
  * file, the most slabs any rank reads (the rounds everyone takes), and for
- * the exchange the longest range and the smallest P; every rank must take
+ * the exchange the deepest group box and the smallest P; every rank must take
  * the same path. */
 static int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
     int rank = 0;
     MPI_Comm_rank(comm, &rank);
     int ex = c->exchange;
-    int mine[7] = {c->failed ? rank : -1,           !c->opened, c->rounds, ex ? c->g.longest : 0,
+    int mine[7] = {c->failed ? rank : -1,           !c->opened, c->rounds, ex ? c->g.depth : 0,
                    ex ? -c->g.per_round : -INT_MAX, ex,         !ex},
         all[7];
     MPI_Allreduce(mine, all, 7, MPI_INT, MPI_MAX, comm);
@@ -1178,7 +1233,7 @@ static void load_tent_plane(load_ctx *c, int q, const unsigned char *plane) {
         if (load_z_done(&c->zp, &st, n)) {
             int k = st.ks[n];
             load_z_store(c, &c->zp, k, c->out + (size_t)k * c->held_plane * c->msize);
-            c->planes_done++;
+            c->rows_done += (size_t)hy;
         }
     }
 }
@@ -1201,14 +1256,14 @@ static void load_pick_plane(load_ctx *c, int q, const unsigned char *plane) {
             memcpy(dst + (size_t)i * c->msize, c->row + (size_t)i * sx * c->msize, c->msize);
         }
     }
-    c->planes_done++;
+    c->rows_done += (size_t)c->hdims[1];
 }
 
 /* Source planes z0 .. z0 + nz - 1 have arrived in buf. */
 static void load_process_slab(load_ctx *c, int z0, int nz, unsigned char *buf) {
     if (c->mode == LOAD_DIRECT) {
         voxels_to_memory(c->info->type, buf, buf, (size_t)nz * c->held_plane, c->swap);
-        c->planes_done += nz;
+        c->rows_done += (size_t)nz * (size_t)c->hdims[1];
         return;
     }
     for (int z = 0; z < nz; z++) {
@@ -1324,10 +1379,13 @@ static void load_group_y_pick(const float *xp, const load_line *ly, size_t hx, i
 }
 
 /* The Y pass on lattice (ox, oy) into g->yplane (channel k at k * yfloats),
- * one held row at a time, tap by tap across the row: per point the order of
- * load_tent (load_point). */
+ * at the held rows of this rank's band, one at a time, tap by tap across
+ * the row: per point the order of load_tent (load_point). */
 static void load_group_y(load_ctx *c, int ox, int oy) {
-    const load_line *lx = &c->g.line[0][ox], *ly = &c->g.line[1][oy];
+    const load_line *lx = &c->g.line[0][ox], *line = &c->g.line[1][oy];
+    int j0, rows = load_group_rows(&c->g, c->g.me, oy, &j0);
+    load_line band = {rows, line->first + j0 * c->stride[1], line->taps + j0};
+    const load_line *ly = &band;
     size_t hx = (size_t)lx->held;
     for (int k = 0; k < c->channels; k++) {
         const float *xp = c->g.xplanes + c->g.xplane_at[ox] + (size_t)k * (size_t)c->rdims[1] * hx;
@@ -1366,22 +1424,9 @@ static void load_group_y_sum(const float *xp, const load_line *ly, size_t hx, co
     }
 }
 
-/* The z step of member m's lattice at read plane q, keeping only the held
- * planes this rank finishes. */
-static load_zstep load_group_zstep(const load_ctx *c, int m, int q) {
-    load_zstep st = load_z_begin(&c->g.zp[m], q), mine = {q, 0, {0, 0, 0, 0}, {0, 0, 0, 0}};
-    for (int n = 0; n < st.nk; n++) {
-        if (load_group_owner(&c->g, load_group_centre(c, m, st.ks[n])) == c->g.me) {
-            mine.ks[mine.nk] = st.ks[n];
-            mine.ds[mine.nk++] = st.ds[n];
-        }
-    }
-    return mine;
-}
-
-/* Tent: read plane q into the z pass of every member lattice whose held
- * planes this rank finishes, one Y pass per (x, y) lattice; finished held
- * planes go to their member's part of the send buffer. */
+/* Tent: read plane q of the band into the z pass of every member lattice,
+ * one Y pass per (x, y) lattice; the held rows of the band of each held
+ * plane finished go to their member's part of the send buffer. */
 static void load_group_tent_plane(load_ctx *c, int q, const unsigned char *plane, int *cursor) {
     load_group *g = &c->g;
     load_group_x(c, plane);
@@ -1390,12 +1435,13 @@ static void load_group_tent_plane(load_ctx *c, int q, const unsigned char *plane
         for (int i = g->by_xy_at[xy]; i < g->by_xy_at[xy + 1]; i++) {
             int m = g->by_xy[i];
             load_zpass *z = &g->zp[m];
-            load_zstep st = load_group_zstep(c, m, q);
-            if (st.nk > 0 && !made) {
+            load_zstep st = load_z_begin(z, q);
+            int rows = (int)(z->plane / (size_t)z->hx);
+            if (st.nk > 0 && rows > 0 && !made) {
                 load_group_y(c, xy % g->lattices[0], xy / g->lattices[0]);
                 made = 1;
             }
-            for (int j = 0; st.nk > 0 && j < g->mem[m].held_dims[1]; j++) {
+            for (int j = 0; st.nk > 0 && j < rows; j++) {
                 load_z_row(z, &st, j, g->yplane + (size_t)j * z->hx, g->yfloats);
             }
             for (int n = 0; n < st.nk; n++) {
@@ -1408,12 +1454,14 @@ static void load_group_tent_plane(load_ctx *c, int q, const unsigned char *plane
     }
 }
 
-/* No filter: member m's lattice points of the plane in the memory type. */
+/* No filter: member m's lattice points of the plane in the band, in the
+ * memory type. */
 static void load_group_pick(load_ctx *c, const unsigned char *plane, int m, unsigned char *dst) {
     const ivr_member *mm = &c->g.mem[m];
     const load_line *lx = &c->g.line[0][mm->offset[0]], *ly = &c->g.line[1][mm->offset[1]];
     size_t ms = c->msize;
-    for (int j = 0; j < ly->held; j++) {
+    int j0, rows = load_group_rows(&c->g, c->g.me, mm->offset[1], &j0);
+    for (int j = j0; j < j0 + rows; j++) {
         const unsigned char *raw = plane + (size_t)(ly->first + j * c->stride[1]) * c->row_raw;
         voxels_to_memory(c->info->type, raw, c->row, (size_t)c->rdims[0], c->swap);
         for (int i = 0; i < lx->held; i++, dst += ms) {
@@ -1423,12 +1471,9 @@ static void load_group_pick(load_ctx *c, const unsigned char *plane, int m, unsi
 }
 
 /* No filter: read plane q is a held plane of the members whose lattice it
- * is on (one per z offset); this rank sends those it finishes. */
+ * is on (one per z offset); this rank sends the rows of its band. */
 static void load_group_pick_plane(load_ctx *c, int q, const unsigned char *plane, int *cursor) {
     load_group *g = &c->g;
-    if (load_group_owner(g, q) != g->me) {
-        return;
-    }
     for (int m = 0; m < g->members; m++) {
         int d = q - load_group_centre(c, m, 0), s = g->mem[m].stride[2];
         if (d >= 0 && d % s == 0 && d / s < g->mem[m].held_dims[2]) {
@@ -1438,23 +1483,24 @@ static void load_group_pick_plane(load_ctx *c, int q, const unsigned char *plane
     }
 }
 
-/* Member p's read planes in round r: *z0 .. *z0 + return - 1. */
+/* The planes every member reads in round r: *z0 .. *z0 + return - 1 (none
+ * for a member that finishes nothing). */
 static int load_group_share(const load_ctx *c, int p, int r, int *z0) {
-    const int *range = &c->g.range[2 * p];
-    *z0 = range[0] + r * c->g.per_round;
-    int left = range[1] - *z0;
+    *z0 = r * c->g.per_round;
+    int left = c->g.depth - *z0;
+    left = load_group_reads(&c->g, p) ? left : 0;
     return left <= 0 ? 0 : left < c->g.per_round ? left : c->g.per_round;
 }
 
-/* Member m's held planes that member p finishes in round r: a run of
- * consecutive k, from *first. */
-static int load_group_finished(const load_ctx *c, int p, int r, int m, int *first) {
-    int z0, nz = load_group_share(c, p, r, &z0), n = 0;
+/* Member m's held planes finished in round r (by every member, each its
+ * band's rows of them): a run of consecutive k, from *first. */
+static int load_group_finished(const load_ctx *c, int r, int m, int *first) {
+    int z0 = r * c->g.per_round, nz = c->g.depth - z0, n = 0;
+    nz = nz < c->g.per_round ? nz : c->g.per_round;
     *first = 0;
     for (int k = 0; nz > 0 && k < c->g.mem[m].held_dims[2]; k++) {
         int last = load_group_last(c, m, k);
-        if (last >= z0 && last < z0 + nz &&
-            load_group_owner(&c->g, load_group_centre(c, m, k)) == p) {
+        if (last >= z0 && last < z0 + nz) {
             *first = n == 0 ? k : *first;
             n++;
         }
@@ -1462,18 +1508,40 @@ static int load_group_finished(const load_ctx *c, int p, int r, int m, int *firs
     return n;
 }
 
-/* Round r's counts: bytes this rank sends each member, held planes (and
- * where in the result) each member sends this rank. */
+/* Round r's counts: bytes this rank sends each member and receives from
+ * each (its band's rows of this rank's held planes finished in the round). */
 static void load_group_counts(load_ctx *c, int r) {
     load_group *g = &c->g;
     int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m, first;
-    int so = 0;
+    int so = 0, ro = 0, mine = load_group_finished(c, r, g->me, &first);
+    size_t row_bytes = (size_t)c->hdims[0] * c->msize;
     for (int p = 0; p < m; p++) {
-        sc[p] = load_group_finished(c, g->me, r, p, &first) * (int)g->plane_bytes[p];
-        rc[p] = load_group_finished(c, p, r, g->me, &first);
-        rd[p] = first;
+        int f, j0, rows = load_group_rows(g, p, g->mem[g->me].offset[1], &j0);
+        sc[p] = load_group_finished(c, r, p, &f) * (int)g->plane_bytes[p];
+        rc[p] = mine * rows * (int)row_bytes;
         sd[p] = so;
+        rd[p] = ro;
         so += sc[p];
+        ro += rc[p];
+    }
+}
+
+/* The round's held rows from each member (contiguous, plane by plane) to
+ * their place in the result. */
+static void load_group_place(load_ctx *c, int r) {
+    load_group *g = &c->g;
+    int m = g->members, *rd = g->counts + 3 * m, first;
+    int mine = load_group_finished(c, r, g->me, &first);
+    size_t row_bytes = (size_t)c->hdims[0] * c->msize;
+    for (int p = 0; p < m; p++) {
+        int j0, rows = load_group_rows(g, p, g->mem[g->me].offset[1], &j0);
+        const unsigned char *from = g->recv + rd[p];
+        size_t piece = (size_t)rows * row_bytes;
+        for (int i = 0; rows > 0 && i < mine; i++, from += piece) {
+            size_t at = ((size_t)(first + i) * (size_t)c->hdims[1] + (size_t)j0) * row_bytes;
+            memcpy(c->out + at, from, piece);
+        }
+        c->rows_done += (size_t)mine * (size_t)rows;
     }
 }
 
@@ -1498,8 +1566,11 @@ static void load_group_pack(load_ctx *c, int z0, int nz) {
     }
 }
 
-/* One round's exchange inside the group: the finished held planes go
- * straight into their members' results. */
+/* One round's exchange inside the group. Contiguous messages (not a
+ * receive type placing the rows) let Open MPI's shared-memory transport
+ * copy them once between the ranks' memories instead of in fragments
+ * through its own segment, whose pages would stay resident (4 MiB a rank;
+ * docs/design.md: Memory). */
 static void load_group_exchange(load_ctx *c, int r, int z0, int nz) {
     load_group *g = &c->g;
     int m = g->members, *sc = g->counts, *sd = sc + m, *rc = sd + m, *rd = rc + m;
@@ -1508,11 +1579,13 @@ static void load_group_exchange(load_ctx *c, int r, int z0, int nz) {
     load_group_pack(c, z0, nz);
     double t1 = ivr_now();
     c->st.filter_seconds += t1 - t0;
-    MPI_Alltoallv(g->send, sc, sd, MPI_BYTE, c->out, rc, rd, g->plane_type, g->comm);
-    c->st.exchange_seconds += ivr_now() - t1;
+    MPI_Alltoallv(g->send, sc, sd, MPI_BYTE, g->recv, rc, rd, MPI_BYTE, g->comm);
+    double t2 = ivr_now();
+    c->st.exchange_seconds += t2 - t1;
+    load_group_place(c, r);
+    c->st.filter_seconds += ivr_now() - t2;
     for (int p = 0; p < m; p++) {
         c->st.bytes_sent += p == g->me ? 0 : (size_t)sc[p];
-        c->planes_done += rc[p];
     }
 }
 
@@ -1631,7 +1704,7 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
     c->fsize = voxel_type_size(info->type);
     c->msize = voxel_type_size(c->mtype);
     c->swap = volume_needs_swap(info);
-    c->elem_type = c->file_type = c->row_type = c->g.plane_type = MPI_DATATYPE_NULL;
+    c->elem_type = c->file_type = c->row_type = MPI_DATATYPE_NULL;
     c->file = MPI_FILE_NULL;
     c->g.comm = MPI_COMM_NULL;
 }
@@ -1719,7 +1792,7 @@ static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
         load_group_verdict(c, comm, err);
         MPI_Comm_free(&c->g.comm);
     }
-    if (!c->failed && c->planes_done != c->hdims[2]) {
+    if (!c->failed && c->rows_done != (size_t)c->hdims[1] * (size_t)c->hdims[2]) {
         load_fail_here(c, err, "internal error: not every held plane was filled");
     }
 }

@@ -8,29 +8,37 @@
  * of M > 1, volume interleaving on) the members' boxes overlap almost
  * entirely, so instead the group reads its box once (the union of its
  * members' boxes) and exchanges:
- *   - the box's z-planes are cut into M contiguous ranges, member p taking
- *     planes p nz / M .. (p + 1) nz / M - 1;
- *   - member p finishes, for EVERY member's lattice, the held planes whose
- *     centre lies in its range: it reads their footprints (its range plus
- *     up to s_z - 1 planes on each side with the tent, so a group reads at
- *     most 2 (s_z - 1) planes per member boundary twice) and runs all three
- *     passes itself, one X pass per x lattice and one Y pass per (x, y)
- *     lattice serving the members that share them;
- *   - after each collective read (one slab of P planes of each member's
- *     range), one MPI_Alltoallv inside the group sends the held planes
- *     finished in that slab, in the memory type, straight into their
- *     members' results (a run of consecutive held planes per sender).
+ *   - the box's rows (from the first held row centre of any member lattice
+ *     to the last) are cut into M contiguous bands, member p taking band p;
+ *   - member p finishes, for EVERY member's lattice and on every held
+ *     plane, the held rows whose centre lies in its band: it reads their
+ *     footprints on every plane of the box (its band plus up to the
+ *     filter's reach rows on each side, so a group reads at most 2 reach
+ *     rows per member boundary twice) and runs all three passes itself,
+ *     one X pass per x lattice and one Y pass per (x, y) lattice serving
+ *     the members that share them;
+ *   - after each collective read (one slab of P planes, the same planes on
+ *     every member), one MPI_Alltoallv inside the group sends the band's
+ *     rows of the held planes finished in that slab, in the memory type,
+ *     one contiguous message per member; the receiver copies each sender's
+ *     rows of its run of consecutive held planes to their place.
  * So each byte of the file is read about once per group, and what crosses
- * between ranks is the held voxels themselves. Every held point is computed
- * by the same float operations in the same order on whichever rank, so the
- * result is bit-identical to the per-member path (load_member_own).
+ * between ranks is the held voxels themselves. Cutting the box by rows, not
+ * by planes, keeps a rank's filter state (the z accumulators of all M
+ * lattices) to its band: about 1/M of the planes of every lattice, which
+ * with M = 8 and the opacity filter's four channels and four slots was
+ * twice the rank's own voxels when each rank finished whole planes
+ * (docs/design.md: Memory). Every held point is computed by the same float
+ * operations in the same order on whichever rank, so the result is
+ * bit-identical to the per-member path (load_member_own).
  *
  * Streaming: planes are read in slabs, one collective read per slab with a
  * file view of that slab alone (MPI-IO keeps a view's list of rows); each
  * plane is filtered as it arrives and only held points are kept, so a
  * rank's peak memory is its held voxels plus one slab (with the exchange:
- * P raw planes, the held planes they finish, the X and Y planes of one
- * source plane and two accumulator planes per member lattice), never the
+ * P raw planes of its band, the band's rows of the held planes they
+ * finish, the X and Y planes of one source plane of the band and the
+ * accumulator slots of every member lattice over the band), never the
  * whole source box. load_model gives those bytes before anything is
  * allocated (the memory model, host/memory.h).
  *

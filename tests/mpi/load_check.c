@@ -16,8 +16,9 @@
  *     path (load_member_own) bit for bit;
  *   - voxels held = member->held_voxels; bytes read: the own source box once
  *     per member, or with the exchange the group's read box (the union of
- *     its members' boxes) once per group plus at most 2 (s_z - 1) planes per
- *     member boundary, each member exactly the range the layout gives it;
+ *     its members' boxes) once per group plus at most 2 reach rows per
+ *     member boundary, each member exactly the band of rows the layout
+ *     gives it, on every plane;
  *   - peak bytes <= held bytes + one slab bound (with the exchange: a raw
  *     plane and the held planes it finishes, plus the per-plane work space
  *     of every member lattice), a filtering load never takes the whole
@@ -551,29 +552,36 @@ static size_t channels(const test_config *cfg) {
     return cfg->filter == FILTER_OPACITY ? 4 : cfg->filter == FILTER_LSQ ? 3 : 1;
 }
 
-/* The read planes (absolute z, lo .. hi - 1) of member `local` with the
- * exchange: the group box's planes are cut into M contiguous ranges
- * (member p: p nz / M .. (p + 1) nz / M - 1, relative to the box); a member
- * finishes the held planes of every member lattice centred in its range
- * and reads their footprints (with the tent, at most stride - 1 planes
- * beyond the range on each side). 0 planes: lo = hi. */
-static int exchange_planes(const ivr_layout *lay, int group, int local, int wide, int *lo,
-                           int *hi) {
-    ivr_box3i u = group_box(lay, group, wide);
-    long long nz = u.hi[2] - u.lo[2], M = lay->members;
-    int from = u.lo[2] + (int)(local * nz / M), to = u.lo[2] + (int)((local + 1) * nz / M);
+/* The read rows (absolute y, lo .. hi - 1) of member `local` with the
+ * exchange: the rows from the first held row centre of the group's members
+ * to the last are cut into M contiguous bands (member p: lo + p n / M ..
+ * lo + (p + 1) n / M - 1); a member finishes the held rows of every member
+ * lattice centred in its band, on every plane, and reads their footprints
+ * (with a filter, up to its reach beyond the band on each side). 0 rows:
+ * lo = hi. */
+static int exchange_rows(const ivr_layout *lay, int group, int local, int wide, int *lo, int *hi) {
+    long long first = INT32_MAX, last = INT32_MIN, M = lay->members;
+    for (int l = 0; l < lay->members; l++) {
+        ivr_member o;
+        layout_member(lay, group, l, &o);
+        int top = o.first_voxel[1] + o.stride[1] * (o.held_dims[1] - 1);
+        first = o.first_voxel[1] < first ? o.first_voxel[1] : first;
+        last = top > last ? top : last;
+    }
+    long long n = last + 1 - first;
+    int from = (int)(first + local * n / M), to = (int)(first + (local + 1) * n / M);
     *lo = INT32_MAX;
     *hi = INT32_MIN;
     for (int l = 0; l < lay->members; l++) {
         ivr_member o;
         layout_member(lay, group, l, &o);
-        int s = o.stride[2], d = lay->dims[2];
-        for (int k = 0; k < o.held_dims[2]; k++) {
-            int c = o.first_voxel[2] + s * k;
+        int s = o.stride[1], d = lay->dims[1];
+        for (int j = 0; j < o.held_dims[1]; j++) {
+            int c = o.first_voxel[1] + s * j;
             if (c < from || c >= to) {
                 continue;
             }
-            int r = reach_of(wide, s);
+            int r = some_stride(&o) ? reach_of(wide, s) : 0;
             int a = c - r > 0 ? c - r : 0;
             int b = c + r < d - 1 ? c + r : d - 1;
             *lo = a < *lo ? a : *lo;
@@ -586,27 +594,30 @@ static int exchange_planes(const ivr_layout *lay, int group, int local, int wide
     return *hi - *lo;
 }
 
-/* The exchange's reads: each member its range of the group's box, the
- * group together the box once, up to 2 (stride - 1) planes more per member
- * boundary with the tent; and the held bytes equal the per-member path's. */
+/* The exchange's reads: each member its band of rows of every plane of the
+ * group's box, the group together the box once, up to 2 reach rows more
+ * per member boundary with a filter; and the held bytes equal the
+ * per-member path's. */
 static int check_exchange(const test_volume *vol, const ivr_layout *lay, int group,
                           const ivr_member *m, const test_config *cfg, const filter_spec *f,
                           const load_stats *st, const void *got) {
     ivr_box3i u = group_box(lay, group, filtered(cfg));
-    size_t plane = plane_bytes(vol, &u), total = 0, mine = st->bytes_read;
+    size_t row = (size_t)(u.hi[0] - u.lo[0]) * voxel_type_size(vol->info.type);
+    size_t total = 0, mine = st->bytes_read;
     MPI_Comm gcomm;
     MPI_Comm_split(MPI_COMM_WORLD, group, m->local, &gcomm);
     MPI_Allreduce(&mine, &total, 1, MPI_UNSIGNED_LONG, MPI_SUM, gcomm);
     MPI_Comm_free(&gcomm);
-    int lo, hi, planes = exchange_planes(lay, group, m->local, filtered(cfg), &lo, &hi);
-    size_t expect = 0, box_planes = (size_t)(u.hi[2] - u.lo[2]);
+    int lo, hi, rows = exchange_rows(lay, group, m->local, filtered(cfg), &lo, &hi);
+    int depth = u.hi[2] - u.lo[2], planes = rows > 0 ? depth : 0;
+    size_t expect = 0, box_rows = (size_t)(u.hi[1] - u.lo[1]);
     for (int l = 0; l < lay->members; l++) {
-        expect += (size_t)exchange_planes(lay, group, l, filtered(cfg), &lo, &hi);
+        expect += (size_t)exchange_rows(lay, group, l, filtered(cfg), &lo, &hi);
     }
-    size_t slack = 2 * (size_t)reach_of(filtered(cfg), m->stride[2]) * (size_t)(lay->members - 1);
-    int reads_ok = st->exchange && total == expect * plane && expect >= box_planes &&
-                   expect <= box_planes + slack && st->planes_read == planes &&
-                   mine == (size_t)planes * plane &&
+    size_t slack = 2 * (size_t)reach_of(filtered(cfg), m->stride[1]) * (size_t)(lay->members - 1);
+    int reads_ok = st->exchange && total == expect * row * (size_t)depth && expect >= box_rows &&
+                   expect <= box_rows + slack && st->planes_read == planes &&
+                   mine == (size_t)planes * (size_t)rows * row &&
                    (cfg->budget != 1 || (st->slab_planes == 1 && st->slabs == planes));
     void *own = NULL;
     load_stats ost;
@@ -616,11 +627,11 @@ static int check_exchange(const test_volume *vol, const ivr_layout *lay, int gro
     int same = rc == 0 && got && !ost.exchange && memcmp(own, got, bytes) == 0;
     if (!reads_ok || !same) {
         fprintf(stderr,
-                "rank %d: exchange %d, group read %zu (box %zu planes of %zu bytes, expected "
-                "%zu planes), own %zu, planes %d (expected %d), slabs %d x %d planes, same as "
-                "per-member path %d\n",
-                rank_world, st->exchange, total, box_planes, plane, expect, mine, st->planes_read,
-                planes, st->slabs, st->slab_planes, same);
+                "rank %d: exchange %d, group read %zu (box %zu rows of %zu bytes, %d planes, "
+                "expected %zu rows), own %zu, rows %d, planes %d (expected %d), slabs %d x %d "
+                "planes, same as per-member path %d\n",
+                rank_world, st->exchange, total, box_rows, row, depth, expect, mine, rows,
+                st->planes_read, planes, st->slabs, st->slab_planes, same);
     }
     free(own);
     return reads_ok && same;
