@@ -211,6 +211,25 @@ static void packed_gradients(void **state) {
     }
 }
 
+/* The group exchange's filter state is a band of rows (host/load.h): at
+ * N = 8, i = 3 on 512^3 uint8 with the opacity filter every rank's load
+ * staging is the slab (at most V/4), the z accumulators of all 8 lattices
+ * over its band (4 slots x 4 channels x 4 bytes a point of 1/8 of a held
+ * plane, 256 held planes: V/4), the X pass of one plane of the band and
+ * the taps: under 0.6 V. Finishing whole planes of every lattice it was
+ * 2.5 V. */
+static void exchange_staging_by_band(void **state) {
+    (void)state;
+    ivr_volume_info v = volume(512, IVR_U8);
+    ivr_layout lay;
+    make_layout(&v, 8, 3, 256, 256, &lay);
+    for (int r = 0; r < 8; r++) {
+        memory_model m = model_with(&v, &lay, r, FILTER_OPACITY);
+        assert_true(m.part[MEMORY_LOAD] > m.part[MEMORY_VOLUME] / 4);
+        assert_true(m.part[MEMORY_LOAD] < m.part[MEMORY_VOLUME] * 6 / 10);
+    }
+}
+
 /* gather_init on one rank allocates what gather_buffer_bytes says. */
 static void gather_as_allocated(void **state) {
     (void)state;
@@ -226,9 +245,13 @@ static void gather_as_allocated(void **state) {
 int main(int argc, char **argv) {
     MPI_Init(&argc, &argv);
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(one_rank_by_hand),    cmocka_unit_test(ranks_differ),
-        cmocka_unit_test(range_scan),          cmocka_unit_test(interleaved_peak),
-        cmocka_unit_test(gather_as_allocated), cmocka_unit_test(packed_gradients),
+        cmocka_unit_test(one_rank_by_hand),
+        cmocka_unit_test(ranks_differ),
+        cmocka_unit_test(range_scan),
+        cmocka_unit_test(interleaved_peak),
+        cmocka_unit_test(gather_as_allocated),
+        cmocka_unit_test(packed_gradients),
+        cmocka_unit_test(exchange_staging_by_band),
     };
     int failed = cmocka_run_group_tests(tests, setup, NULL);
     MPI_Finalize();
