@@ -28,7 +28,7 @@ static void *gradient_run(void *arg) {
                 int gy = j->vox[(size_t)z * plane + yp + x] - j->vox[(size_t)z * plane + ym + x];
                 int gz = j->vox[zp + (size_t)y * row + x] - j->vox[zm + (size_t)y * row + x];
                 o[x] = ((uint32_t)gx & mask) | ((uint32_t)gy & mask) << GRADIENT_FIELD_BITS |
-                       ((uint32_t)gz & mask) << (2 * GRADIENT_FIELD_BITS);
+                       (uint32_t)gz << (2 * GRADIENT_FIELD_BITS);
             }
         }
     }

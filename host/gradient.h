@@ -3,7 +3,9 @@
  * shades (docs/design.md: Performance). Per lattice point, the central
  * differences D(x+1) - D(x-1) along x, y and z, each neighbour clamped to
  * the brick (so a difference at a face is one-sided): integers in
- * [-255, 255], as 9-bit two's complement fields gx | gy << 9 | gz << 18.
+ * [-255, 255], as 9-bit two's complement fields gx | gy << 9 | gz << 18, gz
+ * sign-extended to the top bits (so that the kernels take it with one
+ * shift).
  * Trilinear interpolation of these at a sample is the difference of the
  * interpolated volume one lattice step either side of it (the gradient
  * kernels/common.cl takes), up to float rounding. */
