@@ -570,7 +570,8 @@ static void test_widths_agree(void **state) {
 }
 
 /* The packed gradient buffer (host/gradient.h) holds the clamped central
- * differences exactly, on any thread count, down to -255 and 255; shading
+ * differences exactly, on any thread count, down to -255 and 255, z
+ * sign-extended to the top bits; shading
  * from it (--gradients packed) gives the image of differencing six samples
  * (sampled, the default) to float rounding, 1e-6 per channel, with the same
  * samples, in the scalar and the packet kernel. */
@@ -600,6 +601,9 @@ static void test_gradient_buffer(void **state) {
                         fail_msg("gradient (%d,%d,%d) axis %d: %d, want %d", x, y, z, a,
                                  gradient_field(one[i], a), want);
                 }
+                /* The kernels take z with one arithmetic shift. */
+                if ((int32_t)one[i] >> 18 != gradient_field(one[i], 2))
+                    fail_msg("gradient (%d,%d,%d): z not sign-extended in %08x", x, y, z, one[i]);
             }
     render_brick b = whole_brick(IVR_U8, vox);
     enum { W = 41, H = 35 };
