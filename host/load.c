@@ -1,7 +1,7 @@
 /* The load stage: MPI-IO reads in z-slabs, member-lattice filter (tent or
  * opacity, as channels over the tent's taps) and subsampling plane
  * by plane; with member lattices, the group reads its box once, each member
- * filters a z-range for every member and sends the held planes (see load.h
+ * filters a band of rows for every member and sends the held rows (see load.h
  * for the contract and the design). */
 #include "load.h"
 
