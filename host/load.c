@@ -706,11 +706,11 @@ static int load_group_choose(load_ctx *c, size_t budget, int *ovf) {
         finished = load_add(finished, g->plane_bytes[m], ovf);
     }
     /* Held planes near the far face clamp their last tap to the volume's last
-     * plane: with a reach of s or more, two of a lattice may finish there. */
-    finished = load_mul(finished, c->reach[2] >= c->stride[2] && c->stride[2] > 1 ? 2 : 1, ovf);
-    /* What this rank receives per plane: at most as many of its own held
-     * planes, whole. */
+     * plane: with a reach of s or more, two of a lattice may finish there.
+     * This rank receives per plane at most as many of its own held planes,
+     * whole. */
     size_t faces = c->reach[2] >= c->stride[2] && c->stride[2] > 1 ? 2 : 1;
+    finished = load_mul(finished, faces, ovf);
     size_t received = load_mul(load_mul(c->held_plane, c->msize, ovf), faces, ovf);
     size_t per_plane = load_add(load_add(c->plane_raw, finished, ovf), received, ovf);
     size_t planes = *ovf ? 1 : load_slab_cap(c, budget) / per_plane;
@@ -1483,20 +1483,25 @@ static void load_group_pick_plane(load_ctx *c, int q, const unsigned char *plane
     }
 }
 
-/* The planes every member reads in round r: *z0 .. *z0 + return - 1 (none
- * for a member that finishes nothing). */
-static int load_group_share(const load_ctx *c, int p, int r, int *z0) {
+/* The planes of round r, the same for every member: *z0 .. *z0 + return
+ * - 1. */
+static int load_group_round_planes(const load_ctx *c, int r, int *z0) {
     *z0 = r * c->g.per_round;
     int left = c->g.depth - *z0;
-    left = load_group_reads(&c->g, p) ? left : 0;
     return left <= 0 ? 0 : left < c->g.per_round ? left : c->g.per_round;
+}
+
+/* The planes member p reads in round r: the round's, or none for a member
+ * that finishes nothing. */
+static int load_group_share(const load_ctx *c, int p, int r, int *z0) {
+    int nz = load_group_round_planes(c, r, z0);
+    return load_group_reads(&c->g, p) ? nz : 0;
 }
 
 /* Member m's held planes finished in round r (by every member, each its
  * band's rows of them): a run of consecutive k, from *first. */
 static int load_group_finished(const load_ctx *c, int r, int m, int *first) {
-    int z0 = r * c->g.per_round, nz = c->g.depth - z0, n = 0;
-    nz = nz < c->g.per_round ? nz : c->g.per_round;
+    int z0, nz = load_group_round_planes(c, r, &z0), n = 0;
     *first = 0;
     for (int k = 0; nz > 0 && k < c->g.mem[m].held_dims[2]; k++) {
         int last = load_group_last(c, m, k);
