@@ -17,7 +17,11 @@ BASE_CFLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -DCL_TARGET_OPENCL_VERSION=120
                -Ihost -Ibuild/gen $(WARN) $(PKG_CFLAGS)
 # The build variants: build/<variant>/... with these compiler flags.
 VARIANTS := opt asan
-FLAGS_opt := -O2 -g
+# -fvect-cost-model=dynamic: GCC's -O2 vectorises only loops whose trip count
+# it knows; the load stage's filter passes run over rows of any length
+# (vectorising keeps each element's operations and their order, so results
+# are bit-identical: no float reduction is reordered without -ffast-math).
+FLAGS_opt := -O2 -g -fvect-cost-model=dynamic
 FLAGS_asan := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 OPT_CFLAGS := $(FLAGS_opt)
 SAN_CFLAGS := $(FLAGS_asan)

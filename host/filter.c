@@ -80,13 +80,19 @@ float filter_sigma(const filter_spec *f, float v) {
     return filter_lookup(f, f->sigma, v);
 }
 
+const float *filter_sigma_direct(const filter_spec *f) {
+    int whole = f->kind == FILTER_OPACITY && f->entries == 256 && f->lo == 0.0f &&
+                f->scale == 1.0f && f->round_hi == 255.0f;
+    return whole ? f->sigma : NULL;
+}
+
 static float filter_stored(const filter_spec *f, float v) {
     return f->round_hi > 0.0f ? filter_round_clamp(v, f->round_hi) : v;
 }
 
 float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, float own) {
     float prod = f->length * sigma_mean;
-    float target = expf(-prod);
+    float target = prod == 0.0f ? 1.0f : expf(-prod); /* air: no call, the same float */
     float best = filter_stored(f, own);
     float best_err = fabsf(filter_lookup(f, f->trans, best) - target);
     float span = hi - lo;

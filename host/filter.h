@@ -86,6 +86,11 @@ static inline float filter_round_clamp(float v, float hi) {
 /* Extinction of value v (linear between entries, clamped outside). */
 float filter_sigma(const filter_spec *f, float v);
 
+/* For 8-bit voxels: the table whose entry v is filter_sigma(f, v) for every
+ * stored value v = 0 .. 255 (256 entries over 0 .. 255, so no entry is
+ * interpolated), or NULL for any other spec. */
+const float *filter_sigma_direct(const filter_spec *f);
+
 /* The value a lattice point keeps: sigma_mean is the tent of the window's
  * extinction, lo and hi its extreme values, own the value kept unless its
  * transmittance is off (lsq's). */

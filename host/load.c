@@ -1033,7 +1033,14 @@ static float load_point(const float *v, size_t step, const load_taps *t, const l
  * extinction in c->srow. */
 static void load_row_input(load_ctx *c, const unsigned char *raw) {
     load_row_float(c, raw);
-    for (int i = 0; c->srow && i < c->rdims[0]; i++) {
+    if (!c->srow) {
+        return;
+    }
+    const float *direct = c->mtype == IVR_U8 ? filter_sigma_direct(c->filter) : NULL;
+    for (int i = 0; direct && i < c->rdims[0]; i++) {
+        c->srow[i] = direct[c->row[i]];
+    }
+    for (int i = 0; !direct && i < c->rdims[0]; i++) {
         c->srow[i] = filter_sigma(c->filter, c->frow[i]);
     }
 }
@@ -1300,39 +1307,66 @@ static void load_tent_run(const float *v, const load_taps *t, int n, int s, int 
             dst[i] += prod;
         }
     }
+    /* Every point of the run has the same taps at the same distances, so the
+     * same weight sum, summed in the same order. */
+    float wsum = t[0].wsum[k->which];
     for (int i = 0; i < n; i++) {
-        dst[i] /= t[i].wsum[k->which];
+        dst[i] /= wsum;
     }
 }
 
-/* The X pass of one row on line lx: load_tent at the faces, runs inside. */
-static void load_tent_line(const float *v, const load_line *lx, int s, int reach,
-                           const load_kernel *k, float *dst) {
-    int i = 0;
-    while (i < lx->held) {
-        int j = i;
-        while (j < lx->held && lx->taps[j].count == 2 * reach + 1) {
-            j++;
-        }
-        if (j > i) {
-            load_tent_run(v, &lx->taps[i], j - i, s, reach, k, dst + i);
-            i = j;
-        } else {
-            dst[i] = load_tent(v, 1, &lx->taps[i], k);
-            i++;
+/* An extreme or centre pass along a row at the held points whose taps are
+ * all inside the volume, tap by tap over the run of them (vectorisable):
+ * each point meets its footprint's taps in ascending order, as load_point
+ * does. */
+static void load_pick_run(const float *v, const load_taps *t, int n, int s, load_op op,
+                          float *dst) {
+    const float *v0 = v + t[0].centre;
+    int from = op == LOAD_CENTRE ? 0 : -(s - 1), to = op == LOAD_CENTRE ? 0 : s - 1;
+    for (int i = 0; i < n; i++) {
+        dst[i] = v0[(ptrdiff_t)s * i + from];
+    }
+    for (int d = from + 1; d <= to; d++) {
+        for (int i = 0; i < n; i++) {
+            dst[i] = load_extreme(op, dst[i], v0[(ptrdiff_t)s * i + d]);
         }
     }
 }
 
-/* The X pass of channel ch along a row on line lx. */
+/* The held points of lx whose taps are all inside the read box: a..b - 1.
+ * Taps are cut only at the box's faces, so these are one run between the
+ * points cut at either end. */
+static void load_line_inside(const load_line *lx, int reach, int *a, int *b) {
+    int full = 2 * reach + 1;
+    *a = 0;
+    *b = lx->held;
+    while (*a < *b && lx->taps[*a].count != full) {
+        ++*a;
+    }
+    while (*b > *a && lx->taps[*b - 1].count != full) {
+        --*b;
+    }
+}
+
+/* The X pass of channel ch along a row on line lx: load_point at the cut
+ * points, one run inside. */
 static void load_pass_line(const load_ctx *c, const float *v, const load_line *lx,
                            const load_channel *ch, float *dst) {
-    if (ch->op == LOAD_SUM) {
-        load_tent_line(v, lx, c->stride[0], c->reach[0], &c->kern[0][ch->kernel], dst);
+    int s = c->stride[0], reach = c->reach[0], a, b;
+    load_line_inside(lx, reach, &a, &b);
+    for (int i = 0; i < a; i++) {
+        dst[i] = load_point(v, 1, &lx->taps[i], c->kern[0], s, ch);
+    }
+    for (int i = b; i < lx->held; i++) {
+        dst[i] = load_point(v, 1, &lx->taps[i], c->kern[0], s, ch);
+    }
+    if (b == a) {
         return;
     }
-    for (int i = 0; i < lx->held; i++) {
-        dst[i] = load_point(v, 1, &lx->taps[i], c->kern[0], c->stride[0], ch);
+    if (ch->op == LOAD_SUM) {
+        load_tent_run(v, &lx->taps[a], b - a, s, reach, &c->kern[0][ch->kernel], dst + a);
+    } else {
+        load_pick_run(v, &lx->taps[a], b - a, s, ch->op, dst + a);
     }
 }
 

@@ -50,6 +50,32 @@ static void test_sigma(void **state) {
     assert_int_equal(filter_opacity_build(&tf, 1, 1, 256, 2, IVR_U8, &f, &err), -1);
 }
 
+/* The 8-bit shortcut is filter_sigma, bit for bit, at every stored value,
+ * and is offered only for a table of the 8-bit values themselves. */
+static void test_sigma_direct(void **state) {
+    (void)state;
+    tf_function tf;
+    filter_spec f;
+    ivr_err err = {0};
+    plate_tf(&tf);
+    assert_int_equal(filter_opacity_build(&tf, 0, 255, 256, 2, IVR_U8, &f, &err), 0);
+    const float *direct = filter_sigma_direct(&f);
+    assert_non_null(direct);
+    for (int v = 0; v < 256; v++) {
+        float want = filter_sigma(&f, (float)v);
+        assert_memory_equal(&direct[v], &want, sizeof want);
+    }
+    filter_free(&f);
+    assert_int_equal(filter_opacity_build(&tf, 0, 4095, 4096, 2, IVR_U16, &f, &err), 0);
+    assert_null(filter_sigma_direct(&f));
+    filter_free(&f);
+    assert_int_equal(filter_opacity_build(&tf, 10, 255, 256, 2, IVR_U8, &f, &err), 0);
+    assert_null(filter_sigma_direct(&f)); /* entry v is not value v */
+    filter_free(&f);
+    filter_plain(FILTER_TENT, &f);
+    assert_null(filter_sigma_direct(&f));
+}
+
 static void test_choose(void **state) {
     (void)state;
     tf_function tf;
@@ -92,6 +118,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_names),
         cmocka_unit_test(test_sigma),
+        cmocka_unit_test(test_sigma_direct),
         cmocka_unit_test(test_choose),
         cmocka_unit_test(test_round_clamp),
     };
