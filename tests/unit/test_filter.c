@@ -116,10 +116,8 @@ static void test_round_clamp(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_names),
-        cmocka_unit_test(test_sigma),
-        cmocka_unit_test(test_sigma_direct),
-        cmocka_unit_test(test_choose),
+        cmocka_unit_test(test_names),        cmocka_unit_test(test_sigma),
+        cmocka_unit_test(test_sigma_direct), cmocka_unit_test(test_choose),
         cmocka_unit_test(test_round_clamp),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
