@@ -26,6 +26,15 @@ static void plate_tf(tf_function *tf) {
     tf->points[2] = (tf_point){255, {1, 1, 1, 0.9}};
 }
 
+/* The opacity filter's spec for plate_tf over [lo, hi], `entries` entries,
+ * L = 2. */
+static void plate_spec(double lo, double hi, int entries, ivr_voxel_type type, filter_spec *f) {
+    tf_function tf;
+    ivr_err err = {0};
+    plate_tf(&tf);
+    assert_int_equal(filter_opacity_build(&tf, lo, hi, entries, 2, type, f, &err), 0);
+}
+
 static void test_names(void **state) {
     (void)state;
     assert_string_equal(filter_name(FILTER_NONE), "none");
@@ -40,7 +49,7 @@ static void test_sigma(void **state) {
     filter_spec f;
     ivr_err err = {0};
     plate_tf(&tf);
-    assert_int_equal(filter_opacity_build(&tf, 0, 255, 256, 2, IVR_U8, &f, &err), 0);
+    plate_spec(0, 255, 256, IVR_U8, &f);
     assert_true(filter_sigma(&f, 0) == 0.0f && filter_sigma(&f, 60) == 0.0f);
     assert_true(fabsf(filter_sigma(&f, 255) - (float)-log1p(-0.9)) < 1e-6f);
     assert_true(filter_sigma(&f, -5) == 0.0f);                   /* clamped below */
@@ -54,11 +63,8 @@ static void test_sigma(void **state) {
  * and is offered only for a table of the 8-bit values themselves. */
 static void test_sigma_direct(void **state) {
     (void)state;
-    tf_function tf;
     filter_spec f;
-    ivr_err err = {0};
-    plate_tf(&tf);
-    assert_int_equal(filter_opacity_build(&tf, 0, 255, 256, 2, IVR_U8, &f, &err), 0);
+    plate_spec(0, 255, 256, IVR_U8, &f);
     const float *direct = filter_sigma_direct(&f);
     assert_non_null(direct);
     for (int v = 0; v < 256; v++) {
@@ -66,10 +72,10 @@ static void test_sigma_direct(void **state) {
         assert_memory_equal(&direct[v], &want, sizeof want);
     }
     filter_free(&f);
-    assert_int_equal(filter_opacity_build(&tf, 0, 4095, 4096, 2, IVR_U16, &f, &err), 0);
+    plate_spec(0, 4095, 4096, IVR_U16, &f);
     assert_null(filter_sigma_direct(&f));
     filter_free(&f);
-    assert_int_equal(filter_opacity_build(&tf, 10, 255, 256, 2, IVR_U8, &f, &err), 0);
+    plate_spec(10, 255, 256, IVR_U8, &f);
     assert_null(filter_sigma_direct(&f)); /* entry v is not value v */
     filter_free(&f);
     filter_plain(FILTER_TENT, &f);
@@ -78,13 +84,14 @@ static void test_sigma_direct(void **state) {
 
 static void test_choose(void **state) {
     (void)state;
-    tf_function tf;
     filter_spec f;
-    ivr_err err = {0};
-    plate_tf(&tf);
-    assert_int_equal(filter_opacity_build(&tf, 0, 255, 256, 2, IVR_U8, &f, &err), 0);
+    plate_spec(0, 255, 256, IVR_U8, &f);
     /* A uniform window keeps its value. */
     assert_true(filter_choose(&f, filter_sigma(&f, 200), 200, 200, 200) == 200.0f);
+    /* A clear window (extinction 0: transmittance 1 without expf) keeps a
+     * clear value and replaces an opaque one by the clearest candidate. */
+    assert_true(filter_choose(&f, 0.0f, 0, 255, 30) == 30.0f);
+    assert_true(filter_choose(&f, 0.0f, 0, 255, 255) == 0.0f);
     /* Close enough (within FILTER_KEEP in transmittance): the fit stays. */
     assert_true(filter_choose(&f, filter_sigma(&f, 120), 0, 255, 118) == 118.0f);
     /* A plate voxel (255) beside air, the point on air: the fit says air
@@ -99,7 +106,7 @@ static void test_choose(void **state) {
     assert_true(filter_choose(&f, filter_sigma(&f, 255), 0, 100, 0) <= 100.0f);
     filter_free(&f);
     /* Float voxels are not rounded. */
-    assert_int_equal(filter_opacity_build(&tf, 0, 255, 4096, 2, IVR_F32, &f, &err), 0);
+    plate_spec(0, 255, 4096, IVR_F32, &f);
     float g = filter_choose(&f, quarter, 0, 255, 0);
     assert_true(g > 60 && g < 255);
     filter_free(&f);
