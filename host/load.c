@@ -18,6 +18,16 @@
 #include "hugepage.h"
 #include "inject.h"
 
+/* The row loops of the filter passes, also built for AVX2 where GCC can
+ * pick at run time (8 floats a vector instead of SSE2's 4; no FMA, so the
+ * same float operations). */
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) &&                             \
+    !defined(__SANITIZE_ADDRESS__)
+#define LOAD_WIDE __attribute__((target_clones("avx2", "default")))
+#else
+#define LOAD_WIDE
+#endif
+
 typedef enum {
     LOAD_DIRECT, /* stride 1, same voxel size in file and memory: read into the result */
     LOAD_PICK,   /* no filter: keep every s-th source voxel */
@@ -1203,8 +1213,8 @@ static void load_z_channel(const load_zpass *z, const load_channel *ch, int d, c
 }
 
 /* Row j of every channel (channel k at yrow + k * ystride). */
-static void load_z_row(const load_zpass *z, const load_zstep *st, int j, const float *yrow,
-                       size_t ystride) {
+LOAD_WIDE static void load_z_row(const load_zpass *z, const load_zstep *st, int j,
+                                 const float *yrow, size_t ystride) {
     for (int n = 0; n < st->nk; n++) {
         float *slot = load_slot(z, st->ks[n]) + (size_t)j * z->hx;
         for (int k = 0; k < z->channels; k++) {
@@ -1291,8 +1301,8 @@ static void load_process_slab(load_ctx *c, int z0, int nz, unsigned char *buf) {
  * so that the compiler can vectorise: each point still sums its taps in
  * ascending order from 0, one product per statement, then divides, as
  * load_tent does. */
-static void load_tent_run(const float *v, const load_taps *t, int n, int s, int reach,
-                          const load_kernel *k, float *dst) {
+LOAD_WIDE static void load_tent_run(const float *v, const load_taps *t, int n, int s, int reach,
+                                    const load_kernel *k, float *dst) {
     for (int i = 0; i < n; i++) {
         dst[i] = 0.0f;
     }
@@ -1319,8 +1329,8 @@ static void load_tent_run(const float *v, const load_taps *t, int n, int s, int 
  * all inside the volume, tap by tap over the run of them (vectorisable):
  * each point meets its footprint's taps in ascending order, as load_point
  * does. */
-static void load_pick_run(const float *v, const load_taps *t, int n, int s, load_op op,
-                          float *dst) {
+LOAD_WIDE static void load_pick_run(const float *v, const load_taps *t, int n, int s, load_op op,
+                                    float *dst) {
     const float *v0 = v + t[0].centre;
     int from = op == LOAD_CENTRE ? 0 : -(s - 1), to = op == LOAD_CENTRE ? 0 : s - 1;
     for (int i = 0; i < n; i++) {
@@ -1387,13 +1397,13 @@ static void load_group_x(load_ctx *c, const unsigned char *plane) {
     }
 }
 
-static void load_group_y_sum(const float *xp, const load_line *ly, size_t hx, const load_kernel *k,
-                             float *dst);
+LOAD_WIDE static void load_group_y_sum(const float *xp, const load_line *ly, size_t hx,
+                                       const load_kernel *k, float *dst);
 
 /* The Y pass of one extreme or centre channel: tap by tap across the row,
  * per point the order of load_point. */
-static void load_group_y_pick(const float *xp, const load_line *ly, size_t hx, int s, load_op op,
-                              float *dst) {
+LOAD_WIDE static void load_group_y_pick(const float *xp, const load_line *ly, size_t hx, int s,
+                                        load_op op, float *dst) {
     for (int j = 0; j < ly->held; j++, dst += hx) {
         const load_taps *t = &ly->taps[j];
         if (op == LOAD_CENTRE) {
@@ -1433,8 +1443,8 @@ static void load_group_y(load_ctx *c, int ox, int oy) {
 }
 
 /* The Y pass of a sum channel (kernel k). */
-static void load_group_y_sum(const float *xp, const load_line *ly, size_t hx, const load_kernel *k,
-                             float *dst) {
+LOAD_WIDE static void load_group_y_sum(const float *xp, const load_line *ly, size_t hx,
+                                       const load_kernel *k, float *dst) {
     for (int j = 0; j < ly->held; j++, dst += hx) {
         const load_taps *t = &ly->taps[j];
         for (size_t i = 0; i < hx; i++) {
