@@ -1047,10 +1047,13 @@ static void load_row_input(load_ctx *c, const unsigned char *raw) {
         return;
     }
     const float *direct = c->mtype == IVR_U8 ? filter_sigma_direct(c->filter) : NULL;
-    for (int i = 0; direct && i < c->rdims[0]; i++) {
-        c->srow[i] = direct[c->row[i]];
+    if (direct) {
+        for (int i = 0; i < c->rdims[0]; i++) {
+            c->srow[i] = direct[c->row[i]];
+        }
+        return;
     }
-    for (int i = 0; !direct && i < c->rdims[0]; i++) {
+    for (int i = 0; i < c->rdims[0]; i++) {
         c->srow[i] = filter_sigma(c->filter, c->frow[i]);
     }
 }
