@@ -1,0 +1,83 @@
+#!/bin/sh
+# tools/ivr-lattice-sim (docs/paper.md: Member-lattice filters beyond the
+# paper) on a generated 40^3 volume (shell, blob, ripples), 96x96, unshaded:
+# - at i = 1 (N = 2) and i = 2 (N = 4) it exits 0 and its check rows, the
+#   simulated rect/lsq and rect/none lattices against ivr's own images, are
+#   55 dB or more (measured: 80-90 dB; the stand-in is exact for linear
+#   reconstruction);
+# - its rect/tent/linear image matches ivr --filter tent to 55 dB too, a check
+#   of the third filter it reimplements;
+# - the staggered lattice holds what it says: at i = 1 the stand-in of member
+#   m with filter none equals the voxels exactly where x + y + z + m is even,
+#   and the two members' stand-ins together hold every voxel;
+# - a malformed candidate exits 1 with a message naming it.
+set -u
+BUILD=${IVR_BUILD:-build/opt}
+DIR=${IVR_TMP:-/tmp}/lattice-sim
+PY=/usr/bin/python3
+rm -rf "$DIR" && mkdir -p "$DIR"
+fails=0
+fail() {
+    echo "FAIL: $*"
+    fails=$((fails + 1))
+}
+if [ "$(id -u)" -eq 0 ]; then
+    export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
+fi
+export OMPI_MCA_btl="${OMPI_MCA_btl:-self,vader}"
+VOL="$DIR/vol.nrrd"
+python3 tests/mpi/make_volume.py "$VOL" 40 40 40
+printf '0 0 0 0 0\n60 0.2 0.3 0.8 0.02\n140 0.9 0.6 0.3 0.2\n255 1 1 1 0.6\n' >"$DIR/tf"
+
+for i in 1 2; do
+    out="$DIR/i$i"
+    if ! $PY tools/ivr-lattice-sim "$VOL" -i "$i" --size 96x96 --build "$BUILD" --out-dir "$out" \
+        --candidates rect/tent/linear,staggered/lsq/linear -- --tf "$DIR/tf" --view 30,25 \
+        >"$out.md" 2>"$out.err"; then
+        fail "ivr-lattice-sim -i $i exited non-zero: $(cat "$out.err")"
+        continue
+    fi
+    checks=$(grep -c '^| check: ' "$out.md")
+    [ "$checks" -eq 2 ] || fail "-i $i: $checks check rows, expected 2"
+    low=$(awk -F'|' '/^\| check: / && $3 !~ /inf/ && $3 + 0 < 55 { print $2 $3 }' "$out.md")
+    [ -z "$low" ] || fail "-i $i: a check row under 55 dB: $low"
+    grep -q '^| staggered/lsq/linear | [0-9]' "$out.md" || fail "-i $i: no staggered/lsq/linear row"
+    mpirun --oversubscribe -np $((1 << i)) "$BUILD/ivr" "$VOL" --tf "$DIR/tf" --view 30,25 \
+        --size 96x96 --no-shade -i "$i" --filter tent -o "$out/ivr-tent.png" >/dev/null 2>&1 ||
+        fail "ivr --filter tent -i $i failed"
+    db=$("$BUILD/ivr-compare" "$out/ivr-tent.png" "$out/sim-rect-tent-linear.png" |
+        sed -n 's/^PSNR \([^ ]*\) dB.*/\1/p')
+    awk -v d="$db" 'BEGIN { exit !(d == "inf" || d + 0 >= 55) }' ||
+        fail "-i $i: rect/tent/linear is $db dB from ivr --filter tent (< 55)"
+    echo "ok: -i $i checks $(awk -F'|' '/^\| check: / { printf "%s", $3 }' "$out.md") dB, tent $db dB"
+done
+
+$PY - "$VOL" <<'EOF' || fail "the staggered lattice does not hold the voxels it should"
+import importlib.machinery, importlib.util, sys
+import numpy as np
+sys.dont_write_bytecode = True
+loader = importlib.machinery.SourceFileLoader("sim", "tools/ivr-lattice-sim")
+spec = importlib.util.spec_from_loader("sim", loader)
+sim = importlib.util.module_from_spec(spec)
+loader.exec_module(sim)
+_, kind, v = sim.read_nrrd(sys.argv[1])
+z, y, x = np.indices(v.shape)
+covered = np.zeros(v.shape, bool)
+for m in (0, 1):
+    s = sim.stand_in(v, kind, [m, 0, 0], [2, 1, 1], ("staggered", "none", "linear"))
+    held = (x + y + z + m) % 2 == 0
+    assert np.array_equal(s[held], v[held]), "member %d differs at its own voxels" % m
+    covered |= held
+assert covered.all()
+print("ok: staggered members hold the voxels with x + y + z + m even, together all")
+EOF
+
+if $PY tools/ivr-lattice-sim "$VOL" -i 1 --build "$BUILD" --out-dir "$DIR/bad" \
+    --candidates rect/median/linear >/dev/null 2>"$DIR/bad.err"; then
+    fail "a malformed candidate was accepted"
+fi
+grep -q "candidate 'rect/median/linear' is not LATTICE/FILTER/RECON" "$DIR/bad.err" ||
+    fail "no clear message for a malformed candidate: $(cat "$DIR/bad.err")"
+
+[ "$fails" -eq 0 ] || exit 1
+echo "lattice-sim: all checks passed"
