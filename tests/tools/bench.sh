@@ -11,19 +11,8 @@
 # - ivr-compare: identical images give PSNR inf, all-100 against all-105 gives
 #   10 log10(255^2 / 25) = 34.15 dB, different sizes exit 2 naming both sizes.
 set -u
-BUILD=${IVR_BUILD:-build/opt}
-DIR=${IVR_TMP:-/tmp}/bench-tools
-PY=/usr/bin/python3
-rm -rf "$DIR" && mkdir -p "$DIR"
-fails=0
-fail() {
-    echo "FAIL: $*"
-    fails=$((fails + 1))
-}
-if [ "$(id -u)" -eq 0 ]; then
-    export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-fi
-export OMPI_MCA_btl="${OMPI_MCA_btl:-self,vader}"
+NAME=bench-tools
+. tests/lib/tools.sh
 
 # ---- ivr-bench: a tiny sweep --------------------------------------------
 CSV="$DIR/bench.csv"

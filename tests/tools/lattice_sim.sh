@@ -12,19 +12,8 @@
 #   and the two members' stand-ins together hold every voxel;
 # - a malformed candidate exits 1 with a message naming it.
 set -u
-BUILD=${IVR_BUILD:-build/opt}
-DIR=${IVR_TMP:-/tmp}/lattice-sim
-PY=/usr/bin/python3
-rm -rf "$DIR" && mkdir -p "$DIR"
-fails=0
-fail() {
-    echo "FAIL: $*"
-    fails=$((fails + 1))
-}
-if [ "$(id -u)" -eq 0 ]; then
-    export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
-fi
-export OMPI_MCA_btl="${OMPI_MCA_btl:-self,vader}"
+NAME=lattice-sim
+. tests/lib/tools.sh
 VOL="$DIR/vol.nrrd"
 python3 tests/mpi/make_volume.py "$VOL" 40 40 40
 printf '0 0 0 0 0\n60 0.2 0.3 0.8 0.02\n140 0.9 0.6 0.3 0.2\n255 1 1 1 0.6\n' >"$DIR/tf"
