@@ -3,8 +3,9 @@
 # paper) on a generated 40^3 volume (shell, blob, ripples), 96x96, unshaded:
 # - at i = 1 (N = 2) and i = 2 (N = 4) it exits 0 and its check rows, the
 #   simulated rect/lsq and rect/none lattices against ivr's own images, are
-#   55 dB or more (measured: 80-90 dB; the stand-in is exact for linear
-#   reconstruction);
+#   55 dB or more (measured: identical images here, 71.6 to 101 dB on the
+#   volumes of docs/paper.md; the stand-in is exact for linear
+#   reconstruction but for float rounding);
 # - its rect/tent/linear image matches ivr --filter tent to 55 dB too, a check
 #   of the third filter it reimplements;
 # - the staggered lattice holds what it says: at i = 1 the stand-in of member
