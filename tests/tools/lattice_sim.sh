@@ -1,8 +1,11 @@
 #!/bin/sh
 # tools/ivr-lattice-sim (docs/paper.md: Member-lattice filters beyond the
-# paper) on a generated 40^3 volume (shell, blob, ripples), 96x96, unshaded:
+# paper) on a generated 40^3 volume with a one-voxel-thin opaque plate off
+# the even lattice, a thin plate and a soft ball (where the opacity filter
+# rescues points), 96x96, unshaded:
 # - at i = 1 (N = 2) and i = 2 (N = 4) it exits 0 and its check rows, the
-#   simulated rect/lsq and rect/none lattices against ivr's own images, are
+#   simulated rect/lsq and rect/none lattices (and at i = 1, with an opacity
+#   candidate, rect/opacity) against ivr's own images, are
 #   55 dB or more (measured: identical images here, 71.6 to 101 dB on the
 #   volumes of docs/paper.md; the stand-in is exact for linear
 #   reconstruction but for float rounding);
@@ -16,19 +19,21 @@ set -u
 NAME=lattice-sim
 . tests/lib/tools.sh
 VOL="$DIR/vol.nrrd"
-python3 tests/mpi/make_volume.py "$VOL" 40 40 40
-printf '0 0 0 0 0\n60 0.2 0.3 0.8 0.02\n140 0.9 0.6 0.3 0.2\n255 1 1 1 0.6\n' >"$DIR/tf"
+python3 tests/mpi/make_volume.py "$VOL" 40 40 40 --scene plate
+printf '0 0 0 0 0\n60 0 0 0 0\n120 0.3 0.6 0.9 0.05\n180 0.9 0.5 0.3 0.3\n255 1 0.9 0.6 0.9\n' \
+    >"$DIR/tf"
 
 for i in 1 2; do
     out="$DIR/i$i"
+    candidates=rect/tent/linear,staggered/lsq/linear expect=2
+    [ "$i" -eq 2 ] || candidates=$candidates,staggered/opacity/linear expect=3
     if ! $PY tools/ivr-lattice-sim "$VOL" -i "$i" --size 96x96 --build "$BUILD" --out-dir "$out" \
-        --candidates rect/tent/linear,staggered/lsq/linear -- --tf "$DIR/tf" --view 30,25 \
-        >"$out.md" 2>"$out.err"; then
+        --candidates "$candidates" -- --tf "$DIR/tf" --view 30,25 >"$out.md" 2>"$out.err"; then
         fail "ivr-lattice-sim -i $i exited non-zero: $(cat "$out.err")"
         continue
     fi
     checks=$(grep -c '^| check: ' "$out.md")
-    [ "$checks" -eq 2 ] || fail "-i $i: $checks check rows, expected 2"
+    [ "$checks" -eq "$expect" ] || fail "-i $i: $checks check rows, expected $expect"
     low=$(awk -F'|' '/^\| check: / && $3 !~ /inf/ && $3 + 0 < 55 { print $2 $3 }' "$out.md")
     [ -z "$low" ] || fail "-i $i: a check row under 55 dB: $low"
     grep -q '^| staggered/lsq/linear | [0-9]' "$out.md" || fail "-i $i: no staggered/lsq/linear row"
