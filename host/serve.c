@@ -90,14 +90,8 @@ static int serve_make_token(char *token, ivr_err *err) {
     return 0;
 }
 
-/* Compares in constant time, so the answer's timing tells nothing. */
 static int serve_token_ok(const struct serve_server *s, const char *given) {
-    if (!given || strlen(given) != SERVE_TOKEN_CHARS)
-        return 0;
-    unsigned char diff = 0;
-    for (int i = 0; i < SERVE_TOKEN_CHARS; i++)
-        diff |= (unsigned char)(given[i] ^ s->token[i]);
-    return diff == 0;
+    return serve_token_matches(s->token, given);
 }
 
 /* ---- encoding ---- */

@@ -23,6 +23,10 @@
 #define SERVE_TOKEN_CHARS 32 /* hex characters of the access token */
 #define SERVE_HISTOGRAM_BINS 128
 
+/* 1 when GIVEN is exactly TOKEN (SERVE_TOKEN_CHARS characters), compared in
+ * constant time; 0 for NULL, any other length or any differing character. */
+int serve_token_matches(const char *token, const char *given);
+
 /* One frame's parameters, broadcast from rank 0 as plain bytes: fixed size,
  * no pointers. A frame with quit set ends every rank's loop. */
 typedef struct {

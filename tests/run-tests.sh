@@ -20,30 +20,47 @@ export IVR_TMP="$(pwd)/$BUILD/test-tmp"
 rm -rf "$IVR_TMP" && mkdir -p "$IVR_TMP"
 passed=0
 failed=0
+skipped=0
 failures=""
-run() { # name, time limit, command...
+skips=""
+# run NAME LIMIT COMMAND...: a PASS on exit 0. Exit 77 is a skip only when
+# the log says why on a "SKIP: reason" line; anything else, a timeout
+# included, is a FAIL.
+run() {
     name=$1
     limit=$2
     shift 2
     log="$IVR_TMP/$(echo "$name" | tr '/' '_').log"
-    ok=0
-    timeout "$limit" "$@" >"$log" 2>&1 && ok=1
+    rc=0
+    timeout "$limit" "$@" >"$log" 2>&1 || rc=$?
     # LeakSanitizer's own tracer occasionally crashes on a loaded machine
     # ("LeakSanitizer has encountered a fatal error"): a tool failure, not a
     # test's, so that one case is run once more.
-    if [ "$ok" -eq 0 ] && grep -q "LeakSanitizer has encountered a fatal error" "$log"; then
+    if [ "$rc" -ne 0 ] && grep -q "LeakSanitizer has encountered a fatal error" "$log"; then
         echo "RETRY $name (LeakSanitizer's tracer crashed)"
-        timeout "$limit" "$@" >"$log" 2>&1 && ok=1
+        rc=0
+        timeout "$limit" "$@" >"$log" 2>&1 || rc=$?
     fi
-    if [ "$ok" -eq 1 ]; then
+    reason=$(grep -m1 '^SKIP:' "$log" | sed 's/^SKIP: //')
+    if [ "$rc" -eq 0 ]; then
         passed=$((passed + 1))
         echo "PASS $name"
+    elif [ "$rc" -eq 77 ] && [ -n "$reason" ]; then
+        skip "$name" "$reason"
     else
         failed=$((failed + 1))
         failures="$failures $name"
-        echo "FAIL $name (log: $log)"
+        why="exit $rc"
+        [ "$rc" -ne 124 ] || why="no exit within $limit s"
+        [ "$rc" -ne 77 ] || why="exit 77 without a SKIP: line"
+        echo "FAIL $name ($why; log: $log)"
         tail -n 30 "$log" | sed 's/^/    /'
     fi
+}
+skip() { # NAME REASON
+    skipped=$((skipped + 1))
+    skips="$skips $1"
+    echo "SKIP $1 ($2)"
 }
 for t in "$BUILD"/tests/*/test_*; do
     [ -x "$t" ] || continue
@@ -62,38 +79,25 @@ done
 # The emulated-cluster tests (tests/cluster: fake nodes in network
 # namespaces) run where this machine can create namespaces (root, or
 # unprivileged user namespaces); elsewhere they are skipped, saying why.
-skipped=0
 cluster_skip=$(sh -c '. tests/cluster/cluster.sh && { cluster_probe || echo "$cluster_reason"; }')
 for s in tests/cluster/*.sh; do
     [ "$s" != tests/cluster/cluster.sh ] || continue
     if [ -n "$cluster_skip" ]; then
-        skipped=$((skipped + 1))
-        echo "SKIP $s (cluster tests skipped: cannot create network namespaces: $cluster_skip)"
+        skip "$s" "cluster tests skipped: cannot create network namespaces: $cluster_skip"
         continue
     fi
     run "$s" 300 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
 done
-# The browser test (tests/serve) exits 77, saying why, where chromium,
-# chromium-driver or python3-selenium is missing: a skip, not a failure.
+# The browser tests (tests/serve) exit 77, saying why, where chromium,
+# chromium-driver or python3-selenium is missing.
 for s in tests/serve/*.sh; do
     [ -f "$s" ] || continue
-    log="$IVR_TMP/$(echo "$s" | tr '/' '_').log"
-    rc=0
-    timeout 180 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s" >"$log" 2>&1 || rc=$?
-    if [ "$rc" -eq 77 ]; then
-        skipped=$((skipped + 1))
-        echo "SKIP $s ($(grep -m1 '^SKIP:' "$log" | sed 's/^SKIP: //'))"
-    elif [ "$rc" -eq 0 ]; then
-        passed=$((passed + 1))
-        echo "PASS $s"
-    else
-        failed=$((failed + 1))
-        failures="$failures $s"
-        echo "FAIL $s (log: $log)"
-        tail -n 30 "$log" | sed 's/^/    /'
-    fi
+    run "$s" 180 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
 done
+# The closing line counts the skips, and the next one names them: a run that
+# skipped something says so where it ends.
 summary="$passed passed, $failed failed"
 [ "$skipped" -eq 0 ] || summary="$summary, $skipped skipped"
 echo "$summary"
+[ "$skipped" -eq 0 ] || echo "skipped:$skips"
 [ "$failed" -eq 0 ] || { echo "failed:$failures"; exit 1; }

@@ -12,6 +12,7 @@
 #include <stdlib.h>
 #include <string.h>
 #include <sys/stat.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <cjson/cJSON.h>
@@ -212,31 +213,43 @@ static void test_bad_input(void **state) {
     expect_failure(args, "bad.tf:1");
 }
 
+/* Runs ivr on ARGS (a shell word list) and asserts that it refused on its
+ * own: a non-zero exit that is not timeout's 124, and a message holding
+ * WORDS. */
+static void assert_refused(const char *args, const char *words) {
+    char cmd[4096], log[700];
+    snprintf(log, sizeof log, "%s/refused.txt", dir);
+    snprintf(cmd, sizeof cmd, "timeout 60 mpirun -np 1 %s %s > %s 2>&1", ivr_binary(), args, log);
+    int rc = system(cmd);
+    assert_true(WIFEXITED(rc));
+    if (WEXITSTATUS(rc) == 0 || WEXITSTATUS(rc) == 124)
+        fail_msg("ivr %s: exit %d, not a refusal", args, WEXITSTATUS(rc));
+    snprintf(cmd, sizeof cmd, "grep -q -- '%s' %s", words, log);
+    if (system(cmd) != 0)
+        fail_msg("ivr %s: no message holding '%s'", args, words);
+}
+
 static void test_bad_volume(void **state) {
     (void)state;
-    char path[700], cmd[4096], png[700];
+    char path[700], args[4096], png[700];
     snprintf(path, sizeof path, "%s/gz.nrrd", dir);
     write_file(path, "NRRD0004\ntype: uint8\ndimension: 3\nsizes: 2 2 2\nencoding: gzip\n\n");
     snprintf(png, sizeof png, "%s/bad.png", dir);
-    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s -o %s 2>&1 | grep -q ivr-convert", ivr_binary(),
-             path, png);
-    assert_int_equal(system(cmd), 0);
-    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s/missing.nrrd -o %s 2>&1 | grep -q missing.nrrd",
-             ivr_binary(), dir, png);
-    assert_int_equal(system(cmd), 0);
+    snprintf(args, sizeof args, "%s -o %s", path, png);
+    assert_refused(args, "ivr-convert");
+    snprintf(args, sizeof args, "%s/missing.nrrd -o %s", dir, png);
+    assert_refused(args, "missing.nrrd");
     struct stat st;
     assert_int_not_equal(stat(png, &st), 0);
     /* The output must never overwrite an input: the volume's name is refused
      * as a PNG name already; a transfer function could have one. */
-    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s -o %s 2>&1 | grep -q 'PNG images only'",
-             ivr_binary(), volume, volume);
-    assert_int_equal(system(cmd), 0);
+    snprintf(args, sizeof args, "%s -o %s", volume, volume);
+    assert_refused(args, "PNG images only");
     char tf[700];
     snprintf(tf, sizeof tf, "%s/tf.png", dir);
     write_file(tf, "0 0 0 0 0\n255 1 1 1 0.4\n");
-    snprintf(cmd, sizeof cmd, "mpirun -np 1 %s %s --tf %s -o %s 2>&1 | grep -q overwrite",
-             ivr_binary(), volume, tf, tf);
-    assert_int_equal(system(cmd), 0);
+    snprintf(args, sizeof args, "%s --tf %s -o %s", volume, tf, tf);
+    assert_refused(args, "overwrite");
 }
 
 static void test_stats_and_frames(void **state) {

@@ -12,3 +12,14 @@ fail() { echo "FAIL: $*"; exit 1; }
 json() { # FILE EXPRESSION (python, the JSON object is s)
     python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print($2)" "$1"
 }
+# refuses SECONDS LOG COMMAND...: the command must fail on its own, within
+# SECONDS: exit 0 is an acceptance and timeout's 124 (or 137 after its KILL)
+# a hang, and both fail the test. Leaves the exit status in $status.
+refuses() {
+    limit=$1 log=$2
+    shift 2
+    status=0
+    timeout "$limit" "$@" > "$log" 2>&1 || status=$?
+    [ "$status" -ne 0 ] || { cat "$log"; fail "accepted: $*"; }
+    case $status in 124 | 137) cat "$log"; fail "hung (no exit within $limit s): $*" ;; esac
+}

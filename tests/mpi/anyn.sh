@@ -88,9 +88,7 @@ for o in $ORBITS; do
     done
 done
 
-if timeout 60 $MPI -np 6 "$IVR" "$VOL" --composite bswap -o "$T/bad.png" > "$T/bad.log" 2>&1; then
-    fail "--composite bswap on 6 groups succeeded"
-fi
+refuses 60 "$T/bad.log" $MPI -np 6 "$IVR" "$VOL" --composite bswap -o "$T/bad.png"
 [ "$(grep -c '^ivr:' "$T/bad.log")" -eq 1 ] || { cat "$T/bad.log"; fail "bswap: not one message"; }
 grep -q "bswap needs a power-of-two number of groups, not 6" "$T/bad.log" ||
     { cat "$T/bad.log"; fail "bswap: message"; }

@@ -11,12 +11,8 @@ python3 tests/mpi/make_volume.py "$T/vol.nrrd" 40 36 30
 for stage in plan load device render composite gather write; do
     rank=2
     [ "$stage" = write ] && rank=0
-    if IVR_INJECT_FAILURE="$stage:$rank" timeout 60 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 \
-        --size 64x48 -o "$T/out.png" > "$T/$stage.log" 2>&1; then
-        fail "injected failure at $stage did not fail the run"
-    fi
-    status=$?
-    [ "$status" -ne 124 ] || fail "injected failure at $stage hung"
+    refuses 60 "$T/$stage.log" env IVR_INJECT_FAILURE="$stage:$rank" $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 \
+        --size 64x48 -o "$T/out.png"
     n=$(grep -c '^ivr:' "$T/$stage.log" || true)
     [ "$n" -eq 1 ] || { cat "$T/$stage.log"; fail "$stage: $n messages instead of one"; }
     grep -q "^ivr: injected failure at $stage on rank $rank" "$T/$stage.log" ||
@@ -25,16 +21,11 @@ for stage in plan load device render composite gather write; do
     echo "injected at $stage on rank $rank: one message, every rank exited non-zero"
 done
 for stage in load render gather; do
-    if IVR_INJECT_FAILURE="$stage:1:exit" timeout 60 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" \
-        --size 64x48 -o "$T/out.png" > "$T/exit.log" 2>&1; then
-        fail "a peer exiting at $stage did not fail the run"
-    fi
-    [ "$?" -ne 124 ] || fail "a peer exiting at $stage hung the others"
+    refuses 60 "$T/exit.log" env IVR_INJECT_FAILURE="$stage:1:exit" $MPI -np 4 "$B/ivr" "$T/vol.nrrd" \
+        --size 64x48 -o "$T/out.png"
     echo "peer exiting at $stage: the job ended non-zero"
 done
-if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --mem-limit 10K -o "$T/out.png" > "$T/mem.log" 2>&1; then
-    fail "--mem-limit 10K did not refuse"
-fi
+refuses 60 "$T/mem.log" $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --mem-limit 10K -o "$T/out.png"
 grep -q "more than the --mem-limit of 10240 bytes" "$T/mem.log" || { cat "$T/mem.log"; fail "--mem-limit message"; }
 [ ! -e "$T/out.png" ] || fail "--mem-limit left an image"
 echo "errors: all checks passed"

@@ -82,9 +82,7 @@ done
 bad() { # N words args...
     n=$1 words=$2
     shift 2
-    if timeout 60 $MPI -np "$n" "$IVR" "$@" -o "$T/bad.png" > "$T/bad.log" 2>&1; then
-        fail "-np $n $* succeeded"
-    fi
+    refuses 60 "$T/bad.log" $MPI -np "$n" "$IVR" "$@" -o "$T/bad.png"
     [ "$(grep -c '^ivr:' "$T/bad.log")" -eq 1 ] || { cat "$T/bad.log"; fail "not one message: $*"; }
     grep -q "$words" "$T/bad.log" || { cat "$T/bad.log"; fail "message lacks '$words'"; }
     [ ! -e "$T/bad.png" ] || fail "a failed run left an image"

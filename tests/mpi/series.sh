@@ -31,7 +31,7 @@ run_ivr() { # N LOG args...: ivr on N ranks, its output in LOG; fails the test i
 refused() { # N LOG WORDS args...: ivr must fail with exactly one message holding WORDS
     n=$1 log=$2 words=$3
     shift 3
-    if timeout 120 $MPI -np "$n" "$IVR" "$@" > "$log" 2>&1; then fail "accepted: $*"; fi
+    refuses 120 "$log" $MPI -np "$n" "$IVR" "$@"
     [ "$(grep -c '^ivr:' "$log")" -eq 1 ] || { cat "$log"; fail "not one message: $*"; }
     grep -q -- "$words" "$log" || { cat "$log"; fail "message lacks '$words': $*"; }
 }
@@ -189,20 +189,18 @@ unset IVR_FFMPEG
 # Without ffmpeg on PATH: a PATH of /usr/bin's programs less ffmpeg.
 mkdir -p "$T/bin"
 for f in /usr/bin/*; do [ "${f##*/}" = ffmpeg ] || ln -s "$f" "$T/bin/"; done
-if PATH="$T/bin" timeout 60 $MPI -np 1 "$IVR" "$T/u8_00.nrrd" $COMMON -o "$T/none.webm" > "$T/noff.log" 2>&1; then
-    fail "a movie without ffmpeg was accepted"
-fi
+refuses 60 "$T/noff.log" env PATH="$T/bin" $MPI -np 1 "$IVR" "$T/u8_00.nrrd" $COMMON -o "$T/none.webm"
 grep -q "needs ffmpeg, which is not installed" "$T/noff.log" || { cat "$T/noff.log"; fail "no ffmpeg: message"; }
 [ ! -e "$T/none.mp4" ] && [ ! -e "$T/none.webm" ] || fail "a refused movie left a file"
 echo "movies: a failed run leaves none; a missing encoder is named"
-if command -v ffmpeg > /dev/null && command -v ffprobe > /dev/null; then
-    run_ivr 2 "$T/ffmpeg.log" "$T/u8_%02d.nrrd" --steps 0:$((STEPS - 1)) $COMMON -o "$T/real.mp4"
-    frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$T/real.mp4")
-    [ "$frames" -eq $STEPS ] || fail "ffmpeg's movie has $frames frames, not $STEPS"
-    echo "ffmpeg: real.mp4 has $STEPS frames"
-else
-    echo "SKIP (part): ffmpeg is not installed, so no real .mp4 was encoded (the stand-in checked the stream)"
-fi
+# ffmpeg is one of ivr's dependencies (make deps installs it), so a real
+# movie is always encoded here: a missing encoder fails rather than skip.
+command -v ffmpeg > /dev/null && command -v ffprobe > /dev/null ||
+    fail "ffmpeg and ffprobe are needed for the real-movie check (make deps installs them)"
+run_ivr 2 "$T/ffmpeg.log" "$T/u8_%02d.nrrd" --steps 0:$((STEPS - 1)) $COMMON -o "$T/real.mp4"
+frames=$(ffprobe -v error -count_frames -select_streams v:0 -show_entries stream=nb_read_frames -of csv=p=0 "$T/real.mp4")
+[ "$frames" -eq $STEPS ] || fail "ffmpeg's movie has $frames frames, not $STEPS"
+echo "ffmpeg: real.mp4 has $STEPS frames"
 
 # ---- --serve: the time slider's step is loaded on every rank ----
 timeout 120 $MPI -np 2 "$IVR" "$T/u8_%02d.nrrd" --steps 0:$((STEPS - 1)) -i 1 $COMMON \
