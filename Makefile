@@ -37,7 +37,7 @@ GEN_SRC := build/gen/kernels_embedded.c build/gen/web_embedded.c
 TOOLS :=
 
 .SECONDARY:
-.PHONY: valgrind all deps demo check check-normal check-asan bench install clean format datasets \
+.PHONY: valgrind all deps demo check check-normal check-asan check-quick build-normal build-asan mutate bench install clean format datasets \
         quality-datasets
 all: ivr
 
@@ -81,10 +81,19 @@ all: $(TOOLS)
 
 TEST_BINS = $(patsubst tests/%.c,build/$(1)/tests/%,$(wildcard tests/unit/test_*.c tests/kernel/test_*.c tests/e2e/test_*.c))
 check: check-normal check-asan
-check-normal: build/opt/ivr $(call TEST_BINS,opt) $(patsubst %,build/opt/%,$(TOOLS))
+build-normal: build/opt/ivr $(call TEST_BINS,opt) $(patsubst %,build/opt/%,$(TOOLS))
+build-asan: build/asan/ivr $(call TEST_BINS,asan) $(patsubst %,build/asan/%,$(TOOLS))
+check-normal: build-normal
 	sh tests/run-tests.sh build/opt
-check-asan: build/asan/ivr $(call TEST_BINS,asan) $(patsubst %,build/asan/%,$(TOOLS))
+check-asan: build-asan
 	sh tests/run-tests.sh build/asan
+# The edit loop's tier: the cmocka programs of the normal build (seconds).
+check-quick: build-normal
+	sh tests/run-tests.sh build/opt --quick
+# Planted bugs, one per important invariant, each against the test that owns
+# it (tests/mutate/*.plant; not part of check): every one must be caught.
+mutate: build-normal
+	python3 tests/mutate/run.py $(PLANTS)
 
 deps:
 	sh tools/install-deps.sh
@@ -106,7 +115,7 @@ install: all
 	install -d $(DESTDIR)$(PREFIX)/bin $(DOC_DIR)/docs/paper $(DATA_DIR)/tf
 	install -m 755 ivr $(TOOLS) $(DESTDIR)$(PREFIX)/bin
 	install -m 644 README.md $(DOC_DIR)
-	install -m 644 docs/paper.md docs/mri-brain.png $(DOC_DIR)/docs
+	install -m 644 $(wildcard docs/*.md docs/*.png) $(DOC_DIR)/docs
 	install -m 644 $(wildcard docs/paper/*.png docs/paper/*.md) $(DOC_DIR)/docs/paper
 	install -m 644 $(wildcard datasets/tf/*) $(DATA_DIR)/tf
 	install -m 644 $(wildcard datasets/*.args) $(DATA_DIR)

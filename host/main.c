@@ -47,8 +47,14 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     s.filter = filter_name(run->opt.filter);
     s.gradients_asked = gradient_mode_name(run->opt.gradients);
-    s.composite = composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups));
-    s.composite_bound = composite_bound_model(run->opt.composite, run->lay.groups);
+    /* One group composites nothing: the statistics say so rather than name
+     * the strategy that would have run. */
+    int composites = run->lay.groups > 1;
+    s.composite = composites ? composite_strategy_name(
+                                   composite_effective(run->opt.composite, run->lay.groups))
+                             : "none";
+    s.composite_bound =
+        composites ? composite_bound_model(run->opt.composite, run->lay.groups) : "none";
     ivr_layout_summary layout;
     s.layout = ivr_summarise_layout(run, &layout) == 0 ? &layout : NULL;
     s.series = series_stats(run->series);

@@ -628,6 +628,16 @@ static int is_number_word(const char *word) {
     return 1;
 }
 
+/* A word that names a flag (`--size`, `--size=…`, `-o`), so that a flag
+ * whose value was left out says so instead of parsing the next flag as its
+ * value; negative numbers (`-30,10`) are values. */
+static int next_is_option(const char *word) {
+    if (word[0] != '-' || !word[1] || isdigit((unsigned char)word[1]) || word[1] == '.')
+        return 0;
+    const char *equals = strchr(word, '=');
+    return option_find(word, equals ? (size_t)(equals - word) : strlen(word)) != NULL;
+}
+
 /* One flag at words[*i]: `--name=value`, `--name value` or a plain flag. */
 static int parse_flag(int n, char **words, int *i, parse_ctx *ctx, ivr_err *err) {
     const char *word = words[*i];
@@ -646,7 +656,7 @@ static int parse_flag(int n, char **words, int *i, parse_ctx *ctx, ivr_err *err)
         value = equals + 1;
     } else if (s->optional_value && !equals && (*i + 1 >= n || !is_number_word(words[*i + 1]))) {
         value = NULL;
-    } else if (equals || *i + 1 >= n) {
+    } else if (equals || *i + 1 >= n || next_is_option(words[*i + 1])) {
         return ivr_fail(err, "%s needs a value", flag);
     } else {
         value = words[++*i];

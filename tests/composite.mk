@@ -2,10 +2,10 @@
 #
 # The MPI check (tests/mpi/composite_check.c, run by tests/mpi/composite.sh
 # with mpirun -np 1 to 8 and 12): the root's build/<variant>/tests/% rule links
-# it against libivr.a; this fragment only makes `make check` build it.
+# it against libivr.a; this fragment only makes `make check` (build-normal, build-asan) build it.
 COMPOSITE_CHECK = build/$(1)/tests/mpi/composite_check
-check-normal: $(call COMPOSITE_CHECK,opt)
-check-asan: $(call COMPOSITE_CHECK,asan)
+build-normal: $(call COMPOSITE_CHECK,opt)
+build-asan: $(call COMPOSITE_CHECK,asan)
 
 # The compositing-only benchmark (tools/bench-composite.c): a benchmark, not
 # a tool, so it is neither copied to the top folder nor installed. `make
@@ -26,7 +26,7 @@ BENCH_MPIRUN ?= OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 \
 
 build/opt/ivr-bench-composite: build/opt/tools/bench-composite.o build/opt/libivr.a
 	$(CC) $(OPT_CFLAGS) $^ $(LINK_LIBS) -o $@
-check-normal: build/opt/ivr-bench-composite
+build-normal: build/opt/ivr-bench-composite
 
 .PHONY: bench-composite
 bench-composite: build/opt/ivr-bench-composite

@@ -2,5 +2,5 @@
 # with mpirun -np 1, 2, 4, 8). The generic rule build/<variant>/tests/% links
 # it against libivr.a; this fragment only makes `make check` build it.
 LOAD_CHECK = build/$(1)/tests/mpi/load_check
-check-normal: $(call LOAD_CHECK,opt)
-check-asan: $(call LOAD_CHECK,asan)
+build-normal: $(call LOAD_CHECK,opt)
+build-asan: $(call LOAD_CHECK,asan)

@@ -3,8 +3,12 @@
 # the cmocka programs, then the end-to-end and MPI scripts. Each program has
 # a time limit so that a deadlock fails instead of hanging CI. Prints
 # "N passed, M failed" and exits non-zero if anything failed.
+#   sh tests/run-tests.sh BUILD_DIR             every test
+#   sh tests/run-tests.sh BUILD_DIR TEST...     those (tests/unit/test_volume,
+#                                               tests/mpi/errors.sh, ...)
+#   sh tests/run-tests.sh BUILD_DIR --quick     the cmocka programs only
 set -u
-BUILD=${1:?usage: run-tests.sh BUILD_DIR}
+BUILD=${1:?usage: run-tests.sh BUILD_DIR [--quick | TEST...]}
 export IVR_BUILD="$BUILD"
 export IVR="$BUILD/ivr"
 export LSAN_OPTIONS="suppressions=$(pwd)/tests/lsan.supp:print_suppressions=0"
@@ -62,37 +66,59 @@ skip() { # NAME REASON
     skips="$skips $1"
     echo "SKIP $1 ($2)"
 }
-for t in "$BUILD"/tests/*/test_*; do
-    [ -x "$t" ] || continue
-    case "$t" in *.o | *.d) continue ;; esac
-    run "${t#"$BUILD"/}" 600 "$t"
-done
 # The scripts run many MPI processes. LeakSanitizer's stop-the-world tracer
 # crashes in them now and then on a loaded machine (signal 11 in the tracer,
 # not in ivr), so they keep ASan's and UBSan's error checks but not its leak
 # check; leaks are checked by the programs above and by `make valgrind`.
 SCRIPT_ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"
-for s in tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh; do
-    [ -f "$s" ] || continue
-    run "$s" 900 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
-done
 # The emulated-cluster tests (tests/cluster: fake nodes in network
 # namespaces) run where this machine can create namespaces (root, or
 # unprivileged user namespaces); elsewhere they are skipped, saying why.
-cluster_skip=$(sh -c '. tests/cluster/cluster.sh && { cluster_probe || echo "$cluster_reason"; }')
-for s in tests/cluster/*.sh; do
-    [ "$s" != tests/cluster/cluster.sh ] || continue
-    if [ -n "$cluster_skip" ]; then
-        skip "$s" "cluster tests skipped: cannot create network namespaces: $cluster_skip"
-        continue
-    fi
-    run "$s" 300 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
-done
-# The browser tests (tests/serve) exit 77, saying why, where chromium,
-# chromium-driver or python3-selenium is missing.
-for s in tests/serve/*.sh; do
-    [ -f "$s" ] || continue
-    run "$s" 180 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
+cluster_skip=""
+cluster_probed=0
+run_one() { # TEST: a cmocka program tests/KIND/test_NAME or a script tests/KIND/NAME.sh
+    case $1 in
+    tests/cluster/*.sh)
+        if [ "$cluster_probed" -eq 0 ]; then
+            cluster_skip=$(sh -c '. tests/cluster/cluster.sh && { cluster_probe || echo "$cluster_reason"; }')
+            cluster_probed=1
+        fi
+        if [ -n "$cluster_skip" ]; then
+            skip "$1" "cluster tests skipped: cannot create network namespaces: $cluster_skip"
+        else
+            run "$1" 300 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$1"
+        fi
+        ;;
+    # The browser tests exit 77, saying why, where chromium, chromium-driver
+    # or python3-selenium is missing.
+    tests/serve/*.sh) run "$1" 180 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$1" ;;
+    *.sh) run "$1" 900 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$1" ;;
+    tests/*/test_*) run "$1" 600 "$BUILD/$1" ;;
+    *) echo "run-tests.sh: '$1' is neither tests/KIND/test_NAME nor tests/KIND/NAME.sh" >&2; exit 2 ;;
+    esac
+}
+# Every test, or those named after BUILD_DIR (`--quick`: the cmocka programs
+# alone, for the edit loop).
+all_programs() {
+    for t in "$BUILD"/tests/*/test_*; do
+        [ -x "$t" ] || continue
+        case "$t" in *.o | *.d) continue ;; esac
+        echo "${t#"$BUILD"/}"
+    done
+}
+all_scripts() {
+    for s in tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh tests/cluster/*.sh tests/serve/*.sh; do
+        [ -f "$s" ] && [ "$s" != tests/cluster/cluster.sh ] && echo "$s"
+    done
+}
+shift
+if [ "${1:-}" = --quick ]; then
+    set -- $(all_programs)
+elif [ "$#" -eq 0 ]; then
+    set -- $(all_programs) $(all_scripts)
+fi
+for t in "$@"; do
+    run_one "$t"
 done
 # The closing line counts the skips, and the next one names them: a run that
 # skipped something says so where it ends.

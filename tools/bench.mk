@@ -1,5 +1,5 @@
 # `make paper`: the paper's measurements (docs/paper.md) in about
-# ten minutes on two cores: a reduced ivr-bench sweep (the paper's three
+# 7 minutes on two cores (432 s, docs/paper.md): a reduced ivr-bench sweep (the paper's three
 # volumes at 1024x1024, shaded, N = 1, 2, 4, 8, every i, one warm-up and
 # PAPER_RUNS timed runs of PAPER_FRAMES frames a point), the ivr-plot charts
 # and tables, and the ivr-quality PSNR/SSIM table and montage (N = 8,

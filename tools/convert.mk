@@ -35,8 +35,8 @@ $(foreach v,$(VARIANTS),$(eval $(call CONVERT_RULES,$(v))))
 ivr-convert: build/opt/ivr-convert
 	cp $< $@.tmp && mv $@.tmp $@
 
-check-normal: $(call CONVERT_TESTS,opt) build/opt/ivr-convert
-check-asan: $(call CONVERT_TESTS,asan) build/asan/ivr-convert
+build-normal: $(call CONVERT_TESTS,opt) build/opt/ivr-convert
+build-asan: $(call CONVERT_TESTS,asan) build/asan/ivr-convert
 
 # Public test data: the Colin27 MRI from Debian's mricron-data and the
 # generated volumes, with their render presets (datasets/*.args, datasets/tf/).

@@ -284,8 +284,10 @@ static void test_stats_and_frames(void **state) {
     assert_true(cJSON_GetObjectItem(s, "samples")->valuedouble > 0);
     assert_non_null(cJSON_GetObjectItem(cJSON_GetObjectItem(s, "bytes_sent"), "composite"));
     assert_non_null(cJSON_GetObjectItem(s, "load_imbalance"));
-    /* One group: auto composites by binary swap (no rounds at all). */
-    assert_string_equal(cJSON_GetObjectItem(s, "composite")->valuestring, "bswap");
+    /* One group composites nothing, and the statistics say so. */
+    assert_string_equal(cJSON_GetObjectItem(s, "composite")->valuestring, "none");
+    cJSON *sent = cJSON_GetObjectItem(cJSON_GetObjectItem(s, "bytes_sent"), "composite");
+    assert_string_equal(cJSON_GetObjectItem(sent, "bound_model")->valuestring, "none");
     /* The first image comes after the load and before the run ends. */
     double first = cJSON_GetObjectItem(s, "first_frame_seconds")->valuedouble;
     double total = cJSON_GetObjectItem(cJSON_GetObjectItem(st, "total"), "max")->valuedouble;

@@ -118,6 +118,9 @@ static void test_bad_flags(void **state) {
     expect_error("--filter", "box", "is not opacity, lsq, tent or none");
     expect_error("--bogus", NULL, "unknown option '--bogus'");
     expect_error("--step", NULL, "--step needs a value");
+    /* A flag whose value was left out before the next flag. */
+    expect_error("--step", "--size", "--step needs a value");
+    expect_error("-o", "--stats=s.json", "-o needs a value");
     expect_error("extra.nrrd", NULL, "one volume only");
 }
 

@@ -477,6 +477,13 @@ static void test_spacings(void **state) {
     read_ok(path, &info);
     assert_true(info.spacing[0] == 0.5 && info.spacing[1] == 2.0 && info.spacing[2] == 1.0);
     assert_true(info.origin[0] == 0.0 && info.origin[1] == 0.0 && info.origin[2] == 0.0);
+    /* Every axis's own spacing, z included (NaN above reads as 1 by rule, so
+     * it cannot show a reader that ignores z). */
+    write_nrrd(path, "spacings-z.nrrd",
+               "type: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 0.75 1.5 3.25\nencoding: raw\n",
+               data, sizeof data);
+    read_ok(path, &info);
+    assert_true(info.spacing[0] == 0.75 && info.spacing[1] == 1.5 && info.spacing[2] == 3.25);
 }
 
 static void test_space_directions(void **state) {
