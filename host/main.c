@@ -50,9 +50,10 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     /* One group composites nothing: the statistics say so rather than name
      * the strategy that would have run. */
     int composites = run->lay.groups > 1;
-    s.composite = composites ? composite_strategy_name(
-                                   composite_effective(run->opt.composite, run->lay.groups))
-                             : "none";
+    s.composite =
+        composites
+            ? composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups))
+            : "none";
     s.composite_bound =
         composites ? composite_bound_model(run->opt.composite, run->lay.groups) : "none";
     ivr_layout_summary layout;
