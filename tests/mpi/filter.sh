@@ -9,10 +9,11 @@
 #   - exact invariants: i = 0 on 2 ranks and --volume-interleave off at
 #     i = 1 equal one rank within 1/255 (the filter does not act there);
 #   - quality: PSNR of i = 1 against i = 0 on 2 ranks (the lattice stride 2
-#     along x) is at least max(tent, none) + 5 dB, tolerance 1 dB (so the
-#     test asks for + 4 dB). Measured: opacity 22.65 dB, none 16.29, tent
-#     13.99 (+6.4 dB); on 8 ranks at i = 3 (normal build only) opacity 20.09,
-#     none 15.16, tent 11.91 (+4.9 dB), asked: + 4 dB likewise. (lsq alone,
+#     along x). Measured: opacity 22.65 dB, none 16.29, tent 13.99 (+6.4 dB
+#     over the better); on 8 ranks at i = 3 (normal build only) opacity
+#     20.09, none 15.16, tent 11.91 (+4.9 dB). Each bar is the measured
+#     figure less 1.5 dB: opacity at least 21.15 / 18.59 dB, and at least
+#     max(tent, none) + 4.9 / + 3.4 dB. (lsq alone,
 #     the default's base, loses 0.3 dB to none here: the plates are what the
 #     opacity rescue is for.)
 # Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
@@ -23,8 +24,6 @@ VOL="$T/plate.nrrd"
 python3 tests/mpi/make_volume.py "$VOL" 48 48 48 --scene plate
 printf '0 0 0 0 0\n60 0 0 0 0\n120 0.3 0.6 0.9 0.05\n180 0.9 0.5 0.3 0.3\n255 1 0.9 0.6 0.9\n' \
     >"$T/tf"
-MARGIN=5
-TOLERANCE=1
 render() { # N I OUT args...
     n=$1 i=$2 out=$3
     shift 3
@@ -54,8 +53,8 @@ within_one_level "$T/one.png" "$T/vi-off.png" ||
     fail "--volume-interleave off at i=1 differs from one rank"
 echo "ok: i=0 and --volume-interleave off equal one rank within 1/255"
 
-quality() { # N I: compares the filters at interleave I on N ranks
-    qn=$1 qi=$2
+quality() { # N I LEAST MARGIN: the filters at interleave I on N ranks
+    qn=$1 qi=$2 least=$3 margin=$4
     render "$qn" 0 "$T/q$qn-0.png"
     for f in tent none; do
         render "$qn" "$qi" "$T/q$qn-$qi-$f.png" --filter "$f"
@@ -65,14 +64,14 @@ quality() { # N I: compares the filters at interleave I on N ranks
     t=$(psnr "$T/q$qn-0.png" "$T/q$qn-$qi-tent.png")
     p=$(psnr "$T/q$qn-0.png" "$T/q$qn-$qi-none.png")
     echo "N=$qn i=$qi PSNR against i=0: opacity $o dB, tent $t dB, none $p dB"
-    python3 -c "import sys; o,t,p,m,tol=map(float,sys.argv[1:]); sys.exit(0 if o >= max(t,p)+m-tol else 1)" \
-        "$o" "$t" "$p" "$MARGIN" "$TOLERANCE" ||
-        fail "opacity ($o dB) is not max(tent $t, none $p) + $MARGIN dB (tolerance $TOLERANCE)"
-    echo "ok: N=$qn i=$qi opacity >= max(tent, none) + $MARGIN dB - $TOLERANCE dB"
+    python3 -c "import sys; o,t,p,l,m=map(float,sys.argv[1:]); sys.exit(0 if o >= l and o >= max(t,p)+m else 1)" \
+        "$o" "$t" "$p" "$least" "$margin" ||
+        fail "opacity ($o dB) is under $least dB or under max(tent $t, none $p) + $margin dB"
+    echo "ok: N=$qn i=$qi opacity >= $least dB and >= max(tent, none) + $margin dB"
 }
-quality 2 1
+quality 2 1 21.15 4.9
 case "$B" in
 *asan*) ;;
-*) quality 8 3 ;;
+*) quality 8 3 18.59 3.4 ;;
 esac
 echo "filter: all checks passed"

@@ -70,12 +70,17 @@ done
 [ "$prev" -eq 0 ] || fail "composite bytes at i=k are $prev, not 0"
 echo "communication: falls with i, 0 at i=k, --no-bbox equals the binary-swap count"
 
-# Quality: interleaving on, PSNR of i >= 1 against i = 0 on N = 8.
+# Quality: interleaving on, PSNR of i >= 1 against i = 0 on N = 8. Measured
+# (AMD EPYC with AVX-512, two sessions alike): 46.68 / 42.29 /
+# 42.81 dB at i = 1 / 2 / 3; each bar is its measured figure less 1.5 dB.
+# The same i = 0 view turned 10 degrees scores 34.70 dB, 20 degrees 30.90,
+# so a wrong lattice or a misplaced member's pixels fall far below.
 render 8 "$T/q0.png" --view 30,25 --size 256x256
-for i in 1 2 3; do
+for bar in 1:45.2 2:40.8 3:41.3; do
+    i=${bar%:*} min=${bar#*:}
     render 8 "$T/q$i.png" --view 30,25 --size 256x256 -i $i
-    echo "quality N=8 i=$i vs i=0: $($CMP "$T/q0.png" "$T/q$i.png")"
-    $CMP "$T/q0.png" "$T/q$i.png" --min-psnr 30 > /dev/null || fail "PSNR below 30 dB at i=$i"
+    echo "quality N=8 i=$i vs i=0: $($CMP "$T/q0.png" "$T/q$i.png") (bar $min dB)"
+    $CMP "$T/q0.png" "$T/q$i.png" --min-psnr "$min" > /dev/null || fail "PSNR below $min dB at i=$i"
 done
 
 # Bad input: one message from rank 0, every rank exits non-zero, no hang.

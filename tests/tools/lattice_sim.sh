@@ -6,10 +6,12 @@
 # - at i = 1 (N = 2) and i = 2 (N = 4) it exits 0 and its check rows, the
 #   simulated rect/lsq and rect/none lattices (and at i = 1, with an opacity
 #   candidate, rect/opacity) against ivr's own images, are
-#   55 dB or more (measured: identical images here, 71.6 to 101 dB on the
-#   volumes of docs/paper.md; the stand-in is exact for linear
-#   reconstruction but for float rounding);
-# - its rect/tent/linear image matches ivr --filter tent to 55 dB too, a check
+#   80 dB or more (measured: identical images on this scene, AMD EPYC with
+#   AVX-512; 71.6 to 101 dB on the volumes of docs/paper.md; the stand-in is
+#   exact for linear reconstruction but for float rounding, which on another
+#   machine may flip a value; a wrong pixel pattern or face rule measured
+#   25-37 dB, a broken lsq tap 31.5-35.6 dB);
+# - its rect/tent/linear image matches ivr --filter tent to 80 dB too, a check
 #   of the third filter it reimplements;
 # - the staggered lattice holds what it says: at i = 1 the stand-in of member
 #   m with filter none equals the voxels exactly where x + y + z + m is even,
@@ -34,16 +36,16 @@ for i in 1 2; do
     fi
     checks=$(grep -c '^| check: ' "$out.md")
     [ "$checks" -eq "$expect" ] || fail "-i $i: $checks check rows, expected $expect"
-    low=$(awk -F'|' '/^\| check: / && $3 !~ /inf/ && $3 + 0 < 55 { print $2 $3 }' "$out.md")
-    [ -z "$low" ] || fail "-i $i: a check row under 55 dB: $low"
+    low=$(awk -F'|' '/^\| check: / && $3 !~ /inf/ && $3 + 0 < 80 { print $2 $3 }' "$out.md")
+    [ -z "$low" ] || fail "-i $i: a check row under 80 dB: $low"
     grep -q '^| staggered/lsq/linear | [0-9]' "$out.md" || fail "-i $i: no staggered/lsq/linear row"
     mpirun --oversubscribe -np $((1 << i)) "$BUILD/ivr" "$VOL" --tf "$DIR/tf" --view 30,25 \
         --size 96x96 --no-shade -i "$i" --filter tent -o "$out/ivr-tent.png" >/dev/null 2>&1 ||
         fail "ivr --filter tent -i $i failed"
     db=$("$BUILD/ivr-compare" "$out/ivr-tent.png" "$out/sim-rect-tent-linear.png" |
         sed -n 's/^PSNR \([^ ]*\) dB.*/\1/p')
-    awk -v d="$db" 'BEGIN { exit !(d == "inf" || d + 0 >= 55) }' ||
-        fail "-i $i: rect/tent/linear is $db dB from ivr --filter tent (< 55)"
+    awk -v d="$db" 'BEGIN { exit !(d == "inf" || d + 0 >= 80) }' ||
+        fail "-i $i: rect/tent/linear is $db dB from ivr --filter tent (< 80)"
     echo "ok: -i $i checks $(awk -F'|' '/^\| check: / { printf "%s", $3 }' "$out.md") dB, tent $db dB"
 done
 
