@@ -2,7 +2,15 @@
  * ivr binary ($IVR) and compared with the C reference renderer's image of
  * the same view: max channel difference ≤ 2/255, for orthographic and
  * perspective, shaded and not. Also every bad input gets one message and a
- * non-zero exit, and leaves no image. */
+ * non-zero exit, and leaves no image.
+ * The reference shares three pieces with ivr: the camera (camera_setup), the
+ * transfer function's table (tf_load, tf_table_build) and the RGB8
+ * conversion (gather_convert). Sharing them is safe because each is held to
+ * exact values on its own: the default camera, its rays and framing by
+ * tests/unit/test_camera.c, the evaluation and opacity correction by
+ * tests/unit/test_tf.c, the conversion's rounding and clamping on chosen
+ * pixels by tests/mpi/composite_check.c. What this test checks on its own is
+ * everything between them: sampling, shading, compositing along the ray. */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>

@@ -405,6 +405,8 @@ static void check_swap(int w, int h, int trial, composite_strategy strategy) {
     float *with = alloc_image(w, h), *without = alloc_image(w, h), *serial = alloc_image(w, h);
     memcpy(with, imgs[g], 4 * pixels * sizeof *with);
     memcpy(without, imgs[g], 4 * pixels * sizeof *without);
+    /* composite_reference is production code; tests/unit/test_composite_image.c
+     * holds it bit for bit to a formulation of its own (test_serial_reference). */
     composite_reference(serial, (const float *const *)imgs, order, n, pixels);
 
     composite_ctx ctx;

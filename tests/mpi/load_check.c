@@ -35,6 +35,12 @@
  * bound and volume interleaving on, then the failures. Calls
  * load_before_mpi_init() as the driver does (Open MPI 4.1.4's OMPIO loses
  * bytes otherwise, see load.h).
+ * The reference shares with ivr the opacity filter's choice and extinction
+ * (filter_choose, filter_sigma): tests/unit/test_filter.c holds both to
+ * exact values (the extinction of the table's values, the kept and the
+ * rescued choices), so this test checks the streamed passes around them. The
+ * lsq taps' closed form, which load.c uses too, is checked here against the
+ * Gram matrix's inverse computed numerically (check_lsq_formula).
  * Prints one line per check; exits non-zero if any failed. */
 #include "mpi_check.h"
 #include "layout.h"
@@ -247,6 +253,43 @@ static float lsq_weight_exact(int s, int d) {
     double c0 = 1 / (1 + 2 * r), c1 = r / (1 + 2 * r);
     double t0 = s - d > 0 ? s - d : 0, t1 = s - abs(d - s) > 0 ? s - abs(d - s) : 0;
     return (float)(c0 * t0 + c1 * t1);
+}
+
+/* lsq_weight_exact above and load.c share one closed form, so the form is
+ * checked here by a second route: the Gram matrix of the stride-s tents on
+ * a line of voxels, summed voxel by voxel, solved for the middle lattice
+ * point's column of its inverse (Thomas algorithm); the three middle taps of
+ * that column, normalised to sum 1, are c1, c0, c1. */
+static void check_lsq_formula(int s) {
+    enum { L = 41, MID = L / 2 };
+    double diag[L], off[L], x[L], c[L];
+    int voxels = (L - 1) * s + 1;
+    for (int i = 0; i < L; i++) {
+        diag[i] = off[i] = 0;
+        for (int v = 0; v < voxels; v++) {
+            double a = fmax(0.0, 1.0 - fabs(v - (double)i * s) / s);
+            double b = fmax(0.0, 1.0 - fabs(v - (double)(i + 1) * s) / s);
+            diag[i] += a * a;
+            off[i] += a * b;
+        }
+        x[i] = i == MID;
+    }
+    for (int i = 1; i < L; i++) { /* forward sweep, then back substitution */
+        double w = off[i - 1] / (i == 1 ? diag[0] : c[i - 1]);
+        c[i] = diag[i] - w * off[i - 1];
+        x[i] -= w * x[i - 1];
+    }
+    c[0] = diag[0];
+    x[L - 1] /= c[L - 1];
+    for (int i = L - 2; i >= 0; i--)
+        x[i] = (x[i] - off[i] * x[i + 1]) / c[i];
+    double sum = x[MID - 1] + x[MID] + x[MID + 1];
+    double c0 = x[MID] / sum, c1 = x[MID + 1] / sum;
+    check(fabs(lsq_weight_exact(s, 0) - s * c0) < 1e-5 &&
+              fabs(lsq_weight_exact(s, s) - s * c1) < 1e-5,
+          "lsq taps at stride %d: the closed form equals the Gram matrix's inverse (c0 %.6f, c1 "
+          "%.6f)",
+          s, c0, c1);
 }
 
 /* The taps of lattice position p along an axis of n voxels with stride s
@@ -815,6 +858,8 @@ int main(int argc, char **argv) {
     }
     check(vols[3].info.data_offset == BYTE_SKIP, "detached float data starts at byte %d",
           BYTE_SKIP);
+    for (int s = 2; s <= 8; s *= 2)
+        check_lsq_formula(s);
     for (int v = 0; v < VOLUMES; v++) {
         if (!quick || v == 0 || v == 3) {
             check_volume(&vols[v]);

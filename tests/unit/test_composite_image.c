@@ -253,8 +253,30 @@ static void test_blend_every_position(void **state) {
         free(img[k]);
 }
 
+/* composite_reference, the serial composite that tests/mpi/composite_check.c
+ * holds every strategy to, against this file's own formulation above, bit
+ * for bit, with the inputs in a shuffled order: so that check's reference is
+ * not the production code judging itself. */
+static void test_serial_reference(void **state) {
+    (void)state;
+    enum { K = 6 };
+    float *img[K], got[4 * W * H], want[4 * W * H];
+    for (int k = 0; k < K; k++)
+        img[k] = random_image(300 + (uint64_t)k, 25);
+    const int order[K] = {3, 0, 5, 1, 4, 2};
+    const float *ordered[K];
+    for (int k = 0; k < K; k++)
+        ordered[k] = img[order[k]];
+    composite_reference(got, (const float *const *)img, order, K, W * H);
+    reference(want, ordered, K);
+    assert_memory_equal(got, want, sizeof want);
+    for (int k = 0; k < K; k++)
+        free(img[k]);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_serial_reference),
         cmocka_unit_test(test_empty_and_whole),
         cmocka_unit_test(test_runs),
         cmocka_unit_test(test_unpack_checks),
