@@ -12,7 +12,6 @@
 
 #include "clock.h"
 #include "load.h"
-#include "stats.h"
 
 #define RANGE_CHUNK_BYTES ((size_t)8 << 20)
 #define RANGE_INT_BINS 65536 /* one per 16-bit value */
