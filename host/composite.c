@@ -532,6 +532,14 @@ int composite_plan(composite_strategy strategy, int groups, const int *level_rad
     return 0;
 }
 
+int composite_schedule_of(composite_strategy strategy, const ivr_layout *lay,
+                          composite_schedule *out, ivr_err *err) {
+    int level_radix[IVR_LAYOUT_MAX_BITS];
+    int levels = layout_radices(lay->groups, level_radix);
+    return composite_plan(strategy, lay->groups, level_radix, levels, out->radix, &out->rounds,
+                          err);
+}
+
 /* The set-up buffers composite_alloc makes for the slots of the largest
  * radix and `rows` rows. */
 static size_t composite_setup_bytes(const composite_ctx *ctx, size_t slots) {

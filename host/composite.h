@@ -13,6 +13,7 @@
 #include "composite_shared.h"
 #include "error.h"
 #include "geometry.h"
+#include "layout.h"
 
 /* Round s of radix k = radix[s] cuts the rank's current region into k
  * bands of whole rows (piece j: rows [lo + floor(j * n / k), lo + floor((j +
@@ -185,6 +186,18 @@ const char *composite_strategy_name(composite_strategy strategy);
  * fills radix[] and *rounds; fails for bswap on other than powers of two. */
 int composite_plan(composite_strategy strategy, int groups, const int *level_radix, int levels,
                    int radix[COMPOSITE_MAX_ROUNDS], int *rounds, ivr_err *err);
+
+/* The compositing schedule of one layout: the rounds' radices. Computed once
+ * per layout (composite_schedule_of) and read by the frame, the memory
+ * model and a series' steps alike. */
+typedef struct {
+    int radix[COMPOSITE_MAX_ROUNDS];
+    int rounds;
+} composite_schedule;
+
+/* composite_plan over the k-d levels of lay (layout_radices). */
+int composite_schedule_of(composite_strategy strategy, const ivr_layout *lay,
+                          composite_schedule *out, ivr_err *err);
 
 /* The smallest rectangle holding every non-empty pixel of image (one with a
  * non-zero channel); empty if there is none. For callers that do not know

@@ -60,13 +60,10 @@ static int memory_frame_pattern(const memory_request *req, int rank, int axis, u
     layout_pixels_along(lay, axis, local, &px);
     long long gather = gather_buffer_bytes(rank, lay->ranks, lay->width, lay->height, lat, m);
     free(lat);
-    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
-    if (composite_plan((composite_strategy)req->composite, lay->groups, level_radix,
-                       layout_radices(lay->groups, level_radix), radix, &rounds, err))
-        return -1;
+    const composite_schedule *s = req->schedule;
     const int *compact = px.lattice.compact;
     long long comp =
-        composite_buffer_bytes(group, lay->groups, compact[0], compact[1], radix, rounds);
+        composite_buffer_bytes(group, lay->groups, compact[0], compact[1], s->radix, s->rounds);
     if (gather < 0 || comp < 0)
         return ivr_fail(err, "the %dx%d image cannot be composited and gathered", lay->width,
                         lay->height);
@@ -100,11 +97,25 @@ static uint64_t memory_max(uint64_t a, uint64_t b) {
     return a > b ? a : b;
 }
 
-int memory_model_rank(const memory_request *req, int rank, memory_model *out, ivr_err *err) {
+/* req with its layout's compositing schedule: req's own, else planned into
+ * *mine. */
+static int memory_with_schedule(const memory_request *req, memory_request *with,
+                                composite_schedule *mine, ivr_err *err) {
+    *with = *req;
+    if (req->schedule)
+        return 0;
+    with->schedule = mine;
+    return composite_schedule_of((composite_strategy)req->composite, req->lay, mine, err);
+}
+
+int memory_model_rank(const memory_request *given, int rank, memory_model *out, ivr_err *err) {
     memset(out, 0, sizeof *out);
-    const ivr_layout *lay = req->lay;
+    memory_request planned, *req = &planned;
+    composite_schedule schedule;
+    const ivr_layout *lay = given->lay;
     load_memory lm;
-    if (load_model(req->info, lay, rank, req->filter, &lm, err) ||
+    if (memory_with_schedule(given, req, &schedule, err) ||
+        load_model(req->info, lay, rank, req->filter, &lm, err) ||
         memory_frames(req, rank, out, err))
         return -1;
     ivr_member member;
@@ -147,7 +158,11 @@ static uint64_t memory_layout_peak(const memory_request *req, int ranks) {
     if (layout_init(&lr, req->info, &other, NULL))
         return 0;
     memory_request r = *req;
+    composite_schedule schedule;
     r.lay = &other;
+    r.schedule = &schedule;
+    if (composite_schedule_of((composite_strategy)req->composite, &other, &schedule, NULL))
+        return 0;
     uint64_t most = 0;
     for (int k = 0; k < ranks; k++) {
         memory_model m;

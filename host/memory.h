@@ -60,6 +60,9 @@ typedef struct {
 typedef struct {
     const ivr_volume_info *info;
     const ivr_layout *lay;
+    /* lay's compositing rounds (composite_schedule_of), or NULL: the model
+     * plans them itself, once per call of memory_model_rank */
+    const composite_schedule *schedule;
     int filter; /* --filter (filter.h: filter_kind) */
     const range_request *range;
     int composite; /* --composite (composite_strategy) */

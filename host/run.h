@@ -34,6 +34,7 @@ typedef struct {
     ivr_volume_info info;
     int rank, ranks, rank_on_node;
     ivr_layout lay;
+    composite_schedule schedule; /* the layout's compositing rounds, planned once */
     int group, local;
     ivr_brick brick;
     ivr_member member;

@@ -41,13 +41,10 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
         layout_pixels(&run->lay, cam, l, &p);
         lat[l] = p.lattice;
     }
-    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
-    int levels = layout_radices(run->lay.groups, level_radix);
+    const composite_schedule *sched = &run->schedule;
     if (inject_failure("composite", run->rank, err) ||
-        composite_plan(run->opt.composite, run->lay.groups, level_radix, levels, radix, &rounds,
-                       err) ||
         composite_init(&run->comp, run->peers, px->lattice.compact[0], px->lattice.compact[1],
-                       radix, rounds, err))
+                       sched->radix, sched->rounds, err))
         return -1;
     if (gather_init(&run->gath, MPI_COMM_WORLD, run->opt.width, run->opt.height, lat, m, err)) {
         composite_free(&run->comp);

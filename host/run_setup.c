@@ -39,10 +39,8 @@ int ivr_make_layout(ivr_run *run, ivr_err *err) {
     ivr_camera_request(run);
     layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave,
                           run->opt.width, run->opt.height};
-    int level_radix[IVR_LAYOUT_MAX_BITS], radix[COMPOSITE_MAX_ROUNDS], rounds = 0;
     if (layout_init(&req, &run->info, &run->lay, err) ||
-        composite_plan(run->opt.composite, run->lay.groups, level_radix,
-                       layout_radices(run->lay.groups, level_radix), radix, &rounds, err))
+        composite_schedule_of(run->opt.composite, &run->lay, &run->schedule, err))
         return -1;
     run->group = layout_group_of(&run->lay, run->rank);
     run->local = layout_local_of(&run->lay, run->rank);
@@ -182,8 +180,13 @@ static double ivr_gradient_budget(const memory_model *without, double limit) {
 
 int ivr_check_memory(ivr_run *run, ivr_err *err) {
     const ivr_options *o = &run->opt;
-    memory_request mem = {&run->info,   &run->lay,           o->filter, &o->range,
-                          o->composite, run->series != NULL, 0};
+    memory_request mem = {.info = &run->info,
+                          .lay = &run->lay,
+                          .schedule = &run->schedule,
+                          .filter = o->filter,
+                          .range = &o->range,
+                          .composite = o->composite,
+                          .series = run->series != NULL};
     if (memory_check(MPI_COMM_WORLD, &mem, o->mem_limit, &run->stats.memory, err))
         return -1;
     run->gradient_limit = o->mem_limit;

@@ -43,7 +43,13 @@ static void make_layout(const ivr_volume_info *v, int ranks, int i, int w, int h
 static memory_model model_with(const ivr_volume_info *v, const ivr_layout *lay, int rank,
                                int filter) {
     range_request range = {0};
-    memory_request req = {v, lay, filter, &range, COMPOSITE_AUTO, 0, 0};
+    memory_request req = {.info = v,
+                          .lay = lay,
+                          .filter = filter,
+                          .range = &range,
+                          .composite = COMPOSITE_AUTO,
+                          .series = 0,
+                          .gradients = 0};
     memory_model m;
     ivr_err err = {0};
     if (memory_model_rank(&req, rank, &m, &err))
@@ -150,7 +156,13 @@ static void range_scan(void **state) {
     assert_int_equal(m.part[MEMORY_RANGE], 64 * 64 * 64 / 4 * 2 + 65536 * 8);
     assert_int_equal(m.phase[MEMORY_SCAN], m.part[MEMORY_RANGE]);
     range_request fixed = {.mode = RANGE_FIXED, .lo = 0, .hi = 1000};
-    memory_request req = {&v, &lay, FILTER_TENT, &fixed, COMPOSITE_AUTO, 0, 0};
+    memory_request req = {.info = &v,
+                          .lay = &lay,
+                          .filter = FILTER_TENT,
+                          .range = &fixed,
+                          .composite = COMPOSITE_AUTO,
+                          .series = 0,
+                          .gradients = 0};
     ivr_err err = {0};
     assert_int_equal(memory_model_rank(&req, 3, &m, &err), 0);
     assert_int_equal(m.part[MEMORY_RANGE], 0);
@@ -176,7 +188,13 @@ static void interleaved_peak(void **state) {
                                : m.phase[MEMORY_FRAMES];
         assert_int_equal(m.peak, MEMORY_RUNTIME_BYTES + largest);
         range_request range = {0};
-        memory_request req = {&v, &lay, FILTER_TENT, &range, COMPOSITE_AUTO, 1, 0};
+        memory_request req = {.info = &v,
+                              .lay = &lay,
+                              .filter = FILTER_TENT,
+                              .range = &range,
+                              .composite = COMPOSITE_AUTO,
+                              .series = 1,
+                              .gradients = 0};
         memory_model s;
         ivr_err err = {0};
         assert_int_equal(memory_model_rank(&req, r, &s, &err), 0);
@@ -195,7 +213,13 @@ static void packed_gradients(void **state) {
         ivr_layout lay;
         make_layout(&v, 2, 1, 32, 32, &lay);
         range_request range = {0};
-        memory_request req = {&v, &lay, FILTER_TENT, &range, COMPOSITE_AUTO, 0, 1};
+        memory_request req = {.info = &v,
+                              .lay = &lay,
+                              .filter = FILTER_TENT,
+                              .range = &range,
+                              .composite = COMPOSITE_AUTO,
+                              .series = 0,
+                              .gradients = 1};
         memory_model m, plain = model(&v, &lay, 1);
         ivr_err err = {0};
         assert_int_equal(memory_model_rank(&req, 1, &m, &err), 0);
