@@ -24,6 +24,7 @@
 #include "composite.h"
 #include "gather.h"
 #include "layout.h"
+#include "random.h"
 
 #include <stddef.h>
 #include <stdint.h>
@@ -98,10 +99,7 @@ static int bench_parse(int argc, char **argv, bench_options *o, ivr_err *err) {
 }
 
 static uint64_t bench_rng(uint64_t *s) {
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
+    return ivr_random_next(s);
 }
 
 static int bench_between(uint64_t *s, int lo, int hi) { /* uniform in [lo, hi] */
@@ -110,8 +108,7 @@ static int bench_between(uint64_t *s, int lo, int hi) { /* uniform in [lo, hi] *
 
 /* Renders a "view": clears the image and fills a random rectangle of the
  * given area fraction with one premultiplied colour. Not timed. */
-static ivr_rect bench_render(float *image, int w, int h, double fill, uint64_t seed,
-                                   int rank) {
+static ivr_rect bench_render(float *image, int w, int h, double fill, uint64_t seed, int rank) {
     memset(image, 0, 4 * (size_t)w * h * sizeof *image);
     const double area = fill * w * h;
     int min_w = (int)(area / h + 0.999999);
@@ -153,7 +150,7 @@ static int bench_frame_run(composite_ctx *cc, gather_ctx *gc, float *image, cons
             order[n + r] = j;
         }
     ivr_rect bounds = bench_render(image, o->width, o->height, o->fill,
-                                         seed + 7919u * (cc->group + 1u), cc->group);
+                                   seed + 7919u * (cc->group + 1u), cc->group);
     const float bg[3] = {1.0f, 1.0f, 1.0f};
     composite_result res;
     gather_stats st;

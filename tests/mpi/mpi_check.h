@@ -11,6 +11,8 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "random.h"
+
 static int rank_world, size_world;
 static int checks, failures;
 
@@ -37,12 +39,9 @@ static void check(int ok, const char *fmt, ...) {
     }
 }
 
-/* splitmix64: the same stream on every rank for the same seed. */
+/* The same stream on every rank for the same seed (random.h). */
 static uint64_t rng_next(uint64_t *s) {
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
+    return ivr_random_next(s);
 }
 
 /* Prints "NAME on N ranks: C checks, F failed" on rank 0, finalises MPI and

@@ -16,15 +16,13 @@
 #include <cmocka.h>
 
 #include "composite_image.h"
+#include "random.h"
 
 #define W 23
 #define H 17
 
 static uint64_t rng(uint64_t *s) {
-    uint64_t z = (*s += 0x9E3779B97F4A7C15ull);
-    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-    return z ^ (z >> 31);
+    return ivr_random_next(s);
 }
 
 /* A premultiplied pixel, or empty with probability `empty` percent. */

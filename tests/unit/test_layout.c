@@ -10,6 +10,7 @@
 #include <cmocka.h>
 
 #include "layout.h"
+#include "random.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -30,13 +31,10 @@ static void near_at(double a, double b, double eps, int line) {
         fail_msg("line %d: %.17g != %.17g (eps %g)", line, a, b, eps);
 }
 
-/* Deterministic xorshift so failures reproduce. */
-static uint64_t g_rng = 0x9E3779B97F4A7C15ull;
+/* Deterministic (random.h) so failures reproduce. */
+static uint64_t g_rng = 1;
 static double rnd(void) {
-    g_rng ^= g_rng << 13;
-    g_rng ^= g_rng >> 7;
-    g_rng ^= g_rng << 17;
-    return (double)(g_rng >> 11) / 9007199254740992.0;
+    return ivr_random_unit(&g_rng);
 }
 
 static ivr_volume_info volume(int nx, int ny, int nz) {
