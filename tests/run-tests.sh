@@ -20,22 +20,29 @@ export IVR_TMP="$(pwd)/$BUILD/test-tmp"
 rm -rf "$IVR_TMP" && mkdir -p "$IVR_TMP"
 passed=0
 failed=0
+skipped=0
 failures=""
+# A test that exits 77 is a skip (a tool it needs is missing, said on a
+# line starting "SKIP:"), counted apart from passes and failures.
 run() { # name, time limit, command...
     name=$1
     limit=$2
     shift 2
     log="$IVR_TMP/$(echo "$name" | tr '/' '_').log"
-    ok=0
-    timeout "$limit" "$@" >"$log" 2>&1 && ok=1
+    rc=0
+    timeout "$limit" "$@" >"$log" 2>&1 || rc=$?
     # LeakSanitizer's own tracer occasionally crashes on a loaded machine
     # ("LeakSanitizer has encountered a fatal error"): a tool failure, not a
     # test's, so that one case is run once more.
-    if [ "$ok" -eq 0 ] && grep -q "LeakSanitizer has encountered a fatal error" "$log"; then
+    if [ "$rc" -ne 0 ] && grep -q "LeakSanitizer has encountered a fatal error" "$log"; then
         echo "RETRY $name (LeakSanitizer's tracer crashed)"
-        timeout "$limit" "$@" >"$log" 2>&1 && ok=1
+        rc=0
+        timeout "$limit" "$@" >"$log" 2>&1 || rc=$?
     fi
-    if [ "$ok" -eq 1 ]; then
+    if [ "$rc" -eq 77 ]; then
+        skipped=$((skipped + 1))
+        echo "SKIP $name ($(grep -m1 '^SKIP:' "$log" | sed 's/^SKIP: //'))"
+    elif [ "$rc" -eq 0 ]; then
         passed=$((passed + 1))
         echo "PASS $name"
     else
@@ -62,7 +69,6 @@ done
 # The emulated-cluster tests (tests/cluster: fake nodes in network
 # namespaces) run where this machine can create namespaces (root, or
 # unprivileged user namespaces); elsewhere they are skipped, saying why.
-skipped=0
 cluster_skip=$(sh -c '. tests/cluster/cluster.sh && { cluster_probe || echo "$cluster_reason"; }')
 for s in tests/cluster/*.sh; do
     [ "$s" != tests/cluster/cluster.sh ] || continue

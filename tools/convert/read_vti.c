@@ -639,13 +639,16 @@ static int vti_unpack_zlib(const unsigned char *p, size_t n, const vti_grid *g, 
     if (blocks == 0 || block == 0 || last > block || blocks > (n - 3 * hb) / hb)
         return ivr_fail(err, "bad VTK compression header (%llu blocks of %llu bytes)",
                         (unsigned long long)blocks, (unsigned long long)block);
+    /* The last block is partial when `last` is set: VTK's own writer makes
+     * one 32768-byte block of which only `last` bytes are data. */
     uint64_t last_size = last ? last : block;
-    if (block > want || blocks - 1 > (want - last_size) / block ||
+    if (last_size > want || blocks - 1 > (want - last_size) / block ||
         (blocks - 1) * block + last_size != want)
         return ivr_fail(err,
-                        "VTK compressed array holds %llu blocks of %llu bytes, its extent needs "
-                        "%zu bytes",
-                        (unsigned long long)blocks, (unsigned long long)block, want);
+                        "VTK compressed array holds %llu blocks of %llu bytes (the last of "
+                        "%llu), its extent needs %zu bytes",
+                        (unsigned long long)blocks, (unsigned long long)block,
+                        (unsigned long long)last_size, want);
     const unsigned char *sizes = p + 3 * hb, *src = sizes + blocks * hb;
     size_t left = n - (size_t)(3 + blocks) * hb, done = 0;
     for (uint64_t b = 0; b < blocks; b++) {
