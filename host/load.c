@@ -970,14 +970,22 @@ static void load_file_size(load_ctx *c, ivr_err *err) {
 
 /* ---- per-plane work ---- */
 
+/* Raw voxels into the memory type, with the missing ones (NaN, --fill)
+ * replaced by the reserved value (docs/design.md: Missing values). */
+static void load_to_memory(const load_ctx *c, const void *raw, void *dst, size_t n) {
+    voxels_to_memory(c->info->type, raw, dst, n, c->swap);
+    if (c->mtype == IVR_F32)
+        volume_mark_missing(&c->info->missing, dst, n);
+}
+
 /* One raw read row as float in c->frow. */
 static void load_row_float(load_ctx *c, const unsigned char *raw) {
     size_t n = (size_t)c->rdims[0];
     if (c->mtype == IVR_F32) {
-        voxels_to_memory(c->info->type, raw, c->frow, n, c->swap);
+        load_to_memory(c, raw, c->frow, n);
         return;
     }
-    voxels_to_memory(c->info->type, raw, c->row, n, c->swap);
+    load_to_memory(c, raw, c->row, n);
     if (c->mtype == IVR_U8) {
         for (size_t i = 0; i < n; i++) {
             c->frow[i] = (float)c->row[i];
@@ -1268,10 +1276,10 @@ static void load_pick_plane(load_ctx *c, int q, const unsigned char *plane) {
     for (int j = 0; j < c->hdims[1]; j++, dst += (size_t)hx * c->msize) {
         const unsigned char *raw = plane + (size_t)j * c->stride[1] * c->row_raw;
         if (sx == 1) {
-            voxels_to_memory(c->info->type, raw, dst, (size_t)hx, c->swap);
+            load_to_memory(c, raw, dst, (size_t)hx);
             continue;
         }
-        voxels_to_memory(c->info->type, raw, c->row, (size_t)c->rdims[0], c->swap);
+        load_to_memory(c, raw, c->row, (size_t)c->rdims[0]);
         for (int i = 0; i < hx; i++) {
             memcpy(dst + (size_t)i * c->msize, c->row + (size_t)i * sx * c->msize, c->msize);
         }
@@ -1282,7 +1290,7 @@ static void load_pick_plane(load_ctx *c, int q, const unsigned char *plane) {
 /* Source planes z0 .. z0 + nz - 1 have arrived in buf. */
 static void load_process_slab(load_ctx *c, int z0, int nz, unsigned char *buf) {
     if (c->mode == LOAD_DIRECT) {
-        voxels_to_memory(c->info->type, buf, buf, (size_t)nz * c->held_plane, c->swap);
+        load_to_memory(c, buf, buf, (size_t)nz * c->held_plane);
         c->rows_done += (size_t)nz * (size_t)c->hdims[1];
         return;
     }
@@ -1510,7 +1518,7 @@ static void load_group_pick(load_ctx *c, const unsigned char *plane, int m, unsi
     int j0, rows = load_group_rows(&c->g, c->g.me, mm->offset[1], &j0);
     for (int j = j0; j < j0 + rows; j++) {
         const unsigned char *raw = plane + (size_t)(ly->first + j * c->stride[1]) * c->row_raw;
-        voxels_to_memory(c->info->type, raw, c->row, (size_t)c->rdims[0], c->swap);
+        load_to_memory(c, raw, c->row, (size_t)c->rdims[0]);
         for (int i = 0; i < lx->held; i++, dst += ms) {
             memcpy(dst, c->row + (size_t)(lx->first + i * c->stride[0]) * ms, ms);
         }

@@ -31,9 +31,14 @@ typedef struct {
 typedef struct {
     uint64_t *bins;
     int nbins;
-    double base, inv_width; /* float binning: bin = (v - base) * inv_width */
     double min, max;
-    uint64_t non_finite;
+    uint64_t non_finite, nan, fill;
+    int has_fill;
+    float fill_value; /* as the memory type holds it */
+    /* The refining pass: the sub-bins of the coarse bins targets[t]. */
+    const int *targets;
+    int ntargets;
+    uint64_t *const *sub;
 } range_acc;
 
 static void range_acc_u16(range_acc *acc, const uint16_t *v, size_t n) {
@@ -41,25 +46,63 @@ static void range_acc_u16(range_acc *acc, const uint16_t *v, size_t n) {
         acc->bins[v[i]]++;
 }
 
+/* The refining pass: x's low key bits, if its top bits are a target. */
+static void range_acc_refine(range_acc *acc, float x) {
+    uint32_t key = range_key(x);
+    for (int t = 0; t < acc->ntargets; t++)
+        if ((uint32_t)acc->targets[t] == key >> 16) {
+            acc->sub[t][key & 0xffffu]++;
+            return;
+        }
+}
+
 static void range_acc_float(range_acc *acc, const float *v, size_t n, int integer) {
     for (size_t i = 0; i < n; i++) {
         float x = v[i];
         if (!isfinite(x)) {
             acc->non_finite++;
+            acc->nan += isnan(x) != 0;
+            continue;
+        }
+        if (acc->has_fill && x == acc->fill_value) {
+            acc->fill++;
             continue;
         }
         if (integer) { /* int16 as float: one bin per value */
             acc->bins[(int)x + 32768]++;
             continue;
         }
+        if (acc->sub) {
+            range_acc_refine(acc, x);
+            continue;
+        }
         acc->min = x < acc->min ? x : acc->min;
         acc->max = x > acc->max ? x : acc->max;
-        if (acc->bins) {
-            double b = floor((x - acc->base) * acc->inv_width);
-            int bin = b < 0 ? 0 : b >= acc->nbins ? acc->nbins - 1 : (int)b;
-            acc->bins[bin]++;
-        }
+        if (acc->bins)
+            acc->bins[range_key(x) >> 16]++;
     }
+}
+
+/* The fill as the memory type holds it; 0 when no voxel can equal it. */
+static int range_fill_of(const ivr_volume_info *info, const range_request *req, float *out) {
+    if (!req->has_fill)
+        return 0;
+    double f = req->fill;
+    *out = (float)f;
+    if (info->type == IVR_F32)
+        return 1;
+    double lo = info->type == IVR_I16 ? -32768 : 0, hi = info->type == IVR_U8 ? 255 : 65535;
+    hi = info->type == IVR_I16 ? 32767 : hi;
+    return f == floor(f) && f >= lo && f <= hi;
+}
+
+/* 16-bit unsigned data bins the fill's value too: moved to the count. */
+static void range_drop_fill_bin(range_acc *acc) {
+    if (!acc->has_fill)
+        return;
+    uint64_t *b = &acc->bins[(int)acc->fill_value];
+    acc->fill += *b;
+    *b = 0;
 }
 
 /* Reads n voxels from voxel index idx and feeds them to acc. */
@@ -156,13 +199,17 @@ static int range_agree(MPI_Comm comm, int failed, ivr_err *err) {
 static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req, range_result *out,
                          ivr_err *err) {
     range_acc acc = {.nbins = RANGE_INT_BINS};
+    acc.has_fill = range_fill_of(s->info, req, &acc.fill_value);
     acc.bins = calloc(RANGE_INT_BINS, sizeof *acc.bins);
     int failed = !acc.bins ? ivr_fail(err, "out of memory for the value histogram") != 0
                            : range_pass(s, &acc, err) != 0;
     int rc = range_agree(comm, failed, err);
     if (rc == 0) {
         MPI_Allreduce(MPI_IN_PLACE, acc.bins, RANGE_INT_BINS, MPI_UINT64_T, MPI_SUM, comm);
-        MPI_Allreduce(MPI_IN_PLACE, &acc.non_finite, 1, MPI_UINT64_T, MPI_SUM, comm);
+        MPI_Allreduce(MPI_IN_PLACE, &acc.fill, 1, MPI_UINT64_T, MPI_SUM, comm); /* int16's */
+        if (s->info->type == IVR_U16)
+            range_drop_fill_bin(&acc); /* of the summed bins: the whole count */
+        out->fill = acc.fill;
         double base = s->info->type == IVR_I16 ? -32768 : 0;
         int b0 = 0, b1 = RANGE_INT_BINS - 1;
         while (b0 < b1 && !acc.bins[b0])
@@ -176,39 +223,72 @@ static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req,
     return rc;
 }
 
-/* Float data: min/max, then (AUTO) a histogram over them. */
+/* The refining pass over the keyed histogram acc->bins (range.h). */
+static int range_refine(MPI_Comm comm, range_scan *s, const range_request *req, range_acc *acc,
+                        range_result *out, ivr_err *err) {
+    int targets[RANGE_REFINE_BINS];
+    int n = range_refine_targets(acc->bins, RANGE_FLOAT_BINS, targets);
+    uint64_t *sub[RANGE_REFINE_BINS] = {0};
+    uint64_t *all = calloc((size_t)RANGE_REFINE_BINS * RANGE_FLOAT_BINS, sizeof *all);
+    for (int t = 0; all && t < n; t++)
+        sub[t] = all + (size_t)t * RANGE_FLOAT_BINS;
+    range_acc r = *acc;
+    r.targets = targets, r.ntargets = n, r.sub = sub;
+    int failed = !all ? ivr_fail(err, "out of memory for the value histogram") != 0
+                      : range_pass(s, &r, err) != 0;
+    int rc = range_agree(comm, failed, err);
+    if (rc == 0) {
+        MPI_Allreduce(MPI_IN_PLACE, all, RANGE_REFINE_BINS * RANGE_FLOAT_BINS, MPI_UINT64_T,
+                      MPI_SUM, comm);
+        range_choose_keyed(req, acc->bins, targets, sub, n, out);
+    }
+    free(all);
+    return rc;
+}
+
+/* Float data: min/max and (AUTO) the keyed histogram in one pass, then the
+ * refining pass over the bins that hold the percentiles. */
 static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, range_result *out,
                        ivr_err *err) {
-    range_acc acc = {.min = INFINITY, .max = -INFINITY};
-    if (range_agree(comm, range_pass(s, &acc, err) != 0, err))
+    range_acc acc = {.min = INFINITY, .max = -INFINITY, .nbins = RANGE_FLOAT_BINS};
+    acc.has_fill = range_fill_of(s->info, req, &acc.fill_value);
+    int auto_mode = req->mode == RANGE_AUTO;
+    acc.bins = auto_mode ? calloc(RANGE_FLOAT_BINS, sizeof *acc.bins) : NULL;
+    int failed = auto_mode && !acc.bins
+                     ? ivr_fail(err, "out of memory for the value histogram") != 0
+                     : range_pass(s, &acc, err) != 0;
+    if (range_agree(comm, failed, err)) {
+        free(acc.bins);
         return -1;
+    }
     MPI_Allreduce(MPI_IN_PLACE, &acc.min, 1, MPI_DOUBLE, MPI_MIN, comm);
     MPI_Allreduce(MPI_IN_PLACE, &acc.max, 1, MPI_DOUBLE, MPI_MAX, comm);
     MPI_Allreduce(MPI_IN_PLACE, &acc.non_finite, 1, MPI_UINT64_T, MPI_SUM, comm);
-    int any = acc.min <= acc.max;
+    MPI_Allreduce(MPI_IN_PLACE, &acc.nan, 1, MPI_UINT64_T, MPI_SUM, comm);
+    MPI_Allreduce(MPI_IN_PLACE, &acc.fill, 1, MPI_UINT64_T, MPI_SUM, comm);
+    int any = acc.min <= acc.max, rc = 0;
     out->min = any ? acc.min : 0, out->max = any ? acc.max : 0, out->non_finite = acc.non_finite;
-    if (req->mode != RANGE_AUTO || !(acc.max > acc.min)) {
+    out->nan = acc.nan, out->fill = acc.fill;
+    if (!auto_mode || !(acc.max > acc.min)) {
         range_choose(req, NULL, 0, 0, 0, 0, out);
-        return 0;
+    } else {
+        MPI_Allreduce(MPI_IN_PLACE, acc.bins, RANGE_FLOAT_BINS, MPI_UINT64_T, MPI_SUM, comm);
+        rc = range_refine(comm, s, req, &acc, out, err);
     }
-    range_acc bin = {.nbins = RANGE_FLOAT_BINS, .base = acc.min, .min = INFINITY, .max = -INFINITY};
-    double width = (acc.max - acc.min) / RANGE_FLOAT_BINS;
-    bin.inv_width = 1.0 / width;
-    bin.bins = calloc(RANGE_FLOAT_BINS, sizeof *bin.bins);
-    int failed = !bin.bins ? ivr_fail(err, "out of memory for the value histogram") != 0
-                           : range_pass(s, &bin, err) != 0;
-    int rc = range_agree(comm, failed, err);
-    if (rc == 0) {
-        MPI_Allreduce(MPI_IN_PLACE, bin.bins, RANGE_FLOAT_BINS, MPI_UINT64_T, MPI_SUM, comm);
-        range_choose(req, bin.bins, RANGE_FLOAT_BINS, acc.min, width, 0.5, out);
-    }
-    free(bin.bins);
+    free(acc.bins);
     return rc;
+}
+
+/* Whether the scan reads the file: not for uint8 (0..255); for a FIXED
+ * range only to count the missing voxels: float data's NaN, --fill's. */
+static int range_reads(const ivr_volume_info *info, const range_request *req) {
+    return info->type != IVR_U8 &&
+           (req->mode != RANGE_FIXED || req->has_fill || info->type == IVR_F32);
 }
 
 size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, int rank,
                         int ranks) {
-    if (req->mode == RANGE_FIXED || info->type == IVR_U8)
+    if (!range_reads(info, req))
         return 0;
     size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
     size_t count =
@@ -216,6 +296,10 @@ size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, i
     size_t fsize = voxel_type_size(info->type), chunk = range_chunk_voxels(fsize, count);
     size_t values = info->type == IVR_I16 ? chunk * sizeof(float) : 0;
     size_t bins = (info->type == IVR_F32 ? RANGE_FLOAT_BINS : RANGE_INT_BINS) * sizeof(uint64_t);
+    if (req->mode == RANGE_FIXED && info->type == IVR_F32) /* counts only */
+        bins = 0;
+    else if (info->type == IVR_F32) /* the keyed bins and, alongside, the refining pass's */
+        bins += (size_t)RANGE_REFINE_BINS * RANGE_FLOAT_BINS * sizeof(uint64_t);
     return chunk * fsize + values + bins;
 }
 
@@ -223,7 +307,7 @@ int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *
                range_result *out, ivr_err *err) {
     double t0 = ivr_now();
     memset(out, 0, sizeof *out);
-    if (req->mode == RANGE_FIXED || info->type == IVR_U8) {
+    if (!range_reads(info, req)) {
         out->min = info->type == IVR_U8 ? 0 : req->lo;
         out->max = info->type == IVR_U8 ? 255 : req->hi;
         range_choose(req, NULL, 0, 0, 0, 0, out);

@@ -43,6 +43,8 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.range_mode = range_modes[run->opt.range.mode];
     s.range_lo = run->range.lo, s.range_hi = run->range.hi;
     s.data_min = run->range.min, s.data_max = run->range.max, s.non_finite = run->range.non_finite;
+    s.nan = run->range.nan, s.fill = run->range.fill, s.has_fill = run->opt.range.has_fill;
+    s.fill_value = run->opt.range.fill;
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     s.filter = filter_name(run->opt.filter);

@@ -287,6 +287,12 @@ static int opt_range(const option_spec *s, const char *flag, const char *value, 
     return range_parse(value, &ctx->opt->range, err);
 }
 
+static int opt_fill(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                    ivr_err *err) {
+    (void)s, (void)flag;
+    return range_parse_fill(value, &ctx->opt->range, err);
+}
+
 /* BYTES with an optional K, M, G or T suffix (powers of 1024). */
 static int opt_bytes(const option_spec *s, const char *flag, const char *text, parse_ctx *ctx,
                      ivr_err *err) {
@@ -367,6 +373,10 @@ static const option_spec option_table[] = {
       "values the presets stretch over (auto: the\n"
       "0.5..99.5 percentiles; 8-bit data 0..255)"},
      .parse = opt_range},
+    {{"--fill", NULL, "VALUE",
+      "voxels equal to VALUE are missing, as NaN always\n"
+      "is: transparent, outside the range and filters"},
+     .parse = opt_fill},
     {{"--view", NULL, "AZ,EL", "orbit the default camera (degrees); not with --eye"},
      .parse = opt_view},
     {{"--eye", NULL, "X,Y,Z", "explicit eye position (world units)"},

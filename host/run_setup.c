@@ -3,6 +3,7 @@
  * transfer function's table and the upload. */
 #include "run.h"
 
+#include <math.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -53,10 +54,61 @@ int ivr_make_layout(ivr_run *run, ivr_err *err) {
     return 0;
 }
 
-/* The render table's span and size for this volume (tf_table_span). */
+/* The render table's span and size for this volume (tf_table_span); with
+ * missing voxels it starts at their reserved value, one entry below the
+ * transfer function's first point (docs/design.md: Missing values). */
 static void ivr_table_span(const ivr_run *run, const tf_function *tf, double *lo, double *hi,
                            int *entries) {
     tf_table_span(tf, voxel_memory_type(run->info.type) == IVR_U8, lo, hi, entries);
+    if (!run->info.missing.active)
+        return;
+    *lo = run->info.missing.reserved;
+    if (!(*hi > *lo))
+        *hi = *lo + 1;
+}
+
+/* The reserved value and floor for this transfer function: the floor (its
+ * first point) lands on the table's middle entry, the reserved value on
+ * entry 0, as far below (docs/design.md: Missing values). */
+static void ivr_missing_values(const tf_function *tf, ivr_missing *m) {
+    double lo, hi;
+    int entries;
+    tf_table_span(tf, 0, &lo, &hi, &entries);
+    int mid = entries / 2;
+    m->floor = (float)lo;
+    m->reserved = (float)(lo - (hi - lo) * mid / (entries - 1 - mid));
+    if (!(m->reserved < m->floor)) /* lo so large that the step rounds away */
+        m->reserved = nextafterf(m->floor, -INFINITY);
+}
+
+/* The table entry the floor falls on (0 when missing voxels are off). */
+static int ivr_floor_entry(const ivr_run *run, double lo, double hi, int entries) {
+    if (!run->info.missing.active)
+        return 0;
+    double e = floor((run->info.missing.floor - lo) * (entries - 1) / (hi - lo) + 0.5);
+    return e < 0 ? 0 : e > entries - 1 ? entries - 1 : (int)e;
+}
+
+/* Entries 0 .. f - 1 fade from transparent (the reserved value) to the
+ * floor's opacity, with its colour: a sample between a missing voxel and
+ * one at the floor is as opaque as the data's share of it. */
+static void ivr_fade_table(tf_table *t, int f) {
+    const float *top = t->rgba + 4 * (size_t)f;
+    for (int e = 0; e < f; e++) {
+        float *p = t->rgba + 4 * (size_t)e;
+        p[0] = top[0], p[1] = top[1], p[2] = top[2];
+        p[3] = top[3] * (float)e / (float)f;
+    }
+}
+
+/* The same for the opacity filter's extinction and transmittance. */
+static void ivr_fade_filter(filter_spec *fs, int f) {
+    double a_top = 1 - exp(-(double)fs->sigma[f]);
+    for (int e = 0; e < f; e++) {
+        double a = a_top * e / f, sigma = a > 0 ? -log1p(-a) : 0.0;
+        fs->sigma[e] = (float)sigma;
+        fs->trans[e] = (float)exp(-fs->length * sigma);
+    }
 }
 
 /* The command line's transfer function (a new tf_function, or NULL). */
@@ -90,13 +142,41 @@ static int ivr_make_filter(ivr_run *run, filter_spec *f, ivr_err *err) {
     double length = run->member.step_scale * ivr_finest_spacing(run) / unit;
     int rc = filter_opacity_build(tf, lo, hi, entries, length, voxel_memory_type(run->info.type), f,
                                   err);
+    if (rc == 0) /* the reserved value is empty space */
+        ivr_fade_filter(f, ivr_floor_entry(run, lo, hi, entries));
     free(tf);
     return rc;
 }
 
+/* After the scan: missing voxels (NaN, --fill) switch the reserved value
+ * on, for float memory (docs/design.md: Missing values). */
+static int ivr_plan_missing(ivr_run *run, ivr_err *err) {
+    ivr_missing *m = &run->info.missing;
+    memset(m, 0, sizeof *m);
+    if (run->range.nan + run->range.fill == 0)
+        return 0;
+    tf_function *tf = ivr_load_tf(run, err);
+    if (!tf)
+        return -1;
+    m->has_fill = run->opt.range.has_fill;
+    m->fill = (float)run->opt.range.fill;
+    ivr_missing_values(tf, m);
+    m->active = 1;
+    free(tf);
+    return 0;
+}
+
 int ivr_scan_range(ivr_run *run, ivr_err *err) {
     watchdog_stage("range");
-    return load_range(MPI_COMM_WORLD, &run->info, &run->opt.range, &run->range, err);
+    if (run->opt.range.has_fill && voxel_memory_type(run->info.type) != IVR_F32)
+        return ivr_fail(err,
+                        "--fill %g: this volume is %s, whose values all show; --fill is for float "
+                        "and int16 volumes (ivr-convert IN OUT.nrrd --fill %g --type float writes "
+                        "the missing voxels as NaN)",
+                        run->opt.range.fill, voxel_type_name(run->info.type), run->opt.range.fill);
+    if (load_range(MPI_COMM_WORLD, &run->info, &run->opt.range, &run->range, err))
+        return -1;
+    return ivr_plan_missing(run, err);
 }
 
 int ivr_load(ivr_run *run, ivr_err *err) {
@@ -132,7 +212,10 @@ int ivr_build_table(ivr_run *run, const tf_function *tf, ivr_err *err) {
     ivr_table_span(run, tf, &lo, &hi, &entries);
     double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(run);
     tf_table_free(&run->table);
-    return tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err);
+    if (tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err))
+        return -1;
+    ivr_fade_table(&run->table, ivr_floor_entry(run, lo, hi, entries));
+    return 0;
 }
 
 static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {

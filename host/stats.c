@@ -255,6 +255,11 @@ static cJSON *stats_json(const stats_summary *s) {
         cJSON_AddNumberToObject(range, "min", s->data_min);
         cJSON_AddNumberToObject(range, "max", s->data_max);
         cJSON_AddNumberToObject(range, "non_finite", (double)s->non_finite);
+        cJSON_AddNumberToObject(range, "nan", (double)s->nan);
+        cJSON_AddNumberToObject(range, "fill", (double)s->fill);
+        if (s->has_fill)
+            cJSON_AddNumberToObject(range, "fill_value", s->fill_value);
+        cJSON_AddNumberToObject(range, "missing", (double)(s->nan + s->fill));
     }
     if (s->device)
         cJSON_AddStringToObject(root, "device", s->device);
@@ -342,6 +347,10 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     if (s->range_mode)
         fprintf(out, "  values %.6g..%.6g (--range %s; data %.6g..%.6g)\n", s->range_lo,
                 s->range_hi, s->range_mode, s->data_min, s->data_max);
+    if (s->range_mode && s->nan + s->fill)
+        fprintf(out, "  missing %llu voxels (NaN %llu, --fill %llu): transparent\n",
+                (unsigned long long)(s->nan + s->fill), (unsigned long long)s->nan,
+                (unsigned long long)s->fill);
     fprintf(out, "  %-10s %10s %10s %10s\n", "stage", "min s", "mean s", "max s");
     for (int i = 0; i < STAGE_COUNT; i++)
         fprintf(out, "  %-10s %10.4f %10.4f %10.4f\n", STAGE_NAMES[i], s->stage[i].min,

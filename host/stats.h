@@ -111,6 +111,11 @@ typedef struct {
     const char *range_mode;
     double range_lo, range_hi, data_min, data_max;
     uint64_t non_finite;
+    /* Missing voxels (docs/design.md: Missing values): NaN (of non_finite)
+     * and those equal to --fill (has_fill) VALUE. */
+    uint64_t nan, fill;
+    int has_fill;
+    double fill_value;
     const stats_series *series; /* a time series, or NULL */
     /* The memory model per rank: each part's min and max, and the peak's
      * (index MEMORY_PARTS); the measured load staging and frame buffers;

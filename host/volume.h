@@ -15,6 +15,18 @@
  * are converted to F32 on read (values unchanged). */
 typedef enum { IVR_U8 = 0, IVR_U16 = 1, IVR_I16 = 2, IVR_F32 = 3 } ivr_voxel_type;
 
+/* Missing voxels of float (and int16) volumes (docs/design.md: Missing
+ * values): when `active`, a NaN voxel or one equal to `fill` (has_fill)
+ * becomes `reserved`, the render table's transparent first entry, and the
+ * others are raised to `floor`, the transfer function's first point, below
+ * which its colour is constant. Set after the value-range scan found some. */
+typedef struct {
+    int active;
+    int has_fill;
+    float fill;
+    float reserved, floor;
+} ivr_missing;
+
 typedef struct {
     int dims[3];       /* voxels along x, y, z (fastest first) */
     double spacing[3]; /* world distance between voxel centres */
@@ -27,6 +39,7 @@ typedef struct {
      * them (RAS, LAS, LPS), else zero: the default camera looks at the face
      * with superior up (docs/design.md: World space). */
     double anterior[3], superior[3];
+    ivr_missing missing;
 } ivr_volume_info;
 
 /* An index box of voxels, half-open: lo <= idx < hi on every axis. */
@@ -58,6 +71,10 @@ int volume_read_box(const ivr_volume_info *info, const ivr_box3i *box, void *dst
  * In place (src == dst) where sizes agree; int16 -> float needs a separate,
  * non-overlapping dst. Shared by the serial and the MPI-IO reader. */
 void voxels_to_memory(ivr_voxel_type type, const void *src, void *dst, size_t n, int swap);
+
+/* Missing voxels to m->reserved, the others to at least m->floor, when m
+ * is active; n float voxels in memory type. */
+void volume_mark_missing(const ivr_missing *m, float *v, size_t n);
 
 /* Non-zero when the file's byte order differs from the host's for this type
  * (never for 1-byte voxels): the swap argument of voxels_to_memory. */

@@ -3,6 +3,7 @@
 #include "volume.h"
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -78,6 +79,18 @@ void voxels_to_memory(ivr_voxel_type type, const void *src, void *dst, size_t n,
     }
 }
 
+void volume_mark_missing(const ivr_missing *m, float *v, size_t n) {
+    if (!m->active)
+        return;
+    for (size_t i = 0; i < n; i++) {
+        float x = v[i];
+        if (isnan(x) || (m->has_fill && x == m->fill))
+            v[i] = m->reserved;
+        else if (x < m->floor)
+            v[i] = m->floor;
+    }
+}
+
 static int read_check_box(const ivr_volume_info *info, const ivr_box3i *box, ivr_err *err) {
     for (int a = 0; a < 3; a++) {
         if (box->lo[a] < 0 || box->lo[a] > box->hi[a] || box->hi[a] > info->dims[a]) {
@@ -117,6 +130,8 @@ static int read_run(read_ctx *ctx, long long idx, size_t n, unsigned char *out, 
                             off);
         }
         voxels_to_memory(info->type, raw, out, k, ctx->swap);
+        if (voxel_memory_type(info->type) == IVR_F32)
+            volume_mark_missing(&info->missing, (float *)out, k);
         out += k * ctx->mem_size;
         off += (long long)(k * ctx->file_size);
         n -= k;

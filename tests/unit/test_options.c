@@ -148,6 +148,7 @@ static const flag_example g_examples[] = {
     {"--size", "640x480", {NULL}},
     {"--tf", "hot", {NULL}},
     {"--range", "1,5", {NULL}},
+    {"--fill", "-9999", {NULL}},
     {"--view", "-30,20", {NULL}},
     {"--eye", "1,2,3", {NULL}},
     {"--center", "4,5,6", {NULL}},

@@ -73,13 +73,13 @@ static void test_choose(void **state) {
         bins[i % 10]++;
     bins[100] = 1;
     range_result r = {.min = 0, .max = 100};
-    range_request req = {RANGE_AUTO, 0, 0};
+    range_request req = {.mode = RANGE_AUTO};
     range_choose(&req, bins, 101, 0, 1, 0, &r);
     assert_true(r.lo == 0 && r.hi == 9);
     req.mode = RANGE_FULL;
     range_choose(&req, bins, 101, 0, 1, 0, &r);
     assert_true(r.lo == 0 && r.hi == 100);
-    req = (range_request){RANGE_FIXED, -4, 4};
+    req = (range_request){.mode = RANGE_FIXED, .lo = -4, .hi = 4};
     range_choose(&req, bins, 101, 0, 1, 0, &r);
     assert_true(r.lo == -4 && r.hi == 4);
     /* Almost every value equal: AUTO falls back to min..max. */
@@ -96,11 +96,72 @@ static void test_choose(void **state) {
     assert_true(r.lo == 7 && r.hi == 8);
 }
 
+/* Keys order floats as the floats order, and undo exactly. */
+static void test_range_key(void **state) {
+    (void)state;
+    const float v[] = {-INFINITY, -3e38f, -2.56e33f, -1.0f,  -1e-40f, -0.0f,
+                       0.0f,      1e-40f, 1.0f,      180.5f, 3e38f,   INFINITY};
+    for (size_t i = 0; i < sizeof v / sizeof v[0]; i++) {
+        assert_true(range_unkey(range_key(v[i])) == v[i]);
+        if (i > 0)
+            assert_true(range_key(v[i - 1]) < range_key(v[i]));
+    }
+}
+
+/* Keyed percentiles are the exact order statistics, interpolated, even
+ * when outliers stretch min..max by 30 orders of magnitude. */
+static void test_range_keyed(void **state) {
+    (void)state;
+    enum { N = 1001 };
+    float values[N];
+    for (int i = 0; i < N; i++)
+        values[i] = 180.0f + (float)i * 0.123f;
+    values[3] = -2.56e33f, values[500] = 1e30f; /* outliers */
+    uint64_t *bins = calloc(RANGE_FLOAT_BINS, sizeof *bins);
+    uint64_t *all = calloc((size_t)RANGE_REFINE_BINS * RANGE_FLOAT_BINS, sizeof *all);
+    assert_non_null(bins);
+    assert_non_null(all);
+    for (int i = 0; i < N; i++)
+        bins[range_key(values[i]) >> 16]++;
+    int targets[RANGE_REFINE_BINS];
+    int n = range_refine_targets(bins, RANGE_FLOAT_BINS, targets);
+    assert_true(n >= 1 && n <= RANGE_REFINE_BINS);
+    uint64_t *sub[RANGE_REFINE_BINS];
+    for (int t = 0; t < n; t++)
+        sub[t] = all + (size_t)t * RANGE_FLOAT_BINS;
+    for (int i = 0; i < N; i++)
+        for (int t = 0; t < n; t++)
+            if ((uint32_t)targets[t] == range_key(values[i]) >> 16)
+                sub[t][range_key(values[i]) & 0xffff]++;
+    /* Sorted: -2.56e33, then 180 + 0.123 i for the others, 1e30 last. Position
+     * 0.005 * 1000 = 5: the 6th smallest, i = 5 (0,1,2,4,5 precede it after
+     * the outlier). */
+    double lo = range_percentile_keyed(bins, targets, sub, n, 0.5);
+    assert_true(fabs(lo - (double)(180.0f + 5 * 0.123f)) < 1e-4);
+    /* Position 995: i = 996 (one of 0..999 sits before it, 500 is gone). */
+    double hi = range_percentile_keyed(bins, targets, sub, n, 99.5);
+    assert_true(fabs(hi - (double)(180.0f + 996 * 0.123f)) < 1e-4);
+    free(bins);
+    free(all);
+}
+
+static void test_range_fill_parse(void **state) {
+    (void)state;
+    range_request r = {.mode = RANGE_FULL};
+    assert_int_equal(range_parse_fill("-2.56e33", &r, NULL), 0);
+    assert_true(r.has_fill && r.fill == -2.56e33 && r.mode == RANGE_FULL);
+    assert_int_equal(range_parse("auto", &r, NULL), 0); /* keeps the fill */
+    assert_true(r.has_fill && r.mode == RANGE_AUTO);
+    assert_int_not_equal(range_parse_fill("nan", &r, NULL), 0);
+    assert_int_not_equal(range_parse_fill("1e999", &r, NULL), 0);
+    assert_int_not_equal(range_parse_fill("3x", &r, NULL), 0);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_parse),
-        cmocka_unit_test(test_percentile_exact_for_integers),
-        cmocka_unit_test(test_choose),
+        cmocka_unit_test(test_parse),       cmocka_unit_test(test_percentile_exact_for_integers),
+        cmocka_unit_test(test_choose),      cmocka_unit_test(test_range_key),
+        cmocka_unit_test(test_range_keyed), cmocka_unit_test(test_range_fill_parse),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -33,6 +33,8 @@ typedef struct {
     double spacing[3];
     int has_origin;
     double origin[3];
+    int has_fill; /* --fill VALUE: voxels equal to it become NaN (missing) */
+    double fill;
 } cv_options;
 
 int cv_options_parse(int argc, char **argv, cv_options *opt, ivr_err *err);

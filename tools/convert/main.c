@@ -1,6 +1,7 @@
 /* ivr-convert: reads a volume (or generates one), applies the requested
  * operations and writes the raw NRRD ivr renders. Every failure ends here
  * as one message on stderr and a non-zero exit; nothing partial is left. */
+#include <math.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -52,10 +53,26 @@ static cv_type convert_output_type(const cv_options *opt, const cv_volume *vol) 
     return cv_type_natural_output(vol->type);
 }
 
+/* --fill: voxels equal to the fill value (as float holds it) become NaN;
+ * returns how many voxels are missing (NaN) now. */
+static size_t convert_mark_fill(const cv_options *opt, cv_volume *vol) {
+    size_t n = cv_voxel_count(vol->dims, 1), missing = 0;
+    float fill = (float)opt->fill;
+    for (size_t i = 0; i < n; i++) {
+        if (opt->has_fill && vol->data[i] == fill)
+            vol->data[i] = NAN;
+        missing += isnan(vol->data[i]) != 0;
+    }
+    return missing;
+}
+
 /* One volume (step `step` of a generated series) to `output`. */
 static int convert_one(const cv_options *opt, int step, const char *output, cv_volume *vol,
                        ivr_err *err) {
-    if (convert_load(opt, step, vol, err) != 0 || convert_operate(opt, vol, err) != 0)
+    if (convert_load(opt, step, vol, err) != 0)
+        return -1;
+    size_t missing = convert_mark_fill(opt, vol);
+    if (convert_operate(opt, vol, err) != 0)
         return -1;
     double win[2];
     if (cv_convert(vol, convert_output_type(opt, vol), &opt->window, win, err) != 0)
@@ -75,6 +92,10 @@ static int convert_one(const cv_options *opt, int step, const char *output, cv_v
            cv_type_name(vol->type));
     if (win[0] < win[1])
         printf(", window %.9g..%.9g", win[0], win[1]);
+    if (missing)
+        printf(", %zu missing voxels (NaN%s) %s", missing, opt->has_fill ? " or --fill" : "",
+               cv_type_is_integer(vol->type) ? "written as 0: --type float keeps them NaN"
+                                             : "written as NaN");
     printf("\n");
     return 0;
 }

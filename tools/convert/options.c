@@ -82,6 +82,9 @@ void cv_options_usage(FILE *out) {
             "                when no type is given. Default for an integer output from a\n"
             "                wider or float input: the %.1f %% and %.1f %% percentiles of the\n"
             "                values. --window auto forces that percentile window.\n"
+            "  --fill VALUE  voxels equal to VALUE are missing, as NaN always is: left out\n"
+            "                of the window and --info, written as NaN in float output\n"
+            "                (ivr shows them transparent), as 0 in integer output\n"
             "  --detached    write the voxels to OUTPUT-stem.raw beside the header (also\n"
             "                implied by an OUTPUT ending in .nhdr)\n"
             "\n"
@@ -264,6 +267,8 @@ static int opt_valued(const char *name, const char *v, cv_options *o, int *endia
         return (o->has_origin = 1, opt_doubles(name, v, 3, o->origin, err));
     if (strcmp(name, "--window") == 0)
         return opt_window(v, &o->window, err);
+    if (strcmp(name, "--fill") == 0)
+        return (o->has_fill = 1, opt_doubles(name, v, 1, &o->fill, err));
     if (strcmp(name, "--crop") == 0)
         return (o->has_crop = 1, opt_ints(name, v, 6, o->crop, err));
     if (strcmp(name, "--resample") == 0)
