@@ -18,6 +18,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "advice.h"
 #include "filter.h"
 #include "gradient.h"
 #include "tf.h"
@@ -805,7 +806,8 @@ static const char *const convertible[] = {".nii", ".nii.gz", ".hdr", ".img", ".i
 static const char *const foreign[] = {".vtr", ".tif", ".tiff", NULL};
 
 /* A volume ivr cannot read gets the conversion that makes it readable, as a
- * command that works when pasted: IN -> IN-without-extension.nrrd. */
+ * command that works when pasted (advice.h): IN -> IN-without-extension.nrrd
+ * (or the first free IN-K.nrrd), with the options a NIfTI header needs. */
 static int check_volume(const char *volume, ivr_err *err) {
     const char *ext = NULL;
     for (int i = 0; convertible[i]; i++)
@@ -813,9 +815,10 @@ static int check_volume(const char *volume, ivr_err *err) {
             ext = convertible[i];
     int raw = has_suffix(volume, ".raw");
     if (ext || raw) {
-        char in[1024], out[1024], nrrd[1024];
+        char in[1024], out[1024], stem[1024], nrrd[1100], extra[64] = "";
         size_t cut = strlen(volume) - strlen(ext ? ext : ".raw");
-        snprintf(nrrd, sizeof nrrd, "%.*s.nrrd", (int)cut, volume);
+        snprintf(stem, sizeof stem, "%.*s", (int)cut, volume);
+        advice_free_output(stem, nrrd, sizeof nrrd);
         const char *from = ivr_shell_word(volume, in, sizeof in),
                    *to = ivr_shell_word(nrrd, out, sizeof out);
         if (raw)
@@ -824,15 +827,22 @@ static int check_volume(const char *volume, ivr_err *err) {
                             "`ivr-convert %s %s --dims X,Y,Z --type T` giving its sizes and voxel "
                             "type (see ivr-convert --help)",
                             volume, from, to);
-        return ivr_fail(err, "%s: ivr reads NRRD only; convert it with `ivr-convert %s %s`", volume,
-                        from, to);
+        if (!strcmp(ext, ".nii") || !strcmp(ext, ".nii.gz") || !strcmp(ext, ".hdr"))
+            advice_nifti_options(volume, extra, sizeof extra);
+        return ivr_fail(err, "%s: ivr reads NRRD only; convert it with `ivr-convert %s %s%s`",
+                        volume, from, to, extra);
     }
-    if (has_suffix(volume, ".dcm"))
+    if (has_suffix(volume, ".dcm")) {
+        char folder[1024], word[1100], nrrd[64], out[96];
+        advice_folder_of(volume, folder, sizeof folder);
+        advice_free_output("volume", nrrd, sizeof nrrd);
         return ivr_fail(err,
                         "%s: ivr reads NRRD only; convert the DICOM series to NIfTI with "
-                        "`dcm2niix -z y -f volume -o . FOLDER` (Debian package dcm2niix), then "
-                        "`ivr-convert volume.nii.gz volume.nrrd`",
-                        volume);
+                        "`dcm2niix -z y -f volume -o . %s` (Debian package dcm2niix), then "
+                        "`ivr-convert volume.nii.gz %s`",
+                        volume, ivr_shell_word(folder, word, sizeof word),
+                        ivr_shell_word(nrrd, out, sizeof out));
+    }
     for (int i = 0; foreign[i]; i++)
         if (has_suffix(volume, foreign[i]))
             return ivr_fail(err,

@@ -508,7 +508,8 @@ static void test_foreign_volumes(void **state) {
     expect_volume_error("m.map", "`ivr-convert m.map m.nrrd`");
     expect_volume_error("m.ccp4", "`ivr-convert m.ccp4 m.nrrd`");
     expect_volume_error("p.dx", "`ivr-convert p.dx p.nrrd`");
-    expect_volume_error("s.dcm", "`dcm2niix -z y -f volume -o . FOLDER`");
+    expect_volume_error("s.dcm", "`dcm2niix -z y -f volume -o . .`");
+    expect_volume_error("/no/such dir/s.dcm", "`dcm2niix -z y -f volume -o . '/no/such dir'`");
     expect_volume_error("t.tif", "ivr-convert does not read .tif files");
     ivr_options o;
     ivr_err err = {0};
