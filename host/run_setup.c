@@ -4,9 +4,11 @@
 #include "run.h"
 
 #include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
+#include "advice.h"
 #include "clock.h"
 #include "image.h"
 #include "inject.h"
@@ -235,7 +237,12 @@ int ivr_plan(ivr_run *run, ivr_err *err) {
                            err) ||
         ivr_check_output(run, err))
         return -1;
-    return ivr_make_layout(run, err);
+    if (ivr_make_layout(run, err))
+        return -1;
+    char warning[IVR_ERR_LEN];
+    if (run->rank == 0 && advice_interleave(&run->lay, warning, sizeof warning))
+        fprintf(stderr, "warning: %s\n", warning);
+    return 0;
 }
 
 int ivr_open_device(ivr_run *run, ivr_err *err) {
