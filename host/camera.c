@@ -73,6 +73,31 @@ static int camera_frame(ivr_camera *cam, const double up_hint[3], ivr_err *err) 
 /* Margin around the projected box of the default framing. */
 #define CAMERA_FRAME_MARGIN 1.02
 
+/* AZ,EL in the base frame: front anterior, up superior, R = U x F the
+ * patient's left (camera_view_direction). Superior is reached over the
+ * back (azimuth 180) so that anterior ends up at the top, inferior from
+ * the front (anterior up too). */
+static const struct {
+    const char *name;
+    double azimuth, elevation;
+} camera_views[] = {
+    {"anterior", 0, 0}, {"posterior", 180, 0}, {"left", 90, 0},
+    {"right", -90, 0},  {"superior", 180, 90}, {"inferior", 0, -90},
+};
+
+int camera_named_view(const char *name, double *azimuth, double *elevation) {
+    for (size_t i = 0; i < sizeof camera_views / sizeof camera_views[0]; i++)
+        if (!strcmp(name, camera_views[i].name)) {
+            *azimuth = camera_views[i].azimuth, *elevation = camera_views[i].elevation;
+            return 0;
+        }
+    return -1;
+}
+
+const char *camera_view_names(void) {
+    return "anterior, posterior, left, right, superior, inferior";
+}
+
 /* The base frame of --view: the direction the eye sits in at AZ,EL = 0,0
  * (front) and the up vector (docs/design.md: World space). */
 static void camera_base(const camera_request *req, double front[3], double up[3]) {

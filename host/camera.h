@@ -19,10 +19,13 @@ typedef struct {
     int has_eye, has_center, has_up, has_view;
     double eye[3], center[3], up[3];
     double azimuth, elevation; /* degrees, --view AZ,EL */
-    int perspective;           /* --fov given */
-    double fov_deg;            /* vertical field of view */
-    double ortho_scale;        /* --ortho-scale; <= 0: frame the box */
-    double zoom;               /* --zoom, 1 = framed */
+    /* --view NAME (camera_named_view): the name, "" for AZ,EL; needs an
+     * anatomical frame (base_front and base_up set). */
+    char view_name[16];
+    int perspective;    /* --fov given */
+    double fov_deg;     /* vertical field of view */
+    double ortho_scale; /* --ortho-scale; <= 0: frame the box */
+    double zoom;        /* --zoom, 1 = framed */
     /* The volume's own frame for --view (unit or zero vectors; zero: eye
      * on +z, +y up): anatomical volumes look at the face with +z up. */
     double base_front[3], base_up[3];
@@ -30,6 +33,18 @@ typedef struct {
     double orbit_deg;
     int orbit_frames;
 } camera_request;
+
+/* --view anterior|posterior|left|right|superior|inferior for volumes with
+ * an anatomical frame, as the AZ,EL it stands for in that frame (front
+ * anterior, up superior), radiological conventions: the eye in front of
+ * that face, superior up for the four side views, anterior up for superior
+ * and inferior (so an inferior view shows the patient's right on the
+ * image's left, as radiology reads axial slices). Returns 0 and sets AZ,EL,
+ * or -1 when `name` is none of them. */
+int camera_named_view(const char *name, double *azimuth, double *elevation);
+
+/* The names, for messages: "anterior, posterior, ...". */
+const char *camera_view_names(void);
 
 /* Builds the camera for a world box [lo, hi] and an image size. */
 int camera_setup(const camera_request *req, const double lo[3], const double hi[3], int width,

@@ -276,8 +276,15 @@ static int opt_view(const option_spec *s, const char *flag, const char *value, p
     (void)s;
     camera_request *c = &ctx->opt->camera;
     double ae[2];
-    if (parse_list(flag, value, ae, 2, err))
+    c->view_name[0] = '\0';
+    if (isalpha((unsigned char)value[0])) {
+        if (camera_named_view(value, &ae[0], &ae[1]) != 0)
+            return ivr_fail(err, "%s: '%s' is not AZ,EL nor a view name (%s)", flag, value,
+                            camera_view_names());
+        snprintf(c->view_name, sizeof c->view_name, "%s", value);
+    } else if (parse_list(flag, value, ae, 2, err)) {
         return -1;
+    }
     c->azimuth = ae[0], c->elevation = ae[1], c->has_view = 1;
     return 0;
 }
@@ -378,7 +385,10 @@ static const option_spec option_table[] = {
       "voxels equal to VALUE are missing, as NaN always\n"
       "is: transparent, outside the range and filters"},
      .parse = opt_fill},
-    {{"--view", NULL, "AZ,EL", "orbit the default camera (degrees); not with --eye"},
+    {{"--view", NULL, "AZ,EL|NAME",
+      "orbit the default camera (degrees), or for RAS/LPS\n"
+      "volumes anterior, posterior, left, right, superior\n"
+      "or inferior (radiological); not with --eye"},
      .parse = opt_view},
     {{"--eye", NULL, "X,Y,Z", "explicit eye position (world units)"},
      .parse = opt_list,

@@ -28,6 +28,17 @@ static int ivr_check_output(ivr_run *run, ivr_err *err) {
     return 0;
 }
 
+/* A named --view needs the anatomical frame it is named in. */
+static int ivr_check_named_view(const ivr_run *run, ivr_err *err) {
+    const double *a = run->info.anterior;
+    if (!run->opt.camera.view_name[0] || a[0] != 0 || a[1] != 0 || a[2] != 0)
+        return 0;
+    return ivr_fail(err,
+                    "--view %s: %s has no anatomical frame (its NRRD space is not RAS, LAS or "
+                    "LPS); use --view AZ,EL",
+                    run->opt.camera.view_name, run->opt.volume);
+}
+
 /* What the camera needs beyond the flags: the orbit it must frame and,
  * for anatomical volumes, the face in front with superior up. */
 static void ivr_camera_request(ivr_run *run) {
@@ -235,7 +246,7 @@ int ivr_plan(ivr_run *run, ivr_err *err) {
         series_open(&run->opt, run->rank, &run->series, err) ||
         volume_read_header(run->series ? series_path(run->series, 0) : run->opt.volume, &run->info,
                            err) ||
-        ivr_check_output(run, err))
+        ivr_check_output(run, err) || ivr_check_named_view(run, err))
         return -1;
     if (ivr_make_layout(run, err))
         return -1;
