@@ -217,10 +217,28 @@ static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req,
         while (b1 > b0 && !acc.bins[b1])
             b1--;
         out->min = base + b0, out->max = base + b1, out->non_finite = acc.non_finite;
+        out->at_min = acc.bins[b0], out->at_max = acc.bins[b1];
+        for (int b = b0; b <= b1; b++)
+            out->counted += acc.bins[b];
         range_choose(req, acc.bins, RANGE_INT_BINS, base, 1.0, 0.0, out);
     }
     free(acc.bins);
     return rc;
+}
+
+/* How many voxels equal min and max, where the refining pass binned them. */
+static void range_count_extremes(const range_acc *acc, const int *targets, uint64_t *const *sub,
+                                 int n, range_result *out) {
+    const double ends[2] = {out->min, out->max};
+    uint64_t *counts[2] = {&out->at_min, &out->at_max};
+    for (int b = 0; b < RANGE_FLOAT_BINS; b++)
+        out->counted += acc->bins[b];
+    for (int e = 0; e < 2; e++) {
+        uint32_t key = range_key((float)ends[e]);
+        for (int t = 0; t < n; t++)
+            if ((uint32_t)targets[t] == key >> 16)
+                *counts[e] = sub[t][key & 0xffffu];
+    }
 }
 
 /* The refining pass over the keyed histogram acc->bins (range.h). */
@@ -241,6 +259,7 @@ static int range_refine(MPI_Comm comm, range_scan *s, const range_request *req, 
         MPI_Allreduce(MPI_IN_PLACE, all, RANGE_REFINE_BINS * RANGE_FLOAT_BINS, MPI_UINT64_T,
                       MPI_SUM, comm);
         range_choose_keyed(req, acc->bins, targets, sub, n, out);
+        range_count_extremes(acc, targets, sub, n, out);
     }
     free(all);
     return rc;

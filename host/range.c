@@ -38,6 +38,20 @@ int range_parse_fill(const char *text, range_request *req, ivr_err *err) {
     return 0;
 }
 
+int range_looks_like_fill(const range_request *req, const range_result *r, int side) {
+    static const double sentinels[] = {-999, -9999, -99999, -32768, -32767};
+    if (req->mode != RANGE_AUTO || r->counted == 0)
+        return 0;
+    double v = side ? r->hi : r->lo, extreme = side ? r->max : r->min;
+    uint64_t at = side ? r->at_max : r->at_min;
+    if (v != extreme || (double)at < RANGE_FILL_SHARE * (double)r->counted)
+        return 0;
+    int sentinel = fabs(v) >= 1e20;
+    for (size_t i = 0; i < sizeof sentinels / sizeof sentinels[0]; i++)
+        sentinel |= v == sentinels[i];
+    return sentinel;
+}
+
 int range_order_bin(const uint64_t *bins, int nbins, uint64_t j, uint64_t *below) {
     uint64_t seen = 0;
     for (int b = 0; b < nbins; b++) {

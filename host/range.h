@@ -50,6 +50,11 @@ typedef struct {
     uint64_t non_finite; /* NaN and infinite voxels, left out of both */
     uint64_t nan;        /* of which NaN: missing, as the fill voxels are */
     uint64_t fill;       /* voxels equal to --fill, left out of both */
+    /* Voxels equal to min and to max (where the scan counts them: 16-bit
+     * data always, float data when AUTO's percentiles lie in their bins),
+     * and how many values the percentiles were taken over: a lo or hi that
+     * is an extreme held by many voxels may be a fill value. */
+    uint64_t at_min, at_max, counted;
     double seconds;      /* the whole stage on this rank */
     uint64_t bytes_read; /* by this rank */
 } range_result;
@@ -57,6 +62,13 @@ typedef struct {
 /* "auto", "full" or "LO,HI" with LO < HI; fails naming --range. Sets the
  * mode and LO,HI only (not the fill). */
 int range_parse(const char *text, range_request *req, ivr_err *err);
+
+/* Whether the AUTO range's lo (side 0) or hi (side 1) looks like a fill
+ * value: the data's extreme, held by at least RANGE_FILL_SHARE of the
+ * counted voxels, and a number sentinels use (|v| >= 1e20, or -999, -9999,
+ * -99999, -32768, -32767). Pure, for the hint ivr prints. */
+#define RANGE_FILL_SHARE 0.005
+int range_looks_like_fill(const range_request *req, const range_result *r, int side);
 
 /* --fill VALUE: a finite number; fails naming --fill. */
 int range_parse_fill(const char *text, range_request *req, ivr_err *err);

@@ -161,6 +161,34 @@ static int ivr_make_filter(ivr_run *run, filter_spec *f, ivr_err *err) {
     return rc;
 }
 
+/* The shortest text of v that reads back as the same float. */
+static void ivr_float_text(double v, char *out, size_t len) {
+    for (int digits = 6; digits <= 9; digits++) {
+        snprintf(out, len, "%.*g", digits, v);
+        if ((float)strtod(out, NULL) == (float)v)
+            return;
+    }
+}
+
+/* A range end that looks like a fill value: say how to mark it missing
+ * (rank 0, before rendering; docs/design.md: Missing values). */
+static void ivr_hint_fill(const ivr_run *run) {
+    for (int side = 0; side < 2 && run->rank == 0; side++) {
+        if (!range_looks_like_fill(&run->opt.range, &run->range, side))
+            continue;
+        double v = side ? run->range.hi : run->range.lo;
+        uint64_t at = side ? run->range.at_max : run->range.at_min;
+        char text[32];
+        ivr_float_text(v, text, sizeof text);
+        fprintf(stderr,
+                "warning: --range auto: its %s end %s is the data's %s, held by %.1f %% of the "
+                "voxels, and looks like a fill value; if it marks missing data, add --fill %s "
+                "(transparent, outside the range)\n",
+                side ? "high" : "low", text, side ? "maximum" : "minimum",
+                100.0 * (double)at / (double)run->range.counted, text);
+    }
+}
+
 /* After the scan: missing voxels (NaN, --fill) switch the reserved value
  * on, for float memory (docs/design.md: Missing values). */
 static int ivr_plan_missing(ivr_run *run, ivr_err *err) {
@@ -189,6 +217,7 @@ int ivr_scan_range(ivr_run *run, ivr_err *err) {
                         run->opt.range.fill, voxel_type_name(run->info.type), run->opt.range.fill);
     if (load_range(MPI_COMM_WORLD, &run->info, &run->opt.range, &run->range, err))
         return -1;
+    ivr_hint_fill(run);
     return ivr_plan_missing(run, err);
 }
 

@@ -7,7 +7,9 @@
 # missing voxels are transparent: a cube inside fill voxels, under a
 # transfer function opaque at every value, lights only the cube's pixels
 # (without --fill the whole volume's); NaN gives the --fill image bit for
-# bit; N = 4 at i = 0 gives N = 1's. 8-bit data refuses --fill.
+# bit; N = 4 at i = 0 gives N = 1's. 8-bit data refuses --fill. Without
+# --fill ivr warns that the low end looks like a fill value, naming the
+# --fill to add, which gives the --fill range.
 set -eu
 NAME=fill
 . tests/lib/mpi.sh
@@ -36,6 +38,12 @@ done
 run 1 "$T/f0" "$T/field.nrrd"
 [ "$(json "$T/f0.json" "s['volume']['value_range']['lo']")" = "-2.559999961150261e+33" ] ||
     fail "without --fill the fill value is not the data's low end"
+# ... and ivr says so, with the flag to add, which gives the --fill range.
+hint=$(sed -n 's/^warning: --range auto: its low end .* add --fill \([^ ]*\) .*/\1/p' "$T/f0.log")
+[ -n "$hint" ] || { cat "$T/f0.log"; fail "no fill-value hint without --fill"; }
+run 1 "$T/fh" "$T/field.nrrd" --fill "$hint"
+[ "$(range_of "$T/fh.json")" = "$want" ] || fail "the hint's --fill $hint gives $(range_of "$T/fh.json")"
+! grep -q "looks like a fill value" "$T/f1.log" "$T/fh.log" || fail "the hint with --fill given"
 # ivr-convert --fill writes them as NaN, which ivr finds missing by itself,
 # and its --window auto is ivr's range.
 "$B/ivr-convert" "$T/field.nrrd" "$T/field_nan.nrrd" --fill -2.56e33 > "$T/conv.log" || fail "ivr-convert --fill"

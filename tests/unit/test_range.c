@@ -157,11 +157,34 @@ static void test_range_fill_parse(void **state) {
     assert_int_not_equal(range_parse_fill("3x", &r, NULL), 0);
 }
 
+/* A range end is a fill value's when it is the extreme, held by many
+ * voxels, and a sentinel-like number. */
+static void test_range_fill_hint(void **state) {
+    (void)state;
+    range_request req = {.mode = RANGE_AUTO};
+    range_result r = {.lo = -2.56e33, .hi = 302, .min = -2.56e33, .max = 1e6};
+    r.at_min = 100, r.at_max = 1, r.counted = 1000;
+    assert_true(range_looks_like_fill(&req, &r, 0));
+    assert_false(range_looks_like_fill(&req, &r, 1)); /* hi is not the max */
+    r.at_min = 4;                                     /* 0.4 %: too few */
+    assert_false(range_looks_like_fill(&req, &r, 0));
+    r.at_min = 100, r.lo = r.min = -1024; /* CT air: many, but no sentinel */
+    assert_false(range_looks_like_fill(&req, &r, 0));
+    r.lo = r.min = -9999;
+    assert_true(range_looks_like_fill(&req, &r, 0));
+    req.mode = RANGE_FULL;
+    assert_false(range_looks_like_fill(&req, &r, 0));
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_parse),       cmocka_unit_test(test_percentile_exact_for_integers),
-        cmocka_unit_test(test_choose),      cmocka_unit_test(test_range_key),
-        cmocka_unit_test(test_range_keyed), cmocka_unit_test(test_range_fill_parse),
+        cmocka_unit_test(test_parse),
+        cmocka_unit_test(test_percentile_exact_for_integers),
+        cmocka_unit_test(test_choose),
+        cmocka_unit_test(test_range_key),
+        cmocka_unit_test(test_range_keyed),
+        cmocka_unit_test(test_range_fill_parse),
+        cmocka_unit_test(test_range_fill_hint),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
