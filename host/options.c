@@ -18,6 +18,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "advice.h"
 #include "filter.h"
 #include "gradient.h"
 #include "tf.h"
@@ -275,8 +276,15 @@ static int opt_view(const option_spec *s, const char *flag, const char *value, p
     (void)s;
     camera_request *c = &ctx->opt->camera;
     double ae[2];
-    if (parse_list(flag, value, ae, 2, err))
+    c->view_name[0] = '\0';
+    if (isalpha((unsigned char)value[0])) {
+        if (camera_named_view(value, &ae[0], &ae[1]) != 0)
+            return ivr_fail(err, "%s: '%s' is not AZ,EL nor a view name (%s)", flag, value,
+                            camera_view_names());
+        snprintf(c->view_name, sizeof c->view_name, "%s", value);
+    } else if (parse_list(flag, value, ae, 2, err)) {
         return -1;
+    }
     c->azimuth = ae[0], c->elevation = ae[1], c->has_view = 1;
     return 0;
 }
@@ -285,6 +293,12 @@ static int opt_range(const option_spec *s, const char *flag, const char *value, 
                      ivr_err *err) {
     (void)s, (void)flag;
     return range_parse(value, &ctx->opt->range, err);
+}
+
+static int opt_fill(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
+                    ivr_err *err) {
+    (void)s, (void)flag;
+    return range_parse_fill(value, &ctx->opt->range, err);
 }
 
 /* BYTES with an optional K, M, G or T suffix (powers of 1024). */
@@ -367,7 +381,14 @@ static const option_spec option_table[] = {
       "values the presets stretch over (auto: the\n"
       "0.5..99.5 percentiles; 8-bit data 0..255)"},
      .parse = opt_range},
-    {{"--view", NULL, "AZ,EL", "orbit the default camera (degrees); not with --eye"},
+    {{"--fill", NULL, "VALUE",
+      "voxels equal to VALUE are missing, as NaN always\n"
+      "is: transparent, outside the range and filters"},
+     .parse = opt_fill},
+    {{"--view", NULL, "AZ,EL|NAME",
+      "orbit the default camera (degrees), or for RAS/LPS\n"
+      "volumes anterior, posterior, left, right, superior\n"
+      "or inferior (radiological); not with --eye"},
      .parse = opt_view},
     {{"--eye", NULL, "X,Y,Z", "explicit eye position (world units)"},
      .parse = opt_list,
@@ -805,7 +826,8 @@ static const char *const convertible[] = {".nii", ".nii.gz", ".hdr", ".img", ".i
 static const char *const foreign[] = {".vtr", ".tif", ".tiff", NULL};
 
 /* A volume ivr cannot read gets the conversion that makes it readable, as a
- * command that works when pasted: IN -> IN-without-extension.nrrd. */
+ * command that works when pasted (advice.h): IN -> IN-without-extension.nrrd
+ * (or the first free IN-K.nrrd), with the options a NIfTI header needs. */
 static int check_volume(const char *volume, ivr_err *err) {
     const char *ext = NULL;
     for (int i = 0; convertible[i]; i++)
@@ -813,9 +835,10 @@ static int check_volume(const char *volume, ivr_err *err) {
             ext = convertible[i];
     int raw = has_suffix(volume, ".raw");
     if (ext || raw) {
-        char in[1024], out[1024], nrrd[1024];
+        char in[1024], out[1024], stem[1024], nrrd[1100], extra[64] = "";
         size_t cut = strlen(volume) - strlen(ext ? ext : ".raw");
-        snprintf(nrrd, sizeof nrrd, "%.*s.nrrd", (int)cut, volume);
+        snprintf(stem, sizeof stem, "%.*s", (int)cut, volume);
+        advice_free_output(stem, nrrd, sizeof nrrd);
         const char *from = ivr_shell_word(volume, in, sizeof in),
                    *to = ivr_shell_word(nrrd, out, sizeof out);
         if (raw)
@@ -824,15 +847,22 @@ static int check_volume(const char *volume, ivr_err *err) {
                             "`ivr-convert %s %s --dims X,Y,Z --type T` giving its sizes and voxel "
                             "type (see ivr-convert --help)",
                             volume, from, to);
-        return ivr_fail(err, "%s: ivr reads NRRD only; convert it with `ivr-convert %s %s`", volume,
-                        from, to);
+        if (!strcmp(ext, ".nii") || !strcmp(ext, ".nii.gz") || !strcmp(ext, ".hdr"))
+            advice_nifti_options(volume, extra, sizeof extra);
+        return ivr_fail(err, "%s: ivr reads NRRD only; convert it with `ivr-convert %s %s%s`",
+                        volume, from, to, extra);
     }
-    if (has_suffix(volume, ".dcm"))
+    if (has_suffix(volume, ".dcm")) {
+        char folder[1024], word[1100], nrrd[64], out[96];
+        advice_folder_of(volume, folder, sizeof folder);
+        advice_free_output("volume", nrrd, sizeof nrrd);
         return ivr_fail(err,
                         "%s: ivr reads NRRD only; convert the DICOM series to NIfTI with "
-                        "`dcm2niix -z y -f volume -o . FOLDER` (Debian package dcm2niix), then "
-                        "`ivr-convert volume.nii.gz volume.nrrd`",
-                        volume);
+                        "`dcm2niix -z y -f volume -o . %s` (Debian package dcm2niix), then "
+                        "`ivr-convert volume.nii.gz %s`",
+                        volume, ivr_shell_word(folder, word, sizeof word),
+                        ivr_shell_word(nrrd, out, sizeof out));
+    }
     for (int i = 0; foreign[i]; i++)
         if (has_suffix(volume, foreign[i]))
             return ivr_fail(err,

@@ -151,6 +151,7 @@ static const flag_example g_examples[] = {
     {"--size", "640x480", {NULL}},
     {"--tf", "hot", {NULL}},
     {"--range", "1,5", {NULL}},
+    {"--fill", "-9999", {NULL}},
     {"--view", "-30,20", {NULL}},
     {"--eye", "1,2,3", {NULL}},
     {"--center", "4,5,6", {NULL}},
@@ -510,7 +511,8 @@ static void test_foreign_volumes(void **state) {
     expect_volume_error("m.map", "`ivr-convert m.map m.nrrd`");
     expect_volume_error("m.ccp4", "`ivr-convert m.ccp4 m.nrrd`");
     expect_volume_error("p.dx", "`ivr-convert p.dx p.nrrd`");
-    expect_volume_error("s.dcm", "`dcm2niix -z y -f volume -o . FOLDER`");
+    expect_volume_error("s.dcm", "`dcm2niix -z y -f volume -o . .`");
+    expect_volume_error("/no/such dir/s.dcm", "`dcm2niix -z y -f volume -o . '/no/such dir'`");
     expect_volume_error("t.tif", "ivr-convert does not read .tif files");
     ivr_options o;
     ivr_err err = {0};
