@@ -1,7 +1,7 @@
 /* The value range scan of the load stage (load.h: load_range; docs/design.md:
  * Value range). Each rank reads its contiguous share of the raw voxels in
- * chunks and either bins them per value (16-bit data: one pass gives exact
- * min, max and percentiles) or takes their finite min/max and, for AUTO, bins
+ * chunks and either bins them per value (8- and 16-bit data: one pass gives
+ * exact min, max and percentiles) or takes their finite min/max and, for AUTO, bins
  * them over that range in a second pass (float data). */
 #include <errno.h>
 #include <fcntl.h>
@@ -15,6 +15,11 @@
 
 #define RANGE_CHUNK_BYTES ((size_t)8 << 20)
 #define RANGE_INT_BINS 65536 /* one per 16-bit value */
+
+/* One bin per value of an integer type: 256 for 8-bit data. */
+static int range_int_bins(ivr_voxel_type type) {
+    return type == IVR_U8 ? 256 : RANGE_INT_BINS;
+}
 
 typedef struct {
     const ivr_volume_info *info;
@@ -41,6 +46,11 @@ typedef struct {
 } range_acc;
 
 static void range_acc_u16(range_acc *acc, const uint16_t *v, size_t n) {
+    for (size_t i = 0; i < n; i++)
+        acc->bins[v[i]]++;
+}
+
+static void range_acc_u8(range_acc *acc, const uint8_t *v, size_t n) {
     for (size_t i = 0; i < n; i++)
         acc->bins[v[i]]++;
 }
@@ -127,6 +137,8 @@ static int range_chunk(range_scan *s, size_t idx, size_t n, range_acc *acc, ivr_
         voxels_to_memory(info->type, s->raw, s->raw, n, swap);
         if (info->type == IVR_U16)
             range_acc_u16(acc, s->raw, n);
+        else if (info->type == IVR_U8)
+            range_acc_u8(acc, s->raw, n);
         else
             range_acc_float(acc, s->raw, n, 0);
     }
@@ -194,23 +206,26 @@ static int range_agree(MPI_Comm comm, int failed, ivr_err *err) {
     return any ? -1 : 0;
 }
 
-/* 16-bit data: one pass, one bin per value. */
+/* 8- and 16-bit data: one pass, one bin per value. 8-bit data keeps the
+ * range 0..255 unless --range LO,HI gives one (docs/design.md: Value
+ * range); its min, max and counts are measured all the same. */
 static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req, range_result *out,
                          ivr_err *err) {
-    range_acc acc = {.nbins = RANGE_INT_BINS};
+    const int nbins = range_int_bins(s->info->type);
+    range_acc acc = {.nbins = nbins};
     acc.has_fill = range_fill_of(s->info, req, &acc.fill_value);
-    acc.bins = calloc(RANGE_INT_BINS, sizeof *acc.bins);
+    acc.bins = calloc((size_t)nbins, sizeof *acc.bins);
     int failed = !acc.bins ? ivr_fail(err, "out of memory for the value histogram") != 0
                            : range_pass(s, &acc, err) != 0;
     int rc = range_agree(comm, failed, err);
     if (rc == 0) {
-        MPI_Allreduce(MPI_IN_PLACE, acc.bins, RANGE_INT_BINS, MPI_UINT64_T, MPI_SUM, comm);
+        MPI_Allreduce(MPI_IN_PLACE, acc.bins, nbins, MPI_UINT64_T, MPI_SUM, comm);
         MPI_Allreduce(MPI_IN_PLACE, &acc.fill, 1, MPI_UINT64_T, MPI_SUM, comm); /* int16's */
-        if (s->info->type == IVR_U16)
+        if (s->info->type == IVR_U16 || s->info->type == IVR_U8)
             range_drop_fill_bin(&acc); /* of the summed bins: the whole count */
         out->fill = acc.fill;
         double base = s->info->type == IVR_I16 ? -32768 : 0;
-        int b0 = 0, b1 = RANGE_INT_BINS - 1;
+        int b0 = 0, b1 = nbins - 1;
         while (b0 < b1 && !acc.bins[b0])
             b0++;
         while (b1 > b0 && !acc.bins[b1])
@@ -219,7 +234,9 @@ static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req,
         out->at_min = acc.bins[b0], out->at_max = acc.bins[b1];
         for (int b = b0; b <= b1; b++)
             out->counted += acc.bins[b];
-        range_choose(req, acc.bins, RANGE_INT_BINS, base, 1.0, 0.0, out);
+        range_choose(req, acc.bins, nbins, base, 1.0, 0.0, out);
+        if (s->info->type == IVR_U8 && req->mode != RANGE_FIXED)
+            out->lo = 0, out->hi = 255;
     }
     free(acc.bins);
     return rc;
@@ -297,23 +314,15 @@ static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, r
     return rc;
 }
 
-/* Whether the scan reads the file: not for uint8 (0..255); for a FIXED
- * range only to count the missing voxels: float data's NaN, --fill's. */
-static int range_reads(const ivr_volume_info *info, const range_request *req) {
-    return info->type != IVR_U8 &&
-           (req->mode != RANGE_FIXED || req->has_fill || info->type == IVR_F32);
-}
-
 size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, int rank,
                         int ranks) {
-    if (!range_reads(info, req))
-        return 0;
     size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
     size_t count =
         range_share_start(total, rank + 1, ranks) - range_share_start(total, rank, ranks);
     size_t fsize = voxel_type_size(info->type), chunk = range_chunk_voxels(fsize, count);
     size_t values = info->type == IVR_I16 ? chunk * sizeof(float) : 0;
-    size_t bins = (info->type == IVR_F32 ? RANGE_FLOAT_BINS : RANGE_INT_BINS) * sizeof(uint64_t);
+    size_t bins = (size_t)(info->type == IVR_F32 ? RANGE_FLOAT_BINS : range_int_bins(info->type)) *
+                  sizeof(uint64_t);
     if (req->mode == RANGE_FIXED && info->type == IVR_F32) /* counts only */
         bins = 0;
     else if (info->type == IVR_F32) /* the keyed bins and, alongside, the refining pass's */
@@ -321,16 +330,13 @@ size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, i
     return chunk * fsize + values + bins;
 }
 
+/* Every type and every --range reads the file, so that the statistics' min,
+ * max, non-finite and fill counts are the data's own (a FIXED range only
+ * chooses lo and hi). */
 int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *req,
                range_result *out, ivr_err *err) {
     double t0 = ivr_now();
     memset(out, 0, sizeof *out);
-    if (!range_reads(info, req)) {
-        out->min = info->type == IVR_U8 ? 0 : req->lo;
-        out->max = info->type == IVR_U8 ? 255 : req->hi;
-        range_choose(req, NULL, 0, 0, 0, 0, out);
-        return 0;
-    }
     int rank, ranks;
     MPI_Comm_rank(comm, &rank);
     MPI_Comm_size(comm, &ranks);

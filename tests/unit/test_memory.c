@@ -90,7 +90,9 @@ static void one_rank_by_hand(void **state) {
     /* 16 planes a read (a quarter of the held bytes), 64 rows each: the
      * aggregator's buffer holds at most those 64 KiB */
     assert_int_equal(p[MEMORY_MPI_IO], 2 * 16 * 4096 + 16 * 64 * 512);
-    assert_int_equal(p[MEMORY_RANGE], 0); /* uint8: nothing to scan */
+    /* uint8 is scanned too, so that its statistics are measured: the whole
+     * share in one chunk and 256 bins */
+    assert_int_equal(p[MEMORY_RANGE], 64 * 64 * 64 + 256 * 8);
     /* 8^3 blocks: 10 bytes each; the scan's rows (64 + 2 * 64 * 8 + 2 * 8 * 8
      * floats, one thread) */
     uint64_t grid = 512 * 10 + 4 * (64 + 2 * 64 * 8 + 2 * 8 * 8);
@@ -106,7 +108,7 @@ static void one_rank_by_hand(void **state) {
     assert_int_equal(p[MEMORY_GATHER], sizeof(ivr_pixel_lattice) + 24 + 8 + 3 * 32 + 32 * 32 * 3 +
                                            screens_file(32, 32, 1));
     assert_int_equal(p[MEMORY_RUNTIME], MEMORY_RUNTIME_BYTES);
-    assert_int_equal(m.phase[MEMORY_SCAN], 0);
+    assert_int_equal(m.phase[MEMORY_SCAN], p[MEMORY_RANGE]);
     assert_int_equal(m.phase[MEMORY_LOADING], p[MEMORY_VOLUME] + p[MEMORY_LOAD] + p[MEMORY_MPI_IO]);
     assert_int_equal(m.phase[MEMORY_FRAMES], p[MEMORY_VOLUME] + grid + table + p[MEMORY_IMAGES] +
                                                  p[MEMORY_COMPOSITE] + p[MEMORY_GATHER]);
@@ -146,7 +148,8 @@ static void ranks_differ(void **state) {
 }
 
 /* 16-bit data: each rank scans its share in one chunk with a 64 Ki-bin
- * histogram before the load; a fixed range scans nothing. */
+ * histogram before the load; a fixed range scans all the same (min, max
+ * and the fill count are measured, only lo and hi are given). */
 static void range_scan(void **state) {
     (void)state;
     ivr_volume_info v = volume(64, IVR_U16);
@@ -165,7 +168,7 @@ static void range_scan(void **state) {
                           .gradients = 0};
     ivr_err err = {0};
     assert_int_equal(memory_model_rank(&req, 3, &m, &err), 0);
-    assert_int_equal(m.part[MEMORY_RANGE], 0);
+    assert_int_equal(m.part[MEMORY_RANGE], 64 * 64 * 64 / 4 * 2 + 65536 * 8);
 }
 
 /* With member lattices the load stages slabs, work space and accumulators
