@@ -81,14 +81,33 @@ done
 vol="$T/float.nrrd"
 render "$vol" 2 1 "$T/fixed" --range 0,40
 [ "$(range_of "$T/fixed.json" | cut -d' ' -f1-3)" = "fixed 0 40" ] || fail "--range 0,40 gave $(range_of "$T/fixed.json")"
+# ... while min and max stay the data's own, measured.
+[ "$(range_of "$T/fixed.json" | cut -d' ' -f4-5)" = "$(range_of "$T/float_full_ref.json" | cut -d' ' -f4-5)" ] ||
+    fail "--range 0,40 reported min/max $(range_of "$T/fixed.json" | cut -d' ' -f4-5), not the data's"
 ! $CMP "$T/float_auto_ref.png" "$T/fixed.png" --max-diff 1 > /dev/null || fail "--range 0,40 did not change the image"
-# uint8 data: 0..255 whatever the mode.
-python3 tests/mpi/make_volume.py "$T/u8.nrrd" 24 20 16
+# uint8 data: lo..hi 0..255 whatever the mode, min and max the data's (10
+# and 199 here); a float volume with one NaN counts it under a fixed range.
+python3 - "$T/u8.nrrd" "$T/nan.nrrd" <<'PY'
+import struct, sys
+n = 24 * 20 * 16
+u8 = bytes(10 + (i * 7) % 190 for i in range(n))
+head = "NRRD0004\ntype: %s\ndimension: 3\nsizes: 24 20 16\nencoding: raw\nendian: little\n\n"
+open(sys.argv[1], "wb").write((head % "uint8").encode() + u8)
+f = [float(i % 50) for i in range(n)]
+f[1234] = float("nan")
+open(sys.argv[2], "wb").write((head % "float").encode() + struct.pack("<%df" % n, *f))
+PY
 render "$T/u8.nrrd" 1 0 "$T/u8"
-[ "$(range_of "$T/u8.json")" = "auto 0 255 0 255" ] || fail "uint8 range $(range_of "$T/u8.json")"
+[ "$(range_of "$T/u8.json")" = "auto 0 255 10 199" ] || fail "uint8 range $(range_of "$T/u8.json")"
+render "$T/u8.nrrd" 2 1 "$T/u8fixed" --range 20,100
+[ "$(range_of "$T/u8fixed.json")" = "fixed 20 100 10 199" ] || fail "uint8 --range 20,100: $(range_of "$T/u8fixed.json")"
+render "$T/nan.nrrd" 2 0 "$T/nan" --range 0,40
+[ "$(json "$T/nan.json" "s['volume']['value_range']['non_finite']")" = 1 ] ||
+    fail "a NaN under --range 0,40: non_finite $(json "$T/nan.json" "s['volume']['value_range']['non_finite']")"
+echo "statistics measured: uint8 min/max 10..199, a fixed range's min/max and NaN count the data's"
 # Bad ranges: one message, no image.
 for bad in "5,5" "x" "1,2,3" "nan,1"; do
-    if $IVR "$vol" --range "$bad" -o "$T/bad.png" > "$T/bad.log" 2>&1; then fail "--range $bad accepted"; fi
+    refuses 60 "$T/bad.log" $IVR "$vol" --range "$bad" -o "$T/bad.png"
     grep -q -- "--range" "$T/bad.log" || { cat "$T/bad.log"; fail "--range $bad: message lacks --range"; }
     [ ! -e "$T/bad.png" ] || fail "--range $bad left an image"
 done
