@@ -333,6 +333,9 @@ static void series_fetch(series_job *j) {
     const char *path = j->s->path[j->index];
     int bad = volume_read_header(path, &j->step.info, err) ||
               series_check_header(c->first, &j->step.info, j->s->path[0], err);
+    /* Every step's missing voxels map as the first's (docs/design.md:
+     * Missing values): the table's fade is the first step's. */
+    j->step.info.missing = c->first->missing;
     int any = bad;
     MPI_Allreduce(&bad, &any, 1, MPI_INT, MPI_MAX, j->comm);
     if (any && !bad) {
