@@ -39,8 +39,8 @@ FUZZ_LIBS_tf_text := -lcjson -lm
 FUZZ_SRC_tf_json := $(FUZZ_SRC_tf_text)
 FUZZ_LIBS_tf_json := $(FUZZ_LIBS_tf_text)
 FUZZ_SRC_options := host/error.c host/options.c host/camera.c host/range.c host/tf.c host/textfile.c \
-                    host/filter.c host/step_path.c
-FUZZ_LIBS_options := -lcjson -lm
+                    host/filter.c host/step_path.c host/advice.c
+FUZZ_LIBS_options := -lcjson -lz -lm
 FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem -lz -lm
 FUZZ_CONVERT_FORMATS := nifti nrrd meta vtk raw mrc dx vti
 $(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_SRC_convert_$(f) := host/error.c host/step_path.c $(FUZZ_CONVERT_SRC)))
