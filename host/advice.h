@@ -6,8 +6,6 @@
 
 #include <stddef.h>
 
-#include "layout.h"
-
 /* The ivr-convert options a NIfTI file (.nii, .nii.gz, .hdr) needs, each
  * with a leading space: " --volume 0" for a 4-D image, " --oblique
  * resample" when an index axis runs more than ivr-convert's 1e-4 rad off
@@ -21,18 +19,5 @@ void advice_free_output(const char *stem, char *out, size_t len);
 
 /* The folder of a file, as dcm2niix takes it: "." for a bare name. */
 void advice_folder_of(const char *path, char *out, size_t len);
-
-/* Above this many of a member's pixels across per lattice point across,
- * pixel interleaving shows its pattern (README: When interleaving pays). */
-#define ADVICE_PIXELS_PER_POINT 2.0
-
-/* Member pixels across the image per lattice point across the volume at
- * i >= 1 with member lattices (0 otherwise): the larger side of a member's
- * compact image over the largest lattice extent. */
-double advice_pixels_per_point(const ivr_layout *lay);
-
-/* When that exceeds ADVICE_PIXELS_PER_POINT, the warning ivr prints before
- * rendering (the expectation and what to do) into out, and 1; else 0. */
-int advice_interleave(const ivr_layout *lay, char *out, size_t len);
 
 #endif

@@ -8,7 +8,7 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "advice.h"
+#include "interleave_advice.h"
 #include "clock.h"
 #include "image.h"
 #include "inject.h"
