@@ -27,6 +27,11 @@
 #define OPTIONS_HELP_COLUMN 28
 /* --serve without a PORT. */
 #define OPTIONS_SERVE_PORT 8642
+/* --serve-max-samples: a served frame's bound on samples over all ranks
+ * (width x height x diagonal / step, host/serve.h): at most about 40 s at
+ * the 1e8 samples/s of 2 ranks of PoCL on 2 cores (README: Exploring in the
+ * browser), well inside the default --stage-timeout. */
+#define OPTIONS_SERVE_MAX_SAMPLES 4e9
 
 void options_defaults(ivr_options *opt) {
     memset(opt, 0, sizeof *opt);
@@ -52,6 +57,7 @@ void options_defaults(ivr_options *opt) {
     opt->stage_timeout = 300;
     opt->serve_port = OPTIONS_SERVE_PORT;
     opt->serve_bind = "127.0.0.1";
+    opt->serve_max_samples = OPTIONS_SERVE_MAX_SAMPLES;
 }
 
 /* ---- memory the strings of the options may point into ---- */
@@ -541,6 +547,21 @@ static const option_spec option_table[] = {
      .optional_value = 1},
     {{"--serve-bind", NULL, "ADDR", "address --serve listens on (default 127.0.0.1)"},
      .parse = opt_serve_bind},
+    {{"--serve-max-samples", NULL, "N",
+      "refuse a served frame whose rays could take\n"
+      "more than N samples (width x height x\n"
+      "diagonal/step, over all ranks)"},
+     .parse = opt_double,
+     .field = OFF(serve_max_samples),
+     .lo = 1,
+     .hi = 1e18,
+     .show_default = 1},
+    {{"--serve-token-file", NULL, "FILE",
+      "the access token (16 to 128 of A-Z a-z 0-9 . _ ~ -)\n"
+      "from FILE, which only its owner may read; else\n"
+      "$IVR_SERVE_TOKEN, else a random one"},
+     .parse = opt_string,
+     .field = OFF(serve_token_file)},
     {{"--device", NULL, "cpu|gpu|INDEX", "OpenCL device (default the first)"},
      .parse = opt_string,
      .field = OFF(device)},
@@ -852,8 +873,12 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
                                 "%s is for writing images; --serve renders for the browser "
                                 "instead: drop one of them",
                                 batch_only[i]);
-    } else if (option_seen(ctx, "--serve-bind")) {
-        return ivr_fail(err, "--serve-bind needs --serve");
+    } else {
+        static const char *const serve_only[] = {"--serve-bind", "--serve-max-samples",
+                                                 "--serve-token-file"};
+        for (int i = 0; i < 3; i++)
+            if (option_seen(ctx, serve_only[i]))
+                return ivr_fail(err, "%s needs --serve", serve_only[i]);
     }
     /* Slices are never shaded (renderer 1: RENDER_SLICES of render.h);
      * --serve may turn shading on later. */

@@ -49,10 +49,12 @@ typedef struct {
     int prefetch;           /* --prefetch on|off: load the next step while this one renders */
     double fps;             /* --fps: frames per second of an -o movie (.mp4, .webm) */
     /* interactive exploration (host/serve.h) */
-    int serve;              /* --serve [PORT] given */
-    int serve_port;         /* its PORT, 0: the system picks a free one */
-    const char *serve_bind; /* --serve-bind ADDR, an IPv4 address (default 127.0.0.1) */
-    void *owned;            /* --args text, resolved paths, -o NAME.png: options_free */
+    int serve;                    /* --serve [PORT] given */
+    int serve_port;               /* its PORT, 0: the system picks a free one */
+    const char *serve_bind;       /* --serve-bind ADDR, an IPv4 address (default 127.0.0.1) */
+    double serve_max_samples;     /* --serve-max-samples N: a served frame's sample budget */
+    const char *serve_token_file; /* --serve-token-file FILE: the access token, or NULL */
+    void *owned;                  /* --args text, resolved paths, -o NAME.png: options_free */
 } ivr_options;
 
 /* What --help shows of one flag; options_flag_at lists them in table order. */

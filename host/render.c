@@ -499,9 +499,9 @@ int render_set_tf(render_context *ctx, const tf_table *table, render_times *time
     return 0;
 }
 
-static int render_reserve_image(render_context *ctx, size_t pixels, ivr_err *err) {
-    if (pixels <= ctx->image_pixels)
-        return 0;
+void render_release_frame(render_context *ctx) {
+    if (!ctx)
+        return;
     if (ctx->image)
         clReleaseMemObject(ctx->image);
     if (ctx->samples)
@@ -509,7 +509,14 @@ static int render_reserve_image(render_context *ctx, size_t pixels, ivr_err *err
     ctx->device_bytes -= ctx->image_pixels * 20;
     free(ctx->samples_host);
     ctx->image_pixels = 0;
-    ctx->samples = NULL;
+    ctx->image = ctx->samples = NULL;
+    ctx->samples_host = NULL;
+}
+
+static int render_reserve_image(render_context *ctx, size_t pixels, ivr_err *err) {
+    if (pixels <= ctx->image_pixels)
+        return 0;
+    render_release_frame(ctx);
     ctx->image = render_buffer(ctx, CL_MEM_WRITE_ONLY, pixels * 16, NULL,
                                "clCreateBuffer(partial image)", err);
     if (!ctx->image)

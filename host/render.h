@@ -125,6 +125,10 @@ size_t render_frame_bytes(size_t pixels);
 
 /* The same for the largest image the context has rendered so far. */
 size_t render_held_frame_bytes(const render_context *ctx);
+/* Frees the frame buffers (the image and sample counts), which otherwise
+ * keep the largest frame's size; the next frame allocates its own size.
+ * --serve calls it when the size shrinks (docs/design.md: Serving). */
+void render_release_frame(render_context *ctx);
 
 /* Bytes of device memory the context holds for the brick. */
 uint64_t render_device_bytes(const render_context *ctx);

@@ -4,6 +4,8 @@
  * one frame, rendered on every rank. */
 #include "run.h"
 
+#include <math.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -47,8 +49,14 @@ static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
     o->width = f->width, o->height = f->height, o->shade = f->shade, o->step = f->step;
     o->camera.has_eye = 0, o->camera.has_view = 1;
     o->camera.azimuth = f->azimuth, o->camera.elevation = f->elevation, o->camera.zoom = f->zoom;
+    /* A smaller frame frees the larger one's buffers: memory returns to the
+     * model's figure for the size shown (the renderer otherwise keeps its
+     * largest image). */
+    int shrunk = (int64_t)f->width * f->height < (int64_t)was->width * was->height;
     if (resized)
         ivr_release_contexts(run);
+    if (shrunk)
+        render_release_frame(run->render);
     *was = *f;
     if (ivr_make_layout(run, err))
         return -1;
@@ -64,8 +72,79 @@ static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
     return rc ? -1 : 0;
 }
 
-/* Rank 0 alone, before a frame is broadcast: what would fail on every rank. */
-static int ivr_serve_check(void *user, const serve_frame *f, ivr_err *err) {
+/* The largest peak of any rank (the memory model, host/memory.h) for
+ * frames of w x h, and that rank; 0 when the layout refuses the size.
+ * Rank 0's main thread alone: the last answer is kept, since a drag asks
+ * for the same size again and again. */
+static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
+    static struct {
+        int w, h, rank;
+        uint64_t peak;
+    } last;
+    if (last.w == w && last.h == h) {
+        *who = last.rank;
+        return last.peak;
+    }
+    const ivr_options *o = &run->opt;
+    layout_request lr = {run->ranks, o->interleave, o->volume_interleave, w, h};
+    ivr_layout lay;
+    uint64_t worst = 0;
+    *who = 0;
+    if (layout_init(&lr, &run->info, &lay, NULL))
+        return 0;
+    /* Packed gradients count where the start's check counted them. */
+    int gradients = run->stats.memory.part[MEMORY_GRADIENTS] > 0;
+    memory_request mem = {&run->info,          &lay,     o->filter, &o->range, o->composite,
+                          run->series != NULL, gradients};
+    for (int k = 0; k < run->ranks; k++) {
+        memory_model m;
+        if (memory_model_rank(&mem, k, &m, NULL))
+            return 0;
+        if (m.peak > worst)
+            worst = m.peak, *who = k;
+    }
+    last.w = w, last.h = h, last.rank = *who, last.peak = worst;
+    return worst;
+}
+
+static int ivr_serve_memory_fits(int w, int h, void *user) {
+    ivr_run *run = user;
+    int who;
+    uint64_t peak = ivr_serve_peak(run, w, h, &who);
+    return peak > 0 && (double)peak <= run->opt.mem_limit;
+}
+
+/* --mem-limit for a served frame's size, as at start (host/memory.h). */
+static int ivr_serve_check_memory(ivr_run *run, const serve_frame *f, serve_refusal *why,
+                                  ivr_err *err) {
+    double limit = run->opt.mem_limit;
+    int who;
+    uint64_t peak = ivr_serve_peak(run, f->width, f->height, &who);
+    if (!(limit > 0) || peak == 0 || (double)peak <= limit)
+        return 0;
+    *why = (serve_refusal){.limit = "mem-limit"};
+    serve_largest_fit(f->width, f->height, ivr_serve_memory_fits, run, &why->width, &why->height);
+    char fit[96] = "no size of this shape fits";
+    if (why->width > 0)
+        snprintf(fit, sizeof fit, "a size of up to %dx%d fits", why->width, why->height);
+    return ivr_fail(err,
+                    "a %dx%d frame needs %llu bytes (%.1f MiB) on rank %d (the memory model), "
+                    "more than the --mem-limit of %.0f bytes (%.1f MiB): %s",
+                    f->width, f->height, (unsigned long long)peak, (double)peak / 1048576.0, who,
+                    limit, limit / 1048576.0, fit);
+}
+
+/* The volume's diagonal in finest voxel spacings: the longest ray. */
+static double ivr_serve_diagonal(const ivr_run *run) {
+    double d = 0;
+    for (int a = 0; a < 3; a++)
+        d += (run->world_hi[a] - run->world_lo[a]) * (run->world_hi[a] - run->world_lo[a]);
+    return sqrt(d) / ivr_finest_spacing(run);
+}
+
+/* Rank 0 alone, before a frame is broadcast: what would fail on every rank,
+ * and what would cost more than the limits allow (docs/design.md: Serving). */
+static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err) {
     ivr_run *run = user;
     layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave, f->width,
                           f->height};
@@ -78,8 +157,12 @@ static int ivr_serve_check(void *user, const serve_frame *f, ivr_err *err) {
     if (f->time >= steps)
         return ivr_fail(err, "\"time\" %d: there %s %d step%s (0 to %d)", f->time,
                         steps == 1 ? "is" : "are", steps, steps == 1 ? "" : "s", steps - 1);
-    return layout_init(&req, &run->info, &lay, err) ||
-                   camera_setup(&c, run->world_lo, run->world_hi, f->width, f->height, &cam, err)
+    if (layout_init(&req, &run->info, &lay, err) ||
+        camera_setup(&c, run->world_lo, run->world_hi, f->width, f->height, &cam, err))
+        return -1;
+    return ivr_serve_check_memory(run, f, why, err) ||
+                   serve_check_samples(f, ivr_serve_diagonal(run), run->opt.serve_max_samples, why,
+                                       err)
                ? -1
                : 0;
 }
@@ -144,10 +227,13 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
                        .groups = run->lay.groups,
                        .members = run->lay.members,
                        .device = run->dev.name,
-                       .steps = 1};
+                       .steps = 1,
+                       .max_samples = run->opt.serve_max_samples,
+                       .mem_limit = run->opt.mem_limit,
+                       .diagonal = ivr_serve_diagonal(run)};
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
-    serve_address where = {run->opt.serve_bind, run->opt.serve_port};
+    serve_address where = {run->opt.serve_bind, run->opt.serve_port, run->opt.serve_token_file};
     serve_server *server = NULL;
     int failed = ivr_serve_initial(run, &info.initial, err) ||
                  serve_start(run->rank, &where, &info, &server, err);

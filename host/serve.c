@@ -268,6 +268,10 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddStringToObject(o, "device", info->device ? info->device : "");
     cJSON_AddNumberToObject(o, "max_side", SERVE_MAX_SIDE);
     cJSON_AddNumberToObject(o, "max_points", SERVE_MAX_POINTS);
+    cJSON *limits = cJSON_AddObjectToObject(o, "limits");
+    cJSON_AddNumberToObject(limits, "max_samples", info->max_samples);
+    cJSON_AddNumberToObject(limits, "mem_limit", info->mem_limit);
+    cJSON_AddNumberToObject(limits, "diagonal", info->diagonal);
     cJSON_AddNumberToObject(o, "steps", info->steps > 0 ? info->steps : 1);
     cJSON *numbers = cJSON_AddArrayToObject(o, "step_numbers");
     for (int k = 0; info->step_numbers && k < info->steps; k++)
@@ -305,6 +309,36 @@ static enum MHD_Result serve_text(struct MHD_Connection *c, int status, const ch
                        MHD_RESPMEM_MUST_COPY);
 }
 
+/* An error as the page reads it: {"error": message} and, for a frame over
+ * a limit, which limit and what would fit. A new string (cJSON_free). */
+static char *serve_error_json(const char *msg, const serve_refusal *why) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "error", msg);
+    if (why && why->limit) {
+        cJSON_AddStringToObject(o, "limit", why->limit);
+        cJSON *fit = cJSON_AddObjectToObject(o, "fit");
+        if (why->width > 0) {
+            cJSON_AddNumberToObject(fit, "width", why->width);
+            cJSON_AddNumberToObject(fit, "height", why->height);
+        }
+        if (why->step > 0)
+            cJSON_AddNumberToObject(fit, "step", why->step);
+    }
+    char *text = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    return text;
+}
+
+static enum MHD_Result serve_error(struct MHD_Connection *c, int status, const char *msg) {
+    char *text = serve_error_json(msg, NULL);
+    if (!text)
+        return MHD_NO;
+    enum MHD_Result rc =
+        serve_reply(c, status, "application/json", text, strlen(text), MHD_RESPMEM_MUST_COPY);
+    cJSON_free(text);
+    return rc;
+}
+
 /* The page may run only its own inline script and talk only to this server. */
 static enum MHD_Result serve_page(struct MHD_Connection *c) {
     struct MHD_Response *r = MHD_create_response_from_buffer(
@@ -333,11 +367,11 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     ivr_err err = {0};
     if (serve_parse_request(conn->body ? conn->body : "", conn->length, s->range_lo, s->range_hi,
                             &job.req, &err))
-        return serve_text(c, MHD_HTTP_BAD_REQUEST, err.msg);
+        return serve_error(c, MHD_HTTP_BAD_REQUEST, err.msg);
     pthread_mutex_lock(&s->lock);
     if (s->stopping || s->quit) {
         pthread_mutex_unlock(&s->lock);
-        return serve_text(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
+        return serve_error(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
     }
     if (s->queued)
         s->queued->state = JOB_SUPERSEDED;
@@ -349,12 +383,14 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
         pthread_cond_wait(&s->done, &s->lock);
     pthread_mutex_unlock(&s->lock);
     if (job.state == JOB_SUPERSEDED)
-        return serve_text(c, MHD_HTTP_CONFLICT, "superseded by a newer frame");
+        return serve_error(c, MHD_HTTP_CONFLICT, "superseded by a newer frame");
     if (job.state == JOB_STOPPED)
-        return serve_text(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
+        return serve_error(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
     if (job.status != MHD_HTTP_OK) {
-        enum MHD_Result rc = serve_text(c, job.status, (char *)job.body);
-        free(job.body);
+        enum MHD_Result rc = job.body ? serve_reply(c, job.status, job.type, job.body, job.length,
+                                                    MHD_RESPMEM_MUST_COPY)
+                                      : MHD_NO; /* out of memory: drop the connection */
+        cJSON_free(job.body);
         return rc;
     }
     struct MHD_Response *r =
@@ -393,18 +429,18 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
                                    const char *url, const char *method, serve_conn *conn) {
     int get = !strcmp(method, MHD_HTTP_METHOD_GET), post = !strcmp(method, MHD_HTTP_METHOD_POST);
     if (conn->forbidden)
-        return serve_text(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
+        return serve_error(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
     if (conn->too_large)
-        return serve_text(c, MHD_HTTP_CONTENT_TOO_LARGE, "the body is larger than 64 KiB");
+        return serve_error(c, MHD_HTTP_CONTENT_TOO_LARGE, "the body is larger than 64 KiB");
     const char *paths[] = {"/", "/info", "/alive", "/frame", "/quit"};
     int path = -1;
     for (int i = 0; i < 5; i++)
         if (!strcmp(url, paths[i]))
             path = i;
     if (path < 0)
-        return serve_text(c, MHD_HTTP_NOT_FOUND, "not found");
+        return serve_error(c, MHD_HTTP_NOT_FOUND, "not found");
     if ((path <= 2 && !get) || (path >= 3 && !post))
-        return serve_text(c, MHD_HTTP_METHOD_NOT_ALLOWED, "method not allowed");
+        return serve_error(c, MHD_HTTP_METHOD_NOT_ALLOWED, "method not allowed");
     if (path == 0)
         return serve_page(c);
     if (path == 1)
@@ -588,9 +624,13 @@ static void serve_finish(struct serve_server *s, serve_job *job) {
     pthread_mutex_unlock(&s->lock);
 }
 
-static void serve_refuse(struct serve_server *s, serve_job *job, int status, const char *msg) {
+/* A frame that fails or is refused before it starts: its JSON error. */
+static void serve_refuse(struct serve_server *s, serve_job *job, int status, const char *msg,
+                         const serve_refusal *why) {
     job->status = status;
-    job->body = (unsigned char *)strdup(msg);
+    job->body = (unsigned char *)serve_error_json(msg, why);
+    job->length = job->body ? strlen((char *)job->body) : 0;
+    job->type = "application/json";
     serve_finish(s, job);
 }
 
@@ -629,7 +669,9 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
     if (rc) {
         free(buf.data);
         job->status = MHD_HTTP_INTERNAL_SERVER_ERROR;
-        job->body = (unsigned char *)strdup("cannot encode the image");
+        job->body = (unsigned char *)serve_error_json("cannot encode the image", NULL);
+        job->length = job->body ? strlen((char *)job->body) : 0;
+        job->type = "application/json";
         return;
     }
     job->status = MHD_HTTP_OK;
@@ -663,15 +705,19 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
         serve_frame f = {.quit = 1};
         if (job) {
             double t_start = ivr_now();
-            if (p->check(p->user, &job->req.frame, err)) {
-                serve_refuse(s, job, MHD_HTTP_BAD_REQUEST, err->msg);
+            serve_refusal why = {0};
+            if (p->check(p->user, &job->req.frame, &why, err)) {
+                /* Over a limit: 422, the request was well formed. */
+                serve_refuse(s, job,
+                             why.limit ? MHD_HTTP_UNPROCESSABLE_CONTENT : MHD_HTTP_BAD_REQUEST,
+                             err->msg, &why);
                 continue;
             }
             f = job->req.frame;
             serve_send(&f);
             serve_image img = {0};
             if (p->frame(p->user, &f, &img, err)) {
-                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR, err->msg);
+                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR, err->msg, NULL);
                 return -1;
             }
             serve_deliver(job, &img, t_start);

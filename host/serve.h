@@ -20,7 +20,9 @@
 #define SERVE_MAX_POINTS 64  /* control points of a served transfer function */
 #define SERVE_MAX_SIDE 8192  /* image width and height */
 #define SERVE_MAX_BODY 65536 /* bytes of a request body */
-#define SERVE_TOKEN_CHARS 32 /* hex characters of the access token */
+#define SERVE_TOKEN_CHARS 32 /* hex characters of a random access token */
+#define SERVE_TOKEN_MIN 16   /* characters of a given token (--serve-token-file) */
+#define SERVE_TOKEN_MAX 128
 #define SERVE_HISTOGRAM_BINS 128
 
 /* One frame's parameters, broadcast from rank 0 as plain bytes: fixed size,
@@ -56,15 +58,25 @@ typedef struct {
     serve_timing timing;
 } serve_image;
 
+/* Why a frame was refused before it started, beyond the message: the limit
+ * it is over and what would fit (the page shows it). */
+typedef struct {
+    const char
+        *limit; /* "mem-limit" or "serve-max-samples" (the flag); NULL: the parameters themselves */
+    int width, height; /* the largest size of the same shape that fits at this step (0: none) */
+    double step;       /* the smallest step that fits at this size (0: none, or not the cause) */
+} serve_refusal;
+
 typedef struct {
     void *user;
     /* Collective: every rank renders frame f; on rank 0 fills *image.
      * A failure is agreed by all ranks and ends the loop. */
     int (*frame)(void *user, const serve_frame *f, serve_image *image, ivr_err *err);
     /* Rank 0, before a frame is broadcast: refuses parameters the layout
-     * cannot take (an image smaller than the pixel strides), so that a bad
-     * request fails alone instead of every rank. */
-    int (*check)(void *user, const serve_frame *f, ivr_err *err);
+     * cannot take (an image smaller than the pixel strides) and frames over
+     * the cost bounds (--mem-limit, --serve-max-samples), so that a bad or
+     * too costly request fails alone instead of every rank. */
+    int (*check)(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err);
 } serve_pipeline;
 
 /* What GET /info tells the page. */
@@ -76,12 +88,16 @@ typedef struct {
     const char *device;
     int steps;                /* a time series' steps (the page's time slider), else 1 */
     const long *step_numbers; /* each step's number, or NULL for a single volume */
+    double max_samples;       /* --serve-max-samples */
+    double mem_limit;         /* --mem-limit (0: none) */
+    double diagonal;          /* the volume's diagonal in finest voxel spacings */
 } serve_info;
 
-/* Where rank 0 listens. */
+/* Where rank 0 listens, and the token it wants. */
 typedef struct {
-    const char *bind; /* IPv4 address */
-    int port;         /* 0: a free one */
+    const char *bind;       /* IPv4 address */
+    int port;               /* 0: a free one */
+    const char *token_file; /* --serve-token-file, or NULL: $IVR_SERVE_TOKEN, or random */
 } serve_address;
 
 typedef struct serve_server serve_server;
@@ -121,6 +137,40 @@ int serve_parse_request(const char *body, size_t length, double range_lo, double
 
 /* The transfer function of a frame's control points. */
 void serve_frame_tf(const serve_frame *f, tf_function *tf);
+
+/* The most samples frame f's rays can take over all ranks: width x height
+ * x ceil(diagonal / step), diagonal in finest voxel spacings. */
+double serve_frame_samples(const serve_frame *f, double diagonal);
+
+/* Refuses a frame over the sample budget with a message naming the bound,
+ * the budget and what would fit (*why: the largest size of the same shape
+ * at this step, the smallest step at this size). */
+int serve_check_samples(const serve_frame *f, double diagonal, double budget, serve_refusal *why,
+                        ivr_err *err);
+
+/* The largest size of shape width:height, scaled by at most 1, for which
+ * fits(w, h, user) holds (a bisection over the scale; fits must grow
+ * false with the size); 0 x 0 when none does. */
+void serve_largest_fit(int width, int height, int (*fits)(int w, int h, void *user), void *user,
+                       int *fit_w, int *fit_h);
+
+/* The Host header names this server: the bound address or, for a loopback
+ * or any-address bind, localhost or an IPv4 literal the bind allows, each
+ * with this port (no port: 80). A missing Host is refused. */
+int serve_host_ok(const char *host, const char *bind, int port);
+
+/* An Origin header, when there is one, is the page's own: http:// and the
+ * Host header already checked. */
+int serve_origin_ok(const char *origin, const char *host);
+
+/* A Content-Type of application/json (parameters allowed). */
+int serve_json_type(const char *content_type);
+
+/* The token in text (a file's first line, or an environment variable):
+ * SERVE_TOKEN_MIN to SERVE_TOKEN_MAX of A-Z a-z 0-9 . _ ~ -, surrounding
+ * white space dropped; into token (SERVE_TOKEN_MAX + 1 bytes). what names
+ * the source in the message. */
+int serve_token_parse(const char *text, size_t length, const char *what, char *token, ivr_err *err);
 
 /* Tints image->rgb in place: each pixel is mixed half and half with the
  * colour of the rank whose tile delivered it (docs/design.md: Serving). */

@@ -2,8 +2,12 @@
  * body of POST /frame becomes a serve_frame, refusing anything unexpected,
  * and the rank tint. Pure: no MPI, no HTTP. */
 #include <cjson/cJSON.h>
+#include <ctype.h>
 #include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 
 #include "serve.h"
 
@@ -55,14 +59,18 @@ static int take_preset(const cJSON *item, double lo, double hi, serve_frame *f, 
         known |= !strcmp(*p, item->valuestring);
     if (!known)
         return ivr_fail(err, "\"preset\": no preset named '%.64s'", item->valuestring);
-    static tf_function tf; /* large; the parser runs on one thread at a time (serve.c) */
-    if (tf_preset(item->valuestring, lo, hi, &tf, err))
-        return -1;
-    if (tf.count > SERVE_MAX_POINTS)
-        return ivr_fail(err, "preset '%s' has more than %d points", item->valuestring,
-                        SERVE_MAX_POINTS);
-    set_points(f, &tf);
-    return 0;
+    /* Large, and handler threads parse at once: one of its own each time. */
+    tf_function *tf = malloc(sizeof *tf);
+    if (!tf)
+        return ivr_fail(err, "out of memory for the preset");
+    int rc = tf_preset(item->valuestring, lo, hi, tf, err);
+    if (rc == 0 && tf->count > SERVE_MAX_POINTS)
+        rc = ivr_fail(err, "preset '%s' has more than %d points", item->valuestring,
+                      SERVE_MAX_POINTS);
+    if (rc == 0)
+        set_points(f, tf);
+    free(tf);
+    return rc;
 }
 
 /* [[value, r, g, b, a], ...]: ascending values, colours and opacities in
@@ -160,6 +168,167 @@ int serve_parse_request(const char *body, size_t length, double range_lo, double
         rc = ivr_fail(err, "give one \"preset\" or one \"points\"");
     cJSON_Delete(root);
     return rc;
+}
+
+/* ---- what a frame costs (docs/design.md: Serving) ---- */
+
+double serve_frame_samples(const serve_frame *f, double diagonal) {
+    return (double)f->width * (double)f->height * ceil(diagonal / f->step);
+}
+
+typedef struct {
+    double diagonal, step, budget;
+} serve_sample_fit;
+
+static int serve_samples_fit(int w, int h, void *user) {
+    const serve_sample_fit *s = user;
+    serve_frame f = {.width = w, .height = h, .step = s->step};
+    return serve_frame_samples(&f, s->diagonal) <= s->budget;
+}
+
+void serve_largest_fit(int width, int height, int (*fits)(int w, int h, void *user), void *user,
+                       int *fit_w, int *fit_h) {
+    double lo = 0, hi = 1;
+    *fit_w = *fit_h = 0;
+    for (int i = 0; i < 40; i++) {
+        double t = i == 0 ? 1 : (lo + hi) / 2;
+        int w = (int)floor(width * t), h = (int)floor(height * t);
+        w = w > 0 ? w : 1, h = h > 0 ? h : 1;
+        if (fits(w, h, user)) {
+            if (w > *fit_w || h > *fit_h)
+                *fit_w = w, *fit_h = h;
+            lo = t;
+            if (i == 0)
+                return;
+        } else {
+            hi = t;
+        }
+    }
+}
+
+/* x rounded up to 3 significant digits: a step that is shown as it is used. */
+static double serve_round_up(double x) {
+    double unit = pow(10, floor(log10(x)) - 2);
+    return ceil(x / unit * (1 - 1e-12)) * unit;
+}
+
+int serve_check_samples(const serve_frame *f, double diagonal, double budget, serve_refusal *why,
+                        ivr_err *err) {
+    double samples = serve_frame_samples(f, diagonal);
+    if (samples <= budget)
+        return 0;
+    *why = (serve_refusal){.limit = "serve-max-samples"};
+    double per_ray = floor(budget / ((double)f->width * f->height));
+    if (per_ray >= 1) {
+        double step = serve_round_up(diagonal / per_ray);
+        serve_frame g = *f;
+        g.step = step;
+        why->step = serve_frame_samples(&g, diagonal) <= budget ? step : 0;
+    }
+    serve_sample_fit fit = {diagonal, f->step, budget};
+    serve_largest_fit(f->width, f->height, serve_samples_fit, &fit, &why->width, &why->height);
+    char at_size[96] = "no step fits this size", at_step[96] = "no size fits this step";
+    if (why->step > 0)
+        snprintf(at_size, sizeof at_size, "at %dx%d a step of at least %g fits", f->width,
+                 f->height, why->step);
+    if (why->width > 0)
+        snprintf(at_step, sizeof at_step, "at step %g a size of up to %dx%d fits", f->step,
+                 why->width, why->height);
+    return ivr_fail(err,
+                    "the frame could take %.4g samples (%dx%d rays of up to %.0f samples at "
+                    "step %g), more than --serve-max-samples %.4g: %s; %s",
+                    samples, f->width, f->height, ceil(diagonal / f->step), f->step, budget,
+                    at_size, at_step);
+}
+
+/* ---- who may ask (docs/design.md: Serving) ---- */
+
+/* "name[:port]" into name (lower case) and port (80 when absent); 0 when
+ * it is not of that form. */
+static int serve_split_host(const char *host, char *name, size_t size, int *port) {
+    const char *colon = strrchr(host, ':');
+    size_t n = colon ? (size_t)(colon - host) : strlen(host);
+    if (n == 0 || n >= size)
+        return 0;
+    for (size_t i = 0; i < n; i++)
+        name[i] = (char)tolower((unsigned char)host[i]);
+    name[n] = 0;
+    *port = 80;
+    if (!colon)
+        return 1;
+    const char *p = colon + 1;
+    long v = 0;
+    if (!*p || strlen(p) > 5)
+        return 0;
+    for (; *p; p++) {
+        if (!isdigit((unsigned char)*p))
+            return 0;
+        v = 10 * v + (*p - '0');
+    }
+    *port = (int)v;
+    return 1;
+}
+
+static int serve_ipv4_literal(const char *s) {
+    int parts = 0, digits = 0;
+    for (; *s; s++) {
+        if (isdigit((unsigned char)*s) && digits < 3) {
+            digits++;
+        } else if (*s == '.' && digits > 0 && parts < 3) {
+            parts++, digits = 0;
+        } else {
+            return 0;
+        }
+    }
+    return parts == 3 && digits > 0;
+}
+
+int serve_host_ok(const char *host, const char *bind, int port) {
+    char name[256];
+    int given;
+    if (!host || !serve_split_host(host, name, sizeof name, &given) || given != port)
+        return 0;
+    int any = !strcmp(bind, "0.0.0.0"), loopback = !strncmp(bind, "127.", 4);
+    if (!strcmp(name, bind))
+        return 1;
+    if (!strcmp(name, "localhost"))
+        return any || loopback;
+    return any && serve_ipv4_literal(name);
+}
+
+int serve_origin_ok(const char *origin, const char *host) {
+    if (!origin)
+        return 1;
+    return !strncmp(origin, "http://", 7) && !strcasecmp(origin + 7, host);
+}
+
+int serve_json_type(const char *type) {
+    const char *json = "application/json";
+    size_t n = strlen(json);
+    return type && !strncasecmp(type, json, n) &&
+           (type[n] == 0 || type[n] == ';' || type[n] == ' ');
+}
+
+int serve_token_parse(const char *text, size_t length, const char *what, char *token,
+                      ivr_err *err) {
+    while (length > 0 && isspace((unsigned char)text[length - 1]))
+        length--;
+    while (length > 0 && isspace((unsigned char)*text))
+        text++, length--;
+    if (length < SERVE_TOKEN_MIN || length > SERVE_TOKEN_MAX)
+        return ivr_fail(err, "%s: the token has %zu characters; give %d to %d", what, length,
+                        SERVE_TOKEN_MIN, SERVE_TOKEN_MAX);
+    for (size_t i = 0; i < length; i++) {
+        unsigned char c = (unsigned char)text[i];
+        if (!isalnum(c) && (c == 0 || !strchr("._~-", c)))
+            return ivr_fail(err,
+                            "%s: character %zu of the token is not one of A-Z a-z 0-9 . _ ~ - "
+                            "(a token goes into the page's URL as it is)",
+                            what, i + 1);
+    }
+    memcpy(token, text, length);
+    token[length] = 0;
+    return 0;
 }
 
 void serve_frame_tf(const serve_frame *f, tf_function *tf) {

@@ -13,7 +13,7 @@ let moving = false, restTimer = 0;
 let inflight = false, wanted = null, gone = false;
 let selected = -1;
 // For tests and tools/bench-serve.sh: what happened, frame by frame.
-window.ivr = { frames: 0, latencies: [], last: null, errors: [] };
+window.ivr = { frames: 0, latencies: [], last: null, errors: [], refused: [] };
 
 function headers() {
   return { "X-Ivr-Token": token, "Content-Type": "application/json" };
@@ -38,12 +38,48 @@ function frameParams() {
   };
 }
 
+// The most samples a frame's rays can take, as the server bounds it
+// (--serve-max-samples; host/serve_request.c serve_frame_samples).
+function samples(p) {
+  return p.width * p.height * Math.ceil(info.limits.diagonal / p.step);
+}
+
+// A frame the server would refuse is not sent: the page says why.
+function refusal(p) {
+  const budget = info.limits.max_samples;
+  if (!(p.step > 0)) return "the step must be a number above 0";
+  if (samples(p) > budget) {
+    const stepFits = info.limits.diagonal / Math.floor(budget / (p.width * p.height));
+    return `a ${p.width}\u00d7${p.height} frame at step ${p.step} could take ` +
+      `${samples(p).toExponential(2)} samples, more than --serve-max-samples ` +
+      `${budget.toExponential(2)}: raise the step to ${stepFits.toPrecision(3)} or more, or lower the size`;
+  }
+  return "";
+}
+
 // An input changed something: ask for a frame (now, or when the one in
 // flight returns).
 function want() {
   if (gone || !state) return;
-  wanted = { params: frameParams(), event: performance.now(), moving };
+  const params = frameParams(), why = refusal(params);
+  if (why) {
+    $("message").textContent = "ivr: " + why;
+    window.ivr.refused.push(why);
+    return;
+  }
+  wanted = { params, event: performance.now(), moving };
   if (!inflight) send();
+}
+
+// An error answer: {"error": message, "limit": flag, "fit": {...}}, or text.
+async function errorText(r) {
+  const text = await r.text();
+  try {
+    const e = JSON.parse(text);
+    return e.error || text;
+  } catch (_) {
+    return text;
+  }
 }
 
 function timing(header) {
@@ -105,7 +141,7 @@ async function send() {
       // again, unless this page already wants something newer.
       if (!wanted) wanted = job;
     } else {
-      const text = await r.text();
+      const text = await errorText(r);
       window.ivr.errors.push(r.status + " " + text);
       $("message").textContent = "ivr: " + text;
       if (r.status === 503) serverGone();
@@ -171,9 +207,16 @@ function resetView() {
 $("reset").addEventListener("click", resetView);
 $("shade").addEventListener("change", (e) => { state.shade = e.target.checked; want(); });
 $("tint").addEventListener("change", (e) => { state.tint = e.target.checked; want(); });
+// A step outside the field's bounds is not sent: the field says so.
 $("step").addEventListener("change", (e) => {
-  const v = Number(e.target.value);
-  if (v > 0) { state.step = v; want(); }
+  const field = e.target, v = Number(field.value);
+  if (!field.checkValidity() || !(v > 0)) {
+    $("message").textContent = `ivr: the step must be a number from ${field.min} to ${field.max}`;
+    window.ivr.refused.push("step " + field.value);
+    return;
+  }
+  state.step = v;
+  want();
 });
 // A series' steps (ivr --steps): each step is loaded on every rank when the
 // slider stops on it; only the latest position is asked for.
@@ -306,7 +349,7 @@ async function start() {
     return;
   }
   if (r.status !== 200) {
-    $("message").textContent = r.status === 403 ? "ivr: the URL lacks the token ivr printed at start" : "ivr: " + (await r.text());
+    $("message").textContent = r.status === 403 ? "ivr: the URL lacks the token ivr printed at start" : "ivr: " + (await errorText(r));
     return;
   }
   info = await r.json();

@@ -271,10 +271,35 @@ def check_page(s):
         if tinted == moved or canvas_digest(d) != moved:
             fail("the rank tint did not change the image, or did not go away")
         print("ok: the rank tint changes the image and goes away")
+        check_page_limits(d)
         return d
     except BaseException:
         d.quit()
         raise
+
+
+def check_page_limits(d):
+    """A step out of the field's bounds is not sent; a frame the server
+    refuses (422) shows the server's message."""
+    before = d.execute_script("return window.ivr.frames + window.ivr.errors.length")
+    step = d.find_element("id", "step")
+    step.clear()
+    step.send_keys("0.001")
+    d.execute_script("document.getElementById('step').dispatchEvent(new Event('change'))")
+    message = d.find_element("id", "message").text
+    if "step must be a number from 0.05 to 8" not in message:
+        fail("step 0.001 in the field: the page says %r" % message)
+    if d.execute_script("return inflight || wanted !== null") or d.execute_script(
+            "return window.ivr.frames + window.ivr.errors.length") != before:
+        fail("step 0.001 in the field was sent")
+    d.execute_script("wanted = {params: Object.assign(frameParams(), {step: 1e-6}),"
+                     " event: performance.now(), moving: false}; send();")
+    wait_for("the refusal of step 1e-6", lambda: d.execute_script("return window.ivr.errors.length"))
+    message = d.find_element("id", "message").text
+    errors = d.execute_script("return window.ivr.errors")
+    if not errors[0].startswith("422 ") or "--serve-max-samples" not in message:
+        fail("a frame at step 1e-6: errors %r, the page says %r" % (errors, message))
+    print("ok: step 0.001 in the field is not sent; the server's refusal of step 1e-6 is shown")
 
 
 def canvas_digest_blank(d):

@@ -179,6 +179,8 @@ static const flag_example g_examples[] = {
     {"--fps", "30", {"-o", "m.mp4"}},
     {"--serve", "9000", {NULL}},
     {"--serve-bind", "0.0.0.0", {"--serve"}},
+    {"--serve-max-samples", "1e9", {"--serve"}},
+    {"--serve-token-file", "t.txt", {"--serve"}},
     {"--device", "cpu", {NULL}},
     {"--list-devices", NULL, {NULL}},
     {"--mem-limit", "512M", {NULL}},
@@ -215,11 +217,11 @@ static int parse_example(const flag_example *e, const char *w0, const char *w1, 
 /* The strings are compared by content, the rest of the struct bytewise
  * (options_defaults zeroes the padding). */
 static void assert_same_options(ivr_options *a, ivr_options *b) {
-    const char **sa[] = {&a->volume, &a->output,     &a->tf,        &a->device,
-                         &a->stats,  &a->serve_bind, &a->steps_text};
-    const char **sb[] = {&b->volume, &b->output,     &b->tf,        &b->device,
-                         &b->stats,  &b->serve_bind, &b->steps_text};
-    for (int i = 0; i < 7; i++) {
+    const char **sa[] = {&a->volume, &a->output,     &a->tf,         &a->device,
+                         &a->stats,  &a->serve_bind, &a->steps_text, &a->serve_token_file};
+    const char **sb[] = {&b->volume, &b->output,     &b->tf,         &b->device,
+                         &b->stats,  &b->serve_bind, &b->steps_text, &b->serve_token_file};
+    for (int i = 0; i < 8; i++) {
         assert_true((*sa[i] == NULL) == (*sb[i] == NULL));
         if (*sa[i])
             assert_string_equal(*sa[i], *sb[i]);
@@ -433,6 +435,15 @@ static void test_serve(void **state) {
     expect_error("--serve=70000", NULL, "--serve: 70000 is outside [0, 65535]");
     expect_error("--serve-bind", "localhost", "--serve-bind: 'localhost' is not an IPv4 address");
     REFUSED("--serve-bind needs --serve", "v.nrrd", "--serve-bind", "127.0.0.1");
+    REFUSED("--serve-max-samples needs --serve", "v.nrrd", "--serve-max-samples", "1e9");
+    REFUSED("--serve-token-file needs --serve", "v.nrrd", "--serve-token-file", "t.txt");
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--serve", "--serve-max-samples", "2.5e8"), 0);
+    assert_true(o.serve_max_samples == 2.5e8 && !o.serve_token_file);
+    options_free(&o);
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--serve"), 0);
+    assert_true(o.serve_max_samples == 4e9);
+    options_free(&o);
+    expect_error("--serve-max-samples", "0", "--serve-max-samples: 0 is outside");
     REFUSED("--output is for writing images", "v.nrrd", "--serve", "-o", "x.png");
     REFUSED("--frames is for writing images", "v.nrrd", "--serve", "--frames", "3");
 }

@@ -1,9 +1,11 @@
 /* The frame protocol of --serve (host/serve_request.c): what a body sets,
  * what it may not, and the rank tint's pixels. */
+#include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include <cmocka.h>
@@ -103,11 +105,101 @@ static void test_tint(void **state) {
     assert_memory_not_equal(rgb, rgb + 3, 3);
 }
 
+/* The sample bound and what the refusal says fits: the named step and
+ * size are the exact edges (one step rounding, one pixel, further fails). */
+static void test_samples(void **state) {
+    (void)state;
+    serve_frame f = {.width = 200, .height = 100, .step = 0.5};
+    assert_true(serve_frame_samples(&f, 70.2) == 200.0 * 100 * 141);
+    serve_refusal why = {0};
+    ivr_err err = {0};
+    assert_int_equal(serve_check_samples(&f, 70.2, 200.0 * 100 * 141, &why, &err), 0);
+    assert_null(why.limit);
+    double budget = 1e6;
+    assert_int_equal(serve_check_samples(&f, 70.2, budget, &why, &err), -1);
+    assert_string_equal(why.limit, "serve-max-samples");
+    assert_non_null(strstr(err.msg, "--serve-max-samples"));
+    /* 1e6 / 20000 rays = 50 samples a ray: step 70.2 / 50 = 1.404, rounded
+     * up to 3 digits as shown; 1.40 would take 51 */
+    assert_true(fabs(why.step - 1.41) < 1e-12);
+    serve_frame g = f;
+    g.step = why.step;
+    assert_true(serve_frame_samples(&g, 70.2) <= budget);
+    g.step = why.step - 0.01;
+    assert_true(serve_frame_samples(&g, 70.2) > budget);
+    /* at step 0.5, 141 samples a ray: at most 7092 rays of shape 2:1 */
+    assert_true(why.width > 0 && why.height > 0);
+    assert_true((double)why.width * why.height * 141 <= budget);
+    assert_true((double)(why.width + 2) * (why.height + 1) * 141 > budget);
+    assert_true(abs(why.width - 2 * why.height) <= 1);
+    /* No step fits when there are more rays than the budget has samples. */
+    f.width = f.height = 8192;
+    assert_int_equal(serve_check_samples(&f, 70.2, 1e7, &why, &err), -1);
+    assert_true(why.step == 0);
+    assert_non_null(strstr(err.msg, "no step fits this size"));
+}
+
+static void test_host_origin(void **state) {
+    (void)state;
+    assert_true(serve_host_ok("127.0.0.1:8642", "127.0.0.1", 8642));
+    assert_true(serve_host_ok("LocalHost:8642", "127.0.0.1", 8642));
+    assert_false(serve_host_ok("127.0.0.1:8643", "127.0.0.1", 8642));
+    assert_false(serve_host_ok("127.0.0.1", "127.0.0.1", 8642));
+    assert_true(serve_host_ok("127.0.0.1", "127.0.0.1", 80));
+    assert_false(serve_host_ok("evil.example:8642", "127.0.0.1", 8642));
+    assert_false(serve_host_ok("127.0.0.1.evil.example:8642", "127.0.0.1", 8642));
+    assert_false(serve_host_ok(NULL, "127.0.0.1", 8642));
+    assert_false(serve_host_ok("", "127.0.0.1", 8642));
+    assert_false(serve_host_ok(":8642", "127.0.0.1", 8642));
+    assert_false(serve_host_ok("127.0.0.1:86x2", "127.0.0.1", 8642));
+    assert_false(serve_host_ok("127.0.0.1:", "127.0.0.1", 8642));
+    /* A bind elsewhere: only its own address; any address: IPv4 literals. */
+    assert_true(serve_host_ok("10.1.2.3:99", "10.1.2.3", 99));
+    assert_false(serve_host_ok("localhost:99", "10.1.2.3", 99));
+    assert_true(serve_host_ok("10.9.9.9:99", "0.0.0.0", 99));
+    assert_true(serve_host_ok("localhost:99", "0.0.0.0", 99));
+    assert_false(serve_host_ok("rebind.example:99", "0.0.0.0", 99));
+    assert_false(serve_host_ok("1.2.3:99", "0.0.0.0", 99));
+    assert_true(serve_origin_ok(NULL, "127.0.0.1:8642"));
+    assert_true(serve_origin_ok("http://127.0.0.1:8642", "127.0.0.1:8642"));
+    assert_false(serve_origin_ok("http://evil.example", "127.0.0.1:8642"));
+    assert_false(serve_origin_ok("null", "127.0.0.1:8642"));
+    assert_false(serve_origin_ok("https://127.0.0.1:8642", "127.0.0.1:8642"));
+    assert_false(serve_origin_ok("http://127.0.0.1:8642.evil", "127.0.0.1:8642"));
+    assert_true(serve_json_type("application/json"));
+    assert_true(serve_json_type("Application/JSON; charset=utf-8"));
+    assert_false(serve_json_type("text/plain"));
+    assert_false(serve_json_type("application/jsonp"));
+    assert_false(serve_json_type(NULL));
+}
+
+static void test_token(void **state) {
+    (void)state;
+    char token[SERVE_TOKEN_MAX + 1];
+    ivr_err err = {0};
+    const char *good = "  abcDEF0123456789-_.~\n";
+    assert_int_equal(serve_token_parse(good, strlen(good), "t", token, &err), 0);
+    assert_string_equal(token, "abcDEF0123456789-_.~");
+    assert_int_equal(serve_token_parse("short", 5, "FILE", token, &err), -1);
+    assert_non_null(strstr(err.msg, "FILE: the token has 5 characters; give 16 to 128"));
+    const char *bad = "abcdefghijklmnop&q";
+    assert_int_equal(serve_token_parse(bad, strlen(bad), "t", token, &err), -1);
+    assert_non_null(strstr(err.msg, "character 17"));
+    const char nul[] = "abcdefghijklmnop\0q";
+    assert_int_equal(serve_token_parse(nul, sizeof nul - 1, "t", token, &err), -1);
+    const char *lines = "abcdefghijklmnop\nqrstuvwxyzabcdefg";
+    assert_int_equal(serve_token_parse(lines, strlen(lines), "t", token, &err), -1);
+    char longer[SERVE_TOKEN_MAX + 2];
+    memset(longer, 'a', sizeof longer);
+    assert_int_equal(serve_token_parse(longer, sizeof longer, "t", token, &err), -1);
+    assert_int_equal(serve_token_parse(longer, SERVE_TOKEN_MAX, "t", token, &err), 0);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_fields),
-        cmocka_unit_test(test_refused),
-        cmocka_unit_test(test_tint),
+        cmocka_unit_test(test_fields),      cmocka_unit_test(test_refused),
+        cmocka_unit_test(test_tint),        cmocka_unit_test(test_samples),
+        cmocka_unit_test(test_host_origin), cmocka_unit_test(test_token),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
