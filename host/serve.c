@@ -25,6 +25,7 @@
 #include <unistd.h>
 
 #include "clock.h"
+#include "serve_peers.h"
 #include "stats.h"
 #include "watchdog.h"
 
@@ -34,7 +35,14 @@ extern const char ivr_web_page[]; /* build/gen/web_embedded.c (tools/embed-web.s
  * other ranks between looks at the broadcast. */
 #define SERVE_POLL_NS 100000000L
 #define SERVE_BCAST_POLL_NS 200000L
-#define SERVE_CONNECTIONS 32
+/* Connections (serve_peers.h): at most SERVE_WAITING still sending their
+ * request, within SERVE_RECEIVE_S of connecting or of the last answer; the
+ * rest of SERVE_CONNECTIONS is room for requests that arrived whole. */
+#define SERVE_CONNECTIONS 96
+#define SERVE_WAITING 32
+#define SERVE_RECEIVE_S 10.0
+#define SERVE_SEND_S 60.0
+#define SERVE_IDLE_S 30 /* libmicrohttpd's own timeout, which restarts on every byte */
 
 typedef enum { JOB_QUEUED, JOB_RUNNING, JOB_DONE, JOB_SUPERSEDED, JOB_STOPPED } job_state;
 
@@ -60,6 +68,7 @@ struct serve_server {
     serve_frame initial;
     double range_lo, range_hi;
     struct MHD_Daemon *daemon;
+    serve_peers *peers;
     int port;
 };
 
@@ -453,6 +462,13 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
     return serve_quit_request(s, c, conn);
 }
 
+/* This connection's deadlines (serve_peers.h), or NULL. */
+static serve_peer *serve_peer_of(struct MHD_Connection *c) {
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return ci ? ci->socket_context : NULL;
+}
+
 static enum MHD_Result serve_handle(void *cls, struct MHD_Connection *c, const char *url,
                                     const char *method, const char *version,
                                     const char *upload_data, size_t *upload_data_size,
@@ -490,14 +506,41 @@ static enum MHD_Result serve_handle(void *cls, struct MHD_Connection *c, const c
         conn->body[conn->length] = 0;
         return MHD_YES;
     }
-    return serve_route(s, c, url, method, conn);
+    serve_peer *peer = serve_peer_of(c);
+    serve_peers_received(s->peers, peer); /* no deadline while the frame is made */
+    enum MHD_Result rc = serve_route(s, c, url, method, conn);
+    serve_peers_sending(s->peers, peer);
+    return rc;
+}
+
+/* A connection opens or closes: its deadlines. */
+static void serve_connection(void *cls, struct MHD_Connection *c, void **socket_context,
+                             enum MHD_ConnectionNotificationCode code) {
+    struct serve_server *s = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        const union MHD_ConnectionInfo *ci =
+            MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+        *socket_context = ci ? serve_peers_open(s->peers, ci->connect_fd) : NULL;
+    } else {
+        serve_peers_close(s->peers, *socket_context);
+        *socket_context = NULL;
+    }
+}
+
+/* A request line arrived (before its headers): a request began. */
+static void *serve_request_began(void *cls, const char *uri, struct MHD_Connection *c) {
+    struct serve_server *s = cls;
+    (void)uri;
+    serve_peers_began(s->peers, serve_peer_of(c));
+    return NULL; /* the handler's *con_cls starts NULL */
 }
 
 static void serve_completed(void *cls, struct MHD_Connection *c, void **con_cls,
                             enum MHD_RequestTerminationCode code) {
-    (void)c, (void)code;
+    (void)code;
     struct serve_server *s = cls;
     serve_conn *conn = *con_cls;
+    serve_peers_answered(s->peers, serve_peer_of(c)); /* the next request's deadline starts */
     if (!conn)
         return;
     if (conn->is_quit) {
@@ -529,11 +572,16 @@ static int serve_listen(struct serve_server *s, const serve_address *where, ivr_
     addr.sin_port = htons((uint16_t)where->port);
     if (inet_pton(AF_INET, where->bind, &addr.sin_addr) != 1)
         return ivr_fail(err, "--serve-bind: '%s' is not an IPv4 address", where->bind);
+    s->peers = serve_peers_start(SERVE_WAITING, SERVE_RECEIVE_S, SERVE_SEND_S);
+    if (!s->peers)
+        return ivr_fail(err, "--serve: cannot start the connection deadlines' thread");
     s->daemon = MHD_start_daemon(
-        MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION, (uint16_t)where->port,
-        NULL, NULL, serve_handle, s, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
-        MHD_OPTION_CONNECTION_LIMIT, (unsigned)SERVE_CONNECTIONS, MHD_OPTION_CONNECTION_TIMEOUT,
-        (unsigned)120, MHD_OPTION_NOTIFY_COMPLETED, serve_completed, s, MHD_OPTION_END);
+        MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION | MHD_USE_POLL,
+        (uint16_t)where->port, NULL, NULL, serve_handle, s, MHD_OPTION_SOCK_ADDR,
+        (struct sockaddr *)&addr, MHD_OPTION_CONNECTION_LIMIT, (unsigned)SERVE_CONNECTIONS,
+        MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)SERVE_IDLE_S, MHD_OPTION_NOTIFY_COMPLETED,
+        serve_completed, s, MHD_OPTION_NOTIFY_CONNECTION, serve_connection, s,
+        MHD_OPTION_URI_LOG_CALLBACK, serve_request_began, s, MHD_OPTION_END);
     if (!s->daemon)
         return ivr_fail(err, "--serve: cannot listen on %s port %d (%s)", where->bind, where->port,
                         errno ? strerror(errno) : "in use?");
@@ -586,7 +634,8 @@ void serve_stop(struct serve_server *s) {
     pthread_cond_broadcast(&s->done);
     pthread_mutex_unlock(&s->lock);
     if (s->daemon)
-        MHD_stop_daemon(s->daemon);
+        MHD_stop_daemon(s->daemon); /* closes every connection: their peers go */
+    serve_peers_stop(s->peers);
     pthread_mutex_destroy(&s->lock);
     pthread_cond_destroy(&s->wake);
     pthread_cond_destroy(&s->done);
