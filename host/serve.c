@@ -21,6 +21,7 @@
 #include <jpeglib.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -69,6 +70,7 @@ struct serve_server {
     double range_lo, range_hi;
     struct MHD_Daemon *daemon;
     serve_peers *peers;
+    char bind[64]; /* the address Host must name (serve_host_ok) */
     int port;
 };
 
@@ -297,17 +299,26 @@ typedef struct {
     char *body;
     size_t length;
     int too_large, forbidden, is_quit;
+    const char *refused; /* a 4xx decided from the headers alone, or NULL */
+    int refused_status;
+    int json; /* Content-Type application/json, or the X-Ivr-Token header: no form sends it */
 } serve_conn;
+
+/* Every answer's headers: its type, never cached, never sniffed as another
+ * type, no Referer onwards. */
+static void serve_common_headers(struct MHD_Response *r, const char *type) {
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
+    MHD_add_response_header(r, "Referrer-Policy", "no-referrer");
+}
 
 static enum MHD_Result serve_reply(struct MHD_Connection *c, int status, const char *type,
                                    const void *data, size_t length, enum MHD_ResponseMemoryMode m) {
     struct MHD_Response *r = MHD_create_response_from_buffer(length, (void *)data, m);
     if (!r)
         return MHD_NO;
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
-    MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
-    MHD_add_response_header(r, "Referrer-Policy", "no-referrer");
+    serve_common_headers(r, type);
     enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, r);
     MHD_destroy_response(r);
     return rc;
@@ -338,14 +349,30 @@ static char *serve_error_json(const char *msg, const serve_refusal *why) {
     return text;
 }
 
-static enum MHD_Result serve_error(struct MHD_Connection *c, int status, const char *msg) {
+static enum MHD_Result serve_error_response(struct MHD_Connection *c, int status, const char *msg,
+                                            int closing) {
     char *text = serve_error_json(msg, NULL);
-    if (!text)
-        return MHD_NO;
-    enum MHD_Result rc =
-        serve_reply(c, status, "application/json", text, strlen(text), MHD_RESPMEM_MUST_COPY);
+    struct MHD_Response *r =
+        text ? MHD_create_response_from_buffer(strlen(text), text, MHD_RESPMEM_MUST_COPY) : NULL;
     cJSON_free(text);
+    if (!r)
+        return MHD_NO;
+    serve_common_headers(r, "application/json");
+    if (closing)
+        MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
+    enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, r);
+    MHD_destroy_response(r);
     return rc;
+}
+
+static enum MHD_Result serve_error(struct MHD_Connection *c, int status, const char *msg) {
+    return serve_error_response(c, status, msg, 0);
+}
+
+/* An error after which the connection closes: a request whose framing is
+ * in doubt (two Content-Lengths) must not be followed by another. */
+static enum MHD_Result serve_error_closing(struct MHD_Connection *c, int status, const char *msg) {
+    return serve_error_response(c, status, msg, 1);
 }
 
 /* The page may run only its own inline script and talk only to this server. */
@@ -354,12 +381,13 @@ static enum MHD_Result serve_page(struct MHD_Connection *c) {
         strlen(ivr_web_page), (void *)ivr_web_page, MHD_RESPMEM_PERSISTENT);
     if (!r)
         return MHD_NO;
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "text/html; charset=utf-8");
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
-    MHD_add_response_header(r, "Referrer-Policy", "no-referrer");
+    serve_common_headers(r, "text/html; charset=utf-8");
+    /* No other page may frame it (clickjacking the controls or /quit). */
     MHD_add_response_header(r, "Content-Security-Policy",
                             "default-src 'none'; script-src 'unsafe-inline'; style-src "
-                            "'unsafe-inline'; img-src blob: data:; connect-src 'self'");
+                            "'unsafe-inline'; img-src blob: data:; connect-src 'self'; "
+                            "frame-ancestors 'none'; base-uri 'none'; form-action 'none'");
+    MHD_add_response_header(r, "X-Frame-Options", "DENY");
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
     return rc;
@@ -408,8 +436,7 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
         free(job.body);
         return MHD_NO;
     }
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, job.type);
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    serve_common_headers(r, job.type);
     MHD_add_response_header(r, "X-Ivr-Timing", job.timing);
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
@@ -426,6 +453,7 @@ static enum MHD_Result serve_quit_request(struct serve_server *s, struct MHD_Con
     struct MHD_Response *r = MHD_create_response_from_buffer(4, "bye\n", MHD_RESPMEM_PERSISTENT);
     if (!r)
         return MHD_NO;
+    serve_common_headers(r, "text/plain; charset=utf-8");
     MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
@@ -437,6 +465,8 @@ static enum MHD_Result serve_quit_request(struct serve_server *s, struct MHD_Con
 static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection *c,
                                    const char *url, const char *method, serve_conn *conn) {
     int get = !strcmp(method, MHD_HTTP_METHOD_GET), post = !strcmp(method, MHD_HTTP_METHOD_POST);
+    if (conn->refused)
+        return serve_error_closing(c, conn->refused_status, conn->refused);
     if (conn->forbidden)
         return serve_error(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
     if (conn->too_large)
@@ -450,6 +480,9 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
         return serve_error(c, MHD_HTTP_NOT_FOUND, "not found");
     if ((path <= 2 && !get) || (path >= 3 && !post))
         return serve_error(c, MHD_HTTP_METHOD_NOT_ALLOWED, "method not allowed");
+    if (post && !conn->json) /* what a cross-site form could send */
+        return serve_error(c, MHD_HTTP_UNSUPPORTED_MEDIA_TYPE,
+                           "POST needs Content-Type: application/json or the X-Ivr-Token header");
     if (path == 0)
         return serve_page(c);
     if (path == 1)
@@ -460,6 +493,59 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
     if (path == 3)
         return serve_frame_request(s, c, conn);
     return serve_quit_request(s, c, conn);
+}
+
+/* How often the headers that decide a request's framing and origin occur. */
+typedef struct {
+    int content_length, transfer_encoding, host, origin;
+} serve_header_counts;
+
+static enum MHD_Result serve_count_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                          const char *value) {
+    (void)kind, (void)value;
+    serve_header_counts *n = cls;
+    n->content_length += !strcasecmp(key, "Content-Length");
+    n->transfer_encoding += !strcasecmp(key, "Transfer-Encoding");
+    n->host += !strcasecmp(key, "Host");
+    n->origin += !strcasecmp(key, "Origin");
+    return MHD_YES;
+}
+
+static void serve_refuse_headers(serve_conn *conn, int status, const char *msg) {
+    if (!conn->refused)
+        conn->refused = msg, conn->refused_status = status;
+}
+
+/* What the headers alone decide (docs/design.md: Serving): a request whose
+ * framing is ambiguous, one for another host name (DNS rebinding) or from
+ * another page's script, one without the token. */
+static void serve_check_headers(struct serve_server *s, struct MHD_Connection *c,
+                                serve_conn *conn) {
+    serve_header_counts n = {0};
+    MHD_get_connection_values(c, MHD_HEADER_KIND, serve_count_header, &n);
+    if (n.content_length > 1 || n.host > 1 || n.origin > 1)
+        serve_refuse_headers(conn, MHD_HTTP_BAD_REQUEST,
+                             "a Content-Length, Host or Origin header given twice");
+    if (n.content_length && n.transfer_encoding)
+        serve_refuse_headers(conn, MHD_HTTP_BAD_REQUEST,
+                             "both Content-Length and Transfer-Encoding");
+    const char *host = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host");
+    const char *origin = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Origin");
+    if (!serve_host_ok(host, s->bind, s->port))
+        serve_refuse_headers(conn, MHD_HTTP_FORBIDDEN,
+                             "forbidden: the Host header must name this server (its address "
+                             "or localhost, with its port)");
+    else if (!serve_origin_ok(origin, host))
+        serve_refuse_headers(conn, MHD_HTTP_FORBIDDEN,
+                             "forbidden: a request from another page (Origin is not this "
+                             "server's)");
+    const char *token = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "token");
+    const char *header = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Ivr-Token");
+    conn->forbidden = !serve_token_ok(s, token ? token : header);
+    const char *type = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Type");
+    conn->json = serve_json_type(type) || header != NULL;
+    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
+    conn->too_large = cl && strtoull(cl, NULL, 10) > SERVE_MAX_BODY;
 }
 
 /* This connection's deadlines (serve_peers.h), or NULL. */
@@ -481,18 +567,13 @@ static enum MHD_Result serve_handle(void *cls, struct MHD_Connection *c, const c
         if (!conn)
             return MHD_NO;
         *con_cls = conn;
-        const char *token = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "token");
-        if (!token)
-            token = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Ivr-Token");
-        conn->forbidden = !serve_token_ok(s, token);
-        const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
-        conn->too_large = cl && strtoull(cl, NULL, 10) > SERVE_MAX_BODY;
+        serve_check_headers(s, c, conn);
         return MHD_YES;
     }
     if (*upload_data_size) { /* a piece of the body: kept only while it is wanted */
         size_t n = *upload_data_size;
         *upload_data_size = 0;
-        if (conn->forbidden || conn->too_large)
+        if (conn->forbidden || conn->too_large || conn->refused)
             return MHD_YES;
         if (conn->length + n > SERVE_MAX_BODY) {
             conn->too_large = 1;
@@ -607,6 +688,7 @@ int serve_start(int rank, const serve_address *where, const serve_info *info,
     pthread_cond_init(&s->done, NULL);
     s->initial = info->initial;
     s->range_lo = info->range_lo, s->range_hi = info->range_hi;
+    snprintf(s->bind, sizeof s->bind, "%s", where->bind);
     *out = s;
     int rc = serve_make_token(s->token, err) ||
              serve_histogram(info->volume, info->data_min, info->data_max, bins, err);
