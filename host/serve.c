@@ -12,6 +12,7 @@
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <microhttpd.h>
 #include <mpi.h>
 #include <png.h>
@@ -64,7 +65,8 @@ struct serve_server {
     pthread_cond_t done; /* the handlers: a job changed state */
     serve_job *queued;
     int quit, stopping, quit_answered;
-    char token[SERVE_TOKEN_CHARS + 1];
+    char token[SERVE_TOKEN_MAX + 1];
+    const char *token_from; /* where a given token came from, or NULL: made here */
     char *info_json;
     serve_frame initial;
     double range_lo, range_hi;
@@ -101,12 +103,57 @@ static int serve_make_token(char *token, ivr_err *err) {
     return 0;
 }
 
+/* --serve-token-file FILE: its first line, from a file only its owner can
+ * read (like ssh's keys: a token others can read is no secret). */
+static int serve_read_token(const char *path, char *token, ivr_err *err) {
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    struct stat st;
+    if (fd < 0 || fstat(fd, &st)) {
+        int e = errno;
+        if (fd >= 0)
+            close(fd);
+        return ivr_fail(err, "--serve-token-file %s: %s", path, strerror(e));
+    }
+    if (!S_ISREG(st.st_mode) || (st.st_mode & 077)) {
+        close(fd);
+        return S_ISREG(st.st_mode)
+                   ? ivr_fail(err,
+                              "--serve-token-file %s: others may read it (mode %04o): chmod "
+                              "600 %s",
+                              path, (unsigned)(st.st_mode & 07777), path)
+                   : ivr_fail(err, "--serve-token-file %s: not a regular file", path);
+    }
+    char text[SERVE_TOKEN_MAX + 64];
+    ssize_t n = read(fd, text, sizeof text);
+    close(fd);
+    if (n < 0)
+        return ivr_fail(err, "--serve-token-file %s: %s", path, strerror(errno));
+    char what[300];
+    snprintf(what, sizeof what, "--serve-token-file %s", path);
+    return serve_token_parse(text, (size_t)n, what, token, err);
+}
+
+/* The token: --serve-token-file, else $IVR_SERVE_TOKEN, else a random one. */
+static int serve_take_token(struct serve_server *s, const char *file, ivr_err *err) {
+    const char *env = getenv("IVR_SERVE_TOKEN");
+    if (file) {
+        s->token_from = "--serve-token-file";
+        return serve_read_token(file, s->token, err);
+    }
+    if (env && *env) {
+        s->token_from = "$IVR_SERVE_TOKEN";
+        return serve_token_parse(env, strlen(env), "IVR_SERVE_TOKEN", s->token, err);
+    }
+    return serve_make_token(s->token, err);
+}
+
 /* Compares in constant time, so the answer's timing tells nothing. */
 static int serve_token_ok(const struct serve_server *s, const char *given) {
-    if (!given || strlen(given) != SERVE_TOKEN_CHARS)
+    size_t n = strlen(s->token);
+    if (!given || strlen(given) != n)
         return 0;
     unsigned char diff = 0;
-    for (int i = 0; i < SERVE_TOKEN_CHARS; i++)
+    for (size_t i = 0; i < n; i++)
         diff |= (unsigned char)(given[i] ^ s->token[i]);
     return diff == 0;
 }
@@ -467,7 +514,10 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
     int get = !strcmp(method, MHD_HTTP_METHOD_GET), post = !strcmp(method, MHD_HTTP_METHOD_POST);
     if (conn->refused)
         return serve_error_closing(c, conn->refused_status, conn->refused);
-    if (conn->forbidden)
+    /* The page holds no data: it loads without the token (a reload after
+     * it moved the token out of the address bar), and then asks for it. */
+    int page = !strcmp(url, "/") && get;
+    if (conn->forbidden && !page)
         return serve_error(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
     if (conn->too_large)
         return serve_error(c, MHD_HTTP_CONTENT_TOO_LARGE, "the body is larger than 64 KiB");
@@ -690,7 +740,7 @@ int serve_start(int rank, const serve_address *where, const serve_info *info,
     s->range_lo = info->range_lo, s->range_hi = info->range_hi;
     snprintf(s->bind, sizeof s->bind, "%s", where->bind);
     *out = s;
-    int rc = serve_make_token(s->token, err) ||
+    int rc = serve_take_token(s, where->token_file, err) ||
              serve_histogram(info->volume, info->data_min, info->data_max, bins, err);
     if (rc == 0 && !(s->info_json = serve_info_json(info, bins)))
         rc = ivr_fail(err, "--serve: out of memory");
@@ -699,7 +749,13 @@ int serve_start(int rank, const serve_address *where, const serve_info *info,
         rc = -1;
     if (rc)
         return -1;
-    printf("ivr: serving on http://%s:%d/?token=%s\n", where->bind, s->port, s->token);
+    /* The token is printed once, as the URL to open, and only when it was
+     * made here: a given one stays out of the job's log. */
+    if (s->token_from)
+        printf("ivr: serving on http://%s:%d/?token=TOKEN (TOKEN: the token of %s)\n", where->bind,
+               s->port, s->token_from);
+    else
+        printf("ivr: serving on http://%s:%d/?token=%s\n", where->bind, s->port, s->token);
     printf("ivr: open that URL in a browser; Ctrl-C (or POST /quit) stops every rank\n");
     fflush(stdout);
     return 0;

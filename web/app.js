@@ -3,7 +3,20 @@
 // request asks for, so a fast drag never queues frames. While the mouse
 // moves, frames are smaller JPEGs; when it rests, a full-size PNG.
 "use strict";
-const token = new URLSearchParams(location.search).get("token") || "";
+// The token comes in the URL once; the page keeps it in this tab's
+// sessionStorage and takes it out of the address bar (and so out of the
+// history), so that a reload still works and the URL can be shown safely.
+function takeToken() {
+  const query = new URLSearchParams(location.search), given = query.get("token");
+  if (given) {
+    sessionStorage.setItem("ivr-token", given);
+    query.delete("token");
+    const rest = query.toString();
+    history.replaceState(null, "", location.pathname + (rest ? "?" + rest : "") + location.hash);
+  }
+  return sessionStorage.getItem("ivr-token") || "";
+}
+const token = takeToken();
 const REST_MS = 150; // no input for this long: the view is at rest
 const $ = (id) => document.getElementById(id);
 const image = $("image"), tfCanvas = $("tf");

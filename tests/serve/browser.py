@@ -28,10 +28,13 @@ def fail(msg):
 class Server:
     """One ivr --serve job on 127.0.0.1; rank 0 prints the URL with its token."""
 
-    def __init__(self, ivr, volume, ranks, flags, log):
+    def __init__(self, ivr, volume, ranks, flags, log, token=None, env=None):
+        """token: the token given by --serve-token-file or $IVR_SERVE_TOKEN
+        (the URL then shows TOKEN in its place)."""
         self.log = open(log, "w")
         cmd = MPI + ["-np", str(ranks), ivr, volume, "--serve", "0"] + flags
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.log, text=True)
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.log, text=True,
+                                     env=env)
         deadline = time.time() + 100
         self.url = None
         while time.time() < deadline and self.url is None:
@@ -39,9 +42,12 @@ class Server:
             if not line:
                 break
             self.log.write(line)
-            m = re.search(r"(http://127\.0\.0\.1:(\d+)/\?token=([0-9a-f]{32}))", line)
+            m = re.search(r"(http://127\.0\.0\.1:(\d+)/\?token=([A-Za-z0-9._~-]+))", line)
             if m:
                 self.url, self.port, self.token = m.group(1), int(m.group(2)), m.group(3)
+                if token:
+                    self.token = token
+                    self.url = self.url.replace("token=TOKEN", "token=" + token)
         if self.url is None:
             self.kill()
             fail("ivr --serve printed no URL (log: %s)" % log)
@@ -145,11 +151,16 @@ def drag(d, steps, dx, pause):
 
 
 def check_access(s):
-    for path, token in [("/", False), ("/info", False), ("/info", "0" * 32),
-                        ("/?token=" + "f" * 32, False)]:
+    for path, token in [("/info", False), ("/info", "0" * 32), ("/alive", False),
+                        ("/info?token=" + "f" * 32, False)]:
         status, _, _ = s.request("GET", path, token=token)
         if status != 403:
             fail("GET %s with token %r answered %d, not 403" % (path, token, status))
+    # The page holds no data: it loads without the token (after a reload
+    # it finds the token in sessionStorage).
+    status, _, page = s.request("GET", "/", token=False)
+    if status != 200 or b"sessionStorage" not in page:
+        fail("GET / without the token answered %d" % status)
     status, _, _ = s.request("POST", "/frame", {"width": 64}, token=False)
     if status != 403:
         fail("POST /frame without the token answered %d, not 403" % status)
@@ -244,6 +255,15 @@ def check_page(s):
         d.set_script_timeout(30)
         d.get(s.url)
         n = wait_rest_frame(d, 0)
+        if d.execute_script("return location.search") != "" or d.execute_script(
+                "return sessionStorage.getItem('ivr-token')") != s.token:
+            fail("after the first load the address bar still reads %r"
+                 % d.execute_script("return location.href"))
+        d.refresh()
+        n = wait_rest_frame(d, 0)
+        if "token" in d.current_url:
+            fail("the reloaded page's address has the token: %r" % d.current_url)
+        print("ok: the page moved the token out of the address bar; a reload still draws")
         first = canvas_digest(d)
         if first == canvas_digest_blank(d):
             fail("the first frame is blank")
