@@ -26,7 +26,15 @@ let moving = false, restTimer = 0;
 let inflight = false, wanted = null, gone = false;
 let selected = -1;
 // For tests and tools/bench-serve.sh: what happened, frame by frame.
-window.ivr = { frames: 0, latencies: [], last: null, errors: [], refused: [] };
+window.ivr = { frames: 0, latencies: [], last: null, errors: [], refused: [], requests: 0, conflicts: 0 };
+// The 409 protocol: another client's newer request took this one's place in
+// the server's one-place queue. The page asks again after a pause that
+// doubles with each 409 in a row (50 ms to 1.6 s, with jitter so that
+// clients do not step in time), instead of at once: three pages asking at
+// once would otherwise take turns superseding each other thousands of
+// times a second.
+const BACKOFF_MS = 50, BACKOFF_MAX_MS = 1600;
+let backoff = 0, holdUntil = 0, holdTimer = 0;
 
 function headers() {
   return { "X-Ivr-Token": token, "Content-Type": "application/json" };
@@ -81,7 +89,16 @@ function want() {
     return;
   }
   wanted = { params, event: performance.now(), moving };
-  if (!inflight) send();
+  if (!inflight && performance.now() >= holdUntil) send();
+}
+
+// After a 409: the next request waits out the pause.
+function holdOff() {
+  backoff = Math.min(BACKOFF_MAX_MS, backoff ? 2 * backoff : BACKOFF_MS);
+  const pause = backoff * (0.5 + Math.random());
+  holdUntil = performance.now() + pause;
+  clearTimeout(holdTimer);
+  holdTimer = setTimeout(() => { if (!inflight && wanted) send(); }, pause);
 }
 
 // An error answer: {"error": message, "limit": flag, "fit": {...}}, or text.
@@ -127,6 +144,7 @@ async function send() {
   const job = wanted;
   wanted = null;
   inflight = true;
+  window.ivr.requests++;
   const sent = performance.now();
   try {
     const r = await fetch("/frame", { method: "POST", headers: headers(), body: JSON.stringify(job.params) });
@@ -149,10 +167,15 @@ async function send() {
       window.ivr.last = record;
       showTiming(t, network, record.latency);
       $("message").textContent = "";
+      backoff = 0;
     } else if (r.status === 409) {
-      // Another browser's newer request took its place in the queue: ask
-      // again, unless this page already wants something newer.
+      // Ask again (unless this page already wants something newer), after
+      // the pause.
+      window.ivr.conflicts++;
       if (!wanted) wanted = job;
+      inflight = false;
+      holdOff();
+      return;
     } else {
       const text = await errorText(r);
       window.ivr.errors.push(r.status + " " + text);

@@ -101,7 +101,10 @@ def browser():
     opts = webdriver.ChromeOptions()
     for a in ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
               "--window-size=1400,1200", "--no-first-run", "--disable-extensions",
-              "--disable-background-networking", "--disable-component-update"]:
+              "--disable-background-networking", "--disable-component-update",
+              # Pages in other tabs run at full speed (check_three_pages).
+              "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
+              "--disable-backgrounding-occluded-windows"]:
         opts.add_argument(a)
     opts.binary_location = "/usr/bin/chromium"
     return webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)
@@ -322,6 +325,42 @@ def check_page_limits(d):
     print("ok: step 0.001 in the field is not sent; the server's refusal of step 1e-6 is shown")
 
 
+def check_backoff(s, d):
+    """Three clients asking at once do not busy-loop on 409: the page and
+    two scripted clients that, as the page once did, ask again at once on
+    409, each wanting a new slow frame all the time for 4 s. The page is
+    superseded again and again (the check could fail), yet sends a bounded
+    number of requests (without its backoff, hundreds a second)."""
+    params = {"width": 384, "height": 384, "step": 0.2}
+    stop = time.time() + 4
+    sent = [0, 0]
+
+    def client(k):
+        while time.time() < stop and sent[k] < 3000:  # bounded in count and time
+            sent[k] += 1
+            s.frame(dict(params, azimuth=sent[k]))
+
+    d.execute_script("window.ivr.requests = 0; window.ivr.conflicts = 0; state.size = 384;"
+                     "state.step = 0.2; sizeCanvas(); window.keep = setInterval(() => {"
+                     "moving = false; state.azimuth += 1; want(); }, 50);")
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    requests, conflicts = d.execute_script("clearInterval(window.keep); state.size = 128;"
+                                           "state.step = 0.5; sizeCanvas();"
+                                           "return [window.ivr.requests, window.ivr.conflicts]")
+    wait_for("the page to settle", lambda: not d.execute_script("return inflight || wanted !== null"))
+    print("4 s against two clients that re-ask at once (%d and %d requests): the page sent %d "
+          "requests, %d answered 409" % (sent[0], sent[1], requests, conflicts))
+    if conflicts < 3:
+        fail("the page was superseded only %d times: the check below proves nothing" % conflicts)
+    if requests > 100:
+        fail("the page busy-loops on 409: %d requests in 4 s" % requests)
+    print("ok: the page backs off on 409")
+
+
 def canvas_digest_blank(d):
     return hashlib.sha256(d.execute_script(
         "const c = document.createElement('canvas'); const i = document.getElementById('image');"
@@ -335,6 +374,7 @@ def run_test(args):
     try:
         check_access(s)
         d = check_page(s)
+        check_backoff(s, d)
         check_bad_requests(s)
         check_two_clients(s)
         check_batch_equal(s, args)

@@ -1,10 +1,12 @@
 /* The frame protocol of --serve (host/serve_request.c): what a body sets,
  * what it may not, and the rank tint's pixels. */
 #include <math.h>
+#include <pthread.h>
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -195,11 +197,69 @@ static void test_token(void **state) {
     assert_int_equal(serve_token_parse(longer, SERVE_TOKEN_MAX, "t", token, &err), 0);
 }
 
+/* Handler threads parse bodies at once: each preset comes out whole (the
+ * parser once filled one static buffer, outside any lock). */
+typedef struct {
+    const char *name;
+    int mismatches;
+} preset_job;
+
+static void *parse_presets(void *arg) {
+    preset_job *job = arg;
+    tf_function *want = malloc(sizeof *want), *got = malloc(sizeof *got);
+    ivr_err err = {0};
+    char body[96];
+    snprintf(body, sizeof body, "{\"preset\": \"%s\"}", job->name);
+    if (!want || !got || tf_preset(job->name, 0, 255, want, &err)) {
+        job->mismatches = -1;
+    } else {
+        for (int i = 0; i < 300; i++) {
+            serve_request r = base();
+            if (parse(body, &r, &err)) {
+                job->mismatches++;
+                continue;
+            }
+            serve_frame_tf(&r.frame, got);
+            int same = got->count == want->count;
+            for (int p = 0; same && p < want->count; p++)
+                same =
+                    got->points[p].value == want->points[p].value &&
+                    !memcmp(got->points[p].rgba, want->points[p].rgba, sizeof want->points[p].rgba);
+            job->mismatches += !same;
+        }
+    }
+    free(want);
+    free(got);
+    return NULL;
+}
+
+static void test_presets_threads(void **state) {
+    (void)state;
+    const char *const *names = tf_preset_names();
+    preset_job jobs[4];
+    pthread_t threads[4];
+    int n = 0;
+    for (; n < 4 && names[n]; n++) {
+        jobs[n] = (preset_job){names[n], 0};
+        assert_int_equal(pthread_create(&threads[n], NULL, parse_presets, &jobs[n]), 0);
+    }
+    assert_true(n >= 2);
+    for (int i = 0; i < n; i++) {
+        pthread_join(threads[i], NULL);
+        if (jobs[i].mismatches)
+            fail_msg("preset %s: %d of 300 parses wrong", jobs[i].name, jobs[i].mismatches);
+    }
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_fields),      cmocka_unit_test(test_refused),
-        cmocka_unit_test(test_tint),        cmocka_unit_test(test_samples),
-        cmocka_unit_test(test_host_origin), cmocka_unit_test(test_token),
+        cmocka_unit_test(test_fields),
+        cmocka_unit_test(test_refused),
+        cmocka_unit_test(test_tint),
+        cmocka_unit_test(test_samples),
+        cmocka_unit_test(test_host_origin),
+        cmocka_unit_test(test_token),
+        cmocka_unit_test(test_presets_threads),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
