@@ -101,10 +101,7 @@ def browser():
     opts = webdriver.ChromeOptions()
     for a in ["--headless=new", "--no-sandbox", "--disable-gpu", "--disable-dev-shm-usage",
               "--window-size=1400,1200", "--no-first-run", "--disable-extensions",
-              "--disable-background-networking", "--disable-component-update",
-              # Pages in other tabs run at full speed (check_three_pages).
-              "--disable-background-timer-throttling", "--disable-renderer-backgrounding",
-              "--disable-backgrounding-occluded-windows"]:
+              "--disable-background-networking", "--disable-component-update"]:
         opts.add_argument(a)
     opts.binary_location = "/usr/bin/chromium"
     return webdriver.Chrome(service=Service("/usr/bin/chromedriver"), options=opts)

@@ -8,5 +8,9 @@ set -eu
 B=${IVR_BUILD:-build/opt}
 T=${IVR_TMP:-/tmp}/serve-limits
 rm -rf "$T" && mkdir -p "$T"
+# Under AddressSanitizer freed blocks wait in its quarantine, resident,
+# before they go back to the system: none here, so that the memory check
+# sees what ivr frees (no effect on other builds).
+export ASAN_OPTIONS="${ASAN_OPTIONS:+$ASAN_OPTIONS:}quarantine_size_mb=0"
 python3 tests/mpi/make_volume.py "$T/vol.nrrd" 48 40 36 > /dev/null
 exec timeout 150 python3 tests/serve/limits.py --ivr "$B/ivr" --volume "$T/vol.nrrd" --tmp "$T"
