@@ -74,17 +74,20 @@ static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
 
 /* The largest peak of any rank (the memory model, host/memory.h) for
  * frames of w x h, and that rank; 0 when the layout refuses the size.
- * Rank 0's main thread alone: the last answer is kept, since a drag asks
- * for the same size again and again. */
+ * Rank 0's main thread alone. The last few answers are kept: a drag
+ * alternates between the moving and the resting size. */
+#define IVR_SERVE_PEAKS 4
 static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
     static struct {
         int w, h, rank;
         uint64_t peak;
-    } last;
-    if (last.w == w && last.h == h) {
-        *who = last.rank;
-        return last.peak;
-    }
+    } kept[IVR_SERVE_PEAKS];
+    static int next;
+    for (int i = 0; i < IVR_SERVE_PEAKS; i++)
+        if (kept[i].w == w && kept[i].h == h) {
+            *who = kept[i].rank;
+            return kept[i].peak;
+        }
     const ivr_options *o = &run->opt;
     layout_request lr = {run->ranks, o->interleave, o->volume_interleave, w, h};
     ivr_layout lay;
@@ -103,7 +106,8 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
         if (m.peak > worst)
             worst = m.peak, *who = k;
     }
-    last.w = w, last.h = h, last.rank = *who, last.peak = worst;
+    kept[next].w = w, kept[next].h = h, kept[next].rank = *who, kept[next].peak = worst;
+    next = (next + 1) % IVR_SERVE_PEAKS;
     return worst;
 }
 
