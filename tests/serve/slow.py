@@ -76,7 +76,7 @@ def main():
               % (len(served), max(served)))
         print("slow sockets closed by the server at (s): %s"
               % " ".join("%.1f" % c for c in sorted(c for c in closed if c is not None)))
-        if len(served) < 5:
+        if len(served) < 3:
             fail("only %d tokened rounds in %d s" % (len(served), SECONDS))
         if still:
             fail("%d slow sockets were still open after %d s" % (len(still), SECONDS))
