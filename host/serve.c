@@ -12,6 +12,7 @@
 #include <cjson/cJSON.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <microhttpd.h>
 #include <mpi.h>
 #include <png.h>
@@ -21,10 +22,12 @@
 #include <jpeglib.h>
 #include <stdlib.h>
 #include <string.h>
+#include <strings.h>
 #include <time.h>
 #include <unistd.h>
 
 #include "clock.h"
+#include "serve_peers.h"
 #include "stats.h"
 #include "watchdog.h"
 
@@ -34,7 +37,14 @@ extern const char ivr_web_page[]; /* build/gen/web_embedded.c (tools/embed-web.s
  * other ranks between looks at the broadcast. */
 #define SERVE_POLL_NS 100000000L
 #define SERVE_BCAST_POLL_NS 200000L
-#define SERVE_CONNECTIONS 32
+/* Connections (serve_peers.h): at most SERVE_WAITING still sending their
+ * request, within SERVE_RECEIVE_S of connecting or of the last answer; the
+ * rest of SERVE_CONNECTIONS is room for requests that arrived whole. */
+#define SERVE_CONNECTIONS 96
+#define SERVE_WAITING 32
+#define SERVE_RECEIVE_S 10.0
+#define SERVE_SEND_S 60.0
+#define SERVE_IDLE_S 30 /* libmicrohttpd's own timeout, which restarts on every byte */
 
 typedef enum { JOB_QUEUED, JOB_RUNNING, JOB_DONE, JOB_SUPERSEDED, JOB_STOPPED } job_state;
 
@@ -55,11 +65,14 @@ struct serve_server {
     pthread_cond_t done; /* the handlers: a job changed state */
     serve_job *queued;
     int quit, stopping, quit_answered;
-    char token[SERVE_TOKEN_CHARS + 1];
+    char token[SERVE_TOKEN_MAX + 1];
+    const char *token_from; /* where a given token came from, or NULL: made here */
     char *info_json;
     serve_frame initial;
     double range_lo, range_hi;
     struct MHD_Daemon *daemon;
+    serve_peers *peers;
+    char bind[64]; /* the address Host must name (serve_host_ok) */
     int port;
 };
 
@@ -88,6 +101,50 @@ static int serve_make_token(char *token, ivr_err *err) {
     for (size_t i = 0; i < sizeof bytes; i++)
         snprintf(token + 2 * i, 3, "%02x", bytes[i]);
     return 0;
+}
+
+/* --serve-token-file FILE: its first line, from a file only its owner can
+ * read (like ssh's keys: a token others can read is no secret). */
+static int serve_read_token(const char *path, char *token, ivr_err *err) {
+    int fd = open(path, O_RDONLY | O_CLOEXEC);
+    struct stat st;
+    if (fd < 0 || fstat(fd, &st)) {
+        int e = errno;
+        if (fd >= 0)
+            close(fd);
+        return ivr_fail(err, "--serve-token-file %s: %s", path, strerror(e));
+    }
+    if (!S_ISREG(st.st_mode) || (st.st_mode & 077)) {
+        close(fd);
+        return S_ISREG(st.st_mode)
+                   ? ivr_fail(err,
+                              "--serve-token-file %s: others may read it (mode %04o): chmod "
+                              "600 %s",
+                              path, (unsigned)(st.st_mode & 07777), path)
+                   : ivr_fail(err, "--serve-token-file %s: not a regular file", path);
+    }
+    char text[SERVE_TOKEN_MAX + 64];
+    ssize_t n = read(fd, text, sizeof text);
+    close(fd);
+    if (n < 0)
+        return ivr_fail(err, "--serve-token-file %s: %s", path, strerror(errno));
+    char what[300];
+    snprintf(what, sizeof what, "--serve-token-file %s", path);
+    return serve_token_parse(text, (size_t)n, what, token, err);
+}
+
+/* The token: --serve-token-file, else $IVR_SERVE_TOKEN, else a random one. */
+static int serve_take_token(struct serve_server *s, const char *file, ivr_err *err) {
+    const char *env = getenv("IVR_SERVE_TOKEN");
+    if (file) {
+        s->token_from = "--serve-token-file";
+        return serve_read_token(file, s->token, err);
+    }
+    if (env && *env) {
+        s->token_from = "$IVR_SERVE_TOKEN";
+        return serve_token_parse(env, strlen(env), "IVR_SERVE_TOKEN", s->token, err);
+    }
+    return serve_make_token(s->token, err);
 }
 
 static int serve_token_ok(const struct serve_server *s, const char *given) {
@@ -262,6 +319,10 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddStringToObject(o, "device", info->device ? info->device : "");
     cJSON_AddNumberToObject(o, "max_side", SERVE_MAX_SIDE);
     cJSON_AddNumberToObject(o, "max_points", SERVE_MAX_POINTS);
+    cJSON *limits = cJSON_AddObjectToObject(o, "limits");
+    cJSON_AddNumberToObject(limits, "max_samples", info->max_samples);
+    cJSON_AddNumberToObject(limits, "mem_limit", info->mem_limit);
+    cJSON_AddNumberToObject(limits, "diagonal", info->diagonal);
     cJSON_AddNumberToObject(o, "steps", info->steps > 0 ? info->steps : 1);
     cJSON *numbers = cJSON_AddArrayToObject(o, "step_numbers");
     for (int k = 0; info->step_numbers && k < info->steps; k++)
@@ -278,17 +339,26 @@ typedef struct {
     char *body;
     size_t length;
     int too_large, forbidden, is_quit;
+    const char *refused; /* a 4xx decided from the headers alone, or NULL */
+    int refused_status;
+    int json; /* Content-Type application/json, or the X-Ivr-Token header: no form sends it */
 } serve_conn;
+
+/* Every answer's headers: its type, never cached, never sniffed as another
+ * type, no Referer onwards. */
+static void serve_common_headers(struct MHD_Response *r, const char *type) {
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
+    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
+    MHD_add_response_header(r, "Referrer-Policy", "no-referrer");
+}
 
 static enum MHD_Result serve_reply(struct MHD_Connection *c, int status, const char *type,
                                    const void *data, size_t length, enum MHD_ResponseMemoryMode m) {
     struct MHD_Response *r = MHD_create_response_from_buffer(length, (void *)data, m);
     if (!r)
         return MHD_NO;
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, type);
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
-    MHD_add_response_header(r, "X-Content-Type-Options", "nosniff");
-    MHD_add_response_header(r, "Referrer-Policy", "no-referrer");
+    serve_common_headers(r, type);
     enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, r);
     MHD_destroy_response(r);
     return rc;
@@ -299,18 +369,65 @@ static enum MHD_Result serve_text(struct MHD_Connection *c, int status, const ch
                        MHD_RESPMEM_MUST_COPY);
 }
 
+/* An error as the page reads it: {"error": message} and, for a frame over
+ * a limit, which limit and what would fit. A new string (cJSON_free). */
+static char *serve_error_json(const char *msg, const serve_refusal *why) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "error", msg);
+    if (why && why->limit) {
+        cJSON_AddStringToObject(o, "limit", why->limit);
+        cJSON *fit = cJSON_AddObjectToObject(o, "fit");
+        if (why->width > 0) {
+            cJSON_AddNumberToObject(fit, "width", why->width);
+            cJSON_AddNumberToObject(fit, "height", why->height);
+        }
+        if (why->step > 0)
+            cJSON_AddNumberToObject(fit, "step", why->step);
+    }
+    char *text = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    return text;
+}
+
+static enum MHD_Result serve_error_response(struct MHD_Connection *c, int status, const char *msg,
+                                            int closing) {
+    char *text = serve_error_json(msg, NULL);
+    struct MHD_Response *r =
+        text ? MHD_create_response_from_buffer(strlen(text), text, MHD_RESPMEM_MUST_COPY) : NULL;
+    cJSON_free(text);
+    if (!r)
+        return MHD_NO;
+    serve_common_headers(r, "application/json");
+    if (closing)
+        MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
+    enum MHD_Result rc = MHD_queue_response(c, (unsigned)status, r);
+    MHD_destroy_response(r);
+    return rc;
+}
+
+static enum MHD_Result serve_error(struct MHD_Connection *c, int status, const char *msg) {
+    return serve_error_response(c, status, msg, 0);
+}
+
+/* An error after which the connection closes: a request whose framing is
+ * in doubt (two Content-Lengths) must not be followed by another. */
+static enum MHD_Result serve_error_closing(struct MHD_Connection *c, int status, const char *msg) {
+    return serve_error_response(c, status, msg, 1);
+}
+
 /* The page may run only its own inline script and talk only to this server. */
 static enum MHD_Result serve_page(struct MHD_Connection *c) {
     struct MHD_Response *r = MHD_create_response_from_buffer(
         strlen(ivr_web_page), (void *)ivr_web_page, MHD_RESPMEM_PERSISTENT);
     if (!r)
         return MHD_NO;
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, "text/html; charset=utf-8");
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
-    MHD_add_response_header(r, "Referrer-Policy", "no-referrer");
+    serve_common_headers(r, "text/html; charset=utf-8");
+    /* No other page may frame it (clickjacking the controls or /quit). */
     MHD_add_response_header(r, "Content-Security-Policy",
                             "default-src 'none'; script-src 'unsafe-inline'; style-src "
-                            "'unsafe-inline'; img-src blob: data:; connect-src 'self'");
+                            "'unsafe-inline'; img-src blob: data:; connect-src 'self'; "
+                            "frame-ancestors 'none'; base-uri 'none'; form-action 'none'");
+    MHD_add_response_header(r, "X-Frame-Options", "DENY");
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
     return rc;
@@ -327,11 +444,11 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     ivr_err err = {0};
     if (serve_parse_request(conn->body ? conn->body : "", conn->length, s->range_lo, s->range_hi,
                             &job.req, &err))
-        return serve_text(c, MHD_HTTP_BAD_REQUEST, err.msg);
+        return serve_error(c, MHD_HTTP_BAD_REQUEST, err.msg);
     pthread_mutex_lock(&s->lock);
     if (s->stopping || s->quit) {
         pthread_mutex_unlock(&s->lock);
-        return serve_text(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
+        return serve_error(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
     }
     if (s->queued)
         s->queued->state = JOB_SUPERSEDED;
@@ -343,12 +460,14 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
         pthread_cond_wait(&s->done, &s->lock);
     pthread_mutex_unlock(&s->lock);
     if (job.state == JOB_SUPERSEDED)
-        return serve_text(c, MHD_HTTP_CONFLICT, "superseded by a newer frame");
+        return serve_error(c, MHD_HTTP_CONFLICT, "superseded by a newer frame");
     if (job.state == JOB_STOPPED)
-        return serve_text(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
+        return serve_error(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
     if (job.status != MHD_HTTP_OK) {
-        enum MHD_Result rc = serve_text(c, job.status, (char *)job.body);
-        free(job.body);
+        enum MHD_Result rc = job.body ? serve_reply(c, job.status, job.type, job.body, job.length,
+                                                    MHD_RESPMEM_MUST_COPY)
+                                      : MHD_NO; /* out of memory: drop the connection */
+        cJSON_free(job.body);
         return rc;
     }
     struct MHD_Response *r =
@@ -357,8 +476,7 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
         free(job.body);
         return MHD_NO;
     }
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CONTENT_TYPE, job.type);
-    MHD_add_response_header(r, MHD_HTTP_HEADER_CACHE_CONTROL, "no-store");
+    serve_common_headers(r, job.type);
     MHD_add_response_header(r, "X-Ivr-Timing", job.timing);
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
@@ -375,6 +493,7 @@ static enum MHD_Result serve_quit_request(struct serve_server *s, struct MHD_Con
     struct MHD_Response *r = MHD_create_response_from_buffer(4, "bye\n", MHD_RESPMEM_PERSISTENT);
     if (!r)
         return MHD_NO;
+    serve_common_headers(r, "text/plain; charset=utf-8");
     MHD_add_response_header(r, MHD_HTTP_HEADER_CONNECTION, "close");
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
@@ -386,19 +505,27 @@ static enum MHD_Result serve_quit_request(struct serve_server *s, struct MHD_Con
 static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection *c,
                                    const char *url, const char *method, serve_conn *conn) {
     int get = !strcmp(method, MHD_HTTP_METHOD_GET), post = !strcmp(method, MHD_HTTP_METHOD_POST);
-    if (conn->forbidden)
-        return serve_text(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
+    if (conn->refused)
+        return serve_error_closing(c, conn->refused_status, conn->refused);
+    /* The page holds no data: it loads without the token (a reload after
+     * it moved the token out of the address bar), and then asks for it. */
+    int page = !strcmp(url, "/") && get;
+    if (conn->forbidden && !page)
+        return serve_error(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
     if (conn->too_large)
-        return serve_text(c, MHD_HTTP_CONTENT_TOO_LARGE, "the body is larger than 64 KiB");
+        return serve_error(c, MHD_HTTP_CONTENT_TOO_LARGE, "the body is larger than 64 KiB");
     const char *paths[] = {"/", "/info", "/alive", "/frame", "/quit"};
     int path = -1;
     for (int i = 0; i < 5; i++)
         if (!strcmp(url, paths[i]))
             path = i;
     if (path < 0)
-        return serve_text(c, MHD_HTTP_NOT_FOUND, "not found");
+        return serve_error(c, MHD_HTTP_NOT_FOUND, "not found");
     if ((path <= 2 && !get) || (path >= 3 && !post))
-        return serve_text(c, MHD_HTTP_METHOD_NOT_ALLOWED, "method not allowed");
+        return serve_error(c, MHD_HTTP_METHOD_NOT_ALLOWED, "method not allowed");
+    if (post && !conn->json) /* what a cross-site form could send */
+        return serve_error(c, MHD_HTTP_UNSUPPORTED_MEDIA_TYPE,
+                           "POST needs Content-Type: application/json or the X-Ivr-Token header");
     if (path == 0)
         return serve_page(c);
     if (path == 1)
@@ -409,6 +536,66 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
     if (path == 3)
         return serve_frame_request(s, c, conn);
     return serve_quit_request(s, c, conn);
+}
+
+/* How often the headers that decide a request's framing and origin occur. */
+typedef struct {
+    int content_length, transfer_encoding, host, origin;
+} serve_header_counts;
+
+static enum MHD_Result serve_count_header(void *cls, enum MHD_ValueKind kind, const char *key,
+                                          const char *value) {
+    (void)kind, (void)value;
+    serve_header_counts *n = cls;
+    n->content_length += !strcasecmp(key, "Content-Length");
+    n->transfer_encoding += !strcasecmp(key, "Transfer-Encoding");
+    n->host += !strcasecmp(key, "Host");
+    n->origin += !strcasecmp(key, "Origin");
+    return MHD_YES;
+}
+
+static void serve_refuse_headers(serve_conn *conn, int status, const char *msg) {
+    if (!conn->refused)
+        conn->refused = msg, conn->refused_status = status;
+}
+
+/* What the headers alone decide (docs/design.md: Serving): a request whose
+ * framing is ambiguous, one for another host name (DNS rebinding) or from
+ * another page's script, one without the token. */
+static void serve_check_headers(struct serve_server *s, struct MHD_Connection *c,
+                                serve_conn *conn) {
+    serve_header_counts n = {0};
+    MHD_get_connection_values(c, MHD_HEADER_KIND, serve_count_header, &n);
+    if (n.content_length > 1 || n.host > 1 || n.origin > 1)
+        serve_refuse_headers(conn, MHD_HTTP_BAD_REQUEST,
+                             "a Content-Length, Host or Origin header given twice");
+    if (n.content_length && n.transfer_encoding)
+        serve_refuse_headers(conn, MHD_HTTP_BAD_REQUEST,
+                             "both Content-Length and Transfer-Encoding");
+    const char *host = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Host");
+    const char *origin = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Origin");
+    if (!serve_host_ok(host, s->bind, s->port))
+        serve_refuse_headers(conn, MHD_HTTP_FORBIDDEN,
+                             "forbidden: the Host header must name this server (its address "
+                             "or localhost, with its port)");
+    else if (!serve_origin_ok(origin, host))
+        serve_refuse_headers(conn, MHD_HTTP_FORBIDDEN,
+                             "forbidden: a request from another page (Origin is not this "
+                             "server's)");
+    const char *token = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "token");
+    const char *header = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Ivr-Token");
+    conn->forbidden = !serve_token_ok(s, token ? token : header);
+    const char *type = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Type");
+    conn->json = serve_json_type(type) || header != NULL;
+    const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
+    conn->too_large = cl && strtoull(cl, NULL, 10) > SERVE_MAX_BODY;
+}
+
+/* This connection's deadlines (serve_peers.h), or NULL. */
+static serve_peer *serve_peer_of(struct MHD_Connection *c) {
+    const union MHD_ConnectionInfo *ci =
+        MHD_get_connection_info(c, MHD_CONNECTION_INFO_SOCKET_CONTEXT);
+    return ci ? ci->socket_context : NULL;
 }
 
 static enum MHD_Result serve_handle(void *cls, struct MHD_Connection *c, const char *url,
@@ -423,18 +610,13 @@ static enum MHD_Result serve_handle(void *cls, struct MHD_Connection *c, const c
         if (!conn)
             return MHD_NO;
         *con_cls = conn;
-        const char *token = MHD_lookup_connection_value(c, MHD_GET_ARGUMENT_KIND, "token");
-        if (!token)
-            token = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "X-Ivr-Token");
-        conn->forbidden = !serve_token_ok(s, token);
-        const char *cl = MHD_lookup_connection_value(c, MHD_HEADER_KIND, "Content-Length");
-        conn->too_large = cl && strtoull(cl, NULL, 10) > SERVE_MAX_BODY;
+        serve_check_headers(s, c, conn);
         return MHD_YES;
     }
     if (*upload_data_size) { /* a piece of the body: kept only while it is wanted */
         size_t n = *upload_data_size;
         *upload_data_size = 0;
-        if (conn->forbidden || conn->too_large)
+        if (conn->forbidden || conn->too_large || conn->refused)
             return MHD_YES;
         if (conn->length + n > SERVE_MAX_BODY) {
             conn->too_large = 1;
@@ -448,14 +630,41 @@ static enum MHD_Result serve_handle(void *cls, struct MHD_Connection *c, const c
         conn->body[conn->length] = 0;
         return MHD_YES;
     }
-    return serve_route(s, c, url, method, conn);
+    serve_peer *peer = serve_peer_of(c);
+    serve_peers_received(s->peers, peer); /* no deadline while the frame is made */
+    enum MHD_Result rc = serve_route(s, c, url, method, conn);
+    serve_peers_sending(s->peers, peer);
+    return rc;
+}
+
+/* A connection opens or closes: its deadlines. */
+static void serve_connection(void *cls, struct MHD_Connection *c, void **socket_context,
+                             enum MHD_ConnectionNotificationCode code) {
+    struct serve_server *s = cls;
+    if (code == MHD_CONNECTION_NOTIFY_STARTED) {
+        const union MHD_ConnectionInfo *ci =
+            MHD_get_connection_info(c, MHD_CONNECTION_INFO_CONNECTION_FD);
+        *socket_context = ci ? serve_peers_open(s->peers, ci->connect_fd) : NULL;
+    } else {
+        serve_peers_close(s->peers, *socket_context);
+        *socket_context = NULL;
+    }
+}
+
+/* A request line arrived (before its headers): a request began. */
+static void *serve_request_began(void *cls, const char *uri, struct MHD_Connection *c) {
+    struct serve_server *s = cls;
+    (void)uri;
+    serve_peers_began(s->peers, serve_peer_of(c));
+    return NULL; /* the handler's *con_cls starts NULL */
 }
 
 static void serve_completed(void *cls, struct MHD_Connection *c, void **con_cls,
                             enum MHD_RequestTerminationCode code) {
-    (void)c, (void)code;
+    (void)code;
     struct serve_server *s = cls;
     serve_conn *conn = *con_cls;
+    serve_peers_answered(s->peers, serve_peer_of(c)); /* the next request's deadline starts */
     if (!conn)
         return;
     if (conn->is_quit) {
@@ -487,11 +696,16 @@ static int serve_listen(struct serve_server *s, const serve_address *where, ivr_
     addr.sin_port = htons((uint16_t)where->port);
     if (inet_pton(AF_INET, where->bind, &addr.sin_addr) != 1)
         return ivr_fail(err, "--serve-bind: '%s' is not an IPv4 address", where->bind);
+    s->peers = serve_peers_start(SERVE_WAITING, SERVE_RECEIVE_S, SERVE_SEND_S);
+    if (!s->peers)
+        return ivr_fail(err, "--serve: cannot start the connection deadlines' thread");
     s->daemon = MHD_start_daemon(
-        MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION, (uint16_t)where->port,
-        NULL, NULL, serve_handle, s, MHD_OPTION_SOCK_ADDR, (struct sockaddr *)&addr,
-        MHD_OPTION_CONNECTION_LIMIT, (unsigned)SERVE_CONNECTIONS, MHD_OPTION_CONNECTION_TIMEOUT,
-        (unsigned)120, MHD_OPTION_NOTIFY_COMPLETED, serve_completed, s, MHD_OPTION_END);
+        MHD_USE_INTERNAL_POLLING_THREAD | MHD_USE_THREAD_PER_CONNECTION | MHD_USE_POLL,
+        (uint16_t)where->port, NULL, NULL, serve_handle, s, MHD_OPTION_SOCK_ADDR,
+        (struct sockaddr *)&addr, MHD_OPTION_CONNECTION_LIMIT, (unsigned)SERVE_CONNECTIONS,
+        MHD_OPTION_CONNECTION_TIMEOUT, (unsigned)SERVE_IDLE_S, MHD_OPTION_NOTIFY_COMPLETED,
+        serve_completed, s, MHD_OPTION_NOTIFY_CONNECTION, serve_connection, s,
+        MHD_OPTION_URI_LOG_CALLBACK, serve_request_began, s, MHD_OPTION_END);
     if (!s->daemon)
         return ivr_fail(err, "--serve: cannot listen on %s port %d (%s)", where->bind, where->port,
                         errno ? strerror(errno) : "in use?");
@@ -517,8 +731,9 @@ int serve_start(int rank, const serve_address *where, const serve_info *info,
     pthread_cond_init(&s->done, NULL);
     s->initial = info->initial;
     s->range_lo = info->range_lo, s->range_hi = info->range_hi;
+    snprintf(s->bind, sizeof s->bind, "%s", where->bind);
     *out = s;
-    int rc = serve_make_token(s->token, err) ||
+    int rc = serve_take_token(s, where->token_file, err) ||
              serve_histogram(info->volume, info->data_min, info->data_max, bins, err);
     if (rc == 0 && !(s->info_json = serve_info_json(info, bins)))
         rc = ivr_fail(err, "--serve: out of memory");
@@ -527,7 +742,13 @@ int serve_start(int rank, const serve_address *where, const serve_info *info,
         rc = -1;
     if (rc)
         return -1;
-    printf("ivr: serving on http://%s:%d/?token=%s\n", where->bind, s->port, s->token);
+    /* The token is printed once, as the URL to open, and only when it was
+     * made here: a given one stays out of the job's log. */
+    if (s->token_from)
+        printf("ivr: serving on http://%s:%d/?token=TOKEN (TOKEN: the token of %s)\n", where->bind,
+               s->port, s->token_from);
+    else
+        printf("ivr: serving on http://%s:%d/?token=%s\n", where->bind, s->port, s->token);
     printf("ivr: open that URL in a browser; Ctrl-C (or POST /quit) stops every rank\n");
     fflush(stdout);
     return 0;
@@ -544,7 +765,8 @@ void serve_stop(struct serve_server *s) {
     pthread_cond_broadcast(&s->done);
     pthread_mutex_unlock(&s->lock);
     if (s->daemon)
-        MHD_stop_daemon(s->daemon);
+        MHD_stop_daemon(s->daemon); /* closes every connection: their peers go */
+    serve_peers_stop(s->peers);
     pthread_mutex_destroy(&s->lock);
     pthread_cond_destroy(&s->wake);
     pthread_cond_destroy(&s->done);
@@ -582,9 +804,13 @@ static void serve_finish(struct serve_server *s, serve_job *job) {
     pthread_mutex_unlock(&s->lock);
 }
 
-static void serve_refuse(struct serve_server *s, serve_job *job, int status, const char *msg) {
+/* A frame that fails or is refused before it starts: its JSON error. */
+static void serve_refuse(struct serve_server *s, serve_job *job, int status, const char *msg,
+                         const serve_refusal *why) {
     job->status = status;
-    job->body = (unsigned char *)strdup(msg);
+    job->body = (unsigned char *)serve_error_json(msg, why);
+    job->length = job->body ? strlen((char *)job->body) : 0;
+    job->type = "application/json";
     serve_finish(s, job);
 }
 
@@ -623,7 +849,9 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
     if (rc) {
         free(buf.data);
         job->status = MHD_HTTP_INTERNAL_SERVER_ERROR;
-        job->body = (unsigned char *)strdup("cannot encode the image");
+        job->body = (unsigned char *)serve_error_json("cannot encode the image", NULL);
+        job->length = job->body ? strlen((char *)job->body) : 0;
+        job->type = "application/json";
         return;
     }
     job->status = MHD_HTTP_OK;
@@ -657,15 +885,19 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
         serve_frame f = {.quit = 1};
         if (job) {
             double t_start = ivr_now();
-            if (p->check(p->user, &job->req.frame, err)) {
-                serve_refuse(s, job, MHD_HTTP_BAD_REQUEST, err->msg);
+            serve_refusal why = {0};
+            if (p->check(p->user, &job->req.frame, &why, err)) {
+                /* Over a limit: 422, the request was well formed. */
+                serve_refuse(s, job,
+                             why.limit ? MHD_HTTP_UNPROCESSABLE_CONTENT : MHD_HTTP_BAD_REQUEST,
+                             err->msg, &why);
                 continue;
             }
             f = job->req.frame;
             serve_send(&f);
             serve_image img = {0};
             if (p->frame(p->user, &f, &img, err)) {
-                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR, err->msg);
+                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR, err->msg, NULL);
                 return -1;
             }
             serve_deliver(job, &img, t_start);

@@ -5,12 +5,14 @@
 #include "serve.h"
 
 /* Compares in constant time over the whole token, so the answer's timing
- * tells nothing of how many leading characters were right. */
+ * tells nothing of how many leading characters were right (only whether the
+ * length is). */
 int serve_token_matches(const char *token, const char *given) {
-    if (!given || strlen(given) != SERVE_TOKEN_CHARS)
+    size_t n = strlen(token);
+    if (!given || strlen(given) != n)
         return 0;
     unsigned char diff = 0;
-    for (int i = 0; i < SERVE_TOKEN_CHARS; i++)
+    for (size_t i = 0; i < n; i++)
         diff |= (unsigned char)(given[i] ^ token[i]);
     return diff == 0;
 }

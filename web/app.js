@@ -3,7 +3,20 @@
 // request asks for, so a fast drag never queues frames. While the mouse
 // moves, frames are smaller JPEGs; when it rests, a full-size PNG.
 "use strict";
-const token = new URLSearchParams(location.search).get("token") || "";
+// The token comes in the URL once; the page keeps it in this tab's
+// sessionStorage and takes it out of the address bar (and so out of the
+// history), so that a reload still works and the URL can be shown safely.
+function takeToken() {
+  const query = new URLSearchParams(location.search), given = query.get("token");
+  if (given) {
+    sessionStorage.setItem("ivr-token", given);
+    query.delete("token");
+    const rest = query.toString();
+    history.replaceState(null, "", location.pathname + (rest ? "?" + rest : "") + location.hash);
+  }
+  return sessionStorage.getItem("ivr-token") || "";
+}
+const token = takeToken();
 const REST_MS = 150; // no input for this long: the view is at rest
 const $ = (id) => document.getElementById(id);
 const image = $("image"), tfCanvas = $("tf");
@@ -13,7 +26,15 @@ let moving = false, restTimer = 0;
 let inflight = false, wanted = null, gone = false;
 let selected = -1;
 // For tests and tools/bench-serve.sh: what happened, frame by frame.
-window.ivr = { frames: 0, latencies: [], last: null, errors: [] };
+window.ivr = { frames: 0, latencies: [], last: null, errors: [], refused: [], requests: 0, conflicts: 0 };
+// The 409 protocol: another client's newer request took this one's place in
+// the server's one-place queue. The page asks again after a pause that
+// doubles with each 409 in a row (50 ms to 1.6 s, with jitter so that
+// clients do not step in time), instead of at once: three pages asking at
+// once would otherwise take turns superseding each other thousands of
+// times a second.
+const BACKOFF_MS = 50, BACKOFF_MAX_MS = 1600;
+let backoff = 0, holdUntil = 0, holdTimer = 0;
 
 function headers() {
   return { "X-Ivr-Token": token, "Content-Type": "application/json" };
@@ -38,12 +59,57 @@ function frameParams() {
   };
 }
 
+// The most samples a frame's rays can take, as the server bounds it
+// (--serve-max-samples; host/serve_request.c serve_frame_samples).
+function samples(p) {
+  return p.width * p.height * Math.ceil(info.limits.diagonal / p.step);
+}
+
+// A frame the server would refuse is not sent: the page says why.
+function refusal(p) {
+  const budget = info.limits.max_samples;
+  if (!(p.step > 0)) return "the step must be a number above 0";
+  if (samples(p) > budget) {
+    const stepFits = info.limits.diagonal / Math.floor(budget / (p.width * p.height));
+    return `a ${p.width}\u00d7${p.height} frame at step ${p.step} could take ` +
+      `${samples(p).toExponential(2)} samples, more than --serve-max-samples ` +
+      `${budget.toExponential(2)}: raise the step to ${stepFits.toPrecision(3)} or more, or lower the size`;
+  }
+  return "";
+}
+
 // An input changed something: ask for a frame (now, or when the one in
 // flight returns).
 function want() {
   if (gone || !state) return;
-  wanted = { params: frameParams(), event: performance.now(), moving };
-  if (!inflight) send();
+  const params = frameParams(), why = refusal(params);
+  if (why) {
+    $("message").textContent = "ivr: " + why;
+    window.ivr.refused.push(why);
+    return;
+  }
+  wanted = { params, event: performance.now(), moving };
+  if (!inflight && performance.now() >= holdUntil) send();
+}
+
+// After a 409: the next request waits out the pause.
+function holdOff() {
+  backoff = Math.min(BACKOFF_MAX_MS, backoff ? 2 * backoff : BACKOFF_MS);
+  const pause = backoff * (0.5 + Math.random());
+  holdUntil = performance.now() + pause;
+  clearTimeout(holdTimer);
+  holdTimer = setTimeout(() => { if (!inflight && wanted) send(); }, pause);
+}
+
+// An error answer: {"error": message, "limit": flag, "fit": {...}}, or text.
+async function errorText(r) {
+  const text = await r.text();
+  try {
+    const e = JSON.parse(text);
+    return e.error || text;
+  } catch (_) {
+    return text;
+  }
 }
 
 function timing(header) {
@@ -78,6 +144,7 @@ async function send() {
   const job = wanted;
   wanted = null;
   inflight = true;
+  window.ivr.requests++;
   const sent = performance.now();
   try {
     const r = await fetch("/frame", { method: "POST", headers: headers(), body: JSON.stringify(job.params) });
@@ -100,12 +167,17 @@ async function send() {
       window.ivr.last = record;
       showTiming(t, network, record.latency);
       $("message").textContent = "";
+      backoff = 0;
     } else if (r.status === 409) {
-      // Another browser's newer request took its place in the queue: ask
-      // again, unless this page already wants something newer.
+      // Ask again (unless this page already wants something newer), after
+      // the pause.
+      window.ivr.conflicts++;
       if (!wanted) wanted = job;
+      inflight = false;
+      holdOff();
+      return;
     } else {
-      const text = await r.text();
+      const text = await errorText(r);
       window.ivr.errors.push(r.status + " " + text);
       $("message").textContent = "ivr: " + text;
       if (r.status === 503) serverGone();
@@ -171,9 +243,16 @@ function resetView() {
 $("reset").addEventListener("click", resetView);
 $("shade").addEventListener("change", (e) => { state.shade = e.target.checked; want(); });
 $("tint").addEventListener("change", (e) => { state.tint = e.target.checked; want(); });
+// A step outside the field's bounds is not sent: the field says so.
 $("step").addEventListener("change", (e) => {
-  const v = Number(e.target.value);
-  if (v > 0) { state.step = v; want(); }
+  const field = e.target, v = Number(field.value);
+  if (!field.checkValidity() || !(v > 0)) {
+    $("message").textContent = `ivr: the step must be a number from ${field.min} to ${field.max}`;
+    window.ivr.refused.push("step " + field.value);
+    return;
+  }
+  state.step = v;
+  want();
 });
 // A series' steps (ivr --steps): each step is loaded on every rank when the
 // slider stops on it; only the latest position is asked for.
@@ -306,7 +385,7 @@ async function start() {
     return;
   }
   if (r.status !== 200) {
-    $("message").textContent = r.status === 403 ? "ivr: the URL lacks the token ivr printed at start" : "ivr: " + (await r.text());
+    $("message").textContent = r.status === 403 ? "ivr: the URL lacks the token ivr printed at start" : "ivr: " + (await errorText(r));
     return;
   }
   info = await r.json();

@@ -28,10 +28,13 @@ def fail(msg):
 class Server:
     """One ivr --serve job on 127.0.0.1; rank 0 prints the URL with its token."""
 
-    def __init__(self, ivr, volume, ranks, flags, log):
+    def __init__(self, ivr, volume, ranks, flags, log, token=None, env=None):
+        """token: the token given by --serve-token-file or $IVR_SERVE_TOKEN
+        (the URL then shows TOKEN in its place)."""
         self.log = open(log, "w")
         cmd = MPI + ["-np", str(ranks), ivr, volume, "--serve", "0"] + flags
-        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.log, text=True)
+        self.proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=self.log, text=True,
+                                     env=env)
         deadline = time.time() + 100
         self.url = None
         while time.time() < deadline and self.url is None:
@@ -39,9 +42,12 @@ class Server:
             if not line:
                 break
             self.log.write(line)
-            m = re.search(r"(http://127\.0\.0\.1:(\d+)/\?token=([0-9a-f]{32}))", line)
+            m = re.search(r"(http://127\.0\.0\.1:(\d+)/\?token=([A-Za-z0-9._~-]+))", line)
             if m:
                 self.url, self.port, self.token = m.group(1), int(m.group(2)), m.group(3)
+                if token:
+                    self.token = token
+                    self.url = self.url.replace("token=TOKEN", "token=" + token)
         if self.url is None:
             self.kill()
             fail("ivr --serve printed no URL (log: %s)" % log)
@@ -145,11 +151,16 @@ def drag(d, steps, dx, pause):
 
 
 def check_access(s):
-    for path, token in [("/", False), ("/info", False), ("/info", "0" * 32),
-                        ("/?token=" + "f" * 32, False)]:
+    for path, token in [("/info", False), ("/info", "0" * 32), ("/alive", False),
+                        ("/info?token=" + "f" * 32, False)]:
         status, _, _ = s.request("GET", path, token=token)
         if status != 403:
             fail("GET %s with token %r answered %d, not 403" % (path, token, status))
+    # The page holds no data: it loads without the token (after a reload
+    # it finds the token in sessionStorage).
+    status, _, page = s.request("GET", "/", token=False)
+    if status != 200 or b"sessionStorage" not in page:
+        fail("GET / without the token answered %d" % status)
     status, _, _ = s.request("POST", "/frame", {"width": 64}, token=False)
     if status != 403:
         fail("POST /frame without the token answered %d, not 403" % status)
@@ -244,6 +255,15 @@ def check_page(s):
         d.set_script_timeout(30)
         d.get(s.url)
         n = wait_rest_frame(d, 0)
+        if d.execute_script("return location.search") != "" or d.execute_script(
+                "return sessionStorage.getItem('ivr-token')") != s.token:
+            fail("after the first load the address bar still reads %r"
+                 % d.execute_script("return location.href"))
+        d.refresh()
+        n = wait_rest_frame(d, 0)
+        if "token" in d.current_url:
+            fail("the reloaded page's address has the token: %r" % d.current_url)
+        print("ok: the page moved the token out of the address bar; a reload still draws")
         first = canvas_digest(d)
         if first == canvas_digest_blank(d):
             fail("the first frame is blank")
@@ -271,10 +291,71 @@ def check_page(s):
         if tinted == moved or canvas_digest(d) != moved:
             fail("the rank tint did not change the image, or did not go away")
         print("ok: the rank tint changes the image and goes away")
+        check_page_limits(d)
         return d
     except BaseException:
         d.quit()
         raise
+
+
+def check_page_limits(d):
+    """A step out of the field's bounds is not sent; a frame the server
+    refuses (422) shows the server's message."""
+    before = d.execute_script("return window.ivr.frames + window.ivr.errors.length")
+    step = d.find_element("id", "step")
+    step.clear()
+    step.send_keys("0.001")
+    d.execute_script("document.getElementById('step').dispatchEvent(new Event('change'))")
+    message = d.find_element("id", "message").text
+    if "step must be a number from 0.05 to 8" not in message:
+        fail("step 0.001 in the field: the page says %r" % message)
+    if d.execute_script("return inflight || wanted !== null") or d.execute_script(
+            "return window.ivr.frames + window.ivr.errors.length") != before:
+        fail("step 0.001 in the field was sent")
+    d.execute_script("wanted = {params: Object.assign(frameParams(), {step: 1e-6}),"
+                     " event: performance.now(), moving: false}; send();")
+    wait_for("the refusal of step 1e-6", lambda: d.execute_script("return window.ivr.errors.length"))
+    message = d.find_element("id", "message").text
+    errors = d.execute_script("return window.ivr.errors")
+    if not errors[0].startswith("422 ") or "--serve-max-samples" not in message:
+        fail("a frame at step 1e-6: errors %r, the page says %r" % (errors, message))
+    print("ok: step 0.001 in the field is not sent; the server's refusal of step 1e-6 is shown")
+
+
+def check_backoff(s, d):
+    """Three clients asking at once do not busy-loop on 409: the page and
+    two scripted clients that, as the page once did, ask again at once on
+    409, each wanting a new slow frame all the time for 4 s. The page is
+    superseded again and again (the check could fail), yet sends a bounded
+    number of requests (without its backoff, hundreds a second)."""
+    params = {"width": 384, "height": 384, "step": 0.2}
+    stop = time.time() + 4
+    sent = [0, 0]
+
+    def client(k):
+        while time.time() < stop and sent[k] < 3000:  # bounded in count and time
+            sent[k] += 1
+            s.frame(dict(params, azimuth=sent[k]))
+
+    d.execute_script("window.ivr.requests = 0; window.ivr.conflicts = 0; state.size = 384;"
+                     "state.step = 0.2; sizeCanvas(); window.keep = setInterval(() => {"
+                     "moving = false; state.azimuth += 1; want(); }, 50);")
+    threads = [threading.Thread(target=client, args=(k,)) for k in range(2)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join(60)
+    requests, conflicts = d.execute_script("clearInterval(window.keep); state.size = 128;"
+                                           "state.step = 0.5; sizeCanvas();"
+                                           "return [window.ivr.requests, window.ivr.conflicts]")
+    wait_for("the page to settle", lambda: not d.execute_script("return inflight || wanted !== null"))
+    print("4 s against two clients that re-ask at once (%d and %d requests): the page sent %d "
+          "requests, %d answered 409" % (sent[0], sent[1], requests, conflicts))
+    if conflicts < 3:
+        fail("the page was superseded only %d times: the check below proves nothing" % conflicts)
+    if requests > 100:
+        fail("the page busy-loops on 409: %d requests in 4 s" % requests)
+    print("ok: the page backs off on 409")
 
 
 def canvas_digest_blank(d):
@@ -290,6 +371,7 @@ def run_test(args):
     try:
         check_access(s)
         d = check_page(s)
+        check_backoff(s, d)
         check_bad_requests(s)
         check_two_clients(s)
         check_batch_equal(s, args)
