@@ -97,8 +97,15 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
         return 0;
     /* Packed gradients count where the start's check counted them. */
     int gradients = run->stats.memory.part[MEMORY_GRADIENTS] > 0;
-    memory_request mem = {&run->info,          &lay,     o->filter, &o->range, o->composite,
-                          run->series != NULL, gradients};
+    /* Another size, the same groups: the run's compositing schedule holds. */
+    memory_request mem = {.info = &run->info,
+                          .lay = &lay,
+                          .schedule = &run->schedule,
+                          .filter = o->filter,
+                          .range = &o->range,
+                          .composite = o->composite,
+                          .series = run->series != NULL,
+                          .gradients = gradients};
     for (int k = 0; k < run->ranks; k++) {
         memory_model m;
         if (memory_model_rank(&mem, k, &m, NULL))
