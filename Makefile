@@ -26,7 +26,7 @@ FLAGS_asan := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-s
 OPT_CFLAGS := $(FLAGS_opt)
 SAN_CFLAGS := $(FLAGS_asan)
 
-HOST_SRC := $(filter-out host/main.c,$(wildcard host/*.c))
+HOST_SRC := $(filter-out host/driver/main.c,$(wildcard host/*/*.c))
 KERNELS := $(sort $(wildcard kernels/*.cl kernels/*.h))
 # The page of --serve (web/), inlined into one HTML document and embedded
 # like the kernels.
@@ -62,7 +62,7 @@ build/$(1)/%.o: %.c | $(GEN_SRC)
 build/$(1)/tests/%.o: BASE_CFLAGS += -Itests/kernel
 build/$(1)/libivr.a: $$(call LIB_OBJ,$(1))
 	ar rcs $$@ $$^
-build/$(1)/ivr: build/$(1)/host/main.o build/$(1)/libivr.a
+build/$(1)/ivr: build/$(1)/host/driver/main.o build/$(1)/libivr.a
 	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) -o $$@
 build/$(1)/tests/%: build/$(1)/tests/%.o build/$(1)/libivr.a
 	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) $$(TEST_LIBS) -o $$@
@@ -121,7 +121,7 @@ install: all
 	install -m 644 $(wildcard datasets/*.args) $(DATA_DIR)
 
 format:
-	clang-format -i host/*.c host/*.h tests/*/*.c $(wildcard tools/*/*.c tools/*/*.h)
+	clang-format -i host/*/*.c host/*/*.h tests/*/*.c $(wildcard tools/*/*.c tools/*/*.h)
 
 clean:
 	rm -rf build ivr $(TOOLS)

@@ -55,7 +55,7 @@ inline float4 tf_lookup(__global const float *table, ivr_tf_params tf, float val
 }
 
 /* The ray through screen pixel (px, py): from the eye (perspective) or the
- * eye plane (orthographic); *dir is unit length. camera_ray in host/camera.c
+ * eye plane (orthographic); *dir is unit length. camera_ray in host/plan/camera.c
  * is the same in double precision. */
 inline float4 pixel_ray(float px, float py, const ivr_view_params *view, float4 *dir) {
     float x = ((px + 0.5f) * 2.0f / (float)view->width - 1.0f) * view->half_w;

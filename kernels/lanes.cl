@@ -345,7 +345,7 @@ IVR_INLINE IV LANE_FN(occupancy_of)(__global const uchar *occupancy, int blocks,
 #endif
 }
 
-/* ---- The packed gradient buffer (host/gradient.h) ---- */
+/* ---- The packed gradient buffer (host/render/gradient.h) ---- */
 
 /* Words idx and idx + 1 of each lane as one 64-bit value (words of the same
  * row: a cell's corners along x); in scalar code two reads, the second at

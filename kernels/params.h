@@ -1,6 +1,6 @@
 /* The parameter block the host hands the render kernels, one struct passed
  * by value (docs/design.md: Performance). This header is compiled twice: as
- * C by host/render.c and as OpenCL C ahead of the kernels (device_build
+ * C by host/render/render.c and as OpenCL C ahead of the kernels (device_build
  * passes it as the first source). Members are only 4-component vectors
  * (16 bytes, 16-aligned on both sides: cl_float4 / float4) and 4-byte
  * scalars in groups of four, so host and device lay the struct out alike;
@@ -51,7 +51,7 @@ typedef struct {
     int shade, occ_block; /* occ_block cells per block side, 0 = no skipping */
     int axis, k0, k1;     /* slices: the axis and planes k0 <= k < k1 */
     float slab_units;     /* slices: plane spacing in opacity units */
-    int gradients;        /* 1: shade from the packed gradient buffer (host/gradient.h) */
+    int gradients;        /* 1: shade from the packed gradient buffer (host/render/gradient.h) */
     int pad0, pad1, pad2;
 } ivr_march_params;
 

@@ -61,7 +61,7 @@ inline int first_step(float t, float step) {
 }
 
 /* The kernels' buffers: the brick, the table, the empty-space grid, the
- * packed gradients (host/gradient.h; read only where march.gradients is
+ * packed gradients (host/render/gradient.h; read only where march.gradients is
  * 1), the partial image and the per-pixel sample counts. */
 #define RAYCAST_ARGS                                                                               \
     __global const VOXEL *vol, __global const float *table, __global const uchar *occupancy,       \

@@ -1,4 +1,4 @@
-# Compositing and gathering (host/composite.c, host/gather.c).
+# Compositing and gathering (host/composite/composite.c, host/output/gather.c).
 #
 # The MPI check (tests/mpi/composite_check.c, run by tests/mpi/composite.sh
 # with mpirun -np 1 to 8 and 12): the root's build/<variant>/tests/% rule links

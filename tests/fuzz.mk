@@ -32,18 +32,18 @@ FUZZ_TARGETS := nrrd_header tf_text tf_json options convert_nifti convert_nrrd c
 
 # Sources each target links (all instrumented) and the libraries they need.
 FUZZ_CONVERT_SRC := $(filter-out tools/convert/main.c,$(wildcard tools/convert/*.c))
-FUZZ_SRC_nrrd_header := host/error.c host/nrrd_header.c host/volume_read.c
+FUZZ_SRC_nrrd_header := host/base/error.c host/input/nrrd_header.c host/input/volume_read.c
 FUZZ_LIBS_nrrd_header := -lteem -lm
-FUZZ_SRC_tf_text := host/error.c host/tf.c host/textfile.c
+FUZZ_SRC_tf_text := host/base/error.c host/input/tf.c host/base/textfile.c
 FUZZ_LIBS_tf_text := -lcjson -lm
 FUZZ_SRC_tf_json := $(FUZZ_SRC_tf_text)
 FUZZ_LIBS_tf_json := $(FUZZ_LIBS_tf_text)
-FUZZ_SRC_options := host/error.c host/options.c host/camera.c host/range.c host/tf.c host/textfile.c \
-                    host/filter.c host/step_path.c host/advice.c
+FUZZ_SRC_options := host/base/error.c host/run/options.c host/plan/camera.c host/input/range.c host/input/tf.c host/base/textfile.c \
+                    host/plan/filter.c host/input/step_path.c host/input/advice.c
 FUZZ_LIBS_options := -lcjson -lz -lm
 FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem -lz -lm
 FUZZ_CONVERT_FORMATS := nifti nrrd meta vtk raw mrc dx vti
-$(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_SRC_convert_$(f) := host/error.c host/step_path.c $(FUZZ_CONVERT_SRC)))
+$(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_SRC_convert_$(f) := host/base/error.c host/input/step_path.c $(FUZZ_CONVERT_SRC)))
 $(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_LIBS_convert_$(f) := $(FUZZ_CONVERT_LIBS)))
 
 # Longest input per target: headers plus a few voxels; text transfer
@@ -65,7 +65,7 @@ FUZZ_MAXLEN_convert_dx := 4096
 FUZZ_MAXLEN_convert_vti := 8192
 
 FUZZ_BINS := $(patsubst %,$(FUZZ_DIR)/fuzz_%,$(FUZZ_TARGETS))
-FUZZ_HEADERS := $(wildcard host/*.h tools/convert/*.h tests/fuzz/*.h)
+FUZZ_HEADERS := $(wildcard host/*/*.h tools/convert/*.h tests/fuzz/*.h)
 
 # Library objects: instrumented for coverage, no libFuzzer main.
 $(FUZZ_DIR)/obj/%.o: %.c $(FUZZ_HEADERS)

@@ -107,7 +107,7 @@ all_programs() {
     done
 }
 all_scripts() {
-    for s in tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh tests/cluster/*.sh tests/serve/*.sh; do
+    for s in tests/lint/*.sh tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh tests/cluster/*.sh tests/serve/*.sh; do
         [ -f "$s" ] && [ "$s" != tests/cluster/cluster.sh ] && echo "$s"
     done
 }

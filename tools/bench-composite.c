@@ -21,10 +21,10 @@
  *   mpirun -np N ivr-bench-composite [--fill F] [--frames K] [--size WxH]
  *                                    [--no-bbox] [--messages] [--seed S] [--header]
  *                                    [--composite auto|bswap|radix-k|direct-send] */
-#include "composite.h"
-#include "gather.h"
-#include "layout.h"
-#include "random.h"
+#include "composite/composite.h"
+#include "output/gather.h"
+#include "plan/layout.h"
+#include "base/random.h"
 
 #include <stddef.h>
 #include <stdint.h>

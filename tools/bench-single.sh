@@ -72,7 +72,7 @@ for n in 256 512; do
         "$(jget "$f" upload max)" "$(jget "$f" total max)" "$(jget "$f" bytes_read_per_rank max)"
 done
 # The load stage at every i on 8 ranks: every member of a group reads its
-# share of the group's box once (host/load.h), so bytes read per rank stay
+# share of the group's box once (host/load/load.h), so bytes read per rank stay
 # about S/8 whatever i is.
 MPI8="mpirun --oversubscribe --bind-to none --mca btl self,vader -np 8"
 RUNS=${BENCH_LOAD_RUNS:-3}

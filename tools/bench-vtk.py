@@ -77,7 +77,7 @@ def parse_vector(text):
     return [float(v) for v in text[1:-1].split(",")]
 
 
-# ivr's base frame of --view for anatomical spaces: (front, up) (host/nrrd_header.c).
+# ivr's base frame of --view for anatomical spaces: (front, up) (host/input/nrrd_header.c).
 ANATOMICAL_FRAMES = {
     "right-anterior-superior": ((0, 1, 0), (0, 0, 1)), "ras": ((0, 1, 0), (0, 0, 1)),
     "left-anterior-superior": ((0, 1, 0), (0, 0, 1)), "las": ((0, 1, 0), (0, 0, 1)),
@@ -203,7 +203,7 @@ def read_tf(path):
 # ---- the render ----
 
 def framed_half_height(cam, lo, hi, center, aspect):
-    """ivr's default orthographic framing (host/camera.c): the projected box."""
+    """ivr's default orthographic framing (host/plan/camera.c): the projected box."""
     fwd = [cam.GetFocalPoint()[i] - cam.GetPosition()[i] for i in range(3)]
     n = math.sqrt(sum(v * v for v in fwd))
     fwd = [v / n for v in fwd]
@@ -322,7 +322,7 @@ def main():
     win.SetSize(width, height)
     win.AddRenderer(renderer)
 
-    # ivr's --view (host/camera.c): eye along cos el (cos az F + sin az R) + sin el U
+    # ivr's --view (host/plan/camera.c): eye along cos el (cos az F + sin az R) + sin el U
     # with R = U x F; the view-up is the derivative along el unless --up is given.
     az, el = (math.radians(v) for v in opts["view"])
     right = (base_up[1] * front[2] - base_up[2] * front[1], base_up[2] * front[0] - base_up[0] * front[2],

@@ -1,7 +1,7 @@
 # ivr-convert (tools/convert/): converts NIfTI, NRRD, MetaImage, VTK (legacy
 # and .vti), MRC/CCP4, OpenDX and raw volumes to the raw NRRD ivr reads, and
 # generates test volumes. Its sources stay self-contained; from libivr it needs
-# only host/error.c and host/step_path.c (a series' file names, as ivr reads
+# only host/base/error.c and host/input/step_path.c (a series' file names, as ivr reads
 # them), linked as objects so that other modules' work in progress cannot
 # break this tool.
 
@@ -23,11 +23,11 @@ build/$(1)/tools/convert/%.o build/$(1)/tests/convert/%.o: BASE_CFLAGS += $$(CON
 build/$(1)/tools/convert/libconvert.a: $$(call CONVERT_OBJ,$(1))
 	rm -f $$@ && ar rcs $$@ $$^
 build/$(1)/ivr-convert: build/$(1)/tools/convert/main.o build/$(1)/tools/convert/libconvert.a \
-                        build/$(1)/host/error.o build/$(1)/host/step_path.o
+                        build/$(1)/host/base/error.o build/$(1)/host/input/step_path.o
 	$$(CC) $$(FLAGS_$(1)) $$^ $$(CONVERT_LIBS) -o $$@
 $$(call CONVERT_TESTS,$(1)): build/$(1)/tests/convert/%: build/$(1)/tests/convert/%.o \
-                           build/$(1)/tools/convert/libconvert.a build/$(1)/host/error.o \
-                           build/$(1)/host/step_path.o
+                           build/$(1)/tools/convert/libconvert.a build/$(1)/host/base/error.o \
+                           build/$(1)/host/input/step_path.o
 	$$(CC) $$(FLAGS_$(1)) $$^ $$(CONVERT_LIBS) $$(TEST_LIBS) -o $$@
 endef
 $(foreach v,$(VARIANTS),$(eval $(call CONVERT_RULES,$(v))))

@@ -60,7 +60,7 @@ function frameParams() {
 }
 
 // The most samples a frame's rays can take, as the server bounds it
-// (--serve-max-samples; host/serve_request.c serve_frame_samples).
+// (--serve-max-samples; host/front/serve_request.c serve_frame_samples).
 function samples(p) {
   return p.width * p.height * Math.ceil(info.limits.diagonal / p.step);
 }

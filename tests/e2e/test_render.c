@@ -26,11 +26,11 @@
 #include <cjson/cJSON.h>
 #include <cmocka.h>
 
-#include "camera.h"
-#include "gather.h"
-#include "image.h"
+#include "plan/camera.h"
+#include "output/gather.h"
+#include "output/image.h"
 #include "reference.h"
-#include "tf.h"
+#include "input/tf.h"
 
 enum { NX = 45, NY = 38, NZ = 31 };
 static char dir[512], volume[600];

@@ -14,7 +14,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "error.h"
+#include "base/error.h"
 
 /* Aborts with the failed condition: libFuzzer saves the input as a crash. */
 #define FUZZ_CHECK(cond)                                                                           \

@@ -1,9 +1,9 @@
-/* libFuzzer target: host/nrrd_header.c volume_read_header() on the input
+/* libFuzzer target: host/input/nrrd_header.c volume_read_header() on the input
  * written as a file, then, when the header is accepted, volume_read_box()
  * on small boxes at both corners of the volume and on one box that sticks
  * out (which must be refused). */
 #include "fuzz_common.h"
-#include "volume.h"
+#include "input/volume.h"
 
 /* At most this many voxels per axis are read: keeps every run fast. */
 #define FUZZ_BOX_EDGE 4

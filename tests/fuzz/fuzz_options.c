@@ -1,4 +1,4 @@
-/* libFuzzer target: host/options.c options_parse() on an argv made by
+/* libFuzzer target: host/run/options.c options_parse() on an argv made by
  * splitting the input at NUL and newline bytes (argv[0] is "ivr"); for an
  * accepted command line, the ranges README.md promises, a .png output, and a
  * camera built from it for a unit box, which must fail with a message or be
@@ -8,7 +8,7 @@
 #include <strings.h>
 
 #include "fuzz_common.h"
-#include "options.h"
+#include "run/options.h"
 
 #define FUZZ_MAX_ARGS 256
 

@@ -1,10 +1,10 @@
-/* libFuzzer target: host/tf.c tf_parse_paraview_json() over two data
+/* libFuzzer target: host/input/tf.c tf_parse_paraview_json() over two data
  * ranges, then the checks every caller relies on (ascending values, colour
  * and opacity in [0,1], inside the data range) and a table built from it. */
 #include <math.h>
 
 #include "fuzz_common.h"
-#include "tf.h"
+#include "input/tf.h"
 
 static tf_function g_tf; /* ~160 KiB: off the stack */
 

@@ -6,9 +6,9 @@
 
 #include <stdint.h>
 
-#include "camera.h"
-#include "render.h"
-#include "tf.h"
+#include "plan/camera.h"
+#include "render/render.h"
+#include "input/tf.h"
 
 float ref_trilinear(const render_brick *b, const float q[3]);
 void ref_gradient(const render_brick *b, const float q[3], float g[3]);

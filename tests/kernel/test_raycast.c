@@ -14,10 +14,10 @@
 #include <cmocka.h>
 
 #include "../../kernels/params.h"
-#include "device.h"
-#include "gradient.h"
+#include "render/device.h"
+#include "render/gradient.h"
 #include "reference.h"
-#include "render.h"
+#include "render/render.h"
 
 static ivr_device dev;
 
@@ -569,7 +569,7 @@ static void test_widths_agree(void **state) {
         free(img[i]);
 }
 
-/* The packed gradient buffer (host/gradient.h) holds the clamped central
+/* The packed gradient buffer (host/render/gradient.h) holds the clamped central
  * differences exactly, on any thread count, down to -255 and 255, z
  * sign-extended to the top bits; shading
  * from it (--gradients packed) gives the image of differencing six samples

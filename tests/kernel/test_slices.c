@@ -15,8 +15,8 @@
 
 #include <cmocka.h>
 
-#include "device.h"
-#include "render.h"
+#include "render/device.h"
+#include "render/render.h"
 
 static ivr_device dev;
 enum { NX = 33, NY = 29, NZ = 25 };

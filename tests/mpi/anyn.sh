@@ -1,5 +1,5 @@
 #!/bin/sh
-# Any rank count (host/layout.c: k-d cuts of any radix; host/composite.c:
+# Any rank count (host/plan/layout.c: k-d cuts of any radix; host/composite/composite.c:
 # radix-k rounds). On an anisotropic, non-cubic 61x48x40 volume (spacing
 # 1, 1.2, 0.8), --ert 1:
 #   - i = 0 on N ranks gives the N = 1 image within 1/255, from all eight
@@ -112,7 +112,7 @@ for m in $MEMORY; do
         fail "memory N=$n i=$i: $lo .. $hi"
     [ "$(json "$T/mem.json" "s['groups'] * s['members']")" -eq "$n" ] || fail "groups x members"
     # The statistics name the strategy that ran: auto is direct send for these
-    # G (up to 16, host/composite.c).
+    # G (up to 16, host/composite/composite.c).
     [ "$(json "$T/mem.json" "s['composite']")" = direct-send ] || fail "stats name $(json "$T/mem.json" "s['composite']")"
 done
 

@@ -1,4 +1,4 @@
-/* MPI check of compositing and gathering (host/composite.c, host/gather.c).
+/* MPI check of compositing and gathering (host/composite/composite.c, host/output/gather.c).
  * Run with mpirun -np N for any N up to 64. The groups are composited in the
  * radix-k rounds of layout_radices (binary swap for powers of two). Every
  * rank makes the same random partial images (one per group), so each can
@@ -20,9 +20,9 @@
  *   - converting to RGB8 rounds and clamps chosen values exactly.
  * Prints one line per check; exits non-zero if any failed. */
 #include "mpi_check.h"
-#include "composite.h"
-#include "gather.h"
-#include "layout.h"
+#include "composite/composite.h"
+#include "output/gather.h"
+#include "plan/layout.h"
 
 #include <math.h>
 #include <stdarg.h>

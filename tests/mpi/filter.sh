@@ -1,5 +1,5 @@
 #!/bin/sh
-# Member-lattice filters (host/filter.c; docs/design.md: Volume interleaving)
+# Member-lattice filters (host/plan/filter.c; docs/design.md: Volume interleaving)
 # on a generated 48^3 uint8 volume with a one-voxel-thin opaque plate at the
 # odd plane x = 23 (off the even lattice of every i = 1 member), a thin plate
 # along y and a soft ball, unshaded, --ert 1, 128x128:

@@ -1,4 +1,4 @@
-/* MPI check of the load stage (host/load.c). Run with mpirun -np 1, 2, 4 or
+/* MPI check of the load stage (host/load/load.c). Run with mpirun -np 1, 2, 4 or
  * 8 and a scratch folder: load_check DIR [quick]. Rank 0 writes small
  * volumes of odd sizes (an attached uint8, a big-endian uint16, a
  * little-endian int16, a detached big-endian float with a byte skip, and an
@@ -43,9 +43,9 @@
  * Gram matrix's inverse computed numerically (check_lsq_formula).
  * Prints one line per check; exits non-zero if any failed. */
 #include "mpi_check.h"
-#include "layout.h"
-#include "load.h"
-#include "tf.h"
+#include "plan/layout.h"
+#include "load/load.h"
+#include "input/tf.h"
 
 #include <math.h>
 #include <stdarg.h>

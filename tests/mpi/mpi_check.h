@@ -11,7 +11,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
-#include "random.h"
+#include "base/random.h"
 
 static int rank_world, size_world;
 static int checks, failures;

@@ -8,7 +8,7 @@
 
 #include <cmocka.h>
 
-#include "camera.h"
+#include "plan/camera.h"
 
 static const double LO[3] = {0, 0, 0}, HI[3] = {96, 80, 64};
 

@@ -9,7 +9,7 @@
 
 #include <cmocka.h>
 
-#include "compare.h"
+#include "output/compare.h"
 
 enum { W = 16, H = 12 };
 

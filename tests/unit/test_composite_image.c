@@ -1,4 +1,4 @@
-/* The image layer of compositing (host/composite_image.c), without MPI: the
+/* The image layer of compositing (host/composite/composite_image.c), without MPI: the
  * run-length messages (their exact length, the whole-rectangle form where
  * it is no longer, runs that continue across rows), their checks on
  * arrival, blending every mix of inputs in front of and behind the rank's
@@ -15,8 +15,8 @@
 
 #include <cmocka.h>
 
-#include "composite_image.h"
-#include "random.h"
+#include "composite/composite_image.h"
+#include "base/random.h"
 
 #define W 23
 #define H 17

@@ -1,4 +1,4 @@
-/* The message helpers of host/error.c: errors as values, the shell word of
+/* The message helpers of host/base/error.c: errors as values, the shell word of
  * printed commands, and the useful line of a Teem error chain. */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -8,7 +8,7 @@
 
 #include <cmocka.h>
 
-#include "error.h"
+#include "base/error.h"
 
 static void test_fail_and_prefix(void **state) {
     (void)state;

@@ -1,4 +1,4 @@
-/* The member-lattice filters' pure parts (host/filter.c): names, the
+/* The member-lattice filters' pure parts (host/plan/filter.c): names, the
  * extinction table, and the opacity filter's choice: it keeps the fit's
  * value where its transmittance is close to the window's, and where a thin
  * opaque structure would be lost it takes the value between the window's
@@ -15,7 +15,7 @@
 
 #include <cmocka.h>
 
-#include "filter.h"
+#include "plan/filter.h"
 
 /* Clear up to 60, a ramp to opacity 0.9 at 255 (the plate test's shape). */
 static void plate_tf(tf_function *tf) {

@@ -1,4 +1,4 @@
-/* Unit tests for host/layout.c: groups for any rank count, the factorisation
+/* Unit tests for host/plan/layout.c: groups for any rank count, the factorisation
  * of G, k-d bricks (exact cuts, proportions, tiling), member lattices (global
  * lattice, exact partition of each brick's voxels, memory per rank), pixel
  * interleaving, brick footprints and the compositing order against a
@@ -9,8 +9,8 @@
 #include <stdint.h>
 #include <cmocka.h>
 
-#include "layout.h"
-#include "random.h"
+#include "plan/layout.h"
+#include "base/random.h"
 
 #include <math.h>
 #include <stdlib.h>

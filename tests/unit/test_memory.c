@@ -1,4 +1,4 @@
-/* Unit tests for host/memory.c (the memory model, docs/design.md: Memory):
+/* Unit tests for host/run/memory.c (the memory model, docs/design.md: Memory):
  * every part of one rank's model against a hand count of the buffers for
  * a small layout, the phases and the peak, the parts that depend on the
  * rank (gather on rank 0, compositing with several groups), the 16-bit
@@ -12,12 +12,12 @@
 #include <stdint.h>
 #include <cmocka.h>
 
-#include "composite_image.h"
-#include "filter.h"
-#include "gather.h"
-#include "gradient.h"
-#include "memory.h"
-#include "tf.h"
+#include "composite/composite_image.h"
+#include "plan/filter.h"
+#include "output/gather.h"
+#include "render/gradient.h"
+#include "run/memory.h"
+#include "input/tf.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -238,7 +238,7 @@ static void packed_gradients(void **state) {
     }
 }
 
-/* The group exchange's filter state is a band of rows (host/load.h): at
+/* The group exchange's filter state is a band of rows (host/load/load.h): at
  * N = 8, i = 3 on 512^3 uint8 with the opacity filter every rank's load
  * staging is the slab (at most V/4), the z accumulators of all 8 lattices
  * over its band (4 slots x 4 channels x 4 bytes a point of 1/8 of a held

@@ -12,10 +12,10 @@
 
 #include <cmocka.h>
 
-#include "filter.h"
-#include "gradient.h"
-#include "options.h"
-#include "tf.h"
+#include "plan/filter.h"
+#include "render/gradient.h"
+#include "run/options.h"
+#include "input/tf.h"
 
 static int parse(ivr_options *o, ivr_err *err, int n, const char **args) {
     char *argv[64];
@@ -480,7 +480,7 @@ static void test_output_names(void **state) {
     expect_error("-o", "..", "names a folder");
     assert_int_equal(PARSE(&o, &err, "v.nrrd", "-o", "X.PNG"), 0);
     assert_string_equal(o.output, "X.PNG");
-    /* Movies go to ffmpeg (host/movie.h); their frame rate is --fps. */
+    /* Movies go to ffmpeg (host/output/movie.h); their frame rate is --fps. */
     assert_int_equal(PARSE(&o, &err, "v.nrrd", "-o", "m.MP4", "--fps", "12"), 0);
     assert_true(options_is_movie(o.output) && o.fps == 12);
     assert_int_equal(PARSE(&o, &err, "run_%03d.nrrd", "--steps", "2:8:3", "-o", "m.webm"), 0);

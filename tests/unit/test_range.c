@@ -1,4 +1,4 @@
-/* The value range's pure parts (host/range.c): --range parsing, percentiles
+/* The value range's pure parts (host/input/range.c): --range parsing, percentiles
  * of a histogram against the sorted-values definition ivr-convert uses, and
  * the choice of the range for each mode. The collective scan is tested
  * across N and i by tests/mpi/range.sh. */
@@ -12,7 +12,7 @@
 
 #include <cmocka.h>
 
-#include "range.h"
+#include "input/range.h"
 
 static void test_parse(void **state) {
     (void)state;

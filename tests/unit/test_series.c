@@ -1,4 +1,4 @@
-/* The pure parts of time series (host/step_path.h, host/series.h): step
+/* The pure parts of time series (host/input/step_path.h, host/front/series.h): step
  * ranges and patterns, the steps a command line names (pattern, .txt list
  * with --steps picking lines, a movie of one volume), and the header check
  * every step passes before its voxels are read. */
@@ -12,9 +12,9 @@
 
 #include <cmocka.h>
 
-#include "options.h"
-#include "series.h"
-#include "step_path.h"
+#include "run/options.h"
+#include "front/series.h"
+#include "input/step_path.h"
 
 static void test_ranges(void **state) {
     (void)state;

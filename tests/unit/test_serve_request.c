@@ -1,4 +1,4 @@
-/* The frame protocol of --serve (host/serve_request.c): what a body sets,
+/* The frame protocol of --serve (host/front/serve_request.c): what a body sets,
  * what it may not, and the rank tint's pixels. */
 #include <math.h>
 #include <pthread.h>
@@ -12,7 +12,7 @@
 
 #include <cmocka.h>
 
-#include "serve.h"
+#include "front/serve.h"
 
 static serve_request base(void) {
     serve_request r = {0};

@@ -1,4 +1,4 @@
-/* The access token's check of --serve (host/serve_token.c): only the exact
+/* The access token's check of --serve (host/front/serve_token.c): only the exact
  * token passes; a token wrong in any one character, its last included, or
  * of any other length, or none at all, is refused. */
 #include <setjmp.h>
@@ -9,7 +9,7 @@
 
 #include <cmocka.h>
 
-#include "serve.h"
+#include "front/serve.h"
 
 static const char token[] = "0123456789abcdef0123456789abcdef";
 

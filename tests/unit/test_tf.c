@@ -1,4 +1,4 @@
-/* Unit tests for host/tf.c: text and ParaView JSON parsing (good and bad
+/* Unit tests for host/input/tf.c: text and ParaView JSON parsing (good and bad
  * inputs, with the file and line named in errors), presets, evaluation,
  * opacity correction, the sampled table and tf_load on files. Run from the
  * repository root (datasets/tf/ is loaded by relative path). */
@@ -8,7 +8,7 @@
 #include <stdint.h>
 #include <cmocka.h>
 
-#include "tf.h"
+#include "input/tf.h"
 
 #include <math.h>
 #include <stdio.h>

@@ -1,5 +1,5 @@
-/* NRRD header parsing and serial box reads (host/nrrd_header.c,
- * host/volume_read.c). Each test writes its own small NRRD files into a
+/* NRRD header parsing and serial box reads (host/input/nrrd_header.c,
+ * host/input/volume_read.c). Each test writes its own small NRRD files into a
  * temporary folder, so the expected bytes are known exactly. */
 #include <setjmp.h>
 #include <stdarg.h>
@@ -15,7 +15,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include "volume.h"
+#include "input/volume.h"
 
 #define MAX_CREATED 256
 

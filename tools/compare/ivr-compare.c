@@ -8,8 +8,8 @@
 #include <stdlib.h>
 #include <string.h>
 
-#include "compare.h"
-#include "image.h"
+#include "output/compare.h"
+#include "output/image.h"
 
 static int usage(void) {
     fprintf(stderr, "usage: ivr-compare A.png B.png [--max-diff N] [--min-psnr DB]\n");

@@ -8,7 +8,7 @@
 
 #include <stddef.h>
 
-#include "error.h"
+#include "base/error.h"
 
 /* Voxel types a reader may meet. Only U8, U16, I16 and F32 are written. */
 typedef enum {

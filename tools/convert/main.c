@@ -13,7 +13,7 @@
 #include "cv_quant.h"
 #include "cv_read.h"
 #include "cv_write.h"
-#include "step_path.h"
+#include "input/step_path.h"
 
 static int convert_load(const cv_options *opt, int step, cv_volume *vol, ivr_err *err) {
     if (opt->generate)

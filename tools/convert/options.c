@@ -1,7 +1,7 @@
 #include "cv_options.h"
 
 #include "cv_generate.h"
-#include "step_path.h"
+#include "input/step_path.h"
 
 #include <errno.h>
 #include <limits.h>

@@ -1,0 +1,135 @@
+/* ivr: the driver. Parses the options, agrees on every error across ranks
+ * before anyone waits on a peer, and runs the pipeline of docs/design.md
+ * (Pipeline): layout, value range and load once, then per frame render,
+ * composite, convert, gather, rearrange and write. One rank is the same
+ * pipeline with one group. */
+#include <mpi.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "base/clock.h"
+#include "base/node.h"
+#include "driver/run.h"
+#include "base/watchdog.h"
+
+#define IVR_VERSION "0.2.0"
+
+/* The layout's pixel pattern for the first frame's view, for the statistics. */
+static int ivr_summarise_layout(ivr_run *run, ivr_layout_summary *sum) {
+    ivr_camera cam;
+    if (camera_setup(&run->opt.camera, run->world_lo, run->world_hi, run->opt.width,
+                     run->opt.height, &cam, NULL))
+        return -1;
+    layout_summary(&run->lay, &cam, sum);
+    return 0;
+}
+
+static int ivr_report(ivr_run *run, ivr_err *err) {
+    watchdog_stage("report");
+    stats_summary s = {0};
+    run->stats.frame_bytes = memory_frame_bytes(run->render, &run->comp, &run->gath);
+    if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err))
+        return -1;
+    if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats))
+        return 0;
+    s.ranks = run->ranks, s.interleave = run->opt.interleave;
+    s.groups = run->lay.groups, s.members = run->lay.members, s.frames = run->opt.frames;
+    s.width = run->opt.width, s.height = run->opt.height;
+    s.mem_limit = run->opt.mem_limit;
+    memcpy(s.dims, run->info.dims, sizeof s.dims);
+    s.type = voxel_type_name(run->info.type);
+    static const char *const range_modes[] = {"auto", "full", "fixed"};
+    s.range_mode = range_modes[run->opt.range.mode];
+    s.range_lo = run->range.lo, s.range_hi = run->range.hi;
+    s.data_min = run->range.min, s.data_max = run->range.max, s.non_finite = run->range.non_finite;
+    s.nan = run->range.nan, s.fill = run->range.fill, s.has_fill = run->opt.range.has_fill;
+    s.fill_value = run->opt.range.fill;
+    s.device = run->dev.name;
+    s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
+    s.filter = filter_name(run->opt.filter);
+    s.gradients_asked = gradient_mode_name(run->opt.gradients);
+    /* One group composites nothing: the statistics say so rather than name
+     * the strategy that would have run. */
+    int composites = run->lay.groups > 1;
+    s.composite =
+        composites
+            ? composite_strategy_name(composite_effective(run->opt.composite, run->lay.groups))
+            : "none";
+    s.composite_bound =
+        composites ? composite_bound_model(run->opt.composite, run->lay.groups) : "none";
+    ivr_layout_summary layout;
+    s.layout = ivr_summarise_layout(run, &layout) == 0 ? &layout : NULL;
+    s.series = series_stats(run->series);
+    if (run->opt.verbose)
+        stats_print_table(stdout, &s);
+    return run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+}
+
+/* Flags that print and stop; returns 1 when one was handled. */
+static int ivr_informational(ivr_run *run, ivr_err *err, int *failed) {
+    if (run->opt.help || run->opt.version) {
+        if (run->rank == 0 && run->opt.help)
+            options_usage(stdout);
+        else if (run->rank == 0)
+            printf("ivr %s\n", IVR_VERSION);
+        return 1;
+    }
+    if (run->opt.list_devices) {
+        if (run->rank == 0)
+            *failed = device_list(stdout, err) != 0;
+        return 1;
+    }
+    return 0;
+}
+
+/* The stages in order; each is agreed on by all ranks before the next. */
+static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
+    run->start = ivr_now();
+    if (ivr_agree(run, ivr_plan(run, err) != 0, err))
+        return -1;
+    MPI_Comm_split(MPI_COMM_WORLD, run->local, run->group, &run->peers);
+    if (ivr_agree(run, ivr_open_device(run, err) != 0, err) ||
+        ivr_agree(run, ivr_check_memory(run, err) != 0, err) ||
+        ivr_agree(run, ivr_scan_range(run, err) != 0, err) ||
+        ivr_agree(run, ivr_load(run, err) != 0, err) ||
+        ivr_agree(run, ivr_prepare_device(run, err) != 0, err) ||
+        (run->opt.serve ? ivr_serve(run, err)
+         : run->series  ? ivr_series(run, err)
+                        : ivr_render_frames(run, err)))
+        return -1;
+    run->stats.seconds[STAGE_TOTAL] = ivr_now() - run->start;
+    run->stats.cpu_seconds = stats_cpu_seconds();
+    return ivr_agree(run, ivr_report(run, err) != 0, err);
+}
+
+int main(int argc, char **argv) {
+    memory_before_mpi_init();
+    load_before_mpi_init();
+    /* Parsed before MPI_Init: a series' reader thread needs MPI_THREAD_MULTIPLE. */
+    ivr_run *run = calloc(1, sizeof *run);
+    ivr_err err = {0};
+    int failed = options_parse(argc, argv, &run->opt, &err) != 0, provided;
+    MPI_Init_thread(&argc, &argv, series_thread_level(&run->opt), &provided);
+    run->peers = MPI_COMM_NULL;
+    run->pattern_axis = -1;
+    MPI_Comm_rank(MPI_COMM_WORLD, &run->rank);
+    MPI_Comm_size(MPI_COMM_WORLD, &run->ranks);
+    node_share share = node_share_cores(MPI_COMM_WORLD);
+    run->rank_on_node = share.rank_on_node;
+    run->stats.node_ranks = (uint64_t)share.node_ranks;
+    run->stats.pocl_threads = (uint64_t)share.threads;
+    watchdog_start(run->opt.stage_timeout, run->rank);
+    watchdog_stage("options");
+    int status = ivr_agree(run, failed, &err);
+    if (status == 0 && ivr_informational(run, &err, &failed))
+        status = ivr_agree(run, failed, &err);
+    else if (status == 0)
+        status = ivr_run_pipeline(run, &err);
+    watchdog_stage("finalize");
+    ivr_cleanup(run);
+    free(run);
+    MPI_Finalize();
+    watchdog_stop();
+    return status == 0 ? 0 : 1;
+}

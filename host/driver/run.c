@@ -1,0 +1,55 @@
+/* The run's agreement on errors and its teardown (host/driver/run.h). */
+#include "driver/run.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Every rank reports whether it failed; all fail together so nobody waits
+ * on a peer that has given up. Rank 0 prints one message: the lowest rank's
+ * that failed by itself, not one that only echoes a peer's failure. */
+int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
+    int n = run->ranks;
+    int key = !failed ? 2 * n : err->echo ? n + run->rank : run->rank, least = 0;
+    MPI_Allreduce(&key, &least, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    if (least == 2 * n)
+        return 0;
+    int who = least % n;
+    char msg[IVR_ERR_LEN];
+    if (run->rank == who)
+        memcpy(msg, err->msg, sizeof msg);
+    MPI_Bcast(msg, sizeof msg, MPI_CHAR, who, MPI_COMM_WORLD);
+    if (run->rank == 0)
+        fprintf(stderr, "ivr: %s\n", msg);
+    return -1;
+}
+
+double ivr_finest_spacing(const ivr_run *run) {
+    const double *s = run->info.spacing;
+    double m = s[0] < s[1] ? s[0] : s[1];
+    return m < s[2] ? m : s[2];
+}
+
+void ivr_release_contexts(ivr_run *run) {
+    if (run->pattern_axis >= 0) {
+        composite_free(&run->comp);
+        gather_free(&run->gath);
+    }
+    run->pattern_axis = -1;
+}
+
+void ivr_cleanup(ivr_run *run) {
+    ivr_release_contexts(run);
+    if (run->peers != MPI_COMM_NULL)
+        MPI_Comm_free(&run->peers);
+    series_free(run->series);
+    render_destroy(run->render);
+    if (run->dev_open)
+        device_close(&run->dev);
+    tf_table_free(&run->table);
+    filter_free(&run->filter);
+    options_free(&run->opt);
+    free(run->voxels);
+    if (run->rgba_own)
+        free(run->rgba);
+}

@@ -1,0 +1,183 @@
+/* Interactive exploration in the browser, `ivr VOLUME --serve [PORT]`
+ * (docs/design.md: Serving). Rank 0 runs an HTTP server (libmicrohttpd, its
+ * own threads) that serves one page embedded in the binary and turns each
+ * POST /frame into a serve_frame; the main thread broadcasts it to every
+ * rank, which then run the same collective frame as a batch frame, so a
+ * served image equals the batch image of the same parameters bit for bit.
+ * The other ranks wait in the broadcast. serve.c knows nothing of the
+ * pipeline: the driver hands it callbacks. */
+#ifndef IVR_SERVE_H
+#define IVR_SERVE_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "base/error.h"
+#include "output/gather.h"
+#include "input/tf.h"
+#include "input/volume.h"
+
+#define SERVE_MAX_POINTS 64  /* control points of a served transfer function */
+#define SERVE_MAX_SIDE 8192  /* image width and height */
+#define SERVE_MAX_BODY 65536 /* bytes of a request body */
+#define SERVE_TOKEN_CHARS 32 /* hex characters of a random access token */
+#define SERVE_TOKEN_MIN 16   /* characters of a given token (--serve-token-file) */
+#define SERVE_TOKEN_MAX 128
+#define SERVE_HISTOGRAM_BINS 128
+
+/* 1 when GIVEN is exactly TOKEN, compared in constant time; 0 for NULL, any
+ * other length or any differing character. */
+int serve_token_matches(const char *token, const char *given);
+
+/* One frame's parameters, broadcast from rank 0 as plain bytes: fixed size,
+ * no pointers. A frame with quit set ends every rank's loop. */
+typedef struct {
+    int32_t quit;
+    int32_t width, height;
+    int32_t shade;  /* 1: gradient shading */
+    int32_t tint;   /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
+    int32_t points; /* control points used, 1 .. SERVE_MAX_POINTS */
+    int32_t time;   /* the time series' step shown, 0 .. steps - 1 (0: a single volume) */
+    double azimuth, elevation, zoom; /* the camera, as --view AZ,EL and --zoom F */
+    double step;                     /* as --step: smallest voxel spacings */
+    double tf[SERVE_MAX_POINTS][5];  /* value, r, g, b, a as a text transfer function */
+} serve_frame;
+
+/* What one frame cost: the slowest rank's seconds per stage (the gather
+ * includes convert and rearrange) and the bytes all ranks sent. */
+typedef struct {
+    double render_s, composite_s, gather_s;
+    uint64_t bytes_composite, bytes_gather;
+} serve_timing;
+
+/* A finished frame on rank 0: the W x H RGB8 image, rows top first, and
+ * where each rank's pixels lie, for the tint (see serve_tint). */
+typedef struct {
+    unsigned char *rgb;
+    int width, height;
+    int ranks;
+    const int *tiles; /* GATHER_HEADER_INTS a rank (gather.h): local ID, x0 y0 x1 y1 in its
+                         compact image, ... */
+    const ivr_pixel_lattice *lattice; /* per local ID */
+    serve_timing timing;
+} serve_image;
+
+/* Why a frame was refused before it started, beyond the message: the limit
+ * it is over and what would fit (the page shows it). */
+typedef struct {
+    const char
+        *limit; /* "mem-limit" or "serve-max-samples" (the flag); NULL: the parameters themselves */
+    int width, height; /* the largest size of the same shape that fits at this step (0: none) */
+    double step;       /* the smallest step that fits at this size (0: none, or not the cause) */
+} serve_refusal;
+
+typedef struct {
+    void *user;
+    /* Collective: every rank renders frame f; on rank 0 fills *image.
+     * A failure is agreed by all ranks and ends the loop. */
+    int (*frame)(void *user, const serve_frame *f, serve_image *image, ivr_err *err);
+    /* Rank 0, before a frame is broadcast: refuses parameters the layout
+     * cannot take (an image smaller than the pixel strides) and frames over
+     * the cost bounds (--mem-limit, --serve-max-samples), so that a bad or
+     * too costly request fails alone instead of every rank. */
+    int (*check)(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err);
+} serve_pipeline;
+
+/* What GET /info tells the page. */
+typedef struct {
+    const ivr_volume_info *volume;
+    double range_lo, range_hi, data_min, data_max;
+    int ranks, groups, members;
+    serve_frame initial; /* the command line's frame */
+    const char *device;
+    int steps;                /* a time series' steps (the page's time slider), else 1 */
+    const long *step_numbers; /* each step's number, or NULL for a single volume */
+    double max_samples;       /* --serve-max-samples */
+    double mem_limit;         /* --mem-limit (0: none) */
+    double diagonal;          /* the volume's diagonal in finest voxel spacings */
+} serve_info;
+
+/* Where rank 0 listens, and the token it wants. */
+typedef struct {
+    const char *bind;       /* IPv4 address */
+    int port;               /* 0: a free one */
+    const char *token_file; /* --serve-token-file, or NULL: $IVR_SERVE_TOKEN, or random */
+} serve_address;
+
+typedef struct serve_server serve_server;
+
+/* Installs the SIGINT and SIGTERM handlers on every rank; on rank 0 also
+ * makes the token, the histogram and the /info answer, starts listening and
+ * prints the page's URL with its token (*server stays NULL elsewhere). Not
+ * collective: the caller agrees on the outcome. */
+int serve_start(int rank, const serve_address *where, const serve_info *info, serve_server **server,
+                ivr_err *err);
+
+/* Collective: frames until a quit (POST /quit, or SIGINT or SIGTERM on rank
+ * 0) or a failed frame (already agreed by pipeline->frame). Returns 0 after
+ * a quit, -1 after a failed frame, on every rank alike. */
+int serve_loop(int rank, serve_server *server, const serve_pipeline *pipeline, ivr_err *err);
+
+/* Answers the requests still waiting, stops listening, frees (NULL: no-op). */
+void serve_stop(serve_server *server);
+
+/* ---- pure parts, for the tests ---- */
+
+/* Parses a POST /frame body: JSON with the fields azimuth, elevation, zoom,
+ * width, height, shade, step, tint, time (a series' step, 0-based; the
+ * driver refuses one past the last), either preset (a name) or points
+ * ([[value, r, g, b, a], ...], ascending values) and optionally format
+ * ("png" or "jpeg") and quality (1..100). Unknown fields, wrong types and
+ * values out of range are refused with a message. Starts from *base (the
+ * previous frame), so a body may give only some fields. */
+typedef enum { SERVE_PNG = 0, SERVE_JPEG = 1 } serve_format;
+typedef struct {
+    serve_frame frame;
+    serve_format format;
+    int quality;
+} serve_request;
+int serve_parse_request(const char *body, size_t length, double range_lo, double range_hi,
+                        serve_request *req, ivr_err *err);
+
+/* The transfer function of a frame's control points. */
+void serve_frame_tf(const serve_frame *f, tf_function *tf);
+
+/* The most samples frame f's rays can take over all ranks: width x height
+ * x ceil(diagonal / step), diagonal in finest voxel spacings. */
+double serve_frame_samples(const serve_frame *f, double diagonal);
+
+/* Refuses a frame over the sample budget with a message naming the bound,
+ * the budget and what would fit (*why: the largest size of the same shape
+ * at this step, the smallest step at this size). */
+int serve_check_samples(const serve_frame *f, double diagonal, double budget, serve_refusal *why,
+                        ivr_err *err);
+
+/* The largest size of shape width:height, scaled by at most 1, for which
+ * fits(w, h, user) holds (a bisection over the scale; fits must grow
+ * false with the size); 0 x 0 when none does. */
+void serve_largest_fit(int width, int height, int (*fits)(int w, int h, void *user), void *user,
+                       int *fit_w, int *fit_h);
+
+/* The Host header names this server: the bound address or, for a loopback
+ * or any-address bind, localhost or an IPv4 literal the bind allows, each
+ * with this port (no port: 80). A missing Host is refused. */
+int serve_host_ok(const char *host, const char *bind, int port);
+
+/* An Origin header, when there is one, is the page's own: http:// and the
+ * Host header already checked. */
+int serve_origin_ok(const char *origin, const char *host);
+
+/* A Content-Type of application/json (parameters allowed). */
+int serve_json_type(const char *content_type);
+
+/* The token in text (a file's first line, or an environment variable):
+ * SERVE_TOKEN_MIN to SERVE_TOKEN_MAX of A-Z a-z 0-9 . _ ~ -, surrounding
+ * white space dropped; into token (SERVE_TOKEN_MAX + 1 bytes). what names
+ * the source in the message. */
+int serve_token_parse(const char *text, size_t length, const char *what, char *token, ivr_err *err);
+
+/* Tints image->rgb in place: each pixel is mixed half and half with the
+ * colour of the rank whose tile delivered it (docs/design.md: Serving). */
+void serve_tint(serve_image *image);
+
+#endif

@@ -1,0 +1,83 @@
+/* The volume as ivr knows it: what the NRRD header says (nrrd_header.c) and
+ * the one function that reads the voxels of an index box (volume_read.c).
+ * Pure: neither MPI nor OpenCL. */
+#ifndef IVR_VOLUME_H
+#define IVR_VOLUME_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "base/error.h"
+
+#define IVR_PATH_LEN 4096
+
+/* Voxel types in the file. In memory ivr keeps U8, U16 and F32; I16 voxels
+ * are converted to F32 on read (values unchanged). */
+typedef enum { IVR_U8 = 0, IVR_U16 = 1, IVR_I16 = 2, IVR_F32 = 3 } ivr_voxel_type;
+
+/* Missing voxels of float (and int16) volumes (docs/design.md: Missing
+ * values): when `active`, a NaN voxel or one equal to `fill` (has_fill)
+ * becomes `reserved`, the render table's transparent first entry, and the
+ * others are raised to `floor`, the transfer function's first point, below
+ * which its colour is constant. Set after the value-range scan found some. */
+typedef struct {
+    int active;
+    int has_fill;
+    float fill;
+    float reserved, floor;
+} ivr_missing;
+
+typedef struct {
+    int dims[3];       /* voxels along x, y, z (fastest first) */
+    double spacing[3]; /* world distance between voxel centres */
+    double origin[3];  /* world position of voxel (0,0,0)'s centre */
+    ivr_voxel_type type;
+    int big_endian;               /* byte order of the data in the file */
+    char data_path[IVR_PATH_LEN]; /* file that holds the raw voxels */
+    long long data_offset;        /* byte offset of voxel (0,0,0) in data_path */
+    /* World directions of the anatomical axes when the NRRD `space` names
+     * them (RAS, LAS, LPS), else zero: the default camera looks at the face
+     * with superior up (docs/design.md: World space). */
+    double anterior[3], superior[3];
+    ivr_missing missing;
+} ivr_volume_info;
+
+/* An index box of voxels, half-open: lo <= idx < hi on every axis. */
+typedef struct {
+    int lo[3];
+    int hi[3];
+} ivr_box3i;
+
+/* Reads and checks a NRRD header with Teem (data skipped). Refuses anything
+ * ivr cannot read with MPI-IO (non-raw encodings, oblique axes, not 3-D,
+ * unsupported types, data shorter than the header says), naming the dataset
+ * tool where it can fix the problem. */
+int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err);
+
+size_t voxel_type_size(ivr_voxel_type type);           /* bytes per voxel in the file */
+ivr_voxel_type voxel_memory_type(ivr_voxel_type type); /* I16 -> F32, others unchanged */
+const char *voxel_type_name(ivr_voxel_type type);      /* "uint8", "uint16", "int16", "float" */
+
+/* Number of voxels in a box, 0 if empty. */
+size_t box_voxels(const ivr_box3i *box);
+
+/* Reads the voxels of box (which must lie inside the volume) into dst, x
+ * fastest, in voxel_memory_type(info->type), byte-swapped to host order.
+ * The parallel loader replaces this by an MPI-IO read of the same box. */
+int volume_read_box(const ivr_volume_info *info, const ivr_box3i *box, void *dst, ivr_err *err);
+
+/* Converts n voxels of file type `type`, as read from the file, into memory
+ * type, byte-swapping them first if swap is non-zero (see volume_needs_swap).
+ * In place (src == dst) where sizes agree; int16 -> float needs a separate,
+ * non-overlapping dst. Shared by the serial and the MPI-IO reader. */
+void voxels_to_memory(ivr_voxel_type type, const void *src, void *dst, size_t n, int swap);
+
+/* Missing voxels to m->reserved, the others to at least m->floor, when m
+ * is active; n float voxels in memory type. */
+void volume_mark_missing(const ivr_missing *m, float *v, size_t n);
+
+/* Non-zero when the file's byte order differs from the host's for this type
+ * (never for 1-byte voxels): the swap argument of voxels_to_memory. */
+int volume_needs_swap(const ivr_volume_info *info);
+
+#endif

@@ -1,0 +1,353 @@
+/* The value range scan of the load stage (load.h: load_range; docs/design.md:
+ * Value range). Each rank reads its contiguous share of the raw voxels in
+ * chunks and either bins them per value (8- and 16-bit data: one pass gives
+ * exact min, max and percentiles) or takes their finite min/max and, for AUTO, bins
+ * them over that range in a second pass (float data). */
+#include <errno.h>
+#include <fcntl.h>
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "base/clock.h"
+#include "load/load.h"
+
+#define RANGE_CHUNK_BYTES ((size_t)8 << 20)
+#define RANGE_INT_BINS 65536 /* one per 16-bit value */
+
+/* One bin per value of an integer type: 256 for 8-bit data. */
+static int range_int_bins(ivr_voxel_type type) {
+    return type == IVR_U8 ? 256 : RANGE_INT_BINS;
+}
+
+typedef struct {
+    const ivr_volume_info *info;
+    int fd;
+    size_t first, count; /* this rank's voxels, in file order */
+    size_t file_size;    /* bytes per voxel in the file */
+    void *raw;           /* one chunk as read */
+    float *values;       /* int16 chunk as float */
+    uint64_t bytes_read;
+} range_scan;
+
+/* What one pass does with a chunk of n voxels in memory type. */
+typedef struct {
+    uint64_t *bins;
+    int nbins;
+    double min, max;
+    uint64_t non_finite, nan, fill;
+    int has_fill;
+    float fill_value; /* as the memory type holds it */
+    /* The refining pass: the sub-bins of the coarse bins targets[t]. */
+    const int *targets;
+    int ntargets;
+    uint64_t *const *sub;
+} range_acc;
+
+static void range_acc_u16(range_acc *acc, const uint16_t *v, size_t n) {
+    for (size_t i = 0; i < n; i++)
+        acc->bins[v[i]]++;
+}
+
+static void range_acc_u8(range_acc *acc, const uint8_t *v, size_t n) {
+    for (size_t i = 0; i < n; i++)
+        acc->bins[v[i]]++;
+}
+
+/* The refining pass: x's low key bits, if its top bits are a target. */
+static void range_acc_refine(range_acc *acc, float x) {
+    uint32_t key = range_key(x);
+    for (int t = 0; t < acc->ntargets; t++)
+        if ((uint32_t)acc->targets[t] == key >> 16) {
+            acc->sub[t][key & 0xffffu]++;
+            return;
+        }
+}
+
+static void range_acc_float(range_acc *acc, const float *v, size_t n, int integer) {
+    for (size_t i = 0; i < n; i++) {
+        float x = v[i];
+        if (!isfinite(x)) {
+            acc->non_finite++;
+            acc->nan += isnan(x) != 0;
+            continue;
+        }
+        if (acc->has_fill && x == acc->fill_value) {
+            acc->fill++;
+            continue;
+        }
+        if (integer) { /* int16 as float: one bin per value */
+            acc->bins[(int)x + 32768]++;
+            continue;
+        }
+        if (acc->sub) {
+            range_acc_refine(acc, x);
+            continue;
+        }
+        acc->min = x < acc->min ? x : acc->min;
+        acc->max = x > acc->max ? x : acc->max;
+        if (acc->bins)
+            acc->bins[range_key(x) >> 16]++;
+    }
+}
+
+/* The fill as the memory type holds it; 0 when no voxel can equal it. */
+static int range_fill_of(const ivr_volume_info *info, const range_request *req, float *out) {
+    if (!req->has_fill)
+        return 0;
+    double f = req->fill;
+    *out = (float)f;
+    if (info->type == IVR_F32)
+        return 1;
+    double lo = info->type == IVR_I16 ? -32768 : 0, hi = info->type == IVR_U8 ? 255 : 65535;
+    hi = info->type == IVR_I16 ? 32767 : hi;
+    return f == floor(f) && f >= lo && f <= hi;
+}
+
+/* 16-bit unsigned data bins the fill's value too: moved to the count. */
+static void range_drop_fill_bin(range_acc *acc) {
+    if (!acc->has_fill)
+        return;
+    uint64_t *b = &acc->bins[(int)acc->fill_value];
+    acc->fill += *b;
+    *b = 0;
+}
+
+/* Reads n voxels from voxel index idx and feeds them to acc. */
+static int range_chunk(range_scan *s, size_t idx, size_t n, range_acc *acc, ivr_err *err) {
+    const ivr_volume_info *info = s->info;
+    size_t bytes = n * s->file_size, done = 0;
+    off_t off = (off_t)(info->data_offset + (long long)(idx * s->file_size));
+    while (done < bytes) {
+        ssize_t got = pread(s->fd, (char *)s->raw + done, bytes - done, off + (off_t)done);
+        if (got < 0 && errno == EINTR)
+            continue;
+        if (got <= 0)
+            return ivr_fail(err, "%s: short read near byte %lld (file truncated?)", info->data_path,
+                            (long long)(off + (off_t)done));
+        done += (size_t)got;
+    }
+    s->bytes_read += bytes;
+    int swap = volume_needs_swap(info);
+    if (info->type == IVR_I16) {
+        voxels_to_memory(info->type, s->raw, s->values, n, swap);
+        range_acc_float(acc, s->values, n, 1);
+    } else {
+        voxels_to_memory(info->type, s->raw, s->raw, n, swap);
+        if (info->type == IVR_U16)
+            range_acc_u16(acc, s->raw, n);
+        else if (info->type == IVR_U8)
+            range_acc_u8(acc, s->raw, n);
+        else
+            range_acc_float(acc, s->raw, n, 0);
+    }
+    return 0;
+}
+
+/* Voxels per chunk: RANGE_CHUNK_BYTES, or the rank's whole share when smaller. */
+static size_t range_chunk_voxels(size_t file_size, size_t count) {
+    size_t chunk = RANGE_CHUNK_BYTES / file_size;
+    return count < chunk ? (count > 0 ? count : 1) : chunk;
+}
+
+static int range_pass(range_scan *s, range_acc *acc, ivr_err *err) {
+    size_t chunk = range_chunk_voxels(s->file_size, s->count);
+    for (size_t i = 0; i < s->count; i += chunk) {
+        size_t n = s->count - i < chunk ? s->count - i : chunk;
+        if (range_chunk(s, s->first + i, n, acc, err))
+            return -1;
+    }
+    return 0;
+}
+
+/* floor(total * rank / ranks) without overflowing. */
+static size_t range_share_start(size_t total, int rank, int ranks) {
+    size_t r = (size_t)rank, n = (size_t)ranks;
+    return total / n * r + total % n * r / n;
+}
+
+static int range_open(range_scan *s, int rank, int ranks, ivr_err *err) {
+    const ivr_volume_info *info = s->info;
+    size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
+    s->first = range_share_start(total, rank, ranks);
+    s->count = range_share_start(total, rank + 1, ranks) - s->first;
+    s->file_size = voxel_type_size(info->type);
+    s->fd = -1;
+    size_t chunk = range_chunk_voxels(s->file_size, s->count);
+    s->raw = malloc(chunk * s->file_size);
+    s->values = info->type == IVR_I16 ? malloc(chunk * sizeof(float)) : NULL;
+    if (!s->raw || (info->type == IVR_I16 && !s->values))
+        return ivr_fail(err, "out of memory for the value range scan");
+    if (s->count == 0)
+        return 0;
+    s->fd = open(info->data_path, O_RDONLY);
+    if (s->fd < 0)
+        return ivr_fail(err, "%s: cannot open: %s", info->data_path, strerror(errno));
+    return 0;
+}
+
+static void range_close(range_scan *s) {
+    if (s->fd >= 0)
+        close(s->fd);
+    free(s->raw);
+    free(s->values);
+}
+
+/* All ranks learn whether any failed; the ones that did not say so echo. */
+static int range_agree(MPI_Comm comm, int failed, ivr_err *err) {
+    int any = failed;
+    MPI_Allreduce(MPI_IN_PLACE, &any, 1, MPI_INT, MPI_MAX, comm);
+    if (any && !failed) {
+        ivr_fail(err, "the value range scan failed on another rank");
+        if (err)
+            err->echo = 1;
+    }
+    return any ? -1 : 0;
+}
+
+/* 8- and 16-bit data: one pass, one bin per value. 8-bit data keeps the
+ * range 0..255 unless --range LO,HI gives one (docs/design.md: Value
+ * range); its min, max and counts are measured all the same. */
+static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req, range_result *out,
+                         ivr_err *err) {
+    const int nbins = range_int_bins(s->info->type);
+    range_acc acc = {.nbins = nbins};
+    acc.has_fill = range_fill_of(s->info, req, &acc.fill_value);
+    acc.bins = calloc((size_t)nbins, sizeof *acc.bins);
+    int failed = !acc.bins ? ivr_fail(err, "out of memory for the value histogram") != 0
+                           : range_pass(s, &acc, err) != 0;
+    int rc = range_agree(comm, failed, err);
+    if (rc == 0) {
+        MPI_Allreduce(MPI_IN_PLACE, acc.bins, nbins, MPI_UINT64_T, MPI_SUM, comm);
+        MPI_Allreduce(MPI_IN_PLACE, &acc.fill, 1, MPI_UINT64_T, MPI_SUM, comm); /* int16's */
+        if (s->info->type == IVR_U16 || s->info->type == IVR_U8)
+            range_drop_fill_bin(&acc); /* of the summed bins: the whole count */
+        out->fill = acc.fill;
+        double base = s->info->type == IVR_I16 ? -32768 : 0;
+        int b0 = 0, b1 = nbins - 1;
+        while (b0 < b1 && !acc.bins[b0])
+            b0++;
+        while (b1 > b0 && !acc.bins[b1])
+            b1--;
+        out->min = base + b0, out->max = base + b1, out->non_finite = acc.non_finite;
+        out->at_min = acc.bins[b0], out->at_max = acc.bins[b1];
+        for (int b = b0; b <= b1; b++)
+            out->counted += acc.bins[b];
+        range_choose(req, acc.bins, nbins, base, 1.0, 0.0, out);
+        if (s->info->type == IVR_U8 && req->mode != RANGE_FIXED)
+            out->lo = 0, out->hi = 255;
+    }
+    free(acc.bins);
+    return rc;
+}
+
+/* How many voxels equal min and max, where the refining pass binned them. */
+static void range_count_extremes(const range_acc *acc, const int *targets, uint64_t *const *sub,
+                                 int n, range_result *out) {
+    const double ends[2] = {out->min, out->max};
+    uint64_t *counts[2] = {&out->at_min, &out->at_max};
+    for (int b = 0; b < RANGE_FLOAT_BINS; b++)
+        out->counted += acc->bins[b];
+    for (int e = 0; e < 2; e++) {
+        uint32_t key = range_key((float)ends[e]);
+        for (int t = 0; t < n; t++)
+            if ((uint32_t)targets[t] == key >> 16)
+                *counts[e] = sub[t][key & 0xffffu];
+    }
+}
+
+/* The refining pass over the keyed histogram acc->bins (range.h). */
+static int range_refine(MPI_Comm comm, range_scan *s, const range_request *req, range_acc *acc,
+                        range_result *out, ivr_err *err) {
+    int targets[RANGE_REFINE_BINS];
+    int n = range_refine_targets(acc->bins, RANGE_FLOAT_BINS, targets);
+    uint64_t *sub[RANGE_REFINE_BINS] = {0};
+    uint64_t *all = calloc((size_t)RANGE_REFINE_BINS * RANGE_FLOAT_BINS, sizeof *all);
+    for (int t = 0; all && t < n; t++)
+        sub[t] = all + (size_t)t * RANGE_FLOAT_BINS;
+    range_acc r = *acc;
+    r.targets = targets, r.ntargets = n, r.sub = sub;
+    int failed = !all ? ivr_fail(err, "out of memory for the value histogram") != 0
+                      : range_pass(s, &r, err) != 0;
+    int rc = range_agree(comm, failed, err);
+    if (rc == 0) {
+        MPI_Allreduce(MPI_IN_PLACE, all, RANGE_REFINE_BINS * RANGE_FLOAT_BINS, MPI_UINT64_T,
+                      MPI_SUM, comm);
+        range_choose_keyed(req, acc->bins, targets, sub, n, out);
+        range_count_extremes(acc, targets, sub, n, out);
+    }
+    free(all);
+    return rc;
+}
+
+/* Float data: min/max and (AUTO) the keyed histogram in one pass, then the
+ * refining pass over the bins that hold the percentiles. */
+static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, range_result *out,
+                       ivr_err *err) {
+    range_acc acc = {.min = INFINITY, .max = -INFINITY, .nbins = RANGE_FLOAT_BINS};
+    acc.has_fill = range_fill_of(s->info, req, &acc.fill_value);
+    int auto_mode = req->mode == RANGE_AUTO;
+    acc.bins = auto_mode ? calloc(RANGE_FLOAT_BINS, sizeof *acc.bins) : NULL;
+    int failed = auto_mode && !acc.bins
+                     ? ivr_fail(err, "out of memory for the value histogram") != 0
+                     : range_pass(s, &acc, err) != 0;
+    if (range_agree(comm, failed, err)) {
+        free(acc.bins);
+        return -1;
+    }
+    MPI_Allreduce(MPI_IN_PLACE, &acc.min, 1, MPI_DOUBLE, MPI_MIN, comm);
+    MPI_Allreduce(MPI_IN_PLACE, &acc.max, 1, MPI_DOUBLE, MPI_MAX, comm);
+    MPI_Allreduce(MPI_IN_PLACE, &acc.non_finite, 1, MPI_UINT64_T, MPI_SUM, comm);
+    MPI_Allreduce(MPI_IN_PLACE, &acc.nan, 1, MPI_UINT64_T, MPI_SUM, comm);
+    MPI_Allreduce(MPI_IN_PLACE, &acc.fill, 1, MPI_UINT64_T, MPI_SUM, comm);
+    int any = acc.min <= acc.max, rc = 0;
+    out->min = any ? acc.min : 0, out->max = any ? acc.max : 0, out->non_finite = acc.non_finite;
+    out->nan = acc.nan, out->fill = acc.fill;
+    if (!auto_mode || !(acc.max > acc.min)) {
+        range_choose(req, NULL, 0, 0, 0, 0, out);
+    } else {
+        MPI_Allreduce(MPI_IN_PLACE, acc.bins, RANGE_FLOAT_BINS, MPI_UINT64_T, MPI_SUM, comm);
+        rc = range_refine(comm, s, req, &acc, out, err);
+    }
+    free(acc.bins);
+    return rc;
+}
+
+size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, int rank,
+                        int ranks) {
+    size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
+    size_t count =
+        range_share_start(total, rank + 1, ranks) - range_share_start(total, rank, ranks);
+    size_t fsize = voxel_type_size(info->type), chunk = range_chunk_voxels(fsize, count);
+    size_t values = info->type == IVR_I16 ? chunk * sizeof(float) : 0;
+    size_t bins = (size_t)(info->type == IVR_F32 ? RANGE_FLOAT_BINS : range_int_bins(info->type)) *
+                  sizeof(uint64_t);
+    if (req->mode == RANGE_FIXED && info->type == IVR_F32) /* counts only */
+        bins = 0;
+    else if (info->type == IVR_F32) /* the keyed bins and, alongside, the refining pass's */
+        bins += (size_t)RANGE_REFINE_BINS * RANGE_FLOAT_BINS * sizeof(uint64_t);
+    return chunk * fsize + values + bins;
+}
+
+/* Every type and every --range reads the file, so that the statistics' min,
+ * max, non-finite and fill counts are the data's own (a FIXED range only
+ * chooses lo and hi). */
+int load_range(MPI_Comm comm, const ivr_volume_info *info, const range_request *req,
+               range_result *out, ivr_err *err) {
+    double t0 = ivr_now();
+    memset(out, 0, sizeof *out);
+    int rank, ranks;
+    MPI_Comm_rank(comm, &rank);
+    MPI_Comm_size(comm, &ranks);
+    range_scan s = {.info = info};
+    int rc = range_agree(comm, range_open(&s, rank, ranks, err) != 0, err);
+    if (rc == 0 && info->type == IVR_F32)
+        rc = range_float(comm, &s, req, out, err);
+    else if (rc == 0)
+        rc = range_integer(comm, &s, req, out, err);
+    out->bytes_read = s.bytes_read;
+    range_close(&s);
+    out->seconds = ivr_now() - t0;
+    return rc;
+}

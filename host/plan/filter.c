@@ -1,0 +1,112 @@
+/* The member-lattice filters' names and the opacity filter's choice (see
+ * filter.h; docs/design.md: Volume interleaving). */
+#include "plan/filter.h"
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* Opacity is clamped below 1 so that the extinction stays finite. */
+#define FILTER_MAX_ALPHA 0.999999
+
+const char *filter_name(int kind) {
+    return kind == FILTER_TENT      ? "tent"
+           : kind == FILTER_OPACITY ? "opacity"
+           : kind == FILTER_LSQ     ? "lsq"
+                                    : "none";
+}
+
+void filter_plain(int kind, filter_spec *f) {
+    memset(f, 0, sizeof *f);
+    f->kind = kind;
+}
+
+int filter_opacity_build(const tf_function *tf, double lo, double hi, int entries, double length,
+                         ivr_voxel_type mtype, filter_spec *f, ivr_err *err) {
+    filter_plain(FILTER_OPACITY, f);
+    if (entries < 2 || !(hi > lo) || !(length > 0)) {
+        return ivr_fail(err, "internal error: bad opacity filter table (%d entries over %g..%g)",
+                        entries, lo, hi);
+    }
+    f->sigma = malloc(sizeof *f->sigma * (size_t)entries);
+    f->trans = malloc(sizeof *f->trans * (size_t)entries);
+    if (!f->sigma || !f->trans) {
+        filter_free(f);
+        return ivr_fail(err, "out of memory for the opacity filter's tables");
+    }
+    f->entries = entries;
+    f->lo = (float)lo;
+    f->scale = (float)((entries - 1) / (hi - lo));
+    f->length = (float)length;
+    f->round_hi = mtype == IVR_U8 ? 255.0f : mtype == IVR_U16 ? 65535.0f : 0.0f;
+    for (int e = 0; e < entries; e++) {
+        double rgba[4];
+        tf_evaluate(tf, lo + (hi - lo) * e / (entries - 1), rgba);
+        double a = rgba[3] < FILTER_MAX_ALPHA ? rgba[3] : FILTER_MAX_ALPHA;
+        double sigma = a > 0 ? -log1p(-a) : 0.0;
+        f->sigma[e] = (float)sigma;
+        f->trans[e] = (float)exp(-length * sigma);
+    }
+    return 0;
+}
+
+size_t filter_table_bytes(int kind, int entries) {
+    return kind == FILTER_OPACITY ? 2 * sizeof(float) * (size_t)entries : 0;
+}
+
+void filter_free(filter_spec *f) {
+    free(f->sigma);
+    free(f->trans);
+    f->sigma = f->trans = NULL;
+}
+
+/* Table t at value v, linear between entries, clamped outside (NaN: the
+ * first entry). */
+static float filter_lookup(const filter_spec *f, const float *t, float v) {
+    float x = (v - f->lo) * f->scale;
+    if (!(x > 0.0f)) {
+        return t[0];
+    }
+    if (x >= (float)(f->entries - 1)) {
+        return t[f->entries - 1];
+    }
+    int e = (int)x;
+    float w = x - (float)e;
+    float prod = w * (t[e + 1] - t[e]);
+    return t[e] + prod;
+}
+
+float filter_sigma(const filter_spec *f, float v) {
+    return filter_lookup(f, f->sigma, v);
+}
+
+const float *filter_sigma_direct(const filter_spec *f) {
+    int whole = f->kind == FILTER_OPACITY && f->entries == 256 && f->lo == 0.0f &&
+                f->scale == 1.0f && f->round_hi == 255.0f;
+    return whole ? f->sigma : NULL;
+}
+
+static float filter_stored(const filter_spec *f, float v) {
+    return f->round_hi > 0.0f ? filter_round_clamp(v, f->round_hi) : v;
+}
+
+float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, float own) {
+    float prod = f->length * sigma_mean;
+    float target = prod == 0.0f ? 1.0f : expf(-prod); /* air: no call, the same float */
+    float best = filter_stored(f, own);
+    float best_err = fabsf(filter_lookup(f, f->trans, best) - target);
+    float span = hi - lo;
+    if (best_err <= FILTER_KEEP) {
+        return best;
+    }
+    for (int j = 0; j <= FILTER_CANDIDATES; j++) {
+        float step = span * (float)j;
+        float c = filter_stored(f, lo + step / (float)FILTER_CANDIDATES);
+        float e = fabsf(filter_lookup(f, f->trans, c) - target);
+        if (e < best_err) {
+            best = c;
+            best_err = e;
+        }
+    }
+    return best;
+}
