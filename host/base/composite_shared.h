@@ -4,8 +4,8 @@
  * maps every rank's file read-only into every other rank through
  * /proc/PID/fd, once, if all of them share a node and the kernel allows it.
  * Nothing is named in a file system, so nothing outlives the processes,
- * and releasing is local: no collective call. Internal to the compositing
- * stage. */
+ * and releasing is local: no collective call. A base layer: compositing
+ * reads its partners' partial images through it, gather rank 0's screen. */
 #ifndef IVR_COMPOSITE_SHARED_H
 #define IVR_COMPOSITE_SHARED_H
 
