@@ -60,10 +60,17 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     ivr_rect r;
     layout_brick_rect(cam, px, &run->brick, &r);
     render_pixels rp = {px->lattice, r};
-    render_settings s = {run->step,           o->ert,        o->shade,
-                         o->ambient,          o->diffuse,    o->specular,
-                         o->specular_power,   o->skip_empty, o->renderer,
-                         run->gradient_limit, o->gradients};
+    render_settings s = {.step = run->step,
+                         .ert = o->ert,
+                         .shade = o->shade,
+                         .ambient = o->ambient,
+                         .diffuse = o->diffuse,
+                         .specular = o->specular,
+                         .specular_power = o->specular_power,
+                         .skip_empty = o->skip_empty,
+                         .renderer = o->renderer,
+                         .mem_limit = run->gradient_limit,
+                         .gradients = o->gradients};
     render_times times = {0};
     if (inject_failure("render", run->rank, err) ||
         render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))

@@ -43,10 +43,22 @@ static int ivr_series_volume(void *user, series_step *step, ivr_err *err) {
 }
 
 static void ivr_series_setup(ivr_run *run, series_context *c, series_pipeline *p) {
-    *c = (series_context){&run->opt,     &run->info,    &run->lay,       &run->member,
-                          run->world_lo, run->world_hi, &run->stats,     run->rank,
-                          run->ranks,    run->start,    run->first_load, &run->filter};
-    *p = (series_pipeline){run, ivr_series_agree, ivr_series_frame, ivr_series_volume};
+    *c = (series_context){.opt = &run->opt,
+                          .first = &run->info,
+                          .lay = &run->lay,
+                          .member = &run->member,
+                          .world_lo = run->world_lo,
+                          .world_hi = run->world_hi,
+                          .stats = &run->stats,
+                          .rank = run->rank,
+                          .ranks = run->ranks,
+                          .start = run->start,
+                          .first_load = run->first_load,
+                          .filter = &run->filter};
+    *p = (series_pipeline){.user = run,
+                           .agree = ivr_series_agree,
+                           .frame = ivr_series_frame,
+                           .volume = ivr_series_volume};
 }
 
 int ivr_series(ivr_run *run, ivr_err *err) {

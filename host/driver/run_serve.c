@@ -89,7 +89,11 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
             return kept[i].peak;
         }
     const ivr_options *o = &run->opt;
-    layout_request lr = {run->ranks, o->interleave, o->volume_interleave, w, h};
+    layout_request lr = {.ranks = run->ranks,
+                         .interleave = o->interleave,
+                         .volume_interleave = o->volume_interleave,
+                         .width = w,
+                         .height = h};
     ivr_layout lay;
     uint64_t worst = 0;
     *who = 0;
@@ -157,8 +161,11 @@ static double ivr_serve_diagonal(const ivr_run *run) {
  * and what would cost more than the limits allow (docs/design.md: Serving). */
 static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err) {
     ivr_run *run = user;
-    layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave, f->width,
-                          f->height};
+    layout_request req = {.ranks = run->ranks,
+                          .interleave = run->opt.interleave,
+                          .volume_interleave = run->opt.volume_interleave,
+                          .width = f->width,
+                          .height = f->height};
     ivr_layout lay;
     camera_request c = run->opt.camera;
     c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;

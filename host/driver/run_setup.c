@@ -51,8 +51,11 @@ static void ivr_camera_request(ivr_run *run) {
 
 int ivr_make_layout(ivr_run *run, ivr_err *err) {
     ivr_camera_request(run);
-    layout_request req = {run->ranks, run->opt.interleave, run->opt.volume_interleave,
-                          run->opt.width, run->opt.height};
+    layout_request req = {.ranks = run->ranks,
+                          .interleave = run->opt.interleave,
+                          .volume_interleave = run->opt.volume_interleave,
+                          .width = run->opt.width,
+                          .height = run->opt.height};
     if (layout_init(&req, &run->info, &run->lay, err) ||
         composite_schedule_of(run->opt.composite, &run->lay, &run->schedule, err))
         return -1;

@@ -153,7 +153,11 @@ int memory_model_rank(const memory_request *given, int rank, memory_model *out, 
  * there is no such layout. */
 static uint64_t memory_layout_peak(const memory_request *req, int ranks) {
     const ivr_layout *lay = req->lay;
-    layout_request lr = {ranks, lay->interleave, lay->volume_interleave, lay->width, lay->height};
+    layout_request lr = {.ranks = ranks,
+                         .interleave = lay->interleave,
+                         .volume_interleave = lay->volume_interleave,
+                         .width = lay->width,
+                         .height = lay->height};
     ivr_layout other;
     if (layout_init(&lr, req->info, &other, NULL))
         return 0;

@@ -109,8 +109,17 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
     char tfpath[600];
     snprintf(tfpath, sizeof tfpath, "%s/test.tf", dir);
     assert_int_equal(tf_load(tfpath, 0, 255, &tf, &err), 0);
-    render_settings s = {0.5 * 0.9,      0.99, shade,           0.1, 0.7, 0.2, 10, 0,
-                         RENDER_RAYCAST, 0,    GRADIENT_SAMPLED};
+    render_settings s = {.step = 0.5 * 0.9,
+                         .ert = 0.99,
+                         .shade = shade,
+                         .ambient = 0.1,
+                         .diffuse = 0.7,
+                         .specular = 0.2,
+                         .specular_power = 10,
+                         .skip_empty = 0,
+                         .renderer = RENDER_RAYCAST,
+                         .mem_limit = 0,
+                         .gradients = GRADIENT_SAMPLED};
     tf_table t;
     assert_int_equal(tf_table_build(&tf, 0, 255, 256, s.step, 0.9, &t, &err), 0);
     render_pixels p = {{{1, 1}, {0, 0}, {w, h}}, {0, 0, w, h}};

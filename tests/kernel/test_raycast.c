@@ -85,8 +85,17 @@ static ivr_camera make_camera(int perspective, int w, int h, const render_brick 
 }
 
 static render_settings settings(int shade, double ert) {
-    render_settings s = {
-        0.5, ert, shade, 0.1, 0.7, 0.2, 10, 1, RENDER_RAYCAST, 0, GRADIENT_SAMPLED};
+    render_settings s = {.step = 0.5,
+                         .ert = ert,
+                         .shade = shade,
+                         .ambient = 0.1,
+                         .diffuse = 0.7,
+                         .specular = 0.2,
+                         .specular_power = 10,
+                         .skip_empty = 1,
+                         .renderer = RENDER_RAYCAST,
+                         .mem_limit = 0,
+                         .gradients = GRADIENT_SAMPLED};
     return s;
 }
 

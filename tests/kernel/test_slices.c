@@ -60,7 +60,17 @@ static uint64_t draw(const render_brick *b, const tf_table *t, const ivr_camera 
 }
 
 static render_settings settings(int renderer, double step) {
-    render_settings s = {step, 1.0, 0, 0.1, 0.7, 0.2, 10, 0, renderer, 0, GRADIENT_SAMPLED};
+    render_settings s = {.step = step,
+                         .ert = 1.0,
+                         .shade = 0,
+                         .ambient = 0.1,
+                         .diffuse = 0.7,
+                         .specular = 0.2,
+                         .specular_power = 10,
+                         .skip_empty = 0,
+                         .renderer = renderer,
+                         .mem_limit = 0,
+                         .gradients = GRADIENT_SAMPLED};
     return s;
 }
 

@@ -59,7 +59,8 @@ static ivr_volume_info odd_volume(void) {
 
 static ivr_layout make_layout(const ivr_volume_info *v, int ranks, int interleave, int vi, int w,
                               int h) {
-    layout_request req = {ranks, interleave, vi, w, h};
+    layout_request req = {
+        .ranks = ranks, .interleave = interleave, .volume_interleave = vi, .width = w, .height = h};
     ivr_layout lay;
     ivr_err err = {0};
     if (layout_init(&req, v, &lay, &err) != 0)
@@ -154,7 +155,8 @@ static void test_groups_errors(void **state) {
     ivr_volume_info v = volume(64, 64, 64);
     ivr_layout lay;
     ivr_err err = {0};
-    layout_request req = {6, 2, 1, 64, 64};
+    layout_request req = {
+        .ranks = 6, .interleave = 2, .volume_interleave = 1, .width = 64, .height = 64};
     assert_error(layout_init(&req, &v, &lay, &err), &err,
                  "interleaving factor 2 does not fit 6 ranks");
     assert_non_null(strstr(err.msg, "6 ranks allow i = 0, 1"));
@@ -364,7 +366,8 @@ static void test_split_errors(void **state) {
     ivr_volume_info v = volume(2, 2, 2);
     ivr_layout lay;
     ivr_err err = {0};
-    layout_request req = {64, 0, 1, 64, 64};
+    layout_request req = {
+        .ranks = 64, .interleave = 0, .volume_interleave = 1, .width = 64, .height = 64};
     assert_error(layout_init(&req, &v, &lay, &err), &err,
                  "more ranks than the volume can be split into");
     assert_non_null(strstr(err.msg, "64 groups"));
@@ -408,7 +411,8 @@ static void test_thin_bricks(void **state) {
     ivr_volume_info v = volume(5, 5, 5);
     ivr_layout lay;
     ivr_err err = {0};
-    layout_request req = {64, 6, 1, 64, 64};
+    layout_request req = {
+        .ranks = 64, .interleave = 6, .volume_interleave = 1, .width = 64, .height = 64};
     assert_int_equal(layout_init(&req, &v, &lay, &err), 0);
     assert_int_equal(lay.lattice_stride[0], 4);
     req.ranks = 128;
@@ -764,7 +768,11 @@ static void test_image_too_small(void **state) {
     ivr_volume_info v = volume(64, 64, 64);
     ivr_layout lay;
     ivr_err err = {0};
-    layout_request req = {8, 3, 1, 3, 100}; /* 4 x 2 or 2 x 4 pixel sets */
+    layout_request req = {.ranks = 8,
+                          .interleave = 3,
+                          .volume_interleave = 1,
+                          .width = 3,
+                          .height = 100}; /* 4 x 2 or 2 x 4 pixel sets */
     assert_error(layout_init(&req, &v, &lay, &err), &err, "3x100 image is too small");
     req.width = 4;
     assert_int_equal(layout_init(&req, &v, &lay, &err), 0);

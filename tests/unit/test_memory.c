@@ -34,7 +34,8 @@ static ivr_volume_info volume(int n, ivr_voxel_type type) {
 }
 
 static void make_layout(const ivr_volume_info *v, int ranks, int i, int w, int h, ivr_layout *lay) {
-    layout_request req = {ranks, i, 1, w, h};
+    layout_request req = {
+        .ranks = ranks, .interleave = i, .volume_interleave = 1, .width = w, .height = h};
     ivr_err err = {0};
     if (layout_init(&req, v, lay, &err))
         fail_msg("layout: %s", err.msg);
