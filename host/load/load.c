@@ -2,7 +2,9 @@
  * opacity, as channels over the tent's taps) and subsampling plane
  * by plane; with member lattices, the group reads its box once, each member
  * filters a band of rows for every member and sends the held rows (see load.h
- * for the contract and the design). */
+ * for the contract and the design).
+ * Of load_ctx (load_internal.h) it sets up the header's part (info, member,
+ * types and sizes, the file and its datatypes) and fills the statistics (st). */
 #include "load/load_internal.h"
 
 /* Bytes from the start of the file to the end of read planes up to z

@@ -1,5 +1,7 @@
 /* The load stage's collective steps: every rank calls each the same
- * number of times (open, agreement, the slab's file view, the file size). */
+ * number of times (open, agreement, the slab's file view, the file size).
+ * Of load_ctx it writes the file handle and view, the slab planes and the
+ * group's rounds, and the failed flag when a step fails. */
 #include "load/load_internal.h"
 
 void load_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {

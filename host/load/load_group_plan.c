@@ -1,5 +1,8 @@
 /* The group exchange's plan (load.h: the group exchange): every member
- * derives the same bands of rows, reads and lattices from the layout alone. */
+ * derives the same bands of rows, reads and lattices from the layout alone.
+ * Of load_ctx it writes the group (c->g: members, lines, bands, z passes,
+ * buffers) and narrows the read box, its row and plane sizes and the slab to
+ * the group's. */
 #include "load/load_internal.h"
 
 /* Held plane k of member m: its centre, and the last read plane it needs

@@ -1,5 +1,7 @@
 /* The group exchange's per-plane work: the same passes over a band of
- * rows for every member lattice, then the held rows packed and exchanged. */
+ * rows for every member lattice, then the held rows packed and exchanged.
+ * Of load_ctx it writes the group's per-round buffers (c->g: planes, send and
+ * receive), the rows finished and the exchange's statistics. */
 #include "load/load_internal.h"
 
 /* One sum pass (kernel k) along a row at the held points whose taps are

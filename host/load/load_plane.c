@@ -1,5 +1,7 @@
 /* The load stage's per-plane work: voxels to the memory type, the
- * filter passes along x, y and z over one member's lattice, the store. */
+ * filter passes along x, y and z over one member's lattice, the store.
+ * Of load_ctx it writes the row buffers (frow, srow), the result (out) and
+ * the rows finished. */
 #include "load/load_internal.h"
 
 /* Raw voxels into the memory type, with the missing ones (NaN, --fill)

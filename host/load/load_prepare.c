@@ -1,7 +1,9 @@
 /* The load stage's preparation (load_internal.h): purely local, so a
  * failure here cannot desynchronise the ranks: the inputs checked, the
  * member's box, the filter's kernels and channels, the mode, the slab and
- * every buffer sized and allocated. */
+ * every buffer sized and allocated.
+ * Of load_ctx it writes the plan: mode, filter channels and kernels, strides,
+ * read box and held sizes, taps, the z pass and every buffer. */
 #include "load/load_internal.h"
 
 const load_channel load_sum_channels[1] = {{LOAD_SUM, 0, LOAD_VALUE}};
