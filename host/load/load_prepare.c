@@ -46,26 +46,6 @@ ivr_box3i load_member_box(const ivr_member *m, load_mode mode, const int reach[3
     return b;
 }
 
-/* lsq's kernel along an axis of stride s (filter.h): c0 tent(d) + c1
- * (tent(d - s) + tent(d + s)), tent(d) = max(s - |d|, 0), for d = 0 ..
- * 2 s - 1, c0 and c1 the centre and next taps of the inverse Gram matrix
- * of linear interpolation at spacing s, normalised to sum 1. */
-static void load_lsq_weights(int s, float *w) {
-    double g0 = 0, g1 = 0;
-    for (int d = -(s - 1); d <= s - 1; d++) {
-        g0 += (1.0 - abs(d) / (double)s) * (1.0 - abs(d) / (double)s);
-    }
-    for (int d = 1; d < s; d++) {
-        g1 += (1.0 - d / (double)s) * (d / (double)s);
-    }
-    double r = (-g0 + sqrt(g0 * g0 - 4 * g1 * g1)) / (2 * g1);
-    double c0 = 1 / (1 + 2 * r), c1 = r / (1 + 2 * r);
-    for (int d = 0; d <= 2 * s - 1; d++) {
-        double t0 = s - d > 0 ? s - d : 0, t1 = s - abs(d - s) > 0 ? s - abs(d - s) : 0;
-        w[d] = (float)(c0 * t0 + c1 * t1);
-    }
-}
-
 /* The kernels of every axis: the tent (weights s - d, d < s) and the value
  * kernel (the tent, or lsq's reaching 2 s - 1); stride 1 is the identity. */
 static int load_make_kernels(load_ctx *c) {
@@ -88,7 +68,7 @@ static int load_make_kernels(load_ctx *c) {
         c->kern[a][LOAD_TENT_KERNEL] = (load_kernel){w, s - 1, LOAD_TENT_KERNEL};
         c->kern[a][LOAD_VALUE] = (load_kernel){w, s - 1, LOAD_VALUE};
         if (lsq && s > 1) {
-            load_lsq_weights(s, w + s);
+            filter_lsq_weights(s, w + s);
             c->kern[a][LOAD_VALUE] = (load_kernel){w + s, 2 * s - 1, LOAD_VALUE};
         }
         c->reach[a] = c->kern[a][LOAD_VALUE].reach;

@@ -110,3 +110,23 @@ float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, 
     }
     return best;
 }
+
+/* filter.h: c0 tent(d) + c1
+ * (tent(d - s) + tent(d + s)), tent(d) = max(s - |d|, 0), for d = 0 ..
+ * 2 s - 1, c0 and c1 the centre and next taps of the inverse Gram matrix
+ * of linear interpolation at spacing s, normalised to sum 1. */
+void filter_lsq_weights(int s, float *w) {
+    double g0 = 0, g1 = 0;
+    for (int d = -(s - 1); d <= s - 1; d++) {
+        g0 += (1.0 - abs(d) / (double)s) * (1.0 - abs(d) / (double)s);
+    }
+    for (int d = 1; d < s; d++) {
+        g1 += (1.0 - d / (double)s) * (d / (double)s);
+    }
+    double r = (-g0 + sqrt(g0 * g0 - 4 * g1 * g1)) / (2 * g1);
+    double c0 = 1 / (1 + 2 * r), c1 = r / (1 + 2 * r);
+    for (int d = 0; d <= 2 * s - 1; d++) {
+        double t0 = s - d > 0 ? s - d : 0, t1 = s - abs(d - s) > 0 ? s - abs(d - s) : 0;
+        w[d] = (float)(c0 * t0 + c1 * t1);
+    }
+}

@@ -4,7 +4,7 @@
  * paper's. `lsq` fits the member's lattice to the voxels: the least-squares
  * fit of the renderer's linear interpolation between lattice points,
  * approximated by a kernel of reach 2 s - 1 (the tent followed by the
- * inverse Gram matrix's centre and next taps, load.c), clamped to the
+ * inverse Gram matrix's centre and next taps, filter_lsq_weights), clamped to the
  * window's minimum and maximum. `opacity` (the default) keeps what the
  * transfer function shows: it takes lsq's value unless that value's
  * transmittance over the lattice spacing is more than FILTER_KEEP from the
@@ -95,5 +95,11 @@ const float *filter_sigma_direct(const filter_spec *f);
  * extinction, lo and hi its extreme values, own the value kept unless its
  * transmittance is off (lsq's). */
 float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, float own);
+
+/* lsq's kernel along an axis of stride s > 1: w[d] for d = 0 .. 2 s - 1,
+ * c0 tent(d) + c1 (tent(d - s) + tent(d + s)) with tent(d) = max(s - |d|,
+ * 0), c0 and c1 the centre and next taps of the inverse Gram matrix of
+ * linear interpolation at spacing s, normalised to sum 1. */
+void filter_lsq_weights(int s, float *w);
 
 #endif

@@ -39,7 +39,7 @@
  * (filter_choose, filter_sigma): tests/unit/test_filter.c holds both to
  * exact values (the extinction of the table's values, the kept and the
  * rescued choices), so this test checks the streamed passes around them. The
- * lsq taps' closed form, which load.c uses too, is checked here against the
+ * lsq taps' closed form, here and in plan/filter.c, is checked against the
  * Gram matrix's inverse computed numerically (check_lsq_formula).
  * Prints one line per check; exits non-zero if any failed. */
 #include "mpi_check.h"
@@ -255,8 +255,8 @@ static float lsq_weight_exact(int s, int d) {
     return (float)(c0 * t0 + c1 * t1);
 }
 
-/* lsq_weight_exact above and load.c share one closed form, so the form is
- * checked here by a second route: the Gram matrix of the stride-s tents on
+/* lsq_weight_exact above and filter_lsq_weights (plan/filter.c) share one
+ * closed form, so both are checked here by a second route: the Gram matrix of the stride-s tents on
  * a line of voxels, summed voxel by voxel, solved for the middle lattice
  * point's column of its inverse (Thomas algorithm); the three middle taps of
  * that column, normalised to sum 1, are c1, c0, c1. */
@@ -285,9 +285,13 @@ static void check_lsq_formula(int s) {
         x[i] = (x[i] - off[i] * x[i + 1]) / c[i];
     double sum = x[MID - 1] + x[MID] + x[MID + 1];
     double c0 = x[MID] / sum, c1 = x[MID + 1] / sum;
+    float w[2 * 64];
+    filter_lsq_weights(s, w);
     check(fabs(lsq_weight_exact(s, 0) - s * c0) < 1e-5 &&
-              fabs(lsq_weight_exact(s, s) - s * c1) < 1e-5,
-          "lsq taps at stride %d: the closed form equals the Gram matrix's inverse (c0 %.6f, c1 "
+              fabs(lsq_weight_exact(s, s) - s * c1) < 1e-5 && fabs(w[0] - s * c0) < 1e-5 &&
+              fabs(w[s] - s * c1) < 1e-5,
+          "lsq taps at stride %d: the closed form (the test's and filter.c's) equals the Gram "
+          "matrix's inverse (c0 %.6f, c1 "
           "%.6f)",
           s, c0, c1);
 }
