@@ -29,10 +29,14 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     watchdog_stage("report");
     stats_summary s = {0};
     run->stats.frame_bytes = memory_frame_bytes(run->render, &run->comp, &run->gath);
-    if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err))
+    if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err)) {
+        stats_free(&s);
         return -1;
-    if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats))
+    }
+    if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats)) {
+        stats_free(&s);
         return 0;
+    }
     s.ranks = run->ranks, s.interleave = run->opt.interleave;
     s.groups = run->lay.groups, s.members = run->lay.members, s.frames = run->opt.frames;
     s.width = run->opt.width, s.height = run->opt.height;
@@ -54,7 +58,9 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.series = series_stats(run->series);
     if (run->opt.verbose)
         stats_print_table(stdout, &s);
-    return run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    int failed = run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    stats_free(&s);
+    return failed;
 }
 
 /* Flags that print and stop; returns 1 when one was handled. */
@@ -110,6 +116,7 @@ int main(int argc, char **argv) {
     run->rank_on_node = share.rank_on_node;
     run->stats.node_ranks = (uint64_t)share.node_ranks;
     run->stats.pocl_threads = (uint64_t)share.threads;
+    memcpy(run->stats.cores, share.cores, sizeof run->stats.cores);
     watchdog_start(run->opt.stage_timeout, run->rank);
     watchdog_stage("options");
     int status = ivr_agree(run, failed, &err);

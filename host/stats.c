@@ -123,6 +123,13 @@ int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *s, ivr_er
     s->gradients = (gradient_use){csum[11], csum[12], (int)cmax[13]};
     if (stats_reduce_memory(comm, mine, s, err))
         return -1;
+    s->rank_cores = malloc((size_t)ranks * NODE_CORES_TEXT);
+    if (!s->rank_cores)
+        return ivr_fail(err, "out of memory for the statistics");
+    if (stats_mpi(MPI_Allgather(mine->cores, NODE_CORES_TEXT, MPI_CHAR, s->rank_cores,
+                                NODE_CORES_TEXT, MPI_CHAR, comm),
+                  "stats cores", err))
+        return -1;
     stats_spread r = s->stage[STAGE_RENDER];
     s->load_imbalance = r.max > 0 ? (r.max - r.mean) / r.max : 0;
     return 0;
@@ -290,6 +297,11 @@ static cJSON *stats_json(const stats_summary *s) {
     stats_memory_json(root, s);
     stats_add_spread(root, "node_ranks", s->node_ranks_min, s->node_ranks_max);
     stats_add_spread(root, "pocl_threads", s->pocl_threads_min, s->pocl_threads_max);
+    if (s->rank_cores) {
+        cJSON *cores = cJSON_AddArrayToObject(root, "cores_per_rank");
+        for (int r = 0; r < s->ranks; r++)
+            cJSON_AddItemToArray(cores, cJSON_CreateString(s->rank_cores + r * NODE_CORES_TEXT));
+    }
     cJSON *read = stats_pair("min", (double)s->bytes_read_min, "max", (double)s->bytes_read_max);
     cJSON_AddNumberToObject(read, "total", (double)s->bytes_read_total);
     cJSON_AddItemToObject(root, "bytes_read_per_rank", read);
@@ -303,6 +315,11 @@ static cJSON *stats_json(const stats_summary *s) {
     if (s->series)
         cJSON_AddItemToObject(root, "series", stats_series_json(s->series));
     return root;
+}
+
+void stats_free(stats_summary *s) {
+    free(s->rank_cores);
+    s->rank_cores = NULL;
 }
 
 int stats_write_json(const char *path, const stats_summary *s, ivr_err *err) {
@@ -370,6 +387,15 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     fprintf(out, "  volume bytes read per rank: %llu..%llu (total %llu)\n",
             (unsigned long long)s->bytes_read_min, (unsigned long long)s->bytes_read_max,
             (unsigned long long)s->bytes_read_total);
+    if (s->rank_cores) {
+        enum { SHOWN = 8 }; /* ranks listed; more are in the JSON */
+        fprintf(out, "  cores per rank (PoCL threads %llu..%llu):",
+                (unsigned long long)s->pocl_threads_min, (unsigned long long)s->pocl_threads_max);
+        for (int r = 0; r < s->ranks && r < SHOWN; r++)
+            fprintf(out, " %d: %s%s", r, s->rank_cores + r * NODE_CORES_TEXT,
+                    r + 1 < s->ranks && r + 1 < SHOWN ? ";" : "");
+        fprintf(out, "%s\n", s->ranks > SHOWN ? " ..." : "");
+    }
     const stats_series *t = s->series;
     if (t) {
         fprintf(out,

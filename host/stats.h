@@ -12,6 +12,7 @@
 #include "gradient.h"
 #include "layout.h"
 #include "memory.h"
+#include "node.h"
 
 typedef enum {
     STAGE_LOAD,
@@ -35,14 +36,15 @@ typedef struct {
     uint64_t bytes_composite_bound; /* what the strategy may send at most (composite.h), summed */
     uint64_t composite_frames, composite_in_place; /* frames composited, of them read in place */
     uint64_t voxels, volume_bytes;                 /* held by this rank */
-    double first_frame;     /* seconds from start until the first image was written */
-    uint64_t node_ranks;    /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
-    uint64_t pocl_threads;  /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
-    uint64_t bytes_read;    /* read from the volume file by the load (load.h) */
-    gradient_use gradients; /* what shaded the frames, summed (render.h: render_times) */
-    memory_model memory;    /* what the model says the rank allocates (memory.h) */
-    uint64_t load_staging;  /* what the load allocated besides the voxels (measured) */
-    uint64_t frame_bytes;   /* the frame buffers the rank holds at the end (measured) */
+    double first_frame;          /* seconds from start until the first image was written */
+    uint64_t node_ranks;         /* ranks on this rank's node (MPI_COMM_TYPE_SHARED) */
+    uint64_t pocl_threads;       /* POCL_MAX_PTHREAD_COUNT as this rank set or found it */
+    char cores[NODE_CORES_TEXT]; /* the cores it runs on, a cpu list (node.h) */
+    uint64_t bytes_read;         /* read from the volume file by the load (load.h) */
+    gradient_use gradients;      /* what shaded the frames, summed (render.h: render_times) */
+    memory_model memory;         /* what the model says the rank allocates (memory.h) */
+    uint64_t load_staging;       /* what the load allocated besides the voxels (measured) */
+    uint64_t frame_bytes;        /* the frame buffers the rank holds at the end (measured) */
 } stats_rank;
 
 typedef struct {
@@ -101,6 +103,7 @@ typedef struct {
     int composite_in_place; /* 1: every rank read every frame's pieces in place */
     uint64_t voxels_min, voxels_max, volume_bytes_min, volume_bytes_max;
     uint64_t node_ranks_min, node_ranks_max, pocl_threads_min, pocl_threads_max;
+    char *rank_cores; /* each rank's cores, NODE_CORES_TEXT bytes a rank (stats_free) */
     uint64_t peak_rss_min, peak_rss_max; /* bytes of resident memory at its peak, per rank */
     double load_imbalance;               /* (max - mean) / max of render seconds */
     double first_frame;                  /* the slowest rank's seconds to the first image */
@@ -126,6 +129,9 @@ const char *stats_stage_name(stats_stage stage);
 /* Collective over comm: fills the spreads and totals of summary (the run
  * description fields are the caller's) on every rank. */
 int stats_reduce(MPI_Comm comm, const stats_rank *mine, stats_summary *summary, ivr_err *err);
+
+/* Frees what stats_reduce allocated. */
+void stats_free(stats_summary *summary);
 
 /* Writes the JSON object to path (temporary name, then renamed). */
 int stats_write_json(const char *path, const stats_summary *s, ivr_err *err);
