@@ -11,6 +11,7 @@
 #include "clock.h"
 #include "node.h"
 #include "run.h"
+#include "stop.h"
 #include "watchdog.h"
 
 #define IVR_VERSION "0.2.0"
@@ -112,6 +113,8 @@ int main(int argc, char **argv) {
     run->pattern_axis = -1;
     MPI_Comm_rank(MPI_COMM_WORLD, &run->rank);
     MPI_Comm_size(MPI_COMM_WORLD, &run->ranks);
+    if (!run->opt.serve) /* --serve ends on SIGINT and SIGTERM by itself (serve.h) */
+        stop_install();  /* after MPI_Init: ivr's handlers, not the runtime's */
     node_share share = node_share_cores(MPI_COMM_WORLD);
     run->rank_on_node = share.rank_on_node;
     run->stats.node_ranks = (uint64_t)share.node_ranks;
@@ -126,8 +129,9 @@ int main(int argc, char **argv) {
         status = ivr_run_pipeline(run, &err);
     watchdog_stage("finalize");
     ivr_cleanup(run);
-    free(run);
     MPI_Finalize();
     watchdog_stop();
-    return status == 0 ? 0 : 1;
+    int stopped = run->stopped;
+    free(run);
+    return status == 0 ? 0 : stopped ? 128 + stopped : 1;
 }

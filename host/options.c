@@ -514,6 +514,14 @@ static const option_spec option_table[] = {
       "--frames 2 or more)"},
      .parse = opt_double,
      .field = OFF(orbit)},
+    {{"--first-frame", NULL, "K",
+      "start at frame K (0-based) of --frames or a\n"
+      "series, as a stopped run's message says: the\n"
+      "frames before it are not rendered again"},
+     .parse = opt_int,
+     .field = OFF(first_frame),
+     .lo = 0,
+     .hi = 99999},
     {{"--steps", NULL, "FIRST:LAST[:STRIDE]",
       "a time series: VOLUME is a pattern such as\n"
       "run_%04d.nrrd, rendered for these steps (a VOLUME\n"
@@ -845,8 +853,9 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
         return ivr_fail(err, "--fov (perspective) and --ortho-scale (orthographic) exclude each "
                              "other: drop one");
     if (o->serve) {
-        static const char *const batch_only[] = {"--output", "--frames", "--orbit", "--stats"};
-        for (int i = 0; i < 4; i++)
+        static const char *const batch_only[] = {"--output", "--frames", "--orbit", "--stats",
+                                                 "--first-frame"};
+        for (int i = 0; i < 5; i++)
             if (option_seen(ctx, batch_only[i]))
                 return ivr_fail(err,
                                 "%s is for writing images; --serve renders for the browser "
@@ -868,6 +877,15 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
     if (option_seen(ctx, "--fps") && !options_is_movie(o->output))
         return ivr_fail(err, "--fps sets a movie's frame rate: it needs -o NAME.mp4 or "
                              "NAME.webm");
+    if (option_seen(ctx, "--first-frame") && options_is_movie(o->output))
+        return ivr_fail(err,
+                        "--first-frame continues a run of PNG frames; a movie (-o %s) is "
+                        "one file, made in one run",
+                        o->output);
+    if (o->first_frame >= o->frames && !series)
+        return ivr_fail(err,
+                        "--first-frame %d is past the last frame (--frames %d: frames 0 to %d)",
+                        o->first_frame, o->frames, o->frames - 1);
     if (option_seen(ctx, "--orbit") && o->frames < 2 && !series)
         return ivr_fail(err,
                         "--orbit turns the camera over the frames: it needs --frames F with "

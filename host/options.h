@@ -43,6 +43,7 @@ typedef struct {
     int frames;            /* --frames F */
     int frames_set;        /* 1: --frames was given (a series defaults to one frame a step) */
     double orbit;          /* --orbit DEG: total orbit over the frames */
+    int first_frame;       /* --first-frame K: frames before K are not rendered (resume) */
     /* time series (host/series.h; docs/design.md: Time series) */
     const char *steps_text; /* --steps FIRST:LAST[:STRIDE] as given, or NULL */
     step_range steps;       /* ... parsed */

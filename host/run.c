@@ -1,5 +1,6 @@
 /* The run's agreement on errors and its teardown (host/run.h). */
 #include "run.h"
+#include "stop.h"
 
 #include <stdio.h>
 #include <stdlib.h>
@@ -10,10 +11,24 @@
  * that failed by itself, not one that only echoes a peer's failure. */
 int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
     int n = run->ranks;
-    int key = !failed ? 2 * n : err->echo ? n + run->rank : run->rank, least = 0;
-    MPI_Allreduce(&key, &least, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
-    if (least == 2 * n)
+    int key = !failed ? 2 * n : err->echo ? n + run->rank : run->rank;
+    /* One reduction: the least key (as the largest negated) and the signal
+     * any rank caught (stop.h). */
+    stop_reinstall();
+    int mine[2] = {-key, stop_caught()}, all[2] = {0, 0};
+    MPI_Allreduce(mine, all, 2, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    int least = -all[0];
+    if (least == 2 * n && all[1] == 0)
         return 0;
+    if (least == 2 * n) { /* a signal: every rank stops here, rank 0 says so once */
+        if (!run->stopped && run->rank == 0) {
+            char text[IVR_ERR_LEN + 4096];
+            stop_describe(all[1], text, sizeof text);
+            fprintf(stderr, "ivr: %s\n", text);
+        }
+        run->stopped = all[1];
+        return -1;
+    }
     int who = least % n;
     char msg[IVR_ERR_LEN];
     if (run->rank == who)

@@ -60,12 +60,15 @@ typedef struct {
     series *series;     /* a time series or a movie (host/series.h), else NULL */
     double first_load;  /* seconds the first volume's load took */
     int shown_step;     /* --serve: the series' step the renderer holds */
+    int stopped;        /* the signal all ranks agreed to stop on (stop.h), or 0 */
 } ivr_run;
 
 /* host/run.c */
 
 /* Every rank reports whether it failed; all fail together, rank 0 printing
- * one message. Returns 0 if no rank failed, else -1. Collective. */
+ * one message. A signal caught by any rank (stop.h) fails them all too,
+ * with the stop message and run->stopped set. Returns 0 if no rank failed
+ * and none was signalled, else -1. Collective. */
 int ivr_agree(ivr_run *run, int failed, const ivr_err *err);
 /* The volume's finest voxel spacing: the unit of --step and the opacity. */
 double ivr_finest_spacing(const ivr_run *run);

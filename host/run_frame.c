@@ -9,6 +9,7 @@
 #include "clock.h"
 #include "image.h"
 #include "inject.h"
+#include "stop.h"
 #include "watchdog.h"
 
 /* The partial image the renderer writes: composite_image's memory, which
@@ -123,6 +124,8 @@ static int ivr_gather_and_write(ivr_run *run, ivr_rect region, const char *path,
     int rc = inject_failure("write", run->rank, err) ||
              image_write_png(path, run->gath.screen, run->opt.width, run->opt.height, err);
     run->stats.seconds[STAGE_WRITE] += ivr_now() - t;
+    if (rc == 0)
+        stop_frame_done(path);
     return rc ? -1 : 0;
 }
 
@@ -133,7 +136,7 @@ static void ivr_progress(ivr_run *run, int frame, double seconds, double render,
     uint64_t total = 0;
     MPI_Reduce(&render, &slowest, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
     MPI_Reduce(&samples, &total, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
-    if (run->rank == 0 && frame == 0)
+    if (run->rank == 0 && frame == run->opt.first_frame)
         printf("first frame %.3f s after start (load, upload and kernel build included)\n",
                run->stats.first_frame);
     if (run->rank == 0)
@@ -174,11 +177,13 @@ int ivr_render_frames(ivr_run *run, ivr_err *err) {
         uint64_t samples0 = run->stats.samples;
         if (f > 0)
             camera_orbit(&cam, center, o->orbit / o->frames);
+        if (f < o->first_frame) /* --first-frame: the camera turns as it did */
+            continue;
         char path[4096];
         image_frame_path(o->output, f, o->frames, path, sizeof path);
         if (ivr_frame(run, &cam, path, err))
             return -1;
-        if (f == 0)
+        if (f == o->first_frame)
             run->stats.first_frame = ivr_now() - run->start;
         if (o->frames > 1)
             ivr_progress(run, f, ivr_now() - t0, run->stats.seconds[STAGE_RENDER] - render0,

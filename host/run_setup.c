@@ -2,6 +2,7 @@
  * layout, outputs), the device, the member-lattice filter and the load, the
  * transfer function's table and the upload. */
 #include "run.h"
+#include "stop.h"
 
 #include <stdlib.h>
 #include <string.h>
@@ -152,6 +153,10 @@ int ivr_plan(ivr_run *run, ivr_err *err) {
                            err) ||
         ivr_check_output(run, err))
         return -1;
+    if (run->series && run->opt.first_frame >= run->opt.frames)
+        return ivr_fail(err, "--first-frame %d is past the series' last frame (%d frames: 0 to %d)",
+                        run->opt.first_frame, run->opt.frames, run->opt.frames - 1);
+    stop_frames(run->opt.frames, run->opt.first_frame, options_is_movie(run->opt.output));
     return ivr_make_layout(run, err);
 }
 

@@ -14,6 +14,7 @@
 #include "load.h"
 #include "movie.h"
 #include "render.h"
+#include "stop.h"
 #include "textfile.h"
 #include "watchdog.h"
 
@@ -466,6 +467,8 @@ static int series_write(series *s, const series_context *c, int f, const uint8_t
         char path[4096];
         image_frame_path(c->opt->output, f, s->frames, path, sizeof path);
         rc = image_write_png(path, rgb, c->opt->width, c->opt->height, err);
+        if (rc == 0)
+            stop_frame_done(path);
     }
     c->stats->seconds[STAGE_WRITE] += ivr_now() - t;
     return rc;
@@ -483,10 +486,12 @@ static int series_frames_of(series *s, const series_context *c, const series_pip
         int f = k * s->per_step + j;
         if (f > 0)
             camera_orbit(cam, center, o->orbit / s->frames);
+        if (f < o->first_frame) /* --first-frame: the camera turns as it did */
+            continue;
         const uint8_t *rgb = NULL;
         if (p->frame(p->user, cam, &rgb, err))
             return -1;
-        if (f == 0)
+        if (f == o->first_frame)
             c->stats->first_frame = ivr_now() - c->start;
         if (p->agree(p->user, series_write(s, c, f, rgb, err) != 0, err))
             return -1;

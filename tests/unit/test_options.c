@@ -174,6 +174,7 @@ static const flag_example g_examples[] = {
     {"--no-bbox", NULL, {NULL}},
     {"--frames", "8", {NULL}},
     {"--orbit", "90", {"--frames", "4"}},
+    {"--first-frame", "3", {"--frames", "4"}},
     {"--steps", "0:3", {NULL}},
     {"--prefetch", "off", {"--steps", "0:3"}},
     {"--fps", "30", {"-o", "m.mp4"}},
