@@ -10,9 +10,10 @@ int inject_failure(const char *stage, int rank, ivr_err *err) {
     if (!spec || !*spec)
         return 0;
     char name[32] = "", mode[16] = "";
-    int who = -1;
-    if (sscanf(spec, "%31[a-z]:%d:%15s", name, &who, mode) < 2 || strcmp(name, stage) != 0 ||
-        who != rank)
+    int who = -1, after = 0;
+    static int passed; /* calls at the stage that went by (":AFTER") */
+    if (sscanf(spec, "%31[a-z]:%d:%15[a-z]:%d", name, &who, mode, &after) < 2 ||
+        strcmp(name, stage) != 0 || who != rank || passed++ < after)
         return 0;
     if (strcmp(mode, "exit") == 0)
         _exit(3);

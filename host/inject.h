@@ -3,7 +3,9 @@
  * device, render, composite, gather, write) as if that stage had hit an
  * error; "STAGE:RANK:exit" makes it exit abruptly instead, like a peer that
  * dies; "STAGE:RANK:hang" makes it sleep for an hour first, like a peer that
- * stops answering (what --stage-timeout is for). Unset, it costs one getenv
+ * stops answering (what --stage-timeout is for); "STAGE:RANK:MODE:AFTER"
+ * lets AFTER calls at STAGE go by first (a hang at a later frame). Unset,
+ * it costs one getenv
  * per stage and does nothing. */
 #ifndef IVR_INJECT_H
 #define IVR_INJECT_H

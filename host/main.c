@@ -120,7 +120,7 @@ int main(int argc, char **argv) {
     run->stats.node_ranks = (uint64_t)share.node_ranks;
     run->stats.pocl_threads = (uint64_t)share.threads;
     memcpy(run->stats.cores, share.cores, sizeof run->stats.cores);
-    watchdog_start(run->opt.stage_timeout, run->rank);
+    watchdog_start(run->opt.stage_timeout, !run->opt.stage_timeout_set, run->rank);
     watchdog_stage("options");
     int status = ivr_agree(run, failed, &err);
     if (status == 0 && ivr_informational(run, &err, &failed))

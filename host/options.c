@@ -560,12 +560,16 @@ static const option_spec option_table[] = {
      .field = OFF(mem_limit)},
     {{"--stage-timeout", NULL, "SECONDS",
       "abort when a stage runs longer (a peer or the\n"
-      "network stopped answering); 0 = never"},
+      "network stopped answering); 0 = never. Unset, a\n"
+      "stage run 3 times gets max(30, 20 x its slowest)\n"
+      "next"},
      .parse = opt_double,
      .field = OFF(stage_timeout),
      .lo = 0,
      .hi = 1e7,
-     .show_default = 1},
+     .show_default = 1,
+     .mark = OFF(stage_timeout_set),
+     .mark_value = 1},
     {{"--stats", NULL, "FILE.json", "write per-stage statistics"},
      .parse = opt_string,
      .field = OFF(stats)},

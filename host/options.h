@@ -22,16 +22,17 @@ typedef struct {
     camera_request camera;
     int shade; /* --shade / --no-shade */
     double ambient, diffuse, specular, specular_power;
-    double ert;           /* --ert */
-    double step;          /* --step, in units of the smallest spacing */
-    double opacity_unit;  /* --opacity-unit, world units; <= 0: smallest spacing */
-    double bg[3];         /* --bg R,G,B */
-    range_request range;  /* --range auto|full|LO,HI (default auto) */
-    int skip_empty;       /* --no-skip turns empty-space skipping off */
-    int renderer;         /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
-    int gradients;        /* --gradients sampled|packed (gradient_mode of gradient.h) */
-    double mem_limit;     /* --mem-limit BYTES per rank (host/memory.h); 0: none */
-    double stage_timeout; /* --stage-timeout SECONDS per stage; 0: no watchdog */
+    double ert;            /* --ert */
+    double step;           /* --step, in units of the smallest spacing */
+    double opacity_unit;   /* --opacity-unit, world units; <= 0: smallest spacing */
+    double bg[3];          /* --bg R,G,B */
+    range_request range;   /* --range auto|full|LO,HI (default auto) */
+    int skip_empty;        /* --no-skip turns empty-space skipping off */
+    int renderer;          /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
+    int gradients;         /* --gradients sampled|packed (gradient_mode of gradient.h) */
+    double mem_limit;      /* --mem-limit BYTES per rank (host/memory.h); 0: none */
+    double stage_timeout;  /* --stage-timeout SECONDS per stage; 0: no watchdog */
+    int stage_timeout_set; /* 1: given (kept for every run; the default adapts: watchdog.h) */
     int verbose;
     int list_devices, help, version;
     /* parallel rendering */

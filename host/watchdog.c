@@ -3,6 +3,7 @@
 #include <mpi.h>
 #include <pthread.h>
 #include <stdio.h>
+#include <string.h>
 #include <time.h>
 #include <unistd.h>
 
@@ -15,15 +16,29 @@
 #define STAGGER 3.0
 #define STAGGER_RANKS 4
 #define ABORT_GRACE 20
+#define MAX_STAGES 32 /* distinct stage names remembered (the driver has about 15) */
+
+/* How often each stage ran and its slowest run, for the adaptive limit. */
+typedef struct {
+    const char *name;
+    int runs;
+    double slowest;
+} wd_history;
 
 static struct {
     pthread_mutex_t lock;
     pthread_cond_t wake;
     pthread_t thread;
     int running, stopping;
-    double limit;
+    double limit;   /* the limit given */
+    int adaptive;   /* it adapts (watchdog.h) */
+    double current; /* this stage's limit */
+    int adapted;    /* ... came from its history */
     int rank;
     const char *stage;
+    double began; /* when it began, monotonic seconds */
+    wd_history history[MAX_STAGES];
+    int stages;
     unsigned long generation; /* counts the stages, so that a stage named like the last is new */
     struct timespec deadline; /* the limit plus this rank's stagger */
 } wd = {.lock = PTHREAD_MUTEX_INITIALIZER};
@@ -39,17 +54,42 @@ static struct timespec wd_after(double seconds) {
     return t;
 }
 
+static double wd_seconds(void) {
+    struct timespec t;
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return t.tv_sec + 1e-9 * t.tv_nsec;
+}
+
+double watchdog_limit(double seconds, int adaptive, int runs, double slowest) {
+    if (!adaptive || runs < WATCHDOG_RUNS)
+        return seconds;
+    double learned = WATCHDOG_FACTOR * slowest;
+    learned = learned > WATCHDOG_FLOOR ? learned : WATCHDOG_FLOOR;
+    return learned < seconds ? learned : seconds;
+}
+
+/* The history of stage name (a new entry when there is room), or NULL. */
+static wd_history *wd_history_of(const char *name) {
+    for (int i = 0; i < wd.stages; i++)
+        if (strcmp(wd.history[i].name, name) == 0)
+            return &wd.history[i];
+    if (wd.stages == MAX_STAGES)
+        return NULL;
+    wd.history[wd.stages] = (wd_history){name, 0, 0};
+    return &wd.history[wd.stages++];
+}
+
 static void *wd_grace(void *arg) {
     (void)arg;
     sleep(ABORT_GRACE);
     _exit(1);
 }
 
-static void wd_fire(const char *stage, double limit, int rank) {
+static void wd_fire(const char *stage, double limit, int adapted, int rank) {
     fprintf(stderr,
-            "ivr: rank %d: stage '%s' exceeded %g s (a peer or the network stopped answering); "
+            "ivr: rank %d: stage '%s' exceeded %g s (%sa peer or the network stopped answering); "
             "aborting\n",
-            rank, stage, limit);
+            rank, stage, limit, adapted ? "the adaptive limit; " : "");
     fflush(stderr);
     pthread_t grace;
     if (pthread_create(&grace, NULL, wd_grace, NULL) != 0)
@@ -77,16 +117,16 @@ static void *wd_main(void *arg) {
         if (wd.stopping || wd.generation != generation || !wd_passed(&wd.deadline))
             continue; /* a new stage, a stop, or woken early */
         const char *stage = wd.stage;
-        double limit = wd.limit;
-        int rank = wd.rank;
+        double limit = wd.current;
+        int adapted = wd.adapted, rank = wd.rank;
         pthread_mutex_unlock(&wd.lock);
-        wd_fire(stage, limit, rank);
+        wd_fire(stage, limit, adapted, rank);
     }
     pthread_mutex_unlock(&wd.lock);
     return NULL;
 }
 
-int watchdog_start(double seconds, int rank) {
+int watchdog_start(double seconds, int adaptive, int rank) {
     if (!(seconds > 0) || wd.running)
         return 0;
     pthread_condattr_t attr;
@@ -96,7 +136,8 @@ int watchdog_start(double seconds, int rank) {
     pthread_condattr_destroy(&attr);
     if (rc != 0)
         return -1;
-    wd.limit = seconds, wd.rank = rank, wd.stage = NULL, wd.stopping = 0;
+    wd.limit = seconds, wd.adaptive = adaptive, wd.rank = rank, wd.stage = NULL, wd.stopping = 0;
+    wd.stages = 0;
     if (pthread_create(&wd.thread, NULL, wd_main, NULL) != 0) {
         pthread_cond_destroy(&wd.wake);
         return -1;
@@ -109,10 +150,21 @@ void watchdog_stage(const char *name) {
     if (!wd.running)
         return;
     pthread_mutex_lock(&wd.lock);
+    double now = wd_seconds();
+    wd_history *done = wd.stage ? wd_history_of(wd.stage) : NULL;
+    if (done) {
+        done->runs++;
+        if (now - wd.began > done->slowest)
+            done->slowest = now - wd.began;
+    }
+    wd_history *next = wd_history_of(name);
+    wd.current = next ? watchdog_limit(wd.limit, wd.adaptive, next->runs, next->slowest) : wd.limit;
+    wd.adapted = wd.current != wd.limit;
     int turn = wd.rank < STAGGER_RANKS ? wd.rank : STAGGER_RANKS;
     wd.stage = name;
+    wd.began = now;
     wd.generation++;
-    wd.deadline = wd_after(wd.limit + STAGGER * turn);
+    wd.deadline = wd_after(wd.current + STAGGER * turn);
     pthread_cond_signal(&wd.wake);
     pthread_mutex_unlock(&wd.lock);
 }

@@ -5,7 +5,8 @@
 # non-zero long before the hung rank wakes (an hour), with one message that
 # names the driver's stage that stalled, and leaves no image (a rank hanging
 # while it writes the image stalls the "gather" stage, which includes the
-# write). A run that does not stall is untouched; the flag's values are
+# write). Without the flag, a stage that ran quickly 3 times gets 30 s, not
+# 300. A run that does not stall is untouched; the flag's values are
 # checked.
 set -eu
 NAME=watchdog
@@ -34,6 +35,23 @@ for spec in render:2:render load:3:load device:1:device write:0:gather; do
     [ ! -e "$T/out.png" ] || fail "$stage: a stalled run left an image"
     echo "rank hanging at $inject: the watchdog ended the job in '$stage' (status $status), one message"
 done
+# Without --stage-timeout the limit adapts (host/watchdog.h): a rank that
+# hangs in the fifth frame's render, after four quick frames, ends the job
+# at the adaptive 30 s (the floor) in 'render' (whose agreement the others
+# wait in), not at the 300 s default.
+if IVR_INJECT_FAILURE="render:2:hang:4" timeout 150 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 \
+    --size 64x48 --frames 8 --orbit 90 -o "$T/adapt.png" > "$T/adapt.log" 2>&1; then
+    fail "a rank hanging at the fifth render did not fail the run"
+else
+    status=$?
+fi
+[ "$status" -ne 124 ] || { cat "$T/adapt.log"; fail "the adaptive limit did not end the job"; }
+[ "$(grep -c '^ivr:' "$T/adapt.log" || true)" -eq 1 ] || { cat "$T/adapt.log"; fail "adaptive: not one message"; }
+grep -q "^ivr: rank 0: stage 'render' exceeded 30 s (the adaptive limit; a peer" "$T/adapt.log" ||
+    { cat "$T/adapt.log"; fail "adaptive: wrong message"; }
+[ -e "$T/adapt_0003.png" ] && [ ! -e "$T/adapt_0004.png" ] ||
+    fail "adaptive: frames 0-3 should be written, frame 4 not"
+echo "rank hanging in the fifth frame, no --stage-timeout: the adaptive 30 s limit ended the job"
 for bad in -1 abc 2e7; do
     if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --stage-timeout "$bad" -o "$T/bad.png" \
         > "$T/bad.log" 2>&1; then
