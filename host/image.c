@@ -84,6 +84,10 @@ int image_check_writable(const char *path, ivr_err *err) {
         dir[1] = 0;
     else
         *slash = 0;
+    struct stat st;
+    if (stat(dir, &st) != 0 || !S_ISDIR(st.st_mode))
+        return ivr_fail(err, "%s: the folder %s does not exist (create it first: mkdir -p %s)",
+                        path, dir, dir);
     if (access(dir, W_OK | X_OK) != 0)
         return ivr_fail(err, "%s: the folder %s is not writable (%s)", path, dir, strerror(errno));
     return 0;

@@ -3,7 +3,8 @@
 # (IVR_INJECT_FAILURE, read only for tests) makes every rank exit non-zero
 # within a bounded time, prints the first error once, and leaves no image.
 # A peer that exits abruptly takes the job down too. --mem-limit refuses a
-# rank whose memory model exceeds it before anything is allocated.
+# rank whose memory model exceeds it before anything is allocated. An
+# output folder that does not exist is named as such.
 set -eu
 NAME=errors
 . tests/lib/mpi.sh
@@ -37,4 +38,12 @@ if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --mem-limit 10K -o "$T/out.png" 
 fi
 grep -q "more than the --mem-limit of 10240 bytes" "$T/mem.log" || { cat "$T/mem.log"; fail "--mem-limit message"; }
 [ ! -e "$T/out.png" ] || fail "--mem-limit left an image"
+# An output folder that does not exist is named as such, before any work.
+if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" -o "$T/nowhere/f.png" > "$T/dir.log" 2>&1; then
+    fail "an output folder that does not exist was accepted"
+fi
+[ "$(grep -c '^ivr:' "$T/dir.log")" -eq 1 ] || { cat "$T/dir.log"; fail "missing folder: not one message"; }
+grep -q "the folder $T/nowhere does not exist (create it first: mkdir -p $T/nowhere)" "$T/dir.log" ||
+    { cat "$T/dir.log"; fail "missing folder: wrong message"; }
+echo "an output folder that does not exist: one message saying so"
 echo "errors: all checks passed"
