@@ -74,8 +74,9 @@ for s in tests/cluster/*.sh; do
     run "$s" 300 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$s"
 done
 # The browser test (tests/serve) exits 77, saying why, where chromium,
-# chromium-driver or python3-selenium is missing: a skip, not a failure.
-for s in tests/serve/*.sh; do
+# chromium-driver or python3-selenium is missing, and the Slurm test
+# (tests/slurm) where Slurm cannot run here: a skip, not a failure.
+for s in tests/serve/*.sh tests/slurm/*.sh; do
     [ -f "$s" ] || continue
     log="$IVR_TMP/$(echo "$s" | tr '/' '_').log"
     rc=0

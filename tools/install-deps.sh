@@ -3,7 +3,8 @@
 # Uses sudo when not root. Safe to run again: installed packages are skipped.
 # chromium, chromium-driver and python3-selenium are for the browser test
 # (tests/serve) only; ffmpeg for movies (-o NAME.mp4), which tests/mpi/series.sh
-# encodes for real.
+# encodes for real; slurm-wlm and munge for the Slurm test (tests/slurm), which
+# starts its own one-node Slurm.
 set -eu
 PKGS="build-essential pkg-config make
 pocl-opencl-icd opencl-headers ocl-icd-opencl-dev clinfo
@@ -12,7 +13,8 @@ libpng-dev zlib1g-dev libcmocka-dev libteem-dev libcjson-dev libnifti2-dev
 libmicrohttpd-dev libjpeg62-turbo-dev
 clang libclang-rt-14-dev clang-format
 python3 python3-matplotlib python3-numpy
-chromium chromium-driver python3-selenium ffmpeg"
+chromium chromium-driver python3-selenium ffmpeg
+slurm-wlm munge"
 missing=""
 for p in $PKGS; do
     dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"
