@@ -90,8 +90,9 @@ run_one() { # TEST: a cmocka program tests/KIND/test_NAME or a script tests/KIND
         fi
         ;;
     # The browser tests exit 77, saying why, where chromium, chromium-driver
-    # or python3-selenium is missing.
-    tests/serve/*.sh) run "$1" 180 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$1" ;;
+    # or python3-selenium is missing, and the Slurm test where Slurm cannot
+    # run here.
+    tests/serve/*.sh | tests/slurm/*.sh) run "$1" 180 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$1" ;;
     *.sh) run "$1" 900 env ASAN_OPTIONS="$SCRIPT_ASAN_OPTIONS" sh "$1" ;;
     tests/*/test_*) run "$1" 600 "$BUILD/$1" ;;
     *) echo "run-tests.sh: '$1' is neither tests/KIND/test_NAME nor tests/KIND/NAME.sh" >&2; exit 2 ;;
@@ -107,7 +108,7 @@ all_programs() {
     done
 }
 all_scripts() {
-    for s in tests/lint/*.sh tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh tests/cluster/*.sh tests/serve/*.sh; do
+    for s in tests/lint/*.sh tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh tests/cluster/*.sh tests/serve/*.sh tests/slurm/*.sh; do
         [ -f "$s" ] && [ "$s" != tests/cluster/cluster.sh ] && echo "$s"
     done
 }

@@ -4,7 +4,8 @@
 # chromium, chromium-driver and python3-selenium are for the browser test
 # (tests/serve) only; ffmpeg for movies (-o NAME.mp4), which tests/mpi/series.sh
 # encodes for real. python3-vtk9 writes .vti files with VTK's own writer for
-# tests/tools/vti_vtk.sh (which skips, saying so, without it).
+# tests/tools/vti_vtk.sh (which skips, saying so, without it); slurm-wlm and
+# munge for the Slurm test (tests/slurm), which starts its own one-node Slurm.
 set -eu
 PKGS="build-essential pkg-config make
 pocl-opencl-icd opencl-headers ocl-icd-opencl-dev clinfo
@@ -14,7 +15,8 @@ libmicrohttpd-dev libjpeg62-turbo-dev
 clang libclang-rt-14-dev clang-format
 python3 python3-matplotlib python3-numpy
 chromium chromium-driver python3-selenium ffmpeg
-python3-vtk9"
+python3-vtk9
+slurm-wlm munge"
 missing=""
 for p in $PKGS; do
     dpkg -s "$p" >/dev/null 2>&1 || missing="$missing $p"

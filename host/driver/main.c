@@ -11,6 +11,7 @@
 #include "base/clock.h"
 #include "base/node.h"
 #include "driver/run.h"
+#include "base/stop.h"
 #include "base/watchdog.h"
 
 #define IVR_VERSION "0.2.0"
@@ -29,10 +30,14 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     watchdog_stage("report");
     stats_summary s = {0};
     run->stats.frame_bytes = memory_frame_bytes(run->render, &run->comp, &run->gath);
-    if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err))
+    if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err)) {
+        stats_free(&s);
         return -1;
-    if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats))
+    }
+    if (run->rank != 0 || (!run->opt.verbose && !run->opt.stats)) {
+        stats_free(&s);
         return 0;
+    }
     s.ranks = run->ranks, s.interleave = run->opt.interleave;
     s.groups = run->lay.groups, s.members = run->lay.members, s.frames = run->opt.frames;
     s.width = run->opt.width, s.height = run->opt.height;
@@ -63,7 +68,9 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.series = series_stats(run->series);
     if (run->opt.verbose)
         stats_print_table(stdout, &s);
-    return run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    int failed = run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    stats_free(&s);
+    return failed;
 }
 
 /* Flags that print and stop; returns 1 when one was handled. */
@@ -115,11 +122,14 @@ int main(int argc, char **argv) {
     run->pattern_axis = -1;
     MPI_Comm_rank(MPI_COMM_WORLD, &run->rank);
     MPI_Comm_size(MPI_COMM_WORLD, &run->ranks);
+    if (!run->opt.serve) /* --serve ends on SIGINT and SIGTERM by itself (serve.h) */
+        stop_install();  /* after MPI_Init: ivr's handlers, not the runtime's */
     node_share share = node_share_cores(MPI_COMM_WORLD);
     run->rank_on_node = share.rank_on_node;
     run->stats.node_ranks = (uint64_t)share.node_ranks;
     run->stats.pocl_threads = (uint64_t)share.threads;
-    watchdog_start(run->opt.stage_timeout, run->rank);
+    memcpy(run->stats.cores, share.cores, sizeof run->stats.cores);
+    watchdog_start(run->opt.stage_timeout, !run->opt.stage_timeout_set, run->rank);
     watchdog_stage("options");
     int status = ivr_agree(run, failed, &err);
     if (status == 0 && ivr_informational(run, &err, &failed))
@@ -128,8 +138,9 @@ int main(int argc, char **argv) {
         status = ivr_run_pipeline(run, &err);
     watchdog_stage("finalize");
     ivr_cleanup(run);
-    free(run);
     MPI_Finalize();
     watchdog_stop();
-    return status == 0 ? 0 : 1;
+    int stopped = run->stopped;
+    free(run);
+    return status == 0 ? 0 : stopped ? 128 + stopped : 1;
 }

@@ -22,16 +22,17 @@ typedef struct {
     camera_request camera;
     int shade; /* --shade / --no-shade */
     double ambient, diffuse, specular, specular_power;
-    double ert;           /* --ert */
-    double step;          /* --step, in units of the smallest spacing */
-    double opacity_unit;  /* --opacity-unit, world units; <= 0: smallest spacing */
-    double bg[3];         /* --bg R,G,B */
-    range_request range;  /* --range auto|full|LO,HI (default auto) */
-    int skip_empty;       /* --no-skip turns empty-space skipping off */
-    int renderer;         /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
-    int gradients;        /* --gradients sampled|packed (gradient_mode of gradient.h) */
-    double mem_limit;     /* --mem-limit BYTES per rank (host/run/memory.h); 0: none */
-    double stage_timeout; /* --stage-timeout SECONDS per stage; 0: no watchdog */
+    double ert;            /* --ert */
+    double step;           /* --step, in units of the smallest spacing */
+    double opacity_unit;   /* --opacity-unit, world units; <= 0: smallest spacing */
+    double bg[3];          /* --bg R,G,B */
+    range_request range;   /* --range auto|full|LO,HI (default auto) */
+    int skip_empty;        /* --no-skip turns empty-space skipping off */
+    int renderer;          /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
+    int gradients;         /* --gradients sampled|packed (gradient_mode of gradient.h) */
+    double mem_limit;      /* --mem-limit BYTES per rank (host/run/memory.h); 0: none */
+    double stage_timeout;  /* --stage-timeout SECONDS per stage; 0: no watchdog */
+    int stage_timeout_set; /* 1: given (kept for every run; the default adapts: watchdog.h) */
     int verbose;
     int list_devices, help, version;
     /* parallel rendering */
@@ -43,6 +44,7 @@ typedef struct {
     int frames;            /* --frames F */
     int frames_set;        /* 1: --frames was given (a series defaults to one frame a step) */
     double orbit;          /* --orbit DEG: total orbit over the frames */
+    int first_frame;       /* --first-frame K: frames before K are not rendered (resume) */
     /* time series (host/front/series.h; docs/design.md: Time series) */
     const char *steps_text; /* --steps FIRST:LAST[:STRIDE] as given, or NULL */
     step_range steps;       /* ... parsed */
