@@ -10,7 +10,9 @@
 #    every rank, with one message naming the stage; mpirun then ends when
 #    TCP gives up on the lost daemon, here after a few retransmissions
 #    (net.ipv4.tcp_retries2 = 5 inside the emulation, about 13 s; Linux's
-#    default of 15 takes about 15 minutes).
+#    default of 15 takes about 15 minutes). With ivr's defaults (no
+#    --stage-timeout) the adaptive limit, 30 s after quick frames, does
+#    the same.
 # Every time: the job ends non-zero within 60 s, every ivr process is gone,
 # one message, and no partial image (the frames finished before the failure
 # stay; no temporary file, nothing past the last finished frame).
@@ -35,8 +37,10 @@ start_orbit() { # NAME STAGE-TIMEOUT: the run in the background, after its first
     shift 2
     mkdir -p "$T/$name"
     log="$T/$name/log"
+    flag="--stage-timeout $limit"
+    [ "$limit" != default ] || flag="" # the adaptive limit (host/watchdog.h)
     cluster_mpirun 120 node1:2,node2:2 -np 4 "$IVR" "$VOL" --size 96x80 --frames "$FRAMES" \
-        --orbit 360 --stage-timeout "$limit" -o "$T/$name/f.png" > "$log" 2>&1 &
+        --orbit 360 $flag -o "$T/$name/f.png" > "$log" 2>&1 &
     job=$!
     tries=0
     until grep -q "^frame 1/$FRAMES" "$log" 2> /dev/null; do
@@ -122,4 +126,26 @@ grep -Eq "^ivr: rank [01]: stage '[a-z]+' exceeded 5 s" "$log" ||
 check_output link_watchdog
 echo "node2's link down, Open MPI's keepalive: the watchdog ended the ranks in $ranks_s s," \
     "mpirun in $job_s s (status $status): $(grep '^ivr:' "$log")"
+# ivr's defaults: no --stage-timeout. After five frames that took well
+# under a second, the adaptive limit (30 s, the floor) ends the ranks, and mpirun, within
+# 60 s, where the 300 s default held the job for more than 5 minutes.
+CLUSTER_KEEPALIVE=off start_orbit link_default default
+tries=0 # the stages have run 3 times at least: the limit has adapted
+until grep -q "^frame 5/$FRAMES" "$log" 2> /dev/null; do
+    tries=$((tries + 1))
+    [ "$tries" -le 600 ] || { cat "$log"; fail "adaptive: no fifth frame"; }
+    sleep 0.1
+done
+t0=$(date +%s)
+cluster_link 2 down
+ranks_end
+job_end
+cluster_link 2 up
+n=$(grep -c '^ivr:' "$log" || true)
+[ "$n" -eq 1 ] || { cat "$log"; fail "adaptive: $n ivr messages instead of one"; }
+grep -Eq "^ivr: rank [01]: stage '[a-z]+' exceeded 30 s \(the adaptive limit" "$log" ||
+    { cat "$log"; fail "adaptive: no adaptive watchdog message from node1"; }
+check_output link_default
+echo "node2's link down, ivr's defaults: the adaptive watchdog ended the ranks in $ranks_s s," \
+    "mpirun in $job_s s (status $status)"
 echo "cluster failure: all checks passed"
