@@ -1,8 +1,9 @@
 /* The value range scan of the load stage (load.h: load_range; docs/design.md:
  * Value range). Each rank reads its contiguous share of the raw voxels in
  * chunks and either bins them per value (8- and 16-bit data: one pass gives
- * exact min, max and percentiles) or takes their finite min/max and, for AUTO, bins
- * them over that range in a second pass (float data). */
+ * exact min, max and percentiles) or takes their finite min/max and a keyed
+ * histogram, refined for AUTO's percentiles in a second pass (float data).
+ * Both histograms give the auto transfer function's marks. */
 #include <errno.h>
 #include <fcntl.h>
 #include <math.h>
@@ -206,6 +207,20 @@ static int range_agree(MPI_Comm comm, int failed, ivr_err *err) {
     return any ? -1 : 0;
 }
 
+/* The auto transfer function's marks from the reduced bins: the same on
+ * every rank, for every N and i (range.h: range_marks_of). */
+static void range_mark_integer(const uint64_t *bins, int nbins, double first, range_result *out) {
+    double coarse[RANGE_COARSE_BINS], base, width;
+    int n = range_coarse_integer(bins, nbins, first, out->lo, out->hi, coarse, &base, &width);
+    range_marks_of(coarse, n, base, width, &out->marks);
+}
+
+static void range_mark_keyed(const uint64_t *bins, range_result *out) {
+    double coarse[RANGE_COARSE_BINS], base, width;
+    int n = range_coarse_keyed(bins, out->lo, out->hi, coarse, &base, &width);
+    range_marks_of(coarse, n, base, width, &out->marks);
+}
+
 /* 8- and 16-bit data: one pass, one bin per value. 8-bit data keeps the
  * range 0..255 unless --range LO,HI gives one (docs/design.md: Value
  * range); its min, max and counts are measured all the same. */
@@ -237,6 +252,7 @@ static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req,
         range_choose(req, acc.bins, nbins, base, 1.0, 0.0, out);
         if (s->info->type == IVR_U8 && req->mode != RANGE_FIXED)
             out->lo = 0, out->hi = 255;
+        range_mark_integer(acc.bins, nbins, base, out);
     }
     free(acc.bins);
     return rc;
@@ -281,17 +297,16 @@ static int range_refine(MPI_Comm comm, range_scan *s, const range_request *req, 
     return rc;
 }
 
-/* Float data: min/max and (AUTO) the keyed histogram in one pass, then the
- * refining pass over the bins that hold the percentiles. */
+/* Float data: min/max and the keyed histogram in one pass, then for AUTO
+ * the refining pass over the bins that hold the percentiles. The keyed
+ * bins also give the auto transfer function's marks, for every --range. */
 static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, range_result *out,
                        ivr_err *err) {
     range_acc acc = {.min = INFINITY, .max = -INFINITY, .nbins = RANGE_FLOAT_BINS};
     acc.has_fill = range_fill_of(s->info, req, &acc.fill_value);
-    int auto_mode = req->mode == RANGE_AUTO;
-    acc.bins = auto_mode ? calloc(RANGE_FLOAT_BINS, sizeof *acc.bins) : NULL;
-    int failed = auto_mode && !acc.bins
-                     ? ivr_fail(err, "out of memory for the value histogram") != 0
-                     : range_pass(s, &acc, err) != 0;
+    acc.bins = calloc(RANGE_FLOAT_BINS, sizeof *acc.bins);
+    int failed = !acc.bins ? ivr_fail(err, "out of memory for the value histogram") != 0
+                           : range_pass(s, &acc, err) != 0;
     if (range_agree(comm, failed, err)) {
         free(acc.bins);
         return -1;
@@ -301,15 +316,16 @@ static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, r
     MPI_Allreduce(MPI_IN_PLACE, &acc.non_finite, 1, MPI_UINT64_T, MPI_SUM, comm);
     MPI_Allreduce(MPI_IN_PLACE, &acc.nan, 1, MPI_UINT64_T, MPI_SUM, comm);
     MPI_Allreduce(MPI_IN_PLACE, &acc.fill, 1, MPI_UINT64_T, MPI_SUM, comm);
+    MPI_Allreduce(MPI_IN_PLACE, acc.bins, RANGE_FLOAT_BINS, MPI_UINT64_T, MPI_SUM, comm);
     int any = acc.min <= acc.max, rc = 0;
     out->min = any ? acc.min : 0, out->max = any ? acc.max : 0, out->non_finite = acc.non_finite;
     out->nan = acc.nan, out->fill = acc.fill;
-    if (!auto_mode || !(acc.max > acc.min)) {
+    if (req->mode != RANGE_AUTO || !(acc.max > acc.min))
         range_choose(req, NULL, 0, 0, 0, 0, out);
-    } else {
-        MPI_Allreduce(MPI_IN_PLACE, acc.bins, RANGE_FLOAT_BINS, MPI_UINT64_T, MPI_SUM, comm);
+    else
         rc = range_refine(comm, s, req, &acc, out, err);
-    }
+    if (rc == 0)
+        range_mark_keyed(acc.bins, out);
     free(acc.bins);
     return rc;
 }
@@ -323,9 +339,7 @@ size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, i
     size_t values = info->type == IVR_I16 ? chunk * sizeof(float) : 0;
     size_t bins = (size_t)(info->type == IVR_F32 ? RANGE_FLOAT_BINS : range_int_bins(info->type)) *
                   sizeof(uint64_t);
-    if (req->mode == RANGE_FIXED && info->type == IVR_F32) /* counts only */
-        bins = 0;
-    else if (info->type == IVR_F32) /* the keyed bins and, alongside, the refining pass's */
+    if (req->mode == RANGE_AUTO && info->type == IVR_F32) /* the refining pass's, alongside */
         bins += (size_t)RANGE_REFINE_BINS * RANGE_FLOAT_BINS * sizeof(uint64_t);
     return chunk * fsize + values + bins;
 }

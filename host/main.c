@@ -45,6 +45,14 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.data_min = run->range.min, s.data_max = run->range.max, s.non_finite = run->range.non_finite;
     s.nan = run->range.nan, s.fill = run->range.fill, s.has_fill = run->opt.range.has_fill;
     s.fill_value = run->opt.range.fill;
+    tf_function *tf = ivr_load_tf(run, err); /* as the frames had it */
+    if (!tf)
+        return -1;
+    static const char *const backgrounds[] = {"none", "low", "high"};
+    s.tf_name = ivr_tf_name(run), s.tf = tf;
+    if (!strcmp(s.tf_name, "auto"))
+        s.tf_background = backgrounds[run->range.marks.background];
+    s.tf_edge = run->range.marks.edge;
     s.device = run->dev.name;
     s.renderer = run->opt.renderer == RENDER_SLICES ? "slices" : "raycast";
     s.filter = filter_name(run->opt.filter);
@@ -63,7 +71,9 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.series = series_stats(run->series);
     if (run->opt.verbose)
         stats_print_table(stdout, &s);
-    return run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    int rc = run->opt.stats ? stats_write_json(run->opt.stats, &s, err) : 0;
+    free(tf);
+    return rc;
 }
 
 /* Flags that print and stop; returns 1 when one was handled. */

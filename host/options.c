@@ -372,7 +372,7 @@ static const option_spec option_table[] = {
      .parse = opt_size},
     {{"--tf", NULL, "FILE|PRESET",
       "transfer function: text file, ParaView .json or a\n"
-      "preset (default grey)"},
+      "preset (default auto: from the value histogram)"},
      .parse = opt_string,
      .field = OFF(tf),
      .input_path = 1,

@@ -208,3 +208,140 @@ void range_choose(const range_request *req, const uint64_t *bins, int nbins, dou
     if (!(r->hi > r->lo))
         r->hi = r->lo + 1;
 }
+
+/* ---- the auto transfer function's marks (range_marks_of) ---- */
+
+/* The binomial [1 4 6 4 1] / 16 smoothing, zero beyond the ends: a noisy
+ * flank then has no spurious valleys. */
+static void range_smooth(const double *h, int n, double *s) {
+    static const double w[5] = {1, 4, 6, 4, 1};
+    for (int b = 0; b < n; b++) {
+        s[b] = 0;
+        for (int k = -2; k <= 2; k++)
+            s[b] += b + k >= 0 && b + k < n ? w[k + 2] * h[b + k] / 16 : 0;
+    }
+}
+
+/* From the peak m in direction d: the first bin after which the count
+ * rises while below half the peak (*found = 1), or the last bin of a..z. */
+static int range_valley(const double *s, int a, int z, int m, int d, int *found) {
+    int c = m;
+    *found = 0;
+    for (; c + d >= a && c + d <= z; c += d)
+        if (s[c + d] > s[c] && s[c] < s[m] / 2) {
+            *found = 1;
+            break;
+        }
+    return c;
+}
+
+static double range_mass(const double *h, int from, int to) {
+    double n = 0;
+    for (int b = from; b <= to; b++)
+        n += h[b];
+    return n;
+}
+
+/* The foreground bins f0..f1 of the populated a..z: the background peak
+ * and all beyond it left out where there is one (range.h). */
+static range_background range_split(const double *h, int a, int z, int *f0, int *f1) {
+    double s[RANGE_COARSE_BINS];
+    range_smooth(h, z + 1, s);
+    int m = a, low, high;
+    for (int b = a; b <= z; b++)
+        m = s[b] > s[m] ? b : m;
+    int p0 = range_valley(s, a, z, m, -1, &low), p1 = range_valley(s, a, z, m, 1, &high);
+    double below = range_mass(h, a, p0 - 1), above = range_mass(h, p1 + 1, z);
+    *f0 = a, *f1 = z;
+    if (high && below < RANGE_END_SHARE * above) {
+        *f0 = p1 + 1;
+        return RANGE_BG_LOW;
+    }
+    if (low && above < RANGE_END_SHARE * below) {
+        *f1 = p0 - 1;
+        return RANGE_BG_HIGH;
+    }
+    return RANGE_BG_NONE;
+}
+
+/* The value below which share t of bins f0..f1's total lies. */
+static double range_quantile(const double *h, int f0, int f1, double base, double width, double t) {
+    double seen = 0;
+    for (int b = f0; b <= f1; b++) {
+        if (h[b] > 0 && seen + h[b] >= t)
+            return base + width * (b + (t - seen) / h[b]);
+        seen += h[b];
+    }
+    return base + width * (f1 + 1);
+}
+
+void range_marks_of(const double *bins, int n, double base, double width, range_marks *out) {
+    static const double percents[RANGE_MARKS] = RANGE_MARK_PERCENTS;
+    int a = 0, z = n - 1;
+    while (a < n && !(bins[a] > 0))
+        a++;
+    while (z > a && !(bins[z] > 0))
+        z--;
+    memset(out, 0, sizeof *out);
+    if (a >= n) { /* nothing counted: even marks */
+        for (int k = 0; k < RANGE_MARKS; k++)
+            out->at[k] = base + width * n * k / (RANGE_MARKS - 1);
+        return;
+    }
+    int f0, f1;
+    out->background = range_split(bins, a, z, &f0, &f1);
+    if (out->background != RANGE_BG_NONE)
+        out->edge = base + width * (out->background == RANGE_BG_LOW ? f0 : f1 + 1);
+    double fore = range_mass(bins, f0, f1);
+    out->foreground = fore / range_mass(bins, a, z);
+    for (int k = 0; k < RANGE_MARKS; k++)
+        out->at[k] = range_quantile(bins, f0, f1, base, width, percents[k] / 100 * fore);
+}
+
+int range_coarse_integer(const uint64_t *bins, int nbins, double first, double lo, double hi,
+                         double coarse[RANGE_COARSE_BINS], double *base, double *width) {
+    double l = floor(lo), h = ceil(hi);
+    double w = ceil((h - l + 1) / RANGE_COARSE_BINS);
+    int n = (int)ceil((h - l + 1) / w);
+    for (int b = 0; b < n; b++)
+        coarse[b] = 0;
+    for (int v = 0; v < nbins; v++) {
+        if (!bins[v])
+            continue;
+        double c = floor((first + v - l) / w);
+        coarse[c < 0 ? 0 : c > n - 1 ? n - 1 : (int)c] += (double)bins[v];
+    }
+    *base = l - 0.5, *width = w;
+    return n;
+}
+
+/* Adds count spread evenly over coarse positions u0..u1 (clamped to 0..n). */
+static void range_spread(double *coarse, int n, double u0, double u1, double count) {
+    u0 = range_clamp(u0, 0, n), u1 = range_clamp(u1, 0, n);
+    int b0 = (int)floor(u0), b1 = (int)floor(u1);
+    b0 = b0 > n - 1 ? n - 1 : b0, b1 = b1 > n - 1 ? n - 1 : b1;
+    if (b0 == b1 || !(u1 > u0)) {
+        coarse[b0] += count;
+        return;
+    }
+    for (int b = b0; b <= b1; b++) {
+        double from = b > u0 ? b : u0, to = b + 1 < u1 ? b + 1 : u1;
+        coarse[b] += to > from ? count * (to - from) / (u1 - u0) : 0;
+    }
+}
+
+int range_coarse_keyed(const uint64_t *bins, double lo, double hi, double coarse[RANGE_COARSE_BINS],
+                       double *base, double *width) {
+    const int n = RANGE_COARSE_BINS;
+    double w = (hi - lo) / n;
+    for (int b = 0; b < n; b++)
+        coarse[b] = 0;
+    for (int k = 0; k < RANGE_FLOAT_BINS; k++) {
+        if (!bins[k])
+            continue;
+        double x0 = range_unkey((uint32_t)k << 16), x1 = range_unkey((uint32_t)k << 16 | 0xffffu);
+        range_spread(coarse, n, (x0 - lo) / w, (x1 - lo) / w, (double)bins[k]);
+    }
+    *base = lo, *width = w;
+    return n;
+}

@@ -44,6 +44,25 @@ typedef struct {
     double fill;
 } range_request;
 
+/* The "auto" transfer function's marks (docs/design.md: Transfer
+ * functions): the value histogram over lo..hi in at most RANGE_COARSE_BINS
+ * bins, its background mode left out when it lies at an end, and the
+ * RANGE_MARK_PERCENTS percentiles of the rest (the foreground). */
+#define RANGE_MARKS 5
+#define RANGE_MARK_PERCENTS                                                                        \
+    { 5.0, 25.0, 50.0, 75.0, 95.0 }
+#define RANGE_COARSE_BINS 256
+/* A peak is a background when the values beyond it, towards its end of the
+ * range, are fewer than this share of those beyond it on the other side. */
+#define RANGE_END_SHARE 0.5
+typedef enum { RANGE_BG_NONE = 0, RANGE_BG_LOW = 1, RANGE_BG_HIGH = 2 } range_background;
+typedef struct {
+    range_background background;
+    double edge;            /* LOW: the background lies below; HIGH: above */
+    double at[RANGE_MARKS]; /* the foreground's percentiles, ascending */
+    double foreground;      /* the share of the counted values in the foreground */
+} range_marks;
+
 typedef struct {
     double lo, hi;       /* what the presets stretch over (hi > lo) */
     double min, max;     /* finite minimum and maximum of the data */
@@ -55,6 +74,7 @@ typedef struct {
      * and how many values the percentiles were taken over: a lo or hi that
      * is an extreme held by many voxels may be a fill value. */
     uint64_t at_min, at_max, counted;
+    range_marks marks;   /* for --tf auto (range_marks_of) */
     double seconds;      /* the whole stage on this rank */
     uint64_t bytes_read; /* by this rank */
 } range_result;
@@ -114,5 +134,31 @@ double range_percentile_keyed(const uint64_t *bins, const int *targets, uint64_t
 /* range_choose for AUTO on keyed float bins. */
 void range_choose_keyed(const range_request *req, const uint64_t *bins, const int *targets,
                         uint64_t *const *sub, int ntargets, range_result *r);
+
+/* The marks of a histogram of n bins (n <= RANGE_COARSE_BINS), bin b
+ * holding the values in [base + b width, base + (b + 1) width), spread
+ * evenly within it (so the percentiles interpolate inside bins). The
+ * background is the smoothed histogram's highest peak, bounded on each side
+ * by the first bin after which the count rises again while below half the
+ * peak (a valley), or by the end of the populated bins: when a valley
+ * separates it from the rest on one side and the values beyond it on the
+ * other side are fewer than RANGE_END_SHARE of those, the peak and all
+ * beyond it are left out. Without counts the marks divide base..end evenly.
+ * Pure, for tests. */
+void range_marks_of(const double *bins, int n, double base, double width, range_marks *out);
+
+/* The coarse histogram of integer data binned per value (bins[v - first]
+ * for the nbins values from first) over lo..hi: whole values a bin, at most
+ * RANGE_COARSE_BINS bins, values outside lo..hi in the end bins; returns the
+ * bin count and sets *base and *width for range_marks_of (value v spreads
+ * over v - 0.5 .. v + 0.5). */
+int range_coarse_integer(const uint64_t *bins, int nbins, double first, double lo, double hi,
+                         double coarse[RANGE_COARSE_BINS], double *base, double *width);
+
+/* The same for float data's keyed bins (range.h: range_key): each key bin's
+ * count spread evenly over the values it spans, clamped into lo..hi;
+ * RANGE_COARSE_BINS bins over lo..hi. */
+int range_coarse_keyed(const uint64_t *bins, double lo, double hi, double coarse[RANGE_COARSE_BINS],
+                       double *base, double *width);
 
 #endif

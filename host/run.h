@@ -92,6 +92,14 @@ int ivr_scan_range(ivr_run *run, ivr_err *err);
 /* Reads, filters and exchanges this member's share of its group's brick.
  * Collective. */
 int ivr_load(ivr_run *run, ivr_err *err);
+/* The --tf the command line names (IVR_DEFAULT_TF without one). */
+#define IVR_DEFAULT_TF "auto"
+static inline const char *ivr_tf_name(const ivr_run *run) {
+    return run->opt.tf ? run->opt.tf : IVR_DEFAULT_TF;
+}
+/* The auto preset's spec: the scan's marks (run->range.marks) and the
+ * opacity for the volume's mean extent in opacity units. */
+void ivr_auto_spec(const ivr_run *run, tf_auto_spec *a);
 /* The command line's transfer function (a new tf_function), or NULL. */
 tf_function *ivr_load_tf(ivr_run *run, ivr_err *err);
 /* The render table of tf for this member's step. */

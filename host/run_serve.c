@@ -145,6 +145,7 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
                        .members = run->lay.members,
                        .device = run->dev.name,
                        .steps = 1};
+    ivr_auto_spec(run, &info.autos);
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
     serve_address where = {run->opt.serve_bind, run->opt.serve_port};

@@ -122,6 +122,17 @@ static void ivr_fade_filter(filter_spec *fs, int f) {
     }
 }
 
+void ivr_auto_spec(const ivr_run *run, tf_auto_spec *a) {
+    const range_marks *m = &run->range.marks;
+    memcpy(a->at, m->at, sizeof a->at);
+    a->falling = m->background == RANGE_BG_HIGH;
+    double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(run);
+    double extent = 0;
+    for (int k = 0; k < 3; k++)
+        extent += (run->info.dims[k] - 1) * run->info.spacing[k] / 3;
+    a->opacity = tf_auto_opacity(extent / unit);
+}
+
 /* The command line's transfer function (a new tf_function, or NULL). */
 tf_function *ivr_load_tf(ivr_run *run, ivr_err *err) {
     tf_function *tf = malloc(sizeof *tf);
@@ -129,8 +140,9 @@ tf_function *ivr_load_tf(ivr_run *run, ivr_err *err) {
         ivr_fail(err, "out of memory");
         return NULL;
     }
-    const char *spec = run->opt.tf ? run->opt.tf : "grey";
-    if (tf_load(spec, run->range.lo, run->range.hi, tf, err) == 0)
+    tf_auto_spec autos;
+    ivr_auto_spec(run, &autos);
+    if (tf_load_with(ivr_tf_name(run), run->range.lo, run->range.hi, &autos, tf, err) == 0)
         return tf;
     free(tf);
     return NULL;

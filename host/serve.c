@@ -59,6 +59,7 @@ struct serve_server {
     char *info_json;
     serve_frame initial;
     double range_lo, range_hi;
+    tf_auto_spec autos;
     struct MHD_Daemon *daemon;
     int port;
 };
@@ -227,12 +228,12 @@ static cJSON *serve_frame_json(const serve_frame *f) {
     return o;
 }
 
-static cJSON *serve_presets_json(double lo, double hi) {
+static cJSON *serve_presets_json(double lo, double hi, const tf_auto_spec *autos) {
     cJSON *presets = cJSON_CreateObject();
     static tf_function tf; /* large; built once at start */
     serve_frame f;
     for (const char *const *p = tf_preset_names(); *p; p++) {
-        if (tf_preset(*p, lo, hi, &tf, NULL) || tf.count > SERVE_MAX_POINTS)
+        if (tf_preset_with(*p, lo, hi, autos, &tf, NULL) || tf.count > SERVE_MAX_POINTS)
             continue;
         f.points = tf.count;
         for (int i = 0; i < tf.count; i++) {
@@ -254,7 +255,8 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddItemToObject(o, "range", cJSON_CreateDoubleArray(range, 2));
     cJSON_AddItemToObject(o, "data_range", cJSON_CreateDoubleArray(data, 2));
     cJSON_AddItemToObject(o, "histogram", cJSON_CreateDoubleArray(bins, SERVE_HISTOGRAM_BINS));
-    cJSON_AddItemToObject(o, "presets", serve_presets_json(info->range_lo, info->range_hi));
+    cJSON_AddItemToObject(o, "presets",
+                          serve_presets_json(info->range_lo, info->range_hi, &info->autos));
     cJSON_AddItemToObject(o, "initial", serve_frame_json(&info->initial));
     cJSON_AddNumberToObject(o, "ranks", info->ranks);
     cJSON_AddNumberToObject(o, "groups", info->groups);
@@ -326,7 +328,7 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     job.req.quality = 85;
     ivr_err err = {0};
     if (serve_parse_request(conn->body ? conn->body : "", conn->length, s->range_lo, s->range_hi,
-                            &job.req, &err))
+                            &s->autos, &job.req, &err))
         return serve_text(c, MHD_HTTP_BAD_REQUEST, err.msg);
     pthread_mutex_lock(&s->lock);
     if (s->stopping || s->quit) {
@@ -516,7 +518,7 @@ int serve_start(int rank, const serve_address *where, const serve_info *info,
     pthread_cond_init(&s->wake, NULL);
     pthread_cond_init(&s->done, NULL);
     s->initial = info->initial;
-    s->range_lo = info->range_lo, s->range_hi = info->range_hi;
+    s->range_lo = info->range_lo, s->range_hi = info->range_hi, s->autos = info->autos;
     *out = s;
     int rc = serve_make_token(s->token, err) ||
              serve_histogram(info->volume, info->data_min, info->data_max, bins, err);

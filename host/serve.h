@@ -75,6 +75,7 @@ typedef struct {
 typedef struct {
     const ivr_volume_info *volume;
     double range_lo, range_hi, data_min, data_max;
+    tf_auto_spec autos; /* the "auto" preset's (tf.h) */
     int ranks, groups, members;
     serve_frame initial; /* the command line's frame */
     const char *device;
@@ -107,9 +108,9 @@ void serve_stop(serve_server *server);
 
 /* ---- pure parts, for the tests ---- */
 
-/* Parses a POST /frame body: JSON with the fields azimuth, elevation, zoom,
- * width, height, shade, step, tint, time (a series' step, 0-based; the
- * driver refuses one past the last), either preset (a name) or points
+/* Parses a POST /frame body (a preset "auto" is built from autos): JSON with the fields azimuth,
+ * elevation, zoom, width, height, shade, step, tint, time (a series' step, 0-based; the driver
+ * refuses one past the last), either preset (a name) or points
  * ([[value, r, g, b, a], ...], ascending values) and optionally format
  * ("png" or "jpeg") and quality (1..100). Unknown fields, wrong types and
  * values out of range are refused with a message. Starts from *base (the
@@ -121,7 +122,7 @@ typedef struct {
     int quality;
 } serve_request;
 int serve_parse_request(const char *body, size_t length, double range_lo, double range_hi,
-                        serve_request *req, ivr_err *err);
+                        const tf_auto_spec *autos, serve_request *req, ivr_err *err);
 
 /* The transfer function of a frame's control points. */
 void serve_frame_tf(const serve_frame *f, tf_function *tf);

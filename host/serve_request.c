@@ -47,7 +47,8 @@ static void set_points(serve_frame *f, const tf_function *tf) {
 }
 
 /* A preset stretched over the value range, as --tf NAME does. */
-static int take_preset(const cJSON *item, double lo, double hi, serve_frame *f, ivr_err *err) {
+static int take_preset(const cJSON *item, double lo, double hi, const tf_auto_spec *autos,
+                       serve_frame *f, ivr_err *err) {
     if (!cJSON_IsString(item))
         return ivr_fail(err, "\"preset\" must be a name");
     int known = 0;
@@ -56,7 +57,7 @@ static int take_preset(const cJSON *item, double lo, double hi, serve_frame *f, 
     if (!known)
         return ivr_fail(err, "\"preset\": no preset named '%.64s'", item->valuestring);
     static tf_function tf; /* large; the parser runs on one thread at a time (serve.c) */
-    if (tf_preset(item->valuestring, lo, hi, &tf, err))
+    if (tf_preset_with(item->valuestring, lo, hi, autos, &tf, err))
         return -1;
     if (tf.count > SERVE_MAX_POINTS)
         return ivr_fail(err, "preset '%s' has more than %d points", item->valuestring,
@@ -103,7 +104,8 @@ static int take_format(const cJSON *item, serve_request *req, ivr_err *err) {
 
 /* One field of the body; unknown names are refused (a typo would otherwise
  * be ignored without a word). */
-static int take_field(const cJSON *item, double lo, double hi, serve_request *req, ivr_err *err) {
+static int take_field(const cJSON *item, double lo, double hi, const tf_auto_spec *autos,
+                      serve_request *req, ivr_err *err) {
     serve_frame *f = &req->frame;
     const char *k = item->string;
     if (!strcmp(k, "azimuth"))
@@ -125,7 +127,7 @@ static int take_field(const cJSON *item, double lo, double hi, serve_request *re
     if (!strcmp(k, "time")) /* the step count is the driver's check */
         return take_int(item, 0, 1000000, &f->time, err);
     if (!strcmp(k, "preset"))
-        return take_preset(item, lo, hi, f, err);
+        return take_preset(item, lo, hi, autos, f, err);
     if (!strcmp(k, "points"))
         return take_points(item, f, err);
     if (!strcmp(k, "format"))
@@ -141,7 +143,7 @@ static int take_field(const cJSON *item, double lo, double hi, serve_request *re
 }
 
 int serve_parse_request(const char *body, size_t length, double range_lo, double range_hi,
-                        serve_request *req, ivr_err *err) {
+                        const tf_auto_spec *autos, serve_request *req, ivr_err *err) {
     if (length > SERVE_MAX_BODY)
         return ivr_fail(err, "the body is larger than %d bytes", SERVE_MAX_BODY);
     cJSON *root = cJSON_ParseWithLength(body, length);
@@ -154,7 +156,7 @@ int serve_parse_request(const char *body, size_t length, double range_lo, double
     for (const cJSON *item = root->child; item && rc == 0; item = item->next) {
         preset += !strcmp(item->string, "preset");
         points += !strcmp(item->string, "points");
-        rc = take_field(item, range_lo, range_hi, req, err);
+        rc = take_field(item, range_lo, range_hi, autos, req, err);
     }
     if (rc == 0 && (preset > 1 || points > 1 || (preset && points)))
         rc = ivr_fail(err, "give one \"preset\" or one \"points\"");

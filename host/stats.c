@@ -233,6 +233,24 @@ static void stats_memory_json(cJSON *root, const stats_summary *s) {
     stats_add_spread(root, "file_backed_rss_bytes_per_rank", s->file_rss_min, s->file_rss_max);
 }
 
+/* {"name", "points": [[value, r, g, b, a], ...]} and for auto the
+ * background its marks left out. */
+static cJSON *stats_tf_json(const stats_summary *s) {
+    cJSON *o = cJSON_CreateObject(), *points = cJSON_CreateArray();
+    cJSON_AddStringToObject(o, "name", s->tf_name ? s->tf_name : "");
+    if (s->tf_background) {
+        cJSON_AddStringToObject(o, "background", s->tf_background);
+        cJSON_AddNumberToObject(o, "edge", s->tf_edge);
+    }
+    for (int p = 0; p < s->tf->count; p++) {
+        double v[5] = {s->tf->points[p].value};
+        memcpy(v + 1, s->tf->points[p].rgba, sizeof s->tf->points[p].rgba);
+        cJSON_AddItemToArray(points, cJSON_CreateDoubleArray(v, 5));
+    }
+    cJSON_AddItemToObject(o, "points", points);
+    return o;
+}
+
 static cJSON *stats_json(const stats_summary *s) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddNumberToObject(root, "ranks", s->ranks);
@@ -261,6 +279,8 @@ static cJSON *stats_json(const stats_summary *s) {
             cJSON_AddNumberToObject(range, "fill_value", s->fill_value);
         cJSON_AddNumberToObject(range, "missing", (double)(s->nan + s->fill));
     }
+    if (s->tf)
+        cJSON_AddItemToObject(root, "transfer_function", stats_tf_json(s));
     if (s->device)
         cJSON_AddStringToObject(root, "device", s->device);
     if (s->renderer)

@@ -12,6 +12,7 @@
 #include "gradient.h"
 #include "layout.h"
 #include "memory.h"
+#include "tf.h"
 
 typedef enum {
     STAGE_LOAD,
@@ -116,6 +117,13 @@ typedef struct {
     uint64_t nan, fill;
     int has_fill;
     double fill_value;
+    /* The transfer function the frames used (--tf, or the default "auto")
+     * and, for "auto", the background its marks left out ("none", "low",
+     * "high") and the edge of it. */
+    const char *tf_name;
+    const tf_function *tf; /* NULL: not reported */
+    const char *tf_background;
+    double tf_edge;
     const stats_series *series; /* a time series, or NULL */
     /* The memory model per rank: each part's min and max, and the peak's
      * (index MEMORY_PARTS); the measured load staging and frame buffers;

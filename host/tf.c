@@ -309,6 +309,7 @@ static const tf_point tf_cool_warm[] = {
 /* The one list of presets: the table and the names of tf_preset_names both
  * come from it, so --help and the error messages cannot miss one. */
 #define TF_PRESET_LIST(X)                                                                          \
+    X("auto", tf_grey) /* built by tf_auto; the entry names it */                                  \
     X("grey", tf_grey)                                                                             \
     X("ct-bone", tf_ct_bone)                                                                       \
     X("mri-brain", tf_mri_brain)                                                                   \
@@ -342,8 +343,53 @@ static const tf_preset_def *tf_find_preset(const char *name) {
     return NULL;
 }
 
+/* The auto preset's brightness and opacity (in units of the spec's
+ * opacity) at its marks, rising (falling specs take them in reverse). */
+static const double tf_auto_grey[TF_AUTO_MARKS] = {0.40, 0.60, 0.75, 0.88, 1.00};
+static const double tf_auto_alpha[TF_AUTO_MARKS] = {0.00, 0.50, 1.00, 1.50, 2.00};
+
+double tf_auto_opacity(double depth) {
+    double a = depth > 0 && isfinite(depth) ? -expm1(log(0.5) * 8 / depth) : TF_AUTO_OPACITY_MAX;
+    return a < TF_AUTO_OPACITY_MAX ? a : TF_AUTO_OPACITY_MAX;
+}
+
+int tf_auto(const tf_auto_spec *spec, tf_function *tf, ivr_err *err) {
+    tf->count = 0;
+    for (int k = 0; k < TF_AUTO_MARKS; k++)
+        if (!isfinite(spec->at[k]) || (k > 0 && spec->at[k] < spec->at[k - 1]))
+            return ivr_fail(err, "auto: mark %d (%g) is not finite and ascending", k, spec->at[k]);
+    if (!(spec->opacity > 0 && spec->opacity < 1))
+        return ivr_fail(err, "auto: opacity %g is outside (0, 1)", spec->opacity);
+    for (int k = 0; k < TF_AUTO_MARKS; k++) {
+        int j = spec->falling ? TF_AUTO_MARKS - 1 - k : k;
+        double g = tf_auto_grey[j], a = tf_auto_alpha[j] * spec->opacity;
+        tf->points[k] = (tf_point){spec->at[k], {g, g, g, a < 1 ? a : 1}};
+    }
+    tf->count = TF_AUTO_MARKS;
+    return 0;
+}
+
+/* Without a histogram: marks dividing lo..hi evenly. */
+static int tf_auto_even(double lo, double hi, tf_function *tf, ivr_err *err) {
+    if (tf_check_range(lo, hi, "auto", err) != 0)
+        return -1;
+    tf_auto_spec even = {.opacity = 0.1};
+    for (int k = 0; k < TF_AUTO_MARKS; k++)
+        even.at[k] = k == TF_AUTO_MARKS - 1 ? hi : lo + (hi - lo) * k / (TF_AUTO_MARKS - 1);
+    return tf_auto(&even, tf, err);
+}
+
 int tf_preset(const char *name, double lo, double hi, tf_function *tf, ivr_err *err) {
+    return tf_preset_with(name, lo, hi, NULL, tf, err);
+}
+
+int tf_preset_with(const char *name, double lo, double hi, const tf_auto_spec *autos,
+                   tf_function *tf, ivr_err *err) {
     const tf_preset_def *d = tf_find_preset(name);
+    if (d && !strcmp(d->name, "auto")) {
+        tf->count = 0;
+        return autos ? tf_auto(autos, tf, err) : tf_auto_even(lo, hi, tf, err);
+    }
     tf->count = 0;
     if (!d) {
         char list[256];
@@ -620,12 +666,17 @@ static int tf_looks_json(const char *path, const char *text) {
 }
 
 int tf_load(const char *spec, double lo, double hi, tf_function *tf, ivr_err *err) {
+    return tf_load_with(spec, lo, hi, NULL, tf, err);
+}
+
+int tf_load_with(const char *spec, double lo, double hi, const tf_auto_spec *autos, tf_function *tf,
+                 ivr_err *err) {
     tf->count = 0;
     if (!spec || !*spec) {
         return ivr_fail(err, "no transfer function given");
     }
     if (tf_find_preset(spec)) {
-        return tf_preset(spec, lo, hi, tf, err);
+        return tf_preset_with(spec, lo, hi, autos, tf, err);
     }
     char *text = NULL;
     if (tf_read_file(spec, &text, err) != 0) {

@@ -31,11 +31,39 @@ typedef struct {
     float *rgba; /* entries*4 floats, owned */
 } tf_table;
 
+/* The "auto" preset (docs/design.md: Transfer functions): grey to white
+ * and a rising opacity placed at values of the data's foreground (range.h:
+ * range_marks), so that median foreground is mid-bright whatever the
+ * values. */
+#define TF_AUTO_MARKS 5
+typedef struct {
+    double at[TF_AUTO_MARKS]; /* ascending values: the foreground's 5, 25, 50, 75, 95 % */
+    int falling;    /* the background lies at the top: brightness and opacity rise downwards */
+    double opacity; /* the median's opacity at the opacity unit distance, in (0, 1) */
+} tf_auto_spec;
+
+/* The auto preset's points from spec. */
+int tf_auto(const tf_auto_spec *spec, tf_function *tf, ivr_err *err);
+
+/* The opacity at the median that makes a ray crossing an eighth of a
+ * volume `depth` opacity units across through median foreground half
+ * opaque (the rest of the ramp follows), so the look does not depend on the
+ * resolution: 1 - 0.5^(8 / depth), at most TF_AUTO_OPACITY_MAX. */
+#define TF_AUTO_OPACITY_MAX 0.5
+double tf_auto_opacity(double depth);
+
 /* Loads `spec`: a preset name (see tf_preset_names), a text file (values in
  * data units), or a ParaView JSON preset (by .json extension or a leading
  * '[' / '{'). Presets and JSON presets are stretched over the data range
  * [lo, hi], as ParaView does when it applies a preset; text files are not. */
 int tf_load(const char *spec, double lo, double hi, tf_function *tf, ivr_err *err);
+/* tf_load and tf_preset with the auto preset's spec: "auto" is built from
+ * it; without one (NULL, as in tf_load and tf_preset) its marks divide
+ * lo..hi evenly, with the opacity 0.1. */
+int tf_load_with(const char *spec, double lo, double hi, const tf_auto_spec *autos, tf_function *tf,
+                 ivr_err *err);
+int tf_preset_with(const char *name, double lo, double hi, const tf_auto_spec *autos,
+                   tf_function *tf, ivr_err *err);
 int tf_parse_text(const char *text, const char *name, tf_function *tf, ivr_err *err);
 int tf_parse_paraview_json(const char *text, const char *name, double lo, double hi,
                            tf_function *tf, ivr_err *err);

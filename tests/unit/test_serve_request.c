@@ -19,7 +19,7 @@ static serve_request base(void) {
 }
 
 static int parse(const char *body, serve_request *r, ivr_err *err) {
-    return serve_parse_request(body, strlen(body), 0, 255, r, err);
+    return serve_parse_request(body, strlen(body), 0, 255, NULL, r, err);
 }
 
 /* Fields left out keep the base; a preset gives exactly tf_preset's points. */
