@@ -353,9 +353,16 @@ static int opt_serve_bind(const option_spec *s, const char *flag, const char *va
     return 0;
 }
 
+/* "presets: auto, grey, ..." under the flag's text, wrapped at 80 columns. */
 static void help_presets(FILE *out) {
-    char list[256];
-    fprintf(out, "%*spresets: %s\n", OPTIONS_HELP_COLUMN, "", tf_preset_list(list, sizeof list));
+    int used = fprintf(out, "%*spresets:", OPTIONS_HELP_COLUMN, "");
+    for (const char *const *p = tf_preset_names(); *p; p++) {
+        int width = (int)strlen(*p) + (p[1] ? 2 : 1);
+        if (used + width > 80)
+            used = fprintf(out, "\n%*s", OPTIONS_HELP_COLUMN + 9, "") - 1;
+        used += fprintf(out, " %s%s", *p, p[1] ? "," : "");
+    }
+    fputc('\n', out);
 }
 
 #define OFF(member) offsetof(ivr_options, member)

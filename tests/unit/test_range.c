@@ -176,6 +176,135 @@ static void test_range_fill_hint(void **state) {
     assert_false(range_looks_like_fill(&req, &r, 0));
 }
 
+/* ---- the auto transfer function's marks (range_marks_of) ---- */
+
+static void assert_marks(const range_marks *m, const double want[RANGE_MARKS]) {
+    for (int k = 0; k < RANGE_MARKS; k++)
+        if (fabs(m->at[k] - want[k]) > 1e-12)
+            fail_msg("mark %d: %.17g, expected %.17g", k, m->at[k], want[k]);
+}
+
+/* An MRI-like histogram: a spike of background at 0, empty bins, then the
+ * foreground, 10 in each of bins 10..19. The valley is bin 7 (the smoothed
+ * count rises at 8), so bins 0..7 are left out and the marks are the
+ * foreground's 5/25/50/75/95 % with values spread evenly within bins. */
+static void test_marks_low_background(void **state) {
+    (void)state;
+    double h[20] = {1000};
+    for (int b = 10; b < 20; b++)
+        h[b] = 10;
+    range_marks m;
+    range_marks_of(h, 20, 0, 1, &m);
+    assert_int_equal(m.background, RANGE_BG_LOW);
+    assert_true(m.edge == 8);
+    assert_true(fabs(m.foreground - 100.0 / 1100) < 1e-15);
+    assert_marks(&m, (double[]){10.5, 12.5, 15, 17.5, 19.5});
+    /* Without the background, the marks would sit in it. */
+    range_marks_of(h + 10, 10, 10, 1, &m);
+    assert_int_equal(m.background, RANGE_BG_NONE);
+    assert_marks(&m, (double[]){10.5, 12.5, 15, 17.5, 19.5});
+}
+
+/* Mirrored: the background at the top (a bright-field image) is left out
+ * above its valley, bin 12. */
+static void test_marks_high_background(void **state) {
+    (void)state;
+    double h[20] = {0};
+    for (int b = 0; b < 10; b++)
+        h[b] = 10;
+    h[19] = 1000;
+    range_marks m;
+    range_marks_of(h, 20, 0, 1, &m);
+    assert_int_equal(m.background, RANGE_BG_HIGH);
+    assert_true(m.edge == 12);
+    assert_marks(&m, (double[]){0.5, 2.5, 5, 7.5, 9.5});
+}
+
+/* A CT-like histogram: five voxels below the air peak (bins 1..3), soft
+ * tissue in 10..14 and bone at 18. The air peak's low side reaches the end
+ * (no valley) and holds 5 values beyond it, fewer than half the 550 above:
+ * air is the background, up to its valley at bin 7. With base -0.5 and
+ * width 2 (as range_coarse_integer makes them) the marks scale alike. */
+static void test_marks_ct(void **state) {
+    (void)state;
+    double h[19] = {5, 300, 1000, 300};
+    for (int b = 10; b < 15; b++)
+        h[b] = 100;
+    h[18] = 50;
+    range_marks m;
+    range_marks_of(h, 19, 0, 1, &m);
+    assert_int_equal(m.background, RANGE_BG_LOW);
+    assert_true(m.edge == 8);
+    const double want[RANGE_MARKS] = {10.275, 11.375, 12.75, 14.125, 18.45};
+    assert_marks(&m, want);
+    range_marks_of(h, 19, -0.5, 2, &m);
+    double scaled[RANGE_MARKS];
+    for (int k = 0; k < RANGE_MARKS; k++)
+        scaled[k] = -0.5 + 2 * want[k];
+    assert_marks(&m, scaled);
+    assert_true(m.edge == 15.5);
+}
+
+/* One peak with no valley on either side (a simulation field): nothing is
+ * background; a peak in the middle with as much on both sides neither. */
+static void test_marks_no_background(void **state) {
+    (void)state;
+    double h[21] = {0};
+    for (int b = 1; b < 20; b++)
+        h[b] = 10 - abs(b - 10);
+    range_marks m;
+    range_marks_of(h, 21, 0, 1, &m);
+    assert_int_equal(m.background, RANGE_BG_NONE);
+    assert_true(m.foreground == 1);
+    assert_true(fabs(m.at[2] - 10.5) < 1e-12);
+    double two[30] = {0};
+    two[2] = two[27] = 100, two[14] = 300;
+    range_marks_of(two, 30, 0, 1, &m);
+    assert_int_equal(m.background, RANGE_BG_NONE);
+    /* Nothing counted: the marks divide the bins' span evenly. */
+    double none[8] = {0};
+    range_marks_of(none, 8, 0, 1, &m);
+    assert_int_equal(m.background, RANGE_BG_NONE);
+    assert_marks(&m, (double[]){0, 2, 4, 6, 8});
+}
+
+/* Per-value bins into whole-value coarse bins over lo..hi; values beyond
+ * lo..hi go to the end bins. */
+static void test_coarse_integer(void **state) {
+    (void)state;
+    static uint64_t bins[2048];
+    bins[0] = 3, bins[7] = 4, bins[8] = 5, bins[2047] = 6; /* -1024, -1017, -1016, 1023 */
+    static double coarse[RANGE_COARSE_BINS];
+    double base, width;
+    int n = range_coarse_integer(bins, 2048, -1024, -1024, 1023, coarse, &base, &width);
+    assert_int_equal(n, 256);
+    assert_true(base == -1024.5 && width == 8);
+    assert_true(coarse[0] == 7 && coarse[1] == 5 && coarse[255] == 6);
+    n = range_coarse_integer(bins, 2048, -1024, -1000, -990, coarse, &base, &width);
+    assert_int_equal(n, 11);
+    assert_true(base == -1000.5 && width == 1);
+    assert_true(coarse[0] == 12 && coarse[10] == 6); /* below and above the range */
+}
+
+/* Keyed float bins spread over lo..hi keep their counts; exact zeros stay
+ * in the bin holding 0. */
+static void test_coarse_keyed(void **state) {
+    (void)state;
+    static uint64_t bins[RANGE_FLOAT_BINS];
+    bins[range_key(0.0f) >> 16] = 1000;
+    bins[range_key(50.0f) >> 16] = 10;
+    bins[range_key(99.0f) >> 16] = 20;
+    static double coarse[RANGE_COARSE_BINS];
+    double base, width, total = 0;
+    int n = range_coarse_keyed(bins, -28, 100, coarse, &base, &width);
+    assert_int_equal(n, RANGE_COARSE_BINS);
+    assert_true(base == -28 && width == 0.5);
+    for (int b = 0; b < n; b++)
+        total += coarse[b];
+    assert_true(fabs(total - 1030) < 1e-9);
+    assert_true(coarse[56] == 1000); /* 0 is at (0 + 28) / 0.5 */
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_parse),
@@ -185,6 +314,12 @@ int main(void) {
         cmocka_unit_test(test_range_keyed),
         cmocka_unit_test(test_range_fill_parse),
         cmocka_unit_test(test_range_fill_hint),
+        cmocka_unit_test(test_marks_low_background),
+        cmocka_unit_test(test_marks_high_background),
+        cmocka_unit_test(test_marks_ct),
+        cmocka_unit_test(test_marks_no_background),
+        cmocka_unit_test(test_coarse_integer),
+        cmocka_unit_test(test_coarse_keyed),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -434,7 +434,7 @@ static void test_preset_errors(void **state) {
     (void)state;
     ivr_err err = {0};
     assert_error(tf_preset("bone", 0, 1, &g_tf, &err), &err,
-                 "unknown transfer function preset 'bone' (presets: grey, ct-bone, mri-brain");
+                 "unknown transfer function preset 'bone' (presets: auto, grey, ct-bone, mri-brain");
     assert_error(tf_preset("grey", 1, 0, &g_tf, &err), &err, "grey: data range [1, 0] is empty");
     assert_error(tf_preset("grey", 0, INFINITY, &g_tf, &err), &err, "not finite");
 }
@@ -561,6 +561,40 @@ static int remove_dir(void **state) {
 #define JSON_CASE_TEST(id, text, want)                                                             \
     {.name = "json_bad_" #id, .test_func = test_json_bad, .initial_state = (void *)&bad_json_##id},
 
+/* The auto preset: its points at the marks, grey 0.40 .. 1 and opacity
+ * 0, 0.5, 1, 1.5, 2 times the spec's; a background at the top reverses
+ * them; "auto" by name takes the spec, and without one divides lo..hi. */
+static void test_auto_preset(void **state) {
+    (void)state;
+    ivr_err err = {0};
+    tf_auto_spec a = {{10.5, 12.5, 15, 17.5, 19.5}, 0, 0.25};
+    const double grey[5] = {0.40, 0.60, 0.75, 0.88, 1.00}, alpha[5] = {0, 0.125, 0.25, 0.375, 0.5};
+    for (int falling = 0; falling < 2; falling++) {
+        a.falling = falling;
+        assert_ok(tf_load_with("auto", 0, 1, &a, &g_tf, &err), &err);
+        assert_int_equal(g_tf.count, 5);
+        for (int k = 0; k < 5; k++) {
+            const tf_point *p = &g_tf.points[k];
+            int j = falling ? 4 - k : k;
+            assert_true(p->value == a.at[k]);
+            assert_true(p->rgba[0] == grey[j] && p->rgba[1] == grey[j] && p->rgba[2] == grey[j]);
+            assert_true(p->rgba[3] == alpha[j]);
+        }
+    }
+    assert_ok(tf_preset("auto", 0, 8, &g_tf, &err), &err);
+    for (int k = 0; k < 5; k++)
+        assert_true(g_tf.points[k].value == 2 * k &&
+                    fabs(g_tf.points[k].rgba[3] - 0.05 * k) < 1e-15);
+    /* The opacity halves light over an eighth of the depth, capped. */
+    assert_true(fabs(tf_auto_opacity(80) - (1 - pow(0.5, 0.1))) < 1e-15);
+    assert_true(tf_auto_opacity(8) == TF_AUTO_OPACITY_MAX &&
+                tf_auto_opacity(0) == TF_AUTO_OPACITY_MAX);
+    a.at[2] = 9;
+    assert_error(tf_auto(&a, &g_tf, &err), &err, "auto: mark 2 (9) is not finite and ascending");
+    a.at[2] = 15, a.opacity = 1;
+    assert_error(tf_auto(&a, &g_tf, &err), &err, "auto: opacity 1 is outside (0, 1)");
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_text_good),
@@ -576,6 +610,7 @@ int main(void) {
         cmocka_unit_test(test_json_step),
         BAD_JSON_CASES(JSON_CASE_TEST) cmocka_unit_test(test_json_bad_range),
         cmocka_unit_test(test_presets_valid),
+        cmocka_unit_test(test_auto_preset),
         cmocka_unit_test(test_presets_transparent_background),
         cmocka_unit_test(test_preset_errors),
         cmocka_unit_test(test_table_span),
