@@ -359,7 +359,7 @@ static void help_presets(FILE *out) {
     for (const char *const *p = tf_preset_names(); *p; p++) {
         int width = (int)strlen(*p) + (p[1] ? 2 : 1);
         if (used + width > 80)
-            used = fprintf(out, "\n%*s", OPTIONS_HELP_COLUMN + 9, "") - 1;
+            used = fprintf(out, "\n%*s", OPTIONS_HELP_COLUMN + 8, "") - 1;
         used += fprintf(out, " %s%s", *p, p[1] ? "," : "");
     }
     fputc('\n', out);

@@ -5,7 +5,8 @@
 # and a CT-like body (air, soft tissue, a bone ring), both made here
 # (tests/mpi/first_look_volume.py), the background is found at the low end
 # and left out, the share of lit pixels and their mean brightness reach
-# the bars, and the mean brightness with --tf grey falls below the bar.
+# the bars (and the lit share stays below the fog's), and the mean
+# brightness with --tf grey falls below the bar.
 # Measured at 128x128 (load 2.9 on 2 cores, which does not matter: no
 # timing): MRI auto lit 0.5667, mean 0.3906, grey mean 0.2670; CT auto lit
 # 0.4009, mean 0.3052, grey mean 0.2647. Bars: the measured figures less
@@ -35,21 +36,22 @@ below() { # WHAT GOT BAR
 }
 tf_of() { json "$1" "s['transfer_function']"; }
 
-check() { # KIND LIT_BAR MEAN_BAR EDGE_LO EDGE_HI
-    kind=$1
+check() { # KIND LIT_BAR MEAN_BAR EDGE_LO EDGE_HI LIT_MAX
+    kind=$1 lit_bar=$2 mean_bar=$3 edge_lo=$4 edge_hi=$5 lit_max=$6
     python3 "$VOL" "$kind" "$T/$kind.nrrd"
     render "$T/$kind.nrrd" 1 0 "$T/${kind}_1"
     render "$T/$kind.nrrd" 1 0 "$T/${kind}_grey" --tf grey
-    set -- $(python3 "$VOL" look "$T/${kind}_1.png") "$2" "$3" "$4" "$5"
+    set -- $(python3 "$VOL" look "$T/${kind}_1.png")
     lit=$1 mean=$2
-    at_least "$kind auto lit share" "$lit" "$3"
-    at_least "$kind auto mean brightness" "$mean" "$4"
+    at_least "$kind auto lit share" "$lit" "$lit_bar"
+    below "$kind auto lit share (no fog)" "$lit" "$lit_max"
+    at_least "$kind auto mean brightness" "$mean" "$mean_bar"
     [ "$(json "$T/${kind}_1.json" "s['transfer_function']['name']")" = auto ] || fail "the default is not auto"
     [ "$(json "$T/${kind}_1.json" "s['transfer_function']['background']")" = low ] ||
         fail "$kind: background not found at the low end: $(tf_of "$T/${kind}_1.json")"
     edge=$(json "$T/${kind}_1.json" "s['transfer_function']['edge']")
-    at_least "$kind background edge" "$edge" "$5"
-    below "$kind background edge" "$edge" "$6"
+    at_least "$kind background edge" "$edge" "$edge_lo"
+    below "$kind background edge" "$edge" "$edge_hi"
     # The same transfer function at every N and i; the same image at i = 0.
     for cfg in "4 0" "4 1"; do
         set -- $cfg
@@ -61,11 +63,13 @@ check() { # KIND LIT_BAR MEAN_BAR EDGE_LO EDGE_HI
         fail "$kind: N=4 differs from N=1: $($CMP "$T/${kind}_1.png" "$T/${kind}_4_0.png")"
 }
 
-# KIND LIT_BAR MEAN_BAR and the background's edge: above the background's
-# top (MRI noise 24, CT air -976), at most the foreground's bottom (MRI skull
-# 60, CT soft tissue 20).
-check mri 0.53 0.36 24 60
-check ct 0.37 0.28 -976 20
+# KIND LIT_BAR MEAN_BAR, the background's edge: above the background's top
+# (MRI noise 24, CT air -976), at most the foreground's bottom (MRI skull
+# 60, CT soft tissue 20); and LIT_MAX, the head's or body's share of the
+# image and a little more (a background left in fogs the whole image: the
+# MRI's lit share was 0.969 when it was).
+check mri 0.53 0.36 24 60 0.62
+check ct 0.37 0.28 -976 20 0.45
 set -- $(python3 "$VOL" look "$T/mri_grey.png")
 below "mri grey mean brightness" "$2" 0.36
 set -- $(python3 "$VOL" look "$T/ct_grey.png")
