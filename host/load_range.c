@@ -209,15 +209,23 @@ static int range_agree(MPI_Comm comm, int failed, ivr_err *err) {
 
 /* The auto transfer function's marks from the reduced bins: the same on
  * every rank, for every N and i (range.h: range_marks_of). */
+static void range_mark_span(const range_result *out, double *lo, double *hi) {
+    *lo = out->lo, *hi = out->hi;
+    if (!isfinite(*hi - *lo)) /* a --range LO,HI wider than doubles span: the data's */
+        *lo = out->min, *hi = out->max > out->min ? out->max : out->min + 1;
+}
+
 static void range_mark_integer(const uint64_t *bins, int nbins, double first, range_result *out) {
-    double coarse[RANGE_COARSE_BINS], base, width;
-    int n = range_coarse_integer(bins, nbins, first, out->lo, out->hi, coarse, &base, &width);
+    double coarse[RANGE_COARSE_BINS], base, width, lo, hi;
+    range_mark_span(out, &lo, &hi);
+    int n = range_coarse_integer(bins, nbins, first, lo, hi, coarse, &base, &width);
     range_marks_of(coarse, n, base, width, &out->marks);
 }
 
 static void range_mark_keyed(const uint64_t *bins, range_result *out) {
-    double coarse[RANGE_COARSE_BINS], base, width;
-    int n = range_coarse_keyed(bins, out->lo, out->hi, coarse, &base, &width);
+    double coarse[RANGE_COARSE_BINS], base, width, lo, hi;
+    range_mark_span(out, &lo, &hi);
+    int n = range_coarse_keyed(bins, lo, hi, coarse, &base, &width);
     range_marks_of(coarse, n, base, width, &out->marks);
 }
 

@@ -367,6 +367,16 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     if (s->range_mode)
         fprintf(out, "  values %.6g..%.6g (--range %s; data %.6g..%.6g)\n", s->range_lo,
                 s->range_hi, s->range_mode, s->data_min, s->data_max);
+    if (s->tf && s->tf_background) {
+        fprintf(out, "  tf %s: background %s", s->tf_name, s->tf_background);
+        if (strcmp(s->tf_background, "none"))
+            fprintf(out, " (%s %.6g)", strcmp(s->tf_background, "low") ? "above" : "below",
+                    s->tf_edge);
+        fprintf(out, ", points at");
+        for (int p = 0; p < s->tf->count; p++)
+            fprintf(out, " %.6g", s->tf->points[p].value);
+        fprintf(out, "\n");
+    }
     if (s->range_mode && s->nan + s->fill)
         fprintf(out, "  missing %llu voxels (NaN %llu, --fill %llu): transparent\n",
                 (unsigned long long)(s->nan + s->fill), (unsigned long long)s->nan,

@@ -6,7 +6,8 @@
 # (tests/mpi/first_look_volume.py), the background is found at the low end
 # and left out, the share of lit pixels and their mean brightness reach
 # the bars (and the lit share stays below the fog's), and the mean
-# brightness with --tf grey falls below the bar.
+# brightness with --tf grey falls below the bar; the head converted to
+# float data (ivr-convert --type float) passes the same bars.
 # Measured at 128x128 (load 2.9 on 2 cores, which does not matter: no
 # timing): MRI auto lit 0.5667, mean 0.3906, grey mean 0.2670; CT auto lit
 # 0.4009, mean 0.3052, grey mean 0.2647. Bars: the measured figures less
@@ -38,7 +39,7 @@ tf_of() { json "$1" "s['transfer_function']"; }
 
 check() { # KIND LIT_BAR MEAN_BAR EDGE_LO EDGE_HI LIT_MAX
     kind=$1 lit_bar=$2 mean_bar=$3 edge_lo=$4 edge_hi=$5 lit_max=$6
-    python3 "$VOL" "$kind" "$T/$kind.nrrd"
+    [ -f "$T/$kind.nrrd" ] || python3 "$VOL" "$kind" "$T/$kind.nrrd"
     render "$T/$kind.nrrd" 1 0 "$T/${kind}_1"
     render "$T/$kind.nrrd" 1 0 "$T/${kind}_grey" --tf grey
     set -- $(python3 "$VOL" look "$T/${kind}_1.png")
@@ -69,6 +70,11 @@ check() { # KIND LIT_BAR MEAN_BAR EDGE_LO EDGE_HI LIT_MAX
 # image and a little more (a background left in fogs the whole image: the
 # MRI's lit share was 0.969 when it was).
 check mri 0.53 0.36 24 60 0.62
+# The same head as float data: the marks come from the keyed bins (measured:
+# lit 0.5665, mean 0.3900, edge 46.28).
+"$B/ivr-convert" "$T/mri.nrrd" "$T/mri_float.nrrd" --type float > "$T/convert.log" 2>&1 ||
+    { cat "$T/convert.log"; fail "ivr-convert --type float"; }
+check mri_float 0.53 0.36 24 60 0.62
 check ct 0.37 0.28 -976 20 0.45
 set -- $(python3 "$VOL" look "$T/mri_grey.png")
 below "mri grey mean brightness" "$2" 0.36
