@@ -169,6 +169,20 @@ static void range_scan(void **state) {
     ivr_err err = {0};
     assert_int_equal(memory_model_rank(&req, 3, &m, &err), 0);
     assert_int_equal(m.part[MEMORY_RANGE], 64 * 64 * 64 / 4 * 2 + 65536 * 8);
+    /* Float data: the keyed bins for every --range (the auto transfer
+     * function's marks come from them), and for auto the refining pass's
+     * four sets of 65536 sub-bins beside them. */
+    ivr_volume_info f = volume(64, IVR_F32);
+    make_layout(&f, 4, 0, 32, 32, &lay);
+    req.info = &f, req.lay = &lay;
+    assert_int_equal(memory_model_rank(&req, 3, &m, &err), 0);
+    assert_int_equal(m.part[MEMORY_RANGE], 64 * 64 * 64 / 4 * 4 + 65536 * 8);
+    range_request full = {.mode = RANGE_FULL};
+    req.range = &full;
+    assert_int_equal(memory_model_rank(&req, 3, &m, &err), 0);
+    assert_int_equal(m.part[MEMORY_RANGE], 64 * 64 * 64 / 4 * 4 + 65536 * 8);
+    m = model(&f, &lay, 3);
+    assert_int_equal(m.part[MEMORY_RANGE], 64 * 64 * 64 / 4 * 4 + 5 * 65536 * 8);
 }
 
 /* With member lattices the load stages slabs, work space and accumulators
