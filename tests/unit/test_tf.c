@@ -433,8 +433,9 @@ static void test_presets_transparent_background(void **state) {
 static void test_preset_errors(void **state) {
     (void)state;
     ivr_err err = {0};
-    assert_error(tf_preset("bone", 0, 1, &g_tf, &err), &err,
-                 "unknown transfer function preset 'bone' (presets: auto, grey, ct-bone, mri-brain");
+    assert_error(
+        tf_preset("bone", 0, 1, &g_tf, &err), &err,
+        "unknown transfer function preset 'bone' (presets: auto, grey, ct-bone, mri-brain");
     assert_error(tf_preset("grey", 1, 0, &g_tf, &err), &err, "grey: data range [1, 0] is empty");
     assert_error(tf_preset("grey", 0, INFINITY, &g_tf, &err), &err, "not finite");
 }
