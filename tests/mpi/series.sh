@@ -19,7 +19,10 @@ CONVERT="$B/ivr-convert"
 STEPS=5
 "$CONVERT" --generate shock-series:33x30x28:$STEPS "$T/u8_%02d.nrrd" > /dev/null
 "$CONVERT" --generate shock-series:30x26x24:3 "$T/f_%d.nrrd" --type float > /dev/null
-COMMON="--size 56x48 --ert 1 --view 30,20"
+# --tf grey: a preset that does not depend on the step's histogram, so that
+# a step rendered alone has the series' transfer function (the default,
+# auto, is the first step's in a series: checked below).
+COMMON="--size 56x48 --ert 1 --view 30,20 --tf grey"
 CONFIGS="2 0|4 1|4 2"
 case "$B" in *asan*) CONFIGS="2 1" ;; esac # ASan: one configuration, the group exchange
 
@@ -109,6 +112,21 @@ run_ivr 2 "$T/one.log" "$T/f_2.nrrd" $COMMON --tf hot -o "$T/float_own_2.png"
 ! $CMP "$T/float_own_2.png" "$T/float_0002.png" --max-diff 1 > /dev/null ||
     fail "the last float step's own range gave the same image (the test cannot tell ranges apart)"
 echo "float series: the first step's range ($lohi) in every frame"
+
+# The default transfer function, auto, is placed on the first step's
+# histogram and kept: the series' points are step 0's, not step 4's, and
+# its first frame is step 0's image.
+AUTO="--size 56x48 --ert 1 --view 30,20"
+run_ivr 2 "$T/auto.log" "$T/u8_%02d.nrrd" --steps 0:$((STEPS - 1)) $AUTO -o "$T/auto.png" --stats "$T/auto.json"
+tf_of() { json "$1" "s['transfer_function']"; }
+run_ivr 2 "$T/one.log" "$T/u8_00.nrrd" $AUTO -o "$T/auto_one_0.png" --stats "$T/auto_one_0.json"
+run_ivr 2 "$T/one.log" "$T/u8_04.nrrd" $AUTO -o "$T/auto_one_4.png" --stats "$T/auto_one_4.json"
+[ "$(tf_of "$T/auto.json")" = "$(tf_of "$T/auto_one_0.json")" ] ||
+    fail "the series' auto transfer function is not the first step's: $(tf_of "$T/auto.json")"
+[ "$(tf_of "$T/auto_one_4.json")" != "$(tf_of "$T/auto_one_0.json")" ] ||
+    fail "steps 0 and 4 have the same auto transfer function (the test cannot tell them apart)"
+same "$T/auto_one_0.png" "$T/auto_0000.png" "the auto series' step 0"
+echo "auto series: the first step's transfer function in every frame"
 
 # ---- a bad step ends every rank with one message naming it ----
 bad_step() { # WHAT: step 3 made bad by the caller in $T/bad_%02d.nrrd
