@@ -249,6 +249,7 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
                        .max_samples = run->opt.serve_max_samples,
                        .mem_limit = run->opt.mem_limit,
                        .diagonal = ivr_serve_diagonal(run)};
+    ivr_auto_spec(run, &info.autos);
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
     serve_address where = {run->opt.serve_bind, run->opt.serve_port, run->opt.serve_token_file};

@@ -51,7 +51,8 @@ static void set_points(serve_frame *f, const tf_function *tf) {
 }
 
 /* A preset stretched over the value range, as --tf NAME does. */
-static int take_preset(const cJSON *item, double lo, double hi, serve_frame *f, ivr_err *err) {
+static int take_preset(const cJSON *item, double lo, double hi, const tf_auto_spec *autos,
+                       serve_frame *f, ivr_err *err) {
     if (!cJSON_IsString(item))
         return ivr_fail(err, "\"preset\" must be a name");
     int known = 0;
@@ -63,7 +64,7 @@ static int take_preset(const cJSON *item, double lo, double hi, serve_frame *f, 
     tf_function *tf = malloc(sizeof *tf);
     if (!tf)
         return ivr_fail(err, "out of memory for the preset");
-    int rc = tf_preset(item->valuestring, lo, hi, tf, err);
+    int rc = tf_preset_with(item->valuestring, lo, hi, autos, tf, err);
     if (rc == 0 && tf->count > SERVE_MAX_POINTS)
         rc = ivr_fail(err, "preset '%s' has more than %d points", item->valuestring,
                       SERVE_MAX_POINTS);
@@ -111,7 +112,8 @@ static int take_format(const cJSON *item, serve_request *req, ivr_err *err) {
 
 /* One field of the body; unknown names are refused (a typo would otherwise
  * be ignored without a word). */
-static int take_field(const cJSON *item, double lo, double hi, serve_request *req, ivr_err *err) {
+static int take_field(const cJSON *item, double lo, double hi, const tf_auto_spec *autos,
+                      serve_request *req, ivr_err *err) {
     serve_frame *f = &req->frame;
     const char *k = item->string;
     if (!strcmp(k, "azimuth"))
@@ -133,7 +135,7 @@ static int take_field(const cJSON *item, double lo, double hi, serve_request *re
     if (!strcmp(k, "time")) /* the step count is the driver's check */
         return take_int(item, 0, 1000000, &f->time, err);
     if (!strcmp(k, "preset"))
-        return take_preset(item, lo, hi, f, err);
+        return take_preset(item, lo, hi, autos, f, err);
     if (!strcmp(k, "points"))
         return take_points(item, f, err);
     if (!strcmp(k, "format"))
@@ -149,7 +151,7 @@ static int take_field(const cJSON *item, double lo, double hi, serve_request *re
 }
 
 int serve_parse_request(const char *body, size_t length, double range_lo, double range_hi,
-                        serve_request *req, ivr_err *err) {
+                        const tf_auto_spec *autos, serve_request *req, ivr_err *err) {
     if (length > SERVE_MAX_BODY)
         return ivr_fail(err, "the body is larger than %d bytes", SERVE_MAX_BODY);
     cJSON *root = cJSON_ParseWithLength(body, length);
@@ -162,7 +164,7 @@ int serve_parse_request(const char *body, size_t length, double range_lo, double
     for (const cJSON *item = root->child; item && rc == 0; item = item->next) {
         preset += !strcmp(item->string, "preset");
         points += !strcmp(item->string, "points");
-        rc = take_field(item, range_lo, range_hi, req, err);
+        rc = take_field(item, range_lo, range_hi, autos, req, err);
     }
     if (rc == 0 && (preset > 1 || points > 1 || (preset && points)))
         rc = ivr_fail(err, "give one \"preset\" or one \"points\"");

@@ -240,6 +240,24 @@ static void stats_memory_json(cJSON *root, const stats_summary *s) {
     stats_add_spread(root, "file_backed_rss_bytes_per_rank", s->file_rss_min, s->file_rss_max);
 }
 
+/* {"name", "points": [[value, r, g, b, a], ...]} and for auto the
+ * background its marks left out. */
+static cJSON *stats_tf_json(const stats_summary *s) {
+    cJSON *o = cJSON_CreateObject(), *points = cJSON_CreateArray();
+    cJSON_AddStringToObject(o, "name", s->tf_name ? s->tf_name : "");
+    if (s->tf_background) {
+        cJSON_AddStringToObject(o, "background", s->tf_background);
+        cJSON_AddNumberToObject(o, "edge", s->tf_edge);
+    }
+    for (int p = 0; p < s->tf->count; p++) {
+        double v[5] = {s->tf->points[p].value};
+        memcpy(v + 1, s->tf->points[p].rgba, sizeof s->tf->points[p].rgba);
+        cJSON_AddItemToArray(points, cJSON_CreateDoubleArray(v, 5));
+    }
+    cJSON_AddItemToObject(o, "points", points);
+    return o;
+}
+
 static cJSON *stats_json(const stats_summary *s) {
     cJSON *root = cJSON_CreateObject();
     cJSON_AddNumberToObject(root, "ranks", s->ranks);
@@ -268,6 +286,8 @@ static cJSON *stats_json(const stats_summary *s) {
             cJSON_AddNumberToObject(range, "fill_value", s->fill_value);
         cJSON_AddNumberToObject(range, "missing", (double)(s->nan + s->fill));
     }
+    if (s->tf)
+        cJSON_AddItemToObject(root, "transfer_function", stats_tf_json(s));
     if (s->device)
         cJSON_AddStringToObject(root, "device", s->device);
     if (s->renderer)
@@ -364,6 +384,16 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     if (s->range_mode)
         fprintf(out, "  values %.6g..%.6g (--range %s; data %.6g..%.6g)\n", s->range_lo,
                 s->range_hi, s->range_mode, s->data_min, s->data_max);
+    if (s->tf && s->tf_background) {
+        fprintf(out, "  tf %s: background %s", s->tf_name, s->tf_background);
+        if (strcmp(s->tf_background, "none"))
+            fprintf(out, " (%s %.6g)", strcmp(s->tf_background, "low") ? "above" : "below",
+                    s->tf_edge);
+        fprintf(out, ", points at");
+        for (int p = 0; p < s->tf->count; p++)
+            fprintf(out, " %.6g", s->tf->points[p].value);
+        fprintf(out, "\n");
+    }
     if (s->range_mode && s->nan + s->fill)
         fprintf(out, "  missing %llu voxels (NaN %llu, --fill %llu): transparent\n",
                 (unsigned long long)(s->nan + s->fill), (unsigned long long)s->nan,

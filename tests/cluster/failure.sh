@@ -38,7 +38,7 @@ start_orbit() { # NAME STAGE-TIMEOUT: the run in the background, after its first
     mkdir -p "$T/$name"
     log="$T/$name/log"
     flag="--stage-timeout $limit"
-    [ "$limit" != default ] || flag="" # the adaptive limit (host/watchdog.h)
+    [ "$limit" != default ] || flag="" # the adaptive limit (host/base/watchdog.h)
     cluster_mpirun 120 node1:2,node2:2 -np 4 "$IVR" "$VOL" --size 96x80 --frames "$FRAMES" \
         --orbit 360 $flag -o "$T/$name/f.png" > "$log" 2>&1 &
     job=$!
