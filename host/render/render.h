@@ -45,7 +45,7 @@ typedef struct {
     int skip_empty;   /* empty-space skipping (never changes the image) */
     int renderer;     /* RENDER_RAYCAST or RENDER_SLICES (ignores shading, ert) */
     double mem_limit; /* bytes the brick and its packed gradients may take; 0: the device's */
-    int gradients;    /* gradient_mode (host/render/gradient.h): how a shaded ray caster takes them */
+    int gradients; /* gradient_mode (host/render/gradient.h): how a shaded ray caster takes them */
 } render_settings;
 
 typedef struct {
