@@ -121,7 +121,7 @@ install: all
 	install -m 644 $(wildcard datasets/*.args) $(DATA_DIR)
 
 format:
-	clang-format -i host/*/*.c host/*/*.h tests/*/*.c $(wildcard tools/*/*.c tools/*/*.h)
+	clang-format -i host/*/*.c host/*/*.h $(wildcard tests/*/*.c tests/*/*.h tools/*/*.c tools/*/*.h)
 
 clean:
 	rm -rf build ivr $(TOOLS)
