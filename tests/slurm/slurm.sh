@@ -62,6 +62,7 @@ CredType=cred/munge
 AuthInfo=socket=$S/munge/socket
 StateSaveLocation=$S/state
 SlurmdSpoolDir=$S/spool
+TmpFS=$S/tmp
 SlurmctldPidFile=$S/slurmctld.pid
 SlurmdPidFile=$S/slurmd.pid
 SlurmctldLogFile=$S/slurmctld.log
@@ -80,6 +81,11 @@ AccountingStorageType=accounting_storage/none
 NodeName=$host NodeAddr=127.0.0.1 CPUs=$(nproc) State=UNKNOWN
 PartitionName=test Nodes=ALL Default=YES MaxTime=INFINITE State=UP
 CONF
+# PMIx's per-step folders (spmix_appdir_UID_JOB.STEP) in the scratch folder
+# too: in /tmp a folder left by an earlier run, or another Slurm on this
+# machine, would share a job number and fail the step's launch.
+mkdir -p "$S/tmp"
+echo "PMIxCliTmpDirBase=$S/tmp" > "$S/mpi.conf"
 export SLURM_CONF="$S/slurm.conf"
 n=0
 while [ ! -S "$S/munge/socket" ] && [ "$n" -lt 50 ]; do sleep 0.1; n=$((n + 1)); done
