@@ -9,7 +9,9 @@
 # bound by srun (-c 1 --cpu-bind=cores, alone or two on the node) stays on
 # its one core; and that scancel of a running batch job leaves no
 # temporary file, the frames before the stop intact and a message naming
-# where to go on. Exits 77 with "SKIP: reason" where Slurm cannot run here
+# where to go on; and that a job run into its time limit (state TIMEOUT,
+# Slurm's SIGTERM) and the README's script at its --signal=USR1@60 stop
+# the same way, every frame written a whole PNG. Exits 77 with "SKIP: reason" where Slurm cannot run here
 # (not root, the packages missing, a daemon that does not start).
 set -eu
 NAME=slurm
@@ -73,6 +75,7 @@ SelectTypeParameters=CR_Core
 MpiDefault=none
 ReturnToService=2
 KillWait=20
+OverTimeLimit=0
 SchedulerType=sched/builtin
 JobCompType=jobcomp/none
 JobAcctGatherType=jobacct_gather/none
@@ -159,3 +162,96 @@ K=$(find frames -name 'f_*.png' | wc -l)
 grep -q "^ivr: stopped by SIGTERM.*continue with --first-frame $K\$" cancel.out ||
     { cat cancel.out; fail "scancel: no message naming --first-frame $K"; }
 echo "scancel after frame 5: frames 0..$((K - 1)) intact, nothing partial, the message names --first-frame $K"
+
+# ---- a job run into its time limit; the README's --signal=USR1@60 ----
+# slurmctld enforces time limits, and sends --signal's warning, on a check
+# every 30 s (PERIODIC_TIMEOUT, fixed when Slurm is built), and a limit is
+# whole minutes (--time=0:20 is one minute). So two one-rank jobs render
+# long orbits side by side and, once both have written frames, `scontrol
+# update EndTime=` brings their ends forward (allowed for a running job):
+# at the next check, within 30 s,
+#  - the job without --signal, due now, is past its limit: slurmd sends
+#    SIGTERM (SIGKILL KillWait later), and the job ends as TIMEOUT;
+#  - the README's script, due in 80 s, is within its --signal=USR1@60 (the
+#    warning goes up to one check early): SIGUSR1 stops ivr, and the job
+#    ends before its limit (FAILED: srun passes on ivr's 128 + 10).
+valid_pngs() { # DIR K: DIR/f_0000.png .. f_(K-1).png whole: chunk CRCs, IEND, all the pixels
+    python3 - "$1" "$2" << 'PY'
+import struct, sys, zlib
+folder, k = sys.argv[1], int(sys.argv[2])
+for i in range(k):
+    path = "%s/f_%04d.png" % (folder, i)
+    b = open(path, "rb").read()
+    assert b[:8] == b"\x89PNG\r\n\x1a\n", path + ": no PNG signature"
+    pos, data, last = 8, b"", None
+    while pos + 12 <= len(b) and last != b"IEND":
+        n, last = struct.unpack(">I4s", b[pos:pos + 8])
+        body = b[pos + 8:pos + 8 + n]
+        crc = struct.unpack(">I", b[pos + 8 + n:pos + 12 + n])[0]
+        assert len(body) == n and zlib.crc32(last + body) == crc, "%s: %s chunk cut or bad" % (path, last)
+        if last == b"IHDR":
+            w, h, depth, kind = struct.unpack(">IIBB", body[:10])
+        data += body if last == b"IDAT" else b""
+        pos += 12 + n
+    assert last == b"IEND" and pos == len(b), path + ": no IEND at the end"
+    row = 1 + w * {0: 1, 2: 3, 4: 2, 6: 4}[kind] * depth // 8
+    assert len(zlib.decompress(data)) == h * row, path + ": not all the pixels"
+PY
+}
+# job_state JOB: the job's state once it has ended (empty while it runs)
+job_state() {
+    state=$(scontrol show job "$1" 2> /dev/null | sed -n 's/.*JobState=\([A-Z_]*\).*/\1/p')
+    case "$state" in PENDING | CONFIGURING | RUNNING | COMPLETING | "") ;; *) echo "$state" ;; esac
+}
+long_orbit() { # FOLDER: the README's script there, for one rank (no -i 1), 3600 frames of 320x320
+    mkdir -p "$1"
+    ln -s "$IVR_ABS" "$1/ivr"
+    sed 's/ -i 1 / /; s/--frames 360 /--frames 3600 /' < long.sh > "$1/job.sh"
+}
+long_orbit limit
+grep -v '^#SBATCH --signal' < limit/job.sh > limit/nosignal.sh
+long_orbit warn
+grep -q -- '--frames 3600 ' warn/job.sh || fail "the README's script has no --frames 360 to lengthen"
+limit=$(sbatch --parsable --ntasks-per-node=1 -D limit -o job.out limit/nosignal.sh)
+warn=$(sbatch --parsable --ntasks-per-node=1 -D warn -o job.out warn/job.sh)
+n=0
+while { [ "$(find limit/frames -name 'f_*.png' 2> /dev/null | wc -l)" -lt 3 ] ||
+    [ "$(find warn/frames -name 'f_*.png' 2> /dev/null | wc -l)" -lt 3 ]; } && [ "$n" -lt 600 ] &&
+    [ -z "$(job_state "$limit")$(job_state "$warn")" ]; do
+    sleep 0.1
+    n=$((n + 1))
+done
+due=$(date +%s)
+scontrol update JobId="$limit" EndTime=now+1 || fail "scontrol update EndTime of a running job"
+scontrol update JobId="$warn" EndTime=now+80 || fail "scontrol update EndTime of a running job"
+n=0
+while { [ -z "$(job_state "$limit")" ] || [ -z "$(job_state "$warn")" ]; } && [ "$n" -lt 150 ]; do
+    sleep 0.5
+    n=$((n + 1))
+done
+echo "both jobs ended $(($(date +%s) - due)) s after their ends were moved (slurmctld checks every 30 s)"
+for job in limit warn; do
+    id=$(eval echo "\$$job")
+    state=$(job_state "$id")
+    [ -n "$state" ] || { cat "$job/job.out"; fail "$job: job $id still running 75 s after its end"; }
+    [ -z "$(find "$job" -name '*.tmp.*')" ] || fail "$job: a temporary file was left: $(find "$job" -name '*.tmp.*')"
+    K=$(find "$job/frames" -name 'f_*.png' | wc -l)
+    [ "$K" -lt 3600 ] || fail "$job: the orbit was not stopped"
+    [ -e "$job/frames/f_$(printf %04d $((K - 1))).png" ] || fail "$job: the frames have a gap"
+    valid_pngs "$job/frames" "$K" || fail "$job: a frame written is not a whole PNG"
+    case $job in
+    limit)
+        [ "$state" = TIMEOUT ] || { cat "$job/job.out"; fail "time limit: job state $state, not TIMEOUT"; }
+        grep -q 'CANCELLED AT .* DUE TO TIME LIMIT' "$job/job.out" ||
+            { cat "$job/job.out"; fail "time limit: Slurm does not say it ended the job"; }
+        sig=SIGTERM
+        ;;
+    warn)
+        [ "$state" = FAILED ] || { cat "$job/job.out"; fail "--signal=USR1@60: job state $state, not FAILED"; }
+        sig=SIGUSR1
+        ;;
+    esac
+    grep -q "^ivr: stopped by $sig.*(the last: frames/f_$(printf %04d $((K - 1))).png); continue with --first-frame $K\$" \
+        "$job/job.out" || { cat "$job/job.out"; fail "$job: no message naming frame $((K - 1)) and --first-frame $K"; }
+    echo "$job: $state, stopped by $sig: frames 0..$((K - 1)) whole PNGs, nothing partial, the message names --first-frame $K"
+done
