@@ -1,17 +1,18 @@
 #!/bin/sh
 # Stopping a run on a signal (host/base/stop.h): SIGTERM, SIGINT, SIGUSR1 or
 # SIGXCPU sent to every rank (what Slurm's scancel and time limits do) at
-# random moments (after a random frame) of a 3-rank orbit end it with a
-# non-zero status (128 + the signal) and one message naming the last
-# complete frame; no NAME.tmp.PID is left, the frames written are exactly
-# 0 .. K-1 and byte-identical to an uninterrupted run's; --first-frame K,
-# as the message says, completes them so that every frame equals the
-# uninterrupted run's. The same for a time series stopped once, and for
+# random moments (a random frame and millisecond) of a 3-rank orbit end it
+# with a non-zero status (128 + the signal) and one message naming the
+# last complete frame; no NAME.tmp.PID is left, the frames written are
+# exactly 0 .. K-1 and byte-identical to an uninterrupted run's;
+# --first-frame K, as the message says, continues the orbit, and is itself
+# stopped, 20 times in all (5 under AddressSanitizer), until every frame
+# equals the uninterrupted run's. The same for a time series stopped once, and for
 # SIGTERM sent to mpirun, which passes it on to the ranks (SIGCONT, SIGTERM
 # a second later, SIGKILL a second after that: --mca
 # odls_base_sigkill_timeout) and shows no more output. --first-frame past
 # the last frame, with a movie or with --serve is refused. The moments are
-# random (printed), 5 for the orbit; the checks hold wherever one lands.
+# random (printed); the checks hold wherever one lands.
 set -eu
 NAME=signals
 . tests/lib/mpi.sh
@@ -20,6 +21,8 @@ python3 tests/mpi/make_volume.py "$T/vol.nrrd" 40 36 30
 "$CONVERT" --generate shock-series:30x26x24:3 "$T/s_%d.nrrd" > /dev/null
 FRAMES=150
 ARGS="--size 160x128 --frames $FRAMES --orbit 360"
+STOPS=20 # stops of the orbit; 5 under AddressSanitizer, whose launches are slow
+case "$B" in *asan*) STOPS=5 ;; esac
 SERIES="$T/s_%d.nrrd --steps 0:2 --size 160x128 --frames 60 --orbit 90"
 random_in() { # LO HI: a random number in [LO, HI]
     r=$(od -An -N2 -tu2 /dev/urandom | tr -d ' ')
@@ -29,7 +32,7 @@ random_in() { # LO HI: a random number in [LO, HI]
 # s), then MS milliseconds more: a random moment within the frame after it.
 wait_for() {
     w=0
-    while [ "$w" -lt 600 ] && ! grep -q "$2" "$1"; do
+    while [ "$w" -lt 600 ] && ! grep -q "$2" "$1" 2> /dev/null; do
         sleep 0.1
         w=$((w + 1))
     done
@@ -73,37 +76,75 @@ stopped() {
         cmp -s "$f" "$ref/${f##*/}" || fail "$f: not the uninterrupted run's frame (partial?)"
     done
 }
-# resume OUT LOG K: --first-frame K completes the frames.
+# resume OUT LOG K: --first-frame K completes the frames (none left: K is
+# the number of frames), and every frame equals the uninterrupted run's.
 resumed() {
     out=$1 log=$2 k=$3 ref=$4
     shift 4
-    [ "$k" -lt "$(ls "$ref" | wc -l)" ] || return 0
-    timeout 300 $MPI -np 3 "$IVR" "$@" --first-frame "$k" -o "$out/f.png" > "$log" 2>&1 ||
-        { cat "$log"; fail "$out: the run resumed at $k"; }
+    if [ "$k" -lt "$(ls "$ref" | wc -l)" ]; then
+        timeout 300 $MPI -np 3 "$IVR" "$@" --first-frame "$k" -o "$out/f.png" > "$log" 2>&1 ||
+            { cat "$log"; fail "$out: the run resumed at $k"; }
+    fi
     for f in "$ref"/f_*.png; do
         cmp -s "$f" "$out/${f##*/}" || fail "$out: resumed at $k, ${f##*/} differs from one run"
     done
 }
 # ---- the orbit, stopped at random moments by a signal to every rank ----
-sigs="TERM INT USR1 XCPU TERM"
-i=0
-for sig in $sigs; do
-    i=$((i + 1))
-    out="$T/run$i"
-    mkdir -p "$out"
-    $MPI -np 3 "$IVR" "$T/vol.nrrd" $ARGS -o "$out/f.png" > "$out.log" 2>&1 &
-    mpirun_pid=$!
-    at=$(random_in 1 $((FRAMES - 10))) ms=$(random_in 0 20)
-    wait_for "$out.log" "^frame $at/" "$ms"
-    ranks=$(pgrep -P "$mpirun_pid" || true)
-    [ -z "$ranks" ] || kill -s "$sig" $ranks 2> /dev/null || true
-    rc=0
-    wait "$mpirun_pid" || rc=$?
-    stopped "$out" "$out.log" "$rc" "$FRAMES" "$T/ref"
-    echo "run $i: SIG$sig to every rank ${ms} ms after frame $at: status $rc, frames 0..$((K - 1)) complete"
-    resumed "$out" "$out.resume.log" "$K" "$T/ref" "$T/vol.nrrd" $ARGS
-done
-echo "the orbit: 5 stops, no temporary file left, the resumed frames equal one run's"
+# Each stop costs one launch: the run stopped is continued, with the
+# --first-frame K its message names, by the next run, which is stopped in
+# turn, a random 1 to 4 frames (and 0 to 20 ms) after its first frame (not
+# sooner: PoCL takes SIGUSR1 and SIGXCPU while the device opens, and a
+# signal then is lost). Within 20 frames of the end the chain is run to the
+# end unstopped, its frames compared with the uninterrupted run's, and a
+# new chain begins at frame 0 in a new folder. Two such chains run side
+# by side (launches mostly wait), 10 stops each.
+# stops NAME COUNT: COUNT stops of chains NAME.1, NAME.2, ... then the last
+# chain run to the end; the signals go round TERM INT USR1 XCPU.
+stops() {
+    name=$1 want=$2 chain=0 stops=0 signals=0 K=$FRAMES
+    while [ "$stops" -lt "$want" ] && [ "$signals" -lt $((want + 10)) ]; do
+        if [ "$K" -ge "$FRAMES" ]; then
+            chain=$((chain + 1)) K=0 link=0
+            out="$T/$name.$chain"
+            mkdir -p "$out"
+        fi
+        sig=$(echo TERM INT USR1 XCPU | cut -d' ' -f$((signals % 4 + 1)))
+        signals=$((signals + 1)) link=$((link + 1))
+        log="$out.$link.log"
+        first=$K
+        $MPI -np 3 "$IVR" "$T/vol.nrrd" $ARGS --first-frame "$first" -o "$out/f.png" > "$log" 2>&1 &
+        mpirun_pid=$!
+        at=$((first + $(random_in 1 4))) ms=$(random_in 0 20)
+        wait_for "$log" "^frame $at/" "$ms"
+        ranks=$(pgrep -P "$mpirun_pid" || true)
+        [ -z "$ranks" ] || kill -s "$sig" $ranks 2> /dev/null || true
+        rc=0
+        wait "$mpirun_pid" || rc=$?
+        stopped "$out" "$log" "$rc" "$FRAMES" "$T/ref"
+        [ "$rc" -eq 0 ] || stops=$((stops + 1))
+        [ "$K" -ge "$first" ] || fail "$log: the stop names frame $K, before the run's first, $first"
+        echo "$name.$chain, run $link (from frame $first): SIG$sig ${ms} ms after frame $at: status $rc, frames 0..$((K - 1)) complete"
+        if [ "$K" -ge $((FRAMES - 20)) ]; then
+            resumed "$out" "$out.end.log" "$K" "$T/ref" "$T/vol.nrrd" $ARGS
+            K=$FRAMES
+        fi
+    done
+    [ "$stops" -eq "$want" ] || fail "$name: $stops stops in $signals signals"
+    [ "$K" -ge "$FRAMES" ] || resumed "$out" "$out.end.log" "$K" "$T/ref" "$T/vol.nrrd" $ARGS
+}
+if [ "$STOPS" -ge 10 ]; then
+    (stops a $((STOPS / 2))) > "$T/a.out" 2>&1 &
+    a=$!
+    rc_b=0
+    (stops b $((STOPS - STOPS / 2))) > "$T/b.out" 2>&1 || rc_b=$?
+    rc_a=0
+    wait "$a" || rc_a=$?
+    cat "$T/a.out" "$T/b.out"
+    [ "$rc_a" -eq 0 ] && [ "$rc_b" -eq 0 ] || exit 1
+else
+    stops a "$STOPS"
+fi
+echo "the orbit: $STOPS stops, no temporary file left, the continued frames equal one run's"
 
 # ---- SIGTERM to mpirun, which passes it to the ranks ----
 # (larger frames, so that the orbit outlasts mpirun's second before it
