@@ -7,9 +7,9 @@
 # exactly 0 .. K-1 and byte-identical to an uninterrupted run's;
 # --first-frame K, as the message says, continues the orbit, and is itself
 # stopped, 20 times in all (5 under AddressSanitizer), until every frame
-# equals the uninterrupted run's. The same for a time series stopped once, and for
-# SIGTERM sent to mpirun, which passes it on to the ranks (SIGCONT, SIGTERM
-# a second later, SIGKILL a second after that: --mca
+# equals the uninterrupted run's. The same for a time series stopped once,
+# and for SIGTERM sent to mpirun, which passes it on to the ranks (SIGCONT,
+# SIGTERM a second later, SIGKILL a second after that: --mca
 # odls_base_sigkill_timeout) and shows no more output. --first-frame past
 # the last frame, with a movie or with --serve is refused. The moments are
 # random (printed); the checks hold wherever one lands.
@@ -97,7 +97,7 @@ resumed() {
 # signal then is lost). Within 20 frames of the end the chain is run to the
 # end unstopped, its frames compared with the uninterrupted run's, and a
 # new chain begins at frame 0 in a new folder. Two such chains run side
-# by side (launches mostly wait), 10 stops each.
+# by side, 10 stops each (a launch spends part of its time waiting).
 # stops NAME COUNT: COUNT stops of chains NAME.1, NAME.2, ... then the last
 # chain run to the end; the signals go round TERM INT USR1 XCPU.
 stops() {
@@ -135,10 +135,11 @@ stops() {
 if [ "$STOPS" -ge 10 ]; then
     (stops a $((STOPS / 2))) > "$T/a.out" 2>&1 &
     a=$!
-    rc_b=0
-    (stops b $((STOPS - STOPS / 2))) > "$T/b.out" 2>&1 || rc_b=$?
-    rc_a=0
+    (stops b $((STOPS - STOPS / 2))) > "$T/b.out" 2>&1 &
+    b=$!
+    rc_a=0 rc_b=0
     wait "$a" || rc_a=$?
+    wait "$b" || rc_b=$?
     cat "$T/a.out" "$T/b.out"
     [ "$rc_a" -eq 0 ] && [ "$rc_b" -eq 0 ] || exit 1
 else
