@@ -712,20 +712,15 @@ static void render_choose_gradients(render_context *ctx, const render_settings *
         gradient_use_add(&times->gradients, &frame);
 }
 
-int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
-                 const render_settings *s, float *rgba, render_times *times, ivr_err *err) {
-    if (!ctx->table)
-        return ivr_fail(err, "render: no transfer function set");
-    render_choose_gradients(ctx, s, times);
-    size_t pixels = (size_t)px->lattice.compact[0] * px->lattice.compact[1];
-    memset(rgba, 0, pixels * 16);
-    int w = px->cast.x1 - px->cast.x0, h = px->cast.y1 - px->cast.y0;
-    if (w <= 0 || h <= 0)
-        return 0;
-    int slices = s->renderer == RENDER_SLICES;
-    cl_kernel kernel = slices ? ctx->slices : ctx->kernel;
-    if (render_reserve_image(ctx, pixels, err) || render_set_args(ctx, kernel, cam, px, s, err))
-        return -1;
+/* The kernel's grid for the cast rectangle: work items of tw x th pixels
+ * (1 x 1 for the scalar kernels, a tile for the packet kernels) in work
+ * groups of local[0] x local[1]. */
+typedef struct {
+    cl_kernel kernel;
+    size_t local[2], global[2];
+} render_grid;
+
+static void render_grid_for(const render_context *ctx, int slices, int w, int h, render_grid *g) {
     /* An explicit work-group beat PoCL's own choice (docs/design.md: Performance): 8x8 pixels
      * for the scalar kernels; 4x4 tiles for the packet kernels, whose work
      * item covers a tile_w x lanes/tile_w tile. */
@@ -733,17 +728,33 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
     size_t tw = packet ? (size_t)ctx->tile_w : 1,
            th = packet ? (size_t)(ctx->lanes / ctx->tile_w) : 1;
     size_t gw = ((size_t)w + tw - 1) / tw, gh = ((size_t)h + th - 1) / th;
-    size_t local[2] = {packet ? 4 : 8, packet ? 4 : 8};
-    size_t global[2] = {(gw + local[0] - 1) / local[0] * local[0],
-                        (gh + local[1] - 1) / local[1] * local[1]};
-    double t = ivr_now();
-    if (device_check(
-            clEnqueueNDRangeKernel(ctx->dev->queue, kernel, 2, NULL, global, local, 0, NULL, NULL),
-            "clEnqueueNDRangeKernel", err) ||
-        device_check(clFinish(ctx->dev->queue), "clFinish(raycast)", err))
-        return -1;
-    double t2 = ivr_now();
-    /* Read back only the rectangle that was cast. */
+    g->kernel = slices ? ctx->slices : ctx->kernel;
+    g->local[0] = g->local[1] = packet ? 4 : 8;
+    g->global[0] = (gw + g->local[0] - 1) / g->local[0] * g->local[0];
+    g->global[1] = (gh + g->local[1] - 1) / g->local[1] * g->local[1];
+}
+
+/* Rows of work groups [c, c+1) of n of the grid: the kernel reads its
+ * pixel from the global ID, offset included, so any split of the rows
+ * casts every ray exactly as the whole grid does (docs/design.md: Serving). */
+static int render_rows(render_context *ctx, const render_grid *g, int c, int n, ivr_err *err) {
+    size_t groups = g->global[1] / g->local[1];
+    size_t g0 = groups * (size_t)c / (size_t)n, g1 = groups * (size_t)(c + 1) / (size_t)n;
+    if (g1 == g0)
+        return 0;
+    size_t offset[2] = {0, g0 * g->local[1]}, global[2] = {g->global[0], (g1 - g0) * g->local[1]};
+    return device_check(clEnqueueNDRangeKernel(ctx->dev->queue, g->kernel, 2, offset, global,
+                                               g->local, 0, NULL, NULL),
+                        "clEnqueueNDRangeKernel", err) ||
+                   device_check(clFinish(ctx->dev->queue), "clFinish(raycast)", err)
+               ? -1
+               : 0;
+}
+
+/* The cast rectangle and the sample counts back to the host. */
+static int render_read_back(render_context *ctx, const render_pixels *px, float *rgba,
+                            uint64_t *taken, ivr_err *err) {
+    int w = px->cast.x1 - px->cast.x0, h = px->cast.y1 - px->cast.y0;
     size_t origin[3] = {(size_t)px->cast.x0 * 16, (size_t)px->cast.y0, 0};
     size_t region[3] = {(size_t)w * 16, (size_t)h, 1};
     size_t row = (size_t)px->lattice.compact[0] * 16;
@@ -758,16 +769,68 @@ int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels
                                  srow, 0, srow, 0, ctx->samples_host, 0, NULL, NULL);
     if (device_check(st, "clEnqueueReadBufferRect(sample counts)", err))
         return -1;
-    uint64_t taken = 0;
+    *taken = 0;
     for (int v = px->cast.y0; v < px->cast.y1; v++)
         for (int u = px->cast.x0; u < px->cast.x1; u++)
-            taken += ctx->samples_host[(size_t)v * px->lattice.compact[0] + u];
+            *taken += ctx->samples_host[(size_t)v * px->lattice.compact[0] + u];
+    return 0;
+}
+
+/* Prepares a frame: 1 when there is nothing to cast, 0 ready, -1 failed. */
+static int render_prepare(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
+                          const render_settings *s, float *rgba, render_times *times,
+                          render_grid *g, ivr_err *err) {
+    if (!ctx->table)
+        return ivr_fail(err, "render: no transfer function set");
+    render_choose_gradients(ctx, s, times);
+    size_t pixels = (size_t)px->lattice.compact[0] * px->lattice.compact[1];
+    memset(rgba, 0, pixels * 16);
+    int w = px->cast.x1 - px->cast.x0, h = px->cast.y1 - px->cast.y0;
+    if (w <= 0 || h <= 0)
+        return 1;
+    int slices = s->renderer == RENDER_SLICES;
+    render_grid_for(ctx, slices, w, h, g);
+    if (render_reserve_image(ctx, pixels, err) || render_set_args(ctx, g->kernel, cam, px, s, err))
+        return -1;
+    return 0;
+}
+
+int render_frame_chunked(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
+                         const render_settings *s, const render_chunks *chunks, float *rgba,
+                         render_times *times, ivr_err *err) {
+    render_grid g;
+    int ready = render_prepare(ctx, cam, px, s, rgba, times, &g, err);
+    int failed = ready < 0, n = chunks ? chunks->chunks : 1, stopped = 0;
+    double t = ivr_now();
+    for (int c = 0; c < n && !stopped; c++) {
+        if (!failed && ready == 0)
+            failed = render_rows(ctx, &g, c, n, err) != 0;
+        if (chunks)
+            stopped = chunks->boundary(chunks->user, failed) != 0;
+        else if (failed)
+            break;
+    }
+    double t2 = ivr_now();
+    if (failed)
+        return -1;
+    if (stopped && chunks)
+        return RENDER_STOPPED;
+    if (ready == 1)
+        return 0;
+    uint64_t taken;
+    if (render_read_back(ctx, px, rgba, &taken, err))
+        return -1;
     if (times) {
         times->render += t2 - t;
         times->readback += ivr_now() - t2;
         times->samples += taken;
     }
     return 0;
+}
+
+int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *px,
+                 const render_settings *s, float *rgba, render_times *times, ivr_err *err) {
+    return render_frame_chunked(ctx, cam, px, s, NULL, rgba, times, err);
 }
 
 uint64_t render_device_bytes(const render_context *ctx) {

@@ -87,6 +87,28 @@ int render_set_volume(render_context *ctx, const render_brick *brick, const floa
 int render_frame(render_context *ctx, const ivr_camera *cam, const render_pixels *pixels,
                  const render_settings *settings, float *rgba, render_times *times, ivr_err *err);
 
+/* A frame cast in `chunks` pieces of rows, one after another, so that it
+ * can stop between them (--serve's cancellation, docs/design.md: Serving).
+ * After each piece, boundary(user, failed) is called with whether this
+ * rank has failed (a piece, or the preparation); its nonzero answer stops
+ * the frame. Every call of one frame makes exactly `chunks` boundary calls
+ * unless one answers nonzero, so a collective boundary (every rank
+ * agreeing) keeps the ranks in step. */
+typedef struct {
+    int chunks;
+    int (*boundary)(void *user, int failed);
+    void *user;
+} render_chunks;
+
+#define RENDER_STOPPED 1
+
+/* render_frame in pieces (chunks NULL: in one, as render_frame): the same
+ * image bit for bit. Returns 0 when done, RENDER_STOPPED when a boundary
+ * stopped it (rgba then holds no image), -1 when this rank failed. */
+int render_frame_chunked(render_context *ctx, const ivr_camera *cam, const render_pixels *pixels,
+                         const render_settings *settings, const render_chunks *chunks, float *rgba,
+                         render_times *times, ivr_err *err);
+
 /* The empty-space grid of a brick of dims voxels: blocks of RENDER_BLOCK
  * cells per side, the last one per axis possibly smaller. */
 void render_block_grid(const int dims[3], int occ_dims[3]);

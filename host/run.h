@@ -61,6 +61,11 @@ typedef struct {
     series *series;     /* a time series or a movie (host/series.h), else NULL */
     double first_load;  /* seconds the first volume's load took */
     int shown_step;     /* --serve: the series' step the renderer holds */
+    /* --serve: this frame's render in so many pieces of rows, between which
+     * the ranks agree whether to stop (docs/design.md: Serving); 0: in one
+     * piece, with no agreement (the batch). */
+    int frame_chunks;
+    serve_server *server; /* --serve, rank 0: whether a stop was asked for */
 } ivr_run;
 
 /* host/run.c */
@@ -102,7 +107,11 @@ int ivr_prepare_device(ivr_run *run, ivr_err *err);
 /* host/run_frame.c */
 
 /* One frame: render, composite, gather; rank 0 writes it to path (NULL:
- * leaves it in run->gath.screen). Collective; every failure is agreed. */
+ * leaves it in run->gath.screen). Collective; every failure is agreed.
+ * Returns 0, -1 on a failure, or IVR_FRAME_CANCELLED on every rank alike
+ * when run->frame_chunks > 0 and rank 0's server asked to stop (nothing
+ * was then composited). */
+#define IVR_FRAME_CANCELLED 1
 int ivr_frame(ivr_run *run, const ivr_camera *cam, const char *path, ivr_err *err);
 /* The batch: --frames frames along the --orbit, written as -o says. */
 int ivr_render_frames(ivr_run *run, ivr_err *err);

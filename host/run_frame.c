@@ -54,6 +54,24 @@ static int ivr_pattern(ivr_run *run, const ivr_camera *cam, ivr_pixels *px, ivr_
     return ivr_partial_image(run, px, err);
 }
 
+/* Between two pieces of a served frame's render (render_chunks): every
+ * rank says whether it failed, rank 0 also whether its server asked to
+ * stop; all stop together. Collective. */
+static int ivr_chunk_boundary(void *user, int failed) {
+    ivr_run *run = user;
+    int mine = failed || (run->rank == 0 && serve_cancel_requested(run->server)), any = 0;
+    MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    return any;
+}
+
+/* A rank that failed before its render still takes part in the first
+ * boundary of a chunked frame, where every rank then stops. */
+static void ivr_chunks_failed(ivr_run *run) {
+    if (run->frame_chunks > 0)
+        ivr_chunk_boundary(run, 1);
+}
+
+/* 0, -1, or RENDER_STOPPED (every rank alike, unless one failed). */
 static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pixels *px,
                               ivr_rect *bounds, ivr_err *err) {
     const ivr_options *o = &run->opt;
@@ -65,9 +83,15 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
                          o->specular_power,   o->skip_empty, o->renderer,
                          run->gradient_limit, o->gradients};
     render_times times = {0};
-    if (inject_failure("render", run->rank, err) ||
-        render_frame(run->render, cam, &rp, &s, run->rgba, &times, err))
+    render_chunks chunks = {run->frame_chunks, ivr_chunk_boundary, run};
+    if (inject_failure("render", run->rank, err)) {
+        ivr_chunks_failed(run);
         return -1;
+    }
+    int rc = render_frame_chunked(run->render, cam, &rp, &s, run->frame_chunks > 0 ? &chunks : NULL,
+                                  run->rgba, &times, err);
+    if (rc)
+        return rc;
     run->stats.seconds[STAGE_UPLOAD] += times.upload; /* the packed gradients, once */
     run->stats.seconds[STAGE_RENDER] += times.render;
     run->stats.seconds[STAGE_READBACK] += times.readback;
@@ -146,9 +170,15 @@ int ivr_frame(ivr_run *run, const ivr_camera *cam, const char *path, ivr_err *er
     watchdog_stage("render");
     ivr_pixels px;
     ivr_rect bounds = {0, 0, 0, 0};
-    int failed = ivr_pattern(run, cam, &px, err) || ivr_render_partial(run, cam, &px, &bounds, err);
-    if (ivr_agree(run, failed, err))
+    int rc = -1;
+    if (ivr_pattern(run, cam, &px, err))
+        ivr_chunks_failed(run);
+    else
+        rc = ivr_render_partial(run, cam, &px, &bounds, err);
+    if (ivr_agree(run, rc < 0, err))
         return -1;
+    if (rc == RENDER_STOPPED)
+        return IVR_FRAME_CANCELLED;
     ivr_rect region;
     if (ivr_agree(run, ivr_composite(run, cam, bounds, &region, err) != 0, err) ||
         ivr_agree(run, ivr_gather_and_write(run, region, path, err) != 0, err))

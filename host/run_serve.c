@@ -195,6 +195,19 @@ static void ivr_stage_seconds(const ivr_run *run, double s[3]) {
     s[2] = t[STAGE_CONVERT] + t[STAGE_GATHER] + t[STAGE_REARRANGE];
 }
 
+/* A large served frame renders in pieces of rows, one per 64 image rows,
+ * between which the ranks agree whether to stop (docs/design.md: Serving);
+ * a small one, which ends soon anyway, in one piece with no agreement. */
+#define IVR_SERVE_CHUNKED_PIXELS (512 * 512)
+#define IVR_SERVE_CHUNK_ROWS 64
+#define IVR_SERVE_MAX_CHUNKS 64
+static int ivr_serve_chunks(const serve_frame *f) {
+    if ((int64_t)f->width * f->height < IVR_SERVE_CHUNKED_PIXELS)
+        return 0;
+    int n = f->height / IVR_SERVE_CHUNK_ROWS;
+    return n < 2 ? 2 : n > IVR_SERVE_MAX_CHUNKS ? IVR_SERVE_MAX_CHUNKS : n;
+}
+
 /* One served frame on every rank; rank 0 gets the image and the slowest
  * rank's seconds per stage. */
 static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image, ivr_err *err) {
@@ -206,9 +219,15 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     int failed =
         ivr_serve_apply(run, f, err) || camera_setup(&run->opt.camera, run->world_lo, run->world_hi,
                                                      f->width, f->height, &cam, err);
-    if (ivr_agree(run, failed, err) || ivr_serve_time(run, f, err) ||
-        ivr_frame(run, &cam, NULL, err))
+    if (ivr_agree(run, failed, err) || ivr_serve_time(run, f, err))
         return -1;
+    run->frame_chunks = ivr_serve_chunks(f);
+    int rc = ivr_frame(run, &cam, NULL, err);
+    run->frame_chunks = 0;
+    if (rc < 0)
+        return -1;
+    if (rc == IVR_FRAME_CANCELLED)
+        return SERVE_CANCELLED;
     ivr_stage_seconds(run, after);
     for (int i = 0; i < 3; i++)
         after[i] -= before[i];
@@ -253,8 +272,10 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
         serve_stop(server);
         return -1;
     }
+    run->server = server; /* asked between a frame's pieces (rank 0) */
     serve_pipeline pipeline = {run, ivr_serve_frame, ivr_serve_check};
     int rc = serve_loop(run->rank, server, &pipeline, err);
+    run->server = NULL;
     serve_stop(server);
     return rc;
 }

@@ -46,7 +46,14 @@ extern const char ivr_web_page[]; /* build/gen/web_embedded.c (tools/embed-web.s
 #define SERVE_SEND_S 60.0
 #define SERVE_IDLE_S 30 /* libmicrohttpd's own timeout, which restarts on every byte */
 
-typedef enum { JOB_QUEUED, JOB_RUNNING, JOB_DONE, JOB_SUPERSEDED, JOB_STOPPED } job_state;
+typedef enum {
+    JOB_QUEUED,
+    JOB_RUNNING,
+    JOB_DONE,
+    JOB_SUPERSEDED,
+    JOB_STOPPED,
+    JOB_CANCELLED
+} job_state;
 
 /* One POST /frame, on its handler thread's stack while it waits. */
 typedef struct {
@@ -56,6 +63,7 @@ typedef struct {
     unsigned char *body;
     size_t length;
     const char *type;
+    const char *cancel_why; /* a cancelled job: what stopped it */
     char timing[320];
 } serve_job;
 
@@ -64,6 +72,11 @@ struct serve_server {
     pthread_cond_t wake; /* the main thread: a job or a quit arrived */
     pthread_cond_t done; /* the handlers: a job changed state */
     serve_job *queued;
+    serve_job *running; /* the job the ranks render, or NULL */
+    /* A newer frame or POST /cancel asked the running one to stop; the
+     * ranks look at the next piece boundary of a chunked frame. */
+    int cancel;
+    const char *cancel_why;
     int quit, stopping, quit_answered;
     char token[SERVE_TOKEN_MAX + 1];
     const char *token_from; /* where a given token came from, or NULL: made here */
@@ -433,6 +446,51 @@ static enum MHD_Result serve_page(struct MHD_Connection *c) {
     return rc;
 }
 
+/* A frame stopped before it was composited (docs/design.md: Serving):
+ * 409, as a superseded one, but {"error": "cancelled", "reason": ...}, so
+ * that the page does not ask for it again. */
+static enum MHD_Result serve_cancelled(struct MHD_Connection *c, const char *why) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "error", "cancelled");
+    cJSON_AddStringToObject(o, "reason", why ? why : "cancelled");
+    char *text = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    enum MHD_Result rc = text ? serve_reply(c, MHD_HTTP_CONFLICT, "application/json", text,
+                                            strlen(text), MHD_RESPMEM_MUST_COPY)
+                              : MHD_NO;
+    cJSON_free(text);
+    return rc;
+}
+
+/* POST /cancel: the frame being rendered stops at its next piece boundary
+ * (a small frame, rendered in one piece, finishes); one still queued is
+ * dropped. {"cancelled": whether there was a frame to stop}. */
+static enum MHD_Result serve_cancel_request(struct serve_server *s, struct MHD_Connection *c) {
+    pthread_mutex_lock(&s->lock);
+    int any = s->running != NULL || s->queued != NULL;
+    if (s->running && !s->cancel)
+        s->cancel = 1, s->cancel_why = "POST /cancel";
+    if (s->queued) {
+        s->queued->state = JOB_CANCELLED;
+        s->queued->cancel_why = "POST /cancel";
+        s->queued = NULL;
+        pthread_cond_broadcast(&s->done);
+    }
+    pthread_mutex_unlock(&s->lock);
+    const char *text = any ? "{\"cancelled\":true}" : "{\"cancelled\":false}";
+    return serve_reply(c, MHD_HTTP_OK, "application/json", text, strlen(text),
+                       MHD_RESPMEM_PERSISTENT);
+}
+
+int serve_cancel_requested(struct serve_server *s) {
+    if (!s)
+        return 0;
+    pthread_mutex_lock(&s->lock);
+    int stop = s->cancel || s->quit || serve_signalled;
+    pthread_mutex_unlock(&s->lock);
+    return stop;
+}
+
 /* Queues the job for the main thread and waits for its outcome. */
 static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Connection *c,
                                            serve_conn *conn) {
@@ -452,6 +510,8 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     }
     if (s->queued)
         s->queued->state = JOB_SUPERSEDED;
+    if (s->running && !s->cancel)
+        s->cancel = 1, s->cancel_why = "a newer frame";
     s->queued = &job;
     job.state = JOB_QUEUED;
     pthread_cond_signal(&s->wake);
@@ -461,6 +521,8 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     pthread_mutex_unlock(&s->lock);
     if (job.state == JOB_SUPERSEDED)
         return serve_error(c, MHD_HTTP_CONFLICT, "superseded by a newer frame");
+    if (job.state == JOB_CANCELLED)
+        return serve_cancelled(c, job.cancel_why);
     if (job.state == JOB_STOPPED)
         return serve_error(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
     if (job.status != MHD_HTTP_OK) {
@@ -514,9 +576,9 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
         return serve_error(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
     if (conn->too_large)
         return serve_error(c, MHD_HTTP_CONTENT_TOO_LARGE, "the body is larger than 64 KiB");
-    const char *paths[] = {"/", "/info", "/alive", "/frame", "/quit"};
+    const char *paths[] = {"/", "/info", "/alive", "/frame", "/quit", "/cancel"};
     int path = -1;
-    for (int i = 0; i < 5; i++)
+    for (int i = 0; i < 6; i++)
         if (!strcmp(url, paths[i]))
             path = i;
     if (path < 0)
@@ -535,6 +597,8 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
         return serve_text(c, MHD_HTTP_OK, "ivr\n");
     if (path == 3)
         return serve_frame_request(s, c, conn);
+    if (path == 5)
+        return serve_cancel_request(s, c);
     return serve_quit_request(s, c, conn);
 }
 
@@ -792,6 +856,8 @@ static serve_job *serve_next_job(struct serve_server *s) {
     if (job) {
         job->state = JOB_RUNNING;
         s->queued = NULL;
+        s->running = job;
+        s->cancel = 0, s->cancel_why = NULL;
     }
     pthread_mutex_unlock(&s->lock);
     return job;
@@ -800,6 +866,20 @@ static serve_job *serve_next_job(struct serve_server *s) {
 static void serve_finish(struct serve_server *s, serve_job *job) {
     pthread_mutex_lock(&s->lock);
     job->state = JOB_DONE;
+    s->running = NULL;
+    pthread_cond_broadcast(&s->done);
+    pthread_mutex_unlock(&s->lock);
+}
+
+/* A frame the ranks stopped between pieces: the handler answers it. */
+static void serve_cancel_job(struct serve_server *s, serve_job *job) {
+    pthread_mutex_lock(&s->lock);
+    job->state = JOB_CANCELLED;
+    job->cancel_why = s->cancel_why ? s->cancel_why
+                      : s->quit     ? "the server is stopping"
+                                    : "a signal";
+    s->running = NULL;
+    s->cancel = 0;
     pthread_cond_broadcast(&s->done);
     pthread_mutex_unlock(&s->lock);
 }
@@ -896,9 +976,14 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
             f = job->req.frame;
             serve_send(&f);
             serve_image img = {0};
-            if (p->frame(p->user, &f, &img, err)) {
+            int rc = p->frame(p->user, &f, &img, err);
+            if (rc < 0) {
                 serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR, err->msg, NULL);
                 return -1;
+            }
+            if (rc == SERVE_CANCELLED) {
+                serve_cancel_job(s, job);
+                continue;
             }
             serve_deliver(job, &img, t_start);
             serve_finish(s, job);
@@ -922,7 +1007,7 @@ int serve_loop(int rank, struct serve_server *s, const serve_pipeline *p, ivr_er
         if (f.quit)
             return 0;
         serve_image img;
-        if (p->frame(p->user, &f, &img, err))
+        if (p->frame(p->user, &f, &img, err) < 0)
             return -1;
     }
 }

@@ -74,7 +74,9 @@ typedef struct {
 typedef struct {
     void *user;
     /* Collective: every rank renders frame f; on rank 0 fills *image.
-     * A failure is agreed by all ranks and ends the loop. */
+     * A failure (-1) is agreed by all ranks and ends the loop; a frame
+     * stopped on serve_cancel_requested returns SERVE_CANCELLED on every
+     * rank, and its request is answered 409 {"error": "cancelled"}. */
     int (*frame)(void *user, const serve_frame *f, serve_image *image, ivr_err *err);
     /* Rank 0, before a frame is broadcast: refuses parameters the layout
      * cannot take (an image smaller than the pixel strides) and frames over
@@ -117,6 +119,13 @@ int serve_start(int rank, const serve_address *where, const serve_info *info, se
  * 0) or a failed frame (already agreed by pipeline->frame). Returns 0 after
  * a quit, -1 after a failed frame, on every rank alike. */
 int serve_loop(int rank, serve_server *server, const serve_pipeline *pipeline, ivr_err *err);
+
+#define SERVE_CANCELLED 1
+
+/* Rank 0's main thread, between pieces of a frame: 1 when a newer POST
+ * /frame, a POST /cancel, a quit or a signal asked the running frame to
+ * stop (docs/design.md: Serving); 0 otherwise and for NULL. */
+int serve_cancel_requested(serve_server *server);
 
 /* Answers the requests still waiting, stops listening, frees (NULL: no-op). */
 void serve_stop(serve_server *server);
