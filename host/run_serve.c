@@ -16,6 +16,8 @@ static int ivr_serve_initial(ivr_run *run, serve_frame *f, ivr_err *err) {
                        .height = o->height,
                        .shade = o->shade,
                        .step = o->step,
+                       .has_center = o->camera.has_center,
+                       .center = {o->camera.center[0], o->camera.center[1], o->camera.center[2]},
                        .azimuth = o->camera.azimuth,
                        .elevation = o->camera.elevation,
                        .zoom = o->camera.zoom};
@@ -49,6 +51,8 @@ static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
     o->width = f->width, o->height = f->height, o->shade = f->shade, o->step = f->step;
     o->camera.has_eye = 0, o->camera.has_view = 1;
     o->camera.azimuth = f->azimuth, o->camera.elevation = f->elevation, o->camera.zoom = f->zoom;
+    o->camera.has_center = f->has_center; /* --center, the page's pan */
+    memcpy(o->camera.center, f->center, sizeof o->camera.center);
     /* A smaller frame frees the larger one's buffers: memory returns to the
      * model's figure for the size shown (the renderer otherwise keeps its
      * largest image). */
@@ -163,6 +167,8 @@ static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why,
     camera_request c = run->opt.camera;
     c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;
     c.zoom = f->zoom;
+    c.has_center = f->has_center;
+    memcpy(c.center, f->center, sizeof c.center);
     ivr_camera cam;
     int steps = run->series ? series_steps(run->series) : 1;
     if (f->time >= steps)
@@ -236,13 +242,19 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     MPI_Reduce(bytes, total, 2, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
     if (run->rank != 0)
         return 0;
-    *image = (serve_image){run->gath.screen,
-                           f->width,
-                           f->height,
-                           run->ranks,
-                           run->gath.headers,
-                           run->gath.lattice,
-                           {slowest[0], slowest[1], slowest[2], total[0], total[1]}};
+    *image = (serve_image){.rgb = run->gath.screen,
+                           .width = f->width,
+                           .height = f->height,
+                           .ranks = run->ranks,
+                           .tiles = run->gath.headers,
+                           .lattice = run->gath.lattice,
+                           .timing = {slowest[0], slowest[1], slowest[2], total[0], total[1]},
+                           .half_height = cam.half_height};
+    memcpy(image->right, cam.right, sizeof cam.right);
+    memcpy(image->up, cam.up, sizeof cam.up);
+    for (int a = 0; a < 3; a++)
+        image->center[a] =
+            f->has_center ? f->center[a] : 0.5 * (run->world_lo[a] + run->world_hi[a]);
     return 0;
 }
 
@@ -261,6 +273,8 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
                        .max_samples = run->opt.serve_max_samples,
                        .mem_limit = run->opt.mem_limit,
                        .diagonal = ivr_serve_diagonal(run)};
+    memcpy(info.world_lo, run->world_lo, sizeof info.world_lo);
+    memcpy(info.world_hi, run->world_hi, sizeof info.world_hi);
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
     serve_address where = {run->opt.serve_bind, run->opt.serve_port, run->opt.serve_token_file};

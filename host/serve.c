@@ -65,6 +65,7 @@ typedef struct {
     const char *type;
     const char *cancel_why; /* a cancelled job: what stopped it */
     char timing[320];
+    char camera[256]; /* X-Ivr-Camera: the frame's camera, for the page's pan */
 } serve_job;
 
 struct serve_server {
@@ -287,6 +288,10 @@ static cJSON *serve_frame_json(const serve_frame *f) {
     cJSON_AddNumberToObject(o, "azimuth", f->azimuth);
     cJSON_AddNumberToObject(o, "elevation", f->elevation);
     cJSON_AddNumberToObject(o, "zoom", f->zoom);
+    if (f->has_center)
+        cJSON_AddItemToObject(o, "center", cJSON_CreateDoubleArray(f->center, 3));
+    else
+        cJSON_AddNullToObject(o, "center");
     cJSON_AddNumberToObject(o, "width", f->width);
     cJSON_AddNumberToObject(o, "height", f->height);
     cJSON_AddNumberToObject(o, "step", f->step);
@@ -336,6 +341,9 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddNumberToObject(limits, "max_samples", info->max_samples);
     cJSON_AddNumberToObject(limits, "mem_limit", info->mem_limit);
     cJSON_AddNumberToObject(limits, "diagonal", info->diagonal);
+    cJSON *world = cJSON_AddObjectToObject(o, "world");
+    cJSON_AddItemToObject(world, "lo", cJSON_CreateDoubleArray(info->world_lo, 3));
+    cJSON_AddItemToObject(world, "hi", cJSON_CreateDoubleArray(info->world_hi, 3));
     cJSON_AddNumberToObject(o, "steps", info->steps > 0 ? info->steps : 1);
     cJSON *numbers = cJSON_AddArrayToObject(o, "step_numbers");
     for (int k = 0; info->step_numbers && k < info->steps; k++)
@@ -540,6 +548,7 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     }
     serve_common_headers(r, job.type);
     MHD_add_response_header(r, "X-Ivr-Timing", job.timing);
+    MHD_add_response_header(r, "X-Ivr-Camera", job.camera);
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
     return rc;
@@ -944,6 +953,10 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
              t->render_s, t->composite_s, t->gather_s, encode, ivr_now() - t_start, buf.length,
              (unsigned long long)t->bytes_composite, (unsigned long long)t->bytes_gather,
              img->width, img->height);
+    snprintf(job->camera, sizeof job->camera,
+             "right=%.9g,%.9g,%.9g;up=%.9g,%.9g,%.9g;half_height=%.9g;center=%.9g,%.9g,%.9g",
+             img->right[0], img->right[1], img->right[2], img->up[0], img->up[1], img->up[2],
+             img->half_height, img->center[0], img->center[1], img->center[2]);
 }
 
 /* Waits (bounded) for the answer to POST /quit to leave before the

@@ -34,10 +34,12 @@ int serve_token_matches(const char *token, const char *given);
 typedef struct {
     int32_t quit;
     int32_t width, height;
-    int32_t shade;  /* 1: gradient shading */
-    int32_t tint;   /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
-    int32_t points; /* control points used, 1 .. SERVE_MAX_POINTS */
-    int32_t time;   /* the time series' step shown, 0 .. steps - 1 (0: a single volume) */
+    int32_t shade;      /* 1: gradient shading */
+    int32_t tint;       /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
+    int32_t points;     /* control points used, 1 .. SERVE_MAX_POINTS */
+    int32_t time;       /* the time series' step shown, 0 .. steps - 1 (0: a single volume) */
+    int32_t has_center; /* 1: center is the point looked at, as --center */
+    double center[3];   /* world units; has_center 0: the volume's centre */
     double azimuth, elevation, zoom; /* the camera, as --view AZ,EL and --zoom F */
     double step;                     /* as --step: smallest voxel spacings */
     double tf[SERVE_MAX_POINTS][5];  /* value, r, g, b, a as a text transfer function */
@@ -60,6 +62,10 @@ typedef struct {
                          compact image, ... */
     const ivr_pixel_lattice *lattice; /* per local ID */
     serve_timing timing;
+    /* The frame's camera, for the page's pan: unit image right and up
+     * vectors (world) and the half view height (world units, orthographic;
+     * tan(fov/2) perspective), and the point looked at. */
+    double right[3], up[3], half_height, center[3];
 } serve_image;
 
 /* Why a frame was refused before it started, beyond the message: the limit
@@ -92,11 +98,12 @@ typedef struct {
     int ranks, groups, members;
     serve_frame initial; /* the command line's frame */
     const char *device;
-    int steps;                /* a time series' steps (the page's time slider), else 1 */
-    const long *step_numbers; /* each step's number, or NULL for a single volume */
-    double max_samples;       /* --serve-max-samples */
-    double mem_limit;         /* --mem-limit (0: none) */
-    double diagonal;          /* the volume's diagonal in finest voxel spacings */
+    int steps;                       /* a time series' steps (the page's time slider), else 1 */
+    const long *step_numbers;        /* each step's number, or NULL for a single volume */
+    double max_samples;              /* --serve-max-samples */
+    double mem_limit;                /* --mem-limit (0: none) */
+    double diagonal;                 /* the volume's diagonal in finest voxel spacings */
+    double world_lo[3], world_hi[3]; /* the volume's box in world units (the page's pan) */
 } serve_info;
 
 /* Where rank 0 listens, and the token it wants. */
@@ -133,7 +140,8 @@ void serve_stop(serve_server *server);
 /* ---- pure parts, for the tests ---- */
 
 /* Parses a POST /frame body: JSON with the fields azimuth, elevation, zoom,
- * width, height, shade, step, tint, time (a series' step, 0-based; the
+ * center ([x, y, z] in world units, as --center, or null: the volume's
+ * centre), width, height, shade, step, tint, time (a series' step, 0-based; the
  * driver refuses one past the last), either preset (a name) or points
  * ([[value, r, g, b, a], ...], ascending values) and optionally format
  * ("png" or "jpeg") and quality (1..100). Unknown fields, wrong types and

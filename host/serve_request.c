@@ -41,6 +41,27 @@ static int take_bool(const cJSON *item, int32_t *out, ivr_err *err) {
     return 0;
 }
 
+/* [x, y, z] world units (as --center), or null for the volume's centre. */
+static int take_center(const cJSON *item, serve_frame *f, ivr_err *err) {
+    if (cJSON_IsNull(item)) {
+        f->has_center = 0;
+        memset(f->center, 0, sizeof f->center);
+        return 0;
+    }
+    if (!cJSON_IsArray(item) || cJSON_GetArraySize(item) != 3)
+        return ivr_fail(err, "\"center\" must be [x, y, z] (world units) or null");
+    double c[3];
+    int i = 0;
+    for (const cJSON *x = item->child; x; x = x->next, i++)
+        if (!cJSON_IsNumber(x) || !isfinite(x->valuedouble) || fabs(x->valuedouble) > 1e9)
+            return ivr_fail(err, "\"center\"[%d] must be a number in [-1e9, 1e9]", i);
+        else
+            c[i] = x->valuedouble;
+    memcpy(f->center, c, sizeof c);
+    f->has_center = 1;
+    return 0;
+}
+
 static void set_points(serve_frame *f, const tf_function *tf) {
     f->points = tf->count;
     for (int p = 0; p < tf->count; p++) {
@@ -120,6 +141,8 @@ static int take_field(const cJSON *item, double lo, double hi, serve_request *re
         return take_number(item, -1e6, 1e6, 0, &f->elevation, err);
     if (!strcmp(k, "zoom"))
         return take_number(item, 1e-6, 1e6, 0, &f->zoom, err);
+    if (!strcmp(k, "center"))
+        return take_center(item, f, err);
     if (!strcmp(k, "width"))
         return take_int(item, 1, SERVE_MAX_SIDE, &f->width, err);
     if (!strcmp(k, "height"))

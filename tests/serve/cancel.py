@@ -6,7 +6,8 @@ small frame, stop it between two pieces of its render on every rank
 (docs/design.md: Serving): it is answered 409 {"error": "cancelled"} with
 the reason, the newer frame is answered 200, no rank aborts, the server
 keeps serving. A frame large enough to be rendered in pieces equals the
-batch image of the same parameters pixel for pixel. Standard library only,
+batch image of the same parameters pixel for pixel, and so does a panned
+frame ("center") the batch image with --center. Standard library only,
 127.0.0.1 only, every wait bounded."""
 import argparse
 import json
@@ -107,6 +108,41 @@ def check_pieces_equal_batch(s, args):
     print("ok: a 600x560 frame rendered in pieces == the batch PNG pixel for pixel")
 
 
+def check_pan_equal_batch(s, args):
+    """The pan: "center" is --center; X-Ivr-Camera tells the page the frame's
+    camera. One voxel of pan away is another image."""
+    params = {"azimuth": -40, "elevation": 10, "zoom": 2, "width": 200, "height": 120,
+              "preset": "hot", "step": 0.7, "shade": False, "format": "png",
+              "center": [20.5, 14, 20]}
+    status, headers, png = s.frame(params)
+    if status != 200:
+        fail("the panned frame answered %d (%r)" % (status, png[:200]))
+    cam = dict(part.split("=") for part in headers.get("X-Ivr-Camera", "").split(";") if part)
+    if [float(x) for x in cam.get("center", "").split(",")] != [20.5, 14, 20]:
+        fail("X-Ivr-Camera does not give the centre asked for: %r" % cam)
+    served = os.path.join(args.tmp, "panned.png")
+    open(served, "wb").write(png)
+    batch = os.path.join(args.tmp, "panned-batch.png")
+    cmd = MPI + ["-np", "2", args.ivr, args.volume, "--view", "-40,10", "--zoom", "2",
+                 "--center", "20.5,14,20", "--size", "200x120", "--tf", "hot", "--step", "0.7",
+                 "--no-shade", "-o", batch]
+    subprocess.run(cmd, check=True, timeout=120, stdout=subprocess.DEVNULL)
+    r = subprocess.run([args.compare, served, batch, "--max-diff", "0"], capture_output=True,
+                       text=True)
+    if r.returncode != 0:
+        fail("the panned frame differs from the batch image with --center: " + r.stdout + r.stderr)
+    status, _, other = s.frame(dict(params, center=[21.5, 14, 20]))
+    open(os.path.join(args.tmp, "panned-other.png"), "wb").write(other)
+    r = subprocess.run([args.compare, os.path.join(args.tmp, "panned-other.png"), batch,
+                        "--max-diff", "0"], capture_output=True, text=True)
+    if r.returncode == 0:
+        fail("a frame panned one unit away compared equal to the batch image")
+    status, _, _ = s.frame({"center": None, "width": 64, "height": 64})
+    if status != 200:
+        fail("\"center\": null answered %d" % status)
+    print("ok: a frame with \"center\" == the batch PNG with --center pixel for pixel")
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--ivr", required=True)
@@ -118,6 +154,7 @@ def main():
                os.path.join(args.tmp, "cancel-server.log"))
     try:
         check_pieces_equal_batch(s, args)
+        check_pan_equal_batch(s, args)
         check_cancel_request(s)
         check_newer_frame(s)
         rc = s.quit()

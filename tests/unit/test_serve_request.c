@@ -54,6 +54,22 @@ static void test_fields(void **state) {
     assert_true(r.frame.time == 3 && r.frame.points == 2);
 }
 
+/* The pan: center [x, y, z] sets the point looked at (as --center); null
+ * returns to the volume's centre; a later body without it keeps it. */
+static void test_center(void **state) {
+    (void)state;
+    serve_request r = base();
+    ivr_err err = {0};
+    assert_int_equal(r.frame.has_center, 0);
+    assert_int_equal(parse("{\"center\": [1.5, -2, 1e3]}", &r, &err), 0);
+    assert_int_equal(r.frame.has_center, 1);
+    assert_true(r.frame.center[0] == 1.5 && r.frame.center[1] == -2 && r.frame.center[2] == 1e3);
+    assert_int_equal(parse("{\"zoom\": 2}", &r, &err), 0);
+    assert_true(r.frame.has_center == 1 && r.frame.center[0] == 1.5 && r.frame.zoom == 2);
+    assert_int_equal(parse("{\"center\": null}", &r, &err), 0);
+    assert_true(r.frame.has_center == 0 && r.frame.center[0] == 0 && r.frame.center[2] == 0);
+}
+
 static void refused(const char *body, const char *words) {
     serve_request r = base();
     ivr_err err = {0};
@@ -80,6 +96,10 @@ static void test_refused(void **state) {
     refused("{\"format\": \"gif\"}", "\"png\" or \"jpeg\"");
     refused("{\"time\": -1}", "\"time\": -1 is outside");
     refused("{\"time\": 1.5}", "integer");
+    refused("{\"center\": [1, 2]}", "\"center\" must be [x, y, z]");
+    refused("{\"center\": 3}", "\"center\" must be [x, y, z]");
+    refused("{\"center\": [1, \"2\", 3]}", "\"center\"[1] must be a number");
+    refused("{\"center\": [1, 2, 1e10]}", "\"center\"[2] must be a number");
     char big[SERVE_MAX_BODY + 2];
     memset(big, ' ', sizeof big - 1);
     big[sizeof big - 1] = 0;
@@ -253,13 +273,10 @@ static void test_presets_threads(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_fields),
-        cmocka_unit_test(test_refused),
-        cmocka_unit_test(test_tint),
-        cmocka_unit_test(test_samples),
-        cmocka_unit_test(test_host_origin),
-        cmocka_unit_test(test_token),
-        cmocka_unit_test(test_presets_threads),
+        cmocka_unit_test(test_fields),  cmocka_unit_test(test_center),
+        cmocka_unit_test(test_refused), cmocka_unit_test(test_tint),
+        cmocka_unit_test(test_samples), cmocka_unit_test(test_host_origin),
+        cmocka_unit_test(test_token),   cmocka_unit_test(test_presets_threads),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
