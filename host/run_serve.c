@@ -248,6 +248,7 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
                            .ranks = run->ranks,
                            .tiles = run->gath.headers,
                            .lattice = run->gath.lattice,
+                           .members = run->lay.members,
                            .timing = {slowest[0], slowest[1], slowest[2], total[0], total[1]},
                            .half_height = cam.half_height};
     memcpy(image->right, cam.right, sizeof cam.right);

@@ -297,6 +297,8 @@ static cJSON *serve_frame_json(const serve_frame *f) {
     cJSON_AddNumberToObject(o, "step", f->step);
     cJSON_AddBoolToObject(o, "shade", f->shade);
     cJSON_AddBoolToObject(o, "tint", f->tint);
+    const char *by[] = {"rank", "group", "member"};
+    cJSON_AddStringToObject(o, "tint_by", by[f->tint_by >= 0 && f->tint_by < 3 ? f->tint_by : 0]);
     cJSON_AddNumberToObject(o, "time", f->time);
     cJSON_AddItemToObject(o, "points", serve_points_json(f));
     return o;
@@ -334,6 +336,13 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddNumberToObject(o, "ranks", info->ranks);
     cJSON_AddNumberToObject(o, "groups", info->groups);
     cJSON_AddNumberToObject(o, "members", info->members);
+    cJSON *palette = cJSON_AddArrayToObject(o, "tint_palette");
+    for (int k = 0; k < SERVE_TINT_COLOURS; k++) {
+        unsigned char c[3];
+        serve_tint_colour(k, c);
+        int rgb[3] = {c[0], c[1], c[2]};
+        cJSON_AddItemToArray(palette, cJSON_CreateIntArray(rgb, 3));
+    }
     cJSON_AddStringToObject(o, "device", info->device ? info->device : "");
     cJSON_AddNumberToObject(o, "max_side", SERVE_MAX_SIDE);
     cJSON_AddNumberToObject(o, "max_points", SERVE_MAX_POINTS);
@@ -928,7 +937,7 @@ static void serve_send(serve_frame *f) {
 static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
     watchdog_stage("serve: encode");
     if (job->req.frame.tint)
-        serve_tint(img);
+        serve_tint(img, job->req.frame.tint_by);
     double t0 = ivr_now();
     serve_buffer buf = {0};
     int jpeg = job->req.format == SERVE_JPEG;

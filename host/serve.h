@@ -36,6 +36,7 @@ typedef struct {
     int32_t width, height;
     int32_t shade;      /* 1: gradient shading */
     int32_t tint;       /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
+    int32_t tint_by;    /* the tint's colour per SERVE_TINT_RANK, _GROUP or _MEMBER */
     int32_t points;     /* control points used, 1 .. SERVE_MAX_POINTS */
     int32_t time;       /* the time series' step shown, 0 .. steps - 1 (0: a single volume) */
     int32_t has_center; /* 1: center is the point looked at, as --center */
@@ -61,6 +62,8 @@ typedef struct {
     const int *tiles; /* GATHER_HEADER_INTS a rank (gather.h): local ID, x0 y0 x1 y1 in its
                          compact image, ... */
     const ivr_pixel_lattice *lattice; /* per local ID */
+    int members;                      /* ranks per group: rank q is member q % members of group
+                                         q / members (host/layout.h) */
     serve_timing timing;
     /* The frame's camera, for the page's pan: unit image right and up
      * vectors (world) and the half view height (world units, orthographic;
@@ -194,7 +197,14 @@ int serve_json_type(const char *content_type);
 int serve_token_parse(const char *text, size_t length, const char *what, char *token, ivr_err *err);
 
 /* Tints image->rgb in place: each pixel is mixed half and half with the
- * colour of the rank whose tile delivered it (docs/design.md: Serving). */
-void serve_tint(serve_image *image);
+ * colour of the rank whose tile delivered it (docs/design.md: Serving):
+ * by = SERVE_TINT_RANK its rank's colour, _GROUP its group's, _MEMBER its
+ * member's (local ID), so that with many ranks the pattern stays legible. */
+enum { SERVE_TINT_RANK = 0, SERVE_TINT_GROUP = 1, SERVE_TINT_MEMBER = 2 };
+void serve_tint(serve_image *image, int by);
+
+/* Colour k of the tint's palette (it repeats after SERVE_TINT_COLOURS). */
+#define SERVE_TINT_COLOURS 8
+void serve_tint_colour(int k, unsigned char rgb[3]);
 
 #endif

@@ -120,6 +120,17 @@ static int take_points(const cJSON *item, serve_frame *f, ivr_err *err) {
     return 0;
 }
 
+/* "rank", "group" or "member": what the tint's colours stand for. */
+static int take_tint_by(const cJSON *item, serve_frame *f, ivr_err *err) {
+    const char *names[] = {"rank", "group", "member"};
+    for (int i = 0; i < 3 && cJSON_IsString(item); i++)
+        if (!strcmp(item->valuestring, names[i])) {
+            f->tint_by = i;
+            return 0;
+        }
+    return ivr_fail(err, "\"tint_by\" must be \"rank\", \"group\" or \"member\"");
+}
+
 static int take_format(const cJSON *item, serve_request *req, ivr_err *err) {
     if (cJSON_IsString(item) && !strcmp(item->valuestring, "png"))
         req->format = SERVE_PNG;
@@ -153,6 +164,8 @@ static int take_field(const cJSON *item, double lo, double hi, serve_request *re
         return take_bool(item, &f->shade, err);
     if (!strcmp(k, "tint"))
         return take_bool(item, &f->tint, err);
+    if (!strcmp(k, "tint_by"))
+        return take_tint_by(item, f, err);
     if (!strcmp(k, "time")) /* the step count is the driver's check */
         return take_int(item, 0, 1000000, &f->time, err);
     if (!strcmp(k, "preset"))
@@ -372,11 +385,17 @@ static const unsigned char serve_palette[8][3] = {
 /* Each rank's tile is a rectangle of its local ID's compact image (the
  * part binary swap left it); its pixel (u, v) is screen pixel (stride u +
  * offset per axis; docs/design.md: Pixel interleaving). */
-void serve_tint(serve_image *image) {
+void serve_tint_colour(int k, unsigned char rgb[3]) {
+    memcpy(rgb, serve_palette[k % SERVE_TINT_COLOURS], 3);
+}
+
+void serve_tint(serve_image *image, int by) {
+    int members = image->members > 0 ? image->members : 1;
     for (int q = 0; q < image->ranks; q++) {
         const int *t = image->tiles + GATHER_HEADER_INTS * q;
         const ivr_pixel_lattice lat = image->lattice[t[0]];
-        const unsigned char *c = serve_palette[q % 8];
+        int k = by == SERVE_TINT_GROUP ? q / members : by == SERVE_TINT_MEMBER ? t[0] : q;
+        const unsigned char *c = serve_palette[k % SERVE_TINT_COLOURS];
         for (int v = t[2]; v < t[4]; v++)
             for (int u = t[1]; u < t[3]; u++) {
                 int x = lat.stride[0] * u + lat.offset[0], y = lat.stride[1] * v + lat.offset[1];

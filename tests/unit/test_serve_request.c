@@ -94,6 +94,7 @@ static void test_refused(void **state) {
     refused("{\"points\": [[1, 0, 0, 2, 0]]}", "in [0, 1]");
     refused("{\"preset\": \"hot\", \"points\": [[1, 0, 0, 0, 0]]}", "one \"preset\" or");
     refused("{\"format\": \"gif\"}", "\"png\" or \"jpeg\"");
+    refused("{\"tint_by\": \"node\"}", "\"tint_by\" must be");
     refused("{\"time\": -1}", "\"time\": -1 is outside");
     refused("{\"time\": 1.5}", "integer");
     refused("{\"center\": [1, 2]}", "\"center\" must be [x, y, z]");
@@ -117,7 +118,7 @@ static void test_tint(void **state) {
     int tiles[2 * GATHER_HEADER_INTS] = {0, 0, 0, 2, 2, 1, 1, 0, 0, 2, 2, 1};
     serve_image img = {
         .rgb = rgb, .width = 4, .height = 2, .ranks = 2, .tiles = tiles, .lattice = lat};
-    serve_tint(&img);
+    serve_tint(&img, SERVE_TINT_RANK);
     for (int y = 0; y < 2; y++)
         for (int x = 0; x < 4; x++) {
             const unsigned char *p = rgb + 3 * (y * 4 + x);
@@ -125,6 +126,50 @@ static void test_tint(void **state) {
             assert_true(p[0] || p[1] || p[2]);
         }
     assert_memory_not_equal(rgb, rgb + 3, 3);
+}
+
+/* Tint by group or by member: four ranks in two groups of two members
+ * (i = 1), each rank one column of a 4 x 1 image. By group, ranks 0 and 1
+ * share a colour, 2 and 3 another; by member, ranks 0 and 2 (member 0),
+ * 1 and 3; by rank, all four differ. */
+static void tint_four(int by, unsigned char rgb[12]) {
+    memset(rgb, 0, 12);
+    ivr_pixel_lattice lat[2] = {{.stride = {2, 1}, .offset = {0, 0}},
+                                {.stride = {2, 1}, .offset = {1, 0}}};
+    /* local ID, x0 y0 x1 y1 in the compact image (2 x 1 per member) */
+    int tiles[4 * GATHER_HEADER_INTS] = {0};
+    int rows[4][5] = {{0, 0, 0, 1, 1}, {1, 0, 0, 1, 1}, {0, 1, 0, 2, 1}, {1, 1, 0, 2, 1}};
+    for (int q = 0; q < 4; q++)
+        memcpy(tiles + GATHER_HEADER_INTS * q, rows[q], sizeof rows[q]);
+    serve_image img = {.rgb = rgb,
+                       .width = 4,
+                       .height = 1,
+                       .ranks = 4,
+                       .tiles = tiles,
+                       .lattice = lat,
+                       .members = 2};
+    serve_tint(&img, by);
+}
+
+static void test_tint_by(void **state) {
+    (void)state;
+    unsigned char rgb[12], c[3];
+    /* screen x: rank 0 -> 0, rank 1 -> 1, rank 2 -> 2, rank 3 -> 3 */
+    tint_four(SERVE_TINT_GROUP, rgb);
+    assert_memory_equal(rgb, rgb + 3, 3);
+    assert_memory_equal(rgb + 6, rgb + 9, 3);
+    assert_memory_not_equal(rgb, rgb + 6, 3);
+    serve_tint_colour(1, c);
+    for (int k = 0; k < 3; k++)
+        assert_int_equal(rgb[6 + k], (c[k] + 1) / 2);
+    tint_four(SERVE_TINT_MEMBER, rgb);
+    assert_memory_equal(rgb, rgb + 6, 3);
+    assert_memory_equal(rgb + 3, rgb + 9, 3);
+    assert_memory_not_equal(rgb, rgb + 3, 3);
+    tint_four(SERVE_TINT_RANK, rgb);
+    for (int a = 0; a < 4; a++)
+        for (int b = a + 1; b < 4; b++)
+            assert_memory_not_equal(rgb + 3 * a, rgb + 3 * b, 3);
 }
 
 /* The sample bound and what the refusal says fits: the named step and
@@ -273,10 +318,11 @@ static void test_presets_threads(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_fields),  cmocka_unit_test(test_center),
-        cmocka_unit_test(test_refused), cmocka_unit_test(test_tint),
-        cmocka_unit_test(test_samples), cmocka_unit_test(test_host_origin),
-        cmocka_unit_test(test_token),   cmocka_unit_test(test_presets_threads),
+        cmocka_unit_test(test_fields),          cmocka_unit_test(test_center),
+        cmocka_unit_test(test_refused),         cmocka_unit_test(test_tint),
+        cmocka_unit_test(test_tint_by),         cmocka_unit_test(test_samples),
+        cmocka_unit_test(test_host_origin),     cmocka_unit_test(test_token),
+        cmocka_unit_test(test_presets_threads),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
