@@ -10,6 +10,7 @@ import json
 import os
 import re
 import statistics
+import struct
 import subprocess
 import sys
 import threading
@@ -126,8 +127,9 @@ def last_frame(d):
 
 
 def wait_rest_frame(d, after):
-    """Waits for a full-size frame drawn after frame count `after`."""
-    wait_for("a frame at rest", lambda: frames(d) > after and not last_frame(d)["moving"]
+    """Waits for the full-size frame at rest (the refinement's last) drawn
+    after frame count `after`."""
+    wait_for("a frame at rest", lambda: frames(d) > after and last_frame(d)["final"]
              and not d.execute_script("return inflight || wanted !== null"))
     return frames(d)
 
@@ -280,8 +282,15 @@ def check_page(s):
         render = d.find_element("id", "t-render").text
         size = d.find_element("id", "f-size").text
         image_bytes = d.find_element("id", "b-image").text.replace(",", "")
-        if not re.fullmatch(r"\d+\.\d ms", render) or size != "128\u00d7128" or int(image_bytes) <= 0:
-            fail("the timing panel reads render=%r size=%r bytes=%r" % (render, size, image_bytes))
+        # The full frame: the longer side the command line's 128, the shape
+        # the view box's (fills the window at its aspect ratio).
+        w, h = [int(x) for x in size.split("\u00d7")] if "\u00d7" in size else (0, 0)
+        bw, bh = d.execute_script("const r = document.getElementById('image')"
+                                  ".getBoundingClientRect(); return [r.width, r.height]")
+        if not re.fullmatch(r"\d+\.\d ms", render) or max(w, h) != 128 or int(image_bytes) <= 0 \
+                or abs(w / h - bw / bh) > 0.02:
+            fail("the timing panel reads render=%r size=%r bytes=%r (view box %gx%g)"
+                 % (render, size, image_bytes, bw, bh))
         print("ok: timing panel: render %s, %s bytes, %s" % (render, image_bytes, size))
         d.find_element("id", "tint").click()
         n = wait_rest_frame(d, n)
@@ -296,6 +305,119 @@ def check_page(s):
     except BaseException:
         d.quit()
         raise
+
+
+def set_downloads(d, folder):
+    for cmd in ["Browser.setDownloadBehavior", "Page.setDownloadBehavior"]:
+        try:
+            d.execute_cdp_cmd(cmd, {"behavior": "allow", "downloadPath": folder})
+            return
+        except Exception:  # the older command where the newer is missing
+            continue
+    fail("chromium takes no download folder")
+
+
+def axes_drawn(d):
+    return d.execute_script(
+        "const c = document.getElementById('axes'); const p = c.getContext('2d')"
+        ".getImageData(0, 0, c.width, c.height).data; let n = 0;"
+        "for (let i = 3; i < p.length; i += 4) if (p[i]) n++; return n")
+
+
+def check_viewer(s, d, tmp):
+    """The viewer's controls: pan, the axes, the keys, the screenshot, the
+    refinement, a resize, the tint's legend."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.keys import Keys
+
+    n = frames(d)
+    before = canvas_digest(d)
+    canvas = d.find_element("id", "image")
+    ActionChains(d, duration=10).move_to_element(canvas).key_down(Keys.SHIFT).click_and_hold() \
+        .move_by_offset(30, 0).pause(0.05).move_by_offset(30, 10).pause(0.05).release() \
+        .key_up(Keys.SHIFT).perform()
+    n = wait_rest_frame(d, n)
+    center = d.execute_script("return state.center")
+    if not center or canvas_digest(d) == before:
+        fail("a shift-drag did not pan (center %r)" % center)
+    print("ok: shift-drag pans (center %s) and changes the image" % ["%.2f" % c for c in center])
+    if axes_drawn(d) < 20:
+        fail("the orientation axes are not drawn")
+    print("ok: the orientation axes are drawn")
+    body = d.find_element("tag name", "body")
+    body.send_keys("?")
+    if not d.find_element("id", "help").is_displayed():
+        fail("? did not show the help")
+    body.send_keys(Keys.ESCAPE)
+    if d.find_element("id", "help").is_displayed():
+        fail("Esc did not close the help")
+    zoom = d.execute_script("return state.zoom")
+    body.send_keys("+")
+    n = wait_rest_frame(d, n)
+    shade = d.execute_script("return state.shade")
+    body.send_keys("s")
+    n = wait_rest_frame(d, n)
+    if d.execute_script("return state.zoom") <= zoom or d.execute_script("return state.shade") == shade:
+        fail("+ or s did nothing")
+    body.send_keys("r")
+    n = wait_rest_frame(d, n)
+    if d.execute_script("return state.center") is not None or d.execute_script(
+            "return state.zoom") != zoom:
+        fail("r did not reset zoom and pan")
+    print("ok: keys ? Esc + s r (help, zoom, shading, reset)")
+    # The refinement: at rest 256, 512, then the full 768 (longer sides).
+    d.execute_script("window.ivr.sizes = []; state.size = 768; sizeCanvas(); moving = false; want()")
+    n = wait_rest_frame(d, n)
+    sides = [max(w, h) for w, h, _ in d.execute_script("return window.ivr.sizes")]
+    if sides != [256, 512, 768]:
+        fail("the refinement drew longer sides %r, not [256, 512, 768]" % sides)
+    print("ok: refinement at rest: longer sides %r, each drawn" % sides)
+    # The screenshot: the full-resolution PNG as a file.
+    folder = os.path.join(tmp, "downloads")
+    os.makedirs(folder, exist_ok=True)
+    set_downloads(d, folder)
+    d.find_element("id", "screenshot").click()
+    w, h = last_frame(d)["timing"]["width"], last_frame(d)["timing"]["height"]
+    path = os.path.join(folder, "ivr-%dx%d.png" % (w, h))
+    wait_for("the screenshot file", lambda: os.path.exists(path) and os.path.getsize(path) > 0,
+             timeout=20)
+    data = open(path, "rb").read()
+    if data[:8] != b"\x89PNG\r\n\x1a\n" or struct.unpack(">II", data[16:24]) != (w, h):
+        fail("the screenshot %s is not a %dx%d PNG" % (path, w, h))
+    print("ok: the screenshot saved %s (%dx%d PNG)" % (os.path.basename(path), w, h))
+    # A resize: the full frame follows the window's shape.
+    d.execute_script("state.size = 'window'; sizeCanvas(); want()")
+    d.set_window_size(1920, 1080)
+    wait_for("a frame after the resize", lambda: frames(d) > n and last_frame(d)["final"] and
+             last_frame(d)["timing"]["width"] > 1.2 * last_frame(d)["timing"]["height"] and
+             not d.execute_script("return inflight || wanted !== null"), timeout=60)
+    n = frames(d)
+    t = last_frame(d)["timing"]
+    print("ok: at 1920x1080 the full frame is %dx%d (non-square, the view box's shape)"
+          % (t["width"], t["height"]))
+    d.set_window_size(1400, 1200)
+    d.execute_script("state.size = 128; sizeCanvas(); moving = false; want()")
+    n = wait_rest_frame(d, n)
+    # The tint's legend, by rank and by group.
+    d.find_element("id", "tint").click()
+    n = wait_rest_frame(d, n)
+    rows = len(d.find_elements("css selector", "#legend div"))
+    by_rank = canvas_digest(d)
+    d.execute_script("const b = document.getElementById('tint-by'); b.value = 'member';"
+                     "b.dispatchEvent(new Event('change'))")
+    n = wait_rest_frame(d, n)
+    members = len(d.find_elements("css selector", "#legend div"))
+    info = json.loads(s.request("GET", "/info")[2])
+    if rows != info["ranks"] or members != info["members"]:
+        fail("the legend has %d rows by rank, %d by member (ranks %d, members %d)"
+             % (rows, members, info["ranks"], info["members"]))
+    if info["members"] > 1 and canvas_digest(d) == by_rank:
+        fail("tint by member looks like tint by rank")
+    d.execute_script("const b = document.getElementById('tint-by'); b.value = 'rank';"
+                     "b.dispatchEvent(new Event('change'))")
+    d.find_element("id", "tint").click()
+    n = wait_rest_frame(d, n)
+    print("ok: the tint's legend: %d rows by rank, %d by member" % (rows, members))
 
 
 def check_page_limits(d):
@@ -371,6 +493,7 @@ def run_test(args):
     try:
         check_access(s)
         d = check_page(s)
+        check_viewer(s, d, args.tmp)
         check_backoff(s, d)
         check_bad_requests(s)
         check_two_clients(s)
