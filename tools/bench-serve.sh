@@ -1,12 +1,16 @@
 #!/bin/sh
-# Interactive timings of ivr --serve on the Colin27 brain, 2 ranks, in
-# headless chromium (tests/serve/browser.py --bench): input event to new
-# image drawn, median and 95th percentile, while dragging (reduced-size
-# JPEG frames) and at rest (full-size PNG), against the batch frame time of
-# the same size. Needs `make all datasets` and chromium, chromium-driver,
-# python3-selenium. usage: tools/bench-serve.sh [SIDE] (default 1024)
+# Interactive timings of ivr --serve on the Colin27 brain in headless
+# chromium (tests/serve/browser.py --bench), a SIDE x SIDE view: input event
+# to new image drawn while dragging (reduced-size JPEG frames: median,
+# worst, frames/s) and the time from a drag's release to the full frame
+# drawn (the refinement's last step), against the batch frame time of the
+# same size; the CPU and the load average are printed with them. Needs
+# `make all datasets` and chromium, chromium-driver, python3-selenium.
+# usage: tools/bench-serve.sh [SIDE [RANKS]] (default 1024 2); `make
+# bench-serve` runs 2 and 4 ranks.
 set -eu
 SIDE=${1:-1024}
+RANKS=${2:-2}
 B=${IVR_BUILD:-build/opt}
 T=${IVR_TMP:-build/bench-serve}
 mkdir -p "$T"
@@ -19,4 +23,4 @@ done
 [ -n "$PY" ] || { echo "bench-serve: needs python3-selenium (sh tools/install-deps.sh)"; exit 1; }
 [ -f datasets/mri-brain.nrrd ] || { echo "bench-serve: run make datasets first"; exit 1; }
 exec timeout 600 "$PY" tests/serve/browser.py --bench --ivr "$B/ivr" --volume datasets/mri-brain.nrrd \
-    --flags datasets/mri-brain.args --size "$SIDE" --tmp "$T"
+    --flags datasets/mri-brain.args --size "$SIDE" --ranks "$RANKS" --rest-frames 6 --tmp "$T"

@@ -35,7 +35,7 @@ let lastFull = null, pendingShot = false;
 // For tests and tools/bench-serve.sh: what happened, frame by frame.
 window.ivr = {
   frames: 0, latencies: [], last: null, errors: [], refused: [], requests: 0, conflicts: 0,
-  cancelled: 0, cancels: 0, screenshots: [], sizes: [],
+  cancelled: 0, cancels: 0, screenshots: [], sizes: [], lastInput: 0,
 };
 // The 409 protocol: another client's newer request took this one's place in
 // the server's one-place queue. The page asks again after a pause that
@@ -112,9 +112,14 @@ function frameParams(side) {
   };
 }
 
-// At rest: the refinement's longer sides, smallest first, the full last.
+// At rest: the refinement's longer sides, smallest first, the full last;
+// the full frame alone when it is expected within REFINE_BELOW_S (the
+// steps would only delay it).
+const REFINE_BELOW_S = 0.4;
 function restSides() {
   const full = fullSize(), longer = Math.max(full.width, full.height);
+  const p = { width: full.width, height: full.height, step: state.step };
+  if (samplesPerSecond > 0 && samples(p) / samplesPerSecond < REFINE_BELOW_S) return [longer];
   return REFINE_SIDES.filter((s) => 1.5 * s <= longer).concat([longer]);
 }
 
@@ -355,6 +360,7 @@ image.addEventListener("pointermove", (e) => {
   const dx = e.clientX - drag.x, dy = e.clientY - drag.y;
   if (!dx && !dy) return;
   drag.x = e.clientX; drag.y = e.clientY;
+  window.ivr.lastInput = performance.now();
   if (drag.pan) {
     panBy(dx, dy);
   } else {
@@ -381,6 +387,7 @@ function zoomBy(factor) {
 }
 image.addEventListener("wheel", (e) => {
   e.preventDefault();
+  window.ivr.lastInput = performance.now();
   zoomBy(Math.exp(-0.0015 * e.deltaY));
 }, { passive: false });
 

@@ -365,8 +365,11 @@ def check_viewer(s, d, tmp):
             "return state.zoom") != zoom:
         fail("r did not reset zoom and pan")
     print("ok: keys ? Esc + s r (help, zoom, shading, reset)")
-    # The refinement: at rest 256, 512, then the full 768 (longer sides).
-    d.execute_script("window.ivr.sizes = []; state.size = 768; sizeCanvas(); moving = false; want()")
+    # The refinement: at rest 256, 512, then the full 768 (longer sides);
+    # with no estimate yet of how long the full frame takes (the page skips
+    # the steps for a frame it expects within 0.4 s).
+    d.execute_script("window.ivr.sizes = []; samplesPerSecond = 0; state.size = 768; sizeCanvas();"
+                     "moving = false; want()")
     n = wait_rest_frame(d, n)
     sides = [max(w, h) for w, h, _ in d.execute_script("return window.ivr.sizes")]
     if sides != [256, 512, 768]:
@@ -546,58 +549,73 @@ def percentile(xs, p):
 
 def batch_frame_seconds(args, side):
     out = os.path.join(args.tmp, "bench-batch.png")
-    cmd = MPI + ["-np", "2", args.ivr, args.volume, "--args", args.flags, "--size",
+    cmd = MPI + ["-np", str(args.ranks), args.ivr, args.volume, "--args", args.flags, "--size",
                  "%dx%d" % (side, side), "--frames", "6", "--orbit", "10", "-o", out]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=True)
     times = [float(m) for m in re.findall(r"frame \d+/\d+: ([0-9.]+) s", r.stdout)]
     return statistics.median(times[1:])
 
 
+def cpu_name():
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+def load_average():
+    return "%.2f %.2f %.2f" % os.getloadavg()
+
+
 def run_bench(args):
+    """Input to drawn while dragging (median, worst, frames/s) and the time
+    from the release of a drag to the full frame drawn (the refinement's
+    last step), in a square view box of SIDE x SIDE pixels."""
     side = args.size
+    print("cpu: %s, %d cores; %d ranks; %s; load average at start %s"
+          % (cpu_name(), os.cpu_count(), args.ranks, os.path.basename(args.volume), load_average()))
     batch = batch_frame_seconds(args, side)
-    s = Server(args.ivr, args.volume, 2, ["--args", args.flags, "--size", "%dx%d" % (side, side)],
+    s = Server(args.ivr, args.volume, args.ranks, ["--args", args.flags, "--size",
+                                                   "%dx%d" % (side, side)],
                os.path.join(args.tmp, "bench-server.log"))
     d = browser()
     try:
         d.set_script_timeout(60)
         d.get(s.url)
-        n = wait_rest_frame(d, 0, )
+        # A square view box: the full frame is SIDE x SIDE.
+        d.execute_script("image.style.width = image.style.height = '900px'")
+        wait_for("a square full frame", lambda: frames(d) > 0 and last_frame(d)["final"] and
+                 last_frame(d)["timing"]["width"] == side == last_frame(d)["timing"]["height"] and
+                 not d.execute_script("return inflight || wanted !== null"), timeout=120)
+        n = frames(d)
+        d.execute_script("window.ivr.latencies = []")
         t0 = time.time()
         drag(d, args.drag_steps, 4, 0.03)
         drag_s = time.time() - t0
         n = wait_rest_frame(d, n)
-        lat = d.execute_script("return window.ivr.latencies")
-        moving = [r for r in lat if r["moving"]]
-        rest = []
-        for i in range(args.rest_frames):
-            before = frames(d)
-            d.execute_script("moving = false; state.azimuth += 3; want();")
-            wait_rest_frame(d, before)
-            rest.append(last_frame(d))
-        cpu = "unknown"
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+        moving = [r for r in d.execute_script("return window.ivr.latencies") if r["moving"]]
+        release = []
+        for _ in range(args.rest_frames):
+            drag(d, 6, 5, 0.03)
+            n = wait_rest_frame(d, n)
+            release.append(d.execute_script("return window.ivr.last.drawn - window.ivr.lastInput"))
+        last = last_frame(d)
         span = (moving[-1]["drawn"] - moving[0]["drawn"]) / 1000 if len(moving) > 1 else 0
         ml = [r["latency"] for r in moving]
-        rl = [r["latency"] for r in rest]
-        print("cpu: %s, %d cores; 2 ranks; %s" % (cpu, os.cpu_count(), os.path.basename(args.volume)))
-        print("dragging: %d frames of %dx%d JPEG over %.2f s: %.1f frames/s; input to drawn median "
-              "%.1f ms, p95 %.1f ms" % (len(moving), moving[0]["timing"]["width"],
-                                        moving[0]["timing"]["height"], span,
-                                        (len(moving) - 1) / span if span else 0,
-                                        statistics.median(ml), percentile(ml, 95)))
-        rs = statistics.median([r["timing"]["render"] for r in rest])
-        print("at rest: %d frames of %dx%d PNG: input to drawn median %.1f ms, p95 %.1f ms "
-              "(render %.1f ms, encode %.1f ms, network %.1f ms)"
-              % (len(rest), side, side, statistics.median(rl), percentile(rl, 95), 1000 * rs,
-                 1000 * statistics.median([r["timing"]["encode"] for r in rest]),
-                 1000 * statistics.median([r["network"] for r in rest])))
-        print("batch frame %dx%d (median of --frames 6): %.1f ms; at rest / batch = %.2f"
-              % (side, side, 1000 * batch, statistics.median(rl) / (1000 * batch)))
-        print("(drag input lasted %.2f s)" % drag_s)
+        fps = (len(moving) - 1) / span if span else 0
+        print("dragging: %d frames of %dx%d JPEG over %.2f s: %.1f frames/s; input to drawn "
+              "median %.1f ms, worst %.1f ms" % (len(moving), moving[0]["timing"]["width"],
+                                                 moving[0]["timing"]["height"], span, fps,
+                                                 statistics.median(ml), max(ml)))
+        full_s = statistics.median(release) / 1000
+        print("release to the full %dx%d PNG drawn (refinement 256, 512, %d; the 150 ms rest "
+              "included): median %.0f ms, worst %.0f ms over %d drags (render %.1f ms of the "
+              "last)" % (side, side, side, 1000 * full_s, max(release), len(release),
+                         1000 * last["timing"]["render"]))
+        print("batch frame %dx%d (median of --frames 6): %.1f ms" % (side, side, 1000 * batch))
+        print("goal >= 15 frames/s dragging: %s; full frame <= 1 s after release: %s"
+              % ("met" if fps >= 15 else "NOT met", "met" if full_s <= 1 else "NOT met"))
+        print("(drag input lasted %.2f s; load average at end %s)" % (drag_s, load_average()))
     finally:
         d.quit()
         try:
@@ -615,6 +633,7 @@ def main():
     p.add_argument("--bench", action="store_true")
     p.add_argument("--flags", help="--args file for the benchmark")
     p.add_argument("--size", type=int, default=1024)
+    p.add_argument("--ranks", type=int, default=2)
     p.add_argument("--drag-steps", type=int, default=60)
     p.add_argument("--rest-frames", type=int, default=10)
     args = p.parse_args()
