@@ -79,6 +79,7 @@ struct serve_server {
     int cancel;
     const char *cancel_why;
     int quit, stopping, quit_answered;
+    int failure_answered; /* the failed frame's answer left (before the server stops) */
     char token[SERVE_TOKEN_MAX + 1];
     const char *token_from; /* where a given token came from, or NULL: made here */
     char *info_json;
@@ -369,6 +370,7 @@ typedef struct {
     char *body;
     size_t length;
     int too_large, forbidden, is_quit;
+    int is_failure;      /* the answer to a frame that failed on every rank: the last one */
     const char *refused; /* a 4xx decided from the headers alone, or NULL */
     int refused_status;
     int json; /* Content-Type application/json, or the X-Ivr-Token header: no form sends it */
@@ -542,6 +544,7 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
         return serve_cancelled(c, job.cancel_why);
     if (job.state == JOB_STOPPED)
         return serve_error(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
+    conn->is_failure = job.status == MHD_HTTP_INTERNAL_SERVER_ERROR;
     if (job.status != MHD_HTTP_OK) {
         enum MHD_Result rc = job.body ? serve_reply(c, job.status, job.type, job.body, job.length,
                                                     MHD_RESPMEM_MUST_COPY)
@@ -749,6 +752,11 @@ static void serve_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     serve_peers_answered(s->peers, serve_peer_of(c)); /* the next request's deadline starts */
     if (!conn)
         return;
+    if (conn->is_failure) {
+        pthread_mutex_lock(&s->lock);
+        s->failure_answered = 1;
+        pthread_mutex_unlock(&s->lock);
+    }
     if (conn->is_quit) {
         pthread_mutex_lock(&s->lock);
         s->quit_answered = 1;
@@ -968,12 +976,13 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
              img->half_height, img->center[0], img->center[1], img->center[2]);
 }
 
-/* Waits (bounded) for the answer to POST /quit to leave before the
- * server closes its connections. */
-static void serve_flush_quit(struct serve_server *s) {
+/* Waits (bounded: 1 s) for an answer that ends the loop, to POST /quit or
+ * to a frame that failed on every rank, to leave before the server closes
+ * its connections. */
+static void serve_flush(struct serve_server *s, const int *answered_flag, int wanted) {
     for (int i = 0; i < 20; i++) {
         pthread_mutex_lock(&s->lock);
-        int answered = s->quit_answered || !s->quit;
+        int answered = *answered_flag || !wanted;
         pthread_mutex_unlock(&s->lock);
         if (answered)
             return;
@@ -1000,7 +1009,14 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
             serve_image img = {0};
             int rc = p->frame(p->user, &f, &img, err);
             if (rc < 0) {
-                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR, err->msg, NULL);
+                /* Another rank's failure leaves rank 0's own message empty:
+                 * ivr_agree printed that rank's on stderr. */
+                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR,
+                             err->msg[0] ? err->msg
+                                         : "the frame failed on another rank: every rank "
+                                           "stops (the message is on rank 0's stderr)",
+                             NULL);
+                serve_flush(s, &s->failure_answered, 1);
                 return -1;
             }
             if (rc == SERVE_CANCELLED) {
@@ -1015,7 +1031,7 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
             printf("ivr: interrupted: stopping every rank\n");
         fflush(stdout);
         serve_send(&f);
-        serve_flush_quit(s);
+        serve_flush(s, &s->quit_answered, s->quit);
         return 0;
     }
 }

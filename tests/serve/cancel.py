@@ -143,6 +143,33 @@ def check_pan_equal_batch(s, args):
     print("ok: a frame with \"center\" == the batch PNG with --center pixel for pixel")
 
 
+def check_failure_in_pieces(args):
+    """A rank that fails before its render still joins the pieces'
+    agreement: a frame rendered in pieces with rank 1's render failing is
+    answered 500 (another rank failed), rank 0's stderr has rank 1's
+    message, and every rank ends, non-zero."""
+    env = dict(os.environ, IVR_INJECT_FAILURE="render:1")
+    s = Server(args.ivr, args.volume, 2, ["--size", "64x64"],
+               os.path.join(args.tmp, "cancel-failure.log"), env=env)
+    try:
+        status, _, data = s.frame({"width": 600, "height": 560, "step": 1}, timeout=60)
+        if status != 500 or "another rank" not in json.loads(data).get("error", ""):
+            fail("a frame in pieces with rank 1 failing answered %d %r" % (status, data[:200]))
+        try:
+            rc = s.proc.wait(timeout=60)
+        except subprocess.TimeoutExpired:
+            fail("the ranks did not end after a failure in a frame rendered in pieces")
+        if rc == 0:
+            fail("the job ended with status 0 after a failed frame")
+        log = open(s.log.name).read()
+        if log.count("injected failure at render on rank 1") != 1:
+            fail("rank 1's message is not in the log once (log %s)" % s.log.name)
+    finally:
+        s.kill()
+    print("ok: rank 1 failing in a frame rendered in pieces: 500, its message once on stderr, "
+          "every rank ended (status %d)" % rc)
+
+
 def main():
     p = argparse.ArgumentParser()
     p.add_argument("--ivr", required=True)
@@ -166,6 +193,7 @@ def main():
         print("ok: /quit ended every rank with status 0; no watchdog, no abort")
     finally:
         s.kill()
+    check_failure_in_pieces(args)
     print("PASS")
 
 
