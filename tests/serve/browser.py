@@ -511,6 +511,7 @@ def run_test(args):
         if d:
             d.quit()
         s.kill()
+    check_series_play(args)
     # Ctrl-C in a terminal sends SIGINT to rank 0 too: it ends every rank
     # cleanly. (mpirun itself answers SIGINT by killing the job, status 1.)
     s = Server(args.ivr, args.volume, 2, ["--size", "64x64"], os.path.join(args.tmp, "sigint.log"))
@@ -525,6 +526,50 @@ def run_test(args):
     finally:
         s.kill()
     print("PASS")
+
+
+def check_series_play(args):
+    """A time series (--steps): Play walks the steps at the frame rate,
+    each drawn (a step's image differs from the last), Pause stops."""
+    for k, scene in enumerate(["default", "plate", "plate"]):
+        subprocess.run([sys.executable, "tests/mpi/make_volume.py",
+                        os.path.join(args.tmp, "step_%d.nrrd" % k), "48", "40", "36"] +
+                       (["--scene", "plate"] if scene == "plate" else []), check=True,
+                       stdout=subprocess.DEVNULL, timeout=60)
+    s = Server(args.ivr, os.path.join(args.tmp, "step_%d.nrrd"), 2,
+               ["--steps", "0:2", "--size", "96x96"], os.path.join(args.tmp, "series.log"))
+    d = browser()
+    try:
+        d.set_script_timeout(30)
+        d.get(s.url)
+        n = wait_rest_frame(d, 0)
+        if not d.find_element("id", "play").is_displayed():
+            fail("a series has no Play button")
+        first = canvas_digest(d)
+        d.execute_script("document.getElementById('fps').value = '10'")
+        d.find_element("id", "play").click()
+        seen = set()
+        wait_for("Play to show steps 1 and 2", lambda: seen.add(
+            d.execute_script("return state.time")) or {1, 2} <= seen, timeout=60, step=0.02)
+        d.find_element("id", "play").click()
+        wait_for("the last step drawn", lambda: not d.execute_script(
+            "return inflight || wanted !== null") and last_frame(d)["final"], timeout=30)
+        stopped = d.execute_script("return state.time")
+        time.sleep(0.5)
+        if d.execute_script("return state.time") != stopped or frames(d) <= n:
+            fail("Pause did not stop the series, or Play drew nothing")
+        # Steps 1 and 2 are another volume than step 0.
+        if (canvas_digest(d) == first) != (stopped == 0):
+            fail("stopped on step %d, the image is %s step 0's" %
+                 (stopped, "still" if stopped else "not"))
+        print("ok: Play walked the series' steps (%s), Pause stopped on step %d"
+              % (sorted(seen), stopped))
+        rc = s.quit()
+        if rc != 0:
+            fail("the series server ended with status %d" % rc)
+    finally:
+        d.quit()
+        s.kill()
 
 
 def rank_zero_pid(mpirun):
