@@ -639,11 +639,13 @@ def run_bench(args):
         drag_s = time.time() - t0
         n = wait_rest_frame(d, n)
         moving = [r for r in d.execute_script("return window.ivr.latencies") if r["moving"]]
-        release = []
+        release, waits = [], []
         for _ in range(args.rest_frames):
             drag(d, 6, 5, 0.03)
             n = wait_rest_frame(d, n)
             release.append(d.execute_script("return window.ivr.last.drawn - window.ivr.lastInput"))
+            waits.append(d.execute_script("return window.ivr.last.drawn - window.ivr.last.latency"
+                                          " - window.ivr.lastInput"))
         last = last_frame(d)
         span = (moving[-1]["drawn"] - moving[0]["drawn"]) / 1000 if len(moving) > 1 else 0
         ml = [r["latency"] for r in moving]
@@ -657,6 +659,17 @@ def run_bench(args):
               "included): median %.0f ms, worst %.0f ms over %d drags (render %.1f ms of the "
               "last)" % (side, side, side, 1000 * full_s, max(release), len(release),
                          1000 * last["timing"]["render"]))
+        t = last["timing"]
+        print("the last full frame: render %.0f ms, composite %.0f ms, gather %.0f ms, encode "
+              "%.0f ms, server %.0f ms, network %.0f ms, %d bytes" %
+              (1000 * t["render"], 1000 * t["composite"], 1000 * t["gather"], 1000 * t["encode"],
+               1000 * t["server"], 1000 * last["network"], t["bytes"]))
+        steps = d.execute_script("return window.ivr.latencies.slice(-3).map(r => "
+                                 "[r.timing.width, r.timing.server])")
+        print("of which from the last input to the view's rest (the 150 ms pause, a drag frame "
+              "in flight): median %.0f ms" % statistics.median(waits))
+        print("the last refinement's steps (side, server ms): %s"
+              % ", ".join("%d %.0f" % (w, 1000 * sv) for w, sv in steps))
         print("batch frame %dx%d (median of --frames 6): %.1f ms" % (side, side, 1000 * batch))
         print("goal >= 15 frames/s dragging: %s; full frame <= 1 s after release: %s"
               % ("met" if fps >= 15 else "NOT met", "met" if full_s <= 1 else "NOT met"))
