@@ -16,6 +16,8 @@ static int ivr_serve_initial(ivr_run *run, serve_frame *f, ivr_err *err) {
                        .height = o->height,
                        .shade = o->shade,
                        .step = o->step,
+                       .has_center = o->camera.has_center,
+                       .center = {o->camera.center[0], o->camera.center[1], o->camera.center[2]},
                        .azimuth = o->camera.azimuth,
                        .elevation = o->camera.elevation,
                        .zoom = o->camera.zoom};
@@ -49,6 +51,8 @@ static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
     o->width = f->width, o->height = f->height, o->shade = f->shade, o->step = f->step;
     o->camera.has_eye = 0, o->camera.has_view = 1;
     o->camera.azimuth = f->azimuth, o->camera.elevation = f->elevation, o->camera.zoom = f->zoom;
+    o->camera.has_center = f->has_center; /* --center, the page's pan */
+    memcpy(o->camera.center, f->center, sizeof o->camera.center);
     /* A smaller frame frees the larger one's buffers: memory returns to the
      * model's figure for the size shown (the renderer otherwise keeps its
      * largest image). */
@@ -170,6 +174,8 @@ static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why,
     camera_request c = run->opt.camera;
     c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;
     c.zoom = f->zoom;
+    c.has_center = f->has_center;
+    memcpy(c.center, f->center, sizeof c.center);
     ivr_camera cam;
     int steps = run->series ? series_steps(run->series) : 1;
     if (f->time >= steps)
@@ -202,6 +208,19 @@ static void ivr_stage_seconds(const ivr_run *run, double s[3]) {
     s[2] = t[STAGE_CONVERT] + t[STAGE_GATHER] + t[STAGE_REARRANGE];
 }
 
+/* A large served frame renders in pieces of rows, one per 64 image rows,
+ * between which the ranks agree whether to stop (docs/design.md: Serving);
+ * a small one, which ends soon anyway, in one piece with no agreement. */
+#define IVR_SERVE_CHUNKED_PIXELS (512 * 512)
+#define IVR_SERVE_CHUNK_ROWS 64
+#define IVR_SERVE_MAX_CHUNKS 64
+static int ivr_serve_chunks(const serve_frame *f) {
+    if ((int64_t)f->width * f->height < IVR_SERVE_CHUNKED_PIXELS)
+        return 0;
+    int n = f->height / IVR_SERVE_CHUNK_ROWS;
+    return n < 2 ? 2 : n > IVR_SERVE_MAX_CHUNKS ? IVR_SERVE_MAX_CHUNKS : n;
+}
+
 /* One served frame on every rank; rank 0 gets the image and the slowest
  * rank's seconds per stage. */
 static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image, ivr_err *err) {
@@ -213,9 +232,15 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     int failed =
         ivr_serve_apply(run, f, err) || camera_setup(&run->opt.camera, run->world_lo, run->world_hi,
                                                      f->width, f->height, &cam, err);
-    if (ivr_agree(run, failed, err) || ivr_serve_time(run, f, err) ||
-        ivr_frame(run, &cam, NULL, err))
+    if (ivr_agree(run, failed, err) || ivr_serve_time(run, f, err))
         return -1;
+    run->frame_chunks = ivr_serve_chunks(f);
+    int rc = ivr_frame(run, &cam, NULL, err);
+    run->frame_chunks = 0;
+    if (rc < 0)
+        return -1;
+    if (rc == IVR_FRAME_CANCELLED)
+        return SERVE_CANCELLED;
     ivr_stage_seconds(run, after);
     for (int i = 0; i < 3; i++)
         after[i] -= before[i];
@@ -224,13 +249,20 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     MPI_Reduce(bytes, total, 2, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
     if (run->rank != 0)
         return 0;
-    *image = (serve_image){run->gath.screen,
-                           f->width,
-                           f->height,
-                           run->ranks,
-                           run->gath.headers,
-                           run->gath.lattice,
-                           {slowest[0], slowest[1], slowest[2], total[0], total[1]}};
+    *image = (serve_image){.rgb = run->gath.screen,
+                           .width = f->width,
+                           .height = f->height,
+                           .ranks = run->ranks,
+                           .tiles = run->gath.headers,
+                           .lattice = run->gath.lattice,
+                           .members = run->lay.members,
+                           .timing = {slowest[0], slowest[1], slowest[2], total[0], total[1]},
+                           .half_height = cam.half_height};
+    memcpy(image->right, cam.right, sizeof cam.right);
+    memcpy(image->up, cam.up, sizeof cam.up);
+    for (int a = 0; a < 3; a++)
+        image->center[a] =
+            f->has_center ? f->center[a] : 0.5 * (run->world_lo[a] + run->world_hi[a]);
     return 0;
 }
 
@@ -250,6 +282,8 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
                        .mem_limit = run->opt.mem_limit,
                        .diagonal = ivr_serve_diagonal(run)};
     ivr_auto_spec(run, &info.autos);
+    memcpy(info.world_lo, run->world_lo, sizeof info.world_lo);
+    memcpy(info.world_hi, run->world_hi, sizeof info.world_hi);
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
     serve_address where = {run->opt.serve_bind, run->opt.serve_port, run->opt.serve_token_file};
@@ -261,8 +295,10 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
         serve_stop(server);
         return -1;
     }
+    run->server = server; /* asked between a frame's pieces (rank 0) */
     serve_pipeline pipeline = {run, ivr_serve_frame, ivr_serve_check};
     int rc = serve_loop(run->rank, server, &pipeline, err);
+    run->server = NULL;
     serve_stop(server);
     return rc;
 }

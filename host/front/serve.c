@@ -46,7 +46,14 @@ extern const char ivr_web_page[]; /* build/gen/web_embedded.c (tools/embed-web.s
 #define SERVE_SEND_S 60.0
 #define SERVE_IDLE_S 30 /* libmicrohttpd's own timeout, which restarts on every byte */
 
-typedef enum { JOB_QUEUED, JOB_RUNNING, JOB_DONE, JOB_SUPERSEDED, JOB_STOPPED } job_state;
+typedef enum {
+    JOB_QUEUED,
+    JOB_RUNNING,
+    JOB_DONE,
+    JOB_SUPERSEDED,
+    JOB_STOPPED,
+    JOB_CANCELLED
+} job_state;
 
 /* One POST /frame, on its handler thread's stack while it waits. */
 typedef struct {
@@ -56,7 +63,9 @@ typedef struct {
     unsigned char *body;
     size_t length;
     const char *type;
+    const char *cancel_why; /* a cancelled job: what stopped it */
     char timing[320];
+    char camera[256]; /* X-Ivr-Camera: the frame's camera, for the page's pan */
 } serve_job;
 
 struct serve_server {
@@ -64,7 +73,13 @@ struct serve_server {
     pthread_cond_t wake; /* the main thread: a job or a quit arrived */
     pthread_cond_t done; /* the handlers: a job changed state */
     serve_job *queued;
+    serve_job *running; /* the job the ranks render, or NULL */
+    /* A newer frame or POST /cancel asked the running one to stop; the
+     * ranks look at the next piece boundary of a chunked frame. */
+    int cancel;
+    const char *cancel_why;
     int quit, stopping, quit_answered;
+    int failure_answered; /* the failed frame's answer left (before the server stops) */
     char token[SERVE_TOKEN_MAX + 1];
     const char *token_from; /* where a given token came from, or NULL: made here */
     char *info_json;
@@ -275,11 +290,17 @@ static cJSON *serve_frame_json(const serve_frame *f) {
     cJSON_AddNumberToObject(o, "azimuth", f->azimuth);
     cJSON_AddNumberToObject(o, "elevation", f->elevation);
     cJSON_AddNumberToObject(o, "zoom", f->zoom);
+    if (f->has_center)
+        cJSON_AddItemToObject(o, "center", cJSON_CreateDoubleArray(f->center, 3));
+    else
+        cJSON_AddNullToObject(o, "center");
     cJSON_AddNumberToObject(o, "width", f->width);
     cJSON_AddNumberToObject(o, "height", f->height);
     cJSON_AddNumberToObject(o, "step", f->step);
     cJSON_AddBoolToObject(o, "shade", f->shade);
     cJSON_AddBoolToObject(o, "tint", f->tint);
+    const char *by[] = {"rank", "group", "member"};
+    cJSON_AddStringToObject(o, "tint_by", by[f->tint_by >= 0 && f->tint_by < 3 ? f->tint_by : 0]);
     cJSON_AddNumberToObject(o, "time", f->time);
     cJSON_AddItemToObject(o, "points", serve_points_json(f));
     return o;
@@ -318,6 +339,13 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddNumberToObject(o, "ranks", info->ranks);
     cJSON_AddNumberToObject(o, "groups", info->groups);
     cJSON_AddNumberToObject(o, "members", info->members);
+    cJSON *palette = cJSON_AddArrayToObject(o, "tint_palette");
+    for (int k = 0; k < SERVE_TINT_COLOURS; k++) {
+        unsigned char c[3];
+        serve_tint_colour(k, c);
+        int rgb[3] = {c[0], c[1], c[2]};
+        cJSON_AddItemToArray(palette, cJSON_CreateIntArray(rgb, 3));
+    }
     cJSON_AddStringToObject(o, "device", info->device ? info->device : "");
     cJSON_AddNumberToObject(o, "max_side", SERVE_MAX_SIDE);
     cJSON_AddNumberToObject(o, "max_points", SERVE_MAX_POINTS);
@@ -325,6 +353,9 @@ static char *serve_info_json(const serve_info *info, const double *bins) {
     cJSON_AddNumberToObject(limits, "max_samples", info->max_samples);
     cJSON_AddNumberToObject(limits, "mem_limit", info->mem_limit);
     cJSON_AddNumberToObject(limits, "diagonal", info->diagonal);
+    cJSON *world = cJSON_AddObjectToObject(o, "world");
+    cJSON_AddItemToObject(world, "lo", cJSON_CreateDoubleArray(info->world_lo, 3));
+    cJSON_AddItemToObject(world, "hi", cJSON_CreateDoubleArray(info->world_hi, 3));
     cJSON_AddNumberToObject(o, "steps", info->steps > 0 ? info->steps : 1);
     cJSON *numbers = cJSON_AddArrayToObject(o, "step_numbers");
     for (int k = 0; info->step_numbers && k < info->steps; k++)
@@ -341,6 +372,7 @@ typedef struct {
     char *body;
     size_t length;
     int too_large, forbidden, is_quit;
+    int is_failure;      /* the answer to a frame that failed on every rank: the last one */
     const char *refused; /* a 4xx decided from the headers alone, or NULL */
     int refused_status;
     int json; /* Content-Type application/json, or the X-Ivr-Token header: no form sends it */
@@ -435,6 +467,51 @@ static enum MHD_Result serve_page(struct MHD_Connection *c) {
     return rc;
 }
 
+/* A frame stopped before it was composited (docs/design.md: Serving):
+ * 409, as a superseded one, but {"error": "cancelled", "reason": ...}, so
+ * that the page does not ask for it again. */
+static enum MHD_Result serve_cancelled(struct MHD_Connection *c, const char *why) {
+    cJSON *o = cJSON_CreateObject();
+    cJSON_AddStringToObject(o, "error", "cancelled");
+    cJSON_AddStringToObject(o, "reason", why ? why : "cancelled");
+    char *text = cJSON_PrintUnformatted(o);
+    cJSON_Delete(o);
+    enum MHD_Result rc = text ? serve_reply(c, MHD_HTTP_CONFLICT, "application/json", text,
+                                            strlen(text), MHD_RESPMEM_MUST_COPY)
+                              : MHD_NO;
+    cJSON_free(text);
+    return rc;
+}
+
+/* POST /cancel: the frame being rendered stops at its next piece boundary
+ * (a small frame, rendered in one piece, finishes); one still queued is
+ * dropped. {"cancelled": whether there was a frame to stop}. */
+static enum MHD_Result serve_cancel_request(struct serve_server *s, struct MHD_Connection *c) {
+    pthread_mutex_lock(&s->lock);
+    int any = s->running != NULL || s->queued != NULL;
+    if (s->running && !s->cancel)
+        s->cancel = 1, s->cancel_why = "POST /cancel";
+    if (s->queued) {
+        s->queued->state = JOB_CANCELLED;
+        s->queued->cancel_why = "POST /cancel";
+        s->queued = NULL;
+        pthread_cond_broadcast(&s->done);
+    }
+    pthread_mutex_unlock(&s->lock);
+    const char *text = any ? "{\"cancelled\":true}" : "{\"cancelled\":false}";
+    return serve_reply(c, MHD_HTTP_OK, "application/json", text, strlen(text),
+                       MHD_RESPMEM_PERSISTENT);
+}
+
+int serve_cancel_requested(struct serve_server *s) {
+    if (!s)
+        return 0;
+    pthread_mutex_lock(&s->lock);
+    int stop = s->cancel || s->quit || serve_signalled;
+    pthread_mutex_unlock(&s->lock);
+    return stop;
+}
+
 /* Queues the job for the main thread and waits for its outcome. */
 static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Connection *c,
                                            serve_conn *conn) {
@@ -454,6 +531,8 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     }
     if (s->queued)
         s->queued->state = JOB_SUPERSEDED;
+    if (s->running && !s->cancel)
+        s->cancel = 1, s->cancel_why = "a newer frame";
     s->queued = &job;
     job.state = JOB_QUEUED;
     pthread_cond_signal(&s->wake);
@@ -463,8 +542,11 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     pthread_mutex_unlock(&s->lock);
     if (job.state == JOB_SUPERSEDED)
         return serve_error(c, MHD_HTTP_CONFLICT, "superseded by a newer frame");
+    if (job.state == JOB_CANCELLED)
+        return serve_cancelled(c, job.cancel_why);
     if (job.state == JOB_STOPPED)
         return serve_error(c, MHD_HTTP_SERVICE_UNAVAILABLE, "the server is stopping");
+    conn->is_failure = job.status == MHD_HTTP_INTERNAL_SERVER_ERROR;
     if (job.status != MHD_HTTP_OK) {
         enum MHD_Result rc = job.body ? serve_reply(c, job.status, job.type, job.body, job.length,
                                                     MHD_RESPMEM_MUST_COPY)
@@ -480,6 +562,7 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     }
     serve_common_headers(r, job.type);
     MHD_add_response_header(r, "X-Ivr-Timing", job.timing);
+    MHD_add_response_header(r, "X-Ivr-Camera", job.camera);
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
     return rc;
@@ -516,9 +599,9 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
         return serve_error(c, MHD_HTTP_FORBIDDEN, "forbidden: give the token printed at start");
     if (conn->too_large)
         return serve_error(c, MHD_HTTP_CONTENT_TOO_LARGE, "the body is larger than 64 KiB");
-    const char *paths[] = {"/", "/info", "/alive", "/frame", "/quit"};
+    const char *paths[] = {"/", "/info", "/alive", "/frame", "/quit", "/cancel"};
     int path = -1;
-    for (int i = 0; i < 5; i++)
+    for (int i = 0; i < 6; i++)
         if (!strcmp(url, paths[i]))
             path = i;
     if (path < 0)
@@ -537,6 +620,8 @@ static enum MHD_Result serve_route(struct serve_server *s, struct MHD_Connection
         return serve_text(c, MHD_HTTP_OK, "ivr\n");
     if (path == 3)
         return serve_frame_request(s, c, conn);
+    if (path == 5)
+        return serve_cancel_request(s, c);
     return serve_quit_request(s, c, conn);
 }
 
@@ -669,6 +754,11 @@ static void serve_completed(void *cls, struct MHD_Connection *c, void **con_cls,
     serve_peers_answered(s->peers, serve_peer_of(c)); /* the next request's deadline starts */
     if (!conn)
         return;
+    if (conn->is_failure) {
+        pthread_mutex_lock(&s->lock);
+        s->failure_answered = 1;
+        pthread_mutex_unlock(&s->lock);
+    }
     if (conn->is_quit) {
         pthread_mutex_lock(&s->lock);
         s->quit_answered = 1;
@@ -794,6 +884,8 @@ static serve_job *serve_next_job(struct serve_server *s) {
     if (job) {
         job->state = JOB_RUNNING;
         s->queued = NULL;
+        s->running = job;
+        s->cancel = 0, s->cancel_why = NULL;
     }
     pthread_mutex_unlock(&s->lock);
     return job;
@@ -802,6 +894,20 @@ static serve_job *serve_next_job(struct serve_server *s) {
 static void serve_finish(struct serve_server *s, serve_job *job) {
     pthread_mutex_lock(&s->lock);
     job->state = JOB_DONE;
+    s->running = NULL;
+    pthread_cond_broadcast(&s->done);
+    pthread_mutex_unlock(&s->lock);
+}
+
+/* A frame the ranks stopped between pieces: the handler answers it. */
+static void serve_cancel_job(struct serve_server *s, serve_job *job) {
+    pthread_mutex_lock(&s->lock);
+    job->state = JOB_CANCELLED;
+    job->cancel_why = s->cancel_why ? s->cancel_why
+                      : s->quit     ? "the server is stopping"
+                                    : "a signal";
+    s->running = NULL;
+    s->cancel = 0;
     pthread_cond_broadcast(&s->done);
     pthread_mutex_unlock(&s->lock);
 }
@@ -841,7 +947,7 @@ static void serve_send(serve_frame *f) {
 static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
     watchdog_stage("serve: encode");
     if (job->req.frame.tint)
-        serve_tint(img);
+        serve_tint(img, job->req.frame.tint_by);
     double t0 = ivr_now();
     serve_buffer buf = {0};
     int jpeg = job->req.format == SERVE_JPEG;
@@ -866,14 +972,19 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
              t->render_s, t->composite_s, t->gather_s, encode, ivr_now() - t_start, buf.length,
              (unsigned long long)t->bytes_composite, (unsigned long long)t->bytes_gather,
              img->width, img->height);
+    snprintf(job->camera, sizeof job->camera,
+             "right=%.9g,%.9g,%.9g;up=%.9g,%.9g,%.9g;half_height=%.9g;center=%.9g,%.9g,%.9g",
+             img->right[0], img->right[1], img->right[2], img->up[0], img->up[1], img->up[2],
+             img->half_height, img->center[0], img->center[1], img->center[2]);
 }
 
-/* Waits (bounded) for the answer to POST /quit to leave before the
- * server closes its connections. */
-static void serve_flush_quit(struct serve_server *s) {
+/* Waits (bounded: 1 s) for an answer that ends the loop, to POST /quit or
+ * to a frame that failed on every rank, to leave before the server closes
+ * its connections. */
+static void serve_flush(struct serve_server *s, const int *answered_flag, int wanted) {
     for (int i = 0; i < 20; i++) {
         pthread_mutex_lock(&s->lock);
-        int answered = s->quit_answered || !s->quit;
+        int answered = *answered_flag || !wanted;
         pthread_mutex_unlock(&s->lock);
         if (answered)
             return;
@@ -898,9 +1009,21 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
             f = job->req.frame;
             serve_send(&f);
             serve_image img = {0};
-            if (p->frame(p->user, &f, &img, err)) {
-                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR, err->msg, NULL);
+            int rc = p->frame(p->user, &f, &img, err);
+            if (rc < 0) {
+                /* Another rank's failure leaves rank 0's own message empty:
+                 * ivr_agree printed that rank's on stderr. */
+                serve_refuse(s, job, MHD_HTTP_INTERNAL_SERVER_ERROR,
+                             err->msg[0] ? err->msg
+                                         : "the frame failed on another rank: every rank "
+                                           "stops (the message is on rank 0's stderr)",
+                             NULL);
+                serve_flush(s, &s->failure_answered, 1);
                 return -1;
+            }
+            if (rc == SERVE_CANCELLED) {
+                serve_cancel_job(s, job);
+                continue;
             }
             serve_deliver(job, &img, t_start);
             serve_finish(s, job);
@@ -910,7 +1033,7 @@ static int serve_loop_root(struct serve_server *s, const serve_pipeline *p, ivr_
             printf("ivr: interrupted: stopping every rank\n");
         fflush(stdout);
         serve_send(&f);
-        serve_flush_quit(s);
+        serve_flush(s, &s->quit_answered, s->quit);
         return 0;
     }
 }
@@ -924,7 +1047,7 @@ int serve_loop(int rank, struct serve_server *s, const serve_pipeline *p, ivr_er
         if (f.quit)
             return 0;
         serve_image img;
-        if (p->frame(p->user, &f, &img, err))
+        if (p->frame(p->user, &f, &img, err) < 0)
             return -1;
     }
 }

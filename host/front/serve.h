@@ -34,10 +34,13 @@ int serve_token_matches(const char *token, const char *given);
 typedef struct {
     int32_t quit;
     int32_t width, height;
-    int32_t shade;  /* 1: gradient shading */
-    int32_t tint;   /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
-    int32_t points; /* control points used, 1 .. SERVE_MAX_POINTS */
-    int32_t time;   /* the time series' step shown, 0 .. steps - 1 (0: a single volume) */
+    int32_t shade;      /* 1: gradient shading */
+    int32_t tint;       /* 1: tint each pixel by the rank that delivered it (rank 0 only) */
+    int32_t tint_by;    /* the tint's colour per SERVE_TINT_RANK, _GROUP or _MEMBER */
+    int32_t points;     /* control points used, 1 .. SERVE_MAX_POINTS */
+    int32_t time;       /* the time series' step shown, 0 .. steps - 1 (0: a single volume) */
+    int32_t has_center; /* 1: center is the point looked at, as --center */
+    double center[3];   /* world units; has_center 0: the volume's centre */
     double azimuth, elevation, zoom; /* the camera, as --view AZ,EL and --zoom F */
     double step;                     /* as --step: smallest voxel spacings */
     double tf[SERVE_MAX_POINTS][5];  /* value, r, g, b, a as a text transfer function */
@@ -59,7 +62,13 @@ typedef struct {
     const int *tiles; /* GATHER_HEADER_INTS a rank (gather.h): local ID, x0 y0 x1 y1 in its
                          compact image, ... */
     const ivr_pixel_lattice *lattice; /* per local ID */
+    int members;                      /* ranks per group: rank q is member q % members of group
+                                         q / members (host/plan/layout.h) */
     serve_timing timing;
+    /* The frame's camera, for the page's pan: unit image right and up
+     * vectors (world) and the half view height (world units, orthographic;
+     * tan(fov/2) perspective), and the point looked at. */
+    double right[3], up[3], half_height, center[3];
 } serve_image;
 
 /* Why a frame was refused before it started, beyond the message: the limit
@@ -74,7 +83,9 @@ typedef struct {
 typedef struct {
     void *user;
     /* Collective: every rank renders frame f; on rank 0 fills *image.
-     * A failure is agreed by all ranks and ends the loop. */
+     * A failure (-1) is agreed by all ranks and ends the loop; a frame
+     * stopped on serve_cancel_requested returns SERVE_CANCELLED on every
+     * rank, and its request is answered 409 {"error": "cancelled"}. */
     int (*frame)(void *user, const serve_frame *f, serve_image *image, ivr_err *err);
     /* Rank 0, before a frame is broadcast: refuses parameters the layout
      * cannot take (an image smaller than the pixel strides) and frames over
@@ -91,11 +102,12 @@ typedef struct {
     int ranks, groups, members;
     serve_frame initial; /* the command line's frame */
     const char *device;
-    int steps;                /* a time series' steps (the page's time slider), else 1 */
-    const long *step_numbers; /* each step's number, or NULL for a single volume */
-    double max_samples;       /* --serve-max-samples */
-    double mem_limit;         /* --mem-limit (0: none) */
-    double diagonal;          /* the volume's diagonal in finest voxel spacings */
+    int steps;                       /* a time series' steps (the page's time slider), else 1 */
+    const long *step_numbers;        /* each step's number, or NULL for a single volume */
+    double max_samples;              /* --serve-max-samples */
+    double mem_limit;                /* --mem-limit (0: none) */
+    double diagonal;                 /* the volume's diagonal in finest voxel spacings */
+    double world_lo[3], world_hi[3]; /* the volume's box in world units (the page's pan) */
 } serve_info;
 
 /* Where rank 0 listens, and the token it wants. */
@@ -119,14 +131,22 @@ int serve_start(int rank, const serve_address *where, const serve_info *info, se
  * a quit, -1 after a failed frame, on every rank alike. */
 int serve_loop(int rank, serve_server *server, const serve_pipeline *pipeline, ivr_err *err);
 
+#define SERVE_CANCELLED 1
+
+/* Rank 0's main thread, between pieces of a frame: 1 when a newer POST
+ * /frame, a POST /cancel, a quit or a signal asked the running frame to
+ * stop (docs/design.md: Serving); 0 otherwise and for NULL. */
+int serve_cancel_requested(serve_server *server);
+
 /* Answers the requests still waiting, stops listening, frees (NULL: no-op). */
 void serve_stop(serve_server *server);
 
 /* ---- pure parts, for the tests ---- */
 
-/* Parses a POST /frame body (a preset "auto" is built from autos): JSON with the fields azimuth,
- * elevation, zoom, width, height, shade, step, tint, time (a series' step, 0-based; the driver
- * refuses one past the last), either preset (a name) or points
+/* Parses a POST /frame body: JSON with the fields azimuth, elevation, zoom,
+ * center ([x, y, z] in world units, as --center, or null: the volume's
+ * centre), width, height, shade, step, tint, time (a series' step, 0-based; the
+ * driver refuses one past the last), either preset (a name) or points
  * ([[value, r, g, b, a], ...], ascending values) and optionally format
  * ("png" or "jpeg") and quality (1..100). Unknown fields, wrong types and
  * values out of range are refused with a message. Starts from *base (the
@@ -178,7 +198,14 @@ int serve_json_type(const char *content_type);
 int serve_token_parse(const char *text, size_t length, const char *what, char *token, ivr_err *err);
 
 /* Tints image->rgb in place: each pixel is mixed half and half with the
- * colour of the rank whose tile delivered it (docs/design.md: Serving). */
-void serve_tint(serve_image *image);
+ * colour of the rank whose tile delivered it (docs/design.md: Serving):
+ * by = SERVE_TINT_RANK its rank's colour, _GROUP its group's, _MEMBER its
+ * member's (local ID), so that with many ranks the pattern stays legible. */
+enum { SERVE_TINT_RANK = 0, SERVE_TINT_GROUP = 1, SERVE_TINT_MEMBER = 2 };
+void serve_tint(serve_image *image, int by);
+
+/* Colour k of the tint's palette (it repeats after SERVE_TINT_COLOURS). */
+#define SERVE_TINT_COLOURS 8
+void serve_tint_colour(int k, unsigned char rgb[3]);
 
 #endif

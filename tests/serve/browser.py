@@ -10,6 +10,7 @@ import json
 import os
 import re
 import statistics
+import struct
 import subprocess
 import sys
 import threading
@@ -126,8 +127,9 @@ def last_frame(d):
 
 
 def wait_rest_frame(d, after):
-    """Waits for a full-size frame drawn after frame count `after`."""
-    wait_for("a frame at rest", lambda: frames(d) > after and not last_frame(d)["moving"]
+    """Waits for the full-size frame at rest (the refinement's last) drawn
+    after frame count `after`."""
+    wait_for("a frame at rest", lambda: frames(d) > after and last_frame(d)["final"]
              and not d.execute_script("return inflight || wanted !== null"))
     return frames(d)
 
@@ -280,8 +282,15 @@ def check_page(s):
         render = d.find_element("id", "t-render").text
         size = d.find_element("id", "f-size").text
         image_bytes = d.find_element("id", "b-image").text.replace(",", "")
-        if not re.fullmatch(r"\d+\.\d ms", render) or size != "128\u00d7128" or int(image_bytes) <= 0:
-            fail("the timing panel reads render=%r size=%r bytes=%r" % (render, size, image_bytes))
+        # The full frame: the longer side the command line's 128, the shape
+        # the view box's (fills the window at its aspect ratio).
+        w, h = [int(x) for x in size.split("\u00d7")] if "\u00d7" in size else (0, 0)
+        bw, bh = d.execute_script("const r = document.getElementById('image')"
+                                  ".getBoundingClientRect(); return [r.width, r.height]")
+        if not re.fullmatch(r"\d+\.\d ms", render) or max(w, h) != 128 or int(image_bytes) <= 0 \
+                or abs(w / h - bw / bh) > 0.02:
+            fail("the timing panel reads render=%r size=%r bytes=%r (view box %gx%g)"
+                 % (render, size, image_bytes, bw, bh))
         print("ok: timing panel: render %s, %s bytes, %s" % (render, image_bytes, size))
         d.find_element("id", "tint").click()
         n = wait_rest_frame(d, n)
@@ -296,6 +305,122 @@ def check_page(s):
     except BaseException:
         d.quit()
         raise
+
+
+def set_downloads(d, folder):
+    for cmd in ["Browser.setDownloadBehavior", "Page.setDownloadBehavior"]:
+        try:
+            d.execute_cdp_cmd(cmd, {"behavior": "allow", "downloadPath": folder})
+            return
+        except Exception:  # the older command where the newer is missing
+            continue
+    fail("chromium takes no download folder")
+
+
+def axes_drawn(d):
+    return d.execute_script(
+        "const c = document.getElementById('axes'); const p = c.getContext('2d')"
+        ".getImageData(0, 0, c.width, c.height).data; let n = 0;"
+        "for (let i = 3; i < p.length; i += 4) if (p[i]) n++; return n")
+
+
+def check_viewer(s, d, tmp):
+    """The viewer's controls: pan, the axes, the keys, the screenshot, the
+    refinement, a resize, the tint's legend."""
+    from selenium.webdriver.common.action_chains import ActionChains
+    from selenium.webdriver.common.keys import Keys
+
+    n = frames(d)
+    before = canvas_digest(d)
+    canvas = d.find_element("id", "image")
+    ActionChains(d, duration=10).move_to_element(canvas).key_down(Keys.SHIFT).click_and_hold() \
+        .move_by_offset(30, 0).pause(0.05).move_by_offset(30, 10).pause(0.05).release() \
+        .key_up(Keys.SHIFT).perform()
+    n = wait_rest_frame(d, n)
+    center = d.execute_script("return state.center")
+    if not center or canvas_digest(d) == before:
+        fail("a shift-drag did not pan (center %r)" % center)
+    print("ok: shift-drag pans (center %s) and changes the image" % ["%.2f" % c for c in center])
+    if axes_drawn(d) < 20:
+        fail("the orientation axes are not drawn")
+    print("ok: the orientation axes are drawn")
+    body = d.find_element("tag name", "body")
+    body.send_keys("?")
+    if not d.find_element("id", "help").is_displayed():
+        fail("? did not show the help")
+    body.send_keys(Keys.ESCAPE)
+    if d.find_element("id", "help").is_displayed():
+        fail("Esc did not close the help")
+    zoom = d.execute_script("return state.zoom")
+    body.send_keys("+")
+    n = wait_rest_frame(d, n)
+    shade = d.execute_script("return state.shade")
+    body.send_keys("s")
+    n = wait_rest_frame(d, n)
+    if d.execute_script("return state.zoom") <= zoom or d.execute_script("return state.shade") == shade:
+        fail("+ or s did nothing")
+    body.send_keys("r")
+    n = wait_rest_frame(d, n)
+    if d.execute_script("return state.center") is not None or d.execute_script(
+            "return state.zoom") != zoom:
+        fail("r did not reset zoom and pan")
+    print("ok: keys ? Esc + s r (help, zoom, shading, reset)")
+    # The refinement: at rest 256, 512, then the full 768 (longer sides);
+    # with no estimate yet of how long the full frame takes (the page skips
+    # the steps for a frame it expects within 0.4 s).
+    d.execute_script("window.ivr.sizes = []; samplesPerSecond = 0; state.size = 768; sizeCanvas();"
+                     "moving = false; want()")
+    n = wait_rest_frame(d, n)
+    sides = [max(w, h) for w, h, _ in d.execute_script("return window.ivr.sizes")]
+    if sides != [256, 512, 768]:
+        fail("the refinement drew longer sides %r, not [256, 512, 768]" % sides)
+    print("ok: refinement at rest: longer sides %r, each drawn" % sides)
+    # The screenshot: the full-resolution PNG as a file.
+    folder = os.path.join(tmp, "downloads")
+    os.makedirs(folder, exist_ok=True)
+    set_downloads(d, folder)
+    d.find_element("id", "screenshot").click()
+    w, h = last_frame(d)["timing"]["width"], last_frame(d)["timing"]["height"]
+    path = os.path.join(folder, "ivr-%dx%d.png" % (w, h))
+    wait_for("the screenshot file", lambda: os.path.exists(path) and os.path.getsize(path) > 0,
+             timeout=20)
+    data = open(path, "rb").read()
+    if data[:8] != b"\x89PNG\r\n\x1a\n" or struct.unpack(">II", data[16:24]) != (w, h):
+        fail("the screenshot %s is not a %dx%d PNG" % (path, w, h))
+    print("ok: the screenshot saved %s (%dx%d PNG)" % (os.path.basename(path), w, h))
+    # A resize: the full frame follows the window's shape.
+    d.execute_script("state.size = 'window'; sizeCanvas(); want()")
+    d.set_window_size(1920, 1080)
+    wait_for("a frame after the resize", lambda: frames(d) > n and last_frame(d)["final"] and
+             last_frame(d)["timing"]["width"] > 1.2 * last_frame(d)["timing"]["height"] and
+             not d.execute_script("return inflight || wanted !== null"), timeout=60)
+    n = frames(d)
+    t = last_frame(d)["timing"]
+    print("ok: at 1920x1080 the full frame is %dx%d (non-square, the view box's shape)"
+          % (t["width"], t["height"]))
+    d.set_window_size(1400, 1200)
+    d.execute_script("state.size = 128; sizeCanvas(); moving = false; want()")
+    n = wait_rest_frame(d, n)
+    # The tint's legend, by rank and by group.
+    d.find_element("id", "tint").click()
+    n = wait_rest_frame(d, n)
+    rows = len(d.find_elements("css selector", "#legend div"))
+    by_rank = canvas_digest(d)
+    d.execute_script("const b = document.getElementById('tint-by'); b.value = 'member';"
+                     "b.dispatchEvent(new Event('change'))")
+    n = wait_rest_frame(d, n)
+    members = len(d.find_elements("css selector", "#legend div"))
+    info = json.loads(s.request("GET", "/info")[2])
+    if rows != info["ranks"] or members != info["members"]:
+        fail("the legend has %d rows by rank, %d by member (ranks %d, members %d)"
+             % (rows, members, info["ranks"], info["members"]))
+    if info["members"] > 1 and canvas_digest(d) == by_rank:
+        fail("tint by member looks like tint by rank")
+    d.execute_script("const b = document.getElementById('tint-by'); b.value = 'rank';"
+                     "b.dispatchEvent(new Event('change'))")
+    d.find_element("id", "tint").click()
+    n = wait_rest_frame(d, n)
+    print("ok: the tint's legend: %d rows by rank, %d by member" % (rows, members))
 
 
 def check_page_limits(d):
@@ -371,6 +496,7 @@ def run_test(args):
     try:
         check_access(s)
         d = check_page(s)
+        check_viewer(s, d, args.tmp)
         check_backoff(s, d)
         check_bad_requests(s)
         check_two_clients(s)
@@ -385,6 +511,7 @@ def run_test(args):
         if d:
             d.quit()
         s.kill()
+    check_series_play(args)
     # Ctrl-C in a terminal sends SIGINT to rank 0 too: it ends every rank
     # cleanly. (mpirun itself answers SIGINT by killing the job, status 1.)
     s = Server(args.ivr, args.volume, 2, ["--size", "64x64"], os.path.join(args.tmp, "sigint.log"))
@@ -399,6 +526,50 @@ def run_test(args):
     finally:
         s.kill()
     print("PASS")
+
+
+def check_series_play(args):
+    """A time series (--steps): Play walks the steps at the frame rate,
+    each drawn (a step's image differs from the last), Pause stops."""
+    for k, scene in enumerate(["default", "plate", "plate"]):
+        subprocess.run([sys.executable, "tests/mpi/make_volume.py",
+                        os.path.join(args.tmp, "step_%d.nrrd" % k), "48", "40", "36"] +
+                       (["--scene", "plate"] if scene == "plate" else []), check=True,
+                       stdout=subprocess.DEVNULL, timeout=60)
+    s = Server(args.ivr, os.path.join(args.tmp, "step_%d.nrrd"), 2,
+               ["--steps", "0:2", "--size", "96x96"], os.path.join(args.tmp, "series.log"))
+    d = browser()
+    try:
+        d.set_script_timeout(30)
+        d.get(s.url)
+        n = wait_rest_frame(d, 0)
+        if not d.find_element("id", "play").is_displayed():
+            fail("a series has no Play button")
+        first = canvas_digest(d)
+        d.execute_script("document.getElementById('fps').value = '10'")
+        d.find_element("id", "play").click()
+        seen = set()
+        wait_for("Play to show steps 1 and 2", lambda: seen.add(
+            d.execute_script("return state.time")) or {1, 2} <= seen, timeout=60, step=0.02)
+        d.find_element("id", "play").click()
+        wait_for("the last step drawn", lambda: not d.execute_script(
+            "return inflight || wanted !== null") and last_frame(d)["final"], timeout=30)
+        stopped = d.execute_script("return state.time")
+        time.sleep(0.5)
+        if d.execute_script("return state.time") != stopped or frames(d) <= n:
+            fail("Pause did not stop the series, or Play drew nothing")
+        # Steps 1 and 2 are another volume than step 0.
+        if (canvas_digest(d) == first) != (stopped == 0):
+            fail("stopped on step %d, the image is %s step 0's" %
+                 (stopped, "still" if stopped else "not"))
+        print("ok: Play walked the series' steps (%s), Pause stopped on step %d"
+              % (sorted(seen), stopped))
+        rc = s.quit()
+        if rc != 0:
+            fail("the series server ended with status %d" % rc)
+    finally:
+        d.quit()
+        s.kill()
 
 
 def rank_zero_pid(mpirun):
@@ -423,58 +594,86 @@ def percentile(xs, p):
 
 def batch_frame_seconds(args, side):
     out = os.path.join(args.tmp, "bench-batch.png")
-    cmd = MPI + ["-np", "2", args.ivr, args.volume, "--args", args.flags, "--size",
+    cmd = MPI + ["-np", str(args.ranks), args.ivr, args.volume, "--args", args.flags, "--size",
                  "%dx%d" % (side, side), "--frames", "6", "--orbit", "10", "-o", out]
     r = subprocess.run(cmd, capture_output=True, text=True, timeout=300, check=True)
     times = [float(m) for m in re.findall(r"frame \d+/\d+: ([0-9.]+) s", r.stdout)]
     return statistics.median(times[1:])
 
 
+def cpu_name():
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+def load_average():
+    return "%.2f %.2f %.2f" % os.getloadavg()
+
+
 def run_bench(args):
+    """Input to drawn while dragging (median, worst, frames/s) and the time
+    from the release of a drag to the full frame drawn (the refinement's
+    last step), in a square view box of SIDE x SIDE pixels."""
     side = args.size
+    print("cpu: %s, %d cores; %d ranks; %s; load average at start %s"
+          % (cpu_name(), os.cpu_count(), args.ranks, os.path.basename(args.volume), load_average()))
     batch = batch_frame_seconds(args, side)
-    s = Server(args.ivr, args.volume, 2, ["--args", args.flags, "--size", "%dx%d" % (side, side)],
+    s = Server(args.ivr, args.volume, args.ranks, ["--args", args.flags, "--size",
+                                                   "%dx%d" % (side, side)],
                os.path.join(args.tmp, "bench-server.log"))
     d = browser()
     try:
         d.set_script_timeout(60)
         d.get(s.url)
-        n = wait_rest_frame(d, 0, )
+        # A square view box: the full frame is SIDE x SIDE.
+        d.execute_script("image.style.width = image.style.height = '900px'")
+        wait_for("a square full frame", lambda: frames(d) > 0 and last_frame(d)["final"] and
+                 last_frame(d)["timing"]["width"] == side == last_frame(d)["timing"]["height"] and
+                 not d.execute_script("return inflight || wanted !== null"), timeout=120)
+        n = frames(d)
+        d.execute_script("window.ivr.latencies = []")
         t0 = time.time()
         drag(d, args.drag_steps, 4, 0.03)
         drag_s = time.time() - t0
         n = wait_rest_frame(d, n)
-        lat = d.execute_script("return window.ivr.latencies")
-        moving = [r for r in lat if r["moving"]]
-        rest = []
-        for i in range(args.rest_frames):
-            before = frames(d)
-            d.execute_script("moving = false; state.azimuth += 3; want();")
-            wait_rest_frame(d, before)
-            rest.append(last_frame(d))
-        cpu = "unknown"
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
+        moving = [r for r in d.execute_script("return window.ivr.latencies") if r["moving"]]
+        release, waits = [], []
+        for _ in range(args.rest_frames):
+            drag(d, 6, 5, 0.03)
+            n = wait_rest_frame(d, n)
+            release.append(d.execute_script("return window.ivr.last.drawn - window.ivr.lastInput"))
+            waits.append(d.execute_script("return window.ivr.last.drawn - window.ivr.last.latency"
+                                          " - window.ivr.lastInput"))
+        last = last_frame(d)
         span = (moving[-1]["drawn"] - moving[0]["drawn"]) / 1000 if len(moving) > 1 else 0
         ml = [r["latency"] for r in moving]
-        rl = [r["latency"] for r in rest]
-        print("cpu: %s, %d cores; 2 ranks; %s" % (cpu, os.cpu_count(), os.path.basename(args.volume)))
-        print("dragging: %d frames of %dx%d JPEG over %.2f s: %.1f frames/s; input to drawn median "
-              "%.1f ms, p95 %.1f ms" % (len(moving), moving[0]["timing"]["width"],
-                                        moving[0]["timing"]["height"], span,
-                                        (len(moving) - 1) / span if span else 0,
-                                        statistics.median(ml), percentile(ml, 95)))
-        rs = statistics.median([r["timing"]["render"] for r in rest])
-        print("at rest: %d frames of %dx%d PNG: input to drawn median %.1f ms, p95 %.1f ms "
-              "(render %.1f ms, encode %.1f ms, network %.1f ms)"
-              % (len(rest), side, side, statistics.median(rl), percentile(rl, 95), 1000 * rs,
-                 1000 * statistics.median([r["timing"]["encode"] for r in rest]),
-                 1000 * statistics.median([r["network"] for r in rest])))
-        print("batch frame %dx%d (median of --frames 6): %.1f ms; at rest / batch = %.2f"
-              % (side, side, 1000 * batch, statistics.median(rl) / (1000 * batch)))
-        print("(drag input lasted %.2f s)" % drag_s)
+        fps = (len(moving) - 1) / span if span else 0
+        print("dragging: %d frames of %dx%d JPEG over %.2f s: %.1f frames/s; input to drawn "
+              "median %.1f ms, worst %.1f ms" % (len(moving), moving[0]["timing"]["width"],
+                                                 moving[0]["timing"]["height"], span, fps,
+                                                 statistics.median(ml), max(ml)))
+        full_s = statistics.median(release) / 1000
+        print("release to the full %dx%d PNG drawn (refinement 256, 512, %d; the 150 ms rest "
+              "included): median %.0f ms, worst %.0f ms over %d drags (render %.1f ms of the "
+              "last)" % (side, side, side, 1000 * full_s, max(release), len(release),
+                         1000 * last["timing"]["render"]))
+        t = last["timing"]
+        print("the last full frame: render %.0f ms, composite %.0f ms, gather %.0f ms, encode "
+              "%.0f ms, server %.0f ms, network %.0f ms, %d bytes" %
+              (1000 * t["render"], 1000 * t["composite"], 1000 * t["gather"], 1000 * t["encode"],
+               1000 * t["server"], 1000 * last["network"], t["bytes"]))
+        steps = d.execute_script("return window.ivr.latencies.slice(-3).map(r => "
+                                 "[r.timing.width, r.timing.server])")
+        print("of which from the last input to the view's rest (the 150 ms pause, a drag frame "
+              "in flight): median %.0f ms" % statistics.median(waits))
+        print("the last refinement's steps (side, server ms): %s"
+              % ", ".join("%d %.0f" % (w, 1000 * sv) for w, sv in steps))
+        print("batch frame %dx%d (median of --frames 6): %.1f ms" % (side, side, 1000 * batch))
+        print("goal >= 15 frames/s dragging: %s; full frame <= 1 s after release: %s"
+              % ("met" if fps >= 15 else "NOT met", "met" if full_s <= 1 else "NOT met"))
+        print("(drag input lasted %.2f s; load average at end %s)" % (drag_s, load_average()))
     finally:
         d.quit()
         try:
@@ -492,6 +691,7 @@ def main():
     p.add_argument("--bench", action="store_true")
     p.add_argument("--flags", help="--args file for the benchmark")
     p.add_argument("--size", type=int, default=1024)
+    p.add_argument("--ranks", type=int, default=2)
     p.add_argument("--drag-steps", type=int, default=60)
     p.add_argument("--rest-frames", type=int, default=10)
     args = p.parse_args()
