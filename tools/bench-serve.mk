@@ -1,5 +1,5 @@
 # `make bench-serve`: the browser viewer's interactive timings
-# (tools/bench-serve.sh; README.md: Exploring in the browser) on the brain,
+# (tools/bench-serve.sh; docs/browser.md) on the brain,
 # a 1024 x 1024 view, 2 and then 4 ranks: input to drawn while dragging
 # (median, worst, frames/s) and a drag's release to the full frame drawn,
 # with the CPU and the load average. About 3 minutes on two cores; needs

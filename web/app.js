@@ -1,4 +1,4 @@
-// The page of `ivr --serve` (README.md: Exploring in the browser). One frame
+// The page of `ivr --serve` (docs/browser.md). One frame
 // request in flight at a time; inputs meanwhile only update what the next
 // request asks for, so a fast drag never queues frames. While the mouse
 // moves, frames are smaller JPEGs; at rest the view refines (256, 512, then

@@ -1,4 +1,4 @@
-/* Ending a run on a signal (docs/design.md: Pipeline; README: Stopping a
+/* Ending a run on a signal (docs/design.md: Pipeline; docs/cluster.md: Stopping a
  * run): SIGTERM, SIGINT, SIGUSR1 and SIGXCPU (what schedulers send on
  * scancel and before a time limit) only set a flag here. Every rank looks
  * at it at each agreement (ivr_agree, host/driver/run.c), so all ranks stop at the

@@ -7,7 +7,7 @@
 #ifndef IVR_WATCHDOG_H
 #define IVR_WATCHDOG_H
 
-/* The limit adapts (README: When a node fails): once a stage has run
+/* The limit adapts (docs/cluster.md: When a node fails): once a stage has run
  * WATCHDOG_RUNS times, later runs of it get max(WATCHDOG_FLOOR,
  * WATCHDOG_FACTOR x its slowest earlier run), never more than the limit
  * given; the first runs keep that limit. So a silent peer during 0.1 s

@@ -489,13 +489,12 @@ const char *composite_bound_model(composite_strategy strategy, int groups) {
                                                                     : "Peterka et al. 2009";
 }
 
-/* auto, from make bench-composite on the 2-core AMD EPYC (README.md,
- * Benchmarks): with the partners reading each other's images in place,
- * direct send took the least CPU at every G measured, 3 to 16, sparse and
- * dense (one round: one wait for the rectangles, each own pixel read and
- * written once for all G - 1 inputs), and radix-k never less. Above the
- * measured range, where G - 1 messages and inputs per rank grow, the
- * rounds of the k-d levels: binary swap for powers of two, else radix-k. */
+/* auto, from make bench-composite on the 2-core AMD EPYC (docs/benchmarks.md): with the partners
+ * reading each other's images in place, direct send took the least CPU at every G measured, 3 to
+ * 16, sparse and dense (one round: one wait for the rectangles, each own pixel read and written
+ * once for all G - 1 inputs), and radix-k never less. Above the measured range, where G - 1
+ * messages and inputs per rank grow, the rounds of the k-d levels: binary swap for powers of two,
+ * else radix-k. */
 #define COMPOSITE_AUTO_DIRECT_MAX 16
 
 composite_strategy composite_effective(composite_strategy strategy, int groups) {

@@ -1,5 +1,5 @@
 /* The conversion commands ivr prints for a volume it cannot read, made so
- * that they run as printed (README: Input formats): the options the input
+ * that they run as printed (docs/formats.md): the options the input
  * needs, read from its header, and an output name that is not taken. */
 #ifndef IVR_ADVICE_H
 #define IVR_ADVICE_H

@@ -41,15 +41,16 @@ int advice_interleave(const ivr_layout *lay, char *out, size_t len) {
     advice_lattice_across(lay, points);
     double scale = ADVICE_PIXELS_PER_POINT / ratio;
     int w = (int)(lay->width * scale), h = (int)(lay->height * scale);
-    snprintf(out, len,
-             "-i %d on this %dx%dx%d volume at %dx%d: each member renders %dx%d pixels from a "
-             "lattice of %dx%dx%d points, %.1f pixels across per lattice point, so neighbouring "
-             "pixels come from different lattices and the pixel pattern may show (measured on "
-             "MRI data at -i 1 against -i 0: PSNR 24.6 dB at 12 pixels a point, 31.7 dB at 3, "
-             "36.5 dB at 2); use -i 0, or an image of at most %dx%d at -i %d (README: When "
-             "interleaving pays)",
-             lay->interleave, lay->dims[0], lay->dims[1], lay->dims[2], lay->width, lay->height,
-             compact[0], compact[1], points[0], points[1], points[2], ratio, w > 1 ? w : 1,
-             h > 1 ? h : 1, lay->interleave);
+    snprintf(
+        out, len,
+        "-i %d on this %dx%dx%d volume at %dx%d: each member renders %dx%d pixels from a "
+        "lattice of %dx%dx%d points, %.1f pixels across per lattice point, so neighbouring "
+        "pixels come from different lattices and the pixel pattern may show (measured on "
+        "MRI data at -i 1 against -i 0: PSNR 24.6 dB at 12 pixels a point, 31.7 dB at 3, "
+        "36.5 dB at 2); use -i 0, or an image of at most %dx%d at -i %d (docs/running.md: When "
+        "interleaving pays)",
+        lay->interleave, lay->dims[0], lay->dims[1], lay->dims[2], lay->width, lay->height,
+        compact[0], compact[1], points[0], points[1], points[2], ratio, w > 1 ? w : 1,
+        h > 1 ? h : 1, lay->interleave);
     return 1;
 }

@@ -1,4 +1,4 @@
-/* When pixel interleaving pays (README: When interleaving pays): at i >= 1
+/* When pixel interleaving pays (docs/running.md: When interleaving pays): at i >= 1
  * a member's lattice coarser than the pixels it feeds shows the pixel
  * pattern; rank 0 warns before rendering. Pure. */
 #ifndef IVR_INTERLEAVE_ADVICE_H
@@ -9,7 +9,7 @@
 #include "plan/layout.h"
 
 /* Above this many of a member's pixels across per lattice point across,
- * pixel interleaving shows its pattern (README: When interleaving pays). */
+ * pixel interleaving shows its pattern (docs/running.md: When interleaving pays). */
 #define ADVICE_PIXELS_PER_POINT 2.0
 
 /* Member pixels across the image per lattice point across the volume at

@@ -1,4 +1,4 @@
-/* The memory model (docs/design.md: Memory; README: Memory per rank): the
+/* The memory model (docs/design.md: Memory; docs/memory.md): the
  * bytes one rank allocates, part by part, from the header, the layout and
  * the options alone, before anything is allocated. Each part comes from
  * the module that owns the buffers (load_model, load_range_bytes,

@@ -30,7 +30,7 @@
 #define OPTIONS_SERVE_PORT 8642
 /* --serve-max-samples: a served frame's bound on samples over all ranks
  * (width x height x diagonal / step, host/front/serve.h): at most about 40 s at
- * the 1e8 samples/s of 2 ranks of PoCL on 2 cores (README: Exploring in the
+ * the 1e8 samples/s of 2 ranks of PoCL on 2 cores (docs/browser.md, Exploring in the
  * browser), well inside the default --stage-timeout. */
 #define OPTIONS_SERVE_MAX_SAMPLES 4e9
 
@@ -1028,7 +1028,7 @@ static void print_flag(FILE *out, const option_spec *s) {
 }
 
 void options_usage(FILE *out) {
-    fputs("usage: mpirun -np N ivr VOLUME.nrrd [options]   (README.md explains each)\n", out);
+    fputs("usage: mpirun -np N ivr VOLUME.nrrd [options]   (docs/running.md explains each)\n", out);
     for (int i = 0; i < OPTION_COUNT; i++)
         print_flag(out, &option_table[i]);
     fputs("Flags that take a value accept --flag=VALUE too. VOLUME is raw-encoded NRRD;\n"

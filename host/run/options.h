@@ -1,4 +1,4 @@
-/* The command line (README.md documents every flag). One table in options.c
+/* The command line (docs/running.md documents every flag). One table in options.c
  * both parses argv and prints --help. Parses argv into a plain struct, or
  * fails with one message naming the flag; the only file it reads is an
  * --args file. */

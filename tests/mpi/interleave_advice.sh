@@ -1,6 +1,6 @@
 #!/bin/sh
 # The warning before rendering when a member's lattice is coarser than the
-# pixels it feeds (README: When interleaving pays): a 33x41x25 volume at
+# pixels it feeds (docs/running.md: When interleaving pays): a 33x41x25 volume at
 # 512x512 with -i 1 gets it, on rank 0 only, with the figures and what to
 # do; the same volume at 64x64, at -i 0 or with --volume-interleave off,
 # and a 96^3 volume at 192x192 -i 1 (2 pixels a point), do not.

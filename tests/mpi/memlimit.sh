@@ -1,5 +1,5 @@
 #!/bin/sh
-# --mem-limit against the memory model (host/run/memory.h; README: Memory per
+# --mem-limit against the memory model (host/run/memory.h; docs/memory.md
 # rank) on 4 ranks, uint8 at i = 0 and 2, uint16 at i = 1 and uint8 at i = 2
 # with the opacity filter (ASan: uint8 at i = 2 and uint16 at i = 1): the
 # statistics give every part of the model

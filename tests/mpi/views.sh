@@ -1,5 +1,5 @@
 #!/bin/sh
-# Named views for volumes with an anatomical frame (README: The default
+# Named views for volumes with an anatomical frame (docs/running.md: The default
 # camera): each of --view anterior|posterior|left|right|superior|inferior
 # gives the image of the --view AZ,EL it stands for, bit for bit, and shows
 # the markers of an RAS volume where the radiological conventions put them

@@ -2,8 +2,8 @@
 # A real Slurm (Debian's slurm-wlm and munge, `make deps`) on this machine
 # as one node: munged, slurmctld and slurmd started by this test as its own
 # processes, with a generated slurm.conf and everything else in a scratch
-# folder, stopped on exit however it ends. It runs README.md's srun line and
-# sbatch script, taken from the README's text (so they cannot drift; only
+# folder, stopped on exit however it ends. It runs the manual's srun line and
+# sbatch script (docs/cluster.md), taken from its text (so they cannot drift; only
 # the node count, cores per rank, volume path and image size are changed
 # for one small node), and checks the images equal mpirun's; that a rank
 # bound by srun (-c 1 --cpu-bind=cores, alone or two on the node) stays on
@@ -106,7 +106,7 @@ echo "Slurm up: $(sinfo -h -o '%P %D %T %c')"
 
 # ---- the README's examples, on one small node ----
 TOP=$(pwd)
-README="$TOP/README.md"
+README="$TOP/docs/cluster.md" # the manual's cluster page
 CMP="$TOP/$CMP"
 IVR_ABS=$(cd "$(dirname "$IVR")" && pwd)/ivr
 python3 tests/mpi/make_volume.py "$S/work/vol.nrrd" 40 36 30
@@ -117,7 +117,7 @@ one_node() { # SIZE: the README's text for 4 nodes of 8 cores a rank, for this n
         -e "s|/lustre/proj/vol.nrrd|$S/work/vol.nrrd|; s/--size 4096x4096/--size $1/"
 }
 srun_line=$(grep '^srun --mpi=pmix -N 4 ' "$README" | head -1)
-[ -n "$srun_line" ] || fail "README.md has no srun line"
+[ -n "$srun_line" ] || fail "docs/cluster.md has no srun line"
 cmd=$(echo "$srun_line" | one_node 64x64)
 timeout 120 sh -c "$cmd --stats srun.json" > srun.log 2>&1 || { cat srun.log; fail "README srun: $cmd"; }
 timeout 120 $MPI -np 2 ./ivr vol.nrrd -o mpirun.png > mpirun.log 2>&1 || { cat mpirun.log; fail "mpirun"; }
@@ -139,7 +139,7 @@ echo "srun -n 1 -c 1 --cpu-bind=cores: the lone rank stays on one core (cores, t
 awk '/^#!\/bin\/sh$/ { keep = 1; text = "" }
      keep && /^```$/ { keep = 0; if (text ~ /#SBATCH --job-name=ivr/) { printf "%s", text; exit } }
      keep { text = text $0 "\n" }' "$README" > readme-render.sh
-grep -q '^#SBATCH --job-name=ivr' readme-render.sh || fail "README.md has no sbatch script"
+grep -q '^#SBATCH --job-name=ivr' readme-render.sh || fail "docs/cluster.md has no sbatch script"
 grep -q '^mkdir -p frames' readme-render.sh || fail "the README's sbatch script does not create frames/"
 one_node 32x32 < readme-render.sh > render.sh
 timeout 180 sbatch -W --ntasks-per-node=2 -o batch.out render.sh > sbatch.log 2>&1 ||

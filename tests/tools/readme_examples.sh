@@ -1,6 +1,7 @@
 #!/bin/sh
-# The README's command examples, run: every line of a ```sh block that runs
-# ivr or ivr-convert is either run here, on small stand-ins for the files it
+# The manual's command examples (README.md and docs/*.md), run: every line
+# of a ```sh block that runs ivr or ivr-convert is either run here, on small
+# stand-ins for the files it
 # names (tests/tools/readme_make_inputs.py, tests/mpi/make_volume.py) with
 # its sizes scaled down by the substitutions below, and must exit 0 and
 # write what it names; or is listed below as run by another test or not
@@ -15,7 +16,7 @@ CONVERT="$ROOT/$BUILD/ivr-convert"
 
 # The examples: ```sh blocks, continuation lines joined, comments dropped.
 awk '/^```/ { inblock = ($0 == "```sh"); next }
-     inblock { line = line $0; if (sub(/\\$/, "", line)) next; print line; line = "" }' README.md |
+     inblock { line = line $0; if (sub(/\\$/, "", line)) next; print line; line = "" }' README.md docs/*.md |
     sed 's/[[:space:]][[:space:]]*#.*$//; s/^[[:space:]]*//' |
     grep -E '(^|[ /])(ivr|ivr-convert) ' > "$DIR/examples.txt"
 
