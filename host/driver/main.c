@@ -140,7 +140,12 @@ int main(int argc, char **argv) {
     run->stats.node_ranks = (uint64_t)share.node_ranks;
     run->stats.pocl_threads = (uint64_t)share.threads;
     memcpy(run->stats.cores, share.cores, sizeof run->stats.cores);
-    watchdog_start(run->opt.stage_timeout, !run->opt.stage_timeout_set, run->rank);
+    /* A browser's frames differ in cost by design (a 64x64 preview, then an
+     * 8192x8192 frame within --serve-max-samples): --serve keeps the fixed
+     * limit, so that a large frame after small ones is not taken for a
+     * silent peer (docs/cluster.md: When a node fails). */
+    int adaptive = !run->opt.stage_timeout_set && !run->opt.serve;
+    watchdog_start(run->opt.stage_timeout, adaptive, run->rank);
     watchdog_stage("options");
     int status = ivr_agree(run, failed, &err);
     if (status == 0 && ivr_informational(run, &err, &failed))
