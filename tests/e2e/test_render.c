@@ -112,13 +112,8 @@ static uint8_t *reference_image(const camera_request *req, int w, int h, int sha
     render_settings s = {.step = 0.5 * 0.9,
                          .ert = 0.99,
                          .shade = shade,
-                         .ambient = 0.1,
-                         .diffuse = 0.7,
-                         .specular = 0.2,
-                         .specular_power = 10,
-                         .skip_empty = 0,
+                         REF_VTK_SHADING,
                          .renderer = RENDER_RAYCAST,
-                         .mem_limit = 0,
                          .gradients = GRADIENT_SAMPLED};
     tf_table t;
     assert_int_equal(tf_table_build(&tf, 0, 255, 256, s.step, 0.9, &t, &err), 0);

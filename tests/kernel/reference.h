@@ -10,6 +10,10 @@
 #include "render/render.h"
 #include "input/tf.h"
 
+/* The shading coefficients every test renders with: VTK's defaults, which
+ * are ivr's too (run/options.c). */
+#define REF_VTK_SHADING .ambient = 0.1, .diffuse = 0.7, .specular = 0.2, .specular_power = 10
+
 float ref_trilinear(const render_brick *b, const float q[3]);
 void ref_gradient(const render_brick *b, const float q[3], float g[3]);
 

@@ -88,13 +88,9 @@ static render_settings settings(int shade, double ert) {
     render_settings s = {.step = 0.5,
                          .ert = ert,
                          .shade = shade,
-                         .ambient = 0.1,
-                         .diffuse = 0.7,
-                         .specular = 0.2,
-                         .specular_power = 10,
+                         REF_VTK_SHADING,
                          .skip_empty = 1,
                          .renderer = RENDER_RAYCAST,
-                         .mem_limit = 0,
                          .gradients = GRADIENT_SAMPLED};
     return s;
 }

@@ -15,6 +15,7 @@
 
 #include <cmocka.h>
 
+#include "reference.h"
 #include "render/device.h"
 #include "render/render.h"
 
@@ -63,13 +64,8 @@ static render_settings settings(int renderer, double step) {
     render_settings s = {.step = step,
                          .ert = 1.0,
                          .shade = 0,
-                         .ambient = 0.1,
-                         .diffuse = 0.7,
-                         .specular = 0.2,
-                         .specular_power = 10,
-                         .skip_empty = 0,
+                         REF_VTK_SHADING,
                          .renderer = renderer,
-                         .mem_limit = 0,
                          .gradients = GRADIENT_SAMPLED};
     return s;
 }

@@ -11,8 +11,11 @@ MPI tests run on whatever python3 is first on PATH).
 """
 import math
 import struct
+import os
 import sys
-import zlib
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lib"))
+from png_pixels import rgb_rows  # noqa: E402
 THRESH = 128
 
 
@@ -72,34 +75,9 @@ def cube(path, mark):
 
 
 def lit(path):
-    data = open(path, "rb").read()
-    pos, idat = 8, b""
-    while pos < len(data):
-        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
-        if kind == b"IHDR":
-            w, h, depth, colour = struct.unpack(">IIBB", body[:10])
-            assert depth == 8 and colour in (2, 6), path
-            bpp = 3 if colour == 2 else 4
-        elif kind == b"IDAT":
-            idat += body
-        pos += 12 + n
-    raw, prev, stride, count = zlib.decompress(idat), bytearray(w * bpp), w * bpp, 0
-    for y in range(h):
-        f = raw[y * (stride + 1)]
-        row = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
-        for x in range(stride):
-            a = row[x - bpp] if x >= bpp else 0
-            b, c = prev[x], prev[x - bpp] if x >= bpp else 0
-            p = a + b - c
-            pred = [0, a, b, (a + b) // 2,
-                    a if abs(p - a) <= abs(p - b) and abs(p - a) <= abs(p - c)
-                    else b if abs(p - b) <= abs(p - c) else c][f]
-            row[x] = (row[x] + pred) & 255
-        count += sum(1 for x in range(w) if max(row[x * bpp:x * bpp + 3]) > THRESH)
-        prev = row
+    w, h, rows = rgb_rows(path)
+    count = sum(1 for row in rows for px in row if max(px) > THRESH)
     print("%.4f" % (count / (w * h)))
-
 
 if __name__ == "__main__":
     kind = sys.argv[1]

@@ -14,8 +14,11 @@ whatever python3 is first on PATH), and the measure of its images.
 """
 import math
 import struct
+import os
 import sys
-import zlib
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lib"))
+from png_pixels import rgb_rows  # noqa: E402
 
 N = 48
 
@@ -74,38 +77,9 @@ def ct(path):
 
 
 def look(path):
-    data = open(path, "rb").read()
-    pos, idat = 8, b""
-    while pos < len(data):
-        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
-        if kind == b"IHDR":
-            w, h, depth, colour = struct.unpack(">IIBB", body[:10])
-            assert depth == 8 and colour in (2, 6), path
-            bpp = 3 if colour == 2 else 4
-        elif kind == b"IDAT":
-            idat += body
-        pos += 12 + n
-    raw, prev, stride = zlib.decompress(idat), bytearray(w * bpp), w * bpp
-    lit, total = 0, 0
-    for y in range(h):
-        f = raw[y * (stride + 1)]
-        row = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
-        for x in range(stride):
-            a = row[x - bpp] if x >= bpp else 0
-            b, c = prev[x], prev[x - bpp] if x >= bpp else 0
-            p = a + b - c
-            pred = [0, a, b, (a + b) // 2,
-                    a if abs(p - a) <= abs(p - b) and abs(p - a) <= abs(p - c)
-                    else b if abs(p - b) <= abs(p - c) else c][f]
-            row[x] = (row[x] + pred) & 255
-        for x in range(w):
-            m = max(row[x * bpp:x * bpp + 3])
-            if m > 10:
-                lit, total = lit + 1, total + m
-        prev = row
-    print("%.4f %.4f" % (lit / (w * h), total / 255 / lit if lit else 0))
-
+    w, h, rows = rgb_rows(path)
+    lit = [max(px) for row in rows for px in row if max(px) > 10]
+    print("%.4f %.4f" % (len(lit) / (w * h), sum(lit) / 255 / len(lit) if lit else 0))
 
 if __name__ == "__main__":
     {"mri": lambda: mri(sys.argv[2]), "ct": lambda: ct(sys.argv[2]),

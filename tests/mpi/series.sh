@@ -164,32 +164,11 @@ chmod +x "$T/encoder.sh"
 export IVR_FFMPEG="$T/encoder.sh"
 run_ivr 2 "$T/movie.log" "$T/u8_%02d.nrrd" --steps 0:$((STEPS - 1)) -i 1 $COMMON -o "$T/movie.mp4" --fps 12
 python3 - "$T/movie.mp4" "$T/off" $STEPS <<'PY' || fail "the movie's frames are not the PNG frames"
-import struct, sys, zlib
-def rgb(path):  # an 8-bit RGB PNG as ivr writes it (non-interlaced), undone filter by filter
-    data = open(path, "rb").read()
-    pos, idat = 8, b""
-    while pos < len(data):
-        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
-        if kind == b"IHDR":
-            w, h, depth, colour = struct.unpack(">IIBB", body[:10])
-            assert depth == 8 and colour == 2, path
-        elif kind == b"IDAT":
-            idat += body
-        pos += 12 + n
-    raw, out, prev, stride = zlib.decompress(idat), bytearray(), bytearray(w * 3), w * 3
-    for y in range(h):
-        f, row = raw[y * (stride + 1)], bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
-        for x in range(stride):
-            a = row[x - 3] if x >= 3 else 0
-            b, c = prev[x], prev[x - 3] if x >= 3 else 0
-            p = a + b - c
-            pred = [0, a, b, (a + b) // 2,
-                    a if abs(p - a) <= abs(p - b) and abs(p - a) <= abs(p - c) else b if abs(p - b) <= abs(p - c) else c][f]
-            row[x] = (row[x] + pred) & 255
-        out += row
-        prev = row
-    return bytes(out)
+import sys
+sys.path.insert(0, "tests/lib")
+from png_pixels import rgb_rows
+def rgb(path):  # an 8-bit RGB PNG's pixels, row by row
+    return bytes(v for row in rgb_rows(path)[2] for px in row for v in px)
 raw, stem, steps = open(sys.argv[1], "rb").read(), sys.argv[2], int(sys.argv[3])
 want = b"".join(rgb("%s_%04d.png" % (stem, k)) for k in range(steps))
 print("movie: %d bytes, %d expected" % (len(raw), len(want)))

@@ -8,9 +8,11 @@ colours land in an image.
       tests/mpi/views.sh's transfer function): "COLOUR DX DY" with DX > 0
       right of the image centre and DY > 0 above it, or "COLOUR none"
 """
-import struct
+import os
 import sys
-import zlib
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "lib"))
+from png_pixels import rgb_rows  # noqa: E402
 
 
 def make(path):
@@ -32,37 +34,8 @@ def make(path):
     open(path, "wb").write(head.encode() + bytes(v))
 
 
-def pixels(path):
-    data = open(path, "rb").read()
-    pos, idat = 8, b""
-    while pos < len(data):
-        n, kind = struct.unpack(">I4s", data[pos:pos + 8])
-        body = data[pos + 8:pos + 8 + n]
-        if kind == b"IHDR":
-            w, h, depth, colour = struct.unpack(">IIBB", body[:10])
-            bpp = 3 if colour == 2 else 4
-        elif kind == b"IDAT":
-            idat += body
-        pos += 12 + n
-    raw, prev, stride, rows = zlib.decompress(idat), bytearray(w * bpp), w * bpp, []
-    for y in range(h):
-        f = raw[y * (stride + 1)]
-        row = bytearray(raw[y * (stride + 1) + 1:(y + 1) * (stride + 1)])
-        for x in range(stride):
-            a = row[x - bpp] if x >= bpp else 0
-            b, c = prev[x], prev[x - bpp] if x >= bpp else 0
-            p = a + b - c
-            pred = [0, a, b, (a + b) // 2,
-                    a if abs(p - a) <= abs(p - b) and abs(p - a) <= abs(p - c)
-                    else b if abs(p - b) <= abs(p - c) else c][f]
-            row[x] = (row[x] + pred) & 255
-        rows.append([tuple(row[x * bpp:x * bpp + 3]) for x in range(w)])
-        prev = row
-    return w, h, rows
-
-
 def where(path):
-    w, h, rows = pixels(path)
+    w, h, rows = rgb_rows(path)
     for k, name in enumerate(("red", "green", "blue")):
         sx = sy = n = 0
         for y in range(h):

@@ -26,6 +26,18 @@ def fail(msg):
     sys.exit(1)
 
 
+def script_args(compare=False):
+    """The arguments every tests/serve/*.sh gives its script: the ivr binary,
+    the volume and the scratch folder (and ivr-compare where it is needed)."""
+    p = argparse.ArgumentParser()
+    p.add_argument("--ivr", required=True)
+    if compare:
+        p.add_argument("--compare", required=True)
+    p.add_argument("--volume", required=True)
+    p.add_argument("--tmp", required=True)
+    return p.parse_args()
+
+
 class Server:
     """One ivr --serve job on 127.0.0.1; rank 0 prints the URL with its token."""
 

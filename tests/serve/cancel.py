@@ -9,7 +9,6 @@ keeps serving. A frame large enough to be rendered in pieces equals the
 batch image of the same parameters pixel for pixel, and so does a panned
 frame ("center") the batch image with --center. Standard library only,
 127.0.0.1 only, every wait bounded."""
-import argparse
 import json
 import os
 import subprocess
@@ -18,7 +17,7 @@ import threading
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser import MPI, Server, fail  # noqa: E402  (the server driver, no selenium needed)
+from browser import MPI, Server, fail, script_args  # noqa: E402  (the server driver, no selenium needed)
 
 LONG = {"width": 2048, "height": 2048, "step": 0.02, "format": "jpeg"}
 STARTED_S = 2.0  # the long frame is rendering by then (it is taken within 0.1 s)
@@ -171,12 +170,7 @@ def check_failure_in_pieces(args):
 
 
 def main():
-    p = argparse.ArgumentParser()
-    p.add_argument("--ivr", required=True)
-    p.add_argument("--compare", required=True)
-    p.add_argument("--volume", required=True)
-    p.add_argument("--tmp", required=True)
-    args = p.parse_args()
+    args = script_args(compare=True)
     s = Server(args.ivr, args.volume, 2, ["--size", "64x64", "--serve-max-samples", "1e11"],
                os.path.join(args.tmp, "cancel-server.log"))
     try:

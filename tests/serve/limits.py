@@ -5,13 +5,12 @@ and what would fit, and what it says fits is exactly the edge; no rank
 aborts; after a large frame and a small one, each rank's private memory is
 back to what it was before the large one. Standard library only, 127.0.0.1
 only, every wait bounded."""
-import argparse
 import json
 import os
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser import Server, fail  # noqa: E402  (the server driver, no selenium needed)
+from browser import Server, fail, script_args  # noqa: E402  (the server driver, no selenium needed)
 
 MEM_LIMIT = 512 << 20
 
@@ -101,11 +100,7 @@ def check_memory(s):
 
 
 def main():
-    p = argparse.ArgumentParser()
-    p.add_argument("--ivr", required=True)
-    p.add_argument("--volume", required=True)
-    p.add_argument("--tmp", required=True)
-    args = p.parse_args()
+    args = script_args()
     s = Server(args.ivr, args.volume, 2,
                ["--size", "64x64", "--mem-limit", str(MEM_LIMIT), "--serve-max-samples", "2e8"],
                os.path.join(args.tmp, "limits-server.log"))

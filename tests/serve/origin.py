@@ -6,14 +6,13 @@ that is not the page's get 403; a POST that a cross-site form could send
 Content-Lengths get 400 and the connection closes; the answers carry
 nosniff, the page frame-ancestors 'none'. Standard library only, 127.0.0.1
 only, every wait bounded."""
-import argparse
 import json
 import os
 import socket
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser import Server, fail  # noqa: E402  (the server driver, no selenium needed)
+from browser import Server, fail, script_args  # noqa: E402  (the server driver, no selenium needed)
 
 
 def expect(s, want, method, path, body=None, headers=None, token=True, what=""):
@@ -43,11 +42,7 @@ def raw(port, request):
 
 
 def main():
-    p = argparse.ArgumentParser()
-    p.add_argument("--ivr", required=True)
-    p.add_argument("--volume", required=True)
-    p.add_argument("--tmp", required=True)
-    args = p.parse_args()
+    args = script_args()
     s = Server(args.ivr, args.volume, 2, ["--size", "64x64"],
                os.path.join(args.tmp, "origin-server.log"))
     try:

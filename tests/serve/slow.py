@@ -6,7 +6,6 @@ the server closes every slow socket (the oldest when more than 32 wait, the
 rest at their 10 s deadline, which the trickle does not restart) and says
 so in its log. Standard library only, 127.0.0.1 only, bounded in count and
 time."""
-import argparse
 import os
 import select
 import socket
@@ -14,7 +13,7 @@ import sys
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser import Server, fail  # noqa: E402  (the server driver, no selenium needed)
+from browser import Server, fail, script_args  # noqa: E402  (the server driver, no selenium needed)
 
 SLOW = 40
 SECONDS = 15
@@ -22,11 +21,7 @@ REQUEST = b"GET /info HTTP/1.1\r\nHost: 127.0.0.1\r\nX-Padding: " + b"x" * 64
 
 
 def main():
-    p = argparse.ArgumentParser()
-    p.add_argument("--ivr", required=True)
-    p.add_argument("--volume", required=True)
-    p.add_argument("--tmp", required=True)
-    args = p.parse_args()
+    args = script_args()
     log = os.path.join(args.tmp, "slow-server.log")
     s = Server(args.ivr, args.volume, 2, ["--size", "64x64"], log)
     socks = []

@@ -5,13 +5,12 @@ give the token, which the job then never prints; a made token is printed
 exactly once, in the URL; a file others may read, a token too short or
 with a character a URL would change are refused with one clear message and
 a non-zero exit. Standard library only, 127.0.0.1 only, bounded."""
-import argparse
 import os
 import subprocess
 import sys
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-from browser import MPI, Server, fail  # noqa: E402  (the server driver, no selenium needed)
+from browser import MPI, Server, fail, script_args  # noqa: E402  (the server driver, no selenium needed)
 
 GIVEN = "Given-token_0123456789.abc~"
 
@@ -39,11 +38,7 @@ def refused(args, flags, env, words, what):
 
 
 def main():
-    p = argparse.ArgumentParser()
-    p.add_argument("--ivr", required=True)
-    p.add_argument("--volume", required=True)
-    p.add_argument("--tmp", required=True)
-    args = p.parse_args()
+    args = script_args()
     env = dict(os.environ)
     env.pop("IVR_SERVE_TOKEN", None)
     path = os.path.join(args.tmp, "token.txt")
