@@ -36,6 +36,7 @@ run() {
     shift 2
     log="$IVR_TMP/$(echo "$name" | tr '/' '_').log"
     rc=0
+    t0=$(date +%s)
     timeout "$limit" "$@" >"$log" 2>&1 || rc=$?
     # LeakSanitizer's own tracer occasionally crashes on a loaded machine
     # ("LeakSanitizer has encountered a fatal error"): a tool failure, not a
@@ -46,9 +47,10 @@ run() {
         timeout "$limit" "$@" >"$log" 2>&1 || rc=$?
     fi
     reason=$(grep -m1 '^SKIP:' "$log" | sed 's/^SKIP: //')
+    took="$(($(date +%s) - t0)) s"
     if [ "$rc" -eq 0 ]; then
         passed=$((passed + 1))
-        echo "PASS $name"
+        echo "PASS $name ($took)"
     elif [ "$rc" -eq 77 ] && [ -n "$reason" ]; then
         skip "$name" "$reason"
     else
@@ -57,7 +59,7 @@ run() {
         why="exit $rc"
         [ "$rc" -ne 124 ] || why="no exit within $limit s"
         [ "$rc" -ne 77 ] || why="exit 77 without a SKIP: line"
-        echo "FAIL $name ($why; log: $log)"
+        echo "FAIL $name ($why after $took; log: $log)"
         tail -n 30 "$log" | sed 's/^/    /'
     fi
 }
