@@ -23,7 +23,7 @@ awk '/^```/ { inblock = ($0 == "```sh"); next }
 # Not run here, and why (a pattern per line: grep -E).
 cat > "$DIR/elsewhere.txt" <<'LIST'
 datasets/mri-brain\.nrrd	needs the Colin27 dataset from Debian's package (make datasets); make demo renders it
---hostfile	names a real cluster's hosts: tests/cluster/ launches across fake nodes in network namespaces instead
+--hostfile	run as written, with the fake nodes substituted, by tests/cluster/hostfile.sh
 ^srun 	needs a Slurm cluster
 LIST
 
