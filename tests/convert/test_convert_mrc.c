@@ -1,8 +1,13 @@
 /* MRC/CCP4 maps written byte by byte: each mode, both byte orders, axis
  * orders other than columns = x, ORIGIN against NXSTART, the extended
- * header; then the bad headers, each refused with one message. */
+ * header, a skewed cell resampled; then the bad headers, each refused with
+ * one message. */
 #include "cv_test_util.h"
 
+#include <math.h>
+
+#include "cv_note.h"
+#include "cv_orient.h"
 #include "cv_read.h"
 
 static const int DIMS[3] = {5, 4, 3};
@@ -266,8 +271,11 @@ static void test_mrc_bad_headers(void **state) {
     memcpy(s.map, (int[3]){1, 3, 3}, sizeof s.map);
     expect_error(write_mrc("map.mrc", &s), "MAPC/MAPR/MAPS = 1,3,3 is not an order");
     s = mrc_default(2);
-    s.angles[1] = 110;
-    expect_error(write_mrc("skew.mrc", &s), "cell angles 90,110,90");
+    s.angles[1] = 180;
+    expect_error(write_mrc("flat.mrc", &s), "cell angles 90,180,90 (each must lie between 0");
+    s = mrc_default(2);
+    s.angles[0] = s.angles[1] = s.angles[2] = 120;
+    expect_error(write_mrc("plane.mrc", &s), "cell angles 120,120,120 make no cell");
     s = mrc_default(2);
     s.ispg = 401;
     s.m[2] = 1;
@@ -275,6 +283,96 @@ static void test_mrc_bad_headers(void **state) {
     s = mrc_default(2);
     s.nsymbt = -4;
     expect_error(write_mrc("neg.mrc", &s), "NSYMBT -4 is negative");
+}
+
+/* A skewed cell: beta = 120 degrees (c leans back along -x), voxel steps
+ * 0.5, 0.5, 1 along a, b, c, ORIGIN 1,2,3. Each voxel holds the linear
+ * field SKEW_FIELD of its world position, which trilinear resampling
+ * reproduces exactly wherever the output voxel lies inside the input. */
+#define SKEW_FIELD(x, y, z) (2 * (x) + 3 * (y) - (z) + 5)
+static const int SKEW_N[3] = {6, 5, 4};
+static const double SKEW_O[3] = {1, 2, 3};
+
+static const char *write_skewed_mrc(void) {
+    mrc_spec s = mrc_default(2);
+    memcpy(s.n, SKEW_N, sizeof s.n);
+    memcpy(s.m, SKEW_N, sizeof s.m);
+    memcpy(s.cell, (float[3]){3, 2.5f, 4}, sizeof s.cell);
+    s.angles[1] = 120;
+    for (int w = 0; w < 3; w++)
+        s.origin[w] = (float)SKEW_O[w];
+    const char *path = cvt_path("skew.mrc");
+    unsigned char head[1024];
+    mrc_header(&s, head);
+    cvt_write(path, head, sizeof head, "wb");
+    const double cb = -0.5, sb = sqrt(0.75);
+    for (int k = 0; k < SKEW_N[2]; k++)
+        for (int j = 0; j < SKEW_N[1]; j++)
+            for (int i = 0; i < SKEW_N[0]; i++) {
+                double x = SKEW_O[0] + 0.5 * i + k * cb, y = SKEW_O[1] + 0.5 * j,
+                       z = SKEW_O[2] + k * sb;
+                float v = (float)SKEW_FIELD(x, y, z);
+                cvt_append(path, &v, sizeof v);
+            }
+    return path;
+}
+
+/* Whether world point p lies inside the skewed input's voxel centres. */
+static int skew_inside(const double p[3]) {
+    const double cb = -0.5, sb = sqrt(0.75), eps = 1e-6;
+    double k = (p[2] - SKEW_O[2]) / sb;
+    double i = (p[0] - SKEW_O[0] - k * cb) / 0.5, j = (p[1] - SKEW_O[1]) / 0.5;
+    return i >= -eps && i <= SKEW_N[0] - 1 + eps && j >= -eps && j <= SKEW_N[1] - 1 + eps &&
+           k >= -eps && k <= SKEW_N[2] - 1 + eps;
+}
+
+static void test_mrc_skewed_cell_resampled(void **state) {
+    (void)state;
+    const char *path = write_skewed_mrc();
+    cv_volume vol;
+    cvt_read_ok(path, &vol);
+    cv_note_quiet(1);
+    cv_note_clear();
+    ivr_err err = {0};
+    if (cv_orient(&vol, CV_OBLIQUE_AUTO, &err) != 0)
+        fail_msg("%s", err.msg);
+    assert_non_null(strstr(cv_note_last(), "30 degrees off perpendicular (a sheared grid)"));
+    /* The box of the voxel centres: x from 1 - 3 * 0.5 to 1 + 5 * 0.5, y 2..4,
+     * z 3..3 + 3 sin(120); spacing 0.5, the smallest step. */
+    const int dims[3] = {9, 5, 7};
+    const double spacing[3] = {0.5, 0.5, 0.5}, origin[3] = {-0.5, 2, 3};
+    for (int a = 0; a < 3; a++)
+        assert_int_equal(vol.dims[a], dims[a]);
+    cvt_check_aligned(&vol, spacing, origin, 1e-9);
+    float lowest = (float)SKEW_FIELD(SKEW_O[0] + 3 * -0.5, SKEW_O[1], SKEW_O[2] + 3 * sqrt(0.75));
+    size_t at = 0, inside = 0;
+    for (int z = 0; z < dims[2]; z++)
+        for (int y = 0; y < dims[1]; y++)
+            for (int x = 0; x < dims[0]; x++, at++) {
+                const double p[3] = {origin[0] + 0.5 * x, origin[1] + 0.5 * y, origin[2] + 0.5 * z};
+                int in = skew_inside(p);
+                double want = in ? SKEW_FIELD(p[0], p[1], p[2]) : lowest;
+                inside += in;
+                if (fabs(vol.data[at] - want) > 1e-4)
+                    fail_msg("voxel (%d,%d,%d) = %.7g, want %.7g (%s)", x, y, z, vol.data[at], want,
+                             in ? "inside" : "outside: the minimum");
+            }
+    assert_true(inside > 100 && inside < at);
+    cv_volume_free(&vol);
+    cv_note_quiet(0);
+}
+
+/* --oblique refuse keeps the old refusal, naming the way out. */
+static void test_mrc_skewed_cell_refused(void **state) {
+    (void)state;
+    cv_volume vol;
+    cvt_read_ok(write_skewed_mrc(), &vol);
+    ivr_err err = {0};
+    assert_int_equal(cv_orient(&vol, CV_OBLIQUE_REFUSE, &err), -1);
+    print_message("    %s\n", err.msg);
+    assert_non_null(strstr(err.msg, "index axis z runs 30 degrees off world axis +z"));
+    assert_non_null(strstr(err.msg, "--oblique resample"));
+    cv_volume_free(&vol);
 }
 
 static void test_mrc_unsupported_modes(void **state) {
@@ -297,6 +395,8 @@ int main(void) {
         cmocka_unit_test(test_mrc_truncated),
         cmocka_unit_test(test_mrc_bad_headers),
         cmocka_unit_test(test_mrc_unsupported_modes),
+        cmocka_unit_test(test_mrc_skewed_cell_resampled),
+        cmocka_unit_test(test_mrc_skewed_cell_refused),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

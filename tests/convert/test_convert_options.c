@@ -43,7 +43,7 @@ static void test_convert_with_operations(void **state) {
     assert_int_equal(opt.flip[2], 1);
     assert_true(opt.has_resample && opt.resample[2] == 32);
     assert_true(opt.detached);
-    assert_int_equal(opt.oblique, CV_OBLIQUE_REFUSE); /* the default */
+    assert_int_equal(opt.oblique, CV_OBLIQUE_AUTO); /* the default */
 }
 
 static void test_oblique_modes(void **state) {
@@ -56,7 +56,11 @@ static void test_oblique_modes(void **state) {
     const char *resample[] = {"in.nii", "out.nrrd", "--oblique=resample", NULL};
     assert_int_equal(parse(&opt, &err, resample), 0);
     assert_int_equal(opt.oblique, CV_OBLIQUE_RESAMPLE);
-    expect_error((const char *[]){"a", "b", "--oblique", "yes", NULL}, "nearest or resample");
+    const char *refuse[] = {"in.mrc", "out.nrrd", "--oblique", "refuse", NULL};
+    assert_int_equal(parse(&opt, &err, refuse), 0);
+    assert_int_equal(opt.oblique, CV_OBLIQUE_REFUSE);
+    expect_error((const char *[]){"a", "b", "--oblique", "yes", NULL},
+                 "refuse, nearest or resample");
     expect_error((const char *[]){"a", "b", "--oblique", NULL}, "--oblique needs a value");
 }
 

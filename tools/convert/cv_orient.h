@@ -3,8 +3,10 @@
  * with positive steps (dir = identity) whose world mapping is the file's:
  * every voxel centre stays at the same world point, and the origin becomes
  * the world position of the new voxel (0,0,0). Flips and permutations are
- * exact; an oblique affine is refused unless the caller chose how to
- * resolve it. */
+ * exact. An oblique affine whose axes are still perpendicular (a rotated
+ * grid) is refused unless the caller chose how to resolve it; one whose axes
+ * are not (a sheared grid, a skewed crystal cell) is resampled unless the
+ * caller said otherwise, since snapping it would change the shapes in it. */
 #ifndef CV_ORIENT_H
 #define CV_ORIENT_H
 
@@ -17,6 +19,7 @@
 #define CV_OBLIQUE_TOL 1e-4
 
 typedef enum {
+    CV_OBLIQUE_AUTO,    /* no --oblique: resample a sheared grid, refuse a rotated one */
     CV_OBLIQUE_REFUSE,  /* fail, naming --oblique */
     CV_OBLIQUE_NEAREST, /* snap each axis to its nearest world axis (about the centre) */
     CV_OBLIQUE_RESAMPLE /* trilinear onto an axis-aligned grid over the world bounding box */
@@ -40,9 +43,14 @@ typedef struct {
 
 void cv_axis_map_find(const cv_volume *vol, cv_axis_map *map);
 
+/* Whether two of vol's index axes are more than CV_OBLIQUE_TOL off
+ * perpendicular (a sheared grid). */
+int cv_volume_sheared(const cv_volume *vol);
+
 /* Makes vol axis-aligned (see the top of this file). Directions within
  * CV_OBLIQUE_TOL of a world axis are snapped, keeping the volume's centre;
- * beyond it `mode` decides. */
+ * beyond it `mode` decides (CV_OBLIQUE_AUTO resamples with a note, cv_note.h,
+ * when the grid is sheared, else refuses). */
 int cv_orient(cv_volume *vol, cv_oblique mode, ivr_err *err);
 
 #endif

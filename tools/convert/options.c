@@ -50,7 +50,10 @@ void cv_options_usage(FILE *out) {
             "origin is the world position of the new voxel (0,0,0). The NRRD records the\n"
             "world: space right-anterior-superior (NIfTI, RAS NRRD), left-posterior-\n"
             "superior (MetaImage, LPS NRRD), else 3D-right-handed. An axis more than\n"
-            "1e-4 rad off every world axis is oblique and refused unless:\n"
+            "1e-4 rad off every world axis is oblique. A grid whose axes are not\n"
+            "perpendicular (sheared: a skewed MRC/CCP4 cell, a cube file's axes, a\n"
+            "sheared affine) is resampled as by --oblique resample, with a note; any\n"
+            "other oblique grid (rotated) is refused unless:\n"
             "  --oblique resample  trilinear resampling onto an axis-aligned grid over the\n"
             "                world bounding box of the voxel centres, spacing = the\n"
             "                smallest input spacing on every axis, origin = the box's\n"
@@ -58,6 +61,7 @@ void cv_options_usage(FILE *out) {
             "  --oblique nearest   snap each axis to its nearest world axis (flips and\n"
             "                permutations still applied), keeping the volume's centre and\n"
             "                voxels: the rotation is lost\n"
+            "  --oblique refuse    refuse sheared grids too\n"
             "  Axes within 1e-4 rad are snapped the same way without asking.\n"
             "\n"
             "Generators (no INPUT): --generate NAME:SIZE, SIZE = N or NXxNYxNZ, on the\n"
@@ -206,12 +210,14 @@ static int opt_flip(const char *s, int flip[3], ivr_err *err) {
 }
 
 static int opt_oblique(const char *s, cv_oblique *mode, ivr_err *err) {
-    if (strcmp(s, "nearest") == 0)
+    if (strcmp(s, "refuse") == 0)
+        *mode = CV_OBLIQUE_REFUSE;
+    else if (strcmp(s, "nearest") == 0)
         *mode = CV_OBLIQUE_NEAREST;
     else if (strcmp(s, "resample") == 0)
         *mode = CV_OBLIQUE_RESAMPLE;
     else
-        return ivr_fail(err, "--oblique needs nearest or resample, got \"%s\"", s);
+        return ivr_fail(err, "--oblique needs refuse, nearest or resample, got \"%s\"", s);
     return 0;
 }
 

@@ -6,6 +6,8 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cv_note.h"
+
 /* Below this |det| of the unit directions two axes are (nearly) parallel:
  * the grid is flat and has no world mapping to keep. */
 #define ORIENT_MIN_DET 1e-6
@@ -261,6 +263,37 @@ static int orient_refuse(const cv_axis_map *map, int k, ivr_err *err) {
                     xyz[k], map->angle[k] * deg, map->sign[k] < 0 ? '-' : '+', xyz[map->world[k]]);
 }
 
+/* The largest departure from 90 degrees between two index axes, radians. */
+static double orient_shear_angle(const cv_volume *vol) {
+    double worst = 0;
+    for (int i = 0; i < 3; i++)
+        for (int j = i + 1; j < 3; j++) {
+            double dot = 0;
+            for (int w = 0; w < 3; w++)
+                dot += vol->dir[i][w] * vol->dir[j][w];
+            worst = fmax(worst, asin(fmin(fabs(dot), 1.0)));
+        }
+    return worst;
+}
+
+int cv_volume_sheared(const cv_volume *vol) {
+    return orient_shear_angle(vol) > CV_OBLIQUE_TOL;
+}
+
+/* No --oblique: a sheared grid has no exact axis-aligned form and snapping
+ * would distort it, so it is resampled (the note says so and names the
+ * flags); a rotated grid is the user's choice. */
+static cv_oblique orient_auto(const cv_volume *vol) {
+    if (!cv_volume_sheared(vol))
+        return CV_OBLIQUE_REFUSE;
+    const double deg = 180.0 / 3.14159265358979323846;
+    cv_note("the grid's axes are %.3g degrees off perpendicular (a sheared grid): resampled "
+            "trilinearly onto an axis-aligned grid (--oblique refuse refuses it, --oblique "
+            "nearest snaps each axis)",
+            orient_shear_angle(vol) * deg);
+    return CV_OBLIQUE_RESAMPLE;
+}
+
 int cv_orient(cv_volume *vol, cv_oblique mode, ivr_err *err) {
     if (cv_volume_aligned(vol))
         return 0;
@@ -270,6 +303,8 @@ int cv_orient(cv_volume *vol, cv_oblique mode, ivr_err *err) {
     for (int k = 1; k < 3; k++)
         worst = map.angle[k] > map.angle[worst] ? k : worst;
     if (map.angle[worst] > CV_OBLIQUE_TOL) {
+        if (mode == CV_OBLIQUE_AUTO)
+            mode = orient_auto(vol);
         if (mode == CV_OBLIQUE_REFUSE)
             return orient_refuse(&map, worst, err);
         if (mode == CV_OBLIQUE_RESAMPLE)

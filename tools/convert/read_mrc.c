@@ -3,9 +3,10 @@
  * fastest, then rows, then sections. MAPC/MAPR/MAPS say which of x, y, z
  * the columns, rows and sections run along; the voxels are put in x,y,z
  * order here. Voxel size is cell length / grid intervals (MX MY MZ) per
- * axis; the origin is ORIGIN (MRC2014 words 50-52) when set, else the
- * start indices NXSTART.. times the voxel size (CCP4). The machine stamp
- * gives the byte order. */
+ * axis, the voxel steps run along the cell's edges (a skewed cell, with
+ * angles other than 90 degrees, is a sheared grid); the origin is ORIGIN (MRC2014 words 50-52) when
+ * set, else the start indices NXSTART.. times the voxel size (CCP4). The machine stamp gives the
+ * byte order. */
 #include "cv_read.h"
 
 #include <errno.h>
@@ -15,6 +16,7 @@
 #include <string.h>
 
 #include "cv_io.h"
+#include "cv_orient.h"
 #include "cv_reorder.h"
 
 #define MRC_HEADER_BYTES 1024
@@ -136,7 +138,7 @@ typedef struct {
     cv_type type;
     size_t voxel_bytes; /* in the file: 2 for float16 */
     long long nsymbt;
-    double spacing[3]; /* along x, y, z */
+    double step[3][3]; /* step[w]: world vector of one voxel along volume axis w */
     double origin[3];  /* x, y, z */
 } mrc_header;
 
@@ -159,33 +161,56 @@ static int mrc_axes(const mrc_words *h, mrc_header *m, ivr_err *err) {
     return 0;
 }
 
-/* Cell angles other than 90 degrees make a skewed grid (some crystal
- * maps); 0 means unset. */
-static int mrc_check_angles(const mrc_words *h, ivr_err *err) {
-    double a[3];
-    int unset = 1, square = 1;
+/* The cell's edge vectors for lengths 1 in the crystallographic convention
+ * (a along x, b in the x-y plane, c completing it): edge[w] of axis w. The
+ * angles are alpha (b,c), beta (a,c), gamma (a,b), in degrees; all zero
+ * means unset (a right-angled cell). */
+static int mrc_cell_edges(const mrc_words *h, double edge[3][3], ivr_err *err) {
+    double a[3], c[3], s[3];
+    int unset = 1;
     for (int k = 0; k < 3; k++) {
         a[k] = mrc_f32(h, MRC_W_ANGLES + k);
         unset &= a[k] == 0;
-        square &= fabs(a[k] - 90) < 1e-3;
     }
-    if (!unset && !square)
+    for (int k = 0; k < 3; k++) {
+        double deg = unset ? 90 : a[k];
+        if (!(deg > 0 && deg < 180))
+            return ivr_fail(err,
+                            "bad MRC header: cell angles %g,%g,%g (each must lie between 0 "
+                            "and 180 degrees)",
+                            a[0], a[1], a[2]);
+        /* Right angles exactly, so that a square cell stays axis-aligned. */
+        c[k] = fabs(deg - 90) < 1e-3 ? 0 : cos(deg * 3.14159265358979323846 / 180);
+        s[k] = sqrt(1 - c[k] * c[k]);
+    }
+    double cz2 = 1 - c[0] * c[0] - c[1] * c[1] - c[2] * c[2] + 2 * c[0] * c[1] * c[2];
+    if (!(cz2 > 1e-9))
         return ivr_fail(err,
-                        "MRC cell angles %g,%g,%g: the grid is not orthogonal and ivr renders "
-                        "axis-aligned volumes only; resample it in another tool first",
+                        "bad MRC header: cell angles %g,%g,%g make no cell (the edges lie "
+                        "in a plane)",
                         a[0], a[1], a[2]);
+    const double e[3][3] = {
+        {1, 0, 0}, {c[2], s[2], 0}, {c[1], (c[0] - c[1] * c[2]) / s[2], sqrt(cz2) / s[2]}};
+    memcpy(edge, e, sizeof e);
     return 0;
 }
 
 /* Voxel size cell/M along x, y, z (1 where either is unset), then the
  * origin: ORIGIN when the file has the MRC2000+ layout and sets it, else
- * the start indices (in column, row, section order) times the voxel size. */
-static void mrc_geometry(const mrc_words *h, mrc_header *m) {
+ * the start indices (in column, row, section order) in voxel steps along
+ * the cell's edges. A cell whose angles are not right gives a sheared grid,
+ * which cv_orient resamples (cv_orient.h). */
+static int mrc_geometry(const mrc_words *h, mrc_header *m, ivr_err *err) {
+    double edge[3][3] = {{0}};
+    if (mrc_cell_edges(h, edge, err) != 0)
+        return -1;
     for (int w = 0; w < 3; w++) {
         double cell = mrc_f32(h, MRC_W_CELL + w);
         int32_t intervals = mrc_i32(h, MRC_W_M + w);
         double s = intervals > 0 ? cell / intervals : 0;
-        m->spacing[w] = isfinite(s) && s > 0 ? s : 1.0;
+        s = isfinite(s) && s > 0 ? s : 1.0;
+        for (int c = 0; c < 3; c++)
+            m->step[w][c] = s * edge[w][c];
     }
     int has_origin = 0;
     if (memcmp(h->bytes + 4 * MRC_W_MAGIC, "MAP ", 4) == 0)
@@ -195,11 +220,15 @@ static void mrc_geometry(const mrc_words *h, mrc_header *m) {
                 m->origin[w] = 0;
             has_origin |= m->origin[w] != 0;
         }
-    if (!has_origin)
+    if (!has_origin) {
+        memset(m->origin, 0, sizeof m->origin);
         for (int k = 0; k < 3; k++) {
             int w = m->axis_of[k];
-            m->origin[w] = (double)mrc_i32(h, MRC_W_START + k) * m->spacing[w];
+            for (int c = 0; c < 3; c++)
+                m->origin[c] += (double)mrc_i32(h, MRC_W_START + k) * m->step[w][c];
         }
+    }
+    return 0;
 }
 
 static int mrc_parse(const unsigned char *head, mrc_header *m, ivr_err *err) {
@@ -213,8 +242,7 @@ static int mrc_parse(const unsigned char *head, mrc_header *m, ivr_err *err) {
         m->dims[k] = n;
     }
     m->mode = mrc_i32(&h, MRC_W_MODE);
-    if (mrc_voxel_type(&h, m->mode, &m->type, err) != 0 || mrc_axes(&h, m, err) != 0 ||
-        mrc_check_angles(&h, err) != 0)
+    if (mrc_voxel_type(&h, m->mode, &m->type, err) != 0 || mrc_axes(&h, m, err) != 0)
         return -1;
     m->voxel_bytes = m->mode == MRC_MODE_FLOAT16 ? 2 : cv_type_size(m->type);
     int32_t mz = mrc_i32(&h, MRC_W_M + 2);
@@ -224,8 +252,7 @@ static int mrc_parse(const unsigned char *head, mrc_header *m, ivr_err *err) {
     m->nsymbt = mrc_i32(&h, MRC_W_NSYMBT);
     if (m->nsymbt < 0)
         return ivr_fail(err, "bad MRC header: NSYMBT %lld is negative", m->nsymbt);
-    mrc_geometry(&h, m);
-    return 0;
+    return mrc_geometry(&h, m, err);
 }
 
 /* IEEE 754 half precision (mode 12) to float. */
@@ -311,10 +338,10 @@ int cv_read_mrc(const char *path, cv_volume *vol, ivr_err *err) {
     if (rc == 0)
         rc = mrc_read_voxels(f, &m, mrc_byte_order(head), vol, err);
     fclose(f);
+    if (rc == 0)
+        rc = cv_set_affine(vol, m.step, m.origin, err);
     if (rc != 0)
         return -1;
     vol->type = m.type;
-    memcpy(vol->spacing, m.spacing, sizeof vol->spacing);
-    memcpy(vol->origin, m.origin, sizeof vol->origin);
     return 0;
 }
