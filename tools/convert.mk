@@ -1,5 +1,5 @@
 # ivr-convert (tools/convert/): converts NIfTI, NRRD, MetaImage, VTK (legacy
-# and .vti), MRC/CCP4, OpenDX and raw volumes to the raw NRRD ivr reads, and
+# and .vti), MRC/CCP4, OpenDX, Gaussian cube, TIFF stacks and raw volumes to the raw NRRD ivr reads, and
 # generates test volumes. Its sources stay self-contained; from libivr it needs
 # only host/base/error.c and host/input/step_path.c (a series' file names, as ivr reads
 # them), linked as objects so that other modules' work in progress cannot
@@ -9,9 +9,10 @@ TOOLS += ivr-convert
 
 CONVERT_SRC := $(filter-out tools/convert/main.c,$(wildcard tools/convert/*.c))
 CONVERT_TEST_SRC := $(wildcard tests/convert/test_*.c)
-# nifti2_io.h includes <znzlib.h> from its own folder; Teem is <teem/nrrd.h>.
-CONVERT_CFLAGS := -Itools/convert -I/usr/include/nifti
-CONVERT_LIBS := -lnifti2 -lznz -lteem -lz -lm
+# nifti2_io.h includes <znzlib.h> from its own folder; Teem is <teem/nrrd.h>;
+# libtiff (TIFF stacks) through pkg-config.
+CONVERT_CFLAGS := -Itools/convert -I/usr/include/nifti $(shell pkg-config --cflags libtiff-4)
+CONVERT_LIBS := -lnifti2 -lznz -lteem $(shell pkg-config --libs libtiff-4) -lz -lm
 
 CONVERT_OBJ = $(patsubst %.c,build/$(1)/%.o,$(CONVERT_SRC))
 CONVERT_TESTS = $(patsubst tests/%.c,build/$(1)/tests/%,$(CONVERT_TEST_SRC))

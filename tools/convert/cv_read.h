@@ -16,6 +16,8 @@ typedef enum {
     CV_FORMAT_MRC,
     CV_FORMAT_DX,
     CV_FORMAT_VTI,
+    CV_FORMAT_CUBE,
+    CV_FORMAT_TIFF,
     CV_FORMAT_DICOM, /* recognised only to be refused with the way out */
     CV_FORMAT_RAW
 } cv_format;
@@ -54,6 +56,14 @@ int cv_read_dx(const char *path, cv_volume *vol, ivr_err *err);
 /* array: the point-data array to read (NULL: the active scalars, else the
  * first one-component array). */
 int cv_read_vti(const char *path, const char *array, cv_volume *vol, ivr_err *err);
+/* Gaussian cube (read_cube.c). */
+int cv_read_cube(const char *path, cv_volume *vol, ivr_err *err);
+/* A TIFF stack (read_tiff.c): a multi-page TIFF, a folder of 2-D TIFFs, a
+ * printf pattern (slice_%04d.tif) or a glob (slices/slice_*.tif, quoted). */
+int cv_read_tiff(const char *path, cv_volume *vol, ivr_err *err);
+/* Whether path names a TIFF stack that is no single file: a folder holding
+ * .tif/.tiff files, or a pattern or glob ending in .tif/.tiff. */
+int cv_tiff_is_stack(const char *path);
 int cv_read_raw(const char *path, const cv_raw_params *raw, cv_volume *vol, ivr_err *err);
 
 #endif

@@ -1,7 +1,8 @@
 /* Picks the reader: headerless raw when the caller gave its parameters,
  * otherwise the file's first bytes (NRRD and VTK magic, NIfTI magic, a
- * MetaImage key, MRC's "MAP ", a VTK XML root, an OpenDX grid), then its
- * name. DICOM is refused with the dcm2niix command that converts it. */
+ * MetaImage key, MRC's "MAP ", a VTK XML root, an OpenDX grid, TIFF's byte
+ * order mark), then its name. A folder, pattern or glob of TIFFs is a TIFF
+ * stack. DICOM is refused with the dcm2niix command that converts it. */
 #include "cv_read.h"
 
 #include <errno.h>
@@ -32,6 +33,9 @@ static int read_contains(const unsigned char *b, size_t n, const char *needle) {
 static cv_format read_format_from_bytes(const unsigned char *b, size_t n) {
     if (n >= 4 && memcmp(b, "NRRD", 4) == 0)
         return CV_FORMAT_NRRD;
+    if (n >= 4 && (memcmp(b, "II*\0", 4) == 0 || memcmp(b, "MM\0*", 4) == 0 ||
+                   memcmp(b, "II+\0", 4) == 0 || memcmp(b, "MM\0+", 4) == 0))
+        return CV_FORMAT_TIFF; /* classic TIFF and BigTIFF, either byte order */
     if (n >= 14 && memcmp(b, "# vtk DataFile", 14) == 0)
         return CV_FORMAT_VTK;
     if (n >= 8 && (memcmp(b + 4, "n+2\0", 4) == 0 || memcmp(b + 4, "ni2\0", 4) == 0))
@@ -65,7 +69,8 @@ static cv_format read_format_from_name(const char *path) {
         {".nhdr", CV_FORMAT_NRRD}, {".mha", CV_FORMAT_META},     {".mhd", CV_FORMAT_META},
         {".vtk", CV_FORMAT_VTK},   {".vti", CV_FORMAT_VTI},      {".mrc", CV_FORMAT_MRC},
         {".map", CV_FORMAT_MRC},   {".ccp4", CV_FORMAT_MRC},     {".dx", CV_FORMAT_DX},
-        {".dcm", CV_FORMAT_DICOM},
+        {".cube", CV_FORMAT_CUBE}, {".cub", CV_FORMAT_CUBE},     {".tif", CV_FORMAT_TIFF},
+        {".tiff", CV_FORMAT_TIFF}, {".dcm", CV_FORMAT_DICOM},
     };
     for (size_t i = 0; i < sizeof map / sizeof map[0]; i++)
         if (read_ends_with(path, map[i].suffix))
@@ -94,6 +99,10 @@ static int read_refuse_dicom(const char *path, int is_folder, ivr_err *err) {
 }
 
 int cv_detect_format(const char *path, cv_format *format, ivr_err *err) {
+    if (cv_tiff_is_stack(path)) {
+        *format = CV_FORMAT_TIFF;
+        return 0;
+    }
     struct stat st;
     if (stat(path, &st) == 0 && S_ISDIR(st.st_mode))
         return read_refuse_dicom(path, 1, err);
@@ -110,8 +119,8 @@ int cv_detect_format(const char *path, cv_format *format, ivr_err *err) {
         return read_refuse_dicom(path, 0, err);
     if (*format == CV_FORMAT_UNKNOWN)
         return ivr_fail(err, "unknown format (expected .nii, .nii.gz, .nrrd, .nhdr, .mha, .mhd, "
-                             ".vtk, .vti, .mrc, .map, .ccp4 or .dx; raw data needs --dims and "
-                             "--type)");
+                             ".vtk, .vti, .mrc, .map, .ccp4, .dx, .cube or .tif; raw data needs "
+                             "--dims and --type)");
     return 0;
 }
 
@@ -158,6 +167,12 @@ int cv_read_chosen(const char *path, const cv_raw_params *raw, const cv_read_cho
             break;
         case CV_FORMAT_VTI:
             rc = cv_read_vti(path, choice->array, vol, err);
+            break;
+        case CV_FORMAT_CUBE:
+            rc = cv_read_cube(path, vol, err);
+            break;
+        case CV_FORMAT_TIFF:
+            rc = cv_read_tiff(path, vol, err);
             break;
         default:
             rc = cv_read_raw(path, raw, vol, err);
