@@ -187,13 +187,22 @@ typedef struct {
     long planes_per_z;
 } tiff_stack;
 
-static TIFF *tiff_open(const char *name, ivr_err *err) {
+/* How messages name file f: by its name in a stack of files; the one file
+ * of a multi-page stack is the path cv_read puts before the message. */
+static const char *tiff_label(const tiff_stack *s, size_t f, char *buf, size_t len) {
+    if (s->files->count == 1)
+        return "";
+    snprintf(buf, len, "%s ", s->files->names[f]);
+    return buf;
+}
+
+static TIFF *tiff_open(const char *name, const char *label, ivr_err *err) {
     tiff_last_error[0] = '\0';
     TIFF *tif = TIFFOpen(name, "rm"); /* "m": read, not memory-mapped */
     if (!tif && tiff_last_error[0])
-        ivr_fail(err, "%s: not a readable TIFF (%s)", name, tiff_last_error);
+        ivr_fail(err, "%snot a readable TIFF (%s)", label, tiff_last_error);
     else if (!tif)
-        ivr_fail(err, "%s: not a readable TIFF", name);
+        ivr_fail(err, "%snot a readable TIFF", label);
     return tif;
 }
 
@@ -215,9 +224,11 @@ static void tiff_stack_meta(TIFF *tif, tiff_stack *s) {
 static int tiff_stack_scan(tiff_stack *s, ivr_err *err) {
     for (size_t f = 0; f < s->files->count; f++) {
         const char *name = s->files->names[f];
+        char buf[4200];
+        const char *label = tiff_label(s, f, buf, sizeof buf);
         long long bytes = cv_file_size(name);
         s->file_bytes += bytes > 0 ? bytes : 0;
-        TIFF *tif = tiff_open(name, err);
+        TIFF *tif = tiff_open(name, label, err);
         if (!tif)
             return -1;
         int in_file = 0, rc = 0;
@@ -226,7 +237,7 @@ static int tiff_stack_scan(tiff_stack *s, ivr_err *err) {
                 continue;
             tiff_page p;
             if (tiff_page_read(tif, &p, err) != 0) {
-                rc = ivr_fail_prefix(err, "%s page %d", name, in_file);
+                rc = ivr_fail_prefix(err, "%spage %d", label, in_file);
                 break;
             }
             if (s->pages == 0) {
@@ -234,9 +245,9 @@ static int tiff_stack_scan(tiff_stack *s, ivr_err *err) {
                 tiff_stack_meta(tif, s);
             } else if (!tiff_page_same(&p, &s->first)) {
                 rc = ivr_fail(err,
-                              "%s page %d is %ux%u %s, the first page %ux%u %s: every page "
+                              "%spage %d is %ux%u %s, the first page %ux%u %s: every page "
                               "of a stack must have the same size and type",
-                              name, in_file, (unsigned)p.width, (unsigned)p.height,
+                              label, in_file, (unsigned)p.width, (unsigned)p.height,
                               cv_type_name(p.type), (unsigned)s->first.width,
                               (unsigned)s->first.height, cv_type_name(s->first.type));
                 break;
@@ -284,11 +295,12 @@ static int tiff_stack_read(const tiff_stack *s, cv_volume *vol, ivr_err *err) {
     size_t slice = (size_t)vol->dims[0] * vol->dims[1];
     int z = 0;
     for (size_t f = 0; f < s->files->count; f++) {
-        const char *name = s->files->names[f];
-        TIFF *tif = tiff_open(name, err);
+        char buf[4200];
+        const char *label = tiff_label(s, f, buf, sizeof buf);
+        TIFF *tif = tiff_open(s->files->names[f], label, err);
         if (!tif)
             return -1;
-        int rc = 0;
+        int rc = 0, in_file = 0;
         do {
             if (tiff_page_reduced(tif))
                 continue;
@@ -297,8 +309,8 @@ static int tiff_stack_read(const tiff_stack *s, cv_volume *vol, ivr_err *err) {
             if (rc == 0)
                 rc = tiff_read_page(tif, &p, vol->data + (size_t)z * slice, err);
             if (rc != 0)
-                rc = ivr_fail_prefix(err, "%s page %d", name, z);
-            z++;
+                rc = ivr_fail_prefix(err, "%spage %d", label, in_file);
+            z++, in_file++;
         } while (rc == 0 && z < s->pages && TIFFReadDirectory(tif));
         TIFFClose(tif);
         if (rc != 0)
