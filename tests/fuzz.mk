@@ -16,7 +16,7 @@
 # Seeds live in tests/fuzz/corpus/TARGET/, inputs that once crashed in
 # tests/fuzz/regressions/TARGET/. New inputs a run finds go to
 # build/fuzz/corpus/TARGET/, never into the source tree. Neither target is part
-# of check-normal or check-asan. Teem, nifticlib and cJSON are not
+# of check-normal or check-asan. Teem, nifticlib, libtiff and cJSON are not
 # instrumented; leaks whose stack passes through Teem are suppressed
 # (tests/lsan.supp), as in the other tests.
 
@@ -25,10 +25,11 @@ FUZZ_SECONDS ?= 60
 FUZZ_DIR := build/fuzz
 FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=undefined
 FUZZ_CFLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -O1 -g -fno-omit-frame-pointer -Wall -Wextra \
-               -Ihost -Itools/convert -I/usr/include/nifti -I/usr/include/cjson -Itests/fuzz
+               -Ihost -Itools/convert -I/usr/include/nifti -I/usr/include/cjson -Itests/fuzz \
+               $(shell pkg-config --cflags libtiff-4)
 
 FUZZ_TARGETS := nrrd_header tf_text tf_json options convert_nifti convert_nrrd convert_meta \
-                convert_vtk convert_raw convert_mrc convert_dx convert_vti
+                convert_vtk convert_raw convert_mrc convert_dx convert_vti convert_tiff convert_cube
 
 # Sources each target links (all instrumented) and the libraries they need.
 FUZZ_CONVERT_SRC := $(filter-out tools/convert/main.c,$(wildcard tools/convert/*.c))
@@ -41,8 +42,8 @@ FUZZ_LIBS_tf_json := $(FUZZ_LIBS_tf_text)
 FUZZ_SRC_options := host/base/error.c host/run/options.c host/plan/camera.c host/input/range.c host/input/tf.c host/base/textfile.c \
                     host/plan/filter.c host/input/step_path.c host/input/advice.c
 FUZZ_LIBS_options := -lcjson -lz -lm
-FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem -lz -lm
-FUZZ_CONVERT_FORMATS := nifti nrrd meta vtk raw mrc dx vti
+FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem $(shell pkg-config --libs libtiff-4) -lz -lm
+FUZZ_CONVERT_FORMATS := nifti nrrd meta vtk raw mrc dx vti tiff cube
 $(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_SRC_convert_$(f) := host/base/error.c host/input/step_path.c $(FUZZ_CONVERT_SRC)))
 $(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_LIBS_convert_$(f) := $(FUZZ_CONVERT_LIBS)))
 
@@ -63,6 +64,8 @@ FUZZ_MAXLEN_convert_raw := 8192
 FUZZ_MAXLEN_convert_mrc := 4096
 FUZZ_MAXLEN_convert_dx := 4096
 FUZZ_MAXLEN_convert_vti := 8192
+FUZZ_MAXLEN_convert_tiff := 8192
+FUZZ_MAXLEN_convert_cube := 4096
 
 FUZZ_BINS := $(patsubst %,$(FUZZ_DIR)/fuzz_%,$(FUZZ_TARGETS))
 FUZZ_HEADERS := $(wildcard host/*/*.h tools/convert/*.h tests/fuzz/*.h)

@@ -6,11 +6,13 @@
 # encodes for real. python3-vtk9 writes .vti files with VTK's own writer for
 # tests/tools/vti_vtk.sh (which skips, saying so, without it); slurm-wlm and
 # munge for the Slurm test (tests/slurm), which starts its own one-node Slurm.
+# libtiff-dev: ivr-convert's TIFF stacks (tools/convert/read_tiff.c).
 set -eu
 PKGS="build-essential pkg-config make
 pocl-opencl-icd opencl-headers ocl-icd-opencl-dev clinfo
 openmpi-bin libopenmpi-dev
 libpng-dev zlib1g-dev libcmocka-dev libteem-dev libcjson-dev libnifti2-dev
+libtiff-dev
 libmicrohttpd-dev libjpeg62-turbo-dev
 clang libclang-rt-14-dev clang-format
 python3 python3-matplotlib python3-numpy

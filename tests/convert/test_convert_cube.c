@@ -33,8 +33,9 @@ static const char *write_cube(const char *name, const char *header, int nvalues,
 }
 
 #define ALL (3 * 2 * 4)
-#define ATOMS "    8    8.000000    0.000000    0.000000    0.000000\n" \
-              "    1    1.000000    1.430000    0.000000    1.100000\n"
+#define ATOMS                                                                                      \
+    "    8    8.000000    0.000000    0.000000    0.000000\n"                                      \
+    "    1    1.000000    1.430000    0.000000    1.100000\n"
 
 static void test_cube_bohr(void **state) {
     (void)state;
@@ -49,8 +50,7 @@ static void test_cube_bohr(void **state) {
                 &vol);
     cvt_check_values(&vol, DIMS);
     assert_int_equal(vol.type, CV_FLOAT);
-    cvt_check_aligned(&vol, (const double[3]){0.2, 0.3, 0.5}, (const double[3]){-1, 2, 0.5},
-                      1e-12);
+    cvt_check_aligned(&vol, (const double[3]){0.2, 0.3, 0.5}, (const double[3]){-1, 2, 0.5}, 1e-12);
     assert_non_null(strstr(cv_note_last(), "in Bohr"));
     cv_volume_free(&vol);
 }
@@ -68,8 +68,7 @@ static void test_cube_angstrom_orbital(void **state) {
                            ALL, ""),
                 &vol);
     cvt_check_values(&vol, DIMS);
-    cvt_check_aligned(&vol, (const double[3]){0.1, 0.1, 0.25}, (const double[3]){0, 0, 0},
-                      1e-12);
+    cvt_check_aligned(&vol, (const double[3]){0.1, 0.1, 0.25}, (const double[3]){0, 0, 0}, 1e-12);
     assert_non_null(strstr(cv_note_last(), "in Angstrom"));
     cv_volume_free(&vol);
 }
@@ -92,8 +91,7 @@ static void test_cube_axes_reordered(void **state) {
     const int dims[3] = {4, 2, 3};
     for (int a = 0; a < 3; a++)
         assert_int_equal(vol.dims[a], dims[a]);
-    cvt_check_aligned(&vol, (const double[3]){0.5, 0.3, 0.2}, (const double[3]){-1.5, 0, 0},
-                      1e-12);
+    cvt_check_aligned(&vol, (const double[3]){0.5, 0.3, 0.2}, (const double[3]){-1.5, 0, 0}, 1e-12);
     for (int z = 0; z < 3; z++)
         for (int y = 0; y < 2; y++)
             for (int x = 0; x < 4; x++)
@@ -144,22 +142,22 @@ static void test_cube_bad(void **state) {
                  "ASCII data ends after 23 of 24 values");
     expect_error(write_cube("long.cube", "    0 0 0 0\n" AXES, ALL, "7.0\n"),
                  "more than the 3x2x4 = 24 values");
-    expect_error(write_cube("mixed.cube", "    0 0 0 0\n    3 0.2 0 0\n   -2 0 0.3 0\n    4 0 0 0.5\n",
-                            ALL, ""),
+    expect_error(write_cube("mixed.cube",
+                            "    0 0 0 0\n    3 0.2 0 0\n   -2 0 0.3 0\n    4 0 0 0.5\n", ALL, ""),
                  "the voxel counts' signs differ");
     expect_error(write_cube("nval.cube", "    0 0 0 0 2\n" AXES, ALL, ""),
                  "holds 2 values per grid point");
     expect_error(write_cube("orbs.cube", "   -2 0 0 0\n" AXES ATOMS "    2   12   13\n", ALL, ""),
                  "holds 2 values per grid point");
-    expect_error(write_cube("zero.cube", "    0 0 0 0\n    0 0.2 0 0\n    2 0 0.3 0\n    4 0 0 0.5\n",
-                            ALL, ""),
+    expect_error(write_cube("zero.cube",
+                            "    0 0 0 0\n    0 0.2 0 0\n    2 0 0.3 0\n    4 0 0 0.5\n", ALL, ""),
                  "line 4 must be N X Y Z");
     expect_error(write_cube("atoms.cube", "    5 0 0 0\n" AXES ATOMS, ALL, ""),
                  "bad cube atom line 3 of 5");
     expect_error(write_cube("words.cube", "  two 0 0 0\n" AXES, ALL, ""),
                  "line 3 must be NATOMS X0 Y0 Z0 [NVAL]");
-    expect_error(write_cube("flat.cube", "    0 0 0 0\n    3 0.2 0 0\n    2 0.4 0 0\n    4 0 0 0.5\n",
-                            ALL, ""),
+    expect_error(write_cube("flat.cube",
+                            "    0 0 0 0\n    3 0.2 0 0\n    2 0.4 0 0\n    4 0 0 0.5\n", ALL, ""),
                  "cube axis vectors: the axis directions do not span 3-D space");
     const char *path = cvt_path("empty.cube");
     cvt_write_text(path, "only a comment\n");

@@ -107,9 +107,8 @@ static int cube_axis_line(const char *line, int k, cube_header *h, ivr_err *err)
                         4 + k, line);
     int angstrom = v[0] < 0;
     if (k > 0 && angstrom != h->angstrom)
-        return ivr_fail(err,
-                        "bad cube header: the voxel counts' signs differ (a negative count "
-                        "means Angstrom, a positive one Bohr; all three must agree)");
+        return ivr_fail(err, "bad cube header: the voxel counts' signs differ (a negative count "
+                             "means Angstrom, a positive one Bohr; all three must agree)");
     h->angstrom = angstrom;
     h->counts[k] = (int)fabs(v[0]);
     memcpy(h->step[k], v + 1, sizeof h->step[k]);
@@ -209,7 +208,6 @@ int cv_read_cube(const char *path, cv_volume *vol, ivr_err *err) {
         return -1;
     vol->type = CV_FLOAT;
     cv_note("cube lengths (spacing, origin) are in %s, the file's unit%s",
-            h.angstrom ? "Angstrom" : "Bohr",
-            h.angstrom ? "" : " (1 Bohr = 0.529177 Angstrom)");
+            h.angstrom ? "Angstrom" : "Bohr", h.angstrom ? "" : " (1 Bohr = 0.529177 Angstrom)");
     return 0;
 }

@@ -52,10 +52,10 @@ static int tiff_type_of(const tiff_page *p, cv_type *type) {
         uint16_t format, bits;
         cv_type type;
     } map[] = {
-        {SAMPLEFORMAT_UINT, 8, CV_UINT8},     {SAMPLEFORMAT_INT, 8, CV_INT8},
-        {SAMPLEFORMAT_UINT, 16, CV_UINT16},   {SAMPLEFORMAT_INT, 16, CV_INT16},
-        {SAMPLEFORMAT_UINT, 32, CV_UINT32},   {SAMPLEFORMAT_INT, 32, CV_INT32},
-        {SAMPLEFORMAT_IEEEFP, 32, CV_FLOAT},  {SAMPLEFORMAT_IEEEFP, 64, CV_DOUBLE},
+        {SAMPLEFORMAT_UINT, 8, CV_UINT8},    {SAMPLEFORMAT_INT, 8, CV_INT8},
+        {SAMPLEFORMAT_UINT, 16, CV_UINT16},  {SAMPLEFORMAT_INT, 16, CV_INT16},
+        {SAMPLEFORMAT_UINT, 32, CV_UINT32},  {SAMPLEFORMAT_INT, 32, CV_INT32},
+        {SAMPLEFORMAT_IEEEFP, 32, CV_FLOAT}, {SAMPLEFORMAT_IEEEFP, 64, CV_DOUBLE},
     };
     for (size_t i = 0; i < sizeof map / sizeof map[0]; i++)
         if (map[i].format == p->format && map[i].bits == p->bits) {
@@ -341,7 +341,7 @@ int cv_read_tiff(const char *path, cv_volume *vol, ivr_err *err) {
         return -1;
     vol->type = s.first.type;
     memcpy(vol->spacing, s.spacing, sizeof vol->spacing);
-    cv_note("TIFF stack of %d page%s from %zu file%s; spacing %g,%g,%g %s", s.pages,
+    cv_note("TIFF stack of %d page%s from %zu file%s; spacing %g,%g,%g: %s", s.pages,
             s.pages == 1 ? "" : "s", count, count == 1 ? "" : "s", s.spacing[0], s.spacing[1],
             s.spacing[2], s.spacing_source);
     return 0;

@@ -38,10 +38,9 @@ static double tiff_unit_um(const char *unit) {
     static const struct {
         const char *symbol;
         double um;
-    } units[] = {{"m", 1e6},    {"cm", 1e4},     {"mm", 1e3},      {"µm", 1},
-                 {"um", 1},     {"micron", 1},   {"nm", 1e-3},     {"pm", 1e-6},
-                 {"Å", 1e-4},   {"\xc5", 1e-4},  {"in", 25400},    {"inch", 25400},
-                 {"microns", 1}, {"\xb5m", 1}};
+    } units[] = {{"m", 1e6},    {"cm", 1e4},     {"mm", 1e3},    {"µm", 1},   {"um", 1},
+                 {"micron", 1}, {"nm", 1e-3},    {"pm", 1e-6},   {"Å", 1e-4}, {"\xc5", 1e-4},
+                 {"in", 25400}, {"inch", 25400}, {"microns", 1}, {"\xb5m", 1}};
     for (size_t i = 0; i < sizeof units / sizeof units[0]; i++)
         if (strcmp(unit, units[i].symbol) == 0)
             return units[i].um;
@@ -80,8 +79,8 @@ static int tiff_ome_spacing(const char *pixels, double spacing[3]) {
         char *stop;
         double v = strtod(value, &stop);
         snprintf(unit_name, sizeof unit_name, "%sUnit", names[a]);
-        double scale = tiff_xml_attr(elem, unit_name, unit, sizeof unit) == 0 ? tiff_unit_um(unit)
-                                                                               : 1.0;
+        double scale =
+            tiff_xml_attr(elem, unit_name, unit, sizeof unit) == 0 ? tiff_unit_um(unit) : 1.0;
         if (stop == value || !(v > 0) || !isfinite(v * scale) || !(scale > 0))
             continue;
         spacing[a] = v * scale;
