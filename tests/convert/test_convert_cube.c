@@ -39,7 +39,6 @@ static const char *write_cube(const char *name, const char *header, int nvalues,
 
 static void test_cube_bohr(void **state) {
     (void)state;
-    cv_note_quiet(1);
     cv_volume vol;
     cvt_read_ok(write_cube("h2o.cube",
                            "    2   -1.000000    2.000000    0.500000\n"

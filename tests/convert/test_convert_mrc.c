@@ -331,7 +331,6 @@ static void test_mrc_skewed_cell_resampled(void **state) {
     const char *path = write_skewed_mrc();
     cv_volume vol;
     cvt_read_ok(path, &vol);
-    cv_note_quiet(1);
     cv_note_clear();
     ivr_err err = {0};
     if (cv_orient(&vol, CV_OBLIQUE_AUTO, &err) != 0)
@@ -359,7 +358,6 @@ static void test_mrc_skewed_cell_resampled(void **state) {
             }
     assert_true(inside > 100 && inside < at);
     cv_volume_free(&vol);
-    cv_note_quiet(0);
 }
 
 /* --oblique refuse keeps the old refusal, naming the way out. */

@@ -136,7 +136,6 @@ static void check_stack(const cv_volume *vol, cv_type type, int width, int heigh
 }
 
 static void read_stack(const char *path, cv_volume *vol) {
-    cv_note_quiet(1);
     cv_note_clear();
     cvt_read_ok(path, vol);
 }
@@ -238,7 +237,6 @@ static void test_tiff_float_tiles_ome(void **state) {
 static void expect_error(const char *path, const char *want) {
     cv_volume vol;
     ivr_err err = {0};
-    cv_note_quiet(1);
     assert_int_equal(cv_read(path, NULL, &vol, &err), -1);
     print_message("    %s\n", err.msg);
     assert_null(vol.data);

@@ -2,11 +2,9 @@
  * TIFF stacks (read_tiff.c, tiff_spacing.c) through libtiff, which is not
  * instrumented; what is fuzzed is our handling of what it decodes (page
  * layouts, strips and tiles, the sizes against the file, the metadata). */
-#include "cv_note.h"
 #include "fuzz_convert.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size) {
-    cv_note_quiet(1);
     fuzz_convert_read("input.tif", data, size, NULL);
     return 0;
 }

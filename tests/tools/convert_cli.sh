@@ -1,6 +1,7 @@
 #!/bin/sh
 # ivr-convert end to end: help, generate, info, attached and detached output,
-# a conversion with operations, and failures that print one message, exit
+# a conversion with operations, a TIFF stack and a sheared cube grid with
+# their notes, and failures that print one message, exit
 # non-zero and leave no output (nor temporary) behind, keeping an old output.
 set -u
 BIN=${IVR_BUILD:-build/opt}/ivr-convert
@@ -124,6 +125,23 @@ mkdir -p "$DIR/dicom"
 expect_fail "DICOM folder" "$DIR/d.nrrd" "$DIR/dicom" "$DIR/d.nrrd"
 grep -q "dcm2niix -z y -f volume -o . $DIR/dicom" "$DIR/stderr" || fail "DICOM: no dcm2niix command"
 expect_fail "--volume of a 3-D NRRD" "$DIR/v.nrrd" "$DIR/skull.nrrd" "$DIR/v.nrrd" --volume 1
+
+# A TIFF stack and a sheared cube grid (the fuzzers' seeds): converted, with
+# the notes on stderr after success; refused with one line and no note.
+CORPUS=tests/fuzz/corpus
+"$BIN" "$CORPUS/convert_tiff/f32-tiled-deflate-ome.tif" "$DIR/ome.nrrd" >/dev/null \
+    2>"$DIR/stderr" || fail "OME-TIFF: $(cat "$DIR/stderr")"
+head -c 400 "$DIR/ome.nrrd" | grep -aq '^space directions: (0.5,0,0) (0,0.5,0) (0,0,1.5)$' ||
+    fail "OME-TIFF spacing"
+grep -q '^ivr-convert: note: TIFF stack of 2 pages from 1 file; spacing 0.5,0.5,1.5: from the OME-XML' \
+    "$DIR/stderr" || fail "OME-TIFF note: $(cat "$DIR/stderr")"
+"$BIN" "$CORPUS/convert_cube/sheared.cube" "$DIR/hex.nrrd" >/dev/null 2>"$DIR/stderr" ||
+    fail "sheared cube: $(cat "$DIR/stderr")"
+grep -q '^ivr-convert: note: .*off perpendicular (a sheared grid): resampled' "$DIR/stderr" ||
+    fail "sheared cube note: $(cat "$DIR/stderr")"
+expect_fail "sheared cube, --oblique refuse" "$DIR/hex-r.nrrd" "$CORPUS/convert_cube/sheared.cube" \
+    "$DIR/hex-r.nrrd" --oblique refuse
+expect_fail "RGB TIFF" "$DIR/rgb.nrrd" "$CORPUS/convert_tiff/bad-rgb.tif" "$DIR/rgb.nrrd"
 
 # A failed conversion keeps an existing output intact.
 cp "$DIR/skull.nrrd" "$DIR/keep.nrrd"

@@ -7,6 +7,7 @@
 
 #include "cv_generate.h"
 #include "cv_info.h"
+#include "cv_note.h"
 #include "cv_ops.h"
 #include "cv_options.h"
 #include "cv_orient.h"
@@ -135,5 +136,6 @@ int main(int argc, char **argv) {
         fprintf(stderr, "ivr-convert: %s\n", err.msg);
         return 1;
     }
+    cv_note_flush(stderr);
     return 0;
 }
