@@ -860,10 +860,10 @@ static int check_output(ivr_options *o, ivr_err *err) {
 }
 
 /* Volume formats that ivr-convert reads, and those it does not. */
-static const char *const convertible[] = {".nii", ".nii.gz", ".hdr", ".img", ".img.gz",
-                                          ".mha", ".mhd",    ".vtk", ".vti", ".mrc",
-                                          ".map", ".ccp4",   ".dx",  NULL};
-static const char *const foreign[] = {".vtr", ".tif", ".tiff", NULL};
+static const char *const convertible[] = {".nii", ".nii.gz", ".hdr", ".img", ".img.gz", ".mha",
+                                          ".mhd", ".vtk",    ".vti", ".mrc", ".map",    ".ccp4",
+                                          ".dx",  ".cube",   ".cub", ".tif", ".tiff",   NULL};
+static const char *const foreign[] = {".vtr", NULL};
 
 /* A volume ivr cannot read gets the conversion that makes it readable, as a
  * command that works when pasted (advice.h): IN -> IN-without-extension.nrrd

@@ -525,7 +525,10 @@ static void test_foreign_volumes(void **state) {
     expect_volume_error("p.dx", "`ivr-convert p.dx p.nrrd`");
     expect_volume_error("s.dcm", "`dcm2niix -z y -f volume -o . .`");
     expect_volume_error("/no/such dir/s.dcm", "`dcm2niix -z y -f volume -o . '/no/such dir'`");
-    expect_volume_error("t.tif", "ivr-convert does not read .tif files");
+    expect_volume_error("t.tif", "`ivr-convert t.tif t.nrrd`");
+    expect_volume_error("cells.ome.tiff", "`ivr-convert cells.ome.tiff cells.ome.nrrd`");
+    expect_volume_error("h2o.cube", "`ivr-convert h2o.cube h2o.nrrd`");
+    expect_volume_error("g.vtr", "ivr-convert does not read .vtr files");
     ivr_options o;
     ivr_err err = {0};
     assert_int_equal(PARSE(&o, &err, "v.nhdr"), 0);
