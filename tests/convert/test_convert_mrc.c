@@ -293,15 +293,16 @@ static void test_mrc_bad_headers(void **state) {
 static const int SKEW_N[3] = {6, 5, 4};
 static const double SKEW_O[3] = {1, 2, 3};
 
-static const char *write_skewed_mrc(void) {
+static const char *write_skewed_mrc_at(const int start[3], int with_origin) {
     mrc_spec s = mrc_default(2);
+    memcpy(s.start, start, sizeof s.start);
     memcpy(s.n, SKEW_N, sizeof s.n);
     memcpy(s.m, SKEW_N, sizeof s.m);
     memcpy(s.cell, (float[3]){3, 2.5f, 4}, sizeof s.cell);
     s.angles[1] = 120;
     for (int w = 0; w < 3; w++)
-        s.origin[w] = (float)SKEW_O[w];
-    const char *path = cvt_path("skew.mrc");
+        s.origin[w] = with_origin ? (float)SKEW_O[w] : 0;
+    const char *path = cvt_path(with_origin ? "skew.mrc" : "skew-start.mrc");
     unsigned char head[1024];
     mrc_header(&s, head);
     cvt_write(path, head, sizeof head, "wb");
@@ -315,6 +316,10 @@ static const char *write_skewed_mrc(void) {
                 cvt_append(path, &v, sizeof v);
             }
     return path;
+}
+
+static const char *write_skewed_mrc(void) {
+    return write_skewed_mrc_at((const int[3]){0, 0, 0}, 1);
 }
 
 /* Whether world point p lies inside the skewed input's voxel centres. */
@@ -360,7 +365,8 @@ static void test_mrc_skewed_cell_resampled(void **state) {
     cv_volume_free(&vol);
 }
 
-/* --oblique refuse keeps the old refusal, naming the way out. */
+/* --oblique refuse keeps the old refusal, naming the way out; the start
+ * indices of a skewed cell. */
 static void test_mrc_skewed_cell_refused(void **state) {
     (void)state;
     cv_volume vol;
@@ -368,8 +374,16 @@ static void test_mrc_skewed_cell_refused(void **state) {
     ivr_err err = {0};
     assert_int_equal(cv_orient(&vol, CV_OBLIQUE_REFUSE, &err), -1);
     print_message("    %s\n", err.msg);
-    assert_non_null(strstr(err.msg, "index axis z runs 30 degrees off world axis +z"));
+    assert_non_null(strstr(err.msg, "index axis z runs 30 degrees off world axis +z (oblique, "
+                                    "sheared: axes 30 degrees off perpendicular;"));
     assert_non_null(strstr(err.msg, "--oblique resample"));
+    cv_volume_free(&vol);
+    /* Without ORIGIN the start indices are voxel steps along the cell's
+     * edges: 2 along a (0.5 each), 1 along c (-0.5, 0, sin 120). */
+    cvt_read_ok(write_skewed_mrc_at((const int[3]){2, 0, 1}, 0), &vol);
+    const double want[3] = {2 * 0.5 - 0.5, 0, sqrt(0.75)};
+    for (int w = 0; w < 3; w++)
+        assert_float_equal(vol.origin[w], want[w], 1e-6);
     cv_volume_free(&vol);
 }
 

@@ -3,6 +3,7 @@
 #include <limits.h>
 #include <math.h>
 #include <stddef.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -253,16 +254,6 @@ static int orient_resample(cv_volume *vol, ivr_err *err) {
     return 0;
 }
 
-static int orient_refuse(const cv_axis_map *map, int k, ivr_err *err) {
-    const double deg = 180.0 / 3.14159265358979323846;
-    return ivr_fail(err,
-                    "index axis %c runs %.3g degrees off world axis %c%c (oblique; ivr renders "
-                    "axis-aligned volumes): add --oblique resample to resample it onto an "
-                    "axis-aligned grid, or --oblique nearest to snap each axis to its nearest "
-                    "world axis",
-                    xyz[k], map->angle[k] * deg, map->sign[k] < 0 ? '-' : '+', xyz[map->world[k]]);
-}
-
 /* The largest departure from 90 degrees between two index axes, radians. */
 static double orient_shear_angle(const cv_volume *vol) {
     double worst = 0;
@@ -278,6 +269,21 @@ static double orient_shear_angle(const cv_volume *vol) {
 
 int cv_volume_sheared(const cv_volume *vol) {
     return orient_shear_angle(vol) > CV_OBLIQUE_TOL;
+}
+
+static int orient_refuse(const cv_volume *vol, const cv_axis_map *map, int k, ivr_err *err) {
+    const double deg = 180.0 / 3.14159265358979323846;
+    char sheared[96] = "";
+    if (cv_volume_sheared(vol))
+        snprintf(sheared, sizeof sheared, ", sheared: axes %.3g degrees off perpendicular",
+                 orient_shear_angle(vol) * deg);
+    return ivr_fail(err,
+                    "index axis %c runs %.3g degrees off world axis %c%c (oblique%s; ivr renders "
+                    "axis-aligned volumes): add --oblique resample to resample it onto an "
+                    "axis-aligned grid, or --oblique nearest to snap each axis to its nearest "
+                    "world axis",
+                    xyz[k], map->angle[k] * deg, map->sign[k] < 0 ? '-' : '+', xyz[map->world[k]],
+                    sheared);
 }
 
 /* No --oblique: a sheared grid has no exact axis-aligned form and snapping
@@ -306,7 +312,7 @@ int cv_orient(cv_volume *vol, cv_oblique mode, ivr_err *err) {
         if (mode == CV_OBLIQUE_AUTO)
             mode = orient_auto(vol);
         if (mode == CV_OBLIQUE_REFUSE)
-            return orient_refuse(&map, worst, err);
+            return orient_refuse(vol, &map, worst, err);
         if (mode == CV_OBLIQUE_RESAMPLE)
             return orient_resample(vol, err);
     }
