@@ -33,9 +33,19 @@ void cv_options_usage(FILE *out) {
             "      one-component point array, or --array NAME\n"
             "  MRC/CCP4 .mrc .map .ccp4 (modes 0 int8, 1 int16, 2 float, 6 uint16, 12\n"
             "      float16; either byte order): axes put in x,y,z order from MAPC/MAPR/MAPS,\n"
-            "      spacing cell/M, origin ORIGIN (else NXSTART.. x spacing)\n"
+            "      spacing cell/M, origin ORIGIN (else NXSTART.. x spacing); a skewed cell\n"
+            "      (angles other than 90) is a sheared grid, resampled (see Orientation)\n"
             "  OpenDX .dx (APBS grids: gridpositions, origin, axis-aligned delta, ASCII\n"
             "      values)\n"
+            "  Gaussian cube .cube .cub: origin and axis vectors (Bohr, or Angstrom for\n"
+            "      negative counts, kept in the file's unit), atoms skipped, one value per\n"
+            "      point, written as float; memory 8 bytes a voxel, not streamed\n"
+            "  TIFF stacks .tif .tiff: one multi-page TIFF, a folder of 2-D TIFFs, a\n"
+            "      pattern 'z_%%04d.tif' or a glob 'z_*.tif' (natural order); 8/16/32-bit\n"
+            "      integers or float, one sample per pixel, any compression libtiff\n"
+            "      decodes; spacing from OME-XML PhysicalSize, ImageJ or the resolution\n"
+            "      tags (micrometres), else 1 (a note says which); memory 4 bytes a\n"
+            "      voxel, not streamed\n"
             "  4-D NIfTI (fMRI): --volume K reads volume K (0-based); without it a 4-D\n"
             "      file is refused with its volume count\n"
             "  DICOM (a folder, .dcm): not read; convert with dcm2niix (Debian package):\n"
@@ -50,7 +60,10 @@ void cv_options_usage(FILE *out) {
             "origin is the world position of the new voxel (0,0,0). The NRRD records the\n"
             "world: space right-anterior-superior (NIfTI, RAS NRRD), left-posterior-\n"
             "superior (MetaImage, LPS NRRD), else 3D-right-handed. An axis more than\n"
-            "1e-4 rad off every world axis is oblique and refused unless:\n"
+            "1e-4 rad off every world axis is oblique. A grid whose axes are not\n"
+            "perpendicular (sheared: a skewed MRC/CCP4 cell, a cube file's axes, a\n"
+            "sheared affine) is resampled as by --oblique resample, with a note; any\n"
+            "other oblique grid (rotated) is refused unless:\n"
             "  --oblique resample  trilinear resampling onto an axis-aligned grid over the\n"
             "                world bounding box of the voxel centres, spacing = the\n"
             "                smallest input spacing on every axis, origin = the box's\n"
@@ -58,6 +71,7 @@ void cv_options_usage(FILE *out) {
             "  --oblique nearest   snap each axis to its nearest world axis (flips and\n"
             "                permutations still applied), keeping the volume's centre and\n"
             "                voxels: the rotation is lost\n"
+            "  --oblique refuse    refuse sheared grids too\n"
             "  Axes within 1e-4 rad are snapped the same way without asking.\n"
             "\n"
             "Generators (no INPUT): --generate NAME:SIZE, SIZE = N or NXxNYxNZ, on the\n"
@@ -206,12 +220,14 @@ static int opt_flip(const char *s, int flip[3], ivr_err *err) {
 }
 
 static int opt_oblique(const char *s, cv_oblique *mode, ivr_err *err) {
-    if (strcmp(s, "nearest") == 0)
+    if (strcmp(s, "refuse") == 0)
+        *mode = CV_OBLIQUE_REFUSE;
+    else if (strcmp(s, "nearest") == 0)
         *mode = CV_OBLIQUE_NEAREST;
     else if (strcmp(s, "resample") == 0)
         *mode = CV_OBLIQUE_RESAMPLE;
     else
-        return ivr_fail(err, "--oblique needs nearest or resample, got \"%s\"", s);
+        return ivr_fail(err, "--oblique needs refuse, nearest or resample, got \"%s\"", s);
     return 0;
 }
 
