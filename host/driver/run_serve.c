@@ -1,5 +1,5 @@
 /* The driver's side of --serve (host/driver/run.h; host/front/serve.h; docs/design.md:
- * Serving): serve.c speaks HTTP on rank 0 and broadcasts each frame's
+ * Serving): host/front/serve*.c speak HTTP on rank 0 and broadcast each frame's
  * request; here a request becomes the options, layout, table and camera of
  * one frame, rendered on every rank. */
 #include "driver/run.h"

@@ -4,8 +4,9 @@
  * POST /frame into a serve_frame; the main thread broadcasts it to every
  * rank, which then run the same collective frame as a batch frame, so a
  * served image equals the batch image of the same parameters bit for bit.
- * The other ranks wait in the broadcast. serve.c knows nothing of the
- * pipeline: the driver hands it callbacks. */
+ * The other ranks wait in the broadcast. The front's public header: its
+ * files (serve_internal.h lists them) know nothing of the pipeline, the
+ * driver hands them callbacks. */
 #ifndef IVR_SERVE_H
 #define IVR_SERVE_H
 
