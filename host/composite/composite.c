@@ -17,10 +17,13 @@
  * a buffer: on one node copies were most of the time (perf: packing, the
  * kernel's copy between processes, reading the copy back). The ranks wait
  * for each other asleep on counters in those files, not in MPI. The rectangles, messages
- * and blending are composite_image.c's, the memory composite_shared.c's;
- * this file holds the schedules. */
+ * and blending are composite_image.c's, the two transports
+ * composite_transport.c's, the memory base/composite_shared.c's; this file
+ * holds the schedules: the rounds, their pieces and partners, the buffers,
+ * and the plan that picks the radices. */
 #include "composite/composite.h"
 #include "composite/composite_image.h"
+#include "composite/composite_internal.h"
 
 #include <limits.h>
 #include <stdint.h>
@@ -28,32 +31,6 @@
 #include <string.h>
 
 #include "base/clock.h"
-
-#define COMPOSITE_TAG 7100 /* + round: a message of pixels */
-
-/* A region is cut into bands of whole rows, each contiguous in memory (the
- * paper's §3.7 alternates the axis; rows read and write as long runs, which
- * made the rounds about twice as fast here, and are what IceT cuts too);
- * into strips of columns only when it has fewer rows than pieces. */
-static int composite_split_x(ivr_rect r, int k) {
-    return r.y1 - r.y0 < k && r.x1 - r.x0 >= k;
-}
-
-/* Piece j of k of region r: [lo + floor(j * n / k), lo + floor((j + 1) * n /
- * k)) of its n rows (or columns). For k = 2 the low half (top) has the floor
- * of the length. */
-static ivr_rect composite_piece(ivr_rect r, int k, int j) {
-    if (composite_split_x(r, k)) {
-        const long long n = r.x1 - r.x0;
-        r.x1 = r.x0 + (int)((j + 1) * n / k);
-        r.x0 = r.x0 + (int)(j * n / k);
-    } else {
-        const long long n = r.y1 - r.y0;
-        r.y1 = r.y0 + (int)((j + 1) * n / k);
-        r.y0 = r.y0 + (int)(j * n / k);
-    }
-    return r;
-}
 
 /* Each round's message slot: the largest piece of the round's region whole
  * (no message is longer). Also the most runs a piece can hold, the number of
@@ -172,30 +149,6 @@ static int composite_set_rounds(composite_ctx *ctx, int size, const int *radix, 
     return 0;
 }
 
-/* The in-place transport's words, after each rank's image in its memory
- * file, written only by that rank and read by its partners: the round
- * sequence its pixels are ready for and the one it has read its partners'
- * pixels for (counted over all frames: frame f's round s is f * rounds + s
- * + 1), then, per partner over all rounds, the rectangle of this rank's
- * image that partner reads and what this rank counted for that partner's
- * pixels. */
-typedef struct {
-    _Atomic uint32_t ready;
-    uint32_t pad0[15]; /* each counter in a cache line of its own */
-    _Atomic uint32_t read;
-    uint32_t pad1[15];
-} composite_control;
-
-static size_t composite_control_offset(const composite_ctx *ctx) {
-    const size_t image = 4 * (size_t)ctx->width * ctx->height * sizeof(float);
-    return (image + 63) / 64 * 64;
-}
-
-static size_t composite_control_bytes(const composite_ctx *ctx) {
-    return sizeof(composite_control) +
-           (size_t)ctx->partners * (4 * sizeof(int32_t) + sizeof(int64_t));
-}
-
 int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, const int *radix,
                    int rounds, ivr_err *err) {
     memset(ctx, 0, sizeof *ctx);
@@ -217,8 +170,7 @@ int composite_init(composite_ctx *ctx, MPI_Comm comm, int width, int height, con
     if (ctx->rounds > 0 && composite_alloc(ctx, err))
         return -1;
     if (ctx->rounds > 0)
-        composite_shared_create(&ctx->shared,
-                                composite_control_offset(ctx) + composite_control_bytes(ctx));
+        composite_shared_create(&ctx->shared, composite_in_place_bytes(ctx));
     return 0;
 }
 
@@ -243,152 +195,6 @@ void composite_free(composite_ctx *ctx) {
     const composite_shared none = ctx->shared;
     memset(ctx, 0, sizeof *ctx);
     ctx->shared = none;
-}
-
-/* The partner that holds piece j in round s. */
-static int composite_partner(const composite_ctx *ctx, int s, int j) {
-    return ctx->group + (j - ctx->digit[s]) * ctx->place[s];
-}
-
-/* The message slot of the partner with digit j (j != own digit). */
-static int composite_slot(const composite_ctx *ctx, int s, int j) {
-    return j < ctx->digit[s] ? j : j - 1;
-}
-
-/* The digit of the partner in message slot `slot`. */
-static int composite_slot_digit(const composite_ctx *ctx, int s, int slot) {
-    return slot < ctx->digit[s] ? slot : slot + 1;
-}
-
-/* One round's exchange by messages: sends every partner the pixels of
- * `filled` in the piece it keeps, and receives each partner's block for the
- * piece `keep` this rank keeps, in[slot]. */
-static int composite_exchange(composite_ctx *ctx, const float *image, int s, ivr_rect region,
-                              ivr_rect filled, int use_bbox, ivr_rect keep, composite_block *in,
-                              long long *bytes_sent, ivr_err *err) {
-    const int k = ctx->radix[s];
-    MPI_Request *req = ctx->requests;
-    for (int slot = 0; slot < k - 1; slot++)
-        MPI_Irecv(ctx->recv + slot * ctx->slot_bytes[s], (int)ctx->slot_bytes[s], MPI_BYTE,
-                  composite_partner(ctx, s, composite_slot_digit(ctx, s, slot)), COMPOSITE_TAG + s,
-                  ctx->comm, &req[slot]);
-    for (int t = 1; t < k; t++) { /* the next digits first: partners' sends interleave */
-        const int j = (ctx->digit[s] + t) % k, slot = composite_slot(ctx, s, j);
-        const ivr_rect give = composite_piece(region, k, j);
-        const ivr_rect out = use_bbox ? ivr_rect_intersect(filled, give) : give;
-        unsigned char *buf = ctx->send + slot * ctx->slot_bytes[s];
-        composite_scan scan = {ctx->scan, ctx->scan_runs};
-        const size_t len = use_bbox ? composite_pack_runs(&scan, buf, image, ctx->width, out)
-                                    : composite_pack_block(buf, image, ctx->width, out);
-        MPI_Isend(buf, (int)len, MPI_BYTE, composite_partner(ctx, s, j), COMPOSITE_TAG + s,
-                  ctx->comm, &req[k - 1 + slot]);
-        *bytes_sent += (long long)len;
-    }
-    MPI_Status *st = ctx->statuses;
-    if (MPI_Waitall(2 * (k - 1), req, st) != MPI_SUCCESS)
-        return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
-    for (int slot = 0; slot < k - 1; slot++) {
-        int got = 0;
-        if (MPI_Get_count(&st[slot], MPI_BYTE, &got) != MPI_SUCCESS)
-            return ivr_fail(err, "composite: round %d exchange among %d groups failed", s, k);
-        if (composite_unpack(ctx->recv + slot * ctx->slot_bytes[s], got, keep, &in[slot], err))
-            return -1;
-    }
-    return 0;
-}
-
-/* Rank q's control block (this rank's own, writable, when q is its group). */
-static composite_control *composite_control_of(const composite_ctx *ctx, int q) {
-    return (composite_control *)((unsigned char *)ctx->shared.peer[q] +
-                                 composite_control_offset(ctx));
-}
-
-static int32_t *composite_control_rect(composite_control *c, int index) {
-    return (int32_t *)(c + 1) + 4 * index;
-}
-
-static int64_t *composite_control_cost(const composite_ctx *ctx, composite_control *c, int index) {
-    return (int64_t *)(composite_control_rect(c, ctx->partners)) + index;
-}
-
-/* Where this rank is in the list of partner `slot`'s partners in round s:
- * the index of its entries in that partner's control block. */
-static int composite_index_at_partner(const composite_ctx *ctx, int s, int slot) {
-    const int theirs = composite_slot_digit(ctx, s, slot), mine = ctx->digit[s];
-    return ctx->first_partner[s] + (mine < theirs ? mine : mine - 1);
-}
-
-/* One round in place: publishes, for every partner, which rectangle of this
- * rank's image holds the pixels of `filled` in the piece that partner
- * keeps, and that they are ready; waits until each partner's are, and
- * makes in[slot] its pixels of `keep`, read in place and counted when
- * use_bbox. */
-static int composite_exchange_in_place(composite_ctx *ctx, int s, uint32_t seq, ivr_rect region,
-                                       ivr_rect filled, int use_bbox, ivr_rect keep,
-                                       composite_block *in, ivr_err *err) {
-    const int k = ctx->radix[s];
-    composite_control *own = composite_control_of(ctx, ctx->group);
-    for (int slot = 0; slot < k - 1; slot++) {
-        const ivr_rect give = composite_piece(region, k, composite_slot_digit(ctx, s, slot));
-        const ivr_rect out = use_bbox ? ivr_rect_intersect(filled, give) : give;
-        const int32_t r[4] = {out.x0, out.y0, out.x1, out.y1};
-        memcpy(composite_control_rect(own, ctx->first_partner[s] + slot), r, sizeof r);
-    }
-    composite_shared_raise(&own->ready, seq);
-    for (int slot = 0; slot < k - 1; slot++) {
-        const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
-        composite_control *theirs = composite_control_of(ctx, partner);
-        composite_shared_wait(&theirs->ready, seq);
-        int32_t g[4];
-        memcpy(g, composite_control_rect(theirs, composite_index_at_partner(ctx, s, slot)),
-               sizeof g);
-        const ivr_rect r = {g[0], g[1], g[2], g[3]};
-        if (!ivr_rect_empty(r) && !ivr_rect_inside(r, keep))
-            return ivr_fail(err,
-                            "composite: round %d partner's rectangle [%d,%d)x[%d,%d) is not "
-                            "in this rank's piece",
-                            s, r.x0, r.x1, r.y0, r.y1);
-        in[slot] = (composite_block){ivr_rect_empty(r) ? (ivr_rect){0, 0, 0, 0} : r,
-                                     NULL,
-                                     0,
-                                     ctx->shared.peer[partner],
-                                     ctx->width,
-                                     use_bbox ? &ctx->tallies[slot] : NULL};
-    }
-    return 0;
-}
-
-/* In place, after blending round s: records what each partner's pixels
- * would have cost as a message, for that partner to read, and that they
- * have been read; the tight rectangles replace the declared ones, as a
- * message's header would. */
-static void composite_acknowledge(composite_ctx *ctx, int s, uint32_t seq, composite_block *in,
-                                  int use_bbox) {
-    composite_control *own = composite_control_of(ctx, ctx->group);
-    for (int slot = 0; slot < ctx->radix[s] - 1; slot++) {
-        ivr_rect tight = in[slot].rect;
-        *composite_control_cost(ctx, own, ctx->first_partner[s] + slot) =
-            use_bbox
-                ? composite_tally_bytes(in[slot].tally, in[slot].rect, &tight)
-                : COMPOSITE_HEADER_BYTES + COMPOSITE_PIXEL_BYTES * ivr_rect_area(in[slot].rect);
-        in[slot].rect = tight;
-    }
-    composite_shared_raise(&own->read, seq);
-}
-
-/* Waits until every partner of every round has read this rank's pixels
- * (base + s + 1 is round s's sequence); what they counted is what this
- * rank sent. */
-static long long composite_collect_costs(composite_ctx *ctx, uint32_t base) {
-    long long bytes = 0;
-    for (int s = 0; s < ctx->rounds; s++)
-        for (int slot = 0; slot < ctx->radix[s] - 1; slot++) {
-            const int partner = composite_partner(ctx, s, composite_slot_digit(ctx, s, slot));
-            composite_control *theirs = composite_control_of(ctx, partner);
-            composite_shared_wait(&theirs->read, base + (uint32_t)s + 1);
-            bytes += *composite_control_cost(ctx, theirs, composite_index_at_partner(ctx, s, slot));
-        }
-    return bytes;
 }
 
 /* Blends the round's received pieces into the kept one, order[0 .. k - 1]
@@ -552,8 +358,7 @@ static size_t composite_setup_bytes(const composite_ctx *ctx, size_t slots) {
 /* The in-place transport: the image's memory file (its control words
  * after the image) and the partners' addresses once attached. */
 static size_t composite_file_bytes(const composite_ctx *ctx, int groups) {
-    return composite_shared_file_bytes(composite_control_offset(ctx) +
-                                       composite_control_bytes(ctx)) +
+    return composite_shared_file_bytes(composite_in_place_bytes(ctx)) +
            (size_t)groups * sizeof(const float *);
 }
 

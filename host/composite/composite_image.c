@@ -1,7 +1,7 @@
 /* The image layer of compositing (docs/design.md: Compositing), apart from
- * the schedules of composite.c: bounding rectangles, the messages of
- * composite.h (pack, unpack and their checks) and the blending of received
- * messages into an image. Pure: no MPI.
+ * the schedules of composite.c and the transports of composite_transport.c: bounding rectangles,
+ * the messages of composite.h (pack, unpack and their checks) and the blending of received messages
+ * into an image. Pure: no MPI.
  *
  * Sparse pieces travel run-length encoded, as IceT's sparse images do: only
  * active pixels, in runs over the piece's tight rectangle in row-major
@@ -12,7 +12,7 @@
  * own pixel no partner covers costs nothing in a round. The table of runs
  * follows the pixels, so that packing writes each active pixel once, in the
  * same pass that finds the runs. A block read in place from a partner's
- * image (composite.c, one node) has its runs found as its rows are read,
+ * image (composite_transport.c, one node) has its runs found as its rows are read,
  * and tallied as the message it stands for. */
 #include "composite/composite_image.h"
 

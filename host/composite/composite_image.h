@@ -1,8 +1,8 @@
-/* The image layer of compositing, shared by the schedules in composite.c:
- * rectangles, the messages (the formats composite.h documents: a whole
- * rectangle, or the runs of its active pixels) and blending received
- * messages into the partial image without expanding their empty pixels.
- * Internal to the compositing stage; pure, no MPI. */
+/* The image layer of compositing, shared by the schedules in composite.c and
+ * the transports in composite_transport.c: rectangles, the messages (the formats composite.h
+ * documents: a whole rectangle, or the runs of its active pixels) and blending received messages
+ * into the partial image without expanding their empty pixels. Internal to the compositing stage;
+ * pure, no MPI. */
 #ifndef IVR_COMPOSITE_IMAGE_H
 #define IVR_COMPOSITE_IMAGE_H
 
