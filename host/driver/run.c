@@ -39,8 +39,8 @@ int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
     return -1;
 }
 
-double ivr_finest_spacing(const ivr_run *run) {
-    const double *s = run->info.spacing;
+double ivr_finest_spacing(const ivr_volume_info *info) {
+    const double *s = info->spacing;
     double m = s[0] < s[1] ? s[0] : s[1];
     return m < s[2] ? m : s[2];
 }

@@ -77,7 +77,7 @@ typedef struct {
  * and none was signalled, else -1. Collective. */
 int ivr_agree(ivr_run *run, int failed, const ivr_err *err);
 /* The volume's finest voxel spacing: the unit of --step and the opacity. */
-double ivr_finest_spacing(const ivr_run *run);
+double ivr_finest_spacing(const ivr_volume_info *info);
 /* Frees the compositing and gathering contexts of the current pixel
  * pattern, if any; the next frame builds new ones. */
 void ivr_release_contexts(ivr_run *run);

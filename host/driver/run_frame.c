@@ -78,7 +78,7 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
     const ivr_options *o = &run->opt;
     ivr_rect r;
     layout_brick_rect(cam, px, &run->brick, &r);
-    render_pixels rp = {px->lattice, r};
+    render_pixels rp = {.lattice = px->lattice, .cast = r};
     render_settings s = {.step = run->step,
                          .ert = o->ert,
                          .shade = o->shade,
@@ -91,7 +91,8 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
                          .mem_limit = run->gradient_limit,
                          .gradients = o->gradients};
     render_times times = {0};
-    render_chunks chunks = {run->frame_chunks, ivr_chunk_boundary, run};
+    render_chunks chunks = {
+        .chunks = run->frame_chunks, .boundary = ivr_chunk_boundary, .user = run};
     if (inject_failure("render", run->rank, err)) {
         ivr_chunks_failed(run);
         return -1;

@@ -158,7 +158,7 @@ static double ivr_serve_diagonal(const ivr_run *run) {
     double d = 0;
     for (int a = 0; a < 3; a++)
         d += (run->world_hi[a] - run->world_lo[a]) * (run->world_hi[a] - run->world_lo[a]);
-    return sqrt(d) / ivr_finest_spacing(run);
+    return sqrt(d) / ivr_finest_spacing(&run->info);
 }
 
 /* Rank 0 alone, before a frame is broadcast: what would fail on every rank,
@@ -202,8 +202,8 @@ static int ivr_serve_time(ivr_run *run, const serve_frame *f, ivr_err *err) {
     return 0;
 }
 
-static void ivr_stage_seconds(const ivr_run *run, double s[3]) {
-    const double *t = run->stats.seconds;
+static void ivr_stage_seconds(const stats_rank *stats, double s[3]) {
+    const double *t = stats->seconds;
     s[0] = t[STAGE_RENDER] + t[STAGE_READBACK], s[1] = t[STAGE_COMPOSITE];
     s[2] = t[STAGE_CONVERT] + t[STAGE_GATHER] + t[STAGE_REARRANGE];
 }
@@ -226,7 +226,7 @@ static int ivr_serve_chunks(const serve_frame *f) {
 static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image, ivr_err *err) {
     ivr_run *run = user;
     double before[3], after[3], slowest[3];
-    ivr_stage_seconds(run, before);
+    ivr_stage_seconds(&run->stats, before);
     uint64_t bytes[2] = {run->stats.bytes_composite, run->stats.bytes_gather}, total[2];
     ivr_camera cam;
     int failed =
@@ -241,7 +241,7 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
         return -1;
     if (rc == IVR_FRAME_CANCELLED)
         return SERVE_CANCELLED;
-    ivr_stage_seconds(run, after);
+    ivr_stage_seconds(&run->stats, after);
     for (int i = 0; i < 3; i++)
         after[i] -= before[i];
     bytes[0] = run->stats.bytes_composite - bytes[0], bytes[1] = run->stats.bytes_gather - bytes[1];
@@ -256,7 +256,11 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
                            .tiles = run->gath.headers,
                            .lattice = run->gath.lattice,
                            .members = run->lay.members,
-                           .timing = {slowest[0], slowest[1], slowest[2], total[0], total[1]},
+                           .timing = {.render_s = slowest[0],
+                                      .composite_s = slowest[1],
+                                      .gather_s = slowest[2],
+                                      .bytes_composite = total[0],
+                                      .bytes_gather = total[1]},
                            .half_height = cam.half_height};
     memcpy(image->right, cam.right, sizeof cam.right);
     memcpy(image->up, cam.up, sizeof cam.up);
@@ -286,7 +290,9 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
     memcpy(info.world_hi, run->world_hi, sizeof info.world_hi);
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
-    serve_address where = {run->opt.serve_bind, run->opt.serve_port, run->opt.serve_token_file};
+    serve_address where = {.bind = run->opt.serve_bind,
+                           .port = run->opt.serve_port,
+                           .token_file = run->opt.serve_token_file};
     serve_server *server = NULL;
     int failed = ivr_serve_initial(run, &info.initial, err) ||
                  serve_start(run->rank, &where, &info, &server, err);
@@ -296,7 +302,7 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
         return -1;
     }
     run->server = server; /* asked between a frame's pieces (rank 0) */
-    serve_pipeline pipeline = {run, ivr_serve_frame, ivr_serve_check};
+    serve_pipeline pipeline = {.user = run, .frame = ivr_serve_frame, .check = ivr_serve_check};
     int rc = serve_loop(run->rank, server, &pipeline, err);
     run->server = NULL;
     serve_stop(server);

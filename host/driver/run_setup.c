@@ -18,11 +18,11 @@
 /* Outputs may not be inputs (the volume, its data file, the transfer
  * function) nor each other, and their folders must be writable: checked
  * before any work. */
-static int ivr_check_output(ivr_run *run, ivr_err *err) {
-    const char *inputs[] = {run->opt.volume, run->info.data_path, run->opt.tf};
-    const char *outputs[] = {run->opt.output, run->opt.stats};
-    if (run->opt.stats && !strcmp(run->opt.stats, run->opt.output))
-        return ivr_fail(err, "%s: --stats and -o name the same file", run->opt.stats);
+static int ivr_check_output(const ivr_options *opt, const ivr_volume_info *info, ivr_err *err) {
+    const char *inputs[] = {opt->volume, info->data_path, opt->tf};
+    const char *outputs[] = {opt->output, opt->stats};
+    if (opt->stats && !strcmp(opt->stats, opt->output))
+        return ivr_fail(err, "%s: --stats and -o name the same file", opt->stats);
     for (int o = 0; o < 2; o++)
         if (outputs[o] && image_check_output(outputs[o], inputs, 3, err))
             return -1;
@@ -30,28 +30,28 @@ static int ivr_check_output(ivr_run *run, ivr_err *err) {
 }
 
 /* A named --view needs the anatomical frame it is named in. */
-static int ivr_check_named_view(const ivr_run *run, ivr_err *err) {
-    const double *a = run->info.anterior;
-    if (!run->opt.camera.view_name[0] || a[0] != 0 || a[1] != 0 || a[2] != 0)
+static int ivr_check_named_view(const ivr_options *opt, const ivr_volume_info *info, ivr_err *err) {
+    const double *a = info->anterior;
+    if (!opt->camera.view_name[0] || a[0] != 0 || a[1] != 0 || a[2] != 0)
         return 0;
     return ivr_fail(err,
                     "--view %s: %s has no anatomical frame (its NRRD space is not RAS, LAS or "
                     "LPS); use --view AZ,EL",
-                    run->opt.camera.view_name, run->opt.volume);
+                    opt->camera.view_name, opt->volume);
 }
 
 /* What the camera needs beyond the flags: the orbit it must frame and,
  * for anatomical volumes, the face in front with superior up. */
-static void ivr_camera_request(ivr_run *run) {
-    camera_request *c = &run->opt.camera;
-    c->orbit_deg = run->opt.orbit;
-    c->orbit_frames = run->opt.frames;
-    memcpy(c->base_front, run->info.anterior, sizeof c->base_front);
-    memcpy(c->base_up, run->info.superior, sizeof c->base_up);
+static void ivr_camera_request(ivr_options *opt, const ivr_volume_info *info) {
+    camera_request *c = &opt->camera;
+    c->orbit_deg = opt->orbit;
+    c->orbit_frames = opt->frames;
+    memcpy(c->base_front, info->anterior, sizeof c->base_front);
+    memcpy(c->base_up, info->superior, sizeof c->base_up);
 }
 
 int ivr_make_layout(ivr_run *run, ivr_err *err) {
-    ivr_camera_request(run);
+    ivr_camera_request(&run->opt, &run->info);
     layout_request req = {.ranks = run->ranks,
                           .interleave = run->opt.interleave,
                           .volume_interleave = run->opt.volume_interleave,
@@ -65,19 +65,19 @@ int ivr_make_layout(ivr_run *run, ivr_err *err) {
     layout_brick(&run->lay, run->group, &run->brick);
     layout_member(&run->lay, run->group, run->local, &run->member);
     layout_world_box(&run->lay, run->world_lo, run->world_hi);
-    run->step = run->opt.step * ivr_finest_spacing(run) * run->member.step_scale;
+    run->step = run->opt.step * ivr_finest_spacing(&run->info) * run->member.step_scale;
     return 0;
 }
 
 /* The render table's span and size for this volume (tf_table_span); with
  * missing voxels it starts at their reserved value, one entry below the
  * transfer function's first point (docs/design.md: Missing values). */
-static void ivr_table_span(const ivr_run *run, const tf_function *tf, double *lo, double *hi,
-                           int *entries) {
-    tf_table_span(tf, voxel_memory_type(run->info.type) == IVR_U8, lo, hi, entries);
-    if (!run->info.missing.active)
+static void ivr_table_span(const ivr_volume_info *info, const tf_function *tf, double *lo,
+                           double *hi, int *entries) {
+    tf_table_span(tf, voxel_memory_type(info->type) == IVR_U8, lo, hi, entries);
+    if (!info->missing.active)
         return;
-    *lo = run->info.missing.reserved;
+    *lo = info->missing.reserved;
     if (!(*hi > *lo))
         *hi = *lo + 1;
 }
@@ -97,10 +97,10 @@ static void ivr_missing_values(const tf_function *tf, ivr_missing *m) {
 }
 
 /* The table entry the floor falls on (0 when missing voxels are off). */
-static int ivr_floor_entry(const ivr_run *run, double lo, double hi, int entries) {
-    if (!run->info.missing.active)
+static int ivr_floor_entry(const ivr_missing *missing, double lo, double hi, int entries) {
+    if (!missing->active)
         return 0;
-    double e = floor((run->info.missing.floor - lo) * (entries - 1) / (hi - lo) + 0.5);
+    double e = floor((missing->floor - lo) * (entries - 1) / (hi - lo) + 0.5);
     return e < 0 ? 0 : e > entries - 1 ? entries - 1 : (int)e;
 }
 
@@ -130,7 +130,8 @@ void ivr_auto_spec(const ivr_run *run, tf_auto_spec *a) {
     const range_marks *m = &run->range.marks;
     memcpy(a->at, m->at, sizeof a->at);
     a->falling = m->background == RANGE_BG_HIGH;
-    double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(run);
+    double unit =
+        run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(&run->info);
     double extent = 0;
     for (int k = 0; k < 3; k++)
         extent += (run->info.dims[k] - 1) * run->info.spacing[k] / 3;
@@ -163,14 +164,14 @@ static int ivr_make_filter(ivr_run *run, filter_spec *f, ivr_err *err) {
     if (!tf)
         return -1;
     double lo, hi,
-        unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(run);
+        unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(&run->info);
     int entries;
-    ivr_table_span(run, tf, &lo, &hi, &entries);
-    double length = run->member.step_scale * ivr_finest_spacing(run) / unit;
+    ivr_table_span(&run->info, tf, &lo, &hi, &entries);
+    double length = run->member.step_scale * ivr_finest_spacing(&run->info) / unit;
     int rc = filter_opacity_build(tf, lo, hi, entries, length, voxel_memory_type(run->info.type), f,
                                   err);
     if (rc == 0) /* the reserved value is empty space */
-        ivr_fade_filter(f, ivr_floor_entry(run, lo, hi, entries));
+        ivr_fade_filter(f, ivr_floor_entry(&run->info.missing, lo, hi, entries));
     free(tf);
     return rc;
 }
@@ -265,12 +266,13 @@ int ivr_load(ivr_run *run, ivr_err *err) {
 int ivr_build_table(ivr_run *run, const tf_function *tf, ivr_err *err) {
     double lo, hi;
     int entries;
-    ivr_table_span(run, tf, &lo, &hi, &entries);
-    double unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(run);
+    ivr_table_span(&run->info, tf, &lo, &hi, &entries);
+    double unit =
+        run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(&run->info);
     tf_table_free(&run->table);
     if (tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err))
         return -1;
-    ivr_fade_table(&run->table, ivr_floor_entry(run, lo, hi, entries));
+    ivr_fade_table(&run->table, ivr_floor_entry(&run->info.missing, lo, hi, entries));
     return 0;
 }
 
@@ -289,7 +291,8 @@ int ivr_plan(ivr_run *run, ivr_err *err) {
         series_open(&run->opt, run->rank, &run->series, err) ||
         volume_read_header(run->series ? series_path(run->series, 0) : run->opt.volume, &run->info,
                            err) ||
-        ivr_check_output(run, err) || ivr_check_named_view(run, err))
+        ivr_check_output(&run->opt, &run->info, err) ||
+        ivr_check_named_view(&run->opt, &run->info, err))
         return -1;
     if (run->series && run->opt.first_frame >= run->opt.frames)
         return ivr_fail(err, "--first-frame %d is past the series' last frame (%d frames: 0 to %d)",
