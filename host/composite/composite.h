@@ -2,7 +2,9 @@
  * 2009) with bounding rectangles, over the ranks that share a local ID; with
  * every radix 2 it is Ma's binary swap. Plain data in, plain data out: the
  * renderer hands over a compact partial image and the front-to-back order of
- * each round; the rank gets back the finished rectangle it owns. */
+ * each round; the rank gets back the finished rectangle it owns.
+ * composite.c implements it, but for the two pixel helpers at its end
+ * (composite_bounds, composite_reference), which are composite_image.c's. */
 #ifndef IVR_COMPOSITE_H
 #define IVR_COMPOSITE_H
 
