@@ -45,6 +45,26 @@ double ivr_finest_spacing(const ivr_volume_info *info) {
     return m < s[2] ? m : s[2];
 }
 
+layout_request ivr_layout_request(const ivr_options *opt, int ranks, int width, int height) {
+    return (layout_request){.ranks = ranks,
+                            .interleave = opt->interleave,
+                            .volume_interleave = opt->volume_interleave,
+                            .width = width,
+                            .height = height};
+}
+
+memory_request ivr_memory_request(const ivr_run *run, const ivr_layout *lay, int gradients) {
+    const ivr_options *o = &run->opt;
+    return (memory_request){.info = &run->info,
+                            .lay = lay,
+                            .schedule = &run->schedule,
+                            .filter = o->filter,
+                            .range = &o->range,
+                            .composite = o->composite,
+                            .series = run->series != NULL,
+                            .gradients = gradients};
+}
+
 void ivr_release_contexts(ivr_run *run) {
     if (run->pattern_axis >= 0) {
         composite_free(&run->comp);

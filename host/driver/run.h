@@ -78,6 +78,13 @@ typedef struct {
 int ivr_agree(ivr_run *run, int failed, const ivr_err *err);
 /* The volume's finest voxel spacing: the unit of --step and the opacity. */
 double ivr_finest_spacing(const ivr_volume_info *info);
+/* The layout's request for this run's ranks and interleaving at a
+ * width x height image (the command line's, or a served frame's). */
+layout_request ivr_layout_request(const ivr_options *opt, int ranks, int width, int height);
+/* The memory model's request for this run over lay (the run's own layout,
+ * or a served frame's of another size with the same groups), with or
+ * without packed gradients. */
+memory_request ivr_memory_request(const ivr_run *run, const ivr_layout *lay, int gradients);
 /* Frees the compositing and gathering contexts of the current pixel
  * pattern, if any; the next frame builds new ones. */
 void ivr_release_contexts(ivr_run *run);

@@ -92,12 +92,7 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
             *who = kept[i].rank;
             return kept[i].peak;
         }
-    const ivr_options *o = &run->opt;
-    layout_request lr = {.ranks = run->ranks,
-                         .interleave = o->interleave,
-                         .volume_interleave = o->volume_interleave,
-                         .width = w,
-                         .height = h};
+    layout_request lr = ivr_layout_request(&run->opt, run->ranks, w, h);
     ivr_layout lay;
     uint64_t worst = 0;
     *who = 0;
@@ -106,14 +101,7 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
     /* Packed gradients count where the start's check counted them. */
     int gradients = run->stats.memory.part[MEMORY_GRADIENTS] > 0;
     /* Another size, the same groups: the run's compositing schedule holds. */
-    memory_request mem = {.info = &run->info,
-                          .lay = &lay,
-                          .schedule = &run->schedule,
-                          .filter = o->filter,
-                          .range = &o->range,
-                          .composite = o->composite,
-                          .series = run->series != NULL,
-                          .gradients = gradients};
+    memory_request mem = ivr_memory_request(run, &lay, gradients);
     for (int k = 0; k < run->ranks; k++) {
         memory_model m;
         if (memory_model_rank(&mem, k, &m, NULL))
@@ -165,11 +153,7 @@ static double ivr_serve_diagonal(const ivr_run *run) {
  * and what would cost more than the limits allow (docs/design.md: Serving). */
 static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err) {
     ivr_run *run = user;
-    layout_request req = {.ranks = run->ranks,
-                          .interleave = run->opt.interleave,
-                          .volume_interleave = run->opt.volume_interleave,
-                          .width = f->width,
-                          .height = f->height};
+    layout_request req = ivr_layout_request(&run->opt, run->ranks, f->width, f->height);
     ivr_layout lay;
     camera_request c = run->opt.camera;
     c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;

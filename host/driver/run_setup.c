@@ -52,11 +52,7 @@ static void ivr_camera_request(ivr_options *opt, const ivr_volume_info *info) {
 
 int ivr_make_layout(ivr_run *run, ivr_err *err) {
     ivr_camera_request(&run->opt, &run->info);
-    layout_request req = {.ranks = run->ranks,
-                          .interleave = run->opt.interleave,
-                          .volume_interleave = run->opt.volume_interleave,
-                          .width = run->opt.width,
-                          .height = run->opt.height};
+    layout_request req = ivr_layout_request(&run->opt, run->ranks, run->opt.width, run->opt.height);
     if (layout_init(&req, &run->info, &run->lay, err) ||
         composite_schedule_of(run->opt.composite, &run->lay, &run->schedule, err))
         return -1;
@@ -333,13 +329,7 @@ static double ivr_gradient_budget(const memory_model *without, double limit) {
 
 int ivr_check_memory(ivr_run *run, ivr_err *err) {
     const ivr_options *o = &run->opt;
-    memory_request mem = {.info = &run->info,
-                          .lay = &run->lay,
-                          .schedule = &run->schedule,
-                          .filter = o->filter,
-                          .range = &o->range,
-                          .composite = o->composite,
-                          .series = run->series != NULL};
+    memory_request mem = ivr_memory_request(run, &run->lay, 0);
     if (memory_check(MPI_COMM_WORLD, &mem, o->mem_limit, &run->stats.memory, err))
         return -1;
     run->gradient_limit = o->mem_limit;
