@@ -4,8 +4,7 @@
  * thread (serve_loop.c) takes them, has every rank render them and hands
  * the encoded bytes (serve_encode.c) back; serve.c makes and frees the
  * server, serve_token.c its token, serve_info.c its GET /info document.
- * Every field of serve_server below the lock is read and written under it,
- * except those set once in serve_start before the daemon starts. */
+ * Each file's header says which of serve_server's fields it owns. */
 #ifndef IVR_SERVE_INTERNAL_H
 #define IVR_SERVE_INTERNAL_H
 
