@@ -39,10 +39,30 @@ int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
     return -1;
 }
 
-double ivr_finest_spacing(const ivr_run *run) {
-    const double *s = run->info.spacing;
+double ivr_finest_spacing(const ivr_volume_info *info) {
+    const double *s = info->spacing;
     double m = s[0] < s[1] ? s[0] : s[1];
     return m < s[2] ? m : s[2];
+}
+
+layout_request ivr_layout_request(const ivr_options *opt, int ranks, int width, int height) {
+    return (layout_request){.ranks = ranks,
+                            .interleave = opt->interleave,
+                            .volume_interleave = opt->volume_interleave,
+                            .width = width,
+                            .height = height};
+}
+
+memory_request ivr_memory_request(const ivr_run *run, const ivr_layout *lay, int gradients) {
+    const ivr_options *o = &run->opt;
+    return (memory_request){.info = &run->info,
+                            .lay = lay,
+                            .schedule = &run->schedule,
+                            .filter = o->filter,
+                            .range = &o->range,
+                            .composite = o->composite,
+                            .series = run->series != NULL,
+                            .gradients = gradients};
 }
 
 void ivr_release_contexts(ivr_run *run) {

@@ -1,5 +1,5 @@
 /* The driver's side of --serve (host/driver/run.h; host/front/serve.h; docs/design.md:
- * Serving): serve.c speaks HTTP on rank 0 and broadcasts each frame's
+ * Serving): host/front/serve*.c speak HTTP on rank 0 and broadcast each frame's
  * request; here a request becomes the options, layout, table and camera of
  * one frame, rendered on every rank. */
 #include "driver/run.h"
@@ -92,12 +92,7 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
             *who = kept[i].rank;
             return kept[i].peak;
         }
-    const ivr_options *o = &run->opt;
-    layout_request lr = {.ranks = run->ranks,
-                         .interleave = o->interleave,
-                         .volume_interleave = o->volume_interleave,
-                         .width = w,
-                         .height = h};
+    layout_request lr = ivr_layout_request(&run->opt, run->ranks, w, h);
     ivr_layout lay;
     uint64_t worst = 0;
     *who = 0;
@@ -106,14 +101,7 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
     /* Packed gradients count where the start's check counted them. */
     int gradients = run->stats.memory.part[MEMORY_GRADIENTS] > 0;
     /* Another size, the same groups: the run's compositing schedule holds. */
-    memory_request mem = {.info = &run->info,
-                          .lay = &lay,
-                          .schedule = &run->schedule,
-                          .filter = o->filter,
-                          .range = &o->range,
-                          .composite = o->composite,
-                          .series = run->series != NULL,
-                          .gradients = gradients};
+    memory_request mem = ivr_memory_request(run, &lay, gradients);
     for (int k = 0; k < run->ranks; k++) {
         memory_model m;
         if (memory_model_rank(&mem, k, &m, NULL))
@@ -158,18 +146,14 @@ static double ivr_serve_diagonal(const ivr_run *run) {
     double d = 0;
     for (int a = 0; a < 3; a++)
         d += (run->world_hi[a] - run->world_lo[a]) * (run->world_hi[a] - run->world_lo[a]);
-    return sqrt(d) / ivr_finest_spacing(run);
+    return sqrt(d) / ivr_finest_spacing(&run->info);
 }
 
 /* Rank 0 alone, before a frame is broadcast: what would fail on every rank,
  * and what would cost more than the limits allow (docs/design.md: Serving). */
 static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err) {
     ivr_run *run = user;
-    layout_request req = {.ranks = run->ranks,
-                          .interleave = run->opt.interleave,
-                          .volume_interleave = run->opt.volume_interleave,
-                          .width = f->width,
-                          .height = f->height};
+    layout_request req = ivr_layout_request(&run->opt, run->ranks, f->width, f->height);
     ivr_layout lay;
     camera_request c = run->opt.camera;
     c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;
@@ -202,8 +186,8 @@ static int ivr_serve_time(ivr_run *run, const serve_frame *f, ivr_err *err) {
     return 0;
 }
 
-static void ivr_stage_seconds(const ivr_run *run, double s[3]) {
-    const double *t = run->stats.seconds;
+static void ivr_stage_seconds(const stats_rank *stats, double s[3]) {
+    const double *t = stats->seconds;
     s[0] = t[STAGE_RENDER] + t[STAGE_READBACK], s[1] = t[STAGE_COMPOSITE];
     s[2] = t[STAGE_CONVERT] + t[STAGE_GATHER] + t[STAGE_REARRANGE];
 }
@@ -226,7 +210,7 @@ static int ivr_serve_chunks(const serve_frame *f) {
 static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image, ivr_err *err) {
     ivr_run *run = user;
     double before[3], after[3], slowest[3];
-    ivr_stage_seconds(run, before);
+    ivr_stage_seconds(&run->stats, before);
     uint64_t bytes[2] = {run->stats.bytes_composite, run->stats.bytes_gather}, total[2];
     ivr_camera cam;
     int failed =
@@ -241,7 +225,7 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
         return -1;
     if (rc == IVR_FRAME_CANCELLED)
         return SERVE_CANCELLED;
-    ivr_stage_seconds(run, after);
+    ivr_stage_seconds(&run->stats, after);
     for (int i = 0; i < 3; i++)
         after[i] -= before[i];
     bytes[0] = run->stats.bytes_composite - bytes[0], bytes[1] = run->stats.bytes_gather - bytes[1];
@@ -256,7 +240,11 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
                            .tiles = run->gath.headers,
                            .lattice = run->gath.lattice,
                            .members = run->lay.members,
-                           .timing = {slowest[0], slowest[1], slowest[2], total[0], total[1]},
+                           .timing = {.render_s = slowest[0],
+                                      .composite_s = slowest[1],
+                                      .gather_s = slowest[2],
+                                      .bytes_composite = total[0],
+                                      .bytes_gather = total[1]},
                            .half_height = cam.half_height};
     memcpy(image->right, cam.right, sizeof cam.right);
     memcpy(image->up, cam.up, sizeof cam.up);
@@ -286,7 +274,9 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
     memcpy(info.world_hi, run->world_hi, sizeof info.world_hi);
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
-    serve_address where = {run->opt.serve_bind, run->opt.serve_port, run->opt.serve_token_file};
+    serve_address where = {.bind = run->opt.serve_bind,
+                           .port = run->opt.serve_port,
+                           .token_file = run->opt.serve_token_file};
     serve_server *server = NULL;
     int failed = ivr_serve_initial(run, &info.initial, err) ||
                  serve_start(run->rank, &where, &info, &server, err);
@@ -296,7 +286,7 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
         return -1;
     }
     run->server = server; /* asked between a frame's pieces (rank 0) */
-    serve_pipeline pipeline = {run, ivr_serve_frame, ivr_serve_check};
+    serve_pipeline pipeline = {.user = run, .frame = ivr_serve_frame, .check = ivr_serve_check};
     int rc = serve_loop(run->rank, server, &pipeline, err);
     run->server = NULL;
     serve_stop(server);
