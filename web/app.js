@@ -211,6 +211,19 @@ function cameraOf(header) {
   return { right: v(f.right), up: v(f.up), halfHeight: Number(f.half_height), center: v(f.center) };
 }
 
+// X-Ivr-Histogram (a series): time=K;bins=C,C,... the shown step's
+// histogram over the same value axis as GET /info's, drawn under the editor.
+let histogramTime = 0;
+function stepHistogram(header) {
+  const f = fields(header), bins = (f.bins || "").split(",").map(Number);
+  if (!f.time || bins.length !== info.histogram.length || bins.some((n) => !(n >= 0))) return;
+  if (Number(f.time) === histogramTime) return;
+  histogramTime = Number(f.time);
+  info.histogram = bins;
+  window.ivr.histogramTime = histogramTime;
+  drawTf();
+}
+
 const ms = (s) => (1000 * s).toFixed(1) + " ms";
 
 function showTiming(t, network, latency) {
@@ -243,6 +256,17 @@ function showBusy() {
 }
 setInterval(showBusy, 100);
 
+// The interleaving factor is the run's, not the page's: each rank holds only
+// its group's brick, filtered and subsampled for its member's lattice, so
+// another factor needs voxels no rank has kept (docs/browser.md).
+function interleaveNote(ranks, members) {
+  const i = Math.round(Math.log2(members)), allowed = [];
+  for (let k = 0; ranks % (1 << k) === 0 && (1 << k) <= ranks; k++) allowed.push(k);
+  return `interleaving factor i = ${i} (${ranks} ranks allow ${allowed.join(", ")}): fixed for this run, ` +
+    "since each rank keeps only its own filtered share of its group's brick; to try another, " +
+    "restart ivr with -i K";
+}
+
 async function draw(blob) {
   const bitmap = await createImageBitmap(blob);
   sizeCanvas();
@@ -262,6 +286,7 @@ async function delivered(job, r, sent) {
   const drawn = performance.now();
   const t = timing(r.headers.get("X-Ivr-Timing"));
   camera = cameraOf(r.headers.get("X-Ivr-Camera")) || camera;
+  stepHistogram(r.headers.get("X-Ivr-Histogram"));
   drawAxes();
   const network = Math.max(0, (received - sent) / 1000 - t.server);
   const final = !job.moving && (!job.sides || job.level === job.sides.length - 1);
@@ -742,6 +767,7 @@ async function start() {
   }
   $("volume").textContent = `${info.dims.join("\u00d7")} ${info.type}`;
   $("layout").textContent = `${info.ranks} ranks: ${info.groups} groups of ${info.members}; ${info.device}`;
+  $("interleave").textContent = interleaveNote(info.ranks, info.members);
   $("shade").checked = state.shade;
   $("step").value = state.step;
   const sizes = $("size");

@@ -151,8 +151,16 @@ static double ivr_serve_diagonal(const ivr_run *run) {
 
 /* Rank 0 alone, before a frame is broadcast: what would fail on every rank,
  * and what would cost more than the limits allow (docs/design.md: Serving). */
+/* What the serving adds to the run: each shown step's histogram, made on
+ * rank 0 the first time the step is shown (a series; NULL otherwise). */
+typedef struct {
+    ivr_run *run;
+    double *bins;        /* SERVE_HISTOGRAM_BINS a step */
+    unsigned char *have; /* a step's bins are made */
+} ivr_served;
+
 static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err) {
-    ivr_run *run = user;
+    ivr_run *run = ((ivr_served *)user)->run;
     layout_request req = ivr_layout_request(&run->opt, run->ranks, f->width, f->height);
     ivr_layout lay;
     camera_request c = run->opt.camera;
@@ -207,8 +215,30 @@ static int ivr_serve_chunks(const serve_frame *f) {
 
 /* One served frame on every rank; rank 0 gets the image and the slowest
  * rank's seconds per stage. */
+/* Rank 0: the histogram of the series' step shown, over the first step's
+ * data range (the editor's axis), read once; NULL where it cannot be read
+ * (the frame is served without it). */
+static const double *ivr_step_histogram(ivr_served *sv, int step) {
+    ivr_run *run = sv->run;
+    if (!sv->bins || step < 0 || step >= series_steps(run->series))
+        return NULL;
+    double *bins = sv->bins + (size_t)step * SERVE_HISTOGRAM_BINS;
+    if (sv->have[step])
+        return bins;
+    ivr_volume_info v;
+    ivr_err ignored = {0};
+    if (volume_read_header(series_path(run->series, step), &v, &ignored))
+        return NULL;
+    v.missing = run->info.missing;
+    if (serve_histogram(&v, run->range.min, run->range.max, bins, &ignored))
+        return NULL;
+    sv->have[step] = 1;
+    return bins;
+}
+
 static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image, ivr_err *err) {
-    ivr_run *run = user;
+    ivr_served *sv = user;
+    ivr_run *run = sv->run;
     double before[3], after[3], slowest[3];
     ivr_stage_seconds(&run->stats, before);
     uint64_t bytes[2] = {run->stats.bytes_composite, run->stats.bytes_gather}, total[2];
@@ -245,7 +275,9 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
                                       .gather_s = slowest[2],
                                       .bytes_composite = total[0],
                                       .bytes_gather = total[1]},
-                           .half_height = cam.half_height};
+                           .half_height = cam.half_height,
+                           .histogram = ivr_step_histogram(sv, f->time),
+                           .time = f->time};
     memcpy(image->right, cam.right, sizeof cam.right);
     memcpy(image->up, cam.up, sizeof cam.up);
     for (int a = 0; a < 3; a++)
@@ -286,8 +318,18 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
         return -1;
     }
     run->server = server; /* asked between a frame's pieces (rank 0) */
-    serve_pipeline pipeline = {.user = run, .frame = ivr_serve_frame, .check = ivr_serve_check};
+    ivr_served served = {.run = run};
+    if (run->series && run->rank == 0) {
+        size_t steps = (size_t)series_steps(run->series);
+        served.bins = malloc(steps * SERVE_HISTOGRAM_BINS * sizeof *served.bins);
+        served.have = calloc(steps, 1);
+        if (!served.bins || !served.have) /* the page keeps the first step's */
+            free(served.bins), free(served.have), served.bins = NULL, served.have = NULL;
+    }
+    serve_pipeline pipeline = {.user = &served, .frame = ivr_serve_frame, .check = ivr_serve_check};
     int rc = serve_loop(run->rank, server, &pipeline, err);
+    free(served.bins);
+    free(served.have);
     run->server = NULL;
     serve_stop(server);
     return rc;

@@ -70,6 +70,11 @@ typedef struct {
      * vectors (world) and the half view height (world units, orthographic;
      * tan(fov/2) perspective), and the point looked at. */
     double right[3], up[3], half_height, center[3];
+    /* A series: the shown step's histogram (SERVE_HISTOGRAM_BINS counts over
+     * the first step's data range, as GET /info's), which the frame's
+     * X-Ivr-Histogram header carries to the page; NULL otherwise. */
+    const double *histogram;
+    int time;
 } serve_image;
 
 /* Why a frame was refused before it started, beyond the message: the limit
@@ -119,6 +124,11 @@ typedef struct {
 } serve_address;
 
 typedef struct serve_server serve_server;
+
+/* Rank 0 alone, serial: a cheap histogram of volume v for the page's
+ * editor, SERVE_HISTOGRAM_BINS counts of the values in [lo, hi] on up to 32
+ * evenly spaced z-planes. */
+int serve_histogram(const ivr_volume_info *v, double lo, double hi, double *bins, ivr_err *err);
 
 /* Installs the SIGINT and SIGTERM handlers on every rank; on rank 0 also
  * makes the token, the histogram and the /info answer, starts listening and

@@ -216,6 +216,8 @@ static enum MHD_Result serve_frame_request(struct serve_server *s, struct MHD_Co
     serve_common_headers(r, job.type);
     MHD_add_response_header(r, "X-Ivr-Timing", job.timing);
     MHD_add_response_header(r, "X-Ivr-Camera", job.camera);
+    if (job.histogram[0])
+        MHD_add_response_header(r, "X-Ivr-Histogram", job.histogram);
     enum MHD_Result rc = MHD_queue_response(c, MHD_HTTP_OK, r);
     MHD_destroy_response(r);
     return rc;

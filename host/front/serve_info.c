@@ -9,10 +9,7 @@
 
 #include "front/serve_internal.h"
 
-/* A cheap histogram for the page's editor: up to 32 evenly spaced z-planes
- * of the source file, read on rank 0 alone. */
-static int serve_histogram(const ivr_volume_info *v, double lo, double hi, double *bins,
-                           ivr_err *err) {
+int serve_histogram(const ivr_volume_info *v, double lo, double hi, double *bins, ivr_err *err) {
     memset(bins, 0, SERVE_HISTOGRAM_BINS * sizeof *bins);
     ivr_voxel_type t = voxel_memory_type(v->type);
     size_t plane = (size_t)v->dims[0] * v->dims[1];

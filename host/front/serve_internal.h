@@ -38,6 +38,8 @@ typedef struct {
     const char *cancel_why; /* a cancelled job: what stopped it */
     char timing[320];
     char camera[256]; /* X-Ivr-Camera: the frame's camera, for the page's pan */
+    /* X-Ivr-Histogram: "time=K;bins=C,C,..." for a series' frame, else "" */
+    char histogram[32 + 16 * SERVE_HISTOGRAM_BINS];
 } serve_job;
 
 /* The one server. Set once in serve_start, read-only after: token,

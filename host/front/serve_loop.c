@@ -98,6 +98,19 @@ static void serve_send(serve_frame *f) {
     MPI_Wait(&req, MPI_STATUS_IGNORE);
 }
 
+/* The shown step's histogram as the page reads it: "time=K;bins=C,C,...";
+ * empty where the frame has none (a single volume: GET /info has it). */
+static void serve_histogram_header(char *out, size_t size, const serve_image *img) {
+    out[0] = 0;
+    if (!img->histogram)
+        return;
+    size_t n = (size_t)snprintf(out, size, "time=%d;bins=", img->time);
+    for (int b = 0; b < SERVE_HISTOGRAM_BINS && n < size; b++)
+        n += (size_t)snprintf(out + n, size - n, "%s%.0f", b ? "," : "", img->histogram[b]);
+    if (n >= size)
+        out[0] = 0; /* cannot happen with counts below 1e15; never a cut list */
+}
+
 /* Encodes the finished frame into the job, with what it cost. */
 static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
     watchdog_stage("serve: encode");
@@ -131,6 +144,7 @@ static void serve_deliver(serve_job *job, serve_image *img, double t_start) {
              "right=%.9g,%.9g,%.9g;up=%.9g,%.9g,%.9g;half_height=%.9g;center=%.9g,%.9g,%.9g",
              img->right[0], img->right[1], img->right[2], img->up[0], img->up[1], img->up[2],
              img->half_height, img->center[0], img->center[1], img->center[2]);
+    serve_histogram_header(job->histogram, sizeof job->histogram, img);
 }
 
 /* Waits (bounded: 1 s) for an answer that ends the loop, to POST /quit or

@@ -576,12 +576,63 @@ def check_series_play(args):
                  (stopped, "still" if stopped else "not"))
         print("ok: Play walked the series' steps (%s), Pause stopped on step %d"
               % (sorted(seen), stopped))
+        check_step_histograms(s, d, args, stopped)
         rc = s.quit()
         if rc != 0:
             fail("the series server ended with status %d" % rc)
     finally:
         d.quit()
         s.kill()
+
+
+def nrrd_u8_voxels(path):
+    """(nx, ny, nz) and the voxels of an attached raw uint8 NRRD (make_volume.py's)."""
+    with open(path, "rb") as f:
+        head, _, body = f.read().partition(b"\n\n")
+    sizes = [l for l in head.decode().splitlines() if l.startswith("sizes: ")][0]
+    return [int(v) for v in sizes.split()[1:]], body
+
+
+def expected_histogram(path, lo, hi, bins=128):
+    """The editor's histogram as docs/browser.md states it: the values in
+    [lo, hi] of up to 32 evenly spaced z-planes, in equal bins."""
+    (nx, ny, nz), v = nrrd_u8_voxels(path)
+    planes = min(nz, 32)
+    counts = [0] * bins
+    scale = bins / (hi - lo)
+    for k in range(planes):
+        z = k * nz // planes
+        for x in v[z * nx * ny:(z + 1) * nx * ny]:
+            if lo <= x <= hi:
+                counts[min(int((x - lo) * scale), bins - 1)] += 1
+    return counts
+
+
+def check_step_histograms(s, d, args, stopped):
+    """Each step's frame carries that step's histogram (X-Ivr-Histogram) over
+    the first step's range; step 0's equals GET /info's; the page draws the
+    shown step's."""
+    _, _, body = s.request("GET", "/info")
+    info = json.loads(body)
+    lo, hi = info["data_range"]
+    want = [expected_histogram(os.path.join(args.tmp, "step_%d.nrrd" % k), lo, hi)
+            for k in range(3)]
+    if [round(n) for n in info["histogram"]] != want[0]:
+        fail("GET /info's histogram is not step 0's")
+    for k in (2, 0, 1):
+        status, headers, _ = s.frame({"width": 64, "height": 64, "time": k})
+        got = dict(p.split("=", 1) for p in headers.get("X-Ivr-Histogram", "").split(";") if p)
+        if status != 200 or got.get("time") != str(k) or \
+                [int(n) for n in got.get("bins", "").split(",") if n] != want[k]:
+            fail("step %d's frame (status %d) carries X-Ivr-Histogram %r, not its histogram"
+                 % (k, status, headers.get("X-Ivr-Histogram", "")[:80]))
+    if want[1] == want[0]:
+        fail("steps 0 and 1 have the same histogram: the check above proves nothing")
+    shown = d.execute_script("return [window.ivr.histogramTime || 0, info.histogram]")
+    if stopped and (shown[0] != stopped or [round(n) for n in shown[1]] != want[stopped]):
+        fail("the page shows step %s's histogram on step %d" % (shown[0], stopped))
+    print("ok: every step's frame carries its own histogram (step 0's equals /info's); "
+          "the page draws the shown step's")
 
 
 def rank_zero_pid(mpirun):
