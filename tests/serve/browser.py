@@ -7,6 +7,7 @@ import argparse
 import hashlib
 import http.client
 import json
+import math
 import os
 import re
 import statistics
@@ -633,6 +634,11 @@ def check_step_histograms(s, d, args, stopped):
         fail("the page shows step %s's histogram on step %d" % (shown[0], stopped))
     print("ok: every step's frame carries its own histogram (step 0's equals /info's); "
           "the page draws the shown step's")
+    note = d.find_element("id", "interleave").text
+    want_note = "interleaving factor i = %d (2 ranks allow 0, 1)" % round(math.log2(info["members"]))
+    if not note.startswith(want_note) or "restart ivr with -i K" not in note:
+        fail("the interleaving note reads %r" % note)
+    print("ok: the page states the interleaving factor and why it is fixed")
 
 
 def rank_zero_pid(mpirun):
