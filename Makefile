@@ -4,7 +4,7 @@
 
 PREFIX ?= /usr/local
 CC := mpicc
-PKGS := libpng libcjson OpenCL zlib libmicrohttpd libjpeg
+PKGS := libpng libcjson OpenCL zlib libmicrohttpd libjpeg hdf5-openmpi
 PKG_CFLAGS := $(shell pkg-config --cflags $(PKGS) 2>/dev/null)
 PKG_LIBS := $(shell pkg-config --libs $(PKGS) 2>/dev/null)
 # cmocka is for the tests only: ivr itself does not link it.

@@ -44,6 +44,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.mem_limit = run->opt.mem_limit;
     memcpy(s.dims, run->info.dims, sizeof s.dims);
     s.type = voxel_type_name(run->info.type);
+    s.source = run->info.source_note;
     static const char *const range_modes[] = {"auto", "full", "fixed"};
     s.range_mode = range_modes[run->opt.range.mode];
     s.range_lo = run->range.lo, s.range_hi = run->range.hi;

@@ -2,6 +2,7 @@
  * that ivr can read the voxels in place with MPI-IO and turns the header into
  * an ivr_volume_info. Pure: neither MPI nor OpenCL. */
 #include "input/volume.h"
+#include "input/hdf5.h"
 
 #include <ctype.h>
 #include <errno.h>
@@ -503,6 +504,8 @@ static int header_check(const header_ctx *ctx, ivr_volume_info *info, ivr_err *e
 }
 
 int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err) {
+    if (hdf5_is_name(path))
+        return hdf5_read_header(path, info, err);
     header_ctx ctx = {.path = path};
     ivr_volume_info out;
     memset(&out, 0, sizeof out);
@@ -515,6 +518,8 @@ int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err) {
     }
     header_close(&ctx);
     if (rc == 0) {
+        snprintf(out.source_note, sizeof out.source_note,
+                 "NRRD: raw data at byte %lld of its data file, x fastest", out.data_offset);
         *info = out;
     }
     return rc;

@@ -1,6 +1,7 @@
-/* The volume as ivr knows it: what the NRRD header says (nrrd_header.c) and
- * the one function that reads the voxels of an index box (volume_read.c).
- * Pure: neither MPI nor OpenCL. */
+/* The volume as ivr knows it: what the NRRD header (nrrd_header.c) or the
+ * HDF5 dataset (hdf5_header.c) says and the one function that reads the
+ * voxels of an index box (volume_read.c, hdf5_read.c). Neither OpenCL nor
+ * MPI calls (HDF5's parallel build only brings mpi.h along). */
 #ifndef IVR_VOLUME_H
 #define IVR_VOLUME_H
 
@@ -27,6 +28,13 @@ typedef struct {
     float reserved, floor;
 } ivr_missing;
 
+/* Where the voxels are: a raw block at data_offset of data_path (NRRD), or
+ * an HDF5 dataset that the HDF5 library reads and converts. */
+typedef enum { IVR_SOURCE_RAW = 0, IVR_SOURCE_HDF5 = 1 } ivr_source_kind;
+
+#define IVR_DATASET_LEN 1024
+#define IVR_SOURCE_NOTE_LEN 512
+
 typedef struct {
     int dims[3];       /* voxels along x, y, z (fastest first) */
     double spacing[3]; /* world distance between voxel centres */
@@ -40,6 +48,15 @@ typedef struct {
      * with superior up (docs/design.md: World space). */
     double anterior[3], superior[3];
     ivr_missing missing;
+    /* HDF5 (docs/formats.md: HDF5): the dataset's path in data_path; the
+     * library delivers `type` in host order (big_endian is the host's, so
+     * no swap), float64 already converted to float32. chunk_bytes: one
+     * chunk in that type, 0 when contiguous. */
+    ivr_source_kind source;
+    char dataset[IVR_DATASET_LEN];
+    size_t chunk_bytes;
+    /* What --stats says of the source: format, layout, file type, axes. */
+    char source_note[IVR_SOURCE_NOTE_LEN];
 } ivr_volume_info;
 
 /* An index box of voxels, half-open: lo <= idx < hi on every axis. */
@@ -48,7 +65,9 @@ typedef struct {
     int hi[3];
 } ivr_box3i;
 
-/* Reads and checks a NRRD header with Teem (data skipped). Refuses anything
+/* Reads and checks the header of `path`: an HDF5 dataset when
+ * hdf5_is_name says so (hdf5.h), else a NRRD header. The NRRD reader
+ * (Teem, data skipped) refuses anything
  * ivr cannot read with MPI-IO (non-raw encodings, oblique axes, not 3-D,
  * unsupported types, data shorter than the header says), naming the dataset
  * tool where it can fix the problem. */

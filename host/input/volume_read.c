@@ -1,6 +1,8 @@
 /* Serial reader of an index box of a raw volume, and the voxel conversion it
- * shares with the MPI-IO loader. Plain stdio: neither MPI nor Teem. */
+ * shares with the MPI-IO loader. Plain stdio: neither MPI nor Teem (an
+ * HDF5 volume goes to hdf5_read.c). */
 #include "input/volume.h"
+#include "input/hdf5.h"
 
 #include <errno.h>
 #include <math.h>
@@ -172,6 +174,9 @@ int volume_read_box(const ivr_volume_info *info, const ivr_box3i *box, void *dst
     }
     if (box_voxels(box) == 0) {
         return 0;
+    }
+    if (info->source == IVR_SOURCE_HDF5) {
+        return hdf5_read_box(info, box, dst, err);
     }
     read_ctx ctx = {.info = info,
                     .file_size = voxel_type_size(info->type),

@@ -1,4 +1,4 @@
-/* The load stage: MPI-IO reads in z-slabs, member-lattice filter (tent or
+/* The load stage: reads in z-slabs from a source (MPI-IO or HDF5), member-lattice filter (tent or
  * opacity, as channels over the tent's taps) and subsampling plane
  * by plane; with member lattices, the group reads its box once, each member
  * filters a band of rows for every member and sends the held rows (see load.h
@@ -7,63 +7,15 @@
  * types and sizes, the file and its datatypes) and fills the statistics (st). */
 #include "load/load_internal.h"
 
-/* Bytes from the start of the file to the end of read planes up to z
- * (relative): the last voxel they need is the box's corner in plane z. */
-static long long load_end_byte(const load_ctx *c, int z) {
-    const int *d = c->info->dims;
-    long long idx =
-        ((long long)(c->rbox.lo[2] + z) * d[1] + (c->rbox.hi[1] - 1)) * d[0] + (c->rbox.hi[0] - 1);
-    return c->info->data_offset + (idx + 1) * (long long)c->fsize;
-}
+#include "input/hdf5.h"
 
-/* OMPIO reports a collective read past the end of the file as complete, so
- * the file's size decides before reading; the status check catches the
- * rest (ROMIO reports short reads). */
-static int load_check_end(load_ctx *c, int z0, int nz, ivr_err *err) {
-    long long need = load_end_byte(c, z0 + nz - 1);
-    if (c->file_size >= need) {
-        return nz;
-    }
-    c->failed = 1;
-    ivr_fail(err,
-             "%s: truncated: source planes z %d..%d need %lld bytes but the file has %lld "
-             "(shorter than its header says)",
-             c->info->data_path, c->rbox.lo[2] + z0, c->rbox.lo[2] + z0 + nz - 1, need,
-             c->file_size);
-    return 0;
-}
-
-static int load_check_read(load_ctx *c, int rc, MPI_Status *status, size_t want, ivr_err *err) {
-    MPI_Count got = 0;
-    if (rc != MPI_SUCCESS) {
-        char why[MPI_MAX_ERROR_STRING];
-        int len = 0;
-        MPI_Error_string(rc, why, &len);
-        c->failed = 1;
-        return ivr_fail(err, "%s: read failed: %s", c->info->data_path, why);
-    }
-    MPI_Get_elements_x(status, c->row_type, &got);
-    c->st.bytes_read += got > 0 ? (size_t)got : 0;
-    if ((size_t)got != want) {
-        c->failed = 1;
-        return ivr_fail(err, "%s: truncated: read %lld of %zu bytes (shorter than its header says)",
-                        c->info->data_path, (long long)got, want);
-    }
-    return 0;
-}
-
-/* Read planes z0 .. z0 + nz - 1 (relative) into buf, collectively; nz may
- * be 0. Returns 1 if they arrived. */
+/* Read planes z0 .. z0 + nz - 1 (relative) into buf from the source,
+ * collectively; nz may be 0. Returns 1 if they arrived. */
 static int load_read_planes(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err *err) {
-    nz = nz > 0 && !c->failed ? load_check_end(c, z0, nz, err) : 0;
     double t0 = ivr_now();
-    load_view_slab(c, z0, nz, err);
-    nz = c->failed ? 0 : nz;
-    int rows = nz * c->rdims[1];
-    MPI_Status status;
-    int rc = MPI_File_read_at_all(c->file, 0, buf, rows, c->row_type, &status);
+    int got = c->src->read(c, z0, nz, buf, err);
     c->st.read_seconds += ivr_now() - t0;
-    if (nz == 0 || load_check_read(c, rc, &status, (size_t)rows * c->row_raw, err) != 0) {
+    if (!got) {
         return 0;
     }
     c->st.slabs++;
@@ -123,6 +75,7 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
     c->elem_type = c->file_type = c->row_type = MPI_DATATYPE_NULL;
     c->file = MPI_FILE_NULL;
     c->g.comm = MPI_COMM_NULL;
+    c->src = info->source == IVR_SOURCE_HDF5 ? &load_source_hdf5 : &load_source_mpiio;
 }
 
 /* Member lattices in groups of more than one: the group reads its box once
@@ -189,7 +142,7 @@ void load_before_mpi_init(void) {
 /* The rounds of reads (and exchanges), then the collective close. */
 static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
     double t0 = ivr_now();
-    load_file_size(c, err);
+    c->src->begin(c, err);
     c->st.read_seconds += ivr_now() - t0;
     if (c->exchange) {
         MPI_Comm_split(comm, c->g.group, c->g.me, &c->g.comm);
@@ -202,7 +155,7 @@ static void load_stream(load_ctx *c, MPI_Comm comm, int rounds, ivr_err *err) {
         }
     }
     t0 = ivr_now();
-    MPI_File_close(&c->file);
+    c->src->close(c);
     c->st.read_seconds += ivr_now() - t0;
     if (c->exchange) {
         load_group_verdict(c, comm, err);
@@ -221,7 +174,7 @@ static int load_run(MPI_Comm comm, const ivr_volume_info *info, const ivr_layout
     *voxels_out = NULL;
     load_prepare(&c, comm, lay, filter, slab_budget, allow_exchange, err);
     double t0 = ivr_now();
-    load_open(&c, comm, err);
+    c.src->open(&c, comm, err);
     c.st.read_seconds += ivr_now() - t0;
     int rounds = 0;
     if (load_agree(&c, comm, &rounds, err) == 0) {
@@ -291,6 +244,10 @@ int load_model(const ivr_volume_info *info, const ivr_layout *lay, int rank, int
         size_t all = (size_t)c.slab_planes * c.plane_raw * (size_t)lay->ranks;
         out->read_rows = c.slab_planes * c.rdims[1];
         out->mpi_io = 2 * (all < agg ? all : agg) + (size_t)out->read_rows * LOAD_MPIIO_ROW_BYTES;
+        /* HDF5: its chunk cache and one chunk decompressed beside it
+         * (docs/memory.md: HDF5). */
+        if (info->source == IVR_SOURCE_HDF5)
+            out->mpi_io += IVR_HDF5_CHUNK_CACHE + info->chunk_bytes;
     }
     load_release(&c);
     return rc;

@@ -1,20 +1,7 @@
-/* The load stage's collective steps: every rank calls each the same
- * number of times (open, agreement, the slab's file view, the file size).
- * Of load_ctx it writes the file handle and view, the slab planes and the
- * group's rounds, and the failed flag when a step fails. */
+/* The load stage's agreement after the source's open: every rank calls it
+ * once. Of load_ctx it writes the slab planes and the group's rounds, the
+ * failed flag when a step fails, and closes the source when it must. */
 #include "load/load_internal.h"
-
-void load_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
-    int rc = MPI_File_open(comm, c->info->data_path, MPI_MODE_RDONLY, MPI_INFO_NULL, &c->file);
-    c->opened = rc == MPI_SUCCESS;
-    if (!c->opened && !c->failed) {
-        char why[MPI_MAX_ERROR_STRING];
-        int len = 0;
-        MPI_Error_string(rc, why, &len);
-        c->failed = 1;
-        ivr_fail(err, "%s: cannot open with MPI-IO: %s", c->info->data_path, why);
-    }
-}
 
 /* The collective reads every rank takes: its own slabs, or with the
  * exchange enough rounds for the deepest box of any group at the agreed
@@ -51,8 +38,7 @@ int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
          * all), the others' handles are left open rather than risking a
          * close that would wait for ranks that never call it. */
         if (all[0] >= 0) {
-            MPI_File_close(&c->file);
-            c->opened = 0;
+            c->src->close(c);
         }
     }
     if (all[0] >= 0 && !c->failed) {
@@ -66,46 +52,4 @@ int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err) {
     }
     *rounds = load_agreed_rounds(c, all);
     return 0;
-}
-
-/* Collective: the file view of one slab, read planes z0 .. z0 + nz - 1
- * (relative) of the read box inside the whole volume (C order, z slowest),
- * after the data offset; reads go by read rows. One view per slab, not one
- * for the whole box, because MPI-IO flattens a view into one entry per
- * contiguous run (a row here) and keeps the list until the next view: per
- * slab it stays proportional to the slab (docs/design.md: Memory). A rank
- * with nothing to read in the round (nz = 0) still takes part, with a
- * one-plane view it does not read. Every rank calls it, whatever happened
- * before; a failure is recorded, not returned early. */
-void load_view_slab(load_ctx *c, int z0, int nz, ivr_err *err) {
-    const int *d = c->info->dims;
-    if (nz < 1 || z0 < 0 || z0 + nz > c->rdims[2]) {
-        z0 = 0, nz = 1;
-    }
-    int sizes[3] = {d[2], d[1], d[0]};
-    int sub[3] = {nz, c->rdims[1], c->rdims[0]};
-    int starts[3] = {c->rbox.lo[2] + z0, c->rbox.lo[1], c->rbox.lo[0]};
-    MPI_Datatype view = MPI_DATATYPE_NULL;
-    int made = c->elem_type != MPI_DATATYPE_NULL && c->rdims[0] > 0 && c->rdims[1] > 0 &&
-               c->rdims[2] > 0 &&
-               MPI_Type_create_subarray(3, sizes, sub, starts, MPI_ORDER_C, c->elem_type, &view) ==
-                   MPI_SUCCESS &&
-               MPI_Type_commit(&view) == MPI_SUCCESS;
-    /* A rank that could not make its view still calls set_view (with a
-     * contiguous byte view) so that the collective completes. */
-    int rc = MPI_File_set_view(c->file, (MPI_Offset)c->info->data_offset, MPI_BYTE,
-                               made ? view : MPI_BYTE, "native", MPI_INFO_NULL);
-    load_free_type(&c->file_type);
-    c->file_type = made ? view : MPI_DATATYPE_NULL;
-    if ((!made || rc != MPI_SUCCESS) && !c->failed) {
-        load_fail_here(c, err, "cannot set the MPI-IO file view");
-    }
-}
-
-/* On every rank, once: get_size may be collective in some implementations. */
-void load_file_size(load_ctx *c, ivr_err *err) {
-    int rs = MPI_File_get_size(c->file, &c->file_size);
-    if (rs != MPI_SUCCESS && !c->failed) {
-        load_fail_here(c, err, "cannot get the file's size");
-    }
 }

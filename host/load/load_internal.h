@@ -133,8 +133,32 @@ typedef struct {
     size_t recv_cap;            /* contiguous per sender, before they go to their place */
 } load_group;
 
-/* One rank's load: what it reads, what it keeps, its buffers and handles. */
+typedef struct load_ctx load_ctx;
+
+/* Where the load's voxels come from (load_source_mpiio.c: the raw data of a
+ * NRRD volume; load_source_hdf5.c: an HDF5 dataset). All four are called by
+ * every rank, in this order, whatever happened before; a failure is recorded
+ * in the context (failed, and err), never returned early:
+ *   open:  collective; sets opened when this rank's open succeeded;
+ *   begin: after the ranks agreed that everyone opened;
+ *   read:  read planes z0 .. z0 + nz - 1 (relative) of the read box rbox
+ *          into buf, x fastest, in info->type as the file's bytes would be
+ *          (load_to_memory converts); nz = 0 takes part and reads nothing.
+ *          Counts st.bytes_read; returns 1 if the planes arrived;
+ *   close: collective; clears opened.
+ * The plan, filters, exchange and statistics do not depend on the source. */
 typedef struct {
+    const char *name;
+    void (*open)(load_ctx *c, MPI_Comm comm, ivr_err *err);
+    void (*begin)(load_ctx *c, ivr_err *err);
+    int (*read)(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err *err);
+    void (*close)(load_ctx *c);
+} load_source;
+
+extern const load_source load_source_mpiio, load_source_hdf5;
+
+/* One rank's load: what it reads, what it keeps, its buffers and handles. */
+struct load_ctx {
     const ivr_volume_info *info;
     const ivr_member *member;
     load_mode mode;
@@ -168,7 +192,9 @@ typedef struct {
     int opened;
     int failed; /* this rank's err holds a message */
     load_stats st;
-} load_ctx;
+    const load_source *src;
+    struct load_hdf5 *h5; /* the HDF5 source's handles */
+};
 
 /* a * b, or 0 and *ovf set when it does not fit a size_t. */
 static inline size_t load_mul(size_t a, size_t b, int *ovf) {
@@ -247,10 +273,7 @@ int load_group_prepare(load_ctx *c, const ivr_layout *lay, int rank, size_t budg
 int load_make_types(load_ctx *c, ivr_err *err);
 void load_free_type(MPI_Datatype *t);
 void load_release(load_ctx *c);
-void load_open(load_ctx *c, MPI_Comm comm, ivr_err *err);
 int load_agree(load_ctx *c, MPI_Comm comm, int *rounds, ivr_err *err);
-void load_view_slab(load_ctx *c, int z0, int nz, ivr_err *err);
-void load_file_size(load_ctx *c, ivr_err *err);
 void load_to_memory(const load_ctx *c, const void *raw, void *dst, size_t n);
 float load_point(const float *v, size_t step, const load_taps *t, const load_kernel *kern, int s,
                  const load_channel *ch);

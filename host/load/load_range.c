@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include "base/clock.h"
+#include "input/hdf5.h"
 #include "load/load.h"
 
 #define RANGE_CHUNK_BYTES ((size_t)8 << 20)
@@ -25,6 +26,7 @@ static int range_int_bins(ivr_voxel_type type) {
 typedef struct {
     const ivr_volume_info *info;
     int fd;
+    ivr_hdf5_reader *h5; /* an HDF5 volume's dataset, instead of fd */
     size_t first, count; /* this rank's voxels, in file order */
     size_t file_size;    /* bytes per voxel in the file */
     void *raw;           /* one chunk as read */
@@ -120,7 +122,9 @@ static int range_chunk(range_scan *s, size_t idx, size_t n, range_acc *acc, ivr_
     const ivr_volume_info *info = s->info;
     size_t bytes = n * s->file_size, done = 0;
     off_t off = (off_t)(info->data_offset + (long long)(idx * s->file_size));
-    while (done < bytes) {
+    if (s->h5 && hdf5_reader_run(s->h5, idx, n, s->raw, err) != 0)
+        return -1;
+    while (!s->h5 && done < bytes) {
         ssize_t got = pread(s->fd, (char *)s->raw + done, bytes - done, off + (off_t)done);
         if (got < 0 && errno == EINTR)
             continue;
@@ -182,6 +186,10 @@ static int range_open(range_scan *s, int rank, int ranks, ivr_err *err) {
         return ivr_fail(err, "out of memory for the value range scan");
     if (s->count == 0)
         return 0;
+    if (info->source == IVR_SOURCE_HDF5) {
+        s->h5 = hdf5_reader_open(info, err);
+        return s->h5 ? 0 : -1;
+    }
     s->fd = open(info->data_path, O_RDONLY);
     if (s->fd < 0)
         return ivr_fail(err, "%s: cannot open: %s", info->data_path, strerror(errno));
@@ -191,6 +199,7 @@ static int range_open(range_scan *s, int rank, int ranks, ivr_err *err) {
 static void range_close(range_scan *s) {
     if (s->fd >= 0)
         close(s->fd);
+    hdf5_reader_close(s->h5);
     free(s->raw);
     free(s->values);
 }

@@ -272,6 +272,8 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON *vol = cJSON_AddObjectToObject(root, "volume");
     cJSON_AddItemToObject(vol, "dims", cJSON_CreateIntArray(s->dims, 3));
     cJSON_AddStringToObject(vol, "type", s->type ? s->type : "");
+    if (s->source && s->source[0])
+        cJSON_AddStringToObject(vol, "source", s->source);
     if (s->range_mode) {
         cJSON *range = cJSON_AddObjectToObject(vol, "value_range");
         cJSON_AddStringToObject(range, "mode", s->range_mode);
@@ -373,6 +375,8 @@ void stats_print_table(FILE *out, const stats_summary *s) {
     fprintf(out, "  volume %dx%dx%d %s, renderer %s%s%s\n", s->dims[0], s->dims[1], s->dims[2],
             s->type ? s->type : "", s->renderer ? s->renderer : "raycast",
             s->device ? ", device " : "", s->device ? s->device : "");
+    if (s->source && s->source[0])
+        fprintf(out, "  source %s\n", s->source);
     if (s->gradients_asked)
         fprintf(out, "  gradients %s asked, %s ran (frames: %llu sampled, %llu packed)%s%s\n",
                 s->gradients_asked, stats_gradients_ran(&s->gradients),

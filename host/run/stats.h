@@ -89,6 +89,7 @@ typedef struct {
     int width, height;
     int dims[3];
     const char *type;
+    const char *source; /* where the voxels came from (volume.h: source_note) */
     const char *device;
     const char *renderer;        /* "raycast" or "slices" */
     const char *composite;       /* the strategy that ran: "bswap", "radix-k", "direct-send" */
