@@ -6,12 +6,16 @@
 # encodes for real. python3-vtk9 writes .vti files with VTK's own writer for
 # tests/tools/vti_vtk.sh (which skips, saying so, without it); slurm-wlm and
 # munge for the Slurm test (tests/slurm), which starts its own one-node Slurm.
+# libhdf5-openmpi-dev is parallel HDF5 (Open MPI's build): ivr reads HDF5
+# datasets in place with it; python3-h5py writes the HDF5 files of
+# tests/mpi/hdf5.sh.
 set -eu
 PKGS="build-essential pkg-config make
 pocl-opencl-icd opencl-headers ocl-icd-opencl-dev clinfo
 openmpi-bin libopenmpi-dev
 libpng-dev zlib1g-dev libcmocka-dev libteem-dev libcjson-dev libnifti2-dev
 libmicrohttpd-dev libjpeg62-turbo-dev
+libhdf5-openmpi-dev python3-h5py
 clang libclang-rt-14-dev clang-format
 python3 python3-matplotlib python3-numpy
 chromium chromium-driver python3-selenium ffmpeg

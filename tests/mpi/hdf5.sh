@@ -24,10 +24,14 @@ run_ivr() { # N OUT VOLUME args...: ivr on N ranks; fails the test if ivr does
     timeout 120 $MPI -np "$n" "$IVR" "$vol" $COMMON -o "$out" "$@" > "$out.log" 2>&1 ||
         { cat "$out.log"; fail "ivr -np $n $vol $*"; }
 }
-same() { # N ARGS H5 NRRD WHAT: the two images must be byte for byte equal
-    run_ivr "$1" "$T/n.png" "$4" $2
-    run_ivr "$1" "$T/h.png" "$3" $2 # last: a --stats file in ARGS is the HDF5 run's
+same() { # N ARGS H5 NRRD WHAT: the two images must be byte for byte equal, and the
+    # value-range scans (each rank reads its share with the serial reader) agree
+    run_ivr "$1" "$T/n.png" "$4" $2 --stats "$T/n.json"
+    run_ivr "$1" "$T/h.png" "$3" $2 --stats "$T/s.json"
     cmp -s "$T/h.png" "$T/n.png" || fail "$5 at -np $1 $2: the HDF5 image differs from the NRRD one"
+    r="s['volume']['value_range']"
+    [ "$(json "$T/s.json" "$r")" = "$(json "$T/n.json" "$r")" ] ||
+        fail "$5 at -np $1 $2: value range $(json "$T/s.json" "$r"), NRRD's $(json "$T/n.json" "$r")"
 }
 lit() { $PY -c "
 import sys; sys.path.insert(0, 'tests/lib'); from png_pixels import rgb_rows
@@ -42,7 +46,7 @@ for c in "uint8 contiguous little attrs" "uint16 chunked little attrs" \
     $MAKE pair "$v.h5" "$v.nrrd" "$@"
     dset=":/fields/density"
     [ "$4" != vtkhdf ] || dset="" # the file's only 3-D dataset
-    same 1 "-i 0 --stats $T/s.json" "$v.h5$dset" "$v.nrrd" "$c"
+    same 1 "-i 0" "$v.h5$dset" "$v.nrrd" "$c"
     cp "$T/h.png" "$v.png" && cp "$T/s.json" "$v.json"
 done
 echo "hdf5: every type, layout, order and geometry at N = 1 equals NRRD"
@@ -100,6 +104,6 @@ refused "$T/lzf.h5:/density" "$T/lzf.h5: dataset /density needs HDF5 filter 3200
 refused "$T/two.h5" "$T/two.h5: holds 2 3-D datasets (/a, /b): name one as"
 refused "$T/spacing.h5:/density" "$T/spacing.h5: dataset /density: attributes spacing"
 refused "$T/truncated.h5:/density" "$T/truncated.h5: " 2
-grep -q "truncated" "$T/bad.log" || { cat "$T/bad.log"; fail "a truncated file is not called so"; }
+grep -q "truncated file: eof = " "$T/bad.log" || { cat "$T/bad.log"; fail "a truncated file is not called so"; }
 echo "hdf5: bad inputs refused with their message, nothing written"
 rm -rf "$T"
