@@ -9,7 +9,10 @@
 # a chunked big-endian float and a contiguous uint8 dataset. --stats names
 # the source. A series over files and one over datasets of one file give the
 # NRRD series' frames. Bad inputs are refused on every rank with a message
-# naming the file and dataset, no image written. About 40 s on two cores.
+# naming the file and dataset, no image written. 20 s of CPU (100 s of wall
+# time on two cores under a load average of 10). Under AddressSanitizer
+# (build/asan) a sample: three datasets at N = 1, N = 3 (i 0) and 8 (i 3),
+# the series over datasets, every bad input.
 # Needs $IVR_BUILD and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
 NAME=hdf5
@@ -17,6 +20,8 @@ NAME=hdf5
 PY=/usr/bin/python3
 MAKE="$PY tests/mpi/hdf5_volume.py"
 COMMON="--size 96x96 --ert 1 --view 30,20"
+QUICK=0
+case "$B" in *asan*) QUICK=1 ;; esac
 
 run_ivr() { # N OUT VOLUME args...: ivr on N ranks; fails the test if ivr does
     n=$1 out=$2 vol=$3
@@ -42,6 +47,7 @@ for c in "uint8 contiguous little attrs" "uint16 chunked little attrs" \
     "int16 chunked big attrs" "float32 chunked big attrs" "float64 contiguous big none" \
     "float32 chunked little vtkhdf"; do
     set -- $c
+    case "$QUICK $1 $2" in "1 uint16 chunked" | "1 int16 chunked" | "1 float64 contiguous") continue ;; esac
     v="$T/$1_$2_$3_$4"
     $MAKE pair "$v.h5" "$v.nrrd" "$@"
     dset=":/fields/density"
@@ -52,7 +58,7 @@ done
 echo "hdf5: every type, layout, order and geometry at N = 1 equals NRRD"
 [ "$(lit "$T/h.png")" -gt 1000 ] || fail "the image is almost empty: the comparisons prove little"
 # The geometry is read: the VTKHDF file's image is not the unit-spacing one.
-! cmp -s "$T/float64_contiguous_big_none.png" "$T/float32_chunked_little_vtkhdf.png" ||
+[ "$QUICK" = 1 ] || ! cmp -s "$T/float64_contiguous_big_none.png" "$T/float32_chunked_little_vtkhdf.png" ||
     fail "VTKHDF spacing and origin make no difference"
 src=$(json "$T/float32_chunked_big_attrs.json" "s['volume']['source']")
 case $src in "HDF5 dataset /fields/density: chunked 8x8x8 (z,y,x), deflate"*"float32 big-endian"*"C order (z slowest"*"from attributes") ;;
@@ -60,11 +66,13 @@ case $src in "HDF5 dataset /fields/density: chunked 8x8x8 (z,y,x), deflate"*"flo
 
 # More ranks, the group exchange and the filters.
 F="$T/float32_chunked_big_attrs"
-for cfg in "3|-i 0" "4|-i 1" "8|-i 0" "8|-i 3"; do
-    same "${cfg%%|*}" "${cfg#*|}" "$F.h5:/fields/density" "$F.nrrd" "chunked big-endian float32"
+CONFIGS="3:0 4:1 8:0 8:3" # N:i
+[ "$QUICK" = 0 ] || CONFIGS="3:0 8:3"
+for cfg in $CONFIGS; do
+    same "${cfg%%:*}" "-i ${cfg#*:}" "$F.h5:/fields/density" "$F.nrrd" "chunked big-endian float32"
 done
 U="$T/uint8_contiguous_little_attrs"
-same 8 "-i 3" "$U.h5:/fields/density" "$U.nrrd" "contiguous uint8"
+[ "$QUICK" = 1 ] || same 8 "-i 3" "$U.h5:/fields/density" "$U.nrrd" "contiguous uint8"
 echo "hdf5: N = 3 (i 0), 4 (i 1), 8 (i 0, 3) equal NRRD"
 
 # Time series: over files, and over datasets of one file.
@@ -72,10 +80,10 @@ $MAKE series "$T/run_%04d.h5" 3
 $MAKE steps "$T/steps.h5" 3
 $MAKE nrrd-series "$T/run_%04d.nrrd" 3
 run_ivr 2 "$T/fn.png" "$T/run_%04d.nrrd" --steps 0:2 --tf grey
-run_ivr 2 "$T/ff.png" "$T/run_%04d.h5:/density" --steps 0:2 --tf grey
+[ "$QUICK" = 1 ] || run_ivr 2 "$T/ff.png" "$T/run_%04d.h5:/density" --steps 0:2 --tf grey
 run_ivr 2 "$T/fd.png" "$T/steps.h5:/step_%04d/density" --steps 0:2 --tf grey
 for k in 0000 0001 0002; do
-    cmp -s "$T/fn_$k.png" "$T/ff_$k.png" || fail "series over files: frame $k differs from NRRD's"
+    [ "$QUICK" = 1 ] || cmp -s "$T/fn_$k.png" "$T/ff_$k.png" || fail "series over files: frame $k differs from NRRD's"
     cmp -s "$T/fn_$k.png" "$T/fd_$k.png" || fail "series over datasets: frame $k differs from NRRD's"
 done
 ! cmp -s "$T/fn_0000.png" "$T/fn_0002.png" || fail "the series' steps do not differ"
