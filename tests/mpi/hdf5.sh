@@ -55,7 +55,7 @@ for c in "uint8 contiguous little attrs" "uint16 chunked little attrs" \
     same 1 "-i 0" "$v.h5$dset" "$v.nrrd" "$c"
     cp "$T/h.png" "$v.png" && cp "$T/s.json" "$v.json"
 done
-echo "hdf5: every type, layout, order and geometry at N = 1 equals NRRD"
+echo "hdf5: the types, layouts, orders and geometries at N = 1 equal NRRD"
 [ "$(lit "$T/h.png")" -gt 1000 ] || fail "the image is almost empty: the comparisons prove little"
 # The geometry is read: the VTKHDF file's image is not the unit-spacing one.
 [ "$QUICK" = 1 ] || ! cmp -s "$T/float64_contiguous_big_none.png" "$T/float32_chunked_little_vtkhdf.png" ||
@@ -73,7 +73,7 @@ for cfg in $CONFIGS; do
 done
 U="$T/uint8_contiguous_little_attrs"
 [ "$QUICK" = 1 ] || same 8 "-i 3" "$U.h5:/fields/density" "$U.nrrd" "contiguous uint8"
-echo "hdf5: N = 3 (i 0), 4 (i 1), 8 (i 0, 3) equal NRRD"
+echo "hdf5: N:i = $CONFIGS equal NRRD"
 
 # Time series: over files, and over datasets of one file.
 $MAKE series "$T/run_%04d.h5" 3
