@@ -358,7 +358,9 @@ size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, i
                   sizeof(uint64_t);
     if (req->mode == RANGE_AUTO && info->type == IVR_F32) /* the refining pass's, alongside */
         bins += (size_t)RANGE_REFINE_BINS * RANGE_FLOAT_BINS * sizeof(uint64_t);
-    return chunk * fsize + values + bins;
+    /* HDF5: the serial reader's chunk cache and one chunk beside it. */
+    size_t hdf5 = info->source == IVR_SOURCE_HDF5 ? IVR_HDF5_CHUNK_CACHE + info->chunk_bytes : 0;
+    return chunk * fsize + values + bins + hdf5;
 }
 
 /* Every type and every --range reads the file, so that the statistics' min,
