@@ -53,11 +53,16 @@ ivr_hdf5_reader *hdf5_reader_open(const ivr_volume_info *info, ivr_err *err) {
     return r;
 }
 
-/* Reads the file space's selection (n voxels) into dst. */
-static int hdf5_reader_read(ivr_hdf5_reader *r, size_t n, void *dst, ivr_err *err) {
-    hsize_t count = n;
-    hid_t mspace = H5Screate_simple(1, &count, NULL);
-    herr_t rc = mspace >= 0 ? H5Dread(r->did, r->mtype, mspace, r->fspace, H5P_DEFAULT, dst) : -1;
+/* Reads the block start + count of the file into dst, through a memory
+ * space of the block's shape (HDF5 then maps each chunk's part as a block;
+ * a differently shaped space makes it walk the selection voxel by voxel). */
+static int hdf5_reader_block(ivr_hdf5_reader *r, const hsize_t start[3], const hsize_t count[3],
+                             void *dst, ivr_err *err) {
+    hid_t mspace = H5Screate_simple(3, count, NULL);
+    herr_t rc =
+        mspace >= 0 && H5Sselect_hyperslab(r->fspace, H5S_SELECT_SET, start, NULL, count, NULL) >= 0
+            ? H5Dread(r->did, r->mtype, mspace, r->fspace, H5P_DEFAULT, dst)
+            : -1;
     if (mspace >= 0)
         H5Sclose(mspace);
     if (rc < 0) {
@@ -70,25 +75,22 @@ static int hdf5_reader_read(ivr_hdf5_reader *r, size_t n, void *dst, ivr_err *er
 }
 
 int hdf5_reader_box(ivr_hdf5_reader *r, const ivr_box3i *box, void *dst, ivr_err *err) {
-    size_t n = box_voxels(box);
-    if (n == 0)
+    if (box_voxels(box) == 0)
         return 0;
     hsize_t start[3] = {(hsize_t)box->lo[2], (hsize_t)box->lo[1], (hsize_t)box->lo[0]};
     hsize_t count[3] = {(hsize_t)(box->hi[2] - box->lo[2]), (hsize_t)(box->hi[1] - box->lo[1]),
                         (hsize_t)(box->hi[0] - box->lo[0])};
-    if (H5Sselect_hyperslab(r->fspace, H5S_SELECT_SET, start, NULL, count, NULL) < 0)
-        return ivr_fail(err, "%s: dataset %s: cannot select a box", r->info->data_path,
-                        r->info->dataset);
-    return hdf5_reader_read(r, n, dst, err);
+    return hdf5_reader_block(r, start, count, dst, err);
 }
 
-/* A linear run is at most five blocks in C order: the rest of a row, the
- * rest of a plane, whole planes, rows of the last plane, part of a row. The
- * union's elements come in file order, which is the run's. */
+/* A linear run is at most five blocks in C order, read one after the
+ * other: the rest of a row, the rest of a plane, whole planes, rows of the
+ * last plane, part of a row. */
 int hdf5_reader_run(ivr_hdf5_reader *r, size_t idx, size_t n, void *dst, ivr_err *err) {
     const size_t nx = (size_t)r->info->dims[0], ny = (size_t)r->info->dims[1], plane = nx * ny;
-    H5S_seloper_t op = H5S_SELECT_SET;
-    for (size_t left = n, at = idx; left > 0; op = H5S_SELECT_OR) {
+    const size_t size = voxel_type_size(r->info->type);
+    unsigned char *out = dst;
+    for (size_t left = n, at = idx; left > 0;) {
         size_t x = at % nx, y = at / nx % ny, z = at / plane, take;
         hsize_t start[3] = {z, y, x}, count[3] = {1, 1, 1};
         if (x > 0 || left < nx) {
@@ -100,12 +102,11 @@ int hdf5_reader_run(ivr_hdf5_reader *r, size_t idx, size_t n, void *dst, ivr_err
         } else {
             count[0] = left / plane, count[1] = ny, count[2] = nx, take = left / plane * plane;
         }
-        if (H5Sselect_hyperslab(r->fspace, op, start, NULL, count, NULL) < 0)
-            return ivr_fail(err, "%s: dataset %s: cannot select a run", r->info->data_path,
-                            r->info->dataset);
-        left -= take, at += take;
+        if (hdf5_reader_block(r, start, count, out, err) != 0)
+            return -1;
+        left -= take, at += take, out += take * size;
     }
-    return hdf5_reader_read(r, n, dst, err);
+    return 0;
 }
 
 /* volume_read_box for HDF5: int16 goes through a bounce buffer to float,

@@ -1,8 +1,8 @@
 /* The HDF5 source of the load stage (load_internal.h: load_source;
  * docs/formats.md: HDF5): the dataset opened by every rank with the MPI-IO
  * file driver, each slab of the read box a hyperslab of the file space (the
- * box the MPI-IO view selects) into a contiguous memory space of the native
- * type, so that the library converts byte order and float64; collective
+ * box the MPI-IO view selects) into a contiguous memory space of the same
+ * shape, in the native type, so that the library converts byte order and float64; collective
  * transfers, a rank with nothing to read selecting none. */
 #include "load/load_internal.h"
 
@@ -76,8 +76,11 @@ static int hdf5_select(load_ctx *c, int z0, int nz, hid_t *mspace) {
     hsize_t start[3] = {(hsize_t)(c->rbox.lo[2] + z0), (hsize_t)c->rbox.lo[1],
                         (hsize_t)c->rbox.lo[0]};
     hsize_t count[3] = {(hsize_t)nz, (hsize_t)c->rdims[1], (hsize_t)c->rdims[0]};
-    hsize_t n = nz > 0 ? count[0] * count[1] * count[2] : 1;
-    *mspace = H5Screate_simple(1, &n, NULL);
+    hsize_t one[3] = {1, 1, 1};
+    /* The memory space has the selection's shape: HDF5 then maps each
+     * chunk's part as a block, where a differently shaped (1-D) space makes
+     * it walk the selection voxel by voxel (many times slower). */
+    *mspace = H5Screate_simple(3, nz > 0 ? count : one, NULL);
     if (*mspace < 0)
         return -1;
     if (nz == 0)
