@@ -179,10 +179,13 @@ static int hdf5_open_dataset(hdf5_ctx *h, ivr_err *err) {
                         o >= 0 ? " (it is a group)" : "");
     hid_t dapl = hdf5_dataset_access();
     h->did = H5Dopen2(h->fid, h->dset, dapl);
+    if (h->did < 0)
+        hdf5_why(why, sizeof why); /* before H5Pclose clears the error stack */
     H5Pclose(dapl);
     if (h->did < 0 || (h->space = H5Dget_space(h->did)) < 0 ||
         (h->type = H5Dget_type(h->did)) < 0 || (h->dcpl = H5Dget_create_plist(h->did)) < 0) {
-        hdf5_why(why, sizeof why);
+        if (h->did >= 0)
+            hdf5_why(why, sizeof why);
         return ivr_fail(err, "%s: dataset %s: cannot open: %s", h->file, h->dset, why);
     }
     return 0;

@@ -63,11 +63,12 @@ static int hdf5_reader_block(ivr_hdf5_reader *r, const hsize_t start[3], const h
         mspace >= 0 && H5Sselect_hyperslab(r->fspace, H5S_SELECT_SET, start, NULL, count, NULL) >= 0
             ? H5Dread(r->did, r->mtype, mspace, r->fspace, H5P_DEFAULT, dst)
             : -1;
+    char why[256] = "";
+    if (rc < 0)
+        hdf5_why(why, sizeof why); /* before any other call clears the stack */
     if (mspace >= 0)
         H5Sclose(mspace);
     if (rc < 0) {
-        char why[256];
-        hdf5_why(why, sizeof why);
         return ivr_fail(err, "%s: dataset %s: read failed (file truncated or damaged?): %s",
                         r->info->data_path, r->info->dataset, why);
     }

@@ -104,9 +104,9 @@ static int hdf5_src_read(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_er
         hdf5_select(c, 0, 0, &mspace);
     }
     herr_t rc = H5Dread(h->did, h->mtype, mspace, h->fspace, h->dxpl, buf);
-    H5Sclose(mspace);
-    if (rc < 0 && !c->failed)
+    if (rc < 0 && !c->failed) /* before any other call clears the error stack */
         hdf5_fail(c, err, "read failed (file truncated or damaged?)");
+    H5Sclose(mspace);
     if (rc < 0 || nz == 0)
         return 0;
     c->st.bytes_read += (size_t)nz * c->plane_raw;

@@ -99,7 +99,7 @@ refused() { # VOLUME MESSAGE [N]
     grep -qF "$2" "$T/bad.log" || { cat "$T/bad.log"; fail "$1: no message '$2'"; }
     [ ! -e "$T/bad.png" ] || fail "$1: refused but wrote an image"
 }
-for k in flat four int32 lzf two spacing truncated; do $MAKE bad "$k" "$T/$k.h5"; done
+for k in flat four int32 lzf two spacing truncated damaged; do $MAKE bad "$k" "$T/$k.h5"; done
 echo "not HDF5" > "$T/text.h5"
 refused "$T/none.h5" "$T/none.h5: cannot open HDF5 file: No such file"
 refused "$T/text.h5" "$T/text.h5: not an HDF5 file"
@@ -113,5 +113,6 @@ refused "$T/two.h5" "$T/two.h5: holds 2 3-D datasets (/a, /b): name one as"
 refused "$T/spacing.h5:/density" "$T/spacing.h5: dataset /density: attributes spacing"
 refused "$T/truncated.h5:/density" "$T/truncated.h5: " 2
 grep -q "truncated file: eof = " "$T/bad.log" || { cat "$T/bad.log"; fail "a truncated file is not called so"; }
+refused "$T/damaged.h5:/density" "$T/damaged.h5: dataset /density: read failed (file truncated or damaged?): inflate() failed" 3
 echo "hdf5: bad inputs refused with their message, nothing written"
 rm -rf "$T"

@@ -110,6 +110,13 @@ def bad(kind, path):
             f["density"].attrs["spacing"] = np.array([1.0, 0.0, 1.0])
         elif kind == "truncated":
             f["density"] = data
+        elif kind == "damaged":  # one deflated chunk's bytes scrambled
+            d = f.create_dataset("density", data=data, chunks=(8, 8, 8), compression="gzip")
+            at = d.id.get_chunk_info(5).byte_offset
+    if kind == "damaged":
+        with open(path, "r+b") as g:
+            g.seek(at + 10)
+            g.write(b"\x5a" * 50)
     if kind == "truncated":
         with open(path, "r+b") as g:
             g.truncate(len(open(path, "rb").read()) * 2 // 3)
