@@ -25,15 +25,19 @@ FUZZ_SECONDS ?= 60
 FUZZ_DIR := build/fuzz
 FUZZ_SAN := -fsanitize=address,undefined -fno-sanitize-recover=undefined
 FUZZ_CFLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -O1 -g -fno-omit-frame-pointer -Wall -Wextra \
-               -Ihost -Itools/convert -I/usr/include/nifti -I/usr/include/cjson -Itests/fuzz
+               -Ihost -Itools/convert -I/usr/include/nifti -I/usr/include/cjson -Itests/fuzz \
+               $(shell pkg-config --cflags hdf5-openmpi 2>/dev/null)
 
 FUZZ_TARGETS := nrrd_header tf_text tf_json options convert_nifti convert_nrrd convert_meta \
                 convert_vtk convert_raw convert_mrc convert_dx convert_vti
 
 # Sources each target links (all instrumented) and the libraries they need.
 FUZZ_CONVERT_SRC := $(filter-out tools/convert/main.c,$(wildcard tools/convert/*.c))
-FUZZ_SRC_nrrd_header := host/base/error.c host/input/nrrd_header.c host/input/volume_read.c
-FUZZ_LIBS_nrrd_header := -lteem -lm
+# The header reader hands HDF5 names to the HDF5 reader (parallel HDF5's
+# headers bring mpi.h along; the library links MPI).
+FUZZ_SRC_nrrd_header := host/base/error.c host/input/nrrd_header.c host/input/volume_read.c \
+                        host/input/hdf5_header.c host/input/hdf5_read.c
+FUZZ_LIBS_nrrd_header := -lteem -lm $(shell pkg-config --libs hdf5-openmpi 2>/dev/null)
 FUZZ_SRC_tf_text := host/base/error.c host/input/tf.c host/base/textfile.c
 FUZZ_LIBS_tf_text := -lcjson -lm
 FUZZ_SRC_tf_json := $(FUZZ_SRC_tf_text)
