@@ -1,6 +1,8 @@
 /* The load stage (docs/design.md: Object-space partition, Volume
  * interleaving): the ranks read the raw NRRD data with MPI-IO (a subarray
- * file view and collective reads), filter it (filter.h) along the interleaved
+ * file view and collective reads), or an HDF5 dataset with parallel HDF5
+ * (hyperslabs of the same boxes, collective transfers: load_internal.h,
+ * load_source), filter it (filter.h) along the interleaved
  * axes and each keeps its member's lattice points.
  *
  * Who reads what. A member of a group of one, or any member with volume
