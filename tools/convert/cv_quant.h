@@ -35,4 +35,16 @@ float cv_window_value(float v, double lo, double hi, double top);
  * (applied[0] >= applied[1] when none). */
 int cv_convert(cv_volume *vol, cv_type out, const cv_window *win, double applied[2], ivr_err *err);
 
+/* cv_convert in parts, for a volume converted slab by slab (cv_stream.h). */
+/* The window for values of vol's type and unit_range (its voxels unread):
+ * 0 with w final (w[0] >= w[1]: none), 1 when it is the percentile window,
+ * which needs the values (cv_percentiles, falling back to 0 and 100 when
+ * the percentiles are equal). */
+int cv_window_plan(const cv_volume *vol, cv_type out, const cv_window *win, double w[2]);
+/* Refuses an output type that is not written, or a window onto int16
+ * (applied may be NULL: the type alone). */
+int cv_convert_check(cv_type out, const double applied[2], ivr_err *err);
+/* The per-voxel step: n values to type `out` under the applied window. */
+void cv_convert_values(float *data, size_t n, cv_type out, const double applied[2]);
+
 #endif

@@ -55,5 +55,8 @@ int cv_read_dx(const char *path, cv_volume *vol, ivr_err *err);
  * first one-component array). */
 int cv_read_vti(const char *path, const char *array, cv_volume *vol, ivr_err *err);
 int cv_read_raw(const char *path, const cv_raw_params *raw, cv_volume *vol, ivr_err *err);
+/* Refuses a raw file with fewer than `bytes` after raw->skip; notes on stderr
+ * that the rest of a longer one is ignored. */
+int cv_raw_check_size(const char *path, const cv_raw_params *raw, size_t bytes, ivr_err *err);
 
 #endif

@@ -12,6 +12,7 @@
 #include "cv_orient.h"
 #include "cv_quant.h"
 #include "cv_read.h"
+#include "cv_stream.h"
 #include "cv_write.h"
 #include "input/step_path.h"
 
@@ -45,14 +46,6 @@ static int convert_operate(const cv_options *opt, cv_volume *vol, ivr_err *err) 
     return 0;
 }
 
-static cv_type convert_output_type(const cv_options *opt, const cv_volume *vol) {
-    if (opt->has_out_type)
-        return opt->out_type;
-    if (opt->window.mode != CV_WINDOW_DEFAULT)
-        return CV_UINT8;
-    return cv_type_natural_output(vol->type);
-}
-
 /* --fill: voxels equal to the fill value (as float holds it) become NaN;
  * returns how many voxels are missing (NaN) now. */
 static size_t convert_mark_fill(const cv_options *opt, cv_volume *vol) {
@@ -66,16 +59,23 @@ static size_t convert_mark_fill(const cv_options *opt, cv_volume *vol) {
     return missing;
 }
 
-/* One volume (step `step` of a generated series) to `output`. */
+/* One volume (step `step` of a generated series) to `output`: slab by slab
+ * where it can (cv_stream.h), else read whole; never over the input. */
 static int convert_one(const cv_options *opt, int step, const char *output, cv_volume *vol,
                        ivr_err *err) {
+    cv_stream_plan plan;
+    int streams = opt->info ? 0 : cv_stream_prepare(opt, output, &plan, err);
+    if (streams != 0)
+        return streams < 0 ? -1 : cv_stream_convert(opt, &plan, output, err);
+    if (!opt->info && cv_write_refuse_input(output, 1, opt->detached, opt->input, err) != 0)
+        return -1;
     if (convert_load(opt, step, vol, err) != 0)
         return -1;
     size_t missing = convert_mark_fill(opt, vol);
     if (convert_operate(opt, vol, err) != 0)
         return -1;
     double win[2];
-    if (cv_convert(vol, convert_output_type(opt, vol), &opt->window, win, err) != 0)
+    if (cv_convert(vol, cv_output_type(opt, vol), &opt->window, win, err) != 0)
         return -1;
     const char *name = opt->input ? opt->input : opt->generator;
     if (opt->info) {

@@ -99,10 +99,7 @@ static void quant_cast(float *data, size_t n, cv_type out) {
     }
 }
 
-/* The window to apply, or lo >= hi for none. */
-static int quant_choose(const cv_volume *vol, cv_type out, const cv_window *win, double w[2],
-                        ivr_err *err) {
-    size_t n = cv_voxel_count(vol->dims, 1);
+int cv_window_plan(const cv_volume *vol, cv_type out, const cv_window *win, double w[2]) {
     w[0] = 0;
     w[1] = 0;
     if (win->mode == CV_WINDOW_VALUES) {
@@ -118,6 +115,15 @@ static int quant_choose(const cv_volume *vol, cv_type out, const cv_window *win,
         if (cv_type_fits(vol->type, out))
             return 0;
     }
+    return 1;
+}
+
+/* The window to apply, or lo >= hi for none. */
+static int quant_choose(const cv_volume *vol, cv_type out, const cv_window *win, double w[2],
+                        ivr_err *err) {
+    size_t n = cv_voxel_count(vol->dims, 1);
+    if (!cv_window_plan(vol, out, win, w))
+        return 0;
     if (cv_percentiles(vol->data, n, CV_AUTO_PERCENT_LO, CV_AUTO_PERCENT_HI, &w[0], &w[1], err))
         return -1;
     if (w[0] >= w[1]) /* most values equal: fall back to the full range */
@@ -125,26 +131,36 @@ static int quant_choose(const cv_volume *vol, cv_type out, const cv_window *win,
     return 0;
 }
 
-int cv_convert(cv_volume *vol, cv_type out, const cv_window *win, double applied[2], ivr_err *err) {
+int cv_convert_check(cv_type out, const double applied[2], ivr_err *err) {
     if (out != CV_UINT8 && out != CV_UINT16 && out != CV_INT16 && out != CV_FLOAT)
         return ivr_fail(err, "cannot write type %s (uint8, uint16, int16 or float)",
                         cv_type_name(out));
-    if (quant_choose(vol, out, win, applied, err) != 0)
-        return -1;
-    size_t n = cv_voxel_count(vol->dims, 1);
+    if (applied && applied[0] < applied[1] && out == CV_INT16)
+        return ivr_fail(err, "a window needs an unsigned output type (--type uint8|uint16)");
+    return 0;
+}
+
+void cv_convert_values(float *data, size_t n, cv_type out, const double applied[2]) {
     double lo, top;
     cv_type_range(out, &lo, &top);
     if (applied[0] < applied[1]) {
-        if (out == CV_INT16)
-            return ivr_fail(err, "a window needs an unsigned output type (--type uint8|uint16)");
         if (!cv_type_is_integer(out))
             top = 0; /* float: LO..HI onto 0..1 */
         for (size_t i = 0; i < n; i++)
-            vol->data[i] = cv_window_value(vol->data[i], applied[0], applied[1], top);
-        vol->unit_range = !cv_type_is_integer(out);
+            data[i] = cv_window_value(data[i], applied[0], applied[1], top);
     } else if (cv_type_is_integer(out)) {
-        quant_cast(vol->data, n, out);
+        quant_cast(data, n, out);
     }
+}
+
+int cv_convert(cv_volume *vol, cv_type out, const cv_window *win, double applied[2], ivr_err *err) {
+    if (cv_convert_check(out, NULL, err) != 0)
+        return -1;
+    if (quant_choose(vol, out, win, applied, err) != 0 || cv_convert_check(out, applied, err) != 0)
+        return -1;
+    cv_convert_values(vol->data, cv_voxel_count(vol->dims, 1), out, applied);
+    if (applied[0] < applied[1])
+        vol->unit_range = !cv_type_is_integer(out);
     vol->type = out;
     return 0;
 }

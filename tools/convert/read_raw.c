@@ -1,26 +1,35 @@
 /* Headerless raw voxels: the caller gives dims, type, byte order and the
- * bytes to skip. The file must hold exactly that many bytes after the skip,
- * which catches most wrong --dims or --type. */
+ * bytes to skip. A file shorter than that is refused (most wrong --dims or
+ * --type); a longer one is read as the block the flags describe, with a
+ * note, since one field of a multi-field dump is such a block. */
 #include "cv_read.h"
 
 #include <errno.h>
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "cv_io.h"
 
-static int raw_check_size(const char *path, const cv_raw_params *raw, size_t bytes, ivr_err *err) {
+int cv_raw_check_size(const char *path, const cv_raw_params *raw, size_t bytes, ivr_err *err) {
     long long have = cv_file_size(path);
     if (have < 0)
         return ivr_fail(err, "cannot open: %s", strerror(errno));
     if (raw->skip < 0 || raw->skip > have)
         return ivr_fail(err, "cannot skip %lld bytes of a %lld-byte file", raw->skip, have);
-    if ((unsigned long long)(have - raw->skip) != (unsigned long long)bytes)
+    unsigned long long after = (unsigned long long)(have - raw->skip);
+    if (after < (unsigned long long)bytes)
         return ivr_fail(err,
                         "file has %lld bytes after skipping %lld, but %dx%dx%d %s voxels need "
                         "%zu (check --dims, --type and --skip)",
                         have - raw->skip, raw->skip, raw->dims[0], raw->dims[1], raw->dims[2],
                         cv_type_name(raw->type), bytes);
+    if (after > (unsigned long long)bytes)
+        fprintf(stderr,
+                "ivr-convert: note: %s has %lld bytes after skipping %lld; reading the first "
+                "%zu (%dx%dx%d %s), ignoring the %llu after them\n",
+                path, have - raw->skip, raw->skip, bytes, raw->dims[0], raw->dims[1], raw->dims[2],
+                cv_type_name(raw->type), after - (unsigned long long)bytes);
     return 0;
 }
 
@@ -30,7 +39,7 @@ int cv_read_raw(const char *path, const cv_raw_params *raw, cv_volume *vol, ivr_
     if (n == 0)
         return ivr_fail(err, "--dims %dx%dx%d are empty or too large", raw->dims[0], raw->dims[1],
                         raw->dims[2]);
-    if (raw_check_size(path, raw, n * size, err) != 0)
+    if (cv_raw_check_size(path, raw, n * size, err) != 0)
         return -1;
     FILE *f = fopen(path, "rb");
     if (!f)

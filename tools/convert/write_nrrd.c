@@ -76,28 +76,31 @@ static int write_check(const cv_volume *vol, ivr_err *err) {
     return 0;
 }
 
-/* The voxels in the output type (values were already converted). */
-static void *write_pack(const cv_volume *vol, size_t n) {
-    void *buf = malloc(n * cv_type_size(vol->type));
-    if (!buf)
-        return NULL;
+void cv_pack(const float *src, size_t n, cv_type type, void *dst) {
     for (size_t i = 0; i < n; i++) {
-        float v = vol->data[i];
-        switch (vol->type) {
+        float v = src[i];
+        switch (type) {
         case CV_UINT8:
-            ((uint8_t *)buf)[i] = (uint8_t)v;
+            ((uint8_t *)dst)[i] = (uint8_t)v;
             break;
         case CV_UINT16:
-            ((uint16_t *)buf)[i] = (uint16_t)v;
+            ((uint16_t *)dst)[i] = (uint16_t)v;
             break;
         case CV_INT16:
-            ((int16_t *)buf)[i] = (int16_t)v;
+            ((int16_t *)dst)[i] = (int16_t)v;
             break;
         default:
-            ((float *)buf)[i] = v;
+            ((float *)dst)[i] = v;
             break;
         }
     }
+}
+
+/* The voxels in the output type (values were already converted). */
+static void *write_pack(const cv_volume *vol, size_t n) {
+    void *buf = malloc(n * cv_type_size(vol->type));
+    if (buf)
+        cv_pack(vol->data, n, vol->type, buf);
     return buf;
 }
 
@@ -135,9 +138,33 @@ static int write_join(char *out, const char *dir, const char *name, ivr_err *err
     return 0;
 }
 
+/* What goes into the files: the whole volume through Teem, or Teem's header
+ * alone (skipData) followed by voxels a writer streams, or a header patched
+ * to name an existing data file (write_in_place). */
+typedef struct {
+    cv_write_data_fn data; /* NULL: Teem writes the voxels */
+    void *ctx;
+    const cv_write_in_place *in_place;
+} write_content;
+
+/* Opens tmpdir/name for the streamed voxels and writes them. */
+static int write_stream_file(const char *tmpdir, const char *name, const write_content *c,
+                             ivr_err *err) {
+    char path[WRITE_PATH];
+    if (write_join(path, tmpdir, name, err) != 0)
+        return -1;
+    FILE *f = fopen(path, "wb");
+    if (!f)
+        return ivr_fail(err, "cannot create %s: %s", path, strerror(errno));
+    int rc = c->data(f, c->ctx, err);
+    if (fclose(f) != 0 && rc == 0)
+        rc = ivr_fail(err, "cannot write %s: %s", path, strerror(errno));
+    return rc;
+}
+
 /* Writes header (and detached data) into tmpdir under the final names. */
 static int write_files(const char *tmpdir, const char *base, const char *stem, const Nrrd *nrrd,
-                       int detached, ivr_err *err) {
+                       int detached, const write_content *c, ivr_err *err) {
     char header[WRITE_PATH];
     if (write_join(header, tmpdir, base, err) != 0)
         return -1;
@@ -146,6 +173,7 @@ static int write_files(const char *tmpdir, const char *base, const char *stem, c
         return ivr_fail(err, "out of memory");
     nio->encoding = nrrdEncodingRaw;
     nio->detachedHeader = detached;
+    nio->skipData = c->data || c->in_place;
     /* Teem names the data file base + ".raw" in path, header-relative. */
     nio->path = airStrdup(tmpdir);
     nio->base = airStrdup(stem);
@@ -155,9 +183,19 @@ static int write_files(const char *tmpdir, const char *base, const char *stem, c
         rc = ivr_fail(err, "cannot create %s: %s", header, strerror(errno));
     else if (nrrdWrite(f, nrrd, nio) != 0)
         rc = cv_nrrd_biff_fail(err, "cannot write NRRD");
+    if (rc == 0 && c->data && !detached)
+        rc = c->data(f, c->ctx, err);
     if (f && fclose(f) != 0 && rc == 0)
         rc = ivr_fail(err, "cannot write %s: %s", header, strerror(errno));
     nrrdIoStateNix(nio);
+    if (rc == 0 && c->data && detached) {
+        char raw[WRITE_PATH];
+        int len = snprintf(raw, sizeof raw, "%s.raw", stem);
+        rc = len < 0 || len >= WRITE_PATH ? ivr_fail(err, "path is too long")
+                                          : write_stream_file(tmpdir, raw, c, err);
+    }
+    if (rc == 0 && c->in_place)
+        rc = cv_write_patch_in_place(header, c->in_place, err);
     return rc;
 }
 
@@ -179,30 +217,36 @@ static void write_remove(const char *dir, const char *name) {
 
 /* Writes into a fresh temporary folder beside the output, then renames the
  * data file (if detached) and the header into place. */
-static int write_atomic(const char *path, const Nrrd *nrrd, int detached, ivr_err *err) {
+static int write_atomic(const char *path, const Nrrd *nrrd, int detached, const write_content *c,
+                        ivr_err *err) {
     char dir[WRITE_PATH], base[WRITE_PATH], stem[WRITE_PATH], raw[WRITE_PATH], tmpdir[WRITE_PATH];
     write_split(path, dir, base);
     write_stem(base, stem);
-    detached = detached || strcasecmp(base + strlen(stem), ".nhdr") == 0;
+    detached = cv_write_is_detached(path, detached);
     int len = snprintf(raw, sizeof raw, "%s.raw", stem);
     int tlen = snprintf(tmpdir, sizeof tmpdir, "%s/.%s.XXXXXX", dir, base);
     if (len < 0 || len >= WRITE_PATH || tlen < 0 || tlen >= WRITE_PATH)
         return ivr_fail(err, "path is too long");
     if (!mkdtemp(tmpdir))
         return ivr_fail(err, "cannot create a temporary folder in %s: %s", dir, strerror(errno));
-    int rc = write_files(tmpdir, base, stem, nrrd, detached, err);
+    int rc = write_files(tmpdir, base, stem, nrrd, detached, c, err);
     /* Data first: the header never names a file that is not there yet. */
-    if (rc == 0 && detached)
+    if (rc == 0 && detached && !c->in_place)
         rc = write_move(tmpdir, dir, raw, err);
     if (rc == 0 && write_move(tmpdir, dir, base, err) != 0) {
         rc = -1;
-        if (detached)
+        if (detached && !c->in_place)
             write_remove(dir, raw);
     }
     write_remove(tmpdir, base);
     write_remove(tmpdir, raw);
     rmdir(tmpdir);
     return rc;
+}
+
+int cv_write_is_detached(const char *path, int detached) {
+    size_t len = strlen(path);
+    return detached || (len >= 5 && strcasecmp(path + len - 5, ".nhdr") == 0);
 }
 
 int cv_write_nrrd(const char *path, const cv_volume *vol, int detached, ivr_err *err) {
@@ -215,9 +259,41 @@ int cv_write_nrrd(const char *path, const cv_volume *vol, int detached, ivr_err 
     if (rc == 0)
         rc = write_wrap(nrrd, buf, vol, err);
     if (rc == 0)
-        rc = write_atomic(path, nrrd, detached, err);
+        rc = write_atomic(path, nrrd, detached, &(write_content){0}, err);
     if (nrrd)
         nrrdNix(nrrd);
     free(buf);
     return rc == 0 ? 0 : ivr_fail_prefix(err, "writing %s", path);
+}
+
+/* The header of geometry geom (its data never read: skipData), with what
+ * streams the voxels or names them in place. */
+static int write_header_of(const char *path, const cv_volume *geom, int detached,
+                           const write_content *c, ivr_err *err) {
+    static unsigned char unused; /* Teem wants a data pointer it will not read */
+    if (write_check(geom, err) != 0)
+        return ivr_fail_prefix(err, "writing %s", path);
+    Nrrd *nrrd = nrrdNew();
+    int rc = nrrd ? write_wrap(nrrd, &unused, geom, err) : ivr_fail(err, "out of memory");
+    if (rc == 0)
+        rc = write_atomic(path, nrrd, detached, c, err);
+    if (nrrd)
+        nrrdNix(nrrd);
+    return rc == 0 ? 0 : ivr_fail_prefix(err, "writing %s", path);
+}
+
+int cv_write_nrrd_stream(const char *path, const cv_volume *geom, int detached,
+                         cv_write_data_fn data, void *ctx, ivr_err *err) {
+    return write_header_of(path, geom, detached, &(write_content){data, ctx, NULL}, err);
+}
+
+int cv_write_nrrd_in_place(const char *path, const cv_volume *geom, const cv_write_in_place *place,
+                           ivr_err *err) {
+    char dir[WRITE_PATH], base[WRITE_PATH], name[WRITE_PATH];
+    write_split(path, dir, base);
+    if (cv_write_relative(dir, place->data_path, name, sizeof name, err) != 0)
+        return ivr_fail_prefix(err, "writing %s", path);
+    cv_write_in_place named = *place;
+    named.data_path = name; /* as the header names it */
+    return write_header_of(path, geom, 1, &(write_content){NULL, NULL, &named}, err);
 }

@@ -1,0 +1,44 @@
+/* A volume read slab by slab: groups of whole z-planes, so that a conversion
+ * holds one slab at a time whatever the volume's size (docs/formats.md,
+ * "Memory"). A source is the voxels' place in a file (uncompressed, x
+ * fastest, z slowest, one byte order) with the geometry the whole-volume
+ * reader would give; formats that cannot say that (compressed, ASCII,
+ * permuted axes) have no source and are read whole. */
+#ifndef CV_SLAB_H
+#define CV_SLAB_H
+
+#include <stdio.h>
+
+#include "cv_read.h"
+
+#define CV_SLAB_PATH 4096
+
+typedef struct {
+    char path[CV_SLAB_PATH]; /* the file holding the voxels */
+    long long offset;        /* byte of voxel (0,0,0) */
+    cv_type type;            /* stored type */
+    int big_endian;
+    cv_volume geom; /* dims, geometry, space and type; data NULL */
+} cv_slab_source;
+
+/* The source of a headerless raw file (its size checked as cv_read_raw
+ * checks it, a longer file noted on stderr). */
+int cv_slab_source_raw(const char *path, const cv_raw_params *raw, cv_slab_source *src,
+                       ivr_err *err);
+
+/* z-planes per slab: about CV_SLAB_BYTES of float voxels, at least one;
+ * IVR_CONVERT_SLAB_PLANES=N forces N (docs/tests.md). */
+#define CV_SLAB_BYTES (32u << 20)
+int cv_slab_planes(const cv_slab_source *src);
+
+/* Whether the whole-volume path is forced (IVR_CONVERT_SLAB_PLANES=0). */
+int cv_slab_disabled(void);
+
+/* Reads planes z0 .. z0+nz-1 as stored bytes into dst (nz * plane bytes)
+ * from f, open on src->path; fails naming the short read. */
+int cv_slab_read_bytes(FILE *f, const cv_slab_source *src, int z0, int nz, void *dst, ivr_err *err);
+
+/* Bytes of one z-plane as stored. */
+size_t cv_slab_plane_bytes(const cv_slab_source *src);
+
+#endif

@@ -1,0 +1,238 @@
+#include "cv_stream.h"
+
+#include <errno.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "cv_io.h"
+#include "cv_order.h"
+#include "cv_quant.h"
+#include "cv_write.h"
+
+cv_type cv_output_type(const cv_options *opt, const cv_volume *vol) {
+    if (opt->has_out_type)
+        return opt->out_type;
+    if (opt->window.mode != CV_WINDOW_DEFAULT)
+        return CV_UINT8;
+    return cv_type_natural_output(vol->type);
+}
+
+/* Operations that move voxels between planes, or that need all of them. */
+static int stream_needs_whole(const cv_options *opt) {
+    return opt->generate || opt->info || opt->gen_steps || opt->has_crop || opt->has_permute ||
+           opt->flip[0] || opt->flip[1] || opt->flip[2] || opt->has_resample;
+}
+
+/* The raw dump's geometry as the flags give it (its voxels unread). */
+static cv_volume stream_raw_geometry(const cv_options *opt) {
+    cv_volume geom;
+    cv_volume_init(&geom);
+    memcpy(geom.dims, opt->raw_params.dims, sizeof geom.dims);
+    geom.type = opt->raw_params.type;
+    return geom;
+}
+
+/* No voxel changes: the type kept, no window, no --fill. */
+static int stream_keeps_voxels(const cv_options *opt, const cv_volume *geom) {
+    double w[2];
+    cv_type out = cv_output_type(opt, geom);
+    return out == geom->type && cv_convert_check(out, NULL, NULL) == 0 &&
+           !cv_window_plan(geom, out, &opt->window, w) && !(w[0] < w[1]) && !opt->has_fill;
+}
+
+int cv_stream_prepare(const cv_options *opt, const char *output, cv_stream_plan *plan,
+                      ivr_err *err) {
+    memset(plan, 0, sizeof *plan);
+    if (stream_needs_whole(opt) || !opt->raw)
+        return 0;
+    cv_volume geom = stream_raw_geometry(opt);
+    plan->in_place = cv_write_is_detached(output, opt->detached) && stream_keeps_voxels(opt, &geom);
+    if (cv_slab_disabled() && !plan->in_place)
+        return 0;
+    if (cv_write_refuse_input(output, !plan->in_place, opt->detached, opt->input, err) != 0 ||
+        cv_slab_source_raw(opt->input, &opt->raw_params, &plan->src, err) != 0)
+        return -1;
+    return cv_volume_aligned(&plan->src.geom);
+}
+
+typedef struct {
+    const cv_options *opt;
+    const cv_slab_source *src;
+    FILE *in;
+    int planes;
+    cv_type out;
+    double win[2];
+    int copy; /* the stored bytes are the output's (an integer type kept) */
+    size_t plane_voxels, missing;
+    unsigned char *bytes;
+    float *values;
+    void *packed;
+} stream_ctx;
+
+static void stream_free(stream_ctx *c) {
+    if (c->in)
+        fclose(c->in);
+    free(c->bytes);
+    free(c->values);
+    free(c->packed);
+}
+
+static int stream_open(stream_ctx *c, const cv_options *opt, const cv_slab_source *src,
+                       ivr_err *err) {
+    memset(c, 0, sizeof *c);
+    c->opt = opt;
+    c->src = src;
+    c->planes = cv_slab_planes(src);
+    c->plane_voxels = (size_t)src->geom.dims[0] * (size_t)src->geom.dims[1];
+    size_t n = c->plane_voxels * (size_t)c->planes;
+    c->in = fopen(src->path, "rb");
+    if (!c->in)
+        return ivr_fail(err, "%s: cannot open: %s", src->path, strerror(errno));
+    c->bytes = malloc(n * cv_type_size(src->type));
+    c->values = malloc(n * sizeof(float));
+    c->packed = malloc(n * sizeof(float));
+    if (!c->bytes || !c->values || !c->packed)
+        return ivr_fail(err, "out of memory for a slab of %d planes", c->planes);
+    return 0;
+}
+
+/* Planes z0.. of the slab as float values, --fill marked missing (NaN). */
+static int stream_values(stream_ctx *c, int z0, int nz, ivr_err *err) {
+    size_t n = c->plane_voxels * (size_t)nz;
+    if (cv_slab_read_bytes(c->in, c->src, z0, nz, c->bytes, err) != 0)
+        return ivr_fail_prefix(err, "%s", c->src->path);
+    cv_decode(c->bytes, c->src->type, c->src->big_endian, n, c->values);
+    float fill = (float)c->opt->fill;
+    for (size_t i = 0; i < n; i++) {
+        if (c->opt->has_fill && c->values[i] == fill)
+            c->values[i] = NAN;
+        c->missing += isnan(c->values[i]) != 0;
+    }
+    return 0;
+}
+
+/* One pass of the percentile window over every slab. */
+static int stream_order_pass(stream_ctx *c, cv_order *o, int refine, ivr_err *err) {
+    int nz = c->src->geom.dims[2];
+    for (int z = 0; z < nz; z += c->planes) {
+        int k = nz - z < c->planes ? nz - z : c->planes;
+        if (stream_values(c, z, k, err) != 0)
+            return -1;
+        size_t n = c->plane_voxels * (size_t)k;
+        if (refine)
+            cv_order_refine(o, c->values, n);
+        else
+            cv_order_count(o, c->values, n);
+    }
+    c->missing = 0;
+    return 0;
+}
+
+/* The window cv_convert would choose, counting the values when it is the
+ * percentile window. */
+static int stream_window(stream_ctx *c, ivr_err *err) {
+    cv_volume geom = c->src->geom;
+    if (!cv_window_plan(&geom, c->out, &c->opt->window, c->win))
+        return 0;
+    cv_order o;
+    if (cv_order_init(&o, CV_AUTO_PERCENT_LO, CV_AUTO_PERCENT_HI, err) != 0)
+        return -1;
+    int rc = stream_order_pass(c, &o, 0, err);
+    if (rc == 0 && cv_order_plan(&o, err) != 0)
+        rc = ivr_fail_prefix(err, "%s", c->src->path);
+    if (rc == 0)
+        rc = stream_order_pass(c, &o, 1, err);
+    if (rc == 0)
+        cv_order_window(&o, c->win);
+    cv_order_free(&o);
+    return rc;
+}
+
+static void stream_swap16(unsigned char *b, size_t n) {
+    for (size_t i = 0; i + 1 < n; i += 2) {
+        unsigned char t = b[i];
+        b[i] = b[i + 1];
+        b[i + 1] = t;
+    }
+}
+
+/* cv_write_data_fn: every slab, converted and packed, to f. */
+static int stream_write(FILE *f, void *ctx, ivr_err *err) {
+    stream_ctx *c = ctx;
+    int nz = c->src->geom.dims[2];
+    size_t osize = cv_type_size(c->out);
+    for (int z = 0; z < nz; z += c->planes) {
+        int k = nz - z < c->planes ? nz - z : c->planes;
+        size_t n = c->plane_voxels * (size_t)k;
+        const void *out = c->packed;
+        if (c->copy) {
+            if (cv_slab_read_bytes(c->in, c->src, z, k, c->bytes, err) != 0)
+                return ivr_fail_prefix(err, "%s", c->src->path);
+            if (osize == 2 && c->src->big_endian != cv_host_big_endian())
+                stream_swap16(c->bytes, n * osize);
+            out = c->bytes;
+        } else {
+            if (stream_values(c, z, k, err) != 0)
+                return -1;
+            cv_convert_values(c->values, n, c->out, c->win);
+            cv_pack(c->values, n, c->out, c->packed);
+        }
+        if (fwrite(out, osize, n, f) != n)
+            return ivr_fail(err, "cannot write: %s", strerror(errno));
+    }
+    return 0;
+}
+
+static void stream_summary(const stream_ctx *c, const char *output, const cv_volume *geom,
+                           int in_place) {
+    printf("%s: %dx%dx%d %s", output, geom->dims[0], geom->dims[1], geom->dims[2],
+           cv_type_name(geom->type));
+    if (c->win[0] < c->win[1])
+        printf(", window %.9g..%.9g", c->win[0], c->win[1]);
+    if (c->missing)
+        printf(", %zu missing voxels (NaN%s) %s", c->missing, c->opt->has_fill ? " or --fill" : "",
+               cv_type_is_integer(geom->type) ? "written as 0: --type float keeps them NaN"
+                                              : "written as NaN");
+    if (in_place)
+        printf(", header only: voxels read in place from %s (byte skip %lld)", c->src->path,
+               c->src->offset);
+    printf("\n");
+}
+
+static int stream_run(stream_ctx *c, const char *output, int in_place, ivr_err *err) {
+    const cv_options *opt = c->opt;
+    cv_volume geom = c->src->geom;
+    if (opt->has_spacing)
+        memcpy(geom.spacing, opt->spacing, sizeof geom.spacing);
+    if (opt->has_origin)
+        memcpy(geom.origin, opt->origin, sizeof geom.origin);
+    c->out = cv_output_type(opt, &geom);
+    if (cv_convert_check(c->out, NULL, err) != 0 || stream_window(c, err) != 0 ||
+        cv_convert_check(c->out, c->win, err) != 0)
+        return -1;
+    geom.type = c->out;
+    int rc;
+    if (in_place) {
+        cv_write_in_place place = {c->src->path, c->src->offset, c->src->big_endian};
+        rc = cv_write_nrrd_in_place(output, &geom, &place, err);
+    } else {
+        c->copy = c->out == c->src->type && !(c->win[0] < c->win[1]) && !opt->has_fill &&
+                  cv_type_is_integer(c->out);
+        rc = cv_write_nrrd_stream(output, &geom, opt->detached, stream_write, c, err);
+    }
+    if (rc == 0)
+        stream_summary(c, output, &geom, in_place);
+    return rc;
+}
+
+int cv_stream_convert(const cv_options *opt, const cv_stream_plan *plan, const char *output,
+                      ivr_err *err) {
+    stream_ctx c;
+    int rc = stream_open(&c, opt, &plan->src, err);
+    if (rc == 0)
+        rc = stream_run(&c, output, plan->in_place, err);
+    stream_free(&c);
+    return rc;
+}
