@@ -67,10 +67,28 @@ static double cv_load_host(const unsigned char *p, cv_type type) {
     }
 }
 
+/* Floats, the common simulation output, without a switch per voxel: the
+ * same conversion as cv_load_host (through double). */
+static void cv_decode_float(const unsigned char *p, int swap, size_t n, float *dst) {
+    for (size_t i = 0; i < n; i++) {
+        uint32_t u;
+        float f;
+        memcpy(&u, p + 4 * i, 4);
+        if (swap)
+            u = (u >> 24) | ((u >> 8) & 0xff00u) | ((u << 8) & 0xff0000u) | (u << 24);
+        memcpy(&f, &u, 4);
+        dst[i] = (float)(double)f;
+    }
+}
+
 void cv_decode(const void *src, cv_type type, int big_endian, size_t n, float *dst) {
     const unsigned char *p = src;
     size_t size = cv_type_size(type);
     int swap = size > 1 && big_endian != cv_host_big_endian();
+    if (type == CV_FLOAT) {
+        cv_decode_float(p, swap, n, dst);
+        return;
+    }
     unsigned char tmp[8];
     for (size_t i = 0; i < n; i++, p += size) {
         const unsigned char *q = p;

@@ -34,11 +34,14 @@ int cv_order_init(cv_order *o, double p_lo, double p_hi, ivr_err *err);
 void cv_order_free(cv_order *o);
 /* First pass: every value (NaN and infinities are left out). */
 void cv_order_count(cv_order *o, const float *v, size_t n);
+/* The same for n copies of one value (a histogram of 8- or 16-bit codes). */
+void cv_order_count_n(cv_order *o, float v, unsigned long long n);
 /* Between the passes: picks the ranks the percentiles (and the full range,
  * their fallback) need. Fails when no value was finite. */
 int cv_order_plan(cv_order *o, ivr_err *err);
 /* Second pass: the same values again. */
 void cv_order_refine(cv_order *o, const float *v, size_t n);
+void cv_order_refine_n(cv_order *o, float v, unsigned long long n);
 /* The window: the percentiles p_lo and p_hi, or the minimum and maximum
  * when they are equal (as cv_convert chooses). */
 void cv_order_window(const cv_order *o, double w[2]);

@@ -50,6 +50,13 @@ void cv_order_count(cv_order *o, const float *v, size_t n) {
         }
 }
 
+void cv_order_count_n(cv_order *o, float v, unsigned long long n) {
+    if (isfinite(v) && n) {
+        o->coarse[order_key(v) >> 16] += n;
+        o->count += n;
+    }
+}
+
 /* Rank k and k+1 of percentile p, as cv_percentiles interpolates them. */
 static void order_want(cv_order *o, double p) {
     double pos = p / 100.0 * (double)(o->count - 1);
@@ -98,6 +105,15 @@ void cv_order_refine(cv_order *o, const float *v, size_t n) {
         if (slot >= 0)
             o->fine[slot][key & 0xffffu]++;
     }
+}
+
+void cv_order_refine_n(cv_order *o, float v, unsigned long long n) {
+    if (!isfinite(v) || !n)
+        return;
+    uint32_t key = order_key(v);
+    int slot = o->slot_of_bin[key >> 16];
+    if (slot >= 0)
+        o->fine[slot][key & 0xffffu] += n;
 }
 
 /* The value of wanted rank r. */

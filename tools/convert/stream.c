@@ -6,6 +6,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cv_codes.h"
 #include "cv_io.h"
 #include "cv_order.h"
 #include "cv_quant.h"
@@ -64,7 +65,9 @@ typedef struct {
     int planes;
     cv_type out;
     double win[2];
-    int copy; /* the stored bytes are the output's (an integer type kept) */
+    int copy;      /* the stored bytes are the output's (an integer type kept) */
+    int use_codes; /* 8- or 16-bit integers: through a table (cv_codes.h) */
+    cv_codes codes;
     size_t plane_voxels, missing;
     unsigned char *bytes;
     float *values;
@@ -77,6 +80,7 @@ static void stream_free(stream_ctx *c) {
     free(c->bytes);
     free(c->values);
     free(c->packed);
+    cv_codes_free(&c->codes);
 }
 
 static int stream_open(stream_ctx *c, const cv_options *opt, const cv_slab_source *src,
@@ -95,14 +99,24 @@ static int stream_open(stream_ctx *c, const cv_options *opt, const cv_slab_sourc
     c->packed = malloc(n * sizeof(float));
     if (!c->bytes || !c->values || !c->packed)
         return ivr_fail(err, "out of memory for a slab of %d planes", c->planes);
+    c->use_codes = cv_codes_fit(src->type);
+    if (c->use_codes)
+        return cv_codes_init(&c->codes, src->type, src->big_endian, opt->has_fill, opt->fill, err);
+    return 0;
+}
+
+/* The stored bytes of planes z0 .. z0+nz-1. */
+static int stream_bytes(stream_ctx *c, int z0, int nz, ivr_err *err) {
+    if (cv_slab_read_bytes(c->in, c->src, z0, nz, c->bytes, err) != 0)
+        return ivr_fail_prefix(err, "%s", c->src->path);
     return 0;
 }
 
 /* Planes z0.. of the slab as float values, --fill marked missing (NaN). */
 static int stream_values(stream_ctx *c, int z0, int nz, ivr_err *err) {
     size_t n = c->plane_voxels * (size_t)nz;
-    if (cv_slab_read_bytes(c->in, c->src, z0, nz, c->bytes, err) != 0)
-        return ivr_fail_prefix(err, "%s", c->src->path);
+    if (stream_bytes(c, z0, nz, err) != 0)
+        return -1;
     cv_decode(c->bytes, c->src->type, c->src->big_endian, n, c->values);
     float fill = (float)c->opt->fill;
     for (size_t i = 0; i < n; i++) {
@@ -113,8 +127,27 @@ static int stream_values(stream_ctx *c, int z0, int nz, ivr_err *err) {
     return 0;
 }
 
+/* The codes' histogram, counted once, stands in for both passes. */
+static int stream_order_codes(stream_ctx *c, cv_order *o, int refine, ivr_err *err) {
+    int nz = c->src->geom.dims[2];
+    for (int z = 0; !refine && z < nz; z += c->planes) {
+        int k = nz - z < c->planes ? nz - z : c->planes;
+        if (stream_bytes(c, z, k, err) != 0)
+            return -1;
+        cv_codes_count(&c->codes, c->bytes, c->plane_voxels * (size_t)k);
+    }
+    for (size_t code = 0; code < c->codes.ncodes; code++)
+        if (refine)
+            cv_order_refine_n(o, c->codes.values[code], c->codes.counts[code]);
+        else
+            cv_order_count_n(o, c->codes.values[code], c->codes.counts[code]);
+    return 0;
+}
+
 /* One pass of the percentile window over every slab. */
 static int stream_order_pass(stream_ctx *c, cv_order *o, int refine, ivr_err *err) {
+    if (c->use_codes)
+        return stream_order_codes(c, o, refine, err);
     int nz = c->src->geom.dims[2];
     for (int z = 0; z < nz; z += c->planes) {
         int k = nz - z < c->planes ? nz - z : c->planes;
@@ -168,11 +201,15 @@ static int stream_write(FILE *f, void *ctx, ivr_err *err) {
         size_t n = c->plane_voxels * (size_t)k;
         const void *out = c->packed;
         if (c->copy) {
-            if (cv_slab_read_bytes(c->in, c->src, z, k, c->bytes, err) != 0)
-                return ivr_fail_prefix(err, "%s", c->src->path);
+            if (stream_bytes(c, z, k, err) != 0)
+                return -1;
             if (osize == 2 && c->src->big_endian != cv_host_big_endian())
                 stream_swap16(c->bytes, n * osize);
             out = c->bytes;
+        } else if (c->use_codes) {
+            if (stream_bytes(c, z, k, err) != 0)
+                return -1;
+            c->missing += cv_codes_apply(&c->codes, c->bytes, n, c->packed);
         } else {
             if (stream_values(c, z, k, err) != 0)
                 return -1;
@@ -220,6 +257,8 @@ static int stream_run(stream_ctx *c, const char *output, int in_place, ivr_err *
     } else {
         c->copy = c->out == c->src->type && !(c->win[0] < c->win[1]) && !opt->has_fill &&
                   cv_type_is_integer(c->out);
+        if (c->use_codes && !c->copy && cv_codes_convert(&c->codes, c->out, c->win, err) != 0)
+            return -1;
         rc = cv_write_nrrd_stream(output, &geom, opt->detached, stream_write, c, err);
     }
     if (rc == 0)
