@@ -38,6 +38,22 @@ open('f64.raw', 'wb').write(struct.pack('<%dd' % n, *[random.uniform(-5, 5) for 
 flat = [2.0] * n
 flat[17] = 3.0
 open('flat.raw', 'wb').write(struct.pack('<%df' % n, *flat))
+# NRRD: attached big-endian uint16 in a RAS space; detached float after a
+# byte skip with spacings and axis mins; int16 with a flipped axis (read
+# whole: reordered); gzip (read whole).
+def nrrd(name, fields, data, attached=True):
+    head = 'NRRD0004\ntype: %s\ndimension: 3\nsizes: 20 18 7\n' % fields[0] + fields[1]
+    with open(name, 'wb') as f:
+        f.write(head.encode() + b'\n' + (data if attached else b''))
+nrrd('u16.nrrd', ('uint16', 'space: right-anterior-superior\nspace directions: (2,0,0) (0,1.5,0) (0,0,3)\n'
+     'space origin: (1,2,3)\nendian: big\nencoding: raw\n'), struct.pack('>%dH' % n, *u16))
+open('f32.dat', 'wb').write(b'\0' * 40 + struct.pack('<%df' % n, *f))
+nrrd('f32.nhdr', ('float', 'spacings: 0.5 1 2\naxis mins: 10 20 30\nendian: little\nencoding: raw\n'
+     'byte skip: 40\ndata file: f32.dat\n'), b'', False)
+nrrd('flip.nrrd', ('int16', 'space: left-posterior-superior\nspace directions: (1,0,0) (0,-1,0) (0,0,1)\n'
+     'endian: little\nencoding: raw\n'), open('i16.raw', 'rb').read())
+import gzip
+nrrd('gz.nrrd', ('uint16', 'endian: big\nencoding: gzip\n'), gzip.compress(struct.pack('>%dH' % n, *u16)))
 EOF
 DIMS="--dims 20,18,7"
 
@@ -79,6 +95,15 @@ for input in "u8.raw --type uint8" "f32.raw --type float --endian big" \
         [ "$extra" = "--window 1" ] && extra=""
         # shellcheck disable=SC2086
         same $input $DIMS $extra
+        checks=$((checks + 1))
+    done
+done
+for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd; do
+    for extra in "--window 1" "--window auto" "--out-type float" "--fill 0.5 --out-type float" \
+        "--spacing 1,2,3"; do
+        [ "$extra" = "--window 1" ] && extra=""
+        # shellcheck disable=SC2086
+        same $input $extra
         checks=$((checks + 1))
     done
 done

@@ -26,6 +26,18 @@ typedef struct {
 int cv_slab_source_raw(const char *path, const cv_raw_params *raw, cv_slab_source *src,
                        ivr_err *err);
 
+/* The source of a raw-encoded NRRD (attached or one detached data file,
+ * either byte order): 1 with src filled, 0 when the file cannot stream
+ * (another encoding, a list of data files, too short, a bad header: the
+ * whole-volume reader then says what is wrong). Defined in read_nrrd.c. */
+int cv_nrrd_source(const char *path, cv_slab_source *src);
+
+/* The source of INPUT (raw when raw is not NULL, else found by content as
+ * cv_read does): 1 with src filled, 0 when it must be read whole, -1 on a
+ * raw dump that does not fit its flags. */
+int cv_slab_source_find(const char *path, const cv_raw_params *raw, cv_slab_source *src,
+                        ivr_err *err);
+
 /* z-planes per slab: about CV_SLAB_BYTES of float voxels, at least one;
  * IVR_CONVERT_SLAB_PLANES=N forces N (docs/tests.md). */
 #define CV_SLAB_BYTES (32u << 20)

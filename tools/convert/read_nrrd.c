@@ -12,6 +12,7 @@
 
 #include "cv_io.h"
 #include "cv_orient.h"
+#include "cv_slab.h"
 
 /* Teem's biff message is a stack of "[nrrd] function: text" lines; the last
  * one is the most specific. */
@@ -94,26 +95,37 @@ static int nrrd_plain_geometry(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
     return cv_set_affine(vol, step, origin, err);
 }
 
-static int nrrd_copy(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
+/* Dims and type of a 3-D scalar NRRD. */
+static int nrrd_shape(const Nrrd *nin, int dims[3], cv_type *type, ivr_err *err) {
     if (nin->dim != 3)
         return ivr_fail(err, "NRRD has %u dimensions, need a 3-D scalar volume", nin->dim);
-    if (nrrd_voxel_type(nin->type, &vol->type) != 0)
+    if (nrrd_voxel_type(nin->type, type) != 0)
         return ivr_fail(err, "unsupported NRRD type %s", airEnumStr(nrrdType, nin->type));
-    int dims[3];
     for (int k = 0; k < 3; k++) {
         if (nin->axis[k].size > INT_MAX)
             return ivr_fail(err, "NRRD axis %d is too long (%zu)", k, nin->axis[k].size);
         dims[k] = (int)nin->axis[k].size;
     }
+    return 0;
+}
+
+static int nrrd_geometry(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
+    if (nin->spaceDim > 0)
+        return nrrd_space_geometry(nin, vol, err);
+    return nrrd_plain_geometry(nin, vol, err);
+}
+
+static int nrrd_copy(const Nrrd *nin, cv_volume *vol, ivr_err *err) {
+    int dims[3];
+    if (nrrd_shape(nin, dims, &vol->type, err) != 0)
+        return -1;
     if (cv_volume_alloc(vol, dims, err) != 0)
         return -1;
     size_t n = cv_voxel_count(dims, 1);
     double (*lookup)(const void *, size_t) = nrrdDLookup[nin->type];
     for (size_t i = 0; i < n; i++)
         vol->data[i] = (float)lookup(nin->data, i);
-    if (nin->spaceDim > 0)
-        return nrrd_space_geometry(nin, vol, err);
-    return nrrd_plain_geometry(nin, vol, err);
+    return nrrd_geometry(nin, vol, err);
 }
 
 /* Whether a header line (leading blanks allowed) is "data file: LIST...". */
@@ -179,4 +191,80 @@ int cv_read_nrrd(const char *path, cv_volume *vol, ivr_err *err) {
     nrrdIoStateNix(nio);
     nrrdNuke(nin);
     return rc;
+}
+
+/* Where the voxels of a raw-encoded NRRD whose header nio read lie: the
+ * header itself or its one detached data file (header-relative unless
+ * absolute, Teem's rule). */
+static int nrrd_data_path(const char *path, const NrrdIoState *nio, char *out, size_t len) {
+    int n;
+    if (nio->dataFNFormat || nio->dataFNArr->len > 1)
+        return -1;
+    if (nio->dataFNArr->len == 0)
+        n = snprintf(out, len, "%s", path);
+    else if (strcmp(nio->dataFN[0], "-") == 0)
+        return -1;
+    else if (nio->dataFN[0][0] == '/')
+        n = snprintf(out, len, "%s", nio->dataFN[0]);
+    else
+        n = snprintf(out, len, "%s/%s", nio->path, nio->dataFN[0]);
+    return n < 0 || (size_t)n >= len ? -1 : 0;
+}
+
+/* The source of a header Teem has read (skipData, data file kept open). */
+static int nrrd_fill_source(const char *path, const Nrrd *nin, const NrrdIoState *nio,
+                            cv_slab_source *src) {
+    ivr_err quiet = {0};
+    cv_volume_init(&src->geom);
+    if (nio->encoding != nrrdEncodingRaw || !nio->dataFile ||
+        nrrd_shape(nin, src->geom.dims, &src->type, &quiet) != 0 ||
+        nrrd_geometry(nin, &src->geom, &quiet) != 0 ||
+        nrrd_data_path(path, nio, src->path, sizeof src->path) != 0)
+        return 0;
+    off_t at = ftello(nio->dataFile);
+    size_t bytes = cv_voxel_count(src->geom.dims, cv_type_size(src->type));
+    long long have = cv_bytes_left(nio->dataFile);
+    if (at < 0 || bytes == 0 || have < 0 || (unsigned long long)have < bytes)
+        return 0; /* the whole-volume reader says what is wrong */
+    src->offset = (long long)at;
+    src->big_endian = cv_type_size(src->type) > 1 && nio->endian == airEndianBig;
+    if (cv_type_size(src->type) > 1 && nio->endian != airEndianBig &&
+        nio->endian != airEndianLittle)
+        return 0;
+    src->geom.type = src->type;
+    return 1;
+}
+
+int cv_nrrd_source(const char *path, cv_slab_source *src) {
+    char dir[CV_SLAB_PATH];
+    const char *slash = strrchr(path, '/');
+    int n = snprintf(dir, sizeof dir, "%.*s", slash ? (int)(slash == path ? 1 : slash - path) : 1,
+                     slash ? path : ".");
+    ivr_err quiet = {0};
+    if (n < 0 || (size_t)n >= sizeof dir || nrrd_check_list(path, &quiet) != 0)
+        return 0;
+    FILE *f = fopen(path, "rb");
+    Nrrd *nin = nrrdNew();
+    NrrdIoState *nio = nrrdIoStateNew();
+    int ok = 0;
+    if (f && nin && nio) {
+        nrrdIoStateSet(nio, nrrdIoStateSkipData, AIR_TRUE);
+        nrrdIoStateSet(nio, nrrdIoStateKeepNrrdDataFileOpen, AIR_TRUE);
+        nio->path = airStrdup(dir);
+        if (nrrdRead(nin, f, nio) == 0 && nio->format == nrrdFormatNRRD)
+            ok = nrrd_fill_source(path, nin, nio, src);
+        else
+            free(biffGetDone(NRRD));
+    }
+    if (nio && nio->dataFile && nio->dataFile != f && nio->dataFile != stdin)
+        fclose(nio->dataFile);
+    if (nio) {
+        nio->dataFile = NULL;
+        nrrdIoStateNix(nio);
+    }
+    if (nin)
+        nrrdNuke(nin);
+    if (f)
+        fclose(f);
+    return ok;
 }

@@ -63,3 +63,20 @@ int cv_slab_source_raw(const char *path, const cv_raw_params *raw, cv_slab_sourc
     src->geom.type = raw->type;
     return 0;
 }
+
+int cv_slab_source_find(const char *path, const cv_raw_params *raw, cv_slab_source *src,
+                        ivr_err *err) {
+    memset(src, 0, sizeof *src);
+    if (raw)
+        return cv_slab_source_raw(path, raw, src, err) == 0 ? 1 : -1;
+    cv_format format;
+    ivr_err quiet = {0};
+    if (cv_detect_format(path, &format, &quiet) != 0)
+        return 0;
+    switch (format) {
+    case CV_FORMAT_NRRD:
+        return cv_nrrd_source(path, src);
+    default:
+        return 0;
+    }
+}

@@ -46,14 +46,23 @@ static int stream_keeps_voxels(const cv_options *opt, const cv_volume *geom) {
 int cv_stream_prepare(const cv_options *opt, const char *output, cv_stream_plan *plan,
                       ivr_err *err) {
     memset(plan, 0, sizeof *plan);
-    if (stream_needs_whole(opt) || !opt->raw)
+    if (stream_needs_whole(opt) || opt->choice.volume >= 0 || opt->choice.array)
         return 0;
-    cv_volume geom = stream_raw_geometry(opt);
-    plan->in_place = cv_write_is_detached(output, opt->detached) && stream_keeps_voxels(opt, &geom);
+    if (opt->raw) {
+        cv_volume geom = stream_raw_geometry(opt);
+        plan->in_place =
+            cv_write_is_detached(output, opt->detached) && stream_keeps_voxels(opt, &geom);
+    }
     if (cv_slab_disabled() && !plan->in_place)
         return 0;
-    if (cv_write_refuse_input(output, !plan->in_place, opt->detached, opt->input, err) != 0 ||
-        cv_slab_source_raw(opt->input, &opt->raw_params, &plan->src, err) != 0)
+    if (cv_write_refuse_input(output, !plan->in_place, opt->detached, opt->input, err) != 0)
+        return -1;
+    int found =
+        cv_slab_source_find(opt->input, opt->raw ? &opt->raw_params : NULL, &plan->src, err);
+    if (found <= 0)
+        return found;
+    /* A detached input's data file is an input too. */
+    if (cv_write_refuse_input(output, !plan->in_place, opt->detached, plan->src.path, err) != 0)
         return -1;
     return cv_volume_aligned(&plan->src.geom);
 }
