@@ -54,6 +54,22 @@ nrrd('flip.nrrd', ('int16', 'space: left-posterior-superior\nspace directions: (
      'endian: little\nencoding: raw\n'), open('i16.raw', 'rb').read())
 import gzip
 nrrd('gz.nrrd', ('uint16', 'endian: big\nencoding: gzip\n'), gzip.compress(struct.pack('>%dH' % n, *u16)))
+# MetaImage: .mha big-endian uint16 inside; .mhd float after HeaderSize 40,
+# and at the end of its data file (HeaderSize = -1); a flipped matrix and
+# a compressed .mha (read whole).
+def meta(name, fields, data=b''):
+    head = 'ObjectType = Image\nNDims = 3\nDimSize = 20 18 7\n' + fields
+    open(name, 'wb').write(head.encode() + data)
+meta('u16.mha', 'ElementType = MET_USHORT\nBinaryData = True\nElementByteOrderMSB = True\n'
+     'ElementSpacing = 0.5 1 2\nOffset = 1 2 3\nElementDataFile = LOCAL\n', struct.pack('>%dH' % n, *u16))
+meta('f32.mhd', 'ElementType = MET_FLOAT\nHeaderSize = 40\nElementDataFile = f32.dat\n')
+open('f32end.dat', 'wb').write(b'\7' * 9 + struct.pack('<%df' % n, *f))
+meta('f32end.mhd', 'ElementType = MET_FLOAT\nHeaderSize = -1\nElementDataFile = f32end.dat\n')
+meta('flip.mha', 'ElementType = MET_SHORT\nTransformMatrix = -1 0 0 0 1 0 0 0 1\nElementDataFile = LOCAL\n',
+     open('i16.raw', 'rb').read())
+import zlib
+meta('z.mha', 'ElementType = MET_USHORT\nCompressedData = True\nElementDataFile = LOCAL\n',
+     zlib.compress(struct.pack('<%dH' % n, *u16)))
 EOF
 DIMS="--dims 20,18,7"
 
@@ -98,7 +114,7 @@ for input in "u8.raw --type uint8" "f32.raw --type float --endian big" \
         checks=$((checks + 1))
     done
 done
-for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd; do
+for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd u16.mha f32.mhd f32end.mhd flip.mha z.mha; do
     for extra in "--window 1" "--window auto" "--out-type float" "--fill 0.5 --out-type float" \
         "--spacing 1,2,3"; do
         [ "$extra" = "--window 1" ] && extra=""

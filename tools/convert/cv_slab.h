@@ -32,6 +32,10 @@ int cv_slab_source_raw(const char *path, const cv_raw_params *raw, cv_slab_sourc
  * whole-volume reader then says what is wrong). Defined in read_nrrd.c. */
 int cv_nrrd_source(const char *path, cv_slab_source *src);
 
+/* The same for MetaImage with raw voxels (.mha, or .mhd and its data
+ * file). Defined in read_meta.c. */
+int cv_meta_source(const char *path, cv_slab_source *src);
+
 /* The source of INPUT (raw when raw is not NULL, else found by content as
  * cv_read does): 1 with src filled, 0 when it must be read whole, -1 on a
  * raw dump that does not fit its flags. */

@@ -13,6 +13,7 @@
 
 #include "cv_io.h"
 #include "cv_orient.h"
+#include "cv_slab.h"
 
 #define META_LINE 4096
 
@@ -199,14 +200,19 @@ static int meta_parse(FILE *f, meta_header *h, ivr_err *err) {
     return 0;
 }
 
+/* The separate data file's path, named relative to the header's folder. */
+static void meta_data_path(const char *header_path, const char *name, char *path, size_t len) {
+    const char *slash = strrchr(header_path, '/');
+    if (name[0] == '/' || !slash)
+        snprintf(path, len, "%s", name);
+    else
+        snprintf(path, len, "%.*s/%s", (int)(slash - header_path), header_path, name);
+}
+
 /* Opens the separate data file, named relative to the header's folder. */
 static FILE *meta_open_data(const char *header_path, const char *name, ivr_err *err) {
     char path[2 * META_LINE];
-    const char *slash = strrchr(header_path, '/');
-    if (name[0] == '/' || !slash)
-        snprintf(path, sizeof path, "%s", name);
-    else
-        snprintf(path, sizeof path, "%.*s/%s", (int)(slash - header_path), header_path, name);
+    meta_data_path(header_path, name, path, sizeof path);
     FILE *f = fopen(path, "rb");
     if (!f)
         ivr_fail(err, "cannot open data file %s: %s", path, strerror(errno));
@@ -299,4 +305,54 @@ int cv_read_meta(const char *path, cv_volume *vol, ivr_err *err) {
         fclose(f);
     free(h);
     return rc;
+}
+
+/* The source of raw voxels f holds from its position on (0: too few). */
+static int meta_fill_source(FILE *f, const meta_header *h, cv_slab_source *src) {
+    ivr_err quiet = {0};
+    size_t bytes = cv_voxel_count(h->dims, cv_type_size(h->type));
+    long long left = cv_bytes_left(f);
+    off_t at = ftello(f);
+    if (!h->binary || h->compressed || bytes == 0 || left < 0 || (unsigned long long)left < bytes ||
+        at < 0)
+        return 0;
+    cv_volume_init(&src->geom);
+    memcpy(src->geom.dims, h->dims, sizeof src->geom.dims);
+    if (meta_geometry(h, &src->geom, &quiet) != 0)
+        return 0;
+    src->offset = (long long)at;
+    src->type = h->type;
+    src->big_endian = h->msb;
+    return 1;
+}
+
+int cv_meta_source(const char *path, cv_slab_source *src) {
+    ivr_err quiet = {0};
+    FILE *f = fopen(path, "rb");
+    meta_header *h = malloc(sizeof *h);
+    int ok = f && h;
+    if (ok) {
+        meta_header_init(h);
+        ok = meta_parse(f, h, &quiet) == 0;
+    }
+    if (ok && strcasecmp(h->data_file, "LOCAL") != 0) {
+        char data[2 * META_LINE];
+        meta_data_path(path, h->data_file, data, sizeof data);
+        fclose(f);
+        f = meta_open_data(path, h->data_file, &quiet);
+        size_t bytes = cv_voxel_count(h->dims, 1) * cv_type_size(h->type);
+        ok = f && meta_seek_data(f, h, bytes, &quiet) == 0 && strlen(data) < sizeof src->path;
+        if (ok)
+            snprintf(src->path, sizeof src->path, "%s", data);
+    } else if (ok) {
+        ok = strlen(path) < sizeof src->path;
+        if (ok)
+            snprintf(src->path, sizeof src->path, "%s", path);
+    }
+    if (ok)
+        ok = meta_fill_source(f, h, src);
+    if (f)
+        fclose(f);
+    free(h);
+    return ok;
 }

@@ -76,6 +76,8 @@ int cv_slab_source_find(const char *path, const cv_raw_params *raw, cv_slab_sour
     switch (format) {
     case CV_FORMAT_NRRD:
         return cv_nrrd_source(path, src);
+    case CV_FORMAT_META:
+        return cv_meta_source(path, src);
     default:
         return 0;
     }
