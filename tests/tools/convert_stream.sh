@@ -70,6 +70,28 @@ meta('flip.mha', 'ElementType = MET_SHORT\nTransformMatrix = -1 0 0 0 1 0 0 0 1\
 import zlib
 meta('z.mha', 'ElementType = MET_USHORT\nCompressedData = True\nElementDataFile = LOCAL\n',
      zlib.compress(struct.pack('<%dH' % n, *u16)))
+# NIfTI-1: big-endian int16 with an aligned sform; a 4-D little-endian float
+# (--volume 1); scaled values and a flipped sform (read whole).
+def nifti(name, e, datatype, bitpix, values, volumes=1, slope=1.0, sx=1.0):
+    hdr = bytearray(348)
+    struct.pack_into(e + 'i', hdr, 0, 348)
+    struct.pack_into(e + '8h', hdr, 40, 4 if volumes > 1 else 3, 20, 18, 7, volumes, 1, 1, 1)
+    struct.pack_into(e + 'hh', hdr, 70, datatype, bitpix)
+    struct.pack_into(e + '8f', hdr, 76, 1, 2, 1, 3, 1, 0, 0, 0)
+    struct.pack_into(e + 'f', hdr, 108, 352.0)
+    struct.pack_into(e + 'ff', hdr, 112, slope, 0)
+    struct.pack_into(e + 'hh', hdr, 252, 0, 1)
+    struct.pack_into(e + '4f', hdr, 280, 2 * sx, 0, 0, 5)
+    struct.pack_into(e + '4f', hdr, 296, 0, 1, 0, 6)
+    struct.pack_into(e + '4f', hdr, 312, 0, 0, 3, 7)
+    hdr[344:348] = b'n+1\0'
+    fmt = {4: 'h', 16: 'f'}[datatype]
+    open(name, 'wb').write(bytes(hdr) + b'\0' * 4 + struct.pack(e + '%d%s' % (len(values), fmt), *values))
+i16 = list(struct.unpack('<%dh' % n, open('i16.raw', 'rb').read()))
+nifti('be.nii', '>', 4, 16, i16)
+nifti('4d.nii', '<', 16, 32, f + [v * 3 for v in f], volumes=2)
+nifti('scaled.nii', '<', 4, 16, i16, slope=2.0)
+nifti('flip.nii', '<', 4, 16, i16, sx=-1.0)
 EOF
 DIMS="--dims 20,18,7"
 
@@ -114,9 +136,10 @@ for input in "u8.raw --type uint8" "f32.raw --type float --endian big" \
         checks=$((checks + 1))
     done
 done
-for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd u16.mha f32.mhd f32end.mhd flip.mha z.mha; do
+for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd u16.mha f32.mhd f32end.mhd flip.mha z.mha \
+    be.nii 4d.nii scaled.nii flip.nii; do
     for extra in "--window 1" "--window auto" "--out-type float" "--fill 0.5 --out-type float" \
-        "--spacing 1,2,3"; do
+        "--spacing 1,2,3" "--volume 1"; do
         [ "$extra" = "--window 1" ] && extra=""
         # shellcheck disable=SC2086
         same $input $extra

@@ -18,7 +18,8 @@ typedef struct {
     long long offset;        /* byte of voxel (0,0,0) */
     cv_type type;            /* stored type */
     int big_endian;
-    cv_volume geom; /* dims, geometry, space and type; data NULL */
+    int nonfinite_zero; /* NaN and infinities read as 0 (nifticlib's rule) */
+    cv_volume geom;     /* dims, geometry, space and type; data NULL */
 } cv_slab_source;
 
 /* The source of a headerless raw file (its size checked as cv_read_raw
@@ -36,11 +37,15 @@ int cv_nrrd_source(const char *path, cv_slab_source *src);
  * file). Defined in read_meta.c. */
 int cv_meta_source(const char *path, cv_slab_source *src);
 
+/* The same for uncompressed NIfTI (.nii, .hdr/.img) whose values need no
+ * scl_slope/scl_inter; volume as for cv_read_nifti. In read_nifti.c. */
+int cv_nifti_source(const char *path, long long volume, cv_slab_source *src);
+
 /* The source of INPUT (raw when raw is not NULL, else found by content as
  * cv_read does): 1 with src filled, 0 when it must be read whole, -1 on a
  * raw dump that does not fit its flags. */
-int cv_slab_source_find(const char *path, const cv_raw_params *raw, cv_slab_source *src,
-                        ivr_err *err);
+int cv_slab_source_find(const char *path, const cv_raw_params *raw, const cv_read_choice *choice,
+                        cv_slab_source *src, ivr_err *err);
 
 /* z-planes per slab: about CV_SLAB_BYTES of float voxels, at least one;
  * IVR_CONVERT_SLAB_PLANES=N forces N (docs/tests.md). */

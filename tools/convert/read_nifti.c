@@ -13,6 +13,7 @@
 
 #include "cv_io.h"
 #include "cv_orient.h"
+#include "cv_slab.h"
 
 static int nifti_voxel_type(int datatype, cv_type *type) {
     switch (datatype) {
@@ -231,4 +232,44 @@ int cv_read_nifti(const char *path, long long volume, cv_volume *vol, ivr_err *e
 done:
     nifti_image_free(nim);
     return rc;
+}
+
+/* The source of an uncompressed file whose values need no scl_slope. */
+static int nifti_fill_source(const nifti_image *nim, long long volume, cv_slab_source *src) {
+    ivr_err quiet = {0};
+    cv_type type;
+    if (nifti_check_shape(nim, volume, &type, &quiet) != 0 || nifti_check_size(nim, &quiet) != 0 ||
+        nifti_is_gzfile(nim->iname) || strlen(nim->iname) >= sizeof src->path)
+        return 0;
+    double slope = nim->scl_slope, inter = nim->scl_inter;
+    if (isfinite(slope) && isfinite(inter) && slope != 0 && (slope != 1 || inter != 0))
+        return 0; /* scaled values: read whole */
+    cv_volume_init(&src->geom);
+    src->geom.dims[0] = (int)nim->nx;
+    src->geom.dims[1] = (int)nim->ny;
+    src->geom.dims[2] = (int)nim->nz;
+    if (nifti_geometry(nim, &src->geom, &quiet) != 0)
+        return 0;
+    size_t n = cv_voxel_count(src->geom.dims, cv_type_size(type));
+    snprintf(src->path, sizeof src->path, "%s", nim->iname);
+    src->offset = (long long)nim->iname_offset +
+                  (volume > 0 ? volume : 0) * (long long)n * (long long)cv_type_size(type);
+    src->nonfinite_zero = 1; /* as nifti_image_load does to float voxels */
+    src->type = type;
+    src->geom.type = type;
+    src->big_endian = cv_type_size(type) > 1 && nim->byteorder == 2; /* MSB_FIRST */
+    return 1;
+}
+
+int cv_nifti_source(const char *path, long long volume, cv_slab_source *src) {
+    ivr_err quiet = {0};
+    nifti_set_debug_level(0);
+    if (nifti_check_dim0(path, &quiet) != 0)
+        return 0;
+    nifti_image *nim = nifti_image_read(path, 0);
+    if (!nim)
+        return 0;
+    int ok = nifti_fill_source(nim, volume, src);
+    nifti_image_free(nim);
+    return ok;
 }

@@ -64,15 +64,19 @@ int cv_slab_source_raw(const char *path, const cv_raw_params *raw, cv_slab_sourc
     return 0;
 }
 
-int cv_slab_source_find(const char *path, const cv_raw_params *raw, cv_slab_source *src,
-                        ivr_err *err) {
+int cv_slab_source_find(const char *path, const cv_raw_params *raw, const cv_read_choice *choice,
+                        cv_slab_source *src, ivr_err *err) {
     memset(src, 0, sizeof *src);
     if (raw)
         return cv_slab_source_raw(path, raw, src, err) == 0 ? 1 : -1;
     cv_format format;
     ivr_err quiet = {0};
-    if (cv_detect_format(path, &format, &quiet) != 0)
+    if (cv_detect_format(path, &format, &quiet) != 0 || choice->array)
         return 0;
+    if (format == CV_FORMAT_NIFTI)
+        return cv_nifti_source(path, choice->volume, src);
+    if (choice->volume >= 0)
+        return 0; /* refused by the whole-volume reader */
     switch (format) {
     case CV_FORMAT_NRRD:
         return cv_nrrd_source(path, src);

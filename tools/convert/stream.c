@@ -46,7 +46,7 @@ static int stream_keeps_voxels(const cv_options *opt, const cv_volume *geom) {
 int cv_stream_prepare(const cv_options *opt, const char *output, cv_stream_plan *plan,
                       ivr_err *err) {
     memset(plan, 0, sizeof *plan);
-    if (stream_needs_whole(opt) || opt->choice.volume >= 0 || opt->choice.array)
+    if (stream_needs_whole(opt))
         return 0;
     if (opt->raw) {
         cv_volume geom = stream_raw_geometry(opt);
@@ -57,8 +57,8 @@ int cv_stream_prepare(const cv_options *opt, const char *output, cv_stream_plan 
         return 0;
     if (cv_write_refuse_input(output, !plan->in_place, opt->detached, opt->input, err) != 0)
         return -1;
-    int found =
-        cv_slab_source_find(opt->input, opt->raw ? &opt->raw_params : NULL, &plan->src, err);
+    int found = cv_slab_source_find(opt->input, opt->raw ? &opt->raw_params : NULL, &opt->choice,
+                                    &plan->src, err);
     if (found <= 0)
         return found;
     /* A detached input's data file is an input too. */
@@ -127,6 +127,9 @@ static int stream_values(stream_ctx *c, int z0, int nz, ivr_err *err) {
     if (stream_bytes(c, z0, nz, err) != 0)
         return -1;
     cv_decode(c->bytes, c->src->type, c->src->big_endian, n, c->values);
+    if (c->src->nonfinite_zero)
+        for (size_t i = 0; i < n; i++)
+            c->values[i] = isfinite(c->values[i]) ? c->values[i] : 0.0f;
     float fill = (float)c->opt->fill;
     for (size_t i = 0; i < n; i++) {
         if (c->opt->has_fill && c->values[i] == fill)
