@@ -92,6 +92,16 @@ nifti('be.nii', '>', 4, 16, i16)
 nifti('4d.nii', '<', 16, 32, f + [v * 3 for v in f], volumes=2)
 nifti('scaled.nii', '<', 4, 16, i16, slope=2.0)
 nifti('flip.nii', '<', 4, 16, i16, sx=-1.0)
+# VTK legacy BINARY (big-endian) float with a lookup table line, and ASCII
+# (read whole).
+def vtk(name, kind, scalars, data):
+    head = ('# vtk DataFile Version 3.0\nt\n%s\nDATASET STRUCTURED_POINTS\nDIMENSIONS 20 18 7\n'
+            'SPACING 0.5 1 2\nORIGIN 1 2 3\nPOINT_DATA %d\nSCALARS v %s 1\nLOOKUP_TABLE default\n'
+            % (kind, n, scalars))
+    open(name, 'wb').write(head.encode() + data)
+vtk('f32.vtk', 'BINARY', 'float', struct.pack('>%df' % n, *f))
+vtk('u16.vtk', 'BINARY', 'unsigned_short', struct.pack('>%dH' % n, *u16))
+vtk('ascii.vtk', 'ASCII', 'short', ' '.join(map(str, i16)).encode() + b'\n')
 EOF
 DIMS="--dims 20,18,7"
 
@@ -137,7 +147,7 @@ for input in "u8.raw --type uint8" "f32.raw --type float --endian big" \
     done
 done
 for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd u16.mha f32.mhd f32end.mhd flip.mha z.mha \
-    be.nii 4d.nii scaled.nii flip.nii; do
+    be.nii 4d.nii scaled.nii flip.nii f32.vtk u16.vtk ascii.vtk; do
     for extra in "--window 1" "--window auto" "--out-type float" "--fill 0.5 --out-type float" \
         "--spacing 1,2,3" "--volume 1"; do
         [ "$extra" = "--window 1" ] && extra=""

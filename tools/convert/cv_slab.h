@@ -41,6 +41,9 @@ int cv_meta_source(const char *path, cv_slab_source *src);
  * scl_slope/scl_inter; volume as for cv_read_nifti. In read_nifti.c. */
 int cv_nifti_source(const char *path, long long volume, cv_slab_source *src);
 
+/* The same for VTK legacy STRUCTURED_POINTS in BINARY. In read_vtk.c. */
+int cv_vtk_source(const char *path, cv_slab_source *src);
+
 /* The source of INPUT (raw when raw is not NULL, else found by content as
  * cv_read does): 1 with src filled, 0 when it must be read whole, -1 on a
  * raw dump that does not fit its flags. */

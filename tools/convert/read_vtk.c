@@ -11,6 +11,7 @@
 #include <strings.h>
 
 #include "cv_io.h"
+#include "cv_slab.h"
 
 #define VTK_LINE 1024
 
@@ -202,4 +203,31 @@ int cv_read_vtk(const char *path, cv_volume *vol, ivr_err *err) {
     memcpy(vol->spacing, h.spacing, sizeof vol->spacing);
     memcpy(vol->origin, h.origin, sizeof vol->origin);
     return 0;
+}
+
+int cv_vtk_source(const char *path, cv_slab_source *src) {
+    ivr_err quiet = {0};
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return 0;
+    vtk_header h = {.spacing = {1, 1, 1}, .points = -1};
+    int ok = vtk_preamble(f, &h, &quiet) == 0 && vtk_attributes(f, &h, &quiet) == 0 &&
+             vtk_check(&h, &quiet) == 0 && h.binary && strlen(path) < sizeof src->path;
+    size_t bytes = ok ? cv_voxel_count(h.dims, cv_type_size(h.type)) : 0;
+    long long left = ok ? cv_bytes_left(f) : -1;
+    off_t at = ftello(f);
+    ok = ok && bytes > 0 && left >= 0 && (unsigned long long)left >= bytes && at >= 0;
+    if (ok) {
+        cv_volume_init(&src->geom);
+        memcpy(src->geom.dims, h.dims, sizeof src->geom.dims);
+        memcpy(src->geom.spacing, h.spacing, sizeof src->geom.spacing);
+        memcpy(src->geom.origin, h.origin, sizeof src->geom.origin);
+        src->geom.type = h.type;
+        src->type = h.type;
+        src->big_endian = 1; /* the legacy format's byte order */
+        src->offset = (long long)at;
+        snprintf(src->path, sizeof src->path, "%s", path);
+    }
+    fclose(f);
+    return ok;
 }
