@@ -102,6 +102,22 @@ def vtk(name, kind, scalars, data):
 vtk('f32.vtk', 'BINARY', 'float', struct.pack('>%df' % n, *f))
 vtk('u16.vtk', 'BINARY', 'unsigned_short', struct.pack('>%dH' % n, *u16))
 vtk('ascii.vtk', 'ASCII', 'short', ' '.join(map(str, i16)).encode() + b'\n')
+# MRC: little-endian float after a 64-byte extended header, big-endian
+# int16 with an origin; columns along z (read whole: reordered), float16
+# (read whole).
+def mrc(name, e, mode, data, nsymbt=0, axes=(1, 2, 3), n3=(20, 18, 7)):
+    h = bytearray(1024)
+    struct.pack_into(e + '10i', h, 0, *n3, mode, 0, 0, 0, *n3)
+    struct.pack_into(e + '6f', h, 40, 10, 18, 14, 90, 90, 90)
+    struct.pack_into(e + '3i', h, 64, *axes)
+    struct.pack_into(e + 'i', h, 92, nsymbt)
+    struct.pack_into(e + '3f', h, 196, 1, 2, 3)
+    h[208:212] = b'MAP '
+    open(name, 'wb').write(bytes(h) + b'\0' * nsymbt + data)
+mrc('f32.mrc', '<', 2, struct.pack('<%df' % n, *f), nsymbt=64)
+mrc('i16.map', '>', 1, struct.pack('>%dh' % n, *i16))
+mrc('perm.mrc', '<', 1, struct.pack('<%dh' % n, *i16), axes=(3, 1, 2), n3=(7, 20, 18))
+mrc('half.mrc', '<', 12, struct.pack('<%de' % n, *[v / 1000 for v in i16]))
 EOF
 DIMS="--dims 20,18,7"
 
@@ -147,7 +163,8 @@ for input in "u8.raw --type uint8" "f32.raw --type float --endian big" \
     done
 done
 for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd u16.mha f32.mhd f32end.mhd flip.mha z.mha \
-    be.nii 4d.nii scaled.nii flip.nii f32.vtk u16.vtk ascii.vtk; do
+    be.nii 4d.nii scaled.nii flip.nii f32.vtk u16.vtk ascii.vtk \
+    f32.mrc i16.map perm.mrc half.mrc; do
     for extra in "--window 1" "--window auto" "--out-type float" "--fill 0.5 --out-type float" \
         "--spacing 1,2,3" "--volume 1"; do
         [ "$extra" = "--window 1" ] && extra=""

@@ -44,6 +44,10 @@ int cv_nifti_source(const char *path, long long volume, cv_slab_source *src);
 /* The same for VTK legacy STRUCTURED_POINTS in BINARY. In read_vtk.c. */
 int cv_vtk_source(const char *path, cv_slab_source *src);
 
+/* The same for MRC/CCP4 maps stored in x,y,z order (MAPC/MAPR/MAPS 1,2,3)
+ * with an orthogonal cell, any mode but float16. In read_mrc.c. */
+int cv_mrc_source(const char *path, cv_slab_source *src);
+
 /* The source of INPUT (raw when raw is not NULL, else found by content as
  * cv_read does): 1 with src filled, 0 when it must be read whole, -1 on a
  * raw dump that does not fit its flags. */

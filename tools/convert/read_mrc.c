@@ -15,6 +15,7 @@
 #include <string.h>
 
 #include "cv_io.h"
+#include "cv_slab.h"
 #include "cv_reorder.h"
 
 #define MRC_HEADER_BYTES 1024
@@ -317,4 +318,49 @@ int cv_read_mrc(const char *path, cv_volume *vol, ivr_err *err) {
     memcpy(vol->spacing, m.spacing, sizeof vol->spacing);
     memcpy(vol->origin, m.origin, sizeof vol->origin);
     return 0;
+}
+
+/* Whether the cell is orthogonal (every angle 90 degrees, or all unset):
+ * only such a map streams as it is stored. */
+static int mrc_cell_square(const unsigned char *head) {
+    mrc_words h = {head, mrc_byte_order(head)};
+    int unset = 1, square = 1;
+    for (int k = 0; k < 3; k++) {
+        double a = mrc_f32(&h, MRC_W_ANGLES + k);
+        unset &= a == 0;
+        square &= fabs(a - 90) < 1e-3;
+    }
+    return unset || square;
+}
+
+int cv_mrc_source(const char *path, cv_slab_source *src) {
+    ivr_err quiet = {0};
+    FILE *f = fopen(path, "rb");
+    if (!f)
+        return 0;
+    unsigned char head[MRC_HEADER_BYTES];
+    mrc_header m;
+    memset(&m, 0, sizeof m);
+    int ok = fread(head, 1, sizeof head, f) == sizeof head && mrc_cell_square(head) &&
+             mrc_parse(head, &m, &quiet) == 0 && mrc_seek_data(f, &m, &quiet) == 0 &&
+             m.mode != MRC_MODE_FLOAT16 && cv_reorder_is_identity(m.axis_of) &&
+             strlen(path) < sizeof src->path;
+    size_t bytes = ok ? cv_voxel_count(m.dims, m.voxel_bytes) : 0;
+    long long left = ok ? cv_bytes_left(f) : -1;
+    off_t at = ftello(f);
+    if (ok && bytes > 0 && left >= 0 && (unsigned long long)left >= bytes && at >= 0) {
+        cv_volume_init(&src->geom);
+        memcpy(src->geom.dims, m.dims, sizeof src->geom.dims);
+        memcpy(src->geom.spacing, m.spacing, sizeof src->geom.spacing);
+        memcpy(src->geom.origin, m.origin, sizeof src->geom.origin);
+        src->geom.type = m.type;
+        src->type = m.type;
+        src->big_endian = mrc_byte_order(head);
+        src->offset = (long long)at;
+        snprintf(src->path, sizeof src->path, "%s", path);
+    } else {
+        ok = 0;
+    }
+    fclose(f);
+    return ok;
 }

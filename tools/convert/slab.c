@@ -84,6 +84,8 @@ int cv_slab_source_find(const char *path, const cv_raw_params *raw, const cv_rea
         return cv_meta_source(path, src);
     case CV_FORMAT_VTK:
         return cv_vtk_source(path, src);
+    case CV_FORMAT_MRC:
+        return cv_mrc_source(path, src);
     default:
         return 0;
     }
