@@ -53,6 +53,7 @@ sync
 run() {
     name=$1 bytes=$2 cp_s=$3
     shift 3
+    sync
     /usr/bin/time -f '%e %M' -o time.txt "$@" >run.out 2>run.err || { cat run.err; exit 1; }
     set -- $(tail -n 1 time.txt)
     awk -v n="$name" -v s="$1" -v kb="$2" -v b="$bytes" -v c="$cp_s" 'BEGIN {
@@ -60,11 +61,17 @@ run() {
         rel = sprintf("%.2fx", c / t)
         printf "%-34s %8.2f %9.0f %8s %10.0f\n", n, s, b / 1048576 / t, rel, kb / 1024 }'
 }
-cp_time() { # FILE -> seconds of cp to a fresh file (page cache warm)
+cp_time() { # FILE -> seconds of cp to a fresh file (page cache warm; the faster of 2)
     cat "$1" >/dev/null
-    /usr/bin/time -f '%e' -o time.txt cp "$1" copy.raw
-    rm -f copy.raw
-    tail -n 1 time.txt
+    best=
+    for _ in 1 2; do
+        sync
+        /usr/bin/time -f '%e' -o time.txt cp "$1" copy.raw
+        rm -f copy.raw
+        t=$(tail -n 1 time.txt)
+        best=$(awk -v a="$t" -v b="${best:-$t}" 'BEGIN { print (a < b ? a : b) }')
+    done
+    echo "$best"
 }
 U8=$((1 << 30)) F32=$((512 * 512 * 512 * 4))
 cp_u8=$(cp_time u8.raw)
@@ -94,5 +101,5 @@ if [ "$WHOLE" = 1 ]; then
     run "float --window auto, whole volume" $F32 "$cp_f32" env IVR_CONVERT_SLAB_PLANES=0 \
         "$CONVERT" f32.raw f.nrrd --dims 512,512,512 --type float --window auto
 fi
-echo "slab: $((32)) MiB of float voxels (8 planes of 1024^2, 32 of 512^2); goal: peak <= 256 MiB + one slab, >= 0.5x cp"
+echo "slab: 32 MiB of float voxels (8 planes of 1024^2, 32 of 512^2); goal: peak <= 256 MiB + one slab, >= 0.5x cp"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

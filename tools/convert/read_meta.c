@@ -343,7 +343,7 @@ int cv_meta_source(const char *path, cv_slab_source *src) {
         size_t bytes = cv_voxel_count(h->dims, 1) * cv_type_size(h->type);
         ok = f && meta_seek_data(f, h, bytes, &quiet) == 0 && strlen(data) < sizeof src->path;
         if (ok)
-            snprintf(src->path, sizeof src->path, "%s", data);
+            memcpy(src->path, data, strlen(data) + 1); /* fits: checked above */
     } else if (ok) {
         ok = strlen(path) < sizeof src->path;
         if (ok)
