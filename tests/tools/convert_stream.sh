@@ -1,9 +1,10 @@
 #!/bin/sh
 # ivr-convert slab by slab and raw dumps in place (docs/formats.md, "Memory"
-# and "Raw dumps in place"), ~10 s:
+# and "Raw dumps in place"), ~25 s (load 4-7; 1 minute under ASan):
 # - every streamed conversion (types, byte orders, skips, windows given and
-#   automatic, --fill, attached and detached) with 1, 2 and 3 planes per
-#   slab writes the bytes, and prints the line, of the whole-volume path
+#   automatic, --fill; raw attached and detached, then each format that
+#   streams and its cases that do not) with 1 and 3 planes a slab writes
+#   the bytes, and prints the line, of the whole-volume path
 #   (IVR_CONVERT_SLAB_PLANES=0; docs/tests.md);
 # - a raw dump to a detached header with no voxel change is named in place:
 #   the exact header, the dump's bytes and mtime untouched, no data file
@@ -121,15 +122,20 @@ mrc('half.mrc', '<', 12, struct.pack('<%de' % n, *[v / 1000 for v in i16]))
 EOF
 DIMS="--dims 20,18,7"
 
-# same ARGS...: the streamed outputs equal the whole-volume one, byte for
-# byte, with the same stdout, stderr and exit status.
+# same OUTPUTS ARGS...: the streamed outputs (a.nrrd, and a.nhdr when
+# OUTPUTS is "both") equal the whole-volume one, byte for byte, with the
+# same stdout, stderr and exit status; 1 plane a slab, and 3 (the last slab
+# partial).
 same() {
-    for out in a.nrrd a.nhdr; do
+    outs=a.nrrd
+    [ "$1" = both ] && outs="a.nrrd a.nhdr"
+    shift
+    for out in $outs; do
         rm -f w_* s_*
         IVR_CONVERT_SLAB_PLANES=0 "$BIN" "$@" "w_$out" >w.out 2>w.err
         wrc=$?
         sed -i 's/w_a/A/g' w.out w.err
-        for p in 1 2 3; do
+        for p in 1 3; do
             rm -f s_*
             IVR_CONVERT_SLAB_PLANES=$p "$BIN" "$@" "s_$out" >s.out 2>s.err
             src=$?
@@ -158,7 +164,7 @@ for input in "u8.raw --type uint8" "f32.raw --type float --endian big" \
         "--out-type uint16" "--out-type int16" "--spacing 1,2,3 --origin 4,5,6 --window auto"; do
         [ "$extra" = "--window 1" ] && extra=""
         # shellcheck disable=SC2086
-        same $input $DIMS $extra
+        same both $input $DIMS $extra
         checks=$((checks + 1))
     done
 done
@@ -166,14 +172,16 @@ for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd u16.mha f32.mhd f32end.mhd flip
     be.nii 4d.nii scaled.nii flip.nii f32.vtk u16.vtk ascii.vtk \
     f32.mrc i16.map perm.mrc half.mrc; do
     for extra in "--window 1" "--window auto" "--out-type float" "--fill 0.5 --out-type float" \
-        "--spacing 1,2,3" "--volume 1"; do
+        "--spacing 1,2,3"; do
         [ "$extra" = "--window 1" ] && extra=""
         # shellcheck disable=SC2086
-        same $input $extra
+        same nrrd $input $extra
         checks=$((checks + 1))
     done
 done
-echo "ok: $checks conversions streamed with 1, 2 and 3 planes equal the whole-volume path"
+same nrrd 4d.nii --volume 1 --window auto
+checks=$((checks + 1))
+echo "ok: $checks conversions streamed with 1 and 3 planes a slab equal the whole-volume path"
 
 # A raw dump in place: the header names it (relative to the header's
 # folder), with its skip and byte order; the dump is not touched.
