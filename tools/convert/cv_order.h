@@ -16,8 +16,8 @@
 #define CV_ORDER_RANKS 6
 
 typedef struct {
-    unsigned long long count; /* finite values of the first pass */
-    unsigned long long *coarse;
+    unsigned long long count; /* finite values of the first pass (cv_order_plan) */
+    unsigned long long *coarse, *coarse2;
     int nranks;
     unsigned long long rank[CV_ORDER_RANKS];
     unsigned long long rank_in_bin[CV_ORDER_RANKS];

@@ -5,12 +5,12 @@
 #include <string.h>
 
 /* An unsigned key in the order of the floats (-0 and +0 are one value). */
-static uint32_t order_key(float v) {
+static inline uint32_t order_key(float v) {
     uint32_t bits;
-    if (v == 0)
-        v = 0.0f;
     memcpy(&bits, &v, sizeof bits);
-    return bits & 0x80000000u ? ~bits : bits | 0x80000000u;
+    bits = bits == 0x80000000u ? 0 : bits;
+    /* negative: all bits flipped; positive: the sign bit set */
+    return bits ^ ((uint32_t) - (int32_t)(bits >> 31) | 0x80000000u);
 }
 
 static float order_value(uint32_t key) {
@@ -25,8 +25,9 @@ int cv_order_init(cv_order *o, double p_lo, double p_hi, ivr_err *err) {
     o->p_lo = p_lo;
     o->p_hi = p_hi;
     o->coarse = calloc(CV_ORDER_BINS, sizeof *o->coarse);
+    o->coarse2 = calloc(CV_ORDER_BINS, sizeof *o->coarse2);
     o->slot_of_bin = malloc(CV_ORDER_BINS * sizeof *o->slot_of_bin);
-    if (!o->coarse || !o->slot_of_bin) {
+    if (!o->coarse || !o->coarse2 || !o->slot_of_bin) {
         cv_order_free(o);
         return ivr_fail(err, "out of memory for the percentile window");
     }
@@ -36,25 +37,34 @@ int cv_order_init(cv_order *o, double p_lo, double p_hi, ivr_err *err) {
 
 void cv_order_free(cv_order *o) {
     free(o->coarse);
+    free(o->coarse2);
     free(o->slot_of_bin);
     for (int i = 0; i < CV_ORDER_RANKS; i++)
         free(o->fine[i]);
     memset(o, 0, sizeof *o);
 }
 
+/* Keys of NaN and the infinities fall in bins no finite value shares:
+ * 0x0000..0x007f (negative) and 0xff80..0xffff (positive). */
+#define ORDER_FINITE_FIRST 0x0080
+#define ORDER_FINITE_LAST 0xff7f
+
+/* Every value counted, non-finite ones in their own bins (dropped by
+ * cv_order_plan): no test a voxel. Two interleaved histograms keep runs of
+ * equal values from waiting on each other's increments. */
 void cv_order_count(cv_order *o, const float *v, size_t n) {
-    for (size_t i = 0; i < n; i++)
-        if (isfinite(v[i])) {
-            o->coarse[order_key(v[i]) >> 16]++;
-            o->count++;
-        }
+    unsigned long long *a = o->coarse, *b = o->coarse2;
+    size_t i = 0;
+    for (; i + 1 < n; i += 2) {
+        a[order_key(v[i]) >> 16]++;
+        b[order_key(v[i + 1]) >> 16]++;
+    }
+    if (i < n)
+        a[order_key(v[i]) >> 16]++;
 }
 
 void cv_order_count_n(cv_order *o, float v, unsigned long long n) {
-    if (isfinite(v) && n) {
-        o->coarse[order_key(v) >> 16] += n;
-        o->count += n;
-    }
+    o->coarse[order_key(v) >> 16] += n;
 }
 
 /* Rank k and k+1 of percentile p, as cv_percentiles interpolates them. */
@@ -87,6 +97,13 @@ static int order_locate(cv_order *o, ivr_err *err) {
 }
 
 int cv_order_plan(cv_order *o, ivr_err *err) {
+    o->count = 0;
+    for (int b = 0; b < CV_ORDER_BINS; b++) {
+        o->coarse[b] += o->coarse2[b];
+        if (b < ORDER_FINITE_FIRST || b > ORDER_FINITE_LAST)
+            o->coarse[b] = 0;
+        o->count += o->coarse[b];
+    }
     if (o->count == 0)
         return ivr_fail(err, "no finite values to choose a window from");
     order_want(o, o->p_lo);
@@ -96,10 +113,9 @@ int cv_order_plan(cv_order *o, ivr_err *err) {
     return order_locate(o, err);
 }
 
+/* Non-finite values need no test: their bins have no slot. */
 void cv_order_refine(cv_order *o, const float *v, size_t n) {
     for (size_t i = 0; i < n; i++) {
-        if (!isfinite(v[i]))
-            continue;
         uint32_t key = order_key(v[i]);
         int slot = o->slot_of_bin[key >> 16];
         if (slot >= 0)
@@ -108,8 +124,6 @@ void cv_order_refine(cv_order *o, const float *v, size_t n) {
 }
 
 void cv_order_refine_n(cv_order *o, float v, unsigned long long n) {
-    if (!isfinite(v) || !n)
-        return;
     uint32_t key = order_key(v);
     int slot = o->slot_of_bin[key >> 16];
     if (slot >= 0)
