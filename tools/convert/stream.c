@@ -1,3 +1,4 @@
+#define _GNU_SOURCE /* copy_file_range */
 #include "cv_stream.h"
 
 #include <errno.h>
@@ -5,6 +6,7 @@
 #include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
+#include <unistd.h>
 
 #include "cv_codes.h"
 #include "cv_io.h"
@@ -203,9 +205,39 @@ static void stream_swap16(unsigned char *b, size_t n) {
     }
 }
 
+/* Bytes that stay as they are go file to file in the kernel (no copy
+ * through this process): 1 when done, 0 when the file systems cannot
+ * (then the slabs are copied), -1 on an error. */
+static int stream_copy_range(FILE *f, stream_ctx *c, ivr_err *err) {
+    size_t left = cv_slab_plane_bytes(c->src) * (size_t)c->src->geom.dims[2];
+    loff_t from = (loff_t)c->src->offset;
+    if (fflush(f) != 0)
+        return ivr_fail(err, "cannot write: %s", strerror(errno));
+    int first = 1;
+    while (left > 0) {
+        ssize_t got = copy_file_range(fileno(c->in), &from, fileno(f), NULL,
+                                      left < (1u << 30) ? left : (1u << 30), 0);
+        if (got < 0 && first &&
+            (errno == EXDEV || errno == ENOSYS || errno == EINVAL || errno == EOPNOTSUPP ||
+             errno == EBADF))
+            return 0;
+        if (got <= 0)
+            return ivr_fail(err, "cannot copy the voxels of %s: %s", c->src->path,
+                            got < 0 ? strerror(errno) : "the file ends early");
+        left -= (size_t)got;
+        first = 0;
+    }
+    return 1;
+}
+
 /* cv_write_data_fn: every slab, converted and packed, to f. */
 static int stream_write(FILE *f, void *ctx, ivr_err *err) {
     stream_ctx *c = ctx;
+    if (c->copy && (cv_type_size(c->out) == 1 || c->src->big_endian == cv_host_big_endian())) {
+        int done = stream_copy_range(f, c, err);
+        if (done != 0)
+            return done < 0 ? -1 : 0;
+    }
     int nz = c->src->geom.dims[2];
     size_t osize = cv_type_size(c->out);
     for (int z = 0; z < nz; z += c->planes) {
