@@ -65,5 +65,8 @@ int cv_read_tiff(const char *path, cv_volume *vol, ivr_err *err);
  * .tif/.tiff files, or a pattern or glob ending in .tif/.tiff. */
 int cv_tiff_is_stack(const char *path);
 int cv_read_raw(const char *path, const cv_raw_params *raw, cv_volume *vol, ivr_err *err);
+/* Refuses a raw file with fewer than `bytes` after raw->skip; notes on stderr
+ * that the rest of a longer one is ignored. */
+int cv_raw_check_size(const char *path, const cv_raw_params *raw, size_t bytes, ivr_err *err);
 
 #endif
