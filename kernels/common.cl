@@ -54,6 +54,15 @@ inline float4 tf_lookup(__global const float *table, ivr_tf_params tf, float val
     return (float4)(r, g, b, a);
 }
 
+/* The colour and opacity of the segment from value front to value back
+ * (lanes.cl's pre_alpha and pre_colour). */
+inline float4 pre_lookup(__global const float *table, ivr_tf_params tf, float front, float back) {
+    int node;
+    float fi, fj, r, g, b, a = pre_alpha1(table, tf, front, back, &node, &fi, &fj);
+    pre_colour1(table, tf, node, fi, fj, &r, &g, &b);
+    return (float4)(r, g, b, a);
+}
+
 /* The ray through screen pixel (px, py): from the eye (perspective) or the
  * eye plane (orthographic); *dir is unit length. camera_ray in host/plan/camera.c
  * is the same in double precision. */

@@ -36,11 +36,17 @@ typedef struct {
     int perspective, compact_width, pad0, pad1;
 } ivr_view_params;
 
-/* Transfer-function table: entry e holds the colour at value lo + e/scale. */
+/* Transfer-function table: entry e holds the colour at value lo + e/scale.
+ * With pre-integrated classification (pre_entries > 0) the pre-integration
+ * table follows it in the same buffer: node (i, j) of pre_entries a side
+ * is the segment from value lo + i/pre_scale to lo + j/pre_scale
+ * (host/render/preintegrate.h). */
 typedef struct {
     int entries;
     float lo, scale;
-    int pad0;
+    int pre_entries; /* 0: post-classification */
+    float pre_scale;
+    int pad0, pad1, pad2;
 } ivr_tf_params;
 
 /* How rays march (the ray caster) or planes are drawn (the slice renderer). */

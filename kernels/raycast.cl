@@ -99,6 +99,12 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
     ray_start r = ray_setup(u, v, p);
     float4 acc = (float4)(0.0f);
     uint taken = 0;
+    /* Pre-integration (docs/design.md: Pre-integrated classification): the
+     * value of the previous lattice step, `need_prev` when it must be read
+     * afresh (the ray's first sample, after a skip), and `open` while the
+     * segment from it may be visible, which no skip may then jump. */
+    int pre = p->tf.pre_entries > 0, need_prev = 1, open = 1;
+    float prev = 0.0f;
     for (int k = r.k; r.hit;) {
         float t = (float)k * m->step;
         if (t >= r.t1)
@@ -107,8 +113,9 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
         float4 f;
         int4 c = cell_of(q, b->dims, &f);
         int4 bk = block_of(c, m->occ_block);
-        if (m->occ_block > 0 &&
-            !occupancy[((size_t)bk.z * m->occ_dims.y + bk.y) * m->occ_dims.x + bk.x]) {
+        int in_empty = m->occ_block > 0 &&
+                       !occupancy[((size_t)bk.z * m->occ_dims.y + bk.y) * m->occ_dims.x + bk.x];
+        if (in_empty && !(pre && open)) {
             /* Jump to the last lattice step before the block's exit; that
              * one is taken normally, which keeps rounding at the face safe. */
             float4 blo = b->origin + convert_float4(bk * m->occ_block) * b->spacing;
@@ -117,10 +124,22 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
             float ex = box_exit1(r.ro.x, r.ro.y, r.ro.z, r.inv_rd.x, r.inv_rd.y, r.inv_rd.z, blo.x,
                                  blo.y, blo.z, bhi.x, bhi.y, bhi.z);
             k = max(k + 1, (int)floor(ex / m->step));
+            need_prev = 1;
             continue;
         }
         taken++;
-        float4 s = tf_lookup(table, p->tf, trilinear_cell(vol, b->dims, c, f));
+        float value = trilinear_cell(vol, b->dims, c, f);
+        float4 s;
+        if (pre) {
+            if (need_prev) {
+                float4 qp = (r.ro + (float)(k - 1) * m->step * r.rd - b->origin) * b->inv_spacing;
+                prev = trilinear(vol, b->dims, qp);
+            }
+            s = pre_lookup(table, p->tf, prev, value);
+            prev = value, need_prev = 0, open = !in_empty;
+        } else {
+            s = tf_lookup(table, p->tf, value);
+        }
         if (s.w > 0.0f) {
             if (m->shade) {
                 float4 g;
@@ -396,6 +415,10 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
     int occ_shift = 31 - clz(max(occ_block, 1));
     int occ_pow2 = occ_block > 0 && (1 << occ_shift) == occ_block;
     IV cur_block = -1, cur_occ = 0;
+    /* Pre-integration, per lane as raycast_pixel: prev, need_prev, open. */
+    int pre = p->tf.pre_entries > 0;
+    FV prev = 0.0f;
+    IV need_prev = -1, open = -1, in_empty = 0;
 
     while (LANE_FN(any_set)(live)) {
         FV t = CONVERT_FV(k) * m->step;
@@ -424,7 +447,8 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 cur_occ = moved ? LANE_FN(occupancy_of)(occupancy, blocks, bi) : cur_occ;
                 cur_block = moved ? bi : cur_block;
             }
-            IV empty = live & (cur_occ == 0);
+            in_empty = live & (cur_occ == 0);
+            IV empty = pre ? in_empty & ~open : in_empty;
             if (LANE_FN(any_set)(empty)) {
                 FV lox = b->origin.x + CONVERT_FV(bx * occ_block) * b->spacing.x;
                 FV loy = b->origin.y + CONVERT_FV(by * occ_block) * b->spacing.y;
@@ -439,6 +463,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                     LANE_FN(box_exit)(rox, roy, roz, irx, iry, irz, lox, loy, loz, hix, hiy, hiz);
                 IV kn = CONVERT_IV(floor(ex / m->step));
                 k = empty ? max(k + 1, kn) : k;
+                need_prev |= empty;
                 smp &= ~empty;
                 if (!LANE_FN(any_set)(smp))
                     continue;
@@ -449,11 +474,36 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
         packet_cell c;
         FV value = packet_sample(vol, dims, qx, qy, qz, ix, iy, iz, fx, fy, fz, &c);
         IV entry;
-        FV frac, sr, sg, sb;
-        FV sa = LANE_FN(tf_alpha)(table, p->tf, value, &entry, &frac);
+        FV frac, front_frac = 0.0f, sr, sg, sb, sa;
+        if (pre) {
+            IV fetch = smp & need_prev;
+            if (LANE_FN(any_set)(fetch)) {
+                /* The previous lattice step's value, as the step before computed it. */
+                FV tp = CONVERT_FV(k - 1) * m->step;
+                FV px = (rox + tp * rdx - b->origin.x) * b->inv_spacing.x;
+                FV py = (roy + tp * rdy - b->origin.y) * b->inv_spacing.y;
+                FV pz = (roz + tp * rdz - b->origin.z) * b->inv_spacing.z;
+                FV gx, gy, gz;
+                IV jx = LANE_FN(cell_of)(px, dims.x, &gx);
+                IV jy = LANE_FN(cell_of)(py, dims.y, &gy);
+                IV jz = LANE_FN(cell_of)(pz, dims.z, &gz);
+                packet_cell cp;
+                FV pv = packet_sample(vol, dims, px, py, pz, jx, jy, jz, gx, gy, gz, &cp);
+                prev = fetch ? pv : prev;
+            }
+            sa = LANE_FN(pre_alpha)(table, p->tf, prev, value, &entry, &front_frac, &frac);
+            prev = smp ? value : prev;
+            need_prev &= ~smp;
+            open = smp ? ~in_empty : open;
+        } else {
+            sa = LANE_FN(tf_alpha)(table, p->tf, value, &entry, &frac);
+        }
         IV vis = smp & (sa > 0.0f);
         if (LANE_FN(any_set)(vis)) {
-            LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
+            if (pre)
+                LANE_FN(pre_colour)(table, p->tf, entry, front_frac, frac, &sr, &sg, &sb);
+            else
+                LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {
                 FV gx, gy, gz;
                 if (m->gradients)

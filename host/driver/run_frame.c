@@ -89,7 +89,8 @@ static int ivr_render_partial(ivr_run *run, const ivr_camera *cam, const ivr_pix
                          .skip_empty = o->skip_empty,
                          .renderer = o->renderer,
                          .mem_limit = run->gradient_limit,
-                         .gradients = o->gradients};
+                         .gradients = o->gradients,
+                         .classification = o->classification};
     render_times times = {0};
     render_chunks chunks = {run->frame_chunks, ivr_chunk_boundary, run};
     if (inject_failure("render", run->rank, err)) {

@@ -11,6 +11,7 @@
 #include "../../kernels/params.h"
 #include "base/clock.h"
 #include "render/gradient.h"
+#include "render/preintegrate.h"
 #include "base/hugepage.h"
 
 struct render_context {
@@ -34,6 +35,12 @@ struct render_context {
     unsigned char *occ_host;
     int table_entries;
     float table_lo, table_scale;
+    tf_table tf;         /* the render table, kept to rebuild the device's copy */
+    int classification;  /* what the device's copy holds: RENDER_POST or RENDER_PREINTEGRATED */
+    int pre_entries;     /* nodes a side of the pre-integration table; 0 without one */
+    float pre_scale;     /* its nodes per unit of value */
+    size_t table_bytes;  /* of the device's copy */
+    int occ_margin;      /* render table entries the classification widens a block by */
     size_t image_pixels; /* capacity of image/samples */
     uint32_t *samples_host;
     uint64_t device_bytes;
@@ -188,8 +195,9 @@ int render_block_ranges(const render_brick *b, int threads, float *block_min, fl
     return failed ? -1 : 0;
 }
 
-void render_classify(const float *block_min, const float *block_max, int blocks,
-                     const tf_table *table, unsigned char *occupancy) {
+/* render_classify with `margin` entries either side of a block's values. */
+static void render_classify_margin(const float *block_min, const float *block_max, int blocks,
+                                   const tf_table *table, int margin, unsigned char *occupancy) {
     /* visible[e] counts the entries below e with non-zero opacity, so that a
      * value range is tested in constant time. */
     int n = table->entries;
@@ -199,13 +207,18 @@ void render_classify(const float *block_min, const float *block_max, int blocks,
         visible[e + 1] = visible[e] + (table->rgba[4 * e + 3] > 0.0f);
     double scale = (n - 1) / (double)(table->hi - table->lo);
     for (int i = 0; i < blocks; i++) {
-        /* One entry of margin either side covers the kernel's float rounding. */
-        double x0 = floor((block_min[i] - table->lo) * scale) - 1;
-        double x1 = ceil((block_max[i] - table->lo) * scale) + 1;
+        double x0 = floor((block_min[i] - table->lo) * scale) - margin;
+        double x1 = ceil((block_max[i] - table->lo) * scale) + margin;
         int e0 = (int)fmax(0, fmin(n - 1, x0)), e1 = (int)fmax(0, fmin(n - 1, x1));
         occupancy[i] = visible[e1 + 1] - visible[e0] > 0;
     }
     free(visible);
+}
+
+void render_classify(const float *block_min, const float *block_max, int blocks,
+                     const tf_table *table, unsigned char *occupancy) {
+    /* One entry of margin either side covers the kernel's float rounding. */
+    render_classify_margin(block_min, block_max, blocks, table, 1, occupancy);
 }
 
 /* Rays per packet: two vector registers of floats (CL_DEVICE_NATIVE_VECTOR_
@@ -347,7 +360,8 @@ fail:
 
 /* Classifies the blocks against table and uploads the occupancy. */
 static int render_occupancy(render_context *ctx, const tf_table *table, ivr_err *err) {
-    render_classify(ctx->block_min, ctx->block_max, ctx->blocks, table, ctx->occ_host);
+    render_classify_margin(ctx->block_min, ctx->block_max, ctx->blocks, table,
+                           ctx->occ_margin > 0 ? ctx->occ_margin : 1, ctx->occ_host);
     return device_check(clEnqueueWriteBuffer(ctx->dev->queue, ctx->occupancy, CL_TRUE, 0,
                                              (size_t)ctx->blocks, ctx->occ_host, 0, NULL, NULL),
                         "clEnqueueWriteBuffer(occupancy)", err);
@@ -450,6 +464,7 @@ void render_destroy(render_context *ctx) {
     free(ctx->occ_host);
     free(ctx->samples_host);
     free(ctx->gradient_host);
+    tf_table_free(&ctx->tf);
     free(ctx);
 }
 
@@ -471,28 +486,80 @@ static float *render_tf_pairs(const tf_table *table) {
     return pairs;
 }
 
-int render_set_tf(render_context *ctx, const tf_table *table, render_times *times, ivr_err *err) {
-    double t = ivr_now();
-    if (table->entries < 2 || !(table->hi > table->lo))
-        return ivr_fail(err, "render: transfer-function table needs 2 entries and hi > lo");
+/* The pre-integration table of ctx->tf after the render table's pairs, in
+ * the same layout along the back value (kernels/lanes.cl: pre_alpha); the
+ * last node of a row repeats itself. */
+static float *render_pre_pairs(render_context *ctx, float *pairs, ivr_err *err) {
+    int n = ctx->tf.entries;
+    preint_table pre;
+    if (preint_build(&ctx->tf, preint_side(n), &pre, err))
+        return NULL;
+    int side = pre.side;
+    float *all = realloc(pairs, sizeof(float) * 8 * ((size_t)n + (size_t)side * side));
+    if (!all) {
+        preint_free(&pre);
+        ivr_fail(err, "render: out of memory (pre-integration table)");
+        return NULL;
+    }
+    static const int channel[4] = {3, 0, 1, 2}; /* a first */
+    float *out = all + 8 * (size_t)n;
+    for (size_t node = 0; node < (size_t)side * side; node++) {
+        const float *here = pre.rgba + 4 * node;
+        const float *next = (int)(node % side) + 1 < side ? here + 4 : here;
+        for (int c = 0; c < 4; c++) {
+            out[8 * node + 2 * c] = here[channel[c]];
+            out[8 * node + 2 * c + 1] = next[channel[c]];
+        }
+    }
+    ctx->pre_entries = side;
+    ctx->pre_scale = (float)((side - 1) / (double)(pre.hi - pre.lo));
+    ctx->occ_margin = preint_margin(n, side);
+    preint_free(&pre);
+    return all;
+}
+
+/* Uploads ctx->tf as `classification` needs it and re-classifies empty space. */
+static int render_upload_table(render_context *ctx, int classification, ivr_err *err) {
+    const tf_table *table = &ctx->tf;
     if (ctx->table) {
         clReleaseMemObject(ctx->table);
-        ctx->device_bytes -= (uint64_t)ctx->table_entries * 32;
+        ctx->device_bytes -= ctx->table_bytes;
         ctx->table = NULL;
     }
+    ctx->pre_entries = 0;
+    ctx->occ_margin = 1;
     float *pairs = render_tf_pairs(table);
     if (!pairs)
         return ivr_fail(err, "render: out of memory");
-    ctx->table = render_buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR,
-                               sizeof(float) * 8 * (size_t)table->entries, pairs,
+    if (classification == RENDER_PREINTEGRATED && !(pairs = render_pre_pairs(ctx, pairs, err)))
+        return -1;
+    size_t bytes =
+        sizeof(float) * 8 * ((size_t)table->entries + (size_t)ctx->pre_entries * ctx->pre_entries);
+    ctx->table = render_buffer(ctx, CL_MEM_READ_ONLY | CL_MEM_COPY_HOST_PTR, bytes, pairs,
                                "clCreateBuffer(transfer function)", err);
     free(pairs);
     if (!ctx->table)
         return -1;
+    ctx->table_bytes = bytes;
+    ctx->classification = classification;
     ctx->table_entries = table->entries;
     ctx->table_lo = table->lo;
     ctx->table_scale = (float)((table->entries - 1) / (double)(table->hi - table->lo));
-    if (render_occupancy(ctx, table, err))
+    return render_occupancy(ctx, table, err);
+}
+
+int render_set_tf(render_context *ctx, const tf_table *table, render_times *times, ivr_err *err) {
+    double t = ivr_now();
+    if (table->entries < 2 || !(table->hi > table->lo))
+        return ivr_fail(err, "render: transfer-function table needs 2 entries and hi > lo");
+    float *copy = malloc(sizeof(float) * 4 * (size_t)table->entries);
+    if (!copy)
+        return ivr_fail(err, "render: out of memory");
+    memcpy(copy, table->rgba, sizeof(float) * 4 * (size_t)table->entries);
+    tf_table_free(&ctx->tf);
+    ctx->tf = *table;
+    ctx->tf.rgba = copy;
+    if (render_upload_table(ctx, ctx->classification, err))
         return -1;
     if (times)
         times->upload += ivr_now() - t;
@@ -620,7 +687,8 @@ static int render_set_args(render_context *ctx, cl_kernel kernel, const ivr_came
     ivr_params p = {
         .brick = render_brick_params(&ctx->brick),
         .view = render_view_params(cam, px),
-        .tf = {ctx->table_entries, ctx->table_lo, ctx->table_scale, 0},
+        .tf = {ctx->table_entries, ctx->table_lo, ctx->table_scale, ctx->pre_entries,
+               ctx->pre_scale, 0, 0, 0},
         .march = render_march_params(ctx, cam, s),
     };
     const cl_mem *mems[] = {&ctx->volume, &ctx->table, &ctx->occupancy, &ctx->gradients};
@@ -782,6 +850,13 @@ static int render_prepare(render_context *ctx, const ivr_camera *cam, const rend
                           render_grid *g, ivr_err *err) {
     if (!ctx->table)
         return ivr_fail(err, "render: no transfer function set");
+    if (s->classification != ctx->classification) {
+        double t = ivr_now();
+        if (render_upload_table(ctx, s->classification, err))
+            return -1;
+        if (times)
+            times->upload += ivr_now() - t;
+    }
     render_choose_gradients(ctx, s, times);
     size_t pixels = (size_t)px->lattice.compact[0] * px->lattice.compact[1];
     memset(rgba, 0, pixels * 16);

@@ -37,6 +37,12 @@ typedef struct {
  * slices blended without lighting (kernels/slices.cl). */
 enum { RENDER_RAYCAST = 0, RENDER_SLICES = 1 };
 
+/* How samples are classified (--classification): each sample's value
+ * looked up in the render table, or the segment from the previous sample
+ * in a pre-integration table (host/render/preintegrate.h; the ray caster
+ * only). */
+enum { RENDER_POST = 0, RENDER_PREINTEGRATED = 1 };
+
 typedef struct {
     double step; /* world distance between samples */
     double ert;  /* early termination threshold, 1 = off */
@@ -46,6 +52,7 @@ typedef struct {
     int renderer;     /* RENDER_RAYCAST or RENDER_SLICES (ignores shading, ert) */
     double mem_limit; /* bytes the brick and its packed gradients may take; 0: the device's */
     int gradients; /* gradient_mode (host/render/gradient.h): how a shaded ray caster takes them */
+    int classification; /* RENDER_POST or RENDER_PREINTEGRATED (ray caster only) */
 } render_settings;
 
 typedef struct {

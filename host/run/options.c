@@ -449,6 +449,13 @@ static const option_spec option_table[] = {
      .field = OFF(renderer),
      .words = {"raycast", "slices"},
      .values = {0, 1}}, /* RENDER_RAYCAST, RENDER_SLICES of render.h */
+    {{"--classification", NULL, "post|preintegrated",
+      "classify each sample (default), or each segment\n"
+      "between samples from a pre-integration table"},
+     .parse = opt_switch,
+     .field = OFF(classification),
+     .words = {"post", "preintegrated"},
+     .values = {0, 1}}, /* RENDER_POST, RENDER_PREINTEGRATED of render.h */
     {{"--shade", NULL, NULL, "gradient Blinn-Phong shading (the default)"}, PLAIN(shade, 1)},
     {{"--no-shade", NULL, NULL, "no shading"}, PLAIN(shade, 0)},
     {{"--gradients", NULL, "sampled|packed",
@@ -946,6 +953,10 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
     if (o->gradients == GRADIENT_PACKED && (slices || (!o->shade && !o->serve)))
         return ivr_fail(err, "--gradients packed is for shaded ray casting: drop it, or drop %s",
                         slices ? "--renderer slices" : "--no-shade");
+    if (o->classification == 1 && slices)
+        return ivr_fail(err, "--classification preintegrated is for the ray caster: the slice "
+                             "renderer's segment length changes from pixel to pixel; drop one "
+                             "of them");
     int series = o->steps_text || options_is_list(o->volume);
     if (option_seen(ctx, "--prefetch") && !series)
         return ivr_fail(err, "--prefetch is for a time series: add --steps FIRST:LAST to a "

@@ -30,6 +30,7 @@ typedef struct {
     int skip_empty;        /* --no-skip turns empty-space skipping off */
     int renderer;          /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
     int gradients;         /* --gradients sampled|packed (gradient_mode of gradient.h) */
+    int classification;    /* --classification post|preintegrated (RENDER_POST, ...) */
     double mem_limit;      /* --mem-limit BYTES per rank (host/run/memory.h); 0: none */
     double stage_timeout;  /* --stage-timeout SECONDS per stage; 0: no watchdog */
     int stage_timeout_set; /* 1: given (kept for every run; the default adapts: watchdog.h) */
