@@ -1,7 +1,10 @@
 #include "reference.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
+
+#include "render/preintegrate.h"
 
 static float ref_voxel(const render_brick *b, int x, int y, int z) {
     size_t i = ((size_t)z * b->dims[1] + y) * b->dims[0] + x;
@@ -59,6 +62,27 @@ static void ref_lookup(const tf_table *t, float value, float out[4]) {
         out[c] = t->rgba[4 * e + c] + f * (t->rgba[4 * (e + 1) + c] - t->rgba[4 * e + c]);
 }
 
+/* The segment from front to back in the pre-integration table, as
+ * kernels/lanes.cl's pre_alpha and pre_colour read it. */
+static void ref_pre_lookup(const preint_table *p, float front, float back, float out[4]) {
+    float scale = (float)((p->side - 1) / (double)(p->hi - p->lo)), f[2];
+    float v[2] = {front, back};
+    int i[2];
+    for (int a = 0; a < 2; a++) {
+        float x = clampf((v[a] - p->lo) * scale, 0.0f, (float)(p->side - 1));
+        i[a] = (int)x < p->side - 2 ? (int)x : p->side - 2;
+        f[a] = x - (float)i[a];
+    }
+    for (int c = 0; c < 4; c++) {
+        float r[2];
+        for (int row = 0; row < 2; row++) {
+            const float *n = p->rgba + 4 * ((size_t)(i[0] + row) * p->side + i[1]);
+            r[row] = n[c] + f[1] * (n[4 + c] - n[c]);
+        }
+        out[c] = r[0] + f[0] * (r[1] - r[0]);
+    }
+}
+
 static void ref_shade(float rgb[3], const float g[3], const float d[3], const render_settings *s) {
     float len = sqrtf(g[0] * g[0] + g[1] * g[1] + g[2] * g[2]);
     if (len <= 1e-12f) {
@@ -103,8 +127,10 @@ static void ref_ray(const ivr_camera *cam, int px, int py, float o[3], float d[3
             d[a] /= sqrtf(len);
 }
 
-void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *cam,
-               const render_settings *s, int px, int py, float rgba[4], uint32_t *samples) {
+/* ref_pixel with the pre-integration table `pre` (NULL: post-classification). */
+static void ref_pixel_with(const render_brick *b, const tf_table *table, const preint_table *pre,
+                           const ivr_camera *cam, const render_settings *s, int px, int py,
+                           float rgba[4], uint32_t *samples) {
     float o[3], d[3], t0, t1, step = (float)s->step;
     memset(rgba, 0, 4 * sizeof(float));
     *samples = 0;
@@ -117,6 +143,13 @@ void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *c
         k++;
     while ((float)(k - 1) * step >= t0)
         k--;
+    float prev = 0.0f;
+    if (pre) { /* the first segment starts at the lattice step before the first sample */
+        float q[3], t = (float)(k - 1) * step;
+        for (int a = 0; a < 3; a++)
+            q[a] = (o[a] + t * d[a] - (float)b->origin[a]) * (float)(1.0 / b->spacing[a]);
+        prev = ref_trilinear(b, q);
+    }
     for (;; k++) {
         float t = (float)k * step;
         if (t >= t1)
@@ -125,7 +158,12 @@ void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *c
         for (int a = 0; a < 3; a++)
             q[a] = (o[a] + t * d[a] - (float)b->origin[a]) * (float)(1.0 / b->spacing[a]);
         (*samples)++;
-        ref_lookup(table, ref_trilinear(b, q), c);
+        float value = ref_trilinear(b, q);
+        if (pre)
+            ref_pre_lookup(pre, prev, value, c);
+        else
+            ref_lookup(table, value, c);
+        prev = value;
         if (c[3] <= 0.0f)
             continue;
         if (s->shade) {
@@ -141,16 +179,36 @@ void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *c
     }
 }
 
+/* The pre-integration table of `table` when s asks for one. */
+static preint_table ref_pre(const tf_table *table, const render_settings *s) {
+    preint_table p = {0, 0, 0, NULL};
+    ivr_err err;
+    if (s->classification == RENDER_PREINTEGRATED &&
+        preint_build(table, preint_side(table->entries), &p, &err))
+        abort();
+    return p;
+}
+
+void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *cam,
+               const render_settings *s, int px, int py, float rgba[4], uint32_t *samples) {
+    preint_table pre = ref_pre(table, s);
+    ref_pixel_with(b, table, pre.rgba ? &pre : NULL, cam, s, px, py, rgba, samples);
+    preint_free(&pre);
+}
+
 void ref_render(const render_brick *b, const tf_table *table, const ivr_camera *cam,
                 const render_pixels *p, const render_settings *s, float *rgba, uint64_t *samples) {
     memset(rgba, 0, sizeof(float) * 4 * (size_t)p->lattice.compact[0] * p->lattice.compact[1]);
     *samples = 0;
+    preint_table pre = ref_pre(table, s);
     for (int v = p->cast.y0; v < p->cast.y1; v++)
         for (int u = p->cast.x0; u < p->cast.x1; u++) {
             uint32_t n;
-            ref_pixel(b, table, cam, s, p->lattice.stride[0] * u + p->lattice.offset[0],
-                      p->lattice.stride[1] * v + p->lattice.offset[1],
-                      rgba + 4 * ((size_t)v * p->lattice.compact[0] + u), &n);
+            ref_pixel_with(b, table, pre.rgba ? &pre : NULL, cam, s,
+                           p->lattice.stride[0] * u + p->lattice.offset[0],
+                           p->lattice.stride[1] * v + p->lattice.offset[1],
+                           rgba + 4 * ((size_t)v * p->lattice.compact[0] + u), &n);
             *samples += n;
         }
+    preint_free(&pre);
 }

@@ -337,6 +337,84 @@ static void test_matches_reference(void **state) {
     free(data);
 }
 
+/* Pre-integrated classification (docs/design.md: Pre-integrated
+ * classification) against the C reference extended with it, with the
+ * matching test's tolerance (1e-4 per channel): orthographic and
+ * perspective, shaded and not, the scalar and the packet kernel, with and
+ * without empty-space skipping (which must leave the image bit-identical
+ * and take fewer samples). The image must differ from post-classification
+ * (the table is used) by more than the tolerance. */
+static void test_preintegrated_matches_reference(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 48, H = 40 };
+    float *dev_img = malloc(16 * W * H), *ref_img = malloc(16 * W * H);
+    float *noskip = malloc(16 * W * H), *post = malloc(16 * W * H);
+    for (int persp = 0; persp < 2; persp++)
+        for (int shade = 0; shade < 2; shade++)
+            for (int scalar = 0; scalar < 2; scalar++) {
+                setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+                ivr_camera cam = make_camera(persp, W, H, &b);
+                render_settings s = settings(shade, 0.99);
+                s.classification = RENDER_PREINTEGRATED;
+                tf_table t = make_table(0, 255, s.step);
+                render_pixels p = full(W, H);
+                uint64_t dn = device_render(&b, &t, &cam, &p, &s, dev_img), rn;
+                s.skip_empty = 0;
+                uint64_t all = device_render(&b, &t, &cam, &p, &s, noskip);
+                ref_render(&b, &t, &cam, &p, &s, ref_img, &rn);
+                double d = max_diff(dev_img, ref_img, 4 * W * H);
+                if (d > 1e-4)
+                    fail_msg("persp %d shade %d scalar %d: max diff %g", persp, shade, scalar, d);
+                assert_memory_equal(dev_img, noskip, 16 * W * H);
+                assert_true(dn < all && all == rn);
+                s.classification = RENDER_POST;
+                device_render(&b, &t, &cam, &p, &s, post);
+                assert_true(max_diff(dev_img, post, 4 * W * H) > 1e-3);
+                tf_table_free(&t);
+            }
+    unsetenv("IVR_SCALAR_KERNEL");
+    free(dev_img);
+    free(ref_img);
+    free(noskip);
+    free(post);
+    free(data);
+}
+
+/* A constant transfer function: pre-integration is post-classification,
+ * to float rounding (1e-6 per channel), shaded, in both kernels. */
+static void test_preintegrated_constant(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 32, H = 32 };
+    float *pre = malloc(16 * W * H), *post = malloc(16 * W * H);
+    tf_function tf = {1, {{0, {0.7, 0.4, 0.2, 0.03}}}};
+    tf_table t;
+    ivr_err err;
+    assert_int_equal(tf_table_build(&tf, 0, 255, 256, 0.5, 1.0, &t, &err), 0);
+    for (int scalar = 0; scalar < 2; scalar++) {
+        setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+        ivr_camera cam = make_camera(1, W, H, &b);
+        render_settings s = settings(1, 1.0);
+        render_pixels p = full(W, H);
+        device_render(&b, &t, &cam, &p, &s, post);
+        s.classification = RENDER_PREINTEGRATED;
+        device_render(&b, &t, &cam, &p, &s, pre);
+        double d = max_diff(pre, post, 4 * W * H);
+        if (d > 1e-6)
+            fail_msg("scalar %d: max diff %g", scalar, d);
+    }
+    unsetenv("IVR_SCALAR_KERNEL");
+    tf_table_free(&t);
+    free(pre);
+    free(post);
+    free(data);
+}
+
 /* Empty-space skipping leaves the image bit-identical and takes fewer samples. */
 static void test_skipping_is_exact(void **state) {
     (void)state;
@@ -796,12 +874,20 @@ static void test_params_layout(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_trilinear_and_gradient),  cmocka_unit_test(test_constant_volume),
-        cmocka_unit_test(test_matches_reference),       cmocka_unit_test(test_skipping_is_exact),
-        cmocka_unit_test(test_adjacent_bricks),         cmocka_unit_test(test_pixel_lattice),
-        cmocka_unit_test(test_block_ranges_exact),      cmocka_unit_test(test_widths_agree),
-        cmocka_unit_test(test_gradient_buffer),         cmocka_unit_test(test_gradient_refusals),
-        cmocka_unit_test(test_gradients_follow_volume), cmocka_unit_test(test_params_layout),
+        cmocka_unit_test(test_trilinear_and_gradient),
+        cmocka_unit_test(test_constant_volume),
+        cmocka_unit_test(test_matches_reference),
+        cmocka_unit_test(test_skipping_is_exact),
+        cmocka_unit_test(test_preintegrated_matches_reference),
+        cmocka_unit_test(test_preintegrated_constant),
+        cmocka_unit_test(test_adjacent_bricks),
+        cmocka_unit_test(test_pixel_lattice),
+        cmocka_unit_test(test_block_ranges_exact),
+        cmocka_unit_test(test_widths_agree),
+        cmocka_unit_test(test_gradient_buffer),
+        cmocka_unit_test(test_gradient_refusals),
+        cmocka_unit_test(test_gradients_follow_volume),
+        cmocka_unit_test(test_params_layout),
     };
     return cmocka_run_group_tests(tests, setup_device, teardown_device);
 }
