@@ -383,6 +383,50 @@ static void test_preintegrated_matches_reference(void **state) {
     free(data);
 }
 
+/* Skipping with pre-integration where it matters: a cube of 255 in a 40^3
+ * field of 0 whose faces lie inside 8-cell blocks, so that the segment
+ * out of the cube ends in an empty block, under a transfer function
+ * visible from value 5. Skipping must still leave the image bit-identical
+ * (scalar and packet kernel) and match the reference to 1e-4. */
+static void test_preintegrated_skipping_sharp(void **state) {
+    (void)state;
+    enum { S = 40, W = 32, H = 32 };
+    uint8_t *data = calloc(S * S * S, 1);
+    for (int z = 9; z <= 15; z++)
+        for (int y = 9; y <= 15; y++)
+            for (int x = 9; x <= 15; x++)
+                data[(z * S + y) * S + x] = 255;
+    render_brick b = {{S, S, S}, {0, 0, 0}, {1, 1, 1}, {0, 0, 0}, {S - 1, S - 1, S - 1},
+                      IVR_U8,    data};
+    tf_function tf = {3, {{0, {1, 1, 1, 0}}, {5, {1, 0.8, 0.5, 0}}, {255, {1, 0.8, 0.5, 0.6}}}};
+    tf_table t;
+    ivr_err err;
+    assert_int_equal(tf_table_build(&tf, 0, 255, 256, 0.5, 1.0, &t, &err), 0);
+    float *a = malloc(16 * W * H), *c = malloc(16 * W * H), *r = malloc(16 * W * H);
+    for (int scalar = 0; scalar < 2; scalar++) {
+        setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+        ivr_camera cam = make_camera(0, W, H, &b);
+        render_settings s = settings(0, 1.0);
+        s.classification = RENDER_PREINTEGRATED;
+        render_pixels p = full(W, H);
+        uint64_t with = device_render(&b, &t, &cam, &p, &s, a), rn;
+        s.skip_empty = 0;
+        uint64_t without = device_render(&b, &t, &cam, &p, &s, c);
+        ref_render(&b, &t, &cam, &p, &s, r, &rn);
+        if (memcmp(a, c, 16 * W * H))
+            fail_msg("scalar %d: skipping changed the image by %g", scalar,
+                     max_diff(a, c, 4 * W * H));
+        assert_true(max_diff(c, r, 4 * W * H) <= 1e-4);
+        assert_true(with < without);
+    }
+    unsetenv("IVR_SCALAR_KERNEL");
+    tf_table_free(&t);
+    free(a);
+    free(c);
+    free(r);
+    free(data);
+}
+
 /* A constant transfer function: pre-integration is post-classification,
  * to float rounding (1e-6 per channel), shaded, in both kernels. */
 static void test_preintegrated_constant(void **state) {
@@ -880,6 +924,7 @@ int main(void) {
         cmocka_unit_test(test_skipping_is_exact),
         cmocka_unit_test(test_preintegrated_matches_reference),
         cmocka_unit_test(test_preintegrated_constant),
+        cmocka_unit_test(test_preintegrated_skipping_sharp),
         cmocka_unit_test(test_adjacent_bricks),
         cmocka_unit_test(test_pixel_lattice),
         cmocka_unit_test(test_block_ranges_exact),

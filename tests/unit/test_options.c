@@ -163,6 +163,7 @@ static const flag_example g_examples[] = {
     {"--shade", NULL, {"--no-shade"}},
     {"--no-shade", NULL, {NULL}},
     {"--gradients", "packed", {NULL}},
+    {"--classification", "preintegrated", {NULL}},
     {"--ambient", "0.2", {NULL}},
     {"--diffuse", "0.5", {NULL}},
     {"--specular", "0.3", {NULL}},
@@ -420,6 +421,23 @@ static void test_gradients(void **state) {
             "packed");
 }
 
+/* --classification: post by default, preintegrated on request; a bad word
+ * names both; refused with the slice renderer. */
+static void test_classification(void **state) {
+    (void)state;
+    ivr_options o;
+    ivr_err err = {0};
+    assert_int_equal(PARSE(&o, &err, "v.nrrd"), 0);
+    assert_int_equal(o.classification, 0);
+    assert_int_equal(PARSE(&o, &err, "v.nrrd", "--classification", "preintegrated"), 0);
+    assert_int_equal(o.classification, 1);
+    options_free(&o);
+    expect_error("--classification", "pre",
+                 "--classification: 'pre' is neither post nor preintegrated");
+    REFUSED("--classification preintegrated is for the ray caster", "v.nrrd", "--renderer",
+            "slices", "--classification", "preintegrated");
+}
+
 /* --serve takes an optional PORT: a number after it, not the volume; the
  * batch-only flags and a stray --serve-bind are refused. */
 static void test_serve(void **state) {
@@ -616,7 +634,7 @@ int main(void) {
         cmocka_unit_test(test_up_along_view),    cmocka_unit_test(test_output_names),
         cmocka_unit_test(test_foreign_volumes),  cmocka_unit_test(test_args_file),
         cmocka_unit_test(test_unknown_tf_name),  cmocka_unit_test(test_serve),
-        cmocka_unit_test(test_gradients),
+        cmocka_unit_test(test_gradients),        cmocka_unit_test(test_classification),
     };
     return cmocka_run_group_tests(tests, setup_args_path, remove_args_path);
 }
