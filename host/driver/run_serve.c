@@ -113,7 +113,8 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
                           .range = &o->range,
                           .composite = o->composite,
                           .series = run->series != NULL,
-                          .gradients = gradients};
+                          .gradients = gradients,
+                          .preintegrated = o->classification == RENDER_PREINTEGRATED};
     for (int k = 0; k < run->ranks; k++) {
         memory_model m;
         if (memory_model_rank(&mem, k, &m, NULL))

@@ -336,7 +336,8 @@ int ivr_check_memory(ivr_run *run, ivr_err *err) {
                           .filter = o->filter,
                           .range = &o->range,
                           .composite = o->composite,
-                          .series = run->series != NULL};
+                          .series = run->series != NULL,
+                          .preintegrated = o->classification == RENDER_PREINTEGRATED};
     if (memory_check(MPI_COMM_WORLD, &mem, o->mem_limit, &run->stats.memory, err))
         return -1;
     run->gradient_limit = o->mem_limit;

@@ -433,6 +433,12 @@ size_t render_table_bytes(int entries) {
     return (size_t)entries * 8 * sizeof(float) * 2 + ((size_t)entries + 1) * sizeof(int);
 }
 
+size_t render_preint_bytes(int entries) {
+    size_t nodes = (size_t)preint_side(entries) * preint_side(entries);
+    return nodes * 8 * sizeof(float) * 2 + preint_bytes(preint_side(entries)) +
+           (size_t)entries * 5 * sizeof(double) + (size_t)preint_side(entries) * 4 * sizeof(double);
+}
+
 size_t render_frame_bytes(size_t pixels) {
     return pixels * (16 + 4 + 4); /* device image, sample counts and their host copy */
 }

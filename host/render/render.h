@@ -147,6 +147,10 @@ size_t render_brick_bytes(const int dims[3]);
  * the staging copy (32 bytes an entry each) and the classification's
  * counts (4 bytes an entry). */
 size_t render_table_bytes(int entries);
+/* What --classification preintegrated adds to it: the pre-integration
+ * table's device copy and staging (32 bytes a node each), the built table
+ * and its running sums (host/render/preintegrate.h). */
+size_t render_preint_bytes(int entries);
 
 /* The same per frame, for a compact image of `pixels`: the device image (16
  * bytes a pixel) and the sample counts with their host copy (4 + 4). */

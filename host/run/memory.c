@@ -133,7 +133,8 @@ int memory_model_rank(const memory_request *given, int rank, memory_model *out, 
         p[MEMORY_GRADIENTS] = gradient_bytes(dims);
     }
     p[MEMORY_TABLE] = render_table_bytes(entries) + tf_table_bytes(entries) +
-                      filter_table_bytes(req->filter, entries);
+                      filter_table_bytes(req->filter, entries) +
+                      (req->preintegrated ? render_preint_bytes(entries) : 0);
     p[MEMORY_RUNTIME] = MEMORY_RUNTIME_BYTES;
     out->phase[MEMORY_SCAN] = p[MEMORY_RANGE];
     out->phase[MEMORY_LOADING] = p[MEMORY_VOLUME] + p[MEMORY_LOAD] + p[MEMORY_MPI_IO];

@@ -65,9 +65,10 @@ typedef struct {
     const composite_schedule *schedule;
     int filter; /* --filter (filter.h: filter_kind) */
     const range_request *range;
-    int composite; /* --composite (composite_strategy) */
-    int series;    /* 1: a time series (a reader thread loads the next step) */
-    int gradients; /* 1: frames may be shaded with packed gradients (--gradients packed) */
+    int composite;     /* --composite (composite_strategy) */
+    int series;        /* 1: a time series (a reader thread loads the next step) */
+    int gradients;     /* 1: frames may be shaded with packed gradients (--gradients packed) */
+    int preintegrated; /* 1: --classification preintegrated (render_preint_bytes) */
 } memory_request;
 
 /* The runtime allowance: the private memory that Open MPI (with its MPI-IO
