@@ -57,7 +57,7 @@ static render_brick whole_brick(ivr_voxel_type type, const void *data) {
 
 /* Transparent below a quarter of the range (so there is empty space to
  * skip), then a warm ramp with opacity rising to 0.3. */
-static tf_table make_table(double lo, double hi, double step) {
+static tf_table make_table_of(double lo, double hi, double step, int entries) {
     tf_function tf = {4,
                       {{lo + 0.0 * (hi - lo), {0, 0, 0, 0}},
                        {lo + 0.25 * (hi - lo), {0.9, 0.5, 0.2, 0}},
@@ -65,8 +65,12 @@ static tf_table make_table(double lo, double hi, double step) {
                        {hi, {1, 1, 1, 0.3}}}};
     tf_table t;
     ivr_err err;
-    assert_int_equal(tf_table_build(&tf, lo, hi, 256, step, 1.0, &t, &err), 0);
+    assert_int_equal(tf_table_build(&tf, lo, hi, entries, step, 1.0, &t, &err), 0);
     return t;
+}
+
+static tf_table make_table(double lo, double hi, double step) {
+    return make_table_of(lo, hi, step, 256);
 }
 
 static ivr_camera make_camera(int perspective, int w, int h, const render_brick *b) {
@@ -638,7 +642,8 @@ static void test_pixel_lattice(void **state) {
  * slice renderer's exp2/log2) and the same sample count, on views that
  * shade, skip empty space and terminate early, in every memory type: the
  * ray caster with either gradient mode (--gradients; packed ones on 8-bit
- * voxels only) and the slice renderer. */
+ * voxels only), the slice renderer, and pre-integrated classification on
+ * 16-bit voxels (a table resampled to 512 nodes a side). */
 static void test_widths_agree(void **state) {
     (void)state;
     const char *variants[][3] = {
@@ -652,10 +657,10 @@ static void test_widths_agree(void **state) {
     for (int i = 0; i < V; i++)
         img[i] = malloc(16 * W * H);
     for (int t = 0; t < 3; t++)
-        for (int run = 0; run < 6; run++) {
+        for (int run = 0; run < 8; run++) {
             int persp = run & 1, renderer = run >= 2 && run < 4 ? RENDER_SLICES : RENDER_RAYCAST;
-            int packed = run >= 4;
-            if (packed && types[t] != IVR_U8)
+            int packed = run >= 4 && run < 6, pre = run >= 6;
+            if ((packed && types[t] != IVR_U8) || (pre && types[t] != IVR_U16))
                 continue;
             int dims[3] = {NX, NY, NZ};
             void *data = make_voxels(types[t], dims);
@@ -665,7 +670,8 @@ static void test_widths_agree(void **state) {
             render_settings s = settings(1, 0.95);
             s.renderer = renderer;
             s.gradients = packed ? GRADIENT_PACKED : GRADIENT_SAMPLED;
-            tf_table tab = make_table(0, hi, s.step);
+            s.classification = pre ? RENDER_PREINTEGRATED : RENDER_POST;
+            tf_table tab = make_table_of(0, hi, s.step, pre ? 4096 : 256);
             render_pixels p = full(W, H);
             uint64_t n[V];
             for (int i = 0; i < V; i++) {
