@@ -7,7 +7,8 @@
 #   the strategy and the bound's model are named;
 # - ivr-bench stops with a non-zero exit and a clear message when a run fails;
 # - ivr-plot draws valid, non-empty PNGs and tables.md from that CSV;
-# - ivr-quality (N = 2) prints a PSNR/SSIM table per filter and draws a montage;
+# - ivr-quality (N = 2) prints a PSNR/SSIM table per filter, against i = 0 and
+#   against the converged image (i = 0 too), and draws a montage;
 # - ivr-compare: identical images give PSNR inf, all-100 against all-105 gives
 #   10 log10(255^2 / 25) = 34.15 dB, different sizes exit 2 naming both sizes.
 set -u
@@ -100,8 +101,11 @@ if $PY tools/ivr-quality --ivr "$BUILD/ivr" --convert "$BUILD/ivr-convert" \
     --compare "$BUILD/ivr-compare" --cache "$DIR/cache" --ranks 2 --datasets hipip:64 \
     --size 64 --filters opacity,none --out-dir "$DIR/quality" >"$DIR/quality.log" 2>&1; then
     for f in opacity none; do
-        grep -q "^| hipip | 64x64x64 | $f | 1 | [0-9.]* | [0-9.]* | [0-9]* |\$" "$DIR/quality.log" ||
-            fail "no PSNR/SSIM row for --filter $f at i=1: $(cat "$DIR/quality.log")"
+        grep -q "^| hipip | 64x64x64 | $f | 1 | [0-9.]* | [0-9.]* | [0-9]* | [0-9.]* | [0-9.]* |\$" \
+            "$DIR/quality.log" ||
+            fail "no PSNR/SSIM row (against i = 0 and converged) for --filter $f at i=1: $(cat "$DIR/quality.log")"
+        grep -q "^| hipip | 64x64x64 | $f | 0 | | | | [0-9.]* | [0-9.]* |\$" "$DIR/quality.log" ||
+            fail "no i = 0 row against the converged image for --filter $f: $(cat "$DIR/quality.log")"
     done
     is_png "$DIR/quality/montage.png" || fail "montage is not a valid PNG"
 else
