@@ -387,6 +387,42 @@ static void test_preintegrated_matches_reference(void **state) {
     free(data);
 }
 
+/* A new transfer function on a context that renders pre-integrated (what
+ * --serve does when the page edits it: render_set_tf) rebuilds the
+ * pre-integration table: the frame equals a fresh context's, bit for bit,
+ * and differs from the old function's. */
+static void test_preintegrated_follows_tf(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 32, H = 32 };
+    float *before = malloc(16 * W * H), *after = malloc(16 * W * H), *fresh = malloc(16 * W * H);
+    ivr_camera cam = make_camera(0, W, H, &b);
+    render_settings s = settings(1, 0.99);
+    s.classification = RENDER_PREINTEGRATED;
+    render_pixels p = full(W, H);
+    tf_table t1 = make_table(0, 255, s.step), t2 = make_table(40, 200, s.step);
+    render_context *ctx;
+    render_times times = {0};
+    ivr_err err;
+    if (render_create(&dev, &b, &ctx, &times, &err) || render_set_tf(ctx, &t1, &times, &err) ||
+        render_frame(ctx, &cam, &p, &s, before, &times, &err) ||
+        render_set_tf(ctx, &t2, &times, &err) ||
+        render_frame(ctx, &cam, &p, &s, after, &times, &err))
+        fail_msg("render: %s", err.msg);
+    render_destroy(ctx);
+    device_render(&b, &t2, &cam, &p, &s, fresh);
+    assert_memory_equal(after, fresh, 16 * W * H);
+    assert_true(max_diff(before, after, 4 * W * H) > 1e-2);
+    tf_table_free(&t1);
+    tf_table_free(&t2);
+    free(before);
+    free(after);
+    free(fresh);
+    free(data);
+}
+
 /* Skipping with pre-integration where it matters: a cube of 255 in a 40^3
  * field of 0 whose faces lie inside 8-cell blocks, so that the segment
  * out of the cube ends in an empty block, under a transfer function
@@ -931,6 +967,7 @@ int main(void) {
         cmocka_unit_test(test_preintegrated_matches_reference),
         cmocka_unit_test(test_preintegrated_constant),
         cmocka_unit_test(test_preintegrated_skipping_sharp),
+        cmocka_unit_test(test_preintegrated_follows_tf),
         cmocka_unit_test(test_adjacent_bricks),
         cmocka_unit_test(test_pixel_lattice),
         cmocka_unit_test(test_block_ranges_exact),
