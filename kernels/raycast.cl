@@ -91,20 +91,6 @@ inline ray_start ray_setup(int u, int v, const ivr_params *p) {
     return r;
 }
 
-/* The shading gradient at q (cell c, fractions f), in world units. */
-inline float4 sample_gradient(__global const VOXEL *vol, __global const uint *gradients,
-                              const ivr_brick_params *b, const ivr_march_params *m, float4 q,
-                              int4 c, float4 f) {
-    if (m->gradients) {
-        int4 d = b->dims;
-        float gx, gy, gz;
-        gradient_packed1(gradients, ((long)c.z * d.y + c.y) * d.x + c.x, d.y > 1 ? d.x : 0,
-                         d.z > 1 ? (long)d.x * d.y : 0, d.x > 1, f.x, f.y, f.z, &gx, &gy, &gz);
-        return (float4)(gx, gy, gz, 0.0f) * (0.5f * b->inv_spacing);
-    }
-    return gradient(vol, b->dims, q, b->inv_spacing);
-}
-
 /* One pixel, one ray: the reference the packet kernel matches. */
 inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
     const ivr_brick_params *b = &p->brick;
@@ -119,10 +105,6 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
      * segment from it may be visible, which no skip may then jump. */
     int pre = p->tf.pre_entries > 0, need_prev = 1, open = 1;
     float prev = 0.0f;
-    /* The previous sample's gradient, when it was shaded: a segment is lit
-     * with the mean of its ends' gradients. */
-    float4 gprev = (float4)(0.0f);
-    int gprev_valid = 0;
     for (int k = r.k; r.hit;) {
         float t = (float)k * m->step;
         if (t >= r.t1)
@@ -142,7 +124,7 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
             float ex = box_exit1(r.ro.x, r.ro.y, r.ro.z, r.inv_rd.x, r.inv_rd.y, r.inv_rd.z, blo.x,
                                  blo.y, blo.z, bhi.x, bhi.y, bhi.z);
             k = max(k + 1, (int)floor(ex / m->step));
-            need_prev = 1, gprev_valid = 0;
+            need_prev = 1;
             continue;
         }
         taken++;
@@ -160,18 +142,16 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
         }
         if (s.w > 0.0f) {
             if (m->shade) {
-                float4 g = sample_gradient(vol, gradients, b, m, q, c, f);
-                if (pre) {
-                    if (!gprev_valid) {
-                        float4 qp =
-                            (r.ro + (float)(k - 1) * m->step * r.rd - b->origin) * b->inv_spacing;
-                        float4 fp;
-                        int4 cp = cell_of(qp, b->dims, &fp);
-                        gprev = sample_gradient(vol, gradients, b, m, qp, cp, fp);
-                    }
-                    float4 back = g;
-                    g = 0.5f * (gprev + back);
-                    gprev = back, gprev_valid = 1;
+                float4 g;
+                if (m->gradients) {
+                    int4 d = b->dims;
+                    float gx, gy, gz;
+                    gradient_packed1(gradients, ((long)c.z * d.y + c.y) * d.x + c.x,
+                                     d.y > 1 ? d.x : 0, d.z > 1 ? (long)d.x * d.y : 0, d.x > 1, f.x,
+                                     f.y, f.z, &gx, &gy, &gz);
+                    g = (float4)(gx, gy, gz, 0.0f) * (0.5f * b->inv_spacing);
+                } else {
+                    g = gradient(vol, b->dims, q, b->inv_spacing);
                 }
                 float sr = s.x, sg = s.y, sb = s.z;
                 shade1(&sr, &sg, &sb, g.x, g.y, g.z, r.rd.x, r.rd.y, r.rd.z, m->shading);
@@ -182,8 +162,6 @@ inline void raycast_pixel(int u, int v, RAYCAST_ARGS) {
             acc.w += w;
             if (acc.w >= m->ert)
                 break;
-        } else {
-            gprev_valid = 0;
         }
         k++;
     }
@@ -403,20 +381,6 @@ IVR_INLINE void packet_gradient(__global const VOXEL *vol, int4 dims, const pack
     }
 }
 
-/* The shading gradient of the lanes in mask at cell c, in world units. */
-IVR_INLINE void packet_shading_gradient(__global const VOXEL *vol, __global const uint *gradients,
-                                        const ivr_brick_params *b, const ivr_march_params *m,
-                                        const packet_cell *c, IV mask, FV *gx, FV *gy, FV *gz) {
-    if (m->gradients)
-        LANE_FN(gradient_packed)
-    (gradients, c->base + c->o0, c->oy, c->oz, 1, c->fx, c->fy, c->fz, gx, gy, gz);
-    else packet_gradient(vol, b->dims, c, mask, gx, gy, gz);
-    /* (g * 0.5) * s as one product: halving is exact. */
-    *gx = *gx * (0.5f * b->inv_spacing.x);
-    *gy = *gy * (0.5f * b->inv_spacing.y);
-    *gz = *gz * (0.5f * b->inv_spacing.z);
-}
-
 /* The rays of the tile at compact pixel (ub, vb). `shaded` is a constant
  * where inlined, so that the unshaded loop is compiled apart and carries
  * none of the gradient's register pressure (~10% faster). */
@@ -454,8 +418,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
     /* Pre-integration, per lane as raycast_pixel: prev, need_prev, open. */
     int pre = p->tf.pre_entries > 0;
     FV prev = 0.0f;
-    IV need_prev = -1, open = -1, in_empty = 0, gvalid = 0;
-    FV gpx = 0.0f, gpy = 0.0f, gpz = 0.0f;
+    IV need_prev = -1, open = -1, in_empty = 0;
 
     while (LANE_FN(any_set)(live)) {
         FV t = CONVERT_FV(k) * m->step;
@@ -501,7 +464,6 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 IV kn = CONVERT_IV(floor(ex / m->step));
                 k = empty ? max(k + 1, kn) : k;
                 need_prev |= empty;
-                gvalid &= ~empty;
                 smp &= ~empty;
                 if (!LANE_FN(any_set)(smp))
                     continue;
@@ -544,29 +506,14 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {
                 FV gx, gy, gz;
-                packet_shading_gradient(vol, gradients, b, m, &c, vis, &gx, &gy, &gz);
-                if (pre) {
-                    /* As raycast_pixel: the mean of the segment's ends' gradients. */
-                    IV need = vis & ~gvalid;
-                    if (LANE_FN(any_set)(need)) {
-                        FV tp = CONVERT_FV(k - 1) * m->step;
-                        FV px = (rox + tp * rdx - b->origin.x) * b->inv_spacing.x;
-                        FV py = (roy + tp * rdy - b->origin.y) * b->inv_spacing.y;
-                        FV pz = (roz + tp * rdz - b->origin.z) * b->inv_spacing.z;
-                        FV ex, ey, ez, hx, hy, hz;
-                        IV jx = LANE_FN(cell_of)(px, dims.x, &ex);
-                        IV jy = LANE_FN(cell_of)(py, dims.y, &ey);
-                        IV jz = LANE_FN(cell_of)(pz, dims.z, &ez);
-                        packet_cell cq;
-                        packet_sample(vol, dims, px, py, pz, jx, jy, jz, ex, ey, ez, &cq);
-                        packet_shading_gradient(vol, gradients, b, m, &cq, need, &hx, &hy, &hz);
-                        gpx = need ? hx : gpx, gpy = need ? hy : gpy, gpz = need ? hz : gpz;
-                    }
-                    FV bx = gx, by = gy, bz = gz;
-                    gx = 0.5f * (gpx + bx), gy = 0.5f * (gpy + by), gz = 0.5f * (gpz + bz);
-                    gpx = vis ? bx : gpx, gpy = vis ? by : gpy, gpz = vis ? bz : gpz;
-                    gvalid |= vis;
-                }
+                if (m->gradients)
+                    LANE_FN(gradient_packed)
+                (gradients, c.base + c.o0, c.oy, c.oz, 1, c.fx, c.fy, c.fz, &gx, &gy, &gz);
+                else packet_gradient(vol, dims, &c, vis, &gx, &gy, &gz);
+                /* (g * 0.5) * s as one product: halving is exact. */
+                gx = gx * (0.5f * b->inv_spacing.x);
+                gy = gy * (0.5f * b->inv_spacing.y);
+                gz = gz * (0.5f * b->inv_spacing.z);
                 LANE_FN(shade)(&sr, &sg, &sb, gx, gy, gz, rdx, rdy, rdz, m->shading);
             }
             /* The weight masked to +0 outside vis adds exactly nothing: one AND
@@ -586,7 +533,6 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
             acc_a = acc_a + w;
             live &= ~(vis & (acc_a >= m->ert));
         }
-        gvalid &= ~(smp & ~vis);
         k -= smp;
     }
 

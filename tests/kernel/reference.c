@@ -143,8 +143,7 @@ static void ref_pixel_with(const render_brick *b, const tf_table *table, const p
         k++;
     while ((float)(k - 1) * step >= t0)
         k--;
-    float prev = 0.0f, gprev[3] = {0, 0, 0};
-    int gprev_valid = 0;
+    float prev = 0.0f;
     if (pre) { /* the first segment starts at the lattice step before the first sample */
         float q[3], t = (float)(k - 1) * step;
         for (int a = 0; a < 3; a++)
@@ -165,27 +164,10 @@ static void ref_pixel_with(const render_brick *b, const tf_table *table, const p
         else
             ref_lookup(table, value, c);
         prev = value;
-        if (c[3] <= 0.0f) {
-            gprev_valid = 0;
+        if (c[3] <= 0.0f)
             continue;
-        }
         if (s->shade) {
             ref_gradient(b, q, g);
-            if (pre) { /* a segment is lit with the mean of its ends' gradients */
-                if (!gprev_valid) {
-                    float qp[3], t = (float)(k - 1) * step;
-                    for (int a = 0; a < 3; a++)
-                        qp[a] =
-                            (o[a] + t * d[a] - (float)b->origin[a]) * (float)(1.0 / b->spacing[a]);
-                    ref_gradient(b, qp, gprev);
-                }
-                for (int a = 0; a < 3; a++) {
-                    float back = g[a];
-                    g[a] = 0.5f * (gprev[a] + back);
-                    gprev[a] = back;
-                }
-                gprev_valid = 1;
-            }
             ref_shade(c, g, d, s);
         }
         float w = (1.0f - rgba[3]) * c[3];

@@ -20,8 +20,7 @@ void ref_gradient(const render_brick *b, const float q[3], float g[3]);
 /* Premultiplied RGBA of screen pixel (px, py); *samples gets the samples
  * taken. s->classification RENDER_PREINTEGRATED classifies the segment
  * from the lattice step before each sample (the first one's included) in
- * host/render/preintegrate.c's table and lights it with the mean of its
- * ends' gradients, as the kernels do. */
+ * host/render/preintegrate.c's table, as the kernels do. */
 void ref_pixel(const render_brick *b, const tf_table *table, const ivr_camera *cam,
                const render_settings *s, int px, int py, float rgba[4], uint32_t *samples);
 

@@ -468,8 +468,7 @@ static void test_preintegrated_skipping_sharp(void **state) {
 }
 
 /* A constant transfer function: pre-integration is post-classification,
- * to float rounding (1e-6 per channel), unshaded (shaded, a segment is lit
- * with the mean of its ends' gradients), in both kernels. */
+ * to float rounding (1e-6 per channel), shaded, in both kernels. */
 static void test_preintegrated_constant(void **state) {
     (void)state;
     int dims[3] = {NX, NY, NZ};
@@ -484,7 +483,7 @@ static void test_preintegrated_constant(void **state) {
     for (int scalar = 0; scalar < 2; scalar++) {
         setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
         ivr_camera cam = make_camera(1, W, H, &b);
-        render_settings s = settings(0, 1.0);
+        render_settings s = settings(1, 1.0);
         render_pixels p = full(W, H);
         device_render(&b, &t, &cam, &p, &s, post);
         s.classification = RENDER_PREINTEGRATED;
