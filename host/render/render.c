@@ -429,8 +429,10 @@ size_t render_brick_bytes(const int dims[3]) {
 }
 
 size_t render_table_bytes(int entries) {
-    /* the device copy and its staging, 8 floats an entry each; render_classify's counts */
-    return (size_t)entries * 8 * sizeof(float) * 2 + ((size_t)entries + 1) * sizeof(int);
+    /* the device copy and its staging, 8 floats an entry each; render_classify's counts;
+     * the context's copy of the table (render_set_tf), 4 floats an entry */
+    return (size_t)entries * 8 * sizeof(float) * 2 + ((size_t)entries + 1) * sizeof(int) +
+           (size_t)entries * 4 * sizeof(float);
 }
 
 size_t render_preint_bytes(int entries) {

@@ -41,8 +41,8 @@ static void make_layout(const ivr_volume_info *v, int ranks, int i, int w, int h
         fail_msg("layout: %s", err.msg);
 }
 
-static memory_model model_with(const ivr_volume_info *v, const ivr_layout *lay, int rank,
-                               int filter) {
+static memory_model model_pre(const ivr_volume_info *v, const ivr_layout *lay, int rank, int filter,
+                              int preintegrated) {
     range_request range = {0};
     memory_request req = {.info = v,
                           .lay = lay,
@@ -50,12 +50,18 @@ static memory_model model_with(const ivr_volume_info *v, const ivr_layout *lay, 
                           .range = &range,
                           .composite = COMPOSITE_AUTO,
                           .series = 0,
-                          .gradients = 0};
+                          .gradients = 0,
+                          .preintegrated = preintegrated};
     memory_model m;
     ivr_err err = {0};
     if (memory_model_rank(&req, rank, &m, &err))
         fail_msg("model: %s", err.msg);
     return m;
+}
+
+static memory_model model_with(const ivr_volume_info *v, const ivr_layout *lay, int rank,
+                               int filter) {
+    return model_pre(v, lay, rank, filter, 0);
 }
 
 static memory_model model(const ivr_volume_info *v, const ivr_layout *lay, int rank) {
@@ -98,9 +104,10 @@ static void one_rank_by_hand(void **state) {
      * floats, one thread) */
     uint64_t grid = 512 * 10 + 4 * (64 + 2 * 64 * 8 + 2 * 8 * 8);
     assert_int_equal(p[MEMORY_GRID], grid);
-    /* the table's 256 entries (64 + 16 bytes each and the classification's
+    /* the table's 256 entries (64 + 16 + 16 bytes each: device copy and
+     * staging, the render context's copy, the table; the classification's
      * 257 counts) and the parsed function; the tent has no tables */
-    uint64_t table = 256 * 64 + 257 * 4 + 256 * 16 + sizeof(tf_function);
+    uint64_t table = 256 * 64 + 257 * 4 + 256 * 16 + 256 * 16 + sizeof(tf_function);
     assert_int_equal(p[MEMORY_TABLE], table);
     assert_int_equal(p[MEMORY_IMAGES], 32 * 32 * 24);    /* device image, counts, their copy */
     assert_int_equal(p[MEMORY_COMPOSITE], 32 * 32 * 16); /* no rounds: the own partial image */
@@ -116,6 +123,11 @@ static void one_rank_by_hand(void **state) {
     uint64_t largest = m.phase[MEMORY_LOADING] > m.phase[MEMORY_FRAMES] ? m.phase[MEMORY_LOADING]
                                                                         : m.phase[MEMORY_FRAMES];
     assert_int_equal(m.peak, MEMORY_RUNTIME_BYTES + largest);
+    /* --classification preintegrated: 256^2 nodes of 32 bytes on the device,
+     * as many in staging, 16 in the built table; the running sums (5 doubles
+     * an entry, 4 a node) */
+    memory_model pre = model_pre(&v, &lay, 0, FILTER_TENT, 1);
+    assert_int_equal(pre.part[MEMORY_TABLE], table + 256 * 256 * 80 + 256 * 40 + 256 * 32);
 }
 
 /* Rank 0 gathers every tile into its memory file; the others hold their
