@@ -62,7 +62,8 @@ memory_request ivr_memory_request(const ivr_run *run, const ivr_layout *lay, int
                             .range = &o->range,
                             .composite = o->composite,
                             .series = run->series != NULL,
-                            .gradients = gradients};
+                            .gradients = gradients,
+                            .preintegrated = o->classification == RENDER_PREINTEGRATED};
 }
 
 void ivr_release_contexts(ivr_run *run) {

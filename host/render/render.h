@@ -37,6 +37,12 @@ typedef struct {
  * slices blended without lighting (kernels/slices.cl). */
 enum { RENDER_RAYCAST = 0, RENDER_SLICES = 1 };
 
+/* How samples are classified (--classification): each sample's value
+ * looked up in the render table, or the segment from the previous sample
+ * in a pre-integration table (host/render/preintegrate.h; the ray caster
+ * only). */
+enum { RENDER_POST = 0, RENDER_PREINTEGRATED = 1 };
+
 typedef struct {
     double step; /* world distance between samples */
     double ert;  /* early termination threshold, 1 = off */
@@ -46,6 +52,7 @@ typedef struct {
     int renderer;     /* RENDER_RAYCAST or RENDER_SLICES (ignores shading, ert) */
     double mem_limit; /* bytes the brick and its packed gradients may take; 0: the device's */
     int gradients; /* gradient_mode (host/render/gradient.h): how a shaded ray caster takes them */
+    int classification; /* RENDER_POST or RENDER_PREINTEGRATED (ray caster only) */
 } render_settings;
 
 typedef struct {
@@ -140,6 +147,10 @@ size_t render_brick_bytes(const int dims[3]);
  * the staging copy (32 bytes an entry each) and the classification's
  * counts (4 bytes an entry). */
 size_t render_table_bytes(int entries);
+/* What --classification preintegrated adds to it: the pre-integration
+ * table's device copy and staging (32 bytes a node each), the built table
+ * and its running sums (host/render/preintegrate.h). */
+size_t render_preint_bytes(int entries);
 
 /* The same per frame, for a compact image of `pixels`: the device image (16
  * bytes a pixel) and the sample counts with their host copy (4 + 4). */

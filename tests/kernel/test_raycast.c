@@ -57,7 +57,7 @@ static render_brick whole_brick(ivr_voxel_type type, const void *data) {
 
 /* Transparent below a quarter of the range (so there is empty space to
  * skip), then a warm ramp with opacity rising to 0.3. */
-static tf_table make_table(double lo, double hi, double step) {
+static tf_table make_table_of(double lo, double hi, double step, int entries) {
     tf_function tf = {4,
                       {{lo + 0.0 * (hi - lo), {0, 0, 0, 0}},
                        {lo + 0.25 * (hi - lo), {0.9, 0.5, 0.2, 0}},
@@ -65,8 +65,12 @@ static tf_table make_table(double lo, double hi, double step) {
                        {hi, {1, 1, 1, 0.3}}}};
     tf_table t;
     ivr_err err;
-    assert_int_equal(tf_table_build(&tf, lo, hi, 256, step, 1.0, &t, &err), 0);
+    assert_int_equal(tf_table_build(&tf, lo, hi, entries, step, 1.0, &t, &err), 0);
     return t;
+}
+
+static tf_table make_table(double lo, double hi, double step) {
+    return make_table_of(lo, hi, step, 256);
 }
 
 static ivr_camera make_camera(int perspective, int w, int h, const render_brick *b) {
@@ -337,6 +341,164 @@ static void test_matches_reference(void **state) {
     free(data);
 }
 
+/* Pre-integrated classification (docs/design.md: Pre-integrated
+ * classification) against the C reference extended with it, with the
+ * matching test's tolerance (1e-4 per channel): orthographic and
+ * perspective, shaded and not, the scalar and the packet kernel, with and
+ * without empty-space skipping (which must leave the image bit-identical
+ * and take fewer samples). The image must differ from post-classification
+ * (the table is used) by more than the tolerance. */
+static void test_preintegrated_matches_reference(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 48, H = 40 };
+    float *dev_img = malloc(16 * W * H), *ref_img = malloc(16 * W * H);
+    float *noskip = malloc(16 * W * H), *post = malloc(16 * W * H);
+    for (int persp = 0; persp < 2; persp++)
+        for (int shade = 0; shade < 2; shade++)
+            for (int scalar = 0; scalar < 2; scalar++) {
+                setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+                ivr_camera cam = make_camera(persp, W, H, &b);
+                render_settings s = settings(shade, 0.99);
+                s.classification = RENDER_PREINTEGRATED;
+                tf_table t = make_table(0, 255, s.step);
+                render_pixels p = full(W, H);
+                uint64_t dn = device_render(&b, &t, &cam, &p, &s, dev_img), rn;
+                s.skip_empty = 0;
+                uint64_t all = device_render(&b, &t, &cam, &p, &s, noskip);
+                ref_render(&b, &t, &cam, &p, &s, ref_img, &rn);
+                double d = max_diff(dev_img, ref_img, 4 * W * H);
+                if (d > 1e-4)
+                    fail_msg("persp %d shade %d scalar %d: max diff %g", persp, shade, scalar, d);
+                assert_memory_equal(dev_img, noskip, 16 * W * H);
+                assert_true(dn < all && all == rn);
+                s.classification = RENDER_POST;
+                device_render(&b, &t, &cam, &p, &s, post);
+                assert_true(max_diff(dev_img, post, 4 * W * H) > 1e-3);
+                tf_table_free(&t);
+            }
+    unsetenv("IVR_SCALAR_KERNEL");
+    free(dev_img);
+    free(ref_img);
+    free(noskip);
+    free(post);
+    free(data);
+}
+
+/* A new transfer function on a context that renders pre-integrated (what
+ * --serve does when the page edits it: render_set_tf) rebuilds the
+ * pre-integration table: the frame equals a fresh context's, bit for bit,
+ * and differs from the old function's. */
+static void test_preintegrated_follows_tf(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 32, H = 32 };
+    float *before = malloc(16 * W * H), *after = malloc(16 * W * H), *fresh = malloc(16 * W * H);
+    ivr_camera cam = make_camera(0, W, H, &b);
+    render_settings s = settings(1, 0.99);
+    s.classification = RENDER_PREINTEGRATED;
+    render_pixels p = full(W, H);
+    tf_table t1 = make_table(0, 255, s.step), t2 = make_table(40, 200, s.step);
+    render_context *ctx;
+    render_times times = {0};
+    ivr_err err;
+    if (render_create(&dev, &b, &ctx, &times, &err) || render_set_tf(ctx, &t1, &times, &err) ||
+        render_frame(ctx, &cam, &p, &s, before, &times, &err) ||
+        render_set_tf(ctx, &t2, &times, &err) ||
+        render_frame(ctx, &cam, &p, &s, after, &times, &err))
+        fail_msg("render: %s", err.msg);
+    render_destroy(ctx);
+    device_render(&b, &t2, &cam, &p, &s, fresh);
+    assert_memory_equal(after, fresh, 16 * W * H);
+    assert_true(max_diff(before, after, 4 * W * H) > 1e-2);
+    tf_table_free(&t1);
+    tf_table_free(&t2);
+    free(before);
+    free(after);
+    free(fresh);
+    free(data);
+}
+
+/* Skipping with pre-integration where it matters: a cube of 255 in a 40^3
+ * field of 0 whose faces lie inside 8-cell blocks, so that the segment
+ * out of the cube ends in an empty block, under a transfer function
+ * visible from value 5. Skipping must still leave the image bit-identical
+ * (scalar and packet kernel) and match the reference to 1e-4. */
+static void test_preintegrated_skipping_sharp(void **state) {
+    (void)state;
+    enum { S = 40, W = 32, H = 32 };
+    uint8_t *data = calloc(S * S * S, 1);
+    for (int z = 9; z <= 15; z++)
+        for (int y = 9; y <= 15; y++)
+            for (int x = 9; x <= 15; x++)
+                data[(z * S + y) * S + x] = 255;
+    render_brick b = {{S, S, S}, {0, 0, 0}, {1, 1, 1}, {0, 0, 0}, {S - 1, S - 1, S - 1},
+                      IVR_U8,    data};
+    tf_function tf = {3, {{0, {1, 1, 1, 0}}, {5, {1, 0.8, 0.5, 0}}, {255, {1, 0.8, 0.5, 0.6}}}};
+    tf_table t;
+    ivr_err err;
+    assert_int_equal(tf_table_build(&tf, 0, 255, 256, 0.5, 1.0, &t, &err), 0);
+    float *a = malloc(16 * W * H), *c = malloc(16 * W * H), *r = malloc(16 * W * H);
+    for (int scalar = 0; scalar < 2; scalar++) {
+        setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+        ivr_camera cam = make_camera(0, W, H, &b);
+        render_settings s = settings(0, 1.0);
+        s.classification = RENDER_PREINTEGRATED;
+        render_pixels p = full(W, H);
+        uint64_t with = device_render(&b, &t, &cam, &p, &s, a), rn;
+        s.skip_empty = 0;
+        uint64_t without = device_render(&b, &t, &cam, &p, &s, c);
+        ref_render(&b, &t, &cam, &p, &s, r, &rn);
+        if (memcmp(a, c, 16 * W * H))
+            fail_msg("scalar %d: skipping changed the image by %g", scalar,
+                     max_diff(a, c, 4 * W * H));
+        assert_true(max_diff(c, r, 4 * W * H) <= 1e-4);
+        assert_true(with < without);
+    }
+    unsetenv("IVR_SCALAR_KERNEL");
+    tf_table_free(&t);
+    free(a);
+    free(c);
+    free(r);
+    free(data);
+}
+
+/* A constant transfer function: pre-integration is post-classification,
+ * to float rounding (1e-6 per channel), shaded, in both kernels. */
+static void test_preintegrated_constant(void **state) {
+    (void)state;
+    int dims[3] = {NX, NY, NZ};
+    void *data = make_voxels(IVR_U8, dims);
+    render_brick b = whole_brick(IVR_U8, data);
+    enum { W = 32, H = 32 };
+    float *pre = malloc(16 * W * H), *post = malloc(16 * W * H);
+    tf_function tf = {1, {{0, {0.7, 0.4, 0.2, 0.03}}}};
+    tf_table t;
+    ivr_err err;
+    assert_int_equal(tf_table_build(&tf, 0, 255, 256, 0.5, 1.0, &t, &err), 0);
+    for (int scalar = 0; scalar < 2; scalar++) {
+        setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+        ivr_camera cam = make_camera(1, W, H, &b);
+        render_settings s = settings(1, 1.0);
+        render_pixels p = full(W, H);
+        device_render(&b, &t, &cam, &p, &s, post);
+        s.classification = RENDER_PREINTEGRATED;
+        device_render(&b, &t, &cam, &p, &s, pre);
+        double d = max_diff(pre, post, 4 * W * H);
+        if (d > 1e-6)
+            fail_msg("scalar %d: max diff %g", scalar, d);
+    }
+    unsetenv("IVR_SCALAR_KERNEL");
+    tf_table_free(&t);
+    free(pre);
+    free(post);
+    free(data);
+}
+
 /* Empty-space skipping leaves the image bit-identical and takes fewer samples. */
 static void test_skipping_is_exact(void **state) {
     (void)state;
@@ -516,7 +678,8 @@ static void test_pixel_lattice(void **state) {
  * slice renderer's exp2/log2) and the same sample count, on views that
  * shade, skip empty space and terminate early, in every memory type: the
  * ray caster with either gradient mode (--gradients; packed ones on 8-bit
- * voxels only) and the slice renderer. */
+ * voxels only), the slice renderer, and pre-integrated classification on
+ * 16-bit voxels (a table resampled to 512 nodes a side). */
 static void test_widths_agree(void **state) {
     (void)state;
     const char *variants[][3] = {
@@ -530,10 +693,10 @@ static void test_widths_agree(void **state) {
     for (int i = 0; i < V; i++)
         img[i] = malloc(16 * W * H);
     for (int t = 0; t < 3; t++)
-        for (int run = 0; run < 6; run++) {
+        for (int run = 0; run < 8; run++) {
             int persp = run & 1, renderer = run >= 2 && run < 4 ? RENDER_SLICES : RENDER_RAYCAST;
-            int packed = run >= 4;
-            if (packed && types[t] != IVR_U8)
+            int packed = run >= 4 && run < 6, pre = run >= 6;
+            if ((packed && types[t] != IVR_U8) || (pre && types[t] != IVR_U16))
                 continue;
             int dims[3] = {NX, NY, NZ};
             void *data = make_voxels(types[t], dims);
@@ -543,7 +706,8 @@ static void test_widths_agree(void **state) {
             render_settings s = settings(1, 0.95);
             s.renderer = renderer;
             s.gradients = packed ? GRADIENT_PACKED : GRADIENT_SAMPLED;
-            tf_table tab = make_table(0, hi, s.step);
+            s.classification = pre ? RENDER_PREINTEGRATED : RENDER_POST;
+            tf_table tab = make_table_of(0, hi, s.step, pre ? 4096 : 256);
             render_pixels p = full(W, H);
             uint64_t n[V];
             for (int i = 0; i < V; i++) {
@@ -796,12 +960,22 @@ static void test_params_layout(void **state) {
 
 int main(void) {
     const struct CMUnitTest tests[] = {
-        cmocka_unit_test(test_trilinear_and_gradient),  cmocka_unit_test(test_constant_volume),
-        cmocka_unit_test(test_matches_reference),       cmocka_unit_test(test_skipping_is_exact),
-        cmocka_unit_test(test_adjacent_bricks),         cmocka_unit_test(test_pixel_lattice),
-        cmocka_unit_test(test_block_ranges_exact),      cmocka_unit_test(test_widths_agree),
-        cmocka_unit_test(test_gradient_buffer),         cmocka_unit_test(test_gradient_refusals),
-        cmocka_unit_test(test_gradients_follow_volume), cmocka_unit_test(test_params_layout),
+        cmocka_unit_test(test_trilinear_and_gradient),
+        cmocka_unit_test(test_constant_volume),
+        cmocka_unit_test(test_matches_reference),
+        cmocka_unit_test(test_skipping_is_exact),
+        cmocka_unit_test(test_preintegrated_matches_reference),
+        cmocka_unit_test(test_preintegrated_constant),
+        cmocka_unit_test(test_preintegrated_skipping_sharp),
+        cmocka_unit_test(test_preintegrated_follows_tf),
+        cmocka_unit_test(test_adjacent_bricks),
+        cmocka_unit_test(test_pixel_lattice),
+        cmocka_unit_test(test_block_ranges_exact),
+        cmocka_unit_test(test_widths_agree),
+        cmocka_unit_test(test_gradient_buffer),
+        cmocka_unit_test(test_gradient_refusals),
+        cmocka_unit_test(test_gradients_follow_volume),
+        cmocka_unit_test(test_params_layout),
     };
     return cmocka_run_group_tests(tests, setup_device, teardown_device);
 }
