@@ -889,14 +889,16 @@ static int check_volume(const char *volume, ivr_err *err) {
         const char *from = ivr_shell_word(volume, in, sizeof in),
                    *to = ivr_shell_word(nrrd, out, sizeof out);
         if (raw)
-            return ivr_fail(err,
-                            "%s: ivr reads NRRD only, and raw data has no header; convert with "
-                            "`ivr-convert %s %s --dims X,Y,Z --type T` giving its sizes and voxel "
-                            "type (see ivr-convert --help)",
-                            volume, from, to);
+            return ivr_fail(
+                err,
+                "%s: ivr reads NRRD and HDF5 only, and raw data has no header; convert with "
+                "`ivr-convert %s %s --dims X,Y,Z --type T` giving its sizes and voxel "
+                "type (see ivr-convert --help)",
+                volume, from, to);
         if (!strcmp(ext, ".nii") || !strcmp(ext, ".nii.gz") || !strcmp(ext, ".hdr"))
             advice_nifti_options(volume, extra, sizeof extra);
-        return ivr_fail(err, "%s: ivr reads NRRD only; convert it with `ivr-convert %s %s%s`",
+        return ivr_fail(err,
+                        "%s: ivr reads NRRD and HDF5 only; convert it with `ivr-convert %s %s%s`",
                         volume, from, to, extra);
     }
     if (has_suffix(volume, ".dcm")) {
@@ -904,7 +906,7 @@ static int check_volume(const char *volume, ivr_err *err) {
         advice_folder_of(volume, folder, sizeof folder);
         advice_free_output("volume", nrrd, sizeof nrrd);
         return ivr_fail(err,
-                        "%s: ivr reads NRRD only; convert the DICOM series to NIfTI with "
+                        "%s: ivr reads NRRD and HDF5 only; convert the DICOM series to NIfTI with "
                         "`dcm2niix -z y -f volume -o . %s` (Debian package dcm2niix), then "
                         "`ivr-convert volume.nii.gz %s`",
                         volume, ivr_shell_word(folder, word, sizeof word),
@@ -912,11 +914,12 @@ static int check_volume(const char *volume, ivr_err *err) {
     }
     for (int i = 0; foreign[i]; i++)
         if (has_suffix(volume, foreign[i]))
-            return ivr_fail(err,
-                            "%s: ivr reads NRRD only and ivr-convert does not read %s files; "
-                            "export the volume as NIfTI, MetaImage, VTK, MRC or raw data and "
-                            "convert that with ivr-convert",
-                            volume, foreign[i]);
+            return ivr_fail(
+                err,
+                "%s: ivr reads NRRD and HDF5 only and ivr-convert does not read %s files; "
+                "export the volume as NIfTI, MetaImage, VTK, MRC or raw data and "
+                "convert that with ivr-convert",
+                volume, foreign[i]);
     return 0;
 }
 

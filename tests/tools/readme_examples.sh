@@ -2,7 +2,8 @@
 # The manual's command examples (README.md and docs/*.md), run: every line
 # of a ```sh block that runs ivr or ivr-convert is either run here, on small
 # stand-ins for the files it
-# names (tests/tools/readme_make_inputs.py, tests/mpi/make_volume.py) with
+# names (tests/tools/readme_make_inputs.py, tests/mpi/make_volume.py,
+# tests/mpi/hdf5_volume.py) with
 # its sizes scaled down by the substitutions below, and must exit 0 and
 # write what it names; or is listed below as run by another test or not
 # runnable here, with the reason. A new example that is neither fails this
@@ -28,6 +29,10 @@ datasets/mri-brain\.nrrd	needs the Colin27 dataset from Debian's package (make d
 LIST
 
 python3 tests/tools/readme_make_inputs.py "$DIR" || fail "readme_make_inputs.py"
+# The HDF5 examples' files (h5py: Debian's python3).
+$PY tests/mpi/hdf5_volume.py pair "$DIR/run.h5" "$DIR/run-h5.nrrd" float32 chunked little attrs &&
+    $PY tests/mpi/hdf5_volume.py pair "$DIR/wavelet.vtkhdf" "$DIR/w.nrrd" float32 contiguous \
+        little vtkhdf || fail "hdf5_volume.py"
 python3 tests/mpi/make_volume.py "$DIR/vol.nrrd" 48 40 32 || fail "make_volume.py"
 
 # Scaled: a 48x40x32 volume, 64x64 images, 4 steps of 24^3, 16^3 stand-ins.

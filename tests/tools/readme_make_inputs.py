@@ -83,3 +83,63 @@ with open(os.path.join(D, "pot.dx"), "w") as f:
 with open(os.path.join(D, "vol.raw"), "wb") as f:
     f.write(struct.pack(">%dH" % (16 * 16 * 8), *[int(field(x, y, z) * 100) for z in range(8)
                                                   for y in range(N) for x in range(N)]))
+
+
+def tiff_pages(path, pages, bits, description=None):
+    """A baseline TIFF (little-endian, uncompressed, grey, one strip a page)
+    of N x N pages, each a list of N * N values; description on page 0."""
+    fmt = {8: "B", 16: "H"}[bits]
+    out = bytearray(b"II*\0\0\0\0\0")
+    desc = (description.encode() + b"\0") if description else None
+    next_at = 4  # where the offset of the next IFD goes
+    for k, page in enumerate(pages):
+        data = struct.pack("<%d%s" % (len(page), fmt), *page)
+        strip = len(out)
+        out += data
+        extra = desc if k == 0 and desc else b""
+        text_at = len(out)
+        out += extra
+        if len(out) % 2:
+            out += b"\0"
+        tags = [(256, 3, 1, N), (257, 3, 1, N), (258, 3, 1, bits), (259, 3, 1, 1),
+                (262, 3, 1, 1), (273, 4, 1, strip), (277, 3, 1, 1), (278, 3, 1, N),
+                (279, 4, 1, len(data))]
+        if extra:
+            tags.append((270, 2, len(extra), text_at))
+        tags.sort()
+        ifd = len(out)
+        struct.pack_into("<I", out, next_at, ifd)
+        out += struct.pack("<H", len(tags))
+        for tag, kind, count, value in tags:
+            packed = struct.pack("<H", value) + b"\0\0" if kind == 3 else struct.pack("<I", value)
+            out += struct.pack("<HHI", tag, kind, count) + packed
+        next_at = len(out)
+        out += b"\0\0\0\0"
+    with open(path, "wb") as f:
+        f.write(bytes(out))
+
+
+def plane(z, scale=1.0):
+    return [int(field(x, y, z) * scale) for y in range(N) for x in range(N)]
+
+
+OME = ('<?xml version="1.0" encoding="UTF-8"?><OME xmlns="http://www.openmicroscopy.org/'
+       'Schemas/OME/2016-06"><Image ID="Image:0"><Pixels ID="Pixels:0" DimensionOrder="XYZCT" '
+       'Type="uint16" SizeX="16" SizeY="16" SizeZ="12" SizeC="1" SizeT="1" '
+       'PhysicalSizeX="0.2" PhysicalSizeY="0.2" PhysicalSizeZ="1.0"><TiffData/></Pixels>'
+       '</Image></OME>')
+tiff_pages(os.path.join(D, "cells.ome.tif"), [plane(z, 100) for z in range(12)], 16, OME)
+os.makedirs(os.path.join(D, "slices"), exist_ok=True)
+for z in range(12):
+    tiff_pages(os.path.join(D, "slices", "z_%04d.tif" % z), [plane(z)], 8)
+
+# A Gaussian cube: 2 comments, atoms + origin, 3 axes (Bohr), 1 atom, values
+# with the last axis fastest, 6 a line.
+cube = ["density stand-in", "total SCF density", "    1   -3.0 -3.0 -3.0",
+        "    8    0.5 0.0 0.0", "    8    0.0 0.5 0.0", "    8    0.0 0.0 0.5",
+        "    8    8.0  0.0 0.0 0.0"]
+vals = ["%.5e" % (field(2 * x, 2 * y, 2 * z) / 200) for x in range(8) for y in range(8)
+        for z in range(8)]
+cube += [" ".join(vals[i:i + 6]) for i in range(0, len(vals), 6)]
+with open(os.path.join(D, "density.cube"), "w") as f:
+    f.write("\n".join(cube) + "\n")

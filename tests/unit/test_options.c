@@ -525,8 +525,9 @@ static void expect_volume_error(const char *volume, const char *words) {
 
 static void test_foreign_volumes(void **state) {
     (void)state;
-    expect_volume_error("d/brain.nii.gz", "ivr reads NRRD only; convert it with `ivr-convert "
-                                          "d/brain.nii.gz d/brain.nrrd`");
+    expect_volume_error("d/brain.nii.gz",
+                        "ivr reads NRRD and HDF5 only; convert it with `ivr-convert "
+                        "d/brain.nii.gz d/brain.nrrd`");
     expect_volume_error("brain.NII", "`ivr-convert brain.NII brain.nrrd`");
     expect_volume_error("scan.mha", "`ivr-convert scan.mha scan.nrrd`");
     expect_volume_error("scan.mhd", "`ivr-convert scan.mhd scan.nrrd`");
