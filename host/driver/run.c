@@ -9,9 +9,9 @@
 /* Every rank reports whether it failed; all fail together so nobody waits
  * on a peer that has given up. Rank 0 prints one message: the lowest rank's
  * that failed by itself, not one that only echoes a peer's failure. */
-int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
-    int n = run->ranks;
-    int key = !failed ? 2 * n : err->echo ? n + run->rank : run->rank;
+int ivr_agree(ivr_team *team, int failed, const ivr_err *err) {
+    int n = team->ranks;
+    int key = !failed ? 2 * n : err->echo ? n + team->rank : team->rank;
     /* One reduction: the least key (as the largest negated) and the signal
      * any rank caught (stop.h). */
     stop_reinstall();
@@ -21,20 +21,20 @@ int ivr_agree(ivr_run *run, int failed, const ivr_err *err) {
     if (least == 2 * n && all[1] == 0)
         return 0;
     if (least == 2 * n) { /* a signal: every rank stops here, rank 0 says so once */
-        if (!run->stopped && run->rank == 0) {
+        if (!team->stopped && team->rank == 0) {
             char text[IVR_ERR_LEN + 4096];
             stop_describe(all[1], text, sizeof text);
             fprintf(stderr, "ivr: %s\n", text);
         }
-        run->stopped = all[1];
+        team->stopped = all[1];
         return -1;
     }
     int who = least % n;
     char msg[IVR_ERR_LEN];
-    if (run->rank == who)
+    if (team->rank == who)
         memcpy(msg, err->msg, sizeof msg);
     MPI_Bcast(msg, sizeof msg, MPI_CHAR, who, MPI_COMM_WORLD);
-    if (run->rank == 0)
+    if (team->rank == 0)
         fprintf(stderr, "ivr: %s\n", msg);
     return -1;
 }
@@ -55,9 +55,9 @@ layout_request ivr_layout_request(const ivr_options *opt, int ranks, int width, 
 
 memory_request ivr_memory_request(const ivr_run *run, const ivr_layout *lay, int gradients) {
     const ivr_options *o = &run->opt;
-    return (memory_request){.info = &run->info,
+    return (memory_request){.info = &run->source.info,
                             .lay = lay,
-                            .schedule = &run->schedule,
+                            .schedule = &run->plan.schedule,
                             .filter = o->filter,
                             .range = &o->range,
                             .composite = o->composite,
@@ -65,26 +65,28 @@ memory_request ivr_memory_request(const ivr_run *run, const ivr_layout *lay, int
                             .gradients = gradients};
 }
 
-void ivr_release_contexts(ivr_run *run) {
-    if (run->pattern_axis >= 0) {
-        composite_free(&run->comp);
-        gather_free(&run->gath);
+void ivr_release_contexts(ivr_frame_state *fs) {
+    if (fs->pattern_axis >= 0) {
+        composite_free(&fs->comp);
+        gather_free(&fs->gath);
     }
-    run->pattern_axis = -1;
+    fs->pattern_axis = -1;
 }
 
 void ivr_cleanup(ivr_run *run) {
-    ivr_release_contexts(run);
-    if (run->peers != MPI_COMM_NULL)
-        MPI_Comm_free(&run->peers);
+    ivr_frame_state *fs = &run->frame;
+    ivr_renderer *r = &run->renderer;
+    ivr_release_contexts(fs);
+    if (fs->peers != MPI_COMM_NULL)
+        MPI_Comm_free(&fs->peers);
     series_free(run->series);
-    render_destroy(run->render);
-    if (run->dev_open)
-        device_close(&run->dev);
-    tf_table_free(&run->table);
-    filter_free(&run->filter);
+    render_destroy(r->render);
+    if (r->dev_open)
+        device_close(&r->dev);
+    tf_table_free(&r->table);
+    filter_free(&run->loaded.filter);
     options_free(&run->opt);
-    free(run->voxels);
-    if (run->rgba_own)
-        free(run->rgba);
+    free(run->loaded.voxels);
+    if (fs->rgba_own)
+        free(fs->rgba);
 }

@@ -8,14 +8,16 @@
 #include "base/watchdog.h"
 
 static int ivr_series_agree(void *user, int failed, ivr_err *err) {
-    return ivr_agree(user, failed, err);
+    ivr_run *run = user;
+    return ivr_agree(&run->team, failed, err);
 }
 
 static int ivr_series_frame(void *user, const ivr_camera *cam, const uint8_t **rgb, ivr_err *err) {
     ivr_run *run = user;
-    if (ivr_frame(run, cam, NULL, err))
+    if (ivr_frame(&run->team, &run->opt, &run->plan, &run->renderer, &run->frame, &run->stats, cam,
+                  NULL, err))
         return -1;
-    *rgb = run->gath.screen;
+    *rgb = run->frame.gath.screen;
     return 0;
 }
 
@@ -23,20 +25,22 @@ static int ivr_series_frame(void *user, const ivr_camera *cam, const uint8_t **r
  * the renderer no longer reads them. */
 static int ivr_series_volume(void *user, series_step *step, ivr_err *err) {
     ivr_run *run = user;
+    ivr_loaded *held = &run->loaded;
+    ivr_renderer *r = &run->renderer;
     watchdog_stage("upload");
-    void *old = run->voxels;
-    run->rbrick.data = step->voxels;
+    void *old = held->voxels;
+    held->rbrick.data = step->voxels;
     render_times times = {0};
-    if (render_set_volume(run->render, &run->rbrick, step->block_min, step->block_max, &run->table,
+    if (render_set_volume(r->render, &held->rbrick, step->block_min, step->block_max, &r->table,
                           &times, err)) {
-        run->rbrick.data = old;
+        held->rbrick.data = old;
         return -1;
     }
-    run->voxels = step->voxels, step->voxels = NULL;
+    held->voxels = step->voxels, step->voxels = NULL;
     free(old);
-    if (!render_uses_host_voxels(run->render)) { /* the device has its copy */
-        free(run->voxels);
-        run->voxels = NULL;
+    if (!render_uses_host_voxels(r->render)) { /* the device has its copy */
+        free(held->voxels);
+        held->voxels = NULL;
     }
     run->stats.seconds[STAGE_UPLOAD] += times.upload;
     return 0;
@@ -44,17 +48,17 @@ static int ivr_series_volume(void *user, series_step *step, ivr_err *err) {
 
 static void ivr_series_setup(ivr_run *run, series_context *c, series_pipeline *p) {
     *c = (series_context){.opt = &run->opt,
-                          .first = &run->info,
-                          .lay = &run->lay,
-                          .member = &run->member,
-                          .world_lo = run->world_lo,
-                          .world_hi = run->world_hi,
+                          .first = &run->source.info,
+                          .lay = &run->plan.lay,
+                          .member = &run->plan.member,
+                          .world_lo = run->plan.world_lo,
+                          .world_hi = run->plan.world_hi,
                           .stats = &run->stats,
-                          .rank = run->rank,
-                          .ranks = run->ranks,
+                          .rank = run->team.rank,
+                          .ranks = run->team.ranks,
                           .start = run->start,
-                          .first_load = run->first_load,
-                          .filter = &run->filter};
+                          .first_load = run->loaded.first_load,
+                          .filter = &run->loaded.filter};
     *p = (series_pipeline){.user = run,
                            .agree = ivr_series_agree,
                            .frame = ivr_series_frame,

@@ -21,7 +21,7 @@ static int ivr_serve_initial(ivr_run *run, serve_frame *f, ivr_err *err) {
                        .azimuth = o->camera.azimuth,
                        .elevation = o->camera.elevation,
                        .zoom = o->camera.zoom};
-    tf_function *tf = ivr_load_tf(run, err);
+    tf_function *tf = ivr_load_tf(&run->opt, &run->source, err);
     if (!tf)
         return -1;
     int rc = 0;
@@ -58,11 +58,11 @@ static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
      * largest image). */
     int shrunk = (int64_t)f->width * f->height < (int64_t)was->width * was->height;
     if (resized)
-        ivr_release_contexts(run);
+        ivr_release_contexts(&run->frame);
     if (shrunk)
-        render_release_frame(run->render);
+        render_release_frame(run->renderer.render);
     *was = *f;
-    if (ivr_make_layout(run, err))
+    if (ivr_make_layout(&run->opt, &run->source.info, &run->team, &run->plan, err))
         return -1;
     if (!retable)
         return 0;
@@ -71,7 +71,9 @@ static int ivr_serve_apply(ivr_run *run, const serve_frame *f, ivr_err *err) {
         return ivr_fail(err, "out of memory");
     serve_frame_tf(f, tf);
     render_times times = {0};
-    int rc = ivr_build_table(run, tf, err) || render_set_tf(run->render, &run->table, &times, err);
+    int rc = ivr_build_table(&run->opt, &run->source.info, run->plan.step, tf, &run->renderer.table,
+                             err) ||
+             render_set_tf(run->renderer.render, &run->renderer.table, &times, err);
     free(tf);
     return rc ? -1 : 0;
 }
@@ -92,17 +94,17 @@ static uint64_t ivr_serve_peak(ivr_run *run, int w, int h, int *who) {
             *who = kept[i].rank;
             return kept[i].peak;
         }
-    layout_request lr = ivr_layout_request(&run->opt, run->ranks, w, h);
+    layout_request lr = ivr_layout_request(&run->opt, run->team.ranks, w, h);
     ivr_layout lay;
     uint64_t worst = 0;
     *who = 0;
-    if (layout_init(&lr, &run->info, &lay, NULL))
+    if (layout_init(&lr, &run->source.info, &lay, NULL))
         return 0;
     /* Packed gradients count where the start's check counted them. */
     int gradients = run->stats.memory.part[MEMORY_GRADIENTS] > 0;
     /* Another size, the same groups: the run's compositing schedule holds. */
     memory_request mem = ivr_memory_request(run, &lay, gradients);
-    for (int k = 0; k < run->ranks; k++) {
+    for (int k = 0; k < run->team.ranks; k++) {
         memory_model m;
         if (memory_model_rank(&mem, k, &m, NULL))
             return 0;
@@ -145,15 +147,16 @@ static int ivr_serve_check_memory(ivr_run *run, const serve_frame *f, serve_refu
 static double ivr_serve_diagonal(const ivr_run *run) {
     double d = 0;
     for (int a = 0; a < 3; a++)
-        d += (run->world_hi[a] - run->world_lo[a]) * (run->world_hi[a] - run->world_lo[a]);
-    return sqrt(d) / ivr_finest_spacing(&run->info);
+        d += (run->plan.world_hi[a] - run->plan.world_lo[a]) *
+             (run->plan.world_hi[a] - run->plan.world_lo[a]);
+    return sqrt(d) / ivr_finest_spacing(&run->source.info);
 }
 
 /* Rank 0 alone, before a frame is broadcast: what would fail on every rank,
  * and what would cost more than the limits allow (docs/design.md: Serving). */
 static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why, ivr_err *err) {
     ivr_run *run = user;
-    layout_request req = ivr_layout_request(&run->opt, run->ranks, f->width, f->height);
+    layout_request req = ivr_layout_request(&run->opt, run->team.ranks, f->width, f->height);
     ivr_layout lay;
     camera_request c = run->opt.camera;
     c.has_eye = 0, c.has_view = 1, c.azimuth = f->azimuth, c.elevation = f->elevation;
@@ -165,8 +168,8 @@ static int ivr_serve_check(void *user, const serve_frame *f, serve_refusal *why,
     if (f->time >= steps)
         return ivr_fail(err, "\"time\" %d: there %s %d step%s (0 to %d)", f->time,
                         steps == 1 ? "is" : "are", steps, steps == 1 ? "" : "s", steps - 1);
-    if (layout_init(&req, &run->info, &lay, err) ||
-        camera_setup(&c, run->world_lo, run->world_hi, f->width, f->height, &cam, err))
+    if (layout_init(&req, &run->source.info, &lay, err) ||
+        camera_setup(&c, run->plan.world_lo, run->plan.world_hi, f->width, f->height, &cam, err))
         return -1;
     return ivr_serve_check_memory(run, f, why, err) ||
                    serve_check_samples(f, ivr_serve_diagonal(run), run->opt.serve_max_samples, why,
@@ -213,14 +216,15 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     ivr_stage_seconds(&run->stats, before);
     uint64_t bytes[2] = {run->stats.bytes_composite, run->stats.bytes_gather}, total[2];
     ivr_camera cam;
-    int failed =
-        ivr_serve_apply(run, f, err) || camera_setup(&run->opt.camera, run->world_lo, run->world_hi,
-                                                     f->width, f->height, &cam, err);
-    if (ivr_agree(run, failed, err) || ivr_serve_time(run, f, err))
+    int failed = ivr_serve_apply(run, f, err) ||
+                 camera_setup(&run->opt.camera, run->plan.world_lo, run->plan.world_hi, f->width,
+                              f->height, &cam, err);
+    if (ivr_agree(&run->team, failed, err) || ivr_serve_time(run, f, err))
         return -1;
-    run->frame_chunks = ivr_serve_chunks(f);
-    int rc = ivr_frame(run, &cam, NULL, err);
-    run->frame_chunks = 0;
+    run->frame.chunks = ivr_serve_chunks(f);
+    int rc = ivr_frame(&run->team, &run->opt, &run->plan, &run->renderer, &run->frame, &run->stats,
+                       &cam, NULL, err);
+    run->frame.chunks = 0;
     if (rc < 0)
         return -1;
     if (rc == IVR_FRAME_CANCELLED)
@@ -231,15 +235,15 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     bytes[0] = run->stats.bytes_composite - bytes[0], bytes[1] = run->stats.bytes_gather - bytes[1];
     MPI_Reduce(after, slowest, 3, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
     MPI_Reduce(bytes, total, 2, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
-    if (run->rank != 0)
+    if (run->team.rank != 0)
         return 0;
-    *image = (serve_image){.rgb = run->gath.screen,
+    *image = (serve_image){.rgb = run->frame.gath.screen,
                            .width = f->width,
                            .height = f->height,
-                           .ranks = run->ranks,
-                           .tiles = run->gath.headers,
-                           .lattice = run->gath.lattice,
-                           .members = run->lay.members,
+                           .ranks = run->team.ranks,
+                           .tiles = run->frame.gath.headers,
+                           .lattice = run->frame.gath.lattice,
+                           .members = run->plan.lay.members,
                            .timing = {.render_s = slowest[0],
                                       .composite_s = slowest[1],
                                       .gather_s = slowest[2],
@@ -250,28 +254,28 @@ static int ivr_serve_frame(void *user, const serve_frame *f, serve_image *image,
     memcpy(image->up, cam.up, sizeof cam.up);
     for (int a = 0; a < 3; a++)
         image->center[a] =
-            f->has_center ? f->center[a] : 0.5 * (run->world_lo[a] + run->world_hi[a]);
+            f->has_center ? f->center[a] : 0.5 * (run->plan.world_lo[a] + run->plan.world_hi[a]);
     return 0;
 }
 
 /* Loads once, then renders what the browser asks for until a quit. */
 int ivr_serve(ivr_run *run, ivr_err *err) {
-    serve_info info = {.volume = &run->info,
-                       .range_lo = run->range.lo,
-                       .range_hi = run->range.hi,
-                       .data_min = run->range.min,
-                       .data_max = run->range.max,
-                       .ranks = run->ranks,
-                       .groups = run->lay.groups,
-                       .members = run->lay.members,
-                       .device = run->dev.name,
+    serve_info info = {.volume = &run->source.info,
+                       .range_lo = run->source.range.lo,
+                       .range_hi = run->source.range.hi,
+                       .data_min = run->source.range.min,
+                       .data_max = run->source.range.max,
+                       .ranks = run->team.ranks,
+                       .groups = run->plan.lay.groups,
+                       .members = run->plan.lay.members,
+                       .device = run->renderer.dev.name,
                        .steps = 1,
                        .max_samples = run->opt.serve_max_samples,
                        .mem_limit = run->opt.mem_limit,
                        .diagonal = ivr_serve_diagonal(run)};
-    ivr_auto_spec(run, &info.autos);
-    memcpy(info.world_lo, run->world_lo, sizeof info.world_lo);
-    memcpy(info.world_hi, run->world_hi, sizeof info.world_hi);
+    ivr_auto_spec(&run->opt, &run->source, &info.autos);
+    memcpy(info.world_lo, run->plan.world_lo, sizeof info.world_lo);
+    memcpy(info.world_hi, run->plan.world_hi, sizeof info.world_hi);
     if (run->series)
         info.steps = series_steps(run->series), info.step_numbers = series_numbers(run->series);
     serve_address where = {.bind = run->opt.serve_bind,
@@ -279,16 +283,16 @@ int ivr_serve(ivr_run *run, ivr_err *err) {
                            .token_file = run->opt.serve_token_file};
     serve_server *server = NULL;
     int failed = ivr_serve_initial(run, &info.initial, err) ||
-                 serve_start(run->rank, &where, &info, &server, err);
+                 serve_start(run->team.rank, &where, &info, &server, err);
     run->served = info.initial; /* what ivr_prepare_device set up */
-    if (ivr_agree(run, failed, err)) {
+    if (ivr_agree(&run->team, failed, err)) {
         serve_stop(server);
         return -1;
     }
-    run->server = server; /* asked between a frame's pieces (rank 0) */
+    run->frame.server = server; /* asked between a frame's pieces (rank 0) */
     serve_pipeline pipeline = {.user = run, .frame = ivr_serve_frame, .check = ivr_serve_check};
-    int rc = serve_loop(run->rank, server, &pipeline, err);
-    run->server = NULL;
+    int rc = serve_loop(run->team.rank, server, &pipeline, err);
+    run->frame.server = NULL;
     serve_stop(server);
     return rc;
 }

@@ -50,18 +50,19 @@ static void ivr_camera_request(ivr_options *opt, const ivr_volume_info *info) {
     memcpy(c->base_up, info->superior, sizeof c->base_up);
 }
 
-int ivr_make_layout(ivr_run *run, ivr_err *err) {
-    ivr_camera_request(&run->opt, &run->info);
-    layout_request req = ivr_layout_request(&run->opt, run->ranks, run->opt.width, run->opt.height);
-    if (layout_init(&req, &run->info, &run->lay, err) ||
-        composite_schedule_of(run->opt.composite, &run->lay, &run->schedule, err))
+int ivr_make_layout(ivr_options *opt, const ivr_volume_info *info, const ivr_team *team,
+                    ivr_plan_state *plan, ivr_err *err) {
+    ivr_camera_request(opt, info);
+    layout_request req = ivr_layout_request(opt, team->ranks, opt->width, opt->height);
+    if (layout_init(&req, info, &plan->lay, err) ||
+        composite_schedule_of(opt->composite, &plan->lay, &plan->schedule, err))
         return -1;
-    run->group = layout_group_of(&run->lay, run->rank);
-    run->local = layout_local_of(&run->lay, run->rank);
-    layout_brick(&run->lay, run->group, &run->brick);
-    layout_member(&run->lay, run->group, run->local, &run->member);
-    layout_world_box(&run->lay, run->world_lo, run->world_hi);
-    run->step = run->opt.step * ivr_finest_spacing(&run->info) * run->member.step_scale;
+    plan->group = layout_group_of(&plan->lay, team->rank);
+    plan->local = layout_local_of(&plan->lay, team->rank);
+    layout_brick(&plan->lay, plan->group, &plan->brick);
+    layout_member(&plan->lay, plan->group, plan->local, &plan->member);
+    layout_world_box(&plan->lay, plan->world_lo, plan->world_hi);
+    plan->step = opt->step * ivr_finest_spacing(info) * plan->member.step_scale;
     return 0;
 }
 
@@ -122,28 +123,28 @@ static void ivr_fade_filter(filter_spec *fs, int f) {
     }
 }
 
-void ivr_auto_spec(const ivr_run *run, tf_auto_spec *a) {
-    const range_marks *m = &run->range.marks;
+void ivr_auto_spec(const ivr_options *opt, const ivr_source *source, tf_auto_spec *a) {
+    const range_marks *m = &source->range.marks;
+    const ivr_volume_info *info = &source->info;
     memcpy(a->at, m->at, sizeof a->at);
     a->falling = m->background == RANGE_BG_HIGH;
-    double unit =
-        run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(&run->info);
+    double unit = opt->opacity_unit > 0 ? opt->opacity_unit : ivr_finest_spacing(info);
     double extent = 0;
     for (int k = 0; k < 3; k++)
-        extent += (run->info.dims[k] - 1) * run->info.spacing[k] / 3;
+        extent += (info->dims[k] - 1) * info->spacing[k] / 3;
     a->opacity = tf_auto_opacity(extent / unit);
 }
 
 /* The command line's transfer function (a new tf_function, or NULL). */
-tf_function *ivr_load_tf(ivr_run *run, ivr_err *err) {
+tf_function *ivr_load_tf(const ivr_options *opt, const ivr_source *source, ivr_err *err) {
     tf_function *tf = malloc(sizeof *tf);
     if (!tf) {
         ivr_fail(err, "out of memory");
         return NULL;
     }
     tf_auto_spec autos;
-    ivr_auto_spec(run, &autos);
-    if (tf_load_with(ivr_tf_name(run), run->range.lo, run->range.hi, &autos, tf, err) == 0)
+    ivr_auto_spec(opt, source, &autos);
+    if (tf_load_with(ivr_tf_name(opt), source->range.lo, source->range.hi, &autos, tf, err) == 0)
         return tf;
     free(tf);
     return NULL;
@@ -151,23 +152,24 @@ tf_function *ivr_load_tf(ivr_run *run, ivr_err *err) {
 
 /* The member-lattice filter; the opacity filter reads the transfer function
  * over the render table's span (docs/design.md: Volume interleaving). */
-static int ivr_make_filter(ivr_run *run, filter_spec *f, ivr_err *err) {
-    if (run->opt.filter != FILTER_OPACITY) {
-        filter_plain(run->opt.filter, f);
+static int ivr_make_filter(const ivr_options *opt, const ivr_source *source,
+                           const ivr_member *member, filter_spec *f, ivr_err *err) {
+    if (opt->filter != FILTER_OPACITY) {
+        filter_plain(opt->filter, f);
         return 0;
     }
-    tf_function *tf = ivr_load_tf(run, err);
+    tf_function *tf = ivr_load_tf(opt, source, err);
     if (!tf)
         return -1;
-    double lo, hi,
-        unit = run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(&run->info);
+    const ivr_volume_info *info = &source->info;
+    double lo, hi, unit = opt->opacity_unit > 0 ? opt->opacity_unit : ivr_finest_spacing(info);
     int entries;
-    ivr_table_span(&run->info, tf, &lo, &hi, &entries);
-    double length = run->member.step_scale * ivr_finest_spacing(&run->info) / unit;
-    int rc = filter_opacity_build(tf, lo, hi, entries, length, voxel_memory_type(run->info.type), f,
-                                  err);
+    ivr_table_span(info, tf, &lo, &hi, &entries);
+    double length = member->step_scale * ivr_finest_spacing(info) / unit;
+    int rc =
+        filter_opacity_build(tf, lo, hi, entries, length, voxel_memory_type(info->type), f, err);
     if (rc == 0) /* the reserved value is empty space */
-        ivr_fade_filter(f, ivr_floor_entry(&run->info.missing, lo, hi, entries));
+        ivr_fade_filter(f, ivr_floor_entry(&info->missing, lo, hi, entries));
     free(tf);
     return rc;
 }
@@ -183,12 +185,12 @@ static void ivr_float_text(double v, char *out, size_t len) {
 
 /* A range end that looks like a fill value: say how to mark it missing
  * (rank 0, before rendering; docs/design.md: Missing values). */
-static void ivr_hint_fill(const ivr_run *run) {
-    for (int side = 0; side < 2 && run->rank == 0; side++) {
-        if (!range_looks_like_fill(&run->opt.range, &run->range, side))
+static void ivr_hint_fill(const ivr_options *opt, const range_result *range, int rank) {
+    for (int side = 0; side < 2 && rank == 0; side++) {
+        if (!range_looks_like_fill(&opt->range, range, side))
             continue;
-        double v = side ? run->range.hi : run->range.lo;
-        uint64_t at = side ? run->range.at_max : run->range.at_min;
+        double v = side ? range->hi : range->lo;
+        uint64_t at = side ? range->at_max : range->at_min;
         char text[32];
         ivr_float_text(v, text, sizeof text);
         fprintf(stderr,
@@ -196,123 +198,127 @@ static void ivr_hint_fill(const ivr_run *run) {
                 "voxels, and looks like a fill value; if it marks missing data, add --fill %s "
                 "(transparent, outside the range)\n",
                 side ? "high" : "low", text, side ? "maximum" : "minimum",
-                100.0 * (double)at / (double)run->range.counted, text);
+                100.0 * (double)at / (double)range->counted, text);
     }
 }
 
 /* After the scan: missing voxels (NaN, --fill) switch the reserved value
  * on, for float memory (docs/design.md: Missing values). */
-static int ivr_plan_missing(ivr_run *run, ivr_err *err) {
-    ivr_missing *m = &run->info.missing;
+static int ivr_plan_missing(const ivr_options *opt, ivr_source *source, ivr_err *err) {
+    ivr_missing *m = &source->info.missing;
     memset(m, 0, sizeof *m);
-    if (run->range.nan + run->range.fill == 0)
+    if (source->range.nan + source->range.fill == 0)
         return 0;
-    tf_function *tf = ivr_load_tf(run, err);
+    tf_function *tf = ivr_load_tf(opt, source, err);
     if (!tf)
         return -1;
-    m->has_fill = run->opt.range.has_fill;
-    m->fill = (float)run->opt.range.fill;
+    m->has_fill = opt->range.has_fill;
+    m->fill = (float)opt->range.fill;
     ivr_missing_values(tf, m);
     m->active = 1;
     free(tf);
     return 0;
 }
 
-int ivr_scan_range(ivr_run *run, ivr_err *err) {
+int ivr_scan_range(const ivr_options *opt, int rank, ivr_source *source, ivr_err *err) {
     watchdog_stage("range");
-    if (run->opt.range.has_fill && voxel_memory_type(run->info.type) != IVR_F32)
+    const ivr_volume_info *info = &source->info;
+    if (opt->range.has_fill && voxel_memory_type(info->type) != IVR_F32)
         return ivr_fail(err,
                         "--fill %g: this volume is %s, whose values all show; --fill is for float "
                         "and int16 volumes (ivr-convert IN OUT.nrrd --fill %g --type float writes "
                         "the missing voxels as NaN)",
-                        run->opt.range.fill, voxel_type_name(run->info.type), run->opt.range.fill);
-    if (load_range(MPI_COMM_WORLD, &run->info, &run->opt.range, &run->range, err))
+                        opt->range.fill, voxel_type_name(info->type), opt->range.fill);
+    if (load_range(MPI_COMM_WORLD, info, &opt->range, &source->range, err))
         return -1;
-    ivr_hint_fill(run);
-    return ivr_plan_missing(run, err);
+    ivr_hint_fill(opt, &source->range, rank);
+    return ivr_plan_missing(opt, source, err);
 }
 
-int ivr_load(ivr_run *run, ivr_err *err) {
+int ivr_load(const ivr_options *opt, const ivr_source *source, const ivr_plan_state *plan,
+             ivr_loaded *loaded, stats_rank *stats, ivr_err *err) {
     watchdog_stage("load");
     load_stats ls = {0};
     const double t = ivr_now();
-    if (ivr_make_filter(run, &run->filter, err) ||
-        load_member(MPI_COMM_WORLD, &run->info, &run->lay, &run->member, &run->filter, &run->voxels,
-                    &ls, err))
+    const ivr_member *member = &plan->member;
+    if (ivr_make_filter(opt, source, member, &loaded->filter, err) ||
+        load_member(MPI_COMM_WORLD, &source->info, &plan->lay, member, &loaded->filter,
+                    &loaded->voxels, &ls, err))
         return -1;
-    render_brick *b = &run->rbrick;
+    render_brick *b = &loaded->rbrick;
     for (int a = 0; a < 3; a++) {
-        b->dims[a] = run->member.held_dims[a];
-        b->origin[a] = run->member.world_origin[a];
-        b->spacing[a] = run->member.world_spacing[a];
-        b->box_lo[a] = run->brick.world_lo[a];
-        b->box_hi[a] = run->brick.world_hi[a];
+        b->dims[a] = member->held_dims[a];
+        b->origin[a] = member->world_origin[a];
+        b->spacing[a] = member->world_spacing[a];
+        b->box_lo[a] = plan->brick.world_lo[a];
+        b->box_hi[a] = plan->brick.world_hi[a];
     }
-    b->type = voxel_memory_type(run->info.type);
-    b->data = run->voxels;
-    run->stats.voxels = run->member.held_voxels;
-    run->stats.volume_bytes = run->member.held_voxels * voxel_type_size(b->type);
-    run->stats.bytes_read = ls.bytes_read;
-    run->stats.load_staging = ls.slab_bytes;
-    run->first_load = ivr_now() - t;
-    run->stats.seconds[STAGE_LOAD] = run->first_load + run->range.seconds;
+    b->type = voxel_memory_type(source->info.type);
+    b->data = loaded->voxels;
+    stats->voxels = member->held_voxels;
+    stats->volume_bytes = member->held_voxels * voxel_type_size(b->type);
+    stats->bytes_read = ls.bytes_read;
+    stats->load_staging = ls.slab_bytes;
+    loaded->first_load = ivr_now() - t;
+    stats->seconds[STAGE_LOAD] = loaded->first_load + source->range.seconds;
     return 0;
 }
 
-int ivr_build_table(ivr_run *run, const tf_function *tf, ivr_err *err) {
+int ivr_build_table(const ivr_options *opt, const ivr_volume_info *info, double step,
+                    const tf_function *tf, tf_table *table, ivr_err *err) {
     double lo, hi;
     int entries;
-    ivr_table_span(&run->info, tf, &lo, &hi, &entries);
-    double unit =
-        run->opt.opacity_unit > 0 ? run->opt.opacity_unit : ivr_finest_spacing(&run->info);
-    tf_table_free(&run->table);
-    if (tf_table_build(tf, lo, hi, entries, run->step, unit, &run->table, err))
+    ivr_table_span(info, tf, &lo, &hi, &entries);
+    double unit = opt->opacity_unit > 0 ? opt->opacity_unit : ivr_finest_spacing(info);
+    tf_table_free(table);
+    if (tf_table_build(tf, lo, hi, entries, step, unit, table, err))
         return -1;
-    ivr_fade_table(&run->table, ivr_floor_entry(&run->info.missing, lo, hi, entries));
+    ivr_fade_table(table, ivr_floor_entry(&info->missing, lo, hi, entries));
     return 0;
 }
 
-static int ivr_prepare_tf(ivr_run *run, ivr_err *err) {
-    tf_function *tf = ivr_load_tf(run, err);
-    int rc = tf ? ivr_build_table(run, tf, err) : -1;
+static int ivr_prepare_tf(const ivr_options *opt, const ivr_source *source, double step,
+                          tf_table *table, ivr_err *err) {
+    tf_function *tf = ivr_load_tf(opt, source, err);
+    int rc = tf ? ivr_build_table(opt, &source->info, step, tf, table, err) : -1;
     free(tf);
     return rc;
 }
 
 /* Header, layout and output checks: everything that can be refused before
  * any rank reads data. */
-int ivr_plan(ivr_run *run, ivr_err *err) {
+int ivr_plan(ivr_options *opt, const ivr_team *team, series **series, ivr_source *source,
+             ivr_plan_state *plan, ivr_err *err) {
     watchdog_stage("plan");
-    if (inject_failure("plan", run->rank, err) ||
-        series_open(&run->opt, run->rank, &run->series, err) ||
-        volume_read_header(run->series ? series_path(run->series, 0) : run->opt.volume, &run->info,
-                           err) ||
-        ivr_check_output(&run->opt, &run->info, err) ||
-        ivr_check_named_view(&run->opt, &run->info, err))
+    ivr_volume_info *info = &source->info;
+    if (inject_failure("plan", team->rank, err) || series_open(opt, team->rank, series, err) ||
+        volume_read_header(*series ? series_path(*series, 0) : opt->volume, info, err) ||
+        ivr_check_output(opt, info, err) || ivr_check_named_view(opt, info, err))
         return -1;
-    if (run->series && run->opt.first_frame >= run->opt.frames)
+    if (*series && opt->first_frame >= opt->frames)
         return ivr_fail(err, "--first-frame %d is past the series' last frame (%d frames: 0 to %d)",
-                        run->opt.first_frame, run->opt.frames, run->opt.frames - 1);
-    stop_frames(run->opt.frames, run->opt.first_frame, options_is_movie(run->opt.output));
-    if (ivr_make_layout(run, err))
+                        opt->first_frame, opt->frames, opt->frames - 1);
+    stop_frames(opt->frames, opt->first_frame, options_is_movie(opt->output));
+    if (ivr_make_layout(opt, info, team, plan, err))
         return -1;
     char warning[IVR_ERR_LEN];
-    if (run->rank == 0 && advice_interleave(&run->lay, warning, sizeof warning))
+    if (team->rank == 0 && advice_interleave(&plan->lay, warning, sizeof warning))
         fprintf(stderr, "warning: %s\n", warning);
     return 0;
 }
 
-int ivr_open_device(ivr_run *run, ivr_err *err) {
+int ivr_open_device(const ivr_options *opt, const ivr_volume_info *info, const ivr_member *member,
+                    const ivr_team *team, ivr_renderer *r, ivr_err *err) {
     watchdog_stage("device");
-    if (inject_failure("device", run->rank, err) ||
-        device_open(run->opt.device, run->rank_on_node, &run->dev, err))
+    if (inject_failure("device", team->rank, err) ||
+        device_open(opt->device, team->rank_on_node, &r->dev, err))
         return -1;
-    run->dev_open = 1;
-    run->dev.build_log = run->opt.verbose, run->dev.build_report = run->rank == 0;
-    double limit = (double)run->dev.max_alloc;
+    r->dev_open = 1;
+    r->dev.build_log = opt->verbose, r->dev.build_report = team->rank == 0;
+    double limit = (double)r->dev.max_alloc;
     const char *what = "device's largest allocation"; /* --mem-limit: ivr_check_memory */
-    return load_check_share(&run->member, run->info.type, limit, what, run->rank, run->ranks,
-                            run->opt.volume_interleave, err);
+    return load_check_share(member, info->type, limit, what, team->rank, team->ranks,
+                            opt->volume_interleave, err);
 }
 
 /* The budget render.c gives the packed gradients (brick plus gradients
@@ -327,12 +333,12 @@ static double ivr_gradient_budget(const memory_model *without, double limit) {
     return limit - others >= 1 ? limit - others : 1; /* 0 would mean no limit */
 }
 
-int ivr_check_memory(ivr_run *run, ivr_err *err) {
-    const ivr_options *o = &run->opt;
-    memory_request mem = ivr_memory_request(run, &run->lay, 0);
-    if (memory_check(MPI_COMM_WORLD, &mem, o->mem_limit, &run->stats.memory, err))
+int ivr_check_memory(const ivr_options *o, const memory_request *without, int rank,
+                     memory_model *model, double *gradient_limit, ivr_err *err) {
+    memory_request mem = *without;
+    if (memory_check(MPI_COMM_WORLD, &mem, o->mem_limit, model, err))
         return -1;
-    run->gradient_limit = o->mem_limit;
+    *gradient_limit = o->mem_limit;
     if (o->gradients != GRADIENT_PACKED || !(o->shade || o->serve))
         return 0;
     /* Packed gradients that do not fit are not refused but left out (render.c
@@ -340,26 +346,27 @@ int ivr_check_memory(ivr_run *run, ivr_err *err) {
      * where they fit. */
     memory_model with;
     mem.gradients = 1;
-    if (memory_model_rank(&mem, run->rank, &with, err))
+    if (memory_model_rank(&mem, rank, &with, err))
         return -1;
-    run->gradient_limit = ivr_gradient_budget(&run->stats.memory, o->mem_limit);
+    *gradient_limit = ivr_gradient_budget(model, o->mem_limit);
     if (o->mem_limit <= 0 || (double)with.peak <= o->mem_limit)
-        run->stats.memory = with;
+        *model = with;
     return 0;
 }
 
-int ivr_prepare_device(ivr_run *run, ivr_err *err) {
+int ivr_prepare_device(const ivr_options *opt, const ivr_source *source, const ivr_plan_state *plan,
+                       ivr_loaded *loaded, ivr_renderer *r, stats_rank *stats, ivr_err *err) {
     watchdog_stage("upload");
-    if (ivr_prepare_tf(run, err))
+    if (ivr_prepare_tf(opt, source, plan->step, &r->table, err))
         return -1;
     render_times times = {0};
-    if (render_create(&run->dev, &run->rbrick, &run->render, &times, err) ||
-        render_set_tf(run->render, &run->table, &times, err))
+    if (render_create(&r->dev, &loaded->rbrick, &r->render, &times, err) ||
+        render_set_tf(r->render, &r->table, &times, err))
         return -1;
-    if (!render_uses_host_voxels(run->render)) { /* the device has its copy */
-        free(run->voxels);
-        run->voxels = NULL;
+    if (!render_uses_host_voxels(r->render)) { /* the device has its copy */
+        free(loaded->voxels);
+        loaded->voxels = NULL;
     }
-    run->stats.seconds[STAGE_UPLOAD] = times.upload;
+    stats->seconds[STAGE_UPLOAD] = times.upload;
     return 0;
 }
