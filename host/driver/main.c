@@ -104,35 +104,41 @@ static int ivr_informational(ivr_run *run, ivr_err *err, int *failed) {
     return 0;
 }
 
+/* The frames: a browser's, a series' or the batch along the orbit. */
+static int ivr_frames(ivr_run *run, ivr_err *err) {
+    if (run->opt.serve)
+        return ivr_serve(run, err);
+    if (run->series)
+        return ivr_series(run, err);
+    return ivr_render_frames(&run->team, &run->opt, &run->plan, &run->renderer, &run->frame,
+                             &run->stats, run->start, err);
+}
+
 /* The stages in order; each is agreed on by all ranks before the next. */
 static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
-    ivr_options *o = &run->opt;
+    const ivr_options *o = &run->opt;
     ivr_team *team = &run->team;
     ivr_source *src = &run->source;
-    ivr_plan_state *plan = &run->plan;
+    const ivr_plan_state *plan = &run->plan;
     ivr_renderer *r = &run->renderer;
+    stats_rank *stats = &run->stats;
     run->start = ivr_now();
-    if (ivr_agree(team, ivr_plan(o, team, &run->series, src, plan, err) != 0, err))
+    if (ivr_agree(team, ivr_plan(&run->opt, team, &run->series, src, &run->plan, err) != 0, err))
         return -1;
     MPI_Comm_split(MPI_COMM_WORLD, plan->local, plan->group, &run->frame.peers);
     memory_request mem = ivr_memory_request(run, &plan->lay, 0);
+    double *budget = &r->gradient_limit;
     if (ivr_agree(team, ivr_open_device(o, &src->info, &plan->member, team, r, err) != 0, err) ||
-        ivr_agree(
-            team,
-            ivr_check_memory(o, &mem, team->rank, &run->stats.memory, &r->gradient_limit, err) != 0,
-            err) ||
-        ivr_agree(team, ivr_scan_range(o, team->rank, src, err) != 0, err) ||
-        ivr_agree(team, ivr_load(o, src, plan, &run->loaded, &run->stats, err) != 0, err) ||
-        ivr_agree(team, ivr_prepare_device(o, src, plan, &run->loaded, r, &run->stats, err) != 0,
+        ivr_agree(team, ivr_check_memory(o, &mem, team->rank, &stats->memory, budget, err) != 0,
                   err) ||
-        (o->serve ? ivr_serve(run, err)
-         : run->series
-             ? ivr_series(run, err)
-             : ivr_render_frames(team, o, plan, r, &run->frame, &run->stats, run->start, err)))
+        ivr_agree(team, ivr_scan_range(o, team->rank, src, err) != 0, err) ||
+        ivr_agree(team, ivr_load(o, src, plan, &run->loaded, stats, err) != 0, err) ||
+        ivr_agree(team, ivr_prepare_device(o, src, plan, &run->loaded, r, stats, err) != 0, err) ||
+        ivr_frames(run, err))
         return -1;
-    run->stats.seconds[STAGE_TOTAL] = ivr_now() - run->start;
-    run->stats.cpu_seconds = stats_cpu_seconds();
-    return ivr_agree(&run->team, ivr_report(run, err) != 0, err);
+    stats->seconds[STAGE_TOTAL] = ivr_now() - run->start;
+    stats->cpu_seconds = stats_cpu_seconds();
+    return ivr_agree(team, ivr_report(run, err) != 0, err);
 }
 
 int main(int argc, char **argv) {

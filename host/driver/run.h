@@ -4,7 +4,11 @@
  * host/driver/run_frame.c (per frame: render, composite, gather, write),
  * host/driver/run_series.c (time series) and host/driver/run_serve.c (--serve);
  * host/driver/main.c lists the stages in order. Every stage that can fail returns
- * -1 with err set; the caller agrees on it across ranks (ivr_agree). */
+ * -1 with err set; the caller agrees on it across ranks (ivr_agree). The
+ * state is an aggregate of named parts (docs/design.md: Code layout): the
+ * stages from ivr_plan to ivr_frame take the parts they read as const
+ * pointers and those they write as pointers; the series' and the server's
+ * stages, whose callbacks need most of the run, take all of it. */
 #ifndef IVR_RUN_H
 #define IVR_RUN_H
 
