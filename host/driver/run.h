@@ -39,7 +39,7 @@ typedef struct {
     int stopped;
 } ivr_team;
 
-/* The volume's header and its source data's range: ivr_plan reads the
+/* The volume's header and its source data's range: ivr_plan writes the
  * header, ivr_scan_range the range (and the header's missing values). */
 typedef struct {
     ivr_volume_info info;
