@@ -72,7 +72,10 @@ skip() { # NAME REASON
 # crashes in them now and then on a loaded machine (signal 11 in the tracer,
 # not in ivr), so they keep ASan's and UBSan's error checks but not its leak
 # check; leaks are checked by the programs above and by `make valgrind`.
-SCRIPT_ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0"
+# Without the leak check, slow unwinding on every malloc (which gives the
+# leak reports whole stacks) buys nothing and costs most of an ASan rank's
+# CPU: fast unwinding cut a 4-rank ivr run from 4.4 to 0.7 s of user time.
+SCRIPT_ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=0:fast_unwind_on_malloc=1"
 # The emulated-cluster tests (tests/cluster: fake nodes in network
 # namespaces) run where this machine can create namespaces (root, or
 # unprivileged user namespaces); elsewhere they are skipped, saying why.

@@ -9,6 +9,7 @@ IVR="$B/ivr"
 CMP="$B/ivr-compare"
 MPI="mpirun --oversubscribe --mca btl self,vader"
 fail() { echo "FAIL: $*"; exit 1; }
+. tests/lib/sample.sh
 json() { # FILE EXPRESSION (python, the JSON object is s)
     python3 -c "import json,sys; s=json.load(open(sys.argv[1])); print($2)" "$1"
 }

@@ -5,6 +5,7 @@
 BUILD=${IVR_BUILD:-build/opt}
 DIR=${IVR_TMP:-/tmp}/${NAME:?set NAME before sourcing tests/lib/tools.sh}
 PY=/usr/bin/python3
+. tests/lib/sample.sh
 rm -rf "$DIR" && mkdir -p "$DIR"
 fails=0
 fail() {

@@ -17,10 +17,10 @@
 #     message and no image;
 #   - --volume-interleave off at N = 24, i = 3 equals N = 1 (normal build).
 # The normal build runs N = 2..12, 16, 24. The ASan build runs a fixed
-# sample: N = 3, 6, 7, 12 (radices 3, 2x3, 7, 2x2x3) for the orthographic
-# orbit at +35 and the perspective one at -35 (the eight octants between
-# them), exact mode at N = 6, i = 1, direct send and radix-k at N = 6, and
-# memory at N = 6, i = 1.
+# sample: N = 3 and 7 (radices 3 and 7) for the orthographic orbit at +35
+# and the perspective one at -35 (the eight octants between them), exact
+# mode at N = 6, i = 1, radix-k at N = 6 (radices 2x3) and direct send's
+# bytes at N = 6; the memory checks (a 256^3 volume) in the normal build only.
 # Refusals (N = 6 with -i 2, more groups than planes) are in parallel.sh.
 # Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
@@ -31,12 +31,12 @@ python3 tests/mpi/make_volume.py "$VOL" 61 48 40 1 1.2 0.8
 printf '0 0 0 0 0\n50 0.3 0.5 1 0\n120 1 0.6 0.3 0.06\n255 1 1 0.9 0.5\n' > "$T/tf"
 case "$B" in
 *asan*)
-    RANKS="3 6 7 12"
+    RANKS="3 7"
     ORBITS="ortho:35 persp:-35"
     EXACT="6:1"
-    MEMORY="6:1"
-    STRATEGIES="6:direct-send 6:radix-k"
-    BOUND="6:radix-k 6:direct-send"
+    MEMORY=""
+    STRATEGIES="6:radix-k"
+    BOUND="6:direct-send"
     ;;
 *)
     RANKS="2 3 4 5 6 7 8 9 10 11 12 16 24"

@@ -8,10 +8,6 @@
 set -eu
 BUILD=${IVR_BUILD:-build/opt}
 PROG="$BUILD/tests/mpi/composite_check"
-# Slow unwinding gives LeakSanitizer whole stacks through libmpi, so that
-# tests/lsan.supp matches what OpenMPI's components keep (fast unwinding
-# stops in unloaded components and names no library).
-export ASAN_OPTIONS="${ASAN_OPTIONS:-}:fast_unwind_on_malloc=0"
 [ -x "$PROG" ] || { echo "missing $PROG (make $PROG)"; exit 1; }
 for n in 1 2 3 4 5 6 7 8 12; do
     echo "== mpirun -np $n $PROG"

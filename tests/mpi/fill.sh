@@ -29,6 +29,7 @@ python3 -c "import sys; lo, hi = map(float, sys.argv[1:3]); sys.exit(0 if 180 <=
     fail "--fill: range $got is not inside the data's 180..303"
 grep -q "missing 4613 voxels (NaN 3, --fill 4610)" "$T/f1.log" || { cat "$T/f1.log"; fail "--stats text lacks the missing count"; }
 for cfg in "4 -i 0" "4 -i 2" "2 -i 1 --filter tent"; do
+    ! sampled || [ "$cfg" = "4 -i 2" ] || continue # the ASan sample: N = 4, i = 2
     set -- $cfg
     n=$1
     shift

@@ -14,7 +14,7 @@ PROG="$BUILD/tests/mpi/load_check"
 TMP=${IVR_TMP:-/tmp}/load
 # The out-of-memory check asks for petabytes: let the sanitizer's malloc
 # return NULL as the real one does instead of aborting.
-export ASAN_OPTIONS="${ASAN_OPTIONS:-}:allocator_may_return_null=1:fast_unwind_on_malloc=0"
+export ASAN_OPTIONS="${ASAN_OPTIONS:-}:allocator_may_return_null=1"
 [ -x "$PROG" ] || { echo "missing $PROG (make $PROG)"; exit 1; }
 for n in 1 2 4 8; do
     sample=""

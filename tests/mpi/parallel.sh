@@ -1,6 +1,8 @@
 #!/bin/sh
 # The parallel renderer's invariants: object space is exact, the hybrid machinery is exact, memory per rank,
 # compositing bytes, quality of volume interleaving, and bad rank counts.
+# The ASan build runs a sample (tests/lib/sample.sh: pick): one view, N = 4 and
+# N = 8 at i = 3, memory at i = 0 and 3, bytes at i = 2 and 3, quality at i = 3.
 # Needs $IVR_BUILD (ivr, ivr-compare) and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
 NAME=parallel
@@ -19,23 +21,24 @@ for view in "--view 30,25" "--view -120,-40 --fov 35"; do
     tag=$(echo "$view" | tr -dc 'a-z0-9')
     render 1 "$T/ref_$tag.png" $view
     # Object space is exact: i = 0 on N = 2, 4, 8 gives the N = 1 image.
-    for n in 2 4 8; do
+    for n in $(pick "2 4 8" "4"); do
         render $n "$T/os_${tag}_$n.png" $view
         $CMP "$T/ref_$tag.png" "$T/os_${tag}_$n.png" --max-diff 1 || fail "N=$n i=0 differs ($view)"
     done
     # The hybrid machinery is exact: volume interleaving off, every i on N = 8.
-    for i in 1 2 3; do
+    for i in $(pick "1 2 3" "3"); do
         render 8 "$T/hy_${tag}_$i.png" $view -i $i --volume-interleave off
         $CMP "$T/ref_$tag.png" "$T/hy_${tag}_$i.png" --max-diff 1 ||
             fail "N=8 i=$i volume-interleave off differs ($view)"
     done
+    ! sampled || break # the sample: the first view
 done
 echo "object space and hybrid machinery: exact within 1/255"
 
 # Memory: with interleaving on, the voxels each rank holds for N = 8 stay
 # within 10 % of S^3/N (ghost layers included) for every i, on 128^3.
 python3 tests/mpi/make_volume.py "$T/cube.nrrd" 128 128 128
-for i in 0 1 2 3; do
+for i in $(pick "0 1 2 3" "0 3"); do
     timeout 300 $MPI -np 8 "$IVR" "$T/cube.nrrd" --size 64x64 -i $i --stats "$T/mem$i.json" \
         -o "$T/mem$i.png" > "$T/mem$i.log" 2>&1 || { cat "$T/mem$i.log"; fail "memory run i=$i"; }
     ratio=$(json "$T/mem$i.json" "s['voxels_per_rank']['max'] / (128**3 / 8)")
@@ -47,7 +50,7 @@ done
 # --no-bbox every rank sends exactly the binary-swap count (--composite bswap:
 # auto is direct send for these G).
 prev=""
-for i in 0 1 2 3; do
+for i in $(pick "0 1 2 3" "2 3"); do
     render 8 "$T/c$i.png" --view 30,25 -i $i --size 256x256 --composite bswap --stats "$T/c$i.json"
     bytes=$(json "$T/c$i.json" "s['bytes_sent']['composite']['total']")
     echo "composite bytes N=8 i=$i: $bytes"
@@ -76,7 +79,7 @@ echo "communication: falls with i, 0 at i=k, --no-bbox equals the binary-swap co
 # The same i = 0 view turned 10 degrees scores 34.70 dB, 20 degrees 30.90,
 # so a wrong lattice or a misplaced member's pixels fall far below.
 render 8 "$T/q0.png" --view 30,25 --size 256x256
-for bar in 1:45.2 2:40.8 3:41.3; do
+for bar in $(pick "1:45.2 2:40.8 3:41.3" "3:41.3"); do
     i=${bar%:*} min=${bar#*:}
     render 8 "$T/q$i.png" --view 30,25 --size 256x256 -i $i
     echo "quality N=8 i=$i vs i=0: $($CMP "$T/q0.png" "$T/q$i.png") (bar $min dB)"

@@ -5,6 +5,8 @@
 # pull in, and each image is the one of that range given as LO,HI;
 # --range full is min..max, auto the 0.5/99.5 percentiles (exact
 # for 16-bit data, within one histogram bin for float), LO,HI the user's.
+# The ASan build runs a sample (tests/lib/sample.sh: pick): --range full, at
+# N = 2, i = 0 and N = 8, i = 3.
 # Needs $IVR_BUILD and $IVR_TMP; run by tests/run-tests.sh.
 set -eu
 NAME=range
@@ -40,7 +42,7 @@ for kind in uint16 float; do
     vol="$T/$kind.nrrd"
     big=$([ "$kind" = uint16 ] && echo 65000 || echo 9000)
     python3 tests/mpi/make_volume.py "$vol" 40 36 32 1 1.2 0.9 --type "$kind" --outlier "$big"
-    for mode in auto full; do
+    for mode in $(pick "auto full" "full"); do
         render "$vol" 1 0 "$T/${kind}_${mode}_ref" --range "$mode"
         ref=$(range_of "$T/${kind}_${mode}_ref.json")
         # The first run's range is the file's.
@@ -56,6 +58,9 @@ sys.exit(0 if ok else 1)
 PY
         # Every N and i, filtered or not, gives the same range, bit for bit.
         for cfg in "2 0" "2 1" "4 2" "8 3" "8 0" "8 3 --filter none" "4 1 --volume-interleave off"; do
+            if sampled; then # the sample: one rank pair, and the group exchange
+                case $cfg in "2 0" | "8 3") ;; *) continue ;; esac
+            fi
             set -- $cfg
             n=$1 i=$2
             shift 2

@@ -18,7 +18,10 @@ python3 tests/mpi/make_volume.py "$T/vol.nrrd" 40 36 30
 timeout 300 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 --size 64x48 --frames 3 --orbit 90 \
     --stage-timeout 60 -o "$T/ok.png" > "$T/ok.log" 2>&1 || { cat "$T/ok.log"; fail "run with a limit"; }
 [ -e "$T/ok_0002.png" ] || fail "run with a limit wrote no last frame"
-for spec in render:2:render load:3:load device:1:device write:0:gather; do
+# The ASan build (tests/lib/sample.sh: pick) hangs a rank in render and write,
+# and leaves the adaptive limit's 30 s wait to the normal build.
+for spec in $(pick "render:2:render load:3:load device:1:device write:0:gather" \
+    "render:2:render write:0:gather"); do
     inject=${spec%:*}
     stage=${spec##*:}
     if IVR_INJECT_FAILURE="$inject:hang" timeout 120 $MPI -np 4 "$B/ivr" "$T/vol.nrrd" -i 1 \
@@ -35,6 +38,7 @@ for spec in render:2:render load:3:load device:1:device write:0:gather; do
     [ ! -e "$T/out.png" ] || fail "$stage: a stalled run left an image"
     echo "rank hanging at $inject: the watchdog ended the job in '$stage' (status $status), one message"
 done
+if ! sampled; then
 # Without --stage-timeout the limit adapts (host/base/watchdog.h): a rank that
 # hangs in the fifth frame's render, after four quick frames, ends the job
 # at the adaptive 30 s (the floor) in 'render' (whose agreement the others
@@ -52,6 +56,7 @@ grep -q "^ivr: rank 0: stage 'render' exceeded 30 s (the adaptive limit; a peer"
 [ -e "$T/adapt_0003.png" ] && [ ! -e "$T/adapt_0004.png" ] ||
     fail "adaptive: frames 0-3 should be written, frame 4 not"
 echo "rank hanging in the fifth frame, no --stage-timeout: the adaptive 30 s limit ended the job"
+fi
 for bad in -1 abc 2e7; do
     if timeout 60 $MPI -np 2 "$B/ivr" "$T/vol.nrrd" --stage-timeout "$bad" -o "$T/bad.png" \
         > "$T/bad.log" 2>&1; then

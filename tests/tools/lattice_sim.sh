@@ -25,7 +25,7 @@ python3 tests/mpi/make_volume.py "$VOL" 40 40 40 --scene plate
 printf '0 0 0 0 0\n60 0 0 0 0\n120 0.3 0.6 0.9 0.05\n180 0.9 0.5 0.3 0.3\n255 1 0.9 0.6 0.9\n' \
     >"$DIR/tf"
 
-for i in 1 2; do
+for i in $(pick "1 2" "1"); do # ASan (tests/lib/sample.sh): i = 1
     out="$DIR/i$i"
     candidates=rect/tent/linear,staggered/lsq/linear expect=2
     [ "$i" -eq 2 ] || candidates=$candidates,staggered/opacity/linear expect=3
