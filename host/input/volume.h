@@ -59,6 +59,16 @@ typedef struct {
     char source_note[IVR_SOURCE_NOTE_LEN];
 } ivr_volume_info;
 
+/* Geometry given on the command line (--spacing, --origin: docs/running.md):
+ * it replaces what the header says, for every step of a series. */
+typedef struct {
+    int has_spacing, has_origin;
+    double spacing[3], origin[3];
+} volume_geometry;
+
+/* Applies g to info (only the parts given) and says so in its source note. */
+void volume_apply_geometry(ivr_volume_info *info, const volume_geometry *g);
+
 /* An index box of voxels, half-open: lo <= idx < hi on every axis. */
 typedef struct {
     int lo[3];

@@ -398,6 +398,23 @@ static const option_spec option_table[] = {
       "voxels equal to VALUE are missing, as NaN always\n"
       "is: transparent, outside the range and filters"},
      .parse = opt_fill},
+    {{"--spacing", NULL, "X,Y,Z",
+      "voxel spacing in world units, over the volume's\n"
+      "header (for data without geometry)"},
+     .parse = opt_list,
+     .field = OFF(geometry.spacing),
+     .count = 3,
+     .lo = 0,
+     .hi = 1e30,
+     .lo_open = 1,
+     .mark = OFF(geometry.has_spacing),
+     .mark_value = 1},
+    {{"--origin", NULL, "X,Y,Z", "world position of voxel (0,0,0), over the header"},
+     .parse = opt_list,
+     .field = OFF(geometry.origin),
+     .count = 3,
+     .mark = OFF(geometry.has_origin),
+     .mark_value = 1},
     {{"--view", NULL, "AZ,EL|NAME",
       "orbit the default camera (degrees), or for RAS/LPS\n"
       "volumes anterior, posterior, left, right, superior\n"

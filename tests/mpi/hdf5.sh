@@ -8,8 +8,10 @@
 # ImageData, none), and at N = 3 (i = 0), 4 (i = 1) and 8 (i = 0 and 3) for
 # a chunked big-endian float and a contiguous uint8 dataset. --stats names
 # the source. A series over files and one over datasets of one file give the
-# NRRD series' frames. Bad inputs are refused on every rank with a message
-# naming the file and dataset, no image written. 20 s of CPU (100 s of wall
+# NRRD series' frames (all three with --spacing); --spacing and --origin
+# give a dataset without geometry the image of the attributes'. Bad inputs
+# are refused on every rank with a message naming the file and dataset, no
+# image written. 20 s of CPU (100 s of wall
 # time on two cores under a load average of 10). Under AddressSanitizer
 # (build/asan) a sample: three datasets at N = 1, N = 3 (i 0) and 8 (i 3),
 # the series over datasets, every bad input.
@@ -60,6 +62,14 @@ echo "hdf5: the types, layouts, orders and geometries at N = 1 equal NRRD"
 # The geometry is read: the VTKHDF file's image is not the unit-spacing one.
 [ "$QUICK" = 1 ] || ! cmp -s "$T/float64_contiguous_big_none.png" "$T/float32_chunked_little_vtkhdf.png" ||
     fail "VTKHDF spacing and origin make no difference"
+# --spacing and --origin give the dataset without geometry the attributes'
+# (float64 holds the float32 values exactly): the same image.
+if [ "$QUICK" = 0 ]; then
+    run_ivr 1 "$T/g.png" "$T/float64_contiguous_big_none.h5:/fields/density" -i 0 \
+        --spacing 0.5,1,2 --origin -3,1,2.5
+    cmp -s "$T/g.png" "$T/float32_chunked_big_attrs.png" ||
+        fail "--spacing 0.5,1,2 --origin -3,1,2.5: not the image of the attributes' geometry"
+fi
 src=$(json "$T/float32_chunked_big_attrs.json" "s['volume']['source']")
 case $src in "HDF5 dataset /fields/density: chunked 8x8x8 (z,y,x), deflate"*"float32 big-endian"*"C order (z slowest"*"from attributes") ;;
 *) fail "--stats source: $src" ;; esac
@@ -79,9 +89,11 @@ echo "hdf5: N:i = $CONFIGS equal NRRD"
 $MAKE series "$T/run_%04d.h5" 3
 $MAKE steps "$T/steps.h5" 3
 $MAKE nrrd-series "$T/run_%04d.nrrd" 3
-run_ivr 2 "$T/fn.png" "$T/run_%04d.nrrd" --steps 0:2 --tf grey
-[ "$QUICK" = 1 ] || run_ivr 2 "$T/ff.png" "$T/run_%04d.h5:/density" --steps 0:2 --tf grey
-run_ivr 2 "$T/fd.png" "$T/steps.h5:/step_%04d/density" --steps 0:2 --tf grey
+# --spacing over every step (a step without it would differ from the first).
+G="--spacing 0.5,1,2"
+run_ivr 2 "$T/fn.png" "$T/run_%04d.nrrd" --steps 0:2 --tf grey $G
+[ "$QUICK" = 1 ] || run_ivr 2 "$T/ff.png" "$T/run_%04d.h5:/density" --steps 0:2 --tf grey $G
+run_ivr 2 "$T/fd.png" "$T/steps.h5:/step_%04d/density" --steps 0:2 --tf grey $G
 for k in 0000 0001 0002; do
     [ "$QUICK" = 1 ] || cmp -s "$T/fn_$k.png" "$T/ff_$k.png" || fail "series over files: frame $k differs from NRRD's"
     cmp -s "$T/fn_$k.png" "$T/fd_$k.png" || fail "series over datasets: frame $k differs from NRRD's"

@@ -124,6 +124,31 @@ static void test_bad_flags(void **state) {
     expect_error("extra.nrrd", NULL, "one volume only");
 }
 
+/* --spacing and --origin replace the header's geometry (docs/running.md):
+ * three finite numbers, the spacing positive; unset they change nothing. */
+static void test_geometry(void **state) {
+    (void)state;
+    ivr_options o;
+    ivr_err err = {0};
+    assert_int_equal(PARSE(&o, &err, "v.h5", "--spacing", "0.5,1,2", "--origin", "-3,1,2.5"), 0);
+    const volume_geometry *g = &o.geometry;
+    assert_true(g->has_spacing && g->has_origin);
+    assert_true(g->spacing[0] == 0.5 && g->spacing[1] == 1 && g->spacing[2] == 2);
+    assert_true(g->origin[0] == -3 && g->origin[1] == 1 && g->origin[2] == 2.5);
+    assert_int_equal(PARSE(&o, &err, "v.h5", "--origin", "0,0,0"), 0);
+    assert_true(!g->has_spacing && g->has_origin);
+    assert_int_equal(PARSE(&o, &err, "v.h5"), 0);
+    assert_true(!g->has_spacing && !g->has_origin);
+    expect_error("--spacing", "1,0,1", "--spacing: 0 is outside (0,");
+    expect_error("--spacing", "1,1,-2", "--spacing: -2 is outside (0,");
+    expect_error("--spacing", "nan,1,1", "--spacing: 'nan,1,1' is not 3 comma-separated numbers");
+    expect_error("--spacing", "1,inf,1", "is not 3 comma-separated numbers");
+    expect_error("--spacing", "1,1", "--spacing: '1,1' is not 3 comma-separated numbers");
+    expect_error("--spacing", "1,1,1,1", "is not 3 comma-separated numbers");
+    expect_error("--origin", "0,1e999,0", "--origin: '0,1e999,0' is not 3 comma-separated numbers");
+    expect_error("--origin", "1,2", "--origin: '1,2' is not 3 comma-separated numbers");
+}
+
 static void test_no_volume(void **state) {
     (void)state;
     ivr_options o;
@@ -152,6 +177,8 @@ static const flag_example g_examples[] = {
     {"--tf", "hot", {NULL}},
     {"--range", "1,5", {NULL}},
     {"--fill", "-9999", {NULL}},
+    {"--spacing", "0.5,1,2", {NULL}},
+    {"--origin", "-3,1,2.5", {NULL}},
     {"--view", "-30,20", {NULL}},
     {"--eye", "1,2,3", {NULL}},
     {"--center", "4,5,6", {NULL}},
@@ -639,6 +666,7 @@ int main(void) {
         cmocka_unit_test(test_foreign_volumes),  cmocka_unit_test(test_args_file),
         cmocka_unit_test(test_unknown_tf_name),  cmocka_unit_test(test_serve),
         cmocka_unit_test(test_gradients),        cmocka_unit_test(test_classification),
+        cmocka_unit_test(test_geometry),
     };
     return cmocka_run_group_tests(tests, setup_args_path, remove_args_path);
 }
