@@ -230,7 +230,7 @@ static const double *ivr_step_histogram(ivr_served *sv, int step) {
         return bins;
     ivr_volume_info v;
     ivr_err ignored = {0};
-    if (volume_read_header(series_path(run->series, step), &v, &ignored))
+    if (volume_read_header_as(series_path(run->series, step), &run->opt.request, &v, &ignored))
         return NULL;
     v.missing = run->source.info.missing;
     if (serve_histogram(&v, run->source.range.min, run->source.range.max, bins, &ignored))

@@ -292,10 +292,9 @@ int ivr_plan(ivr_options *opt, const ivr_team *team, series **series, ivr_source
     watchdog_stage("plan");
     ivr_volume_info *info = &source->info;
     if (inject_failure("plan", team->rank, err) || series_open(opt, team->rank, series, err) ||
-        volume_read_header(*series ? series_path(*series, 0) : opt->volume, info, err))
-        return -1;
-    volume_apply_geometry(info, &opt->geometry);
-    if (ivr_check_output(opt, info, err) || ivr_check_named_view(opt, info, err))
+        volume_read_header_as(*series ? series_path(*series, 0) : opt->volume, &opt->request, info,
+                              err) ||
+        ivr_check_output(opt, info, err) || ivr_check_named_view(opt, info, err))
         return -1;
     if (*series && opt->first_frame >= opt->frames)
         return ivr_fail(err, "--first-frame %d is past the series' last frame (%d frames: 0 to %d)",

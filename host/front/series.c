@@ -39,7 +39,7 @@ struct series {
     char **path;
     long *number;
     int frames, per_step;
-    volume_geometry geometry; /* --spacing, --origin: every step's */
+    volume_request request; /* --spacing, --origin, --volume: every step's */
     movie *movie;
     /* the reader */
     MPI_Comm comm;        /* a duplicate of MPI_COMM_WORLD for the reader's collectives */
@@ -237,7 +237,7 @@ int series_open(ivr_options *opt, int rank, series **out, ivr_err *err) {
         return ivr_fail(err, "out of memory for the series");
     }
     s->count = count, s->path = paths, s->number = numbers;
-    s->geometry = opt->geometry;
+    s->request = opt->request;
     s->comm = MPI_COMM_NULL;
     s->mine = calloc((size_t)count * SERIES_METRICS, sizeof *s->mine);
     *out = s;
@@ -334,10 +334,8 @@ static void series_fetch(series_job *j) {
     j->started = ivr_now();
     j->step.index = j->index;
     const char *path = j->s->path[j->index];
-    int bad = volume_read_header(path, &j->step.info, err);
-    if (!bad)
-        volume_apply_geometry(&j->step.info, &j->s->geometry);
-    bad = bad || series_check_header(c->first, &j->step.info, j->s->path[0], err);
+    int bad = volume_read_header_as(path, &j->s->request, &j->step.info, err) ||
+              series_check_header(c->first, &j->step.info, j->s->path[0], err);
     /* Every step's missing voxels map as the first's (docs/design.md:
      * Missing values): the table's fade is the first step's. */
     j->step.info.missing = c->first->missing;

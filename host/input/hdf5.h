@@ -16,8 +16,10 @@
 int hdf5_is_name(const char *name);
 
 /* Checks the dataset and fills info (source IVR_SOURCE_HDF5); every
- * refusal names the file and the dataset. */
-int hdf5_read_header(const char *name, ivr_volume_info *info, ivr_err *err);
+ * refusal names the file and the dataset. volume: K of --volume K, the
+ * volume of a 4-D dataset's first axis to read (refused for a 3-D one), or
+ * -1 (a 4-D dataset is then refused, its shape and --volume named). */
+int hdf5_read_header(const char *name, int volume, ivr_volume_info *info, ivr_err *err);
 
 /* Silences HDF5's own error printing (ivr reports its errors itself) and
  * copies the innermost message of the error stack into why. */

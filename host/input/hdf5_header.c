@@ -1,8 +1,8 @@
 /* The header part of an HDF5 volume (hdf5.h; docs/formats.md: HDF5): the
  * name's file and dataset, the checks (3-D, a type ivr keeps, filters the
- * library has) and the geometry, from the VTKHDF image-data layout, else the
- * dataset's `spacing` and `origin` attributes, else unit spacing at 0.
- * Opened with the serial driver: every rank reads the header alone. */
+ * library has; a 4-D one with --volume K) and the geometry, from the VTKHDF image-data layout, else
+ * the dataset's `spacing` and `origin` attributes, else unit spacing at 0. Opened with the serial
+ * driver: every rank reads the header alone. */
 #include "input/hdf5.h"
 #include "input/hdf5_types.h"
 
@@ -93,6 +93,7 @@ typedef struct {
     const char *file, *dset;
     hid_t fid, did, space, type, dcpl;
     int rank;
+    int volume; /* --volume K, or -1 */
     hsize_t ext[H5S_MAX_RANK];
 } hdf5_ctx;
 
@@ -191,25 +192,51 @@ static int hdf5_open_dataset(hdf5_ctx *h, ivr_err *err) {
     return 0;
 }
 
+static void hdf5_shape_text(const hdf5_ctx *h, char *shape, size_t len) {
+    snprintf(shape, len, "%s", h->rank ? "" : "scalar");
+    for (int a = 0; a < h->rank && strlen(shape) + 24 < len; a++)
+        snprintf(shape + strlen(shape), len - strlen(shape), "%s%llu", a ? "x" : "",
+                 (unsigned long long)h->ext[a]);
+}
+
+/* 3-D, or 4-D with --volume K inside its first axis (docs/formats.md: HDF5). */
+static int hdf5_check_rank(const hdf5_ctx *h, ivr_err *err) {
+    char shape[128];
+    hdf5_shape_text(h, shape, sizeof shape);
+    if (h->rank == 4 && h->volume < 0)
+        return ivr_fail(err,
+                        "%s: dataset %s is 4-D (%s): ivr renders one 3-D volume of it; pick one "
+                        "of its first axis with --volume K (0 <= K < %llu)",
+                        h->file, h->dset, shape, (unsigned long long)h->ext[0]);
+    if (h->rank == 4 && (hsize_t)h->volume >= h->ext[0])
+        return ivr_fail(err, "%s: dataset %s is 4-D (%s): --volume %d is outside 0 .. %llu",
+                        h->file, h->dset, shape, h->volume, (unsigned long long)h->ext[0] - 1);
+    if (h->rank == 3 && h->volume >= 0)
+        return ivr_fail(err,
+                        "%s: dataset %s is 3-D (%s), one volume: --volume %d is for 4-D "
+                        "datasets; drop it",
+                        h->file, h->dset, shape, h->volume);
+    if (h->rank != 3 && h->rank != 4)
+        return ivr_fail(err, "%s: dataset %s is %d-D (%s): ivr renders 3-D datasets", h->file,
+                        h->dset, h->rank, shape);
+    return 0;
+}
+
 static int hdf5_check_shape(hdf5_ctx *h, ivr_volume_info *info, ivr_err *err) {
     h->rank = H5Sget_simple_extent_ndims(h->space);
     if (h->rank < 0 || h->rank > H5S_MAX_RANK)
         return ivr_fail(err, "%s: dataset %s: not a simple dataspace", h->file, h->dset);
     H5Sget_simple_extent_dims(h->space, h->ext, NULL);
-    if (h->rank != 3) {
-        char shape[128] = "";
-        for (int a = 0; a < h->rank && strlen(shape) < 100; a++)
-            snprintf(shape + strlen(shape), sizeof shape - strlen(shape), "%s%llu", a ? "x" : "",
-                     (unsigned long long)h->ext[a]);
-        return ivr_fail(err, "%s: dataset %s is %d-D (%s): ivr renders 3-D datasets", h->file,
-                        h->dset, h->rank, h->rank ? shape : "scalar");
-    }
+    if (hdf5_check_rank(h, err))
+        return -1;
+    const hsize_t *ext = h->ext + (h->rank - 3); /* a 4-D dataset's last three axes */
     for (int a = 0; a < 3; a++) {
-        if (h->ext[a] < 1 || h->ext[a] > (hsize_t)INT32_MAX / 4)
+        if (ext[a] < 1 || ext[a] > (hsize_t)INT32_MAX / 4)
             return ivr_fail(err, "%s: dataset %s: extent %llu along axis %d is not usable", h->file,
-                            h->dset, (unsigned long long)h->ext[a], a);
-        info->dims[a] = (int)h->ext[2 - a]; /* C order: the last axis is x, the fastest */
+                            h->dset, (unsigned long long)ext[a], a + h->rank - 3);
+        info->dims[a] = (int)ext[2 - a]; /* C order: the last axis is x, the fastest */
     }
+    info->volume_index = h->rank == 4 ? h->volume : -1;
     return 0;
 }
 
@@ -276,11 +303,16 @@ static void hdf5_layout_note(hdf5_ctx *h, ivr_volume_info *info, const char *fil
                              size_t len) {
     H5D_layout_t lay = H5Pget_layout(h->dcpl);
     if (lay == H5D_CHUNKED) {
-        hsize_t c[3] = {1, 1, 1};
-        H5Pget_chunk(h->dcpl, 3, c);
-        info->chunk_bytes = (size_t)(c[0] * c[1] * c[2]) * voxel_type_size(info->type);
-        snprintf(out, len, "chunked %llux%llux%llu (z,y,x)%s", (unsigned long long)c[0],
-                 (unsigned long long)c[1], (unsigned long long)c[2], filters);
+        hsize_t c[4] = {1, 1, 1, 1};
+        int n = H5Pget_chunk(h->dcpl, 4, c) == 4 ? 4 : 3;
+        const hsize_t *k = c + (n - 3); /* z, y, x; a 4-D chunk's first extent before */
+        info->chunk_bytes =
+            (size_t)(c[0] * c[1] * c[2] * (n == 4 ? c[3] : 1)) * voxel_type_size(info->type);
+        char first[32] = "";
+        if (n == 4)
+            snprintf(first, sizeof first, "%llux", (unsigned long long)c[0]);
+        snprintf(out, len, "chunked %s%llux%llux%llu (%sz,y,x)%s", first, (unsigned long long)k[0],
+                 (unsigned long long)k[1], (unsigned long long)k[2], n == 4 ? "k," : "", filters);
     } else {
         snprintf(out, len, "%s", lay == H5D_COMPACT ? "compact" : "contiguous");
     }
@@ -432,9 +464,13 @@ static int hdf5_fill(hdf5_ctx *h, ivr_volume_info *info, ivr_err *err) {
         hdf5_geometry(h, info, geometry, sizeof geometry, err))
         return -1;
     hdf5_layout_note(h, info, filters, layout, sizeof layout);
+    char volume[64] = "";
+    if (h->rank == 4)
+        snprintf(volume, sizeof volume, " volume %d of %llu (--volume)", h->volume,
+                 (unsigned long long)h->ext[0]);
     snprintf(info->source_note, sizeof info->source_note,
-             "HDF5 dataset %.160s: %.100s, %s, C order (z slowest, x fastest), geometry from %s",
-             h->dset, layout, type, geometry);
+             "HDF5 dataset %.160s%s: %.100s, %s, C order (z slowest, x fastest), geometry from %s",
+             h->dset, volume, layout, type, geometry);
     return 0;
 }
 
@@ -445,7 +481,7 @@ static int hdf5_host_big_endian(void) {
     return first == 0;
 }
 
-int hdf5_read_header(const char *name, ivr_volume_info *info, ivr_err *err) {
+int hdf5_read_header(const char *name, int volume, ivr_volume_info *info, ivr_err *err) {
     ivr_volume_info out;
     memset(&out, 0, sizeof out);
     char dset[IVR_DATASET_LEN];
@@ -454,6 +490,7 @@ int hdf5_read_header(const char *name, ivr_volume_info *info, ivr_err *err) {
     hdf5_quiet();
     hdf5_ctx h = {.file = out.data_path,
                   .dset = dset,
+                  .volume = volume,
                   .fid = -1,
                   .did = -1,
                   .space = -1,

@@ -53,16 +53,14 @@ ivr_hdf5_reader *hdf5_reader_open(const ivr_volume_info *info, ivr_err *err) {
     return r;
 }
 
-/* Reads the block start + count of the file into dst, through a memory
- * space of the block's shape (HDF5 then maps each chunk's part as a block;
- * a differently shaped space makes it walk the selection voxel by voxel). */
+/* Reads the block start + count (z, y, x) of the file, of the volume read
+ * (hdf5_select_block), into dst. */
 static int hdf5_reader_block(ivr_hdf5_reader *r, const hsize_t start[3], const hsize_t count[3],
                              void *dst, ivr_err *err) {
-    hid_t mspace = H5Screate_simple(3, count, NULL);
-    herr_t rc =
-        mspace >= 0 && H5Sselect_hyperslab(r->fspace, H5S_SELECT_SET, start, NULL, count, NULL) >= 0
-            ? H5Dread(r->did, r->mtype, mspace, r->fspace, H5P_DEFAULT, dst)
-            : -1;
+    hid_t mspace = -1;
+    herr_t rc = hdf5_select_block(r->info, r->fspace, start, count, &mspace) == 0
+                    ? H5Dread(r->did, r->mtype, mspace, r->fspace, H5P_DEFAULT, dst)
+                    : -1;
     char why[256] = "";
     if (rc < 0)
         hdf5_why(why, sizeof why); /* before any other call clears the stack */

@@ -29,4 +29,21 @@ static inline hid_t hdf5_dataset_access(void) {
     return dapl;
 }
 
+/* Selects the block start + count (z, y, x) of fspace, in volume
+ * info->volume_index (its first axis) of a 4-D dataset, and makes *mspace
+ * a memory space of the block's shape: HDF5 then maps each chunk's part as a
+ * block, where a differently shaped (1-D) space makes it walk the selection
+ * voxel by voxel (many times slower). -1 on failure (*mspace may be open). */
+static inline int hdf5_select_block(const ivr_volume_info *info, hid_t fspace,
+                                    const hsize_t start[3], const hsize_t count[3], hid_t *mspace) {
+    const int four = info->volume_index >= 0;
+    hsize_t s[4] = {(hsize_t)info->volume_index}, c[4] = {1};
+    for (int a = 0; a < 3; a++)
+        s[a + four] = start[a], c[a + four] = count[a];
+    *mspace = H5Screate_simple(3 + four, c, NULL);
+    if (*mspace < 0)
+        return -1;
+    return H5Sselect_hyperslab(fspace, H5S_SELECT_SET, s, NULL, c, NULL) < 0 ? -1 : 0;
+}
+
 #endif

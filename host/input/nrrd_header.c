@@ -505,7 +505,7 @@ static int header_check(const header_ctx *ctx, ivr_volume_info *info, ivr_err *e
 
 int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err) {
     if (hdf5_is_name(path))
-        return hdf5_read_header(path, info, err);
+        return hdf5_read_header(path, -1, info, err);
     header_ctx ctx = {.path = path};
     ivr_volume_info out;
     memset(&out, 0, sizeof out);
@@ -520,6 +520,7 @@ int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err) {
     if (rc == 0) {
         snprintf(out.source_note, sizeof out.source_note,
                  "NRRD: raw data at byte %lld of its data file, x fastest", out.data_offset);
+        out.volume_index = -1;
         *info = out;
     }
     return rc;

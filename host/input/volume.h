@@ -54,20 +54,21 @@ typedef struct {
      * chunk in that type, 0 when contiguous. */
     ivr_source_kind source;
     char dataset[IVR_DATASET_LEN];
+    int volume_index; /* 4-D: the volume read, on the slowest axis; -1: 3-D */
     size_t chunk_bytes;
     /* What --stats says of the source: format, layout, file type, axes. */
     char source_note[IVR_SOURCE_NOTE_LEN];
 } ivr_volume_info;
 
-/* Geometry given on the command line (--spacing, --origin: docs/running.md):
- * it replaces what the header says, for every step of a series. */
+/* What the command line asks of the volume beyond its header
+ * (docs/running.md): --spacing and --origin replace the header's geometry,
+ * --volume K picks volume K of a 4-D HDF5 dataset (its first, slowest
+ * axis); the same for every step of a series. */
 typedef struct {
-    int has_spacing, has_origin;
+    int has_spacing, has_origin, has_volume;
     double spacing[3], origin[3];
-} volume_geometry;
-
-/* Applies g to info (only the parts given) and says so in its source note. */
-void volume_apply_geometry(ivr_volume_info *info, const volume_geometry *g);
+    int volume;
+} volume_request;
 
 /* An index box of voxels, half-open: lo <= idx < hi on every axis. */
 typedef struct {
@@ -82,6 +83,13 @@ typedef struct {
  * unsupported types, data shorter than the header says), naming the dataset
  * tool where it can fix the problem. */
 int volume_read_header(const char *path, ivr_volume_info *info, ivr_err *err);
+
+/* volume_read_header with the request applied (volume_request.c; req may be
+ * NULL): a --volume that does not fit the volume (NRRD, a 3-D dataset) is
+ * refused, the geometry given replaces the header's and the source note
+ * says so. */
+int volume_read_header_as(const char *path, const volume_request *req, ivr_volume_info *info,
+                          ivr_err *err);
 
 size_t voxel_type_size(ivr_voxel_type type);           /* bytes per voxel in the file */
 ivr_voxel_type voxel_memory_type(ivr_voxel_type type); /* I16 -> F32, others unchanged */

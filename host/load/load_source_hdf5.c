@@ -77,15 +77,12 @@ static int hdf5_select(load_ctx *c, int z0, int nz, hid_t *mspace) {
                         (hsize_t)c->rbox.lo[0]};
     hsize_t count[3] = {(hsize_t)nz, (hsize_t)c->rdims[1], (hsize_t)c->rdims[0]};
     hsize_t one[3] = {1, 1, 1};
-    /* The memory space has the selection's shape: HDF5 then maps each
-     * chunk's part as a block, where a differently shaped (1-D) space makes
-     * it walk the selection voxel by voxel (many times slower). */
-    *mspace = H5Screate_simple(3, nz > 0 ? count : one, NULL);
+    if (nz > 0) /* of the volume read, in a memory space of the slab's shape */
+        return hdf5_select_block(c->info, h->fspace, start, count, mspace);
+    *mspace = H5Screate_simple(3, one, NULL);
     if (*mspace < 0)
         return -1;
-    if (nz == 0)
-        return H5Sselect_none(h->fspace) < 0 || H5Sselect_none(*mspace) < 0 ? -1 : 0;
-    return H5Sselect_hyperslab(h->fspace, H5S_SELECT_SET, start, NULL, count, NULL) < 0 ? -1 : 0;
+    return H5Sselect_none(h->fspace) < 0 || H5Sselect_none(*mspace) < 0 ? -1 : 0;
 }
 
 static int hdf5_src_read(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err *err) {

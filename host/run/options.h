@@ -23,19 +23,19 @@ typedef struct {
     camera_request camera;
     int shade; /* --shade / --no-shade */
     double ambient, diffuse, specular, specular_power;
-    double ert;               /* --ert */
-    double step;              /* --step, in units of the smallest spacing */
-    double opacity_unit;      /* --opacity-unit, world units; <= 0: smallest spacing */
-    double bg[3];             /* --bg R,G,B */
-    range_request range;      /* --range auto|full|LO,HI (default auto) */
-    volume_geometry geometry; /* --spacing, --origin: over the header's */
-    int skip_empty;           /* --no-skip turns empty-space skipping off */
-    int renderer;             /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
-    int gradients;            /* --gradients sampled|packed (gradient_mode of gradient.h) */
-    int classification;       /* --classification post|preintegrated (RENDER_POST, ...) */
-    double mem_limit;         /* --mem-limit BYTES per rank (host/run/memory.h); 0: none */
-    double stage_timeout;     /* --stage-timeout SECONDS per stage; 0: no watchdog */
-    int stage_timeout_set;    /* 1: given (kept for every run; the default adapts: watchdog.h) */
+    double ert;             /* --ert */
+    double step;            /* --step, in units of the smallest spacing */
+    double opacity_unit;    /* --opacity-unit, world units; <= 0: smallest spacing */
+    double bg[3];           /* --bg R,G,B */
+    range_request range;    /* --range auto|full|LO,HI (default auto) */
+    volume_request request; /* --spacing, --origin, --volume: over the header */
+    int skip_empty;         /* --no-skip turns empty-space skipping off */
+    int renderer;           /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
+    int gradients;          /* --gradients sampled|packed (gradient_mode of gradient.h) */
+    int classification;     /* --classification post|preintegrated (RENDER_POST, ...) */
+    double mem_limit;       /* --mem-limit BYTES per rank (host/run/memory.h); 0: none */
+    double stage_timeout;   /* --stage-timeout SECONDS per stage; 0: no watchdog */
+    int stage_timeout_set;  /* 1: given (kept for every run; the default adapts: watchdog.h) */
     int verbose;
     int list_devices, help, version;
     /* parallel rendering */

@@ -69,6 +69,14 @@ if [ "$QUICK" = 0 ]; then
         --spacing 0.5,1,2 --origin -3,1,2.5
     cmp -s "$T/g.png" "$T/float32_chunked_big_attrs.png" ||
         fail "--spacing 0.5,1,2 --origin -3,1,2.5: not the image of the attributes' geometry"
+    # --volume 2 of a 4-D dataset (chunked 1x8x8x8) is the 3-D file's field.
+    $MAKE four "$T/four4.h5"
+    run_ivr 1 "$T/k.png" "$T/four4.h5:/fields/density" -i 0 --volume 2 --stats "$T/k.json"
+    cmp -s "$T/k.png" "$T/uint8_contiguous_little_attrs.png" ||
+        fail "--volume 2 of a 4-D dataset: not the image of the same field as a 3-D dataset"
+    src=$(json "$T/k.json" "s['volume']['source']")
+    case $src in "HDF5 dataset /fields/density volume 2 of 4 (--volume): chunked 1x8x8x8 (k,z,y,x)"*) ;;
+    *) fail "--stats source of volume 2: $src" ;; esac
 fi
 src=$(json "$T/float32_chunked_big_attrs.json" "s['volume']['source']")
 case $src in "HDF5 dataset /fields/density: chunked 8x8x8 (z,y,x), deflate"*"float32 big-endian"*"C order (z slowest"*"from attributes") ;;
@@ -105,11 +113,14 @@ echo "hdf5: series over files and over datasets equal NRRD's frames"
 # no image.
 # Every rank reads the header, so N = 2 for three of them shows every rank
 # ending; the others run one process (faster).
-refused() { # VOLUME MESSAGE [N]
+refused() { # VOLUME MESSAGE [N [FLAGS...]]
+    vol=$1 msg=$2 n=${3:-1}
+    shift 2
+    [ $# -eq 0 ] || shift
     rm -f "$T/bad.png"
-    refuses 60 "$T/bad.log" $MPI -np "${3:-1}" "$IVR" "$1" --size 32x32 -o "$T/bad.png"
-    grep -qF "$2" "$T/bad.log" || { cat "$T/bad.log"; fail "$1: no message '$2'"; }
-    [ ! -e "$T/bad.png" ] || fail "$1: refused but wrote an image"
+    refuses 60 "$T/bad.log" $MPI -np "$n" "$IVR" "$vol" --size 32x32 -o "$T/bad.png" "$@"
+    grep -qF "$msg" "$T/bad.log" || { cat "$T/bad.log"; fail "$vol $*: no message '$msg'"; }
+    [ ! -e "$T/bad.png" ] || fail "$vol $*: refused but wrote an image"
 }
 for k in flat four int32 lzf two spacing truncated damaged; do $MAKE bad "$k" "$T/$k.h5"; done
 echo "not HDF5" > "$T/text.h5"
@@ -118,7 +129,11 @@ refused "$T/text.h5" "$T/text.h5: not an HDF5 file"
 refused "$U.h5:/fields/nope" "$U.h5: no dataset /fields/nope in the file" 2
 refused "$U.h5:/fields" "$U.h5: no dataset /fields in the file (it is a group)"
 refused "$T/flat.h5:/density" "$T/flat.h5: dataset /density is 2-D (29x37): ivr renders 3-D"
-refused "$T/four.h5:/density" "$T/four.h5: dataset /density is 4-D (2x23x29x37)" 2
+refused "$T/four.h5:/density" "$T/four.h5: dataset /density is 4-D (2x23x29x37): ivr renders one 3-D volume of it; pick one of its first axis with --volume K (0 <= K < 2)" 2
+[ "$QUICK" = 1 ] || refused "$T/four4.h5:/fields/density" \
+    "$T/four4.h5: dataset /fields/density is 4-D (4x23x29x37): --volume 4 is outside 0 .. 3" 1 --volume 4
+[ "$QUICK" = 1 ] || refused "$U.h5:/fields/density" \
+    "$U.h5: dataset /fields/density is 3-D (23x29x37), one volume: --volume 0 is for 4-D" 1 --volume 0
 refused "$T/int32.h5:/density" "$T/int32.h5: dataset /density: unsupported type (signed integer"
 refused "$T/lzf.h5:/density" "$T/lzf.h5: dataset /density needs HDF5 filter 32000"
 refused "$T/two.h5" "$T/two.h5: holds 2 3-D datasets (/a, /b): name one as"

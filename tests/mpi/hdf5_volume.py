@@ -11,6 +11,9 @@
       3-D dataset); none: neither (unit spacing, origin 0). The NRRD holds
       the same values (float64 as float32), spacing and origin.
   hdf5_volume.py bad KIND OUT.h5   a file ivr must refuse (see hdf5.sh)
+  hdf5_volume.py four OUT.h5   a 4-D uint8 dataset /fields/density of 4
+      volumes (chunks 1x8x8x8, deflate; the attrs geometry): volume 2 is
+      the pair's uint8 field, the others it shifted along x
   hdf5_volume.py series PATTERN COUNT   COUNT files PATTERN % i, each the
       uint8 field shifted by i, dataset /density
   hdf5_volume.py steps OUT.h5 COUNT   one file, datasets /step_%04d/density
@@ -122,6 +125,15 @@ def bad(kind, path):
             g.truncate(len(open(path, "rb").read()) * 2 // 3)
 
 
+def four(path):
+    data = np.stack([field("uint8", shift) for shift in (3, -3, 0, 6)])
+    with h5py.File(path, "w") as f:
+        d = f.create_group("fields").create_dataset("density", data=data, chunks=(1, 8, 8, 8),
+                                                    compression="gzip")
+        d.attrs["spacing"] = np.array(SPACING)
+        d.attrs["origin"] = np.array(ORIGIN)
+
+
 def series(pattern, count):
     for i in range(count):
         with h5py.File(pattern % i, "w") as f:
@@ -144,6 +156,8 @@ def main(argv):
         pair(*argv[1:7])
     elif argv[0] == "bad":
         bad(argv[1], argv[2])
+    elif argv[0] == "four":
+        four(argv[1])
     elif argv[0] == "series":
         series(argv[1], int(argv[2]))
     elif argv[0] == "steps":

@@ -125,20 +125,25 @@ static void test_bad_flags(void **state) {
 }
 
 /* --spacing and --origin replace the header's geometry (docs/running.md):
- * three finite numbers, the spacing positive; unset they change nothing. */
+ * three finite numbers, the spacing positive; --volume K is an index; unset
+ * they change nothing. */
 static void test_geometry(void **state) {
     (void)state;
     ivr_options o;
     ivr_err err = {0};
     assert_int_equal(PARSE(&o, &err, "v.h5", "--spacing", "0.5,1,2", "--origin", "-3,1,2.5"), 0);
-    const volume_geometry *g = &o.geometry;
+    const volume_request *g = &o.request;
     assert_true(g->has_spacing && g->has_origin);
     assert_true(g->spacing[0] == 0.5 && g->spacing[1] == 1 && g->spacing[2] == 2);
     assert_true(g->origin[0] == -3 && g->origin[1] == 1 && g->origin[2] == 2.5);
     assert_int_equal(PARSE(&o, &err, "v.h5", "--origin", "0,0,0"), 0);
     assert_true(!g->has_spacing && g->has_origin);
     assert_int_equal(PARSE(&o, &err, "v.h5"), 0);
-    assert_true(!g->has_spacing && !g->has_origin);
+    assert_true(!g->has_spacing && !g->has_origin && !g->has_volume);
+    assert_int_equal(PARSE(&o, &err, "v.h5", "--volume", "3"), 0);
+    assert_true(g->has_volume && g->volume == 3);
+    expect_error("--volume", "-1", "--volume: -1 is outside [0,");
+    expect_error("--volume", "1.5", "--volume: '1.5' is not an integer");
     expect_error("--spacing", "1,0,1", "--spacing: 0 is outside (0,");
     expect_error("--spacing", "1,1,-2", "--spacing: -2 is outside (0,");
     expect_error("--spacing", "nan,1,1", "--spacing: 'nan,1,1' is not 3 comma-separated numbers");
@@ -179,6 +184,7 @@ static const flag_example g_examples[] = {
     {"--fill", "-9999", {NULL}},
     {"--spacing", "0.5,1,2", {NULL}},
     {"--origin", "-3,1,2.5", {NULL}},
+    {"--volume", "2", {NULL}},
     {"--view", "-30,20", {NULL}},
     {"--eye", "1,2,3", {NULL}},
     {"--center", "4,5,6", {NULL}},

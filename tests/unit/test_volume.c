@@ -486,6 +486,37 @@ static void test_spacings(void **state) {
     assert_true(info.spacing[0] == 0.75 && info.spacing[1] == 1.5 && info.spacing[2] == 3.25);
 }
 
+/* The command line's request (volume_read_header_as): --spacing and --origin
+ * replace the header's, each alone too, and the source note says so;
+ * --volume on a NRRD is refused, naming the file. */
+static void test_request(void **state) {
+    (void)state;
+    unsigned char data[8] = {0};
+    char path[IVR_PATH_LEN];
+    write_nrrd(path, "request.nrrd",
+               "type: uint8\ndimension: 3\nsizes: 2 2 2\nspacings: 0.75 1.5 3.25\nencoding: raw\n",
+               data, sizeof data);
+    ivr_volume_info info;
+    ivr_err err = {0};
+    volume_request req = {.has_spacing = 1, .spacing = {0.5, 1, 2}};
+    assert_int_equal(volume_read_header_as(path, &req, &info, &err), 0);
+    assert_true(info.spacing[0] == 0.5 && info.spacing[1] == 1 && info.spacing[2] == 2);
+    assert_true(info.origin[0] == 0 && info.origin[1] == 0 && info.origin[2] == 0);
+    assert_non_null(strstr(info.source_note, "; spacing from the command line"));
+    req = (volume_request){.has_origin = 1, .origin = {-3, 1, 2.5}};
+    assert_int_equal(volume_read_header_as(path, &req, &info, &err), 0);
+    assert_true(info.spacing[0] == 0.75 && info.spacing[1] == 1.5 && info.spacing[2] == 3.25);
+    assert_true(info.origin[0] == -3 && info.origin[1] == 1 && info.origin[2] == 2.5);
+    assert_int_equal(volume_read_header_as(path, NULL, &info, &err), 0);
+    assert_true(info.spacing[0] == 0.75 && info.origin[0] == 0);
+    assert_null(strstr(info.source_note, "command line"));
+    req = (volume_request){.has_volume = 1, .volume = 1};
+    assert_int_equal(volume_read_header_as(path, &req, &info, &err), -1);
+    if (!strstr(err.msg, path) || !strstr(err.msg, "--volume 1: ") ||
+        !strstr(err.msg, "is NRRD, one volume"))
+        fail_msg("--volume on a NRRD: %s", err.msg);
+}
+
 static void test_space_directions(void **state) {
     (void)state;
     unsigned char data[8] = {0};
@@ -886,6 +917,7 @@ int main(void) {
         cmocka_unit_test(test_line_skip),
         cmocka_unit_test(test_spacings),
         cmocka_unit_test(test_space_directions),
+        cmocka_unit_test(test_request),
         cmocka_unit_test(test_read_boxes),
         cmocka_unit_test(test_read_large_i16),
         cmocka_unit_test(test_read_box_outside),
