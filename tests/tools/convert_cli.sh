@@ -1,7 +1,7 @@
 #!/bin/sh
 # ivr-convert end to end: help, generate, info, attached and detached output,
 # a conversion with operations, a TIFF stack and a sheared cube grid with
-# their notes, and failures that print one message, exit
+# their notes, HDF5 datasets (3-D, and one volume of a 4-D one), and failures that print one message, exit
 # non-zero and leave no output (nor temporary) behind, keeping an old output.
 set -u
 BIN=${IVR_BUILD:-build/opt}/ivr-convert
@@ -142,6 +142,41 @@ grep -q '^ivr-convert: note: .*off perpendicular (a sheared grid): resampled' "$
 expect_fail "sheared cube, --oblique refuse" "$DIR/hex-r.nrrd" "$CORPUS/convert_cube/sheared.cube" \
     "$DIR/hex-r.nrrd" --oblique refuse
 expect_fail "RGB TIFF" "$DIR/rgb.nrrd" "$CORPUS/convert_tiff/bad-rgb.tif" "$DIR/rgb.nrrd"
+
+# HDF5 -> NRRD by ivr's own header and reader (the files of
+# tests/mpi/hdf5_volume.py): a chunked big-endian float dataset and volume 2
+# of a 4-D uint8 one give the voxels, type, spacing and origin of the same
+# data written as NRRD; a 4-D dataset without --volume is refused.
+H5MAKE="/usr/bin/python3 tests/mpi/hdf5_volume.py"
+same_nrrd() { # GOT WANT: equal voxels (as numbers), sizes, spacing and origin
+    /usr/bin/python3 - "$1" "$2" <<'PYEOF'
+import re, sys
+import numpy as np
+TYPES = {"float": "f4", "uchar": "u1", "unsigned char": "u1"}
+def load(path):
+    raw = open(path, "rb").read()
+    head, data = raw.split(b"\n\n", 1)
+    f = dict(l.split(": ", 1) for l in head.decode().splitlines()[1:] if ": " in l)
+    end = "<" if f.get("endian", "little") == "little" else ">"
+    nums = lambda k: [float(v) for v in re.findall(r"[-0-9.e]+", f[k])]
+    return (np.frombuffer(data, end + TYPES[f["type"]]), f["type"] == "float", f["sizes"],
+            nums("space directions"), nums("space origin"))
+a, b = load(sys.argv[1]), load(sys.argv[2])
+ok = a[1] == b[1] and a[2] == b[2] and a[3] == b[3] and a[4] == b[4] and np.array_equal(a[0], b[0])
+sys.exit(0 if ok else 1)
+PYEOF
+}
+$H5MAKE pair "$DIR/h.h5" "$DIR/h-ref.nrrd" float32 chunked big attrs
+$H5MAKE pair "$DIR/u.h5" "$DIR/u-ref.nrrd" uint8 contiguous little attrs
+$H5MAKE four "$DIR/four.h5"
+"$BIN" "$DIR/h.h5:/fields/density" "$DIR/h.nrrd" >/dev/null 2>"$DIR/stderr" ||
+    fail "HDF5 -> NRRD: $(cat "$DIR/stderr")"
+same_nrrd "$DIR/h.nrrd" "$DIR/h-ref.nrrd" || fail "HDF5 -> NRRD: not the dataset's voxels and geometry"
+"$BIN" "$DIR/four.h5:/fields/density" "$DIR/k.nrrd" --volume 2 >/dev/null 2>"$DIR/stderr" ||
+    fail "4-D HDF5 --volume 2: $(cat "$DIR/stderr")"
+same_nrrd "$DIR/k.nrrd" "$DIR/u-ref.nrrd" || fail "4-D HDF5 --volume 2: not volume 2's voxels"
+expect_fail "4-D HDF5 without --volume" "$DIR/k4.nrrd" "$DIR/four.h5:/fields/density" "$DIR/k4.nrrd"
+grep -q 'is 4-D (4x23x29x37): .*--volume K (0 <= K < 4)' "$DIR/stderr" || fail "4-D HDF5: message"
 
 # A failed conversion keeps an existing output intact.
 cp "$DIR/skull.nrrd" "$DIR/keep.nrrd"

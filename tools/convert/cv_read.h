@@ -19,6 +19,7 @@ typedef enum {
     CV_FORMAT_CUBE,
     CV_FORMAT_TIFF,
     CV_FORMAT_DICOM, /* recognised only to be refused with the way out */
+    CV_FORMAT_HDF5,
     CV_FORMAT_RAW
 } cv_format;
 
@@ -49,6 +50,10 @@ int cv_detect_format(const char *path, cv_format *format, ivr_err *err);
 /* volume: which volume of a 4-D file (-1: the file must be 3-D). */
 int cv_read_nifti(const char *path, long long volume, cv_volume *vol, ivr_err *err);
 int cv_read_nrrd(const char *path, cv_volume *vol, ivr_err *err);
+/* An HDF5 dataset as ivr reads it (read_hdf5.c): FILE.h5:/DATASET, volume
+ * as ivr's --volume K of a 4-D dataset (-1: none). */
+int cv_is_hdf5(const char *path);
+int cv_read_hdf5(const char *path, long long volume, cv_volume *vol, ivr_err *err);
 int cv_read_meta(const char *path, cv_volume *vol, ivr_err *err);
 int cv_read_vtk(const char *path, cv_volume *vol, ivr_err *err);
 int cv_read_mrc(const char *path, cv_volume *vol, ivr_err *err);

@@ -99,6 +99,10 @@ static int read_refuse_dicom(const char *path, int is_folder, ivr_err *err) {
 }
 
 int cv_detect_format(const char *path, cv_format *format, ivr_err *err) {
+    if (cv_is_hdf5(path)) { /* before the file is opened: FILE:/DATASET is no file */
+        *format = CV_FORMAT_HDF5;
+        return 0;
+    }
     if (cv_tiff_is_stack(path)) {
         *format = CV_FORMAT_TIFF;
         return 0;
@@ -126,8 +130,9 @@ int cv_detect_format(const char *path, cv_format *format, ivr_err *err) {
 
 /* --volume and --array mean something for one format each. */
 static int read_check_choice(cv_format format, const cv_read_choice *choice, ivr_err *err) {
-    if (choice->volume >= 0 && format != CV_FORMAT_NIFTI)
-        return ivr_fail(err, "--volume picks a volume of a 4-D NIfTI file; this input is not one");
+    if (choice->volume >= 0 && format != CV_FORMAT_NIFTI && format != CV_FORMAT_HDF5)
+        return ivr_fail(err, "--volume picks a volume of a 4-D NIfTI file or HDF5 dataset; this "
+                             "input is neither");
     if (choice->array && format != CV_FORMAT_VTI)
         return ivr_fail(err, "--array picks a point-data array of a .vti file; this input is "
                              "not one");
@@ -152,6 +157,9 @@ int cv_read_chosen(const char *path, const cv_raw_params *raw, const cv_read_cho
             break;
         case CV_FORMAT_NRRD:
             rc = cv_read_nrrd(path, vol, err);
+            break;
+        case CV_FORMAT_HDF5:
+            rc = cv_read_hdf5(path, choice->volume, vol, err);
             break;
         case CV_FORMAT_META:
             rc = cv_read_meta(path, vol, err);
@@ -181,7 +189,8 @@ int cv_read_chosen(const char *path, const cv_raw_params *raw, const cv_read_cho
     }
     if (rc != 0) {
         cv_volume_free(vol);
-        return ivr_fail_prefix(err, "%s", path);
+        /* ivr's HDF5 messages name the file and the dataset already */
+        return format == CV_FORMAT_HDF5 ? -1 : ivr_fail_prefix(err, "%s", path);
     }
     return 0;
 }
