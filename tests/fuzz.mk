@@ -46,9 +46,13 @@ FUZZ_LIBS_tf_json := $(FUZZ_LIBS_tf_text)
 FUZZ_SRC_options := host/base/error.c host/run/options.c host/plan/camera.c host/input/range.c host/input/tf.c host/base/textfile.c \
                     host/plan/filter.c host/input/step_path.c host/input/advice.c
 FUZZ_LIBS_options := -lcjson -lz -lm
-FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem $(shell pkg-config --libs libtiff-4) -lz -lm
+# ivr-convert reads HDF5 through ivr's header and reader (tools/convert.mk).
+FUZZ_CONVERT_LIBS := -lnifti2 -lznz -lteem $(shell pkg-config --libs libtiff-4) \
+                     $(shell pkg-config --libs hdf5-openmpi 2>/dev/null) -lz -lm
 FUZZ_CONVERT_FORMATS := nifti nrrd meta vtk raw mrc dx vti tiff cube
-$(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_SRC_convert_$(f) := host/base/error.c host/input/step_path.c $(FUZZ_CONVERT_SRC)))
+$(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_SRC_convert_$(f) := host/base/error.c host/input/step_path.c \
+    host/input/hdf5_header.c host/input/hdf5_read.c host/input/nrrd_header.c host/input/volume_read.c \
+    $(FUZZ_CONVERT_SRC)))
 $(foreach f,$(FUZZ_CONVERT_FORMATS),$(eval FUZZ_LIBS_convert_$(f) := $(FUZZ_CONVERT_LIBS)))
 
 # Longest input per target: headers plus a few voxels; text transfer
