@@ -1,8 +1,9 @@
 /* The header part of an HDF5 volume (hdf5.h; docs/formats.md: HDF5): the
- * name's file and dataset, the checks (3-D, a type ivr keeps, filters the
- * library has; a 4-D one with --volume K) and the geometry, from the VTKHDF image-data layout, else
- * the dataset's `spacing` and `origin` attributes, else unit spacing at 0. Opened with the serial
- * driver: every rank reads the header alone. */
+ * name's file and dataset, the checks (3-D, or 4-D with --volume K; a type
+ * ivr keeps; filters the library has) and the geometry, from the VTKHDF
+ * image-data layout, else the dataset's `spacing` and `origin` attributes,
+ * else unit spacing at 0. Opened with the serial driver: every rank reads
+ * the header alone. */
 #include "input/hdf5.h"
 #include "input/hdf5_types.h"
 
