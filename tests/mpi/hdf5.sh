@@ -8,8 +8,10 @@
 # ImageData, none), and at N = 3 (i = 0), 4 (i = 1) and 8 (i = 0 and 3) for
 # a chunked big-endian float and a contiguous uint8 dataset. --stats names
 # the source. A series over files and one over datasets of one file give the
-# NRRD series' frames. Bad inputs are refused on every rank with a message
-# naming the file and dataset, no image written. 20 s of CPU (100 s of wall
+# NRRD series' frames (all three with --spacing); --spacing and --origin
+# give a dataset without geometry the image of the attributes'. Bad inputs
+# are refused on every rank with a message naming the file and dataset, no
+# image written. 20 s of CPU (100 s of wall
 # time on two cores under a load average of 10). Under AddressSanitizer
 # (build/asan) a sample: three datasets at N = 1, N = 3 (i 0) and 8 (i 3),
 # the series over datasets, every bad input.
@@ -60,6 +62,22 @@ echo "hdf5: the types, layouts, orders and geometries at N = 1 equal NRRD"
 # The geometry is read: the VTKHDF file's image is not the unit-spacing one.
 [ "$QUICK" = 1 ] || ! cmp -s "$T/float64_contiguous_big_none.png" "$T/float32_chunked_little_vtkhdf.png" ||
     fail "VTKHDF spacing and origin make no difference"
+# --spacing and --origin give the dataset without geometry the attributes'
+# (float64 holds the float32 values exactly): the same image.
+if [ "$QUICK" = 0 ]; then
+    run_ivr 1 "$T/g.png" "$T/float64_contiguous_big_none.h5:/fields/density" -i 0 \
+        --spacing 0.5,1,2 --origin -3,1,2.5
+    cmp -s "$T/g.png" "$T/float32_chunked_big_attrs.png" ||
+        fail "--spacing 0.5,1,2 --origin -3,1,2.5: not the image of the attributes' geometry"
+    # --volume 2 of a 4-D dataset (chunked 1x8x8x8) is the 3-D file's field.
+    $MAKE four "$T/four4.h5"
+    run_ivr 1 "$T/k.png" "$T/four4.h5:/fields/density" -i 0 --volume 2 --stats "$T/k.json"
+    cmp -s "$T/k.png" "$T/uint8_contiguous_little_attrs.png" ||
+        fail "--volume 2 of a 4-D dataset: not the image of the same field as a 3-D dataset"
+    src=$(json "$T/k.json" "s['volume']['source']")
+    case $src in "HDF5 dataset /fields/density volume 2 of 4 (--volume): chunked 1x8x8x8 (k,z,y,x)"*) ;;
+    *) fail "--stats source of volume 2: $src" ;; esac
+fi
 src=$(json "$T/float32_chunked_big_attrs.json" "s['volume']['source']")
 case $src in "HDF5 dataset /fields/density: chunked 8x8x8 (z,y,x), deflate"*"float32 big-endian"*"C order (z slowest"*"from attributes") ;;
 *) fail "--stats source: $src" ;; esac
@@ -79,9 +97,11 @@ echo "hdf5: N:i = $CONFIGS equal NRRD"
 $MAKE series "$T/run_%04d.h5" 3
 $MAKE steps "$T/steps.h5" 3
 $MAKE nrrd-series "$T/run_%04d.nrrd" 3
-run_ivr 2 "$T/fn.png" "$T/run_%04d.nrrd" --steps 0:2 --tf grey
-[ "$QUICK" = 1 ] || run_ivr 2 "$T/ff.png" "$T/run_%04d.h5:/density" --steps 0:2 --tf grey
-run_ivr 2 "$T/fd.png" "$T/steps.h5:/step_%04d/density" --steps 0:2 --tf grey
+# --spacing over every step (a step without it would differ from the first).
+G="--spacing 0.5,1,2"
+run_ivr 2 "$T/fn.png" "$T/run_%04d.nrrd" --steps 0:2 --tf grey $G
+[ "$QUICK" = 1 ] || run_ivr 2 "$T/ff.png" "$T/run_%04d.h5:/density" --steps 0:2 --tf grey $G
+run_ivr 2 "$T/fd.png" "$T/steps.h5:/step_%04d/density" --steps 0:2 --tf grey $G
 for k in 0000 0001 0002; do
     [ "$QUICK" = 1 ] || cmp -s "$T/fn_$k.png" "$T/ff_$k.png" || fail "series over files: frame $k differs from NRRD's"
     cmp -s "$T/fn_$k.png" "$T/fd_$k.png" || fail "series over datasets: frame $k differs from NRRD's"
@@ -93,11 +113,14 @@ echo "hdf5: series over files and over datasets equal NRRD's frames"
 # no image.
 # Every rank reads the header, so N = 2 for three of them shows every rank
 # ending; the others run one process (faster).
-refused() { # VOLUME MESSAGE [N]
+refused() { # VOLUME MESSAGE [N [FLAGS...]]
+    vol=$1 msg=$2 n=${3:-1}
+    shift 2
+    [ $# -eq 0 ] || shift
     rm -f "$T/bad.png"
-    refuses 60 "$T/bad.log" $MPI -np "${3:-1}" "$IVR" "$1" --size 32x32 -o "$T/bad.png"
-    grep -qF "$2" "$T/bad.log" || { cat "$T/bad.log"; fail "$1: no message '$2'"; }
-    [ ! -e "$T/bad.png" ] || fail "$1: refused but wrote an image"
+    refuses 60 "$T/bad.log" $MPI -np "$n" "$IVR" "$vol" --size 32x32 -o "$T/bad.png" "$@"
+    grep -qF "$msg" "$T/bad.log" || { cat "$T/bad.log"; fail "$vol $*: no message '$msg'"; }
+    [ ! -e "$T/bad.png" ] || fail "$vol $*: refused but wrote an image"
 }
 for k in flat four int32 lzf two spacing truncated damaged; do $MAKE bad "$k" "$T/$k.h5"; done
 echo "not HDF5" > "$T/text.h5"
@@ -106,7 +129,11 @@ refused "$T/text.h5" "$T/text.h5: not an HDF5 file"
 refused "$U.h5:/fields/nope" "$U.h5: no dataset /fields/nope in the file" 2
 refused "$U.h5:/fields" "$U.h5: no dataset /fields in the file (it is a group)"
 refused "$T/flat.h5:/density" "$T/flat.h5: dataset /density is 2-D (29x37): ivr renders 3-D"
-refused "$T/four.h5:/density" "$T/four.h5: dataset /density is 4-D (2x23x29x37)" 2
+refused "$T/four.h5:/density" "$T/four.h5: dataset /density is 4-D (2x23x29x37): ivr renders one 3-D volume of it; pick one of its first axis with --volume K (0 <= K < 2)" 2
+[ "$QUICK" = 1 ] || refused "$T/four4.h5:/fields/density" \
+    "$T/four4.h5: dataset /fields/density is 4-D (4x23x29x37): --volume 4 is outside 0 .. 3" 1 --volume 4
+[ "$QUICK" = 1 ] || refused "$U.h5:/fields/density" \
+    "$U.h5: dataset /fields/density is 3-D (23x29x37), one volume: --volume 0 is for 4-D" 1 --volume 0
 refused "$T/int32.h5:/density" "$T/int32.h5: dataset /density: unsupported type (signed integer"
 refused "$T/lzf.h5:/density" "$T/lzf.h5: dataset /density needs HDF5 filter 32000"
 refused "$T/two.h5" "$T/two.h5: holds 2 3-D datasets (/a, /b): name one as"
