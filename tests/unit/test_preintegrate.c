@@ -194,8 +194,9 @@ static void test_empty_and_margin(void **state) {
     assert_true(p.rgba[4 * (0 * (size_t)p.side + 150) + 3] > 0.0f);
     assert_int_equal(preint_margin(256, 256), 2);
     assert_int_equal(preint_margin(4096, 512), 10);
-    assert_int_not_equal(preint_build(&t, 1, &p, &err), 0);
     preint_free(&p);
+    assert_int_not_equal(preint_build(&t, 1, &p, &err), 0);
+    assert_null(p.rgba); /* a refused build leaves nothing to free */
     tf_table_free(&t);
 }
 
