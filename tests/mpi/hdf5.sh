@@ -23,7 +23,7 @@ PY=/usr/bin/python3
 MAKE="$PY tests/mpi/hdf5_volume.py"
 COMMON="--size 96x96 --ert 1 --view 30,20"
 QUICK=0
-case "$B" in *asan*) QUICK=1 ;; esac
+! sampled || QUICK=1 # the ASan sample (tests/lib/sample.sh)
 
 run_ivr() { # N OUT VOLUME args...: ivr on N ranks; fails the test if ivr does
     n=$1 out=$2 vol=$3
