@@ -551,7 +551,18 @@ static int series_begin(series *s, const series_context *c, const series_pipelin
     return p->agree(p->user, failed, err);
 }
 
-int series_render(series *s, const series_context *c, const series_pipeline *p, ivr_err *err) {
+/* The reader loading step index + 1 while step index renders is joined
+ * before series_render returns on any path: its job points into the
+ * caller's context, which ends with the call. */
+static void series_settle(series *s) {
+    if (s->running)
+        pthread_join(s->thread, NULL);
+    s->running = 0;
+    series_step_free(&s->job.step);
+}
+
+static int series_render_all(series *s, const series_context *c, const series_pipeline *p,
+                             ivr_err *err) {
     ivr_camera cam;
     if (series_begin(s, c, p, &cam, err))
         return -1;
@@ -585,6 +596,12 @@ int series_render(series *s, const series_context *c, const series_pipeline *p, 
     return 0;
 }
 
+int series_render(series *s, const series_context *c, const series_pipeline *p, ivr_err *err) {
+    int rc = series_render_all(s, c, p, err);
+    series_settle(s);
+    return rc;
+}
+
 int series_show_step(series *s, const series_context *c, const series_pipeline *p, int index,
                      ivr_err *err) {
     series_job *j = &s->job;
@@ -603,9 +620,7 @@ int series_show_step(series *s, const series_context *c, const series_pipeline *
 void series_free(series *s) {
     if (!s)
         return;
-    if (s->running)
-        pthread_join(s->thread, NULL);
-    series_step_free(&s->job.step);
+    series_settle(s);
     movie_close(s->movie, 0, NULL);
     if (s->comm != MPI_COMM_NULL)
         MPI_Comm_free(&s->comm);

@@ -79,7 +79,8 @@ const long *series_numbers(const series *s); /* each step's number */
 const char *series_path(const series *s, int index);
 
 /* Collective: the frames of every step, the next step loaded while this
- * one's frames are made, one progress line a step on rank 0. */
+ * one's frames are made, one progress line a step on rank 0. Returns with
+ * no reader running, on success and on failure alike (c may then end). */
 int series_render(series *s, const series_context *c, const series_pipeline *p, ivr_err *err);
 
 /* Collective (--serve's time slider): loads step index now and hands it
