@@ -14,14 +14,15 @@ EXTRA_LIBS := -lteem -lm
 
 WARN := -Wall -Wextra -Werror
 BASE_CFLAGS := -std=c11 -D_POSIX_C_SOURCE=200809L -DCL_TARGET_OPENCL_VERSION=120 \
-               -Ihost -Ibuild/gen $(WARN) $(PKG_CFLAGS)
+               -Ihost -Iinclude -Ibuild/gen $(WARN) $(PKG_CFLAGS)
 # The build variants: build/<variant>/... with these compiler flags.
 VARIANTS := opt asan
 # -fvect-cost-model=dynamic: GCC's -O2 vectorises only loops whose trip count
 # it knows; the load stage's filter passes run over rows of any length
 # (vectorising keeps each element's operations and their order, so results
 # are bit-identical: no float reduction is reordered without -ffast-math).
-FLAGS_opt := -O2 -g -fvect-cost-model=dynamic
+# -fPIC: the same objects make libivr.so (make lib, docs/library.md).
+FLAGS_opt := -O2 -g -fvect-cost-model=dynamic -fPIC
 FLAGS_asan := -O1 -g -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined
 OPT_CFLAGS := $(FLAGS_opt)
 SAN_CFLAGS := $(FLAGS_asan)
@@ -37,7 +38,7 @@ GEN_SRC := build/gen/kernels_embedded.c build/gen/web_embedded.c
 TOOLS :=
 
 .SECONDARY:
-.PHONY: valgrind all deps demo check check-normal check-asan check-quick build-normal build-asan mutate bench install clean format datasets \
+.PHONY: FORCE lib examples valgrind all deps demo check check-normal check-asan check-quick build-normal build-asan mutate bench install clean format datasets \
         quality-datasets
 all: ivr
 
@@ -56,13 +57,20 @@ LIB_OBJ = $(patsubst %.c,build/$(1)/%.o,$(HOST_SRC) $(GEN_SRC))
 # test_*.c (kernel and end-to-end tests also link the C reference renderer).
 # Tests see tests/kernel (the reference's header); production code does not.
 define VARIANT_RULES
-build/$(1)/%.o: %.c | $(GEN_SRC)
+# The variant's compiler flags, rewritten only when they change: every
+# object depends on them, so a change of flags rebuilds the objects.
+build/$(1)/flags: FORCE
+	@mkdir -p $$(dir $$@)
+	@echo '$$(BASE_CFLAGS) $$(FLAGS_$(1))' | cmp -s - $$@ || echo '$$(BASE_CFLAGS) $$(FLAGS_$(1))' > $$@
+build/$(1)/%.o: %.c build/$(1)/flags | $(GEN_SRC)
 	@mkdir -p $$(dir $$@)
 	$$(CC) $$(BASE_CFLAGS) $$(FLAGS_$(1)) -MMD -MP -c $$< -o $$@
 build/$(1)/tests/%.o: BASE_CFLAGS += -Itests/kernel
 build/$(1)/libivr.a: $$(call LIB_OBJ,$(1))
 	ar rcs $$@ $$^
 build/$(1)/ivr: build/$(1)/host/driver/main.o build/$(1)/libivr.a
+	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) -o $$@
+build/$(1)/examples/c/%: build/$(1)/examples/c/%.o build/$(1)/libivr.a
 	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) -o $$@
 build/$(1)/tests/%: build/$(1)/tests/%.o build/$(1)/libivr.a
 	$$(CC) $$(FLAGS_$(1)) $$^ $$(LINK_LIBS) $$(TEST_LIBS) -o $$@
@@ -76,13 +84,25 @@ $(foreach v,$(VARIANTS),$(eval $(call VARIANT_RULES,$(v))))
 ivr: build/opt/ivr
 	cp $< $@.tmp && mv $@.tmp $@
 
+# libivr (include/ivr.h, docs/library.md): the static library every build
+# makes, and a shared one exporting the public API only (include/ivr.map).
+lib: build/opt/libivr.a build/opt/libivr.so
+build/opt/libivr.so: $(call LIB_OBJ,opt) include/ivr.map
+	$(CC) -shared -Wl,--version-script=include/ivr.map -Wl,-soname,libivr.so.$(IVR_ABI) \
+		$(call LIB_OBJ,opt) $(LINK_LIBS) -o $@
+IVR_ABI := 1
+
 -include tools/*.mk tests/*.mk
 all: $(TOOLS)
 
 TEST_BINS = $(patsubst tests/%.c,build/$(1)/tests/%,$(wildcard tests/unit/test_*.c tests/kernel/test_*.c tests/e2e/test_*.c))
 check: check-normal check-asan
-build-normal: build/opt/ivr $(call TEST_BINS,opt) $(patsubst %,build/opt/%,$(TOOLS))
-build-asan: build/asan/ivr $(call TEST_BINS,asan) $(patsubst %,build/asan/%,$(TOOLS))
+# The programs of examples/c: users of the library (docs/library.md), built
+# and run by the tests.
+EXAMPLES = $(patsubst %.c,build/$(1)/%,$(wildcard examples/c/*.c))
+build-normal: build/opt/ivr $(call TEST_BINS,opt) $(patsubst %,build/opt/%,$(TOOLS)) $(call EXAMPLES,opt)
+build-asan: build/asan/ivr $(call TEST_BINS,asan) $(patsubst %,build/asan/%,$(TOOLS)) $(call EXAMPLES,asan)
+examples: $(call EXAMPLES,opt)
 check-normal: build-normal
 	sh tests/run-tests.sh build/opt
 check-asan: build-asan
@@ -111,8 +131,15 @@ bench: ivr ivr-convert
 # $(PREFIX)/share/ivr/NAME.args` finds tf/NAME.tf beside it.
 DOC_DIR = $(DESTDIR)$(PREFIX)/share/doc/ivr
 DATA_DIR = $(DESTDIR)$(PREFIX)/share/ivr
-install: all
+install: all lib
 	install -d $(DESTDIR)$(PREFIX)/bin $(DOC_DIR)/docs/paper $(DATA_DIR)/tf
+	install -d $(DESTDIR)$(PREFIX)/include $(DESTDIR)$(PREFIX)/lib/pkgconfig
+	install -m 644 include/ivr.h $(DESTDIR)$(PREFIX)/include
+	install -m 644 build/opt/libivr.a $(DESTDIR)$(PREFIX)/lib
+	install -m 755 build/opt/libivr.so $(DESTDIR)$(PREFIX)/lib/libivr.so.$(IVR_ABI)
+	ln -sf libivr.so.$(IVR_ABI) $(DESTDIR)$(PREFIX)/lib/libivr.so
+	sed -e 's|@PREFIX@|$(PREFIX)|' -e 's|@LIBS@|$(LINK_LIBS)|' include/ivr.pc.in \
+		> $(DESTDIR)$(PREFIX)/lib/pkgconfig/ivr.pc
 	install -m 755 ivr $(TOOLS) $(DESTDIR)$(PREFIX)/bin
 	install -m 644 README.md $(DOC_DIR)
 	install -m 644 $(wildcard docs/*.md docs/*.png) $(DOC_DIR)/docs

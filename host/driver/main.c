@@ -31,7 +31,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     stats_summary s = {0};
     run->stats.frame_bytes =
         memory_frame_bytes(run->renderer.render, &run->frame.comp, &run->frame.gath);
-    if (stats_reduce(MPI_COMM_WORLD, &run->stats, &s, err)) {
+    if (stats_reduce(run->team.comm, &run->stats, &s, err)) {
         stats_free(&s);
         return -1;
     }
@@ -126,14 +126,13 @@ static int ivr_run_pipeline(ivr_run *run, ivr_err *err) {
     run->start = ivr_now();
     if (ivr_agree(team, ivr_plan(&run->opt, team, &run->series, src, &run->plan, err) != 0, err))
         return -1;
-    MPI_Comm_split(MPI_COMM_WORLD, plan->local, plan->group, &run->frame.peers);
+    MPI_Comm_split(team->comm, plan->local, plan->group, &run->frame.peers);
     memory_request mem = ivr_memory_request(run, &plan->lay, 0);
     double *budget = &r->gradient_limit;
     if (ivr_agree(team, ivr_open_device(o, &src->info, &plan->member, team, r, err) != 0, err) ||
-        ivr_agree(team, ivr_check_memory(o, &mem, team->rank, &stats->memory, budget, err) != 0,
-                  err) ||
-        ivr_agree(team, ivr_scan_range(o, team->rank, src, err) != 0, err) ||
-        ivr_agree(team, ivr_load(o, src, plan, &run->loaded, stats, err) != 0, err) ||
+        ivr_agree(team, ivr_check_memory(o, &mem, team, &stats->memory, budget, err) != 0, err) ||
+        ivr_agree(team, ivr_scan_range(o, team, src, err) != 0, err) ||
+        ivr_agree(team, ivr_load(o, team, src, plan, &run->loaded, stats, err) != 0, err) ||
         ivr_agree(team, ivr_prepare_device(o, src, plan, &run->loaded, r, stats, err) != 0, err) ||
         ivr_frames(run, err))
         return -1;
@@ -150,6 +149,7 @@ int main(int argc, char **argv) {
     ivr_err err = {0};
     int failed = options_parse(argc, argv, &run->opt, &err) != 0, provided;
     MPI_Init_thread(&argc, &argv, series_thread_level(&run->opt), &provided);
+    run->team.comm = run->frame.comm = MPI_COMM_WORLD;
     run->frame.peers = MPI_COMM_NULL;
     run->frame.pattern_axis = -1;
     MPI_Comm_rank(MPI_COMM_WORLD, &run->team.rank);

@@ -16,7 +16,7 @@ int ivr_agree(ivr_team *team, int failed, const ivr_err *err) {
      * any rank caught (stop.h). */
     stop_reinstall();
     int mine[2] = {-key, stop_caught()}, all[2] = {0, 0};
-    MPI_Allreduce(mine, all, 2, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(mine, all, 2, MPI_INT, MPI_MAX, team->comm);
     int least = -all[0];
     if (least == 2 * n && all[1] == 0)
         return 0;
@@ -33,8 +33,10 @@ int ivr_agree(ivr_team *team, int failed, const ivr_err *err) {
     char msg[IVR_ERR_LEN];
     if (team->rank == who)
         memcpy(msg, err->msg, sizeof msg);
-    MPI_Bcast(msg, sizeof msg, MPI_CHAR, who, MPI_COMM_WORLD);
-    if (team->rank == 0)
+    MPI_Bcast(msg, sizeof msg, MPI_CHAR, who, team->comm);
+    if (team->message)
+        memcpy(team->message, msg, sizeof msg);
+    else if (team->rank == 0)
         fprintf(stderr, "ivr: %s\n", msg);
     return -1;
 }

@@ -35,8 +35,13 @@
  * stop on (stop.h), or 0: what every agreement (ivr_agree) reads and
  * writes. */
 typedef struct {
+    MPI_Comm comm; /* the run's ranks: MPI_COMM_WORLD, or the library's duplicate */
     int rank, ranks, rank_on_node;
     int stopped;
+    /* The library's: where every rank keeps the agreed failure's message
+     * (IVR_ERR_LEN bytes), which is then not printed; NULL: rank 0 prints
+     * it (the program). */
+    char *message;
 } ivr_team;
 
 /* The volume's header and its source data's range: ivr_plan writes the
@@ -79,6 +84,7 @@ typedef struct {
 /* A frame's compositing and gathering state, kept from frame to frame while
  * the pixel pattern holds. */
 typedef struct {
+    MPI_Comm comm;  /* the team's (not owned) */
     MPI_Comm peers; /* the ranks with this rank's local ID, ordered by group */
     composite_ctx comp;
     gather_ctx gath;
@@ -149,15 +155,15 @@ int ivr_open_device(const ivr_options *opt, const ivr_volume_info *info, const i
 /* This rank's memory model (host/run/memory.h) of mem, every rank's against
  * --mem-limit, before the value-range scan and the load allocate; sets the
  * budget of the packed gradients. Collective. */
-int ivr_check_memory(const ivr_options *opt, const memory_request *mem, int rank,
+int ivr_check_memory(const ivr_options *opt, const memory_request *mem, const ivr_team *team,
                      memory_model *model, double *gradient_limit, ivr_err *err);
 /* The value range the presets stretch over (--range), and the header's
  * missing values it finds. Collective. */
-int ivr_scan_range(const ivr_options *opt, int rank, ivr_source *source, ivr_err *err);
+int ivr_scan_range(const ivr_options *opt, const ivr_team *team, ivr_source *source, ivr_err *err);
 /* Reads, filters and exchanges this member's share of its group's brick.
  * Collective. */
-int ivr_load(const ivr_options *opt, const ivr_source *source, const ivr_plan_state *plan,
-             ivr_loaded *loaded, stats_rank *stats, ivr_err *err);
+int ivr_load(const ivr_options *opt, const ivr_team *team, const ivr_source *source,
+             const ivr_plan_state *plan, ivr_loaded *loaded, stats_rank *stats, ivr_err *err);
 /* The --tf the command line names (IVR_DEFAULT_TF without one). */
 #define IVR_DEFAULT_TF "auto"
 static inline const char *ivr_tf_name(const ivr_options *opt) {

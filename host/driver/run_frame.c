@@ -48,7 +48,7 @@ static int ivr_pattern(const ivr_options *opt, const ivr_plan_state *plan, int r
         composite_init(&fs->comp, fs->peers, px->lattice.compact[0], px->lattice.compact[1],
                        sched->radix, sched->rounds, err))
         return -1;
-    if (gather_init(&fs->gath, MPI_COMM_WORLD, opt->width, opt->height, lat, m, err)) {
+    if (gather_init(&fs->gath, fs->comm, opt->width, opt->height, lat, m, err)) {
         composite_free(&fs->comp);
         return -1;
     }
@@ -58,6 +58,7 @@ static int ivr_pattern(const ivr_options *opt, const ivr_plan_state *plan, int r
 
 /* What a boundary between a served frame's pieces reads. */
 typedef struct {
+    MPI_Comm comm;
     int rank;
     serve_server *server; /* rank 0's, or NULL */
 } ivr_chunk_asker;
@@ -68,14 +69,14 @@ typedef struct {
 static int ivr_chunk_boundary(void *user, int failed) {
     const ivr_chunk_asker *ask = user;
     int mine = failed || (ask->rank == 0 && serve_cancel_requested(ask->server)), any = 0;
-    MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+    MPI_Allreduce(&mine, &any, 1, MPI_INT, MPI_MAX, ask->comm);
     return any;
 }
 
 /* A rank that failed before its render still takes part in the first
  * boundary of a chunked frame, where every rank then stops. */
 static void ivr_chunks_failed(int rank, const ivr_frame_state *fs) {
-    ivr_chunk_asker ask = {.rank = rank, .server = fs->server};
+    ivr_chunk_asker ask = {.comm = fs->comm, .rank = rank, .server = fs->server};
     if (fs->chunks > 0)
         ivr_chunk_boundary(&ask, 1);
 }
@@ -101,7 +102,7 @@ static int ivr_render_partial(const ivr_options *o, const ivr_plan_state *plan, 
                          .gradients = o->gradients,
                          .classification = o->classification};
     render_times times = {0};
-    ivr_chunk_asker ask = {.rank = rank, .server = fs->server};
+    ivr_chunk_asker ask = {.comm = fs->comm, .rank = rank, .server = fs->server};
     render_chunks chunks = {.chunks = fs->chunks, .boundary = ivr_chunk_boundary, .user = &ask};
     if (inject_failure("render", rank, err)) {
         ivr_chunks_failed(rank, fs);
@@ -174,12 +175,12 @@ static int ivr_gather_and_write(const ivr_options *opt, const ivr_plan_state *pl
 
 /* One line per frame on rank 0: wall seconds, frames per second, and the
  * slowest rank's render seconds with the samples of all ranks. */
-static void ivr_progress(const ivr_options *opt, int rank, const stats_rank *stats, int frame,
-                         double seconds, double render, uint64_t samples) {
+static void ivr_progress(const ivr_options *opt, MPI_Comm comm, int rank, const stats_rank *stats,
+                         int frame, double seconds, double render, uint64_t samples) {
     double slowest = 0;
     uint64_t total = 0;
-    MPI_Reduce(&render, &slowest, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
-    MPI_Reduce(&samples, &total, 1, MPI_UINT64_T, MPI_SUM, 0, MPI_COMM_WORLD);
+    MPI_Reduce(&render, &slowest, 1, MPI_DOUBLE, MPI_MAX, 0, comm);
+    MPI_Reduce(&samples, &total, 1, MPI_UINT64_T, MPI_SUM, 0, comm);
     if (rank == 0 && frame == opt->first_frame)
         printf("first frame %.3f s after start (load, upload and kernel build included)\n",
                stats->first_frame);
@@ -242,7 +243,7 @@ int ivr_render_frames(ivr_team *team, const ivr_options *o, const ivr_plan_state
         if (f == o->first_frame)
             stats->first_frame = ivr_now() - start;
         if (o->frames > 1)
-            ivr_progress(o, team->rank, stats, f, ivr_now() - t0,
+            ivr_progress(o, team->comm, team->rank, stats, f, ivr_now() - t0,
                          stats->seconds[STAGE_RENDER] - render0, stats->samples - samples0);
     }
     return 0;

@@ -220,7 +220,7 @@ static int ivr_plan_missing(const ivr_options *opt, ivr_source *source, ivr_err 
     return 0;
 }
 
-int ivr_scan_range(const ivr_options *opt, int rank, ivr_source *source, ivr_err *err) {
+int ivr_scan_range(const ivr_options *opt, const ivr_team *team, ivr_source *source, ivr_err *err) {
     watchdog_stage("range");
     const ivr_volume_info *info = &source->info;
     if (opt->range.has_fill && voxel_memory_type(info->type) != IVR_F32)
@@ -229,21 +229,21 @@ int ivr_scan_range(const ivr_options *opt, int rank, ivr_source *source, ivr_err
                         "and int16 volumes (ivr-convert IN OUT.nrrd --fill %g --type float writes "
                         "the missing voxels as NaN)",
                         opt->range.fill, voxel_type_name(info->type), opt->range.fill);
-    if (load_range(MPI_COMM_WORLD, info, &opt->range, &source->range, err))
+    if (load_range(team->comm, info, &opt->range, &source->range, err))
         return -1;
-    ivr_hint_fill(opt, &source->range, rank);
+    ivr_hint_fill(opt, &source->range, team->message ? -1 : team->rank); /* the library: quiet */
     return ivr_plan_missing(opt, source, err);
 }
 
-int ivr_load(const ivr_options *opt, const ivr_source *source, const ivr_plan_state *plan,
-             ivr_loaded *loaded, stats_rank *stats, ivr_err *err) {
+int ivr_load(const ivr_options *opt, const ivr_team *team, const ivr_source *source,
+             const ivr_plan_state *plan, ivr_loaded *loaded, stats_rank *stats, ivr_err *err) {
     watchdog_stage("load");
     load_stats ls = {0};
     const double t = ivr_now();
     const ivr_member *member = &plan->member;
     if (ivr_make_filter(opt, source, member, &loaded->filter, err) ||
-        load_member(MPI_COMM_WORLD, &source->info, &plan->lay, member, &loaded->filter,
-                    &loaded->voxels, &ls, err))
+        load_member(team->comm, &source->info, &plan->lay, member, &loaded->filter, &loaded->voxels,
+                    &ls, err))
         return -1;
     render_brick *b = &loaded->rbrick;
     for (int a = 0; a < 3; a++) {
@@ -334,10 +334,10 @@ static double ivr_gradient_budget(const memory_model *without, double limit) {
     return limit - others >= 1 ? limit - others : 1; /* 0 would mean no limit */
 }
 
-int ivr_check_memory(const ivr_options *o, const memory_request *without, int rank,
+int ivr_check_memory(const ivr_options *o, const memory_request *without, const ivr_team *team,
                      memory_model *model, double *gradient_limit, ivr_err *err) {
     memory_request mem = *without;
-    if (memory_check(MPI_COMM_WORLD, &mem, o->mem_limit, model, err))
+    if (memory_check(team->comm, &mem, o->mem_limit, model, err))
         return -1;
     *gradient_limit = o->mem_limit;
     if (o->gradients != GRADIENT_PACKED || !(o->shade || o->serve))
@@ -347,7 +347,7 @@ int ivr_check_memory(const ivr_options *o, const memory_request *without, int ra
      * where they fit. */
     memory_model with;
     mem.gradients = 1;
-    if (memory_model_rank(&mem, rank, &with, err))
+    if (memory_model_rank(&mem, team->rank, &with, err))
         return -1;
     *gradient_limit = ivr_gradient_budget(model, o->mem_limit);
     if (o->mem_limit <= 0 || (double)with.peak <= o->mem_limit)

@@ -28,9 +28,20 @@ typedef struct {
     float reserved, floor;
 } ivr_missing;
 
-/* Where the voxels are: a raw block at data_offset of data_path (NRRD), or
- * an HDF5 dataset that the HDF5 library reads and converts. */
-typedef enum { IVR_SOURCE_RAW = 0, IVR_SOURCE_HDF5 = 1 } ivr_source_kind;
+/* Where the voxels are: a raw block at data_offset of data_path (NRRD), an
+ * HDF5 dataset that the HDF5 library reads and converts, or the library's
+ * caller's arrays, a block on each rank (docs/library.md). */
+typedef enum { IVR_SOURCE_RAW = 0, IVR_SOURCE_HDF5 = 1, IVR_SOURCE_MEMORY = 2 } ivr_source_kind;
+
+/* IVR_SOURCE_MEMORY: this rank's block of the grid in its caller's memory,
+ * voxel box.lo at data, stride[a] bytes between neighbours along axis a,
+ * in host byte order; an empty box holds nothing. The blocks of all ranks
+ * tile the grid (memory_blocks_check). */
+typedef struct {
+    int lo[3], hi[3]; /* half-open, as ivr_box3i */
+    const void *data;
+    long long stride[3];
+} ivr_memory_block;
 
 #define IVR_DATASET_LEN 1024
 #define IVR_SOURCE_NOTE_LEN 512
@@ -56,6 +67,7 @@ typedef struct {
     char dataset[IVR_DATASET_LEN];
     int volume_index; /* 4-D: the volume read, on the slowest axis; -1: 3-D */
     size_t chunk_bytes;
+    ivr_memory_block block; /* IVR_SOURCE_MEMORY: this rank's */
     /* What --stats says of the source: format, layout, file type, axes. */
     char source_note[IVR_SOURCE_NOTE_LEN];
 } ivr_volume_info;

@@ -75,7 +75,9 @@ static void load_init_ctx(load_ctx *c, const ivr_volume_info *info, const ivr_me
     c->elem_type = c->file_type = c->row_type = MPI_DATATYPE_NULL;
     c->file = MPI_FILE_NULL;
     c->g.comm = MPI_COMM_NULL;
-    c->src = info->source == IVR_SOURCE_HDF5 ? &load_source_hdf5 : &load_source_mpiio;
+    c->src = info->source == IVR_SOURCE_HDF5     ? &load_source_hdf5
+             : info->source == IVR_SOURCE_MEMORY ? &load_source_memory
+                                                 : &load_source_mpiio;
 }
 
 /* Member lattices in groups of more than one: the group reads its box once
@@ -100,15 +102,14 @@ static int load_plan(load_ctx *c, const ivr_layout *lay, int rank, const filter_
 static void load_prepare(load_ctx *c, MPI_Comm comm, const ivr_layout *lay,
                          const filter_spec *filter, size_t budget, int allow_exchange,
                          ivr_err *err) {
-    int world_rank, rank, ranks;
-    MPI_Comm_rank(MPI_COMM_WORLD, &world_rank);
+    int rank, ranks;
     MPI_Comm_rank(comm, &rank);
     MPI_Comm_size(comm, &ranks);
     if (ranks != lay->ranks) {
         load_fail_here(c, err, "internal error: the communicator is not the layout's");
         return;
     }
-    if (inject_failure("load", world_rank, err) != 0) {
+    if (inject_failure("load", rank, err) != 0) {
         c->failed = 1;
         return;
     }
@@ -248,6 +249,10 @@ int load_model(const ivr_volume_info *info, const ivr_layout *lay, int rank, int
          * (docs/memory.md: HDF5). */
         if (info->source == IVR_SOURCE_HDF5)
             out->mpi_io += IVR_HDF5_CHUNK_CACHE + info->chunk_bytes;
+        /* In memory, no MPI-IO: the redistribution's plan (point-to-point
+         * messages of derived types, nothing staged). */
+        if (info->source == IVR_SOURCE_MEMORY)
+            out->mpi_io = load_memory_source_bytes(lay->ranks);
     }
     load_release(&c);
     return rc;

@@ -172,6 +172,10 @@ typedef struct {
 
 #define LOAD_MPIIO_ROW_BYTES 512
 
+/* What the in-memory source (load_source_memory.c) allocates on one of
+ * `ranks` ranks: its plan of every rank's block and round box. */
+size_t load_memory_source_bytes(int ranks);
+
 int load_model(const ivr_volume_info *info, const ivr_layout *lay, int rank, int filter_kind,
                load_memory *out, ivr_err *err);
 

@@ -136,7 +136,8 @@ typedef struct {
 typedef struct load_ctx load_ctx;
 
 /* Where the load's voxels come from (load_source_mpiio.c: the raw data of a
- * NRRD volume; load_source_hdf5.c: an HDF5 dataset). All four are called by
+ * NRRD volume; load_source_hdf5.c: an HDF5 dataset; load_source_memory.c:
+ * the library caller's blocks, redistributed). All four are called by
  * every rank, in this order, whatever happened before; a failure is recorded
  * in the context (failed, and err), never returned early:
  *   open:  collective; sets opened when this rank's open succeeded;
@@ -155,7 +156,7 @@ typedef struct {
     void (*close)(load_ctx *c);
 } load_source;
 
-extern const load_source load_source_mpiio, load_source_hdf5;
+extern const load_source load_source_mpiio, load_source_hdf5, load_source_memory;
 
 /* One rank's load: what it reads, what it keeps, its buffers and handles. */
 struct load_ctx {
@@ -193,7 +194,8 @@ struct load_ctx {
     int failed; /* this rank's err holds a message */
     load_stats st;
     const load_source *src;
-    struct load_hdf5 *h5; /* the HDF5 source's handles */
+    struct load_hdf5 *h5;    /* the HDF5 source's handles */
+    struct load_memory *mem; /* the in-memory source's plan */
 };
 
 /* a * b, or 0 and *ovf set when it does not fit a size_t. */

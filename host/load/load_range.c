@@ -117,6 +117,22 @@ static void range_drop_fill_bin(range_acc *acc) {
     *b = 0;
 }
 
+/* In memory (the library): voxels idx .. idx + n - 1 of this rank's own
+ * block, x fastest, gathered from its strides into dst. */
+static void range_copy_block(const ivr_memory_block *b, size_t fsize, size_t idx, size_t n,
+                             unsigned char *dst) {
+    size_t nx = (size_t)(b->hi[0] - b->lo[0]), ny = (size_t)(b->hi[1] - b->lo[1]);
+    for (size_t done = 0; done < n;) {
+        size_t v = idx + done, x = v % nx, y = v / nx % ny, z = v / nx / ny;
+        size_t run = nx - x < n - done ? nx - x : n - done;
+        const unsigned char *row = (const unsigned char *)b->data + (long long)y * b->stride[1] +
+                                   (long long)z * b->stride[2];
+        for (size_t i = 0; i < run; i++)
+            memcpy(dst + (done + i) * fsize, row + (long long)(x + i) * b->stride[0], fsize);
+        done += run;
+    }
+}
+
 /* Reads n voxels from voxel index idx and feeds them to acc. */
 static int range_chunk(range_scan *s, size_t idx, size_t n, range_acc *acc, ivr_err *err) {
     const ivr_volume_info *info = s->info;
@@ -124,6 +140,8 @@ static int range_chunk(range_scan *s, size_t idx, size_t n, range_acc *acc, ivr_
     off_t off = (off_t)(info->data_offset + (long long)(idx * s->file_size));
     if (s->h5 && hdf5_reader_run(s->h5, idx, n, s->raw, err) != 0)
         return -1;
+    if (info->source == IVR_SOURCE_MEMORY)
+        range_copy_block(&info->block, s->file_size, idx, n, s->raw), done = bytes;
     while (!s->h5 && done < bytes) {
         ssize_t got = pread(s->fd, (char *)s->raw + done, bytes - done, off + (off_t)done);
         if (got < 0 && errno == EINTR)
@@ -172,11 +190,25 @@ static size_t range_share_start(size_t total, int rank, int ranks) {
     return total / n * r + total % n * r / n;
 }
 
-static int range_open(range_scan *s, int rank, int ranks, ivr_err *err) {
+/* This rank's share of the voxels: 1/N of the file, or its own block in
+ * memory (the sums and extremes do not depend on who counts what). */
+static void range_share(range_scan *s, int rank, int ranks) {
     const ivr_volume_info *info = s->info;
     size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
+    if (info->source == IVR_SOURCE_MEMORY) {
+        ivr_box3i own;
+        memcpy(own.lo, info->block.lo, sizeof own.lo);
+        memcpy(own.hi, info->block.hi, sizeof own.hi);
+        s->first = 0, s->count = box_voxels(&own);
+        return;
+    }
     s->first = range_share_start(total, rank, ranks);
     s->count = range_share_start(total, rank + 1, ranks) - s->first;
+}
+
+static int range_open(range_scan *s, int rank, int ranks, ivr_err *err) {
+    const ivr_volume_info *info = s->info;
+    range_share(s, rank, ranks);
     s->file_size = voxel_type_size(info->type);
     s->fd = -1;
     size_t chunk = range_chunk_voxels(s->file_size, s->count);
@@ -184,7 +216,7 @@ static int range_open(range_scan *s, int rank, int ranks, ivr_err *err) {
     s->values = info->type == IVR_I16 ? malloc(chunk * sizeof(float)) : NULL;
     if (!s->raw || (info->type == IVR_I16 && !s->values))
         return ivr_fail(err, "out of memory for the value range scan");
-    if (s->count == 0)
+    if (s->count == 0 || info->source == IVR_SOURCE_MEMORY)
         return 0;
     if (info->source == IVR_SOURCE_HDF5) {
         s->h5 = hdf5_reader_open(info, err);
@@ -349,10 +381,9 @@ static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, r
 
 size_t load_range_bytes(const ivr_volume_info *info, const range_request *req, int rank,
                         int ranks) {
-    size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
-    size_t count =
-        range_share_start(total, rank + 1, ranks) - range_share_start(total, rank, ranks);
-    size_t fsize = voxel_type_size(info->type), chunk = range_chunk_voxels(fsize, count);
+    range_scan share = {.info = info};
+    range_share(&share, rank, ranks);
+    size_t fsize = voxel_type_size(info->type), chunk = range_chunk_voxels(fsize, share.count);
     size_t values = info->type == IVR_I16 ? chunk * sizeof(float) : 0;
     size_t bins = (size_t)(info->type == IVR_F32 ? RANGE_FLOAT_BINS : range_int_bins(info->type)) *
                   sizeof(uint64_t);

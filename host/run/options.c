@@ -146,6 +146,7 @@ typedef struct {
     ivr_options *opt;
     unsigned char *seen;
     const char *args_file;
+    int library; /* options_parse_library: no volume needed, no program flags */
 } parse_ctx;
 
 /* Parses `value` of the flag spelt `flag` (as the user typed it). */
@@ -836,7 +837,7 @@ static int opt_args(const option_spec *s, const char *flag, const char *path, pa
     if (!words)
         return -1;
     int n = split_words(text, words);
-    parse_ctx inner = {ctx->opt, ctx->seen, path};
+    parse_ctx inner = {ctx->opt, ctx->seen, path, ctx->library};
     if (parse_words(n, words, &inner, err) == 0)
         return 0;
     char msg[IVR_ERR_LEN];
@@ -986,7 +987,7 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
         return ivr_fail(err, "--classification preintegrated is for the ray caster: the slice "
                              "renderer's segment length changes from pixel to pixel; drop one "
                              "of them");
-    int series = o->steps_text || options_is_list(o->volume);
+    int series = o->steps_text || (o->volume && options_is_list(o->volume));
     if (option_seen(ctx, "--prefetch") && !series)
         return ivr_fail(err, "--prefetch is for a time series: add --steps FIRST:LAST to a "
                              "pattern such as run_%%04d.nrrd, or give a .txt list of volumes");
@@ -1010,8 +1011,31 @@ static int check_combinations(const parse_ctx *ctx, ivr_err *err) {
     return 0;
 }
 
+/* The library (docs/library.md) renders one frame per call, to the path
+ * the call names: the flags of many frames and of the program's own output
+ * are not for it. */
+static int check_library(const parse_ctx *ctx, ivr_err *err) {
+    static const char *const program_only[] = {
+        "--output", "--frames",     "--orbit", "--first-frame", "--fps",          "--steps",
+        "--serve",  "--serve-bind", "--stats", "--help",        "--list-devices", "--version"};
+    for (size_t i = 0; i < sizeof program_only / sizeof *program_only; i++)
+        if (option_seen(ctx, program_only[i]))
+            return ivr_fail(err,
+                            "%s is a flag of the ivr program; the library renders one frame per "
+                            "ivr_render, to the path that call names (docs/library.md)",
+                            program_only[i]);
+    if (ctx->opt->volume && options_is_list(ctx->opt->volume))
+        return ivr_fail(err, "%s: a series is for the ivr program; the library renders one volume",
+                        ctx->opt->volume);
+    return 0;
+}
+
 static int check_options(parse_ctx *ctx, ivr_err *err) {
     ivr_options *o = ctx->opt;
+    if (ctx->library && check_library(ctx, err))
+        return -1;
+    if (ctx->library && !o->volume) /* the data come from the caller's blocks */
+        return check_combinations(ctx, err);
     if (o->list_devices || o->help || o->version)
         return 0;
     if (!o->volume)
@@ -1020,15 +1044,23 @@ static int check_options(parse_ctx *ctx, ivr_err *err) {
                                                                                                 : 0;
 }
 
-int options_parse(int argc, char **argv, ivr_options *opt, ivr_err *err) {
+static int options_parse_in(int argc, char **argv, int library, ivr_options *opt, ivr_err *err) {
     options_defaults(opt);
     unsigned char seen[OPTION_COUNT] = {0};
-    parse_ctx ctx = {opt, seen, NULL};
+    parse_ctx ctx = {opt, seen, NULL, library};
     if (parse_words(argc - 1, argv + 1, &ctx, err) == 0 && check_options(&ctx, err) == 0)
         return 0;
     options_free(opt);
     options_defaults(opt);
     return -1;
+}
+
+int options_parse(int argc, char **argv, ivr_options *opt, ivr_err *err) {
+    return options_parse_in(argc, argv, 0, opt, err);
+}
+
+int options_parse_library(int argc, char **argv, ivr_options *opt, ivr_err *err) {
+    return options_parse_in(argc, argv, 1, opt, err);
 }
 
 /* ---- --help ---- */

@@ -76,6 +76,11 @@ void options_defaults(ivr_options *opt);
  * the defaults (nothing to free). After success, options_free releases what
  * the strings of opt may point into. */
 int options_parse(int argc, char **argv, ivr_options *opt, ivr_err *err);
+/* The same for the library (docs/library.md): the volume may be absent (the
+ * caller's arrays are rendered) and the flags of the program's own frames
+ * and output (--output, --frames, --orbit, --steps, --serve, --stats, ...)
+ * are refused. */
+int options_parse_library(int argc, char **argv, ivr_options *opt, ivr_err *err);
 void options_free(ivr_options *opt);
 
 /* Prints the usage summary, one entry per flag of the table. */
