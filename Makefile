@@ -100,8 +100,13 @@ check: check-normal check-asan
 # The programs of examples/c: users of the library (docs/library.md), built
 # and run by the tests.
 EXAMPLES = $(patsubst %.c,build/$(1)/%,$(wildcard examples/c/*.c))
-build-normal: build/opt/ivr $(call TEST_BINS,opt) $(patsubst %,build/opt/%,$(TOOLS)) $(call EXAMPLES,opt)
-build-asan: build/asan/ivr $(call TEST_BINS,asan) $(patsubst %,build/asan/%,$(TOOLS)) $(call EXAMPLES,asan)
+# MPI programs the test scripts run (tests/mpi/*.c: the load, compositing
+# and library checks), linked by the generic rule against libivr.a.
+MPI_TEST_PROGS = $(patsubst %.c,build/$(1)/%,$(wildcard tests/mpi/*.c))
+build-normal: build/opt/ivr $(call TEST_BINS,opt) $(patsubst %,build/opt/%,$(TOOLS)) $(call EXAMPLES,opt) \
+              $(call MPI_TEST_PROGS,opt)
+build-asan: build/asan/ivr $(call TEST_BINS,asan) $(patsubst %,build/asan/%,$(TOOLS)) $(call EXAMPLES,asan) \
+            $(call MPI_TEST_PROGS,asan)
 examples: $(call EXAMPLES,opt)
 check-normal: build-normal
 	sh tests/run-tests.sh build/opt

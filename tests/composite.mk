@@ -1,11 +1,6 @@
 # Compositing and gathering (host/composite/composite.c, host/output/gather.c).
-#
-# The MPI check (tests/mpi/composite_check.c, run by tests/mpi/composite.sh
-# with mpirun -np 1 to 8 and 12): the root's build/<variant>/tests/% rule links
-# it against libivr.a; this fragment only makes `make check` (build-normal, build-asan) build it.
-COMPOSITE_CHECK = build/$(1)/tests/mpi/composite_check
-build-normal: $(call COMPOSITE_CHECK,opt)
-build-asan: $(call COMPOSITE_CHECK,asan)
+# Its MPI check, tests/mpi/composite_check.c, is built with every
+# tests/mpi/*.c program (MPI_TEST_PROGS in the Makefile).
 
 # The compositing-only benchmark (tools/bench-composite.c): a benchmark, not
 # a tool, so it is neither copied to the top folder nor installed. `make
