@@ -3,7 +3,8 @@
 # 2 ranks each, TCP between nodes and shared memory within one. The images
 # equal the single-node shared-memory runs' within 1/255 (2 nodes x 2 ranks
 # at i = 0, 1; 4 x 2 at i = 0, 1, 2), which also proves the MPI-IO brick
-# reads across nodes (every rank reads its own bricks of the one file).
+# reads across nodes (every rank reads its own bricks of the one file), and
+# a chunked HDF5 dataset read across nodes equals its NRRD twin byte for byte.
 # The same runs limited to shared memory (btl self,vader) fail with
 # "unreachable": the passing runs did use TCP. Each rank sees its own fake
 # node's 2 ranks (hostname, MPI_COMM_TYPE_SHARED) and takes PoCL threads
@@ -114,6 +115,21 @@ s['pocl_threads']['min'], s['pocl_threads']['max'])")
     # Every rank, on every node, read its share of the file through MPI-IO.
     [ "$(json "$out.json" "int(s['voxels_per_rank']['min'] > 0)")" -eq 1 ] ||
         fail "$shape: a rank read no voxels"
+done
+# Parallel HDF5 across nodes (docs/formats.md: HDF5): a chunked, deflated
+# dataset read by ranks on two fake nodes over TCP renders byte for byte as
+# the same data as NRRD on one machine, at i = 0 and 1.
+/usr/bin/python3 tests/mpi/hdf5_volume.py pair "$T/h5.h5" "$T/h5.nrrd" float32 chunked little attrs
+H5ARGS="--size 96x80 --view 30,25"
+for i in 0 1; do
+    out="$T/h5_i$i.png"
+    cluster_mpirun 300 node1:2,node2:2 -np 4 "$IVR" "$T/h5.h5:/fields/density" $H5ARGS -i "$i" \
+        -o "$out" > "$out.log" 2>&1 || { cat "$out.log"; fail "HDF5 across nodes, i=$i"; }
+    timeout 300 mpirun --oversubscribe --mca btl self,vader -np 4 "$IVR" "$T/h5.nrrd" $H5ARGS \
+        -i "$i" -o "$T/h5_nrrd_i$i.png" > "$out.nrrd.log" 2>&1 ||
+        { cat "$out.nrrd.log"; fail "the NRRD twin on one machine, i=$i"; }
+    cmp -s "$out" "$T/h5_nrrd_i$i.png" || fail "HDF5 across nodes, i=$i: not the NRRD image"
+    echo "HDF5 (chunked, deflate) on 2 nodes x 2 ranks, i=$i: the NRRD image on one machine, byte for byte"
 done
 # On one machine the same ranks share one node: the split is per fake node.
 single 4 "$T/one4.png" --stats "$T/one4.json"
