@@ -3,7 +3,8 @@
 # and "Raw dumps in place"), ~25 s (load 4-7; 1 minute under ASan):
 # - every streamed conversion (types, byte orders, skips, windows given and
 #   automatic, --fill; raw attached and detached, then each format that
-#   streams and its cases that do not) with 1 and 3 planes a slab writes
+#   streams and its cases that do not, HDF5 datasets of every type and
+#   layout among them) with 1 and 3 planes a slab writes
 #   the bytes, and prints the line, of the whole-volume path
 #   (IVR_CONVERT_SLAB_PLANES=0; docs/tests.md);
 # - a raw dump to a detached header with no voxel change is named in place:
@@ -180,6 +181,22 @@ for input in u16.nrrd f32.nhdr flip.nrrd gz.nrrd u16.mha f32.mhd f32end.mhd flip
     done
 done
 same nrrd 4d.nii --volume 1 --window auto
+checks=$((checks + 1))
+# HDF5 datasets (h5py): every type, contiguous and chunked + deflate, big-
+# endian, and volume 2 of a 4-D dataset.
+for t in uint8 uint16 int16 float32 float64; do
+    for l in contiguous chunked; do
+        "$PY" "$ROOT/tests/mpi/hdf5_volume.py" pair "h_${t}_$l.h5" /dev/null "$t" "$l" big attrs
+        for extra in "--window 1" "--window auto" "--out-type float"; do
+            [ "$extra" = "--window 1" ] && extra=""
+            # shellcheck disable=SC2086
+            same nrrd "h_${t}_$l.h5:/fields/density" $extra
+            checks=$((checks + 1))
+        done
+    done
+done
+"$PY" "$ROOT/tests/mpi/hdf5_volume.py" four h4.h5
+same nrrd h4.h5:/fields/density --volume 2
 checks=$((checks + 1))
 echo "ok: $checks conversions streamed with 1 and 3 planes a slab equal the whole-volume path"
 

@@ -10,6 +10,7 @@
 #include <stdio.h>
 
 #include "cv_read.h"
+#include "input/volume.h"
 
 #define CV_SLAB_PATH 4096
 
@@ -20,6 +21,11 @@ typedef struct {
     int big_endian;
     int nonfinite_zero; /* NaN and infinities read as 0 (nifticlib's rule) */
     cv_volume geom;     /* dims, geometry, space and type; data NULL */
+    /* An HDF5 dataset (path is its file): read through ivr's serial reader
+     * (host/input/hdf5.h) plane by plane instead of at an offset, in the
+     * host's byte order, float64 as float32. */
+    int hdf5;
+    ivr_volume_info h5;
 } cv_slab_source;
 
 /* The source of a headerless raw file (its size checked as cv_read_raw
@@ -47,6 +53,11 @@ int cv_vtk_source(const char *path, cv_slab_source *src);
 /* The same for MRC/CCP4 maps stored in x,y,z order (MAPC/MAPR/MAPS 1,2,3)
  * with an orthogonal cell, any mode but float16. In read_mrc.c. */
 int cv_mrc_source(const char *path, cv_slab_source *src);
+
+/* The same for an HDF5 dataset (FILE.h5:/DATASET; volume as for
+ * cv_read_hdf5): always 1, or -1 with err naming what ivr refuses in it.
+ * In read_hdf5.c. */
+int cv_hdf5_source(const char *path, long long volume, cv_slab_source *src, ivr_err *err);
 
 /* The source of INPUT (raw when raw is not NULL, else found by content as
  * cv_read does): 1 with src filled, 0 when it must be read whole, -1 on a

@@ -4,7 +4,9 @@
  * `--volume K` of a 4-D dataset as ivr, so that the NRRD written holds
  * the voxels ivr would render. Read whole, with the serial driver. */
 #include "cv_read.h"
+#include "cv_slab.h"
 
+#include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -36,6 +38,27 @@ static void read_hdf5_widen(ivr_voxel_type type, float *v, size_t n) {
     else if (type == IVR_U16)
         for (size_t i = n; i-- > 0;)
             v[i] = ((const unsigned short *)v)[i];
+}
+
+int cv_hdf5_source(const char *path, long long volume, cv_slab_source *src, ivr_err *err) {
+    memset(src, 0, sizeof *src);
+    if (volume > 1000000000LL)
+        return ivr_fail(err, "--volume %lld is too large", volume);
+    if (hdf5_read_header(path, (int)volume, &src->h5, err))
+        return -1;
+    const ivr_volume_info *info = &src->h5;
+    src->hdf5 = 1;
+    snprintf(src->path, sizeof src->path, "%s", info->data_path);
+    src->type = read_hdf5_type(info->type);
+    src->big_endian = info->big_endian; /* the host's: the library converts */
+    cv_volume_init(&src->geom);
+    for (int a = 0; a < 3; a++) {
+        src->geom.dims[a] = info->dims[a];
+        src->geom.spacing[a] = info->spacing[a];
+        src->geom.origin[a] = info->origin[a];
+    }
+    src->geom.type = src->type;
+    return 1;
 }
 
 int cv_read_hdf5(const char *path, long long volume, cv_volume *vol, ivr_err *err) {

@@ -73,6 +73,8 @@ int cv_slab_source_find(const char *path, const cv_raw_params *raw, const cv_rea
     ivr_err quiet = {0};
     if (cv_detect_format(path, &format, &quiet) != 0 || choice->array)
         return 0;
+    if (format == CV_FORMAT_HDF5)
+        return cv_hdf5_source(path, choice->volume, src, err);
     if (format == CV_FORMAT_NIFTI)
         return cv_nifti_source(path, choice->volume, src);
     if (choice->volume >= 0)

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include "cv_codes.h"
+#include "input/hdf5.h"
 #include "cv_io.h"
 #include "cv_order.h"
 #include "cv_quant.h"
@@ -73,6 +74,7 @@ typedef struct {
     const cv_options *opt;
     const cv_slab_source *src;
     FILE *in;
+    ivr_hdf5_reader *h5; /* an HDF5 source's dataset, instead of in */
     int planes;
     cv_type out;
     double win[2];
@@ -88,6 +90,7 @@ typedef struct {
 static void stream_free(stream_ctx *c) {
     if (c->in)
         fclose(c->in);
+    hdf5_reader_close(c->h5);
     free(c->bytes);
     free(c->values);
     free(c->packed);
@@ -102,8 +105,10 @@ static int stream_open(stream_ctx *c, const cv_options *opt, const cv_slab_sourc
     c->planes = cv_slab_planes(src);
     c->plane_voxels = (size_t)src->geom.dims[0] * (size_t)src->geom.dims[1];
     size_t n = c->plane_voxels * (size_t)c->planes;
-    c->in = fopen(src->path, "rb");
-    if (!c->in)
+    if (src->hdf5 && !(c->h5 = hdf5_reader_open(&src->h5, err)))
+        return -1;
+    c->in = src->hdf5 ? NULL : fopen(src->path, "rb");
+    if (!src->hdf5 && !c->in)
         return ivr_fail(err, "%s: cannot open: %s", src->path, strerror(errno));
     c->bytes = malloc(n * cv_type_size(src->type));
     c->values = malloc(n * sizeof(float));
@@ -118,6 +123,9 @@ static int stream_open(stream_ctx *c, const cv_options *opt, const cv_slab_sourc
 
 /* The stored bytes of planes z0 .. z0+nz-1. */
 static int stream_bytes(stream_ctx *c, int z0, int nz, ivr_err *err) {
+    if (c->h5) /* ivr's messages name the file and the dataset */
+        return hdf5_reader_run(c->h5, (size_t)z0 * c->plane_voxels, (size_t)nz * c->plane_voxels,
+                               c->bytes, err);
     if (cv_slab_read_bytes(c->in, c->src, z0, nz, c->bytes, err) != 0)
         return ivr_fail_prefix(err, "%s", c->src->path);
     return 0;
@@ -233,7 +241,8 @@ static int stream_copy_range(FILE *f, stream_ctx *c, ivr_err *err) {
 /* cv_write_data_fn: every slab, converted and packed, to f. */
 static int stream_write(FILE *f, void *ctx, ivr_err *err) {
     stream_ctx *c = ctx;
-    if (c->copy && (cv_type_size(c->out) == 1 || c->src->big_endian == cv_host_big_endian())) {
+    if (c->copy && c->in &&
+        (cv_type_size(c->out) == 1 || c->src->big_endian == cv_host_big_endian())) {
         int done = stream_copy_range(f, c, err);
         if (done != 0)
             return done < 0 ? -1 : 0;
