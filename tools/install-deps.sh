@@ -7,6 +7,8 @@
 # tests/tools/vti_vtk.sh (which skips, saying so, without it); slurm-wlm and
 # munge for the Slurm test (tests/slurm), which starts its own one-node Slurm.
 # libtiff-dev: ivr-convert's TIFF stacks (tools/convert/read_tiff.c).
+# python3-mpi4py (with python3-numpy): the Python layer over libivr (python/ivr,
+# docs/library.md), its example and tests/python.
 # libhdf5-openmpi-dev is parallel HDF5 (Open MPI's build): ivr reads HDF5
 # datasets in place with it; python3-h5py writes the HDF5 files of
 # tests/mpi/hdf5.sh.
@@ -19,7 +21,7 @@ libtiff-dev
 libmicrohttpd-dev libjpeg62-turbo-dev
 libhdf5-openmpi-dev python3-h5py
 clang libclang-rt-14-dev clang-format
-python3 python3-matplotlib python3-numpy
+python3 python3-matplotlib python3-numpy python3-mpi4py
 chromium chromium-driver python3-selenium ffmpeg
 python3-vtk9
 slurm-wlm munge"
