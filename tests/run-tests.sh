@@ -113,7 +113,7 @@ all_programs() {
     done
 }
 all_scripts() {
-    for s in tests/lint/*.sh tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh tests/cluster/*.sh tests/serve/*.sh tests/slurm/*.sh; do
+    for s in tests/lint/*.sh tests/e2e/*.sh tests/mpi/*.sh tests/tools/*.sh tests/python/*.sh tests/cluster/*.sh tests/serve/*.sh tests/slurm/*.sh; do
         [ -f "$s" ] && [ "$s" != tests/cluster/cluster.sh ] && echo "$s"
     done
 }
