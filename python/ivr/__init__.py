@@ -34,7 +34,7 @@ import os
 import numpy as np
 from mpi4py import MPI
 
-__all__ = ["Error", "Renderer", "render_file", "library_path", "flags_to_argv"]
+__all__ = ["Error", "Renderer", "render_file", "write_nrrd", "library_path", "flags_to_argv"]
 
 
 class Error(RuntimeError):
@@ -317,7 +317,7 @@ class Renderer:
             return empty[:3] + (f"the block has {a.ndim} dimensions, not 3 (z, y, x)",)
         if a.size == 0:
             return empty
-        if a.dtype.kind == self.dtype.kind and a.dtype.itemsize == self.dtype.itemsize and not a.dtype.isnative:
+        if not a.dtype.isnative:
             a = a.astype(a.dtype.newbyteorder("="))  # another byte order: a native copy
         if a.dtype != self._render_dtype and not (a.dtype == np.float64 and self._render_dtype == np.float32):
             return empty[:3] + (
@@ -405,6 +405,41 @@ def render_file(volume, comm=None, path=None, **flags):
         return _image(lib, session)
     finally:
         lib.ivr_destroy(session)
+
+
+def write_nrrd(path, array, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0)):
+    """Writes a whole 3-D array (z, y, x) as a raw NRRD that ivr reads
+    (docs/formats.md), for a post hoc render of a field rendered in situ:
+    spacing (dz, dy, dx) and origin (z, y, x) as for Renderer. float64 is
+    written as float32. Written to PATH.tmp, then renamed. Not collective:
+    call it on the rank that holds the array."""
+    a = np.asarray(array)
+    if a.ndim != 3:
+        raise Error(f"write_nrrd: the array has {a.ndim} dimensions, not 3 (z, y, x)")
+    if a.dtype == np.float64:
+        a = a.astype(np.float32)
+    names = {np.dtype(np.uint8): "uint8", np.dtype(np.uint16): "uint16", np.dtype(np.int16): "int16",
+             np.dtype(np.float32): "float"}
+    if a.dtype.newbyteorder("=") not in names:
+        raise Error(f"write_nrrd: dtype {a.dtype} is not one ivr renders: {_TYPE_NAMES}")
+    a = np.ascontiguousarray(a, dtype=a.dtype.newbyteorder("<"))
+    sz, sy, sx = _triple(spacing, "spacing", float)
+    oz, oy, ox = _triple(origin, "origin", float)
+    nz, ny, nx = a.shape
+    head = [f"NRRD0004", f"type: {names[a.dtype.newbyteorder('=')]}", "dimension: 3", f"sizes: {nx} {ny} {nz}"]
+    head += [
+        "space dimension: 3",
+        f"space directions: ({sx!r},0,0) (0,{sy!r},0) (0,0,{sz!r})",
+        f"space origin: ({ox!r},{oy!r},{oz!r})",
+    ]
+    if a.dtype.itemsize > 1:
+        head.append("endian: little")
+    head.append("encoding: raw")
+    tmp = os.fspath(path) + ".tmp"
+    with open(tmp, "wb") as f:
+        f.write(("\n".join(head) + "\n\n").encode())
+        a.tofile(f)
+    os.replace(tmp, path)
 
 
 def _triple(value, what, kind):
