@@ -194,8 +194,8 @@ def bad_input(f, nrrd):
         lo, block = unequal_slabs(f)
         whole = np.ascontiguousarray(f)
         expect_error("overlapping blocks (ranks 0 and 1 both the whole grid)",
-                     lambda: r.render(whole if rank < 2 else None))
-        expect_error("a hole (rank 3 holds nothing)", lambda: r.render(block if rank != 3 else None, origin=lo))
+                     lambda: r.render(whole if rank < 2 else None), "overlap")
+        expect_error("a hole (rank 3 holds nothing)", lambda: r.render(block if rank != 3 else None, origin=lo), "hole")
         for dtype, needle in ((np.complex64, "complex64"), (np.int64, "int64"), (np.uint8, "uint8")):
             expect_error(f"a {np.dtype(dtype)} block on rank 2",
                          lambda: r.render(block.astype(dtype) if rank == 2 else block, origin=lo), needle)
@@ -204,8 +204,9 @@ def bad_input(f, nrrd):
                      lambda: r.render(big, origin=lo), "leaves the grid")
         expect_error("a 2-D block", lambda: r.render(block[0] if rank == 1 else block, origin=lo), "dimensions")
         same_on_rank0(r.render(block, origin=lo), ref, "the renderer renders again after the refusals")
-    expect_error("an unknown flag", lambda: ivr.Renderer(comm, SHAPE, no_such_flag=True))
-    expect_error("a missing file", lambda: ivr.render_file(os.path.join(OUT, "missing.nrrd"), comm, **FLAGS))
+    expect_error("an unknown flag", lambda: ivr.Renderer(comm, SHAPE, no_such_flag=True), "--no-such-flag")
+    expect_error("a missing file", lambda: ivr.render_file(os.path.join(OUT, "missing.nrrd"), comm, **FLAGS),
+                 "missing.nrrd")
     expect_error("a 2-D shape", lambda: ivr.Renderer(comm, SHAPE[:2]), "three numbers")
 
 
