@@ -17,7 +17,7 @@ if sampled; then
 fi
 [ -f "$B/libivr.so" ] || fail "no $B/libivr.so: run make lib"
 export IVR_LIBRARY="$(pwd)/$B/libivr.so" PYTHONPATH="$(pwd)/python"
-timeout 300 $MPI -np 4 /usr/bin/python3 tests/python/check_insitu.py "$T" > "$T/check.log" 2>&1 ||
+timeout 120 $MPI -np 4 /usr/bin/python3 tests/python/check_insitu.py "$T" > "$T/check.log" 2>&1 ||
     { cat "$T/check.log"; fail "check_insitu.py"; }
 grep -v '^ok: .*gets None$' "$T/check.log"
 flags=$(cat "$T/flags.txt")
