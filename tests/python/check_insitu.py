@@ -53,14 +53,15 @@ def check(ok, what):
         print(f"FAIL: {what}", flush=True)
 
 
-def field(scale=1.0):
-    """A deterministic float32 field: an off-centre blob, a shell and ripples."""
+def field(zc=8):
+    """A deterministic float32 field: an off-centre blob (at z = zc), a
+    shell around it and ripples."""
     z, y, x = np.meshgrid(*(np.arange(n, dtype=np.float64) for n in SHAPE), indexing="ij")
-    r = np.sqrt(((z - 8) / 20) ** 2 + ((y - 14) / 24) ** 2 + ((x - 10) / 28) ** 2)
+    r = np.sqrt(((z - zc) / 20) ** 2 + ((y - 14) / 24) ** 2 + ((x - 10) / 28) ** 2)
     shell = np.exp(-(((r - 0.35) / 0.05) ** 2))
     blob = np.exp(-((r / 0.15) ** 2))
     ripple = 0.1 * np.sin(0.7 * x) * np.cos(0.5 * y + 0.3 * z)
-    return (scale * (shell + 0.8 * blob + ripple + 0.2)).astype(np.float32)
+    return (shell + 0.8 * blob + ripple + 0.2).astype(np.float32)
 
 
 def same_on_rank0(img, ref, what):
@@ -170,7 +171,7 @@ def main():
             lo, block = unequal_slabs(f)
             block = block.copy()
             same_on_rank0(r.render(block, origin=lo), ref, f"i={i} slabs again after the camera went back")
-            g = field(0.6)
+            g = field(zc=12)  # the blob moved: another picture, not just other numbers
             nrrd2 = os.path.join(OUT, f"field2_i{i}.nrrd")
             if rank == 0:
                 ivr.write_nrrd(nrrd2, g)
@@ -179,6 +180,8 @@ def main():
             img = r.render(block, origin=lo)
             same_on_rank0(img, ivr.render_file(nrrd2, comm, interleave=i, **FLAGS),
                           f"i={i} values changed in place, the same renderer")
+            if rank == 0:
+                check(not np.array_equal(img, ref), f"i={i} the changed values show in the image")
 
     # A float64 field is taken, converted to float32 (a copy).
     with ivr.Renderer(comm, SHAPE, dtype=np.float64, **FLAGS) as r:
