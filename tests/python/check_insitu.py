@@ -89,7 +89,7 @@ def blocks_2x2x1(f):
     by, bx = divmod(rank, 2)
     lo = (0, ys[by], xs[bx])
     inner = f[:, ys[by] : ys[by + 1], xs[bx] : xs[bx + 1]]
-    ghosted = np.full([n + 2 for n in inner.shape], -7.0, np.float32)
+    ghosted = np.full([n + 2 for n in inner.shape], -7.0, inner.dtype)
     ghosted[1:-1, 1:-1, 1:-1] = inner
     return lo, ghosted[1:-1, 1:-1, 1:-1]
 
@@ -186,6 +186,7 @@ def main():
     # A float64 field is taken, converted to float32 (a copy).
     with ivr.Renderer(comm, SHAPE, dtype=np.float64, **FLAGS) as r:
         lo, block = blocks_2x2x1(f.astype(np.float64))
+        assert block.dtype == np.float64
         same_on_rank0(r.render(block, origin=lo), ivr.render_file(nrrd, comm, **FLAGS), "float64 blocks")
 
     bad_input(f, nrrd)
