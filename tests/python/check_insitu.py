@@ -47,7 +47,8 @@ def check(ok, what):
     """Counts a failure (rank 0 decides the image checks)."""
     global failures
     if ok:
-        print(f"ok: {what}", flush=True)
+        if rank == 0:  # the other ranks' passes stay quiet, so the log reads in order
+            print(f"ok: {what}", flush=True)
     else:
         failures += 1
         print(f"FAIL: {what}", flush=True)
@@ -208,6 +209,9 @@ def bad_input(f, nrrd):
                      lambda: r.render(big, origin=lo), "leaves the grid")
         expect_error("a 2-D block", lambda: r.render(block[0] if rank == 1 else block, origin=lo), "dimensions")
         same_on_rank0(r.render(block, origin=lo), ref, "the renderer renders again after the refusals")
+    lo, block = unequal_slabs(f)
+    with ivr.Renderer(comm, SHAPE if rank != 3 else (20, 24, 29), **FLAGS) as r:
+        expect_error("grids that disagree (rank 3's x one voxel longer)", lambda: r.render(block, origin=lo))
     expect_error("an unknown flag", lambda: ivr.Renderer(comm, SHAPE, no_such_flag=True), "--no-such-flag")
     expect_error("a missing file", lambda: ivr.render_file(os.path.join(OUT, "missing.nrrd"), comm, **FLAGS),
                  "missing.nrrd")

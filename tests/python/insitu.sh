@@ -19,7 +19,7 @@ fi
 export IVR_LIBRARY="$(pwd)/$B/libivr.so" PYTHONPATH="$(pwd)/python"
 timeout 120 $MPI -np 4 /usr/bin/python3 tests/python/check_insitu.py "$T" > "$T/check.log" 2>&1 ||
     { cat "$T/check.log"; fail "check_insitu.py"; }
-grep -v '^ok: .*gets None$' "$T/check.log"
+cat "$T/check.log"
 flags=$(cat "$T/flags.txt")
 for i in 0 1; do
     timeout 120 $MPI -np 4 "$IVR" "$T/field.nrrd" $flags -i $i -o "$T/program_i$i.png" > "$T/program_i$i.log" 2>&1 ||
