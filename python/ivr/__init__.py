@@ -198,8 +198,10 @@ class Renderer:
              float64 block is converted to float32 by each render, a copy.
     flags    ivr's flags as keywords (module help: Flags), e.g. size=(640,
              480), view=(30, 20), tf="hot", interleave=1, bg=(1, 1, 1).
-             Flags that render many frames (frames, orbit, steps, serve,
-             stats) are refused: one render() is one frame.
+             The flags that make the program render many frames or write
+             its own output (output, frames, orbit, steps, serve, stats,
+             ...: docs/library.md, Flags) are refused: one render() is
+             one frame, written where its path says.
 
     Methods: render(array, origin) renders a frame; wanted_block() says
     which block a rank should read when it can read any part of the data
