@@ -4,12 +4,13 @@ post hoc image of the same field written as NRRD and rendered by
 ivr.render_file with the same flags; decompositions all on rank 0 (the
 others empty), 2 x 2 x 1 blocks with ghost layers (views, no copy), four
 z slabs of unequal thickness (one a transposed, non-contiguous view), a
-numpy memmap of the NRRD read in the blocks wanted_block() names; i = 0 and
-i = 1. A second camera and changed values render again on the same
-renderer. Bad input (overlapping blocks, a hole, complex, int64 and uint8
-blocks for a float32 grid, a block leaving the grid, an unknown flag, a
-missing file) raises ivr.Error on every rank with one message, and the
-renderer renders again afterwards.
+numpy memmap of the NRRD and a chunked h5py dataset, each read in the
+blocks wanted_block() names; i = 0 and i = 1. A second camera, values
+changed in place and float64 blocks render again on the same renderer. Bad
+input (overlapping blocks, a hole, complex, int64 and uint8 blocks for a
+float32 grid, a block leaving the grid, a 2-D block, grids that disagree,
+an unknown flag, a missing file) raises ivr.Error on every rank with one
+message, and the renderer renders again afterwards.
 
 usage: check_insitu.py DIR   (writes DIR/field.nrrd, DIR/flags.txt and the
 in-situ frames DIR/insitu_NAME_iI.png for the script to compare with the
@@ -19,6 +20,7 @@ import os
 import sys
 import traceback
 
+import h5py
 import numpy as np
 from mpi4py import MPI
 
@@ -135,8 +137,11 @@ def main():
     assert nranks == 4, "check_insitu.py runs on 4 ranks"
     f = field()
     nrrd = os.path.join(OUT, "field.nrrd")
+    h5 = os.path.join(OUT, "field.h5")
     if rank == 0:
         ivr.write_nrrd(nrrd, f)
+        with h5py.File(h5, "w") as fh:
+            fh.create_dataset("field", data=f, chunks=(5, 8, 7))
         with open(os.path.join(OUT, "flags.txt"), "w") as fh:
             fh.write(" ".join(ivr.flags_to_argv(FLAGS)) + "\n")
     comm.Barrier()
@@ -162,6 +167,11 @@ def main():
                            path=os.path.join(OUT, f"insitu_memmap_i{i}.png"))
             same_on_rank0(img, ref, f"i={i} memmap of wanted_block(): in situ == render_file")
             del mm
+            # The same from an HDF5 dataset (h5py, serial: each rank opens
+            # the file read-only and reads its box alone).
+            with h5py.File(h5, "r") as fh:
+                box = fh["field"][tuple(slice(o, o + n) for o, n in zip(lo, shape))]
+            same_on_rank0(r.render(box, origin=lo), ref, f"i={i} h5py dataset in wanted_block()'s boxes")
 
             # The same renderer, another camera, then changed values (in place).
             img = r.render(blocks_2x2x1(f)[1], origin=blocks_2x2x1(f)[0], view=(75, -10))
