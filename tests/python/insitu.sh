@@ -3,12 +3,12 @@
 # tests/python/check_insitu.py renders a 28 x 24 x 20 float field in situ,
 # handed over in blocks (all on rank 0, 2 x 2 x 1 blocks with ghost layers,
 # unequal z slabs, a memmap and an h5py dataset read in the blocks
-# wanted_block() names), at
-# i = 0 and i = 1, and compares each image bit for bit with ivr.render_file
-# of the same field written as NRRD; then bad blocks, types, flags and files
-# must raise ivr.Error on every rank. Here the ivr program renders that NRRD
-# with the same flags: its PNG must equal the in-situ PNGs bit for bit.
-# About 15 s. Normal build only: the layer loads build/opt/libivr.so.
+# wanted_block() names), at i = 0 and i = 1, and compares each image bit for
+# bit with ivr.render_file of the same field written as NRRD; then bad
+# blocks, types, flags and files must raise ivr.Error on every rank. Here
+# the ivr program renders that NRRD with the same flags: its PNG must equal
+# the in-situ PNGs bit for bit. About 10 s. Normal build only: the layer
+# loads build/opt/libivr.so.
 set -eu
 NAME=python-insitu
 . tests/lib/mpi.sh
