@@ -211,16 +211,16 @@ class Renderer:
     def __init__(self, comm, shape, spacing=(1.0, 1.0, 1.0), origin=(0.0, 0.0, 0.0), dtype="float32", **flags):
         self._lib = _load()
         self._session = None
+        self._held = None  # the block last handed to ivr (kept alive)
         self.comm, handle = _comm_handle(comm)
-        self.shape = _triple(shape, "shape", int)
-        if any(n < 1 for n in self.shape):
-            raise Error(f"shape {self.shape}: every axis needs at least one voxel")
-        self.dtype = np.dtype(dtype)
-        self._render_dtype = np.dtype(np.float32) if self.dtype == np.float64 else self.dtype
-        if self._render_dtype not in _TYPES:
-            raise Error(f"dtype {self.dtype} is not one ivr renders: {_TYPE_NAMES}")
-        spacing = _triple(spacing, "spacing", float)
-        origin = _triple(origin, "origin", float)
+        # A rank with bad arguments must not leave the others in
+        # ivr_create: every rank learns of every rank's problem first.
+        try:
+            spacing, origin = self._grid(shape, spacing, origin, dtype)
+            problem = None
+        except Error as e:
+            problem = str(e)
+        _check_all_ranks(self.comm, problem)
         self._flags = dict(flags)
         self._argv = flags_to_argv(self._flags)
         session = ctypes.c_void_p()
@@ -231,14 +231,23 @@ class Renderer:
         self._session = session
         if rc != 0:
             self._fail_and_close()
-        self._call(
-            self._lib.ivr_set_grid,
-            _INT3(*self.shape[::-1]),
-            _TYPES[self._render_dtype],
-            _DOUBLE3(*spacing[::-1]),
-            _DOUBLE3(*origin[::-1]),
-        )
-        self._held = None  # the block last handed to ivr (kept alive)
+        grid = (_INT3(*self.shape[::-1]), _TYPES[self._render_dtype], _DOUBLE3(*spacing[::-1]), _DOUBLE3(*origin[::-1]))
+        if self._lib.ivr_set_grid(self._session, *grid) != 0:
+            self._fail_and_close()
+
+    def _grid(self, shape, spacing, origin, dtype):
+        """Checks and keeps the grid's shape and type; spacing and origin as floats."""
+        self.shape = _triple(shape, "shape", int)
+        if any(n < 1 for n in self.shape):
+            raise Error(f"shape {self.shape}: every axis needs at least one voxel")
+        try:
+            self.dtype = np.dtype(dtype)
+        except TypeError:
+            raise Error(f"dtype {dtype!r} is not a numpy type ({_TYPE_NAMES})") from None
+        self._render_dtype = np.dtype(np.float32) if self.dtype == np.float64 else self.dtype
+        if self._render_dtype not in _TYPES:
+            raise Error(f"dtype {self.dtype} is not one ivr renders: {_TYPE_NAMES}")
+        return _triple(spacing, "spacing", float), _triple(origin, "origin", float)
 
     # -- helpers --
 

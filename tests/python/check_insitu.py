@@ -225,7 +225,8 @@ def bad_input(f, nrrd):
     expect_error("an unknown flag", lambda: ivr.Renderer(comm, SHAPE, no_such_flag=True), "--no-such-flag")
     expect_error("a missing file", lambda: ivr.render_file(os.path.join(OUT, "missing.nrrd"), comm, **FLAGS),
                  "missing.nrrd")
-    expect_error("a 2-D shape", lambda: ivr.Renderer(comm, SHAPE[:2]), "three numbers")
+    expect_error("a 2-D shape on rank 1", lambda: ivr.Renderer(comm, SHAPE[:2] if rank == 1 else SHAPE), "three numbers")
+    expect_error("a complex grid", lambda: ivr.Renderer(comm, SHAPE, dtype=np.complex64), "complex64")
 
 
 main()
