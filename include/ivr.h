@@ -35,6 +35,10 @@ typedef enum {
 
 typedef struct ivr_session ivr_session;
 
+/* IVR_API_VERSION of the library linked or loaded at run time, for callers
+ * (a binding loaded by name) that must refuse a library of another API. */
+int ivr_api_version(void);
+
 /* A renderer on comm (duplicated: the session's messages never meet the
  * caller's). argv holds the ivr program's flags, by the same names and
  * values (docs/running.md; argv[0] is not a flag and is skipped, as in

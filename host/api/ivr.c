@@ -144,6 +144,10 @@ static int api_parse(ivr_session *s, int argc, const char *const *argv, ivr_opti
 
 /* ---- the session ---- */
 
+int ivr_api_version(void) {
+    return IVR_API_VERSION;
+}
+
 int ivr_create(MPI_Comm comm, int argc, const char *const *argv, ivr_session **out) {
     ivr_session *s = *out = calloc(1, sizeof *s);
     if (!s)

@@ -37,6 +37,10 @@ from mpi4py import MPI
 __all__ = ["Error", "Renderer", "render_file", "write_nrrd", "library_path", "flags_to_argv"]
 
 
+# IVR_API_VERSION of include/ivr.h: the library must speak the same.
+API_VERSION = 1
+
+
 class Error(RuntimeError):
     """A failure of ivr: the message is ivr's own (the same on every rank)."""
 
@@ -114,6 +118,16 @@ def _load():
         "ivr_error": (ctypes.c_char_p, [S]),
         "ivr_destroy": (None, [S]),
     }
+    try:
+        version = lib.ivr_api_version()
+    except AttributeError:
+        version = 0
+    if version != API_VERSION:
+        raise Error(
+            f"{path}: libivr API version {version}, this package speaks version "
+            f"{API_VERSION} (include/ivr.h's IVR_API_VERSION): install the matching "
+            "libivr (make python installs both)"
+        )
     for name, (res, args) in proto.items():
         f = getattr(lib, name)
         f.restype, f.argtypes = res, args
