@@ -102,7 +102,7 @@ demo: deps
 	$(MAKE) all
 	sh tools/demo.sh
 
-bench: ivr ivr-convert
+bench: ivr ivr-convert build/opt/ivr-roofline
 	sh tools/bench-single.sh
 
 # Binaries; the manual (README.md with the figures it links) in

@@ -8,6 +8,12 @@
 # Then the load: load, upload and time to first frame on one rank for the
 # skull at 256^3 and 512^3, and on 8 ranks (512^3) the load at i = 0..3,
 # the median of BENCH_LOAD_RUNS runs (default 3) with bytes read per rank.
+# First the roofline (build/opt/ivr-roofline, docs/benchmarks.md: Roofline):
+# the best a sample can cost on this OpenCL device, on all its threads and
+# on one, a plain packet loop on one core, and one core's read and copy
+# bandwidth; each ray-casting figure is then also printed as a fraction of
+# the best sample, ivr on one PoCL thread (512x512) against the packet
+# loop, and each load's bytes per second against read and copy.
 # A benchmark, never a test: figures depend on the machine and its load.
 set -eu
 OUT=${BENCH_OUT:-build/bench}
@@ -28,6 +34,19 @@ frames() { sed -n 's/^frame \([0-9]*\)\/[0-9]*: \([0-9.]*\) s.*render \([0-9.]*\
 
 echo "ivr single-rank benchmark on $(nproc) cores, load average $(cut -d' ' -f1-3 /proc/loadavg)"
 sh tools/cpu-isa.sh ./ivr
+ROOF=${BENCH_ROOFLINE:-build/opt/ivr-roofline}
+echo "roofline: every PoCL thread, then one (ivr-roofline; docs/benchmarks.md: Roofline)"
+"$ROOF" | tee "$OUT/roofline.txt"
+POCL_MAX_PTHREAD_COUNT=1 "$ROOF" --only gather,composite | grep -v 'load average' |
+    sed 's/^roofline /roofline one thread: /' | tee "$OUT/roofline-1.txt"
+# FIGURE of a roofline file: its number; ratio A B: A / B to 3 digits.
+roof() { sed -n "s/^roofline\( one thread:\)* $2: \([0-9.]*\) .*/\2/p" "$1" | head -n 1; }
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (a == "" || b == "" || b == 0) print "-"; else printf "%.3g", a / b }'; }
+best=$(roof "$OUT/roofline.txt" composite)
+best1=$(roof "$OUT/roofline-1.txt" composite)
+packet=$(roof "$OUT/roofline.txt" packet)
+read_bw=$(roof "$OUT/roofline.txt" read)
+copy_bw=$(roof "$OUT/roofline.txt" copy)
 cold=$(mktemp -d)
 POCL_CACHE_DIR="$cold" $MPI ./ivr "$VOL" --size 64x64 --stats "$OUT/cold.json" -o "$OUT/cold.png" > /dev/null
 POCL_CACHE_DIR="$cold" $MPI ./ivr "$VOL" --size 64x64 --stats "$OUT/warm.json" -o "$OUT/warm.png" > /dev/null
@@ -35,7 +54,8 @@ rm -rf "$cold"
 stage() { sed -n "/\"$2\"/,/}/s/.*\"max\":[^0-9]*\([0-9.e-]*\).*/\1/p" "$1" | head -n 1; }
 printf 'kernel build + upload: cold %.3f s, warm %.3f s\n' "$(stage "$OUT/cold.json" upload)" \
     "$(stage "$OUT/warm.json" upload)"
-printf '%-28s %12s %12s %14s\n' "256^3 uint8, 1024x1024" "ms/frame" "render ms" "M samples/s"
+printf '%-28s %12s %12s %14s %12s\n' "256^3 uint8, 1024x1024" "ms/frame" "render ms" "M samples/s" \
+    "of best"
 # Shaded with either gradient mode (--gradients), and the slice renderer
 # (--renderer slices, unlit) on the same volume and view.
 for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"; do
@@ -45,8 +65,18 @@ for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"
     r=$(frames "$OUT/log$shade.txt" | awk '{ print $3 * 1000 }' | median)
     rate=$(frames "$OUT/log$shade.txt" | awk '{ print $4 / $3 / 1e6 }' | median)
     samples=$(frames "$OUT/log$shade.txt" | awk 'NR == 1 { print $4 }')
-    printf '%-28s %12.1f %12.1f %14.1f   (%s samples a frame)\n' "${shade#--}" "$f" "$r" "$rate" \
-        "$samples"
+    printf '%-28s %12.1f %12.1f %14.1f %12s   (%s samples a frame)\n' "${shade#--}" "$f" "$r" \
+        "$rate" "$(ratio "$rate" "$best")" "$samples"
+done
+# The same on one PoCL thread (one core), smaller so that it stays short:
+# against the best sample on one thread and, unlit, the plain packet loop.
+printf '%-28s %14s %12s %14s\n' "one thread, 512x512" "M samples/s" "of best" "of packet loop"
+for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"; do
+    POCL_MAX_PTHREAD_COUNT=1 $MPI ./ivr "$VOL" --size 512x512 --tf "$OUT/faint.tf" --ert 1 \
+        --frames 4 --orbit 0 $shade -o "$OUT/frame.png" > "$OUT/log1$shade.txt"
+    rate=$(frames "$OUT/log1$shade.txt" | awk '{ print $4 / $3 / 1e6 }' | median)
+    case "$shade" in *--shade*) vs=- ;; *) vs=$(ratio "$rate" "$packet") ;; esac
+    printf '%-28s %14.1f %12s %14s\n' "${shade#--}" "$rate" "$(ratio "$rate" "$best1")" "$vs"
 done
 if [ -f datasets/mri-brain.nrrd ]; then
         $MPI ./ivr datasets/mri-brain.nrrd --args datasets/mri-brain.args --size 1024x1024 \
@@ -61,23 +91,28 @@ fi
 
 # KEY's SUB number in a --stats file: the first SUB after the line naming KEY.
 jget() { sed -n "/\"$2\"/,/}/s/.*\"$3\":[^0-9]*\([0-9.e+-]*\).*/\1/p" "$1" | head -n 1; }
-printf '%-28s %10s %10s %14s %16s\n' "skull, one rank, 64x64" "load s" "upload s" "first frame s" \
-    "bytes read"
+printf '%-28s %10s %10s %14s %16s %9s %8s %8s\n' "skull, one rank, 64x64" "load s" "upload s" \
+    "first frame s" "bytes read" "GB/s" "of read" "of copy"
 for n in 256 512; do
     vol="$OUT/skull-$n.nrrd"
     [ -f "$vol" ] || ./ivr-convert --generate "skull:$n" "$vol" > /dev/null
     $MPI ./ivr "$vol" --size 64x64 --stats "$OUT/first-$n.json" -o "$OUT/first.png" > /dev/null
     f="$OUT/first-$n.json"
-    printf '%-28s %10.3f %10.3f %14.3f %16s\n' "$n^3 uint8" "$(jget "$f" load max)" \
-        "$(jget "$f" upload max)" "$(jget "$f" total max)" "$(jget "$f" bytes_read_per_rank max)"
+    bytes=$(jget "$f" bytes_read_per_rank max)
+    gbs=$(ratio "$bytes" "$(jget "$f" load max | awk '{ print $1 * 1e9 }')")
+    printf '%-28s %10.3f %10.3f %14.3f %16s %9s %8s %8s\n' "$n^3 uint8" "$(jget "$f" load max)" \
+        "$(jget "$f" upload max)" "$(jget "$f" total max)" "$bytes" "$gbs" \
+        "$(ratio "$gbs" "$read_bw")" "$(ratio "$gbs" "$copy_bw")"
 done
 # The load stage at every i on 8 ranks: every member of a group reads its
 # share of the group's box once (host/load/load.h), so bytes read per rank stay
 # about S/8 whatever i is.
 MPI8="mpirun --oversubscribe --bind-to none --mca btl self,vader -np 8"
 RUNS=${BENCH_LOAD_RUNS:-3}
-printf '%-28s %10s %22s   %s\n' "skull 512^3, N=8, 64x64" "load s" "bytes read per rank" \
-    "(load s of each run)"
+# GB/s: the bytes all ranks read over the slowest rank's load, against one
+# core's read bandwidth.
+printf '%-28s %10s %22s %8s %8s   %s\n' "skull 512^3, N=8, 64x64" "load s" "bytes read per rank" \
+    "GB/s" "of read" "(load s of each run)"
 for i in 0 1 2 3; do
     runs=""
     for r in $(seq "$RUNS"); do
@@ -87,6 +122,9 @@ for i in 0 1 2 3; do
         runs="$runs $(jget "$f" load max)"
     done
     f="$OUT/load8-$i-1.json"
-    printf '%-28s %10.3f %22s   (%s )\n' "i=$i" "$(echo "$runs" | tr ' ' '\n' | sed '/^$/d' | median)" \
-        "$(jget "$f" bytes_read_per_rank min)..$(jget "$f" bytes_read_per_rank max)" "$runs"
+    load=$(echo "$runs" | tr ' ' '\n' | sed '/^$/d' | median)
+    gbs=$(ratio "$(jget "$f" bytes_read_per_rank total)" "$(echo "$load" | awk '{ print $1 * 1e9 }')")
+    printf '%-28s %10.3f %22s %8s %8s   (%s )\n' "i=$i" "$load" \
+        "$(jget "$f" bytes_read_per_rank min)..$(jget "$f" bytes_read_per_rank max)" "$gbs" \
+        "$(ratio "$gbs" "$read_bw")" "$runs"
 done
