@@ -121,6 +121,7 @@ static void ivr_fade_filter(filter_spec *fs, int f) {
         fs->sigma[e] = (float)sigma;
         fs->trans[e] = (float)exp(-fs->length * sigma);
     }
+    filter_keep_build(fs);
 }
 
 void ivr_auto_spec(const ivr_options *opt, const ivr_source *source, tf_auto_spec *a) {

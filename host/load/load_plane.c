@@ -158,10 +158,16 @@ static void load_choose_values(const load_ctx *c, const load_zpass *z, int k, fl
     const float *lo = slot + z->plane, *hi = lo + z->plane;
     float *fit = slot + 3 * z->plane, wsum = load_z_wsum(z, k, &z->chan[0]);
     float fsum = load_z_wsum(z, k, &z->chan[3]);
+    const filter_spec *f = c->filter;
     for (size_t i = 0; i < z->plane; i++) {
-        float v = fit[i] / fsum;
+        float v = fit[i] / fsum, sigma_mean = slot[i] / wsum;
         v = v < lo[i] ? lo[i] : v > hi[i] ? hi[i] : v;
-        slot[i] = filter_choose(c->filter, slot[i] / wsum, lo[i], hi[i], v);
+        /* 8-bit voxels: most points keep their rounded value, decided
+         * inline (filter_keeps_direct); the others take the full choice. */
+        float stored = filter_round_clamp(v, 255.0f);
+        slot[i] = f->keep_direct && filter_keeps_direct(f, sigma_mean, stored)
+                      ? stored
+                      : filter_choose(f, sigma_mean, lo[i], hi[i], v);
     }
 }
 

@@ -47,7 +47,29 @@ int filter_opacity_build(const tf_function *tf, double lo, double hi, int entrie
         f->sigma[e] = (float)sigma;
         f->trans[e] = (float)exp(-length * sigma);
     }
+    filter_keep_build(f);
     return 0;
+}
+
+/* The margin of filter_keep_build in transmittance: far above expf's error
+ * (an ulp or two, < 1.2e-7 below 1) and the rounding of |t - target| and
+ * of the float bounds. */
+#define FILTER_KEEP_MARGIN 1e-5
+
+void filter_keep_build(filter_spec *f) {
+    f->keep_direct = filter_sigma_direct(f) != NULL;
+    for (int v = 0; f->keep_direct && v < 256; v++) {
+        double t = f->trans[v], lo, hi;
+        if (t <= FILTER_KEEP) { /* kept where target <= t + KEEP: L sigma large enough */
+            lo = -log(t + FILTER_KEEP - FILTER_KEEP_MARGIN), hi = INFINITY;
+        } else { /* kept where target >= t - KEEP: L sigma small enough (target <= 1) */
+            lo = 0.0, hi = -log(t - FILTER_KEEP + FILTER_KEEP_MARGIN);
+        }
+        /* Rounded inwards, so that the float bounds are inside the exact ones. */
+        float flo = (float)lo, fhi = (float)hi;
+        f->keep[0][v] = (double)flo < lo ? nextafterf(flo, INFINITY) : flo;
+        f->keep[1][v] = (double)fhi > hi ? nextafterf(fhi, -INFINITY) : fhi;
+    }
 }
 
 size_t filter_table_bytes(int kind, int entries) {
@@ -92,8 +114,10 @@ static float filter_stored(const filter_spec *f, float v) {
 
 float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, float own) {
     float prod = f->length * sigma_mean;
-    float target = prod == 0.0f ? 1.0f : expf(-prod); /* air: no call, the same float */
     float best = filter_stored(f, own);
+    if (f->keep_direct && filter_keeps_direct(f, sigma_mean, best)) /* best: a whole 0 .. 255 */
+        return best;
+    float target = prod == 0.0f ? 1.0f : expf(-prod); /* air: no call, the same float */
     float best_err = fabsf(filter_lookup(f, f->trans, best) - target);
     float span = hi - lo;
     if (best_err <= FILTER_KEEP) {

@@ -52,6 +52,10 @@ typedef struct {
     float round_hi;  /* 255, 65535, or 0: float voxels are not rounded */
     float *sigma;    /* entries: extinction per opacity unit */
     float *trans;    /* entries: exp(-L sigma) */
+    /* 8-bit voxels (filter_sigma_direct): value v is kept without expf
+     * where L sigma_mean lies in [keep[0][v], keep[1][v]] (filter_keep_build). */
+    int keep_direct;
+    float keep[2][256];
 } filter_spec;
 
 /* The bytes filter_opacity_build allocates for `entries` (the extinction
@@ -67,6 +71,26 @@ void filter_plain(int kind, filter_spec *f);
 int filter_opacity_build(const tf_function *tf, double lo, double hi, int entries, double length,
                          ivr_voxel_type mtype, filter_spec *f, ivr_err *err);
 void filter_free(filter_spec *f);
+
+/* The bounds of filter_spec.keep from the current transmittance table
+ * (filter_opacity_build calls it; call it again after changing trans):
+ * where L sigma_mean is inside them, expf's target is certainly within
+ * FILTER_KEEP of the stored value's transmittance (with a margin that
+ * covers expf's and the subtraction's rounding), so filter_choose keeps
+ * the value as it would with expf, without calling it; elsewhere it takes
+ * the full path. The same results bit for bit, a table over the transfer
+ * function instead of expf per held point. */
+void filter_keep_build(filter_spec *f);
+
+/* For a spec with keep_direct: whether filter_choose keeps the stored
+ * value `stored` (a whole 0 .. 255) at sigma_mean by the bounds alone
+ * (then it returns `stored`); inline, so that the load's loop over a plane
+ * calls filter_choose only where it must. */
+static inline int filter_keeps_direct(const filter_spec *f, float sigma_mean, float stored) {
+    float prod = f->length * sigma_mean;
+    int v = (int)stored;
+    return prod >= f->keep[0][v] && prod <= f->keep[1][v];
+}
 
 /* fminf(fmaxf(roundf(v), 0), hi) for an integer hi < 2^23, without the
  * library calls (they dominated the load): NaN, negative and zero give 0,

@@ -112,6 +112,55 @@ static void test_choose(void **state) {
     filter_free(&f);
 }
 
+/* filter_choose of f and of the same spec without the keep bounds at
+ * (sigma_mean, own), bit for bit; 1 where the bounds keep own. */
+static int same_choice(const filter_spec *f, float sigma_mean, float lo, float hi, float own) {
+    filter_spec slow = *f;
+    slow.keep_direct = 0;
+    float fast = filter_choose(f, sigma_mean, lo, hi, own);
+    float full = filter_choose(&slow, sigma_mean, lo, hi, own);
+    assert_memory_equal(&fast, &full, sizeof fast);
+    float prod = f->length * sigma_mean;
+    return prod >= f->keep[0][(int)own] && prod <= f->keep[1][(int)own];
+}
+
+/* The 8-bit keep bounds (no expf where the stored value is kept) choose
+ * what the full path chooses, bit for bit: every stored value, L sigma_mean
+ * on a grid over 0 .. 12 (transmittance 1 .. 6e-6) and at each bound and
+ * its 4 float neighbours either side; the bounds are taken for most of
+ * the grid, and only for a table of the 8-bit values themselves. */
+static void test_choose_keep(void **state) {
+    (void)state;
+    filter_spec f;
+    plate_spec(0, 255, 256, IVR_U8, &f);
+    assert_true(f.keep_direct);
+    long kept = 0, points = 0;
+    for (int v = 0; v < 256; v++) {
+        float own = (float)v;
+        for (int k = 0; k <= 6000; k++, points++)
+            kept += same_choice(&f, (float)k * 0.001f, 0, 255, own);
+        for (int b = 0; b < 2; b++) {
+            float edge = f.keep[b][v] / f.length; /* L = 2: exact */
+            if (!isfinite(edge))
+                continue;
+            float up = edge, down = edge;
+            for (int n = 0; n <= 4; n++) {
+                same_choice(&f, up, 0, 255, own);
+                same_choice(&f, down, 0, 255, own);
+                up = nextafterf(up, INFINITY), down = nextafterf(down, 0);
+            }
+        }
+    }
+    assert_true(kept > points / 2);
+    filter_free(&f);
+    plate_spec(0, 4095, 4096, IVR_U16, &f);
+    assert_false(f.keep_direct);
+    filter_free(&f);
+    plate_spec(10, 255, 256, IVR_U8, &f);
+    assert_false(f.keep_direct);
+    filter_free(&f);
+}
+
 static void test_round_clamp(void **state) {
     (void)state;
     assert_true(filter_round_clamp(2.5f, 255) == 3.0f);
@@ -125,7 +174,7 @@ int main(void) {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test(test_names),        cmocka_unit_test(test_sigma),
         cmocka_unit_test(test_sigma_direct), cmocka_unit_test(test_choose),
-        cmocka_unit_test(test_round_clamp),
+        cmocka_unit_test(test_round_clamp),  cmocka_unit_test(test_choose_keep),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }
