@@ -17,6 +17,8 @@
 #define FV float16
 #define IV int16
 #define UV uint16
+/* The helpers must inline (PoCL passes vector arguments through memory). */
+#define ROOF_INLINE inline __attribute__((always_inline))
 typedef uint __attribute__((aligned(1))) roof_uint_a1;
 typedef ulong __attribute__((aligned(4))) roof_ulong_a4;
 #define ROOF_LANES(F)                                                                              \
@@ -28,7 +30,7 @@ typedef ulong __attribute__((aligned(4))) roof_ulong_a4;
 #define ROOF_HW_GATHER 1
 #endif
 
-inline UV roof_word(__global const uchar *p, IV off) {
+ROOF_INLINE UV roof_word(__global const uchar *p, IV off) {
 #ifdef ROOF_HW_GATHER
 #define ROOF_W(h)                                                                                  \
     as_uint8(__builtin_ia32_gatherd_d256((int8)(0), (__global const int *)p, as_int8(off.h),       \
@@ -42,7 +44,7 @@ inline UV roof_word(__global const uchar *p, IV off) {
 #endif
 }
 
-inline ulong16 roof_pair(__global const ulong *p, IV i) {
+ROOF_INLINE ulong16 roof_pair(__global const ulong *p, IV i) {
 #ifdef ROOF_HW_GATHER
 #define ROOF_Q(v)                                                                                  \
     as_ulong4(__builtin_ia32_gatherd_q256((long4)(0), (__global const long *)p, v, (long4)(-1), 8))
@@ -57,7 +59,7 @@ inline ulong16 roof_pair(__global const ulong *p, IV i) {
 
 /* The lower corner along an axis of d points and the fraction: q clamped
  * to [0, d - 1], truncated, at most d - 2. */
-inline IV roof_cell(FV q, int d, FV *frac) {
+ROOF_INLINE IV roof_cell(FV q, int d, FV *frac) {
     q = q > 0.0f ? q : (FV)(0.0f);
     q = q < (float)(d - 1) ? q : (FV)((float)(d - 1));
     IV i = min(convert_int16(q), d - 2);
@@ -65,12 +67,12 @@ inline IV roof_cell(FV q, int d, FV *frac) {
     return i;
 }
 
-inline FV roof_byte(UV w, uint k) {
+ROOF_INLINE FV roof_byte(UV w, uint k) {
     return convert_float16((w >> (8u * k)) & 0xffu);
 }
 
 /* The trilinear sample at voxel coordinates (qx, qy, qz). */
-inline FV roof_sample(__global const uchar *vol, int4 dims, FV qx, FV qy, FV qz) {
+ROOF_INLINE FV roof_sample(__global const uchar *vol, int4 dims, FV qx, FV qy, FV qz) {
     FV fx, fy, fz;
     IV ix = roof_cell(qx, dims.x, &fx), iy = roof_cell(qy, dims.y, &fy);
     IV iz = roof_cell(qz, dims.z, &fz);
@@ -99,7 +101,7 @@ inline FV roof_sample(__global const uchar *vol, int4 dims, FV qx, FV qy, FV qz)
 #define ROOF_LANE_V (FV)(0, 0, 0, 0, 1, 1, 1, 1, 2, 2, 2, 2, 3, 3, 3, 3)
 
 /* The out index of each lane of the packet at (gu, gv). */
-inline void roof_store(__global float *out, int nu, int gu, int gv, int comp, int c, FV v) {
+ROOF_INLINE void roof_store(__global float *out, int nu, int gu, int gv, int comp, int c, FV v) {
     float a[16];
     vstore16(v, 0, a);
     for (int l = 0; l < 16; l++) {
@@ -121,7 +123,7 @@ __kernel void roofline_gather(ROOF_ARGS, __global float *out) {
 
 /* Entry e's pair p (0 opacity, 1..3 red, green, blue) at fraction f:
  * table[8e + 2p], table[8e + 2p + 1] are the values at entries e, e + 1. */
-inline FV roof_tf(__global const float *table, IV e, int p, FV f) {
+ROOF_INLINE FV roof_tf(__global const float *table, IV e, int p, FV f) {
     ulong16 w = roof_pair((__global const ulong *)table, e * 4 + p);
     FV v0 = as_float16(convert_uint16(w)), v1 = as_float16(convert_uint16(w >> 32));
     return v0 + f * (v1 - v0);
