@@ -1,6 +1,6 @@
 #!/bin/sh
 # ivr-roofline (tools/roofline/, docs/benchmarks.md: Roofline) stays honest;
-# a few seconds (about 3 s normal, 6 s ASan):
+# seconds (cold PoCL cache: about 4 s normal, 7 s ASan; warm: under 2 s):
 # - --check: every microbenchmark's result on a tiny case (8^3 volume, 8x8
 #   rays) equals the C reference (device kernels within 1e-4, the host
 #   packet loop exactly), the bandwidth sum equals its closed form;
