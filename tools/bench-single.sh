@@ -37,7 +37,7 @@ sh tools/cpu-isa.sh ./ivr
 ROOF=${BENCH_ROOFLINE:-build/opt/ivr-roofline}
 echo "roofline: every PoCL thread, then one (ivr-roofline; docs/benchmarks.md: Roofline)"
 "$ROOF" | tee "$OUT/roofline.txt"
-POCL_MAX_PTHREAD_COUNT=1 "$ROOF" --only gather,composite | grep -v 'load average' |
+POCL_MAX_PTHREAD_COUNT=1 "$ROOF" --only gather,composite | grep -v 'load average\|cpu:' |
     sed 's/^roofline /roofline one thread: /' | tee "$OUT/roofline-1.txt"
 # FIGURE of a roofline file: its number; ratio A B: A / B to 3 digits.
 roof() { sed -n "s/^roofline\( one thread:\)* $2: \([0-9.]*\) .*/\2/p" "$1" | head -n 1; }

@@ -40,6 +40,8 @@ if "$ROOF" --quick --runs 3 > "$DIR/quick.log" 2>&1; then
     [ "$(grep -c '^roofline load average: [0-9.]* [0-9.]* [0-9.]*$' "$DIR/quick.log")" -eq 2 ] ||
         fail "no load average before and after: $(cat "$DIR/quick.log")"
     grep -q '^roofline device: .*, [0-9]* compute units$' "$DIR/quick.log" || fail "no device line"
+    grep -q '^roofline cpu: .*, [0-9]* cores, vector ISA [A-Za-z0-9-]*$' "$DIR/quick.log" ||
+        fail "no CPU line: $(cat "$DIR/quick.log")"
     grep -q 'AVX-512\|AVX2\|scalar' "$DIR/quick.log" || fail "the packet line names no ISA"
 else
     fail "--quick failed: $(cat "$DIR/quick.log")"

@@ -84,6 +84,26 @@ static void roof_loadavg(void) {
     printf("roofline load average: %s\n", text);
 }
 
+/* The CPU model (/proc/cpuinfo) and the vector ISA the packet loop was
+ * built for, so that the figures name their machine even without make
+ * bench's tools/cpu-isa.sh line. */
+static void roof_cpu(void) {
+    char line[256], model[200] = "unknown";
+    FILE *f = fopen("/proc/cpuinfo", "r");
+    while (f && fgets(line, sizeof line, f)) {
+        char *colon = strchr(line, ':');
+        if (!strncmp(line, "model name", 10) && colon) {
+            snprintf(model, sizeof model, "%s", colon + 2);
+            model[strcspn(model, "\n")] = 0;
+            break;
+        }
+    }
+    if (f)
+        fclose(f);
+    printf("roofline cpu: %s, %ld cores, vector ISA %s\n", model, sysconf(_SC_NPROCESSORS_ONLN),
+           roof_packet_isa());
+}
+
 /* "roofline NAME: RATE UNIT (median of N: r1 r2 ...; what)" */
 static void roof_print(const char *name, double amount, const double *seconds, int runs,
                        double scale, const char *unit, const char *what) {
@@ -254,8 +274,10 @@ int main(int argc, char **argv) {
     if (roof_parse(argc, argv, &o))
         return roof_usage();
     int bad = 0;
-    if (!o.check)
+    if (!o.check) {
+        roof_cpu();
         roof_loadavg();
+    }
     if (roof_wanted(&o, "gather") || roof_wanted(&o, "composite")) {
         char err[4600];
         roof_cl *cl = roof_cl_open(o.kernels, err, sizeof err);
