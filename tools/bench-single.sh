@@ -71,9 +71,17 @@ done
 # The same on one PoCL thread (one core), smaller so that it stays short:
 # against the best sample on one thread and, unlit, the plain packet loop.
 printf '%-28s %14s %12s %14s\n' "one thread, 512x512" "M samples/s" "of best" "of packet loop"
+# A run that fails is reported and the benchmark goes on (the slice
+# renderer on one PoCL thread has been seen to crash now and then).
 for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"; do
+    rc=0
     POCL_MAX_PTHREAD_COUNT=1 $MPI ./ivr "$VOL" --size 512x512 --tf "$OUT/faint.tf" --ert 1 \
-        --frames 4 --orbit 0 $shade -o "$OUT/frame.png" > "$OUT/log1$shade.txt"
+        --frames 4 --orbit 0 $shade -o "$OUT/frame.png" > "$OUT/log1$shade.txt" 2>&1 || rc=$?
+    if [ "$rc" -ne 0 ]; then
+        printf '%-28s %14s   (ivr failed with exit %s: %s)\n' "${shade#--}" - "$rc" \
+            "$OUT/log1$shade.txt"
+        continue
+    fi
     rate=$(frames "$OUT/log1$shade.txt" | awk '{ print $4 / $3 / 1e6 }' | median)
     case "$shade" in *--shade*) vs=- ;; *) vs=$(ratio "$rate" "$packet") ;; esac
     printf '%-28s %14.1f %12s %14s\n' "${shade#--}" "$rate" "$(ratio "$rate" "$best1")" "$vs"
