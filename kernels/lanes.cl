@@ -521,7 +521,7 @@ IVR_INLINE void LANE_FN(slice_march)(__global const VOXEL *vol, __global const f
     float lo1 = ivr_component(b->box_lo, a1), hi1 = ivr_component(b->box_hi, a1);
     float lo2 = ivr_component(b->box_lo, a2), hi2 = ivr_component(b->box_hi, a2);
     int d1 = ivr_icomponent(dims, a1), d2 = ivr_icomponent(dims, a2);
-    int da_last = max(ivr_icomponent(dims, axis) - 2, 0);
+    int plane_last = ivr_icomponent(dims, axis) - 1, da_last = max(plane_last - 1, 0);
     FV roa = axis == 0 ? rox : axis == 1 ? roy : roz;
     FV ro1 = axis == 0 ? roy : rox, rd1 = axis == 0 ? rdy : rdx;
     FV ro2 = axis == 2 ? roy : roz, rd2 = axis == 2 ? rdy : rdz;
@@ -542,9 +542,13 @@ IVR_INLINE void LANE_FN(slice_march)(__global const VOXEL *vol, __global const f
         FV f1, f2;
         IV i1 = LANE_FN(cell_of)((q1 - o1) * is1, d1, &f1);
         IV i2 = LANE_FN(cell_of)((q2 - o2) * is2, d2, &f2);
+        /* The plane read: a lane that has walked off the stack (k = -1 or
+         * dims, its walk done) still reads with the others, so its read is
+         * kept inside the brick; its result is never used. */
+        IV kr = min(max(k, 0), plane_last);
         if (occ_block > 0 && LANE_FN(any_set)(cross)) {
             /* The block of cell (min(k, d - 2), i1, i2) in axis order. */
-            IV ka = min(k, da_last);
+            IV ka = min(kr, da_last);
             IV cx = axis == 0 ? ka : i1,
                cy = axis == 0   ? i1
                     : axis == 1 ? ka
@@ -564,7 +568,7 @@ IVR_INLINE void LANE_FN(slice_march)(__global const VOXEL *vol, __global const f
         }
         if (LANE_FN(any_set)(cross)) {
             taken = cross ? taken + 1 : taken;
-            FV value = LANE_FN(plane_sample)(vol, dims, axis, k, i1, f1, i2, f2);
+            FV value = LANE_FN(plane_sample)(vol, dims, axis, kr, i1, f1, i2, f2);
             IV e;
             FV ef, sr, sg, sb;
             FV sa = LANE_FN(tf_alpha)(table, p->tf, value, &e, &ef);
