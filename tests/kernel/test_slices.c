@@ -3,7 +3,9 @@
  * samples then lie on the same planes), within 1e-4 per channel; at 45°,
  * where the slice axis switches, no slices go missing (the opacity of a
  * constant volume is continuous across the switch, and every pixel the ray
- * caster sees is covered). */
+ * caster sees is covered); no lane of either renderer reads outside the
+ * brick (guard pages around it). */
+#define _DEFAULT_SOURCE /* MAP_ANONYMOUS */
 #include <math.h>
 #include <setjmp.h>
 #include <stdarg.h>
@@ -12,6 +14,8 @@
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <cmocka.h>
 
@@ -217,8 +221,56 @@ static void test_skipping_and_termination(void **state) {
     free(other);
 }
 
+/* The brick at the start of a mapping whose pages before and after it are
+ * inaccessible (PROT_NONE): a kernel that reads outside the brick, in any
+ * lane, faults here at once instead of now and then (the device uses the
+ * host's voxels in place). Perspective and orthographic views from every
+ * side, both renderers; the images are those of the same brick in an
+ * ordinary array, bit for bit. */
+static void test_reads_stay_inside_the_brick(void **state) {
+    (void)state;
+    size_t page = (size_t)sysconf(_SC_PAGESIZE), bytes = (size_t)NX * NY * NZ;
+    size_t span = (bytes + page - 1) / page * page;
+    unsigned char *map =
+        mmap(NULL, span + 2 * page, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    assert_true(map != MAP_FAILED);
+    uint8_t *guarded = map + page;
+    assert_int_equal(mprotect(map, page, PROT_NONE), 0);
+    assert_int_equal(mprotect(guarded + span, page, PROT_NONE), 0);
+    static uint8_t plain_data[NX * NY * NZ];
+    render_brick g = make_brick(guarded, 0), b = make_brick(plain_data, 0);
+    enum { W = 40, H = 36 };
+    float *in = malloc(16 * W * H), *out = malloc(16 * W * H);
+    tf_table t = make_table(0.5, 0.03); /* faint: no pixel stops early */
+    const double views[][2] = {{0, 0},    {90, 0},   {180, 0},  {270, 0},  {30, 80},
+                               {30, -80}, {215, 25}, {35, -25}, {120, 50}, {300, -50}};
+    for (int persp = 0; persp < 2; persp++)
+        for (size_t v = 0; v < sizeof views / sizeof views[0]; v++)
+            for (int renderer = 0; renderer < 2; renderer++) {
+                camera_request r = {0};
+                r.zoom = 0.8;
+                r.fov_deg = 40;
+                r.perspective = persp;
+                r.has_view = 1;
+                r.azimuth = views[v][0];
+                r.elevation = views[v][1];
+                ivr_camera cam;
+                ivr_err err;
+                assert_int_equal(camera_setup(&r, b.box_lo, b.box_hi, W, H, &cam, &err), 0);
+                render_settings s = settings(renderer ? RENDER_SLICES : RENDER_RAYCAST, 0.5);
+                draw(&g, &t, &cam, &s, out);
+                draw(&b, &t, &cam, &s, in);
+                assert_memory_equal(in, out, 16 * W * H);
+            }
+    free(in);
+    free(out);
+    tf_table_free(&t);
+    munmap(map, span + 2 * page);
+}
+
 int main(void) {
     const struct CMUnitTest tests[] = {
+        cmocka_unit_test(test_reads_stay_inside_the_brick),
         cmocka_unit_test(test_axis_view_matches_raycast),
         cmocka_unit_test(test_axis_switch_coverage),
         cmocka_unit_test(test_skipping_and_termination),
