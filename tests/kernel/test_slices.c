@@ -221,6 +221,33 @@ static void test_skipping_and_termination(void **state) {
     free(other);
 }
 
+/* Every view of `views` in both projections, by one context on brick b:
+ * the frames one after another in out (16 W H bytes each). */
+static void draw_views(const render_brick *b, const tf_table *t, int renderer,
+                       const double (*views)[2], int n, int w, int h, float *out) {
+    render_context *ctx;
+    render_times times = {0};
+    ivr_err err;
+    if (render_create(&dev, b, &ctx, &times, &err) || render_set_tf(ctx, t, &times, &err))
+        fail_msg("render: %s", err.msg);
+    render_settings s = settings(renderer, 0.5);
+    for (int k = 0; k < 2 * n; k++) {
+        camera_request r = {0};
+        r.zoom = 0.8;
+        r.fov_deg = 40;
+        r.perspective = k / n;
+        r.has_view = 1;
+        r.azimuth = views[k % n][0];
+        r.elevation = views[k % n][1];
+        ivr_camera cam;
+        assert_int_equal(camera_setup(&r, b->box_lo, b->box_hi, w, h, &cam, &err), 0);
+        render_pixels p = {{{1, 1}, {0, 0}, {w, h}}, {0, 0, w, h}};
+        if (render_frame(ctx, &cam, &p, &s, out + (size_t)k * 4 * w * h, &times, &err))
+            fail_msg("render: %s", err.msg);
+    }
+    render_destroy(ctx);
+}
+
 /* The brick at the start of a mapping whose pages before and after it are
  * inaccessible (PROT_NONE): a kernel that reads outside the brick, in any
  * lane, faults here at once instead of now and then (the device uses the
@@ -239,29 +266,18 @@ static void test_reads_stay_inside_the_brick(void **state) {
     assert_int_equal(mprotect(guarded + span, page, PROT_NONE), 0);
     static uint8_t plain_data[NX * NY * NZ];
     render_brick g = make_brick(guarded, 0), b = make_brick(plain_data, 0);
-    enum { W = 40, H = 36 };
-    float *in = malloc(16 * W * H), *out = malloc(16 * W * H);
+    enum { W = 40, H = 36, VIEWS = 10 };
+    const double views[VIEWS][2] = {{0, 0},    {90, 0},   {180, 0},  {270, 0},  {30, 80},
+                                    {30, -80}, {215, 25}, {35, -25}, {120, 50}, {300, -50}};
+    size_t frames = 2 * VIEWS * 4 * (size_t)W * H;
+    float *in = malloc(frames * sizeof(float)), *out = malloc(frames * sizeof(float));
     tf_table t = make_table(0.5, 0.03); /* faint: no pixel stops early */
-    const double views[][2] = {{0, 0},    {90, 0},   {180, 0},  {270, 0},  {30, 80},
-                               {30, -80}, {215, 25}, {35, -25}, {120, 50}, {300, -50}};
-    for (int persp = 0; persp < 2; persp++)
-        for (size_t v = 0; v < sizeof views / sizeof views[0]; v++)
-            for (int renderer = 0; renderer < 2; renderer++) {
-                camera_request r = {0};
-                r.zoom = 0.8;
-                r.fov_deg = 40;
-                r.perspective = persp;
-                r.has_view = 1;
-                r.azimuth = views[v][0];
-                r.elevation = views[v][1];
-                ivr_camera cam;
-                ivr_err err;
-                assert_int_equal(camera_setup(&r, b.box_lo, b.box_hi, W, H, &cam, &err), 0);
-                render_settings s = settings(renderer ? RENDER_SLICES : RENDER_RAYCAST, 0.5);
-                draw(&g, &t, &cam, &s, out);
-                draw(&b, &t, &cam, &s, in);
-                assert_memory_equal(in, out, 16 * W * H);
-            }
+    for (int renderer = 0; renderer < 2; renderer++) {
+        int kind = renderer ? RENDER_SLICES : RENDER_RAYCAST;
+        draw_views(&g, &t, kind, views, VIEWS, W, H, out);
+        draw_views(&b, &t, kind, views, VIEWS, W, H, in);
+        assert_memory_equal(in, out, frames * sizeof(float));
+    }
     free(in);
     free(out);
     tf_table_free(&t);
