@@ -6,7 +6,7 @@
  * returns IVR_ERROR on every rank of the communicator and ivr_error()
  * names the problem (the same text on every rank).
  *
- * Axes: x fastest, then y, then z (docs/design.md: Coordinates). A C array
+ * Axes: x fastest, then y, then z (docs/design.md: World space). A C array
  * float f[nz][ny][nx] has dims {nx, ny, nz} and byte strides
  * {sizeof(float), nx * sizeof(float), nx * ny * sizeof(float)}. */
 #ifndef IVR_PUBLIC_H

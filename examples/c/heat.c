@@ -39,6 +39,9 @@ typedef struct {
     int coord[3];
     int next[3][2]; /* rank below and above on each axis, or MPI_PROC_NULL */
     float *u, *v;   /* (n + 2)^3 with ghosts: the field now and next */
+    /* per axis and side: the face sent, and the ghost layer received on
+     * the other side (made once, heat_faces) */
+    MPI_Datatype send[3][2], recv[3][2];
 } heat_block;
 
 static int parse_list(const char *s, int *out, int max, const char *sep) {
@@ -190,17 +193,29 @@ static MPI_Datatype face_type(const heat_block *b, int k, int side, int ghost) {
     return t;
 }
 
-static void heat_exchange(heat_block *b) {
+/* The exchange's face types (free: release them instead). */
+static void heat_faces(heat_block *b, int free_them) {
     if (b->n[0] * b->n[1] * b->n[2] == 0)
         return;
     for (int k = 0; k < 3; k++)
         for (int side = 0; side < 2; side++) {
-            MPI_Datatype send = face_type(b, k, side, 0), recv = face_type(b, k, 1 - side, 1);
-            MPI_Sendrecv(b->u, 1, send, b->next[k][side], k, b->u, 1, recv, b->next[k][1 - side], k,
-                         MPI_COMM_WORLD, MPI_STATUS_IGNORE);
-            MPI_Type_free(&send);
-            MPI_Type_free(&recv);
+            if (free_them) {
+                MPI_Type_free(&b->send[k][side]);
+                MPI_Type_free(&b->recv[k][side]);
+            } else {
+                b->send[k][side] = face_type(b, k, side, 0);
+                b->recv[k][side] = face_type(b, k, 1 - side, 1);
+            }
         }
+}
+
+static void heat_exchange(heat_block *b) {
+    if (b->n[0] * b->n[1] * b->n[2] == 0)
+        return;
+    for (int k = 0; k < 3; k++)
+        for (int side = 0; side < 2; side++)
+            MPI_Sendrecv(b->u, 1, b->send[k][side], b->next[k][side], k, b->u, 1, b->recv[k][side],
+                         b->next[k][1 - side], k, MPI_COMM_WORLD, MPI_STATUS_IGNORE);
 }
 
 /* One explicit step of u_t = alpha * laplacian(u), zero at the box's faces
@@ -282,6 +297,7 @@ int main(int argc, char **argv) {
     b.u = calloc(cells, sizeof(float));
     b.v = calloc(cells, sizeof(float));
     heat_initial(&a, &b);
+    heat_faces(&b, 0);
     ivr_session *r = NULL;
     int rc = ivr_create(MPI_COMM_WORLD, a.ivr_argc, a.ivr_argv, &r);
     if (rc == IVR_OK)
@@ -311,6 +327,7 @@ int main(int argc, char **argv) {
         failed = 1;
     }
     ivr_destroy(r);
+    heat_faces(&b, 1);
     free(b.u);
     free(b.v);
     MPI_Finalize();

@@ -36,15 +36,19 @@ struct ivr_session {
 
 /* ---- agreement ---- */
 
-/* Collective: every rank's failure agreed; the message (the lowest failing
- * rank's) kept on every rank. */
-static int api_agree(ivr_session *s, int failed) {
-    s->run.team.message = s->message;
-    int rc = ivr_agree(&s->run.team, failed, &s->err);
+/* After an agreed step (rc its result, the same on every rank; the team
+ * keeps the failure's message in s->message): the next step starts clean. */
+static int api_settle(ivr_session *s, int rc) {
     if (rc == 0)
         s->message[0] = '\0';
     memset(&s->err, 0, sizeof s->err);
     return rc == 0 ? IVR_OK : IVR_ERROR;
+}
+
+/* Collective: every rank's failure agreed; the message (the lowest failing
+ * rank's) kept on every rank. */
+static int api_agree(ivr_session *s, int failed) {
+    return api_settle(s, ivr_agree(&s->run.team, failed, &s->err));
 }
 
 static int api_fail(ivr_session *s, const char *what) {
@@ -156,6 +160,7 @@ int ivr_create(MPI_Comm comm, int argc, const char *const *argv, ivr_session **o
     MPI_Comm_dup(comm, &run->team.comm);
     MPI_Comm_rank(run->team.comm, &run->team.rank);
     MPI_Comm_size(run->team.comm, &run->team.ranks);
+    run->team.message = s->message; /* agreed failures kept, never printed */
     run->frame.comm = run->team.comm;
     run->frame.peers = MPI_COMM_NULL;
     run->frame.pattern_axis = -1;
@@ -202,8 +207,8 @@ int ivr_set_block(ivr_session *s, const int lo[3], const int size[3], const void
         elem = (long long)voxel_type_size(s->grid.type);
     long long packed[3] = {elem, elem * size[0], elem * size[0] * size[1]};
     for (int a = 0; a < 3 && !failed; a++) {
-        b->lo[a] = lo[a];
-        b->hi[a] = lo[a] + size[a];
+        b->box.lo[a] = lo[a];
+        b->box.hi[a] = lo[a] + size[a];
         b->stride[a] = strides ? (long long)strides[a] : packed[a];
     }
     if (!failed && !data && size[0] * (long long)size[1] * size[2] > 0)
@@ -225,31 +230,39 @@ int ivr_data_changed(ivr_session *s) {
 
 /* The caller's grid and blocks: every rank's grid the same, the blocks a
  * tiling of it. The same verdict on every rank. */
+/* The grid's description as one rank gave it, the last value whether the
+ * rank gave its block: dims, type, spacing, origin, have_block. */
+#define API_GRID_VALUES 11
+
 static int api_check_blocks(ivr_session *s) {
     ivr_team *t = &s->run.team;
-    double g[8] = {s->grid.dims[0], s->grid.dims[1], s->grid.dims[2], s->grid.type}, lo[8], hi[8];
-    for (int a = 0; a < 3; a++)
-        g[4 + a] = s->grid.spacing[a] + 1e3 * s->grid.origin[a];
-    g[7] = s->have_block;
-    MPI_Allreduce(g, lo, 8, MPI_DOUBLE, MPI_MIN, t->comm);
-    MPI_Allreduce(g, hi, 8, MPI_DOUBLE, MPI_MAX, t->comm);
-    if (lo[7] == 0)
+    const ivr_volume_info *gr = &s->grid;
+    double g[2 * API_GRID_VALUES], m[2 * API_GRID_VALUES];
+    for (int a = 0; a < 3; a++) {
+        g[a] = gr->dims[a];
+        g[4 + a] = gr->spacing[a];
+        g[7 + a] = gr->origin[a];
+    }
+    g[3] = gr->type, g[10] = s->have_block;
+    for (int k = 0; k < API_GRID_VALUES; k++) /* the minimum and, negated, the maximum */
+        g[API_GRID_VALUES + k] = -g[k];
+    MPI_Allreduce(g, m, 2 * API_GRID_VALUES, MPI_DOUBLE, MPI_MIN, t->comm);
+    if (m[10] == 0)
         return api_fail(s, "ivr_render: a rank has not called ivr_set_block (a rank that holds "
                            "nothing passes size 0,0,0)");
-    if (memcmp(lo, hi, sizeof lo))
-        return api_fail(s, "ivr_render: the ranks disagree about the grid (ivr_set_grid's dims, "
-                           "type, spacing or origin)");
-    int *boxes = malloc(sizeof(int) * 6 * (size_t)t->ranks), mine[6];
-    memcpy(mine, s->block.lo, sizeof s->block.lo);
-    memcpy(mine + 3, s->block.hi, sizeof s->block.hi);
+    for (int k = 0; k < API_GRID_VALUES; k++)
+        if (m[k] != -m[API_GRID_VALUES + k])
+            return api_fail(s, "ivr_render: the ranks disagree about the grid (ivr_set_grid's "
+                               "dims, type, spacing or origin)");
+    ivr_box3i *boxes = malloc(sizeof *boxes * (size_t)t->ranks);
     int ok = boxes != NULL, all = 0;
     MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, t->comm);
     if (!all) {
         free(boxes);
         return api_fail(s, "out of memory for the blocks' check");
     }
-    MPI_Allgather(mine, 6, MPI_INT, boxes, 6, MPI_INT, t->comm);
-    int rc = memory_blocks_check(s->grid.dims, boxes, t->ranks, &s->err);
+    MPI_Allgather(&s->block.box, 6, MPI_INT, boxes, 6, MPI_INT, t->comm);
+    int rc = memory_blocks_check(gr->dims, boxes, t->ranks, &s->err);
     free(boxes);
     return rc;
 }
@@ -370,13 +383,8 @@ static int api_frame(ivr_session *s, const char *path) {
                               run->opt.width, run->opt.height, &cam, &s->err) != 0;
     if (api_agree(s, failed))
         return IVR_ERROR;
-    run->team.message = s->message;
-    int rc = ivr_frame(&run->team, &run->opt, &run->plan, &run->renderer, &run->frame, &run->stats,
-                       &cam, path, &s->err);
-    memset(&s->err, 0, sizeof s->err);
-    if (rc == 0)
-        s->message[0] = '\0';
-    return rc == 0 ? IVR_OK : IVR_ERROR;
+    return api_settle(s, ivr_frame(&run->team, &run->opt, &run->plan, &run->renderer, &run->frame,
+                                   &run->stats, &cam, path, &s->err)); /* agreed inside */
 }
 
 int ivr_render(ivr_session *s, const char *path) {

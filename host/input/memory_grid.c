@@ -36,40 +36,28 @@ int memory_grid_info(const int dims[3], ivr_voxel_type type, const double spacin
     return 0;
 }
 
-static void memory_box_text(const int *b, char *out, size_t len) {
-    snprintf(out, len, "x %d..%d, y %d..%d, z %d..%d", b[0], b[3] - 1, b[1], b[4] - 1, b[2],
-             b[5] - 1);
-}
-
-static long long memory_box_voxels(const int *b) {
-    long long n = 1;
-    for (int a = 0; a < 3; a++)
-        n *= b[3 + a] > b[a] ? b[3 + a] - b[a] : 0;
-    return n;
+static void memory_box_text(const ivr_box3i *b, char *out, size_t len) {
+    snprintf(out, len, "x %d..%d, y %d..%d, z %d..%d", b->lo[0], b->hi[0] - 1, b->lo[1],
+             b->hi[1] - 1, b->lo[2], b->hi[2] - 1);
 }
 
 /* A non-empty block outside the grid, or -1. */
-static int memory_outside(const int dims[3], const int *boxes, int ranks) {
+static int memory_outside(const int dims[3], const ivr_box3i *boxes, int ranks) {
     for (int r = 0; r < ranks; r++) {
-        const int *b = boxes + 6 * r;
-        if (memory_box_voxels(b) == 0)
-            continue;
-        for (int a = 0; a < 3; a++)
-            if (b[a] < 0 || b[3 + a] > dims[a])
+        const ivr_box3i *b = &boxes[r];
+        for (int a = 0; a < 3 && box_voxels(b) > 0; a++)
+            if (b->lo[a] < 0 || b->hi[a] > dims[a])
                 return r;
     }
     return -1;
 }
 
 /* Two ranks whose blocks share a voxel: 1 with *p < *q, else 0. */
-static int memory_overlap(const int *boxes, int ranks, int *p, int *q) {
+static int memory_overlap(const ivr_box3i *boxes, int ranks, int *p, int *q) {
     for (int i = 0; i < ranks; i++)
         for (int j = i + 1; j < ranks; j++) {
-            const int *a = boxes + 6 * i, *b = boxes + 6 * j;
-            int meet = memory_box_voxels(a) > 0 && memory_box_voxels(b) > 0;
-            for (int k = 0; k < 3 && meet; k++)
-                meet = a[k] < b[3 + k] && b[k] < a[3 + k];
-            if (meet) {
+            ivr_box3i both = box_meet(&boxes[i], &boxes[j]);
+            if (box_voxels(&both) > 0) {
                 *p = i, *q = j;
                 return 1;
             }
@@ -77,17 +65,17 @@ static int memory_overlap(const int *boxes, int ranks, int *p, int *q) {
     return 0;
 }
 
-int memory_blocks_check(const int dims[3], const int *boxes, int ranks, ivr_err *err) {
+int memory_blocks_check(const int dims[3], const ivr_box3i *boxes, int ranks, ivr_err *err) {
     char a[96], b[96];
     int r = memory_outside(dims, boxes, ranks), p, q;
     if (r >= 0) {
-        memory_box_text(boxes + 6 * r, a, sizeof a);
+        memory_box_text(&boxes[r], a, sizeof a);
         return ivr_fail(err, "rank %d's block (%s) reaches outside the %d x %d x %d grid", r, a,
                         dims[0], dims[1], dims[2]);
     }
     if (memory_overlap(boxes, ranks, &p, &q)) {
-        memory_box_text(boxes + 6 * p, a, sizeof a);
-        memory_box_text(boxes + 6 * q, b, sizeof b);
+        memory_box_text(&boxes[p], a, sizeof a);
+        memory_box_text(&boxes[q], b, sizeof b);
         return ivr_fail(err,
                         "the blocks of ranks %d (%s) and %d (%s) overlap: each voxel must "
                         "be given by one rank",
@@ -95,7 +83,7 @@ int memory_blocks_check(const int dims[3], const int *boxes, int ranks, ivr_err 
     }
     long long held = 0, all = (long long)dims[0] * dims[1] * dims[2];
     for (r = 0; r < ranks; r++)
-        held += memory_box_voxels(boxes + 6 * r);
+        held += (long long)box_voxels(&boxes[r]);
     if (held != all)
         return ivr_fail(err,
                         "the blocks of the %d ranks hold %lld of the grid's %lld voxels: %lld "

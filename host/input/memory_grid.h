@@ -14,9 +14,9 @@
 int memory_grid_info(const int dims[3], ivr_voxel_type type, const double spacing[3],
                      const double origin[3], ivr_volume_info *info, ivr_err *err);
 
-/* boxes: every rank's block, 6 ints each (lo x, y, z, then hi, half-open).
- * Refuses, naming the ranks and their boxes, a block outside the grid,
- * two blocks that overlap and blocks that leave voxels uncovered. */
-int memory_blocks_check(const int dims[3], const int *boxes, int ranks, ivr_err *err);
+/* boxes: every rank's block. Refuses, naming the ranks and their boxes, a
+ * block outside the grid, two blocks that overlap and blocks that leave
+ * voxels uncovered. */
+int memory_blocks_check(const int dims[3], const ivr_box3i *boxes, int ranks, ivr_err *err);
 
 #endif

@@ -33,12 +33,18 @@ typedef struct {
  * caller's arrays, a block on each rank (docs/library.md). */
 typedef enum { IVR_SOURCE_RAW = 0, IVR_SOURCE_HDF5 = 1, IVR_SOURCE_MEMORY = 2 } ivr_source_kind;
 
+/* An index box of voxels, half-open: lo <= idx < hi on every axis. */
+typedef struct {
+    int lo[3];
+    int hi[3];
+} ivr_box3i;
+
 /* IVR_SOURCE_MEMORY: this rank's block of the grid in its caller's memory,
  * voxel box.lo at data, stride[a] bytes between neighbours along axis a,
  * in host byte order; an empty box holds nothing. The blocks of all ranks
  * tile the grid (memory_blocks_check). */
 typedef struct {
-    int lo[3], hi[3]; /* half-open, as ivr_box3i */
+    ivr_box3i box;
     const void *data;
     long long stride[3];
 } ivr_memory_block;
@@ -82,12 +88,6 @@ typedef struct {
     int volume;
 } volume_request;
 
-/* An index box of voxels, half-open: lo <= idx < hi on every axis. */
-typedef struct {
-    int lo[3];
-    int hi[3];
-} ivr_box3i;
-
 /* Reads and checks the header of `path`: an HDF5 dataset when
  * hdf5_is_name says so (hdf5.h), else a NRRD header. The NRRD reader
  * (Teem, data skipped) refuses anything
@@ -109,6 +109,16 @@ const char *voxel_type_name(ivr_voxel_type type);      /* "uint8", "uint16", "in
 
 /* Number of voxels in a box, 0 if empty. */
 size_t box_voxels(const ivr_box3i *box);
+
+/* The box both a and b hold (empty, box_voxels 0, when they do not meet). */
+static inline ivr_box3i box_meet(const ivr_box3i *a, const ivr_box3i *b) {
+    ivr_box3i m;
+    for (int k = 0; k < 3; k++) {
+        m.lo[k] = a->lo[k] > b->lo[k] ? a->lo[k] : b->lo[k];
+        m.hi[k] = a->hi[k] < b->hi[k] ? a->hi[k] : b->hi[k];
+    }
+    return m;
+}
 
 /* Reads the voxels of box (which must lie inside the volume) into dst, x
  * fastest, in voxel_memory_type(info->type), byte-swapped to host order.

@@ -121,14 +121,17 @@ static void range_drop_fill_bin(range_acc *acc) {
  * block, x fastest, gathered from its strides into dst. */
 static void range_copy_block(const ivr_memory_block *b, size_t fsize, size_t idx, size_t n,
                              unsigned char *dst) {
-    size_t nx = (size_t)(b->hi[0] - b->lo[0]), ny = (size_t)(b->hi[1] - b->lo[1]);
+    size_t nx = (size_t)(b->box.hi[0] - b->box.lo[0]), ny = (size_t)(b->box.hi[1] - b->box.lo[1]);
     for (size_t done = 0; done < n;) {
         size_t v = idx + done, x = v % nx, y = v / nx % ny, z = v / nx / ny;
         size_t run = nx - x < n - done ? nx - x : n - done;
         const unsigned char *row = (const unsigned char *)b->data + (long long)y * b->stride[1] +
                                    (long long)z * b->stride[2];
-        for (size_t i = 0; i < run; i++)
-            memcpy(dst + (done + i) * fsize, row + (long long)(x + i) * b->stride[0], fsize);
+        if (b->stride[0] == (long long)fsize) /* a contiguous row: one copy */
+            memcpy(dst + done * fsize, row + (long long)x * b->stride[0], run * fsize);
+        else
+            for (size_t i = 0; i < run; i++)
+                memcpy(dst + (done + i) * fsize, row + (long long)(x + i) * b->stride[0], fsize);
         done += run;
     }
 }
@@ -196,10 +199,7 @@ static void range_share(range_scan *s, int rank, int ranks) {
     const ivr_volume_info *info = s->info;
     size_t total = (size_t)info->dims[0] * (size_t)info->dims[1] * (size_t)info->dims[2];
     if (info->source == IVR_SOURCE_MEMORY) {
-        ivr_box3i own;
-        memcpy(own.lo, info->block.lo, sizeof own.lo);
-        memcpy(own.hi, info->block.hi, sizeof own.hi);
-        s->first = 0, s->count = box_voxels(&own);
+        s->first = 0, s->count = box_voxels(&info->block.box);
         return;
     }
     s->first = range_share_start(total, rank, ranks);

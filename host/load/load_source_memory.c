@@ -13,22 +13,22 @@
 #include "load/load_internal.h"
 
 #include <stdlib.h>
-#include <string.h>
 
+/* A box as MPI moves it: six ints (lo, then hi). */
 #define MEMORY_BOX_INTS 6
+_Static_assert(sizeof(ivr_box3i) == MEMORY_BOX_INTS * sizeof(int), "a box is six ints");
 
 struct load_memory {
     MPI_Comm comm;
     int rank, ranks;
-    int *blocks;         /* every rank's block: lo[3], hi[3] */
-    int *wants;          /* every rank's box this round: lo[3], hi[3] */
+    ivr_box3i *blocks;   /* every rank's block */
+    ivr_box3i *wants;    /* every rank's box this round */
     MPI_Request *reqs;   /* 2 per rank: receives, then sends */
     MPI_Datatype *types; /* 2 per rank, as reqs */
 };
 
 size_t load_memory_source_bytes(int ranks) {
-    size_t per =
-        2 * MEMORY_BOX_INTS * sizeof(int) + 2 * sizeof(MPI_Request) + 2 * sizeof(MPI_Datatype);
+    size_t per = 2 * sizeof(ivr_box3i) + 2 * sizeof(MPI_Request) + 2 * sizeof(MPI_Datatype);
     return sizeof(struct load_memory) + (size_t)ranks * per;
 }
 
@@ -44,11 +44,6 @@ static void memory_free(load_ctx *c) {
     c->mem = NULL;
 }
 
-static void memory_box_ints(const int lo[3], const int hi[3], int *out) {
-    memcpy(out, lo, 3 * sizeof(int));
-    memcpy(out + 3, hi, 3 * sizeof(int));
-}
-
 static void memory_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
     int ranks;
     MPI_Comm_size(comm, &ranks);
@@ -56,18 +51,16 @@ static void memory_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
     if (m) {
         m->comm = comm, m->ranks = ranks;
         MPI_Comm_rank(comm, &m->rank);
-        m->blocks = malloc(sizeof(int) * MEMORY_BOX_INTS * (size_t)ranks);
-        m->wants = malloc(sizeof(int) * MEMORY_BOX_INTS * (size_t)ranks);
+        m->blocks = malloc(sizeof *m->blocks * (size_t)ranks);
+        m->wants = malloc(sizeof *m->wants * (size_t)ranks);
         m->reqs = malloc(sizeof(MPI_Request) * 2 * (size_t)ranks);
         m->types = malloc(sizeof(MPI_Datatype) * 2 * (size_t)ranks);
     }
     int ok = m && m->blocks && m->wants && m->reqs && m->types, all = 0;
     MPI_Allreduce(&ok, &all, 1, MPI_INT, MPI_MIN, comm);
-    if (all) { /* every rank can take every block: the gather goes ahead */
-        int mine[MEMORY_BOX_INTS];
-        memory_box_ints(c->info->block.lo, c->info->block.hi, mine);
-        MPI_Allgather(mine, MEMORY_BOX_INTS, MPI_INT, m->blocks, MEMORY_BOX_INTS, MPI_INT, comm);
-    }
+    if (all) /* every rank can take every block: the gather goes ahead */
+        MPI_Allgather(&c->info->block.box, MEMORY_BOX_INTS, MPI_INT, m->blocks, MEMORY_BOX_INTS,
+                      MPI_INT, comm);
     c->opened = all;
     if (!ok && !c->failed)
         load_fail_here(c, err, "out of memory for the redistribution's plan");
@@ -82,29 +75,18 @@ static void memory_begin(load_ctx *c, ivr_err *err) {
     (void)c, (void)err;
 }
 
-/* The intersection of boxes a and b (6 ints each); its voxels, 0 if empty. */
-static long long memory_meet(const int *a, const int *b, int *out) {
-    long long n = 1;
-    for (int k = 0; k < 3; k++) {
-        out[k] = a[k] > b[k] ? a[k] : b[k];
-        out[3 + k] = a[3 + k] < b[3 + k] ? a[3 + k] : b[3 + k];
-        n *= out[3 + k] > out[k] ? out[3 + k] - out[k] : 0;
-    }
-    return n;
-}
-
-/* Box `box` (absolute, inside `within`) of a strided array whose voxel
- * within.lo is at base: its first byte and a datatype of its voxels. */
-static int memory_type(const unsigned char *base, const int *within, const long long stride[3],
-                       const int *box, size_t fsize, const unsigned char **first,
-                       MPI_Datatype *out) {
+/* Box `box` (inside `within`) of a strided array whose voxel within.lo is
+ * at base: its first byte and a datatype of its voxels. */
+static int memory_type(const unsigned char *base, const ivr_box3i *within,
+                       const long long stride[3], const ivr_box3i *box, size_t fsize,
+                       const unsigned char **first, MPI_Datatype *out) {
     MPI_Datatype t, next;
     if (MPI_Type_contiguous((int)fsize, MPI_BYTE, &t) != MPI_SUCCESS)
         return -1;
     long long offset = 0;
     for (int k = 0; k < 3; k++) {
-        offset += (long long)(box[k] - within[k]) * stride[k];
-        int rc = MPI_Type_create_hvector(box[3 + k] - box[k], 1, (MPI_Aint)stride[k], t, &next);
+        offset += (long long)(box->lo[k] - within->lo[k]) * stride[k];
+        int rc = MPI_Type_create_hvector(box->hi[k] - box->lo[k], 1, (MPI_Aint)stride[k], t, &next);
         MPI_Type_free(&t);
         if (rc != MPI_SUCCESS)
             return -1;
@@ -115,38 +97,34 @@ static int memory_type(const unsigned char *base, const int *within, const long 
     return MPI_Type_commit(out) == MPI_SUCCESS ? 0 : -1;
 }
 
-/* This round's box of rank `rank`'s read: planes z0 .. z0 + nz - 1
- * (relative) of its read box, or an empty box. */
-static void memory_want(const load_ctx *c, int z0, int nz, int *out) {
-    int lo[3] = {c->rbox.lo[0], c->rbox.lo[1], c->rbox.lo[2] + z0};
-    int hi[3] = {c->rbox.hi[0], c->rbox.hi[1], c->rbox.lo[2] + z0 + nz};
-    memory_box_ints(lo, hi, out);
-    if (nz < 1)
-        out[5] = out[2]; /* empty */
+/* This round's box of this rank's read: planes z0 .. z0 + nz - 1
+ * (relative) of its read box, empty when nz < 1. */
+static ivr_box3i memory_want(const load_ctx *c, int z0, int nz) {
+    ivr_box3i w = c->rbox;
+    w.lo[2] = c->rbox.lo[2] + z0;
+    w.hi[2] = w.lo[2] + (nz > 0 ? nz : 0);
+    return w;
 }
 
 /* Posts the receives of this rank's box from every block that meets it
  * and the sends of its block to every box it meets; counts the voxels. */
 static int memory_post(load_ctx *c, unsigned char *buf, long long *received, int *posted) {
     struct load_memory *m = c->mem;
-    const int *want = m->wants + MEMORY_BOX_INTS * m->rank;
-    const int *mine = m->blocks + MEMORY_BOX_INTS * m->rank;
+    const ivr_box3i *want = &m->wants[m->rank], *mine = &m->blocks[m->rank];
     long long slab_stride[3] = {(long long)c->fsize, (long long)c->row_raw,
                                 (long long)c->plane_raw};
     const ivr_memory_block *block = &c->info->block;
     int failed = 0;
     for (int p = 0; p < m->ranks; p++) {
-        int box[MEMORY_BOX_INTS];
         const unsigned char *at;
         for (int dir = 0; dir < 2; dir++) { /* 0: receive from p, 1: send to p */
-            const int *from = dir ? mine : m->blocks + MEMORY_BOX_INTS * p;
-            const int *to = dir ? m->wants + MEMORY_BOX_INTS * p : want;
-            long long n = memory_meet(from, to, box);
+            ivr_box3i box = dir ? box_meet(mine, &m->wants[p]) : box_meet(&m->blocks[p], want);
+            size_t n = box_voxels(&box);
             if (n == 0)
                 continue;
             MPI_Datatype *t = &m->types[*posted];
-            int rc = dir ? memory_type(block->data, mine, block->stride, box, c->fsize, &at, t)
-                         : memory_type(buf, want, slab_stride, box, c->fsize, &at, t);
+            int rc = dir ? memory_type(block->data, mine, block->stride, &box, c->fsize, &at, t)
+                         : memory_type(buf, want, slab_stride, &box, c->fsize, &at, t);
             if (rc != 0) {
                 failed = 1;
                 continue;
@@ -156,7 +134,7 @@ static int memory_post(load_ctx *c, unsigned char *buf, long long *received, int
                 MPI_Isend(at, 1, *t, p, 0, m->comm, r);
             else
                 MPI_Irecv((void *)at, 1, *t, p, 0, m->comm, r);
-            *received += dir ? 0 : n;
+            *received += dir ? 0 : (long long)n;
         }
     }
     return failed ? -1 : 0;
@@ -169,9 +147,8 @@ static int memory_read(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err 
     nz = c->failed || nz < 0 || z0 < 0 || z0 + nz > c->rdims[2] ? 0 : nz;
     if (!c->opened) /* only after a failure: the verdict stops the load */
         return 0;
-    int mine[MEMORY_BOX_INTS];
-    memory_want(c, z0, nz, mine);
-    MPI_Allgather(mine, MEMORY_BOX_INTS, MPI_INT, m->wants, MEMORY_BOX_INTS, MPI_INT, m->comm);
+    ivr_box3i mine = memory_want(c, z0, nz);
+    MPI_Allgather(&mine, MEMORY_BOX_INTS, MPI_INT, m->wants, MEMORY_BOX_INTS, MPI_INT, m->comm);
     long long received = 0;
     int posted = 0;
     int bad = memory_post(c, buf, &received, &posted);
