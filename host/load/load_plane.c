@@ -152,22 +152,54 @@ static float load_z_wsum(const load_zpass *z, int k, const load_channel *ch) {
     return z->taps[k].wsum[z->kern[ch->kernel].which];
 }
 
+/* The opacity filter's candidate of every point of a finished slot: the
+ * extinction's tent mean into the first channel, the fit clamped to the
+ * extremes into the fourth. Divisions and clamps only, so it vectorises. */
+LOAD_WIDE static void load_choose_inputs(const load_zpass *z, int k, float *slot) {
+    const float *lo = slot + z->plane, *hi = lo + z->plane;
+    float *fit = slot + 3 * z->plane, wsum = load_z_wsum(z, k, &z->chan[0]);
+    float fsum = load_z_wsum(z, k, &z->chan[3]);
+    for (size_t i = 0; i < z->plane; i++) {
+        float v = fit[i] / fsum;
+        fit[i] = v < lo[i] ? lo[i] : v > hi[i] ? hi[i] : v;
+        slot[i] /= wsum;
+    }
+}
+
+/* 8-bit voxels: most points keep their rounded fit (filter_keeps_direct),
+ * decided for the whole plane with selects, so it vectorises: a kept point's
+ * value goes to the first channel and its fit is marked -1; the others keep
+ * their extinction mean and fit. The fit lies between the extremes of 8-bit
+ * voxels, so filter_round_clamp is the rounding alone (half away from zero;
+ * an added 0 or 1, since a select of t + 1 would not vectorise). */
+LOAD_WIDE static void load_keep_direct(const filter_spec *f, float *restrict slot,
+                                       float *restrict fit, size_t n) {
+    const float *keep_lo = f->keep[0], *keep_hi = f->keep[1];
+    float length = f->length;
+    for (size_t i = 0; i < n; i++) {
+        float value = fit[i], sigma_mean = slot[i];
+        float t = (float)(int)value, stored = t + (float)(value - t >= 0.5f);
+        float prod = length * sigma_mean;
+        int v = (int)stored, keep = (prod >= keep_lo[v]) & (prod <= keep_hi[v]);
+        slot[i] = keep ? stored : sigma_mean;
+        fit[i] = keep ? -1.0f : value;
+    }
+}
+
 /* The opacity filter's value of every point of a finished slot, into its
  * first channel: the tent of the extinction, the extremes, the own value. */
 static void load_choose_values(const load_ctx *c, const load_zpass *z, int k, float *slot) {
     const float *lo = slot + z->plane, *hi = lo + z->plane;
-    float *fit = slot + 3 * z->plane, wsum = load_z_wsum(z, k, &z->chan[0]);
-    float fsum = load_z_wsum(z, k, &z->chan[3]);
+    float *fit = slot + 3 * z->plane;
     const filter_spec *f = c->filter;
+    load_choose_inputs(z, k, slot);
+    if (f->keep_direct) {
+        load_keep_direct(f, slot, fit, z->plane);
+    }
     for (size_t i = 0; i < z->plane; i++) {
-        float v = fit[i] / fsum, sigma_mean = slot[i] / wsum;
-        v = v < lo[i] ? lo[i] : v > hi[i] ? hi[i] : v;
-        /* 8-bit voxels: most points keep their rounded value, decided
-         * inline (filter_keeps_direct); the others take the full choice. */
-        float stored = filter_round_clamp(v, 255.0f);
-        slot[i] = f->keep_direct && filter_keeps_direct(f, sigma_mean, stored)
-                      ? stored
-                      : filter_choose(f, sigma_mean, lo[i], hi[i], v);
+        if (!f->keep_direct || fit[i] >= 0.0f) {
+            slot[i] = filter_choose(f, slot[i], lo[i], hi[i], fit[i]);
+        }
     }
 }
 
@@ -218,8 +250,8 @@ load_zstep load_z_begin(const load_zpass *z, int q) {
 
 /* One channel's Y-filtered row at z distance d into one held plane's
  * accumulator. */
-static void load_z_channel(const load_zpass *z, const load_channel *ch, int d, const float *yrow,
-                           float *acc) {
+static inline __attribute__((always_inline)) void
+load_z_channel(const load_zpass *z, const load_channel *ch, int d, const float *yrow, float *acc) {
     int hx = z->hx;
     if (ch->op == LOAD_SUM) {
         const load_kernel *k = &z->kern[ch->kernel];
