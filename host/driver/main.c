@@ -46,6 +46,8 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     memcpy(s.dims, run->source.info.dims, sizeof s.dims);
     s.type = voxel_type_name(run->source.info.type);
     s.source = run->source.info.source_note;
+    if (run->source.info.source != IVR_SOURCE_MEMORY)
+        s.reads = run->loaded.collective_reads ? "collective" : "independent";
     static const char *const range_modes[] = {"auto", "full", "fixed"};
     s.range_mode = range_modes[run->opt.range.mode];
     s.range_lo = run->source.range.lo, s.range_hi = run->source.range.hi;

@@ -69,7 +69,8 @@ typedef struct {
     filter_spec filter;
     void *voxels;
     render_brick rbrick;
-    double first_load; /* seconds the first volume's load took */
+    double first_load;    /* seconds the first volume's load took */
+    int collective_reads; /* the first load's reads (--read) */
 } ivr_loaded;
 
 /* The device and the renderer on it, with the render table it holds. */

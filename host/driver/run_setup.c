@@ -259,6 +259,7 @@ int ivr_load(const ivr_options *opt, const ivr_team *team, const ivr_source *sou
     stats->voxels = member->held_voxels;
     stats->volume_bytes = member->held_voxels * voxel_type_size(b->type);
     stats->bytes_read = ls.bytes_read;
+    loaded->collective_reads = ls.collective;
     stats->load_staging = ls.slab_bytes;
     loaded->first_load = ivr_now() - t;
     stats->seconds[STAGE_LOAD] = loaded->first_load + source->range.seconds;

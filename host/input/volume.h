@@ -33,6 +33,13 @@ typedef struct {
  * caller's arrays, a block on each rank (docs/library.md). */
 typedef enum { IVR_SOURCE_RAW = 0, IVR_SOURCE_HDF5 = 1, IVR_SOURCE_MEMORY = 2 } ivr_source_kind;
 
+/* How the ranks read a file (--read, docs/cluster.md: The volume on a
+ * parallel file system): collective MPI-IO (two-phase aggregation, for
+ * many nodes on a parallel file system) or independent reads of each
+ * rank's own view (one node: one page cache serves them all, and the
+ * aggregation only sorts and copies); auto picks independent on one node. */
+typedef enum { IVR_READ_AUTO = 0, IVR_READ_COLLECTIVE = 1, IVR_READ_INDEPENDENT = 2 } ivr_read_mode;
+
 /* An index box of voxels, half-open: lo <= idx < hi on every axis. */
 typedef struct {
     int lo[3];
@@ -73,7 +80,8 @@ typedef struct {
     char dataset[IVR_DATASET_LEN];
     int volume_index; /* 4-D: the volume read, on the slowest axis; -1: 3-D */
     size_t chunk_bytes;
-    ivr_memory_block block; /* IVR_SOURCE_MEMORY: this rank's */
+    ivr_memory_block block;  /* IVR_SOURCE_MEMORY: this rank's */
+    ivr_read_mode read_mode; /* --read, from the request */
     /* What --stats says of the source: format, layout, file type, axes. */
     char source_note[IVR_SOURCE_NOTE_LEN];
 } ivr_volume_info;
@@ -81,11 +89,12 @@ typedef struct {
 /* What the command line asks of the volume beyond its header
  * (docs/running.md): --spacing and --origin replace the header's geometry,
  * --volume K picks volume K of a 4-D HDF5 dataset (its first, slowest
- * axis); the same for every step of a series. */
+ * axis), --read how the ranks read it; the same for every step of a series. */
 typedef struct {
     int has_spacing, has_origin, has_volume;
     double spacing[3], origin[3];
     int volume;
+    int read_mode; /* ivr_read_mode */
 } volume_request;
 
 /* Reads and checks the header of `path`: an HDF5 dataset when

@@ -38,7 +38,9 @@ int volume_read_header_as(const char *path, const volume_request *req, ivr_volum
                         req->volume, path);
     int rc = hdf5 ? hdf5_read_header(path, req->has_volume ? req->volume : -1, info, err)
                   : volume_read_header(path, info, err);
-    if (rc == 0)
+    if (rc == 0) {
         volume_apply_geometry(info, req);
+        info->read_mode = (ivr_read_mode)req->read_mode;
+    }
     return rc;
 }

@@ -125,6 +125,7 @@ static void load_fill_stats(load_ctx *c, const ivr_member *member, load_stats *s
     c->st.voxels_held = c->failed ? 0 : member->held_voxels;
     c->st.slab_planes = c->slab_planes;
     c->st.exchange = c->exchange;
+    c->st.collective = c->collective;
     if (stats) {
         *stats = c->st;
     }
@@ -138,6 +139,19 @@ void load_before_mpi_init(void) {
      * MiB cost 4 MB more on an aggregator and loaded no faster). */
     setenv("OMPI_MCA_io_ompio_bytes_per_agg", LOAD_AGGREGATOR_BYTES, 0);
 #endif
+}
+
+int load_reads_collective(ivr_read_mode mode, MPI_Comm comm) {
+    if (mode != IVR_READ_AUTO)
+        return mode == IVR_READ_COLLECTIVE;
+    /* The same answer on every rank: all of comm on one node or not. */
+    MPI_Comm node;
+    int size = 0, node_size = 0;
+    MPI_Comm_size(comm, &size);
+    MPI_Comm_split_type(comm, MPI_COMM_TYPE_SHARED, 0, MPI_INFO_NULL, &node);
+    MPI_Comm_size(node, &node_size);
+    MPI_Comm_free(&node);
+    return node_size < size;
 }
 
 /* The rounds of reads (and exchanges), then the collective close. */

@@ -109,6 +109,7 @@ typedef struct {
     int exchange;            /* 1: the group read its box once and exchanged (see above) */
     double exchange_seconds; /* MPI_Alltoallv inside the group */
     size_t bytes_sent;       /* exchange bytes this rank sent to the others */
+    int collective;          /* the reads were collective (--read; the same on every rank) */
 } load_stats;
 
 /* Call before MPI_Init (the driver and the tests do). Open MPI 4.1.0 to

@@ -191,7 +191,8 @@ struct load_ctx {
     MPI_File file;
     MPI_Offset file_size;
     int opened;
-    int failed; /* this rank's err holds a message */
+    int collective; /* the reads: collective or independent (--read; set by open) */
+    int failed;     /* this rank's err holds a message */
     load_stats st;
     const load_source *src;
     struct load_hdf5 *h5;    /* the HDF5 source's handles */
@@ -216,6 +217,11 @@ static inline size_t load_add(size_t a, size_t b, int *ovf) {
     }
     return r;
 }
+
+/* Collective over comm: whether the reads of a file are collective, by
+ * --read (volume.h: ivr_read_mode); auto: collective when comm spans more
+ * than one node. */
+int load_reads_collective(ivr_read_mode mode, MPI_Comm comm);
 
 static inline int load_fail_here(load_ctx *c, ivr_err *err, const char *what) {
     c->failed = 1;

@@ -3,7 +3,7 @@
  * file driver, each slab of the read box a hyperslab of the file space (the
  * box the MPI-IO view selects) into a contiguous memory space of the same
  * shape, in the native type, so that the library converts byte order and float64; collective
- * transfers, a rank with nothing to read selecting none. */
+ * transfers (or independent ones, --read), a rank with nothing to read selecting none. */
 #include "load/load_internal.h"
 
 #include "input/hdf5.h"
@@ -57,7 +57,9 @@ static void hdf5_src_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
     if (h->did >= 0)
         h->fspace = H5Dget_space(h->did);
     h->dxpl = H5Pcreate(H5P_DATASET_XFER);
-    if (h->dxpl >= 0 && H5Pset_dxpl_mpio(h->dxpl, H5FD_MPIO_COLLECTIVE) < 0) {
+    c->collective = load_reads_collective(c->info->read_mode, comm);
+    H5FD_mpio_xfer_t mode = c->collective ? H5FD_MPIO_COLLECTIVE : H5FD_MPIO_INDEPENDENT;
+    if (h->dxpl >= 0 && H5Pset_dxpl_mpio(h->dxpl, mode) < 0) {
         H5Pclose(h->dxpl);
         h->dxpl = -1;
     }

@@ -5,6 +5,7 @@
 #include "load/load_internal.h"
 
 static void mpiio_open(load_ctx *c, MPI_Comm comm, ivr_err *err) {
+    c->collective = load_reads_collective(c->info->read_mode, comm);
     int rc = MPI_File_open(comm, c->info->data_path, MPI_MODE_RDONLY, MPI_INFO_NULL, &c->file);
     c->opened = rc == MPI_SUCCESS;
     if (!c->opened && !c->failed) {
@@ -103,15 +104,17 @@ static int load_check_read(load_ctx *c, int rc, MPI_Status *status, size_t want,
     return 0;
 }
 
-/* Read planes z0 .. z0 + nz - 1 (relative) into buf, collectively; nz may
- * be 0. Returns 1 if they arrived. */
+/* Read planes z0 .. z0 + nz - 1 (relative) into buf, collectively or
+ * each rank on its own (--read); nz may be 0. Returns 1 if they arrived. */
 static int mpiio_read(load_ctx *c, int z0, int nz, unsigned char *buf, ivr_err *err) {
     nz = nz > 0 && !c->failed ? load_check_end(c, z0, nz, err) : 0;
     load_view_slab(c, z0, nz, err);
     nz = c->failed ? 0 : nz;
     int rows = nz * c->rdims[1];
     MPI_Status status;
-    int rc = MPI_File_read_at_all(c->file, 0, buf, rows, c->row_type, &status);
+    int rc = c->collective ? MPI_File_read_at_all(c->file, 0, buf, rows, c->row_type, &status)
+             : rows > 0    ? MPI_File_read_at(c->file, 0, buf, rows, c->row_type, &status)
+                           : MPI_SUCCESS;
     return nz > 0 && load_check_read(c, rc, &status, (size_t)rows * c->row_raw, err) == 0;
 }
 

@@ -160,8 +160,8 @@ struct option_spec {
     double lo, hi;        /* bounds of a number (lo < hi), or none (lo == hi) */
     int lo_open;          /* lo itself is outside */
     int count;            /* numbers of a list */
-    const char *words[2]; /* a switch's two words ... */
-    int values[2];        /* ... and the values they set; a plain flag sets values[0] */
+    const char *words[3]; /* a switch's two or three words ... */
+    int values[3];        /* ... and the values they set; a plain flag sets values[0] */
     size_t mark;          /* an int field set to mark_value once parsed; 0: none */
     int mark_value;
     int show_default; /* --help appends the default of the number (list) */
@@ -228,11 +228,14 @@ static int opt_list(const option_spec *s, const char *flag, const char *value, p
 
 static int opt_switch(const option_spec *s, const char *flag, const char *value, parse_ctx *ctx,
                       ivr_err *err) {
-    for (int i = 0; i < 2; i++)
+    for (int i = 0; i < 3 && s->words[i]; i++)
         if (strcmp(value, s->words[i]) == 0) {
             *FIELD(ctx->opt, s, int) = s->values[i];
             return 0;
         }
+    if (s->words[2])
+        return ivr_fail(err, "%s: '%s' is none of %s, %s and %s", flag, value, s->words[0],
+                        s->words[1], s->words[2]);
     return ivr_fail(err, "%s: '%s' is neither %s nor %s", flag, value, s->words[0], s->words[1]);
 }
 
@@ -425,6 +428,15 @@ static const option_spec option_table[] = {
      .hi = 1e9,
      .mark = OFF(request.has_volume),
      .mark_value = 1},
+    {{"--read", NULL, "auto|collective|independent",
+      "how the ranks read the file: collective MPI-IO\n"
+      "(for many nodes on a parallel file system), or\n"
+      "each its own view; auto (default): independent on\n"
+      "one node, collective across nodes"},
+     .parse = opt_switch,
+     .field = OFF(request.read_mode),
+     .words = {"auto", "collective", "independent"},
+     .values = {0, 1, 2}}, /* ivr_read_mode of volume.h */
     {{"--view", NULL, "AZ,EL|NAME",
       "orbit the default camera (degrees), or for RAS/LPS\n"
       "volumes anterior, posterior, left, right, superior\n"

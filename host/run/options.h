@@ -28,7 +28,7 @@ typedef struct {
     double opacity_unit;    /* --opacity-unit, world units; <= 0: smallest spacing */
     double bg[3];           /* --bg R,G,B */
     range_request range;    /* --range auto|full|LO,HI (default auto) */
-    volume_request request; /* --spacing, --origin, --volume: over the header */
+    volume_request request; /* --spacing, --origin, --volume, --read: over the header */
     int skip_empty;         /* --no-skip turns empty-space skipping off */
     int renderer;           /* --renderer raycast|slices (RENDER_RAYCAST, RENDER_SLICES) */
     int gradients;          /* --gradients sampled|packed (gradient_mode of gradient.h) */

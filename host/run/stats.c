@@ -274,6 +274,8 @@ static cJSON *stats_json(const stats_summary *s) {
     cJSON_AddStringToObject(vol, "type", s->type ? s->type : "");
     if (s->source && s->source[0])
         cJSON_AddStringToObject(vol, "source", s->source);
+    if (s->reads)
+        cJSON_AddStringToObject(vol, "reads", s->reads);
     if (s->range_mode) {
         cJSON *range = cJSON_AddObjectToObject(vol, "value_range");
         cJSON_AddStringToObject(range, "mode", s->range_mode);
@@ -376,7 +378,8 @@ void stats_print_table(FILE *out, const stats_summary *s) {
             s->type ? s->type : "", s->renderer ? s->renderer : "raycast",
             s->device ? ", device " : "", s->device ? s->device : "");
     if (s->source && s->source[0])
-        fprintf(out, "  source %s\n", s->source);
+        fprintf(out, "  source %s%s%s reads\n", s->source, s->reads ? ", " : "",
+                s->reads ? s->reads : "");
     if (s->gradients_asked)
         fprintf(out, "  gradients %s asked, %s ran (frames: %llu sampled, %llu packed)%s%s\n",
                 s->gradients_asked, stats_gradients_ran(&s->gradients),

@@ -90,6 +90,7 @@ typedef struct {
     int dims[3];
     const char *type;
     const char *source; /* where the voxels came from (volume.h: source_note) */
+    const char *reads;  /* how the load read them: "collective", "independent" (--read) */
     const char *device;
     const char *renderer;        /* "raycast" or "slices" */
     const char *composite;       /* the strategy that ran: "bswap", "radix-k", "direct-send" */

@@ -185,6 +185,7 @@ static const flag_example g_examples[] = {
     {"--spacing", "0.5,1,2", {NULL}},
     {"--origin", "-3,1,2.5", {NULL}},
     {"--volume", "2", {NULL}},
+    {"--read", "independent", {NULL}},
     {"--view", "-30,20", {NULL}},
     {"--eye", "1,2,3", {NULL}},
     {"--center", "4,5,6", {NULL}},
@@ -471,6 +472,26 @@ static void test_classification(void **state) {
             "slices", "--classification", "preintegrated");
 }
 
+/* --read: auto by default; each of the three words sets its mode; a bad
+ * word names all three (a switch of three words). */
+static void test_read_mode(void **state) {
+    (void)state;
+    static const char *const words[] = {"auto", "collective", "independent"};
+    ivr_options o;
+    ivr_err err = {0};
+    assert_int_equal(PARSE(&o, &err, "v.nrrd"), 0);
+    assert_int_equal(o.request.read_mode, IVR_READ_AUTO);
+    options_free(&o);
+    for (int m = 0; m < 3; m++) {
+        assert_int_equal(PARSE(&o, &err, "v.nrrd", "--read", words[m]), 0);
+        assert_int_equal(o.request.read_mode, m);
+        options_free(&o);
+    }
+    assert_int_equal(IVR_READ_COLLECTIVE, 1);
+    assert_int_equal(IVR_READ_INDEPENDENT, 2);
+    expect_error("--read", "indep", "--read: 'indep' is none of auto, collective and independent");
+}
+
 /* --serve takes an optional PORT: a number after it, not the volume; the
  * batch-only flags and a stray --serve-bind are refused. */
 static void test_serve(void **state) {
@@ -672,7 +693,7 @@ int main(void) {
         cmocka_unit_test(test_foreign_volumes),  cmocka_unit_test(test_args_file),
         cmocka_unit_test(test_unknown_tf_name),  cmocka_unit_test(test_serve),
         cmocka_unit_test(test_gradients),        cmocka_unit_test(test_classification),
-        cmocka_unit_test(test_geometry),
+        cmocka_unit_test(test_read_mode),        cmocka_unit_test(test_geometry),
     };
     return cmocka_run_group_tests(tests, setup_args_path, remove_args_path);
 }
