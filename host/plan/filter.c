@@ -30,7 +30,8 @@ int filter_opacity_build(const tf_function *tf, double lo, double hi, int entrie
     }
     f->sigma = malloc(sizeof *f->sigma * (size_t)entries);
     f->trans = malloc(sizeof *f->trans * (size_t)entries);
-    if (!f->sigma || !f->trans) {
+    f->span_keep = malloc(sizeof *f->span_keep * 2 * (size_t)(entries - 1));
+    if (!f->sigma || !f->trans || !f->span_keep) {
         filter_free(f);
         return ivr_fail(err, "out of memory for the opacity filter's tables");
     }
@@ -56,7 +57,35 @@ int filter_opacity_build(const tf_function *tf, double lo, double hi, int entrie
  * of the float bounds. */
 #define FILTER_KEEP_MARGIN 1e-5
 
+/* Bounds on L sigma_mean, rounded inwards to floats, within which expf's
+ * target lies within FILTER_KEEP of every transmittance in [tmin, tmax]:
+ * target in [tmax - KEEP, tmin + KEEP] (with the margin), that is L
+ * sigma_mean in [-log(upper), -log(lower)], no bound where the target's
+ * own range 0 < target <= 1 already holds it. An empty pair (lo > hi)
+ * where the span is wider than the two ranges' overlap. */
+static void filter_keep_bounds(double tmin, double tmax, float *keep_lo, float *keep_hi) {
+    double upper = tmin + FILTER_KEEP - FILTER_KEEP_MARGIN;
+    double lower = tmax - FILTER_KEEP + FILTER_KEEP_MARGIN;
+    double lo = upper >= 1.0 ? 0.0 : -log(upper);
+    double hi = lower <= 0.0 ? INFINITY : -log(lower);
+    float flo = (float)lo, fhi = (float)hi;
+    *keep_lo = (double)flo < lo ? nextafterf(flo, INFINITY) : flo;
+    *keep_hi = (double)fhi > hi ? nextafterf(fhi, -INFINITY) : fhi;
+}
+
+/* span_keep: span e holds every transmittance the lookup interpolates
+ * between entries e and e + 1. */
+static void filter_span_build(filter_spec *f) {
+    int spans = f->entries - 1;
+    for (int e = 0; f->span_keep && e < spans; e++) {
+        double a = f->trans[e], b = f->trans[e + 1];
+        filter_keep_bounds(a < b ? a : b, a < b ? b : a, &f->span_keep[e],
+                           &f->span_keep[spans + e]);
+    }
+}
+
 void filter_keep_build(filter_spec *f) {
+    filter_span_build(f);
     f->keep_direct = filter_sigma_direct(f) != NULL;
     for (int v = 0; f->keep_direct && v < 256; v++) {
         double t = f->trans[v], lo, hi;
@@ -73,13 +102,15 @@ void filter_keep_build(filter_spec *f) {
 }
 
 size_t filter_table_bytes(int kind, int entries) {
-    return kind == FILTER_OPACITY ? 2 * sizeof(float) * (size_t)entries : 0;
+    return kind == FILTER_OPACITY ? 2 * sizeof(float) * ((size_t)entries + (size_t)(entries - 1))
+                                  : 0;
 }
 
 void filter_free(filter_spec *f) {
     free(f->sigma);
     free(f->trans);
-    f->sigma = f->trans = NULL;
+    free(f->span_keep);
+    f->sigma = f->trans = f->span_keep = NULL;
 }
 
 /* Table t at value v, linear between entries, clamped outside (NaN: the
@@ -116,6 +147,8 @@ float filter_choose(const filter_spec *f, float sigma_mean, float lo, float hi, 
     float prod = f->length * sigma_mean;
     float best = filter_stored(f, own);
     if (f->keep_direct && filter_keeps_direct(f, sigma_mean, best)) /* best: a whole 0 .. 255 */
+        return best;
+    if (!f->keep_direct && f->span_keep && filter_keeps_span(f, prod, best))
         return best;
     float target = prod == 0.0f ? 1.0f : expf(-prod); /* air: no call, the same float */
     float best_err = fabsf(filter_lookup(f, f->trans, best) - target);

@@ -56,6 +56,11 @@ typedef struct {
      * where L sigma_mean lies in [keep[0][v], keep[1][v]] (filter_keep_build). */
     int keep_direct;
     float keep[2][256];
+    /* Other voxels: a value whose table position lies between entries e and
+     * e + 1 (clamped to the first and last span) is kept without expf where
+     * L sigma_mean lies in [span_keep[e], span_keep[entries - 1 + e]]:
+     * bounds that hold for any transmittance between the two entries'. */
+    float *span_keep; /* 2 (entries - 1) floats, or NULL */
 } filter_spec;
 
 /* The bytes filter_opacity_build allocates for `entries` (the extinction
@@ -79,7 +84,8 @@ void filter_free(filter_spec *f);
  * covers expf's and the subtraction's rounding), so filter_choose keeps
  * the value as it would with expf, without calling it; elsewhere it takes
  * the full path. The same results bit for bit, a table over the transfer
- * function instead of expf per held point. */
+ * function instead of expf per held point. The same for span_keep, where
+ * it is allocated. */
 void filter_keep_build(filter_spec *f);
 
 /* For a spec with keep_direct: whether filter_choose keeps the stored
@@ -90,6 +96,15 @@ static inline int filter_keeps_direct(const filter_spec *f, float sigma_mean, fl
     float prod = f->length * sigma_mean;
     int v = (int)stored;
     return prod >= f->keep[0][v] && prod <= f->keep[1][v];
+}
+
+/* For a spec with span_keep: whether filter_choose keeps the stored value
+ * `stored` at prod = L sigma_mean by the span's bounds alone. */
+static inline int filter_keeps_span(const filter_spec *f, float prod, float stored) {
+    float x = (stored - f->lo) * f->scale;
+    int last = f->entries - 2;
+    int e = !(x > 0.0f) ? 0 : x >= (float)last ? last : (int)x;
+    return prod >= f->span_keep[e] && prod <= f->span_keep[last + 1 + e];
 }
 
 /* fminf(fmaxf(roundf(v), 0), hi) for an integer hi < 2^23, without the

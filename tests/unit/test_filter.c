@@ -112,11 +112,12 @@ static void test_choose(void **state) {
     filter_free(&f);
 }
 
-/* filter_choose of f and of the same spec without the keep bounds at
+/* filter_choose of f and of the same spec without the keep or span bounds at
  * (sigma_mean, own), bit for bit; 1 where the bounds keep own. */
 static int same_choice(const filter_spec *f, float sigma_mean, float lo, float hi, float own) {
     filter_spec slow = *f;
     slow.keep_direct = 0;
+    slow.span_keep = NULL;
     float fast = filter_choose(f, sigma_mean, lo, hi, own);
     float full = filter_choose(&slow, sigma_mean, lo, hi, own);
     assert_memory_equal(&fast, &full, sizeof fast);
@@ -161,6 +162,54 @@ static void test_choose_keep(void **state) {
     filter_free(&f);
 }
 
+/* filter_choose of f and of the same spec without the span bounds, bit
+ * for bit; 1 where the span bounds keep own (filter_keeps_span). */
+static int same_span_choice(const filter_spec *f, float sigma_mean, float lo, float hi, float own) {
+    filter_spec slow = *f;
+    slow.span_keep = NULL;
+    float fast = filter_choose(f, sigma_mean, lo, hi, own);
+    float full = filter_choose(&slow, sigma_mean, lo, hi, own);
+    assert_memory_equal(&fast, &full, sizeof fast);
+    float stored = f->round_hi > 0 ? filter_round_clamp(own, f->round_hi) : own;
+    return filter_keeps_span(f, f->length * sigma_mean, stored);
+}
+
+/* The span bounds of 16-bit and float voxels (4096 entries over the
+ * control points) choose what the full path chooses, bit for bit: values
+ * on a grid over and beyond the span (between entries and on them), NaN,
+ * L sigma_mean on a grid over 0 .. 12 and at each span's bounds and their
+ * 4 float neighbours either side; the bounds keep most of the grid. */
+static void test_choose_span(void **state) {
+    (void)state;
+    static const ivr_voxel_type types[] = {IVR_U16, IVR_F32};
+    for (int t = 0; t < 2; t++) {
+        filter_spec f;
+        plate_spec(0, 4095, 4096, types[t], &f);
+        assert_false(f.keep_direct);
+        assert_non_null(f.span_keep);
+        long kept = 0, points = 0;
+        for (int k = -40; k <= 4200; k += 7) {
+            float own = (float)k + (types[t] == IVR_F32 ? 0.37f : 0.0f);
+            for (int j = 0; j <= 600; j++, points++)
+                kept += same_span_choice(&f, (float)j * 0.01f, 0, 4095, own);
+            int e = own <= 0 ? 0 : own >= 4094 ? 4094 : (int)own;
+            for (int b = 0; b < 2; b++) {
+                float edge = f.span_keep[b * 4095 + e] / f.length;
+                float up = edge, down = edge;
+                for (int n = 0; n <= 4 && isfinite(edge); n++) {
+                    same_span_choice(&f, up, 0, 4095, own);
+                    same_span_choice(&f, down, 0, 4095, own);
+                    up = nextafterf(up, INFINITY), down = nextafterf(down, 0);
+                }
+            }
+        }
+        same_span_choice(&f, 0.5f, 0, 4095, NAN);
+        same_span_choice(&f, NAN, 0, 4095, 100.0f);
+        assert_true(kept > points / 2);
+        filter_free(&f);
+    }
+}
+
 static void test_round_clamp(void **state) {
     (void)state;
     assert_true(filter_round_clamp(2.5f, 255) == 3.0f);
@@ -175,6 +224,7 @@ int main(void) {
         cmocka_unit_test(test_names),        cmocka_unit_test(test_sigma),
         cmocka_unit_test(test_sigma_direct), cmocka_unit_test(test_choose),
         cmocka_unit_test(test_round_clamp),  cmocka_unit_test(test_choose_keep),
+        cmocka_unit_test(test_choose_span),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -201,7 +201,8 @@ static void range_scan(void **state) {
 /* With member lattices the load stages slabs, work space and accumulators
  * (the opacity filter four channels, the tent one): the peak is the runtime
  * plus the larger of the load and the frames; the opacity filter's two
- * tables (4096 floats each for 16-bit data) are in the tables part; a time
+ * tables (4096 floats each for 16-bit data) and its span bounds (two per
+ * span between entries) are in the tables part; a time
  * series holds the next step's load beside the frames. */
 static void interleaved_peak(void **state) {
     (void)state;
@@ -212,7 +213,7 @@ static void interleaved_peak(void **state) {
         memory_model m = model(&v, &lay, r), o = model_with(&v, &lay, r, FILTER_OPACITY);
         assert_true(m.part[MEMORY_LOAD] > 0);
         assert_true(o.part[MEMORY_LOAD] > m.part[MEMORY_LOAD]);
-        assert_int_equal(o.part[MEMORY_TABLE], m.part[MEMORY_TABLE] + 2 * 4096 * 4);
+        assert_int_equal(o.part[MEMORY_TABLE], m.part[MEMORY_TABLE] + 2 * 4096 * 4 + 2 * 4095 * 4);
         uint64_t largest = m.phase[MEMORY_LOADING] > m.phase[MEMORY_FRAMES]
                                ? m.phase[MEMORY_LOADING]
                                : m.phase[MEMORY_FRAMES];
