@@ -5,7 +5,8 @@
 #   count, sum over rounds of 16 + 16 P / 2^(s+1) (P = 1024^2 pixels), the
 #   bound ivr's statistics give (docs/design.md: Compositing); radix-k on 12
 #   groups (rounds 2, 2, 3, bands of floor(j n / k) rows) the busiest rank's
-#   count; auto picks direct send at 8, binary swap at 32, radix-k at 24;
+#   count; a region of fewer rows than pieces is cut into strips of
+#   columns; auto picks direct send at 8, binary swap at 32, radix-k at 24;
 # - the render, composite, gather stages at N = 2 and 8 on this machine's
 #   transport and on the Blue Gene/P network are the hand-computed seconds;
 # - validate reads an ivr-bench CSV and prints predicted / measured ratios;
@@ -50,6 +51,10 @@ expect_text n8 composite_bytes_bound_max_rank $((3 * 16 + 16 * (524288 + 262144 
 point n12 --ranks 12 --size 1024 --composite radix-k
 expect_text n12 composite_bytes_bound_max_rank \
     $((16 + 16 * 512 * 1024 + 16 + 16 * 256 * 1024 + 2 * 16 + 16 * 171 * 1024))
+# Fewer rows than pieces: strips of columns (1024x2 on 4 groups: one row,
+# then half a row).
+point strip --ranks 4 --size 1024x2 --composite bswap
+expect_text strip composite_bytes_bound_max_rank $((16 + 16 * 1024 + 16 + 16 * 512))
 point auto8 --ranks 8 --size 1024
 expect_text auto8 dominant render
 grep -q 'strategy=direct-send' "$DIR/auto8" || fail "auto at 8 groups is not direct send"
