@@ -1,9 +1,11 @@
 /* Point-to-point ping-pong between ranks 0 and 1 (docs/paper.md: A cost
  * model of one frame): the per-message latency alpha and per-byte cost beta
  * that tools/ivr-costmodel's compositing and gathering terms are built of.
- * For each message size, --reps round trips after one warm-up; prints CSV
- * rows "bytes,seconds_one_way" with the median one-way time (half a round
- * trip) over the repetitions. Only ranks 0 and 1 take part.
+ * For each message size, --reps round trips after five warm-ups; prints CSV
+ * rows "bytes,median,min": the median and the least one-way seconds (half a
+ * round trip) over the repetitions. On a shared machine the least is the
+ * transport's own cost, the median adds the waits for the partner to be
+ * scheduled. Only ranks 0 and 1 take part.
  *
  *   mpirun -np 2 ivr-bench-pingpong [--reps R] BYTES... */
 #include <mpi.h>
@@ -16,9 +18,10 @@ static int pingpong_cmp(const void *a, const void *b) {
     return (x > y) - (x < y);
 }
 
-/* The median one-way seconds of reps round trips of n bytes. */
+/* The median one-way seconds of reps round trips of n bytes; t[0] is then
+ * the least. */
 static double pingpong_time(int rank, char *buf, long n, int reps, double *t) {
-    for (int r = -1; r < reps; r++) {
+    for (int r = -5; r < reps; r++) { /* five warm-ups */
         MPI_Barrier(MPI_COMM_WORLD);
         const double t0 = MPI_Wtime();
         if (rank == 0) {
@@ -70,7 +73,7 @@ int main(int argc, char **argv) {
         const long n = strtol(argv[a], NULL, 10);
         const double s = pingpong_time(rank, buf, n, reps, t);
         if (rank == 0)
-            printf("%ld,%.9f\n", n, s);
+            printf("%ld,%.9f,%.9f\n", n, s, t[0]);
     }
     free(buf);
     free(t);

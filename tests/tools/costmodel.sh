@@ -18,10 +18,10 @@ NAME=costmodel
 CM="$PY tools/ivr-costmodel"
 K="$DIR/constants.json"
 cat > "$K" <<'EOF'
-{"cores": 2, "alpha_s": 1e-5, "beta_s_per_byte": 1e-9, "copy_s_per_byte": 1e-9, "sync_s": 1e-4,
+{"cores": 2, "alpha_s": 1e-5, "beta_s_per_byte": 1e-9, "copy_s_per_byte": 1e-9, "sync_s": 1e-4, "gather_sync_s": 2e-4, "member_overhead": 0.25,
  "blend_s_per_pixel": 2e-9, "pack_s_per_pixel": 1e-9, "readback_s_per_pixel": 1e-9,
  "convert_s_per_pixel": 2e-9, "samples_per_second_core": 1e8, "thread_efficiency": 0.5,
- "samples_per_pixel": 32, "ert_loss": 0.25, "imbalance": 0, "coverage": 1}
+ "samples_per_pixel": 32, "ert_loss": 1.0, "imbalance": 0, "coverage": 1}
 EOF
 
 # point OUTFILE ARGS...: the model's key=value lines
@@ -67,10 +67,19 @@ point i3 --ranks 8 --size 1024 --interleave 3
 expect_text i3 composite_bytes_bound_max_rank 0
 expect i3 readback_s "$($PY -c 'print(256 * 512 * 1e-9 * 4)')"
 
-# Stages by hand. Render: 32 samples a pixel x 1024^2 x (1 + 0.25 log2 G),
-# over N ranks at 1e8 samples/s a core, time-shared N / 2 on 2 cores.
-expect n2 render_s "$($PY -c 'print(32 * 1024**2 * 1.25 / 2 / 1e8)')"
-expect n8 render_s "$($PY -c 'print(32 * 1024**2 * 1.75 / 8 / (1e8 / 4))')"
+# Stages by hand. Render: 32 samples a pixel x 1024^2 x min(1 + 1,
+# G^(1/3)) x (1 + 0.25 i) / stride, over N ranks at 1e8 samples/s a core,
+# time-shared N / 2 on 2 cores.
+expect n2 render_s "$($PY -c 'print(32 * 1024**2 * 2 ** (1 / 3) / 2 / 1e8)')"
+expect n8 render_s "$($PY -c 'print(32 * 1024**2 * 2 / 8 / (1e8 / 4))')"
+expect i3 render_s "$($PY -c 'print(32 * 1024**2 * 1.75 / 2 / 8 / (1e8 / 4))')"
+point n64 --ranks 64 --size 1024 --network bgp
+expect n64 render_s "$($PY -c 'print(32 * 1024**2 * 2 / 64 / 1e8)')"
+point n4 --ranks 4 --size 1024
+expect n4 render_s "$($PY -c 'print(32 * 1024**2 * 4 ** (1 / 3) / 4 / (1e8 / 2))')"
+# The in-place waits are not stretched: 3 rounds x sync, one gather wait.
+expect n8 composite_network_s 3e-4
+expect n8 gather_s 2e-4
 # One rank on 2 cores: 2 threads at efficiency 0.5.
 point n1 --ranks 1 --size 1024
 expect n1 render_s "$($PY -c 'print(32 * 1024**2 / 1.5e8)')"
@@ -94,8 +103,8 @@ N,i,width,height,loadavg,render_max,readback_max,composite_max,convert_max,gathe
 2,0,1024,1024,1.5,0.262144,0.001,0.002,0.001,0.0001,0,0.266,1000000,8388624
 EOF
 if $CM validate --constants "$K" "$DIR/v.csv" > "$DIR/v.log" 2>&1; then
-    grep -q '^| 2 | 0 | 1024x1024 | render | 209.7 ms | 262.1 ms | 0.80 |$' "$DIR/v.log" ||
-        fail "validate: no render row with ratio 0.80: $(cat "$DIR/v.log")"
+    grep -q '^| 2 | 0 | 1024x1024 | render | 211.4 ms | 262.1 ms | 0.81 |$' "$DIR/v.log" ||
+        fail "validate: no render row with ratio 0.81: $(cat "$DIR/v.log")"
     grep -q '^| 2 | 0 | 1024x1024 | bytes (bound) | 8388624 | 8388624 | 1.0000 |$' "$DIR/v.log" ||
         fail "validate: the bound is not the measured one: $(cat "$DIR/v.log")"
 else
