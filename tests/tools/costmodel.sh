@@ -80,6 +80,11 @@ expect n4 render_s "$($PY -c 'print(32 * 1024**2 * 4 ** (1 / 3) / 4 / (1e8 / 2))
 # The in-place waits are not stretched: 3 rounds x sync, one gather wait.
 expect n8 composite_network_s 3e-4
 expect n8 gather_s 2e-4
+# Readback: the brick's rectangle, 8^(-2/3) of the image, time-shared 4 ways.
+expect n8 readback_s "$($PY -c 'print(1024**2 / 4 * 1e-9 * 4)')"
+# The bgp network's figures as parameters: 1 us, 1000 MB/s.
+point bgp8b --ranks 8 --size 1024 --network bgp --composite bswap --bgp-alpha 1e-6 --bgp-bandwidth 1000
+expect bgp8b gather_s "$($PY -c 'print(10 * 1e-6 + 7 * (3 * 1024**2 // 8 + 24) / 1e9)')"
 # One rank on 2 cores: 2 threads at efficiency 0.5.
 point n1 --ranks 1 --size 1024
 expect n1 render_s "$($PY -c 'print(32 * 1024**2 / 1.5e8)')"
@@ -126,6 +131,7 @@ refused nonnum "ranks must be a positive integer, not 'eight'" point --constants
 refused zero "ranks must be a positive integer, not '0'" point --constants "$K" --ranks 0 --size 1024
 refused divide "2^i = 4 members must divide N = 6" point --constants "$K" --ranks 6 --size 256 --interleave 2
 refused bswap12 "bswap needs a power-of-two number of groups, not 12" point --constants "$K" --ranks 12 --size 256 --composite bswap
+refused bw "bgp-bandwidth must be > 0" radix-k --constants "$K" --bgp-bandwidth 0
 refused sizes "sizes must be a positive integer, not 'big'" predict --constants "$K" --sizes 1024,big
 $PY -c "import json, sys; c = json.load(open(sys.argv[1])); del c['samples_per_pixel']; \
 json.dump(c, open(sys.argv[2], 'w'))" "$K" "$DIR/missing.json"
