@@ -108,9 +108,9 @@ N,i,width,height,loadavg,render_max,readback_max,composite_max,convert_max,gathe
 2,0,1024,1024,1.5,0.262144,0.001,0.002,0.001,0.0001,0,0.266,1000000,8388624
 EOF
 if $CM validate --constants "$K" "$DIR/v.csv" > "$DIR/v.log" 2>&1; then
-    grep -q '^| 2 | 0 | 1024x1024 | render | 211.4 ms | 262.1 ms | 0.81 |$' "$DIR/v.log" ||
-        fail "validate: no render row with ratio 0.81: $(cat "$DIR/v.log")"
-    grep -q '^| 2 | 0 | 1024x1024 | bytes (bound) | 8388624 | 8388624 | 1.0000 |$' "$DIR/v.log" ||
+    grep -q '^| 2 | 0 | 1024x1024 | direct-send | 211.4 ms / 262.1 ms (0.81) | ' "$DIR/v.log" ||
+        fail "validate: no render cell with ratio 0.81: $(cat "$DIR/v.log")"
+    grep -q ' | 8388624 = measured |$' "$DIR/v.log" ||
         fail "validate: the bound is not the measured one: $(cat "$DIR/v.log")"
 else
     fail "validate failed: $(cat "$DIR/v.log")"
