@@ -11,7 +11,9 @@
 #   transport and on the Blue Gene/P network are the hand-computed seconds;
 # - validate reads an ivr-bench CSV and prints predicted / measured ratios;
 # - a non-numeric N, 2^i not dividing N, bswap on 12 groups, a constants
-#   file missing a key or holding a non-number are refused with a message.
+#   file missing a key or holding a non-number, a CSV that is not
+#   ivr-bench's and calibration without its benchmark programs are refused
+#   with a message.
 set -u
 NAME=costmodel
 . tests/lib/tools.sh
@@ -138,6 +140,10 @@ json.dump(c, open(sys.argv[2], 'w'))" "$K" "$DIR/missing.json"
 refused missing "lacks samples_per_pixel" point --constants "$DIR/missing.json" --ranks 2 --size 64
 sed 's/"alpha_s": 1e-5/"alpha_s": "fast"/' "$K" > "$DIR/text.json"
 refused text "alpha_s must be a number >= 0, not 'fast'" point --constants "$DIR/text.json" --ranks 2 --size 64
+refused nopp "is missing or not executable (make build/opt/ivr-bench-pingpong builds it)" calibrate --pingpong "$DIR/none" --out "$DIR/c.json"
+[ ! -e "$DIR/c.json" ] || fail "calibrate left a constants file behind after failing"
+echo "a,b" > "$DIR/other.csv"
+refused notcsv "is not an ivr-bench CSV" validate --constants "$K" "$DIR/other.csv"
 refused nofile "cannot read constants file" point --constants "$DIR/none.json" --ranks 2 --size 64
 
 [ "$fails" -eq 0 ] || exit 1
