@@ -133,6 +133,7 @@ refused nonnum "ranks must be a positive integer, not 'eight'" point --constants
 refused zero "ranks must be a positive integer, not '0'" point --constants "$K" --ranks 0 --size 1024
 refused divide "2^i = 4 members must divide N = 6" point --constants "$K" --ranks 6 --size 256 --interleave 2
 refused bswap12 "bswap needs a power-of-two number of groups, not 12" point --constants "$K" --ranks 12 --size 256 --composite bswap
+refused inter "interleave takes i >= 0 values separated by commas, not 'x'" predict --constants "$K" --interleave 0,x
 refused bw "bgp-bandwidth must be > 0" radix-k --constants "$K" --bgp-bandwidth 0
 refused sizes "sizes must be a positive integer, not 'big'" predict --constants "$K" --sizes 1024,big
 $PY -c "import json, sys; c = json.load(open(sys.argv[1])); del c['samples_per_pixel']; \
