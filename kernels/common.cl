@@ -58,8 +58,8 @@ inline float4 tf_lookup(__global const float *table, ivr_tf_params tf, float val
  * (lanes.cl's pre_alpha and pre_colour). */
 inline float4 pre_lookup(__global const float *table, ivr_tf_params tf, float front, float back) {
     int node;
-    float fj, r, g, b, a = pre_alpha1(table, tf, front, back, &node, &fj);
-    pre_colour1(table, tf, node, fj, &r, &g, &b);
+    float fi, fj, r, g, b, a = pre_alpha1(table, tf, front, back, &node, &fi, &fj);
+    pre_colour1(table, tf, node, fi, fj, &r, &g, &b);
     return (float4)(r, g, b, a);
 }
 

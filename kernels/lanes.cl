@@ -246,25 +246,29 @@ IVR_INLINE FV LANE_FN(pre_coord)(ivr_tf_params tf, FV value, IV *i) {
     return x - CONVERT_FV(*i);
 }
 
-/* The segment's opacity; its node and back fraction for pre_colour. The
- * front value takes its nearest node row (docs/design.md: Pre-integrated
- * classification), so a lookup reads one row, as post-classification does. */
-IVR_INLINE FV LANE_FN(pre_alpha)(__global const float *table, ivr_tf_params tf, FV front, FV back,
-                                 IV *node, FV *fj) {
-    IV j;
-    FV x = LANE_FN(clamp_to)((front - tf.lo) * tf.pre_scale, 0.0f, (float)(tf.pre_entries - 1));
-    IV i = CONVERT_IV(x + 0.5f);
-    *fj = LANE_FN(pre_coord)(tf, back, &j);
-    *node = i * tf.pre_entries + j;
-    return LANE_FN(tf_pair)(table + 8 * tf.entries, *node, 0, *fj);
+/* Pair p of node row `node` and the next row, at fractions fi (front), fj (back). */
+IVR_INLINE FV LANE_FN(pre_pair)(__global const float *pre, IV node, int side, int p, FV fi,
+                                FV fj) {
+    FV r0 = LANE_FN(tf_pair)(pre, node, p, fj), r1 = LANE_FN(tf_pair)(pre, node + side, p, fj);
+    return r0 + fi * (r1 - r0);
 }
 
-IVR_INLINE void LANE_FN(pre_colour)(__global const float *table, ivr_tf_params tf, IV node, FV fj,
-                                    FV *r, FV *g, FV *b) {
+/* The segment's opacity; its node and fractions for pre_colour. */
+IVR_INLINE FV LANE_FN(pre_alpha)(__global const float *table, ivr_tf_params tf, FV front, FV back,
+                                 IV *node, FV *fi, FV *fj) {
+    IV i, j;
+    *fi = LANE_FN(pre_coord)(tf, front, &i);
+    *fj = LANE_FN(pre_coord)(tf, back, &j);
+    *node = i * tf.pre_entries + j;
+    return LANE_FN(pre_pair)(table + 8 * tf.entries, *node, tf.pre_entries, 0, *fi, *fj);
+}
+
+IVR_INLINE void LANE_FN(pre_colour)(__global const float *table, ivr_tf_params tf, IV node, FV fi,
+                                    FV fj, FV *r, FV *g, FV *b) {
     __global const float *pre = table + 8 * tf.entries;
-    *r = LANE_FN(tf_pair)(pre, node, 1, fj);
-    *g = LANE_FN(tf_pair)(pre, node, 2, fj);
-    *b = LANE_FN(tf_pair)(pre, node, 3, fj);
+    *r = LANE_FN(pre_pair)(pre, node, tf.pre_entries, 1, fi, fj);
+    *g = LANE_FN(pre_pair)(pre, node, tf.pre_entries, 2, fi, fj);
+    *b = LANE_FN(pre_pair)(pre, node, tf.pre_entries, 3, fi, fj);
 }
 #undef IVR_FIRST
 #undef IVR_SECOND

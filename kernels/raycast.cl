@@ -474,7 +474,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
         packet_cell c;
         FV value = packet_sample(vol, dims, qx, qy, qz, ix, iy, iz, fx, fy, fz, &c);
         IV entry;
-        FV frac, sr, sg, sb, sa;
+        FV frac, front_frac = 0.0f, sr, sg, sb, sa;
         if (pre) {
             IV fetch = smp & need_prev;
             if (LANE_FN(any_set)(fetch)) {
@@ -491,7 +491,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
                 FV pv = packet_sample(vol, dims, px, py, pz, jx, jy, jz, gx, gy, gz, &cp);
                 prev = fetch ? pv : prev;
             }
-            sa = LANE_FN(pre_alpha)(table, p->tf, prev, value, &entry, &frac);
+            sa = LANE_FN(pre_alpha)(table, p->tf, prev, value, &entry, &front_frac, &frac);
             prev = smp ? value : prev;
             need_prev &= ~smp;
             open = smp ? ~in_empty : open;
@@ -501,7 +501,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
         IV vis = smp & (sa > 0.0f);
         if (LANE_FN(any_set)(vis)) {
             if (pre)
-                LANE_FN(pre_colour)(table, p->tf, entry, frac, &sr, &sg, &sb);
+                LANE_FN(pre_colour)(table, p->tf, entry, front_frac, frac, &sr, &sg, &sb);
             else
                 LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {

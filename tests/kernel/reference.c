@@ -63,17 +63,24 @@ static void ref_lookup(const tf_table *t, float value, float out[4]) {
 }
 
 /* The segment from front to back in the pre-integration table, as
- * kernels/lanes.cl's pre_alpha and pre_colour read it: the front value's
- * nearest node row, linear along the back value. */
+ * kernels/lanes.cl's pre_alpha and pre_colour read it. */
 static void ref_pre_lookup(const preint_table *p, float front, float back, float out[4]) {
-    float scale = (float)((p->side - 1) / (double)(p->hi - p->lo));
-    float xf = clampf((front - p->lo) * scale, 0.0f, (float)(p->side - 1));
-    float xb = clampf((back - p->lo) * scale, 0.0f, (float)(p->side - 1));
-    int row = (int)(xf + 0.5f), j = (int)xb < p->side - 2 ? (int)xb : p->side - 2;
-    float f = xb - (float)j;
-    const float *n = p->rgba + 4 * ((size_t)row * p->side + j);
-    for (int c = 0; c < 4; c++)
-        out[c] = n[c] + f * (n[4 + c] - n[c]);
+    float scale = (float)((p->side - 1) / (double)(p->hi - p->lo)), f[2];
+    float v[2] = {front, back};
+    int i[2];
+    for (int a = 0; a < 2; a++) {
+        float x = clampf((v[a] - p->lo) * scale, 0.0f, (float)(p->side - 1));
+        i[a] = (int)x < p->side - 2 ? (int)x : p->side - 2;
+        f[a] = x - (float)i[a];
+    }
+    for (int c = 0; c < 4; c++) {
+        float r[2];
+        for (int row = 0; row < 2; row++) {
+            const float *n = p->rgba + 4 * ((size_t)(i[0] + row) * p->side + i[1]);
+            r[row] = n[c] + f[1] * (n[4 + c] - n[c]);
+        }
+        out[c] = r[0] + f[0] * (r[1] - r[0]);
+    }
 }
 
 static void ref_shade(float rgb[3], const float g[3], const float d[3], const render_settings *s) {
