@@ -253,14 +253,37 @@ IVR_INLINE FV LANE_FN(pre_pair)(__global const float *pre, IV node, int side, in
     return r0 + fi * (r1 - r0);
 }
 
-/* The segment's opacity; its node and fractions for pre_colour. */
+/* The segment's opacity; its node and fractions for pre_colour. The front
+ * value's nearest row is read first: its opacity pair's first value
+ * carries in its sign bit whether a neighbouring row is not transparent
+ * there (render.c: render_pre_pairs), so where that row is transparent
+ * and the bit clear the bilinear opacity is exactly 0 and the other row
+ * is not read (docs/design.md: Pre-integrated classification). */
 IVR_INLINE FV LANE_FN(pre_alpha)(__global const float *table, ivr_tf_params tf, FV front, FV back,
                                  IV *node, FV *fi, FV *fj) {
+    __global const float *pre = table + 8 * tf.entries;
     IV i, j;
     *fi = LANE_FN(pre_coord)(tf, front, &i);
     *fj = LANE_FN(pre_coord)(tf, back, &j);
     *node = i * tf.pre_entries + j;
-    return LANE_FN(pre_pair)(table + 8 * tf.entries, *node, tf.pre_entries, 0, *fi, *fj);
+    IV upper = *fi >= 0.5f; /* the nearest row is i + 1 */
+    IV near = upper ? *node + tf.pre_entries : *node;
+    ULV w = LANE_FN(gather_ulong)((__global const ulong *)pre, near * 4);
+    IV first = AS_IV(IVR_FIRST(w));
+    FV v0 = AS_FV(first & 0x7fffffff), v1 = IVR_SECOND(w);
+    FV rn = v0 + *fj * (v1 - v0);
+    IV flagged = first < 0;
+    IV need = flagged | (rn != 0.0f);
+    if (!LANE_FN(any_set)(need))
+        return (FV)(0.0f);
+    /* The other row's first opacity carries its own bit, cleared here too. */
+    ULV wo = LANE_FN(gather_ulong)((__global const ulong *)pre,
+                                   (upper ? *node : *node + tf.pre_entries) * 4);
+    FV o0 = AS_FV(AS_IV(IVR_FIRST(wo)) & 0x7fffffff), o1 = IVR_SECOND(wo);
+    FV ro = o0 + *fj * (o1 - o0);
+    FV r0 = upper ? ro : rn, r1 = upper ? rn : ro;
+    FV a = r0 + *fi * (r1 - r0);
+    return need ? a : (FV)(0.0f);
 }
 
 IVR_INLINE void LANE_FN(pre_colour)(__global const float *table, ivr_tf_params tf, IV node, FV fi,

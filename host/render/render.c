@@ -494,6 +494,29 @@ static float *render_tf_pairs(const tf_table *table) {
     return pairs;
 }
 
+/* Whether the opacity of node (i, j) or (i, j + 1) of the table is not 0
+ * (the last node's j + 1 is itself, as in the pairs). */
+static int render_pre_opaque(const preint_table *pre, int i, int j) {
+    int jn = j + 1 < pre->side ? j + 1 : j;
+    return pre->rgba[4 * ((size_t)i * pre->side + j) + 3] != 0.0f ||
+           pre->rgba[4 * ((size_t)i * pre->side + jn) + 3] != 0.0f;
+}
+
+/* Sets the sign bit of node (i, j)'s first opacity in the pairs `out` where
+ * row i - 1 or i + 1 is not transparent at j or j + 1, so that the kernels
+ * read a second row only where the bilinear opacity may not be 0
+ * (kernels/lanes.cl: pre_alpha). Opacities are >= 0, so the bit is free. */
+static void render_pre_flag_rows(const preint_table *pre, float *out) {
+    int side = pre->side;
+    for (int i = 0; i < side; i++)
+        for (int j = 0; j < side; j++) {
+            int near = (i > 0 && render_pre_opaque(pre, i - 1, j)) ||
+                       (i + 1 < side && render_pre_opaque(pre, i + 1, j));
+            if (near)
+                out[8 * ((size_t)i * side + j)] = -out[8 * ((size_t)i * side + j)];
+        }
+}
+
 /* The pre-integration table of ctx->tf after the render table's pairs, in
  * the same layout along the back value (kernels/lanes.cl: pre_alpha); the
  * last node of a row repeats itself. */
@@ -519,6 +542,7 @@ static float *render_pre_pairs(render_context *ctx, float *pairs, ivr_err *err) 
             out[8 * node + 2 * c + 1] = next[channel[c]];
         }
     }
+    render_pre_flag_rows(&pre, out);
     ctx->pre_entries = side;
     ctx->pre_scale = (float)((side - 1) / (double)(pre.hi - pre.lo));
     ctx->occ_margin = preint_margin(n, side);
