@@ -59,7 +59,7 @@ inline float4 tf_lookup(__global const float *table, ivr_tf_params tf, float val
 inline float4 pre_lookup(__global const float *table, ivr_tf_params tf, float front, float back) {
     int node;
     float fi, fj, r, g, b, a = pre_alpha1(table, tf, front, back, &node, &fi, &fj);
-    pre_colour1(table, tf, node, fi, fj, &r, &g, &b);
+    pre_colour1(table, tf, node, fj, &r, &g, &b);
     return (float4)(r, g, b, a);
 }
 

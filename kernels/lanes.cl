@@ -246,13 +246,6 @@ IVR_INLINE FV LANE_FN(pre_coord)(ivr_tf_params tf, FV value, IV *i) {
     return x - CONVERT_FV(*i);
 }
 
-/* Pair p of node row `node` and the next row, at fractions fi (front), fj (back). */
-IVR_INLINE FV LANE_FN(pre_pair)(__global const float *pre, IV node, int side, int p, FV fi,
-                                FV fj) {
-    FV r0 = LANE_FN(tf_pair)(pre, node, p, fj), r1 = LANE_FN(tf_pair)(pre, node + side, p, fj);
-    return r0 + fi * (r1 - r0);
-}
-
 /* The segment's opacity; its node and fractions for pre_colour. The front
  * value's nearest row is read first: its opacity pair's first value
  * carries in its sign bit whether a neighbouring row is not transparent
@@ -265,9 +258,10 @@ IVR_INLINE FV LANE_FN(pre_alpha)(__global const float *table, ivr_tf_params tf, 
     IV i, j;
     *fi = LANE_FN(pre_coord)(tf, front, &i);
     *fj = LANE_FN(pre_coord)(tf, back, &j);
-    *node = i * tf.pre_entries + j;
+    IV base = i * tf.pre_entries + j;
     IV upper = *fi >= 0.5f; /* the nearest row is i + 1 */
-    IV near = upper ? *node + tf.pre_entries : *node;
+    IV near = upper ? base + tf.pre_entries : base;
+    *node = near;
     ULV w = LANE_FN(gather_ulong)((__global const ulong *)pre, near * 4);
     IV first = AS_IV(IVR_FIRST(w));
     FV v0 = AS_FV(first & 0x7fffffff), v1 = IVR_SECOND(w);
@@ -278,7 +272,7 @@ IVR_INLINE FV LANE_FN(pre_alpha)(__global const float *table, ivr_tf_params tf, 
         return (FV)(0.0f);
     /* The other row's first opacity carries its own bit, cleared here too. */
     ULV wo = LANE_FN(gather_ulong)((__global const ulong *)pre,
-                                   (upper ? *node : *node + tf.pre_entries) * 4);
+                                   (upper ? base : base + tf.pre_entries) * 4);
     FV o0 = AS_FV(AS_IV(IVR_FIRST(wo)) & 0x7fffffff), o1 = IVR_SECOND(wo);
     FV ro = o0 + *fj * (o1 - o0);
     FV r0 = upper ? ro : rn, r1 = upper ? rn : ro;
@@ -286,12 +280,16 @@ IVR_INLINE FV LANE_FN(pre_alpha)(__global const float *table, ivr_tf_params tf, 
     return need ? a : (FV)(0.0f);
 }
 
-IVR_INLINE void LANE_FN(pre_colour)(__global const float *table, ivr_tf_params tf, IV node, FV fi,
-                                    FV fj, FV *r, FV *g, FV *b) {
+/* The segment's colour at the front value's nearest row (pre_alpha's
+ * node), linear along the back value: the colour, a sigma-weighted mean,
+ * is smooth along the front value (docs/design.md: Pre-integrated
+ * classification). */
+IVR_INLINE void LANE_FN(pre_colour)(__global const float *table, ivr_tf_params tf, IV node, FV fj,
+                                    FV *r, FV *g, FV *b) {
     __global const float *pre = table + 8 * tf.entries;
-    *r = LANE_FN(pre_pair)(pre, node, tf.pre_entries, 1, fi, fj);
-    *g = LANE_FN(pre_pair)(pre, node, tf.pre_entries, 2, fi, fj);
-    *b = LANE_FN(pre_pair)(pre, node, tf.pre_entries, 3, fi, fj);
+    *r = LANE_FN(tf_pair)(pre, node, 1, fj);
+    *g = LANE_FN(tf_pair)(pre, node, 2, fj);
+    *b = LANE_FN(tf_pair)(pre, node, 3, fj);
 }
 #undef IVR_FIRST
 #undef IVR_SECOND

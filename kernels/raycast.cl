@@ -501,7 +501,7 @@ IVR_INLINE void raycast_packet(int ub, int vb, const int shaded, RAYCAST_ARGS) {
         IV vis = smp & (sa > 0.0f);
         if (LANE_FN(any_set)(vis)) {
             if (pre)
-                LANE_FN(pre_colour)(table, p->tf, entry, front_frac, frac, &sr, &sg, &sb);
+                LANE_FN(pre_colour)(table, p->tf, entry, frac, &sr, &sg, &sb);
             else
                 LANE_FN(tf_colour)(table, entry, frac, &sr, &sg, &sb);
             if (shaded) {

@@ -63,7 +63,9 @@ static void ref_lookup(const tf_table *t, float value, float out[4]) {
 }
 
 /* The segment from front to back in the pre-integration table, as
- * kernels/lanes.cl's pre_alpha and pre_colour read it. */
+ * kernels/lanes.cl's pre_alpha and pre_colour read it: the opacity
+ * bilinear, the colour linear along the back value at the front value's
+ * nearest row. */
 static void ref_pre_lookup(const preint_table *p, float front, float back, float out[4]) {
     float scale = (float)((p->side - 1) / (double)(p->hi - p->lo)), f[2];
     float v[2] = {front, back};
@@ -73,14 +75,16 @@ static void ref_pre_lookup(const preint_table *p, float front, float back, float
         i[a] = (int)x < p->side - 2 ? (int)x : p->side - 2;
         f[a] = x - (float)i[a];
     }
-    for (int c = 0; c < 4; c++) {
-        float r[2];
-        for (int row = 0; row < 2; row++) {
-            const float *n = p->rgba + 4 * ((size_t)(i[0] + row) * p->side + i[1]);
-            r[row] = n[c] + f[1] * (n[4 + c] - n[c]);
-        }
-        out[c] = r[0] + f[0] * (r[1] - r[0]);
+    float r[2];
+    for (int row = 0; row < 2; row++) {
+        const float *n = p->rgba + 4 * ((size_t)(i[0] + row) * p->side + i[1]);
+        r[row] = n[3] + f[1] * (n[7] - n[3]);
     }
+    out[3] = r[0] + f[0] * (r[1] - r[0]);
+    /* The colour at the front value's nearest row. */
+    const float *n = p->rgba + 4 * ((size_t)(i[0] + (f[0] >= 0.5f)) * p->side + i[1]);
+    for (int c = 0; c < 3; c++)
+        out[c] = n[c] + f[1] * (n[4 + c] - n[c]);
 }
 
 static void ref_shade(float rgb[3], const float g[3], const float d[3], const render_settings *s) {
