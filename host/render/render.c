@@ -512,8 +512,9 @@ static void render_pre_flag_rows(const preint_table *pre, float *out) {
         for (int j = 0; j < side; j++) {
             int near = (i > 0 && render_pre_opaque(pre, i - 1, j)) ||
                        (i + 1 < side && render_pre_opaque(pre, i + 1, j));
-            if (near)
-                out[8 * ((size_t)i * side + j)] = -out[8 * ((size_t)i * side + j)];
+            /* The table holds -0 for some transparent segments: the sign set or cleared. */
+            float *a = &out[8 * ((size_t)i * side + j)];
+            *a = near ? -fabsf(*a) : fabsf(*a);
         }
 }
 

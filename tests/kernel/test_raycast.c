@@ -467,6 +467,55 @@ static void test_preintegrated_skipping_sharp(void **state) {
     free(data);
 }
 
+/* The second table row where only it is opaque (kernels/lanes.cl:
+ * pre_alpha reads it only where a node's sign bit says so): a ball whose
+ * value falls linearly from 255 at its centre to 0, under a transfer
+ * function transparent up to 100 and visible from 101. Leaving the ball, a
+ * segment from a front value just above 100 to a back value below it has
+ * a transparent nearest row and an opaque other one. The image must match
+ * the reference to 1e-4 (scalar and packet kernel). About 1 s. */
+static void test_preintegrated_edge_rows(void **state) {
+    (void)state;
+    enum { S = 40, W = 40, H = 40 };
+    uint8_t *data = malloc(S * S * S);
+    for (int z = 0; z < S; z++)
+        for (int y = 0; y < S; y++)
+            for (int x = 0; x < S; x++) {
+                double r = sqrt((x - 19.5) * (x - 19.5) + (y - 19.5) * (y - 19.5) +
+                                (z - 19.5) * (z - 19.5));
+                data[(z * S + y) * S + x] = (uint8_t)fmax(0.0, 255.0 * (1.0 - r / 18.0));
+            }
+    render_brick b = {{S, S, S}, {0, 0, 0}, {1, 1, 1}, {0, 0, 0}, {S - 1, S - 1, S - 1},
+                      IVR_U8,    data};
+    tf_function tf = {4,
+                      {{0, {1, 1, 1, 0}},
+                       {100, {1, 0.8, 0.5, 0}},
+                       {101, {1, 0.8, 0.5, 0.4}},
+                       {255, {0.5, 0.8, 1, 0.4}}}};
+    tf_table t;
+    ivr_err err;
+    assert_int_equal(tf_table_build(&tf, 0, 255, 256, 0.5, 1.0, &t, &err), 0);
+    float *a = malloc(16 * W * H), *r = malloc(16 * W * H);
+    for (int scalar = 0; scalar < 2; scalar++) {
+        setenv("IVR_SCALAR_KERNEL", scalar ? "1" : "0", 1);
+        ivr_camera cam = make_camera(0, W, H, &b);
+        render_settings s = settings(0, 1.0);
+        s.classification = RENDER_PREINTEGRATED;
+        render_pixels p = full(W, H);
+        uint64_t rn;
+        device_render(&b, &t, &cam, &p, &s, a);
+        ref_render(&b, &t, &cam, &p, &s, r, &rn);
+        double d = max_diff(a, r, 4 * W * H);
+        if (d > 1e-4)
+            fail_msg("scalar %d: max diff %g", scalar, d);
+    }
+    unsetenv("IVR_SCALAR_KERNEL");
+    tf_table_free(&t);
+    free(a);
+    free(r);
+    free(data);
+}
+
 /* A constant transfer function: pre-integration is post-classification,
  * to float rounding (1e-6 per channel), shaded, in both kernels. */
 static void test_preintegrated_constant(void **state) {
@@ -967,6 +1016,7 @@ int main(void) {
         cmocka_unit_test(test_preintegrated_matches_reference),
         cmocka_unit_test(test_preintegrated_constant),
         cmocka_unit_test(test_preintegrated_skipping_sharp),
+        cmocka_unit_test(test_preintegrated_edge_rows),
         cmocka_unit_test(test_preintegrated_follows_tf),
         cmocka_unit_test(test_adjacent_bricks),
         cmocka_unit_test(test_pixel_lattice),
