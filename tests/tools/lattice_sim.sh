@@ -16,6 +16,10 @@
 # - the staggered lattice holds what it says: at i = 1 the stand-in of member
 #   m with filter none equals the voxels exactly where x + y + z + m is even,
 #   and the two members' stand-ins together hold every voxel;
+# - with --converged (at i = 1) every image row also has a PSNR against the
+#   converged image (one rank, step 1/32), i = 0 included, and i = 0 is
+#   nearer to it than the member lattices but not identical (a column
+#   against i = 0 itself would read inf);
 # - a malformed candidate exits 1 with a message naming it.
 set -u
 NAME=lattice-sim
@@ -27,10 +31,10 @@ printf '0 0 0 0 0\n60 0 0 0 0\n120 0.3 0.6 0.9 0.05\n180 0.9 0.5 0.3 0.3\n255 1 
 
 for i in $(pick "1 2" "1"); do # ASan (tests/lib/sample.sh): i = 1
     out="$DIR/i$i"
-    candidates=rect/tent/linear,staggered/lsq/linear expect=2
-    [ "$i" -eq 2 ] || candidates=$candidates,staggered/opacity/linear expect=3
+    candidates=rect/tent/linear,staggered/lsq/linear expect=2 conv=""
+    [ "$i" -eq 2 ] || candidates=$candidates,staggered/opacity/linear expect=3 conv=--converged
     if ! $PY tools/ivr-lattice-sim "$VOL" -i "$i" --size 96x96 --build "$BUILD" --out-dir "$out" \
-        --candidates "$candidates" -- --tf "$DIR/tf" --view 30,25 >"$out.md" 2>"$out.err"; then
+        --candidates "$candidates" $conv -- --tf "$DIR/tf" --view 30,25 >"$out.md" 2>"$out.err"; then
         fail "ivr-lattice-sim -i $i exited non-zero: $(cat "$out.err")"
         continue
     fi
@@ -39,6 +43,14 @@ for i in $(pick "1 2" "1"); do # ASan (tests/lib/sample.sh): i = 1
     low=$(awk -F'|' '/^\| check: / && $3 !~ /inf/ && $3 + 0 < 80 { print $2 $3 }' "$out.md")
     [ -z "$low" ] || fail "-i $i: a check row under 80 dB: $low"
     grep -q '^| staggered/lsq/linear | [0-9]' "$out.md" || fail "-i $i: no staggered/lsq/linear row"
+    if [ -n "$conv" ]; then
+        # i = 0's converged PSNR above every lattice row's (column 5)
+        awk -F'|' '/^\| i = 0 \|/ { t = $5 ~ /inf/ ? 1e9 : $5 + 0; n++ }
+            /^\| (ivr --filter|rect\/|staggered\/)/ { m++; if ($5 !~ /[0-9]/) bad = 1
+                else if ($5 + 0 > best) best = $5 + 0 }
+            END { exit !(n == 1 && m >= 6 && !bad && t > best && t < 90) }' "$out.md" ||
+            fail "-i $i --converged: rows against the converged image missing or wrong: $(cat "$out.md")"
+    fi
     mpirun --oversubscribe -np $((1 << i)) "$BUILD/ivr" "$VOL" --tf "$DIR/tf" --view 30,25 \
         --size 96x96 --no-shade -i "$i" --filter tent -o "$out/ivr-tent.png" >/dev/null 2>&1 ||
         fail "ivr --filter tent -i $i failed"
