@@ -87,18 +87,9 @@ static void filter_span_build(filter_spec *f) {
 void filter_keep_build(filter_spec *f) {
     filter_span_build(f);
     f->keep_direct = filter_sigma_direct(f) != NULL;
-    for (int v = 0; f->keep_direct && v < 256; v++) {
-        double t = f->trans[v], lo, hi;
-        if (t <= FILTER_KEEP) { /* kept where target <= t + KEEP: L sigma large enough */
-            lo = -log(t + FILTER_KEEP - FILTER_KEEP_MARGIN), hi = INFINITY;
-        } else { /* kept where target >= t - KEEP: L sigma small enough (target <= 1) */
-            lo = 0.0, hi = -log(t - FILTER_KEEP + FILTER_KEEP_MARGIN);
-        }
-        /* Rounded inwards, so that the float bounds are inside the exact ones. */
-        float flo = (float)lo, fhi = (float)hi;
-        f->keep[0][v] = (double)flo < lo ? nextafterf(flo, INFINITY) : flo;
-        f->keep[1][v] = (double)fhi > hi ? nextafterf(fhi, -INFINITY) : fhi;
-    }
+    /* An 8-bit value sits on its entry: a span of one transmittance. */
+    for (int v = 0; f->keep_direct && v < 256; v++)
+        filter_keep_bounds(f->trans[v], f->trans[v], &f->keep[0][v], &f->keep[1][v]);
 }
 
 size_t filter_table_bytes(int kind, int entries) {

@@ -378,8 +378,8 @@ void stats_print_table(FILE *out, const stats_summary *s) {
             s->type ? s->type : "", s->renderer ? s->renderer : "raycast",
             s->device ? ", device " : "", s->device ? s->device : "");
     if (s->source && s->source[0])
-        fprintf(out, "  source %s%s%s reads\n", s->source, s->reads ? ", " : "",
-                s->reads ? s->reads : "");
+        fprintf(out, "  source %s%s%s%s\n", s->source, s->reads ? ", " : "",
+                s->reads ? s->reads : "", s->reads ? " reads" : "");
     if (s->gradients_asked)
         fprintf(out, "  gradients %s asked, %s ran (frames: %llu sampled, %llu packed)%s%s\n",
                 s->gradients_asked, stats_gradients_ran(&s->gradients),
