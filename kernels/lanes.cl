@@ -205,18 +205,53 @@ IVR_INLINE IV LANE_FN(cell_of)(FV q, int d, FV *frac) {
  * pairs, 8 floats per entry (a_e, a_e+1, r_e, r_e+1, g_e, g_e+1, b_e,
  * b_e+1), so that a lane's opacity is one 64-bit read and its colour, read
  * only where the opacity is not 0, three more. */
-#ifdef __ENDIAN_LITTLE__
-#define IVR_FIRST(w) AS_FV(CONVERT_UV(w))
-#define IVR_SECOND(w) AS_FV(CONVERT_UV((w) >> 32))
+/* The two 32-bit halves of each lane's 64-bit word w, as floats: *first
+ * the one at the lower address. With clang (PoCL's compiler) each is one
+ * two-source shuffle of w's 32-bit words (vpermt2d on AVX-512); narrowing
+ * each half instead costs PoCL's LLVM two moves, a shift and an insert a
+ * half (docs/design.md: Performance). */
+#if defined(__ENDIAN_LITTLE__)
+#define IVR_LOW_FIRST 1
 #else
-#define IVR_FIRST(w) AS_FV(CONVERT_UV((w) >> 32))
-#define IVR_SECOND(w) AS_FV(CONVERT_UV(w))
+#define IVR_LOW_FIRST 0
 #endif
+#if defined(__clang__) && LANES == 16
+#define IVR_EVEN(a, b)                                                                             \
+    __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30)
+#define IVR_ODD(a, b)                                                                              \
+    __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31)
+#define IVR_WORDS_A(w) as_uint16((w).lo)
+#define IVR_WORDS_B(w) as_uint16((w).hi)
+#elif defined(__clang__) && LANES == 8
+#define IVR_EVEN(a, b) __builtin_shufflevector(a, b, 0, 2, 4, 6, 8, 10, 12, 14)
+#define IVR_ODD(a, b) __builtin_shufflevector(a, b, 1, 3, 5, 7, 9, 11, 13, 15)
+#define IVR_WORDS_A(w) as_uint16(w)
+#define IVR_WORDS_B(w) as_uint16(w)
+#elif defined(__clang__) && LANES == 4
+#define IVR_EVEN(a, b) __builtin_shufflevector(a, b, 0, 2, 4, 6)
+#define IVR_ODD(a, b) __builtin_shufflevector(a, b, 1, 3, 5, 7)
+#define IVR_WORDS_A(w) as_uint8(w)
+#define IVR_WORDS_B(w) as_uint8(w)
+#endif
+IVR_INLINE void LANE_FN(split_words)(ULV w, FV *first, FV *second) {
+#ifdef IVR_EVEN
+    UV lo = IVR_EVEN(IVR_WORDS_A(w), IVR_WORDS_B(w)), hi = IVR_ODD(IVR_WORDS_A(w), IVR_WORDS_B(w));
+#else
+    UV lo = CONVERT_UV(w), hi = CONVERT_UV(w >> 32);
+#endif
+    *first = AS_FV(IVR_LOW_FIRST ? lo : hi);
+    *second = AS_FV(IVR_LOW_FIRST ? hi : lo);
+}
+#undef IVR_EVEN
+#undef IVR_ODD
+#undef IVR_WORDS_A
+#undef IVR_WORDS_B
+#undef IVR_LOW_FIRST
 
 /* Pair p (0 opacity, 1..3 colour) of entries e, e+1, interpolated at f. */
 IVR_INLINE FV LANE_FN(tf_pair)(__global const float *table, IV e, int p, FV f) {
-    ULV w = LANE_FN(gather_ulong)((__global const ulong *)table, e * 4 + p);
-    FV v0 = IVR_FIRST(w), v1 = IVR_SECOND(w);
+    FV v0, v1;
+    LANE_FN(split_words)(LANE_FN(gather_ulong)((__global const ulong *)table, e * 4 + p), &v0, &v1);
     return v0 + f * (v1 - v0);
 }
 
@@ -262,18 +297,21 @@ IVR_INLINE FV LANE_FN(pre_alpha)(__global const float *table, ivr_tf_params tf, 
     IV upper = *fi >= 0.5f; /* the nearest row is i + 1 */
     IV near = upper ? base + tf.pre_entries : base;
     *node = near;
-    ULV w = LANE_FN(gather_ulong)((__global const ulong *)pre, near * 4);
-    IV first = AS_IV(IVR_FIRST(w));
-    FV v0 = AS_FV(first & 0x7fffffff), v1 = IVR_SECOND(w);
+    FV v0, v1;
+    LANE_FN(split_words)(LANE_FN(gather_ulong)((__global const ulong *)pre, near * 4), &v0, &v1);
+    IV first = AS_IV(v0);
+    v0 = AS_FV(first & 0x7fffffff);
     FV rn = v0 + *fj * (v1 - v0);
     IV flagged = first < 0;
     IV need = flagged | (rn != 0.0f);
     if (!LANE_FN(any_set)(need))
         return (FV)(0.0f);
     /* The other row's first opacity carries its own bit, cleared here too. */
-    ULV wo = LANE_FN(gather_ulong)((__global const ulong *)pre,
-                                   (upper ? base : base + tf.pre_entries) * 4);
-    FV o0 = AS_FV(AS_IV(IVR_FIRST(wo)) & 0x7fffffff), o1 = IVR_SECOND(wo);
+    FV o0, o1;
+    LANE_FN(split_words)(LANE_FN(gather_ulong)((__global const ulong *)pre,
+                                               (upper ? base : base + tf.pre_entries) * 4),
+                         &o0, &o1);
+    o0 = AS_FV(AS_IV(o0) & 0x7fffffff);
     FV ro = o0 + *fj * (o1 - o0);
     FV r0 = upper ? ro : rn, r1 = upper ? rn : ro;
     FV a = r0 + *fi * (r1 - r0);
@@ -291,8 +329,6 @@ IVR_INLINE void LANE_FN(pre_colour)(__global const float *table, ivr_tf_params t
     *g = LANE_FN(tf_pair)(pre, node, 2, fj);
     *b = LANE_FN(tf_pair)(pre, node, 3, fj);
 }
-#undef IVR_FIRST
-#undef IVR_SECOND
 
 /* x^p for the specular term (x >= 0, p >= 0): repeated squaring for a whole
  * p (the usual case), else exp2(p*log2(x)). PoCL's pow() costs ~12 ns a

@@ -6,7 +6,9 @@
 # depend on the disk, the page cache (warm here: every file is read once
 # before timing) and the machine's load. Each figure is the median of 3
 # runs of `stages.load.max` of --stats: the slowest rank's load, value-range
-# scan included. Goal: contiguous HDF5 <= 1.2x NRRD. Usage:
+# scan included. Goal: contiguous HDF5 <= 1.2x NRRD. BENCH_HDF5_RUNS
+# (default 3, odd) runs per figure; BENCH_HDF5_CHUNKED=0 leaves out the
+# chunked file (its runs take 10x the others'). Usage:
 #   sh tools/bench-hdf5.sh [SIDE]   (default 512; scratch in
 #   BENCH_HDF5_TMP, default /tmp, needs 3 x SIDE^3 x 4 bytes free; removed at
 #   the end)
@@ -15,6 +17,9 @@ SIDE=${1:-512}
 IVR=${IVR:-./ivr}
 BASE=${BENCH_HDF5_TMP:-/tmp}
 RANKS=${BENCH_HDF5_RANKS:-1 2 4 8}
+RUNS=${BENCH_HDF5_RUNS:-3}
+CHUNKED=${BENCH_HDF5_CHUNKED:-1}
+case $RUNS in *[!0-9]* | '' | 0 | *[02468]) echo "bench-hdf5: BENCH_HDF5_RUNS must be an odd count"; exit 1 ;; esac
 PY=/usr/bin/python3
 case $IVR in /*) ;; *) IVR="$(pwd)/${IVR#./}" ;; esac
 [ -x "$IVR" ] || { echo "bench-hdf5: no $IVR (make ivr)"; exit 1; }
@@ -69,20 +74,21 @@ run() { # N VOLUME -> load seconds of one run
         >"$DIR/run.log" 2>&1 || { cat "$DIR/run.log"; exit 1; }
     load_of "$DIR/s.json"
 }
-median3() { printf '%s\n' "$@" | sort -g | sed -n 2p; }
+median() { printf '%s\n' "$@" | sort -g | sed -n "$(($# / 2 + 1))p"; }
 
 printf '%-6s %10s %12s %12s %10s %10s\n' ranks "NRRD s" "HDF5 cont s" "chunked s" "cont/NRRD" \
     "chunk/NRRD"
 for n in $RANKS; do
     a= b= c=
-    for _ in 1 2 3; do # the formats interleaved, so that a load swing hits them alike
+    for _ in $(seq "$RUNS"); do # the formats interleaved, so that a load swing hits them alike
         a="$a $(run "$n" "$DIR/v.nrrd")"
         b="$b $(run "$n" "$DIR/c.h5:/density")"
-        c="$c $(run "$n" "$DIR/k.h5:/density")"
+        [ "$CHUNKED" = 0 ] || c="$c $(run "$n" "$DIR/k.h5:/density")"
     done
-    ma=$(median3 $a) mb=$(median3 $b) mc=$(median3 $c)
+    ma=$(median $a) mb=$(median $b) mc=$([ -z "$c" ] || median $c)
     awk -v n="$n" -v a="$ma" -v b="$mb" -v c="$mc" 'BEGIN {
-        printf "%-6d %10.3f %12.3f %12.3f %9.2fx %9.2fx\n", n, a, b, c, b / a, c / a }'
+        if (c == "") printf "%-6d %10.3f %12.3f %12s %9.2fx %10s\n", n, a, b, "-", b / a, "-"
+        else printf "%-6d %10.3f %12.3f %12.3f %9.2fx %9.2fx\n", n, a, b, c, b / a, c / a }'
 done
-echo "median of 3 runs of stages.load.max (value-range scan included); goal: contiguous <= 1.2x NRRD"
+echo "median of $RUNS runs of stages.load.max (value-range scan included); goal: contiguous <= 1.2x NRRD"
 echo "load average after: $(cut -d' ' -f1-3 /proc/loadavg)"

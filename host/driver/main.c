@@ -53,6 +53,7 @@ static int ivr_report(ivr_run *run, ivr_err *err) {
     s.range_lo = run->source.range.lo, s.range_hi = run->source.range.hi;
     s.data_min = run->source.range.min, s.data_max = run->source.range.max,
     s.non_finite = run->source.range.non_finite;
+    s.counted = run->source.range.counted;
     s.nan = run->source.range.nan, s.fill = run->source.range.fill,
     s.has_fill = run->opt.range.has_fill;
     s.fill_value = run->opt.range.fill;

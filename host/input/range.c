@@ -107,12 +107,6 @@ int range_refine_targets(const uint64_t *bins, int nbins, int targets[RANGE_REFI
     return count;
 }
 
-uint32_t range_key(float x) {
-    uint32_t u;
-    memcpy(&u, &x, sizeof u);
-    return u & 0x80000000u ? ~u : u | 0x80000000u;
-}
-
 float range_unkey(uint32_t key) {
     uint32_t u = key & 0x80000000u ? key & 0x7fffffffu : ~key;
     float x;

@@ -12,6 +12,7 @@
 
 #include <stddef.h>
 #include <stdint.h>
+#include <string.h>
 
 #include "base/error.h"
 #include "input/volume.h"
@@ -115,8 +116,13 @@ void range_choose(const range_request *req, const uint64_t *bins, int nbins, dou
 int range_order_bin(const uint64_t *bins, int nbins, uint64_t j, uint64_t *below);
 
 /* Float values in the order of their bits: a float's key (NaN excluded)
- * orders as the float does, and range_unkey undoes it. */
-uint32_t range_key(float x);
+ * orders as the float does, and range_unkey undoes it. Inline: the value
+ * range scan keys every voxel. */
+static inline uint32_t range_key(float x) {
+    uint32_t u;
+    memcpy(&u, &x, sizeof u);
+    return u & 0x80000000u ? ~u : u | 0x80000000u;
+}
 float range_unkey(uint32_t key);
 
 /* The coarse bins the AUTO percentiles' order statistics lie in, distinct,

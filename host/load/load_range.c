@@ -53,46 +53,68 @@ static void range_acc_u16(range_acc *acc, const uint16_t *v, size_t n) {
         acc->bins[v[i]]++;
 }
 
+/* Four counts per value, summed at the end: runs of one value (air) would
+ * otherwise wait on each increment's store. A chunk's n fits 32 bits. */
 static void range_acc_u8(range_acc *acc, const uint8_t *v, size_t n) {
-    for (size_t i = 0; i < n; i++)
-        acc->bins[v[i]]++;
+    uint32_t h[4][256] = {{0}};
+    size_t i = 0;
+    for (; i + 4 <= n; i += 4)
+        h[0][v[i]]++, h[1][v[i + 1]]++, h[2][v[i + 2]]++, h[3][v[i + 3]]++;
+    for (; i < n; i++)
+        h[0][v[i]]++;
+    for (int b = 0; b < 256; b++)
+        acc->bins[b] += (uint64_t)h[0][b] + h[1][b] + h[2][b] + h[3][b];
 }
 
-/* The refining pass: x's low key bits, if its top bits are a target. */
-static void range_acc_refine(range_acc *acc, float x) {
-    uint32_t key = range_key(x);
-    for (int t = 0; t < acc->ntargets; t++)
-        if ((uint32_t)acc->targets[t] == key >> 16) {
-            acc->sub[t][key & 0xffffu]++;
-            return;
-        }
-}
-
-static void range_acc_float(range_acc *acc, const float *v, size_t n, int integer) {
+/* The refining pass: the low key bits of the values whose top bits are a
+ * target (ascending, so one range test rejects most values). */
+static void range_acc_refine(range_acc *acc, const float *v, size_t n) {
+    const uint32_t first = (uint32_t)acc->targets[0];
+    const uint32_t width = (uint32_t)acc->targets[acc->ntargets - 1] - first;
     for (size_t i = 0; i < n; i++) {
         float x = v[i];
-        if (!isfinite(x)) {
-            acc->non_finite++;
-            acc->nan += isnan(x) != 0;
+        uint32_t key = range_key(x);
+        if ((key >> 16) - first > width || !isfinite(x) || (acc->has_fill && x == acc->fill_value))
             continue;
-        }
-        if (acc->has_fill && x == acc->fill_value) {
-            acc->fill++;
-            continue;
-        }
-        if (integer) { /* int16 as float: one bin per value */
-            acc->bins[(int)x + 32768]++;
-            continue;
-        }
-        if (acc->sub) {
-            range_acc_refine(acc, x);
-            continue;
-        }
-        acc->min = x < acc->min ? x : acc->min;
-        acc->max = x > acc->max ? x : acc->max;
-        if (acc->bins)
-            acc->bins[range_key(x) >> 16]++;
+        for (int t = 0; t < acc->ntargets; t++)
+            if ((uint32_t)acc->targets[t] == key >> 16) {
+                acc->sub[t][key & 0xffffu]++;
+                break;
+            }
     }
+}
+
+/* int16 data as float: one bin per value. */
+static void range_acc_int16(range_acc *acc, const float *v, size_t n) {
+    for (size_t i = 0; i < n; i++) {
+        float x = v[i];
+        if (acc->has_fill && x == acc->fill_value)
+            acc->fill++;
+        else
+            acc->bins[(int)x + 32768]++;
+    }
+}
+
+/* The first pass over float data: finite min/max, the counts of
+ * non-finite and fill values, and the keyed bins (when acc->bins). The
+ * extremes are kept as floats, exact for float data. */
+static void range_acc_float(range_acc *acc, const float *v, size_t n) {
+    float lo = (float)acc->min, hi = (float)acc->max;
+    uint64_t *bins = acc->bins;
+    for (size_t i = 0; i < n; i++) {
+        float x = v[i];
+        if (!isfinite(x) || (acc->has_fill && x == acc->fill_value)) {
+            acc->non_finite += !isfinite(x);
+            acc->nan += isnan(x) != 0;
+            acc->fill += isfinite(x);
+            continue;
+        }
+        lo = x < lo ? x : lo;
+        hi = x > hi ? x : hi;
+        if (bins)
+            bins[range_key(x) >> 16]++;
+    }
+    acc->min = lo, acc->max = hi;
 }
 
 /* The fill as the memory type holds it; 0 when no voxel can equal it. */
@@ -158,15 +180,17 @@ static int range_chunk(range_scan *s, size_t idx, size_t n, range_acc *acc, ivr_
     int swap = volume_needs_swap(info);
     if (info->type == IVR_I16) {
         voxels_to_memory(info->type, s->raw, s->values, n, swap);
-        range_acc_float(acc, s->values, n, 1);
+        range_acc_int16(acc, s->values, n);
     } else {
         voxels_to_memory(info->type, s->raw, s->raw, n, swap);
         if (info->type == IVR_U16)
             range_acc_u16(acc, s->raw, n);
         else if (info->type == IVR_U8)
             range_acc_u8(acc, s->raw, n);
+        else if (acc->sub)
+            range_acc_refine(acc, s->raw, n);
         else
-            range_acc_float(acc, s->raw, n, 0);
+            range_acc_float(acc, s->raw, n);
     }
     return 0;
 }
@@ -308,12 +332,10 @@ static int range_integer(MPI_Comm comm, range_scan *s, const range_request *req,
 }
 
 /* How many voxels equal min and max, where the refining pass binned them. */
-static void range_count_extremes(const range_acc *acc, const int *targets, uint64_t *const *sub,
-                                 int n, range_result *out) {
+static void range_count_extremes(const int *targets, uint64_t *const *sub, int n,
+                                 range_result *out) {
     const double ends[2] = {out->min, out->max};
     uint64_t *counts[2] = {&out->at_min, &out->at_max};
-    for (int b = 0; b < RANGE_FLOAT_BINS; b++)
-        out->counted += acc->bins[b];
     for (int e = 0; e < 2; e++) {
         uint32_t key = range_key((float)ends[e]);
         for (int t = 0; t < n; t++)
@@ -340,7 +362,7 @@ static int range_refine(MPI_Comm comm, range_scan *s, const range_request *req, 
         MPI_Allreduce(MPI_IN_PLACE, all, RANGE_REFINE_BINS * RANGE_FLOAT_BINS, MPI_UINT64_T,
                       MPI_SUM, comm);
         range_choose_keyed(req, acc->bins, targets, sub, n, out);
-        range_count_extremes(acc, targets, sub, n, out);
+        range_count_extremes(targets, sub, n, out);
     }
     free(all);
     return rc;
@@ -369,6 +391,8 @@ static int range_float(MPI_Comm comm, range_scan *s, const range_request *req, r
     int any = acc.min <= acc.max, rc = 0;
     out->min = any ? acc.min : 0, out->max = any ? acc.max : 0, out->non_finite = acc.non_finite;
     out->nan = acc.nan, out->fill = acc.fill;
+    for (int b = 0; b < RANGE_FLOAT_BINS; b++) /* every finite value not missing */
+        out->counted += acc.bins[b];
     if (req->mode != RANGE_AUTO || !(acc.max > acc.min))
         range_choose(req, NULL, 0, 0, 0, 0, out);
     else

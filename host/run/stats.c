@@ -284,6 +284,7 @@ static cJSON *stats_json(const stats_summary *s) {
         cJSON_AddNumberToObject(range, "min", s->data_min);
         cJSON_AddNumberToObject(range, "max", s->data_max);
         cJSON_AddNumberToObject(range, "non_finite", (double)s->non_finite);
+        cJSON_AddNumberToObject(range, "counted", (double)s->counted);
         cJSON_AddNumberToObject(range, "nan", (double)s->nan);
         cJSON_AddNumberToObject(range, "fill", (double)s->fill);
         if (s->has_fill)

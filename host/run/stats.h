@@ -117,6 +117,7 @@ typedef struct {
     const char *range_mode;
     double range_lo, range_hi, data_min, data_max;
     uint64_t non_finite;
+    uint64_t counted; /* the finite voxels not missing: those the range counted */
     /* Missing voxels (docs/design.md: Missing values): NaN (of non_finite)
      * and those equal to --fill (has_fill) VALUE. */
     uint64_t nan, fill;

@@ -92,12 +92,14 @@ render "$vol" 2 1 "$T/fixed" --range 0,40
 ! $CMP "$T/float_auto_ref.png" "$T/fixed.png" --max-diff 1 > /dev/null || fail "--range 0,40 did not change the image"
 # uint8 data: lo..hi 0..255 whatever the mode, min and max the data's (10
 # and 199 here); a float volume with one NaN counts it under a fixed range.
-python3 - "$T/u8.nrrd" "$T/nan.nrrd" <<'PY'
+python3 - "$T/u8.nrrd" "$T/nan.nrrd" "$T/u8odd.nrrd" <<'PY'
 import struct, sys
 n = 24 * 20 * 16
 u8 = bytes(10 + (i * 7) % 190 for i in range(n))
 head = "NRRD0004\ntype: %s\ndimension: 3\nsizes: 24 20 16\nencoding: raw\nendian: little\n\n"
 open(sys.argv[1], "wb").write((head % "uint8").encode() + u8)
+odd = head.replace("24 20 16", "23 19 15") % "uint8"
+open(sys.argv[3], "wb").write(odd.encode() + bytes(10 + (i * 7) % 190 for i in range(23 * 19 * 15)))
 f = [float(i % 50) for i in range(n)]
 f[1234] = float("nan")
 open(sys.argv[2], "wb").write((head % "float").encode() + struct.pack("<%df" % n, *f))
@@ -109,7 +111,16 @@ render "$T/u8.nrrd" 2 1 "$T/u8fixed" --range 20,100
 render "$T/nan.nrrd" 2 0 "$T/nan" --range 0,40
 [ "$(json "$T/nan.json" "s['volume']['value_range']['non_finite']")" = 1 ] ||
     fail "a NaN under --range 0,40: non_finite $(json "$T/nan.json" "s['volume']['value_range']['non_finite']")"
-echo "statistics measured: uint8 min/max 10..199, a fixed range's min/max and NaN count the data's"
+# Every voxel is counted once: shares of odd length (the scan's unrolled
+# loops have tails), and the NaN left out of the float count.
+for n in 1 3; do
+    render "$T/u8odd.nrrd" "$n" 0 "$T/u8odd$n"
+    got=$(json "$T/u8odd$n.json" "s['volume']['value_range']['counted']")
+    [ "$got" = 6555 ] || fail "uint8 23x19x15 on $n ranks: counted $got voxels, not 6555"
+done
+got=$(json "$T/nan.json" "s['volume']['value_range']['counted']")
+[ "$got" = 7679 ] || fail "float with one NaN: counted $got voxels, not 7679"
+echo "statistics measured: uint8 min/max 10..199, a fixed range's min/max and NaN count the data's; every voxel counted once"
 # Bad ranges: one message, no image.
 for bad in "5,5" "x" "1,2,3" "nan,1"; do
     refuses 60 "$T/bad.log" $IVR "$vol" --range "$bad" -o "$T/bad.png"
