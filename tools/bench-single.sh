@@ -45,6 +45,7 @@ ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (a == "" || b == "" || b == 0) pri
 best=$(roof "$OUT/roofline.txt" composite)
 best1=$(roof "$OUT/roofline-1.txt" composite)
 packet=$(roof "$OUT/roofline.txt" packet)
+packet_float=$(roof "$OUT/roofline.txt" packet-float)
 read_bw=$(roof "$OUT/roofline.txt" read)
 copy_bw=$(roof "$OUT/roofline.txt" copy)
 cold=$(mktemp -d)
@@ -69,8 +70,10 @@ for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"
         "$rate" "$(ratio "$rate" "$best")" "$samples"
 done
 # The same on one PoCL thread (one core), smaller so that it stays short:
-# against the best sample on one thread and, unlit, the plain packet loop.
-printf '%-28s %14s %12s %14s\n' "one thread, 512x512" "M samples/s" "of best" "of packet loop"
+# against the best sample on one thread and, unlit, the plain packet loops
+# (RGBA8 nearest entry; ivr's own float table).
+printf '%-28s %14s %12s %14s %14s\n' "one thread, 512x512" "M samples/s" "of best" "of packet loop" \
+    "of float loop"
 # A run that fails is reported and the benchmark goes on (the slice
 # renderer on one PoCL thread has been seen to crash now and then).
 for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"; do
@@ -83,8 +86,12 @@ for shade in --no-shade --shade "--shade --gradients packed" "--renderer slices"
         continue
     fi
     rate=$(frames "$OUT/log1$shade.txt" | awk '{ print $4 / $3 / 1e6 }' | median)
-    case "$shade" in *--shade*) vs=- ;; *) vs=$(ratio "$rate" "$packet") ;; esac
-    printf '%-28s %14.1f %12s %14s\n' "${shade#--}" "$rate" "$(ratio "$rate" "$best1")" "$vs"
+    case "$shade" in
+    *--shade*) vs=- vsf=- ;;
+    *) vs=$(ratio "$rate" "$packet") vsf=$(ratio "$rate" "$packet_float") ;;
+    esac
+    printf '%-28s %14.1f %12s %14s %14s\n' "${shade#--}" "$rate" "$(ratio "$rate" "$best1")" "$vs" \
+        "$vsf"
 done
 if [ -f datasets/mri-brain.nrrd ]; then
         $MPI ./ivr datasets/mri-brain.nrrd --args datasets/mri-brain.args --size 1024x1024 \

@@ -17,11 +17,13 @@ ROOF="$BUILD/ivr-roofline"
 CL=tools/roofline/roofline.cl
 
 if "$ROOF" --check > "$DIR/check.log" 2>&1; then
-    for w in gather composite packet read copy; do
+    for w in gather composite packet packet-float read copy; do
         grep -q "^check $w: ok" "$DIR/check.log" || fail "--check: no 'check $w: ok': $(cat "$DIR/check.log")"
     done
-    grep -q '^check packet: ok (largest difference 0,' "$DIR/check.log" ||
-        fail "--check: the packet loop is not bit-identical to the reference: $(cat "$DIR/check.log")"
+    for w in packet packet-float; do
+        grep -q "^check $w: ok (largest difference 0," "$DIR/check.log" ||
+            fail "--check: the $w loop is not bit-identical to the reference: $(cat "$DIR/check.log")"
+    done
 else
     fail "--check failed: $(cat "$DIR/check.log")"
 fi
@@ -29,7 +31,7 @@ fi
 # The figures, read by the parser make bench uses.
 eval "$(grep '^roof()' tools/bench-single.sh)"
 if "$ROOF" --quick --runs 3 > "$DIR/quick.log" 2>&1; then
-    for w in gather composite packet read copy; do
+    for w in gather composite packet packet-float read copy; do
         v=$(roof "$DIR/quick.log" "$w")
         awk -v v="$v" 'BEGIN { exit !(v + 0 > 0) }' || fail "no positive '$w' figure: $(cat "$DIR/quick.log")"
         # medians of --runs, of 5 at least for the bandwidth

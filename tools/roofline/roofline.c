@@ -8,7 +8,10 @@
  *              compositing: the best a sample can cost there;
  *   read, copy streaming bandwidth on one core (sum, memcpy) over 8 x the
  *              last-level cache;
- *   packet     a plain packet loop in C, one core, through a 256^3 volume.
+ *   packet     a plain packet loop in C, one core, through a 256^3 volume:
+ *              an RGBA8 table's nearest entry;
+ *   packet-float the same loop with ivr's sample (the float table in pairs,
+ *              linear between entries).
  * --check runs tiny cases against the reference and prints no timing. */
 #include "roofline.h"
 
@@ -26,12 +29,12 @@ typedef struct {
 /* Largest differences from the reference each figure may show: the device
  * compiler may fuse multiply-adds elsewhere than the reference; the host
  * packet loop does not. */
-static const double roof_limit[3] = {1e-4, 1e-4, 1e-6};
-static const char *const roof_what[3] = {"gather", "composite", "packet"};
+static const double roof_limit[4] = {1e-4, 1e-4, 1e-6, 1e-6};
+static const char *const roof_what[4] = {"gather", "composite", "packet", "packet-float"};
 
 static int roof_usage(void) {
     fprintf(stderr, "usage: ivr-roofline [--check] [--quick] [--runs N] [--kernels FILE] "
-                    "[--only gather,composite,read,copy,packet]\n");
+                    "[--only gather,composite,read,copy,packet,packet-float]\n");
     return 2;
 }
 
@@ -161,13 +164,16 @@ static int roof_device(roof_cl *cl, const roof_options *o, int which) {
     return rc;
 }
 
-static int roof_packet(const roof_options *o) {
+/* A host packet loop, one core: which 2 (the RGBA8 table) or 3 (ivr's
+ * float table). */
+static int roof_packet(const roof_options *o, int which) {
     int side = o->check ? 8 : o->quick ? 32 : 256, rays = o->check ? 8 : o->quick ? 32 : 512;
     roof_rays r = roof_rays_make(side, rays, rays);
     uint8_t *vol = roof_volume_make(r.dims);
     uint32_t table8[256];
-    float *out = malloc((size_t)rays * rays * 4 * sizeof(float));
+    float table[8 * 256], *out = malloc((size_t)rays * rays * 4 * sizeof(float));
     roof_table8_make(table8);
+    roof_table_make(table);
     if (!vol || !out) {
         fprintf(stderr, "ivr-roofline: out of memory\n");
         free(vol);
@@ -177,15 +183,20 @@ static int roof_packet(const roof_options *o) {
     double seconds[64];
     for (int i = 0; i < o->runs; i++) {
         double t0 = roof_now();
-        roof_packet_run(&r, vol, table8, out);
+        if (which == 3)
+            roof_packet_float_run(&r, vol, table, out);
+        else
+            roof_packet_run(&r, vol, table8, out);
         seconds[i] = roof_now() - t0;
     }
-    int rc = roof_verify(&r, vol, table8, 2, out, o->check ? 1 : 97, o->check);
+    const void *ref = which == 3 ? (const void *)table : (const void *)table8;
+    int rc = roof_verify(&r, vol, ref, which, out, o->check ? 1 : 97, o->check);
     if (rc == 0 && !o->check) {
         char what[160];
         snprintf(what, sizeof what, "%d^3 uint8 volume, %dx%d rays x %d steps, %s, one core", side,
                  rays, rays, r.steps, roof_packet_isa());
-        roof_print("packet", roof_rays_samples(&r), seconds, o->runs, 1e6, "M samples/s", what);
+        roof_print(roof_what[which], roof_rays_samples(&r), seconds, o->runs, 1e6, "M samples/s",
+                   what);
     }
     free(out);
     free(vol);
@@ -293,8 +304,9 @@ int main(int argc, char **argv) {
     }
     if (roof_wanted(&o, "read") || roof_wanted(&o, "copy"))
         bad |= roof_memory(&o) != 0;
-    if (roof_wanted(&o, "packet"))
-        bad |= roof_packet(&o) != 0;
+    for (int which = 2; which < 4; which++)
+        if (roof_wanted(&o, roof_what[which]))
+            bad |= roof_packet(&o, which) != 0;
     if (!o.check)
         roof_loadavg();
     return bad ? 1 : 0;

@@ -39,8 +39,8 @@ void roof_ref_packet(const roof_rays *r, const uint8_t *vol, const uint32_t *tab
                      float rgba[4]);
 
 /* The largest difference between got (comp values a ray, nu x nv rays) and
- * the reference of which (0 sum, 1 composite, 2 packet), over every
- * `stride`-th ray. */
+ * the reference of which (0 sum, 1 composite, 2 packet, 3 packet-float:
+ * composite's reference), over every `stride`-th ray. */
 double roof_ref_error(const roof_rays *r, const uint8_t *vol, const void *table, int which,
                       const float *got, int stride);
 
@@ -60,6 +60,9 @@ int roof_cl_run(roof_cl *cl, const roof_rays *r, const uint8_t *vol, const float
  * roof_packet_isa names the path built (AVX-512, AVX2 or scalar). */
 const char *roof_packet_isa(void);
 void roof_packet_run(const roof_rays *r, const uint8_t *vol, const uint32_t *table8, float *out);
+/* The same loop with ivr's sample: the float table in pairs (roof_table_make),
+ * linear between entries, composited as roof_ref_composite, to its bits. */
+void roof_packet_float_run(const roof_rays *r, const uint8_t *vol, const float *table, float *out);
 
 /* Streaming bandwidth on one core: the sum of n 64-bit words, and a copy. */
 uint64_t roof_mem_sum(const uint64_t *a, size_t n);

@@ -6,7 +6,9 @@
  * front-to-back compositing; no skipping, no early termination. AVX-512
  * (one register a packet) or AVX2 (two), else the C reference ray by ray.
  * The arithmetic is roof_ref_packet's, fused where it fuses, so the results
- * are the same bits. */
+ * are the same bits. roof_packet_float_run is the same loop with ivr's own
+ * sample: the float table in pairs, linear between entries (four 64-bit
+ * gathers), composited as roof_ref_composite does, to its bits. */
 #include "roofline.h"
 
 #if defined(__AVX512F__) || defined(__AVX2__)
@@ -34,6 +36,7 @@ typedef __m512i vi;
 #define ishr _mm512_srli_epi32
 #define igather(base, idx, scale) _mm512_i32gather_epi32(idx, (const void *)(base), scale)
 #define vstore _mm512_storeu_ps
+#define islli _mm512_slli_epi32
 #define ISA "AVX-512"
 #elif defined(__AVX2__)
 #define ROOF_VL 8
@@ -56,6 +59,7 @@ typedef __m256i vi;
 #define ishr _mm256_srli_epi32
 #define igather(base, idx, scale) _mm256_i32gather_epi32((const int *)(base), idx, scale)
 #define vstore _mm256_storeu_ps
+#define islli _mm256_slli_epi32
 #define ISA "AVX2"
 #endif
 
@@ -107,9 +111,65 @@ static inline vf roof_vsample(const uint8_t *vol, const int *dims, vf qx, vf qy,
     return roof_vlerp(roof_vlerp(l00, l10, fy), roof_vlerp(l01, l11, fy), fz);
 }
 
-/* The packet of the 4 x 4 tile at ray (u0, v0). */
-static void roof_vpacket(const roof_rays *r, const uint8_t *vol, const uint32_t *table8, int u0,
-                         int v0, float *out) {
+/* Pair p of each lane's table entry e (8 floats an entry: ivr's layout),
+ * its first and second float: two 64-bit gathers and a shuffle per half. */
+static inline void roof_vpair(const float *table, vi e, int p, vf *first, vf *second) {
+    vi idx = iadd(islli(e, 2), iset(p));
+#if ROOF_VL == 16
+    __m512i lo = _mm512_i32gather_epi64(_mm512_castsi512_si256(idx), (const void *)table, 8);
+    __m512i hi = _mm512_i32gather_epi64(_mm512_extracti64x4_epi64(idx, 1), (const void *)table, 8);
+    const __m512i even =
+        _mm512_setr_epi32(0, 2, 4, 6, 8, 10, 12, 14, 16, 18, 20, 22, 24, 26, 28, 30);
+    const __m512i odd =
+        _mm512_setr_epi32(1, 3, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 29, 31);
+    *first = _mm512_castsi512_ps(_mm512_permutex2var_epi32(lo, even, hi));
+    *second = _mm512_castsi512_ps(_mm512_permutex2var_epi32(lo, odd, hi));
+#else
+    const long long *t = (const long long *)(const void *)table;
+    __m256 lo = _mm256_castsi256_ps(_mm256_i32gather_epi64(t, _mm256_castsi256_si128(idx), 8));
+    __m256 hi = _mm256_castsi256_ps(_mm256_i32gather_epi64(t, _mm256_extracti128_si256(idx, 1), 8));
+    /* within each 128-bit lane, then the 64-bit quarters back in order */
+    __m256d a = _mm256_castps_pd(_mm256_shuffle_ps(lo, hi, _MM_SHUFFLE(2, 0, 2, 0)));
+    __m256d b = _mm256_castps_pd(_mm256_shuffle_ps(lo, hi, _MM_SHUFFLE(3, 1, 3, 1)));
+    *first = _mm256_castpd_ps(_mm256_permute4x64_pd(a, _MM_SHUFFLE(3, 1, 2, 0)));
+    *second = _mm256_castpd_ps(_mm256_permute4x64_pd(b, _MM_SHUFFLE(3, 1, 2, 0)));
+#endif
+}
+
+static inline vf roof_vtf(const float *table, vi e, int p, vf f) {
+    vf v0, v1;
+    roof_vpair(table, e, p, &v0, &v1);
+    return roof_vlerp(v0, v1, f);
+}
+
+/* One sample's front-to-back step: ivr's float table (float_table) or the
+ * RGBA8 one's nearest entry. */
+static inline void roof_vcomposite(vf value, const uint32_t *table8, const float *table, vf *ar,
+                                   vf *ag, vf *ab, vf *aa) {
+    const vf one = vset(1.0f);
+    if (table) {
+        vi e = imin(vtrunc(value), iset(254));
+        vf f = vsub(value, vfloat(e));
+        vf w = vmul(vsub(one, *aa), roof_vtf(table, e, 0, f));
+        *ar = vadd(*ar, vmul(w, roof_vtf(table, e, 1, f)));
+        *ag = vadd(*ag, vmul(w, roof_vtf(table, e, 2, f)));
+        *ab = vadd(*ab, vmul(w, roof_vtf(table, e, 3, f)));
+        *aa = vadd(*aa, w);
+        return;
+    }
+    const vf s = vset(1.0f / 255.0f);
+    vi c = igather(table8, vtrunc(value), 4);
+    vf w = vmul(vsub(one, *aa), vmul(roof_vbyte(c, 3), s));
+    *ar = vfma(w, vmul(roof_vbyte(c, 0), s), *ar);
+    *ag = vfma(w, vmul(roof_vbyte(c, 1), s), *ag);
+    *ab = vfma(w, vmul(roof_vbyte(c, 2), s), *ab);
+    *aa = vadd(*aa, w);
+}
+
+/* The packet of the 4 x 4 tile at ray (u0, v0); table NULL: table8's. */
+static inline __attribute__((always_inline)) void
+roof_vpacket(const roof_rays *r, const uint8_t *vol, const uint32_t *table8, const float *table,
+             int u0, int v0, float *out) {
     vf sx[ROOF_NV], sy[ROOF_NV], ar[ROOF_NV], ag[ROOF_NV], ab[ROOF_NV], aa[ROOF_NV];
     for (int h = 0; h < ROOF_NV; h++) {
         float us[ROOF_VL], vs[ROOF_VL];
@@ -124,18 +184,12 @@ static void roof_vpacket(const roof_rays *r, const uint8_t *vol, const uint32_t 
 #endif
         ar[h] = ag[h] = ab[h] = aa[h] = vset(0.0f);
     }
-    const vf dx = vset(r->dir[0]), dy = vset(r->dir[1]), one = vset(1.0f);
-    const vf s = vset(1.0f / 255.0f);
+    const vf dx = vset(r->dir[0]), dy = vset(r->dir[1]);
     for (int k = 0; k < r->steps; k++) {
         vf t = vset((float)k), qz = vset((float)k * r->dir[2]);
         for (int h = 0; h < ROOF_NV; h++) {
             vf value = roof_vsample(vol, r->dims, vfma(t, dx, sx[h]), vfma(t, dy, sy[h]), qz);
-            vi c = igather(table8, vtrunc(value), 4);
-            vf w = vmul(vsub(one, aa[h]), vmul(roof_vbyte(c, 3), s));
-            ar[h] = vfma(w, vmul(roof_vbyte(c, 0), s), ar[h]);
-            ag[h] = vfma(w, vmul(roof_vbyte(c, 1), s), ag[h]);
-            ab[h] = vfma(w, vmul(roof_vbyte(c, 2), s), ab[h]);
-            aa[h] = vadd(aa[h], w);
+            roof_vcomposite(value, table8, table, &ar[h], &ag[h], &ab[h], &aa[h]);
         }
     }
     for (int h = 0; h < ROOF_NV; h++) {
@@ -153,7 +207,13 @@ static void roof_vpacket(const roof_rays *r, const uint8_t *vol, const uint32_t 
 void roof_packet_run(const roof_rays *r, const uint8_t *vol, const uint32_t *table8, float *out) {
     for (int v0 = 0; v0 < r->nv; v0 += 4)
         for (int u0 = 0; u0 < r->nu; u0 += 4)
-            roof_vpacket(r, vol, table8, u0, v0, out);
+            roof_vpacket(r, vol, table8, NULL, u0, v0, out);
+}
+
+void roof_packet_float_run(const roof_rays *r, const uint8_t *vol, const float *table, float *out) {
+    for (int v0 = 0; v0 < r->nv; v0 += 4)
+        for (int u0 = 0; u0 < r->nu; u0 += 4)
+            roof_vpacket(r, vol, NULL, table, u0, v0, out);
 }
 #else
 const char *roof_packet_isa(void) {
@@ -164,5 +224,11 @@ void roof_packet_run(const roof_rays *r, const uint8_t *vol, const uint32_t *tab
     for (int v = 0; v < r->nv; v++)
         for (int u = 0; u < r->nu; u++)
             roof_ref_packet(r, vol, table8, u, v, out + 4 * ((size_t)v * r->nu + u));
+}
+
+void roof_packet_float_run(const roof_rays *r, const uint8_t *vol, const float *table, float *out) {
+    for (int v = 0; v < r->nv; v++)
+        for (int u = 0; u < r->nu; u++)
+            roof_ref_composite(r, vol, table, u, v, out + 4 * ((size_t)v * r->nu + u));
 }
 #endif

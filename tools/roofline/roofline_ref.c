@@ -159,7 +159,7 @@ double roof_ref_error(const roof_rays *r, const uint8_t *vol, const void *table,
         float want[4] = {0};
         if (which == 0)
             want[0] = roof_ref_sum(r, vol, u, v);
-        else if (which == 1)
+        else if (which == 1 || which == 3)
             roof_ref_composite(r, vol, table, u, v, want);
         else
             roof_ref_packet(r, vol, table, u, v, want);
