@@ -69,6 +69,8 @@ static void range_acc_u8(range_acc *acc, const uint8_t *v, size_t n) {
 /* The refining pass: the low key bits of the values whose top bits are a
  * target (ascending, so one range test rejects most values). */
 static void range_acc_refine(range_acc *acc, const float *v, size_t n) {
+    if (acc->ntargets == 0)
+        return;
     const uint32_t first = (uint32_t)acc->targets[0];
     const uint32_t width = (uint32_t)acc->targets[acc->ntargets - 1] - first;
     for (size_t i = 0; i < n; i++) {

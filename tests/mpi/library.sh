@@ -59,8 +59,21 @@ check wanted 4 "$T"
 cmp -s "$T/wanted.png" "$T/cut.png" || fail "the wanted blocks render otherwise than slabs"
 echo "wanted blocks: the slabs' image, byte for byte"
 if sampled; then # LeakSanitizer on (with full stacks, which the suppressions of
-    # tests/lsan.supp need): a session must free all it took
-    ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=1:fast_unwind_on_malloc=0" check churn 2 1000
+    # tests/lsan.supp need): a session must free all it took. LeakSanitizer's
+    # own stop-the-world tracer now and then crashes at exit ("Tracer caught
+    # signal 11", google/sanitizers#1353; seen twice in a row in one CI run,
+    # 0 times in 11 reruns): with no leak report that run says nothing of
+    # ivr, so it is tried up to three times; a leak report fails at once.
+    for try in 1 2 3; do
+        rc=0
+        ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=1:fast_unwind_on_malloc=0" timeout 300 \
+            $MPI -np 2 "$CHECK" churn 1000 > "$T/check_churn.log" 2>&1 || rc=$?
+        [ "$rc" -ne 0 ] && grep -q 'Tracer caught signal' "$T/check_churn.log" &&
+            ! grep -q 'detected memory leaks' "$T/check_churn.log" && [ "$try" -lt 3 ] || break
+        echo "note: LeakSanitizer's tracer crashed (no leak reported); churn again"
+    done
+    [ "$rc" -eq 0 ] || { cat "$T/check_churn.log"; fail "library_check churn"; }
+    grep '^ok:' "$T/check_churn.log"
 else
     check churn 2 1000
 fi
