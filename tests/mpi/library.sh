@@ -59,11 +59,10 @@ check wanted 4 "$T"
 cmp -s "$T/wanted.png" "$T/cut.png" || fail "the wanted blocks render otherwise than slabs"
 echo "wanted blocks: the slabs' image, byte for byte"
 if sampled; then # LeakSanitizer on (with full stacks, which the suppressions of
-    # tests/lsan.supp need): a session must free all it took. LeakSanitizer's
-    # own stop-the-world tracer now and then crashes at exit ("Tracer caught
-    # signal 11", google/sanitizers#1353; seen twice in a row in one CI run,
-    # 0 times in 11 reruns): with no leak report that run says nothing of
-    # ivr, so it is tried up to three times; a leak report fails at once.
+    # tests/lsan.supp need): a session must free all it took. A crash of
+    # LeakSanitizer's own tracer with no leak report says nothing of ivr
+    # (docs/design.md: Testing; seen twice in a row in one CI run), so it is
+    # tried up to three times; a leak report fails at once.
     for try in 1 2 3; do
         rc=0
         ASAN_OPTIONS="$ASAN_OPTIONS:detect_leaks=1:fast_unwind_on_malloc=0" timeout 300 \
